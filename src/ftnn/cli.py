@@ -1,0 +1,167 @@
+"""Command line: a thin layer over the library. ``main(argv) -> exit code``, testable in-process."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import FtnnError, SimulationDiverged
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ftnn", description=__doc__)
+    p.add_argument("--version", action="version", version=f"ftnn {__version__}")
+    p.add_argument("--traceback", action="store_true", help="show the full traceback on errors")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="simulate one controller on one robot")
+    run.add_argument("--robot", default="panda", help="bundled or example-robot-data name, or URDF")
+    run.add_argument("--controller", default="computed-torque")
+    run.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
+    run.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
+    run.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
+    run.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
+    run.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
+    run.add_argument("--seed", type=int, help="seed of the perturbation and noise")
+    run.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
+    run.add_argument("--friction", choices=["urdf", "none"], help="plant friction (default urdf)")
+    run.add_argument("--viscous", type=float, help="viscous friction on every joint [N·m·s/rad]")
+    run.add_argument("--coulomb", type=float, help="Coulomb friction on every joint [N·m]")
+    run.add_argument("--disturbance", choices=["none", "sine", "step", "noise"])
+    run.add_argument("--disturbance-amplitude", type=float, default=None,
+                     help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
+    run.add_argument("--saturate", action="store_true", default=None,
+                     help="clip torques at the URDF effort limits")
+    run.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                     help="controller parameter, e.g. --param kp=50 (repeatable; JSON values)")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
+
+    sub.add_parser("robots", help="list the robots that can be loaded")
+    sub.add_parser("controllers", help="list the controllers")
+    return p
+
+
+def _scenario(args):
+    from .scenario import Scenario
+
+    base = Scenario.from_toml(args.scenario) if args.scenario else Scenario()
+    changes = {"robot": args.robot, "controller": args.controller}
+    for flag, key in (("duration", "duration"), ("control_dt", "control_dt"),
+                      ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
+                      ("nominal", "nominal_urdf"), ("friction", "friction"),
+                      ("saturate", "saturate")):
+        if getattr(args, flag) is not None:
+            changes[key] = getattr(args, flag)
+    if args.viscous is not None or args.coulomb is not None:
+        changes.update(friction="explicit", viscous=args.viscous or 0.0,
+                       coulomb=args.coulomb or 0.0)
+    if args.disturbance is not None:
+        spec = {"type": args.disturbance}
+        if args.disturbance != "none" and args.disturbance_amplitude is not None:
+            spec["std" if args.disturbance == "noise" else "amplitude"] = args.disturbance_amplitude
+        changes["disturbance"] = spec
+    if args.param:
+        params = dict(base.controller_params)
+        for item in args.param:
+            key, sep, value = item.partition("=")
+            if not sep:
+                from .errors import ParameterError
+
+                raise ParameterError(f"--param expects KEY=VALUE, got {item!r}")
+            try:
+                params[key] = json.loads(value)
+            except json.JSONDecodeError:
+                params[key] = value
+        changes["controller_params"] = params
+    return base.replace(**changes)
+
+
+def _cmd_run(args) -> int:
+    from . import metrics
+    from .scenario import build, simulate_setup
+
+    scenario = _scenario(args)
+    setup = build(scenario)
+    status = 0
+    try:
+        result = simulate_setup(setup)
+    except SimulationDiverged as exc:
+        result = exc.result
+        print(f"ftnn: {exc}", file=sys.stderr)
+        status = 3
+    if args.save and result is not None:
+        result.save(args.save)
+    if result is None or result.steps < 1:
+        return status or 1
+    settle = min(1.0, result.duration / 2)
+    m = metrics.summary(result, settle=settle)
+    if args.json:
+        out = {
+            "robot": setup.robot.name,
+            "controller": scenario.controller,
+            "joints": list(result.joint_names),
+            "locked_joints": dict(setup.robot.locked_joints),
+            "duration": result.duration,
+            "control_dt": result.control_dt,
+            "physics_dt": result.physics_dt,
+            "perturb": scenario.perturb,
+            "seed": scenario.seed,
+            "status": result.status,
+            "steps": result.steps,
+            "sim_wall_s": result.wall_time,
+            "metrics": m,
+            "settle_window_s": settle,
+        }
+        print(json.dumps(out, indent=2))
+    else:
+        print(setup.robot.summary())
+        print(f"{scenario.controller}: {result.steps} steps in {result.wall_time:.3f} s wall "
+              f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
+              f"{result.status}")
+        width = max(len(n) for n in result.joint_names)
+        print(f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
+              f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}")
+        for i, name in enumerate(result.joint_names):
+            print(f"{name:<{width}}  {m['iae'][i]:10.4g} {m['itae'][i]:10.4g} {m['isv'][i]:10.4g} "
+                  f"{m['rms_error'][i]:10.4g} {m['max_error'][i]:10.4g}")
+    return status
+
+
+def _cmd_robots(args) -> int:
+    from .robot import available_robots
+
+    for source, names in available_robots().items():
+        print(f"{source}: {' '.join(names)}")
+    return 0
+
+
+def _cmd_controllers(args) -> int:
+    from .controllers import CONTROLLERS
+
+    for name, cls in sorted(CONTROLLERS.items()):
+        doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+        print(f"{name:18s} {doc}")
+    return 0
+
+
+COMMANDS = {"run": _cmd_run, "robots": _cmd_robots, "controllers": _cmd_controllers}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``ftnn`` command; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except FtnnError as exc:
+        if args.traceback:
+            raise
+        print(f"ftnn: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

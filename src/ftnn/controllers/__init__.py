@@ -1,0 +1,34 @@
+"""Controllers, one per file, looked up by name in :data:`CONTROLLERS`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pinocchio as pin
+
+from ..errors import UnknownNameError
+from ..friction import Friction
+from .base import Controller
+from .computed_torque import ComputedTorque
+from .pd_gravity import PDGravity
+
+#: Registry: controller name → class.
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls
+    for cls in (ComputedTorque, PDGravity)
+}
+
+
+def make_controller(name: str, model: pin.Model, *, friction: Friction | None = None,
+                    **params: Any) -> Controller:
+    """Instantiate controller ``name`` on the nominal ``model``; unknown names list the valid ones."""
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise UnknownNameError(
+            f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}"
+        ) from None
+    return cls(model, friction=friction, **params)
+
+
+__all__ = ["CONTROLLERS", "Controller", "make_controller"]

@@ -1,0 +1,84 @@
+"""The controller interface: ``reset()`` and ``compute(t, q, v, reference) -> tau``.
+
+A controller owns a :class:`ftnn.dynamics.Dynamics` of the *nominal* model (its own ``pin.Data``)
+and never sees the plant. Parameters live in a frozen dataclass per controller (``Params``);
+unknown parameter names are errors that list the valid ones.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from ..dynamics import Dynamics
+from ..errors import ParameterError
+from ..friction import Friction
+from ..simulation import Reference
+
+
+class Controller(abc.ABC):
+    """Base class of every controller.
+
+    Args:
+        model: The nominal model the controller believes in (never the true plant's).
+        params: An instance of the controller's ``Params``; or give fields as keyword arguments.
+        friction: Nominal friction F0 the controller may compensate (used where a law has it).
+    """
+
+    name: ClassVar[str]
+    Params: ClassVar[type]
+
+    def __init__(self, model: pin.Model, params: Any = None, *, friction: Friction | None = None,
+                 **overrides: Any) -> None:
+        self.dynamics = Dynamics(model)
+        self.nv = model.nv
+        self.friction = friction
+        self.params = make_params(self.Params, params, overrides, self.name)
+        self.setup()
+        self.reset()
+
+    def setup(self) -> None:  # noqa: B027 - optional hook
+        """Derive per-joint arrays from ``self.params`` (called once at construction)."""
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget all internal state (adaptive estimates, previous time) before a new run."""
+
+    @abc.abstractmethod
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """Joint torque τ (nv,) [N·m] at time ``t`` from the measured state and the reference."""
+
+    def diagnostics(self, a_true: np.ndarray) -> dict[str, np.ndarray]:
+        """Internal signals of the last :meth:`compute` (logged by the simulation).
+
+        Args:
+            a_true: The plant's true acceleration at that instant (to compute e.g. the true
+                lumped uncertainty); a controller must not use it for control.
+        """
+        return {}
+
+    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference):
+        """(e, ė) = (q ⊖ q_d, v − v_d), each (nv,) (eq. 44)."""
+        return pin.difference(self.dynamics.model, ref.q, q), v - ref.v
+
+    def nominal_friction(self, v: np.ndarray) -> np.ndarray:
+        """F0(v) (nv,), zero if the controller was given no friction model."""
+        return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
+
+
+def make_params(cls: type, params: Any, overrides: dict[str, Any], owner: str) -> Any:
+    """Build a ``Params`` dataclass from an instance and/or keyword overrides (unknown = error)."""
+    valid = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(overrides) - set(valid))
+    if unknown:
+        raise ParameterError(
+            f"unknown parameter(s) {unknown} for controller {owner!r}; valid: {valid}"
+        )
+    if params is None:
+        return cls(**overrides)
+    if not isinstance(params, cls):
+        raise ParameterError(f"params for {owner!r} must be {cls.__name__}, got {type(params)}")
+    return dataclasses.replace(params, **overrides) if overrides else params

@@ -1,0 +1,79 @@
+"""One exception hierarchy for ftnn, rooted at :class:`FtnnError`.
+
+Each class mixes in the built-in exception a caller would naturally catch (``ValueError`` for bad
+values, ``FileNotFoundError`` for missing files, ``RuntimeError`` for faults during a run), so that
+``except ValueError`` keeps working for code that does not know ftnn.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class FtnnError(Exception):
+    """Base class of every error ftnn raises on purpose."""
+
+
+class RobotNotFoundError(FtnnError, FileNotFoundError):
+    """A URDF path that does not exist or is not a file, or a mesh/package directory missing."""
+
+
+class UnknownRobotError(FtnnError, ValueError):
+    """A robot name that is neither bundled, in example-robot-data, nor a path."""
+
+
+class UrdfError(FtnnError, ValueError):
+    """A URDF that cannot be used: malformed XML, broken tree, unphysical or missing values."""
+
+
+class ParameterError(FtnnError, ValueError):
+    """An option or parameter with an invalid value (names the parameter and the value)."""
+
+
+class DimensionError(ParameterError):
+    """An array of the wrong shape (names the parameter, the expected and the received shape)."""
+
+
+class UnknownNameError(ParameterError):
+    """A name (controller, trajectory, disturbance, ...) not in its registry; lists the valid ones."""
+
+
+class ScenarioError(ParameterError):
+    """A scenario file with unknown keys or invalid values."""
+
+
+class SimulationDiverged(FtnnError, RuntimeError):
+    """A closed-loop run whose state or torque became NaN, infinite or unphysically large.
+
+    Attributes:
+        time: Simulation time at which the fault was detected [s].
+        joint: Name of the first offending joint.
+        quantity: Which signal failed (``"q"``, ``"v"`` or ``"tau"``).
+        value: The offending value.
+        result: The partial :class:`ftnn.simulation.SimulationResult` up to the last finite sample,
+            or ``None`` if nothing was recorded.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        time: float,
+        joint: str,
+        quantity: str,
+        value: float,
+        result: Any = None,
+    ) -> None:
+        super().__init__(message)
+        self.time = time
+        self.joint = joint
+        self.quantity = quantity
+        self.value = value
+        self.result = result
+
+
+def check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
+    """Raise :class:`DimensionError` unless ``value`` has exactly ``shape``."""
+    got = getattr(value, "shape", None)
+    if got != shape:
+        raise DimensionError(f"{name} must have shape {shape}, got {got}")

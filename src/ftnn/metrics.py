@@ -1,0 +1,116 @@
+"""Performance indices, pure functions of a :class:`~ftnn.simulation.SimulationResult`.
+
+Per joint (arrays of shape (nv,)):
+
+- IAE (48) ``∫ |e| dt``, ITAE (49) ``∫ t |e| dt``: trapezoidal rule over the samples;
+- ISV (50) ``∫ u² dt`` of the applied torque: exact for the zero-order-hold torque
+  (``Σ_k τ_k² Δt`` over the N held intervals);
+- ``*_sum`` variants: plain sums over the samples (the convention Table 1's magnitudes suggest,
+  about 1/Δt times the integral);
+- RMS and max |e| after a settling window; settling time; chattering index
+  (total variation of τ per second of run, N·m/s).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ParameterError
+
+
+def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    if len(t) < 2:
+        return np.zeros(y.shape[1:])
+    dt = np.diff(t)[:, None]
+    return (0.5 * (y[1:] + y[:-1]) * dt).sum(axis=0)
+
+
+def iae(result) -> np.ndarray:
+    """∫ |e(t)| dt per joint [rad·s], eq. (48)."""
+    return _trapz(np.abs(result.error), result.t)
+
+
+def itae(result) -> np.ndarray:
+    """∫ t |e(t)| dt per joint [rad·s²], eq. (49)."""
+    return _trapz(result.t[:, None] * np.abs(result.error), result.t)
+
+
+def isv(result) -> np.ndarray:
+    """∫ u(t)² dt per joint [N²·m²·s], eq. (50), exact for the held torque."""
+    tau = result.tau_applied[:-1]
+    return (tau**2).sum(axis=0) * result.control_dt
+
+
+def sample_sums(result) -> dict[str, np.ndarray]:
+    """IAE, ITAE, ISV as plain sums over the samples (Σ|e_k|, Σ t_k|e_k|, Σ τ_k²)."""
+    e = np.abs(result.error)
+    return {
+        "iae_sum": e.sum(axis=0),
+        "itae_sum": (result.t[:, None] * e).sum(axis=0),
+        "isv_sum": (result.tau_applied**2).sum(axis=0),
+    }
+
+
+def _after(result, settle: float) -> np.ndarray:
+    if settle < 0:
+        raise ParameterError(f"settle window must be ≥ 0 s, got {settle}")
+    mask = result.t >= result.t[0] + settle - 1e-12
+    if not mask.any():
+        raise ParameterError(f"settle window {settle} s is longer than the run ({result.duration} s)")
+    return mask
+
+
+def rms_error(result, settle: float = 1.0) -> np.ndarray:
+    """RMS of e after ``settle`` seconds, per joint [rad]."""
+    e = result.error[_after(result, settle)]
+    return np.sqrt(np.mean(e**2, axis=0))
+
+
+def max_error(result, settle: float = 1.0) -> np.ndarray:
+    """max |e| after ``settle`` seconds, per joint [rad]."""
+    return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
+
+
+def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
+    """First time after which |signal| stays ≤ tol, per column; ``inf`` if it never settles.
+
+    Args:
+        signal: shape (N, nv).
+        t: shape (N,) [s].
+        tol: Band half-width (same unit as ``signal``).
+    """
+    outside = np.abs(signal) > tol
+    out = np.empty(signal.shape[1])
+    for i in range(signal.shape[1]):
+        idx = np.flatnonzero(outside[:, i])
+        if idx.size == 0:
+            out[i] = t[0]
+        elif idx[-1] == len(t) - 1:
+            out[i] = np.inf
+        else:
+            out[i] = t[idx[-1] + 1]
+    return out
+
+
+def chattering(result) -> np.ndarray:
+    """Total variation of the commanded torque per second, per joint [N·m/s]."""
+    if result.steps < 1:
+        return np.zeros(result.tau.shape[1])
+    return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
+
+
+def summary(result, settle: float = 1.0, tol: float = 1e-3) -> dict[str, list[float]]:
+    """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
+    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque."""
+    out = {
+        "iae": iae(result),
+        "itae": itae(result),
+        "isv": isv(result),
+        **sample_sums(result),
+        "rms_error": rms_error(result, settle),
+        "max_error": max_error(result, settle),
+        "settling_time": settling_time(result.error, result.t, tol),
+        "chattering": chattering(result),
+        "max_torque": np.max(np.abs(result.tau_applied), axis=0),
+    }
+    return {k: [float(x) for x in v] for k, v in out.items()}

@@ -1,0 +1,265 @@
+"""Closed loop: a controller at a control period (zero-order hold) driving the plant's physics steps.
+
+The controller and the plant never share state: the controller sees only (t, q, v, reference) and
+its own nominal model; the plant sees only the applied torque. Samples are taken at the control
+instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1). The last sample
+(t = duration) carries the torque the controller would command there (not applied).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time as _time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ParameterError, SimulationDiverged
+from .plant import Plant, check_steps
+from .trajectories import Trajectory
+from .validation import positive
+
+#: Names of the result arrays saved by :meth:`SimulationResult.save`.
+ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", "tau",
+          "tau_applied", "tau_friction", "tau_disturbance")
+
+
+class Reference(NamedTuple):
+    """Reference at one instant: ``q`` (nq,) configuration, ``v`` (nv,), ``a`` (nv,)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+@dataclass(frozen=True)
+class DivergenceLimits:
+    """Bounds beyond which a run is declared diverged (besides NaN/inf).
+
+    Attributes:
+        position: max |joint coordinate| [rad or m].
+        velocity: max |v| [rad/s].
+        torque: max |τ| commanded [N·m].
+    """
+
+    position: float = 1e3
+    velocity: float = 1e4
+    torque: float = 1e7
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Immutable record of a closed-loop run; every array is read-only, first axis = sample.
+
+    Arrays (N+1 samples at the control instants): ``t`` (N+1,) [s]; ``q`` (N+1, nq);
+    ``v``, ``a`` (true acceleration), ``v_ref``, ``a_ref``, ``error`` (= q ⊖ q_ref), ``error_rate``
+    (= v − v_ref), ``tau`` (commanded), ``tau_applied`` (after saturation), ``tau_friction``,
+    ``tau_disturbance``: (N+1, nv); ``q_ref`` (N+1, nq). ``diagnostics`` maps names to arrays
+    with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why).
+    """
+
+    robot: str
+    controller: str
+    joint_names: tuple[str, ...]
+    control_dt: float
+    physics_dt: float
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    q_ref: np.ndarray
+    v_ref: np.ndarray
+    a_ref: np.ndarray
+    error: np.ndarray
+    error_rate: np.ndarray
+    tau: np.ndarray
+    tau_applied: np.ndarray
+    tau_friction: np.ndarray
+    tau_disturbance: np.ndarray
+    diagnostics: Mapping[str, np.ndarray] = field(default_factory=dict)
+    wall_time: float = 0.0
+    status: str = "ok"
+    message: str = ""
+
+    @property
+    def steps(self) -> int:
+        """Control steps taken (samples − 1)."""
+        return len(self.t) - 1
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write every array (and diagnostics as ``diag_<name>``) to an ``.npz``, atomically."""
+        path = Path(path)
+        arrays = {name: getattr(self, name) for name in ARRAYS}
+        arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
+        meta = dict(robot=self.robot, controller=self.controller, status=self.status,
+                    message=self.message, control_dt=self.control_dt,
+                    physics_dt=self.physics_dt)
+        arrays["joint_names"] = np.array(self.joint_names)
+        arrays.update({f"meta_{k}": np.array(v) for k, v in meta.items()})
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+        return path
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def simulate(
+    plant: Plant,
+    controller,
+    reference: Trajectory,
+    duration: float,
+    *,
+    control_dt: float = 1e-3,
+    physics_dt: float | None = None,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    robot_name: str = "",
+    limits: DivergenceLimits = DivergenceLimits(),
+) -> SimulationResult:
+    """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
+
+    Args:
+        plant: The true plant.
+        controller: A :class:`ftnn.controllers.Controller` (reset here before the run).
+        reference: Joint-space trajectory with ``nv`` joints.
+        duration: Simulated time [s] (> 0).
+        control_dt: Control period [s]; the torque is held between control instants.
+        physics_dt: Physics step [s]; must divide ``control_dt``; default ``control_dt``.
+        q0: Initial configuration (nq,); default the reference at t = 0.
+        v0: Initial velocity (nv,); default zero.
+        robot_name: Stored in the result.
+        limits: Divergence bounds.
+
+    Raises:
+        SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
+    """
+    positive("duration", duration)
+    physics_dt = control_dt if physics_dt is None else physics_dt
+    substeps = check_steps(control_dt, physics_dt)
+    n_steps = int(round(duration / control_dt))
+    if n_steps < 1:
+        raise ParameterError(f"duration ({duration:g} s) is shorter than control_dt ({control_dt:g} s)")
+    model, nq, nv = plant.model, plant.nq, plant.nv
+    if reference.nv != nv:
+        raise ParameterError(f"reference has {reference.nv} joints, the robot has {nv}")
+    neutral = pin.neutral(model)
+    names = plant.joint_names
+
+    def configuration(coords):
+        return pin.integrate(model, neutral, coords)
+
+    qd0, _, _ = reference.evaluate(0.0)
+    q = configuration(qd0) if q0 is None else np.array(q0, dtype=float)
+    v = np.zeros(nv) if v0 is None else np.array(v0, dtype=float)
+    if q.shape != (nq,) or v.shape != (nv,):
+        raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
+
+    n = n_steps + 1
+    rec = {name: np.zeros((n, nq if name in ("q", "q_ref") else nv)) for name in ARRAYS[1:]}
+    rec["t"] = np.arange(n) * control_dt
+    diags: dict[str, np.ndarray] = {}
+    controller.reset()
+    h = physics_dt
+    fault = None
+    recorded = 0  # samples recorded so far (all finite)
+    start = _time.perf_counter()
+    for k in range(n):
+        t = k * control_dt
+        qd_c, vd, ad = reference.evaluate(t)
+        qd = configuration(qd_c)
+        tau = controller.compute(t, q, v, Reference(qd, vd, ad))
+        fault = _check(t, tau, "tau", limits.torque, names)
+        if fault:
+            break
+        tau_app = plant.saturate(tau)
+        a = plant.acceleration(t, q, v, tau_app)
+        rec["q"][k], rec["v"][k], rec["a"][k] = q, v, a
+        rec["q_ref"][k], rec["v_ref"][k], rec["a_ref"][k] = qd, vd, ad
+        rec["error"][k] = pin.difference(model, qd, q)
+        rec["error_rate"][k] = v - vd
+        rec["tau"][k], rec["tau_applied"][k] = tau, tau_app
+        rec["tau_disturbance"][k] = plant.disturbance(t)
+        for key, val in controller.diagnostics(a).items():
+            if key not in diags:
+                diags[key] = np.zeros((n, *np.shape(val)))
+            diags[key][k] = val
+        recorded = k + 1
+        if k == n - 1:  # final sample: nothing more to apply
+            rec["tau_friction"][k] = plant.friction.torque(v)
+            break
+        v_k = v
+        for s in range(substeps):
+            q, v = plant.step(t + s * h, q, v, tau_app, h)
+            if s == 0:
+                rec["tau_friction"][k] = plant.friction_torque(v_k)
+        t_next = t + control_dt
+        fault = _check(t_next, v, "v", limits.velocity, names) or _check(
+            t_next, pin.difference(model, neutral, q), "q", limits.position, names)
+        if fault:
+            break
+    wall = _time.perf_counter() - start
+    result = _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall,
+                     fault)
+    if fault:
+        time, joint, quantity, value = fault
+        msg = (f"simulation diverged at t = {time:.4f} s: {quantity} of joint {joint!r} is "
+               f"{value:.6g}; the result up to t = {result.duration:.4f} s is kept "
+               f"(exception.result)")
+        raise SimulationDiverged(msg, time=time, joint=joint, quantity=quantity, value=value,
+                                 result=result)
+    return result
+
+
+def _check(t, x, quantity, bound, names):
+    """None if ``x`` is finite and within ``bound``; else (t, joint, quantity, value)."""
+    ok = np.isfinite(x) & (np.abs(x) <= bound)
+    if ok.all():
+        return None
+    i = int(np.flatnonzero(~ok)[0])
+    return (t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
+
+
+def _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall, fault):
+    arrays = {}
+    for name, arr in rec.items():
+        arr = np.ascontiguousarray(arr[:recorded])
+        arr.setflags(write=False)
+        arrays[name] = arr
+    frozen = {}
+    for name, arr in diags.items():
+        arr = np.ascontiguousarray(arr[:recorded])
+        arr.setflags(write=False)
+        frozen[name] = arr
+    return SimulationResult(
+        robot=robot_name,
+        controller=getattr(controller, "name", type(controller).__name__),
+        joint_names=tuple(plant.joint_names),
+        control_dt=control_dt,
+        physics_dt=physics_dt,
+        diagnostics=MappingProxyType(frozen),
+        wall_time=wall,
+        status="diverged" if fault else "ok",
+        message="" if not fault else f"diverged at t = {fault[0]:.4f} s, joint {fault[1]!r}",
+        **arrays,
+    )

@@ -1,0 +1,158 @@
+"""Reference trajectories in joint coordinates: ``evaluate(t) -> (q_d, q̇_d, q̈_d)``, each (nv,).
+
+Joint coordinates are angles [rad] (or positions [m]) measured from the model's neutral
+configuration; :meth:`ftnn.robot.Robot.configuration` maps them to a Pinocchio ``q`` (nq,), which
+matters for continuous joints (nq = 2 per joint). All derivatives are analytic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import DimensionError
+from .validation import per_joint, positive
+
+
+class Trajectory:
+    """Base class: ``evaluate(t)`` returns (position, velocity, acceleration), each shape (nv,)."""
+
+    nv: int
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+
+def _vec(name: str, value, nv: int | None = None) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    return per_joint(name, arr, arr.size if nv is None else nv)
+
+
+@dataclass(frozen=True)
+class Sinusoid(Trajectory):
+    """``q_d = offset + A sin(ω t + φ)`` per joint; the paper: A = 1 rad, ω = 2π rad/s, offset 0.
+
+    Attributes:
+        amplitude: A, shape (nv,) [rad].
+        omega: ω, scalar or (nv,) [rad/s].
+        offset: shape (nv,) [rad].
+        phase: φ, scalar or (nv,) [rad].
+    """
+
+    amplitude: np.ndarray
+    omega: np.ndarray | float = 2 * np.pi
+    offset: np.ndarray | float = 0.0
+    phase: np.ndarray | float = 0.0
+
+    def __post_init__(self) -> None:
+        amp = _vec("sinusoid amplitude", self.amplitude)
+        nv = amp.size
+        object.__setattr__(self, "amplitude", amp)
+        object.__setattr__(self, "omega", per_joint("sinusoid omega", self.omega, nv, minimum=0))
+        object.__setattr__(self, "offset", per_joint("sinusoid offset", self.offset, nv))
+        object.__setattr__(self, "phase", per_joint("sinusoid phase", self.phase, nv))
+
+    @property
+    def nv(self) -> int:  # type: ignore[override]
+        """Number of joints."""
+        return self.amplitude.shape[0]
+
+    def evaluate(self, t: float):
+        """Position, velocity, acceleration at ``t`` [s]."""
+        arg = self.omega * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        w = self.omega
+        return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+
+
+@dataclass(frozen=True)
+class MultiSine(Trajectory):
+    """``q_d = offset + Σ_k A_k sin(ω_k t + φ_k)`` (a richer, persistently exciting reference).
+
+    Attributes:
+        amplitudes: shape (K, nv) [rad].
+        omegas: shape (K,) [rad/s].
+        phases: shape (K, nv) [rad].
+        offset: shape (nv,) [rad].
+    """
+
+    amplitudes: np.ndarray
+    omegas: np.ndarray
+    phases: np.ndarray
+    offset: np.ndarray
+
+    def __post_init__(self) -> None:
+        amps = np.atleast_2d(np.asarray(self.amplitudes, float))
+        k, nv = amps.shape
+        omegas = np.asarray(self.omegas, float)
+        phases = np.asarray(self.phases, float)
+        if omegas.shape != (k,):
+            raise DimensionError(f"multisine omegas must have shape ({k},), got {omegas.shape}")
+        if phases.shape != (k, nv):
+            raise DimensionError(f"multisine phases must have shape ({k}, {nv}), got {phases.shape}")
+        for name, arr in (("amplitudes", amps), ("omegas", omegas), ("phases", phases)):
+            if not np.all(np.isfinite(arr)):
+                raise DimensionError(f"multisine {name} must be finite, got {arr.tolist()}")
+            arr.setflags(write=False)
+        object.__setattr__(self, "amplitudes", amps)
+        object.__setattr__(self, "omegas", omegas)
+        object.__setattr__(self, "phases", phases)
+        object.__setattr__(self, "offset", per_joint("multisine offset", self.offset, nv))
+
+    @property
+    def nv(self) -> int:  # type: ignore[override]
+        """Number of joints."""
+        return self.amplitudes.shape[1]
+
+    def evaluate(self, t: float):
+        """Position, velocity, acceleration at ``t`` [s]."""
+        arg = self.omegas[:, None] * t + self.phases
+        s, c = np.sin(arg), np.cos(arg)
+        w = self.omegas[:, None]
+        a = self.amplitudes
+        return (self.offset + (a * s).sum(0), (a * w * c).sum(0), -(a * w * w * s).sum(0))
+
+
+@dataclass(frozen=True)
+class Quintic(Trajectory):
+    """Rest-to-rest quintic (minimum-jerk) move from ``start`` to ``goal`` over ``duration``,
+    starting at ``t0``; holds ``start`` before and ``goal`` after.
+
+    Attributes:
+        start, goal: shape (nv,) [rad].
+        duration: Move time T [s] (> 0).
+        t0: Start time [s].
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        start = _vec("quintic start", self.start)
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "goal", _vec("quintic goal", self.goal, start.size))
+        positive("quintic duration", self.duration)
+
+    @property
+    def nv(self) -> int:  # type: ignore[override]
+        """Number of joints."""
+        return self.start.shape[0]
+
+    def evaluate(self, t: float):
+        """Position, velocity, acceleration at ``t`` [s]."""
+        T = self.duration
+        s = min(max((t - self.t0) / T, 0.0), 1.0)
+        p = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+        ddp = (60 * s - 180 * s**2 + 120 * s**3) / T**2
+        d = self.goal - self.start
+        return self.start + d * p, d * dp, d * ddp
+
+
+def default_reference(home: np.ndarray, joint_range: np.ndarray) -> Sinusoid:
+    """A sinusoid about ``home`` any arm can follow: amplitude min(0.5 rad, range/5), 0.5 Hz."""
+    amplitude = np.minimum(0.5, np.where(np.isfinite(joint_range), joint_range / 5.0, 0.5))
+    return Sinusoid(amplitude=amplitude, omega=np.pi, offset=home)
