@@ -10,9 +10,10 @@ Integration, one physics step of length h:
 2. Coulomb friction as an implicit impulse (time-stepping, as in Moreau/Stewart–Trinkle schemes):
    find ``λ`` with ``|λ_i| ≤ fc_i`` and ``v⁺ = v* − h M⁻¹ λ`` such that ``λ_i = fc_i sgn(v⁺_i)``
    wherever ``v⁺_i ≠ 0``. A joint whose load stays under its Coulomb level ends the step at exactly
-   ``v = 0`` (it sticks: no chatter, no creep), a sliding joint feels ``fc sgn(v)``. The position
-   gets the matching correction ``½ h Δv`` (exact for a force constant over the step). The box
-   problem is solved by projected Gauss–Seidel, skipped when every joint clearly slides.
+   ``v = 0`` (it sticks: no chatter, no creep), a sliding joint feels ``fc sgn(v)``. A sliding
+   joint's position gets the matching correction ``½ h Δv`` (exact for a force constant over the
+   step); a stuck joint moves by ``½ h v`` (its velocity ramps to 0), so at rest it stays put. The box
+   problem is solved exactly by an active-set method (few joints, a few passes).
 
 This avoids the two classic failures of ``sgn(v)`` (chatter at 1 ms) and of a narrow ``tanh``
 (stiff, and a stuck joint creeps under load).
@@ -111,40 +112,45 @@ class Plant:
         v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         if not self._coulomb:
             return q_new, v_new
-        lam = self._coulomb_impulse(q_new, v_new, h)
-        if lam is None:
-            return q_new, v_new
-        dv = -h * (self._minv @ lam)
-        return pin.integrate(model, q_new, 0.5 * h * dv), v_new + dv
+        _, v_plus, stuck = self._coulomb_impulse(q_new, v_new, h)
+        # Sliding joints: RK4 displacement + ½ h Δv. Stuck joints: velocity ramps from v to 0
+        # over the step, so they move by exactly ½ h v (zero for a joint already at rest).
+        dq = pin.difference(model, q, q_new) + 0.5 * h * (v_plus - v_new)
+        dq[stuck] = 0.5 * h * v[stuck]
+        return pin.integrate(model, q, dq), v_plus
 
     def _coulomb_impulse(self, q: np.ndarray, v_star: np.ndarray, h: float):
-        """Solve the Coulomb box problem at (q, v*); store and return λ (nv,) [N·m]."""
+        """Solve the Coulomb box problem at (q, v*); store λ and return (λ, v⁺, stuck mask).
+
+        Active-set method, exact for the joints found to stick (their v⁺ is set to 0 exactly):
+        sticking joints S satisfy ``(h M⁻¹ λ)_S = v*_S``, sliding joints F have
+        ``λ_F = fc_F sgn``; a sticking joint whose λ exceeds fc starts sliding, a sliding joint
+        that friction would reverse sticks. Converges in a few passes (bounded by 4 nv).
+        """
         fc = self._fc
-        minv = self.dynamics.mass_matrix_inverse(q)
-        self._minv = minv
-        lam = fc * np.sign(v_star)
-        # Fast path: if every joint with friction keeps its direction under full sliding friction,
-        # λ = fc sgn(v*) satisfies the complementarity conditions exactly.
-        v_plus = v_star - h * (minv @ lam)
-        active = fc > 0
-        if np.all(np.sign(v_plus[active]) == np.sign(v_star[active])) and np.all(
-            v_star[active] != 0.0
-        ):
-            self.last_coulomb = lam
-            return lam
-        diag = h * np.diag(minv)
-        idx = np.flatnonzero(active)
-        for _ in range(100):
-            change = 0.0
-            for i in idx:
-                residual = v_star[i] - h * (minv[i] @ lam)  # v⁺_i with the current λ
-                new = min(max(lam[i] + residual / diag[i], -fc[i]), fc[i])
-                change = max(change, abs(new - lam[i]))
-                lam[i] = new
-            if change <= 1e-12 * (1.0 + fc.max()):
+        a = h * self.dynamics.mass_matrix_inverse(q)
+        has = fc > 0
+        sign = np.sign(v_star)
+        stuck = has & (np.abs(v_star) <= fc * np.diag(a))
+        for _ in range(4 * self.nv + 1):
+            slide = has & ~stuck
+            lam = np.where(slide, fc * sign, 0.0)
+            if stuck.any():
+                rhs = v_star[stuck] - a[np.ix_(stuck, slide)] @ lam[slide]
+                lam[stuck] = np.linalg.solve(a[np.ix_(stuck, stuck)], rhs)
+            v_plus = v_star - a @ lam
+            ratio = np.where(stuck, np.abs(lam) / np.where(has, fc, 1.0), 0.0)
+            reverse = slide & (v_plus * sign < 0)
+            if ratio.max(initial=0.0) > 1.0 + 1e-12:
+                i = int(np.argmax(ratio))  # the most overloaded joint breaks away
+                stuck[i], sign[i] = False, np.sign(lam[i])
+            elif reverse.any():
+                stuck |= reverse
+            else:
                 break
+        v_plus[stuck] = 0.0
         self.last_coulomb = lam
-        return lam
+        return lam, v_plus, stuck
 
     def friction_torque(self, v: np.ndarray) -> np.ndarray:
         """Friction of the last step: ``fv v + λ`` (nv,) [N·m]."""

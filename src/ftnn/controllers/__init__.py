@@ -10,12 +10,14 @@ from ..errors import UnknownNameError
 from ..friction import Friction
 from .base import Controller
 from .computed_torque import ComputedTorque
+from .fidc import FIDC
 from .pd_gravity import PDGravity
+from .slotine_li import SlotineLi
 
 #: Registry: controller name → class.
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
-    for cls in (ComputedTorque, PDGravity)
+    for cls in (ComputedTorque, PDGravity, FIDC, SlotineLi)
 }
 
 

@@ -1,0 +1,80 @@
+"""Su & Zheng's finite-time inverse dynamics control (FIDC), the paper's comparison law, eq. (52).
+
+``τ = M0(q) [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0(q, q̇) q̇ + G0(q) + F0(q̇)``
+
+with ``e = q ⊖ qd``, ``ė = q̇ − q̇d`` (eq. 44) and ``Sig(ξ)^α = |ξ|^α sgn(ξ)`` elementwise, sgn(0) = 0
+(eqs. 7–8). With an exact nominal model the closed loop is ``ë = −Kp Sig(e)^α1 − Kd Sig(ė)^α2``,
+which is globally finite-time stable (Bhat & Bernstein) when ``0 < α1 < 1`` and
+``α2 = 2α1/(1 + α1)``; this pairing is the default (α2 = 0.8235 for α1 = 0.7, as in the paper).
+
+Readings taken (documented in EQUATIONS.md): ``C0 q̇ + G0`` is Pinocchio's ``nonLinearEffects`` of
+the nominal model (on the horizontal two-link arm G0 = 0, so this is exactly eq. 52; on a robot
+with gravity G0 is added, as the paper's remark says); ``F0`` is the nominal friction the controller
+was given (zero without one); the paper's F0 is the *estimated* arm's friction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..validation import per_joint
+from .base import Controller
+
+
+def _sig(x: np.ndarray, alpha: float) -> np.ndarray:
+    """Sig(x)^α = |x|^α sgn(x) elementwise, sgn(0) = 0 (eqs. 7–8)."""
+    return np.abs(x) ** alpha * np.sign(x)
+
+
+@dataclass(frozen=True)
+class FIDCParams:
+    """Gains of eq. (52); the defaults are the paper's (Section 5.1).
+
+    Attributes:
+        kp: Kp, scalar or (nv,) (> 0); paper diag(1000, 1000).
+        kd: Kd, scalar or (nv,) (> 0); paper diag(500, 500).
+        alpha1: α1 in (0, 1), exponent on the position error; paper 0.7.
+        alpha2: α2 in (0, 1), exponent on the velocity error; None = 2α1/(α1 + 1) (the pairing of
+            the finite-time stability proof; 0.8235 for α1 = 0.7).
+    """
+
+    kp: float | tuple[float, ...] = 1000.0
+    kd: float | tuple[float, ...] = 500.0
+    alpha1: float = 0.7
+    alpha2: float | None = None
+
+
+def _exponent(name: str, value) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number in (0, 1), got {value!r}") from None
+    if not (np.isfinite(x) and 0.0 < x < 1.0):
+        raise ParameterError(f"{name} must lie in the open interval (0, 1), got {value!r}")
+    return x
+
+
+class FIDC(Controller):
+    """Finite-time inverse dynamics control, eq. (52) (Su & Zheng; the paper's baseline)."""
+
+    name = "fidc"
+    Params = FIDCParams
+
+    def setup(self) -> None:
+        """Validate gains (> 0, scalar or per joint) and exponents (in (0, 1)); derive α2."""
+        p = self.params
+        self.kp = per_joint("kp", p.kp, self.nv, minimum=0.0, strict=True)
+        self.kd = per_joint("kd", p.kd, self.nv, minimum=0.0, strict=True)
+        self.alpha1 = _exponent("alpha1", p.alpha1)
+        alpha2 = 2.0 * self.alpha1 / (self.alpha1 + 1.0) if p.alpha2 is None else p.alpha2
+        self.alpha2 = _exponent("alpha2", alpha2)
+
+    def compute(self, t, q, v, ref):
+        """τ (nv,) of eq. (52): M0 [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0 q̇ + G0 + F0(q̇)."""
+        e, de = self.tracking_error(q, v, ref)
+        dyn = self.dynamics
+        a_cmd = ref.a - self.kp * _sig(e, self.alpha1) - self.kd * _sig(de, self.alpha2)
+        return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)

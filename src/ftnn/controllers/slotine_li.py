@@ -1,0 +1,187 @@
+"""Slotine & Li adaptive control on the inertial parameters, with Pinocchio's regressor.
+
+Beyond the paper (EQUATIONS.md, last section). With ``e = q ⊖ qd``, ``ė = q̇ − q̇d`` (eq. 44):
+
+- reference velocity and acceleration ``q̇r = q̇d − Λ e``, ``q̈r = q̈d − Λ ė``;
+- sliding variable ``s = q̇ − q̇r = ė + Λ e``;
+- control ``τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇)``, with ``Y π = M(q) q̈r + C(q, q̇) q̇r + G(q)``;
+- adaptation ``π̂̇ = −Γ Yᵀ s`` (the printed ``−P⁻¹ Yᵀ s`` with ``P⁻¹ = Γ``).
+
+Sign convention. For the rigid-body plant (eq. 40 without τd, friction compensated exactly),
+``M ṡ + C s = Y π̃ − KD s`` with ``π̃ = π̂ − π``. With ``V = ½ sᵀ M s + ½ π̃ᵀ Γ⁻¹ π̃`` and the
+skew symmetry of ``Ṁ − 2C``, ``V̇ = sᵀ Y π̃ − sᵀ KD s + π̃ᵀ Γ⁻¹ π̂̇``; the law ``π̂̇ = −Γ Yᵀ s``
+cancels the cross term and leaves ``V̇ = −sᵀ KD s ≤ 0`` (so s → 0, hence e, ė → 0; π̂ need not
+converge to π without persistent excitation). Hence the minus sign for ``e = q − qd``.
+
+Regressor. Pinocchio's ``computeJointTorqueRegressor(q, v, a)`` gives ``Y(q, v, a)`` with
+``Y π = M a + C(q, v) v + G``. The Christoffel form ``B(v, w) = C(q, v) w`` is symmetric bilinear,
+so by polarisation ``Y(q, q̇, q̇r, q̈r) = Y(q, 0, q̈r) + ¼ [Y(q, q̇ + q̇r, 0) − Y(q, q̇ − q̇r, 0)]``
+(gravity cancels in the bracket): three regressor calls per step, no hand-written regressor.
+Parameters are Pinocchio's 10 per body, ``[m, m c, I_o(xx, xy, yy, xz, yz, zz)]`` about the joint
+frame, in the order of ``Dynamics.parameters()``. Continuous joints (nq ≠ nv) work unchanged.
+
+Adaptation gain scaling. The parameters differ by orders of magnitude (masses ~1 kg, first
+moments ~0.1 kg·m, inertias ~0.01 kg·m²), so one scalar Γ is either too slow on the inertias or
+too fast on the masses. With ``scaling = "body"`` each body b gets a mass scale ``m_b`` (its nominal
+mass; the mean nominal mass if it is zero) and a length ``ℓ_b = sqrt(tr(I_o,b) / (2 m_b))`` (the
+RMS distance of its mass from the joint frame, ≥ |c_b|; floor 1 mm), and the scale vector
+``S_b = [m, mℓ, mℓ, mℓ, mℓ², …, mℓ²]``. Then ``Γ = γ diag(S²)``: the adaptation law of the
+dimensionless ``θ = S⁻¹ π`` is ``θ̇ = −γ (Y S)ᵀ s``, every column of ``Y S`` being the torque of
+a nominal-sized parameter, so one γ [1/J] suits every parameter. ``scaling = "none"`` uses
+``Γ = diag(γ)`` as given.
+
+Integration. π̂ is advanced by forward Euler at the next :meth:`compute` call, with
+``dt = t − t_prev`` and the ``Γ Yᵀ s`` of the previous call (so τ at time t uses π̂(t)).
+``reset()`` restores π̂ = π0, the nominal model's parameters.
+
+Projection (optional, on by default). After each step the mass of every body is clipped to
+``m̂_b ≥ min_mass_ratio · m0_b``. Γ is diagonal, so this coordinate clipping is the Γ⁻¹-weighted
+projection onto a convex set; if the true masses satisfy the bound it cannot increase
+``π̃ᵀ Γ⁻¹ π̃``, and V̇ ≤ 0 is kept. It keeps the masses positive only; full physical consistency
+(the LMI on the pseudo-inertia) is not enforced.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import DimensionError, ParameterError
+from ..validation import per_joint
+from .base import Controller
+
+SCALINGS = ("body", "none")
+
+
+@dataclass(frozen=True)
+class SlotineLiParams:
+    """Parameters of the Slotine–Li adaptive law.
+
+    Attributes:
+        lam: Λ, scalar or (nv,) [1/s] (> 0).
+        kd: KD, scalar or (nv,) [N·m·s/rad] (> 0); None = ``lam · diag M0(q_neutral)``, so that near
+            neutral the exact-model loop ``ë + (Λ + KD/M) ė + Λ KD/M e = 0`` matches computed
+            torque's defaults (Kp = 100, Kd = 20) for Λ = 10.
+        gamma: γ, scalar or one per inertial parameter (10·nbodies,) (≥ 0; 0 freezes a parameter).
+        scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
+        min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
+            None for no projection.
+    """
+
+    lam: float | tuple[float, ...] = 10.0
+    kd: float | tuple[float, ...] | None = None
+    gamma: float | tuple[float, ...] = 5.0
+    scaling: str = "body"
+    min_mass_ratio: float | None = 0.1
+
+
+def parameter_scales(pi0: np.ndarray) -> np.ndarray:
+    """Scale vector S (10·nb,) of the inertial parameters ``pi0`` (see the module docstring)."""
+    p = np.asarray(pi0, float).reshape(-1, 10)
+    masses = p[:, 0]
+    positive = masses[masses > 0]
+    fallback = float(positive.mean()) if positive.size else 1.0
+    m = np.where(masses > 0, masses, fallback)
+    trace = p[:, 4] + p[:, 6] + p[:, 9]
+    length = np.sqrt(np.clip(trace, 0.0, None) / (2.0 * m))
+    length = np.maximum(length, 1e-3)
+    scales = np.empty_like(p)
+    scales[:, 0] = m
+    scales[:, 1:4] = (m * length)[:, None]
+    scales[:, 4:] = (m * length**2)[:, None]
+    return scales.ravel()
+
+
+class SlotineLi(Controller):
+    """Slotine & Li (1987) adaptive computed torque on the inertial parameters π (10 per body)."""
+
+    name = "slotine-li"
+    Params = SlotineLiParams
+
+    def setup(self) -> None:
+        """Validate the parameters; build Γ (diagonal) and the mass projection bounds."""
+        p = self.params
+        dyn = self.dynamics
+        self.lam = per_joint("lam", p.lam, self.nv, minimum=0.0, strict=True)
+        kd = self.lam * np.diag(dyn.mass_matrix(pin.neutral(dyn.model))) if p.kd is None else p.kd
+        self.kd = per_joint("kd", kd, self.nv, minimum=0.0, strict=True)
+        self.pi0 = dyn.parameters()
+        self.pi0.setflags(write=False)
+        n_par = self.pi0.size
+        gamma = np.asarray(p.gamma, dtype=float)
+        if gamma.ndim == 0:
+            gamma = np.full(n_par, float(gamma))
+        elif gamma.shape != (n_par,):
+            raise DimensionError(
+                f"gamma must be a scalar or have shape ({n_par},) (10 inertial parameters per "
+                f"body), got {gamma.shape}"
+            )
+        if not np.all(np.isfinite(gamma)) or np.any(gamma < 0):
+            raise ParameterError(f"gamma must be finite and ≥ 0, got {gamma.tolist()}")
+        if p.scaling not in SCALINGS:
+            raise ParameterError(f"scaling must be one of {list(SCALINGS)}, got {p.scaling!r}")
+        scales = parameter_scales(self.pi0) if p.scaling == "body" else np.ones(n_par)
+        self.adaptation_gain = gamma * scales**2  # diagonal of Γ
+        self.adaptation_gain.setflags(write=False)
+        self._mass_index = np.arange(0, n_par, 10)
+        if p.min_mass_ratio is None:
+            self._mass_floor = None
+        else:
+            ratio = float(p.min_mass_ratio)
+            if not (np.isfinite(ratio) and 0.0 <= ratio < 1.0):
+                raise ParameterError(f"min_mass_ratio must lie in [0, 1) or be None, got "
+                                     f"{p.min_mass_ratio!r}")
+            self._mass_floor = ratio * np.clip(self.pi0[self._mass_index], 0.0, None)
+
+    def reset(self) -> None:
+        """π̂ = π0 (the nominal model's parameters); forget the previous time and update."""
+        self.pi_hat = np.array(self.pi0)
+        self._t_prev: float | None = None
+        self._pi_dot = np.zeros_like(self.pi_hat)
+        self._s = np.zeros(self.nv)
+        self._tau = np.zeros(self.nv)
+
+    def regressor(self, q: np.ndarray, v: np.ndarray, vr: np.ndarray,
+                  ar: np.ndarray) -> np.ndarray:
+        """Y(q, q̇, q̇r, q̈r) (nv, 10·nb) with ``Y π = M(q) q̈r + C(q, q̇) q̇r + G(q)`` (polarisation)."""
+        reg = self.dynamics.regressor
+        zero = np.zeros(self.nv)
+        return reg(q, zero, ar) + 0.25 * (reg(q, v + vr, zero) - reg(q, v - vr, zero))
+
+    def _project(self, pi: np.ndarray) -> np.ndarray:
+        if self._mass_floor is not None:
+            idx = self._mass_index
+            pi[idx] = np.maximum(pi[idx], self._mass_floor)
+        return pi
+
+    def compute(self, t, q, v, ref):
+        """τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇), shape (nv,); advances π̂ from the last call."""
+        if self._t_prev is not None:
+            dt = t - self._t_prev
+            if dt < 0:
+                raise ParameterError(
+                    f"slotine-li: time went backwards (t = {t:g} s after {self._t_prev:g} s); "
+                    "call reset() before a new run"
+                )
+            if dt > 0:
+                self.pi_hat = self._project(self.pi_hat + dt * self._pi_dot)
+        e, de = self.tracking_error(q, v, ref)
+        vr = ref.v - self.lam * e
+        ar = ref.a - self.lam * de
+        s = de + self.lam * e
+        y = self.regressor(q, v, vr, ar)
+        tau = y @ self.pi_hat - self.kd * s + self.nominal_friction(v)
+        self._pi_dot = -self.adaptation_gain * (y.T @ s)
+        self._t_prev = float(t)
+        self._s, self._tau = s, tau
+        return tau
+
+    def diagnostics(self, a_true):
+        """``s`` (nv,), ``pi_hat_norm`` = ‖π̂ − π0‖ (scalar, π̂ used for τ) and ``tau`` (nv,)."""
+        return {
+            "s": self._s,
+            "pi_hat_norm": np.array(np.linalg.norm(self.pi_hat - self.pi0)),
+            "tau": self._tau,
+        }

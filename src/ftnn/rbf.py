@@ -1,0 +1,163 @@
+"""Gaussian radial-basis-function network, eqs. (26)–(27) of Liu & Zhang (2013).
+
+``φi(x) = exp(−‖x − ci‖² / (2 σi²))``, i = 1…m, with centres ``ci ∈ R^l`` and widths ``σi > 0``;
+the network output is ``ŵ = θ̂ᵀ φ(x)`` (eq. 26) with a weight matrix ``θ̂ ∈ R^(m×n)`` that the
+controller owns and adapts (eq. 47) — this module only computes the basis ``φ(x)``.
+
+Centre layouts:
+
+- :meth:`RBFNetwork.grid` — the full tensor grid, ``Π_j nodes_j`` nodes: only for low dimension
+  (it is refused beyond :data:`MAX_GRID_NODES` nodes).
+- :meth:`RBFNetwork.diagonal` — ``m`` centres spaced along the main diagonal of the box
+  ``[low, high]``: ``c_i = low + (high − low) · i/(m−1)`` in every coordinate, i = 0…m−1. This is
+  the layout of Liu Jinkun-style RBF controllers (one row vector of centre values shared by every
+  input), and the only practical one for ``l = 2n = 14`` on a 7-joint arm (a grid with even 3 nodes
+  per input would have 3¹⁴ ≈ 4.8 million nodes). Its basis functions vary mainly with the mean of
+  the input coordinates (relative to the box) and decay with their spread; it is a coarse,
+  low-cost approximator, which is what the paper's controller needs (Remark 5: the weights need not
+  converge; the robust term absorbs the approximation error).
+
+Default width of both layouts: the Euclidean distance between neighbouring centres, so that two
+neighbours overlap at ``exp(−½) ≈ 0.61``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import DimensionError, ParameterError
+
+#: Largest number of nodes :meth:`RBFNetwork.grid` accepts.
+MAX_GRID_NODES = 10_000
+
+
+def _box(name_low: str, low, name_high: str, high, dim: int | None = None):
+    lo = np.atleast_1d(np.asarray(low, dtype=float))
+    hi = np.atleast_1d(np.asarray(high, dtype=float))
+    if dim is not None:
+        lo = np.broadcast_to(lo, (dim,)) if lo.size == 1 else lo
+        hi = np.broadcast_to(hi, (dim,)) if hi.size == 1 else hi
+    if lo.ndim != 1 or hi.shape != lo.shape:
+        raise DimensionError(
+            f"{name_low} and {name_high} must be 1-D of the same length, got {lo.shape} and "
+            f"{hi.shape}"
+        )
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ParameterError(f"{name_low} and {name_high} must be finite, got {lo} and {hi}")
+    if np.any(hi <= lo):
+        raise ParameterError(f"{name_high} must exceed {name_low} in every coordinate, got "
+                             f"{name_low} = {lo.tolist()}, {name_high} = {hi.tolist()}")
+    return np.array(lo), np.array(hi)
+
+
+class RBFNetwork:
+    """Gaussian RBF basis of eq. (27).
+
+    Args:
+        centers: ``c_i`` stacked, shape (m, l), finite.
+        widths: ``σ_i`` > 0, shape (m,) or a scalar for every node.
+
+    Attributes:
+        centers: shape (m, l) (read-only).
+        widths: shape (m,) (read-only).
+        m: number of nodes; ``dim``: input dimension l.
+    """
+
+    def __init__(self, centers, widths) -> None:
+        c = np.asarray(centers, dtype=float)
+        if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
+            raise DimensionError(f"RBF centers must have shape (m, l) with m, l ≥ 1, got {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise ParameterError("RBF centers must be finite")
+        m = c.shape[0]
+        w = np.asarray(widths, dtype=float)
+        if w.ndim == 0:
+            w = np.full(m, float(w))
+        elif w.shape != (m,):
+            raise DimensionError(
+                f"RBF widths must be a scalar or have shape ({m},) (one per centre), got {w.shape}"
+            )
+        else:
+            w = w.copy()
+        if not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ParameterError(f"RBF widths must be finite and > 0, got {w.tolist()}")
+        c = c.copy()
+        c.setflags(write=False)
+        w.setflags(write=False)
+        self.centers, self.widths = c, w
+        self.m, self.dim = c.shape
+        self._neg_inv_2s2 = -0.5 / (w * w)  # exponent factor −1/(2σ²), shape (m,)
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """``φ(x)``, shape (m,), for one input ``x`` of shape (l,); or (N, m) for x of shape (N, l).
+
+        Vectorised over nodes (and samples): ``exp(−‖x − c_i‖² / (2σ_i²))``.
+        """
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1:] != (self.dim,) or x.ndim > 2:
+            raise DimensionError(f"RBF input must have shape ({self.dim},) or (N, {self.dim}), "
+                                 f"got {x.shape}")
+        d = x[..., None, :] - self.centers  # (m, l) or (N, m, l)
+        return np.exp(np.einsum("...ij,...ij->...i", d, d) * self._neg_inv_2s2)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Alias of :meth:`features`."""
+        return self.features(x)
+
+    def __repr__(self) -> str:
+        return f"RBFNetwork(m={self.m}, dim={self.dim})"
+
+    @classmethod
+    def grid(cls, lows, highs, nodes_per_dim, width: float | None = None) -> RBFNetwork:
+        """Centres on the full tensor grid of ``[lows, highs]`` (low dimension only).
+
+        Args:
+            lows, highs: shape (l,) box corners (highs > lows).
+            nodes_per_dim: int ≥ 2, or shape (l,) ints ≥ 2, nodes along each coordinate (the
+                ends included).
+            width: σ shared by every node; default the largest grid spacing (so neighbours
+                overlap at ≥ exp(−½) in every direction).
+        """
+        lo, hi = _box("lows", lows, "highs", highs)
+        dim = lo.size
+        k = np.asarray(nodes_per_dim, dtype=float)
+        if k.ndim == 0:
+            k = np.full(dim, float(k))
+        if k.shape != (dim,) or not np.all(k == np.round(k)) or np.any(k < 2):
+            raise ParameterError(
+                f"nodes_per_dim must be an integer ≥ 2 or {dim} of them, got {nodes_per_dim!r}"
+            )
+        k = k.astype(int)
+        total = int(np.prod(k.astype(float)))
+        if total > MAX_GRID_NODES:
+            raise ParameterError(
+                f"a grid with nodes_per_dim = {k.tolist()} has {total} nodes (> {MAX_GRID_NODES}): "
+                "use RBFNetwork.diagonal for high-dimensional inputs"
+            )
+        axes = [np.linspace(lo[j], hi[j], k[j]) for j in range(dim)]
+        centers = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
+        if width is None:
+            width = float(np.max((hi - lo) / (k - 1)))
+        return cls(centers, width)
+
+    @classmethod
+    def diagonal(cls, low, high, m: int, width: float | None = None,
+                 dim: int | None = None) -> RBFNetwork:
+        """``m`` centres along the diagonal of the box: ``c_i = low + (high − low) i/(m−1)``.
+
+        Args:
+            low, high: shape (l,) box corners, or scalars with ``dim``.
+            m: number of nodes, ≥ 2 (the two corners included).
+            width: σ shared by every node; default the distance between neighbouring centres,
+                ``‖high − low‖ / (m − 1)``.
+            dim: input dimension l when ``low`` and ``high`` are scalars.
+        """
+        lo, hi = _box("low", low, "high", high, dim)
+        if isinstance(m, bool) or int(m) != m or m < 2:
+            raise ParameterError(f"the number of RBF nodes m must be an integer ≥ 2, got {m!r}")
+        m = int(m)
+        s = np.arange(m, dtype=float) / (m - 1)
+        centers = lo + s[:, None] * (hi - lo)
+        if width is None:
+            width = float(np.linalg.norm(hi - lo)) / (m - 1)
+        return cls(centers, width)

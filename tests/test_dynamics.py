@@ -1,0 +1,59 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftnn.dynamics import Dynamics
+
+
+@pytest.fixture(params=["panda", "ur5", "two_link_planar", "double_pendulum_continuous"])
+def robot(request):
+    from ftnn.robot import load_robot
+
+    return load_robot(request.param)
+
+
+def random_state(robot, rng):
+    q = robot.configuration(robot.home() + rng.uniform(-0.5, 0.5, robot.nv))
+    return q, rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+
+
+def test_mass_matrix_symmetric_positive_definite(robot, rng):
+    dyn = Dynamics(robot.model)
+    for _ in range(10):
+        q, _, _ = random_state(robot, rng)
+        M = dyn.mass_matrix(q)
+        np.testing.assert_array_equal(M, M.T)
+        assert np.linalg.eigvalsh(M).min() > 0
+        np.testing.assert_allclose(dyn.mass_matrix_inverse(q) @ M, np.eye(robot.nv), atol=1e-9)
+
+
+def test_aba_inverts_rnea(robot, rng):
+    dyn = Dynamics(robot.model)
+    for _ in range(10):
+        q, v, a = random_state(robot, rng)
+        tau = dyn.inverse_dynamics(q, v, a)
+        np.testing.assert_allclose(dyn.forward_dynamics(q, v, tau), a, atol=1e-9)
+
+
+def test_coriolis_gravity_match_rnea(robot, rng):
+    dyn = Dynamics(robot.model)
+    q, v, a = random_state(robot, rng)
+    np.testing.assert_allclose(
+        dyn.coriolis_matrix(q, v) @ v + dyn.gravity(q), dyn.nonlinear_effects(q, v), atol=1e-10
+    )
+    np.testing.assert_allclose(
+        dyn.mass_matrix(q) @ a + dyn.nonlinear_effects(q, v), dyn.inverse_dynamics(q, v, a),
+        atol=1e-10,
+    )
+    np.testing.assert_allclose(dyn.regressor(q, v, a) @ dyn.parameters(),
+                               dyn.inverse_dynamics(q, v, a), atol=1e-9)
+
+
+def test_mdot_minus_2c_skew_symmetric(robot, rng):
+    dyn = Dynamics(robot.model)
+    q, v, _ = random_state(robot, rng)
+    h = 1e-6
+    mdot = (dyn.mass_matrix(pin.integrate(robot.model, q, h * v))
+            - dyn.mass_matrix(pin.integrate(robot.model, q, -h * v))) / (2 * h)
+    n = mdot - 2 * dyn.coriolis_matrix(q, v)
+    np.testing.assert_allclose(n, -n.T, atol=1e-6)

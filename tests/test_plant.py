@@ -1,0 +1,153 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftnn.disturbances import SinusoidalDisturbance, StepDisturbance
+from ftnn.dynamics import Dynamics
+from ftnn.errors import ParameterError
+from ftnn.friction import Friction
+from ftnn.plant import Plant, check_steps
+from ftnn.robot import load_robot
+
+
+def energy(dyn, q, v):
+    return dyn.kinetic_energy(q, v) + dyn.potential_energy(q)
+
+
+def test_passive_plant_conserves_energy_over_5s(panda):
+    """No friction, no disturbance, zero torque: RK4 at 1 ms keeps the total energy within
+    1e-5 of the peak kinetic energy over 5 s (the Panda falling and swinging under gravity)."""
+    plant = Plant(panda.model)
+    dyn = Dynamics(panda.model)
+    q = panda.configuration(panda.home() + 0.3)
+    v = np.zeros(7)
+    e0 = energy(dyn, q, v)
+    h, drift, zero = 1e-3, 0.0, np.zeros(7)
+    speed, peak_kinetic = 0.0, 0.0
+    for k in range(5000):
+        q, v = plant.step(k * h, q, v, zero, h)
+        drift = max(drift, abs(energy(dyn, q, v) - e0))
+        speed = max(speed, np.abs(v).max())
+        peak_kinetic = max(peak_kinetic, dyn.kinetic_energy(q, v))
+    assert speed > 1.0 and peak_kinetic > 1.0  # it really moved [rad/s], [J]
+    assert drift < 1e-5 * peak_kinetic
+
+
+def test_continuous_joint_energy_and_wrapping(pendulum_continuous):
+    r = pendulum_continuous
+    plant, dyn = Plant(r.model), Dynamics(r.model)
+    q, v = r.configuration(np.array([3.0, 0.0])), np.array([4.0, 0.0])
+    e0 = energy(dyn, q, v)
+    for k in range(3000):
+        q, v = plant.step(k * 1e-3, q, v, np.zeros(2), 1e-3)
+    assert abs(energy(dyn, q, v) - e0) < 1e-6
+    np.testing.assert_allclose(q[0::2] ** 2 + q[1::2] ** 2, 1.0, atol=1e-12)  # (cos, sin) pairs
+
+
+def test_viscous_friction_dissipates(panda):
+    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.5))
+    dyn = Dynamics(panda.model)
+    q, v = panda.configuration(panda.home()), np.ones(7)
+    e_prev = energy(dyn, q, v)
+    for k in range(500):
+        tau = dyn.gravity(q)  # cancel gravity exactly: only friction changes the energy
+        q, v = plant.step(k * 1e-3, q, v, tau, 1e-3)
+        e = energy(dyn, q, v) - 0.0
+        assert e <= e_prev + 1e-9 + 1e-3 * 0  # strictly dissipative within integration error
+        e_prev = e
+
+
+def _single_joint():
+    """The Panda with every joint but joint 1 locked: a vertical axis, no gravity torque."""
+    return load_robot("panda", lock=[f"panda_joint{i}" for i in range(2, 8)])
+
+
+def test_coulomb_sticks_without_chatter_or_creep():
+    r = _single_joint()
+    plant = Plant(r.model, friction=Friction.create(1, coulomb=2.0))
+    q, v = r.configuration(np.array([0.1])), np.zeros(1)
+    q0 = q.copy()
+    for k in range(5000):  # 5 s of a 1.5 N·m push under 2 N·m of Coulomb friction
+        q, v = plant.step(k * 1e-3, q, v, np.array([1.5]), 1e-3)
+        assert v[0] == 0.0
+    np.testing.assert_array_equal(q, q0)
+
+
+def test_coulomb_slides_with_net_torque_and_stops():
+    r = _single_joint()
+    dyn = Dynamics(r.model)
+    plant = Plant(r.model, friction=Friction.create(1, coulomb=2.0))
+    q, v = r.configuration(np.array([0.0])), np.zeros(1)
+    m = dyn.mass_matrix(q)[0, 0]
+    for k in range(1000):  # 1 s at 3 N·m: accelerates at (3 − 2)/m
+        q, v = plant.step(k * 1e-3, q, v, np.array([3.0]), 1e-3)
+    np.testing.assert_allclose(v[0], 1.0 / m, rtol=1e-9)
+    np.testing.assert_allclose(q[0], 0.5 / m, rtol=1e-3)
+    speeds = []
+    for k in range(3000):  # released: decelerates at 2/m, stops at t = v m / 2 and stays stopped
+        q, v = plant.step(k * 1e-3, q, v, np.zeros(1), 1e-3)
+        speeds.append(v[0])
+    speeds = np.array(speeds)
+    assert np.all(speeds >= 0) and np.all(speeds[-1000:] == 0.0)
+    stop = np.argmax(speeds == 0.0) * 1e-3
+    assert abs(stop - 0.5) < 2e-3  # v = 1/m, deceleration 2/m → 0.5 s
+
+
+def test_coulomb_holds_panda_against_gravity_when_strong_enough(panda):
+    dyn = Dynamics(panda.model)
+    q = panda.configuration(panda.home() + 0.2)
+    g = np.abs(dyn.gravity(q))
+    plant = Plant(panda.model, friction=Friction.create(7, coulomb=g + 1.0))
+    v = np.zeros(7)
+    q_start = q.copy()
+    for k in range(2000):
+        q, v = plant.step(k * 1e-3, q, v, np.zeros(7), 1e-3)
+    np.testing.assert_array_equal(v, 0.0)
+    np.testing.assert_allclose(q, q_start, atol=1e-12)
+
+
+def test_disturbance_sign_of_eq_40(panda):
+    """τd enters as M q̈ + C q̇ + G + τd = τ: applying τ = G + τd gives q̈ = 0."""
+    dyn = Dynamics(panda.model)
+    d = StepDisturbance(amplitude=np.arange(1.0, 8.0), t_start=0.0)
+    plant = Plant(panda.model, disturbance=d)
+    q, v = panda.configuration(panda.home()), np.zeros(7)
+    a = plant.acceleration(0.0, q, v, dyn.gravity(q) + d(0.0))
+    np.testing.assert_allclose(a, 0.0, atol=1e-9)
+    a_minus = plant.acceleration(0.0, q, v, dyn.gravity(q))
+    np.testing.assert_allclose(dyn.mass_matrix(q) @ a_minus, -d(0.0), atol=1e-9)
+
+
+def test_sinusoidal_disturbance_values():
+    d = SinusoidalDisturbance(amplitude=[0.2, 0.1], omega=10.0)
+    np.testing.assert_allclose(d(0.3), [0.2 * np.sin(3.0), 0.1 * np.sin(3.0)])
+
+
+def test_saturation_clips_at_effort_limits(panda):
+    plant = Plant(panda.model, effort_limit=panda.effort_limit)
+    tau = np.array([100.0, -100, 10, 10, 20, -20, 5])
+    np.testing.assert_array_equal(plant.saturate(tau), [87, -87, 10, 10, 12, -12, 5])
+    assert Plant(panda.model).saturate(tau) is tau
+
+
+def test_control_period_must_be_multiple_of_physics_step():
+    assert check_steps(1e-3, 1e-3) == 1 and check_steps(2e-3, 5e-4) == 4
+    with pytest.raises(ParameterError, match="integer multiple.*ratio is 2.5"):
+        check_steps(2.5e-3, 1e-3)
+    with pytest.raises(ParameterError, match="physics_dt must be finite and > 0"):
+        check_steps(1e-3, 0.0)
+
+
+def test_rk4_convergence_order(two_link):
+    """Halving the step divides the error of a smooth free motion by ~16 (fourth order)."""
+    plant = Plant(two_link.model)
+
+    def run(h, T=0.5):
+        q, v = np.array([0.2, 0.4]), np.array([3.0, -2.0])
+        for k in range(int(round(T / h))):
+            q, v = plant.step(k * h, q, v, np.array([0.1, 0.05]), h)
+        return np.concatenate([q, v])
+
+    ref = run(1.25e-4)
+    e1, e2 = np.linalg.norm(run(4e-3) - ref), np.linalg.norm(run(2e-3) - ref)
+    assert 12 < e1 / e2 < 20

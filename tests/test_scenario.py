@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from ftnn.errors import ParameterError, ScenarioError
+from ftnn.scenario import Scenario, build, run
+
+
+def test_unknown_keys_rejected():
+    with pytest.raises(ScenarioError, match=r"unknown key\(s\) \['durration'\]"):
+        Scenario.from_dict({"durration": 3})
+
+
+def test_toml_round_trip(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('robot = "two_link_planar"\nduration = 0.2\nperturb = 0.1\n'
+                    '[disturbance]\ntype = "sine"\namplitude = 0.2\nomega = 10.0\n')
+    s = Scenario.from_toml(path)
+    assert s.robot == "two_link_planar" and s.disturbance["omega"] == 10.0
+    r = run(s)
+    np.testing.assert_allclose(r.tau_disturbance[10], 0.2 * np.sin(10 * r.t[10]) * np.ones(2))
+    bad = tmp_path / "bad.toml"
+    bad.write_text("robot = \n")
+    with pytest.raises(ScenarioError, match="invalid TOML"):
+        Scenario.from_toml(bad)
+    with pytest.raises(ScenarioError, match="unknown key"):
+        bad.write_text('[disturbance]\ntype = "sine"\namplitud = 1\n')
+        build(Scenario.from_toml(bad))
+
+
+def test_nominal_urdf_and_friction_wiring():
+    s = Scenario(robot="two_link_planar", nominal_urdf="two_link_planar_estimated",
+                 controller="computed-torque", nominal_friction="nominal_urdf")
+    setup = build(s)
+    np.testing.assert_allclose(setup.plant.friction.viscous, [0.534684, 0.001])
+    np.testing.assert_allclose(setup.controller.friction.viscous, [0.634384, 0.01196])
+    assert setup.nominal_model.inertias[2].mass != setup.robot.model.inertias[2].mass
+
+
+def test_conflicting_options():
+    with pytest.raises(ParameterError, match="either nominal_urdf or perturb"):
+        Scenario(nominal_urdf="x.urdf", perturb=0.2)
+    with pytest.raises(ParameterError, match="friction must be one of"):
+        Scenario(friction="lots")
