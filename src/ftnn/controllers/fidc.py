@@ -11,6 +11,13 @@ Readings taken (documented in EQUATIONS.md): ``C0 q̇ + G0`` is Pinocchio's ``no
 the nominal model (on the horizontal two-link arm G0 = 0, so this is exactly eq. 52; on a robot
 with gravity G0 is added, as the paper's remark says); ``F0`` is the nominal friction the controller
 was given (zero without one); the paper's F0 is the *estimated* arm's friction.
+
+Sampling. The law is continuous-time; held over a control period dt its velocity loop is
+``ė_{k+1} ≈ (1 − λ Kd dt) ė_k`` along an eigenvector of ``M⁻¹M0`` (eigenvalue λ), stable only for
+``λ Kd dt < 2`` (less still with ``Sig^α2``, whose gain grows as ė → 0). On the paper's arm with
+the estimated nominal, λ ≈ 6–14 along the reference (M0 overestimates joint 2's inertia), so the
+paper's Kd = 500 diverges at dt = 1 ms, chatters at 0.5 ms, and runs cleanly at 0.1 ms
+(``tests/test_fidc.py``).
 """
 
 from __future__ import annotations
@@ -22,11 +29,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..validation import per_joint
 from .base import Controller
-
-
-def _sig(x: np.ndarray, alpha: float) -> np.ndarray:
-    """Sig(x)^α = |x|^α sgn(x) elementwise, sgn(0) = 0 (eqs. 7–8)."""
-    return np.abs(x) ** alpha * np.sign(x)
+from .finite_time import sig
 
 
 @dataclass(frozen=True)
@@ -76,5 +79,5 @@ class FIDC(Controller):
         """τ (nv,) of eq. (52): M0 [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0 q̇ + G0 + F0(q̇)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
-        a_cmd = ref.a - self.kp * _sig(e, self.alpha1) - self.kd * _sig(de, self.alpha2)
+        a_cmd = ref.a - self.kp * sig(e, self.alpha1) - self.kd * sig(de, self.alpha2)
         return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)

@@ -64,7 +64,10 @@ class SlotineLiParams:
         kd: KD, scalar or (nv,) [N·m·s/rad] (> 0); None = ``lam · diag M0(q_neutral)``, so that near
             neutral the exact-model loop ``ë + (Λ + KD/M) ė + Λ KD/M e = 0`` matches computed
             torque's defaults (Kp = 100, Kd = 20) for Λ = 10.
-        gamma: γ, scalar or one per inertial parameter (10·nbodies,) (≥ 0; 0 freezes a parameter).
+        gamma: γ, scalar or one per inertial parameter (10·nbodies,) (≥ 0; 0 freezes a parameter);
+            [1/J] with body scaling. Default 5: on the Panda with a 30 % perturbed nominal it cuts
+            the error of the last of 3 s from 0.19 rad (computed torque) to 0.014 rad, with peak
+            torques like computed torque's (γ = 1: 0.024 rad; γ = 100: 0.007 rad but 4× the torque).
         scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
         min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
             None for no projection.
