@@ -39,6 +39,15 @@ def _parser() -> argparse.ArgumentParser:
                      help="controller parameter, e.g. --param kp=50 (repeatable; JSON values)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
+    run.add_argument("--html", metavar="FILE.html",
+                     help="write a standalone meshcat animation of the run (shareable)")
+
+    paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run")
+    paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
+    paper.add_argument("--experiment", action="store_true",
+                       help="the Section 5.2 setting: q_d = sin πt, 2 ms control period")
+    paper.add_argument("--controllers", default="nnftc,fidc",
+                       help="comma-separated controllers (default nnftc,fidc)")
 
     sub.add_parser("robots", help="list the robots that can be loaded")
     sub.add_parser("controllers", help="list the controllers")
@@ -95,6 +104,13 @@ def _cmd_run(args) -> int:
         status = 3
     if args.save and result is not None:
         result.save(args.save)
+    if args.html and result is not None and result.steps >= 1:
+        from .viz import export_html
+
+        export = export_html(result, setup.robot, args.html, show_reference=True)
+        for line in export.skipped:
+            print(f"ftnn: viewer skipped {line}", file=sys.stderr)
+        print(f"ftnn: wrote {export.path} ({export.frames} frames)", file=sys.stderr)
     if result is None or result.steps < 1:
         return status or 1
     settle = min(1.0, result.duration / 2)
@@ -131,6 +147,28 @@ def _cmd_run(args) -> int:
     return status
 
 
+def _cmd_paper(args) -> int:
+    from . import paper
+
+    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
+    result = paper.run_paper(controllers, experiment=args.experiment)
+    files = paper.write_outputs(result, args.out)
+    rows = paper.table1(result.results)
+    setting = "Section 5.2 experiment setting" if args.experiment else "Section 5.1 simulation"
+    print(f"Liu & Zhang (2013), {setting}: two-link arm, estimated arm as nominal model")
+    print(paper.table1_markdown(rows))
+    if args.experiment:
+        print(paper.experiment_summary(result.results))
+    if {"nnftc", "fidc"} <= set(controllers):
+        wins = paper.ordering(rows)
+        losses = [k for k, below in wins.items() if not below]
+        print(f"nnftc below fidc on {len(wins) - len(losses)}/{len(wins)} indices (IAE, ITAE, "
+              "ISV per joint)" + (f"; not on {', '.join(losses)}" if losses else ""))
+    print("wall time: " + ", ".join(f"{k} {v:.2f} s" for k, v in result.wall.items()))
+    print("wrote: " + ", ".join(str(p) for p in files.values()))
+    return 0
+
+
 def _cmd_robots(args) -> int:
     from .robot import available_robots
 
@@ -148,7 +186,7 @@ def _cmd_controllers(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "robots": _cmd_robots, "controllers": _cmd_controllers}
+COMMANDS = {"run": _cmd_run, "paper": _cmd_paper, "robots": _cmd_robots, "controllers": _cmd_controllers}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

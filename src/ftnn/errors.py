@@ -42,6 +42,10 @@ class ScenarioError(ParameterError):
     """A scenario file with unknown keys or invalid values."""
 
 
+class ViewerUnavailableError(FtnnError, ImportError):
+    """The optional viewer dependency (meshcat) cannot be imported; the message says what to install."""
+
+
 class SimulationDiverged(FtnnError, RuntimeError):
     """A closed-loop run whose state or torque became NaN, infinite or unphysically large.
 

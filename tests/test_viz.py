@@ -1,0 +1,217 @@
+import base64
+import os
+import re
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftnn import viz
+from ftnn.errors import DimensionError, ParameterError
+from ftnn.robot import bundled_robots, load_robot
+from ftnn.scenario import Scenario, run
+
+umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
+
+COMMAND = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)")
+
+
+def _meshcat_servers():
+    """PIDs of live meshcat server subprocesses of this process (Linux /proc; empty elsewhere)."""
+    pids = set()
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            ppid = int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ")
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == os.getpid() and b"meshcat.servers.zmqserver" in cmdline:
+            pids.add(int(proc.name))
+    return pids
+
+
+@pytest.fixture
+def no_leftover_server():
+    before = _meshcat_servers()
+    yield
+    assert _meshcat_servers() - before == set()
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return run(Scenario(robot="two_link_planar", duration=0.3))
+
+
+def _commands(html):
+    return [umsgpack.unpackb(base64.b64decode(m)) for m in COMMAND.findall(html)]
+
+
+def _animation(cmds):
+    (anim,) = [c for c in cmds if c["type"] == "set_animation"]
+    return {a["path"]: a["clip"] for a in anim["animations"]}
+
+
+# --------------------------------------------------------------------------- visual model
+
+
+def test_panda_visual_model_complete(panda):
+    geom, skipped = viz.visual_model(panda)
+    assert skipped == []
+    names = [o.name for o in geom.geometryObjects]
+    assert geom.ngeoms == 11 and "panda_link0_0" in names and "panda_leftfinger_0" in names
+    assert all(o.meshPath.endswith(".dae") for o in geom.geometryObjects)
+
+
+def _panda_copy(tmp_path, panda, broken):
+    tree = ET.parse(panda.urdf_path)
+    for link in tree.getroot().iter("link"):
+        if link.get("name") in broken:
+            mesh = link.find("visual/geometry/mesh")
+            mesh.set("filename", broken[link.get("name")])
+    path = tmp_path / "panda_broken.urdf"
+    tree.write(path)
+    return path
+
+
+def test_missing_meshes_are_skipped_and_reported(tmp_path, panda):
+    broken = {
+        "panda_link3": "package://example-robot-data/robots/panda_description/meshes/nope3.dae",
+        "panda_leftfinger": "meshes/missing_finger.stl",
+        "panda_hand": "file:///nonexistent/hand.dae",
+    }
+    robot = load_robot(_panda_copy(tmp_path, panda, broken))  # dynamics never need meshes
+    assert robot.joint_names == panda.joint_names
+    geom, skipped = viz.visual_model(robot)
+    assert sorted(skipped) == sorted(
+        f"link '{link}': mesh '{name}' not found" for link, name in broken.items()
+    )
+    names = {o.name for o in geom.geometryObjects}
+    assert geom.ngeoms == 11 - 3
+    assert "panda_link3_0" not in names and "panda_link4_0" in names  # found via ERD package root
+    assert "panda_rightfinger_0" in names
+
+
+def _ascii_stl(path):
+    path.write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\n"
+        "vertex 0 0.1 0\nendloop\nendfacet\nendsolid t\n"
+    )
+
+
+def test_relative_and_file_uri_meshes_resolve(tmp_path):
+    (tmp_path / "meshes").mkdir()
+    _ascii_stl(tmp_path / "meshes" / "tri.stl")
+    tree = ET.parse(bundled_robots()["two_link_planar"])
+    links = {link.get("name"): link for link in tree.getroot().iter("link")}
+    for name, filename in (("link1", "meshes/tri.stl"),
+                           ("link2", (tmp_path / "meshes" / "tri.stl").as_uri()),
+                           ("base_link", "package://no_such_pkg/meshes/base.stl")):
+        visual = ET.SubElement(links[name], "visual")
+        ET.SubElement(ET.SubElement(visual, "geometry"), "mesh", filename=filename)
+    path = tmp_path / "arm.urdf"
+    tree.write(path)
+    geom, skipped = viz.visual_model(load_robot(path))
+    assert skipped == ["link 'base_link': mesh 'package://no_such_pkg/meshes/base.stl' not found"]
+    meshes = [o for o in geom.geometryObjects if o.meshPath.endswith(".stl")]
+    assert len(meshes) == 2 and geom.ngeoms == 4 + 2  # the primitives are kept
+
+
+# --------------------------------------------------------------------------- configurations
+
+
+def test_full_configuration_round_trip(panda, rng):
+    coords = panda.home() + 0.3 * rng.uniform(-1, 1, panda.nv)
+    q = panda.configuration(coords)
+    q_full = viz.full_configuration(panda, q)
+    full = panda.full_model
+    assert q_full.shape == (full.nq,)
+    for name, value in panda.locked_joints:  # fingers at their locked values
+        assert q_full[full.joints[full.getJointId(name)].idx_q] == value
+    back = np.concatenate([q_full[full.joints[full.getJointId(n)].idx_q:][:1]
+                           for n in panda.joint_names])
+    np.testing.assert_array_equal(back, q)
+    # Same kinematics: the flange is where the reduced model puts it.
+    d, dfull = panda.model.createData(), full.createData()
+    pin.framesForwardKinematics(panda.model, d, q)
+    pin.framesForwardKinematics(full, dfull, q_full)
+    fid = panda.model.getFrameId("panda_link8")
+    assert np.allclose(d.oMf[fid].homogeneous,
+                       dfull.oMf[full.getFrameId("panda_link8")].homogeneous)
+
+
+def test_full_configuration_continuous_joints(pendulum_continuous):
+    robot = pendulum_continuous
+    assert robot.model.nq != robot.model.nv
+    q = robot.configuration(np.full(robot.nv, 0.4))
+    q_full = viz.full_configuration(robot, q)
+    assert robot.coordinates(q) == pytest.approx(np.full(robot.nv, 0.4))
+    assert q_full.shape == (robot.full_model.nq,)
+
+
+def test_full_configuration_checks_shape(panda):
+    with pytest.raises(DimensionError, match=r"\(7,\)"):
+        viz.full_configuration(panda, np.zeros(9))
+
+
+# --------------------------------------------------------------------------- export
+
+
+def test_export_html_animation(tmp_path, two_link, short_run, no_leftover_server):
+    out = viz.export_html(short_run, two_link, tmp_path / "sub" / "run.html", fps=30)
+    assert out.path == tmp_path / "sub" / "run.html" and out.skipped == ()
+    html = out.path.read_text()
+    assert '<div id="meshcat-pane">' in html and "new MeshCat.Viewer(" in html
+    cmds = _commands(html)
+    objects = {c["path"] for c in cmds if c["type"] == "set_object"}
+    nodes = {f"/meshcat/robot/visuals/{n}" for n in ("base_link_0", "link1_0", "link2_0", "tool_0")}
+    assert nodes <= objects
+    clips = _animation(cmds)
+    assert set(clips) == nodes
+    expected = int(np.floor(short_run.duration * 30 + 1e-9)) + 1  # one frame per 1/30 s
+    assert out.frames == expected == 10
+    for clip in clips.values():
+        assert clip["fps"] == 30
+        for track in clip["tracks"]:
+            assert [k["time"] for k in track["keys"]] == list(range(expected))
+    # Last keyframe of link2 = forward kinematics of the last sample (t = duration = 9/30 s).
+    geom, _ = viz.visual_model(two_link)
+    gdata, data = geom.createData(), two_link.full_model.createData()
+    pin.forwardKinematics(two_link.full_model, data,
+                          viz.full_configuration(two_link, short_run.q[-1]))
+    pin.updateGeometryPlacements(two_link.full_model, data, geom, gdata)
+    pos = {t["name"]: t["keys"] for t in clips["/meshcat/robot/visuals/link2_0"]["tracks"]}
+    gid = geom.getGeometryId("link2_0")
+    assert pos[".position"][-1]["value"] == pytest.approx(gdata.oMg[gid].translation, abs=1e-9)
+    assert pos[".position"][0]["value"] != pytest.approx(pos[".position"][-1]["value"])
+
+
+def test_export_html_with_reference_and_fps(tmp_path, two_link, short_run, no_leftover_server):
+    out = viz.export_html(short_run, two_link, tmp_path / "ref.html", fps=10, show_reference=True)
+    assert out.frames == 4  # t = 0, 0.1, 0.2, 0.3
+    clips = _animation(_commands(out.path.read_text()))
+    assert "/meshcat/reference/visuals/link1_0" in clips
+    assert all(len(c["tracks"][0]["keys"]) == 4 for c in clips.values())
+
+
+def test_export_rejects_mismatched_robot(tmp_path, panda, short_run, no_leftover_server):
+    with pytest.raises(DimensionError):
+        viz.export_html(short_run, panda, tmp_path / "x.html")
+    with pytest.raises(ParameterError, match="fps"):
+        viz.export_html(short_run, panda, tmp_path / "x.html", fps=0)
+    assert not list(tmp_path.iterdir())
+
+
+def test_missing_meshcat_gives_install_hint(tmp_path, two_link, short_run, monkeypatch):
+    monkeypatch.setitem(sys.modules, "meshcat", None)
+    with pytest.raises(viz.ViewerUnavailableError, match="pip install"):
+        viz.export_html(short_run, two_link, tmp_path / "x.html")
+    assert not (tmp_path / "x.html").exists()
+
+
+def test_replay_smoke_headless(two_link, short_run, capsys, no_leftover_server):
+    url = viz.replay(short_run, two_link, speed=50.0, open_browser=False, hold=0)
+    assert url.startswith("http://127.0.0.1:")
+    assert url in capsys.readouterr().out
