@@ -11,7 +11,7 @@ from ftnn.rbf import RBFNetwork
 from ftnn.robot import load_robot
 from ftnn.uncertainty import is_physical, perturb
 
-finite = st.floats(-1e6, 1e6, allow_nan=False)
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False)
 vectors = arrays(np.float64, st.integers(1, 8), elements=finite)
 alphas = st.floats(0.01, 0.99)
 PANDA = load_robot("panda")
@@ -40,7 +40,8 @@ def test_sat_bounded_and_linear_inside(z, delta):
 def test_unit_vector_term_norm_at_most_one(z, delta, boundary):
     u = unit_vector_term(z, delta, boundary)
     assert np.linalg.norm(u) <= 1.0 + 1e-12
-    assert np.all(np.sign(u) == np.sign(z)) or np.linalg.norm(z) == 0
+    nonzero = u != 0  # a tiny entry next to large ones can underflow to 0 after division
+    assert np.all(np.sign(u[nonzero]) == np.sign(z[nonzero]))
 
 
 @settings(max_examples=50, deadline=None)

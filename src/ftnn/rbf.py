@@ -97,8 +97,15 @@ class RBFNetwork:
         if x.shape[-1:] != (self.dim,) or x.ndim > 2:
             raise DimensionError(f"RBF input must have shape ({self.dim},) or (N, {self.dim}), "
                                  f"got {x.shape}")
-        d = x[..., None, :] - self.centers  # (m, l) or (N, m, l)
-        return np.exp(np.einsum("...ij,...ij->...i", d, d) * self._neg_inv_2s2)
+        if x.ndim == 1:
+            return self.features_unchecked(x)
+        d = x[:, None, :] - self.centers  # (N, m, l)
+        return np.exp(np.square(d).sum(axis=-1) * self._neg_inv_2s2)
+
+    def features_unchecked(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`features` for a float array of shape (l,), without the shape check (hot path)."""
+        d = x - self.centers  # (m, l)
+        return np.exp(np.square(d).sum(axis=1) * self._neg_inv_2s2)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Alias of :meth:`features`."""

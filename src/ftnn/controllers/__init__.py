@@ -11,13 +11,15 @@ from ..friction import Friction
 from .base import Controller
 from .computed_torque import ComputedTorque
 from .fidc import FIDC
+from .ftc import FTC
+from .nnftc import NNFTC
 from .pd_gravity import PDGravity
 from .slotine_li import SlotineLi
 
 #: Registry: controller name → class.
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls
-    for cls in (ComputedTorque, PDGravity, FIDC, SlotineLi)
+    for cls in (ComputedTorque, PDGravity, FIDC, SlotineLi, FTC, NNFTC)
 }
 
 

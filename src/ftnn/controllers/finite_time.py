@@ -134,7 +134,9 @@ def settling_time_bound(x1_0, z_0, k1, k2, alpha: float) -> float:
     x1 = np.atleast_1d(np.asarray(x1_0, dtype=float))
     z = np.atleast_1d(np.asarray(z_0, dtype=float))
     if x1.ndim != 1 or z.shape != x1.shape:
-        raise DimensionError(f"x1_0 and z_0 must both have shape (n,), got {x1.shape} and {z.shape}")
+        raise DimensionError(
+            f"x1_0 and z_0 must both have shape (n,), got {x1.shape} and {z.shape}"
+        )
     n = x1.shape[0]
     a = check_alpha(alpha)
     k1 = per_joint("k1", k1, n, minimum=0.0, strict=True)

@@ -1,0 +1,249 @@
+"""NNFTC (Theorem 4.1, eqs. 46–47): torque and adaptation by hand, errors, closed loops."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ftnn.controllers import CONTROLLERS, make_controller
+from ftnn.controllers.finite_time import settling_time_bound
+from ftnn.controllers.nnftc import NNFTC, NNFTCParams
+from ftnn.disturbances import StepDisturbance
+from ftnn.errors import DimensionError, ParameterError
+from ftnn.metrics import chattering, rms_error, settling_time
+from ftnn.plant import Plant
+from ftnn.robot import load_nominal_urdf
+from ftnn.scenario import Scenario, run
+from ftnn.simulation import Reference, simulate
+from ftnn.trajectories import Sinusoid
+
+# Same fixed two-link state as tests/test_ftc.py (q2 = 0: eq. 51 by hand).
+Q = np.array([0.25, 0.0])
+V = np.array([1.5, -0.5])
+REF = Reference(np.array([0.21, -0.09]), np.array([1.0, 0.5]), np.array([2.0, -1.0]))
+M0 = np.array([[0.0394, 0.0011], [0.0011, 0.0026]])
+H0 = np.array([0.010125, 0.018225])
+Z = np.array([0.9, 0.2])  # z = ė + K1 Sig(e)^½ = [0.5 + 2·0.2, −1 + 4·0.3]
+A0 = np.array([2.0 - 0.04 - math.sqrt(0.9) - 2.5, -1.0 - 0.09 - 3 * math.sqrt(0.2) + 20.0 / 3.0])
+NORM_Z = math.sqrt(0.85)  # ‖z‖ = √(0.81 + 0.04) = 0.92195…
+# Network: span (1, 1) -> x̄ = [e; ė] = [0.04, 0.09, 0.5, −1.0]; node 1 sits on x̄, node 2 at
+# distance² 1 + 1 = 2 with σ = 1 -> φ = [1, e^(−1)].
+CENTERS = [[0.04, 0.09, 0.5, -1.0], [1.04, 0.09, 0.5, 0.0]]
+PHI = np.array([1.0, math.exp(-1.0)])
+GAINS = dict(k1=(2.0, 4.0), k2=(1.0, 3.0), k3=(0.5, 0.25), alpha=0.5, delta=0.5, lam=1e-3,
+             Delta=1e-3, gamma=2.0, span=(1.0, 1.0), centers=CENTERS, widths=1.0)
+
+
+def make(two_link, **over):
+    return NNFTC(two_link.model, **{**GAINS, **over})
+
+
+def test_registered_and_defaults(two_link, panda):
+    assert CONTROLLERS["nnftc"] is NNFTC
+    p = NNFTCParams()
+    assert (p.gamma, p.alpha, p.k1, p.k2, p.delta, p.k3) == (100.0, 0.8, 50.0, 50.0, 0.01, 1.0)
+    assert (p.input, p.boundary, p.nodes, p.layout, p.leakage) == ("error", "paper", 7, "diagonal",
+                                                                    0.0)
+    c = make_controller("nnftc", panda.model)
+    assert c.network.m == 7 and c.network.dim == 14
+    np.testing.assert_allclose(c.input_span, [0.5] * 7 + [5.0] * 7)
+    # default width: neighbour spacing on the diagonal of [−1, 1]^14 = 2·√14/6
+    np.testing.assert_allclose(c.network.widths, 2 * math.sqrt(14) / 6)
+    assert c.theta.shape == (7, 7) and not c.theta.any()
+
+
+def test_features_by_hand(two_link):
+    c = make(two_link)
+    x = c.network_input(Q, V, Q - REF.q, V - REF.v)
+    np.testing.assert_allclose(x, [0.04, 0.09, 0.5, -1.0], atol=1e-15)
+    np.testing.assert_allclose(c.network.features(x), PHI, rtol=1e-12)
+
+
+def test_torque_first_call_by_hand_outside_boundary_layer(two_link):
+    c = make(two_link)  # δ = 0.5 < ‖z‖: τ2 = −M0 K3 z/‖z‖
+    tau = c.compute(0.0, Q, V, REF)
+    u2 = -np.array([0.5 * 0.9, 0.25 * 0.2]) / NORM_Z
+    np.testing.assert_allclose(tau, M0 @ (A0 + u2) + H0, rtol=1e-12)  # θ̂0 = 0: τ1 = 0
+    d = c.diagnostics(np.zeros(2))
+    np.testing.assert_allclose(d["z"], Z, rtol=1e-12)
+    np.testing.assert_array_equal(d["w_hat"], [0.0, 0.0])
+    np.testing.assert_array_equal(d["tau1"], [0.0, 0.0])
+    np.testing.assert_allclose(d["tau2"], M0 @ u2, rtol=1e-12)
+    assert d["theta_norm"] == 0.0
+
+
+def test_torque_inside_boundary_layer_paper_reading(two_link):
+    c = make(two_link, delta=1.0)  # ‖z‖ = 0.922 < δ: τ2 = −M0 K3 z/(‖z‖ + δ)
+    tau = c.compute(0.0, Q, V, REF)
+    u2 = -np.array([0.5 * 0.9, 0.25 * 0.2]) / (NORM_Z + 1.0)
+    np.testing.assert_allclose(tau, M0 @ (A0 + u2) + H0, rtol=1e-12)
+    c = make(two_link, delta=1.0, boundary="linear")  # z / max(‖z‖, δ) = z / 1
+    tau = c.compute(0.0, Q, V, REF)
+    np.testing.assert_allclose(tau, M0 @ (A0 - np.array([0.45, 0.05])) + H0, rtol=1e-12)
+
+
+def test_adaptive_law_two_calls_by_hand(two_link):
+    c = make(two_link)
+    c.compute(0.0, Q, V, REF)
+    tau = c.compute(0.01, Q, V, REF)
+    # θ̂1 = θ̂0 + dt Γ φ(x0) z0ᵀ = 0.01·2·[1; e⁻¹][0.9, 0.2]
+    theta1 = 0.02 * np.array([[0.9, 0.2], [0.9 * math.exp(-1), 0.2 * math.exp(-1)]])
+    np.testing.assert_allclose(c.theta, theta1, rtol=1e-12)
+    # ŵ = θ̂1ᵀ φ = 0.02·z·(1 + e⁻²)
+    w_hat = np.array([0.018, 0.004]) * (1 + math.exp(-2))
+    u2 = -np.array([0.45, 0.05]) / NORM_Z
+    np.testing.assert_allclose(tau, M0 @ (A0 - w_hat + u2) + H0, rtol=1e-12)
+    d = c.diagnostics(np.zeros(2))
+    np.testing.assert_allclose(d["w_hat"], w_hat, rtol=1e-12)
+    np.testing.assert_allclose(d["tau1"], -M0 @ w_hat, rtol=1e-12)
+    np.testing.assert_allclose(d["tau0"], M0 @ A0 + H0, rtol=1e-12)
+    np.testing.assert_allclose(d["tau0"] + d["tau1"] + d["tau2"], tau, rtol=1e-12)
+    assert d["theta_norm"] == pytest.approx(0.02 * math.sqrt(1 + math.exp(-2)) * NORM_Z)
+    # a repeated instant (dt = 0) does not adapt; going back in time is an error; reset zeroes
+    c.compute(0.01, Q, V, REF)
+    np.testing.assert_allclose(c.theta, theta1, rtol=1e-12)
+    with pytest.raises(ParameterError, match="reset"):
+        c.compute(0.005, Q, V, REF)
+    c.reset()
+    assert not c.theta.any()
+    c.compute(0.02, Q, V, REF)  # first call after reset: no update, whatever t is
+    assert not c.theta.any()
+
+
+def test_leakage_step_by_hand(two_link):
+    c = make(two_link, leakage=3.0)
+    c.compute(0.0, Q, V, REF)
+    c.compute(0.01, Q, V, REF)
+    theta1 = 0.02 * np.outer(PHI, Z)
+    c.compute(0.02, Q, V, REF)
+    # θ̂2 = θ̂1 + dt Γ (φ zᵀ − 3 θ̂1)
+    np.testing.assert_allclose(c.theta, theta1 + 0.02 * (np.outer(PHI, Z) - 3.0 * theta1))
+
+
+def test_w_sign_convention_eq45(two_link):
+    """ŵ estimates w = q̈ − M0⁻¹(τ − C0q̇ − G0) = −M0⁻¹(ρ + τd), eq. (45)."""
+    nominal = load_nominal_urdf(two_link, "robots/two_link_planar_estimated.urdf")
+    tau_d = np.array([0.3, -0.2])
+    plant = Plant(two_link.model, disturbance=StepDisturbance(amplitude=tau_d, t_start=0.0))
+    c = NNFTC(nominal)
+    tau = c.compute(0.0, Q, V, REF)
+    a_true = plant.acceleration(0.0, Q, V, tau)
+    w = c.diagnostics(a_true)["w"]
+    m_nom, m_true = c.dynamics.mass_matrix(Q), plant.dynamics.mass_matrix(Q)
+    h_nom, h_true = c.dynamics.nonlinear_effects(Q, V), plant.dynamics.nonlinear_effects(Q, V)
+    np.testing.assert_allclose(w, a_true - np.linalg.solve(m_nom, tau - h_nom), rtol=1e-10)
+    rho = (m_true - m_nom) @ a_true + (h_true - h_nom)  # eq. (43)
+    np.testing.assert_allclose(w, -np.linalg.solve(m_nom, rho + tau_d), rtol=1e-9)
+
+
+@pytest.mark.parametrize(("kw", "err", "words"), [
+    (dict(alpha=1.0), ParameterError, ["alpha", "1.0"]),
+    (dict(alpha=0), ParameterError, ["alpha", "0"]),
+    (dict(k1=-50.0), ParameterError, ["k1"]),
+    (dict(k3=(1.0, 2.0, 3.0)), DimensionError, ["k3", "(2,)"]),
+    (dict(gamma=0.0), ParameterError, ["gamma"]),
+    (dict(leakage=-1.0), ParameterError, ["leakage"]),
+    (dict(boundary="tanh"), ParameterError, ["boundary", "tanh"]),
+    (dict(input="torque"), ParameterError, ["input", "torque"]),
+    (dict(layout="random"), ParameterError, ["layout"]),
+    (dict(nodes=1), ParameterError, ["nodes", "m must"]),
+    (dict(span=(1.0,)), DimensionError, ["span"]),
+    (dict(span=0.5), DimensionError, ["span", "pair"]),
+    (dict(span=(1.0, -1.0)), ParameterError, ["span (velocity)"]),
+    (dict(centers=np.zeros((3, 5)), widths=1.0), DimensionError, ["centers", "(m, 4)"]),
+    (dict(centers=np.zeros((3, 4))), ParameterError, ["widths"]),
+    (dict(widths=(1.0, 2.0)), DimensionError, ["widths", "(7,)"]),
+    (dict(bogus=1), ParameterError, ["unknown parameter", "bogus"]),
+])
+def test_parameter_errors(two_link, kw, err, words):
+    with pytest.raises(err) as info:
+        NNFTC(two_link.model, **kw)
+    msg = str(info.value)
+    assert all(w in msg for w in words), msg
+
+
+def test_state_input_and_grid_layout(two_link):
+    c = NNFTC(two_link.model, input="state", layout="grid", nodes=3)
+    assert c.network.m == 81
+    # nominal joint limits ±3.14159, velocity limits 20 rad/s
+    np.testing.assert_allclose(c.input_span, [3.14159, 3.14159, 20.0, 20.0])
+    np.testing.assert_allclose(c.network_input(Q, V, None, None),
+                               [0.25 / 3.14159, 0.0, 1.5 / 20.0, -0.5 / 20.0])
+    assert np.all(np.isfinite(c.compute(0.0, Q, V, REF)))
+
+
+# -- closed loop: exact nominal model, no friction, no disturbance (w ≡ 0) ------------------------
+
+TOL_E = 1e-3  # rad
+TOL_Z = 3e-3  # rad/s (z = ė + K1 Sig(e)^α magnifies the ZOH residual, see tests/test_ftc.py)
+
+
+def paper_loop(model, controller, duration=2.0):
+    ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
+    res = simulate(Plant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
+    e0, de0 = np.array([0.2, 0.2]), -np.array([2 * np.pi] * 2)
+    p = controller.params
+    bound = settling_time_bound(e0, de0 + p.k1 * np.abs(e0) ** p.alpha, p.k1, p.k2, p.alpha)
+    return res, bound
+
+
+def test_closed_loop_exact_model_x1_settles_before_bound(two_link):
+    """x1 meets the eq. (23) bound; z does not reach 3e-3 until the network unlearns.
+
+    With w ≡ 0 the large transient z (z(0) ≈ 7.5) still drives θ̂ (eq. 47), so ‖ŵ‖ ≈ 13 rad/s² is
+    learned from nothing and persists; it exceeds K3, violating Remark 7's K3 > ‖θ̃ᵀφ‖, so the
+    finite-time argument does not apply to z. ŵ then decays slowly (only as fast as z integrates).
+    """
+    c = NNFTC(two_link.model)
+    res, bound = paper_loop(two_link.model, c)
+    d = res.diagnostics
+    z, w, w_hat = d["z"], d["w"], d["w_hat"]
+    assert np.max(np.abs(w)) < 1e-9
+    t_e = settling_time(res.error, res.t, TOL_E)
+    assert np.all(t_e < bound), (t_e, bound)  # measured ≈ 0.08 s < 0.160 s
+    late = res.t >= 1.0
+    assert np.max(np.abs(res.error[late])) < 1e-4
+    assert np.all(settling_time(z, res.t, 1e-2) < 1.5)  # measured ≈ 1.2 s
+    assert np.all(settling_time(z, res.t, TOL_Z) > bound)  # the documented shortfall
+    k = int(0.1 / 1e-3)
+    assert np.linalg.norm(w_hat[k]) > c.params.k3  # spurious ŵ larger than K3 ...
+    assert d["theta_norm"][-1] < d["theta_norm"][k]  # ... being unlearned
+
+
+def test_closed_loop_with_leakage_meets_bound(two_link):
+    """σ-modification (off by default) forgets the transient-learned ŵ: z meets the bound too."""
+    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, leakage=1.0))
+    t_e = settling_time(res.error, res.t, TOL_E)
+    t_z = settling_time(res.diagnostics["z"], res.t, TOL_Z)
+    assert np.all(t_e < bound) and np.all(t_z < bound), (t_e, t_z, bound)
+
+
+@pytest.mark.parametrize("boundary", ["paper", "linear", "none"])
+@pytest.mark.parametrize("k3", [0.05, 1.0])
+def test_closed_loop_small_k3_every_boundary(two_link, boundary, k3):
+    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, k3=k3, boundary=boundary))
+    assert np.all(settling_time(res.error, res.t, TOL_E) < bound)
+    assert np.max(np.abs(res.error[res.t >= 1.0])) < 1e-4
+    assert np.all(chattering(res) < 20.0)  # N·m/s; the reference alone gives ≈ 10
+
+
+# -- Panda: the network must help ----------------------------------------------------------------
+
+PANDA = dict(robot="panda", duration=2.0, perturb=0.3, seed=0, friction="explicit",
+             viscous=0.1, coulomb=0.5, disturbance={"type": "sine", "amplitude": 0.5})
+
+
+def test_panda_nnftc_bounded_and_better_than_ftc():
+    res_nn = run(Scenario(controller="nnftc", **PANDA))
+    res_ftc = run(Scenario(controller="ftc", **PANDA))
+    for res in (res_nn, res_ftc):
+        assert res.status == "ok"
+        assert np.all(np.isfinite(res.tau))
+        assert np.max(np.abs(res.error)) <= 0.1 + 1e-9  # never beyond the 0.1 rad initial offset
+    rms_nn = np.sqrt(np.mean(rms_error(res_nn, 1.0) ** 2))
+    rms_ftc = np.sqrt(np.mean(rms_error(res_ftc, 1.0) ** 2))
+    assert rms_nn < 0.8 * rms_ftc, (rms_nn, rms_ftc)  # measured ≈ 0.6
+    # the network does estimate the lumped uncertainty: the residual w − ŵ is smaller than w
+    late = res_nn.t >= 1.0
+    w, w_hat = res_nn.diagnostics["w"][late], res_nn.diagnostics["w_hat"][late]
+    assert np.linalg.norm(w - w_hat) < 0.9 * np.linalg.norm(w)
