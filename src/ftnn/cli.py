@@ -7,8 +7,14 @@ import json
 import sys
 from collections.abc import Sequence
 
+import numpy as np
+
 from . import __version__
 from .errors import FtnnError, SimulationDiverged
+
+
+#: Controllers compared by ``ftnn compare`` by default.
+COMPARE_DEFAULT = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -18,29 +24,18 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="simulate one controller on one robot")
-    run.add_argument("--robot", default="panda", help="bundled or example-robot-data name, or URDF")
     run.add_argument("--controller", default="computed-torque")
-    run.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
-    run.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
-    run.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
-    run.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
-    run.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
-    run.add_argument("--seed", type=int, help="seed of the perturbation and noise")
-    run.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
-    run.add_argument("--friction", choices=["urdf", "none"], help="plant friction (default urdf)")
-    run.add_argument("--viscous", type=float, help="viscous friction on every joint [N·m·s/rad]")
-    run.add_argument("--coulomb", type=float, help="Coulomb friction on every joint [N·m]")
-    run.add_argument("--disturbance", choices=["none", "sine", "step", "noise"])
-    run.add_argument("--disturbance-amplitude", type=float, default=None,
-                     help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
-    run.add_argument("--saturate", action="store_true", default=None,
-                     help="clip torques at the URDF effort limits")
-    run.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                     help="controller parameter, e.g. --param kp=50 (repeatable; JSON values)")
-    run.add_argument("--json", action="store_true", help="print one JSON object")
+    _scenario_flags(run)
     run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
     run.add_argument("--html", metavar="FILE.html",
                      help="write a standalone meshcat animation of the run (shareable)")
+
+    compare = sub.add_parser("compare", help="run several controllers on the same scenario")
+    compare.add_argument("--controllers", default=",".join(COMPARE_DEFAULT),
+                         help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
+    compare.add_argument("--settle", type=float, default=1.0,
+                         help="RMS error window starts here [s] (default 1)")
+    _scenario_flags(compare)
 
     paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run")
     paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
@@ -48,17 +43,46 @@ def _parser() -> argparse.ArgumentParser:
                        help="the Section 5.2 setting: q_d = sin πt, 2 ms control period")
     paper.add_argument("--controllers", default="nnftc,fidc",
                        help="comma-separated controllers (default nnftc,fidc)")
+    paper.add_argument("--sensitivity", action="store_true",
+                       help="also rerun Section 5.1 under each variation of our choices "
+                            "(about 2 minutes) and write sensitivity.md")
 
     sub.add_parser("robots", help="list the robots that can be loaded")
     sub.add_parser("controllers", help="list the controllers")
     return p
 
 
-def _scenario(args):
+def _scenario_flags(p: argparse.ArgumentParser) -> None:
+    """The options shared by ``run`` and ``compare`` (they override a --scenario file)."""
+    p.add_argument("--robot", default=None,
+                   help="bundled or example-robot-data name, or URDF (default panda)")
+    p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
+    p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
+    p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
+    p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
+    p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
+    p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
+    p.add_argument("--friction", choices=["urdf", "none"], help="plant friction (default urdf)")
+    p.add_argument("--viscous", type=float, help="viscous friction on every joint [N·m·s/rad]")
+    p.add_argument("--coulomb", type=float, help="Coulomb friction on every joint [N·m]")
+    p.add_argument("--disturbance", choices=["none", "sine", "step", "noise"])
+    p.add_argument("--disturbance-amplitude", type=float, default=None,
+                   help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
+    p.add_argument("--saturate", action="store_true", default=None,
+                   help="clip torques at the URDF effort limits")
+    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="controller parameter, e.g. --param kp=50 (repeatable; JSON values)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _scenario(args, controller=None):
     from .scenario import Scenario
 
     base = Scenario.from_toml(args.scenario) if args.scenario else Scenario()
-    changes = {"robot": args.robot, "controller": args.controller}
+    changes = {"controller": controller or args.controller}
+    if args.robot is not None or not args.scenario:
+        changes["robot"] = args.robot or "panda"
     for flag, key in (("duration", "duration"), ("control_dt", "control_dt"),
                       ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
                       ("nominal", "nominal_urdf"), ("friction", "friction"),
@@ -157,14 +181,27 @@ def _cmd_paper(args) -> int:
     setting = "Section 5.2 experiment setting" if args.experiment else "Section 5.1 simulation"
     print(f"Liu & Zhang (2013), {setting}: two-link arm, estimated arm as nominal model")
     print(paper.table1_markdown(rows))
+    for name, why in result.diverged.items():
+        print(f"{name}: {why}")
     if args.experiment:
         print(paper.experiment_summary(result.results))
-    if {"nnftc", "fidc"} <= set(controllers):
+    if {"nnftc", "fidc"} <= set(controllers) and not args.experiment:
         wins = paper.ordering(rows)
         losses = [k for k, below in wins.items() if not below]
         print(f"nnftc below fidc on {len(wins) - len(losses)}/{len(wins)} indices (IAE, ITAE, "
               "ISV per joint)" + (f"; not on {', '.join(losses)}" if losses else ""))
     print("wall time: " + ", ".join(f"{k} {v:.2f} s" for k, v in result.wall.items()))
+    if args.sensitivity:
+        from pathlib import Path
+
+        from .simulation import atomic_write
+
+        table = paper.sensitivity_markdown(paper.sensitivity())
+        path = Path(args.out) / "sensitivity.md"
+        atomic_write(path, lambda f: f.write(table.encode()))
+        print("Sensitivity (NNFTC / FIDC), Section 5.1:")
+        print(table)
+        files["sensitivity"] = path
     print("wrote: " + ", ".join(str(p) for p in files.values()))
     return 0
 
@@ -186,7 +223,43 @@ def _cmd_controllers(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "paper": _cmd_paper, "robots": _cmd_robots, "controllers": _cmd_controllers}
+def _cmd_compare(args) -> int:
+    from . import metrics
+    from .scenario import run
+
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    rows, status = [], 0
+    for name in names:
+        scenario = _scenario(args, controller=name)
+        try:
+            res, state = run(scenario), "ok"
+        except SimulationDiverged as exc:
+            res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
+        settle = min(args.settle, res.duration / 2) if res.steps else 0.0
+        m = metrics.summary(res, settle=settle) if res.steps else {}
+        rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
+                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1), "metrics": m})
+    if args.json:
+        print(json.dumps({"robot": scenario.robot, "controllers": rows}, indent=2))
+        return status
+    print(f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
+          f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints")
+    print(f"| controller | status | IAE | ITAE | ISV | RMS e after {args.settle:g} s | "
+          "chattering [N·m/s] | max abs τ [N·m] | µs/step |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        m = r["metrics"]
+        if r["status"] != "ok":
+            print(f"| {r['controller']} | {r['status']} |" + " – |" * 7)
+            continue
+        rms = float(np.sqrt(np.mean(np.square(m["rms_error"]))))
+        print(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
+              f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
+              f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+    return status
+
+
+COMMANDS = {"run": _cmd_run, "compare": _cmd_compare, "paper": _cmd_paper, "robots": _cmd_robots, "controllers": _cmd_controllers}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

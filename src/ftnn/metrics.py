@@ -41,13 +41,25 @@ def isv(result) -> np.ndarray:
     return (tau**2).sum(axis=0) * result.control_dt
 
 
-def sample_sums(result) -> dict[str, np.ndarray]:
-    """IAE, ITAE, ISV as plain sums over the samples (Σ|e_k|, Σ t_k|e_k|, Σ τ_k²)."""
-    e = np.abs(result.error)
+def sample_sums(result, sample_dt: float | None = None) -> dict[str, np.ndarray]:
+    """IAE, ITAE, ISV as plain sums over samples (Σ|e_k|, Σ t_k|e_k|, Σ τ_k²).
+
+    Args:
+        result: The run.
+        sample_dt: Sampling period of the sums [s], a multiple of the control period (the
+            result is decimated); default every control sample.
+    """
+    every = 1
+    if sample_dt is not None:
+        every = int(round(sample_dt / result.control_dt))
+        if every < 1 or abs(every * result.control_dt - sample_dt) > 1e-9 * sample_dt:
+            raise ParameterError(f"sample_dt ({sample_dt:g} s) must be a multiple of the control "
+                                 f"period ({result.control_dt:g} s)")
+    e = np.abs(result.error[::every])
     return {
         "iae_sum": e.sum(axis=0),
-        "itae_sum": (result.t[:, None] * e).sum(axis=0),
-        "isv_sum": (result.tau_applied**2).sum(axis=0),
+        "itae_sum": (result.t[::every, None] * e).sum(axis=0),
+        "isv_sum": (result.tau_applied[::every] ** 2).sum(axis=0),
     }
 
 

@@ -24,7 +24,7 @@ def _plt():
 
 
 def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, ylabel: str,
-                       title: str, path: str | Path) -> Path:
+                       title: str, path: str | Path, ylim_after: float | None = None) -> Path:
     """One panel per joint with ``signal`` (a result array name) of every labelled result.
 
     Args:
@@ -33,6 +33,8 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
         ylabel: Axis label with unit, e.g. ``"e [rad]"``.
         title: Figure title.
         path: PNG file to write (atomically).
+        ylim_after: If given, the y axes fit the data from this time on [s] (an initial peak is
+            then cut off by the axis, not removed from the data).
     """
     plt = _plt()
     first = next(iter(results.values()))
@@ -42,6 +44,15 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
         data = getattr(res, signal)
         for i in range(nv):
             axes[i, 0].plot(res.t, data[:, i], label=label, linewidth=1.0)
+    if ylim_after is not None:
+        for i in range(nv):
+            vals = [getattr(r, signal)[r.t >= ylim_after, i] for r in results.values()]
+            vals = [v for v in vals if v.size]
+            if vals:
+                lo = min(v.min() for v in vals)
+                hi = max(v.max() for v in vals)
+                pad = 0.1 * (hi - lo) or 1e-9
+                axes[i, 0].set_ylim(lo - pad, hi + pad)
     for i, name in enumerate(first.joint_names):
         ax = axes[i, 0]
         ax.set_ylabel(f"{name}\n{ylabel}")

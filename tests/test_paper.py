@@ -1,0 +1,65 @@
+import csv
+
+import numpy as np
+import pytest
+
+from ftnn import metrics, paper
+from ftnn.cli import main
+
+
+def test_scenario_uses_the_papers_values():
+    s = paper.scenario("nnftc")
+    assert s.robot == "two_link_planar" and s.nominal_urdf == "two_link_planar_estimated"
+    assert s.disturbance == {"type": "sine", "amplitude": [0.2, 0.1], "omega": 10.0}
+    assert s.reference["omega"] == pytest.approx(2 * np.pi) and s.initial_offset == 0.2
+    p = s.controller_params
+    assert (p["gamma"], p["alpha"], p["k1"], p["k2"], p["delta"]) == (100.0, 0.8, 50.0, 50.0, 0.01)
+    f = paper.scenario("fidc")
+    assert f.controller_params == {"kp": 1000.0, "kd": 500.0, "alpha1": 0.7}
+    assert f.nominal_friction == "nominal_urdf"  # F0 = the estimated arm's friction
+    assert "gamma" not in paper.scenario("ftc").controller_params
+    e = paper.scenario("nnftc", experiment=True)
+    assert e.control_dt == 2e-3 and e.reference["omega"] == pytest.approx(np.pi)
+
+
+def test_outputs_written(tmp_path):
+    run = paper.run_paper(duration=0.2)
+    files = paper.write_outputs(run, tmp_path)
+    for key in ("fig3", "fig4", "table_md", "table_csv"):
+        assert files[key].is_file() and files[key].stat().st_size > 0
+    rows = list(csv.DictReader(files["table_csv"].open()))
+    assert [(r["controller"], r["joint"]) for r in rows] == [
+        ("nnftc", "1"), ("fidc", "1"), ("nnftc", "2"), ("fidc", "2")]
+    res = run.results["nnftc"]
+    assert float(rows[0]["iae"]) == pytest.approx(metrics.iae(res)[0])
+    # Sample sums at 1 ms: every 10th sample of the 0.1 ms run.
+    assert float(rows[0]["iae_sum"]) == pytest.approx(np.abs(res.error[::10, 0]).sum())
+    assert "| nnftc | 1 | ok |" in files["table_md"].read_text()
+
+
+def test_fidc_diverges_at_the_experiments_2ms_period_and_the_run_is_kept():
+    run = paper.run_paper(("fidc",), experiment=True)
+    assert "fidc" in run.diverged and run.results["fidc"].status == "diverged"
+    rows = paper.table1(run.results)
+    assert rows[0]["status"] == "diverged" and np.isnan(rows[0]["iae"])
+
+
+@pytest.mark.slow
+def test_reproduced_ordering_at_the_papers_settings():
+    """Pins what we reproduce (docs/reproduction.md): at the paper's settings NNFTC has the lower
+    IAE and ISV on both joints, but the higher ITAE (FIDC's error is gone sooner; NNFTC keeps a
+    periodic residual while its network learns)."""
+    run = paper.run_paper()
+    assert not run.diverged
+    wins = paper.ordering(paper.table1(run.results))
+    assert wins == {"iae_joint1": True, "itae_joint1": False, "isv_joint1": True,
+                    "iae_joint2": True, "itae_joint2": False, "isv_joint2": True}
+
+
+def test_cli_paper_prints_table(tmp_path, capsys, monkeypatch):
+    real = paper.scenario
+    monkeypatch.setattr(paper, "scenario", lambda c, **kw: real(c, **{"duration": 0.1, **kw}))
+    assert main(["paper", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| controller | joint | status |" in out and "nnftc below fidc on" in out
+    assert (tmp_path / "fig3_simulation.png").is_file()
