@@ -1,0 +1,130 @@
+"""Every bad input reaches the user as one clear line naming the culprit (through the CLI).
+
+Each case: what the user passes, the exception class the library raises, and the words the
+message must contain (the file, link, joint or parameter, and the offending value).
+"""
+
+import numpy as np
+import pytest
+from test_urdf_check import INERTIAL, arm, joint, link, robot
+
+from ftnn import errors
+from ftnn.cli import main
+from ftnn.robot import load_robot
+from ftnn.scenario import Scenario, build
+
+NAN_INERTIAL = INERTIAL.replace('mass value="1.0"', 'mass value="nan"')
+URDF_CASES = {
+    "malformed XML": ("<robot name='x'><link name='a'></robot>", "malformed XML at line 1, column 34: mismatched tag"),
+    "not a URDF": ("<html><body/></html>", "not a URDF"),
+    "missing link": (robot(link("base"), link("l1"), joint("j1", "base", "nope")),
+                     "joint 'j1'"),
+    "two roots": (robot(link("a"), link("b"), link("c"), joint("j", "a", "c")), "root"),
+    "duplicate link": (robot(link("a"), link("a")), "duplicate link name 'a'"),
+    "unknown joint type": (arm(jtype="hinge"), "joint 'j2': unknown joint type 'hinge'; valid types: revolute"),
+    "revolute without limit": (arm(limit=None), "type='continuous'"),
+    "NaN mass": (robot(link("base"), link("l1", NAN_INERTIAL), joint("j1", "base", "l1")),
+                 "link 'l1'"),
+    "non-numeric inertia": (robot(link("base"), link("l1", INERTIAL.replace('ixx="0.01"',
+                                                                            'ixx="abc"')),
+                                  joint("j1", "base", "l1")), "'abc'"),
+    "infinite inertia": (robot(link("base"), link("l1", INERTIAL.replace('izz="0.01"',
+                                                                         'izz="inf"')),
+                               joint("j1", "base", "l1")), "link 'l1'"),
+    "negative mass": (robot(link("base"), link("l1", INERTIAL.replace('value="1.0"',
+                                                                      'value="-2"')),
+                            joint("j1", "base", "l1")), "link 'l1'"),
+    "triangle inequality": (robot(link("base"), link("l1", INERTIAL.replace('izz="0.01"',
+                                                                            'izz="0.05"')),
+                                  joint("j1", "base", "l1")), "triangle"),
+    "zero axis": (arm(axis="0 0 0"), "joint 'j2'"),
+    "lower > upper": (arm(limit='<limit lower="1" upper="-1" effort="1" velocity="1"/>'),
+                      "lower limit 1.0 > upper limit -1.0"),
+    "floating joint": (arm(jtype="floating", axis=None, limit=None), "floating base"),
+    "massless moving link": (robot(link("base"), link("l1", None), joint("j1", "base", "l1")),
+                             "joint 'j1'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(URDF_CASES))
+def test_bad_urdf_one_line_through_cli(case, tmp_path, capsys):
+    text, words = URDF_CASES[case]
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    with pytest.raises(errors.UrdfError, match="bad.urdf"):
+        load_robot(path)
+    assert main(["run", "--robot", str(path), "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("ftnn: error: ")
+    assert str(path) in err and words in err, err
+
+
+CLI_CASES = {
+    "missing file": (["--robot", "/nope/arm.urdf"], "URDF file not found: /nope/arm.urdf"),
+    "directory": (["--robot", "/tmp/"], "is a directory"),
+    "unknown robot": (["--robot", "pandaa"], "unknown robot 'pandaa'"),
+    "floating-base robot": (["--robot", "solo12"], "floating base"),
+    "unknown controller": (["--controller", "lqr"], "unknown controller 'lqr'; valid: ["),
+    "gain shape": (["--controller", "nnftc", "--param", "k1=[1, 2, 3]"], "k1 must be a scalar or "
+                   "have shape (7,), got (3,)"),
+    "gain sign": (["--controller", "nnftc", "--param", "k2=-1"], "k2 must be > 0"),
+    "alpha": (["--controller", "nnftc", "--param", "alpha=1.0"], "alpha = 1.0"),
+    "control period": (["--control-dt", "0.0025", "--physics-dt", "0.001"],
+                       "control_dt (0.0025 s) must be an integer multiple of physics_dt"),
+    "duration": (["--duration", "0"], "duration must be finite and > 0, got 0.0"),
+    "unknown parameter": (["--param", "kq=1"], "unknown parameter(s) ['kq']"),
+    "perturbation level": (["--perturb", "1.5"], "perturbation level must lie in [0, 1), got 1.5"),
+    "missing scenario": (["--scenario", "/nope/s.toml"], "scenario file not found: /nope/s.toml"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CLI_CASES))
+def test_bad_option_one_line(case, capsys):
+    argv, words = CLI_CASES[case]
+    assert main(["run", "--duration", "0.01", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err, err
+
+
+def test_unknown_scenario_key_names_file_and_key(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text('robot = "two_link_planar"\ngains = 3\n')
+    assert main(["run", "--scenario", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: unknown key(s) ['gains']" in err
+
+
+def test_traceback_only_when_asked(capsys):
+    with pytest.raises(errors.UnknownNameError):
+        main(["--traceback", "run", "--controller", "lqr"])
+
+
+def test_mimic_joint_never_silently_independent():
+    with pytest.raises(errors.UrdfError, match="mimics 'panda_finger_joint1'"):
+        load_robot("panda", lock_grippers=False)
+    r = load_robot("panda")
+    assert "panda_finger_joint2" in dict(r.locked_joints)
+
+
+def test_divergence_saves_partial_result_and_exits_3(tmp_path, capsys):
+    out = tmp_path / "partial.npz"
+    code = main(["run", "--robot", "two_link_planar", "--nominal", "two_link_planar_estimated",
+                 "--controller", "fidc", "--control-dt", "0.002", "--duration", "2",
+                 "--save", str(out)])
+    assert code == 3
+    err = capsys.readouterr().err
+    assert "simulation diverged at t = " in err and "of joint 'joint" in err
+    data = np.load(out)
+    assert str(data["meta_status"]) == "diverged"
+    assert 0 < data["t"][-1] < 2.0 and np.isfinite(data["q"]).all()
+
+
+def test_same_inputs_bit_identical():
+    s = Scenario(robot="panda", controller="nnftc", duration=0.3, perturb=0.3, seed=5,
+                 coulomb=0.2, friction="explicit", disturbance={"type": "noise", "std": 0.3})
+    from ftnn.scenario import simulate_setup
+
+    a, b = simulate_setup(build(s)), simulate_setup(build(s))
+    for name in ("q", "v", "tau", "tau_disturbance"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    np.testing.assert_array_equal(a.diagnostics["w_hat"], b.diagnostics["w_hat"])
