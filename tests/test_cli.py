@@ -51,3 +51,20 @@ def test_errors_are_one_line_and_exit_2(capsys, argv, words):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("ftnn: error: ") and words in err and "Traceback" not in err
+
+
+def test_run_reports_eq23_bound_next_to_measured_settling(capsys):
+    assert main(["run", "--robot", "two_link_planar", "--controller", "ftc", "--friction", "none",
+                 "--duration", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ft = out["finite_time"]
+    assert ft["bound_s"] > 0 and len(ft["settling_e_s"]) == 2
+    assert all(t < ft["bound_s"] for t in ft["settling_e_s"])  # exact model: the theorem applies
+
+
+def test_compare_table_all_controllers(capsys):
+    assert main(["compare", "--robot", "two_link_planar", "--duration", "0.3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    names = [r["controller"] for r in out["controllers"]]
+    assert names == ["nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li"]
+    assert all(r["status"] == "ok" for r in out["controllers"])

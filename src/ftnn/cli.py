@@ -113,6 +113,20 @@ def _scenario(args, controller=None):
     return base.replace(**changes)
 
 
+def _json(obj) -> str:
+    """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
+    def clean(x):
+        if isinstance(x, float) and not np.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        return x
+
+    return json.dumps(clean(obj), indent=2, allow_nan=False)
+
+
 def _cmd_run(args) -> int:
     from . import metrics
     from .scenario import build, simulate_setup
@@ -139,6 +153,12 @@ def _cmd_run(args) -> int:
         return status or 1
     settle = min(1.0, result.duration / 2)
     m = metrics.summary(result, settle=settle)
+    finite_time = None
+    if "z" in result.diagnostics and hasattr(setup.controller.params, "k2"):
+        from .controllers.finite_time import settling_report
+
+        p = setup.controller.params
+        finite_time = settling_report(result, p.k1, p.k2, p.alpha)
     if args.json:
         out = {
             "robot": setup.robot.name,
@@ -156,7 +176,9 @@ def _cmd_run(args) -> int:
             "metrics": m,
             "settle_window_s": settle,
         }
-        print(json.dumps(out, indent=2))
+        if finite_time is not None:
+            out["finite_time"] = finite_time
+        print(_json(out))
     else:
         print(setup.robot.summary())
         print(f"{scenario.controller}: {result.steps} steps in {result.wall_time:.3f} s wall "
@@ -168,6 +190,14 @@ def _cmd_run(args) -> int:
         for i, name in enumerate(result.joint_names):
             print(f"{name:<{width}}  {m['iae'][i]:10.4g} {m['itae'][i]:10.4g} {m['isv'][i]:10.4g} "
                   f"{m['rms_error'][i]:10.4g} {m['max_error'][i]:10.4g}")
+        if finite_time is not None:
+            fmt = ", ".join
+            print(f"eq. (23) settling bound {finite_time['bound_s']:.4g} s (holds for an exact "
+                  "nominal model without disturbance); measured: e within "
+                  f"{finite_time['tol_e']:g} after "
+                  f"{fmt(f'{x:.3g}' for x in finite_time['settling_e_s'])} s, z within "
+                  f"{finite_time['tol_z']:g} after "
+                  f"{fmt(f'{x:.3g}' for x in finite_time['settling_z_s'])} s")
     return status
 
 
@@ -240,7 +270,7 @@ def _cmd_compare(args) -> int:
         rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
                      "us_per_step": 1e6 * res.wall_time / max(res.steps, 1), "metrics": m})
     if args.json:
-        print(json.dumps({"robot": scenario.robot, "controllers": rows}, indent=2))
+        print(_json({"robot": scenario.robot, "controllers": rows}))
         return status
     print(f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
           f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints")

@@ -145,3 +145,31 @@ def settling_time_bound(x1_0, z_0, k1, k2, alpha: float) -> float:
     k = min(2.0**mu * k1.min(), 2.0**mu * k2.min())
     v2 = 0.5 * float(x1 @ x1) + 0.5 * float(z @ z)
     return v2 ** (1.0 - mu) / (k * (1.0 - mu))
+
+
+def settling_report(result, k1, k2, alpha: float, tol_e: float = 1e-3,
+                    tol_z: float = 3e-3) -> dict[str, object]:
+    """The eq. (23) bound from a run's initial state next to the measured settling times.
+
+    The bound applies to the ideal loop (exact nominal model, no disturbance, continuous time);
+    elsewhere it is reported for comparison only.
+
+    Args:
+        result: A run of ``ftc`` or ``nnftc`` (its diagnostics carry ``z``).
+        k1, k2, alpha: The controller's gains.
+        tol_e: Band for x1 = e [rad]. tol_z: Band for z [rad/s] (z = ė + K1 Sig(e)^α
+            magnifies tiny errors: 1e-6 rad of hold error already gives z ~ 1e-3).
+
+    Returns:
+        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands.
+    """
+    from ..metrics import settling_time
+
+    z = result.diagnostics["z"]
+    return {
+        "bound_s": settling_time_bound(result.error[0], z[0], k1, k2, alpha),
+        "settling_e_s": [float(x) for x in settling_time(result.error, result.t, tol_e)],
+        "settling_z_s": [float(x) for x in settling_time(z, result.t, tol_z)],
+        "tol_e": tol_e,
+        "tol_z": tol_z,
+    }
