@@ -67,6 +67,7 @@ class Plant:
         self._fv = np.array(self.friction.viscous)
         self._fc = np.array(self.friction.coulomb)
         self._coulomb = self.friction.has_coulomb
+        self._has_coulomb = self._fc > 0
         self.last_coulomb = np.zeros(nv)  # λ of the last step [N·m]
 
     @property
@@ -85,13 +86,10 @@ class Plant:
             return tau
         return np.clip(tau, -self.effort_limit, self.effort_limit)
 
-    def _smooth_acceleration(self, t, q, v, tau):
-        return pin.aba(self.model, self.dynamics.data, q, v,
-                       tau - self._fv * v - self.disturbance(t))
-
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True q̈ (nv,) at (t, q, v) under applied torque ``tau``, Coulomb as ``fc sgn(v)``."""
-        return np.array(self._smooth_acceleration(t, q, v, tau - self._fc * np.sign(v)))
+        tau_net = tau - self._fv * v - self.disturbance(t) - self._fc * np.sign(v)
+        return np.array(pin.aba(self.model, self.dynamics.data, q, v, tau_net))
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float):
         """Advance one physics step of length ``h`` [s] under constant applied torque ``tau``.
@@ -99,17 +97,20 @@ class Plant:
         Returns:
             (q, v) after the step, shapes (nq,) and (nv,).
         """
-        model = self.model
-        f = self._smooth_acceleration
-        a1 = np.array(f(t, q, v, tau))
+        model, data, fv = self.model, self.dynamics.data, self._fv
+        # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
+        u0 = tau - self.disturbance(t)
+        u_mid = tau - self.disturbance(t + 0.5 * h)
+        u1 = tau - self.disturbance(t + h)
+        a1 = pin.aba(model, data, q, v, u0 - fv * v).copy()
         v2 = v + 0.5 * h * a1
-        a2 = np.array(f(t + 0.5 * h, pin.integrate(model, q, 0.5 * h * v), v2, tau))
+        a2 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v), v2, u_mid - fv * v2).copy()
         v3 = v + 0.5 * h * a2
-        a3 = np.array(f(t + 0.5 * h, pin.integrate(model, q, 0.5 * h * v2), v3, tau))
+        a3 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v2), v3, u_mid - fv * v3).copy()
         v4 = v + h * a3
-        a4 = np.array(f(t + h, pin.integrate(model, q, h * v3), v4, tau))
-        q_new = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
-        v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        a4 = pin.aba(model, data, pin.integrate(model, q, h * v3), v4, u1 - fv * v4)
+        q_new = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+        v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
         if not self._coulomb:
             return q_new, v_new
         _, v_plus, stuck = self._coulomb_impulse(q_new, v_new, h)
@@ -127,11 +128,16 @@ class Plant:
         ``λ_F = fc_F sgn``; a sticking joint whose λ exceeds fc starts sliding, a sliding joint
         that friction would reverse sticks. Converges in a few passes (bounded by 4 nv).
         """
-        fc = self._fc
+        fc, has = self._fc, self._has_coulomb
         a = h * self.dynamics.mass_matrix_inverse(q)
-        has = fc > 0
         sign = np.sign(v_star)
         stuck = has & (np.abs(v_star) <= fc * np.diag(a))
+        if not stuck.any():  # fast path: every joint slides and keeps its direction
+            lam = fc * sign
+            v_plus = v_star - a @ lam
+            if np.all((v_plus * sign > 0) | ~has):
+                self.last_coulomb = lam
+                return lam, v_plus, stuck
         for _ in range(4 * self.nv + 1):
             slide = has & ~stuck
             lam = np.where(slide, fc * sign, 0.0)

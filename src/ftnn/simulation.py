@@ -218,7 +218,8 @@ def simulate(
                 rec["tau_friction"][k] = plant.friction_torque(v_k)
         t_next = t + control_dt
         fault = _check(t_next, v, "v", limits.velocity, names) or _check(
-            t_next, pin.difference(model, neutral, q), "q", limits.position, names)
+            t_next, q, "q", limits.position, names,
+            lambda x: pin.difference(model, neutral, x))
         if fault:
             break
     wall = _time.perf_counter() - start
@@ -234,10 +235,17 @@ def simulate(
     return result
 
 
-def _check(t, x, quantity, bound, names):
-    """None if ``x`` is finite and within ``bound``; else (t, joint, quantity, value)."""
+def _check(t, x, quantity, bound, names, to_joints=None):
+    """None if ``x`` is finite and within ``bound``; else (t, joint, quantity, value).
+
+    ``to_joints`` maps ``x`` to per-joint values for the message (configurations: nq ≠ nv).
+    """
+    if np.abs(x).max() <= bound:  # False for NaN too: one cheap test on the hot path
+        return None
+    if to_joints is not None:
+        x = to_joints(x)
     ok = np.isfinite(x) & (np.abs(x) <= bound)
-    if ok.all():
+    if ok.all():  # a configuration entry out of bound but every joint coordinate fine
         return None
     i = int(np.flatnonzero(~ok)[0])
     return (t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
