@@ -75,6 +75,9 @@ CLI_CASES = {
     "unknown parameter": (["--param", "kq=1"], "unknown parameter(s) ['kq']"),
     "perturbation level": (["--perturb", "1.5"], "perturbation level must lie in [0, 1), got 1.5"),
     "missing scenario": (["--scenario", "/nope/s.toml"], "scenario file not found: /nope/s.toml"),
+    "amplitude without disturbance": (["--disturbance-amplitude", "0.3"],
+                                      "--disturbance-amplitude needs --disturbance"),
+    "duration not whole periods": (["--duration", "0.0105"], "whole number (≥ 1) of control"),
 }
 
 

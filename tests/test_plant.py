@@ -44,17 +44,22 @@ def test_continuous_joint_energy_and_wrapping(pendulum_continuous):
     np.testing.assert_allclose(q[0::2] ** 2 + q[1::2] ** 2, 1.0, atol=1e-12)  # (cos, sin) pairs
 
 
-def test_viscous_friction_dissipates(panda):
+def test_viscous_friction_dissipates_at_the_rate_fv_v2(panda):
+    """Passive arm with viscous friction: the energy only decreases, and the loss over the run
+    equals ∫ fv v² dt (trapezoid over the steps) to integration accuracy."""
     plant = Plant(panda.model, friction=Friction.create(7, viscous=0.5))
     dyn = Dynamics(panda.model)
     q, v = panda.configuration(panda.home()), np.ones(7)
-    e_prev = energy(dyn, q, v)
-    for k in range(500):
-        tau = dyn.gravity(q)  # cancel gravity exactly: only friction changes the energy
-        q, v = plant.step(k * 1e-3, q, v, tau, 1e-3)
-        e = energy(dyn, q, v) - 0.0
-        assert e <= e_prev + 1e-9 + 1e-3 * 0  # strictly dissipative within integration error
+    e0 = e_prev = energy(dyn, q, v)
+    zero, h, dissipated = np.zeros(7), 1e-3, 0.0
+    for k in range(1000):
+        q_next, v_next = plant.step(k * h, q, v, zero, h)
+        dissipated += 0.5 * h * 0.5 * (v @ v + v_next @ v_next)
+        q, v = q_next, v_next
+        e = energy(dyn, q, v)
+        assert e <= e_prev + 1e-9
         e_prev = e
+    assert e0 - e_prev == pytest.approx(dissipated, rel=1e-4)
 
 
 def _single_joint():
@@ -112,9 +117,9 @@ def test_disturbance_sign_of_eq_40(panda):
     d = StepDisturbance(amplitude=np.arange(1.0, 8.0), t_start=0.0)
     plant = Plant(panda.model, disturbance=d)
     q, v = panda.configuration(panda.home()), np.zeros(7)
-    a = plant.acceleration(0.0, q, v, dyn.gravity(q) + d(0.0))
+    a, _ = plant.acceleration(0.0, q, v, dyn.gravity(q) + d(0.0))
     np.testing.assert_allclose(a, 0.0, atol=1e-9)
-    a_minus = plant.acceleration(0.0, q, v, dyn.gravity(q))
+    a_minus, _ = plant.acceleration(0.0, q, v, dyn.gravity(q))
     np.testing.assert_allclose(dyn.mass_matrix(q) @ a_minus, -d(0.0), atol=1e-9)
 
 
@@ -151,3 +156,27 @@ def test_rk4_convergence_order(two_link):
     ref = run(1.25e-4)
     e1, e2 = np.linalg.norm(run(4e-3) - ref), np.linalg.norm(run(2e-3) - ref)
     assert 12 < e1 / e2 < 20
+
+
+def test_sample_equation_of_motion_holds_while_joints_stick(panda):
+    """At every recorded sample, M a + C v + G + tau_friction + tau_disturbance = tau_applied, also
+    when Coulomb friction holds a joint (then a = 0 there, not the unresisted load)."""
+    from ftnn.controllers import make_controller
+    from ftnn.simulation import simulate
+    from ftnn.trajectories import Quintic
+
+    dyn = Dynamics(panda.model)
+    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=3.0))
+    ctrl = make_controller("pd-gravity", panda.model, omega=5.0)
+    home = panda.home()
+    ref = Quintic(start=home, goal=home + 0.2, duration=0.5, t0=0.2)
+    r = simulate(plant, ctrl, ref, 1.5, q0=panda.configuration(home))
+    stuck_samples = 0
+    for k in range(0, r.steps + 1, 7):
+        lhs = dyn.inverse_dynamics(r.q[k], r.v[k], r.a[k]) + r.tau_friction[k] + r.tau_disturbance[k]
+        np.testing.assert_allclose(lhs, r.tau_applied[k], atol=1e-8)
+        rest = r.v[k] == 0.0
+        np.testing.assert_array_equal(r.a[k][rest], 0.0)
+        assert np.all(np.abs(r.tau_friction[k][rest]) <= 3.0 + 1e-9)
+        stuck_samples += int(rest.any())
+    assert stuck_samples > 5  # the case under test really happened

@@ -41,3 +41,16 @@ def test_conflicting_options():
         Scenario(nominal_urdf="x.urdf", perturb=0.2)
     with pytest.raises(ParameterError, match="friction must be one of"):
         Scenario(friction="lots")
+
+
+def test_friction_values_never_silently_ignored():
+    with pytest.raises(ParameterError, match="only used with friction = 'explicit'"):
+        Scenario(friction="urdf", coulomb=0.5)
+    setup = build(Scenario(robot="two_link_planar", friction="explicit", coulomb=0.3))
+    np.testing.assert_allclose(setup.plant.friction.coulomb, [0.3, 0.3])
+    np.testing.assert_allclose(setup.plant.friction.viscous, [0.534684, 0.001])  # the URDF's
+
+
+def test_duration_must_be_whole_periods():
+    with pytest.raises(ParameterError, match="whole number"):
+        run(Scenario(robot="two_link_planar", duration=0.0015, control_dt=1e-3))

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import __version__
-from .errors import FtnnError, SimulationDiverged
+from .errors import FtnnError, ParameterError, SimulationDiverged
 
 
 #: Controllers compared by ``ftnn compare`` by default.
@@ -64,8 +64,10 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
     p.add_argument("--friction", choices=["urdf", "none"], help="plant friction (default urdf)")
-    p.add_argument("--viscous", type=float, help="viscous friction on every joint [N·m·s/rad]")
-    p.add_argument("--coulomb", type=float, help="Coulomb friction on every joint [N·m]")
+    p.add_argument("--viscous", type=float,
+                   help="viscous friction on every joint [N·m·s/rad] (Coulomb stays the URDF's)")
+    p.add_argument("--coulomb", type=float,
+                   help="Coulomb friction on every joint [N·m] (viscous stays the URDF's)")
     p.add_argument("--disturbance", choices=["none", "sine", "step", "noise"])
     p.add_argument("--disturbance-amplitude", type=float, default=None,
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
@@ -89,9 +91,10 @@ def _scenario(args, controller=None):
                       ("saturate", "saturate")):
         if getattr(args, flag) is not None:
             changes[key] = getattr(args, flag)
-    if args.viscous is not None or args.coulomb is not None:
-        changes.update(friction="explicit", viscous=args.viscous or 0.0,
-                       coulomb=args.coulomb or 0.0)
+    if args.viscous is not None or args.coulomb is not None:  # the other part: the URDF's
+        changes.update(friction="explicit", viscous=args.viscous, coulomb=args.coulomb)
+    if args.disturbance_amplitude is not None and args.disturbance in (None, "none"):
+        raise ParameterError("--disturbance-amplitude needs --disturbance sine, step or noise")
     if args.disturbance is not None:
         spec = {"type": args.disturbance}
         if args.disturbance != "none" and args.disturbance_amplitude is not None:
@@ -102,8 +105,6 @@ def _scenario(args, controller=None):
         for item in args.param:
             key, sep, value = item.partition("=")
             if not sep:
-                from .errors import ParameterError
-
                 raise ParameterError(f"--param expects KEY=VALUE, got {item!r}")
             try:
                 params[key] = json.loads(value)

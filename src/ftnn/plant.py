@@ -68,7 +68,6 @@ class Plant:
         self._fc = np.array(self.friction.coulomb)
         self._coulomb = self.friction.has_coulomb
         self._has_coulomb = self._fc > 0
-        self.last_coulomb = np.zeros(nv)  # λ of the last step [N·m]
 
     @property
     def nq(self) -> int:
@@ -86,10 +85,28 @@ class Plant:
             return tau
         return np.clip(tau, -self.effort_limit, self.effort_limit)
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """True q̈ (nv,) at (t, q, v) under applied torque ``tau``, Coulomb as ``fc sgn(v)``."""
-        tau_net = tau - self._fv * v - self.disturbance(t) - self._fc * np.sign(v)
-        return np.array(pin.aba(self.model, self.dynamics.data, q, v, tau_net))
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray,
+                     tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """True q̈ and joint friction at (t, q, v) under applied torque ``tau``.
+
+        Sliding joints feel ``fv v + fc sgn(v)``; a joint at rest (v = 0) sticks while its load
+        stays within ``fc`` (the box problem of the step, at the acceleration level), so a stuck
+        joint has q̈ = 0 and its friction is whatever holds it.
+
+        Returns:
+            ``(a, f)``: q̈ (nv,) [rad/s²] and the friction torque f (nv,) [N·m], with
+            ``M a + C v + G + f + τd = tau``.
+        """
+        fc = self._fc
+        friction = self._fv * v + fc * np.sign(v)
+        a = np.array(pin.aba(self.model, self.dynamics.data, q, v,
+                             tau - friction - self.disturbance(t)))
+        at_rest = (v == 0.0) & self._has_coulomb
+        if at_rest.any():
+            minv = self.dynamics.mass_matrix_inverse(q)
+            lam, a, _ = solve_coulomb_box(minv, a, np.where(at_rest, fc, 0.0), at_rest)
+            friction = friction + lam
+        return a, friction
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float):
         """Advance one physics step of length ``h`` [s] under constant applied torque ``tau``.
@@ -121,46 +138,57 @@ class Plant:
         return pin.integrate(model, q, dq), v_plus
 
     def _coulomb_impulse(self, q: np.ndarray, v_star: np.ndarray, h: float):
-        """Solve the Coulomb box problem at (q, v*); store λ and return (λ, v⁺, stuck mask).
-
-        Active-set method, exact for the joints found to stick (their v⁺ is set to 0 exactly):
-        sticking joints S satisfy ``(h M⁻¹ λ)_S = v*_S``, sliding joints F have
-        ``λ_F = fc_F sgn``; a sticking joint whose λ exceeds fc starts sliding, a sliding joint
-        that friction would reverse sticks. Converges in a few passes (bounded by 4 nv).
-        """
-        fc, has = self._fc, self._has_coulomb
+        """The Coulomb impulse at (q, v*): (λ, v⁺, stuck mask), see :func:`solve_coulomb_box`."""
         a = h * self.dynamics.mass_matrix_inverse(q)
-        sign = np.sign(v_star)
-        stuck = has & (np.abs(v_star) <= fc * np.diag(a))
-        if not stuck.any():  # fast path: every joint slides and keeps its direction
-            lam = fc * sign
-            v_plus = v_star - a @ lam
-            if np.all((v_plus * sign > 0) | ~has):
-                self.last_coulomb = lam
-                return lam, v_plus, stuck
-        for _ in range(4 * self.nv + 1):
-            slide = has & ~stuck
-            lam = np.where(slide, fc * sign, 0.0)
-            if stuck.any():
-                rhs = v_star[stuck] - a[np.ix_(stuck, slide)] @ lam[slide]
-                lam[stuck] = np.linalg.solve(a[np.ix_(stuck, stuck)], rhs)
-            v_plus = v_star - a @ lam
-            ratio = np.where(stuck, np.abs(lam) / np.where(has, fc, 1.0), 0.0)
-            reverse = slide & (v_plus * sign < 0)
-            if ratio.max(initial=0.0) > 1.0 + 1e-12:
-                i = int(np.argmax(ratio))  # the most overloaded joint breaks away
-                stuck[i], sign[i] = False, np.sign(lam[i])
-            elif reverse.any():
-                stuck |= reverse
-            else:
-                break
-        v_plus[stuck] = 0.0
-        self.last_coulomb = lam
-        return lam, v_plus, stuck
+        return solve_coulomb_box(a, v_star, self._fc, self._has_coulomb)
 
-    def friction_torque(self, v: np.ndarray) -> np.ndarray:
-        """Friction of the last step: ``fv v + λ`` (nv,) [N·m]."""
-        return self._fv * v + self.last_coulomb
+
+def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray):
+    """Coulomb friction as a box problem: find λ with |λ_i| ≤ fc_i and ``b⁺ = b − a λ`` such
+    that ``λ_i = fc_i sgn(b⁺_i)`` wherever ``b⁺_i ≠ 0`` (joints where ``has`` is False: λ = 0).
+
+    With ``a = h M⁻¹`` and ``b = v*`` it is the implicit friction impulse of a step (b⁺ = v⁺);
+    with ``a = M⁻¹`` and ``b`` the acceleration without the unknown friction it is the sticking
+    condition at one instant (b⁺ = q̈). Active-set method, exact for the joints found to stick
+    (their b⁺ is set to 0 exactly): sticking joints S satisfy ``(a λ)_S = b_S``, sliding joints
+    have ``λ = fc sgn``; a sticking joint whose λ exceeds fc breaks away, a sliding joint that
+    friction would reverse sticks. Converges in a few passes (bounded by 4 n).
+
+    Args:
+        a: Symmetric positive definite, (n, n).
+        b: (n,).
+        fc: Bounds, (n,), ≥ 0.
+        has: Boolean mask (n,) of the joints with friction.
+
+    Returns:
+        ``(λ, b⁺, stuck)``: (n,), (n,) and a boolean mask (n,).
+    """
+    sign = np.sign(b)
+    stuck = has & (np.abs(b) <= fc * np.diag(a))
+    if not stuck.any():  # fast path: every joint slides and keeps its direction
+        lam = fc * sign
+        b_plus = b - a @ lam
+        if np.all((b_plus * sign > 0) | ~has):
+            return lam, b_plus, stuck
+    safe_fc = np.where(has, fc, 1.0)
+    for _ in range(4 * len(b) + 1):
+        slide = has & ~stuck
+        lam = np.where(slide, fc * sign, 0.0)
+        if stuck.any():
+            rhs = b[stuck] - a[np.ix_(stuck, slide)] @ lam[slide]
+            lam[stuck] = np.linalg.solve(a[np.ix_(stuck, stuck)], rhs)
+        b_plus = b - a @ lam
+        ratio = np.where(stuck, np.abs(lam) / safe_fc, 0.0)
+        reverse = slide & (b_plus * sign < 0)
+        if ratio.max(initial=0.0) > 1.0 + 1e-12:
+            i = int(np.argmax(ratio))  # the most overloaded joint breaks away
+            stuck[i], sign[i] = False, np.sign(lam[i])
+        elif reverse.any():
+            stuck |= reverse
+        else:
+            break
+    b_plus[stuck] = 0.0
+    return lam, b_plus, stuck
 
 
 def check_steps(control_dt: float, physics_dt: float) -> int:

@@ -257,7 +257,8 @@ def load_robot(
 def load_nominal_urdf(robot: Robot, spec: str | os.PathLike) -> pin.Model:
     """Nominal model from a second URDF (e.g. the paper's estimated arm), reduced like ``robot``.
 
-    The second URDF must have the same moving joints (names and types) as ``robot``'s model.
+    The second URDF must have the same moving joints (names and types) as ``robot``'s model;
+    its kinematics (placements, axes) are its own, so a mismatch there is the user's model error.
     """
     nominal = load_robot(
         spec,
@@ -265,10 +266,13 @@ def load_nominal_urdf(robot: Robot, spec: str | os.PathLike) -> pin.Model:
         lock_grippers=False,
         locked_positions=dict(robot.locked_joints),
     )
-    if nominal.joint_names != robot.joint_names or nominal.nq != robot.nq:
+    def kinds(r: Robot) -> list[str]:
+        return [f"{n} ({j.shortname()})" for n, j in zip(r.joint_names, r.model.joints[1:])]
+
+    if kinds(nominal) != kinds(robot):
         raise UrdfError(
-            f"{nominal.urdf_path}: nominal joints {list(nominal.joint_names)} do not match the "
-            f"robot's {list(robot.joint_names)}"
+            f"{nominal.urdf_path}: nominal joints {kinds(nominal)} do not match the robot's "
+            f"{kinds(robot)}"
         )
     return nominal.model
 

@@ -53,7 +53,9 @@ class Scenario:
         seed: Seed of the perturbation (and of noise disturbances).
         nominal_urdf: A second URDF for the nominal model (then ``perturb`` must be 0).
         friction: ``"urdf"`` (the URDF's damping/friction), ``"none"`` or ``"explicit"``.
-        viscous, coulomb: Friction for ``friction = "explicit"``: scalar or per joint.
+        viscous, coulomb: Friction for ``friction = "explicit"``: scalar or per joint; None
+            keeps the URDF's value of that part. Giving either with another ``friction`` is an
+            error (it would be ignored).
         nominal_friction: Give the controller a friction model F0: ``"none"``, ``"true"`` (the
             plant's) or ``"nominal_urdf"`` (the nominal URDF's ``<dynamics>`` values).
         disturbance: ``{"type": "none"|"sine"|"step"|"noise", ...}`` (amplitude [N·m], omega
@@ -73,8 +75,8 @@ class Scenario:
     seed: int = 0
     nominal_urdf: str | None = None
     friction: str = "urdf"
-    viscous: Any = 0.0
-    coulomb: Any = 0.0
+    viscous: Any = None
+    coulomb: Any = None
     nominal_friction: str = "none"
     disturbance: Mapping[str, Any] = field(default_factory=lambda: {"type": "none"})
     reference: Mapping[str, Any] = field(default_factory=lambda: {"type": "default"})
@@ -90,6 +92,11 @@ class Scenario:
             raise ParameterError(
                 "nominal_friction must be 'none', 'true' or 'nominal_urdf', got "
                 f"{self.nominal_friction!r}"
+            )
+        if self.friction != "explicit" and (self.viscous is not None or self.coulomb is not None):
+            raise ParameterError(
+                f"viscous/coulomb are only used with friction = 'explicit' (got friction = "
+                f"{self.friction!r}, viscous = {self.viscous!r}, coulomb = {self.coulomb!r})"
             )
         if self.nominal_urdf is not None and self.perturb:
             raise ParameterError("give either nominal_urdf or perturb, not both")
@@ -204,7 +211,12 @@ def build(scenario: Scenario) -> Setup:
     elif s.friction == "none":
         friction = Friction.create(nv)
     else:
-        friction = Friction.create(nv, s.viscous, s.coulomb)
+        urdf = Friction.from_model(robot.model)
+        friction = Friction.create(
+            nv,
+            urdf.viscous if s.viscous is None else s.viscous,
+            urdf.coulomb if s.coulomb is None else s.coulomb,
+        )
     plant = Plant(
         robot.model,
         friction=friction,

@@ -58,9 +58,11 @@ class SimulationResult:
     """Immutable record of a closed-loop run; every array is read-only, first axis = sample.
 
     Arrays (N+1 samples at the control instants): ``t`` (N+1,) [s]; ``q`` (N+1, nq);
-    ``v``, ``a`` (true acceleration), ``v_ref``, ``a_ref``, ``error`` (= q ⊖ q_ref), ``error_rate``
+    ``v``, ``a`` (true acceleration, q̈), ``v_ref``, ``a_ref``, ``error`` (= q ⊖ q_ref), ``error_rate``
     (= v − v_ref), ``tau`` (commanded), ``tau_applied`` (after saturation), ``tau_friction``,
-    ``tau_disturbance``: (N+1, nv); ``q_ref`` (N+1, nq). ``diagnostics`` maps names to arrays
+    ``tau_disturbance``: (N+1, nv), with ``tau_friction`` the friction at the sample instant
+    (``M a + C v + G + tau_friction + tau_disturbance = tau_applied``); ``q_ref`` (N+1, nq).
+    ``diagnostics`` maps names to arrays
     with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why).
     """
 
@@ -161,8 +163,9 @@ def simulate(
     physics_dt = control_dt if physics_dt is None else physics_dt
     substeps = check_steps(control_dt, physics_dt)
     n_steps = int(round(duration / control_dt))
-    if n_steps < 1:
-        raise ParameterError(f"duration ({duration:g} s) is shorter than control_dt ({control_dt:g} s)")
+    if n_steps < 1 or abs(n_steps * control_dt - duration) > 1e-9 * duration:
+        raise ParameterError(f"duration ({duration:g} s) must be a whole number (≥ 1) of "
+                             f"control periods ({control_dt:g} s)")
     model, nq, nv = plant.model, plant.nq, plant.nv
     if reference.nv != nv:
         raise ParameterError(f"reference has {reference.nv} joints, the robot has {nv}")
@@ -196,7 +199,7 @@ def simulate(
         if fault:
             break
         tau_app = plant.saturate(tau)
-        a = plant.acceleration(t, q, v, tau_app)
+        a, rec["tau_friction"][k] = plant.acceleration(t, q, v, tau_app)
         rec["q"][k], rec["v"][k], rec["a"][k] = q, v, a
         rec["q_ref"][k], rec["v_ref"][k], rec["a_ref"][k] = qd, vd, ad
         rec["error"][k] = pin.difference(model, qd, q)
@@ -209,13 +212,9 @@ def simulate(
             diags[key][k] = val
         recorded = k + 1
         if k == n - 1:  # final sample: nothing more to apply
-            rec["tau_friction"][k] = plant.friction.torque(v)
             break
-        v_k = v
         for s in range(substeps):
             q, v = plant.step(t + s * h, q, v, tau_app, h)
-            if s == 0:
-                rec["tau_friction"][k] = plant.friction_torque(v_k)
         t_next = t + control_dt
         fault = _check(t_next, v, "v", limits.velocity, names) or _check(
             t_next, q, "q", limits.position, names,

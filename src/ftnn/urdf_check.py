@@ -341,10 +341,7 @@ def _sample_configurations(model: Any, samples: int, rng: np.random.Generator) -
 
     q0 = pin.neutral(model)
     lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
-    qs = [q0]
-    if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi - lo < 1e10):
-        pin.seed(int(rng.integers(2**31)))
-        return qs + [np.asarray(pin.randomConfiguration(model)) for _ in range(samples)]
+    qs = [q0]  # sampled with numpy: never touch Pinocchio's global random generator
     for _ in range(samples):
         q, v = q0.copy(), np.zeros(model.nv)
         for jm in model.joints[1:]:
@@ -352,7 +349,9 @@ def _sample_configurations(model: Any, samples: int, rng: np.random.Generator) -
             if nv == 0:
                 continue
             sl = slice(iq, iq + nq)
-            if nq == nv and np.all(np.isfinite(lo[sl])) and np.all(np.isfinite(hi[sl])):
+            bounded = np.all(np.isfinite(lo[sl])) and np.all(np.isfinite(hi[sl])) and np.all(
+                hi[sl] - lo[sl] < 1e10)
+            if nq == nv and bounded:
                 q[sl] = rng.uniform(lo[sl], hi[sl])
             else:  # unbounded or Lie-group joint: random tangent step from neutral
                 v[iv : iv + nv] = rng.uniform(-math.pi, math.pi, nv)
