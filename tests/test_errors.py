@@ -15,13 +15,15 @@ from ftnn.scenario import Scenario, build
 
 NAN_INERTIAL = INERTIAL.replace('mass value="1.0"', 'mass value="nan"')
 URDF_CASES = {
-    "malformed XML": ("<robot name='x'><link name='a'></robot>", "malformed XML at line 1, column 34: mismatched tag"),
+    "malformed XML": ("<robot name='x'><link name='a'></robot>",
+                      "malformed XML at line 1, column 34: mismatched tag"),
     "not a URDF": ("<html><body/></html>", "not a URDF"),
     "missing link": (robot(link("base"), link("l1"), joint("j1", "base", "nope")),
                      "joint 'j1'"),
     "two roots": (robot(link("a"), link("b"), link("c"), joint("j", "a", "c")), "root"),
     "duplicate link": (robot(link("a"), link("a")), "duplicate link name 'a'"),
-    "unknown joint type": (arm(jtype="hinge"), "joint 'j2': unknown joint type 'hinge'; valid types: revolute"),
+    "unknown joint type": (arm(jtype="hinge"),
+                           "joint 'j2': unknown joint type 'hinge'; valid types: revolute"),
     "revolute without limit": (arm(limit=None), "type='continuous'"),
     "NaN mass": (robot(link("base"), link("l1", NAN_INERTIAL), joint("j1", "base", "l1")),
                  "link 'l1'"),

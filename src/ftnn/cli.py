@@ -12,7 +12,6 @@ import numpy as np
 from . import __version__
 from .errors import FtnnError, ParameterError, SimulationDiverged
 
-
 #: Controllers compared by ``ftnn compare`` by default.
 COMPARE_DEFAULT = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
 
@@ -290,7 +289,13 @@ def _cmd_compare(args) -> int:
     return status
 
 
-COMMANDS = {"run": _cmd_run, "compare": _cmd_compare, "paper": _cmd_paper, "robots": _cmd_robots, "controllers": _cmd_controllers}
+COMMANDS = {
+    "run": _cmd_run,
+    "compare": _cmd_compare,
+    "paper": _cmd_paper,
+    "robots": _cmd_robots,
+    "controllers": _cmd_controllers,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

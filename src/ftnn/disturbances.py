@@ -19,6 +19,7 @@ class Disturbance:
     nv: int
 
     def __call__(self, t: float) -> np.ndarray:
+        """τd(t), shape (nv,) [N·m]."""
         raise NotImplementedError
 
 
@@ -32,6 +33,7 @@ class NoDisturbance(Disturbance):
         object.__setattr__(self, "_zero", np.zeros(self.nv))
 
     def __call__(self, t: float) -> np.ndarray:
+        """τd(t), shape (nv,) [N·m]."""
         return self._zero  # type: ignore[attr-defined]
 
 
@@ -43,6 +45,7 @@ class SinusoidalDisturbance(Disturbance):
         amplitude: A, shape (nv,) [N·m].
         omega: ω [rad/s].
         phase: φ, scalar or shape (nv,) [rad].
+
     """
 
     amplitude: np.ndarray
@@ -61,6 +64,7 @@ class SinusoidalDisturbance(Disturbance):
         return self.amplitude.shape[0]
 
     def __call__(self, t: float) -> np.ndarray:
+        """τd(t), shape (nv,) [N·m]."""
         return self.amplitude * np.sin(self.omega * t + self.phase)
 
 
@@ -82,6 +86,7 @@ class StepDisturbance(Disturbance):
         return self.amplitude.shape[0]
 
     def __call__(self, t: float) -> np.ndarray:
+        """τd(t), shape (nv,) [N·m]."""
         return self.amplitude if t >= self.t_start else np.zeros_like(self.amplitude)
 
 
@@ -95,6 +100,7 @@ class BandLimitedNoise(Disturbance):
         cutoff_hz: Highest frequency [Hz].
         seed: Seed of the draw; the same seed gives the same signal, bit for bit.
         n_components: Number of sinusoids per joint.
+
     """
 
     std: np.ndarray
@@ -121,6 +127,7 @@ class BandLimitedNoise(Disturbance):
         return self.std.shape[0]
 
     def __call__(self, t: float) -> np.ndarray:
+        """τd(t), shape (nv,) [N·m]."""
         # Each sinusoid has RMS 1/√2, so the sum of n has RMS √(n/2).
         scale = self.std * np.sqrt(2.0 / self.n_components)
         return scale * np.sin(self._omega * t + self._phase).sum(axis=0)
@@ -138,4 +145,5 @@ class SumDisturbance(Disturbance):
         return self.parts[0].nv
 
     def __call__(self, t: float) -> np.ndarray:
+        """τd(t), shape (nv,) [N·m]."""
         return sum((p(t) for p in self.parts[1:]), self.parts[0](t))

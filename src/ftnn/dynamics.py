@@ -80,5 +80,5 @@ class Dynamics:
         return pin.difference(self.model, q0, q1)
 
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """q ⊕ dq, shape (nq,)."""
+        """Q ⊕ dq, shape (nq,)."""
         return pin.integrate(self.model, q, dq)

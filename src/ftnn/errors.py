@@ -56,6 +56,7 @@ class SimulationDiverged(FtnnError, RuntimeError):
         value: The offending value.
         result: The partial :class:`ftnn.simulation.SimulationResult` up to the last finite sample,
             or ``None`` if nothing was recorded.
+
     """
 
     def __init__(

@@ -21,6 +21,7 @@ class Friction:
     Attributes:
         viscous: fv, shape (nv,) [N·m·s/rad] (or N·s/m for prismatic joints).
         coulomb: fc, shape (nv,) [N·m] (or N).
+
     """
 
     viscous: np.ndarray

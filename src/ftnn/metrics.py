@@ -48,6 +48,7 @@ def sample_sums(result, sample_dt: float | None = None) -> dict[str, np.ndarray]
         result: The run.
         sample_dt: Sampling period of the sums [s], a multiple of the control period (the
             result is decimated); default every control sample.
+
     """
     every = 1
     if sample_dt is not None:
@@ -79,7 +80,7 @@ def rms_error(result, settle: float = 1.0) -> np.ndarray:
 
 
 def max_error(result, settle: float = 1.0) -> np.ndarray:
-    """max |e| after ``settle`` seconds, per joint [rad]."""
+    """Max |e| after ``settle`` seconds, per joint [rad]."""
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
 
@@ -90,6 +91,7 @@ def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
         signal: shape (N, nv).
         t: shape (N,) [s].
         tol: Band half-width (same unit as ``signal``).
+
     """
     outside = np.abs(signal) > tol
     out = np.empty(signal.shape[1])
@@ -113,7 +115,8 @@ def chattering(result) -> np.ndarray:
 
 def summary(result, settle: float = 1.0, tol: float = 1e-3) -> dict[str, list[float]]:
     """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
-    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque."""
+    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque.
+    """
     out = {
         "iae": iae(result),
         "itae": itae(result),

@@ -109,6 +109,7 @@ class PaperRun:
         wall: Controller → wall time of the run [s].
         diverged: Controller → the divergence message, for runs that blew up.
         experiment: True for the Section 5.2 setting.
+
     """
 
     results: Mapping[str, SimulationResult]
@@ -197,7 +198,8 @@ def table1_csv(rows: list[dict[str, Any]]) -> str:
 
 def ordering(rows: list[dict[str, Any]], a: str = "nnftc", b: str = "fidc") -> dict[str, bool]:
     """For each index and joint, whether controller ``a`` has the lower value than ``b``
-    (False where ``a`` diverged, True where only ``b`` did)."""
+    (False where ``a`` diverged, True where only ``b`` did).
+    """
     by = {(r["controller"], r["joint"]): r for r in rows}
     out = {}
     for joint in (1, 2):

@@ -40,6 +40,7 @@ class Plant:
         disturbance: External torque τd(t), shape (nv,), sign as in eq. (40); default none.
         effort_limit: If given, torques are clipped to ±effort_limit (shape (nv,) or scalar) [N·m].
         joint_names: Names for messages; default the model's joint names.
+
     """
 
     def __init__(
@@ -96,6 +97,7 @@ class Plant:
         Returns:
             ``(a, f)``: q̈ (nv,) [rad/s²] and the friction torque f (nv,) [N·m], with
             ``M a + C v + G + f + τd = tau``.
+
         """
         fc = self._fc
         friction = self._fv * v + fc * np.sign(v)
@@ -113,6 +115,7 @@ class Plant:
 
         Returns:
             (q, v) after the step, shapes (nq,) and (nv,).
+
         """
         model, data, fv = self.model, self.dynamics.data, self._fv
         # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
@@ -162,6 +165,7 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
 
     Returns:
         ``(λ, b⁺, stuck)``: (n,), (n,) and a boolean mask (n,).
+
     """
     sign = np.sign(b)
     stuck = has & (np.abs(b) <= fc * np.diag(a))

@@ -35,6 +35,7 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
         path: PNG file to write (atomically).
         ylim_after: If given, the y axes fit the data from this time on [s] (an initial peak is
             then cut off by the axis, not removed from the data).
+
     """
     plt = _plt()
     first = next(iter(results.values()))

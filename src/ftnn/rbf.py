@@ -61,6 +61,7 @@ class RBFNetwork:
         centers: shape (m, l) (read-only).
         widths: shape (m,) (read-only).
         m: number of nodes; ``dim``: input dimension l.
+
     """
 
     def __init__(self, centers, widths) -> None:
@@ -124,6 +125,7 @@ class RBFNetwork:
                 ends included).
             width: σ shared by every node; default the largest grid spacing (so neighbours
                 overlap at ≥ exp(−½) in every direction).
+
         """
         lo, hi = _box("lows", lows, "highs", highs)
         dim = lo.size
@@ -158,6 +160,7 @@ class RBFNetwork:
             width: σ shared by every node; default the distance between neighbouring centres,
                 ``‖high − low‖ / (m − 1)``.
             dim: input dimension l when ``low`` and ``high`` are scalars.
+
         """
         lo, hi = _box("low", low, "high", high, dim)
         if isinstance(m, bool) or int(m) != m or m < 2:

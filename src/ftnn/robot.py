@@ -102,6 +102,7 @@ class Robot:
         locked_joints: Joints of the URDF that were locked, with the position they were locked at.
         full_model: The model before reduction (for visualisation of the whole robot).
         q_full_locked: Full-model configuration used for the locked joints, shape (full nq,).
+
     """
 
     name: str
@@ -206,6 +207,7 @@ def load_robot(
     Mimic joints are always locked (their driving joint too when it is a gripper joint): simulating
     them as independent joints would be wrong. Raises :class:`UrdfError` for a floating base or an
     unusable URDF, :class:`RobotNotFoundError` / :class:`UnknownRobotError` for a bad spec.
+
     """
     name, path = _resolve(spec)
     info = inspect_urdf(path)

@@ -63,6 +63,7 @@ class Scenario:
         reference: ``{"type": "default"|"sinusoid"|"quintic", ...}`` in joint coordinates [rad].
         initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint.
         saturate: Clip torques at the URDF effort limits.
+
     """
 
     robot: str = "panda"

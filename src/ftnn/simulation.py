@@ -46,6 +46,7 @@ class DivergenceLimits:
         position: max |joint coordinate| [rad or m].
         velocity: max |v| [rad/s].
         torque: max |τ| commanded [N·m].
+
     """
 
     position: float = 1e3
@@ -158,6 +159,7 @@ def simulate(
 
     Raises:
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
+
     """
     positive("duration", duration)
     physics_dt = control_dt if physics_dt is None else physics_dt

@@ -21,6 +21,7 @@ class Trajectory:
     nv: int
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration at ``t`` [s], each (nv,)."""
         raise NotImplementedError
 
 
@@ -38,6 +39,7 @@ class Sinusoid(Trajectory):
         omega: ω, scalar or (nv,) [rad/s].
         offset: shape (nv,) [rad].
         phase: φ, scalar or (nv,) [rad].
+
     """
 
     amplitude: np.ndarray
@@ -75,6 +77,7 @@ class MultiSine(Trajectory):
         omegas: shape (K,) [rad/s].
         phases: shape (K, nv) [rad].
         offset: shape (nv,) [rad].
+
     """
 
     amplitudes: np.ndarray
@@ -123,6 +126,7 @@ class Quintic(Trajectory):
         start, goal: shape (nv,) [rad].
         duration: Move time T [s] (> 0).
         t0: Start time [s].
+
     """
 
     start: np.ndarray

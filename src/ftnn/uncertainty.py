@@ -60,6 +60,7 @@ def perturb(model: pin.Model, level: float, seed: int | np.random.Generator = 0)
 
     Returns:
         A new ``pin.Model`` with the same kinematics, joint limits and friction fields.
+
     """
     if not np.isfinite(level) or not 0.0 <= level < 1.0:
         raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}")
@@ -72,7 +73,8 @@ def perturb(model: pin.Model, level: float, seed: int | np.random.Generator = 0)
 
 def is_physical(inertia: pin.Inertia, tol: float = 1e-12) -> bool:
     """True if mass > 0 and the rotational inertia is positive semidefinite with the triangle
-    inequality (``I_a + I_b ≥ I_c`` for the principal moments)."""
+    inequality (``I_a + I_b ≥ I_c`` for the principal moments).
+    """
     if not inertia.mass > 0:
         return False
     moments = np.linalg.eigvalsh(np.array(inertia.inertia))

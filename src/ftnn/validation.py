@@ -17,6 +17,7 @@ def per_joint(name: str, value, nv: int, *, minimum: float | None = None,
         nv: Number of joints.
         minimum: If given, every entry must be ≥ minimum (> minimum when ``strict``).
         strict: Require entries strictly greater than ``minimum``.
+
     """
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:

@@ -134,6 +134,7 @@ def visual_model(
 
     Raises:
         UrdfError: the URDF is not readable XML, or Pinocchio cannot build the geometry.
+
     """
     path = Path(robot.urdf_path)
     try:
@@ -357,6 +358,7 @@ def export_html(
 
     Returns:
         :class:`Export` with the path and the meshes that were skipped (also logged).
+
     """
     fps = positive("fps", fps)
     path = Path(path)
@@ -396,6 +398,7 @@ def replay(
             Never set this headless: it would wait forever.
         hold: Seconds to keep the viewer up after playback (None: until Ctrl-C). The animation
             is also loaded into the scene, so the viewer's controls can play it again meanwhile.
+
     """
     speed = positive("speed", speed)
     fps = positive("fps", fps)

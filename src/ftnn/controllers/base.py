@@ -27,6 +27,7 @@ class Controller(abc.ABC):
         model: The nominal model the controller believes in (never the true plant's).
         params: An instance of the controller's ``Params``; or give fields as keyword arguments.
         friction: Nominal friction F0 the controller may compensate (used where a law has it).
+
     """
 
     name: ClassVar[str]
@@ -57,6 +58,7 @@ class Controller(abc.ABC):
         Args:
             a_true: The plant's true acceleration at that instant (to compute e.g. the true
                 lumped uncertainty); a controller must not use it for control.
+
         """
         return {}
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..validation import per_joint
 from .base import Controller
 
@@ -17,6 +15,7 @@ class ComputedTorqueParams:
     Attributes:
         kp: Kp, scalar or (nv,) [1/s²] (> 0).
         kd: Kd, scalar or (nv,) [1/s] (> 0).
+
     """
 
     kp: float | tuple[float, ...] = 100.0

@@ -42,6 +42,7 @@ class FIDCParams:
         alpha1: α1 in (0, 1), exponent on the position error; paper 0.7.
         alpha2: α2 in (0, 1), exponent on the velocity error; None = 2α1/(α1 + 1) (the pairing of
             the finite-time stability proof; 0.8235 for α1 = 0.7).
+
     """
 
     kp: float | tuple[float, ...] = 1000.0

@@ -78,6 +78,7 @@ def virtual_control_rate(x1: np.ndarray, dx1: np.ndarray, k1: np.ndarray, alpha:
         alpha: α in (0, 1).
         lam: λ > 0 [rad].
         Delta: Δ > 0, scalar or shape (n,) [rad].
+
     """
     base = np.where(np.abs(x1) >= lam, np.abs(x1), Delta)
     return (-alpha) * k1 * base ** (alpha - 1.0) * dx1
@@ -108,6 +109,7 @@ def unit_vector_term(z: np.ndarray, delta: float, boundary: str = "paper") -> np
               the magnitude jumps from ½ (inside) to 1 (outside).
             - ``"linear"``: ``z / max(‖z‖, δ)``, the vector analogue of eq. (25), continuous.
             - ``"none"``: eq. (46) as printed, ``z/‖z‖`` for ``z ≠ 0`` and 0 at ``z = 0``.
+
     """
     nz = float(np.sqrt(np.dot(z, z)))
     if boundary == "paper":
@@ -130,6 +132,7 @@ def settling_time_bound(x1_0, z_0, k1, k2, alpha: float) -> float:
         z_0: z(0) = ė(0) + K1 Sig(e(0))^α, shape (n,) [rad/s].
         k1, k2: K1, K2 diagonals, scalars or shape (n,), > 0.
         alpha: α in (0, 1).
+
     """
     x1 = np.atleast_1d(np.asarray(x1_0, dtype=float))
     z = np.atleast_1d(np.asarray(z_0, dtype=float))
@@ -162,6 +165,7 @@ def settling_report(result, k1, k2, alpha: float, tol_e: float = 1e-3,
 
     Returns:
         ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands.
+
     """
     from ..metrics import settling_time
 

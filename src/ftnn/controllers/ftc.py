@@ -58,6 +58,7 @@ class FTCParams:
             K1 and α (× 1 ms = 0.25 ≪ 2, stable in discrete time), and λ is ten times below the
             1e-3 rad band used to measure settling, so the guard does not touch the transient
             the bound of eq. (23) describes.
+
     """
 
     k1: float | tuple[float, ...] = 50.0
@@ -101,6 +102,7 @@ class FTC(Controller):
             ``a0 = q̈d − x1 − K2 Sig(z)^α + φ̇(x1)`` so that ``τ0 = M0 a0 + C0 q̇ + G0``
             (eq. 46). Sets ``self._M0`` (crba, symmetrised) and ``self._h0 = C0 q̇ + G0``
             (``nonLinearEffects``) — the only two Pinocchio dynamics calls of a step.
+
         """
         e = pin.difference(self._model, ref.q, q)
         de = v - ref.v

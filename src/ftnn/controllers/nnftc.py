@@ -71,6 +71,7 @@ class NNFTCParams(FTCParams):
             layout.
         leakage: σ-modification ``θ̂̇ = Γ (φ zᵀ − leakage θ̂)`` [1/s], ≥ 0. Default 0 (the paper
             has none).
+
     """
 
     gamma: float = 100.0

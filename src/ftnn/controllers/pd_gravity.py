@@ -19,6 +19,7 @@ class PDGravityParams:
         kp: Kp, scalar or (nv,) [N·m/rad]; default ``omega**2 · diag M0(q_neutral)``.
         kd: Kd, scalar or (nv,) [N·m·s/rad]; default ``2 omega · diag M0(q_neutral)``.
         omega: Closed-loop bandwidth [rad/s] used for the default gains.
+
     """
 
     kp: float | tuple[float, ...] | None = None

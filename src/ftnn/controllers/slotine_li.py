@@ -71,6 +71,7 @@ class SlotineLiParams:
         scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
         min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
             None for no projection.
+
     """
 
     lam: float | tuple[float, ...] = 10.0
