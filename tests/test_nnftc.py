@@ -247,3 +247,19 @@ def test_panda_nnftc_bounded_and_better_than_ftc():
     late = res_nn.t >= 1.0
     w, w_hat = res_nn.diagnostics["w"][late], res_nn.diagnostics["w_hat"][late]
     assert np.linalg.norm(w - w_hat) < 0.9 * np.linalg.norm(w)
+
+
+def test_closed_loop_where_remark7_holds_x1_and_z_settle_before_bound(two_link):
+    """Theorem 4.1 needs Remark 7's K3 > ‖θ̃ᵀφ‖. With the exact model θ* = 0, so θ̃ᵀφ = ŵ: at
+    K3 = 50 (measured max ‖ŵ‖ ≈ 7) the condition holds for the whole run, and at a 0.1 ms
+    control period (close to the continuous time of the theorem) both x1 and z settle before
+    the eq. (23) bound (measured: e 0.066 s, z 0.053 s, bound 0.160 s)."""
+    c = NNFTC(two_link.model, k3=50.0)
+    ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
+    res = simulate(Plant(two_link.model), c, ref, 1.0, control_dt=1e-4, q0=np.array([0.2, 0.2]))
+    z = res.diagnostics["z"]
+    assert np.linalg.norm(res.diagnostics["w_hat"], axis=1).max() < c.params.k3  # Remark 7
+    bound = settling_time_bound(res.error[0], z[0], 50.0, 50.0, 0.8)
+    assert bound == pytest.approx(0.1604, abs=1e-4)
+    assert np.all(settling_time(res.error, res.t, TOL_E) < bound)
+    assert np.all(settling_time(z, res.t, TOL_Z) < bound)
