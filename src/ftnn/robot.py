@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .dynamics import joint_limits
 from .errors import RobotNotFoundError, UnknownRobotError, UrdfError
 from .urdf_check import check_mass_matrix, inspect_urdf
 
@@ -140,29 +141,14 @@ class Robot:
 
     def home(self) -> np.ndarray:
         """Mid-range joint coordinates, shape (nv,): limit midpoints, 0 where a joint is unbounded."""
-        home = np.zeros(self.nv)
-        for j in range(1, self.model.njoints):
-            joint = self.model.joints[j]
-            if joint.nq != joint.nv:  # continuous joint: unbounded
-                continue
-            lo = self.model.lowerPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-            hi = self.model.upperPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-            mid = np.where(np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e10), 0.5 * (lo + hi), 0.0)
-            home[joint.idx_v : joint.idx_v + joint.nv] = mid
-        return home
+        lo, hi = joint_limits(self.model)
+        bounded = np.isfinite(lo) & np.isfinite(hi)
+        return 0.5 * (np.where(bounded, lo, 0.0) + np.where(bounded, hi, 0.0))
 
     def joint_range(self) -> np.ndarray:
         """Width of each joint's range in joint coordinates, shape (nv,); inf where unbounded."""
-        width = np.full(self.nv, np.inf)
-        for j in range(1, self.model.njoints):
-            joint = self.model.joints[j]
-            if joint.nq != joint.nv:
-                continue
-            lo = self.model.lowerPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-            hi = self.model.upperPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-            ok = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e10)
-            width[joint.idx_v : joint.idx_v + joint.nv] = np.where(ok, hi - lo, np.inf)
-        return width
+        lo, hi = joint_limits(self.model)
+        return hi - lo
 
     def configuration(self, coordinates: np.ndarray) -> np.ndarray:
         """Configuration ``q`` (nq,) of joint coordinates (nv,): angles/positions from neutral."""

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..dynamics import joint_limits
 from ..errors import DimensionError, ParameterError
 from ..rbf import RBFNetwork
 from ..validation import per_joint, positive
@@ -87,18 +88,10 @@ class NNFTCParams(FTCParams):
 
 def _state_box(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(mid, half range) of each joint coordinate and the velocity limits of ``model``, (nv,)."""
-    nv = model.nv
-    mid, half = np.zeros(nv), np.full(nv, np.pi)
-    for j in range(1, model.njoints):
-        joint = model.joints[j]
-        if joint.nq != joint.nv:  # continuous joint: unbounded
-            continue
-        lo = model.lowerPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-        hi = model.upperPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-        ok = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (hi - lo < 1e10)
-        sl = slice(joint.idx_v, joint.idx_v + joint.nv)
-        mid[sl] = np.where(ok, 0.5 * (lo + hi), 0.0)
-        half[sl] = np.where(ok, 0.5 * (hi - lo), np.pi)
+    lo, hi = joint_limits(model)
+    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    lo, hi = np.where(bounded, lo, -np.pi), np.where(bounded, hi, np.pi)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     vmax = np.array(model.velocityLimit, dtype=float)
     vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e10), vmax, 2 * np.pi)
     return mid, half, vmax
