@@ -147,6 +147,7 @@ def table1(results: Mapping[str, SimulationResult]) -> list[dict[str, Any]]:
     comparable.
     """
     rows = []
+    res: SimulationResult | None
     for joint in (0, 1):
         for name, res in results.items():
             if res.status != "ok":

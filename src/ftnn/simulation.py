@@ -184,6 +184,7 @@ def simulate(
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
 
     n = n_steps + 1
+    rec: dict[str, np.ndarray]
     rec = {name: np.zeros((n, nq if name in ("q", "q_ref") else nv)) for name in ARRAYS[1:]}
     rec["t"] = np.arange(n) * control_dt
     diags: dict[str, np.ndarray] = {}

@@ -29,7 +29,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 from xml.parsers.expat import ErrorString
 
 import numpy as np
@@ -201,23 +201,24 @@ def _parse_joint(el: ET.Element, err: Any) -> JointInfo:
             f"floating base not supported: ftnn controls fixed-base manipulators; "
             f"{where} is {jtype}"
         )
-    ends = {}
+    ends: dict[str, str] = {}
     for tag in ("parent", "child"):
         sub = el.find(tag)
-        if sub is None or not sub.get("link"):
+        link = None if sub is None else sub.get("link")
+        if not link:
             raise err(f"{where}: missing <{tag} link='...'>")
-        ends[tag] = sub.get("link")
+        ends[tag] = link
     origin = el.find("origin")
     if origin is not None:
         _floats(origin.get("xyz"), 3, f"{where}: <origin>", "xyz", err)
         _floats(origin.get("rpy"), 3, f"{where}: <origin>", "rpy", err)
 
     moving = jtype in MOVING_JOINT_TYPES
-    axis = None
+    axis: tuple[float, float, float] | None = None
     if moving:
         ax = el.find("axis")
         text = "1 0 0" if ax is None else ax.get("xyz", "1 0 0")
-        axis = _floats(text, 3, f"{where}: <axis>", "xyz", err)
+        axis = cast("tuple[float, float, float]", _floats(text, 3, f"{where}: <axis>", "xyz", err))
         if math.hypot(*axis) < 1e-12:
             raise err(f"{where}: zero axis xyz={text!r}; a {jtype} joint needs a direction")
 
@@ -236,6 +237,7 @@ def _parse_joint(el: ET.Element, err: Any) -> JointInfo:
             raise err(f"{where}: <limit> without lower/upper (would lock the joint at 0){hint}")
         lower = _float(lim.get("lower"), f"{where}: <limit>", "lower", err)
         upper = _float(lim.get("upper"), f"{where}: <limit>", "upper", err)
+        assert lower is not None and upper is not None
         if lower > upper:
             raise err(f"{where}: lower limit {lower} > upper limit {upper}")
 
@@ -298,6 +300,7 @@ def _check_inertial(link: ET.Element, where: str, err: Any) -> None:
     if mass_el is None or mass_el.get("value") is None:
         raise err(f"{where}: <inertial> without <mass value='...'>")
     mass = _float(mass_el.get("value"), f"{where}: <mass>", "value", err)
+    assert mass is not None
     inertia = inertial.find("inertia")
     if inertia is None:
         raise err(f"{where}: <inertial> without <inertia>")
@@ -410,7 +413,7 @@ def check_mass_matrix(
                 f"M(q) is singular at q={qs}"
             )
         null = np.abs(vecs[:, 0])
-        js = ", ".join(f"'{joint_names[i]}'" for i in np.flatnonzero(null > 0.1 * null.max()))
+        js = ", ".join(f"'{joint_names[int(i)]}'" for i in np.flatnonzero(null > 0.1 * null.max()))
         raise UrdfError(
             f"{path}: M(q) is singular at q={qs} (min/max eigenvalue {ev[0]:.3g}/{ev[-1]:.3g}); "
             f"joints {js} move together without independent inertia (e.g. coincident axes "

@@ -258,7 +258,7 @@ class _Scene:
         self.robot = robot
         self.layers = []  # (MeshcatVisualizer, name of the result array it shows)
         try:
-            specs = [("robot", "q", None)]
+            specs: list[tuple[str, str, list[float] | None]] = [("robot", "q", None)]
             if show_reference:
                 specs.append(("reference", "q_ref", list(REFERENCE_COLOR)))
             for root, which, color in specs:

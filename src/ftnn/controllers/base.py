@@ -71,7 +71,7 @@ class Controller(abc.ABC):
         return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
 
 
-def make_params(cls: type, params: Any, overrides: dict[str, Any], owner: str) -> Any:
+def make_params(cls: type[Any], params: Any, overrides: dict[str, Any], owner: str) -> Any:
     """Build a ``Params`` dataclass from an instance and/or keyword overrides (unknown = error)."""
     valid = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(overrides) - set(valid))

@@ -26,6 +26,8 @@ unit-consistent one — ``T`` changes if the units of ``x1`` and ``z`` are resca
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
@@ -151,7 +153,7 @@ def settling_time_bound(x1_0, z_0, k1, k2, alpha: float) -> float:
 
 
 def settling_report(result, k1, k2, alpha: float, tol_e: float = 1e-3,
-                    tol_z: float = 3e-3) -> dict[str, object]:
+                    tol_z: float = 3e-3) -> dict[str, Any]:
     """The eq. (23) bound from a run's initial state next to the measured settling times.
 
     The bound applies to the ideal loop (exact nominal model, no disturbance, continuous time);

@@ -90,7 +90,7 @@ class FTC(Controller):
 
     def reset(self) -> None:
         """Forget the last step (FTC itself has no adaptive state)."""
-        self._last = None
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # -- shared by FTC and NNFTC -------------------------------------------------------------------
 
@@ -120,6 +120,7 @@ class FTC(Controller):
 
     def _diagnostics(self, a_true: np.ndarray) -> dict:
         """z, tau0, tau2 and w (eq. 45) from the cache of the last compute()."""
+        assert self._last is not None
         z, a0, u2, a_cmd = self._last
         M0 = self._M0
         # w = q̈ − M0⁻¹(τ − C0 q̇ − G0) (eq. 45); τ − C0 q̇ − G0 = M0 a_cmd exactly, so

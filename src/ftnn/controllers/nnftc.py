@@ -121,7 +121,7 @@ class NNFTC(FTC):
         if self._state_input:
             qmid, qhalf, vmax = _state_box(self._model)
             mid[:nv] = qmid
-            default_span = (qhalf, vmax)
+            default_span: tuple[Any, Any] = (qhalf, vmax)
             self._neutral = pin.neutral(self._model)
         else:
             default_span = (0.5, 5.0)
