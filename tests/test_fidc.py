@@ -6,8 +6,9 @@ import pytest
 from ftnn.controllers import CONTROLLERS, make_controller
 from ftnn.controllers.fidc import FIDC, FIDCParams
 from ftnn.disturbances import SinusoidalDisturbance
-from ftnn.errors import DimensionError, ParameterError, SimulationDiverged
+from ftnn.errors import DimensionError, ParameterError
 from ftnn.friction import Friction
+from ftnn.metrics import chattering
 from ftnn.plant import Plant
 from ftnn.robot import load_nominal_urdf, load_robot
 from ftnn.simulation import Reference, simulate
@@ -167,16 +168,16 @@ def test_sampled_velocity_loop_gain(arm):
     assert max(lam) * kd * 1e-4 < 1.0  # 0.1 ms: well inside the margin
 
 
-def test_paper_setup_diverges_at_1ms_and_says_where(arm):
+def test_paper_setup_is_unstable_at_1ms(arm):
     """A finding, pinned: with the estimated arm as nominal, FIDC's paper gains are unstable under
     a 1 ms zero-order hold (the estimated M0 overestimates the inertia, λmax(M⁻¹M0) ≈ 6–14 along
     the reference, so the velocity loop gain λmax·Kd·dt ≈ 3–7 > 2; see
-    test_sampled_velocity_loop_gain). The run stops with the time and joint, keeping the data."""
-    with pytest.raises(SimulationDiverged, match="diverged at t = ") as info:
-        paper_run(arm, 1e-3)
-    part = info.value.result
-    assert info.value.joint in ("joint1", "joint2") and part.steps > 100
-    assert np.all(np.isfinite(part.tau))
+    test_sampled_velocity_loop_gain). The error grows to radians and the torque to kN·m, bounded
+    only by the plant's friction; at 0.1 ms the same law tracks (test above)."""
+    res = paper_run(arm, 1e-3)
+    assert np.abs(res.error).max() > 1.0  # rad
+    assert np.abs(res.tau).max() > 1e3  # N·m
+    assert np.all(chattering(res) > 1e5)  # N·m/s
 
 
 def test_closed_loop_exact_nominal_at_1ms(arm):

@@ -44,21 +44,44 @@ def test_continuous_joint_energy_and_wrapping(pendulum_continuous):
 
 
 def test_viscous_friction_dissipates_at_the_rate_fv_v2(panda):
-    """Passive arm with viscous friction: the energy only decreases, and the loss over the run
-    equals ∫ fv v² dt (trapezoid over the steps) to integration accuracy."""
+    """Passive arm with viscous friction: the energy only decreases, and the loss equals
+    ∫ fv v² dt (trapezoid over the steps) up to the first-order error of the implicit friction
+    step: 10x shorter step, ~10x smaller mismatch."""
     plant = Plant(panda.model, friction=Friction.create(7, viscous=0.5))
     dyn = Dynamics(panda.model)
-    q, v = panda.configuration(panda.home()), np.ones(7)
-    e0 = e_prev = energy(dyn, q, v)
-    zero, h, dissipated = np.zeros(7), 1e-3, 0.0
-    for k in range(1000):
-        q_next, v_next = plant.step(k * h, q, v, zero, h)
-        dissipated += 0.5 * h * 0.5 * (v @ v + v_next @ v_next)
-        q, v = q_next, v_next
+
+    def mismatch(h, duration=0.5):
+        q, v = panda.configuration(panda.home()), np.ones(7)
+        e0 = e_prev = energy(dyn, q, v)
+        dissipated = 0.0
+        for k in range(int(round(duration / h))):
+            q_next, v_next = plant.step(k * h, q, v, np.zeros(7), h)
+            dissipated += 0.5 * h * 0.5 * (v @ v + v_next @ v_next)
+            q, v = q_next, v_next
+            e = energy(dyn, q, v)
+            assert e <= e_prev + 1e-9
+            e_prev = e
+        return abs((e0 - e_prev) / dissipated - 1.0)
+
+    coarse, fine = mismatch(1e-3), mismatch(1e-4)
+    assert fine < 1e-3
+    assert 5 < coarse / fine < 20
+
+
+def test_stiff_urdf_damping_stays_stable_at_1ms():
+    """xarm7's URDF gives its wrist fv = 2 N·m·s/rad on a link of 1.4e-4 kg·m² (fv/M ≈ 1.5e4 /s):
+    explicit RK4 at 1 ms would blow up; the implicit friction step decays like the exact motion."""
+    r = load_robot("xarm7")
+    plant = Plant(r.model, friction=Friction.from_model(r.model))
+    dyn = Dynamics(r.model)
+    q, v = r.configuration(r.home()), np.full(r.nv, 0.5)
+    e_prev = energy(dyn, q, v)
+    for k in range(1000):  # passive: friction may only remove energy
+        q, v = plant.step(k * 1e-3, q, v, np.zeros(r.nv), 1e-3)
         e = energy(dyn, q, v)
-        assert e <= e_prev + 1e-9
+        assert np.all(np.isfinite(v)) and e <= e_prev + 1e-9
         e_prev = e
-    assert e0 - e_prev == pytest.approx(dissipated, rel=1e-4)
+    assert abs(v[-1]) < 0.5  # the stiffly damped wrist did not run away
 
 
 def _single_joint():

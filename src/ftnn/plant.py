@@ -3,20 +3,25 @@
 Equation of motion (eq. 40 with friction): ``M(q) q̈ + C(q, q̇) q̇ + G(q) + f(q̇) + τd(t) = sat(τ)``,
 ``f(q̇) = fv q̇ + fc sgn(q̇)``.
 
-Integration, one physics step of length h:
+Integration, one physics step of length h (a Lie splitting of the frictionless motion and the
+friction):
 
-1. Classic RK4 of everything smooth (ABA with ``sat(τ) − fv q̇ − τd(t)``), with configurations
-   propagated by ``pin.integrate`` (continuous joints, nq ≠ nv).
-2. Coulomb friction as an implicit impulse (time-stepping, as in Moreau/Stewart–Trinkle schemes):
-   find ``λ`` with ``|λ_i| ≤ fc_i`` and ``v⁺ = v* − h M⁻¹ λ`` such that ``λ_i = fc_i sgn(v⁺_i)``
-   wherever ``v⁺_i ≠ 0``. A joint whose load stays under its Coulomb level ends the step at exactly
-   ``v = 0`` (it sticks: no chatter, no creep), a sliding joint feels ``fc sgn(v)``. A sliding
-   joint's position gets the matching correction ``½ h Δv`` (exact for a force constant over the
-   step); a stuck joint moves by ``½ h v`` (its velocity ramps to 0), so at rest it stays put. The box
-   problem is solved exactly by an active-set method (few joints, a few passes).
+1. Classic RK4 of the frictionless dynamics (ABA with ``sat(τ) − τd(t)``), with configurations
+   propagated by ``pin.integrate`` (continuous joints, nq ≠ nv), giving ``v*``.
+2. Friction, implicitly (backward Euler, as in Moreau/Stewart–Trinkle time stepping):
+   ``M (v⁺ − v*) = −h (Fv v⁺ + λ)`` with ``|λ_i| ≤ fc_i`` and ``λ_i = fc_i sgn(v⁺_i)`` wherever
+   ``v⁺_i ≠ 0``. With ``K = M + h Fv`` this is the box problem ``v⁺ = K⁻¹M v* − h K⁻¹ λ`` of
+   :func:`solve_coulomb_box`, solved exactly by an active-set method. A joint whose load stays
+   under its Coulomb level ends the step at exactly ``v = 0`` (it sticks: no chatter, no creep);
+   a sliding joint feels ``fv v + fc sgn(v)``. Implicit viscous damping stays stable however
+   stiff the URDF's damping is against a light link (xarm7's wrist: ``fv/M ≈ 1.5e4 /s``, which
+   explicit RK4 at 1 ms cannot integrate); the price is first order in h for the friction part.
+   A sliding joint's position gets the matching correction ``½ h Δv`` (exact for a force
+   constant over the step); a stuck joint moves by ``½ h v`` (its velocity ramps to 0), so at
+   rest it stays put.
 
-This avoids the two classic failures of ``sgn(v)`` (chatter at 1 ms) and of a narrow ``tanh``
-(stiff, and a stuck joint creeps under load).
+This avoids the classic failures of ``sgn(v)`` (chatter at 1 ms), of a narrow ``tanh`` (stiff,
+and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
 """
 
 from __future__ import annotations
@@ -69,6 +74,9 @@ class Plant:
         self._fc = np.array(self.friction.coulomb)
         self._coulomb = self.friction.has_coulomb
         self._has_coulomb = self._fc > 0
+        self._friction = self._coulomb or bool(np.any(self._fv > 0))
+        self._no_joint = np.zeros(nv, dtype=bool)
+        self._damped: tuple[float, Dynamics] | None = None  # (h, model with armature + h fv)
 
     @property
     def nq(self) -> int:
@@ -117,40 +125,52 @@ class Plant:
             (q, v) after the step, shapes (nq,) and (nv,).
 
         """
-        model, data, fv = self.model, self.dynamics.data, self._fv
+        model, data = self.model, self.dynamics.data
         # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
         u0 = tau - self.disturbance(t)
         u_mid = tau - self.disturbance(t + 0.5 * h)
         u1 = tau - self.disturbance(t + h)
-        a1 = pin.aba(model, data, q, v, u0 - fv * v).copy()
+        a1 = pin.aba(model, data, q, v, u0).copy()
         v2 = v + 0.5 * h * a1
-        a2 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v), v2, u_mid - fv * v2).copy()
+        a2 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v), v2, u_mid).copy()
         v3 = v + 0.5 * h * a2
-        a3 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v2), v3, u_mid - fv * v3).copy()
+        a3 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v2), v3, u_mid).copy()
         v4 = v + h * a3
-        a4 = pin.aba(model, data, pin.integrate(model, q, h * v3), v4, u1 - fv * v4)
+        a4 = pin.aba(model, data, pin.integrate(model, q, h * v3), v4, u1)
         q_new = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
         v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
-        if not self._coulomb:
+        if not self._friction:
             return q_new, v_new
-        _, v_plus, stuck = self._coulomb_impulse(q_new, v_new, h)
+        v_plus, stuck = self._implicit_friction(q_new, v_new, h)
         # Sliding joints: RK4 displacement + ½ h Δv. Stuck joints: velocity ramps from v to 0
         # over the step, so they move by exactly ½ h v (zero for a joint already at rest).
         dq = pin.difference(model, q, q_new) + 0.5 * h * (v_plus - v_new)
         dq[stuck] = 0.5 * h * v[stuck]
         return pin.integrate(model, q, dq), v_plus
 
-    def _coulomb_impulse(self, q: np.ndarray, v_star: np.ndarray, h: float):
-        """The Coulomb impulse at (q, v*): (λ, v⁺, stuck mask), see :func:`solve_coulomb_box`."""
-        a = h * self.dynamics.mass_matrix_inverse(q)
-        return solve_coulomb_box(a, v_star, self._fc, self._has_coulomb)
+    def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float):
+        """Backward-Euler friction step at (q, v*): (v⁺, stuck mask), see the module docstring.
+
+        ``K⁻¹ = (M + h Fv)⁻¹`` comes from Pinocchio's ``computeMinverse`` on a copy of the model
+        whose rotor armature is raised by ``h fv`` (armature adds to the diagonal of M).
+        """
+        if self._damped is None or self._damped[0] != h:
+            damped = pin.Model(self.model)
+            damped.armature = np.array(self.model.armature) + h * self._fv
+            self._damped = (h, Dynamics(damped))
+        k_inv = self._damped[1].mass_matrix_inverse(q)
+        b = v_star - h * (k_inv @ (self._fv * v_star))  # K⁻¹ M v* = v* − h K⁻¹ Fv v*
+        if not self._coulomb:
+            return b, self._no_joint
+        _, v_plus, stuck = solve_coulomb_box(h * k_inv, b, self._fc, self._has_coulomb)
+        return v_plus, stuck
 
 
 def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray):
     """Coulomb friction as a box problem: find λ with |λ_i| ≤ fc_i and ``b⁺ = b − a λ`` such
     that ``λ_i = fc_i sgn(b⁺_i)`` wherever ``b⁺_i ≠ 0`` (joints where ``has`` is False: λ = 0).
 
-    With ``a = h M⁻¹`` and ``b = v*`` it is the implicit friction impulse of a step (b⁺ = v⁺);
+    With ``a = h K⁻¹`` and ``b = K⁻¹M v*`` it is the implicit friction of a step (b⁺ = v⁺);
     with ``a = M⁻¹`` and ``b`` the acceleration without the unknown friction it is the sticking
     condition at one instant (b⁺ = q̈). Active-set method, exact for the joints found to stick
     (their b⁺ is set to 0 exactly): sticking joints S satisfy ``(a λ)_S = b_S``, sliding joints

@@ -16,7 +16,8 @@ Sampling. The law is continuous-time; held over a control period dt its velocity
 ``ė_{k+1} ≈ (1 − λ Kd dt) ė_k`` along an eigenvector of ``M⁻¹M0`` (eigenvalue λ), stable only for
 ``λ Kd dt < 2`` (less still with ``Sig^α2``, whose gain grows as ė → 0). On the paper's arm with
 the estimated nominal, λ ≈ 6–14 along the reference (M0 overestimates joint 2's inertia), so the
-paper's Kd = 500 diverges at dt = 1 ms, chatters at 0.5 ms, and runs cleanly at 0.1 ms
+paper's Kd = 500 is unstable at dt = 1 ms (errors of radians, kN·m torques), chatters at 0.5 ms
+and runs cleanly at 0.1 ms
 (``tests/test_fidc.py``).
 """
 
