@@ -102,3 +102,12 @@ def test_mimic_leader_must_be_locked():
 def test_home_within_limits(panda):
     home = panda.home()
     assert np.all(home >= panda.model.lowerPositionLimit) and np.all(home <= panda.model.upperPositionLimit)
+
+
+def test_hand_with_only_finger_joints_says_how_to_keep_them(capsys):
+    with pytest.raises(UrdfError, match="no actuated joint left.*lock_grippers=False"):
+        load_robot("finger_edu")
+    assert load_robot("finger_edu", lock_grippers=False).nv == 3
+    from ftnn.cli import main
+
+    assert main(["run", "--robot", "finger_edu", "--keep-grippers", "--duration", "0.01"]) == 0

@@ -55,6 +55,8 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     """The options shared by ``run`` and ``compare`` (they override a --scenario file)."""
     p.add_argument("--robot", default=None,
                    help="bundled or example-robot-data name, or URDF (default panda)")
+    p.add_argument("--keep-grippers", action="store_true",
+                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
     p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
     p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
@@ -90,6 +92,8 @@ def _scenario(args, controller=None):
                       ("saturate", "saturate")):
         if getattr(args, flag) is not None:
             changes[key] = getattr(args, flag)
+    if args.keep_grippers:
+        changes["lock_grippers"] = False
     if args.viscous is not None or args.coulomb is not None:  # the other part: the URDF's
         changes.update(friction="explicit", viscous=args.viscous, coulomb=args.coulomb)
     if args.disturbance_amplitude is not None and args.disturbance in (None, "none"):

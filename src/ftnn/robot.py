@@ -225,7 +225,9 @@ def load_robot(
     locked_ids = [full.getJointId(n) for n in to_lock]
     model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids else pin.Model(full)
     if model.nv == 0:
-        raise UrdfError(f"{path}: no actuated joint left after locking {to_lock}")
+        hint = (" (joints named finger/gripper/jaw are locked by default: pass "
+                "lock_grippers=False, or --keep-grippers, to keep them)") if lock_grippers else ""
+        raise UrdfError(f"{path}: no actuated joint left after locking {to_lock}{hint}")
     joint_names = tuple(list(model.names)[1:])
     check_mass_matrix(model, path)
     locked = tuple(

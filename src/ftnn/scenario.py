@@ -44,6 +44,7 @@ class Scenario:
 
     Attributes:
         robot: Robot spec for :func:`ftnn.robot.load_robot` (name or URDF path).
+        lock_grippers: Lock finger/gripper/jaw joints (default True; mimic joints always).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
         duration: Simulated time [s].
@@ -67,6 +68,7 @@ class Scenario:
     """
 
     robot: str = "panda"
+    lock_grippers: bool = True
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=dict)
     duration: float = 5.0
@@ -201,7 +203,7 @@ def make_reference(spec: Mapping[str, Any], robot: Robot) -> Trajectory:
 def build(scenario: Scenario) -> Setup:
     """Load the robot and make the nominal model, plant, controller and reference."""
     s = scenario
-    robot = load_robot(s.robot)
+    robot = load_robot(s.robot, lock_grippers=s.lock_grippers)
     nv = robot.nv
     if s.nominal_urdf is not None:
         nominal = load_nominal_urdf(robot, s.nominal_urdf)
