@@ -13,7 +13,12 @@ from ftnn.cli import main
 from ftnn.robot import load_robot
 from ftnn.scenario import Scenario, build
 
-NAN_INERTIAL = INERTIAL.replace('mass value="1.0"', 'mass value="nan"')
+
+def one_link(old: str, new: str) -> str:
+    """A one-joint arm whose link's <inertial> has ``old`` replaced by ``new``."""
+    return robot(link("base"), link("l1", INERTIAL.replace(old, new)), joint("j1", "base", "l1"))
+
+
 URDF_CASES = {
     "malformed XML": ("<robot name='x'><link name='a'></robot>",
                       "malformed XML at line 1, column 34: mismatched tag"),
@@ -25,20 +30,12 @@ URDF_CASES = {
     "unknown joint type": (arm(jtype="hinge"),
                            "joint 'j2': unknown joint type 'hinge'; valid types: revolute"),
     "revolute without limit": (arm(limit=None), "type='continuous'"),
-    "NaN mass": (robot(link("base"), link("l1", NAN_INERTIAL), joint("j1", "base", "l1")),
-                 "link 'l1'"),
-    "non-numeric inertia": (robot(link("base"), link("l1", INERTIAL.replace('ixx="0.01"',
-                                                                            'ixx="abc"')),
-                                  joint("j1", "base", "l1")), "'abc'"),
-    "infinite inertia": (robot(link("base"), link("l1", INERTIAL.replace('izz="0.01"',
-                                                                         'izz="inf"')),
-                               joint("j1", "base", "l1")), "link 'l1'"),
-    "negative mass": (robot(link("base"), link("l1", INERTIAL.replace('value="1.0"',
-                                                                      'value="-2"')),
-                            joint("j1", "base", "l1")), "link 'l1'"),
-    "triangle inequality": (robot(link("base"), link("l1", INERTIAL.replace('izz="0.01"',
-                                                                            'izz="0.05"')),
-                                  joint("j1", "base", "l1")), "triangle"),
+    "NaN mass": (one_link('value="1.0"', 'value="nan"'), "link 'l1': <mass>: value='nan'"),
+    "non-numeric inertia": (one_link('ixx="0.01"', 'ixx="abc"'), "ixx='abc'"),
+    "infinite inertia": (one_link('izz="0.01"', 'izz="inf"'), "link 'l1': <inertia>: izz='inf'"),
+    "negative mass": (one_link('value="1.0"', 'value="-2"'), "link 'l1': mass -2.0 must be > 0"),
+    "triangle inequality": (one_link('izz="0.01"', 'izz="0.05"'), "link 'l1': rotational inertia "
+                            "violates the triangle inequality"),
     "zero axis": (arm(axis="0 0 0"), "joint 'j2'"),
     "lower > upper": (arm(limit='<limit lower="1" upper="-1" effort="1" velocity="1"/>'),
                       "lower limit 1.0 > upper limit -1.0"),
