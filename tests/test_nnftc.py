@@ -127,7 +127,7 @@ def test_w_sign_convention_eq45(two_link):
     plant = Plant(two_link.model, disturbance=StepDisturbance(amplitude=tau_d, t_start=0.0))
     c = NNFTC(nominal)
     tau = c.compute(0.0, Q, V, REF)
-    a_true, _ = plant.acceleration(0.0, Q, V, tau)
+    a_true = plant.acceleration(0.0, Q, V, tau).a
     w = c.diagnostics(a_true)["w"]
     m_nom, m_true = c.dynamics.mass_matrix(Q), plant.dynamics.mass_matrix(Q)
     h_nom, h_true = c.dynamics.nonlinear_effects(Q, V), plant.dynamics.nonlinear_effects(Q, V)

@@ -139,9 +139,10 @@ def test_disturbance_sign_of_eq_40(panda):
     d = StepDisturbance(amplitude=np.arange(1.0, 8.0), t_start=0.0)
     plant = Plant(panda.model, disturbance=d)
     q, v = panda.configuration(panda.home()), np.zeros(7)
-    a, _ = plant.acceleration(0.0, q, v, dyn.gravity(q) + d(0.0))
+    a = plant.acceleration(0.0, q, v, dyn.gravity(q) + d(0.0)).a
     np.testing.assert_allclose(a, 0.0, atol=1e-9)
-    a_minus, _ = plant.acceleration(0.0, q, v, dyn.gravity(q))
+    a_minus, _, tau_d = plant.acceleration(0.0, q, v, dyn.gravity(q))
+    np.testing.assert_array_equal(tau_d, d(0.0))
     np.testing.assert_allclose(dyn.mass_matrix(q) @ a_minus, -d(0.0), atol=1e-9)
 
 

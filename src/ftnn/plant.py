@@ -26,6 +26,8 @@ and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -34,6 +36,14 @@ from .dynamics import Dynamics
 from .errors import DimensionError, ParameterError
 from .friction import Friction
 from .validation import per_joint, positive
+
+
+class Instant(NamedTuple):
+    """What acts on the plant at one instant, each (nv,): q̈ [rad/s²], friction and τd [N·m]."""
+
+    a: np.ndarray
+    friction: np.ndarray
+    disturbance: np.ndarray
 
 
 class Plant:
@@ -94,29 +104,28 @@ class Plant:
             return tau
         return np.clip(tau, -self.effort_limit, self.effort_limit)
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray,
-                     tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """True q̈ and joint friction at (t, q, v) under applied torque ``tau``.
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Instant:
+        """True q̈, joint friction and disturbance at (t, q, v) under applied torque ``tau``.
 
         Sliding joints feel ``fv v + fc sgn(v)``; a joint at rest (v = 0) sticks while its load
         stays within ``fc`` (the box problem of the step, at the acceleration level), so a stuck
         joint has q̈ = 0 and its friction is whatever holds it.
 
         Returns:
-            ``(a, f)``: q̈ (nv,) [rad/s²] and the friction torque f (nv,) [N·m], with
-            ``M a + C v + G + f + τd = tau``.
+            ``Instant(a, friction, disturbance)``: q̈ (nv,) [rad/s²], the friction torque f and
+            τd(t) (nv,) [N·m], with ``M a + C v + G + f + τd = tau``.
 
         """
         fc = self._fc
         friction = self._fv * v + fc * np.sign(v)
-        a = np.array(pin.aba(self.model, self.dynamics.data, q, v,
-                             tau - friction - self.disturbance(t)))
+        disturbance = self.disturbance(t)
+        a = np.array(pin.aba(self.model, self.dynamics.data, q, v, tau - friction - disturbance))
         at_rest = (v == 0.0) & self._has_coulomb
         if at_rest.any():
             minv = self.dynamics.mass_matrix_inverse(q)
             lam, a, _ = solve_coulomb_box(minv, a, np.where(at_rest, fc, 0.0), at_rest)
             friction = friction + lam
-        return a, friction
+        return Instant(a, friction, disturbance)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float):
         """Advance one physics step of length ``h`` [s] under constant applied torque ``tau``.

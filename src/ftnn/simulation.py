@@ -202,13 +202,12 @@ def simulate(
         if fault:
             break
         tau_app = plant.saturate(tau)
-        a, rec["tau_friction"][k] = plant.acceleration(t, q, v, tau_app)
+        a, rec["tau_friction"][k], rec["tau_disturbance"][k] = plant.acceleration(t, q, v, tau_app)
         rec["q"][k], rec["v"][k], rec["a"][k] = q, v, a
         rec["q_ref"][k], rec["v_ref"][k], rec["a_ref"][k] = qd, vd, ad
         rec["error"][k] = pin.difference(model, qd, q)
         rec["error_rate"][k] = v - vd
         rec["tau"][k], rec["tau_applied"][k] = tau, tau_app
-        rec["tau_disturbance"][k] = plant.disturbance(t)
         for key, val in controller.diagnostics(a).items():
             if key not in diags:
                 diags[key] = np.zeros((n, *np.shape(val)))
