@@ -2,7 +2,7 @@
 
 import numpy as np
 import pinocchio as pin
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -36,6 +36,7 @@ def test_sat_bounded_and_linear_inside(z, delta):
     np.testing.assert_array_equal(s[~inside], np.sign(z[~inside]))
 
 
+@example(np.array([5.06633968e-158]), 1.0, "none")  # z·z subnormal: found by hypothesis in CI
 @given(vectors, st.floats(1e-6, 10.0), st.sampled_from(["paper", "linear", "none"]))
 def test_unit_vector_term_norm_at_most_one(z, delta, boundary):
     u = unit_vector_term(z, delta, boundary)

@@ -26,6 +26,7 @@ unit-consistent one — ``T`` changes if the units of ``x1`` and ``z`` are resca
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -113,7 +114,7 @@ def unit_vector_term(z: np.ndarray, delta: float, boundary: str = "paper") -> np
             - ``"none"``: eq. (46) as printed, ``z/‖z‖`` for ``z ≠ 0`` and 0 at ``z = 0``.
 
     """
-    nz = float(np.sqrt(np.dot(z, z)))
+    nz = math.hypot(*z)  # scaled: sqrt(z·z) loses precision once z·z is subnormal (|z| < 1e-154)
     if boundary == "paper":
         return z / nz if nz >= delta else z / (nz + delta)
     if boundary == "linear":
