@@ -230,7 +230,7 @@ def build(scenario: Scenario) -> Setup:
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
     controller = make_controller(s.controller, nominal, friction=nominal_friction,
-                                 **dict(s.controller_params))
+                                 control_dt=s.control_dt, **dict(s.controller_params))
     reference = make_reference(s.reference, robot)
     qd0, _, _ = reference.evaluate(0.0)
     offset = np.broadcast_to(np.asarray(s.initial_offset, float), (nv,))

@@ -15,6 +15,7 @@ from .ftc import FTC
 from .nnftc import NNFTC
 from .pd_gravity import PDGravity
 from .slotine_li import SlotineLi
+from .tuning import DEFAULT_CONTROL_DT
 
 #: Registry: controller name → class.
 CONTROLLERS: dict[str, type[Controller]] = {
@@ -24,15 +25,19 @@ CONTROLLERS: dict[str, type[Controller]] = {
 
 
 def make_controller(name: str, model: pin.Model, *, friction: Friction | None = None,
+                    control_dt: float = DEFAULT_CONTROL_DT, bandwidth: float | None = None,
                     **params: Any) -> Controller:
-    """Instantiate controller ``name`` on the nominal ``model``; unknown names list the valid ones."""
+    """Instantiate controller ``name`` on the nominal ``model``; unknown names list the valid ones.
+
+    ``control_dt`` [s] and ``bandwidth`` [rad/s] set the default gains (:mod:`.tuning`).
+    """
     try:
         cls = CONTROLLERS[name]
     except KeyError:
         raise UnknownNameError(
             f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}"
         ) from None
-    return cls(model, friction=friction, **params)
+    return cls(model, friction=friction, control_dt=control_dt, bandwidth=bandwidth, **params)
 
 
 __all__ = ["CONTROLLERS", "Controller", "make_controller"]

@@ -18,6 +18,8 @@ from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
 from ..simulation import Reference
+from ..validation import positive
+from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 
 class Controller(abc.ABC):
@@ -27,6 +29,10 @@ class Controller(abc.ABC):
         model: The nominal model the controller believes in (never the true plant's).
         params: An instance of the controller's ``Params``; or give fields as keyword arguments.
         friction: Nominal friction F0 the controller may compensate (used where a law has it).
+        control_dt: The control period the controller will run at [s]; default gains are
+            derived from it (see :mod:`ftnn.controllers.tuning`).
+        bandwidth: Closed-loop bandwidth ω [rad/s] from which every default gain follows;
+            None = :func:`ftnn.controllers.tuning.default_bandwidth` of ``control_dt``.
 
     """
 
@@ -34,10 +40,14 @@ class Controller(abc.ABC):
     Params: ClassVar[type]
 
     def __init__(self, model: pin.Model, params: Any = None, *, friction: Friction | None = None,
+                 control_dt: float = DEFAULT_CONTROL_DT, bandwidth: float | None = None,
                  **overrides: Any) -> None:
         self.dynamics = Dynamics(model)
         self.nv = model.nv
         self.friction = friction
+        self.control_dt = positive("control_dt", control_dt)
+        self.bandwidth = (default_bandwidth(self.control_dt) if bandwidth is None
+                          else positive("bandwidth", bandwidth))
         self.params = make_params(self.Params, params, overrides, self.name)
         self.setup()
         self.reset()
