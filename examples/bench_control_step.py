@@ -18,8 +18,7 @@ import pinocchio as pin
 
 from ftnn.controllers import make_controller
 from ftnn.robot import load_robot
-from ftnn.simulation import Reference
-from ftnn.trajectories import default_reference
+from ftnn.trajectories import Reference, default_reference
 from ftnn.uncertainty import perturb
 
 

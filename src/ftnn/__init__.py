@@ -24,8 +24,8 @@ from .friction import Friction
 from .plant import Plant
 from .robot import Robot, available_robots, load_nominal_urdf, load_robot
 from .scenario import Scenario, build, run
-from .simulation import Reference, SimulationResult, simulate
-from .trajectories import MultiSine, Quintic, Sinusoid
+from .simulation import SimulationResult, simulate
+from .trajectories import MultiSine, Quintic, Reference, Sinusoid
 from .uncertainty import perturb
 
 __all__ = [

@@ -75,10 +75,3 @@ class SimulationDiverged(FtnnError, RuntimeError):
         self.quantity = quantity
         self.value = value
         self.result = result
-
-
-def check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
-    """Raise :class:`DimensionError` unless ``value`` has exactly ``shape``."""
-    got = getattr(value, "shape", None)
-    if got != shape:
-        raise DimensionError(f"{name} must have shape {shape}, got {got}")

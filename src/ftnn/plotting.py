@@ -9,7 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from .simulation import SimulationResult, atomic_write
+from .io import atomic_write
+from .simulation import SimulationResult
 
 
 def _plt():

@@ -9,33 +9,28 @@ instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1)
 from __future__ import annotations
 
 import os
-import tempfile
 import time as _time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import NamedTuple
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import ParameterError, SimulationDiverged
+from .io import atomic_write
 from .plant import Plant, check_steps
-from .trajectories import Trajectory
+from .trajectories import Reference, Trajectory
 from .validation import positive
+
+#: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
+Status = Literal["ok", "diverged"]
 
 #: Names of the result arrays saved by :meth:`SimulationResult.save`.
 ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", "tau",
           "tau_applied", "tau_friction", "tau_disturbance")
-
-
-class Reference(NamedTuple):
-    """Reference at one instant: ``q`` (nq,) configuration, ``v`` (nv,), ``a`` (nv,)."""
-
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -87,7 +82,7 @@ class SimulationResult:
     tau_disturbance: np.ndarray
     diagnostics: Mapping[str, np.ndarray] = field(default_factory=dict)
     wall_time: float = 0.0
-    status: str = "ok"
+    status: Status = "ok"
     message: str = ""
 
     @property
@@ -112,22 +107,6 @@ class SimulationResult:
         arrays.update({f"meta_{k}": np.array(v) for k, v in meta.items()})
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
         return path
-
-
-def atomic_write(path: Path, write) -> None:
-    """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def simulate(

@@ -17,7 +17,7 @@ import pinocchio as pin
 from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
-from ..simulation import Reference
+from ..trajectories import Reference
 from ..validation import positive
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
