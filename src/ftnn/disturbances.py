@@ -6,35 +6,53 @@ RK4 stages of the plant see a smooth, reproducible signal.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from .validation import per_joint, positive
+from .errors import ParameterError
+from .validation import check_keys, check_name, keyword_names, per_joint, positive
 
 
 class Disturbance:
     """Base: ``d(t) -> τd`` of shape (nv,) [N·m]."""
 
-    nv: int
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        raise NotImplementedError
 
     def __call__(self, t: float) -> np.ndarray:
         """τd(t), shape (nv,) [N·m]."""
         raise NotImplementedError
 
 
-@dataclass(frozen=True)
 class NoDisturbance(Disturbance):
-    """τd = 0."""
+    """τd = 0 on ``nv`` joints."""
 
-    nv: int
+    def __init__(self, nv: int) -> None:
+        self._zero = np.zeros(int(nv))
+        self._zero.setflags(write=False)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_zero", np.zeros(self.nv))
+    def __repr__(self) -> str:
+        return f"NoDisturbance(nv={self.nv})"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, NoDisturbance) and other.nv == self.nv
+
+    def __hash__(self) -> int:
+        return hash((NoDisturbance, self.nv))
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return self._zero.shape[0]
 
     def __call__(self, t: float) -> np.ndarray:
         """τd(t), shape (nv,) [N·m]."""
-        return self._zero  # type: ignore[attr-defined]
+        return self._zero
 
 
 @dataclass(frozen=True)
@@ -59,7 +77,7 @@ class SinusoidalDisturbance(Disturbance):
         positive("disturbance omega", self.omega, allow_zero=True)
 
     @property
-    def nv(self) -> int:  # type: ignore[override]
+    def nv(self) -> int:
         """Number of joints."""
         return self.amplitude.shape[0]
 
@@ -81,7 +99,7 @@ class StepDisturbance(Disturbance):
         positive("disturbance t_start", self.t_start, allow_zero=True)
 
     @property
-    def nv(self) -> int:  # type: ignore[override]
+    def nv(self) -> int:
         """Number of joints."""
         return self.amplitude.shape[0]
 
@@ -115,14 +133,14 @@ class BandLimitedNoise(Disturbance):
         object.__setattr__(self, "std", per_joint("noise std", std, std.size, minimum=0.0))
         positive("noise cutoff_hz", self.cutoff_hz)
         if int(self.n_components) < 1:
-            raise ValueError(f"noise n_components must be ≥ 1, got {self.n_components}")
+            raise ParameterError(f"noise n_components must be ≥ 1, got {self.n_components}")
         rng = np.random.default_rng(self.seed)
         shape = (self.n_components, std.size)
         object.__setattr__(self, "_omega", 2 * np.pi * self.cutoff_hz * rng.uniform(0.0, 1.0, shape))
         object.__setattr__(self, "_phase", rng.uniform(0.0, 2 * np.pi, shape))
 
     @property
-    def nv(self) -> int:  # type: ignore[override]
+    def nv(self) -> int:
         """Number of joints."""
         return self.std.shape[0]
 
@@ -133,17 +151,48 @@ class BandLimitedNoise(Disturbance):
         return scale * np.sin(self._omega * t + self._phase).sum(axis=0)
 
 
-@dataclass(frozen=True)
-class SumDisturbance(Disturbance):
-    """The sum of several disturbances."""
+# --------------------------------------------------------------------------- registry
+# A scenario's ``disturbance = {"type": name, key = value, ...}`` is built by DISTURBANCES[name]:
+# a factory ``(nv, seed, **keys)`` whose keyword-only parameters are that type's keys and defaults.
+# Per-joint keys take a scalar (every joint) or one value per joint.
 
-    parts: tuple[Disturbance, ...]
 
-    @property
-    def nv(self) -> int:  # type: ignore[override]
-        """Number of joints."""
-        return self.parts[0].nv
+def _none(nv: int, seed: int) -> Disturbance:
+    return NoDisturbance(nv)
 
-    def __call__(self, t: float) -> np.ndarray:
-        """τd(t), shape (nv,) [N·m]."""
-        return sum((p(t) for p in self.parts[1:]), self.parts[0](t))
+
+def _sine(nv: int, seed: int, *, amplitude: Any = 0.1, omega: float = SinusoidalDisturbance.omega,
+          phase: Any = SinusoidalDisturbance.phase) -> Disturbance:
+    return SinusoidalDisturbance(per_joint("disturbance amplitude", amplitude, nv), omega, phase)
+
+
+def _step(nv: int, seed: int, *, amplitude: Any = 0.1,
+          t_start: float = StepDisturbance.t_start) -> Disturbance:
+    return StepDisturbance(per_joint("disturbance amplitude", amplitude, nv), t_start)
+
+
+def _noise(nv: int, seed: int, *, std: Any = 0.1, cutoff_hz: float = BandLimitedNoise.cutoff_hz,
+           n_components: int = BandLimitedNoise.n_components) -> Disturbance:
+    return BandLimitedNoise(per_joint("noise std", std, nv, minimum=0.0), cutoff_hz, seed,
+                            n_components)
+
+
+#: Registry: disturbance type → factory ``(nv, seed, **keys)``; its keyword-only parameters are
+#: the type's keys (amplitude and std [N·m], omega [rad/s], phase [rad], t_start [s], cutoff_hz [Hz]).
+DISTURBANCES: dict[str, Callable[..., Disturbance]] = {
+    "none": _none, "sine": _sine, "step": _step, "noise": _noise,
+}
+
+
+def disturbance_keys(kind: str) -> tuple[str, ...]:
+    """The keys a disturbance of type ``kind`` accepts (unknown types list the valid ones)."""
+    return keyword_names(DISTURBANCES[check_name("disturbance type", kind, DISTURBANCES)])
+
+
+def make_disturbance(kind: str, nv: int, seed: int = 0, **params: Any) -> Disturbance:
+    """The disturbance of type ``kind`` (a :data:`DISTURBANCES` name) on ``nv`` joints.
+
+    ``seed`` seeds the noise. Unknown types and keys raise errors that list the valid ones.
+    """
+    check_keys(f"disturbance {kind!r}", params, disturbance_keys(kind))
+    return DISTURBANCES[kind](nv, seed, **params)

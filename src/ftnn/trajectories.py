@@ -7,18 +7,33 @@ matters for continuous joints (nq = 2 per joint). All derivatives are analytic.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from .errors import DimensionError
-from .validation import per_joint, positive
+from .validation import check_keys, check_name, keyword_names, per_joint, positive
+
+
+class Reference(NamedTuple):
+    """Reference at one instant, as a controller receives it: ``q`` (nq,) configuration,
+    ``v`` (nv,) [rad/s], ``a`` (nv,) [rad/s²].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
 
 
 class Trajectory:
     """Base class: ``evaluate(t)`` returns (position, velocity, acceleration), each shape (nv,)."""
 
-    nv: int
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        raise NotImplementedError
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s], each (nv,)."""
@@ -56,7 +71,7 @@ class Sinusoid(Trajectory):
         object.__setattr__(self, "phase", per_joint("sinusoid phase", self.phase, nv))
 
     @property
-    def nv(self) -> int:  # type: ignore[override]
+    def nv(self) -> int:
         """Number of joints."""
         return self.amplitude.shape[0]
 
@@ -104,7 +119,7 @@ class MultiSine(Trajectory):
         object.__setattr__(self, "offset", per_joint("multisine offset", self.offset, nv))
 
     @property
-    def nv(self) -> int:  # type: ignore[override]
+    def nv(self) -> int:
         """Number of joints."""
         return self.amplitudes.shape[1]
 
@@ -141,7 +156,7 @@ class Quintic(Trajectory):
         positive("quintic duration", self.duration)
 
     @property
-    def nv(self) -> int:  # type: ignore[override]
+    def nv(self) -> int:
         """Number of joints."""
         return self.start.shape[0]
 
@@ -160,3 +175,48 @@ def default_reference(home: np.ndarray, joint_range: np.ndarray) -> Sinusoid:
     """A sinusoid about ``home`` any arm can follow: amplitude min(0.5 rad, range/5), 0.5 Hz."""
     amplitude = np.minimum(0.5, np.where(np.isfinite(joint_range), joint_range / 5.0, 0.5))
     return Sinusoid(amplitude=amplitude, omega=np.pi, offset=home)
+
+
+# --------------------------------------------------------------------------- registry
+# A scenario's ``reference = {"type": name, key = value, ...}`` is built by REFERENCES[name]: a
+# factory ``(home, joint_range, **keys)`` whose keyword-only parameters are that type's keys.
+# ``home`` (nv,) [rad] is the robot's home position, ``joint_range`` (nv,) [rad] its joint ranges
+# (inf where unlimited); keys left out default to values relative to them.
+
+
+def _default(home: np.ndarray, joint_range: np.ndarray) -> Trajectory:
+    return default_reference(home, joint_range)
+
+
+def _sinusoid(home: np.ndarray, joint_range: np.ndarray, *, amplitude: Any = 0.2,
+              omega: Any = Sinusoid.omega, offset: Any = None, phase: Any = Sinusoid.phase,
+              ) -> Trajectory:
+    return Sinusoid(amplitude=per_joint("sinusoid amplitude", amplitude, home.size), omega=omega,
+                    offset=home if offset is None else offset, phase=phase)
+
+
+def _quintic(home: np.ndarray, joint_range: np.ndarray, *, start: Any = None, goal: Any = None,
+             duration: float = 2.0, t0: float = Quintic.t0) -> Trajectory:
+    return Quintic(start=home if start is None else start,
+                   goal=home + 0.3 if goal is None else goal, duration=duration, t0=t0)
+
+
+#: Registry: reference type → factory ``(home, joint_range, **keys)``; its keyword-only parameters
+#: are the type's keys (positions [rad], omega [rad/s], times [s]). ``default`` is
+#: :func:`default_reference`; a sinusoid's offset and a quintic's start default to ``home``,
+#: its goal to ``home + 0.3``.
+REFERENCES: dict[str, Callable[..., Trajectory]] = {
+    "default": _default, "sinusoid": _sinusoid, "quintic": _quintic,
+}
+
+
+def reference_keys(kind: str) -> tuple[str, ...]:
+    """The keys a reference of type ``kind`` accepts (unknown types list the valid ones)."""
+    return keyword_names(REFERENCES[check_name("reference type", kind, REFERENCES)])
+
+
+def make_reference(kind: str, home: np.ndarray, joint_range: np.ndarray, **params: Any) -> Trajectory:
+    """The reference of type ``kind`` (a :data:`REFERENCES` name) about ``home`` (nv,) [rad]."""
+    check_keys(f"reference {kind!r}", params, reference_keys(kind))
+    home = np.asarray(home, dtype=float)
+    return REFERENCES[kind](home, np.asarray(joint_range, dtype=float), **params)

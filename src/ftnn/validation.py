@@ -1,10 +1,16 @@
-"""Validation helpers shared by every parameter dataclass (messages name the parameter and value)."""
+"""Validation helpers shared by every parameter record: messages name the parameter and the value,
+and an unknown name or key lists the valid ones (with a "did you mean" for a near miss).
+"""
 
 from __future__ import annotations
 
+import difflib
+import inspect
+from collections.abc import Callable, Iterable, Sequence
+
 import numpy as np
 
-from .errors import DimensionError, ParameterError
+from .errors import DimensionError, ParameterError, UnknownNameError
 
 
 def per_joint(name: str, value, nv: int, *, minimum: float | None = None,
@@ -47,3 +53,39 @@ def positive(name: str, value: float, *, allow_zero: bool = False) -> float:
         rel = "≥ 0" if allow_zero else "> 0"
         raise ParameterError(f"{name} must be finite and {rel}, got {value!r}")
     return x
+
+
+def did_you_mean(name: object, valid: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the closest valid name (difflib), or ``""`` if none is close."""
+    close = difflib.get_close_matches(str(name), list(valid), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def check_name(what: str, name: object, valid: Iterable[str]) -> str:
+    """``name`` if it is one of ``valid``, else :class:`UnknownNameError` listing the valid names.
+
+    The message reads ``unknown <what> 'x'; valid: [...]`` (and a suggestion for a near miss).
+    """
+    valid = list(valid)
+    if not isinstance(name, str) or name not in valid:
+        raise UnknownNameError(f"unknown {what} {name!r}; valid: {sorted(valid)}"
+                               f"{did_you_mean(name, valid)}")
+    return name
+
+
+def check_keys(what: str, given: Iterable[str], valid: Sequence[str],
+               error: type[ParameterError] = ParameterError) -> None:
+    """Raise ``error`` naming the keys of ``given`` that are not in ``valid``, and the valid ones.
+
+    The message reads ``<what>: unknown key(s) [...]; valid: [...]`` (and a suggestion).
+    """
+    unknown = sorted(set(given) - set(valid))
+    if unknown:
+        raise error(f"{what}: unknown key(s) {unknown}; valid: {list(valid)}"
+                    f"{did_you_mean(unknown[0], valid)}")
+
+
+def keyword_names(factory: Callable[..., object]) -> tuple[str, ...]:
+    """The keyword-only parameter names of ``factory``: the keys a registry entry accepts."""
+    return tuple(p.name for p in inspect.signature(factory).parameters.values()
+                 if p.kind is inspect.Parameter.KEYWORD_ONLY)
