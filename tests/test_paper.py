@@ -10,7 +10,7 @@ from ftnn.cli import main
 def test_scenario_uses_the_papers_values():
     s = paper.scenario("nnftc")
     assert s.robot == "two_link_planar" and s.nominal_urdf == "two_link_planar_estimated"
-    assert s.disturbance == {"type": "sine", "amplitude": [0.2, 0.1], "omega": 10.0}
+    assert s.disturbance == {"type": "sine", "amplitude": (0.2, 0.1), "omega": 10.0}
     assert s.reference["omega"] == pytest.approx(2 * np.pi) and s.initial_offset == 0.2
     p = s.controller_params
     assert (p["gamma"], p["alpha"], p["k1"], p["k2"], p["delta"]) == (100.0, 0.8, 50.0, 50.0, 0.01)

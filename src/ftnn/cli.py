@@ -10,7 +10,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import __version__
+from .disturbances import DISTURBANCES
 from .errors import FtnnError, ParameterError, SimulationDiverged
+from .scenario.record import FRICTIONS
 
 #: Controllers compared by ``ftnn compare`` by default.
 COMPARE_DEFAULT = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
@@ -64,12 +66,14 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
-    p.add_argument("--friction", choices=["urdf", "none"], help="plant friction (default urdf)")
+    p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],
+                   help="plant friction (default urdf; --viscous or --coulomb make it explicit)")
     p.add_argument("--viscous", type=float,
                    help="viscous friction on every joint [N·m·s/rad] (Coulomb stays the URDF's)")
     p.add_argument("--coulomb", type=float,
                    help="Coulomb friction on every joint [N·m] (viscous stays the URDF's)")
-    p.add_argument("--disturbance", choices=["none", "sine", "step", "noise"])
+    p.add_argument("--disturbance", choices=list(DISTURBANCES),
+                   help="external torque disturbance τd(t) (default none)")
     p.add_argument("--disturbance-amplitude", type=float, default=None,
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
@@ -228,7 +232,7 @@ def _cmd_paper(args) -> int:
     if args.sensitivity:
         from pathlib import Path
 
-        from .simulation import atomic_write
+        from .io import atomic_write
 
         table = paper.sensitivity_markdown(paper.sensitivity())
         path = Path(args.out) / "sensitivity.md"

@@ -1,0 +1,89 @@
+"""Turn a :class:`~ftnn.scenario.record.Scenario` into objects (robot, nominal model, plant,
+controller, reference, q(0)) and run it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers import Controller, make_controller
+from ..disturbances import make_disturbance
+from ..friction import Friction
+from ..plant import Plant
+from ..robot import Robot, load_nominal_urdf, load_robot
+from ..simulation import SimulationResult, simulate
+from ..trajectories import Trajectory, make_reference
+from ..uncertainty import perturb
+from .record import Scenario, spec_type
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """The objects a scenario builds: robot, nominal model, plant, controller, reference, q0."""
+
+    scenario: Scenario
+    robot: Robot
+    nominal_model: pin.Model
+    plant: Plant
+    controller: Controller
+    reference: Trajectory
+    q0: np.ndarray
+
+
+def plant_friction(scenario: Scenario, robot: Robot) -> Friction:
+    """The plant's friction: the URDF's, none, or explicit (a part left None stays the URDF's)."""
+    s = scenario
+    if s.friction == "none":
+        return Friction.create(robot.nv)
+    urdf = Friction.from_model(robot.model)
+    if s.friction == "urdf":
+        return urdf
+    return Friction.create(robot.nv, urdf.viscous if s.viscous is None else s.viscous,
+                           urdf.coulomb if s.coulomb is None else s.coulomb)
+
+
+def build(scenario: Scenario) -> Setup:
+    """Load the robot and make the nominal model, plant, controller and reference."""
+    s = scenario
+    robot = load_robot(s.robot, lock_grippers=s.lock_grippers)
+    nv = robot.nv
+    if s.nominal_urdf is not None:
+        nominal = load_nominal_urdf(robot, s.nominal_urdf)
+    else:
+        nominal = perturb(robot.model, s.perturb, s.seed)
+    friction = plant_friction(s, robot)
+    dist = {k: v for k, v in s.disturbance.items() if k != "type"}
+    plant = Plant(
+        robot.model,
+        friction=friction,
+        disturbance=make_disturbance(spec_type("disturbance", s.disturbance), nv, s.seed, **dist),
+        effort_limit=robot.effort_limit if s.saturate else None,
+        joint_names=robot.joint_names,
+    )
+    nominal_friction = {"none": None, "true": friction,
+                        "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
+    controller = make_controller(s.controller, nominal, friction=nominal_friction,
+                                 control_dt=s.control_dt, **dict(s.controller_params))
+    ref = {k: v for k, v in s.reference.items() if k != "type"}
+    reference = make_reference(spec_type("reference", s.reference), robot.home(),
+                               robot.joint_range(), **ref)
+    qd0, _, _ = reference.evaluate(0.0)
+    offset = np.broadcast_to(np.asarray(s.initial_offset, float), (nv,))
+    q0 = robot.configuration(qd0 + offset)
+    return Setup(s, robot, nominal, plant, controller, reference, q0)
+
+
+def run(scenario: Scenario) -> SimulationResult:
+    """Build and simulate a scenario (raises :class:`ftnn.errors.SimulationDiverged` on blow-up)."""
+    return simulate_setup(build(scenario))
+
+
+def simulate_setup(setup: Setup) -> SimulationResult:
+    """Simulate an already built :class:`Setup`."""
+    s = setup.scenario
+    return simulate(setup.plant, setup.controller, setup.reference, s.duration,
+                    control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
+                    robot_name=setup.robot.name)

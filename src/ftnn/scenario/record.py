@@ -1,0 +1,146 @@
+"""The scenario record: everything one closed-loop run needs, validated, deeply frozen, hashable.
+
+A scenario names the robot, the nominal model (a perturbed copy or a second URDF), the plant's
+friction and disturbance, the reference, the controller and the time steps. It is built from
+Python, a mapping (:meth:`Scenario.from_dict`) or a TOML file (:meth:`Scenario.from_toml`);
+unknown keys are errors, never ignored. Building the objects is :mod:`ftnn.scenario.build`'s job.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+from ..disturbances import disturbance_keys
+from ..errors import ParameterError, ScenarioError
+from ..frozen import FrozenMap, freeze
+from ..plant import check_steps
+from ..trajectories import reference_keys
+from ..validation import check_keys, positive
+
+#: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
+FrictionSource = Literal["urdf", "none", "explicit"]
+#: The friction model F0 the controller is given: none, the plant's own, or the nominal URDF's.
+NominalFriction = Literal["none", "true", "nominal_urdf"]
+
+FRICTIONS: tuple[str, ...] = get_args(FrictionSource)
+NOMINAL_FRICTIONS: tuple[str, ...] = get_args(NominalFriction)
+
+#: The type a disturbance or reference mapping has when it gives none.
+DEFAULT_TYPE = {"disturbance": "none", "reference": "default"}
+
+
+def spec_type(what: str, spec: Mapping[str, Any]) -> str:
+    """The ``type`` of a disturbance or reference mapping (``what``), or its default."""
+    return spec.get("type", DEFAULT_TYPE[what])
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop experiment (hashable; mappings and sequences are stored frozen).
+
+    Attributes:
+        robot: Robot spec for :func:`ftnn.robot.load_robot` (name or URDF path).
+        lock_grippers: Lock finger/gripper/jaw joints (default True; mimic joints always).
+        controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
+        controller_params: Keyword parameters of the controller.
+        duration: Simulated time [s].
+        control_dt: Control period [s].
+        physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
+        perturb: Relative perturbation of the nominal inertial parameters, in [0, 1).
+        seed: Seed of the perturbation (and of noise disturbances).
+        nominal_urdf: A second URDF for the nominal model (then ``perturb`` must be 0).
+        friction: ``"urdf"`` (the URDF's damping/friction), ``"none"`` or ``"explicit"``.
+        viscous, coulomb: Friction for ``friction = "explicit"``: scalar or per joint; None
+            keeps the URDF's value of that part. Giving either with another ``friction`` is an
+            error (it would be ignored).
+        nominal_friction: Give the controller a friction model F0: ``"none"``, ``"true"`` (the
+            plant's) or ``"nominal_urdf"`` (the nominal URDF's ``<dynamics>`` values).
+        disturbance: ``{"type": name, ...}`` with a name of ``ftnn.disturbances.DISTURBANCES``
+            (amplitude [N·m], omega [rad/s], t_start [s], std [N·m], cutoff_hz [Hz]).
+        reference: ``{"type": name, ...}`` with a name of ``ftnn.trajectories.REFERENCES``, in
+            joint coordinates [rad].
+        initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint.
+        saturate: Clip torques at the URDF effort limits.
+
+    """
+
+    robot: str = "panda"
+    lock_grippers: bool = True
+    controller: str = "computed-torque"
+    controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
+    duration: float = 5.0
+    control_dt: float = 1e-3
+    physics_dt: float | None = None
+    perturb: float = 0.0
+    seed: int = 0
+    nominal_urdf: str | None = None
+    friction: FrictionSource = "urdf"
+    viscous: float | tuple[float, ...] | None = None
+    coulomb: float | tuple[float, ...] | None = None
+    nominal_friction: NominalFriction = "none"
+    disturbance: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "none"}))
+    reference: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "default"}))
+    initial_offset: float | tuple[float, ...] = 0.1
+    saturate: bool = False
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
+            object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
+        positive("duration", self.duration)
+        check_steps(self.control_dt, self.physics_dt or self.control_dt)
+        if self.friction not in FRICTIONS:
+            raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
+        if self.nominal_friction not in NOMINAL_FRICTIONS:
+            raise ParameterError(
+                "nominal_friction must be 'none', 'true' or 'nominal_urdf', got "
+                f"{self.nominal_friction!r}"
+            )
+        if self.friction != "explicit" and (self.viscous is not None or self.coulomb is not None):
+            raise ParameterError(
+                f"viscous/coulomb are only used with friction = 'explicit' (got friction = "
+                f"{self.friction!r}, viscous = {self.viscous!r}, coulomb = {self.coulomb!r})"
+            )
+        if self.nominal_urdf is not None and self.perturb:
+            raise ParameterError("give either nominal_urdf or perturb, not both")
+        if self.nominal_friction == "nominal_urdf" and self.nominal_urdf is None:
+            raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
+        for name, spec, keys in (("disturbance", self.disturbance, disturbance_keys),
+                                 ("reference", self.reference, reference_keys)):
+            kind = spec_type(name, spec)
+            check_keys(f"{name} {kind!r}", [k for k in spec if k != "type"], keys(kind))
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "scenario") -> Scenario:
+        """Build from a mapping; unknown keys raise :class:`ScenarioError` naming them."""
+        valid = [f.name for f in dataclasses.fields(cls)]
+        check_keys(source, data, valid, ScenarioError)
+        try:
+            return cls(**data)
+        except ParameterError as exc:
+            raise ScenarioError(f"{source}: {exc}") from exc
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike) -> Scenario:
+        """Read a TOML file whose top-level keys are the fields of :class:`Scenario`."""
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # Python 3.10
+            import tomli as tomllib  # type: ignore[no-redef]
+        path = Path(path)
+        if not path.is_file():
+            raise ScenarioError(f"scenario file not found: {path}")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
+        return cls.from_dict(data, source=str(path))
+
