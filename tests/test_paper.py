@@ -58,7 +58,7 @@ def test_reproduced_ordering_at_the_papers_settings():
 
 def test_cli_paper_prints_table(tmp_path, capsys, monkeypatch):
     real = paper.scenario
-    monkeypatch.setattr(paper, "scenario", lambda c, **kw: real(c, **{"duration": 0.1, **kw}))
+    monkeypatch.setattr(paper.runner, "scenario", lambda c, **kw: real(c, **{"duration": 0.1, **kw}))
     assert main(["paper", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "| controller | joint | status |" in out and "nnftc below fidc on" in out

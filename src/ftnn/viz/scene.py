@@ -1,9 +1,5 @@
-"""3-D views of a run in meshcat: a standalone HTML animation, or a live replay.
-
-The visual geometry is built from the URDF even when some mesh files are missing: every
-``<visual>`` whose mesh cannot be found is dropped (and reported), primitives are always kept.
-The viewer shows the *full* robot (fingers included, at their locked positions); a run's
-configurations of the reduced arm are mapped onto it by joint name.
+"""The meshcat scene: the robot (and a translucent reference ghost), a standalone HTML animation,
+and a live replay.
 
 meshcat and ``pinocchio.visualize`` are imported only when a viewer is needed. Each export (and each
 replay without ``zmq_url``) starts meshcat's local server (a subprocess on 127.0.0.1) and kills it
@@ -14,24 +10,23 @@ from __future__ import annotations
 
 import contextlib
 import io
-import logging
 import os
 import time as _time
-import urllib.parse
 import warnings
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import DimensionError, ParameterError, UrdfError, ViewerUnavailableError
-from .robot import Robot
-from .simulation import SimulationResult, atomic_write
-from .validation import positive
-
-log = logging.getLogger(__name__)
+from ..errors import ViewerUnavailableError
+from ..io import atomic_write
+from ..robot import Robot
+from ..simulation import SimulationResult
+from ..validation import positive
+from .configuration import Shown, frames, full_configuration
+from .meshes import visual_model
 
 #: Colour (RGBA) of the translucent reference robot (overrides the meshes' own materials).
 REFERENCE_COLOR = (0.2, 0.8, 0.3, 0.35)
@@ -50,184 +45,6 @@ def _meshcat():
     except ImportError as exc:
         raise ViewerUnavailableError(f"{_INSTALL_HINT} ({exc})") from exc
     return meshcat, MeshcatVisualizer
-
-
-# --------------------------------------------------------------------------- visual geometry
-
-
-def _erd_lookup(pkg: str, rest: str) -> Path | None:
-    """A ``package://pkg/rest`` file shipped by example-robot-data, found by its own lookup."""
-    if pkg == "example-robot-data" and rest.startswith("robots/"):
-        sub = rest[len("robots/"):]
-    else:  # some URDFs name the robot's package directly (package://ur_description/...)
-        sub = f"{pkg}/{rest}"
-    try:
-        from example_robot_data.utils import getModelPath
-
-        return (Path(getModelPath(sub)) / sub).resolve()
-    except (ImportError, OSError):
-        return None
-
-
-def package_roots(robot: Robot, extra: list[str | os.PathLike] | None = None) -> list[Path]:
-    """Candidate directories that contain ROS packages, for ``package://pkg/...`` URIs.
-
-    In order: ``extra``, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``/share, the URDF's ancestor
-    directories (which covers example-robot-data's own URDFs). Only existing directories.
-    """
-    candidates: list[Path] = [Path(p).expanduser() for p in extra or ()]
-    for var, suffix in (("ROS_PACKAGE_PATH", ""), ("AMENT_PREFIX_PATH", "share")):
-        candidates += [Path(p) / suffix for p in os.environ.get(var, "").split(os.pathsep) if p]
-    candidates += list(Path(robot.urdf_path).resolve().parents)
-    roots: list[Path] = []
-    for c in candidates:
-        if c.is_dir() and c not in roots:
-            roots.append(c)
-    return roots
-
-
-def resolve_mesh(filename: str, urdf_dir: Path, roots: list[Path]) -> Path | None:
-    """Absolute path of a URDF mesh ``filename``, or None if no such file exists.
-
-    ``package://pkg/rest`` is looked up as ``root/pkg/rest`` for each root (and as ``A/rest`` for
-    a root ``A`` named ``pkg``), then in example-robot-data (``getModelPath``); ``file://`` URIs
-    and plain paths are taken relative to the URDF.
-    """
-    candidates: list[Path] = []
-    if filename.startswith("package://"):
-        pkg, _, rest = filename[len("package://"):].partition("/")
-        rest = urllib.parse.unquote(rest)
-        for root in roots:
-            candidates.append(root / pkg / rest)
-            if root.name == pkg:
-                candidates.append(root / rest)
-        erd = _erd_lookup(pkg, rest)
-        if erd is not None:
-            candidates.append(erd)
-    elif filename.startswith("file://"):
-        path = Path(urllib.parse.unquote(urllib.parse.urlparse(filename).path or
-                                        filename[len("file://"):]))
-        candidates.append(path if path.is_absolute() else urdf_dir / path)
-    elif "://" in filename:  # http://, model://, ...: not supported
-        return None
-    else:
-        path = Path(filename).expanduser()
-        candidates.append(path if path.is_absolute() else urdf_dir / path)
-    for c in candidates:
-        if c.is_file():
-            return c.resolve()
-    return None
-
-
-def visual_model(
-    robot: Robot, package_dirs: list[str | os.PathLike] | None = None
-) -> tuple[pin.GeometryModel, list[str]]:
-    """Visual geometry of ``robot.full_model``, minus the ``<visual>`` elements with missing meshes.
-
-    Args:
-        robot: A loaded robot (its ``urdf_path`` is parsed again).
-        package_dirs: Extra directories containing ROS packages (see :func:`package_roots`).
-
-    Returns:
-        ``(geometry_model, skipped)``: ``skipped`` has one line per dropped visual,
-        ``"link 'X': mesh 'filename' not found"``. Primitives (box, cylinder, sphere) are kept.
-
-    Raises:
-        UrdfError: the URDF is not readable XML, or Pinocchio cannot build the geometry.
-
-    """
-    path = Path(robot.urdf_path)
-    try:
-        tree = ET.parse(path)
-    except (OSError, ET.ParseError) as exc:
-        raise UrdfError(f"{path}: cannot read the URDF for its visual geometry: {exc}") from exc
-    roots = package_roots(robot, package_dirs)
-    urdf_dir = path.resolve().parent
-    skipped: list[str] = []
-    for link in tree.getroot().iter("link"):
-        for visual in list(link.findall("visual")):
-            mesh = visual.find("geometry/mesh")
-            if mesh is None:
-                continue
-            filename = mesh.get("filename", "")
-            found = resolve_mesh(filename, urdf_dir, roots) if filename else None
-            if found is None:
-                link.remove(visual)
-                skipped.append(f"link '{link.get('name')}': mesh '{filename}' not found")
-            else:
-                mesh.set("filename", str(found))
-    xml = ET.tostring(tree.getroot(), encoding="unicode")
-    try:
-        geom = pin.buildGeomFromUrdfString(
-            robot.full_model, xml, pin.GeometryType.VISUAL, package_dirs=[str(r) for r in roots]
-        )
-    except (RuntimeError, ValueError) as exc:
-        raise UrdfError(f"{path}: Pinocchio could not build the visual geometry: {exc}") from exc
-    for line in skipped:
-        log.warning("%s: %s", path.name, line)
-    return geom, skipped
-
-
-# --------------------------------------------------------------------------- configurations
-
-
-def full_configuration(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """Full-model configuration of a reduced-model configuration ``q`` (shape (robot.nq,)).
-
-    Locked joints keep ``robot.q_full_locked``; each reduced joint's q slice is copied by name.
-    """
-    q = np.asarray(q, dtype=float)
-    if q.shape != (robot.model.nq,):
-        raise DimensionError(f"q must have shape ({robot.model.nq},), got {q.shape}")
-    model, full = robot.model, robot.full_model
-    q_full = np.array(robot.q_full_locked, dtype=float, copy=True)
-    for j in range(1, model.njoints):
-        name = model.names[j]
-        if not full.existJointName(name):
-            raise ParameterError(f"joint {name!r} of the reduced model is not in the full model")
-        src, dst = model.joints[j], full.joints[full.getJointId(name)]
-        if src.nq != dst.nq:
-            raise ParameterError(f"joint {name!r}: nq {src.nq} in the reduced model, {dst.nq} "
-                                 "in the full model")
-        q_full[dst.idx_q : dst.idx_q + dst.nq] = q[src.idx_q : src.idx_q + src.nq]
-    return q_full
-
-
-def frames(result: SimulationResult, robot: Robot, fps: float = 30,
-           which: str = "q") -> tuple[np.ndarray, np.ndarray]:
-    """Frame times (one per 1/fps over the run, from t[0]) and reduced configurations there.
-
-    ``which`` is ``"q"`` or ``"q_ref"``. Configurations between samples are interpolated on the
-    configuration space (``pin.interpolate``). Returns ``(times (F,), q (F, nq))``.
-    """
-    fps = positive("fps", fps)
-    if which not in ("q", "q_ref"):
-        raise ParameterError(f"which must be 'q' or 'q_ref', got {which!r}")
-    t = np.asarray(result.t, dtype=float)
-    qs = np.asarray(getattr(result, which), dtype=float)
-    if len(t) == 0:
-        raise ParameterError("the result has no samples to show")
-    if qs.ndim != 2 or qs.shape != (len(t), robot.model.nq):
-        raise DimensionError(f"result.{which} must have shape ({len(t)}, {robot.model.nq}) for "
-                             f"robot {robot.name!r}, got {qs.shape}")
-    if tuple(result.joint_names) and tuple(result.joint_names) != tuple(robot.joint_names):
-        raise ParameterError(f"the result's joints {list(result.joint_names)} are not the robot's "
-                             f"{list(robot.joint_names)}")
-    n = int(np.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
-    times = t[0] + np.arange(n) / fps
-    out = np.empty((n, qs.shape[1]))
-    for k, tk in enumerate(times):
-        if len(t) == 1:
-            out[k] = qs[0]
-            continue
-        i = int(np.clip(np.searchsorted(t, tk, side="right") - 1, 0, len(t) - 2))
-        span = t[i + 1] - t[i]
-        alpha = float(np.clip((tk - t[i]) / span, 0.0, 1.0)) if span > 0 else 0.0
-        out[k] = pin.interpolate(robot.model, qs[i], qs[i + 1], alpha)
-    return times, out
-
-
-# --------------------------------------------------------------------------- meshcat scene
 
 
 @dataclass(frozen=True)
@@ -256,9 +73,9 @@ class _Scene:
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
             self.vis = meshcat.Visualizer(zmq_url=zmq_url)
         self.robot = robot
-        self.layers = []  # (MeshcatVisualizer, name of the result array it shows)
+        self.layers: list[tuple[Any, Shown]] = []  # (MeshcatVisualizer, the array it shows)
         try:
-            specs: list[tuple[str, str, list[float] | None]] = [("robot", "q", None)]
+            specs: list[tuple[str, Shown, list[float] | None]] = [("robot", "q", None)]
             if show_reference:
                 specs.append(("reference", "q_ref", list(REFERENCE_COLOR)))
             for root, which, color in specs:

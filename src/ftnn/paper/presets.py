@@ -1,0 +1,91 @@
+"""Liu & Zhang (2013) presets: the Section 5.1 simulation and the Section 5.2 experiment setting.
+
+What the paper gives is used as given (arm, p1..p4, friction, reference, q(0), disturbance, Γ, α,
+K1, K2, FIDC gains). What it does not give is chosen here, once, and documented in
+``docs/reproduction.md``: see :data:`CHOICES`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..scenario import Scenario
+
+#: The paper's NNFTC parameters (Section 5.1) and our choices for what it leaves out.
+NNFTC_PARAMS: dict[str, Any] = {
+    "gamma": 100.0,  # Γ (paper)
+    "alpha": 0.8,  # α (paper)
+    "k1": 50.0,  # K1 = diag(50, 50) (paper)
+    "k2": 50.0,  # K2 = diag(50, 50) (paper)
+    "delta": 0.01,  # the lost "= 0.01" symbol, read as the boundary layer δ of Remark 6
+    # Not in the paper (our choice, docs/reproduction.md): 5 wide Gaussians on the raw input
+    # x = [e; ė], centres on the diagonal at -1, -0.5, 0, 0.5, 1, width σ = 10, the layout
+    # common in this literature's RBF controllers.
+    "nodes": 5,
+    "span": (1.0, 1.0),
+    "widths": 10.0,
+}
+
+#: NNFTC parameters that FTC (the same law without the network) does not have.
+NETWORK_KEYS = ("gamma", "nodes", "span", "widths", "centers", "layout", "input", "leakage",
+                "boundary")
+
+#: FIDC (Su & Zheng), eq. (52), as in the paper; F0 is the estimated arm's friction.
+FIDC_PARAMS: dict[str, Any] = {"kp": 1000.0, "kd": 500.0, "alpha1": 0.7}
+
+#: The choices the paper leaves open, as used by the presets (documented in docs/reproduction.md).
+CHOICES: dict[str, str] = {
+    "control_dt": "0.1 ms for Section 5.1 (FIDC's paper gains are unstable under a 1 ms hold); "
+                  "2 ms for Section 5.2 as the paper states",
+    "physics_dt": "0.1 ms RK4",
+    "sample sums": "taken at 1 ms sampling (Table 1's magnitudes are ~1000x the integrals)",
+    "initial velocity": "q̇(0) = 0",
+    "nnftc K3, λ, Δ": "the nnftc defaults: K3 = 1, λ = Δ = 1e-4 (see ftnn.controllers.ftc)",
+    "RBF layout": "5 nodes, centres -1..1 on the diagonal of the raw [e; ė] space, σ = 10",
+    "'= 0.01'": "read as δ, the boundary layer of eq. (39)",
+    "FIDC F0": "the estimated arm's viscous + Coulomb friction",
+    "NNFTC friction": "none in the law: friction is part of the uncertainty ρ (eq. 43)",
+}
+
+#: Table 1 as printed: (controller, joint) → (IAE, ITAE, ISV [10⁴ V²]).
+PAPER_TABLE1: dict[tuple[str, int], tuple[float, float, float]] = {
+    ("nnftc", 1): (4.3674, 0.9415, 1.958),
+    ("fidc", 1): (14.2281, 8.9317, 15.223),
+    ("nnftc", 2): (1.6020, 1.3855, 0.296),
+    ("fidc", 2): (4.5272, 9.8730, 4.447),
+}
+
+
+def scenario(controller: str, *, experiment: bool = False, **changes: Any) -> Scenario:
+    """The paper's setting for ``controller`` ("nnftc", "fidc", or any other registered name).
+
+    Section 5.1 (default): the actual two-link arm with its friction, the estimated arm as the
+    nominal model, ``q_d = sin 2πt``, ``q(0) = [0.2, 0.2]``, ``τd = [0.2, 0.1] sin 10t``, 5 s.
+    ``experiment=True``: Section 5.2, ``q_d = sin πt``, 2 ms control period, no external
+    disturbance (the paper's uncertainties there are the model error and the friction).
+    ``changes`` override Scenario fields; ``controller_params`` entries are merged.
+    """
+    params: dict[str, Any] = {"nnftc": NNFTC_PARAMS, "ftc": NNFTC_PARAMS,
+                              "fidc": FIDC_PARAMS}.get(controller, {})
+    if controller == "ftc":
+        params = {k: v for k, v in params.items() if k not in NETWORK_KEYS}
+    params = {**params, **changes.pop("controller_params", {})}
+    base = Scenario(
+        robot="two_link_planar",
+        nominal_urdf="two_link_planar_estimated",
+        controller=controller,
+        controller_params=params,
+        duration=5.0,
+        control_dt=2e-3 if experiment else 1e-4,
+        physics_dt=1e-4,
+        friction="urdf",
+        nominal_friction="nominal_urdf" if controller == "fidc" else "none",
+        disturbance={"type": "none"} if experiment else
+        {"type": "sine", "amplitude": [0.2, 0.1], "omega": 10.0},
+        reference={"type": "sinusoid", "amplitude": 1.0, "omega": np.pi if experiment else
+                   2 * np.pi, "offset": [0.0, 0.0]},
+        initial_offset=0.2,
+    )
+    return base.replace(**changes)

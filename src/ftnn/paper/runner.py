@@ -1,0 +1,49 @@
+"""Run the paper's setting for several controllers on the same plant and nominal model."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import SimulationDiverged
+from ..scenario import run
+from ..simulation import SimulationResult
+from .presets import scenario
+
+
+@dataclass(frozen=True)
+class PaperRun:
+    """Results of one paper setting.
+
+    Attributes:
+        results: Controller → result (for a diverged run, the partial result up to the fault).
+        wall: Controller → wall time of the run [s].
+        diverged: Controller → the divergence message, for runs that blew up.
+        experiment: True for the Section 5.2 setting.
+
+    """
+
+    results: Mapping[str, SimulationResult]
+    wall: Mapping[str, float]
+    diverged: Mapping[str, str]
+    experiment: bool
+
+
+def run_paper(controllers: tuple[str, ...] = ("nnftc", "fidc"), *, experiment: bool = False,
+              **changes: Any) -> PaperRun:
+    """Simulate the paper's setting for each controller (same plant, same nominal model).
+
+    A run that diverges does not stop the others: its partial result is kept and the reason
+    recorded in :attr:`PaperRun.diverged`.
+    """
+    results, wall, diverged = {}, {}, {}
+    for name in controllers:
+        start = time.perf_counter()
+        try:
+            results[name] = run(scenario(name, experiment=experiment, **dict(changes)))
+        except SimulationDiverged as exc:
+            results[name], diverged[name] = exc.result, str(exc)
+        wall[name] = time.perf_counter() - start
+    return PaperRun(results, wall, diverged, experiment)

@@ -1,0 +1,19 @@
+"""3-D views of a run in meshcat: a standalone HTML animation, or a live replay.
+
+The visual geometry is built from the URDF even when some mesh files are missing: every
+``<visual>`` whose mesh cannot be found is dropped (and reported), primitives are always kept
+(:mod:`.meshes`). The viewer shows the *full* robot (fingers included, at their locked
+positions); a run's configurations of the reduced arm are mapped onto it by joint name
+(:mod:`.configuration`). :mod:`.scene` holds the meshcat scene, :func:`export_html` and
+:func:`replay`; meshcat is imported only when a viewer is needed.
+"""
+
+from ..errors import ViewerUnavailableError
+from .configuration import frames, full_configuration
+from .meshes import package_roots, resolve_mesh, visual_model
+from .scene import REFERENCE_COLOR, Export, export_html, replay
+
+__all__ = [
+    "REFERENCE_COLOR", "Export", "ViewerUnavailableError", "export_html", "frames",
+    "full_configuration", "package_roots", "replay", "resolve_mesh", "visual_model",
+]
