@@ -1,0 +1,147 @@
+"""Every import follows the data flow: a module imports only stages below its own.
+
+The stages, lowest first (siblings on one level must not import each other):
+errors → validation/io/frozen → robot → models → references → plant | controllers → simulation
+→ scenario | metrics | plotting | viz → paper → the public API (``ftnn``) → cli → __main__.
+Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import ftnn
+
+SRC = Path(ftnn.__file__).parent
+
+#: Levels of the data flow, lowest first; each level is a tuple of sibling stages, each stage a
+#: set of top-level modules or packages of ftnn (a package's submodules belong to its stage).
+LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
+    tuple(frozenset(stage.split()) for stage in level) for level in (
+        ("errors",),
+        ("validation io frozen",),
+        ("robot urdf_check",),
+        ("dynamics uncertainty friction rbf",),
+        ("trajectories",),
+        ("plant disturbances", "controllers"),
+        ("simulation",),
+        ("scenario", "metrics", "plotting", "viz"),
+        ("paper",),
+        ("__init__",),
+        ("cli",),
+        ("__main__",),
+    )
+)
+
+#: Known exceptions, each with its reason and where it will be removed.
+ALLOWED: dict[tuple[str, str], str] = {
+    ("robot", "dynamics"): "robot.py takes joint_limits from dynamics.py (a property of the "
+                           "robot description: it belongs in robot/, being split for issue 8)",
+    ("controllers", "metrics"): "controllers/finite_time.py: settling_report analyses a result "
+                                "with metrics.settling_time (it belongs beside the metrics)",
+}
+
+
+def stage_of(module: str) -> tuple[int, int]:
+    """(level, sibling index) of a top-level module name of ftnn."""
+    for level, stages in enumerate(LEVELS):
+        for index, stage in enumerate(stages):
+            if module in stage:
+                return level, index
+    raise AssertionError(f"module {module!r} is in no stage of tests/test_layers.py: add it")
+
+
+def top_level(path: Path) -> str:
+    """The top-level module or package of ftnn that ``path`` belongs to."""
+    rel = path.relative_to(SRC)
+    return rel.parts[0].removesuffix(".py")
+
+
+def _type_checking_only(node: ast.AST, parents: dict[ast.AST, ast.AST]) -> bool:
+    while node in parents:
+        node = parents[node]
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            return True
+    return False
+
+
+def imports(path: Path, text: str | None = None) -> list[tuple[int, str]]:
+    """(line, top-level ftnn module) of every run-time import of ftnn in ``path`` (or ``text``)."""
+    tree = ast.parse(path.read_text() if text is None else text)
+    parents = {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
+    package = list(path.relative_to(SRC.parent).with_suffix("").parts)[:-1]  # ftnn[, sub]
+    found = []
+    for node in ast.walk(tree):
+        if _type_checking_only(node, parents):
+            continue
+        if isinstance(node, ast.Import):
+            names = [alias.name.split(".") for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            target = base + (node.module.split(".") if node.module else [])
+            # ``from . import x``: x is a submodule, or a name of the package itself
+            names = [target] if node.module else [target + [a.name] for a in node.names]
+        else:
+            continue
+        for parts in names:
+            if parts[0] != "ftnn":
+                continue
+            name = parts[1] if len(parts) > 1 else "__init__"
+            if not ((SRC / f"{name}.py").is_file() or (SRC / name).is_dir()):
+                name = "__init__"  # e.g. from ftnn import __version__
+            found.append((node.lineno, name))
+    return found
+
+
+def violations(path: Path, text: str | None = None) -> list[str]:
+    """One line per import in ``path`` of a stage above or beside its own."""
+    here = top_level(path)
+    level, sibling = stage_of(here)
+    bad = []
+    for line, target in imports(path, text):
+        if target == here or (here, target) in ALLOWED:
+            continue
+        t_level, t_sibling = stage_of(target)
+        if t_level > level or (t_level == level and t_sibling != sibling):
+            bad.append(f"{path.relative_to(SRC)}:{line} imports ftnn.{target}, which is "
+                       f"{'above' if t_level > level else 'beside'} it in the data flow")
+    return bad
+
+
+def test_every_module_is_in_a_stage():
+    for path in SRC.rglob("*.py"):
+        stage_of(top_level(path))
+
+
+@pytest.mark.parametrize("path", sorted(SRC.rglob("*.py")), ids=lambda p: str(p.relative_to(SRC)))
+def test_imports_follow_the_data_flow(path):
+    bad = violations(path)
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize(("module", "source", "expected"), [
+    ("controllers/base.py", "from ..simulation import simulate",
+     "controllers/base.py:1 imports ftnn.simulation, which is above it in the data flow"),
+    ("plant.py", "from .controllers import Controller",
+     "plant.py:1 imports ftnn.controllers, which is beside it in the data flow"),
+    ("metrics.py", "import ftnn.cli",
+     "metrics.py:1 imports ftnn.cli, which is above it in the data flow"),
+    ("simulation.py", "from . import paper",
+     "simulation.py:1 imports ftnn.paper, which is above it in the data flow"),
+])
+def test_the_check_catches_upward_and_sideways_imports(module, source, expected):
+    assert violations(SRC / module, source) == [expected]
+
+
+def test_type_checking_imports_are_not_checked():
+    source = "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from ..simulation import X\n"
+    assert violations(SRC / "controllers" / "base.py", source) == []
+
+
+def test_every_allowed_exception_is_still_needed():
+    used = {(top_level(p), target) for p in SRC.rglob("*.py") for _, target in imports(p)}
+    stale = sorted(set(ALLOWED) - used)
+    assert not stale, f"remove these from ALLOWED, the imports are gone: {stale}"
