@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -141,3 +143,108 @@ def test_state_blow_up_names_the_joint(two_link):
     with pytest.raises(SimulationDiverged, match="v of joint") as info:
         simulate(Plant(two_link.model), Pushing(), Sinusoid(amplitude=[1.0, 1.0]), 10.0)
     assert info.value.quantity == "v" and np.isfinite(info.value.result.v).all()
+
+
+# --------------------------------------------------------------------------- the result record
+
+
+def two_link_run(two_link, **kw):
+    from ftnn.scenario import Scenario, run
+
+    return run(Scenario(robot="two_link_planar", controller="nnftc", duration=0.05, **kw))
+
+
+def assert_same_result(a, b):
+    import dataclasses
+
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype and x.shape == y.shape, f.name
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+            assert not y.flags.writeable, f.name
+        elif f.name == "diagnostics":
+            assert list(x) == list(y)
+            for k in x:
+                assert x[k].dtype == y[k].dtype
+                np.testing.assert_array_equal(x[k], y[k], err_msg=k)
+                assert not y[k].flags.writeable
+        else:
+            assert type(x) is type(y) and x == y, f.name
+
+
+def test_load_round_trips_save_exactly(two_link, tmp_path):
+    from ftnn.simulation import SimulationResult
+
+    r = two_link_run(two_link)
+    assert r.diagnostics  # nnftc logs its internals: they must round-trip too
+    assert_same_result(r, SimulationResult.load(r.save(tmp_path / "r.npz")))
+
+
+def test_load_round_trips_a_diverged_run(tmp_path):
+    from ftnn.scenario import Scenario, run
+    from ftnn.simulation import SimulationResult
+
+    with pytest.raises(SimulationDiverged) as info:
+        run(Scenario(robot="two_link_planar", nominal_urdf="two_link_planar_estimated",
+                     controller="fidc", control_dt=2e-3, duration=2.0))
+    r = info.value.result
+    back = SimulationResult.load(r.save(tmp_path / "d.npz"))
+    assert_same_result(r, back)
+    assert back.status == "diverged" and back.message == r.message
+
+
+def test_load_names_what_is_wrong(tmp_path):
+    from ftnn.errors import ResultFileError
+    from ftnn.simulation import SimulationResult
+
+    with pytest.raises(ResultFileError, match=r"^result file not found: .*nope\.npz$"):
+        SimulationResult.load(tmp_path / "nope.npz")
+    text = tmp_path / "t.npz"
+    text.write_text("not an npz")
+    with pytest.raises(ResultFileError, match=r"t\.npz: not a saved result \(\.npz\): "):
+        SimulationResult.load(text)
+    other = tmp_path / "o.npz"
+    np.savez(other, t=np.zeros(3))
+    with pytest.raises(ResultFileError, match=r"o\.npz: not a saved result: missing \['q', 'v', "):
+        SimulationResult.load(other)
+
+
+def test_repr_is_short_and_says_what_the_run_is(two_link):
+    r = two_link_run(two_link)
+    assert repr(r) == (
+        "SimulationResult(robot='two_link_planar', controller='nnftc', status='ok', samples=51, "
+        "duration=0.05 s, control_dt=0.001 s, physics_dt=0.001 s, nq=2, nv=2, diagnostics="
+        f"{list(r.diagnostics)})")
+
+
+def test_simulate_names_the_robot_in_the_result(two_link):
+    plant = Plant(two_link.model)
+    ctrl = make_controller("pd-gravity", two_link.model)
+    ref = default_reference(two_link.home(), two_link.joint_range())
+    assert simulate(plant, ctrl, ref, 0.01).robot == "two_link_planar"
+    assert simulate(plant, ctrl, ref, 0.01, robot_name="arm").robot == "arm"
+
+
+def test_a_log_that_cannot_fit_is_refused_before_the_run(two_link, monkeypatch):
+    from ftnn import simulation
+    from ftnn.errors import LogTooLargeError
+
+    monkeypatch.setattr(simulation, "available_memory", lambda: 10**6)
+    plant = Plant(two_link.model)
+    ctrl = make_controller("pd-gravity", two_link.model)
+    ref = default_reference(two_link.home(), two_link.joint_range())
+    simulate(plant, ctrl, ref, 1.0)  # 1001 samples × 25 values × 8 B = 0.2 MB: fits
+    msg = ("the run's log needs 0.002 GB (10001 samples, one per control period, × 25 values × "
+           "8 bytes), but 0.001 GB of memory is available: shorten the duration or lengthen "
+           "control_dt (now 0.001 s); the physics step can stay small")
+    with pytest.raises(LogTooLargeError, match=f"^{re.escape(msg)}$"):
+        simulate(plant, ctrl, ref, 10.0)
+    assert isinstance(LogTooLargeError("x"), MemoryError)
+
+
+def test_log_size_counts_every_array():
+    from ftnn.simulation import log_size
+
+    # t (1) + q, q_ref (nq each) + the other ten arrays (nv each), float64
+    assert log_size(11, nq=3, nv=2) == 11 * (1 + 2 * 3 + 10 * 2) * 8

@@ -46,6 +46,18 @@ class ViewerUnavailableError(FtnnError, ImportError):
     """The optional viewer dependency (meshcat) cannot be imported; the message says what to install."""
 
 
+class LogTooLargeError(FtnnError, MemoryError):
+    """A run whose log would not fit in the available memory (refused before it starts)."""
+
+
+class ResultFileError(FtnnError, ValueError):
+    """A saved result that is missing or is not a result file (names the file and what lacks)."""
+
+
+class OutputError(FtnnError, OSError):
+    """An output file or folder that cannot be written (names the path and the reason)."""
+
+
 class SimulationDiverged(FtnnError, RuntimeError):
     """A closed-loop run whose state or torque became NaN, infinite or unphysically large.
 

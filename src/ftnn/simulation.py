@@ -14,12 +14,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import ParameterError, SimulationDiverged
+from .controllers import Controller
+from .errors import LogTooLargeError, ParameterError, ResultFileError, SimulationDiverged
 from .io import atomic_write
 from .plant import Plant, check_steps
 from .trajectories import Reference, Trajectory
@@ -85,6 +86,13 @@ class SimulationResult:
     status: Status = "ok"
     message: str = ""
 
+    def __repr__(self) -> str:
+        nq = self.q.shape[1] if self.q.ndim == 2 else 0
+        return (f"SimulationResult(robot={self.robot!r}, controller={self.controller!r}, "
+                f"status={self.status!r}, samples={len(self.t)}, duration={self.duration:g} s, "
+                f"control_dt={self.control_dt:g} s, physics_dt={self.physics_dt:g} s, "
+                f"nq={nq}, nv={len(self.joint_names)}, diagnostics={list(self.diagnostics)})")
+
     @property
     def steps(self) -> int:
         """Control steps taken (samples − 1)."""
@@ -96,22 +104,94 @@ class SimulationResult:
         return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write every array (and diagnostics as ``diag_<name>``) to an ``.npz``, atomically."""
-        path = Path(path)
+        """Write every array, the diagnostics (``diag_<name>``) and the metadata (``meta_<name>``)
+        to an ``.npz``, atomically; :meth:`load` reads it back exactly.
+        """
         arrays = {name: getattr(self, name) for name in ARRAYS}
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
-        meta = dict(robot=self.robot, controller=self.controller, status=self.status,
-                    message=self.message, control_dt=self.control_dt,
-                    physics_dt=self.physics_dt)
-        arrays["joint_names"] = np.array(self.joint_names)
-        arrays.update({f"meta_{k}": np.array(v) for k, v in meta.items()})
-        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
-        return path
+        arrays["joint_names"] = np.array(self.joint_names, dtype=str)
+        arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in _META})
+        return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> SimulationResult:
+        """Read a result written by :meth:`save` (arrays read-only, as :func:`simulate` makes them).
+
+        Raises:
+            ResultFileError: the file is missing, not an ``.npz``, or lacks a result's arrays.
+
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ResultFileError(f"result file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                data = {name: npz[name] for name in npz.files}
+        except (OSError, ValueError) as exc:
+            raise ResultFileError(f"{path}: not a saved result (.npz): {exc}") from exc
+        needed = [*ARRAYS, "joint_names", *(f"meta_{k}" for k in _META)]
+        missing = [k for k in needed if k not in data]
+        if missing:
+            raise ResultFileError(f"{path}: not a saved result: missing {missing}")
+        for arr in data.values():
+            arr.setflags(write=False)
+        meta = {k: data[f"meta_{k}"].item() for k in _META}
+        if meta["status"] not in get_args(Status):
+            raise ResultFileError(f"{path}: status must be one of {list(get_args(Status))}, "
+                                  f"got {meta['status']!r}")
+        diagnostics = {k[len("diag_"):]: v for k, v in data.items() if k.startswith("diag_")}
+        return cls(joint_names=tuple(str(n) for n in data["joint_names"]),
+                   diagnostics=MappingProxyType(diagnostics),
+                   **{name: data[name] for name in ARRAYS}, **meta)
+
+
+#: The scalar fields :meth:`SimulationResult.save` stores as ``meta_<name>``.
+_META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
+
+#: Bytes of one logged value (float64).
+_VALUE_BYTES = 8
+
+
+def log_size(samples: int, nq: int, nv: int) -> int:
+    """Bytes of the arrays :func:`simulate` logs for ``samples`` samples (diagnostics not counted)."""
+    return samples * (1 + 2 * nq + (len(ARRAYS) - 3) * nv) * _VALUE_BYTES
+
+
+def available_memory() -> int | None:
+    """Memory available to this process [bytes] (Linux ``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_log_fits(samples: int, nq: int, nv: int, control_dt: float) -> None:
+    """Refuse a run whose log cannot fit in the available memory, saying how big it is.
+
+    Raises:
+        LogTooLargeError: with the size, the memory available and the way out.
+
+    """
+    need, free = log_size(samples, nq, nv), available_memory()
+    if free is not None and need > free:
+        raise LogTooLargeError(
+            f"the run's log needs {need / 1e9:.3g} GB ({samples} samples, one per control "
+            f"period, × {need // (samples * _VALUE_BYTES)} values × {_VALUE_BYTES} bytes), but "
+            f"{free / 1e9:.3g} GB of memory is available: shorten the duration or lengthen "
+            f"control_dt (now {control_dt:g} s); the physics step can stay small"
+        )
 
 
 def simulate(
     plant: Plant,
-    controller,
+    controller: Controller,
     reference: Trajectory,
     duration: float,
     *,
@@ -119,7 +199,7 @@ def simulate(
     physics_dt: float | None = None,
     q0: np.ndarray | None = None,
     v0: np.ndarray | None = None,
-    robot_name: str = "",
+    robot_name: str | None = None,
     limits: DivergenceLimits = DivergenceLimits(),
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
@@ -133,11 +213,13 @@ def simulate(
         physics_dt: Physics step [s]; must divide ``control_dt``; default ``control_dt``.
         q0: Initial configuration (nq,); default the reference at t = 0.
         v0: Initial velocity (nv,); default zero.
-        robot_name: Stored in the result.
+        robot_name: Stored in the result; default the plant model's name (the URDF's robot).
         limits: Divergence bounds.
 
     Raises:
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
+        LogTooLargeError: the log of the run would not fit in the available memory (checked
+            before the run starts).
 
     """
     positive("duration", duration)
@@ -163,6 +245,9 @@ def simulate(
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
 
     n = n_steps + 1
+    check_log_fits(n, nq, nv, control_dt)
+    if robot_name is None:
+        robot_name = model.name
     rec: dict[str, np.ndarray]
     rec = {name: np.zeros((n, nq if name in ("q", "q_ref") else nv)) for name in ARRAYS[1:]}
     rec["t"] = np.arange(n) * control_dt
