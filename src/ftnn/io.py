@@ -1,4 +1,6 @@
-"""File output shared by every writer (results, figures, tables, HTML): atomic writes."""
+"""File output shared by every writer (results, figures, tables, HTML): atomic writes, and a check
+that an output path can be written, made before a long run rather than after it.
+"""
 
 from __future__ import annotations
 
@@ -8,16 +10,25 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
+from .errors import OutputError
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> Path:
     """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place.
 
     A reader never sees a half-written file; on any error the temporary file is removed and
     ``path`` is left as it was. Missing parent directories are created. Returns ``path``.
+
+    Raises:
+        OutputError: the folder cannot be created or written (names the path and the reason).
+
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from exc
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
@@ -25,7 +36,32 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from exc
         raise
+    return path
+
+
+def check_writable(path: str | os.PathLike, *, folder: bool = False) -> Path:
+    """Check that ``path`` (a file, or a folder with ``folder=True``) could be written now.
+
+    The nearest existing ancestor must be a writable folder (missing folders below it would be
+    created), and ``path`` itself must not be a folder (or, for ``folder``, a file).
+
+    Raises:
+        OutputError: naming the path and why it cannot be written.
+
+    """
+    path = Path(path)
+    if path.exists() and path.is_dir() != folder:
+        raise OutputError(f"cannot write {path}: it is {'a file' if folder else 'a folder'}")
+    ancestor = path if folder and path.is_dir() else path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputError(f"cannot write {path}: {ancestor} is not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write {path}: permission denied in {ancestor}")
     return path

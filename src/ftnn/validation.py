@@ -25,7 +25,11 @@ def per_joint(name: str, value, nv: int, *, minimum: float | None = None,
         strict: Require entries strictly greater than ``minimum``.
 
     """
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number or one number per joint, got {value!r}"
+                             ) from None
     if arr.ndim == 0:
         arr = np.full(nv, float(arr))
     elif arr.shape != (nv,):

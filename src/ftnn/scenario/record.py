@@ -15,12 +15,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+from ..controllers import CONTROLLERS
 from ..disturbances import disturbance_keys
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
 from ..plant import check_steps
 from ..trajectories import reference_keys
-from ..validation import check_keys, positive
+from ..validation import check_keys, check_name, did_you_mean, positive
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -91,6 +92,13 @@ class Scenario:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
             object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
+        check_name("controller", self.controller, CONTROLLERS)
+        params = [f.name for f in dataclasses.fields(CONTROLLERS[self.controller].Params)]
+        unknown = sorted(set(self.controller_params) - set(params))
+        if unknown:  # the wording of the controllers' own check, raised before anything is built
+            raise ParameterError(f"unknown parameter(s) {unknown} for controller "
+                                 f"{self.controller!r}; valid: {params}"
+                                 f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
         if self.friction not in FRICTIONS:
