@@ -68,3 +68,109 @@ def test_compare_table_all_controllers(capsys):
     names = [r["controller"] for r in out["controllers"]]
     assert names == ["nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li"]
     assert all(r["status"] == "ok" for r in out["controllers"])
+
+
+# --------------------------------------------------------------------------- scenario files and flags
+
+#: Two scenario files that, together, set every Scenario key to a value other than its default
+#: (perturb and nominal_urdf exclude each other).
+SCENARIO_FILES = (
+    'robot = "two_link_planar"\nlock_grippers = false\ncontroller = "nnftc"\nduration = 0.5\n'
+    'control_dt = 0.002\nphysics_dt = 0.001\nperturb = 0.1\nseed = 3\nfriction = "explicit"\n'
+    'viscous = 0.2\ncoulomb = [0.1, 0.2]\nnominal_friction = "true"\ninitial_offset = 0.05\n'
+    'saturate = true\n[controller_params]\nk3 = 2.0\n'
+    '[disturbance]\ntype = "sine"\namplitude = 0.3\nomega = 5.0\n'
+    '[reference]\ntype = "quintic"\nduration = 0.4\n',
+    'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
+    'nominal_friction = "nominal_urdf"\n',
+)
+
+
+def cli_scenario(argv, controller=None, controllers=()):
+    from ftnn import cli
+
+    return cli._scenario(cli._parser().parse_args(argv), controller, controllers)
+
+
+def test_scenario_keys_win_over_the_flags_defaults(tmp_path):
+    import dataclasses
+
+    from ftnn.scenario import Scenario
+
+    default, changed = Scenario(), set()
+    for i, text in enumerate(SCENARIO_FILES):
+        path = tmp_path / f"s{i}.toml"
+        path.write_text(text)
+        expected = Scenario.from_toml(path)
+        for command in ("run", "compare"):
+            assert cli_scenario([command, "--scenario", str(path)]) == expected, command
+        changed |= {f.name for f in dataclasses.fields(Scenario)
+                    if getattr(expected, f.name) != getattr(default, f.name)}
+    missing = sorted({f.name for f in dataclasses.fields(Scenario)} - changed)
+    assert not missing, f"SCENARIO_FILES must set these keys to a non-default value: {missing}"
+
+
+def test_only_flags_given_override_the_file(tmp_path):
+    from ftnn.scenario import Scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO_FILES[0])
+    base = Scenario.from_toml(path)
+    s = ["run", "--scenario", str(path)]
+    assert cli_scenario([*s, "--duration", "0.3"]) == base.replace(duration=0.3)
+    # one friction part given: the file's other part stays
+    assert cli_scenario([*s, "--viscous", "0.7"]) == base.replace(viscous=0.7)
+    # the amplitude applies to the file's disturbance; its other keys stay
+    assert cli_scenario([*s, "--disturbance-amplitude", "0.9"]).disturbance == {
+        "type": "sine", "amplitude": 0.9, "omega": 5.0}
+    assert cli_scenario([*s, "--param", "k3=4"]).controller_params == {"k3": 4}
+    # the file's controller_params are its controller's: another controller starts from none
+    other = cli_scenario([*s, "--controller", "pd-gravity"])
+    assert other.controller == "pd-gravity" and other.controller_params == {}
+
+
+def test_compare_param_scoped_to_one_controller():
+    names = ["nnftc", "ftc"]
+    argv = ["compare", "--param", "nnftc.leakage=0.01", "--param", "k3=2"]
+    assert cli_scenario(argv, "nnftc", names).controller_params == {"leakage": 0.01, "k3": 2}
+    assert cli_scenario(argv, "ftc", names).controller_params == {"k3": 2}
+
+
+def test_compare_with_scoped_param_runs_and_unscoped_fails_on_ftc(capsys):
+    base = ["compare", "--robot", "two_link_planar", "--duration", "0.05",
+            "--controllers", "nnftc,ftc"]
+    assert main([*base, "--param", "nnftc.leakage=0.01", "--json"]) == 0
+    assert [r["status"] for r in json.loads(capsys.readouterr().out)["controllers"]] == ["ok"] * 2
+    assert main([*base, "--param", "leakage=0.01"]) == 2
+    assert "unknown parameter(s) ['leakage'] for controller 'ftc'" in capsys.readouterr().err
+
+
+def test_compare_checks_controller_names(capsys):
+    assert main(["compare", "--controllers", "nnftc,fidcc"]) == 2
+    assert "unknown controller 'fidcc'" in capsys.readouterr().err
+
+
+def test_tables_have_units(capsys):
+    assert main(["run", "--robot", "two_link_planar", "--duration", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "[rad·s]" in out and "[rad·s²]" in out and "[N²m²s]" in out
+    assert main(["compare", "--robot", "two_link_planar", "--duration", "0.05",
+                 "--controllers", "pd-gravity"]) == 0
+    out = capsys.readouterr().out
+    assert "| IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after 1 s [rad] |" in out
+
+
+def test_help_is_for_users(capsys):
+    from ftnn.controllers import CONTROLLERS
+
+    with pytest.raises(SystemExit) as info:
+        main(["--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert "Control any URDF manipulator" in out and "examples:" in out
+    assert "in-process" not in out and "thin layer" not in out
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    out = " ".join(capsys.readouterr().out.split()).replace("- ", "-")  # undo hyphen wraps
+    assert "--controller NAME one of " + ", ".join(sorted(CONTROLLERS)) in out
+    assert "(default: the scenario's, else computed-torque)" in out

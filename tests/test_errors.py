@@ -77,6 +77,17 @@ CLI_CASES = {
     "amplitude without disturbance": (["--disturbance-amplitude", "0.3"],
                                       "--disturbance-amplitude needs --disturbance"),
     "duration not whole periods": (["--duration", "0.0105"], "whole number (≥ 1) of control"),
+    "gain not a number": (["--param", "kp=5O"],
+                          "kp must be a number or one number per joint, got '5O'"),
+    "near-miss controller": (["--controller", "nnftcc"], "; did you mean 'nnftc'?"),
+    "near-miss parameter": (["--param", "kpp=1"], "unknown parameter(s) ['kpp'] for controller "
+                            "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
+    "near-miss option": (["--contoller", "nnftc"],
+                         "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
+                         "'ftnn run': --control-dt --controller"),
+    "scope of --param": (["--param", "ftc.k3=2"], "--param 'ftc.k3=2': 'ftc' is not a "
+                         "controller of this command; they are ['computed-torque']"),
+    "option value": (["--seed", "x"], "argument --seed: invalid int value: 'x'"),
 }
 
 
@@ -99,6 +110,78 @@ def test_unknown_scenario_key_names_file_and_key(tmp_path, capsys):
 def test_traceback_only_when_asked(capsys):
     with pytest.raises(errors.UnknownNameError):
         main(["--traceback", "run", "--controller", "lqr"])
+
+
+def test_traceback_also_after_the_command(capsys):
+    with pytest.raises(errors.UnknownNameError, match="unknown controller 'lqr'"):
+        main(["run", "--controller", "lqr", "--traceback"])
+
+
+def test_noise_without_components_in_a_scenario_file(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text('robot = "two_link_planar"\nduration = 0.01\n'
+                    '[disturbance]\ntype = "noise"\nn_components = 0\n')
+    assert main(["run", "--scenario", str(path)]) == 2
+    assert capsys.readouterr().err == "ftnn: error: noise n_components must be ≥ 1, got 0\n"
+
+
+def test_save_into_a_folder_that_cannot_be_made(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    target = blocker / "sub" / "run.npz"  # a folder inside a file: never writable, even as root
+    assert main(["run", "--robot", "two_link_planar", "--duration", "100", "--save",
+                 str(target)]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""  # refused before the (100 s) run, not after it
+    assert err == f"ftnn: error: cannot write {target}: {blocker} is not a folder\n"
+
+
+def test_atomic_write_into_an_impossible_folder_is_an_output_error(tmp_path):
+    from ftnn.io import atomic_write
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(errors.OutputError, match=r"^cannot write .*file/x/y\.txt: ") as info:
+        atomic_write(blocker / "x" / "y.txt", lambda f: f.write(b"1"))
+    assert isinstance(info.value, OSError)
+
+
+def test_paper_out_must_be_writable(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["paper", "--out", str(blocker)]) == 2
+    assert capsys.readouterr().err == f"ftnn: error: cannot write {blocker}: it is a file\n"
+
+
+def test_log_too_large_is_one_line(monkeypatch, capsys):
+    from ftnn import simulation
+
+    monkeypatch.setattr(simulation, "available_memory", lambda: 1000)
+    assert main(["run", "--robot", "two_link_planar", "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ftnn: error: the run's log needs ") and err.count("\n") == 1
+    assert "shorten the duration or lengthen control_dt" in err
+
+
+@pytest.mark.parametrize(("data", "message"), [
+    ({"controller": "nope"}, "s.toml: unknown controller 'nope'; valid: ['computed-torque', "
+                             "'fidc', 'ftc', 'nnftc', 'pd-gravity', 'slotine-li']"),
+    ({"controller": "nnftc", "controller_params": {"gama": 1}},
+     "s.toml: unknown parameter(s) ['gama'] for controller 'nnftc'; valid: ['k1', "),
+    ({"disturbance": {"type": "sine", "amplitud": 1}},
+     "s.toml: disturbance 'sine': unknown key(s) ['amplitud']; valid: ['amplitude', 'omega', "
+     "'phase']; did you mean 'amplitude'?"),
+    ({"disturbance": {"type": "sinus"}}, "s.toml: unknown disturbance type 'sinus'; valid: "
+                                         "['noise', 'none', 'sine', 'step']; did you mean 'sine'?"),
+    ({"reference": {"type": "quintic", "goals": 1}}, "s.toml: reference 'quintic': unknown "
+     "key(s) ['goals']; valid: ['start', 'goal', 'duration', 't0']; did you mean 'goal'?"),
+    ({"durration": 1}, "s.toml: unknown key(s) ['durration']; valid: ['robot', "),
+])
+def test_scenario_is_validated_when_read_with_the_files_name(data, message):
+    import re
+
+    with pytest.raises(errors.ScenarioError, match="^" + re.escape(message)):
+        Scenario.from_dict(data, source="s.toml")
 
 
 def test_mimic_joint_never_silently_independent():

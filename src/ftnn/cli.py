@@ -1,4 +1,7 @@
-"""Command line: a thin layer over the library. ``main(argv) -> exit code``, testable in-process."""
+"""The ``ftnn`` command: a thin layer over the library. ``main(argv) -> exit code``, tested in-process.
+
+Errors are one line (exit 2); ``--traceback`` (before or after the command) shows the traceback.
+"""
 
 from __future__ import annotations
 
@@ -6,39 +9,78 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from typing import Any, NoReturn
 
 import numpy as np
 
 from . import __version__
+from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
 from .errors import FtnnError, ParameterError, SimulationDiverged
-from .scenario.record import FRICTIONS
+from .scenario.record import FRICTIONS, Scenario
+from .validation import check_name, did_you_mean
 
 #: Controllers compared by ``ftnn compare`` by default.
 COMPARE_DEFAULT = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
 
+DESCRIPTION = """\
+Control any URDF manipulator with Liu & Zhang's adaptive neural-network finite-time controller
+(NNFTC) and compare it with its baselines; Pinocchio supplies every dynamics term.
+"""
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ftnn", description=__doc__)
+EPILOG = """\
+examples:
+  ftnn paper                                  reproduce the paper's Section 5.1 (Table 1, Figs. 3-4)
+  ftnn run --robot ur5 --controller nnftc --perturb 0.3 --disturbance sine
+  ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
+  ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
+  ftnn robots | ftnn controllers              what can be loaded, and the controllers
+
+'ftnn COMMAND --help' shows a command's options. Errors are one line (exit 2); add --traceback
+for the full traceback. A run that diverges exits 3 and still writes what it computed.
+"""
+
+
+class _UsageError(Exception):
+    """A command-line error found by argparse (reported as one line by :func:`main`)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but errors are raised (one line, exit 2 from :func:`main`) instead of exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _parser() -> _Parser:
+    p = _Parser(prog="ftnn", description=DESCRIPTION, epilog=EPILOG,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"ftnn {__version__}")
     p.add_argument("--traceback", action="store_true", help="show the full traceback on errors")
-    sub = p.add_subparsers(dest="command", required=True)
+    common = _Parser(add_help=False)  # accepted after the command too
+    common.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS,
+                        help="show the full traceback on errors")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    run = sub.add_parser("run", help="simulate one controller on one robot")
-    run.add_argument("--controller", default="computed-torque")
+    run = sub.add_parser("run", help="simulate one controller on one robot", parents=[common])
+    run.add_argument("--controller", metavar="NAME",  # checked by Scenario, with "did you mean"
+                     help=f"one of {', '.join(sorted(CONTROLLERS))} (default: the scenario's, "
+                          f"else {Scenario.controller})")
     _scenario_flags(run)
     run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
     run.add_argument("--html", metavar="FILE.html",
                      help="write a standalone meshcat animation of the run (shareable)")
 
-    compare = sub.add_parser("compare", help="run several controllers on the same scenario")
+    compare = sub.add_parser("compare", help="run several controllers on the same scenario",
+                             parents=[common])
     compare.add_argument("--controllers", default=",".join(COMPARE_DEFAULT),
                          help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
     compare.add_argument("--settle", type=float, default=1.0,
                          help="RMS error window starts here [s] (default 1)")
     _scenario_flags(compare)
 
-    paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run")
+    paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run",
+                           parents=[common])
     paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     paper.add_argument("--experiment", action="store_true",
                        help="the Section 5.2 setting: q_d = sin πt, 2 ms control period")
@@ -48,13 +90,13 @@ def _parser() -> argparse.ArgumentParser:
                        help="also rerun Section 5.1 under each variation of our choices "
                             "(about 2 minutes) and write sensitivity.md")
 
-    sub.add_parser("robots", help="list the robots that can be loaded")
-    sub.add_parser("controllers", help="list the controllers")
+    sub.add_parser("robots", help="list the robots that can be loaded", parents=[common])
+    sub.add_parser("controllers", help="list the controllers", parents=[common])
     return p
 
 
 def _scenario_flags(p: argparse.ArgumentParser) -> None:
-    """The options shared by ``run`` and ``compare`` (they override a --scenario file)."""
+    """The options shared by ``run`` and ``compare``; each given overrides the --scenario file's key."""
     p.add_argument("--robot", default=None,
                    help="bundled or example-robot-data name, or URDF (default panda)")
     p.add_argument("--keep-grippers", action="store_true",
@@ -78,46 +120,82 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits")
-    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                   help="controller parameter, e.g. --param kp=50 (repeatable; JSON values)")
+    p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
+                   help="controller parameter, e.g. --param kp=50, or for one controller only "
+                        "--param nnftc.leakage=0.01 (repeatable; JSON values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _scenario(args, controller=None):
-    from .scenario import Scenario
+#: Scenario keys set by a flag of the same meaning: (argparse dest, Scenario field).
+_FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "control_dt"),
+              ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
+              ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"))
 
+
+def _params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:
+    """The ``--param`` values for ``controller``: unscoped ones, and those scoped to it.
+
+    ``names`` are the controllers of the command; a scope must be one of them.
+    """
+    params: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ParameterError(f"--param expects [CONTROLLER.]KEY=VALUE, got {item!r}")
+        scope, dot, key = key.rpartition(".")
+        if dot:
+            if scope not in names:
+                raise ParameterError(f"--param {item!r}: {scope!r} is not a controller of this "
+                                     f"command; they are {list(names)}{did_you_mean(scope, names)}")
+            if scope != controller:
+                continue
+        try:
+            params[key] = json.loads(value)
+        except json.JSONDecodeError:
+            params[key] = value
+    return params
+
+
+def _scenario(args: argparse.Namespace, controller: str | None = None,
+              controllers: Sequence[str] = ()) -> Scenario:
+    """The scenario of ``--scenario`` (or the defaults) with the flags given explicitly applied.
+
+    ``controller`` overrides ``--controller`` (compare); ``controllers`` are the command's
+    controllers, the valid scopes of ``--param``.
+    """
     base = Scenario.from_toml(args.scenario) if args.scenario else Scenario()
-    changes = {"controller": controller or args.controller}
-    if args.robot is not None or not args.scenario:
-        changes["robot"] = args.robot or "panda"
-    for flag, key in (("duration", "duration"), ("control_dt", "control_dt"),
-                      ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
-                      ("nominal", "nominal_urdf"), ("friction", "friction"),
-                      ("saturate", "saturate")):
+    changes: dict[str, Any] = {}
+    controller = controller or getattr(args, "controller", None)
+    if controller is not None:
+        changes["controller"] = controller
+    for flag, key in _FLAG_KEYS:
         if getattr(args, flag) is not None:
             changes[key] = getattr(args, flag)
     if args.keep_grippers:
         changes["lock_grippers"] = False
-    if args.viscous is not None or args.coulomb is not None:  # the other part: the URDF's
-        changes.update(friction="explicit", viscous=args.viscous, coulomb=args.coulomb)
-    if args.disturbance_amplitude is not None and args.disturbance in (None, "none"):
-        raise ParameterError("--disturbance-amplitude needs --disturbance sine, step or noise")
-    if args.disturbance is not None:
-        spec = {"type": args.disturbance}
-        if args.disturbance != "none" and args.disturbance_amplitude is not None:
-            spec["std" if args.disturbance == "noise" else "amplitude"] = args.disturbance_amplitude
+    if args.viscous is not None or args.coulomb is not None:  # the other part: as it was
+        explicit = base.friction == "explicit"
+        changes.update(friction="explicit",
+                       viscous=args.viscous if args.viscous is not None else
+                       base.viscous if explicit else None,
+                       coulomb=args.coulomb if args.coulomb is not None else
+                       base.coulomb if explicit else None)
+    kind = args.disturbance or base.disturbance.get("type", "none")
+    if args.disturbance is not None and args.disturbance != base.disturbance.get("type", "none"):
+        changes["disturbance"] = {"type": args.disturbance}
+    if args.disturbance_amplitude is not None:
+        if kind == "none":
+            raise ParameterError("--disturbance-amplitude needs --disturbance sine, step or noise "
+                                 "(or a disturbance in the scenario)")
+        spec = dict(changes.get("disturbance", base.disturbance))
+        spec["std" if kind == "noise" else "amplitude"] = args.disturbance_amplitude
         changes["disturbance"] = spec
-    if args.param:
-        params = dict(base.controller_params)
-        for item in args.param:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise ParameterError(f"--param expects KEY=VALUE, got {item!r}")
-            try:
-                params[key] = json.loads(value)
-            except json.JSONDecodeError:
-                params[key] = value
-        changes["controller_params"] = params
+    name = changes.get("controller", base.controller)
+    # The file's controller_params are its controller's; another controller starts from none.
+    own = base.controller_params if name == base.controller else {}
+    params = _params(args.param, name, controllers or [name])
+    if params or own is not base.controller_params:
+        changes["controller_params"] = {**own, **params}
     return base.replace(**changes)
 
 
@@ -135,11 +213,15 @@ def _json(obj) -> str:
     return json.dumps(clean(obj), indent=2, allow_nan=False)
 
 
-def _cmd_run(args) -> int:
+def _cmd_run(args: argparse.Namespace) -> int:
     from . import metrics
+    from .io import check_writable
     from .scenario import build, simulate_setup
 
     scenario = _scenario(args)
+    for path in (args.save, args.html):
+        if path:
+            check_writable(path)  # before the run, not after it
     setup = build(scenario)
     status = 0
     try:
@@ -195,6 +277,8 @@ def _cmd_run(args) -> int:
         width = max(len(n) for n in result.joint_names)
         print(f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
               f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}")
+        print(f"{'':<{width}}  {'[rad·s]':>10} {'[rad·s²]':>10} {'[N²m²s]':>10} {'[rad]':>10} "
+              f"{'[rad]':>10}")
         for i, name in enumerate(result.joint_names):
             print(f"{name:<{width}}  {m['iae'][i]:10.4g} {m['itae'][i]:10.4g} {m['isv'][i]:10.4g} "
                   f"{m['rms_error'][i]:10.4g} {m['max_error'][i]:10.4g}")
@@ -209,10 +293,20 @@ def _cmd_run(args) -> int:
     return status
 
 
-def _cmd_paper(args) -> int:
-    from . import paper
+def _names(text: str) -> list[str]:
+    """Controller names from a comma-separated list (each checked, with "did you mean")."""
+    names = [check_name("controller", c.strip(), CONTROLLERS) for c in text.split(",") if c.strip()]
+    if not names:
+        raise ParameterError(f"--controllers names no controller: {text!r}")
+    return names
 
-    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from . import paper
+    from .io import check_writable
+
+    controllers = tuple(_names(args.controllers))
+    check_writable(args.out, folder=True)
     result = paper.run_paper(controllers, experiment=args.experiment)
     files = paper.write_outputs(result, args.out)
     rows = paper.table1(result.results)
@@ -244,7 +338,7 @@ def _cmd_paper(args) -> int:
     return 0
 
 
-def _cmd_robots(args) -> int:
+def _cmd_robots(args: argparse.Namespace) -> int:
     from .robot import available_robots
 
     for source, names in available_robots().items():
@@ -252,23 +346,22 @@ def _cmd_robots(args) -> int:
     return 0
 
 
-def _cmd_controllers(args) -> int:
-    from .controllers import CONTROLLERS
-
+def _cmd_controllers(args: argparse.Namespace) -> int:
     for name, cls in sorted(CONTROLLERS.items()):
         doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
         print(f"{name:18s} {doc}")
     return 0
 
 
-def _cmd_compare(args) -> int:
+def _cmd_compare(args: argparse.Namespace) -> int:
     from . import metrics
     from .scenario import run
 
-    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    rows, status = [], 0
-    for name in names:
-        scenario = _scenario(args, controller=name)
+    names = _names(args.controllers)
+    scenarios = [_scenario(args, controller=name, controllers=names) for name in names]
+    rows: list[dict[str, Any]] = []
+    status = 0
+    for name, scenario in zip(names, scenarios):
         try:
             res, state = run(scenario), "ok"
         except SimulationDiverged as exc:
@@ -282,8 +375,8 @@ def _cmd_compare(args) -> int:
         return status
     print(f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
           f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints")
-    print(f"| controller | status | IAE | ITAE | ISV | RMS e after {args.settle:g} s | "
-          "chattering [N·m/s] | max abs τ [N·m] | µs/step |")
+    print(f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
+          f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         m = r["metrics"]
@@ -306,13 +399,27 @@ COMMANDS = {
 }
 
 
+def _unknown_options(parser: _Parser, command: str | None, extra: list[str]) -> str:
+    """The message for arguments no option takes: each named, with "did you mean" and the valid ones."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    target = sub.choices[command] if command in sub.choices else parser
+    valid = sorted({o for a in target._actions for o in a.option_strings if o.startswith("--")})
+    flag = next((x.partition("=")[0] for x in extra if x.startswith("-")), extra[0])
+    return (f"unrecognized argument(s) {extra}; valid options of '{target.prog}': "
+            f"{' '.join(valid)}{did_you_mean(flag, valid)}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftnn`` command; returns the exit status."""
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    traceback = "--traceback" in (sys.argv[1:] if argv is None else argv)
     try:
+        args, extra = parser.parse_known_args(argv)
+        if extra:
+            raise _UsageError(_unknown_options(parser, getattr(args, "command", None), extra))
         return COMMANDS[args.command](args)
-    except FtnnError as exc:
-        if args.traceback:
+    except (FtnnError, _UsageError) as exc:
+        if traceback:
             raise
         print(f"ftnn: error: {exc}", file=sys.stderr)
         return 2
