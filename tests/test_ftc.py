@@ -9,6 +9,7 @@ from ftnn.controllers import CONTROLLERS, make_controller
 from ftnn.controllers.finite_time import settling_time_bound
 from ftnn.controllers.ftc import FTC, FTCParams
 from ftnn.errors import DimensionError, ParameterError
+from ftnn.friction import Friction
 from ftnn.metrics import chattering, settling_time
 from ftnn.plant import Plant
 from ftnn.simulation import Reference, simulate
@@ -58,7 +59,7 @@ def test_torque_by_hand(two_link):
          -1.0 - 0.09 - 1.3416407864998738 + 6.666666666666667 - 0.1]
     np.testing.assert_allclose(tau, [0.0394 * a[0] + 0.0011 * a[1] + 0.010125,
                                      0.0011 * a[0] + 0.0026 * a[1] + 0.018225], rtol=1e-12)
-    d = c.diagnostics(np.zeros(2))
+    d = c.diagnostics()
     np.testing.assert_allclose(d["z"], Z, rtol=1e-12)
     np.testing.assert_allclose(d["tau0"], M0 @ A0 + H0, rtol=1e-12)
     np.testing.assert_allclose(d["tau2"], M0 @ U2, rtol=1e-12)
@@ -76,22 +77,55 @@ def test_torque_with_saturated_and_linear_sat_branches(two_link):
     np.testing.assert_allclose(tau, M0 @ (A0 + np.array([-0.225, -0.025])) + H0, rtol=1e-12)
 
 
-def test_w_of_eq45_matches_solve(two_link):
+def test_commanded_acceleration_is_the_nominal_inverse_of_tau(two_link):
+    # a_cmd = M0⁻¹(τ − C0 q̇ − G0): what the simulation subtracts from q̈ to log w (eq. 45)
     c = FTC(two_link.model, **GAINS)
     tau = c.compute(0.0, Q, V, REF)
-    a_true = np.array([0.3, -7.0])
-    w = c.diagnostics(a_true)["w"]
-    np.testing.assert_allclose(w, a_true - np.linalg.solve(M0, tau - H0), rtol=1e-10)
+    np.testing.assert_allclose(c.diagnostics()["a_cmd"], np.linalg.solve(M0, tau - H0),
+                               rtol=1e-10)
+
+
+def test_w_logged_by_the_simulation_is_qdd_minus_a_cmd(two_link):
+    plant = Plant(two_link.model, friction=Friction.create(2, viscous=0.1, coulomb=0.05))
+    ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
+    res = simulate(plant, FTC(two_link.model), ref, 0.2)
+    d = res.diagnostics
+    np.testing.assert_array_equal(d["w"], res.a - d["a_cmd"])
+    assert np.abs(d["w"][1:]).max() > 1.0  # friction makes it non-zero
 
 
 def test_no_diagnostics_before_compute(two_link):
-    assert FTC(two_link.model).diagnostics(np.zeros(2)) == {}
+    assert FTC(two_link.model).diagnostics() == {}
 
 
 def test_defaults_documented():
     p = FTCParams()
-    assert (p.k1, p.k2, p.k3, p.alpha, p.delta, p.lam, p.Delta) == (50.0, 50.0, 1.0, 0.8, 0.01,
-                                                                    1e-4, 1e-4)
+    assert (p.k1, p.k2, p.k3, p.alpha, p.delta, p.lam, p.Delta, p.error_scale) == (
+        None, None, None, 0.8, None, 1e-4, 1e-4, 1e-3)
+
+
+def test_default_gains_follow_the_bandwidth_by_hand(two_link):
+    # ω = 0.1/dt = 200 rad/s at dt = 0.5 ms; e_s = 1e-3 rad, α = 0.8
+    c = FTC(two_link.model, control_dt=5e-4)
+    assert c.bandwidth == pytest.approx(200.0)
+    np.testing.assert_allclose(c.k1, 200.0 * 1e-3**0.2)  # secant gain ω at |x1| = e_s
+    np.testing.assert_allclose(c.k2, 200.0 * 0.2**0.2)  # secant gain ω at |z| = ω e_s
+    # two-link URDF: m = diag M0(q = 0) = [p1 + p2 + 2 p3, p2] = [0.0394, 0.0026] (eq. 51),
+    # fc = [0.81958, 0.002], fv = [0.534684, 0.001]: K3 = max(ω² e_s, fc/m) = [40, 40]
+    np.testing.assert_allclose(c.inertia, [0.0394, 0.0026], rtol=1e-12)
+    np.testing.assert_allclose(c.k3, [max(40.0, 0.81958 / 0.0394), max(40.0, 0.002 / 0.0026)])
+    # δ = 4 dt max K3/(1 + fv dt/m)
+    expected = 4 * 5e-4 * np.max(c.k3 / (1 + np.array([0.534684, 0.001]) * 5e-4 / c.inertia))
+    assert c.delta == pytest.approx(expected, rel=1e-12)
+
+
+def test_explicit_gains_and_bandwidth_override_the_rule(two_link):
+    c = FTC(two_link.model, k1=3.0, k2=4.0, k3=5.0, delta=0.2)
+    np.testing.assert_array_equal(np.r_[c.k1, c.k2, c.k3], [3, 3, 4, 4, 5, 5])
+    assert c.delta == 0.2
+    fast, slow = FTC(two_link.model, bandwidth=50.0), FTC(two_link.model, bandwidth=25.0)
+    np.testing.assert_allclose(fast.k1, 2 * slow.k1)
+    np.testing.assert_allclose(fast.k2, 2 ** 1.2 * slow.k2)
 
 
 @pytest.mark.parametrize("alpha", [1.0, 0.0, 1.2])
@@ -133,14 +167,18 @@ def paper_loop(model, controller, duration=2.0):
     res = simulate(Plant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
     e0 = np.array([0.2, 0.2])
     de0 = -np.array([2 * np.pi, 2 * np.pi])
-    p = controller.params
-    z0 = de0 + np.asarray(p.k1) * np.abs(e0) ** p.alpha
-    bound = settling_time_bound(e0, z0, p.k1, p.k2, p.alpha)
+    c = controller
+    z0 = de0 + c.k1 * np.abs(e0) ** c.alpha
+    bound = settling_time_bound(e0, z0, c.k1, c.k2, c.alpha)
     return res, bound
 
 
+#: The paper's finite-time gains (K1 = K2 = 50) with K3 = 1 and δ = 0.01.
+PAPER = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01)
+
+
 def test_closed_loop_settles_before_eq23_bound(two_link):
-    res, bound = paper_loop(two_link.model, FTC(two_link.model))
+    res, bound = paper_loop(two_link.model, FTC(two_link.model, **PAPER))
     assert bound == pytest.approx(0.1604, abs=1e-4)
     z = res.diagnostics["z"]
     np.testing.assert_allclose(res.diagnostics["z"][0], [-2 * np.pi + 50 * 0.2**0.8] * 2)
@@ -156,7 +194,7 @@ def test_closed_loop_settles_before_eq23_bound(two_link):
 
 @pytest.mark.parametrize("k3", [0.05, 5.0])
 def test_closed_loop_small_and_large_k3(two_link, k3):
-    res, bound = paper_loop(two_link.model, FTC(two_link.model, k3=k3))
+    res, bound = paper_loop(two_link.model, FTC(two_link.model, **{**PAPER, "k3": k3}))
     t_e = settling_time(res.error, res.t, TOL_E)
     assert np.all(t_e < bound), (t_e, bound)
     late = res.t >= 1.0

@@ -31,7 +31,7 @@ NORM_Z = math.sqrt(0.85)  # ‖z‖ = √(0.81 + 0.04) = 0.92195…
 CENTERS = [[0.04, 0.09, 0.5, -1.0], [1.04, 0.09, 0.5, 0.0]]
 PHI = np.array([1.0, math.exp(-1.0)])
 GAINS = dict(k1=(2.0, 4.0), k2=(1.0, 3.0), k3=(0.5, 0.25), alpha=0.5, delta=0.5, lam=1e-3,
-             Delta=1e-3, gamma=2.0, span=(1.0, 1.0), centers=CENTERS, widths=1.0)
+             Delta=1e-3, gamma=2.0, input="error", span=(1.0, 1.0), centers=CENTERS, widths=1.0)
 
 
 def make(two_link, **over):
@@ -41,15 +41,75 @@ def make(two_link, **over):
 def test_registered_and_defaults(two_link, panda):
     assert CONTROLLERS["nnftc"] is NNFTC
     p = NNFTCParams()
-    assert (p.gamma, p.alpha, p.k1, p.k2, p.delta, p.k3) == (100.0, 0.8, 50.0, 50.0, 0.01, 1.0)
-    assert (p.input, p.boundary, p.nodes, p.layout, p.leakage) == ("error", "paper", 7, "diagonal",
-                                                                    0.0)
+    assert (p.gamma, p.alpha, p.k1, p.k2, p.delta, p.k3) == (None, 0.8, None, None, None, None)
+    assert (p.network, p.input, p.boundary, p.nodes, p.layout, p.leakage) == (
+        "ftnn", None, "linear", None, None, 0.0)
     c = make_controller("nnftc", panda.model)
-    assert c.network.m == 7 and c.network.dim == 14
-    np.testing.assert_allclose(c.input_span, [0.5] * 7 + [5.0] * 7)
-    # default width: neighbour spacing on the diagonal of [−1, 1]^14 = 2·√14/6
-    np.testing.assert_allclose(c.network.widths, 2 * math.sqrt(14) / 6)
-    assert c.theta.shape == (7, 7) and not c.theta.any()
+    assert (c.input, c.layout) == ("reference", "per-joint")
+    assert c.jointwise.m == 25 and c.jointwise.width == pytest.approx(0.5)  # 5 x 5, σ = spacing
+    assert c.theta.shape == (25, 7) and not c.theta.any()
+    # before a plan: the joint limits and velocity limits
+    lo, hi = panda.model.lowerPositionLimit, panda.model.upperPositionLimit
+    np.testing.assert_allclose(c.input_span, np.r_[(hi - lo) / 2, panda.model.velocityLimit])
+
+
+def test_paper_network_preset(panda):
+    c = make_controller("nnftc", panda.model, network="paper")
+    assert (c.input, c.layout, c.network.m, c.network.dim) == ("error", "diagonal", 5, 14)
+    np.testing.assert_allclose(c.network.widths, 10.0)
+    np.testing.assert_allclose(c.input_span, 1.0)  # raw [e; ė]
+    np.testing.assert_allclose(c.network.centers[:, 0], [-1, -0.5, 0, 0.5, 1])
+    # a preset's parts can be overridden one by one
+    c = make_controller("nnftc", panda.model, network="paper", nodes=3)
+    assert c.network.m == 3 and c.input == "error"
+
+
+def test_default_gamma_by_hand(two_link):
+    # ω = 100 rad/s at 1 ms; m = [0.0394, 0.0026], fv = [0.534684, 0.001] (URDF <dynamics>)
+    c = NNFTC(two_link.model)
+    m, fv = np.array([0.0394, 0.0026]), np.array([0.534684, 0.001])
+    damped = 0.25 * 100.0**2 * (1 + fv / (m * 100.0))
+    # ‖φ‖² is largest on the centre node of the 5 x 5 grid (σ = spacing = 0.5):
+    # Σ_a exp(−(a·0.5)²/0.25) over a = −2..2, squared
+    peak = sum(math.exp(-(a * 0.5) ** 2 / 0.25) for a in range(-2, 3)) ** 2
+    assert c.max_feature_norm2() == pytest.approx(peak, rel=1e-12)
+    np.testing.assert_allclose(c.gamma, damped, rtol=1e-12)  # fv/(m ω) = 0.136: far from the cap
+    # a joint damped 200 N·m·s/rad: (ω²/4)(1 + 200/(0.0394·100)) passes the cap 1/(4 dt² ‖φ‖²)
+    model = two_link.model.copy()
+    model.damping = np.array([200.0, 0.001])
+    c = NNFTC(model)
+    assert c.gamma[0] == pytest.approx(0.25 / (1e-6 * peak), rel=1e-12)
+    assert c.gamma[1] == pytest.approx(damped[1], rel=1e-12)
+
+
+def test_plan_places_the_box_on_the_references_range(two_link):
+    c = NNFTC(two_link.model)
+    ref = Sinusoid(amplitude=[0.5, 0.01], omega=2.0, offset=[0.3, -1.0])
+    c.plan(ref, 5.0)  # q_d ∈ offset ± amplitude, |q̇_d| ≤ amplitude · ω
+    np.testing.assert_allclose(c.input_mid, [0.3, -1.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(c.input_span, [1.1 * 0.5, 0.05, 1.1 * 1.0, 0.5], rtol=1e-5)
+    explicit = NNFTC(two_link.model, span=(1.0, 2.0))
+    explicit.plan(ref, 5.0)  # an explicit span is kept
+    np.testing.assert_allclose(explicit.input_span, [1.0, 1.0, 2.0, 2.0])
+
+
+def test_per_joint_network_torque_and_adaptation_by_hand(two_link):
+    # reference input, 2 x 2 grid per joint on [−1, 1]², σ = 1, span (1, 1): x̄_i = (q_d,i, q̇_d,i)
+    c = NNFTC(two_link.model, **{**GAINS, "input": "reference", "centers": None, "widths": 1.0,
+                                 "nodes": 2, "gamma": (2.0, 5.0)})
+    assert c.layout == "per-joint" and c.m == 4
+    xq, xv = REF.q, REF.v  # [0.21, −0.09], [1.0, 0.5]
+    g = np.array([-1.0, 1.0])
+    phi = np.array([[math.exp(-((xq[i] - a) ** 2 + (xv[i] - b) ** 2) / 2) for i in range(2)]
+                    for a in g for b in g])  # (4, 2): node (a, b) -> row 2·a_idx + b_idx
+    c.compute(0.0, Q, V, REF)
+    np.testing.assert_allclose(c.diagnostics()["w_hat"], 0.0)
+    tau = c.compute(0.01, Q, V, REF)
+    theta = 0.01 * phi * (np.array([2.0, 5.0]) * Z)  # column i: dt Γ_i φ_i z_i
+    np.testing.assert_allclose(c.theta, theta, rtol=1e-12)
+    w_hat = np.sum(phi * theta, axis=0)  # ŵ_i = θ_iᵀ φ_i
+    u2 = -np.array([0.45, 0.05]) / NORM_Z
+    np.testing.assert_allclose(tau, M0 @ (A0 - w_hat + u2) + H0, rtol=1e-12)
 
 
 def test_features_by_hand(two_link):
@@ -64,7 +124,7 @@ def test_torque_first_call_by_hand_outside_boundary_layer(two_link):
     tau = c.compute(0.0, Q, V, REF)
     u2 = -np.array([0.5 * 0.9, 0.25 * 0.2]) / NORM_Z
     np.testing.assert_allclose(tau, M0 @ (A0 + u2) + H0, rtol=1e-12)  # θ̂0 = 0: τ1 = 0
-    d = c.diagnostics(np.zeros(2))
+    d = c.diagnostics()
     np.testing.assert_allclose(d["z"], Z, rtol=1e-12)
     np.testing.assert_array_equal(d["w_hat"], [0.0, 0.0])
     np.testing.assert_array_equal(d["tau1"], [0.0, 0.0])
@@ -73,7 +133,7 @@ def test_torque_first_call_by_hand_outside_boundary_layer(two_link):
 
 
 def test_torque_inside_boundary_layer_paper_reading(two_link):
-    c = make(two_link, delta=1.0)  # ‖z‖ = 0.922 < δ: τ2 = −M0 K3 z/(‖z‖ + δ)
+    c = make(two_link, delta=1.0, boundary="paper")  # ‖z‖ = 0.922 < δ: −M0 K3 z/(‖z‖ + δ)
     tau = c.compute(0.0, Q, V, REF)
     u2 = -np.array([0.5 * 0.9, 0.25 * 0.2]) / (NORM_Z + 1.0)
     np.testing.assert_allclose(tau, M0 @ (A0 + u2) + H0, rtol=1e-12)
@@ -93,7 +153,7 @@ def test_adaptive_law_two_calls_by_hand(two_link):
     w_hat = np.array([0.018, 0.004]) * (1 + math.exp(-2))
     u2 = -np.array([0.45, 0.05]) / NORM_Z
     np.testing.assert_allclose(tau, M0 @ (A0 - w_hat + u2) + H0, rtol=1e-12)
-    d = c.diagnostics(np.zeros(2))
+    d = c.diagnostics()
     np.testing.assert_allclose(d["w_hat"], w_hat, rtol=1e-12)
     np.testing.assert_allclose(d["tau1"], -M0 @ w_hat, rtol=1e-12)
     np.testing.assert_allclose(d["tau0"], M0 @ A0 + H0, rtol=1e-12)
@@ -128,7 +188,7 @@ def test_w_sign_convention_eq45(two_link):
     c = NNFTC(nominal)
     tau = c.compute(0.0, Q, V, REF)
     a_true = plant.acceleration(0.0, Q, V, tau).a
-    w = c.diagnostics(a_true)["w"]
+    w = a_true - c.diagnostics()["a_cmd"]  # what the simulation logs as w
     m_nom, m_true = c.dynamics.mass_matrix(Q), plant.dynamics.mass_matrix(Q)
     h_nom, h_true = c.dynamics.nonlinear_effects(Q, V), plant.dynamics.nonlinear_effects(Q, V)
     np.testing.assert_allclose(w, a_true - np.linalg.solve(m_nom, tau - h_nom), rtol=1e-10)
@@ -146,13 +206,17 @@ def test_w_sign_convention_eq45(two_link):
     (dict(boundary="tanh"), ParameterError, ["boundary", "tanh"]),
     (dict(input="torque"), ParameterError, ["input", "torque"]),
     (dict(layout="random"), ParameterError, ["layout"]),
-    (dict(nodes=1), ParameterError, ["nodes", "m must"]),
+    (dict(nodes=1), ParameterError, ["nodes", "integer ≥ 2"]),
+    (dict(nodes=1, layout="diagonal"), ParameterError, ["nodes m must"]),
+    (dict(network="huge"), ParameterError, ["network", "huge", "paper"]),
     (dict(span=(1.0,)), DimensionError, ["span"]),
     (dict(span=0.5), DimensionError, ["span", "pair"]),
     (dict(span=(1.0, -1.0)), ParameterError, ["span (velocity)"]),
     (dict(centers=np.zeros((3, 5)), widths=1.0), DimensionError, ["centers", "(m, 4)"]),
     (dict(centers=np.zeros((3, 4))), ParameterError, ["widths"]),
-    (dict(widths=(1.0, 2.0)), DimensionError, ["widths", "(7,)"]),
+    (dict(widths=(1.0, 2.0), layout="diagonal"), DimensionError, ["widths", "(5,)"]),
+    (dict(widths=(1.0, 2.0)), DimensionError, ["widths", "one scalar"]),
+    (dict(widths=-1.0), ParameterError, ["widths", "> 0"]),
     (dict(bogus=1), ParameterError, ["unknown parameter", "bogus"]),
 ])
 def test_parameter_errors(two_link, kw, err, words):
@@ -167,7 +231,7 @@ def test_state_input_and_grid_layout(two_link):
     assert c.network.m == 81
     # nominal joint limits ±3.14159, velocity limits 20 rad/s
     np.testing.assert_allclose(c.input_span, [3.14159, 3.14159, 20.0, 20.0])
-    np.testing.assert_allclose(c.network_input(Q, V, None, None),
+    np.testing.assert_allclose(c.network_input(Q, V, Q - REF.q, V - REF.v),
                                [0.25 / 3.14159, 0.0, 1.5 / 20.0, -0.5 / 20.0])
     assert np.all(np.isfinite(c.compute(0.0, Q, V, REF)))
 
@@ -178,12 +242,18 @@ TOL_E = 1e-3  # rad
 TOL_Z = 3e-3  # rad/s (z = ė + K1 Sig(e)^α magnifies the ZOH residual, see tests/test_ftc.py)
 
 
+#: The paper's gains (K1 = K2 = 50, Γ = 100) with K3 = 1, δ = 0.01, the paper's boundary-layer
+#: reading and 7 Gaussians on the diagonal of the normalised [e; ė] (half-spans 0.5 rad, 5 rad/s).
+PAPER = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0, boundary="paper", input="error",
+             layout="diagonal", nodes=7, span=(0.5, 5.0))
+
+
 def paper_loop(model, controller, duration=2.0):
     ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
     res = simulate(Plant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
     e0, de0 = np.array([0.2, 0.2]), -np.array([2 * np.pi] * 2)
-    p = controller.params
-    bound = settling_time_bound(e0, de0 + p.k1 * np.abs(e0) ** p.alpha, p.k1, p.k2, p.alpha)
+    c = controller
+    bound = settling_time_bound(e0, de0 + c.k1 * np.abs(e0) ** c.alpha, c.k1, c.k2, c.alpha)
     return res, bound
 
 
@@ -194,7 +264,7 @@ def test_closed_loop_exact_model_x1_settles_before_bound(two_link):
     learned from nothing and persists; it exceeds K3, violating Remark 7's K3 > ‖θ̃ᵀφ‖, so the
     finite-time argument does not apply to z. ŵ then decays slowly (only as fast as z integrates).
     """
-    c = NNFTC(two_link.model)
+    c = NNFTC(two_link.model, **PAPER)
     res, bound = paper_loop(two_link.model, c)
     d = res.diagnostics
     z, w, w_hat = d["z"], d["w"], d["w_hat"]
@@ -206,13 +276,13 @@ def test_closed_loop_exact_model_x1_settles_before_bound(two_link):
     assert np.all(settling_time(z, res.t, 1e-2) < 1.5)  # measured ≈ 1.2 s
     assert np.all(settling_time(z, res.t, TOL_Z) > bound)  # the documented shortfall
     k = int(0.1 / 1e-3)
-    assert np.linalg.norm(w_hat[k]) > c.params.k3  # spurious ŵ larger than K3 ...
+    assert np.linalg.norm(w_hat[k]) > c.k3.max()  # spurious ŵ larger than K3 ...
     assert d["theta_norm"][-1] < d["theta_norm"][k]  # ... being unlearned
 
 
 def test_closed_loop_with_leakage_meets_bound(two_link):
     """σ-modification (off by default) forgets the transient-learned ŵ: z meets the bound too."""
-    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, leakage=1.0))
+    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, **PAPER, leakage=1.0))
     t_e = settling_time(res.error, res.t, TOL_E)
     t_z = settling_time(res.diagnostics["z"], res.t, TOL_Z)
     assert np.all(t_e < bound) and np.all(t_z < bound), (t_e, t_z, bound)
@@ -221,7 +291,8 @@ def test_closed_loop_with_leakage_meets_bound(two_link):
 @pytest.mark.parametrize("boundary", ["paper", "linear", "none"])
 @pytest.mark.parametrize("k3", [0.05, 1.0])
 def test_closed_loop_small_k3_every_boundary(two_link, boundary, k3):
-    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, k3=k3, boundary=boundary))
+    res, bound = paper_loop(two_link.model,
+                            NNFTC(two_link.model, **{**PAPER, "k3": k3, "boundary": boundary}))
     assert np.all(settling_time(res.error, res.t, TOL_E) < bound)
     assert np.max(np.abs(res.error[res.t >= 1.0])) < 1e-4
     assert np.all(chattering(res) < 20.0)  # N·m/s; the reference alone gives ≈ 10
@@ -239,7 +310,8 @@ def test_panda_nnftc_bounded_and_better_than_ftc():
     for res in (res_nn, res_ftc):
         assert res.status == "ok"
         assert np.all(np.isfinite(res.tau))
-        assert np.max(np.abs(res.error)) <= 0.1 + 1e-9  # never beyond the 0.1 rad initial offset
+        # the 0.1 rad initial offset is the largest error, but for a small first overshoot
+        assert np.max(np.abs(res.error)) <= 0.105  # measured: nnftc 0.1024
     rms_nn = np.sqrt(np.mean(rms_error(res_nn, 1.0) ** 2))
     rms_ftc = np.sqrt(np.mean(rms_error(res_ftc, 1.0) ** 2))
     assert rms_nn < 0.8 * rms_ftc, (rms_nn, rms_ftc)  # measured ≈ 0.6
@@ -254,11 +326,11 @@ def test_closed_loop_where_remark7_holds_x1_and_z_settle_before_bound(two_link):
     K3 = 50 (measured max ‖ŵ‖ ≈ 7) the condition holds for the whole run, and at a 0.1 ms
     control period (close to the continuous time of the theorem) both x1 and z settle before
     the eq. (23) bound (measured: e 0.066 s, z 0.053 s, bound 0.160 s)."""
-    c = NNFTC(two_link.model, k3=50.0)
+    c = NNFTC(two_link.model, **{**PAPER, "k3": 50.0})
     ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
     res = simulate(Plant(two_link.model), c, ref, 1.0, control_dt=1e-4, q0=np.array([0.2, 0.2]))
     z = res.diagnostics["z"]
-    assert np.linalg.norm(res.diagnostics["w_hat"], axis=1).max() < c.params.k3  # Remark 7
+    assert np.linalg.norm(res.diagnostics["w_hat"], axis=1).max() < 50.0  # Remark 7
     bound = settling_time_bound(res.error[0], z[0], 50.0, 50.0, 0.8)
     assert bound == pytest.approx(0.1604, abs=1e-4)
     assert np.all(settling_time(res.error, res.t, TOL_E) < bound)

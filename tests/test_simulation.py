@@ -81,7 +81,7 @@ def test_divergence_stops_with_time_joint_and_partial_result(two_link, tmp_path)
         def compute(self, t, q, v, ref):
             return np.array([0.0, np.nan if t >= 0.25 else 0.1])
 
-        def diagnostics(self, a):
+        def diagnostics(self):
             return {}
 
     with pytest.raises(SimulationDiverged) as info:
@@ -135,7 +135,7 @@ def test_state_blow_up_names_the_joint(two_link):
         def compute(self, t, q, v, ref):
             return np.array([0.0, 5e3])  # an unbounded push on joint 2 only
 
-        def diagnostics(self, a):
+        def diagnostics(self):
             return {}
 
     with pytest.raises(SimulationDiverged, match="v of joint") as info:

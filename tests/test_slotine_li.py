@@ -97,7 +97,7 @@ def test_one_step_torque_by_hand(panda):
     by_hand = (nom.mass_matrix(q) @ ar + nom.coriolis_matrix(q, v) @ vr + nom.gravity(q)
                - 3.0 * s + 0.1 * v + 0.2 * np.sign(v))
     np.testing.assert_allclose(tau, by_hand, rtol=1e-10, atol=1e-10)
-    diag = ctrl.diagnostics(np.zeros(7))
+    diag = ctrl.diagnostics()
     np.testing.assert_allclose(diag["s"], s, atol=1e-12)
     np.testing.assert_array_equal(diag["tau"], tau)
     assert diag["pi_hat_norm"] == 0.0  # π̂ = π0 at the first call
@@ -116,7 +116,7 @@ def test_adaptation_step_sign_by_hand(panda):
     ctrl.compute(0.0, q, v, ref)
     s = v + 10.0 * (-0.05)
     y = ctrl.regressor(q, v, -10.0 * -0.05 * np.ones(7), -10.0 * v)
-    np.testing.assert_allclose(ctrl.diagnostics(None)["s"], s, atol=1e-12)
+    np.testing.assert_allclose(ctrl.diagnostics()["s"], s, atol=1e-12)
     # Second call 1 ms later: π̂ = π0 − dt Γ Yᵀ s (forward Euler with the first call's Y, s).
     dt = 1e-3
     ctrl.compute(dt, *random_state(panda, rng)[:2], ref)
@@ -125,7 +125,7 @@ def test_adaptation_step_sign_by_hand(panda):
     # The minus sign makes the adapted torque change oppose s: sᵀ Y Δπ̂ = −dt sᵀ Y Γ Yᵀ s < 0.
     dpi = ctrl.pi_hat - ctrl.pi0
     assert s @ (y @ dpi) < 0
-    np.testing.assert_allclose(ctrl.diagnostics(None)["pi_hat_norm"], np.linalg.norm(dpi))
+    np.testing.assert_allclose(ctrl.diagnostics()["pi_hat_norm"], np.linalg.norm(dpi))
     # Same time again: no update; time going backwards is an error; reset restores π0.
     before = ctrl.pi_hat.copy()
     ctrl.compute(dt, q, v, ref)
@@ -146,7 +146,7 @@ def test_mass_projection(panda):
     s = y_g[:, 30] / np.linalg.norm(y_g[:, 30])
     ref = Reference(q.copy(), -s, 10.0 * s)
     ctrl.compute(0.0, q, zero, ref)
-    np.testing.assert_allclose(ctrl.diagnostics(None)["s"], s, atol=1e-14)
+    np.testing.assert_allclose(ctrl.diagnostics()["s"], s, atol=1e-14)
     raw = ctrl.pi0 - 1e-3 * ctrl.adaptation_gain * (y_g.T @ s)
     ctrl.compute(1e-3, q, zero, ref)
     masses0 = ctrl.pi0[::10]
@@ -228,7 +228,7 @@ def test_lyapunov_function_decreases(panda):
         t = k * dt
         qd_c, vd, ad = reference.evaluate(t)
         tau = ctrl.compute(t, q, v, Reference(panda.configuration(qd_c), vd, ad))
-        s = ctrl.diagnostics(None)["s"]
+        s = ctrl.diagnostics()["s"]
         pt = ctrl.pi_hat - pi_true
         values.append(0.5 * s @ true.mass_matrix(q) @ s
                       + 0.5 * pt @ (pt / ctrl.adaptation_gain))

@@ -158,11 +158,12 @@ def _cmd_run(args) -> int:
     settle = min(1.0, result.duration / 2)
     m = metrics.summary(result, settle=settle)
     finite_time = None
-    if "z" in result.diagnostics and hasattr(setup.controller.params, "k2"):
-        from .controllers.finite_time import settling_report
+    from .controllers.finite_time import settling_report
+    from .controllers.ftc import FTC
 
-        p = setup.controller.params
-        finite_time = settling_report(result, p.k1, p.k2, p.alpha)
+    if isinstance(setup.controller, FTC) and "z" in result.diagnostics:
+        c = setup.controller
+        finite_time = settling_report(result, c.k1, c.k2, c.alpha)
     if args.json:
         out = {
             "robot": setup.robot.name,

@@ -17,8 +17,14 @@ Centre layouts:
   low-cost approximator, which is what the paper's controller needs (Remark 5: the weights need not
   converge; the robust term absorbs the approximation error).
 
-Default width of both layouts: the Euclidean distance between neighbouring centres, so that two
-neighbours overlap at ``exp(−½) ≈ 0.61``.
+- :class:`JointwiseRBF` — one small network per joint on that joint's own pair of inputs
+  ``(x_qi, x_vi)`` (position-like and velocity-like coordinate, normalised), every joint with the
+  same ``k × k`` grid of centres on ``[−1, 1]²``: ``m = k²`` nodes per joint, ``n·k²`` in all,
+  linear in the number of joints. The weight matrix ``θ̂ ∈ R^(m×n)`` is then read column by
+  column: ``ŵ_i = θ̂_iᵀ φ_i(x_qi, x_vi)`` (eq. 26 with a block-diagonal θ̂).
+
+Default width of every layout: the Euclidean distance between neighbouring centres (per axis for
+the grids), so that two neighbours overlap at ``exp(−½) ≈ 0.61``.
 """
 
 from __future__ import annotations
@@ -171,3 +177,52 @@ class RBFNetwork:
         if width is None:
             width = float(np.linalg.norm(hi - lo)) / (m - 1)
         return cls(centers, width)
+
+
+class JointwiseRBF:
+    """Per-joint Gaussian networks on a ``k × k`` grid over ``[−1, 1]²`` (see the module docstring).
+
+    Args:
+        nodes: k ≥ 2, nodes per axis (the ends ±1 included); ``m = k²`` nodes per joint.
+        width: σ in normalised units; default the grid spacing ``2/(k − 1)``.
+
+    Attributes:
+        m: nodes per joint (k²). ``grid``: the k node positions on each axis (read-only).
+
+    """
+
+    def __init__(self, nodes: int = 5, width: float | None = None) -> None:
+        if isinstance(nodes, bool) or int(nodes) != nodes or nodes < 2:
+            raise ParameterError(f"nodes (per axis of the per-joint grid) must be an integer ≥ 2, "
+                                 f"got {nodes!r}")
+        self.k = int(nodes)
+        self.m = self.k * self.k
+        spacing = 2.0 / (self.k - 1)
+        if width is not None and np.ndim(width) != 0:
+            raise DimensionError(f"widths of the per-joint network must be one scalar σ, got "
+                                 f"shape {np.shape(width)}")
+        sigma = spacing if width is None else float(width)
+        if not (np.isfinite(sigma) and sigma > 0):
+            raise ParameterError(f"RBF widths must be finite and > 0, got {width!r}")
+        self.width = sigma
+        grid = np.linspace(-1.0, 1.0, self.k)
+        grid.setflags(write=False)
+        self.grid = grid
+        self._col = grid[:, None]  # (k, 1)
+        self._neg_inv_2s2 = -0.5 / (sigma * sigma)
+
+    def features(self, xq: np.ndarray, xv: np.ndarray) -> np.ndarray:
+        """``φ`` of every joint, shape (m, n).
+
+        ``φ[a·k + b, i] = exp(−((xq_i − g_a)² + (xv_i − g_b)²)/(2σ²))`` with g the grid.
+
+        Args:
+            xq, xv: normalised position-like and velocity-like inputs, each shape (n,).
+
+        """
+        eq = np.exp(np.square(xq - self._col) * self._neg_inv_2s2)  # (k, n)
+        ev = np.exp(np.square(xv - self._col) * self._neg_inv_2s2)  # (k, n)
+        return (eq[:, None, :] * ev[None, :, :]).reshape(self.m, -1)
+
+    def __repr__(self) -> str:
+        return f"JointwiseRBF(k={self.k}, m={self.m} per joint, sigma={self.width:g})"

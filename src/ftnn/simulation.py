@@ -188,6 +188,8 @@ def simulate(
     rec = {name: np.zeros((n, nq if name in ("q", "q_ref") else nv)) for name in ARRAYS[1:]}
     rec["t"] = np.arange(n) * control_dt
     diags: dict[str, np.ndarray] = {}
+    if hasattr(controller, "plan"):
+        controller.plan(reference, duration)
     controller.reset()
     h = physics_dt
     fault = None
@@ -208,7 +210,10 @@ def simulate(
         rec["error"][k] = pin.difference(model, qd, q)
         rec["error_rate"][k] = v - vd
         rec["tau"][k], rec["tau_applied"][k] = tau, tau_app
-        for key, val in controller.diagnostics(a).items():
+        diag = controller.diagnostics()
+        if "a_cmd" in diag:  # eq. (45): w = q̈ − M0⁻¹(τ − C0 q̇ − G0), from the plant's q̈
+            diag["w"] = a - diag["a_cmd"]
+        for key, val in diag.items():
             if key not in diags:
                 diags[key] = np.zeros((n, *np.shape(val)))
             diags[key][k] = val

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -20,6 +20,9 @@ from ..friction import Friction
 from ..simulation import Reference
 from ..validation import positive
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
+
+if TYPE_CHECKING:
+    from ..trajectories import Trajectory
 
 
 class Controller(abc.ABC):
@@ -62,13 +65,19 @@ class Controller(abc.ABC):
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """Joint torque τ (nv,) [N·m] at time ``t`` from the measured state and the reference."""
 
-    def diagnostics(self, a_true: np.ndarray) -> dict[str, np.ndarray]:
-        """Internal signals of the last :meth:`compute` (logged by the simulation).
+    def plan(self, reference: Trajectory, duration: float) -> None:  # noqa: B027 - optional hook
+        """Called by :func:`ftnn.simulate` before a run with the whole reference and duration [s].
 
-        Args:
-            a_true: The plant's true acceleration at that instant (to compute e.g. the true
-                lumped uncertainty); a controller must not use it for control.
+        A controller may use it for what a real deployment knows before it starts (NNFTC places
+        its network on the reference's range); the default does nothing.
+        """
 
+    def diagnostics(self) -> dict[str, Any]:
+        """Internal signals of the last :meth:`compute` (logged by the simulation), each array.
+
+        A controller that reports ``a_cmd`` (its commanded acceleration ``M0⁻¹(τ − C0 q̇ − G0)``,
+        (nv,)) gets the lumped uncertainty of eq. (45), ``w = q̈ − a_cmd``, logged beside it by
+        the simulation, which alone knows the plant's q̈.
         """
         return {}
 

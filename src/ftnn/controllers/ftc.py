@@ -17,6 +17,7 @@ finite-time part ``τ0`` of eq. 46, the cache of ``M0`` and ``C0 q̇ + G0``); NN
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -30,44 +31,63 @@ from .finite_time import check_alpha, sat, sig, virtual_control_rate
 class FTCParams:
     """Parameters of the finite-time law (eq. 20; shared with NNFTC, eq. 46).
 
+    Every gain left at ``None`` is derived from the controller's bandwidth ω (see
+    :mod:`ftnn.controllers.tuning`), the control period dt, the nominal inertia
+    ``m_i = M0(q_n)_ii`` at the neutral configuration and the nominal model's ``<dynamics>`` values
+    (viscous ``fv_i``, Coulomb ``fc_i``); docs/tuning.md derives each rule.
+
     Attributes:
-        k1: K1 diagonal, scalar or (nv,), > 0 [rad^(1−α)/s]; paper: 50.
-        k2: K2 diagonal, scalar or (nv,), > 0 [(rad/s)^(1−α)/s]; paper: 50.
-        k3: K3 diagonal, scalar or (nv,), > 0 [rad/s²], the robust (variable-structure) gain.
-            Not given by the paper (Remark 7: "trial and error"; theory wants K3 above the
-            uncertainty, k3i ≥ ‖w‖ for eq. 20). Default 1: inside the boundary layer the term is
-            the linear gain ``K3/δ = 100 /s``, and since the plant sees ``M⁻¹M0 K3/δ``, the
-            discrete loop at period dt needs roughly ``λmax(M⁻¹M0)·(K3/δ)·dt < 1`` to stay free of
-            boundary-layer chatter. ``(K3/δ)·dt = 0.1`` at 1 ms leaves room for
-            ``λmax(M⁻¹M0)`` up to ~10 (measured: up to 3.8 on the Panda at 30 % inertial
-            perturbation, up to 16 for the paper's estimated two-link model). Measured on the
-            Panda (perturb 0.3, seed 0, Coulomb 0.5 N·m, 0.5 N·m sine): FTC's chattering index
-            on joint 1 is 350 N·m/s at K3 = 1 (the smooth trajectory's own torque variation),
-            570 at K3 = 2 and 4200 at K3 = 5, while the tracking error barely changes (‖w‖ is
-            tens of rad/s², far above any K3 the 1 ms loop tolerates, so K2 and, in NNFTC,
-            the network carry the uncertainty).
+        k1: K1 diagonal, scalar or (nv,), > 0 [rad^(1−α)/s]; paper: 50. Default
+            ``ω e_s^(1−α)``: the secant gain ``k1 |x1|^(α−1)`` of ``K1 Sig(x1)^α`` equals ω at
+            ``|x1| = e_s``.
+        k2: K2 diagonal, scalar or (nv,), > 0 [(rad/s)^(1−α)/s]; paper: 50. Default
+            ``ω (ω e_s)^(1−α)``: secant gain ω at ``|z| = ω e_s``. With both secant gains equal to
+            ω the linearised loop ``ẋ1 = −ω x1 + z``, ``ż = −x1 − ω z`` has the characteristic
+            polynomial ``s² + 2ω s + ω² + 1`` — computed torque's ``(s + ω)²`` but for the 1.
+        k3: K3 diagonal, scalar or (nv,), > 0 [rad/s²], the robust gain (not given by the paper;
+            Remark 7 asks K3 > ‖θ̃ᵀφ‖). Default per joint ``max(ω² e_s, fc_i/m_i)``: the
+            acceleration a linear loop at ω leaves as an error e_s, or the joint's nominal
+            Coulomb friction (the discontinuous part no smooth network can learn), whichever is
+            larger — so a light wrist with 1 N·m of friction gets a robust *torque* of the order
+            of its friction, not ``m_i · 1 rad/s²``.
         alpha: α in the open interval (0, 1); paper: 0.8 (Remark 2: 0.7 < α < 0.9).
         delta: δ > 0, boundary-layer thickness [rad/s] of eq. (25) (FTC, per joint) and
-            eq. (39) (NNFTC, on ‖z‖); paper: 0.01 (the symbol lost in the extraction, most
-            plausibly δ).
+            eq. (39) (NNFTC, on ‖z‖); the paper's lost "= 0.01" symbol. Default
+            ``4 dt max_i k3_i / (1 + fv_i dt / m_i)``: inside the layer the robust term is the
+            linear gain ``K3/δ`` on z, and the sampled loop stays clear of boundary-layer chatter
+            when ``(K3/δ)·dt ≤ 1/4`` per joint, divided by the joint's viscous damping over one
+            period (a heavily damped joint answers a commanded acceleration ``1 + fv dt/m`` times
+            less within a period) — a factor 4 of room for ``M⁻¹M0`` above 1.
         lam: λ > 0 of eq. (24) [rad]: below ``|x1i| < λ`` the singular factor ``|x1i|^(α−1)`` is
             frozen. Default 1e-4 rad (see ``Delta``).
         Delta: Δ > 0 of eq. (24) [rad], scalar or (nv,). Default ``Delta = lam = 1e-4``: equal
             values make φ̇ continuous at ``|x1i| = λ`` (the guard just clamps ``|x1i|`` from below
-            at λ); the largest derivative gain is then ``k1 α λ^(α−1) ≈ 252 /s`` for the paper's
-            K1 and α (× 1 ms = 0.25 ≪ 2, stable in discrete time), and λ is ten times below the
-            1e-3 rad band used to measure settling, so the guard does not touch the transient
-            the bound of eq. (23) describes.
+            at λ); the largest derivative gain is then ``k1 α λ^(α−1)`` (252 /s for the paper's
+            K1 and α, × 1 ms = 0.25 ≪ 2, stable in discrete time).
+        error_scale: e_s > 0 [rad], the error at which the default gains linearise to the
+            bandwidth. Default 1e-3 rad.
 
     """
 
-    k1: float | tuple[float, ...] = 50.0
-    k2: float | tuple[float, ...] = 50.0
-    k3: float | tuple[float, ...] = 1.0
+    k1: float | tuple[float, ...] | None = None
+    k2: float | tuple[float, ...] | None = None
+    k3: float | tuple[float, ...] | None = None
     alpha: float = 0.8
-    delta: float = 0.01
+    delta: float | None = None
     lam: float = 1e-4
     Delta: float | tuple[float, ...] = 1e-4
+    error_scale: float = 1e-3
+
+
+def nominal_joint_scales(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(m, fv, fc)``, each (nv,): diag M0 at the neutral configuration [kg·m²] and the model's
+    ``<dynamics>`` damping [N·m·s/rad] and friction [N·m] (zero where the URDF gives none).
+    """
+    data = model.createData()
+    inertia = np.diag(pin.crba(model, data, pin.neutral(model))).copy()
+    fv = np.nan_to_num(np.asarray(model.damping, dtype=float), nan=0.0, posinf=0.0)
+    fc = np.nan_to_num(np.asarray(model.friction, dtype=float), nan=0.0, posinf=0.0)
+    return inertia, np.maximum(fv, 0.0), np.maximum(fc, 0.0)
 
 
 class FTC(Controller):
@@ -80,10 +100,18 @@ class FTC(Controller):
         """Validate the gains (ParameterError / DimensionError naming the parameter)."""
         p, nv = self.params, self.nv
         self.alpha = check_alpha(p.alpha)
-        self.k1 = per_joint("k1", p.k1, nv, minimum=0.0, strict=True)
-        self.k2 = per_joint("k2", p.k2, nv, minimum=0.0, strict=True)
-        self.k3 = per_joint("k3", p.k3, nv, minimum=0.0, strict=True)
-        self.delta = positive("delta", p.delta)
+        w, dt, es = self.bandwidth, self.control_dt, positive("error_scale", p.error_scale)
+        self.inertia, self.viscous, self.coulomb = nominal_joint_scales(self.dynamics.model)
+        k1 = w * es ** (1.0 - self.alpha) if p.k1 is None else p.k1
+        k2 = w * (w * es) ** (1.0 - self.alpha) if p.k2 is None else p.k2
+        k3 = np.maximum(w * w * es, self.coulomb / self.inertia) if p.k3 is None else p.k3
+        self.k1 = per_joint("k1", k1, nv, minimum=0.0, strict=True)
+        self.k2 = per_joint("k2", k2, nv, minimum=0.0, strict=True)
+        self.k3 = per_joint("k3", k3, nv, minimum=0.0, strict=True)
+        if p.delta is None:
+            self.delta = 4.0 * dt * float(np.max(self.k3 / (1.0 + self.viscous * dt / self.inertia)))
+        else:
+            self.delta = positive("delta", p.delta)
         self.lam = positive("lam", p.lam)
         self.Delta = per_joint("Delta", p.Delta, nv, minimum=0.0, strict=True)
         self._model = self.dynamics.model
@@ -118,19 +146,17 @@ class FTC(Controller):
         """``−K3 sat(z/δ)`` of eqs. (20)/(25), per joint [rad/s²]."""
         return -self.k3 * sat(z, self.delta)
 
-    def _diagnostics(self, a_true: np.ndarray) -> dict:
-        """z, tau0, tau2 and w (eq. 45) from the cache of the last compute()."""
+    def _diagnostics(self) -> dict[str, Any]:
+        """z, tau0, tau2 and a_cmd from the cache of the last compute().
+
+        ``a_cmd = M0⁻¹(τ − C0 q̇ − G0)`` exactly (τ − h0 = M0 a_cmd, so no solve): the simulation
+        logs the lumped uncertainty of eq. (45) as ``w = q̈ − a_cmd`` from the plant's q̈ (with
+        saturation, the clipped part counts as w).
+        """
         assert self._last is not None
         z, a0, u2, a_cmd = self._last
         M0 = self._M0
-        # w = q̈ − M0⁻¹(τ − C0 q̇ − G0) (eq. 45); τ − C0 q̇ − G0 = M0 a_cmd exactly, so
-        # M0⁻¹(τ − h0) = a_cmd with no solve (the commanded τ; saturation would count as w).
-        return {
-            "z": z,
-            "tau0": M0 @ a0 + self._h0,
-            "tau2": M0 @ u2,
-            "w": a_true - a_cmd,
-        }
+        return {"z": z, "tau0": M0 @ a0 + self._h0, "tau2": M0 @ u2, "a_cmd": a_cmd}
 
     # -- FTC ---------------------------------------------------------------------------------------
 
@@ -142,6 +168,6 @@ class FTC(Controller):
         self._last = (z, a0, u2, a_cmd)
         return self._M0 @ a_cmd + self._h0
 
-    def diagnostics(self, a_true):
-        """``z``, ``tau0``, ``tau2`` (each (nv,)) and ``w`` = true lumped uncertainty (eq. 45)."""
-        return {} if self._last is None else self._diagnostics(a_true)
+    def diagnostics(self) -> dict[str, Any]:
+        """``z``, ``tau0``, ``tau2`` and ``a_cmd``, each (nv,) (see :meth:`_diagnostics`)."""
+        return {} if self._last is None else self._diagnostics()

@@ -3,98 +3,136 @@
 On the nominal model (eq. 46), ``τ = τ0 + τ1 + τ2`` with::
 
     τ0 = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇(x1)) + C0 q̇ + G0      (shared with FTC, eq. 20)
-    τ1 = −M0 θ̂ᵀ φ(x)                                          (RBF estimate ŵ, eqs. 26–27)
+    τ1 = −M0 ŵ,  ŵ = θ̂ᵀ φ(x)                                  (RBF estimate, eqs. 26–27)
     τ2 = −M0 K3 z/‖z‖   with the boundary layer of eq. (39)
     θ̂̇ = Γ φ(x) zᵀ                                             (eq. 47, Γ as in eq. 33)
 
 Sign convention (checked against eq. 45): substituting eq. (46) into
 ``ẋ2 = M0⁻¹(τ − C0 q̇ − G0) + w − q̈d`` gives ``ż = −x1 − K2 Sig(z)^α + (w − θ̂ᵀφ) − K3 z/‖z‖``,
 so ``ŵ = θ̂ᵀφ`` estimates ``w = q̈ − M0⁻¹(τ − C0 q̇ − G0) = −M0⁻¹(ρ + τd)`` itself (not −w), and
-the law ``θ̂̇ = +Γ φ zᵀ`` makes ``ŵ`` grow in the direction of a persistent ``z``. Both ``ŵ``
-(``w_hat``) and the true ``w`` are logged by :meth:`NNFTC.diagnostics`.
+the law ``θ̂̇ = +Γ φ zᵀ`` makes ``ŵ`` grow in the direction of a persistent ``z``. The controller
+logs ``ŵ`` (``w_hat``) and its commanded acceleration ``a_cmd = M0⁻¹(τ − C0 q̇ − G0)``; the
+simulation, which alone knows the plant's q̈, logs ``w = q̈ − a_cmd``.
 
-Adaptation is integrated by forward Euler at the control period. ``compute`` is given only ``t``,
-so the update for step k is applied at the start of step k+1 with ``dt = t_{k+1} − t_k``:
-``θ̂_{k+1} = θ̂_k + dt Γ φ(x_k) z_kᵀ``; the torque of step k uses ``θ̂_k``. ``θ̂_0 = 0``.
+Adaptation is integrated by forward Euler at the control period: the update for step k is
+applied at the start of step k+1 with ``dt = t_{k+1} − t_k``, ``θ̂_{k+1} = θ̂_k + dt Γ φ(x_k)
+z_kᵀ``; the torque of step k uses ``θ̂_k``. ``θ̂_0 = 0``. With ``Γ = diag(Γ_i)`` per joint,
+column i of θ̂ (joint i's output) adapts with ``Γ_i``.
 
-Network input (``input``): ``"error"`` — ``x = [e; ė]`` as in the paper (eq. 26), or ``"state"``
-— ``x = [q coordinates; q̇]``. Either is first normalised coordinate-wise to the box
-``[−1, 1]^(2n)``: ``x̄ = (x − x_mid) / span`` (eq. 27 is then applied to ``x̄``; this is eq. 27
-with per-coordinate widths ``σ_i·span``, and with ``span = (1, 1)`` under ``"error"`` it is the
-paper's unscaled input). Centres and widths (``centers``/``widths``) are in these normalised
-units. Defaults: ``nodes = 7`` centres on the diagonal of ``[−1, 1]^(2n)`` (see
-:meth:`ftnn.rbf.RBFNetwork.diagonal`), width = neighbour spacing ``2√(2n)/(nodes−1)``; span
-``(0.5 rad, 5 rad/s)`` for ``"error"`` and, for ``"state"``, the nominal model's joint ranges
-(mid-range ± half range; ±π where unbounded) and velocity limits (2π rad/s where unbounded).
+The network (``network`` chooses a preset; ``input``, ``layout``, ``nodes``, ``span`` and
+``widths`` override its parts):
+
+- ``"ftnn"`` (default): per-joint networks (:class:`ftnn.rbf.JointwiseRBF`) on the reference's
+  own state, ``x_i = (q_d,i, q̇_d,i)``, a ``5 × 5`` grid of Gaussians tiling the range the
+  reference sweeps on each joint (σ = the grid spacing): ``25 n`` nodes, linear in n. The lumped
+  uncertainty along a tracked trajectory is mostly a function of where on the trajectory the arm
+  is (friction of q̇, gravity and inertia errors of q and q̈); the reference's state says that
+  without the feedback through the measured state, so the regressor is smooth and persistently
+  exciting along any periodic reference. docs/network.md compares it with the alternatives.
+- ``"paper"``: the paper's reading, eq. (26): one network on ``x = [e; ė]``, 5 Gaussians on the
+  diagonal of ``[−1, 1]^(2n)``, σ = 10, raw (unnormalised) input.
+- ``"state-grid"``: one network on ``x = [q; q̇]`` with the full ``5^(2n)`` tensor grid over the
+  reference's range (low n only: 625 nodes on a two-link arm).
+
+Inputs are normalised coordinate-wise, ``x̄ = (x − x_mid)/span`` (eq. 27 applied to ``x̄`` is
+eq. 27 with per-coordinate widths ``σ·span``). For ``"reference"`` and ``"state"`` inputs with
+``span = None`` the box is the reference's range over the run, which :func:`ftnn.simulate` hands
+over through :meth:`NNFTC.plan` (position: mid-range ± 1.1 × half the range, at least 0.05 rad;
+velocity: ± 1.1 × the largest |q̇d|, at least 0.5 rad/s); without a plan (``compute`` called
+directly) the joint limits and velocity limits.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from ..dynamics import joint_limits
 from ..errors import DimensionError, ParameterError
-from ..rbf import RBFNetwork
+from ..rbf import JointwiseRBF, RBFNetwork
 from ..validation import per_joint, positive
 from .finite_time import BOUNDARIES, unit_vector_term
 from .ftc import FTC, FTCParams
 
-INPUTS = ("error", "state")
-LAYOUTS = ("diagonal", "grid")
+if TYPE_CHECKING:
+    from ..trajectories import Trajectory
+
+Input = Literal["reference", "state", "error"]
+Layout = Literal["per-joint", "diagonal", "grid"]
+Network = Literal["ftnn", "paper", "state-grid"]
+INPUTS: tuple[Input, ...] = ("reference", "state", "error")
+LAYOUTS: tuple[Layout, ...] = ("per-joint", "diagonal", "grid")
+
+#: Network presets: what ``input``, ``layout``, ``nodes``, ``span`` and ``widths`` default to.
+NETWORKS: dict[str, dict[str, Any]] = {
+    "ftnn": {"input": "reference", "layout": "per-joint", "nodes": 5, "span": None,
+             "widths": None},
+    "paper": {"input": "error", "layout": "diagonal", "nodes": 5, "span": (1.0, 1.0),
+              "widths": 10.0},
+    "state-grid": {"input": "state", "layout": "grid", "nodes": 5, "span": None, "widths": None},
+}
+
+#: Padding of the reference's range and the smallest half-widths of the input box.
+SPAN_PAD, MIN_SPAN_Q, MIN_SPAN_V = 1.1, 0.05, 0.5
 
 
 @dataclass(frozen=True)
 class NNFTCParams(FTCParams):
-    """Parameters of NNFTC (eqs. 46–47); ``k1 … Delta`` as in :class:`FTCParams`.
+    """Parameters of NNFTC (eqs. 46–47); ``k1 … error_scale`` as in :class:`FTCParams`.
 
-    The robust gain ``k3`` (default 1 rad/s², see :class:`FTCParams`) is applied as
-    ``−M0 K3 z/‖z‖`` (norm-normalised, eq. 46), not per joint as in FTC.
+    The robust gain ``k3`` is applied as ``−M0 K3 z/‖z‖`` (norm-normalised, eq. 46), not per
+    joint as in FTC.
 
     Attributes:
-        gamma: Γ > 0, adaptation gain of eq. (47); paper: 100.
+        gamma: Γ > 0 of eq. (47), scalar or (nv,) [1/s² per unit feature]; paper 100. Default
+            per joint ``Γ_i = min((ω²/4)(1 + fv_i/(m_i ω)), 1/(4 dt² ‖φ‖²max))``: with
+            ``z ≈ (w − ŵ)/ω`` the estimate follows ``ŵ̇ ≈ Γ‖φ‖²(w − ŵ)/ω``, about ω/4 per unit
+            ‖φ‖²; a joint whose URDF damping ``fv_i`` dominates its inertia at ω lets through
+            ``1 + fv_i/(m_i ω)`` times less of ``w − ŵ`` into z, so its Γ is raised by that
+            factor — but never past the rate at which one control period's z, turned into ŵ the
+            next, would overshoot (``dt² Γ ‖φ‖² = 1``) with a factor 4 of room, so that the loop
+            stays stable when the plant has less damping than the URDF says.
         boundary: Boundary layer of eq. (39), see
-            :func:`ftnn.controllers.finite_time.unit_vector_term`: ``"paper"`` (default,
-            ``z/(‖z‖ + δ)`` inside ``‖z‖ < δ``), ``"linear"`` (``z/max(‖z‖, δ)``) or ``"none"``.
-        input: ``"error"`` (paper: x = [e; ė]) or ``"state"`` (x = [q coordinates; q̇]).
-        nodes: Number of RBF nodes m (``"diagonal"``) or nodes per input coordinate (``"grid"``,
-            low dimension only). Default 7.
-        layout: ``"diagonal"`` (default; any dimension) or ``"grid"``.
+            :func:`ftnn.controllers.finite_time.unit_vector_term`: ``"linear"`` (default,
+            ``z/max(‖z‖, δ)``, continuous), ``"paper"`` (``z/(‖z‖ + δ)`` inside ``‖z‖ < δ``, which
+            jumps from ½ to 1 at ‖z‖ = δ) or ``"none"``.
+        network: Preset of the network (module docstring): ``"ftnn"`` (default), ``"paper"``,
+            ``"state-grid"``.
+        input: ``"reference"`` (x_i = (q_d,i, q̇_d,i)), ``"state"`` ([q coordinates; q̇]) or
+            ``"error"`` (paper: [e; ė]); None = the preset's.
+        layout: ``"per-joint"`` (k × k grid per joint), ``"diagonal"`` (m centres on the diagonal
+            of ``[−1, 1]^(2n)``) or ``"grid"`` (full tensor grid, low dimension only).
+        nodes: Nodes per axis (``"per-joint"``, ``"grid"``) or in all (``"diagonal"``).
         span: Half-widths of the normalisation box, ``(position, velocity)``, each a scalar or
-            (nv,) [rad, rad/s]. Default: ``(0.5, 5.0)`` for ``"error"``; the nominal model's
-            joint half-ranges and velocity limits for ``"state"``.
+            (nv,) [rad, rad/s]; None = the reference's range (see the module docstring), or
+            ``(0.5, 5.0)`` for the ``"error"`` input.
         centers: Explicit centres, shape (m, 2 nv), in normalised units (overrides nodes/layout;
             then give ``widths`` too).
-        widths: σ_i in normalised units, scalar or (m,); default the neighbour spacing of the
-            layout.
+        widths: σ in normalised units, scalar (or (m,) with ``centers``); None = the spacing.
         leakage: σ-modification ``θ̂̇ = Γ (φ zᵀ − leakage θ̂)`` [1/s], ≥ 0. Default 0 (the paper
             has none).
 
     """
 
-    gamma: float = 100.0
-    boundary: str = "paper"
-    input: str = "error"
-    nodes: int = 7
-    layout: str = "diagonal"
+    gamma: float | tuple[float, ...] | None = None
+    boundary: str = "linear"
+    network: str = "ftnn"
+    input: str | None = None
+    layout: str | None = None
+    nodes: int | None = None
     span: tuple[Any, Any] | None = None
     centers: Any = None
     widths: Any = None
     leakage: float = 0.0
 
 
-def _state_box(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(mid, half range) of each joint coordinate and the velocity limits of ``model``, (nv,)."""
-    lo, hi = joint_limits(model)
-    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    lo, hi = np.where(bounded, lo, -np.pi), np.where(bounded, hi, np.pi)
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    vmax = np.array(model.velocityLimit, dtype=float)
-    vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e10), vmax, 2 * np.pi)
-    return mid, half, vmax
+def _choice(name: str, value: Any, valid: tuple[str, ...]) -> Any:
+    if value not in valid:
+        raise ParameterError(f"{name} must be one of {list(valid)}, got {value!r}")
+    return value
 
 
 class NNFTC(FTC):
@@ -104,35 +142,21 @@ class NNFTC(FTC):
     Params = NNFTCParams
 
     def setup(self) -> None:
-        """Validate the parameters and build the RBF network (normalised input, see module)."""
+        """Validate the parameters, derive Γ and build the RBF network (see the module)."""
         super().setup()
         p, nv = self.params, self.nv
-        self.gamma = positive("gamma", p.gamma)
+        preset = NETWORKS[_choice("network", p.network, tuple(NETWORKS))]
+        spec = {key: preset[key] if getattr(p, key) is None else getattr(p, key)
+                for key in ("input", "layout", "nodes", "span", "widths")}
+        self.input = _choice("input", spec["input"], INPUTS)
+        self.layout = _choice("layout", spec["layout"], LAYOUTS)
+        self.boundary = _choice("boundary", p.boundary, BOUNDARIES)
         self.leakage = positive("leakage", p.leakage, allow_zero=True)
-        if p.boundary not in BOUNDARIES:
-            raise ParameterError(f"boundary must be one of {list(BOUNDARIES)}, got {p.boundary!r}")
-        if p.input not in INPUTS:
-            raise ParameterError(f"input must be one of {list(INPUTS)}, got {p.input!r}")
-        if p.layout not in LAYOUTS:
-            raise ParameterError(f"layout must be one of {list(LAYOUTS)}, got {p.layout!r}")
-        self.boundary = p.boundary
-        self._state_input = p.input == "state"
-        mid = np.zeros(2 * nv)
-        if self._state_input:
-            qmid, qhalf, vmax = _state_box(self._model)
-            mid[:nv] = qmid
-            default_span: tuple[Any, Any] = (qhalf, vmax)
-            self._neutral = pin.neutral(self._model)
-        else:
-            default_span = (0.5, 5.0)
-        span = default_span if p.span is None else p.span
-        if isinstance(span, str) or not hasattr(span, "__len__") or len(span) != 2:
-            raise DimensionError(f"span must be a pair (position, velocity), got {span!r}")
-        half = np.concatenate([per_joint("span (position)", span[0], nv, minimum=0.0, strict=True),
-                               per_joint("span (velocity)", span[1], nv, minimum=0.0, strict=True)])
-        self.input_mid = mid
-        self.input_span = half
-        self._inv_span = 1.0 / half
+        self._neutral = pin.neutral(self._model)
+        self._span_spec = spec["span"]
+        self._set_box(*self._default_box())
+        self.jointwise: JointwiseRBF | None = None
+        self.network: RBFNetwork | None = None
         dim = 2 * nv
         if p.centers is not None:
             centers = np.asarray(p.centers, dtype=float)
@@ -142,63 +166,146 @@ class NNFTC(FTC):
             if p.widths is None:
                 raise ParameterError("give widths together with centers")
             self.network = RBFNetwork(centers, p.widths)
-        elif p.layout == "diagonal":
-            self.network = RBFNetwork.diagonal(-1.0, 1.0, p.nodes, width=p.widths, dim=dim)
+        elif self.layout == "per-joint":
+            self.jointwise = JointwiseRBF(spec["nodes"], spec["widths"])
+        elif self.layout == "diagonal":
+            self.network = RBFNetwork.diagonal(-1.0, 1.0, spec["nodes"], width=spec["widths"],
+                                               dim=dim)
         else:
-            self.network = RBFNetwork.grid(-np.ones(dim), np.ones(dim), p.nodes, width=p.widths)
+            self.network = RBFNetwork.grid(-np.ones(dim), np.ones(dim), spec["nodes"],
+                                           width=spec["widths"])
+        self.m = self.jointwise.m if self.jointwise is not None else self.network.m  # type: ignore[union-attr]
+        if p.gamma is None:
+            w, dt = self.bandwidth, self.control_dt
+            damped = 0.25 * w * w * (1.0 + self.viscous / (self.inertia * w))
+            gamma: Any = np.minimum(damped, 0.25 / (dt * dt * self.max_feature_norm2()))
+        else:
+            gamma = p.gamma
+        self.gamma = per_joint("gamma", gamma, nv, minimum=0.0, strict=True)
+
+    def max_feature_norm2(self) -> float:
+        """The largest ‖φ(x)‖² of the layout (at its centres, where the Gaussians pile up)."""
+        if self.jointwise is not None:
+            g = self.jointwise.grid
+            xq, xv = np.repeat(g, g.size), np.tile(g, g.size)
+            return float(np.max(np.sum(self.jointwise.features(xq, xv) ** 2, axis=0)))
+        assert self.network is not None
+        return float(np.max(np.sum(self.network.features(self.network.centers) ** 2, axis=1)))
+
+    # -- the input box -----------------------------------------------------------------------------
+
+    def _default_box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(mid, position half-span, velocity half-span), each (nv,), before any plan."""
+        nv = self.nv
+        if self.input == "error":
+            return np.zeros(nv), *self._explicit_span(0.5, 5.0)
+        if self._span_spec is not None:
+            lo, hi = joint_limits(self._model)
+            mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+            return mid, *self._explicit_span(None, None)
+        lo, hi = joint_limits(self._model)
+        bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        lo, hi = np.where(bounded, lo, -np.pi), np.where(bounded, hi, np.pi)
+        vmax = np.array(self._model.velocityLimit, dtype=float)
+        vmax = np.where(np.isfinite(vmax) & (vmax > 0) & (vmax < 1e10), vmax, 2 * np.pi)
+        return 0.5 * (lo + hi), 0.5 * (hi - lo), vmax
+
+    def _explicit_span(self, q_default: Any, v_default: Any) -> tuple[np.ndarray, np.ndarray]:
+        span = self._span_spec if self._span_spec is not None else (q_default, v_default)
+        if isinstance(span, str) or not hasattr(span, "__len__") or len(span) != 2:
+            raise DimensionError(f"span must be a pair (position, velocity), got {span!r}")
+        return (per_joint("span (position)", span[0], self.nv, minimum=0.0, strict=True),
+                per_joint("span (velocity)", span[1], self.nv, minimum=0.0, strict=True))
+
+    def _set_box(self, mid: np.ndarray, half_q: np.ndarray, half_v: np.ndarray) -> None:
+        self.input_mid = np.concatenate([mid, np.zeros(self.nv)])
+        self.input_span = np.concatenate([half_q, half_v])
+        self._inv_span = 1.0 / self.input_span
+
+    def plan(self, reference: Trajectory, duration: float) -> None:
+        """Place the network on the range ``reference`` sweeps over ``[0, duration]`` s.
+
+        Only for the ``"reference"`` and ``"state"`` inputs with ``span = None``; samples the
+        reference at up to 2001 instants.
+        """
+        if self.input == "error" or self._span_spec is not None:
+            return
+        t = np.linspace(0.0, duration, int(min(2001, max(2, duration / self.control_dt + 1))))
+        samples = [reference.evaluate(float(ti)) for ti in t]
+        q = np.array([s[0] for s in samples])
+        v = np.array([s[1] for s in samples])
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        half_q = np.maximum(SPAN_PAD * 0.5 * (hi - lo), MIN_SPAN_Q)
+        half_v = np.maximum(SPAN_PAD * np.abs(v).max(axis=0), MIN_SPAN_V)
+        self._set_box(0.5 * (lo + hi), half_q, half_v)
+
+    # -- the law -----------------------------------------------------------------------------------
 
     def reset(self) -> None:
         """θ̂ = 0 (m, nv), no previous step."""
         super().reset()
-        self.theta = np.zeros((self.network.m, self.nv))
-        self._t_prev = None
-        self._phi = None
-        self._z = None
+        self.theta = np.zeros((self.m, self.nv))
+        self._t_prev: float | None = None
+        self._phi: np.ndarray | None = None
+        self._gz: np.ndarray | None = None
+        self._w_hat = np.zeros(self.nv)
 
-    def network_input(self, q: np.ndarray, v: np.ndarray, e: np.ndarray,
-                      de: np.ndarray) -> np.ndarray:
-        """Normalised network input ``x̄`` (2 nv,): ``([e; ė] or [q coords; q̇] − x_mid)/span``."""
-        if self._state_input:
+    def network_input(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
+                      ref: Any = None) -> np.ndarray:
+        """Normalised network input ``x̄`` (2 nv,): ``(x − x_mid)/span``.
+
+        x is [q_d coordinates; q̇_d], [q coordinates; q̇] or [e; ė] by ``input``.
+        """
+        if self.input == "reference":
+            x = np.concatenate((pin.difference(self._model, self._neutral, ref.q), ref.v))
+        elif self.input == "state":
             x = np.concatenate((pin.difference(self._model, self._neutral, q), v))
         else:
             x = np.concatenate((e, de))
         return (x - self.input_mid) * self._inv_span
 
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """φ(x̄) as (m, nv) (per joint) or (m, 1) (one network shared by every joint)."""
+        if self.jointwise is not None:
+            nv = self.nv
+            return self.jointwise.features(x[:nv], x[nv:])
+        assert self.network is not None
+        return self.network.features_unchecked(x)[:, None]
+
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
         return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
 
-    def compute(self, t, q, v, ref):
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Any) -> np.ndarray:
         """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47)."""
         if self._t_prev is not None:
             dt = t - self._t_prev
             if dt < 0:
                 raise ParameterError(f"time went backwards ({self._t_prev:g} s -> {t:g} s): "
                                      "call reset() before a new run")
-            if dt > 0:  # θ̂_{k+1} = θ̂_k + dt Γ (φ(x_k) z_kᵀ − leakage θ̂_k)
-                step = np.outer(self._phi, self._z)
+            if dt > 0:  # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage Γ θ̂_k), Γ per column
+                assert self._phi is not None and self._gz is not None
+                step = self._phi * self._gz
                 if self.leakage:
-                    step -= self.leakage * self.theta
-                self.theta += (dt * self.gamma) * step
+                    step -= (self.leakage * self.gamma) * self.theta
+                step *= dt
+                self.theta += step
         self._t_prev = t
         e, de, z, a0 = self.finite_time_terms(q, v, ref)
-        phi = self.network.features_unchecked(self.network_input(q, v, e, de))
-        w_hat = phi @ self.theta  # θ̂ᵀ φ, (nv,)
+        phi = self.features(self.network_input(q, v, e, de, ref))
+        w_hat = np.einsum("ij,ij->j", phi, self.theta) if phi.shape[1] > 1 else phi[:, 0] @ self.theta
         u2 = self.robust_term(z)
         a_cmd = a0 - w_hat + u2
-        self._phi, self._z = phi, z
+        self._phi, self._gz = phi, self.gamma * z
         self._last = (z, a0, u2, a_cmd)
         self._w_hat = w_hat
         return self._M0 @ a_cmd + self._h0
 
-    def diagnostics(self, a_true):
-        """z, w_hat (= θ̂ᵀφ), tau0, tau1, tau2, theta_norm (‖θ̂‖_F) and w (eq. 45) of the last step.
-
-        ``w = q̈_true − M0⁻¹(τ − C0 q̇ − G0)`` is what ``w_hat`` estimates (same sign).
-        """
+    def diagnostics(self) -> dict[str, Any]:
+        """FTC's (z, tau0, tau2, a_cmd) plus w_hat (= θ̂ᵀφ), tau1 and theta_norm (‖θ̂‖_F)."""
         if self._last is None:
             return {}
-        out = self._diagnostics(a_true)
+        out = self._diagnostics()
         out["w_hat"] = self._w_hat
         out["tau1"] = -(self._M0 @ self._w_hat)
         out["theta_norm"] = float(np.linalg.norm(self.theta))

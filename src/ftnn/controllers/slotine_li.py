@@ -182,7 +182,7 @@ class SlotineLi(Controller):
         self._s, self._tau = s, tau
         return tau
 
-    def diagnostics(self, a_true):
+    def diagnostics(self):
         """``s`` (nv,), ``pi_hat_norm`` = ‖π̂ − π0‖ (scalar, π̂ used for τ) and ``tau`` (nv,)."""
         return {
             "s": self._s,
