@@ -35,3 +35,12 @@ def test_what_is_where_names_existing_paths():
         assert first.exists(), f"README What is where: {names[0]} does not exist"
         for name in names[1:]:
             assert (first.parent / name).exists(), f"README What is where: {name} does not exist"
+
+
+def test_ci_runs_the_readmes_test_command_then_the_linters():
+    readme = README.read_text().splitlines()
+    test_command = readme[readme.index("```bash") + 2]
+    ci = (README.parent / ".ci" / "run").read_text().splitlines()
+    commands = [line for line in ci if line and not line.startswith(("#", "set ", "cd ", "rm "))]
+    assert commands == [test_command, ".venv/bin/ruff check src tests examples tools",
+                        ".venv/bin/mypy"]

@@ -199,9 +199,9 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
     return base.replace(**changes)
 
 
-def _json(obj) -> str:
+def _json(obj: Any) -> str:
     """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
-    def clean(x):
+    def clean(x: Any) -> Any:
         if isinstance(x, float) and not np.isfinite(x):
             return None
         if isinstance(x, dict):

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .validation import per_joint
 
@@ -28,7 +30,7 @@ class Friction:
     coulomb: np.ndarray
 
     @classmethod
-    def create(cls, nv: int, viscous=0.0, coulomb=0.0) -> Friction:
+    def create(cls, nv: int, viscous: ArrayLike = 0.0, coulomb: ArrayLike = 0.0) -> Friction:
         """Friction from scalars or per-joint sequences, validated."""
         return cls(
             per_joint("viscous friction", viscous, nv, minimum=0.0),
@@ -36,7 +38,7 @@ class Friction:
         )
 
     @classmethod
-    def from_model(cls, model) -> Friction:
+    def from_model(cls, model: pin.Model) -> Friction:
         """The URDF's ``<dynamics damping friction>`` values as parsed by Pinocchio."""
         return cls.create(model.nv, np.array(model.damping), np.array(model.friction))
 

@@ -13,9 +13,14 @@ Per joint (arrays of shape (nv,)):
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .errors import ParameterError
+
+if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
+    from .simulation import SimulationResult
 
 
 def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -25,23 +30,23 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     return (0.5 * (y[1:] + y[:-1]) * dt).sum(axis=0)
 
 
-def iae(result) -> np.ndarray:
+def iae(result: SimulationResult) -> np.ndarray:
     """∫ |e(t)| dt per joint [rad·s], eq. (48)."""
     return _trapz(np.abs(result.error), result.t)
 
 
-def itae(result) -> np.ndarray:
+def itae(result: SimulationResult) -> np.ndarray:
     """∫ t |e(t)| dt per joint [rad·s²], eq. (49)."""
     return _trapz(result.t[:, None] * np.abs(result.error), result.t)
 
 
-def isv(result) -> np.ndarray:
+def isv(result: SimulationResult) -> np.ndarray:
     """∫ u(t)² dt per joint [N²·m²·s], eq. (50), exact for the held torque."""
     tau = result.tau_applied[:-1]
     return (tau**2).sum(axis=0) * result.control_dt
 
 
-def sample_sums(result, sample_dt: float | None = None) -> dict[str, np.ndarray]:
+def sample_sums(result: SimulationResult, sample_dt: float | None = None) -> dict[str, np.ndarray]:
     """IAE, ITAE, ISV as plain sums over samples (Σ|e_k|, Σ t_k|e_k|, Σ τ_k²).
 
     Args:
@@ -64,7 +69,7 @@ def sample_sums(result, sample_dt: float | None = None) -> dict[str, np.ndarray]
     }
 
 
-def _after(result, settle: float) -> np.ndarray:
+def _after(result: SimulationResult, settle: float) -> np.ndarray:
     if settle < 0:
         raise ParameterError(f"settle window must be ≥ 0 s, got {settle}")
     mask = result.t >= result.t[0] + settle - 1e-12
@@ -73,13 +78,13 @@ def _after(result, settle: float) -> np.ndarray:
     return mask
 
 
-def rms_error(result, settle: float = 1.0) -> np.ndarray:
+def rms_error(result: SimulationResult, settle: float = 1.0) -> np.ndarray:
     """RMS of e after ``settle`` seconds, per joint [rad]."""
     e = result.error[_after(result, settle)]
     return np.sqrt(np.mean(e**2, axis=0))
 
 
-def max_error(result, settle: float = 1.0) -> np.ndarray:
+def max_error(result: SimulationResult, settle: float = 1.0) -> np.ndarray:
     """Max |e| after ``settle`` seconds, per joint [rad]."""
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
@@ -106,14 +111,14 @@ def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
     return out
 
 
-def chattering(result) -> np.ndarray:
+def chattering(result: SimulationResult) -> np.ndarray:
     """Total variation of the commanded torque per second, per joint [N·m/s]."""
     if result.steps < 1:
         return np.zeros(result.tau.shape[1])
     return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
 
 
-def summary(result, settle: float = 1.0, tol: float = 1e-3) -> dict[str, list[float]]:
+def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, list[float]]:
     """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
     max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque.
     """

@@ -127,7 +127,8 @@ class Plant:
             friction = friction + lam
         return Instant(a, friction, disturbance)
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float):
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
+             ) -> tuple[np.ndarray, np.ndarray]:
         """Advance one physics step of length ``h`` [s] under constant applied torque ``tau``.
 
         Returns:
@@ -157,7 +158,8 @@ class Plant:
         dq[stuck] = 0.5 * h * v[stuck]
         return pin.integrate(model, q, dq), v_plus
 
-    def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float):
+    def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float,
+                           ) -> tuple[np.ndarray, np.ndarray]:
         """Backward-Euler friction step at (q, v*): (v⁺, stuck mask), see the module docstring.
 
         ``K⁻¹ = (M + h Fv)⁻¹`` comes from Pinocchio's ``computeMinverse`` on a copy of the model
@@ -175,7 +177,8 @@ class Plant:
         return v_plus, stuck
 
 
-def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray):
+def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Coulomb friction as a box problem: find λ with |λ_i| ≤ fc_i and ``b⁺ = b − a λ`` such
     that ``λ_i = fc_i sgn(b⁺_i)`` wherever ``b⁺_i ≠ 0`` (joints where ``has`` is False: λ = 0).
 

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from .io import atomic_write
 from .simulation import SimulationResult
 
 
-def _plt():
+def _plt() -> Any:
     try:
         import matplotlib
 

@@ -29,7 +29,10 @@ the grids), so that two neighbours overlap at ``exp(−½) ≈ 0.61``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import DimensionError, ParameterError
 
@@ -37,7 +40,8 @@ from .errors import DimensionError, ParameterError
 MAX_GRID_NODES = 10_000
 
 
-def _box(name_low: str, low, name_high: str, high, dim: int | None = None):
+def _box(name_low: str, low: ArrayLike, name_high: str, high: ArrayLike,
+         dim: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     lo = np.atleast_1d(np.asarray(low, dtype=float))
     hi = np.atleast_1d(np.asarray(high, dtype=float))
     if dim is not None:
@@ -70,7 +74,7 @@ class RBFNetwork:
 
     """
 
-    def __init__(self, centers, widths) -> None:
+    def __init__(self, centers: ArrayLike, widths: ArrayLike) -> None:
         c = np.asarray(centers, dtype=float)
         if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
             raise DimensionError(f"RBF centers must have shape (m, l) with m, l ≥ 1, got {c.shape}")
@@ -122,7 +126,8 @@ class RBFNetwork:
         return f"RBFNetwork(m={self.m}, dim={self.dim})"
 
     @classmethod
-    def grid(cls, lows, highs, nodes_per_dim, width: float | None = None) -> RBFNetwork:
+    def grid(cls, lows: ArrayLike, highs: ArrayLike, nodes_per_dim: int | Sequence[int],
+             width: float | None = None) -> RBFNetwork:
         """Centres on the full tensor grid of ``[lows, highs]`` (low dimension only).
 
         Args:
@@ -156,7 +161,7 @@ class RBFNetwork:
         return cls(centers, width)
 
     @classmethod
-    def diagonal(cls, low, high, m: int, width: float | None = None,
+    def diagonal(cls, low: ArrayLike, high: ArrayLike, m: int, width: float | None = None,
                  dim: int | None = None) -> RBFNetwork:
         """``m`` centres along the diagonal of the box: ``c_i = low + (high − low) i/(m−1)``.
 

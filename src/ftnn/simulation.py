@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import time as _time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -235,7 +235,7 @@ def simulate(
     neutral = pin.neutral(model)
     names = plant.joint_names
 
-    def configuration(coords):
+    def configuration(coords: np.ndarray) -> np.ndarray:
         return pin.integrate(model, neutral, coords)
 
     qd0, _, _ = reference.evaluate(0.0)
@@ -305,7 +305,12 @@ def simulate(
     return result
 
 
-def _check(t, x, quantity, bound, names, to_joints=None):
+#: A detected fault: (time [s], joint name, quantity, offending value).
+Fault = tuple[float, str, str, float]
+
+
+def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
+           to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> Fault | None:
     """None if ``x`` is finite and within ``bound``; else (t, joint, quantity, value).
 
     ``to_joints`` maps ``x`` to per-joint values for the message (configurations: nq ≠ nv).
@@ -321,7 +326,9 @@ def _check(t, x, quantity, bound, names, to_joints=None):
     return (t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
 
 
-def _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall, fault):
+def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
+            controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
+            wall: float, fault: Fault | None) -> SimulationResult:
     arrays = {}
     for name, arr in rec.items():
         arr = np.ascontiguousarray(arr[:recorded])

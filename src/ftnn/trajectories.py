@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import DimensionError
 from .validation import check_keys, check_name, keyword_names, per_joint, positive
@@ -40,7 +41,7 @@ class Trajectory:
         raise NotImplementedError
 
 
-def _vec(name: str, value, nv: int | None = None) -> np.ndarray:
+def _vec(name: str, value: ArrayLike, nv: int | None = None) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     return per_joint(name, arr, arr.size if nv is None else nv)
 
@@ -75,7 +76,7 @@ class Sinusoid(Trajectory):
         """Number of joints."""
         return self.amplitude.shape[0]
 
-    def evaluate(self, t: float):
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         arg = self.omega * t + self.phase
         s, c = np.sin(arg), np.cos(arg)
@@ -123,7 +124,7 @@ class MultiSine(Trajectory):
         """Number of joints."""
         return self.amplitudes.shape[1]
 
-    def evaluate(self, t: float):
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         arg = self.omegas[:, None] * t + self.phases
         s, c = np.sin(arg), np.cos(arg)
@@ -160,7 +161,7 @@ class Quintic(Trajectory):
         """Number of joints."""
         return self.start.shape[0]
 
-    def evaluate(self, t: float):
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         T = self.duration
         s = min(max((t - self.t0) / T, 0.0), 1.0)

@@ -9,11 +9,12 @@ import inspect
 from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import DimensionError, ParameterError, UnknownNameError
 
 
-def per_joint(name: str, value, nv: int, *, minimum: float | None = None,
+def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = None,
               strict: bool = False) -> np.ndarray:
     """A scalar or a shape-(nv,) sequence as a read-only float array of shape (nv,).
 

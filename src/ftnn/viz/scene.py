@@ -13,6 +13,7 @@ import io
 import os
 import time as _time
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,7 +35,7 @@ REFERENCE_COLOR = (0.2, 0.8, 0.3, 0.35)
 _INSTALL_HINT = "the 3-D viewer needs meshcat: pip install 'meshcat>=0.3.2,<0.4'"
 
 
-def _meshcat():
+def _meshcat() -> tuple[Any, Any]:
     """Import meshcat and Pinocchio's MeshcatVisualizer lazily, with an install hint."""
     try:
         with warnings.catch_warnings():  # meshcat 0.3 imports zmq.eventloop.ioloop (deprecated)
@@ -97,7 +98,7 @@ class _Scene:
     def url(self) -> str:
         return self.vis.url()
 
-    def poses(self, viz, q_full):
+    def poses(self, viz: Any, q_full: np.ndarray) -> Iterator[tuple[str, np.ndarray]]:
         """(meshcat node name, 4×4 pose) of each visual at ``q_full`` (no scaling: see below)."""
         pin.forwardKinematics(viz.model, viz.data, q_full)
         pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
@@ -109,7 +110,7 @@ class _Scene:
             yield (viz.getViewerNodeName(obj, pin.GeometryType.VISUAL),
                    viz.visual_data.oMg[gid].homogeneous)
 
-    def animation(self, result: SimulationResult, fps: float):
+    def animation(self, result: SimulationResult, fps: float) -> tuple[Any, int]:
         """A meshcat Animation with one keyframe per 1/fps; returns (animation, frame count)."""
         import meshcat.animation
 
@@ -147,10 +148,10 @@ class _Scene:
                 with contextlib.suppress(Exception):
                     stream.close()
 
-    def __enter__(self):
+    def __enter__(self) -> _Scene:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
