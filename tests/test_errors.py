@@ -4,6 +4,8 @@ Each case: what the user passes, the exception class the library raises, and the
 message must contain (the file, link, joint or parameter, and the offending value).
 """
 
+import re
+
 import numpy as np
 import pytest
 from test_urdf_check import INERTIAL, arm, joint, link, robot
@@ -213,3 +215,159 @@ def test_same_inputs_bit_identical():
     for name in ("q", "v", "tau", "tau_disturbance"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     np.testing.assert_array_equal(a.diagnostics["w_hat"], b.diagnostics["w_hat"])
+
+
+# --------------------------------------------------------------------------- unknown keywords
+# In the style of python-control's kwargs_test: every public constructor, every function taking
+# **kwargs, every scenario section and every CLI command rejects an unknown keyword or key with a
+# message naming it and the valid ones. New public classes and **kwargs functions are found by
+# walking the package, so they cannot escape the test.
+
+
+def _public_classes():
+    import importlib
+    import inspect
+    import pkgutil
+
+    import ftnn
+
+    found = {}
+    for info in pkgutil.walk_packages(ftnn.__path__, "ftnn."):
+        if info.name.endswith("__main__"):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if (inspect.isclass(obj) and obj.__module__ == module.__name__
+                    and not name.startswith("_") and not issubclass(obj, BaseException)
+                    and not inspect.isabstract(obj)):
+                found[f"{module.__name__}.{name}"] = obj
+    return found
+
+
+#: Modules another engineer is rewriting now; their classes are expected to fail until then.
+ELSEWHERE = {
+    "ftnn.controllers.": "controllers/ is being reworked: decorate each Params with "
+                        "ftnn.validation.strict_keywords",
+    "ftnn.robot": "robot.py is being split into robot/ (issue 8): decorate with strict_keywords",
+    "ftnn.urdf_check": "urdf_check.py is being split into robot/ (issue 8): decorate with "
+                       "strict_keywords",
+}
+
+
+def _constructor_cases():
+    from ftnn.controllers import Controller
+
+    cases = []
+    for name, cls in sorted(_public_classes().items()):
+        if cls.__init__ is object.__init__ and not issubclass(cls, tuple):
+            continue  # a base class without a constructor of its own takes no arguments at all
+        marks = [pytest.mark.xfail(reason=why) for prefix, why in ELSEWHERE.items()
+                 if name.startswith(prefix) and not issubclass(cls, Controller)]
+        cases.append(pytest.param(cls, id=name, marks=marks))
+    return cases
+
+
+@pytest.mark.parametrize("cls", _constructor_cases())
+def test_every_public_constructor_rejects_an_unknown_keyword(cls, two_link):
+    from ftnn.controllers import Controller
+
+    args = (two_link.model,) if issubclass(cls, Controller) else ()
+    with pytest.raises(errors.ParameterError, match="bogus_keyword") as info:
+        cls(*args, bogus_keyword=1)
+    assert "valid: [" in str(info.value), str(info.value)
+    assert isinstance(info.value, TypeError) or issubclass(cls, Controller)
+
+
+def test_the_decorator_names_the_class_the_keyword_and_the_valid_ones():
+    from ftnn import Sinusoid
+
+    with pytest.raises(errors.UnknownKeywordError, match=re.escape(
+            "Sinusoid: unknown keyword argument(s) ['omga']; valid: ['amplitude', 'omega', "
+            "'offset', 'phase']; did you mean 'omega'?")):
+        Sinusoid([1.0], omga=1.0)
+
+
+def _kwargs_functions(two_link):
+    """Every public function or method taking **kwargs, with the arguments it needs."""
+    from ftnn import Scenario, disturbances, paper, trajectories
+    from ftnn.controllers import make_controller
+
+    return {
+        "ftnn.controllers.make_controller": lambda **kw: make_controller("nnftc", two_link.model,
+                                                                          **kw),
+        "ftnn.disturbances.make_disturbance": lambda **kw: disturbances.make_disturbance(
+            "sine", 2, **kw),
+        "ftnn.trajectories.make_reference": lambda **kw: trajectories.make_reference(
+            "sinusoid", np.zeros(2), np.ones(2), **kw),
+        "ftnn.scenario.record.Scenario.replace": lambda **kw: Scenario().replace(**kw),
+        "ftnn.paper.presets.scenario": lambda **kw: paper.scenario("nnftc", **kw),
+        "ftnn.paper.runner.run_paper": lambda **kw: paper.run_paper(("nnftc",), **kw),
+    }
+
+
+def test_every_kwargs_function_rejects_an_unknown_keyword(two_link):
+    import importlib
+    import inspect
+    import pkgutil
+
+    import ftnn
+
+    calls = _kwargs_functions(two_link)
+    found = set()
+    for info in pkgutil.walk_packages(ftnn.__path__, "ftnn."):
+        if info.name.endswith("__main__"):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+                continue
+            members = ([(f"{name}.{k}", v) for k, v in vars(obj).items() if not k.startswith("_")]
+                       if inspect.isclass(obj) else [(name, obj)])
+            for qualname, f in members:
+                f = getattr(f, "__func__", f)
+                if inspect.isfunction(f) and any(p.kind is p.VAR_KEYWORD for p in
+                                                 inspect.signature(f).parameters.values()):
+                    found.add(f"{module.__name__}.{qualname}")
+    assert found == set(calls), f"add these to _kwargs_functions: {sorted(found - set(calls))}"
+    for name, call in calls.items():
+        with pytest.raises(errors.ParameterError, match="bogus_keyword") as info:
+            call(bogus_keyword=1)
+        assert "valid: [" in str(info.value), (name, str(info.value))
+
+
+def _scenario_sections():
+    from ftnn.controllers import CONTROLLERS
+    from ftnn.disturbances import DISTURBANCES
+    from ftnn.trajectories import REFERENCES
+
+    yield pytest.param({"bogus_key": 1}, id="top level")
+    for kind in DISTURBANCES:
+        yield pytest.param({"disturbance": {"type": kind, "bogus_key": 1}}, id=f"disturbance {kind}")
+    for kind in REFERENCES:
+        yield pytest.param({"reference": {"type": kind, "bogus_key": 1}}, id=f"reference {kind}")
+    for name in CONTROLLERS:
+        yield pytest.param({"controller": name, "controller_params": {"bogus_key": 1}},
+                           id=f"controller_params {name}")
+
+
+@pytest.mark.parametrize("data", list(_scenario_sections()))
+def test_every_scenario_section_rejects_an_unknown_key(data):
+    with pytest.raises(errors.ScenarioError, match=r"^s\.toml: .*\['bogus_key'\].*; valid: \["):
+        Scenario.from_dict(data, source="s.toml")
+
+
+def _commands():
+    from ftnn.cli import _parser
+
+    parser = _parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    return sorted(sub.choices)
+
+
+@pytest.mark.parametrize("command", _commands())
+def test_every_cli_command_rejects_an_unknown_option(command, capsys):
+    assert main([command, "--bogus-option"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ftnn: error: unrecognized argument(s) ['--bogus-option']; valid "
+                          f"options of 'ftnn {command}': ") and "--help" in err, err
+    assert err.count("\n") == 1

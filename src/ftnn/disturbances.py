@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ParameterError
-from .validation import check_keys, check_name, keyword_names, per_joint, positive
+from .validation import check_keys, check_name, keyword_names, per_joint, positive, strict_keywords
 
 
 class Disturbance:
@@ -29,6 +29,7 @@ class Disturbance:
         raise NotImplementedError
 
 
+@strict_keywords
 class NoDisturbance(Disturbance):
     """τd = 0 on ``nv`` joints."""
 
@@ -55,6 +56,7 @@ class NoDisturbance(Disturbance):
         return self._zero
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class SinusoidalDisturbance(Disturbance):
     """``τd,i = A_i sin(ω t + φ_i)``; the paper uses A = [0.2, 0.1] N·m, ω = 10 rad/s.
@@ -86,6 +88,7 @@ class SinusoidalDisturbance(Disturbance):
         return self.amplitude * np.sin(self.omega * t + self.phase)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class StepDisturbance(Disturbance):
     """``τd = A`` for ``t ≥ t_start``, else 0 (a sudden payload or contact)."""
@@ -108,6 +111,7 @@ class StepDisturbance(Disturbance):
         return self.amplitude if t >= self.t_start else np.zeros_like(self.amplitude)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class BandLimitedNoise(Disturbance):
     """Seeded band-limited noise: a sum of ``n_components`` sinusoids per joint with random

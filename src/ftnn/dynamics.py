@@ -11,7 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .validation import strict_keywords
 
+
+@strict_keywords
 class Dynamics:
     """Dynamics of ``model`` with a private ``pin.Data``.
 

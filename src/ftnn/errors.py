@@ -38,6 +38,10 @@ class UnknownNameError(ParameterError):
     """A name (controller, trajectory, disturbance, ...) not in its registry; lists the valid ones."""
 
 
+class UnknownKeywordError(ParameterError, TypeError):
+    """A keyword argument a constructor does not take (names it and the valid ones)."""
+
+
 class ScenarioError(ParameterError):
     """A scenario file with unknown keys or invalid values."""
 

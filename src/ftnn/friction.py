@@ -13,9 +13,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .validation import per_joint
+from .validation import per_joint, strict_keywords
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Friction:
     """Per-joint viscous + Coulomb friction.

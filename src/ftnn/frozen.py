@@ -7,7 +7,10 @@ from typing import Any
 
 import numpy as np
 
+from .validation import strict_keywords
 
+
+@strict_keywords
 class FrozenMap(Mapping[str, Any]):
     """A read-only, hashable mapping whose values are frozen too (see :func:`freeze`).
 

@@ -35,9 +35,10 @@ from .disturbances import Disturbance, NoDisturbance
 from .dynamics import Dynamics
 from .errors import DimensionError, ParameterError
 from .friction import Friction
-from .validation import per_joint, positive
+from .validation import per_joint, positive, strict_keywords
 
 
+@strict_keywords
 class Instant(NamedTuple):
     """What acts on the plant at one instant, each (nv,): q̈ [rad/s²], friction and τd [N·m]."""
 
@@ -46,6 +47,7 @@ class Instant(NamedTuple):
     disturbance: np.ndarray
 
 
+@strict_keywords
 class Plant:
     """True plant of a robot, advanced by fixed steps.
 

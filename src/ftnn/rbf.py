@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import DimensionError, ParameterError
+from .validation import strict_keywords
 
 #: Largest number of nodes :meth:`RBFNetwork.grid` accepts.
 MAX_GRID_NODES = 10_000
@@ -60,6 +61,7 @@ def _box(name_low: str, low: ArrayLike, name_high: str, high: ArrayLike,
     return np.array(lo), np.array(hi)
 
 
+@strict_keywords
 class RBFNetwork:
     """Gaussian RBF basis of eq. (27).
 
@@ -184,6 +186,7 @@ class RBFNetwork:
         return cls(centers, width)
 
 
+@strict_keywords
 class JointwiseRBF:
     """Per-joint Gaussian networks on a ``k × k`` grid over ``[−1, 1]²`` (see the module docstring).
 

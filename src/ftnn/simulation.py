@@ -24,7 +24,7 @@ from .errors import LogTooLargeError, ParameterError, ResultFileError, Simulatio
 from .io import atomic_write
 from .plant import Plant, check_steps
 from .trajectories import Reference, Trajectory
-from .validation import positive
+from .validation import positive, strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
 Status = Literal["ok", "diverged"]
@@ -34,6 +34,7 @@ ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", 
           "tau_applied", "tau_friction", "tau_disturbance")
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class DivergenceLimits:
     """Bounds beyond which a run is declared diverged (besides NaN/inf).
@@ -50,6 +51,7 @@ class DivergenceLimits:
     torque: float = 1e7
 
 
+@strict_keywords
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
     """Immutable record of a closed-loop run; every array is read-only, first axis = sample.

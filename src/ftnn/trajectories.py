@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import DimensionError
-from .validation import check_keys, check_name, keyword_names, per_joint, positive
+from .validation import check_keys, check_name, keyword_names, per_joint, positive, strict_keywords
 
 
+@strict_keywords
 class Reference(NamedTuple):
     """Reference at one instant, as a controller receives it: ``q`` (nq,) configuration,
     ``v`` (nv,) [rad/s], ``a`` (nv,) [rad/s²].
@@ -46,6 +47,7 @@ def _vec(name: str, value: ArrayLike, nv: int | None = None) -> np.ndarray:
     return per_joint(name, arr, arr.size if nv is None else nv)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Sinusoid(Trajectory):
     """``q_d = offset + A sin(ω t + φ)`` per joint; the paper: A = 1 rad, ω = 2π rad/s, offset 0.
@@ -84,6 +86,7 @@ class Sinusoid(Trajectory):
         return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class MultiSine(Trajectory):
     """``q_d = offset + Σ_k A_k sin(ω_k t + φ_k)`` (a richer, persistently exciting reference).
@@ -133,6 +136,7 @@ class MultiSine(Trajectory):
         return (self.offset + (a * s).sum(0), (a * w * c).sum(0), -(a * w * w * s).sum(0))
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Quintic(Trajectory):
     """Rest-to-rest quintic (minimum-jerk) move from ``start`` to ``goal`` over ``duration``,

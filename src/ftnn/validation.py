@@ -5,13 +5,15 @@ and an unknown name or key lists the valid ones (with a "did you mean" for a nea
 from __future__ import annotations
 
 import difflib
+import functools
 import inspect
 from collections.abc import Callable, Iterable, Sequence
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import DimensionError, ParameterError, UnknownNameError
+from .errors import DimensionError, ParameterError, UnknownKeywordError, UnknownNameError
 
 
 def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = None,
@@ -94,3 +96,38 @@ def keyword_names(factory: Callable[..., object]) -> tuple[str, ...]:
     """The keyword-only parameter names of ``factory``: the keys a registry entry accepts."""
     return tuple(p.name for p in inspect.signature(factory).parameters.values()
                  if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+
+T = TypeVar("T", bound=type)
+
+
+def strict_keywords(cls: T) -> T:
+    """Class decorator: a keyword argument the constructor does not take raises
+    :class:`UnknownKeywordError` naming it and the valid ones (and the closest), instead of
+    Python's bare ``TypeError``. Apply it outermost (after ``@dataclass``); works for
+    ``NamedTuple`` classes too (their ``__new__``).
+    """
+    slot = "__new__" if issubclass(cls, tuple) else "__init__"
+    original = getattr(cls, slot)
+    valid = [name for name, p in inspect.signature(original).parameters.items()
+             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)][1:]  # without self/cls
+
+    @functools.wraps(original)
+    def checked(first: Any, *args: Any, **kwargs: Any) -> Any:
+        if kwargs:
+            check_keywords(cls.__name__, kwargs, valid)
+        return original(first, *args, **kwargs)
+
+    setattr(cls, slot, checked)
+    return cls
+
+
+def check_keywords(owner: str, given: Iterable[str], valid: Sequence[str]) -> None:
+    """Raise :class:`UnknownKeywordError` for the names of ``given`` not in ``valid``.
+
+    The message reads ``<owner>: unknown keyword argument(s) [...]; valid: [...]``.
+    """
+    unknown = sorted(set(given) - set(valid))
+    if unknown:
+        raise UnknownKeywordError(f"{owner}: unknown keyword argument(s) {unknown}; valid: "
+                                  f"{list(valid)}{did_you_mean(unknown[0], valid)}")

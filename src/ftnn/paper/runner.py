@@ -10,9 +10,11 @@ from typing import Any
 from ..errors import SimulationDiverged
 from ..scenario import run
 from ..simulation import SimulationResult
+from ..validation import strict_keywords
 from .presets import scenario
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class PaperRun:
     """Results of one paper setting.

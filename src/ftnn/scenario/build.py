@@ -17,9 +17,11 @@ from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
 from ..trajectories import Trajectory, make_reference
 from ..uncertainty import perturb
+from ..validation import strict_keywords
 from .record import Scenario, spec_type
 
 
+@strict_keywords
 @dataclass(frozen=True, eq=False)
 class Setup:
     """The objects a scenario builds: robot, nominal model, plant, controller, reference, q0."""

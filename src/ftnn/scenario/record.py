@@ -21,7 +21,7 @@ from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
 from ..plant import check_steps
 from ..trajectories import reference_keys
-from ..validation import check_keys, check_name, did_you_mean, positive
+from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -40,6 +40,7 @@ def spec_type(what: str, spec: Mapping[str, Any]) -> str:
     return spec.get("type", DEFAULT_TYPE[what])
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Scenario:
     """One closed-loop experiment (hashable; mappings and sequences are stored frozen).

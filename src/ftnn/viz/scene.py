@@ -25,7 +25,7 @@ from ..errors import ViewerUnavailableError
 from ..io import atomic_write
 from ..robot import Robot
 from ..simulation import SimulationResult
-from ..validation import positive
+from ..validation import positive, strict_keywords
 from .configuration import Shown, frames, full_configuration
 from .meshes import visual_model
 
@@ -48,6 +48,7 @@ def _meshcat() -> tuple[Any, Any]:
     return meshcat, MeshcatVisualizer
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Export:
     """What :func:`export_html` wrote: ``path``, the ``skipped`` meshes, the frame count and rate.
