@@ -44,3 +44,27 @@ def test_ci_runs_the_readmes_test_command_then_the_linters():
     commands = [line for line in ci if line and not line.startswith(("#", "set ", "cd ", "rm "))]
     assert commands == [test_command, ".venv/bin/ruff check src tests examples tools",
                         ".venv/bin/mypy"]
+
+
+#: Files that still cite a document outside the repository, to be fixed where they live (the
+#: controllers are being reworked: they should cite docs/equations.md). Remove entries when fixed.
+STILL_CITING_OUTSIDE = {"src/ftnn/controllers/fidc.py", "src/ftnn/controllers/slotine_li.py"}
+
+
+def test_the_repository_stands_alone():
+    """Nothing cites the paper transcription kept outside the repository, or a path outside it;
+    the equations are in docs/equations.md."""
+    root = README.parent
+    assert (root / "docs" / "equations.md").is_file()
+    outside = ("EQUATIONS" + ".md", "/work/" + "shared")  # split: this file must not match
+    citing = set()
+    for folder in ("src", "docs", "examples", "tests", "tools"):
+        for path in (root / folder).rglob("*"):
+            if path.suffix in (".py", ".md", ".toml", ".txt") and path.is_file():
+                text = path.read_text(encoding="utf-8")
+                if any(word in text for word in outside):
+                    citing.add(str(path.relative_to(root)))
+    citing |= {"README.md"} if any(w in README.read_text() for w in outside) else set()
+    assert citing == STILL_CITING_OUTSIDE, (
+        f"cite docs/equations.md instead in: {sorted(citing - STILL_CITING_OUTSIDE)}; "
+        f"fixed, remove from STILL_CITING_OUTSIDE: {sorted(STILL_CITING_OUTSIDE - citing)}")

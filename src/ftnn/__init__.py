@@ -2,6 +2,9 @@
 
 Data flow: robot (URDF) → true and nominal models → plant + controller → :func:`simulate` →
 :class:`SimulationResult` → :mod:`ftnn.metrics`, plots, viewer.
+
+Equation numbers in the docstrings (``eq. (46)``) are the paper's (Liu & Zhang 2013);
+``docs/equations.md`` states each equation we implement and every reading we chose.
 """
 
 __version__ = "0.1.0"
