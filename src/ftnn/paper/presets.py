@@ -20,17 +20,23 @@ NNFTC_PARAMS: dict[str, Any] = {
     "k1": 50.0,  # K1 = diag(50, 50) (paper)
     "k2": 50.0,  # K2 = diag(50, 50) (paper)
     "delta": 0.01,  # the lost "= 0.01" symbol, read as the boundary layer δ of Remark 6
-    # Not in the paper (our choice, docs/reproduction.md): 5 wide Gaussians on the raw input
-    # x = [e; ė], centres on the diagonal at -1, -0.5, 0, 0.5, 1, width σ = 10, the layout
-    # common in this literature's RBF controllers.
+    "boundary": "paper",  # eq. (39) read as z/(‖z‖ + δ) inside the layer
+    # Not in the paper (our choices, docs/reproduction.md), given explicitly so that ftnn's own
+    # defaults (derived from the bandwidth) never change the reproduction behind its back:
+    "k3": 1.0,  # K3 [rad/s²]
+    "lam": 1e-4,  # λ of eq. (24) [rad]
+    "Delta": 1e-4,  # Δ of eq. (24) [rad]
+    # 5 wide Gaussians on the raw input x = [e; ė], centres on the diagonal at -1, -0.5, 0, 0.5,
+    # 1, width σ = 10, the layout common in this literature's RBF controllers.
+    "network": "paper",
     "nodes": 5,
     "span": (1.0, 1.0),
     "widths": 10.0,
 }
 
 #: NNFTC parameters that FTC (the same law without the network) does not have.
-NETWORK_KEYS = ("gamma", "nodes", "span", "widths", "centers", "layout", "input", "leakage",
-                "boundary")
+NETWORK_KEYS = ("gamma", "network", "nodes", "span", "widths", "centers", "layout", "input",
+                "leakage", "boundary")
 
 #: FIDC (Su & Zheng), eq. (52), as in the paper; F0 is the estimated arm's friction.
 FIDC_PARAMS: dict[str, Any] = {"kp": 1000.0, "kd": 500.0, "alpha1": 0.7}
@@ -42,7 +48,8 @@ CHOICES: dict[str, str] = {
     "physics_dt": "0.1 ms RK4",
     "sample sums": "taken at 1 ms sampling (Table 1's magnitudes are ~1000x the integrals)",
     "initial velocity": "q̇(0) = 0",
-    "nnftc K3, λ, Δ": "the nnftc defaults: K3 = 1, λ = Δ = 1e-4 (see ftnn.controllers.ftc)",
+    "nnftc K3, λ, Δ": "K3 = 1, λ = Δ = 1e-4, given explicitly (ftnn's defaults derive from the "
+                      "bandwidth: see ftnn.controllers.ftc)",
     "RBF layout": "5 nodes, centres -1..1 on the diagonal of the raw [e; ė] space, σ = 10",
     "'= 0.01'": "read as δ, the boundary layer of eq. (39)",
     "FIDC F0": "the estimated arm's viscous + Coulomb friction",

@@ -17,8 +17,8 @@ SENSITIVITY: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "K3 = 10": ({}, {"k3": 10.0}),
     "RBF: 5 nodes, σ = 1": ({}, {"widths": 1.0}),
     "RBF: 5 nodes, σ = 3": ({}, {"widths": 3.0}),
-    "RBF: ftnn default (7 nodes, normalised input)": (
-        {}, {"nodes": 7, "span": None, "widths": None}),
+    "RBF: ftnn's network (per-joint 5×5 grids on the reference's state)": (
+        {}, {"network": "ftnn", "input": None, "nodes": None, "span": None, "widths": None}),
     "RBF: state input x = [q; q̇]": ({}, {"input": "state", "span": None, "widths": None}),
     "λ = Δ = 0.01": ({}, {"lam": 0.01, "Delta": 0.01}),
     "boundary layer z/max(‖z‖, δ)": ({}, {"boundary": "linear"}),
