@@ -54,3 +54,47 @@ def test_friction_values_never_silently_ignored():
 def test_duration_must_be_whole_periods():
     with pytest.raises(ParameterError, match="whole number"):
         run(Scenario(robot="two_link_planar", duration=0.0015, control_dt=1e-3))
+
+
+def test_scenario_is_deeply_frozen_and_hashable():
+    a = Scenario(controller="nnftc", controller_params={"span": [1.0, 2.0]},
+                 disturbance={"type": "sine", "amplitude": [0.2, 0.1]}, coulomb=[0.1, 0.2],
+                 friction="explicit")
+    b = Scenario.from_dict({"controller": "nnftc", "controller_params": {"span": (1.0, 2.0)},
+                            "disturbance": {"type": "sine", "amplitude": (0.2, 0.1)},
+                            "coulomb": (0.1, 0.2), "friction": "explicit"})
+    assert a == b and hash(a) == hash(b) and len({a, b}) == 1
+    assert a.disturbance["amplitude"] == (0.2, 0.1) and a.coulomb == (0.1, 0.2)
+    with pytest.raises(TypeError):
+        a.controller_params["span"] = 1  # type: ignore[index]
+    with pytest.raises(TypeError):
+        a.disturbance["amplitude"][0] = 1.0  # type: ignore[index]
+    assert a.replace(duration=1.0) != a and hash(a.replace(duration=1.0)) != hash(a)
+
+
+def test_cli_choices_come_from_the_registries():
+    from ftnn.cli import _parser
+    from ftnn.disturbances import DISTURBANCES
+    from ftnn.scenario import FRICTIONS
+
+    run = next(a for a in _parser()._actions if a.dest == "command").choices["run"]
+    choices = {a.dest: a.choices for a in run._actions if a.choices}
+    assert choices["disturbance"] == list(DISTURBANCES)
+    assert choices["friction"] == [f for f in FRICTIONS if f != "explicit"]
+
+
+def test_registries_build_by_name_with_per_joint_keys():
+    from ftnn.disturbances import SinusoidalDisturbance, make_disturbance
+    from ftnn.errors import DimensionError, UnknownNameError
+    from ftnn.trajectories import Quintic, make_reference
+
+    d = make_disturbance("sine", 2, amplitude=0.3)
+    assert isinstance(d, SinusoidalDisturbance) and d.amplitude.tolist() == [0.3, 0.3]
+    with pytest.raises(DimensionError, match=r"disturbance amplitude must be a scalar or have "
+                                             r"shape \(2,\), got \(3,\)"):
+        make_disturbance("step", 2, amplitude=[1, 2, 3])
+    with pytest.raises(UnknownNameError, match=r"unknown disturbance type 'nois'; valid: \['noise', "
+                                               r"'none', 'sine', 'step'\]; did you mean 'noise'\?"):
+        make_disturbance("nois", 2)
+    r = make_reference("quintic", np.array([0.1, 0.2]), np.ones(2))
+    assert isinstance(r, Quintic) and r.goal.tolist() == pytest.approx([0.4, 0.5])
