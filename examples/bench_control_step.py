@@ -66,7 +66,7 @@ def main() -> None:
         t3 = clock()
         nnftc.compute(t, q, v, ref)
         t4 = clock()
-        nnftc.diagnostics(a_true)
+        nnftc.diagnostics()
         t5 = clock()
         ftc.compute(t, q, v, ref)
         t6 = clock()

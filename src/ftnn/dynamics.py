@@ -23,6 +23,11 @@ class Dynamics:
         self.data = model.createData()
         self.nq, self.nv = model.nq, model.nv
         self._lower = np.tril_indices(model.nv, -1)
+        # Pinocchio's Python crba fills the whole matrix (its C++ fills the upper triangle only):
+        # symmetrise only where this build does not, checked once away from any symmetry.
+        probe = pin.crba(model, self.data, pin.integrate(model, pin.neutral(model),
+                                                         np.linspace(0.3, 0.9, model.nv)))
+        self._crba_full = bool(np.array_equal(probe, probe.T))
 
     def _sym(self, upper: np.ndarray) -> np.ndarray:
         out = np.array(upper)
@@ -31,7 +36,8 @@ class Dynamics:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), shape (nv, nv), symmetric positive definite [kg·m²]."""
-        return self._sym(pin.crba(self.model, self.data, q))
+        upper = pin.crba(self.model, self.data, q)
+        return np.array(upper) if self._crba_full else self._sym(upper)
 
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)⁻¹, shape (nv, nv), from Pinocchio's ``computeMinverse``."""

@@ -13,6 +13,8 @@ Per joint (arrays of shape (nv,)):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .errors import ParameterError
@@ -113,9 +115,29 @@ def chattering(result) -> np.ndarray:
     return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
 
 
-def summary(result, settle: float = 1.0, tol: float = 1e-3) -> dict[str, list[float]]:
+def network_residual(result, last: float = 2.0) -> tuple[np.ndarray, float] | None:
+    """How much of the lumped uncertainty the network leaves: ``RMS(w − ŵ)/RMS(w)``.
+
+    Over the last ``last`` seconds (at most the second half of the run); per joint (nv,) and
+    over all joints together (the RMS of the whole vectors). 0 is a perfect estimate, 1 is no
+    better than ŵ = 0. None for a run without both ``w`` and ``w_hat`` diagnostics (not NNFTC).
+    """
+    d = result.diagnostics
+    if "w" not in d or "w_hat" not in d or result.steps < 1:
+        return None
+    window = min(last, 0.5 * result.duration)
+    k = result.t >= result.t[-1] - window - 1e-12
+    w, r = d["w"][k], d["w"][k] - d["w_hat"][k]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_joint = np.sqrt(np.mean(r**2, axis=0) / np.mean(w**2, axis=0))
+    return per_joint, float(np.sqrt(np.mean(r**2) / np.mean(w**2)))
+
+
+def summary(result, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:
     """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
-    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque.
+    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque;
+    for NNFTC also ``residual_ratio`` per joint and ``residual_ratio_all`` (a float), see
+    :func:`network_residual`.
     """
     out = {
         "iae": iae(result),
@@ -128,4 +150,9 @@ def summary(result, settle: float = 1.0, tol: float = 1e-3) -> dict[str, list[fl
         "chattering": chattering(result),
         "max_torque": np.max(np.abs(result.tau_applied), axis=0),
     }
-    return {k: [float(x) for x in v] for k, v in out.items()}
+    lists: dict[str, Any] = {k: [float(x) for x in v] for k, v in out.items()}
+    residual = network_residual(result)
+    if residual is not None:
+        lists["residual_ratio"] = [float(x) for x in residual[0]]
+        lists["residual_ratio_all"] = residual[1]
+    return lists

@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
+
 from .simulation import SimulationResult, atomic_write
 
 
@@ -64,5 +66,52 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
     fig.tight_layout()
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
+    plt.close(fig)
+    return path
+
+
+def plot_network(result: SimulationResult, path: str | Path, title: str | None = None) -> Path:
+    """What NNFTC's network did: ŵ against the true w per joint, and ‖θ̂‖_F.
+
+    One panel per joint (w and ŵ [rad/s²], eq. 45 and eq. 26), then ‖θ̂‖ over time. The y axes
+    fit the data after the first tenth of the run, so the initial transient does not flatten
+    the learned part (it is drawn, and may leave the axis).
+    """
+    d = result.diagnostics
+    if "w" not in d or "w_hat" not in d:
+        raise ValueError(f"{result.controller!r} has no network estimate: plot_network needs a "
+                         "run of nnftc (diagnostics w and w_hat)")
+    plt = _plt()
+    nv = len(result.joint_names)
+    fig, axes = plt.subplots(nv + 1, 1, figsize=(7, 1.9 * (nv + 1) + 0.6), sharex=True,
+                             squeeze=False)
+    late = result.t >= result.t[0] + 0.1 * result.duration
+    for i, name in enumerate(result.joint_names):
+        ax = axes[i, 0]
+        ax.plot(result.t, d["w"][:, i], color="0.55", linewidth=1.6, label="w (true, eq. 45)")
+        ax.plot(result.t, d["w_hat"][:, i], color="tab:red", linewidth=1.0,
+                label="ŵ = θ̂ᵀφ (network)")
+        if late.any():
+            vals = np.concatenate([d["w"][late, i], d["w_hat"][late, i]])
+            lo, hi = float(vals.min()), float(vals.max())
+            pad = 0.1 * (hi - lo) or 1e-9
+            ax.set_ylim(lo - pad, hi + pad)
+        ax.set_ylabel(f"{name}\n[rad/s²]")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    ax = axes[nv, 0]
+    ax.plot(result.t, d["theta_norm"], color="tab:blue", linewidth=1.0)
+    ax.set_ylabel("‖θ̂‖_F")
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("t [s]")
+    from .metrics import network_residual
+
+    residual = network_residual(result)
+    ratio = f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3f} (last 2 s)" if residual else ""
+    fig.suptitle(title or f"{result.robot} {result.controller}: network estimate{ratio}",
+                 fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
     plt.close(fig)
     return path

@@ -47,6 +47,8 @@ class Controller(abc.ABC):
                  **overrides: Any) -> None:
         self.dynamics = Dynamics(model)
         self.nv = model.nv
+        # nq == nv: every joint is a 1-DoF (or vector-space) joint, where q1 ⊖ q0 = q1 − q0
+        self._vector_space = model.nq == model.nv
         self.friction = friction
         self.control_dt = positive("control_dt", control_dt)
         self.bandwidth = (default_bandwidth(self.control_dt) if bandwidth is None
@@ -83,7 +85,11 @@ class Controller(abc.ABC):
 
     def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference):
         """(e, ė) = (q ⊖ q_d, v − v_d), each (nv,) (eq. 44)."""
-        return pin.difference(self.dynamics.model, ref.q, q), v - ref.v
+        return self.configuration_error(q, ref.q), v - ref.v
+
+    def configuration_error(self, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """``q ⊖ q_ref`` (nv,): ``pin.difference``, or plain subtraction where nq = nv."""
+        return q - q_ref if self._vector_space else pin.difference(self.dynamics.model, q_ref, q)
 
     def nominal_friction(self, v: np.ndarray) -> np.ndarray:
         """F0(v) (nv,), zero if the controller was given no friction model."""

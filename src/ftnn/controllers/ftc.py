@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from ..validation import per_joint, positive
 from .base import Controller
-from .finite_time import check_alpha, sat, sig, virtual_control_rate
+from .finite_time import check_alpha, sat
 
 
 @dataclass(frozen=True)
@@ -114,6 +114,8 @@ class FTC(Controller):
             self.delta = positive("delta", p.delta)
         self.lam = positive("lam", p.lam)
         self.Delta = per_joint("Delta", p.Delta, nv, minimum=0.0, strict=True)
+        self._delta_is_lam = bool(np.all(self.Delta == self.lam))  # then eq. (24) is a clamp
+        self._neg_alpha_k1 = -self.alpha * self.k1
         self._model = self.dynamics.model
 
     def reset(self) -> None:
@@ -132,14 +134,18 @@ class FTC(Controller):
             (``nonLinearEffects``) — the only two Pinocchio dynamics calls of a step.
 
         """
-        e = pin.difference(self._model, ref.q, q)
+        e = self.configuration_error(q, ref.q)
         de = v - ref.v
         self._M0 = self.dynamics.mass_matrix(q)
         self._h0 = self.dynamics.nonlinear_effects(q, v)
         alpha = self.alpha
-        z = de + self.k1 * sig(e, alpha)  # z = x2 − φ(x1), φ = −K1 Sig(x1)^α
-        dphi = virtual_control_rate(e, de, self.k1, alpha, self.lam, self.Delta)
-        a0 = ref.a - e - self.k2 * sig(z, alpha) + dphi
+        abs_e = np.abs(e)
+        z = de + self.k1 * np.copysign(abs_e**alpha, e)  # z = x2 − φ(x1), φ = −K1 Sig(x1)^α
+        # φ̇ of eq. (24), as virtual_control_rate: |x1i| clamped from below at λ (to Δ)
+        base = np.maximum(abs_e, self.lam) if self._delta_is_lam else np.where(
+            abs_e >= self.lam, abs_e, self.Delta)
+        dphi = self._neg_alpha_k1 * base ** (alpha - 1.0) * de
+        a0 = ref.a - e - self.k2 * np.copysign(np.abs(z) ** alpha, z) + dphi
         return e, de, z, a0
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:

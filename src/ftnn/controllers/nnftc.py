@@ -272,6 +272,18 @@ class NNFTC(FTC):
         assert self.network is not None
         return self.network.features_unchecked(x)[:, None]
 
+    def _step_features(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
+                       ref: Any) -> np.ndarray:
+        """``features(network_input(...))`` without the concatenation (the per-joint hot path)."""
+        if self.jointwise is None or self.input == "error":
+            return self.features(self.network_input(q, v, e, de, ref))
+        qs, vs = (ref.q, ref.v) if self.input == "reference" else (q, v)
+        coords = qs - self._neutral if self._vector_space else pin.difference(
+            self._model, self._neutral, qs)
+        nv = self.nv
+        return self.jointwise.features((coords - self.input_mid[:nv]) * self._inv_span[:nv],
+                                       vs * self._inv_span[nv:])
+
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
         return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
@@ -285,14 +297,12 @@ class NNFTC(FTC):
                                      "call reset() before a new run")
             if dt > 0:  # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage Γ θ̂_k), Γ per column
                 assert self._phi is not None and self._gz is not None
-                step = self._phi * self._gz
                 if self.leakage:
-                    step -= (self.leakage * self.gamma) * self.theta
-                step *= dt
-                self.theta += step
+                    self.theta -= (dt * self.leakage * self.gamma) * self.theta
+                self.theta += self._phi * (dt * self._gz)
         self._t_prev = t
         e, de, z, a0 = self.finite_time_terms(q, v, ref)
-        phi = self.features(self.network_input(q, v, e, de, ref))
+        phi = self._step_features(q, v, e, de, ref)
         w_hat = np.einsum("ij,ij->j", phi, self.theta) if phi.shape[1] > 1 else phi[:, 0] @ self.theta
         u2 = self.robust_term(z)
         a_cmd = a0 - w_hat + u2
