@@ -10,7 +10,7 @@ from ftnn.cli import main
 def test_scenario_uses_the_papers_values():
     s = paper.scenario("nnftc")
     assert s.robot == "two_link_planar" and s.nominal_urdf == "two_link_planar_estimated"
-    assert s.disturbance == {"type": "sine", "amplitude": [0.2, 0.1], "omega": 10.0}
+    assert s.disturbance == {"type": "sine", "amplitude": (0.2, 0.1), "omega": 10.0}
     assert s.reference["omega"] == pytest.approx(2 * np.pi) and s.initial_offset == 0.2
     p = s.controller_params
     assert (p["gamma"], p["alpha"], p["k1"], p["k2"], p["delta"]) == (100.0, 0.8, 50.0, 50.0, 0.01)
@@ -58,7 +58,7 @@ def test_reproduced_ordering_at_the_papers_settings():
 
 def test_cli_paper_prints_table(tmp_path, capsys, monkeypatch):
     real = paper.scenario
-    monkeypatch.setattr(paper, "scenario", lambda c, **kw: real(c, **{"duration": 0.1, **kw}))
+    monkeypatch.setattr(paper.runner, "scenario", lambda c, **kw: real(c, **{"duration": 0.1, **kw}))
     assert main(["paper", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "| controller | joint | status |" in out and "nnftc below fidc on" in out

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulation import SimulationResult, atomic_write
+from .io import atomic_write
+from .simulation import SimulationResult
 
 
 def _plt():
