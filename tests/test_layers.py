@@ -2,7 +2,7 @@
 
 The stages, lowest first (siblings on one level must not import each other):
 errors → validation/io/frozen → robot → models → references → plant | controllers → simulation
-→ scenario | metrics | plotting | viz → paper → the public API (``ftnn``) → cli → __main__.
+→ scenario | metrics | viz → plotting (a figure may show a metric) → paper → the public API (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 
@@ -28,7 +28,8 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("trajectories",),
         ("plant disturbances", "controllers"),
         ("simulation",),
-        ("scenario", "metrics", "plotting", "viz"),
+        ("scenario", "metrics", "viz"),
+        ("plotting",),
         ("paper",),
         ("__init__",),
         ("cli",),

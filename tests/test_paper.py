@@ -14,6 +14,9 @@ def test_scenario_uses_the_papers_values():
     assert s.reference["omega"] == pytest.approx(2 * np.pi) and s.initial_offset == 0.2
     p = s.controller_params
     assert (p["gamma"], p["alpha"], p["k1"], p["k2"], p["delta"]) == (100.0, 0.8, 50.0, 50.0, 0.01)
+    assert (p["network"], p["boundary"], p["k3"]) == ("paper", "paper", 1.0)  # printed reading
+    st = paper.scenario("nnftc-state")
+    assert st.controller == "nnftc" and st.controller_params == {**p, "network": "state-grid"}
     f = paper.scenario("fidc")
     assert f.controller_params == {"kp": 1000.0, "kd": 500.0, "alpha1": 0.7}
     assert f.nominal_friction == "nominal_urdf"  # F0 = the estimated arm's friction
@@ -29,7 +32,9 @@ def test_outputs_written(tmp_path):
         assert files[key].is_file() and files[key].stat().st_size > 0
     rows = list(csv.DictReader(files["table_csv"].open()))
     assert [(r["controller"], r["joint"]) for r in rows] == [
-        ("nnftc", "1"), ("fidc", "1"), ("nnftc", "2"), ("fidc", "2")]
+        ("nnftc", "1"), ("nnftc-state", "1"), ("fidc", "1"),
+        ("nnftc", "2"), ("nnftc-state", "2"), ("fidc", "2")]
+    assert rows[1]["paper_iae"] == rows[0]["paper_iae"] == "4.3674"  # both readings: NNFTC's
     res = run.results["nnftc"]
     assert float(rows[0]["iae"]) == pytest.approx(metrics.iae(res)[0])
     # Sample sums at 1 ms: every 10th sample of the 0.1 ms run.
@@ -46,14 +51,29 @@ def test_fidc_diverges_at_the_experiments_2ms_period_and_the_run_is_kept():
 
 @pytest.mark.slow
 def test_reproduced_ordering_at_the_papers_settings():
-    """Pins what we reproduce (docs/reproduction.md): at the paper's settings NNFTC has the lower
-    IAE and ISV on both joints, but the higher ITAE (FIDC's error is gone sooner; NNFTC keeps a
-    periodic residual while its network learns)."""
+    """Pins what we reproduce (docs/reproduction.md) at the paper's settings (Γ = 100): the
+    state-input reading is below FIDC on all six indices; the printed reading has the lower IAE
+    and ISV on both joints but the higher ITAE (its network on [e; ė] cannot tell where on the
+    cycle the arm is, and keeps a periodic residual)."""
     run = paper.run_paper()
     assert not run.diverged
-    wins = paper.ordering(paper.table1(run.results))
-    assert wins == {"iae_joint1": True, "itae_joint1": False, "isv_joint1": True,
-                    "iae_joint2": True, "itae_joint2": False, "isv_joint2": True}
+    rows = paper.table1(run.results)
+    assert all(paper.ordering(rows, "nnftc-state").values())
+    assert paper.ordering(rows, "nnftc") == {
+        "iae_joint1": True, "itae_joint1": False, "isv_joint1": True,
+        "iae_joint2": True, "itae_joint2": False, "isv_joint2": True}
+    assert paper.ordering_line(rows, "nnftc-state") == (
+        "nnftc-state below fidc on 6/6 indices (IAE, ITAE, ISV per joint)")
+
+
+@pytest.mark.slow
+def test_starting_on_the_reference_velocity_flips_the_isv_ordering():
+    """With q̇(0) = q̇d(0) instead of 0 (the paper does not say), FIDC's initial torque peak is
+    gone and its ISV falls below NNFTC's on both joints; the error indices keep their order."""
+    run = paper.run_paper(("nnftc-state", "fidc"), initial_velocity="reference")
+    wins = paper.ordering(paper.table1(run.results), "nnftc-state")
+    assert wins == {"iae_joint1": True, "itae_joint1": True, "isv_joint1": False,
+                    "iae_joint2": True, "itae_joint2": True, "isv_joint2": False}
 
 
 def test_cli_paper_prints_table(tmp_path, capsys, monkeypatch):
@@ -62,4 +82,5 @@ def test_cli_paper_prints_table(tmp_path, capsys, monkeypatch):
     assert main(["paper", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "| controller | joint | status |" in out and "nnftc below fidc on" in out
+    assert "nnftc-state below fidc on" in out
     assert (tmp_path / "fig3_simulation.png").is_file()

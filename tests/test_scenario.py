@@ -54,3 +54,20 @@ def test_friction_values_never_silently_ignored():
 def test_duration_must_be_whole_periods():
     with pytest.raises(ParameterError, match="whole number"):
         run(Scenario(robot="two_link_planar", duration=0.0015, control_dt=1e-3))
+
+
+def test_initial_velocity_zero_value_or_the_references():
+    from ftnn.scenario import build
+
+    base = Scenario(robot="two_link_planar", duration=0.01,
+                    reference={"type": "sinusoid", "amplitude": 0.5, "omega": 2.0})
+    np.testing.assert_array_equal(build(base).v0, [0.0, 0.0])
+    np.testing.assert_allclose(build(base.replace(initial_velocity=(0.1, -0.2))).v0, [0.1, -0.2])
+    setup = build(base.replace(initial_velocity="reference"))
+    np.testing.assert_allclose(setup.v0, [1.0, 1.0])  # q̇d(0) = amplitude · ω
+    from ftnn.scenario import simulate_setup
+
+    np.testing.assert_allclose(simulate_setup(setup).v[0], [1.0, 1.0])
+    with pytest.raises(ParameterError, match="initial_velocity must be a number, one per joint, "
+                                             "or 'reference', got 'ref'"):
+        base.replace(initial_velocity="ref")

@@ -84,8 +84,10 @@ def _parser() -> _Parser:
     paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     paper.add_argument("--experiment", action="store_true",
                        help="the Section 5.2 setting: q_d = sin πt, 2 ms control period")
-    paper.add_argument("--controllers", default="nnftc,fidc",
-                       help="comma-separated controllers (default nnftc,fidc)")
+    paper.add_argument("--controllers", default="nnftc,nnftc-state,fidc",
+                       help="comma-separated runs: nnftc (the printed reading, network on [e; ė]),"
+                            " nnftc-state (network on [q; q̇]), ftc, fidc, or any controller "
+                            "(default nnftc,nnftc-state,fidc)")
     paper.add_argument("--sensitivity", action="store_true",
                        help="also rerun Section 5.1 under each variation of our choices "
                             "(about 2 minutes) and write sensitivity.md")
@@ -294,9 +296,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
-def _names(text: str) -> list[str]:
-    """Controller names from a comma-separated list (each checked, with "did you mean")."""
-    names = [check_name("controller", c.strip(), CONTROLLERS) for c in text.split(",") if c.strip()]
+def _names(text: str, extra: Sequence[str] = ()) -> list[str]:
+    """Controller names (or ``extra`` labels) from a comma-separated list, each checked."""
+    valid = {**CONTROLLERS, **dict.fromkeys(extra)}
+    names = [check_name("controller", c.strip(), valid) for c in text.split(",") if c.strip()]
     if not names:
         raise ParameterError(f"--controllers names no controller: {text!r}")
     return names
@@ -306,7 +309,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from . import paper
     from .io import check_writable
 
-    controllers = tuple(_names(args.controllers))
+    controllers = tuple(_names(args.controllers, extra=tuple(paper.VARIANTS)))
     check_writable(args.out, folder=True)
     result = paper.run_paper(controllers, experiment=args.experiment)
     files = paper.write_outputs(result, args.out)
@@ -318,11 +321,10 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         print(f"{name}: {why}")
     if args.experiment:
         print(paper.experiment_summary(result.results))
-    if {"nnftc", "fidc"} <= set(controllers) and not args.experiment:
-        wins = paper.ordering(rows)
-        losses = [k for k, below in wins.items() if not below]
-        print(f"nnftc below fidc on {len(wins) - len(losses)}/{len(wins)} indices (IAE, ITAE, "
-              "ISV per joint)" + (f"; not on {', '.join(losses)}" if losses else ""))
+    if "fidc" in controllers and not args.experiment:
+        for name in controllers:
+            if name != "fidc" and paper.scenario(name).controller == "nnftc":
+                print(paper.ordering_line(rows, name))
     print("wall time: " + ", ".join(f"{k} {v:.2f} s" for k, v in result.wall.items()))
     if args.sensitivity:
         from pathlib import Path

@@ -7,7 +7,16 @@ Everything is re-exported here, so ``ftnn.paper.<name>`` works for each.
 """
 
 from .output import write_outputs
-from .presets import CHOICES, FIDC_PARAMS, NETWORK_KEYS, NNFTC_PARAMS, PAPER_TABLE1, scenario
+from .presets import (
+    CHOICES,
+    FIDC_PARAMS,
+    NETWORK_KEYS,
+    NNFTC_PARAMS,
+    NNFTC_STATE_PARAMS,
+    PAPER_TABLE1,
+    VARIANTS,
+    scenario,
+)
 from .runner import PaperRun, run_paper
 from .sensitivity import SENSITIVITY, sensitivity, sensitivity_markdown
 from .table import (
@@ -16,13 +25,15 @@ from .table import (
     experiment_summary,
     joint_numbers,
     ordering,
+    ordering_line,
     table1,
     table1_csv,
     table1_markdown,
 )
 
 __all__ = [
-    "CHOICES", "FIDC_PARAMS", "NETWORK_KEYS", "NNFTC_PARAMS", "PAPER_TABLE1", "SAMPLE_DT",
+    "CHOICES", "FIDC_PARAMS", "NETWORK_KEYS", "NNFTC_PARAMS", "NNFTC_STATE_PARAMS", "PAPER_TABLE1",
+    "SAMPLE_DT", "VARIANTS", "ordering_line",
     "SENSITIVITY", "TABLE_HEADER", "PaperRun", "experiment_summary", "joint_numbers", "ordering",
     "run_paper", "scenario", "sensitivity", "sensitivity_markdown", "table1", "table1_csv",
     "table1_markdown", "write_outputs",

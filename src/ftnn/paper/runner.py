@@ -31,9 +31,12 @@ class PaperRun:
     experiment: bool
 
 
-def run_paper(controllers: tuple[str, ...] = ("nnftc", "fidc"), *, experiment: bool = False,
-              **changes: Any) -> PaperRun:
-    """Simulate the paper's setting for each controller (same plant, same nominal model).
+def run_paper(controllers: tuple[str, ...] = ("nnftc", "nnftc-state", "fidc"), *,
+              experiment: bool = False, **changes: Any) -> PaperRun:
+    """Simulate the paper's setting for each run (same plant, same nominal model).
+
+    ``controllers`` are labels of :data:`ftnn.paper.presets.VARIANTS` (the printed and the
+    state-input reading of NNFTC, FTC, FIDC) or controller names.
 
     A run that diverges does not stop the others: its partial result is kept and the reason
     recorded in :attr:`PaperRun.diverged`.

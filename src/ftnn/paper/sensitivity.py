@@ -17,9 +17,12 @@ SENSITIVITY: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "K3 = 10": ({}, {"k3": 10.0}),
     "RBF: 5 nodes, σ = 1": ({}, {"widths": 1.0}),
     "RBF: 5 nodes, σ = 3": ({}, {"widths": 3.0}),
-    "RBF: ftnn default (7 nodes, normalised input)": (
-        {}, {"nodes": 7, "span": None, "widths": None}),
-    "RBF: state input x = [q; q̇]": ({}, {"input": "state", "span": None, "widths": None}),
+    "RBF: ftnn default (per-joint 5 x 5 on the reference's state)": (
+        {}, {"network": "ftnn"}),
+    "RBF: state input x = [q; q̇] (5⁴ grid)": ({}, {"network": "state-grid"}),
+    "boundary reading z/max(‖z‖, δ) and the ftnn gains (Γ, K1, K2, K3, δ derived)": (
+        {}, {"network": "ftnn", "boundary": "linear", "gamma": None, "k1": None, "k2": None,
+             "k3": None, "delta": None}),
     "λ = Δ = 0.01": ({}, {"lam": 0.01, "Delta": 0.01}),
     "boundary layer z/max(‖z‖, δ)": ({}, {"boundary": "linear"}),
     "δ = 0.1": ({}, {"delta": 0.1}),

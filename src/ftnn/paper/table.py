@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import metrics
 from ..simulation import SimulationResult
-from .presets import PAPER_TABLE1
+from .presets import PAPER_TABLE1, VARIANTS
 
 #: Sampling period of the sample-sum convention of Table 1 [s] (or the control period if longer).
 SAMPLE_DT = 1e-3
@@ -34,7 +34,8 @@ def table1(results: Mapping[str, SimulationResult]) -> list[dict[str, Any]]:
             if res.status != "ok":
                 res = None
             sums = metrics.sample_sums(res, max(SAMPLE_DT, res.control_dt)) if res else {}
-            paper = PAPER_TABLE1.get((name, joint + 1), (np.nan,) * 3)
+            controller = VARIANTS.get(name, (name, {}))[0]
+            paper = PAPER_TABLE1.get((controller, joint + 1), (np.nan,) * 3)
             nan = float("nan")
             rows.append({
                 "controller": name,
@@ -84,8 +85,9 @@ def joint_numbers(rows: list[dict[str, Any]]) -> list[int]:
 
 
 def ordering(rows: list[dict[str, Any]], a: str = "nnftc", b: str = "fidc") -> dict[str, bool]:
-    """For each index and joint, whether controller ``a`` has the lower value than ``b``
-    (False where ``a`` diverged, True where only ``b`` did).
+    """For each index and joint, whether run ``a`` has the lower value than ``b``.
+
+    False where ``a`` diverged, True where only ``b`` did.
     """
     by = {(r["controller"], r["joint"]): r for r in rows}
     out = {}
@@ -107,3 +109,11 @@ def experiment_summary(results: Mapping[str, SimulationResult], after: float = 0
         lines.append(f"  {name:8s} " + "  ".join(f"joint{i + 1} {e:.5f}" for i, e in
                                                    enumerate(err)))
     return "\n".join(lines) + "\n"
+
+
+def ordering_line(rows: list[dict[str, Any]], a: str, b: str = "fidc") -> str:
+    """``"a below b on N/6 indices (IAE, ITAE, ISV per joint)"``, naming the indices where not."""
+    wins = ordering(rows, a, b)
+    losses = [k for k, below in wins.items() if not below]
+    return (f"{a} below {b} on {len(wins) - len(losses)}/{len(wins)} indices (IAE, ITAE, ISV per "
+            "joint)" + (f"; not on {', '.join(losses)}" if losses else ""))

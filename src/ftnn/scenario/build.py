@@ -17,12 +17,13 @@ from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
 from ..trajectories import Trajectory, make_reference
 from ..uncertainty import perturb
+from ..validation import per_joint
 from .record import Scenario, spec_type
 
 
 @dataclass(frozen=True, eq=False)
 class Setup:
-    """The objects a scenario builds: robot, nominal model, plant, controller, reference, q0."""
+    """The objects a scenario builds: robot, nominal model, plant, controller, reference, q0, v0."""
 
     scenario: Scenario
     robot: Robot
@@ -31,6 +32,7 @@ class Setup:
     controller: Controller
     reference: Trajectory
     q0: np.ndarray
+    v0: np.ndarray
 
 
 def plant_friction(scenario: Scenario, robot: Robot) -> Friction:
@@ -70,10 +72,14 @@ def build(scenario: Scenario) -> Setup:
     ref = {k: v for k, v in s.reference.items() if k != "type"}
     reference = make_reference(spec_type("reference", s.reference), robot.home(),
                                robot.joint_range(), **ref)
-    qd0, _, _ = reference.evaluate(0.0)
+    qd0, vd0, _ = reference.evaluate(0.0)
     offset = np.broadcast_to(np.asarray(s.initial_offset, float), (nv,))
     q0 = robot.configuration(qd0 + offset)
-    return Setup(s, robot, nominal, plant, controller, reference, q0)
+    if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
+        v0 = np.array(vd0, dtype=float)
+    else:
+        v0 = per_joint("initial_velocity", s.initial_velocity, nv).copy()
+    return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
 
 
 def run(scenario: Scenario) -> SimulationResult:
@@ -85,5 +91,5 @@ def simulate_setup(setup: Setup) -> SimulationResult:
     """Simulate an already built :class:`Setup`."""
     s = setup.scenario
     return simulate(setup.plant, setup.controller, setup.reference, s.duration,
-                    control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
+                    control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
                     robot_name=setup.robot.name)

@@ -66,6 +66,8 @@ class Scenario:
         reference: ``{"type": name, ...}`` with a name of ``ftnn.trajectories.REFERENCES``, in
             joint coordinates [rad].
         initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint.
+        initial_velocity: q̇(0) [rad/s], scalar or per joint, or ``"reference"`` for
+            q̇(0) = q̇_d(0). Default 0 (the arm starts at rest).
         saturate: Clip torques at the URDF effort limits.
 
     """
@@ -87,6 +89,7 @@ class Scenario:
     disturbance: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "none"}))
     reference: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "default"}))
     initial_offset: float | tuple[float, ...] = 0.1
+    initial_velocity: float | tuple[float, ...] | str = 0.0
     saturate: bool = False
 
     def __post_init__(self) -> None:
@@ -100,6 +103,9 @@ class Scenario:
                                  f"{self.controller!r}; valid: {params}"
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
+        if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
+            raise ParameterError(f"initial_velocity must be a number, one per joint, or "
+                                 f"'reference', got {self.initial_velocity!r}")
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")

@@ -1,0 +1,91 @@
+"""NNFTC with its defaults on every arm: it tracks, it beats its ablation, and the network learns w.
+
+The scenario of issue "NNFTC whose network really learns": the nominal model perturbed by 25 %
+(seed 3), the URDF's own ``<dynamics>`` friction in the plant, the default sinusoidal disturbance
+(0.1 N·m at 10 rad/s), the default reference, 4 s, every controller with its defaults.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftnn import metrics
+from ftnn.errors import FtnnError
+from ftnn.robot import available_robots, load_robot
+from ftnn.scenario import Scenario, run
+
+FIXTURES = Path(__file__).parent / "fixtures"
+SCENARIO = dict(perturb=0.25, seed=3, friction="urdf", disturbance={"type": "sine"})
+
+
+def _arms() -> list[str]:
+    """Every example-robot-data name that loads as a fixed-base arm, one per distinct model."""
+    seen: dict[tuple, str] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name in available_robots().get("example-robot-data", []):
+            try:
+                m = load_robot(name).model
+            except FtnnError:
+                continue
+            key = (m.nq, m.nv, tuple(np.round([i.mass for i in m.inertias], 9)),
+                   tuple(np.round(m.damping, 9)), tuple(np.round(m.friction, 9)))
+            seen.setdefault(key, name)
+    return sorted(seen.values())
+
+
+ROBOTS = [*_arms(), str(FIXTURES / "scara_friction.urdf")]
+
+
+def worst_rms(robot: str, controller: str) -> tuple[np.ndarray, object]:
+    res = run(Scenario(robot=robot, controller=controller, duration=4.0, **SCENARIO))
+    assert res.status == "ok"
+    return metrics.rms_error(res, 1.0), res
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: Path(r).stem)
+def test_defaults_track_on_every_arm_and_beat_the_ablation(robot):
+    rms_nn, res = worst_rms(robot, "nnftc")
+    assert np.all(rms_nn < 1e-2), dict(zip(res.joint_names, rms_nn))
+    rms_ftc, _ = worst_rms(robot, "ftc")
+    rms_ct, _ = worst_rms(robot, "computed-torque")
+    assert rms_nn.max() <= rms_ftc.max(), (rms_nn.max(), rms_ftc.max())
+    assert rms_nn.max() <= rms_ct.max(), (rms_nn.max(), rms_ct.max())
+
+
+def test_the_arms_include_the_ones_users_meet_first():
+    for name in ("panda", "ur10", "kinova", "talos_arm", "z1", "xarm7", "double_pendulum"):
+        assert name in ROBOTS
+
+
+@pytest.mark.slow
+def test_panda_network_estimates_the_lumped_uncertainty():
+    """Over the last 2 s of 6 s on the Panda, the network leaves at most 40 % of w."""
+    res = run(Scenario(robot="panda", controller="nnftc", duration=6.0, **SCENARIO))
+    per_joint, total = metrics.network_residual(res, last=2.0)
+    assert total <= 0.4, per_joint  # measured 0.26
+    assert np.all(per_joint < 0.6), per_joint
+    # ... and it is the network: with Γ → 0 (no learning) the same residual is w itself
+    frozen = run(Scenario(robot="panda", controller="nnftc", duration=6.0,
+                          controller_params={"gamma": 1e-9}, **SCENARIO))
+    assert metrics.network_residual(frozen)[1] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_network_residual_by_hand():
+    """RMS(w − ŵ)/RMS(w) over the last window, per joint and over all joints."""
+
+    class Result:
+        steps = 4
+        duration = 4.0
+        t = np.arange(5.0)
+        diagnostics = {"w": np.array([[1.0, 2.0]] * 5), "w_hat": np.array([[0.5, 2.0]] * 5)}
+
+    per_joint, total = metrics.network_residual(Result(), last=2.0)  # samples t = 2, 3, 4
+    np.testing.assert_allclose(per_joint, [0.5, 0.0])
+    assert total == pytest.approx(np.sqrt(0.125 / 2.5))  # mean r² = 0.125, mean w² = 2.5
+    assert metrics.network_residual(type("R", (), {"diagnostics": {}, "steps": 4})()) is None
