@@ -98,3 +98,21 @@ def test_registries_build_by_name_with_per_joint_keys():
         make_disturbance("nois", 2)
     r = make_reference("quintic", np.array([0.1, 0.2]), np.ones(2))
     assert isinstance(r, Quintic) and r.goal.tolist() == pytest.approx([0.4, 0.5])
+
+
+def test_initial_velocity_zero_value_or_the_references():
+    from ftnn.scenario import build
+
+    base = Scenario(robot="two_link_planar", duration=0.01,
+                    reference={"type": "sinusoid", "amplitude": 0.5, "omega": 2.0})
+    np.testing.assert_array_equal(build(base).v0, [0.0, 0.0])
+    np.testing.assert_allclose(build(base.replace(initial_velocity=(0.1, -0.2))).v0, [0.1, -0.2])
+    setup = build(base.replace(initial_velocity="reference"))
+    np.testing.assert_allclose(setup.v0, [1.0, 1.0])  # q̇d(0) = amplitude · ω
+    from ftnn.scenario import simulate_setup
+
+    np.testing.assert_allclose(simulate_setup(setup).v[0], [1.0, 1.0])
+    with pytest.raises(ParameterError, match="initial_velocity must be a number, one per joint, "
+                                             "or 'reference', got 'ref'"):
+        base.replace(initial_velocity="ref")
+
