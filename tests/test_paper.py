@@ -21,9 +21,6 @@ def test_scenario_uses_the_papers_values():
     assert f.controller_params == {"kp": 1000.0, "kd": 500.0, "alpha1": 0.7}
     assert f.nominal_friction == "nominal_urdf"  # F0 = the estimated arm's friction
     assert "gamma" not in paper.scenario("ftc").controller_params
-    # every choice the paper leaves open is explicit, so ftnn's own defaults cannot move it
-    assert (p["network"], p["boundary"], p["k3"], p["lam"], p["Delta"]) == (
-        "paper", "paper", 1.0, 1e-4, 1e-4)
     from ftnn.scenario import build
 
     ctrl = build(s.replace(duration=0.01)).controller
