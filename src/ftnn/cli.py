@@ -17,7 +17,7 @@ from . import __version__
 from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
 from .errors import FtnnError, ParameterError, SimulationDiverged
-from .scenario.record import FRICTIONS, Scenario
+from .scenario.record import FRICTIONS, Scenario, spec_type
 from .validation import check_name, did_you_mean
 
 #: Controllers compared by ``ftnn compare`` by default.
@@ -175,16 +175,16 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
             changes[key] = getattr(args, flag)
     if args.keep_grippers:
         changes["lock_grippers"] = False
-    if args.viscous is not None or args.coulomb is not None:  # the other part: as it was
-        explicit = base.friction == "explicit"
-        changes.update(friction="explicit",
-                       viscous=args.viscous if args.viscous is not None else
-                       base.viscous if explicit else None,
-                       coulomb=args.coulomb if args.coulomb is not None else
-                       base.coulomb if explicit else None)
-    kind = args.disturbance or base.disturbance.get("type", "none")
-    if args.disturbance is not None and args.disturbance != base.disturbance.get("type", "none"):
-        changes["disturbance"] = {"type": args.disturbance}
+    if args.viscous is not None or args.coulomb is not None:
+        # The part not given stays as the file has it if explicit there, else the URDF's (None).
+        keep = base.friction == "explicit"
+        changes["friction"] = "explicit"
+        for part in ("viscous", "coulomb"):
+            given = getattr(args, part)
+            changes[part] = given if given is not None else getattr(base, part) if keep else None
+    kind = args.disturbance or spec_type("disturbance", base.disturbance)
+    if kind != spec_type("disturbance", base.disturbance):  # the same type keeps the file's keys
+        changes["disturbance"] = {"type": kind}
     if args.disturbance_amplitude is not None:
         if kind == "none":
             raise ParameterError("--disturbance-amplitude needs --disturbance sine, step or noise "
