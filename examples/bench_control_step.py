@@ -45,7 +45,6 @@ def main() -> None:
         refs.append(Reference(robot.configuration(qd), vd, ad))
         qs.append(robot.configuration(qd + 0.01 * rng.standard_normal(robot.nv)))
         vs.append(vd + 0.05 * rng.standard_normal(robot.nv))
-    a_true = np.zeros(robot.nv)
 
     rows = {name: np.empty(n) for name in
             ("pin.crba", "pin.nonLinearEffects", "crba + nonLinearEffects",

@@ -2,7 +2,8 @@
 
 The stages, lowest first (siblings on one level must not import each other):
 errors → validation/io/frozen → robot → models → references → plant | controllers → simulation
-→ scenario | metrics | viz → plotting (a figure may show a metric) → paper → the public API (``ftnn``) → cli → __main__.
+→ scenario | metrics | viz → plotting (a figure may show a metric)
+→ paper → the public API (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 

@@ -65,6 +65,7 @@ def scara() -> str:
 
 
 def main() -> None:
+    """Write the fixture into ``--out``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "tests" / "fixtures"))
     out = Path(ap.parse_args().out)

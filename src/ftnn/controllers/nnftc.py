@@ -114,6 +114,9 @@ class NNFTCParams(FTCParams):
         widths: σ in normalised units, scalar (or (m,) with ``centers``); None = the spacing.
         leakage: σ-modification ``θ̂̇ = Γ (φ zᵀ − leakage θ̂)`` [1/s], ≥ 0. Default 0 (the paper
             has none).
+        freeze_after: Stop adapting at this time [s] and hold θ̂ (None: adapt throughout). A
+            network that has learned w as a function of its input keeps estimating w once
+            frozen; one that only integrates z (wide Gaussians that are all ≈ 1) does not.
 
     """
 
@@ -127,6 +130,7 @@ class NNFTCParams(FTCParams):
     centers: Any = None
     widths: Any = None
     leakage: float = 0.0
+    freeze_after: float | None = None
 
 
 def _choice(name: str, value: Any, valid: tuple[str, ...]) -> Any:
@@ -152,6 +156,8 @@ class NNFTC(FTC):
         self.layout = _choice("layout", spec["layout"], LAYOUTS)
         self.boundary = _choice("boundary", p.boundary, BOUNDARIES)
         self.leakage = positive("leakage", p.leakage, allow_zero=True)
+        self.freeze_after = (np.inf if p.freeze_after is None
+                             else positive("freeze_after", p.freeze_after, allow_zero=True))
         self._neutral = pin.neutral(self._model)
         self._span_spec = spec["span"]
         self._set_box(*self._default_box())
@@ -295,7 +301,8 @@ class NNFTC(FTC):
             if dt < 0:
                 raise ParameterError(f"time went backwards ({self._t_prev:g} s -> {t:g} s): "
                                      "call reset() before a new run")
-            if dt > 0:  # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage Γ θ̂_k), Γ per column
+            if dt > 0 and t <= self.freeze_after:
+                # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage Γ θ̂_k), Γ per column
                 assert self._phi is not None and self._gz is not None
                 if self.leakage:
                     self.theta -= (dt * self.leakage * self.gamma) * self.theta
