@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -15,7 +16,7 @@ from .io import atomic_write
 from .simulation import SimulationResult
 
 
-def _plt():
+def _plt() -> Any:
     try:
         import matplotlib
 
