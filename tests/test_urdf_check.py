@@ -287,10 +287,16 @@ def test_negative_mass(write):
         inspect_urdf(p)
 
 
-def test_zero_mass_with_inertia(write):
+def test_zero_mass_with_inertia_repaired_or_refused_under_strict(write):
     p = one_link(write, mass="0")
-    with raises(p, "link 'l1': mass 0.0 must be > 0"):
-        inspect_urdf(p)
+    (repair,) = inspect_urdf(p).repairs
+    assert (repair.link, repair.kind, repair.after) == ("l1", "massless", (0.0, 0.0, 0.0))
+    with pytest.raises(UrdfError) as e:
+        inspect_urdf(p, strict=True)
+    assert str(e.value) == (
+        f"{p}: link 'l1': mass 0 with a non-zero rotational inertia (principal moments 0.01, "
+        "0.01, 0.01); strict loading refuses it (the default treats the link as massless)"
+    )
 
 
 def test_massless_frame_link_accepted(write):
@@ -411,8 +417,8 @@ def test_mass_matrix_massless_moving_link(write):
     inspect_urdf(p)  # statically fine: a link may omit <inertial>
     with raises(
         p,
-        "a moving link with no <inertial>: joint 'j2' moves only massless links; "
-        "M\\(q\\) is singular",
+        "a moving link without mass: joint 'j2' moves only massless links \\(no <inertial>, or "
+        "mass 0\\); M\\(q\\) is singular",
     ):
         check_mass_matrix(pin.buildModelFromUrdf(str(p)), p)
 

@@ -7,6 +7,7 @@ values, ``FileNotFoundError`` for missing files, ``RuntimeError`` for faults dur
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 
@@ -23,7 +24,17 @@ class UnknownRobotError(FtnnError, ValueError):
 
 
 class UrdfError(FtnnError, ValueError):
-    """A URDF that cannot be used: malformed XML, broken tree, unphysical or missing values."""
+    """A URDF that cannot be used: malformed XML, broken tree, unphysical or missing values.
+
+    Attributes:
+        defects: Every refused item of the file, one line each (the message joins them), so a
+            file with several defects is reported in one go.
+
+    """
+
+    def __init__(self, message: str, defects: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.defects: tuple[str, ...] = tuple(defects) or (message,)
 
 
 class ParameterError(FtnnError, ValueError):
@@ -75,6 +86,19 @@ class SimulationDiverged(FtnnError, RuntimeError):
         self.quantity = quantity
         self.value = value
         self.result = result
+
+
+class FtnnWarning(UserWarning):
+    """Base class of the warnings ftnn issues."""
+
+
+class UrdfRepairWarning(FtnnWarning):
+    """A small URDF defect repaired at load (default policy; see docs/urdf.md).
+
+    The message is one line naming the file, the link, what was wrong and what was changed
+    (principal moments before and after). The same lines are on ``Robot.report.warnings``;
+    ``load_robot(..., strict=True)`` refuses instead of repairing.
+    """
 
 
 def check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:

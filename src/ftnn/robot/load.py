@@ -1,14 +1,16 @@
 """Load a manipulator: a bundled robot, an example-robot-data name or a URDF path.
 
-The dynamics are built from the URDF alone (``pin.buildModelFromUrdf``): meshes are never needed
-here, only by the viewer. The model is reduced to the actuated arm: mimic joints and gripper/finger
-joints are locked at a reference configuration, and what was locked is reported.
+The dynamics are built from the URDF alone (``pin.buildModelFromXML``): meshes are never needed
+here, only by the viewer. The steps, one module each: the file is checked and its small defects
+planned as repairs (:mod:`.checks`, :mod:`.repair`), the repaired XML is built by Pinocchio, the
+model is reduced to the actuated arm (:mod:`.lock`), M(q) is checked (:mod:`.mass_matrix`), and
+what was done is recorded on ``Robot.report`` (:mod:`.report`).
 """
 
 from __future__ import annotations
 
 import os
-import re
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,79 +18,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import joint_limits
-from .errors import RobotNotFoundError, UnknownRobotError, UrdfError
-from .urdf_check import check_mass_matrix, inspect_urdf
+from ..dynamics import joint_limits
+from ..errors import UrdfError, UrdfRepairWarning
+from .checks import UrdfInfo, inspect_urdf, parse_urdf
+from .lock import plan_locks
+from .mass_matrix import check_mass_matrix
+from .repair import repaired_xml
+from .report import JointReport, LoadReport
+from .sources import resolve
 
-#: Joint names matching this pattern are locked by default (end-effector fingers, not arm joints).
-GRIPPER_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
-
-
-def bundled_robots_dir() -> Path:
-    """Directory of the URDFs shipped with ftnn (inside the wheel, or ``robots/`` in a checkout)."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here / "robots", here.parents[1] / "robots"):
-        if candidate.is_dir():
-            return candidate
-    raise RobotNotFoundError(f"bundled robots directory not found next to {here}")
-
-
-def bundled_robots() -> dict[str, Path]:
-    """Bundled robot names mapped to their URDF paths."""
-    return {p.stem: p for p in sorted(bundled_robots_dir().glob("*.urdf"))}
-
-
-def _erd_loaders() -> dict:
-    from example_robot_data.robots_loader import ROBOTS
-
-    return dict(ROBOTS)
-
-
-def example_robot_data_urdf(name: str) -> Path:
-    """URDF path of an example-robot-data robot, without loading it (so meshes are not needed)."""
-    from example_robot_data.utils import getModelPath
-
-    loader = _erd_loaders()[name]
-    if loader.free_flyer:
-        raise UrdfError(
-            f"robot {name!r} has a floating base: ftnn controls fixed-base manipulators "
-            "(pick an arm such as 'panda', 'ur5' or 'kinova')"
-        )
-    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    try:
-        root = getModelPath(sub)
-    except OSError as exc:
-        raise RobotNotFoundError(f"example-robot-data has no file {sub} installed") from exc
-    return Path(root) / sub
-
-
-def available_robots() -> dict[str, list[str]]:
-    """Names that :func:`load_robot` accepts, by source (``bundled`` and ``example-robot-data``)."""
-    erd = sorted(n for n, loader in _erd_loaders().items() if not loader.free_flyer)
-    return {"bundled": sorted(bundled_robots()), "example-robot-data": erd}
-
-
-def _resolve(spec: str | os.PathLike) -> tuple[str, Path]:
-    """Map a robot spec to (name, URDF path)."""
-    text = os.fspath(spec)
-    bundled = bundled_robots()
-    if text in bundled:
-        return text, bundled[text]
-    looks_like_path = isinstance(spec, os.PathLike) or text.endswith(".urdf") or os.sep in text
-    if not looks_like_path and text in _erd_loaders():
-        return text, example_robot_data_urdf(text)
-    if looks_like_path or os.path.exists(text):
-        path = Path(text).expanduser()
-        if not path.exists():
-            raise RobotNotFoundError(f"URDF file not found: {path}")
-        if path.is_dir():
-            raise RobotNotFoundError(f"URDF path is a directory, not a file: {path}")
-        return path.stem, path.resolve()
-    names = available_robots()
-    raise UnknownRobotError(
-        f"unknown robot {text!r}: not a file, and not one of the bundled robots "
-        f"{names['bundled']} or example-robot-data arms {names['example-robot-data']}"
-    )
+__all__ = ["Robot", "load_nominal_urdf", "load_robot"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,11 +37,13 @@ class Robot:
     Attributes:
         name: Robot name (bundled/example-robot-data name, or the URDF file stem).
         urdf_path: The URDF the model was built from.
-        model: Reduced Pinocchio model of the arm (exact dynamics as described by the URDF).
+        model: Reduced Pinocchio model of the arm (exact dynamics as described by the URDF, after
+            the repairs listed in ``report``).
         joint_names: Names of the model's joints, in order (length ``model.njoints - 1``).
         locked_joints: Joints of the URDF that were locked, with the position they were locked at.
         full_model: The model before reduction (for visualisation of the whole robot).
         q_full_locked: Full-model configuration used for the locked joints, shape (full nq,).
+        report: What loading did: joints kept and locked (and why), repairs, masses, meshes.
 
     """
 
@@ -113,6 +54,7 @@ class Robot:
     locked_joints: tuple[tuple[str, float], ...]
     full_model: pin.Model
     q_full_locked: np.ndarray
+    report: LoadReport
 
     @property
     def nq(self) -> int:
@@ -139,6 +81,11 @@ class Robot:
         """URDF ``<limit effort>`` per joint [N·m], shape (nv,)."""
         return np.array(self.model.effortLimit, dtype=float)
 
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The repair warnings of the load (one line each; also issued as UrdfRepairWarning)."""
+        return self.report.warnings
+
     def home(self) -> np.ndarray:
         """Mid-range joint coordinates, shape (nv,): limit midpoints, 0 where a joint is unbounded."""
         lo, hi = joint_limits(self.model)
@@ -159,27 +106,51 @@ class Robot:
         return pin.difference(self.model, pin.neutral(self.model), np.asarray(q, float))
 
     def summary(self) -> str:
-        """One line: name, DoF, locked joints."""
+        """One line: name, DoF, locked joints, number of repairs."""
         locked = ", ".join(f"{n}={v:g}" for n, v in self.locked_joints) or "none"
+        repairs = len(self.report.repairs)
+        tail = f"; {repairs} inertial repair{'s' if repairs != 1 else ''}" if repairs else ""
         return (
             f"{self.name}: {self.nv} actuated joints ({', '.join(self.joint_names)}); "
-            f"locked: {locked}"
+            f"locked: {locked}{tail}"
         )
 
 
-def _build(path: Path) -> pin.Model:
+def build_model(info: UrdfInfo) -> pin.Model:
+    """Pinocchio model of a checked URDF, with ``info.repairs`` applied to the XML first.
+
+    The repair happens before Pinocchio merges fixed links into their parent body, so a dropped
+    or projected tensor never reaches the parent. Without repairs the file is built as is.
+    """
     try:
-        return pin.buildModelFromUrdf(str(path))
+        if not info.repairs:
+            return pin.buildModelFromUrdf(str(info.path))
+        return pin.buildModelFromXML(repaired_xml(parse_urdf(info.path), info.repairs))
     except (RuntimeError, ValueError) as exc:  # inspect_urdf caught the common causes already
-        raise UrdfError(f"{path}: Pinocchio could not build a model: {exc}") from exc
+        raise UrdfError(f"{info.path}: Pinocchio could not build a model: {exc}") from exc
+
+
+def _joint_reports(model: pin.Model, info: UrdfInfo) -> tuple[JointReport, ...]:
+    lo, hi = joint_limits(model)
+    out = []
+    for k, (name, jm) in enumerate(zip(list(model.names)[1:], model.joints[1:], strict=True)):
+        j = info.joint(name)
+        iv = jm.idx_v
+        out.append(JointReport(
+            name=name, type=j.type, lower=float(lo[k]), upper=float(hi[k]),
+            effort=float(model.effortLimit[iv]), velocity=float(model.velocityLimit[iv]),
+            damping=float(model.damping[iv]), friction=float(model.friction[iv]),
+        ))
+    return tuple(out)
 
 
 def load_robot(
-    spec: str | os.PathLike,
+    spec: str | os.PathLike[str],
     *,
     lock: Iterable[str] | None = None,
     lock_grippers: bool = True,
     locked_positions: dict[str, float] | None = None,
+    strict: bool = False,
 ) -> Robot:
     """Load a manipulator and reduce it to its actuated arm.
 
@@ -187,33 +158,24 @@ def load_robot(
         spec: A bundled robot name (``ftnn robots`` lists them), an example-robot-data name
             (``"panda"``, ``"ur5"``, ...) or a path to a URDF file.
         lock: Extra joint names to lock.
-        lock_grippers: Lock joints whose names match finger/gripper/jaw (default True).
+        lock_grippers: Lock joints whose names match finger/gripper/jaw, and the driver of a
+            gripper mimic group (default True).
         locked_positions: Position [rad or m] for locked joints; default: neutral, clipped to limits.
+        strict: Refuse the small defects the default repairs (docs/urdf.md has the policy).
 
-    Mimic joints are always locked (their driving joint too when it is a gripper joint): simulating
-    them as independent joints would be wrong. Raises :class:`UrdfError` for a floating base or an
-    unusable URDF, :class:`RobotNotFoundError` / :class:`UnknownRobotError` for a bad spec.
+    Mimic joints are always locked (their driver too when the group is a gripper): simulating
+    them as independent joints would be wrong. Each repair is issued as a
+    :class:`~ftnn.errors.UrdfRepairWarning` and listed on ``robot.report.warnings``. Raises
+    :class:`UrdfError` for a floating base or an unusable URDF (every refused item of the file at
+    once), :class:`RobotNotFoundError` / :class:`UnknownRobotError` for a bad spec.
 
     """
-    name, path = _resolve(spec)
-    info = inspect_urdf(path)
-    full = _build(path)
+    name, path = resolve(spec)
+    info = inspect_urdf(path, strict=strict)
+    full = build_model(info)
     names = list(full.names)[1:]
-    to_lock: list[str] = [j.name for j in info.joints if j.mimic is not None and j.name in names]
-    if lock_grippers:
-        to_lock += [n for n in names if GRIPPER_PATTERN.search(n)]
-    for extra in lock or ():
-        if extra not in names:
-            raise UrdfError(f"{path}: cannot lock joint {extra!r}: no such moving joint in {names}")
-        to_lock.append(extra)
-    to_lock = list(dict.fromkeys(to_lock))
-    # A mimic joint whose leader stays free would be simulated as an independent joint: refuse.
-    for j in info.joints:
-        if j.mimic is not None and j.mimic in names and j.mimic not in to_lock:
-            raise UrdfError(
-                f"{path}: joint {j.name!r} mimics {j.mimic!r}, which is not locked; ftnn does not "
-                f"simulate mimic constraints: lock {j.mimic!r} too (lock=[{j.mimic!r}])"
-            )
+    plan = plan_locks(info, names, lock or (), lock_grippers)
+    to_lock = list(plan.joints)
     q_full = np.clip(pin.neutral(full), full.lowerPositionLimit, full.upperPositionLimit)
     for jname, value in (locked_positions or {}).items():
         if jname not in to_lock:
@@ -230,32 +192,49 @@ def load_robot(
         raise UrdfError(f"{path}: no actuated joint left after locking {to_lock}{hint}")
     joint_names = tuple(list(model.names)[1:])
     check_mass_matrix(model, path)
-    locked = tuple(
-        (n, float(q_full[full.joints[full.getJointId(n)].idx_q])) for n in to_lock
+    positions = [float(q_full[full.joints[full.getJointId(n)].idx_q]) for n in to_lock]
+    report = LoadReport(
+        path=path,
+        strict=strict,
+        joints=_joint_reports(model, info),
+        locked=tuple(zip(to_lock, positions, plan.reasons, strict=True)),
+        mimic_groups=plan.groups,
+        repairs=info.repairs,
+        total_mass=float(sum(m for _, m in info.masses)),
+        moving_mass=float(sum(full.inertias[i].mass for i in range(1, full.njoints))),
+        meshes=info.meshes,
     )
+    for line in report.warnings:
+        warnings.warn(line, UrdfRepairWarning, stacklevel=2)
     return Robot(
         name=name,
         urdf_path=path,
         model=model,
         joint_names=joint_names,
-        locked_joints=locked,
+        locked_joints=tuple(zip(to_lock, positions, strict=True)),
         full_model=full,
         q_full_locked=q_full,
+        report=report,
     )
 
 
-def load_nominal_urdf(robot: Robot, spec: str | os.PathLike) -> pin.Model:
+def load_nominal_urdf(
+    robot: Robot, spec: str | os.PathLike[str], *, strict: bool | None = None
+) -> pin.Model:
     """Nominal model from a second URDF (e.g. the paper's estimated arm), reduced like ``robot``.
 
     The second URDF must have the same moving joints (names and types) as ``robot``'s model;
     its kinematics (placements, axes) are its own, so a mismatch there is the user's model error.
+    ``strict`` defaults to the robot's own (``robot.report.strict``).
     """
     nominal = load_robot(
         spec,
         lock=[n for n, _ in robot.locked_joints],
         lock_grippers=False,
         locked_positions=dict(robot.locked_joints),
+        strict=robot.report.strict if strict is None else strict,
     )
+
     def kinds(r: Robot) -> list[str]:
         return [f"{n} ({j.shortname()})" for n, j in zip(r.joint_names, r.model.joints[1:])]
 
@@ -265,4 +244,3 @@ def load_nominal_urdf(robot: Robot, spec: str | os.PathLike) -> pin.Model:
             f"{kinds(robot)}"
         )
     return nominal.model
-

@@ -1,0 +1,60 @@
+"""The robot stage: a URDF (bundled, example-robot-data or a path) to a checked, reduced arm.
+
+One job per module: :mod:`.sources` (where a name's URDF is), :mod:`.checks` (the XML checks,
+every refused item at once), :mod:`.repair` (small inertial defects: nearest physical tensor),
+:mod:`.lock` (the arm reduction: grippers, mimic groups, user locks), :mod:`.mass_matrix` (M(q)
+of the built model), :mod:`.report` (what loading did), :mod:`.load` (the pipeline and
+:class:`Robot`), :mod:`.catalogue` (which names are controllable arms). docs/urdf.md has the
+loading policy.
+"""
+
+from .catalogue import RobotStatus, catalogue
+from .checks import (
+    INERTIA_REPAIR_RTOL,
+    INERTIA_RTOL,
+    VALID_JOINT_TYPES,
+    JointInfo,
+    UrdfInfo,
+    inspect_urdf,
+)
+from .load import Robot, build_model, load_nominal_urdf, load_robot
+from .lock import GRIPPER_PATTERN, LockPlan, MimicGroup, plan_locks
+from .mass_matrix import check_mass_matrix
+from .repair import Repair, inertia_violation, nearest_physical_inertia, project_moments
+from .report import JointReport, LoadReport
+from .sources import (
+    available_robots,
+    bundled_robots,
+    bundled_robots_dir,
+    example_robot_data_urdf,
+)
+
+__all__ = [
+    "GRIPPER_PATTERN",
+    "INERTIA_REPAIR_RTOL",
+    "INERTIA_RTOL",
+    "VALID_JOINT_TYPES",
+    "JointInfo",
+    "JointReport",
+    "LoadReport",
+    "LockPlan",
+    "MimicGroup",
+    "Repair",
+    "Robot",
+    "RobotStatus",
+    "UrdfInfo",
+    "available_robots",
+    "build_model",
+    "bundled_robots",
+    "bundled_robots_dir",
+    "catalogue",
+    "check_mass_matrix",
+    "example_robot_data_urdf",
+    "inertia_violation",
+    "inspect_urdf",
+    "load_nominal_urdf",
+    "load_robot",
+    "nearest_physical_inertia",
+    "plan_locks",
+    "project_moments",
+]

@@ -1,0 +1,515 @@
+"""Static checks of a URDF file: XML, kinematic tree, joints and inertial values.
+
+Pinocchio 4.1 accepts many broken URDFs silently (NaN inertias, massless moving links, missing
+limits) and reports real parse errors only as "does not contain a valid URDF model" with the reason
+on C++ stderr. :func:`inspect_urdf` parses the file itself (stdlib ``xml.etree``), checks every
+link and joint, and raises one :class:`~ftnn.errors.UrdfError` listing *every* refused item (each
+naming the link or joint, the attribute and the offending value; ``.defects`` holds them apart).
+Small inertial defects are not refused but planned as repairs (:mod:`ftnn.robot.repair`), unless
+``strict=True``.
+
+Policies adopted so that real robots (example-robot-data) pass:
+
+* ``mass="0"`` with an all-zero inertia tensor is a *massless frame link* (Panda
+  ``panda_link8``/``panda_hand_tcp``, UR ``ee_link``/``base``/``tool0``, Kinova ``base``);
+  ``mass="0"`` with a non-zero tensor is repaired to that (strict: refused). Negative mass is
+  refused. A moving joint that only carries massless links is caught by
+  :func:`~ftnn.robot.mass_matrix.check_mass_matrix`.
+* The rotational inertia must be physically realisable: triangle inequality on its principal
+  moments (which implies positive semi-definiteness), up to :data:`INERTIA_RTOL` of the largest
+  moment unchanged, up to :data:`INERTIA_REPAIR_RTOL` repaired. Point masses (all-zero tensor,
+  e.g. Talos ``wrist_left_ft_link``) and thin rods (one zero moment) are legal rigid bodies.
+* Axes and ``<limit>`` are only checked on moving joints; fixed joints often carry dummy
+  ``axis="0 0 0"`` or limits (Kinova, Talos), which the URDF spec says are ignored.
+* ``lower == upper`` is accepted (the double pendulum ships ``lower="0" upper="0"``).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import cast
+from xml.parsers.expat import ErrorString
+
+import numpy as np
+
+from ..errors import RobotNotFoundError, UrdfError
+from .repair import (
+    INERTIA_REPAIR_RTOL,
+    INERTIA_RTOL,
+    Repair,
+    inertia_violation,
+    nearest_physical_inertia,
+    percent,
+    project_moments,
+)
+
+__all__ = [
+    "INERTIA_REPAIR_RTOL",
+    "INERTIA_RTOL",
+    "JointInfo",
+    "MOVING_JOINT_TYPES",
+    "UrdfInfo",
+    "VALID_JOINT_TYPES",
+    "inspect_urdf",
+    "parse_urdf",
+]
+
+VALID_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
+_XACRO_NS = "{http://www.ros.org/wiki/xacro}"
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+class _Defect(Exception):
+    """One refused item (internal: collected, then raised together as a UrdfError)."""
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One ``<joint>`` of a URDF.
+
+    ``axis`` is ``None`` for fixed joints (URDF default ``(1, 0, 0)`` otherwise);
+    ``lower``/``upper`` are ``None`` unless the joint is revolute or prismatic (continuous limits
+    are ignored, as in the URDF spec); ``effort`` [N·m or N] / ``velocity`` [rad/s or m/s] are
+    ``None`` when absent or on non-moving joints; ``mimic`` is the name of the mimicked joint.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    mimic: str | None
+    axis: tuple[float, float, float] | None
+    lower: float | None
+    upper: float | None
+    effort: float | None
+    velocity: float | None
+
+    @property
+    def is_moving(self) -> bool:
+        """True for revolute, continuous and prismatic joints."""
+        return self.type in MOVING_JOINT_TYPES
+
+
+@dataclass(frozen=True)
+class UrdfInfo:
+    """Summary of a URDF that passed :func:`inspect_urdf` (links and joints in file order).
+
+    Attributes:
+        path: The file.
+        robot_name: ``<robot name>``.
+        root_link: The link with no parent joint.
+        links: Link names.
+        joints: The joints.
+        masses: ``(link, mass [kg])`` for each link with an ``<inertial>``.
+        meshes: ``(link, filename)`` for each ``<visual>`` mesh, as written in the file.
+        repairs: What the default policy changes (empty under ``strict``).
+
+    """
+
+    path: Path
+    robot_name: str
+    root_link: str
+    links: tuple[str, ...]
+    joints: tuple[JointInfo, ...]
+    masses: tuple[tuple[str, float], ...] = ()
+    meshes: tuple[tuple[str, str], ...] = ()
+    repairs: tuple[Repair, ...] = ()
+
+    @property
+    def moving_joints(self) -> tuple[JointInfo, ...]:
+        """Independent (actuated) degrees of freedom: moving joints without ``<mimic>``."""
+        return tuple(j for j in self.joints if j.is_moving and j.mimic is None)
+
+    @property
+    def mimic_joints(self) -> tuple[JointInfo, ...]:
+        """Moving joints that follow another joint through ``<mimic>``."""
+        return tuple(j for j in self.joints if j.is_moving and j.mimic is not None)
+
+    def joint(self, name: str) -> JointInfo:
+        """Return the joint called ``name`` (``KeyError`` if absent)."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise KeyError(name)
+
+    def carrier(self, link: str) -> str | None:
+        """The moving joint whose body carries ``link`` (through fixed joints), None for the world."""
+        parent_joint = {j.child: j for j in self.joints}
+        while link in parent_joint:
+            j = parent_joint[link]
+            if j.is_moving:
+                return j.name
+            link = j.parent
+        return None
+
+
+def _floats(text: str | None, n: int, where: str, attr: str) -> tuple[float, ...] | None:
+    """Parse ``n`` finite floats from ``text`` (``None`` -> ``None``), else raise ``_Defect``."""
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(p) for p in text.split())
+    except ValueError:
+        vals = ()
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise _Defect(
+            f"{where}: {attr}={text!r} must be "
+            + ("a finite number" if n == 1 else f"{n} finite numbers")
+        )
+    return vals
+
+
+def _float(text: str | None, where: str, attr: str) -> float | None:
+    vals = _floats(text, 1, where, attr)
+    return None if vals is None else vals[0]
+
+
+def _refuse(path: Path, defects: list[str]) -> UrdfError:
+    if len(defects) == 1:
+        return UrdfError(f"{path}: {defects[0]}", defects)
+    return UrdfError(f"{path}: {len(defects)} defects: " + "; ".join(defects), defects)
+
+
+def parse_urdf(path: str | Path) -> ET.Element:
+    """Read a URDF file's XML root, refusing non-files, malformed XML, non-URDF and xacro.
+
+    Raises:
+        RobotNotFoundError: ``path`` does not exist or is not a file.
+        UrdfError: malformed XML (line and column), root not ``<robot>``, unprocessed xacro.
+
+    """
+    path = Path(path)
+    if not path.exists():
+        raise RobotNotFoundError(f"{path}: URDF file not found")
+    if not path.is_file():
+        raise RobotNotFoundError(f"{path}: is a directory, not a URDF file")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        line, col = e.position
+        raise UrdfError(
+            f"{path}: malformed XML at line {line}, column {col + 1}: {ErrorString(e.code)}"
+        ) from None
+    if root.tag != "robot":
+        raise UrdfError(f"{path}: not a URDF: root element is <{root.tag}>, expected <robot>")
+    if any(el.tag.startswith(_XACRO_NS) for el in root.iter()):
+        raise UrdfError(
+            f"{path}: this is an unprocessed xacro file; run `xacro` on it first to get a URDF"
+        )
+    return root
+
+
+def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
+    """Parse and validate a URDF file, returning its :class:`UrdfInfo` (with planned repairs).
+
+    Args:
+        path: The URDF file.
+        strict: Refuse the defects the default policy repairs (mass 0 with inertia, small
+            inertia violations) instead of planning their repair.
+
+    Raises:
+        RobotNotFoundError: ``path`` does not exist or is not a file.
+        UrdfError: malformed XML, not a URDF, broken kinematic tree, invalid joints (type, limits,
+            axis, mimic), floating/planar joints, or unphysical inertial values. The message
+            starts with the path and lists every refused item, each naming the link or joint,
+            the attribute and the value.
+
+    """
+    path = Path(path)
+    root = parse_urdf(path)
+    defects: list[str] = []
+    links: list[str] = []
+    masses: list[tuple[str, float]] = []
+    meshes: list[tuple[str, str]] = []
+    pending: list[_Planned] = []
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not name:
+            defects.append("a <link> has no name attribute")
+            continue
+        if name in links:
+            defects.append(f"duplicate link name '{name}'")
+            continue
+        links.append(name)
+        mass, planned = _check_inertial(link, f"link '{name}'", strict, defects)
+        if mass is not None:
+            masses.append((name, mass))
+        if planned is not None:
+            pending.append(planned)
+        for mesh in link.findall("visual/geometry/mesh"):
+            meshes.append((name, mesh.get("filename", "")))
+    if not links and not defects:
+        defects.append("no <link> elements")
+
+    joints: list[JointInfo] = []
+    complete = True
+    for el in root.findall("joint"):
+        j = _parse_joint(el, defects)
+        if j is None:
+            complete = False
+        else:
+            joints.append(j)
+    if complete and links:
+        _check_tree(links, joints, defects)
+    names = [j.name for j in joints]
+    for j in joints:
+        if j.mimic is not None and j.mimic not in names:
+            defects.append(f"joint '{j.name}': <mimic joint='{j.mimic}'> refers to a missing joint")
+        if j.mimic == j.name:
+            defects.append(f"joint '{j.name}': mimics itself")
+    if defects:
+        raise _refuse(path, defects)
+    children = {j.child for j in joints}
+    root_link = next(lk for lk in links if lk not in children)
+    info = UrdfInfo(path, root.get("name", ""), root_link, tuple(links), tuple(joints),
+                    tuple(masses), tuple(meshes))
+    repairs = tuple(
+        Repair(path=path, link=p.link, kind=p.kind, problem=p.problem, before=p.before,
+               after=p.after, inertia=p.inertia, carrier=info.carrier(p.link))
+        for p in pending
+    )
+    return UrdfInfo(info.path, info.robot_name, info.root_link, info.links, info.joints,
+                    info.masses, info.meshes, repairs)
+
+
+def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
+    """The joint's info; its defects appended to ``defects``. None if unusable for the tree."""
+    name = el.get("name")
+    if not name:
+        defects.append("a <joint> has no name attribute")
+        return None
+    where = f"joint '{name}'"
+    jtype = el.get("type")
+    if jtype not in VALID_JOINT_TYPES:
+        defects.append(
+            f"{where}: unknown joint type {jtype!r}; valid types: {', '.join(VALID_JOINT_TYPES)}"
+        )
+    elif jtype in ("floating", "planar"):
+        defects.append(
+            f"floating base not supported: ftnn controls fixed-base manipulators; "
+            f"{where} is {jtype}"
+        )
+    ends: dict[str, str] = {}
+    for tag in ("parent", "child"):
+        sub = el.find(tag)
+        link = None if sub is None else sub.get("link")
+        if not link:
+            defects.append(f"{where}: missing <{tag} link='...'>")
+        else:
+            ends[tag] = link
+    origin = el.find("origin")
+    if origin is not None:
+        for attr in ("xyz", "rpy"):
+            try:
+                _floats(origin.get(attr), 3, f"{where}: <origin>", attr)
+            except _Defect as d:
+                defects.append(str(d))
+
+    moving = jtype in MOVING_JOINT_TYPES
+    axis: tuple[float, float, float] | None = None
+    if moving:
+        ax = el.find("axis")
+        text = "1 0 0" if ax is None else ax.get("xyz", "1 0 0")
+        try:
+            axis = cast("tuple[float, float, float]", _floats(text, 3, f"{where}: <axis>", "xyz"))
+            if math.hypot(*axis) < 1e-12:
+                defects.append(f"{where}: zero axis xyz={text!r}; a {jtype} joint needs a direction")
+        except _Defect as d:
+            defects.append(str(d))
+
+    lim = el.find("limit")
+    values: dict[str, float | None] = dict.fromkeys(("lower", "upper", "effort", "velocity"))
+    if lim is not None and moving:
+        for attr in ("effort", "velocity"):
+            try:
+                values[attr] = _float(lim.get(attr), f"{where}: <limit>", attr)
+            except _Defect as d:
+                defects.append(str(d))
+    if jtype in ("revolute", "prismatic"):
+        hint = (
+            "; use type='continuous' for an unlimited revolute joint" if jtype == "revolute" else ""
+        )
+        if lim is None:
+            defects.append(f"{where}: {jtype} joint without <limit> (URDF requires lower/upper){hint}")
+        elif lim.get("lower") is None or lim.get("upper") is None:
+            defects.append(f"{where}: <limit> without lower/upper (would lock the joint at 0){hint}")
+        else:
+            for attr in ("lower", "upper"):
+                try:
+                    values[attr] = _float(lim.get(attr), f"{where}: <limit>", attr)
+                except _Defect as d:
+                    defects.append(str(d))
+            lower, upper = values["lower"], values["upper"]
+            if lower is not None and upper is not None and lower > upper:
+                defects.append(f"{where}: lower limit {lower} > upper limit {upper}")
+
+    mim = el.find("mimic")
+    mimic = None
+    if mim is not None:
+        mimic = mim.get("joint")
+        if not mimic:
+            defects.append(f"{where}: <mimic> without joint attribute")
+        for attr in ("multiplier", "offset"):
+            try:
+                _float(mim.get(attr), f"{where}: <mimic>", attr)
+            except _Defect as d:
+                defects.append(str(d))
+    if len(ends) < 2:
+        return None
+    return JointInfo(name, str(jtype), ends["parent"], ends["child"], mimic or None, axis,
+                     values["lower"], values["upper"], values["effort"], values["velocity"])
+
+
+def _check_tree(links: list[str], joints: list[JointInfo], defects: list[str]) -> None:
+    """Check unique joint names, existing endpoints, one parent per link, one root, no loops."""
+    seen: set[str] = set()
+    parent_of: dict[str, str] = {}
+    n_before = len(defects)
+    for j in joints:
+        if j.name in seen:
+            defects.append(f"duplicate joint name '{j.name}'")
+        seen.add(j.name)
+        for role, link in (("parent", j.parent), ("child", j.child)):
+            if link not in links:
+                defects.append(f"joint '{j.name}': {role} link '{link}' does not exist")
+        if j.child in parent_of:
+            defects.append(
+                f"link '{j.child}' is the child of two joints "
+                f"('{parent_of[j.child]}' and '{j.name}')"
+            )
+        else:
+            parent_of[j.child] = j.name
+    if len(defects) > n_before:  # the root and loop checks below would only repeat these
+        return
+    roots = [lk for lk in links if lk not in parent_of]
+    if len(roots) > 1:
+        defects.append(
+            f"more than one root link (links with no parent joint): {', '.join(roots)}"
+        )
+        return
+    if not roots:
+        defects.append("no root link: every link is the child of a joint (the joints form a cycle)")
+        return
+    reached, frontier = {roots[0]}, [roots[0]]
+    while frontier:
+        cur = frontier.pop()
+        for j in joints:
+            if j.parent == cur and j.child not in reached:
+                reached.add(j.child)
+                frontier.append(j.child)
+    loose = [lk for lk in links if lk not in reached]
+    if loose:
+        defects.append(
+            f"links not connected to root '{roots[0]}' (kinematic loop): {', '.join(loose)}"
+        )
+
+
+@dataclass(frozen=True)
+class _Planned:
+    """A repair decided for one link (the carrier joint is known only once the tree is)."""
+
+    link: str
+    kind: str
+    problem: str
+    before: tuple[float, float, float]
+    after: tuple[float, float, float]
+    inertia: tuple[tuple[float, float, float], ...]
+
+
+def _triple(x: np.ndarray) -> tuple[float, float, float]:
+    return (float(x[0]), float(x[1]), float(x[2]))
+
+
+def _check_inertial(
+    link: ET.Element, where: str, strict: bool, defects: list[str]
+) -> tuple[float | None, _Planned | None]:
+    """Check one link's ``<inertial>``: returns (mass [kg] or None, planned repair or None)."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None, None
+    n_before = len(defects)
+    origin = inertial.find("origin")
+    if origin is not None:
+        for attr in ("xyz", "rpy"):
+            try:
+                _floats(origin.get(attr), 3, f"{where}: <inertial><origin>", attr)
+            except _Defect as d:
+                defects.append(str(d))
+    mass_el = inertial.find("mass")
+    mass = None
+    if mass_el is None or mass_el.get("value") is None:
+        defects.append(f"{where}: <inertial> without <mass value='...'>")
+    else:
+        try:
+            mass = _float(mass_el.get("value"), f"{where}: <mass>", "value")
+        except _Defect as d:
+            defects.append(str(d))
+    inertia = inertial.find("inertia")
+    vals: dict[str, float] = {}
+    if inertia is None:
+        defects.append(f"{where}: <inertial> without <inertia>")
+    else:
+        for k in _INERTIA_KEYS:
+            if inertia.get(k) is None:
+                defects.append(f"{where}: <inertia> is missing attribute {k}")
+                continue
+            try:
+                vals[k] = cast(float, _float(inertia.get(k), f"{where}: <inertia>", k))
+            except _Defect as d:
+                defects.append(str(d))
+    if mass is not None and mass < 0:
+        defects.append(f"{where}: mass {mass} must be > 0 (or 0 for a massless link)")
+    if len(defects) > n_before:
+        return mass, None
+    assert mass is not None
+    tensor = np.array(
+        [
+            [vals["ixx"], vals["ixy"], vals["ixz"]],
+            [vals["ixy"], vals["iyy"], vals["iyz"]],
+            [vals["ixz"], vals["iyz"], vals["izz"]],
+        ]
+    )
+    if not tensor.any():
+        return mass, None
+    moments = np.linalg.eigvalsh(tensor)
+    pm = ", ".join(f"{m:.6g}" for m in moments)
+    if mass == 0:
+        if strict:
+            defects.append(
+                f"{where}: mass 0 with a non-zero rotational inertia (principal moments {pm}); "
+                "strict loading refuses it (the default treats the link as massless)"
+            )
+            return mass, None
+        return mass, _Planned(link.get("name", ""), "massless", "mass 0 with a non-zero rotational "
+                              "inertia", _triple(moments), (0.0, 0.0, 0.0),
+                              ((0.0, 0.0, 0.0),) * 3)
+    violation = inertia_violation(moments)
+    if violation <= INERTIA_RTOL:
+        return mass, None
+    a, b, c = moments
+    pct = percent(violation)
+    if a < 0:
+        what = f"is not positive definite (principal moments {pm})"
+        problem = f"has a negative principal moment {a:.6g} kg·m² ({pct} of the largest)"
+    else:
+        what = (f"violates the triangle inequality (principal moments {pm}: "
+                f"{a:.6g} + {b:.6g} < {c:.6g})")
+        problem = f"violates the triangle inequality by {pct} ({a:.6g} + {b:.6g} < {c:.6g})"
+    if violation > INERTIA_REPAIR_RTOL:
+        defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment, "
+                       f"beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load")
+        return mass, None
+    if strict:
+        defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment; "
+                       "strict loading refuses it (the default takes the nearest physical tensor)")
+        return mass, None
+    fixed = nearest_physical_inertia(tensor)
+    return mass, _Planned(
+        link.get("name", ""), "inertia", problem, _triple(moments),
+        _triple(project_moments(moments)),
+        cast("tuple[tuple[float, float, float], ...]", tuple(_triple(r) for r in fixed)),
+    )

@@ -1,0 +1,126 @@
+"""The load report of a robot: what was kept, locked and repaired, and what the file says.
+
+Built by :func:`ftnn.robot.load_robot` (``Robot.report``); printed by ``ftnn inspect`` and carried
+in the JSON output of the commands. Mesh *lookup* belongs to the viewer (``ftnn.viz``); the report
+lists the mesh filenames as written and formats the locations it is given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from .lock import MimicGroup
+from .repair import Repair
+
+__all__ = ["JointReport", "LoadReport"]
+
+
+@dataclass(frozen=True)
+class JointReport:
+    """One kept (controlled) joint, with the values the file gives it.
+
+    Attributes:
+        name: Joint name.
+        type: ``revolute``, ``continuous`` or ``prismatic``.
+        lower, upper: Position limits [rad or m] (±inf when unbounded).
+        effort: ``<limit effort>`` [N·m or N] (0 when the file gives none).
+        velocity: ``<limit velocity>`` [rad/s or m/s] (0 when the file gives none).
+        damping: ``<dynamics damping>``, viscous friction [N·m·s/rad or N·s/m].
+        friction: ``<dynamics friction>``, Coulomb friction [N·m or N].
+
+    """
+
+    name: str
+    type: str
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    damping: float
+    friction: float
+
+
+@dataclass(frozen=True)
+class LoadReport:
+    """What :func:`ftnn.robot.load_robot` did with a URDF.
+
+    Attributes:
+        path: The URDF file.
+        strict: Whether repairs were refused (``strict=True``).
+        joints: The kept (controlled) joints, in model order.
+        locked: ``(joint, position [rad or m], reason)`` for each locked joint.
+        mimic_groups: Drivers and their mimic followers (locked as a group for a gripper).
+        repairs: The inertial repairs (empty when none were needed).
+        total_mass: Sum of all link masses in the file [kg] (repairs never change a mass).
+        moving_mass: Mass carried by the kept joints [kg] (links fixed to the world excluded).
+        meshes: ``(link, filename)`` of each ``<visual>`` mesh, as written in the file.
+
+    """
+
+    path: Path
+    strict: bool
+    joints: tuple[JointReport, ...]
+    locked: tuple[tuple[str, float, str], ...]
+    mimic_groups: tuple[MimicGroup, ...]
+    repairs: tuple[Repair, ...]
+    total_mass: float
+    moving_mass: float
+    meshes: tuple[tuple[str, str], ...]
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """One line per repair (file, link, what was wrong, what was changed)."""
+        return tuple(r.message for r in self.repairs)
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready record of the report (non-finite limits stay floats: clean them for JSON)."""
+        return {
+            "urdf": str(self.path),
+            "strict": self.strict,
+            "joints": [vars(j).copy() for j in self.joints],
+            "locked": [{"joint": n, "position": v, "reason": why} for n, v, why in self.locked],
+            "mimic_groups": [
+                {"driver": g.driver, "followers": list(g.followers), "gripper": g.gripper}
+                for g in self.mimic_groups
+            ],
+            "repairs": [r.as_dict() for r in self.repairs],
+            "warnings": list(self.warnings),
+            "total_mass": self.total_mass,
+            "moving_mass": self.moving_mass,
+            "meshes": [{"link": lk, "filename": f} for lk, f in self.meshes],
+        }
+
+    def format(self, mesh_paths: Mapping[str, Path | None] | None = None) -> str:
+        """Multi-line text for ``ftnn inspect``; ``mesh_paths`` maps a mesh filename to its file."""
+        lines = [f"urdf: {self.path}" + (" (strict)" if self.strict else "")]
+        lines.append(f"controlled joints: {len(self.joints)}")
+        width = max((len(j.name) for j in self.joints), default=5)
+        lines.append(f"  {'joint':<{width}}  {'type':<10} {'lower':>9} {'upper':>9} "
+                     f"{'effort':>9} {'velocity':>9} {'damping':>9} {'friction':>9}")
+        for j in self.joints:
+            lines.append(f"  {j.name:<{width}}  {j.type:<10} {j.lower:9.4g} {j.upper:9.4g} "
+                         f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}")
+        lines.append(f"locked joints: {len(self.locked)}")
+        for n, v, why in self.locked:
+            lines.append(f"  {n} = {v:g} ({why})")
+        for g in self.mimic_groups:
+            state = "locked as a group" if all(
+                name in {n for n, _, _ in self.locked} for name in (g.driver, *g.followers)
+            ) else "followers locked"
+            kind = "gripper " if g.gripper else ""
+            lines.append(f"{kind}mimic group: {g.driver} drives {', '.join(g.followers)} ({state})")
+        lines.append(f"repairs: {len(self.repairs)}" + ("" if self.repairs else " (none needed)"))
+        lines += [f"  {r.message}" for r in self.repairs]
+        lines.append(f"total mass: {self.total_mass:.6g} kg ({self.moving_mass:.6g} kg moved by "
+                     "the controlled and locked joints)")
+        found = sum(1 for _, f in self.meshes if mesh_paths and mesh_paths.get(f) is not None)
+        lines.append(f"meshes: {len(self.meshes)}" + (
+            f" ({found} found, {len(self.meshes) - found} not found)" if mesh_paths is not None
+            else ""))
+        for link, f in self.meshes:
+            where = "" if mesh_paths is None else (
+                f" -> {mesh_paths[f]}" if mesh_paths.get(f) is not None else " -> not found")
+            lines.append(f"  link '{link}': {f}{where}")
+        return "\n".join(lines)

@@ -1,0 +1,77 @@
+"""Where robots come from: bundled URDFs, example-robot-data names, or a path to a URDF file."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from ..errors import RobotNotFoundError, UnknownRobotError, UrdfError
+
+
+def bundled_robots_dir() -> Path:
+    """Directory of the URDFs shipped with ftnn (inside the wheel, or ``robots/`` in a checkout)."""
+    here = Path(__file__).resolve().parent.parent
+    for candidate in (here / "robots", here.parents[1] / "robots"):
+        if candidate.is_dir():
+            return candidate
+    raise RobotNotFoundError(f"bundled robots directory not found next to {here}")
+
+
+def bundled_robots() -> dict[str, Path]:
+    """Bundled robot names mapped to their URDF paths."""
+    return {p.stem: p for p in sorted(bundled_robots_dir().glob("*.urdf"))}
+
+
+def erd_loaders() -> dict[str, Any]:
+    """example-robot-data's loaders by robot name (floating-base robots included)."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    return dict(ROBOTS)
+
+
+def example_robot_data_urdf(name: str) -> Path:
+    """URDF path of an example-robot-data robot, without loading it (so meshes are not needed)."""
+    from example_robot_data.utils import getModelPath
+
+    loader = erd_loaders()[name]
+    if loader.free_flyer:
+        raise UrdfError(
+            f"robot {name!r} has a floating base: ftnn controls fixed-base manipulators "
+            "(pick an arm such as 'panda', 'ur5' or 'kinova')"
+        )
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    try:
+        root = getModelPath(sub)
+    except OSError as exc:
+        raise RobotNotFoundError(f"example-robot-data has no file {sub} installed") from exc
+    return Path(root) / sub
+
+
+def available_robots() -> dict[str, list[str]]:
+    """Names that :func:`load_robot` accepts, by source (``bundled`` and ``example-robot-data``)."""
+    erd = sorted(n for n, loader in erd_loaders().items() if not loader.free_flyer)
+    return {"bundled": sorted(bundled_robots()), "example-robot-data": erd}
+
+
+def resolve(spec: str | os.PathLike[str]) -> tuple[str, Path]:
+    """Map a robot spec (bundled name, example-robot-data name or path) to (name, URDF path)."""
+    text = os.fspath(spec)
+    bundled = bundled_robots()
+    if text in bundled:
+        return text, bundled[text]
+    looks_like_path = isinstance(spec, os.PathLike) or text.endswith(".urdf") or os.sep in text
+    if not looks_like_path and text in erd_loaders():
+        return text, example_robot_data_urdf(text)
+    if looks_like_path or os.path.exists(text):
+        path = Path(text).expanduser()
+        if not path.exists():
+            raise RobotNotFoundError(f"URDF file not found: {path}")
+        if path.is_dir():
+            raise RobotNotFoundError(f"URDF path is a directory, not a file: {path}")
+        return path.stem, path.resolve()
+    names = available_robots()
+    raise UnknownRobotError(
+        f"unknown robot {text!r}: not a file, and not one of the bundled robots "
+        f"{names['bundled']} or example-robot-data arms {names['example-robot-data']}"
+    )
