@@ -4,6 +4,8 @@ Each case: what the user passes, the exception class the library raises, and the
 message must contain (the file, link, joint or parameter, and the offending value).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from test_urdf_check import INERTIAL, arm, joint, link, robot
@@ -42,6 +44,9 @@ URDF_CASES = {
     "floating joint": (arm(jtype="floating", axis=None, limit=None), "floating base"),
     "massless moving link": (robot(link("base"), link("l1", None), joint("j1", "base", "l1")),
                              "joint 'j1'"),
+    "several defects, all in one line": (
+        (Path(__file__).parent / "fixtures" / "refused_many.urdf").read_text(),
+        "5 defects: link 'link1': mass -3.0 must be > 0 (or 0 for a massless link); link 'link2'"),
 }
 
 

@@ -1,4 +1,6 @@
 import shutil
+import warnings
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -6,8 +8,16 @@ import pinocchio as pin
 import pytest
 
 import ftnn
-from ftnn.errors import RobotNotFoundError, UnknownRobotError, UrdfError
-from ftnn.robot import available_robots, bundled_robots, bundled_robots_dir, load_robot
+from ftnn.errors import RobotNotFoundError, UnknownRobotError, UrdfError, UrdfRepairWarning
+from ftnn.robot import (
+    MimicGroup,
+    RobotStatus,
+    available_robots,
+    bundled_robots,
+    bundled_robots_dir,
+    inspect_urdf,
+    load_robot,
+)
 
 
 def test_bundled_robots_found_from_installed_package():
@@ -111,3 +121,245 @@ def test_hand_with_only_finger_joints_says_how_to_keep_them(capsys):
     from ftnn.cli import main
 
     assert main(["run", "--robot", "finger_edu", "--keep-grippers", "--duration", "0.01"]) == 0
+
+
+# ------------------------------------------------------------------ fixtures: repaired, refused
+
+FIXTURES = Path(__file__).parent / "fixtures"
+MASSLESS_ROOT = ("link 'base_link': mass 0 with a non-zero rotational inertia; treated as massless, "
+                 "inertia dropped: principal moments 0.03, 0.05, 0.06 → 0, 0, 0 kg·m² (fixed to the "
+                 "world, no effect on the dynamics)")
+FLANGE = ("link 'flange': mass 0 with a non-zero rotational inertia; treated as massless, inertia "
+          "dropped: principal moments 0.1, 0.1, 0.1 → 0, 0, 0 kg·m² (it would have been added to "
+          "the body moved by joint '{}')")
+BREACH = ("link 'link2': rotational inertia violates the triangle inequality by 0.5 % (0.003 + "
+          "0.0236 < 0.0267337); replaced by the nearest physical tensor (same principal axes): "
+          "principal moments 0.003, 0.0236, 0.0267337 → 0.00304456, 0.0236446, 0.0266891 kg·m²")
+ROD = ("link '{}': rotational inertia has a negative principal moment -2e-06 kg·m² (0.05 % of the "
+       "largest); replaced by the nearest physical tensor (same principal axes): principal moments "
+       "-2e-06, 0.004, 0.004 → 0, 0.004, 0.004 kg·m²")
+#: fixture -> the warnings its load must give, exactly (without the leading "path: ").
+WARNINGS = {
+    "massless_root": [MASSLESS_ROOT],
+    "massless_flange": [FLANGE.format("joint3")],
+    "triangle_breach": [BREACH],
+    "negative_moment": [ROD.format("link2")],
+    "all_repairs": [MASSLESS_ROOT, BREACH, ROD.format("link4"), FLANGE.format("joint4")],
+    "mimic_gripper": [],
+    "missing_meshes": [],
+}
+STRICT_MASSLESS = ("link '{}': mass 0 with a non-zero rotational inertia (principal moments {}); "
+                   "strict loading refuses it (the default treats the link as massless)")
+STRICT_BREACH = ("link 'link2': rotational inertia violates the triangle inequality (principal "
+                 "moments 0.003, 0.0236, 0.0267337: 0.003 + 0.0236 < 0.0267337), off by 0.5 % of "
+                 "the largest moment; strict loading refuses it (the default takes the nearest "
+                 "physical tensor)")
+STRICT_ROD = ("link '{}': rotational inertia is not positive definite (principal moments -2e-06, "
+              "0.004, 0.004), off by 0.05 % of the largest moment; strict loading refuses it (the "
+              "default takes the nearest physical tensor)")
+STRICT = {
+    "massless_root": [STRICT_MASSLESS.format("base_link", "0.03, 0.05, 0.06")],
+    "massless_flange": [STRICT_MASSLESS.format("flange", "0.1, 0.1, 0.1")],
+    "triangle_breach": [STRICT_BREACH],
+    "negative_moment": [STRICT_ROD.format("link2")],
+    "all_repairs": [STRICT_MASSLESS.format("base_link", "0.03, 0.05, 0.06"), STRICT_BREACH,
+                    STRICT_ROD.format("link4"), STRICT_MASSLESS.format("flange", "0.1, 0.1, 0.1")],
+}
+REFUSED_MANY = [
+    "link 'link1': mass -3.0 must be > 0 (or 0 for a massless link)",
+    "link 'link2': rotational inertia violates the triangle inequality (principal moments 0.01, "
+    "0.01, 0.05: 0.01 + 0.01 < 0.05), off by 60 % of the largest moment, beyond the 1 % repaired "
+    "at load",
+    "link 'link3': <inertia>: izz='nan' must be a finite number",
+    "joint 'joint4': zero axis xyz='0 0 0'; a revolute joint needs a direction",
+    "joint 'joint4': lower limit 2.5 > upper limit -2.5",
+]
+
+
+def fixture(name: str) -> Path:
+    return FIXTURES / f"{name}.urdf"
+
+
+def load_recording(path: Path, **kw):
+    """load_robot(path), returning (robot, messages of the UrdfRepairWarnings it issued)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = load_robot(path, **kw)
+    assert all(issubclass(w.category, UrdfRepairWarning) for w in caught), caught
+    return robot, [str(w.message) for w in caught]
+
+
+def test_fixtures_are_generated_by_the_committed_tool(tmp_path):
+    import subprocess
+    import sys
+
+    subprocess.run([sys.executable, str(Path(__file__).parents[1] / "tools" /
+                                        "make_urdf_fixtures.py"), "--out", str(tmp_path)],
+                   check=True, capture_output=True)
+    made = sorted(p.name for p in tmp_path.glob("*.urdf"))
+    assert made == sorted(p.name for p in FIXTURES.glob("*.urdf"))
+    for name in made:
+        assert (tmp_path / name).read_text() == (FIXTURES / name).read_text(), name
+
+
+@pytest.mark.parametrize("name", sorted(WARNINGS))
+def test_fixture_loads_with_exactly_the_expected_warnings(name):
+    path = fixture(name)
+    robot, messages = load_recording(path)
+    expected = [f"{path}: {w}" for w in WARNINGS[name]]
+    assert messages == expected
+    assert list(robot.report.warnings) == expected == list(robot.warnings)
+    assert robot.report.as_dict()["warnings"] == expected
+
+
+def _physical(inertia: pin.Inertia) -> bool:
+    lam = np.linalg.eigvalsh(inertia.inertia)
+    tol = 1e-12 * max(abs(lam).max(), 1e-300)
+    return bool(lam[0] >= -tol and lam[0] + lam[1] >= lam[2] - tol)
+
+
+@pytest.mark.parametrize("name", sorted(WARNINGS))
+def test_repaired_dynamics_physical_and_changed_only_where_a_warning_says(name, rng):
+    path = fixture(name)
+    robot, _ = load_recording(path)
+    raw = pin.buildModelFromUrdf(str(path))  # Pinocchio takes the file as it is
+    full = robot.full_model
+    assert list(full.names) == list(raw.names)
+    # Every body is physical, and M(q) is symmetric positive definite.
+    assert all(_physical(full.inertias[i]) for i in range(1, full.njoints))
+    data = robot.model.createData()
+    for _ in range(5):
+        q = robot.configuration(rng.uniform(-2.0, 2.0, robot.nv))
+        M = pin.crba(robot.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        assert np.linalg.eigvalsh(M)[0] > 0
+    # The only change: each repaired link's tensor, on the body that carries it (all fixture
+    # frames are unrotated, so the change is the tensor difference itself).
+    change = {i: np.zeros((6, 6)) for i in range(full.njoints)}
+    info = inspect_urdf(path)
+    for rep in robot.report.repairs:
+        (before,) = [lk for lk in ET.parse(path).getroot().findall("link")
+                     if lk.get("name") == rep.link]
+        el = before.find("inertial/inertia")
+        v = {k: float(el.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        tensor = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                           [v["ixz"], v["iyz"], v["izz"]]])
+        body = 0 if rep.carrier is None else full.getJointId(rep.carrier)
+        assert rep.carrier == info.carrier(rep.link)
+        change[body][3:, 3:] += tensor - np.array(rep.inertia)
+    for i in range(full.njoints):
+        np.testing.assert_allclose(raw.inertias[i].matrix() - full.inertias[i].matrix(),
+                                   change[i], rtol=0, atol=1e-15, err_msg=f"body {full.names[i]}")
+    # Masses, centres of mass, kinematics, limits and friction are the file's.
+    for attr in ("lowerPositionLimit", "upperPositionLimit", "effortLimit", "velocityLimit",
+                 "damping", "friction"):
+        np.testing.assert_array_equal(getattr(full, attr), getattr(raw, attr))
+    for a, b in zip(full.jointPlacements, raw.jointPlacements):
+        np.testing.assert_array_equal(a.homogeneous, b.homogeneous)
+
+
+def test_massless_root_repair_leaves_the_arm_dynamics_unchanged():
+    path = fixture("massless_root")
+    robot, _ = load_recording(path)
+    raw = pin.buildModelFromUrdf(str(path))
+    q = robot.configuration(np.array([0.3, -0.4, 0.5]))
+    np.testing.assert_array_equal(pin.crba(robot.model, robot.model.createData(), q),
+                                  pin.crba(raw, raw.createData(), q))
+
+
+def test_massless_flange_would_have_made_the_wrist_heavy():
+    """The issue's example: 0.1 kg·m² merged into a ~0.01 kg·m² wrist, silently, without repair."""
+    path = fixture("massless_flange")
+    robot, _ = load_recording(path)
+    raw = pin.buildModelFromUrdf(str(path))
+    wrist = robot.full_model.getJointId("joint3")
+    assert raw.inertias[wrist].inertia[0, 0] > 5 * robot.full_model.inertias[wrist].inertia[0, 0]
+
+
+@pytest.mark.parametrize("name", sorted(STRICT))
+def test_strict_refuses_each_repair_naming_the_link(name):
+    path = fixture(name)
+    with pytest.raises(UrdfError) as e:
+        load_robot(path, strict=True)
+    defects = STRICT[name]
+    text = defects[0] if len(defects) == 1 else f"{len(defects)} defects: " + "; ".join(defects)
+    assert str(e.value) == f"{path}: {text}"
+    assert e.value.defects == tuple(f"{path}: {d}" for d in defects)
+
+
+@pytest.mark.parametrize("name", ["mimic_gripper", "missing_meshes"])
+def test_strict_loads_a_file_without_defects(name):
+    assert load_recording(fixture(name), strict=True)[1] == []
+
+
+def test_gross_defects_all_refused_in_one_message():
+    path = fixture("refused_many")
+    for strict in (False, True):
+        with pytest.raises(UrdfError) as e:
+            load_robot(path, strict=strict)
+        assert str(e.value) == f"{path}: 5 defects: " + "; ".join(REFUSED_MANY)
+        assert "\n" not in str(e.value)
+
+
+def test_mimic_gripper_locked_as_a_group():
+    robot, _ = load_recording(fixture("mimic_gripper"))
+    assert robot.joint_names == ("joint1", "joint2", "joint3")
+    rep = robot.report
+    assert [(n, why) for n, _, why in rep.locked] == [
+        ("drive_joint", "drives a gripper mimic group"),
+        ("left_finger_joint", "mimics 'drive_joint'"),
+        ("right_outer_knuckle_joint", "mimics 'drive_joint'"),
+        ("right_finger_joint", "mimics 'drive_joint'"),
+    ]
+    (group,) = rep.mimic_groups
+    assert group == MimicGroup("drive_joint", ("left_finger_joint", "right_outer_knuckle_joint",
+                                               "right_finger_joint"), gripper=True)
+    assert ("gripper mimic group: drive_joint drives left_finger_joint, right_outer_knuckle_joint, "
+            "right_finger_joint (locked as a group)") in rep.format()
+
+
+def test_mimic_gripper_kept_needs_its_driver_locked():
+    path = fixture("mimic_gripper")
+    with pytest.raises(UrdfError) as e:
+        load_robot(path, lock_grippers=False)
+    assert str(e.value) == (
+        f"{path}: joint 'left_finger_joint' mimics 'drive_joint', which is not locked; ftnn does "
+        "not simulate mimic constraints: lock 'drive_joint' too (lock=['drive_joint'], or --lock "
+        "drive_joint)"
+    )
+    robot = load_robot(path, lock_grippers=False, lock=["drive_joint"])
+    assert robot.nv == 3 and {n: why for n, _, why in robot.report.locked}["drive_joint"] == "requested"
+
+
+def test_unknown_locks_all_named():
+    with pytest.raises(UrdfError, match=r"cannot lock joint 'nope', 'nada': no such moving joint"):
+        load_robot(fixture("massless_root"), lock=["nope", "joint1", "nada"])
+
+
+def test_missing_meshes_load_and_are_listed():
+    robot, messages = load_recording(fixture("missing_meshes"))
+    assert messages == [] and robot.nv == 3
+    assert robot.report.meshes == tuple(
+        (lk, f"package://acme_arm_description/meshes/{lk}.stl")
+        for lk in ("base_link", "link1", "link2", "link3")
+    )
+
+
+def test_report_totals_limits_and_friction():
+    rep = load_recording(fixture("mimic_gripper"))[0].report
+    assert rep.total_mass == pytest.approx(4 + 3 + 2 + 1.5 + 0.4 + 4 * 0.05)
+    assert rep.moving_mass == pytest.approx(rep.total_mass - 4)
+    j = rep.joints[0]
+    assert (j.name, j.type, j.lower, j.upper, j.effort, j.velocity, j.damping, j.friction) == (
+        "joint1", "revolute", -2.5, 2.5, 60.0, 2.5, 0.1, 0.05)
+
+
+def test_catalogue_tells_arms_from_the_rest():
+    from ftnn.robot import catalogue
+
+    status = {s.name: s for s in catalogue()}
+    assert (status["panda"].joints, status["panda"].controllable) == (7, True)
+    assert status["solo12"] == RobotStatus("solo12", "example-robot-data", 0, False,
+                                           "floating base")
+    assert status["finger_edu"].why.startswith("refused: no actuated joint left after locking")
+    assert status["two_link_planar"].source == "bundled"

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from ..errors import FtnnError, UrdfRepairWarning
 from .load import load_robot
-from .sources import bundled_robots, erd_loaders
+from .sources import bundled_robots, erd_loaders, resolve
 
 __all__ = ["RobotStatus", "catalogue"]
 
@@ -34,13 +34,19 @@ class RobotStatus:
 
 
 def _status(name: str, source: str) -> RobotStatus:
+    path = ""
     try:
+        path = str(resolve(name)[1])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UrdfRepairWarning)
             robot = load_robot(name)
     except FtnnError as exc:
-        why = str(exc)
-        return RobotStatus(name, source, 0, False, why)
+        defects = getattr(exc, "defects", (str(exc),))
+        why = defects[0].removeprefix(f"{path}: ")
+        if len(defects) > 1:
+            more = len(defects) - 1
+            why += f" (and {more} more defect{'s' if more > 1 else ''})"
+        return RobotStatus(name, source, 0, False, f"refused: {why}")
     notes = []
     if robot.locked_joints:
         notes.append(f"{len(robot.locked_joints)} locked")

@@ -170,8 +170,9 @@ def _float(text: str | None, where: str, attr: str) -> float | None:
 
 def _refuse(path: Path, defects: list[str]) -> UrdfError:
     if len(defects) == 1:
-        return UrdfError(f"{path}: {defects[0]}", defects)
-    return UrdfError(f"{path}: {len(defects)} defects: " + "; ".join(defects), defects)
+        return UrdfError(f"{path}: {defects[0]}", [f"{path}: {defects[0]}"])
+    return UrdfError(f"{path}: {len(defects)} defects: " + "; ".join(defects),
+                     [f"{path}: {d}" for d in defects])
 
 
 def parse_urdf(path: str | Path) -> ET.Element:
