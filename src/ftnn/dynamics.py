@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .robot.limits import joint_limits as joint_limits  # re-exported: it lives with the robot
+
 
 class Dynamics:
     """Dynamics of ``model`` with a private ``pin.Data``.
@@ -82,22 +84,3 @@ class Dynamics:
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Q ⊕ dq, shape (nq,)."""
         return pin.integrate(self.model, q, dq)
-
-
-def joint_limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
-    """Position limits in joint coordinates: (lower, upper), each (nv,) [rad or m].
-
-    ``±inf`` where a joint is unbounded: continuous joints (nq ≠ nv) and limits a URDF leaves
-    out or sets beyond 1e10.
-    """
-    lower, upper = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
-    for joint in model.joints[1:]:
-        if joint.nq != joint.nv:
-            continue
-        lo = model.lowerPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-        hi = model.upperPositionLimit[joint.idx_q : joint.idx_q + joint.nq]
-        ok = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e10)
-        sl = slice(joint.idx_v, joint.idx_v + joint.nv)
-        lower[sl] = np.where(ok, lo, -np.inf)
-        upper[sl] = np.where(ok, hi, np.inf)
-    return lower, upper

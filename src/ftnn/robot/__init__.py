@@ -3,9 +3,9 @@
 One job per module: :mod:`.sources` (where a name's URDF is), :mod:`.checks` (the XML checks,
 every refused item at once), :mod:`.repair` (small inertial defects: nearest physical tensor),
 :mod:`.lock` (the arm reduction: grippers, mimic groups, user locks), :mod:`.mass_matrix` (M(q)
-of the built model), :mod:`.report` (what loading did), :mod:`.load` (the pipeline and
-:class:`Robot`), :mod:`.catalogue` (which names are controllable arms). docs/urdf.md has the
-loading policy.
+of the built model), :mod:`.limits` (joint limits in joint coordinates), :mod:`.report` (what
+loading did), :mod:`.load` (the pipeline and :class:`Robot`), :mod:`.catalogue` (which names are
+controllable arms). docs/urdf.md has the loading policy.
 """
 
 from .catalogue import RobotStatus, catalogue
@@ -17,6 +17,7 @@ from .checks import (
     UrdfInfo,
     inspect_urdf,
 )
+from .limits import joint_limits
 from .load import Robot, build_model, load_nominal_urdf, load_robot
 from .lock import GRIPPER_PATTERN, LockPlan, MimicGroup, plan_locks
 from .mass_matrix import check_mass_matrix
@@ -52,6 +53,7 @@ __all__ = [
     "example_robot_data_urdf",
     "inertia_violation",
     "inspect_urdf",
+    "joint_limits",
     "load_nominal_urdf",
     "load_robot",
     "nearest_physical_inertia",

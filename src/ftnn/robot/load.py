@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import joint_limits
 from ..errors import UrdfError, UrdfRepairWarning
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
+from .limits import joint_limits
 from .lock import plan_locks
 from .mass_matrix import check_mass_matrix
 from .repair import repaired_xml
