@@ -363,3 +363,19 @@ def test_catalogue_tells_arms_from_the_rest():
                                            "floating base")
     assert status["finger_edu"].why.startswith("refused: no actuated joint left after locking")
     assert status["two_link_planar"].source == "bundled"
+
+
+def test_mimic_group_that_is_not_a_gripper_is_not_locked_silently(tmp_path):
+    """A coupled arm joint (no finger/gripper/jaw in any name) is not a gripper: lock it yourself."""
+    from test_urdf_check import joint, link, robot
+
+    path = tmp_path / "coupled.urdf"
+    path.write_text(robot(link("base"), link("l1"), link("l2"), link("l3"),
+                          joint("j1", "base", "l1"), joint("j2", "l1", "l2", axis="0 1 0"),
+                          joint("j3", "l2", "l3", axis="0 1 0", extra='<mimic joint="j2"/>')))
+    with pytest.raises(UrdfError, match=r"joint 'j3' mimics 'j2', which is not locked.*--lock j2"):
+        load_robot(path)
+    robot_ = load_robot(path, lock=["j2"])
+    assert robot_.joint_names == ("j1",)
+    assert robot_.report.mimic_groups == (MimicGroup("j2", ("j3",), gripper=False),)
+    assert "mimic group: j2 drives j3 (locked as a group)" in robot_.report.format()
