@@ -57,6 +57,18 @@ class ViewerUnavailableError(FtnnError, ImportError):
     """The optional viewer dependency (meshcat) cannot be imported; the message says what to install."""
 
 
+class LogTooLargeError(FtnnError, MemoryError):
+    """A run whose log would not fit in the available memory (refused before it starts)."""
+
+
+class ResultFileError(FtnnError, ValueError):
+    """A saved result that is missing or is not a result file (names the file and what lacks)."""
+
+
+class OutputError(FtnnError, OSError):
+    """An output file or folder that cannot be written (names the path and the reason)."""
+
+
 class SimulationDiverged(FtnnError, RuntimeError):
     """A closed-loop run whose state or torque became NaN, infinite or unphysically large.
 
@@ -99,10 +111,3 @@ class UrdfRepairWarning(FtnnWarning):
     (principal moments before and after). The same lines are on ``Robot.report.warnings``;
     ``load_robot(..., strict=True)`` refuses instead of repairing.
     """
-
-
-def check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
-    """Raise :class:`DimensionError` unless ``value`` has exactly ``shape``."""
-    got = getattr(value, "shape", None)
-    if got != shape:
-        raise DimensionError(f"{name} must have shape {shape}, got {got}")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -17,9 +17,12 @@ import pinocchio as pin
 from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
-from ..simulation import Reference
+from ..trajectories import Reference
 from ..validation import positive
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
+
+if TYPE_CHECKING:
+    from ..trajectories import Trajectory
 
 
 class Controller(abc.ABC):
@@ -44,6 +47,8 @@ class Controller(abc.ABC):
                  **overrides: Any) -> None:
         self.dynamics = Dynamics(model)
         self.nv = model.nv
+        # nq == nv: every joint is a 1-DoF (or vector-space) joint, where q1 ⊖ q0 = q1 − q0
+        self._vector_space = model.nq == model.nv
         self.friction = friction
         self.control_dt = positive("control_dt", control_dt)
         self.bandwidth = (default_bandwidth(self.control_dt) if bandwidth is None
@@ -62,19 +67,29 @@ class Controller(abc.ABC):
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """Joint torque τ (nv,) [N·m] at time ``t`` from the measured state and the reference."""
 
-    def diagnostics(self, a_true: np.ndarray) -> dict[str, np.ndarray]:
-        """Internal signals of the last :meth:`compute` (logged by the simulation).
+    def plan(self, reference: Trajectory, duration: float) -> None:  # noqa: B027 - optional hook
+        """Called by :func:`ftnn.simulate` before a run with the whole reference and duration [s].
 
-        Args:
-            a_true: The plant's true acceleration at that instant (to compute e.g. the true
-                lumped uncertainty); a controller must not use it for control.
+        A controller may use it for what a real deployment knows before it starts (NNFTC places
+        its network on the reference's range); the default does nothing.
+        """
 
+    def diagnostics(self) -> dict[str, Any]:
+        """Internal signals of the last :meth:`compute` (logged by the simulation), each array.
+
+        A controller that reports ``a_cmd`` (its commanded acceleration ``M0⁻¹(τ − C0 q̇ − G0)``,
+        (nv,)) gets the lumped uncertainty of eq. (45), ``w = q̈ − a_cmd``, logged beside it by
+        the simulation, which alone knows the plant's q̈.
         """
         return {}
 
     def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference):
         """(e, ė) = (q ⊖ q_d, v − v_d), each (nv,) (eq. 44)."""
-        return pin.difference(self.dynamics.model, ref.q, q), v - ref.v
+        return self.configuration_error(q, ref.q), v - ref.v
+
+    def configuration_error(self, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """``q ⊖ q_ref`` (nv,): ``pin.difference``, or plain subtraction where nq = nv."""
+        return q - q_ref if self._vector_space else pin.difference(self.dynamics.model, q_ref, q)
 
     def nominal_friction(self, v: np.ndarray) -> np.ndarray:
         """F0(v) (nv,), zero if the controller was given no friction model."""
