@@ -1,4 +1,6 @@
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,7 +84,7 @@ SCENARIO_FILES = (
     '[disturbance]\ntype = "sine"\namplitude = 0.3\nomega = 5.0\n'
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
-    'nominal_friction = "nominal_urdf"\n',
+    'nominal_friction = "nominal_urdf"\nlock = ["joint2"]\nstrict_urdf = true\n',
 )
 
 
@@ -174,3 +176,112 @@ def test_help_is_for_users(capsys):
     out = " ".join(capsys.readouterr().out.split()).replace("- ", "-")  # undo hyphen wraps
     assert "--controller NAME one of " + ", ".join(sorted(CONTROLLERS)) in out
     assert "(default: the scenario's, else computed-torque)" in out
+
+
+# ------------------------------------------------------------------ URDF loading from the CLI
+
+FIXTURES = Path(__file__).parent / "fixtures"
+REPAIRED = ["all_repairs", "massless_flange", "massless_root", "mimic_gripper", "missing_meshes",
+            "negative_moment", "triangle_breach"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", REPAIRED)
+def test_default_nnftc_runs_on_every_loadable_fixture(name, capsys):
+    path = FIXTURES / f"{name}.urdf"
+    assert main(["run", "--robot", str(path), "--controller", "nnftc", "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["status"] == "ok" and out["steps"] == 5000
+    assert all(np.isfinite(out["metrics"]["max_error"]))
+    assert max(out["metrics"]["max_error"]) < 0.2  # tracks, does not merely survive
+    warned = [line.removeprefix("ftnn: warning: ") for line in captured.err.splitlines()
+              if line.startswith("ftnn: warning: ")]
+    assert warned == out["warnings"] == out["load_report"]["warnings"]
+    assert len(warned) == {"all_repairs": 4, "mimic_gripper": 0, "missing_meshes": 0}.get(name, 1)
+
+
+def test_repair_warnings_once_on_stderr_and_in_compare_json(capsys):
+    path = FIXTURES / "massless_flange.urdf"
+    assert main(["compare", "--robot", str(path), "--controllers", "pd-gravity,computed-torque",
+                 "--duration", "0.05", "--json"]) == 0
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"ftnn: warning: {path}: link 'flange': mass 0")
+    assert json.loads(captured.out)["warnings"] == [lines[0].removeprefix("ftnn: warning: ")]
+
+
+def test_strict_urdf_flag_and_scenario_key(tmp_path, capsys):
+    path = FIXTURES / "triangle_breach.urdf"
+    assert main(["run", "--robot", str(path), "--strict-urdf", "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith(f"ftnn: error: {path}: link 'link2': rotational inertia violates the "
+                          "triangle inequality")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'robot = "{path}"\nstrict_urdf = true\nduration = 0.01\n')
+    assert main(["run", "--scenario", str(scenario)]) == 2
+    assert "strict loading refuses it" in capsys.readouterr().err
+
+
+def test_lock_flag_repeatable_and_scenario_key(tmp_path, capsys):
+    path = FIXTURES / "mimic_gripper.urdf"
+    assert main(["run", "--robot", str(path), "--lock", "joint3", "--lock", "joint2",
+                 "--duration", "0.01", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["joints"] == ["joint1"]
+    assert {"joint2", "joint3", "drive_joint"} <= set(out["locked_joints"])
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'robot = "{path}"\nlock = ["joint3"]\nduration = 0.01\n')
+    assert main(["run", "--scenario", str(scenario), "--lock", "joint2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["joints"] == ["joint1"]
+    # keeping the gripper needs its driver locked, and the error says how
+    assert main(["run", "--robot", str(path), "--keep-grippers", "--duration", "0.01"]) == 2
+    assert "--lock drive_joint" in capsys.readouterr().err
+    assert main(["run", "--robot", str(path), "--lock", "nope", "--duration", "0.01"]) == 2
+    assert "cannot lock joint 'nope': no such moving joint" in capsys.readouterr().err
+
+
+def test_inspect_prints_the_load_report(capsys):
+    path = FIXTURES / "missing_meshes.urdf"
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f"urdf: {path}" in out and "controlled joints: 3" in out
+    assert "repairs: 0 (none needed)" in out
+    assert "total mass: 10.5 kg" in out
+    assert "meshes: 4 (0 found, 4 not found)" in out
+    assert ("link 'link1': package://acme_arm_description/meshes/link1.stl -> not found") in out
+    # joints with limits, effort, velocity and <dynamics> friction
+    assert re.search(r"joint1\s+revolute\s+-2.5\s+2.5\s+60\s+2.5\s+0.1\s+0.05", out), out
+
+
+def test_inspect_json_repairs_and_found_meshes(capsys):
+    path = FIXTURES / "all_repairs.urdf"
+    assert main(["inspect", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert [r["link"] for r in report["repairs"]] == ["base_link", "link2", "link4", "flange"]
+    assert report["warnings"] == [r["message"] for r in report["repairs"]]
+    assert captured.err.count("ftnn: warning: ") == 4
+    assert main(["inspect", "panda"]) == 0
+    out = capsys.readouterr().out
+    assert "locked joints: 2" in out
+    assert "panda_finger_joint2 = 0 (mimics 'panda_finger_joint1')" in out
+    assert re.search(r"meshes: (\d+) \(\1 found, 0 not found\)", out)  # example-robot-data ships them
+
+
+def test_inspect_refused_file_is_one_line(capsys):
+    path = FIXTURES / "refused_many.urdf"
+    assert main(["inspect", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "5 defects" in err
+
+
+def test_robots_lists_joint_counts_and_why_not(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
+    assert re.search(r"panda\s+7 joints\s+arm \(2 locked\)", lines["panda"])
+    assert re.search(r"two_link_planar\s+2 joints\s+arm$", lines["two_link_planar"])
+    assert re.search(r"solo12\s+-\s+not an arm: floating base", lines["solo12"])
+    assert "not an arm: refused: no actuated joint left" in lines["finger_edu"]

@@ -6,9 +6,12 @@ Errors are one line (exit 2); ``--traceback`` (before or after the command) show
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
@@ -16,7 +19,7 @@ import numpy as np
 from . import __version__
 from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
-from .errors import FtnnError, ParameterError, SimulationDiverged
+from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario
 from .validation import check_name, did_you_mean
 
@@ -35,6 +38,7 @@ examples:
   ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
   ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
   ftnn robots | ftnn controllers              what can be loaded, and the controllers
+  ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs
 
 'ftnn COMMAND --help' shows a command's options. Errors are one line (exit 2); add --traceback
 for the full traceback. A run that diverges exits 3 and still writes what it computed.
@@ -90,7 +94,17 @@ def _parser() -> _Parser:
                        help="also rerun Section 5.1 under each variation of our choices "
                             "(about 2 minutes) and write sensitivity.md")
 
-    sub.add_parser("robots", help="list the robots that can be loaded", parents=[common])
+    sub.add_parser("robots", help="list the robot names, their controlled joints, and why a "
+                   "name is not a controllable arm", parents=[common])
+    inspect = sub.add_parser("inspect", help="print the load report of one robot: joints kept "
+                             "and locked, repairs, masses, limits, friction, meshes",
+                             parents=[common])
+    inspect.add_argument("robot", help="bundled or example-robot-data name, or URDF")
+    _lock_flags(inspect)
+    inspect.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                         help="a directory holding ROS packages, for package:// meshes "
+                              "(repeatable)")
+    inspect.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("controllers", help="list the controllers", parents=[common])
     return p
 
@@ -99,8 +113,7 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     """The options shared by ``run`` and ``compare``; each given overrides the --scenario file's key."""
     p.add_argument("--robot", default=None,
                    help="bundled or example-robot-data name, or URDF (default panda)")
-    p.add_argument("--keep-grippers", action="store_true",
-                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    _lock_flags(p)
     p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
     p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
@@ -124,6 +137,17 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="controller parameter, e.g. --param kp=50, or for one controller only "
                         "--param nnftc.leakage=0.01 (repeatable; JSON values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _lock_flags(p: argparse.ArgumentParser) -> None:
+    """The options of every command that loads a robot: what to lock, how strictly to load."""
+    p.add_argument("--keep-grippers", action="store_true",
+                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    p.add_argument("--lock", action="append", default=[], metavar="JOINT",
+                   help="lock this joint too (repeatable; adds to the scenario's lock)")
+    p.add_argument("--strict-urdf", action="store_true",
+                   help="refuse the small URDF defects that are repaired by default "
+                        "(docs/urdf.md)")
 
 
 #: Scenario keys set by a flag of the same meaning: (argparse dest, Scenario field).
@@ -173,6 +197,10 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
             changes[key] = getattr(args, flag)
     if args.keep_grippers:
         changes["lock_grippers"] = False
+    if args.lock:
+        changes["lock"] = (*base.lock, *args.lock)
+    if args.strict_urdf:
+        changes["strict_urdf"] = True
     if args.viscous is not None or args.coulomb is not None:  # the other part: as it was
         explicit = base.friction == "explicit"
         changes.update(friction="explicit",
@@ -256,6 +284,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "controller": scenario.controller,
             "joints": list(result.joint_names),
             "locked_joints": dict(setup.robot.locked_joints),
+            "warnings": list(args.urdf_warnings),
+            "load_report": setup.robot.report.as_dict(),
             "duration": result.duration,
             "control_dt": result.control_dt,
             "physics_dt": result.physics_dt,
@@ -340,10 +370,41 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from .robot import available_robots
+    from .robot import catalogue
 
-    for source, names in available_robots().items():
-        print(f"{source}: {' '.join(names)}")
+    entries = catalogue()
+    width = max(len(e.name) for e in entries)
+    source = None
+    for e in entries:
+        if e.source != source:
+            source = e.source
+            print(f"{source}:")
+        if e.controllable:
+            print(f"  {e.name:<{width}}  {e.joints:2d} joints  arm" + (f" ({e.why})" if e.why else ""))
+        else:
+            print(f"  {e.name:<{width}}  {'-':>9}  not an arm: {e.why}")
+    return 0
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+    from .viz.meshes import package_roots, resolve_mesh
+
+    robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
+                       strict=args.strict_urdf)
+    report = robot.report
+    roots = package_roots(robot, args.package_dir)
+    urdf_dir = Path(robot.urdf_path).resolve().parent
+    found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
+    if args.json:
+        out = {"robot": robot.name, **report.as_dict()}
+        out["meshes"] = [{"link": link, "filename": f,
+                          "found": None if found[f] is None else str(found[f])}
+                         for link, f in report.meshes]
+        print(_json(out))
+    else:
+        print(f"robot: {robot.name}")
+        print(report.format(found))
     return 0
 
 
@@ -372,7 +433,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
                      "us_per_step": 1e6 * res.wall_time / max(res.steps, 1), "metrics": m})
     if args.json:
-        print(_json({"robot": scenario.robot, "controllers": rows}))
+        print(_json({"robot": scenario.robot, "warnings": list(args.urdf_warnings),
+                     "controllers": rows}))
         return status
     print(f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
           f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints")
@@ -396,6 +458,7 @@ COMMANDS = {
     "compare": _cmd_compare,
     "paper": _cmd_paper,
     "robots": _cmd_robots,
+    "inspect": _cmd_inspect,
     "controllers": _cmd_controllers,
 }
 
@@ -410,6 +473,29 @@ def _unknown_options(parser: _Parser, command: str | None, extra: list[str]) -> 
             f"{' '.join(valid)}{did_you_mean(flag, valid)}")
 
 
+@contextlib.contextmanager
+def _warnings_to_stderr() -> Iterator[list[str]]:
+    """Show ftnn's warnings (URDF repairs) as one ``ftnn: warning: ...`` line each on stderr, once.
+
+    Yields the list of the messages shown so far (the JSON outputs carry it).
+    """
+    shown: list[str] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", FtnnWarning)
+        default = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                 file: Any = None, line: str | None = None) -> None:
+            if not issubclass(category, FtnnWarning):
+                default(message, category, filename, lineno, file, line)
+            elif str(message) not in shown:
+                shown.append(str(message))
+                print(f"ftnn: warning: {message}", file=sys.stderr)
+
+        warnings.showwarning = show
+        yield shown
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftnn`` command; returns the exit status."""
     parser = _parser()
@@ -418,7 +504,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args, extra = parser.parse_known_args(argv)
         if extra:
             raise _UsageError(_unknown_options(parser, getattr(args, "command", None), extra))
-        return COMMANDS[args.command](args)
+        with _warnings_to_stderr() as args.urdf_warnings:
+            return COMMANDS[args.command](args)
     except (FtnnError, _UsageError) as exc:
         if traceback:
             raise

@@ -48,7 +48,8 @@ def plant_friction(scenario: Scenario, robot: Robot) -> Friction:
 def build(scenario: Scenario) -> Setup:
     """Load the robot and make the nominal model, plant, controller and reference."""
     s = scenario
-    robot = load_robot(s.robot, lock_grippers=s.lock_grippers)
+    robot = load_robot(s.robot, lock=s.lock, lock_grippers=s.lock_grippers,
+                       strict=s.strict_urdf)
     nv = robot.nv
     if s.nominal_urdf is not None:
         nominal = load_nominal_urdf(robot, s.nominal_urdf)

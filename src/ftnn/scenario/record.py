@@ -46,7 +46,10 @@ class Scenario:
 
     Attributes:
         robot: Robot spec for :func:`ftnn.robot.load_robot` (name or URDF path).
-        lock_grippers: Lock finger/gripper/jaw joints (default True; mimic joints always).
+        lock_grippers: Lock finger/gripper/jaw joints and gripper mimic groups (default True;
+            mimic joints always).
+        lock: More joints to lock, by name (``--lock JOINT``).
+        strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
         duration: Simulated time [s].
@@ -72,6 +75,8 @@ class Scenario:
 
     robot: str = "panda"
     lock_grippers: bool = True
+    lock: tuple[str, ...] = ()
+    strict_urdf: bool = False
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
     duration: float = 5.0
@@ -92,6 +97,8 @@ class Scenario:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
             object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
+        if isinstance(self.lock, str) or not all(isinstance(n, str) for n in self.lock):
+            raise ParameterError(f"lock must be a list of joint names, got {self.lock!r}")
         check_name("controller", self.controller, CONTROLLERS)
         params = [f.name for f in dataclasses.fields(CONTROLLERS[self.controller].Params)]
         unknown = sorted(set(self.controller_params) - set(params))
