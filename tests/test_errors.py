@@ -368,9 +368,13 @@ def _commands():
     return sorted(sub.choices)
 
 
+#: Required positional arguments of the commands that have them.
+POSITIONAL = {"inspect": ["two_link_planar"]}
+
+
 @pytest.mark.parametrize("command", _commands())
 def test_every_cli_command_rejects_an_unknown_option(command, capsys):
-    assert main([command, "--bogus-option"]) == 2
+    assert main([command, *POSITIONAL.get(command, []), "--bogus-option"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"ftnn: error: unrecognized argument(s) ['--bogus-option']; valid "
                           f"options of 'ftnn {command}': ") and "--help" in err, err

@@ -89,3 +89,13 @@ def test_network_residual_by_hand():
     np.testing.assert_allclose(per_joint, [0.5, 0.0])
     assert total == pytest.approx(np.sqrt(0.125 / 2.5))  # mean r² = 0.125, mean w² = 2.5
     assert metrics.network_residual(type("R", (), {"diagnostics": {}, "steps": 4})()) is None
+
+
+def test_scara_fixture_is_generated_by_the_committed_tool(tmp_path):
+    import subprocess
+    import sys
+
+    tool = Path(__file__).parents[1] / "tools" / "make_scara_urdf.py"
+    subprocess.run([sys.executable, str(tool), "--out", str(tmp_path)], check=True)
+    assert (tmp_path / "scara_friction.urdf").read_text() == (
+        FIXTURES / "scara_friction.urdf").read_text()

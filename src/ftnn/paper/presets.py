@@ -25,6 +25,8 @@ NNFTC_PARAMS: dict[str, Any] = {
     # z/(‖z‖ + δ), and 5 wide Gaussians on the raw input x = [e; ė], centres on the diagonal
     # at -1, -0.5, 0, 0.5, 1, width σ = 10 (the layout common in this literature).
     "k3": 1.0,
+    "lam": 1e-4,  # λ = Δ of eq. (24): equal, so that φ̇ is continuous
+    "Delta": 1e-4,
     "boundary": "paper",
     "network": "paper",
 }
