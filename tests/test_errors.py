@@ -112,6 +112,7 @@ def test_divergence_saves_partial_result_and_exits_3(tmp_path, capsys):
     out = tmp_path / "partial.npz"
     code = main(["run", "--robot", "two_link_planar", "--nominal", "two_link_planar_estimated",
                  "--controller", "fidc", "--control-dt", "0.002", "--duration", "2",
+                 "--param", "kp=1000", "--param", "kd=500",  # the paper's gains (unstable at 2 ms)
                  "--save", str(out)])
     assert code == 3
     err = capsys.readouterr().err

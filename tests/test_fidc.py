@@ -14,6 +14,9 @@ from ftnn.robot import load_nominal_urdf, load_robot
 from ftnn.simulation import Reference, simulate
 from ftnn.trajectories import Sinusoid
 
+# The paper's FIDC gains (Section 5.1); the generic defaults follow the tuning rule instead.
+PAPER = {"kp": 1000.0, "kd": 500.0}
+
 # The paper's actual arm, eq. (51): p1..p4 [kg·m²] and friction (Section 5.1).
 P1, P2, P3, P4 = 0.0398, 0.0026, -0.0015, 0.0081
 FV, FC = (0.534684, 0.001), (0.81958, 0.002)
@@ -50,7 +53,7 @@ def test_torque_by_hand_square_root_exponents(arm):
     # a_cmd = [1 - 200 - 150, -2 + 100 + 150] = [-349, 248]
     # M a = [0.0394·(-349) + 0.0011·248, 0.0011·(-349) + 0.0026·248] = [-13.4778, 0.2609]
     # C q̇ = [-2·0.0081·(-0.2)·0.5 - 0.0081·0.04, 0.0081·0.25] = [0.001296, 0.002025]
-    ctrl = make_controller("fidc", arm.model, alpha1=0.5, alpha2=0.5)
+    ctrl = make_controller("fidc", arm.model, alpha1=0.5, alpha2=0.5, **PAPER)
     q, v, ref = hand_state()
     tau = ctrl.compute(0.0, q, v, ref)
     np.testing.assert_allclose(tau, [-13.476504, 0.262925], rtol=0, atol=1e-12)
@@ -60,7 +63,8 @@ def test_torque_by_hand_square_root_exponents(arm):
 def test_torque_by_hand_with_paper_friction(arm):
     # F0 = [0.534684·0.5 + 0.81958·sgn(0.5), 0.001·(-0.2) + 0.002·sgn(-0.2)] = [1.086922, -0.0022]
     friction = Friction.create(2, FV, FC)
-    ctrl = make_controller("fidc", arm.model, friction=friction, alpha1=0.5, alpha2=0.5)
+    ctrl = make_controller("fidc", arm.model, friction=friction, alpha1=0.5, alpha2=0.5,
+                           **PAPER)
     q, v, ref = hand_state()
     tau = ctrl.compute(0.0, q, v, ref)
     np.testing.assert_allclose(tau, [-13.476504 + 1.086922, 0.262925 - 0.0022], atol=1e-12)
@@ -68,7 +72,7 @@ def test_torque_by_hand_with_paper_friction(arm):
 
 def test_torque_by_hand_paper_exponents(arm):
     # Default α1 = 0.7, α2 = 2·0.7/1.7 = 0.8235...; Sig(x)^α = |x|^α sgn(x), sgn(0) = 0.
-    ctrl = make_controller("fidc", arm.model)
+    ctrl = make_controller("fidc", arm.model, **PAPER)
     assert ctrl.alpha1 == 0.7
     assert ctrl.alpha2 == pytest.approx(1.4 / 1.7)
     a2 = 1.4 / 1.7
@@ -133,7 +137,7 @@ def paper_run(arm, control_dt, duration=2.0):
     nominal = load_nominal_urdf(arm, "two_link_planar_estimated")
     plant = Plant(arm.model, friction=Friction.create(2, FV, FC),
                   disturbance=SinusoidalDisturbance(amplitude=[0.2, 0.1], omega=10.0))
-    ctrl = make_controller("fidc", nominal, friction=Friction.from_model(nominal))
+    ctrl = make_controller("fidc", nominal, friction=Friction.from_model(nominal), **PAPER)
     reference = Sinusoid(amplitude=[1.0, 1.0], omega=2 * np.pi)
     return simulate(plant, ctrl, reference, duration, control_dt=control_dt,
                     q0=np.array([0.2, 0.2]))
@@ -183,9 +187,48 @@ def test_paper_setup_is_unstable_at_1ms(arm):
 def test_closed_loop_exact_nominal_at_1ms(arm):
     plant = Plant(arm.model, friction=Friction.create(2, FV, FC),
                   disturbance=SinusoidalDisturbance(amplitude=[0.2, 0.1], omega=10.0))
-    ctrl = make_controller("fidc", arm.model, friction=Friction.create(2, FV, FC))
+    ctrl = make_controller("fidc", arm.model, friction=Friction.create(2, FV, FC), **PAPER)
     reference = Sinusoid(amplitude=[1.0, 1.0], omega=2 * np.pi)
     res = simulate(plant, ctrl, reference, 2.0, q0=np.array([0.2, 0.2]))
     err = np.abs(res.error)
     assert err.max() <= 0.21
     assert err[res.t >= 1.0].max() < 0.02
+
+
+def test_default_gains_by_hand_from_the_bandwidth(arm):
+    # Rule 4 (docs/tuning.md): Kp = ω² e0^(1−α1), Kd = 2ω (ω e0)^(1−α2), e0 = 0.01 rad.
+    # 1 ms → ω = 100: Kp = 1e4 · 0.01^0.3 = 2511.886, Kd = 200 · 1^(1−α2) = 200.
+    ctrl = make_controller("fidc", arm.model)
+    np.testing.assert_allclose(ctrl.kp, [2511.886431509580] * 2, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.kd, [200.0] * 2, rtol=1e-12)
+    # ω = 20 rad/s (5 ms): Kp = 400 · 0.01^0.3 = 100.4755, Kd = 40 · 0.2^(0.3/1.7) = 40 · 0.75275 = 30.1101.
+    slow = make_controller("fidc", arm.model, control_dt=5e-3)
+    np.testing.assert_allclose(slow.kp, [400 * 0.01**0.3] * 2, rtol=1e-12)
+    np.testing.assert_allclose(slow.kd, [40 * 0.2 ** (0.3 / 1.7)] * 2, rtol=1e-12)
+    assert slow.kd[0] == pytest.approx(30.1101, abs=1e-4)
+    # At |e| = e0 and |ė| = ω e0 the secant gains equal the linear loop's ω² and 2ω.
+    e0 = 0.01
+    assert ctrl.kp[0] * e0**ctrl.alpha1 / e0 == pytest.approx(1e4)
+    assert ctrl.kd[0] * (100 * e0) ** ctrl.alpha2 / (100 * e0) == pytest.approx(200.0)
+    assert ctrl.gains() == {"kp": ctrl.kp, "kd": ctrl.kd, "alpha1": 0.7, "alpha2": ctrl.alpha2}
+
+
+def test_explicit_gains_win_over_the_bandwidth(arm):
+    ctrl = make_controller("fidc", arm.model, bandwidth=7.0, **PAPER)
+    np.testing.assert_array_equal(ctrl.kp, [1000.0, 1000.0])
+    np.testing.assert_array_equal(ctrl.kd, [500.0, 500.0])
+
+
+def test_paper_preset_keeps_the_paper_gains():
+    """The paper's presets pass Kp = 1000, Kd = 500 explicitly: the rule never touches them."""
+    from ftnn.scenario import build
+
+    try:
+        from ftnn.paper import scenario as paper_scenario
+    except ImportError:  # pragma: no cover - the presets moved into a package
+        from ftnn.paper.presets import scenario as paper_scenario  # type: ignore[no-redef]
+    for experiment in (False, True):
+        ctrl = build(paper_scenario("fidc", experiment=experiment)).controller
+        np.testing.assert_array_equal(ctrl.kp, [1000.0, 1000.0])
+        np.testing.assert_array_equal(ctrl.kd, [500.0, 500.0])
+        assert ctrl.alpha1 == 0.7

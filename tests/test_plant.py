@@ -190,7 +190,7 @@ def test_sample_equation_of_motion_holds_while_joints_stick(panda):
 
     dyn = Dynamics(panda.model)
     plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=3.0))
-    ctrl = make_controller("pd-gravity", panda.model, omega=5.0)
+    ctrl = make_controller("pd-gravity", panda.model, bandwidth=5.0)
     home = panda.home()
     ref = Quintic(start=home, goal=home + 0.2, duration=0.5, t0=0.2)
     r = simulate(plant, ctrl, ref, 1.5, q0=panda.configuration(home))

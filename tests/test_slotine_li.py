@@ -104,7 +104,7 @@ def test_one_step_torque_by_hand(panda):
 
 
 def test_adaptation_step_sign_by_hand(panda):
-    ctrl, _, _ = make_panda_controller(panda, gamma=2.0)
+    ctrl, _, _ = make_panda_controller(panda, gamma=2.0, lam=10.0)
     gain = 2.0 * parameter_scales(ctrl.pi0) ** 2
     np.testing.assert_allclose(ctrl.adaptation_gain, gain, rtol=1e-14)
     rng = np.random.default_rng(5)
@@ -137,7 +137,7 @@ def test_adaptation_step_sign_by_hand(panda):
 
 
 def test_mass_projection(panda):
-    ctrl, _, _ = make_panda_controller(panda, gamma=1e3, min_mass_ratio=0.5)
+    ctrl, _, _ = make_panda_controller(panda, gamma=1e3, min_mass_ratio=0.5, lam=10.0)
     q = panda.configuration(panda.home() + 0.3)
     zero = np.zeros(7)
     y_g = ctrl.dynamics.regressor(q, zero, zero)  # gravity regressor: Y_g π = G(q)
@@ -157,7 +157,7 @@ def test_mass_projection(panda):
     others = np.ones_like(raw, bool)
     others[::10] = False
     np.testing.assert_allclose(ctrl.pi_hat[others], raw[others], rtol=1e-12, atol=1e-15)
-    free, _, _ = make_panda_controller(panda, gamma=1e3, min_mass_ratio=None)
+    free, _, _ = make_panda_controller(panda, gamma=1e3, min_mass_ratio=None, lam=10.0)
     free.compute(0.0, q, zero, ref)
     free.compute(1e-3, q, zero, ref)
     np.testing.assert_allclose(free.pi_hat, raw, rtol=1e-12, atol=1e-15)
@@ -167,7 +167,9 @@ def test_mass_projection(panda):
     ({"lam": 0.0}, ParameterError, r"lam must be > 0"),
     ({"lam": (1.0, 2.0)}, DimensionError, r"lam must be a scalar or have shape \(7,\)"),
     ({"kd": -1.0}, ParameterError, r"kd must be > 0"),
-    ({"kd": (1.0,) * 6}, DimensionError, r"kd must be a scalar or have shape \(7,\)"),
+    ({"kd": (1.0,) * 6}, DimensionError, r"kd must be a scalar or have shape \(7,\) or \(7, 7\)"),
+    ({"kd": -np.eye(7)}, ParameterError, r"kd must be positive definite"),
+    ({"kd": np.triu(np.ones((7, 7)))}, ParameterError, r"kd must be symmetric"),
     ({"gamma": -1.0}, ParameterError, r"gamma must be finite and ≥ 0"),
     ({"gamma": (1.0, 2.0)}, DimensionError, r"gamma must be a scalar or have shape \(70,\)"),
     ({"scaling": "log"}, ParameterError, r"scaling must be one of"),
@@ -179,11 +181,44 @@ def test_validation(panda, params, error, match):
         make_controller("slotine-li", panda.model, **params)
 
 
-def test_default_kd_matches_nominal_inertia(panda):
-    ctrl = make_controller("slotine-li", panda.model, scaling="none", gamma=0.5)
-    m0 = ctrl.dynamics.mass_matrix(pin.neutral(panda.model))
-    np.testing.assert_allclose(ctrl.kd, 10.0 * np.diag(m0))
-    np.testing.assert_array_equal(ctrl.adaptation_gain, np.full(70, 0.5))
+def test_default_gains_follow_the_bandwidth(panda):
+    """Rule 3/5 (docs/tuning.md): Λ = ω, KD(q) = ω M0(q), γ = 50/ω²; at 1 ms ω = 100 rad/s."""
+    ctrl = make_controller("slotine-li", panda.model, scaling="none")
+    np.testing.assert_array_equal(ctrl.lam, np.full(7, 100.0))
+    q_mid = panda.configuration(panda.home())  # the mid-range configuration q̄
+    np.testing.assert_allclose(ctrl.kd, 100.0 * ctrl.dynamics.mass_matrix(q_mid), rtol=1e-14)
+    assert ctrl.damping_rate == 100.0
+    np.testing.assert_allclose(ctrl.adaptation_gain, np.full(70, 50.0 / 100.0**2), rtol=1e-14)
+    slow = make_controller("slotine-li", panda.model, scaling="none", bandwidth=10.0)
+    np.testing.assert_array_equal(slow.lam, np.full(7, 10.0))
+    np.testing.assert_allclose(slow.adaptation_gain, np.full(70, 0.5), rtol=1e-14)
+    gains = slow.gains()
+    assert set(gains) == {"lam", "kd", "gamma", "damping_rate"} and gains["damping_rate"] == 10.0
+
+
+def test_default_damping_is_the_inertia_at_q(panda):
+    """τ = Y π̂ − ω M0(q) s: the damping follows the configuration (e = ė = 0 → s = 0)."""
+    ctrl = make_controller("slotine-li", panda.model)
+    rng = np.random.default_rng(2)
+    coords = panda.home() + rng.uniform(-1, 1, 7)
+    q, v = panda.configuration(coords), rng.normal(size=7)
+    e = rng.uniform(-0.01, 0.01, 7)
+    qd = panda.configuration(coords - e)
+    vd, ad = v - 0.1, rng.normal(size=7)
+    tau = ctrl.compute(0.0, q, v, Reference(qd, vd, ad))
+    s = 0.1 + 100.0 * e
+    nom = ctrl.dynamics
+    vr, ar = vd - 100.0 * e, ad - 100.0 * 0.1
+    by_hand = (nom.mass_matrix(q) @ ar + nom.coriolis_matrix(q, v) @ vr + nom.gravity(q)
+               - 100.0 * nom.mass_matrix(q) @ s)
+    np.testing.assert_allclose(tau, by_hand, rtol=1e-9, atol=1e-9)
+
+
+def test_explicit_kd_matrix_is_constant(panda):
+    m = make_controller("slotine-li", panda.model).dynamics.mass_matrix(pin.neutral(panda.model))
+    ctrl = make_controller("slotine-li", panda.model, kd=(5 * m).tolist())
+    np.testing.assert_allclose(ctrl.kd, 5 * m, rtol=1e-14)
+    assert ctrl.damping_rate is None and "damping_rate" not in ctrl.gains()
 
 
 def panda_setup(panda):
@@ -195,10 +230,11 @@ def panda_setup(panda):
 
 
 def test_closed_loop_beats_computed_torque(panda):
+    """Where the feedback loop is soft (ω = 10 rad/s for both), the adaptation shows."""
     nominal, plant, reference, q0 = panda_setup(panda)
     runs = {}
     for name in ("computed-torque", "slotine-li"):
-        ctrl = make_controller(name, nominal)
+        ctrl = make_controller(name, nominal, bandwidth=10.0)
         runs[name] = simulate(plant, ctrl, reference, 3.0, q0=q0)
     err = {k: np.linalg.norm(r.error, axis=1) for k, r in runs.items()}
     t = runs["slotine-li"].t
@@ -207,8 +243,9 @@ def test_closed_loop_beats_computed_torque(panda):
     def rms(x):
         return float(np.sqrt(np.mean(x[last] ** 2)))
 
-    # Measured: computed torque ≈ 0.19 rad, Slotine–Li ≈ 0.014 rad over the last second.
-    assert rms(err["slotine-li"]) < 0.2 * rms(err["computed-torque"])
+    # Measured: computed torque ≈ 0.19 rad, Slotine–Li ≈ 0.048 rad over the last second
+    # (default γ = 50/ω² = 0.5 at ω = 10).
+    assert rms(err["slotine-li"]) < 0.35 * rms(err["computed-torque"])
     assert err["slotine-li"][last].max() < 0.5 * err["slotine-li"][t < 1.0].max()
     diag = runs["slotine-li"].diagnostics
     assert diag["s"].shape == (len(t), 7) and diag["pi_hat_norm"].shape == (len(t),)
@@ -217,9 +254,12 @@ def test_closed_loop_beats_computed_torque(panda):
 
 
 def test_lyapunov_function_decreases(panda):
-    """V = ½ sᵀ M(q) s + ½ π̃ᵀ Γ⁻¹ π̃ with the true M and π: V̇ = −sᵀ KD s ≤ 0."""
+    """V = ½ sᵀ M(q) s + ½ π̃ᵀ Γ⁻¹ π̃ with the true M and π: V̇ = −sᵀ KD(q) s ≤ 0.
+
+    KD(q) = ω M0(q) (the default) is positive definite at every q, which is all the proof needs.
+    """
     nominal, plant, reference, q = panda_setup(panda)
-    ctrl = make_controller("slotine-li", nominal)
+    ctrl = make_controller("slotine-li", nominal, bandwidth=10.0, gamma=5.0)
     true = Dynamics(panda.model)
     pi_true = true.parameters()
     dt, v = 1e-3, np.zeros(7)
@@ -232,7 +272,7 @@ def test_lyapunov_function_decreases(panda):
         pt = ctrl.pi_hat - pi_true
         values.append(0.5 * s @ true.mass_matrix(q) @ s
                       + 0.5 * pt @ (pt / ctrl.adaptation_gain))
-        dissipation.append(s @ (ctrl.kd * s))
+        dissipation.append(ctrl.damping_rate * s @ ctrl.dynamics.mass_matrix(q) @ s)
         q, v = plant.step(t, q, v, tau, dt)
     values, dissipation = np.array(values), np.array(dissipation)
     steps = np.diff(values)

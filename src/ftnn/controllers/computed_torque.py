@@ -1,11 +1,22 @@
-"""Computed-torque (inverse-dynamics PD) control on the nominal model."""
+"""Computed-torque (inverse-dynamics PD) control on the nominal model.
+
+``τ = M0(q) (q̈d − Kp e − Kd ė) + C0(q, q̇) q̇ + G0(q) + F0(q̇)`` with ``e = q ⊖ qd``, ``ė = q̇ − q̇d``.
+
+Default gains (the tuning rule, :mod:`ftnn.controllers.tuning`, docs/tuning.md): with an exact
+nominal model the error obeys ``ë + Kd ė + Kp e = 0``; ``Kp = ω²``, ``Kd = 2ω`` put a double pole
+at ``−ω``, the controller's bandwidth (100 rad/s at a 1 ms control period: Kp = 10⁴ /s²,
+Kd = 200 /s). The gains are in acceleration units, so ``M0`` already scales them to each robot.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..validation import per_joint
 from .base import Controller
+from .tuning import linear_gains
 
 
 @dataclass(frozen=True)
@@ -13,13 +24,13 @@ class ComputedTorqueParams:
     """Gains of ``τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇)``.
 
     Attributes:
-        kp: Kp, scalar or (nv,) [1/s²] (> 0).
-        kd: Kd, scalar or (nv,) [1/s] (> 0).
+        kp: Kp, scalar or (nv,) [1/s²] (> 0); None = ω² (ω the controller's bandwidth).
+        kd: Kd, scalar or (nv,) [1/s] (> 0); None = 2ω.
 
     """
 
-    kp: float | tuple[float, ...] = 100.0
-    kd: float | tuple[float, ...] = 20.0
+    kp: float | tuple[float, ...] | None = None
+    kd: float | tuple[float, ...] | None = None
 
 
 class ComputedTorque(Controller):
@@ -29,9 +40,15 @@ class ComputedTorque(Controller):
     Params = ComputedTorqueParams
 
     def setup(self) -> None:
-        """Validate the gains."""
-        self.kp = per_joint("kp", self.params.kp, self.nv, minimum=0.0, strict=True)
-        self.kd = per_joint("kd", self.params.kd, self.nv, minimum=0.0, strict=True)
+        """Validate the gains; defaults ω², 2ω from the bandwidth."""
+        p = self.params
+        kp0, kd0 = linear_gains(self.bandwidth)
+        self.kp = per_joint("kp", kp0 if p.kp is None else p.kp, self.nv, minimum=0.0, strict=True)
+        self.kd = per_joint("kd", kd0 if p.kd is None else p.kd, self.nv, minimum=0.0, strict=True)
+
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains: ``kp`` [1/s²] and ``kd`` [1/s], each (nv,)."""
+        return {"kp": self.kp, "kd": self.kd}
 
     def compute(self, t, q, v, ref):
         """τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇), shape (nv,)."""

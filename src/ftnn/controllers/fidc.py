@@ -19,6 +19,14 @@ the estimated nominal, λ ≈ 6–14 along the reference (M0 overestimates joint
 paper's Kd = 500 is unstable at dt = 1 ms (errors of radians, kN·m torques), chatters at 0.5 ms
 and runs cleanly at 0.1 ms
 (``tests/test_fidc.py``).
+
+Default gains (the tuning rule, :mod:`ftnn.controllers.tuning`, docs/tuning.md). The secant gain
+of ``Kp Sig(e)^α1`` at ``|e| = e0`` is ``Kp e0^(α1−1)``; matching the linear loop
+``ë + 2ω ė + ω² e = 0`` of the other controllers at the error scale ``e0 = ERROR_SCALE``
+(0.01 rad) and the velocity scale ``ω e0`` gives ``Kp = ω² e0^(1−α1)``, ``Kd = 2ω (ω e0)^(1−α2)``:
+at 1 kHz (ω = 100 rad/s) and the paper's α1 = 0.7, Kp = 10⁴ · 0.01^0.3 = 2512 and
+Kd = 200 · 1^0.1765 = 200. Below e0 the law is stiffer than the linear loop, above it softer.
+The paper's presets (:mod:`ftnn.paper`) pass the paper's Kp = 1000, Kd = 500 explicitly.
 """
 
 from __future__ import annotations
@@ -31,23 +39,26 @@ from ..errors import ParameterError
 from ..validation import per_joint
 from .base import Controller
 from .finite_time import sig
+from .tuning import ERROR_SCALE, finite_time_gain, linear_gains
 
 
 @dataclass(frozen=True)
 class FIDCParams:
-    """Gains of eq. (52); the defaults are the paper's (Section 5.1).
+    """Gains of eq. (52); the defaults follow the tuning rule (the paper's are explicit presets).
 
     Attributes:
-        kp: Kp, scalar or (nv,) (> 0); paper diag(1000, 1000).
-        kd: Kd, scalar or (nv,) (> 0); paper diag(500, 500).
+        kp: Kp, scalar or (nv,) (> 0) [rad^(1−α1)/s²]; None = ``ω² e0^(1−α1)``; paper
+            diag(1000, 1000).
+        kd: Kd, scalar or (nv,) (> 0) [(rad/s)^(1−α2)/s]; None = ``2ω (ω e0)^(1−α2)``; paper
+            diag(500, 500).
         alpha1: α1 in (0, 1), exponent on the position error; paper 0.7.
         alpha2: α2 in (0, 1), exponent on the velocity error; None = 2α1/(α1 + 1) (the pairing of
             the finite-time stability proof; 0.8235 for α1 = 0.7).
 
     """
 
-    kp: float | tuple[float, ...] = 1000.0
-    kd: float | tuple[float, ...] = 500.0
+    kp: float | tuple[float, ...] | None = None
+    kd: float | tuple[float, ...] | None = None
     alpha1: float = 0.7
     alpha2: float | None = None
 
@@ -71,11 +82,19 @@ class FIDC(Controller):
     def setup(self) -> None:
         """Validate gains (> 0, scalar or per joint) and exponents (in (0, 1)); derive α2."""
         p = self.params
-        self.kp = per_joint("kp", p.kp, self.nv, minimum=0.0, strict=True)
-        self.kd = per_joint("kd", p.kd, self.nv, minimum=0.0, strict=True)
         self.alpha1 = _exponent("alpha1", p.alpha1)
         alpha2 = 2.0 * self.alpha1 / (self.alpha1 + 1.0) if p.alpha2 is None else p.alpha2
         self.alpha2 = _exponent("alpha2", alpha2)
+        kp0, kd0 = linear_gains(self.bandwidth)
+        e0 = ERROR_SCALE
+        kp = finite_time_gain(kp0, self.alpha1, e0) if p.kp is None else p.kp
+        kd = finite_time_gain(kd0, self.alpha2, self.bandwidth * e0) if p.kd is None else p.kd
+        self.kp = per_joint("kp", kp, self.nv, minimum=0.0, strict=True)
+        self.kd = per_joint("kd", kd, self.nv, minimum=0.0, strict=True)
+
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains: ``kp``, ``kd`` (each (nv,)), ``alpha1``, ``alpha2``."""
+        return {"kp": self.kp, "kd": self.kd, "alpha1": self.alpha1, "alpha2": self.alpha2}
 
     def compute(self, t, q, v, ref):
         """τ (nv,) of eq. (52): M0 [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0 q̇ + G0 + F0(q̇)."""

@@ -1,14 +1,25 @@
-"""PD plus gravity compensation: ``τ = −Kp e − Kd ė + G0(q)``."""
+"""PD plus gravity compensation: ``τ = −Kp e − Kd ė + G0(q)``.
+
+With ``e = q ⊖ qd``, ``ė = q̇ − q̇d``. For constant symmetric positive-definite Kp, Kd and exact
+gravity, a set point is globally asymptotically stable (Takegaki & Arimoto); a moving reference
+is tracked with an error of order ``Kp⁻¹ (M q̈d + C q̇)`` since the law has no feedforward.
+
+Default gains (the tuning rule, :mod:`ftnn.controllers.tuning`, docs/tuning.md): near the
+mid-range configuration ``q̄`` the error obeys ``M ë + Kd ė + Kp e ≈ 0``, so ``Kp = ω² M0(q̄)``,
+``Kd = 2ω M0(q̄)`` (full matrices) give ``ë + 2ω ė + ω² e ≈ 0`` when ``M0 = M``: the same double
+pole at ``−ω`` as computed torque. The full nominal inertia and not ``diag M0``: on a coupled
+chain ``diag M0`` makes the loop ``M⁻¹ diag M0`` times stiffer along some direction (77× on the
+Panda, 364× on a light 5-link chain), far past the 1 ms sampled-loop limit.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from ..validation import per_joint
 from .base import Controller
+from .tuning import gain_matrix, inertia_gain, linear_gains
 
 
 @dataclass(frozen=True)
@@ -16,15 +27,14 @@ class PDGravityParams:
     """Gains of ``τ = −Kp e − Kd ė + G0(q)``.
 
     Attributes:
-        kp: Kp, scalar or (nv,) [N·m/rad]; default ``omega**2 · diag M0(q_neutral)``.
-        kd: Kd, scalar or (nv,) [N·m·s/rad]; default ``2 omega · diag M0(q_neutral)``.
-        omega: Closed-loop bandwidth [rad/s] used for the default gains.
+        kp: Kp [N·m/rad]: scalar, (nv,) (diagonal) or (nv, nv) symmetric positive definite;
+            None = ``ω² M0(q̄)`` (ω the controller's bandwidth, q̄ the mid-range configuration).
+        kd: Kd [N·m·s/rad], same forms; None = ``2ω M0(q̄)``.
 
     """
 
-    kp: float | tuple[float, ...] | None = None
-    kd: float | tuple[float, ...] | None = None
-    omega: float = 20.0
+    kp: float | tuple | None = None
+    kd: float | tuple | None = None
 
 
 class PDGravity(Controller):
@@ -34,15 +44,32 @@ class PDGravity(Controller):
     Params = PDGravityParams
 
     def setup(self) -> None:
-        """Validate the gains; default gains scale with the nominal inertia of each joint."""
+        """Validate the gains; default gains ω² M0(q̄), 2ω M0(q̄)."""
         p = self.params
-        inertia = np.diag(self.dynamics.mass_matrix(pin.neutral(self.dynamics.model)))
-        kp = p.omega**2 * inertia if p.kp is None else p.kp
-        kd = 2 * p.omega * inertia if p.kd is None else p.kd
-        self.kp = per_joint("kp", kp, self.nv, minimum=0.0, strict=True)
-        self.kd = per_joint("kd", kd, self.nv, minimum=0.0, strict=True)
+        kp0, kd0 = linear_gains(self.bandwidth)
+        kp = inertia_gain(self.dynamics, kp0) if p.kp is None else p.kp
+        self.kp = gain_matrix("kp", kp, self.nv)
+        #: 2ω when Kd follows the inertia (Kd(q) = 2ω M0(q)), None for an explicit constant Kd.
+        self.damping_rate = kd0 if p.kd is None else None
+        self.kd = gain_matrix("kd", inertia_gain(self.dynamics, kd0) if p.kd is None else p.kd,
+                              self.nv)
+
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains ``kp`` [N·m/rad] and ``kd`` [N·m·s/rad], each (nv, nv).
+
+        With the default damping, ``kd`` is ``Kd(q̄)`` and ``damping_rate`` = 2ω [1/s] is the
+        factor of ``Kd(q) = 2ω M0(q)``.
+        """
+        out: dict[str, np.ndarray | float] = {"kp": self.kp, "kd": self.kd}
+        if self.damping_rate is not None:
+            out["damping_rate"] = self.damping_rate
+        return out
 
     def compute(self, t, q, v, ref):
         """τ = −Kp e − Kd ė + G0(q), shape (nv,)."""
         e, de = self.tracking_error(q, v, ref)
-        return -self.kp * e - self.kd * de + self.dynamics.gravity(q)
+        if self.damping_rate is None:
+            damping = self.kd @ de
+        else:
+            damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * de)
+        return -(self.kp @ e) - damping + self.dynamics.gravity(q)

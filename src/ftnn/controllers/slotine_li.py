@@ -46,11 +46,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import DimensionError, ParameterError
 from ..validation import per_joint
 from .base import Controller
+from .tuning import adaptation_gain, gain_matrix, inertia_gain
 
 SCALINGS = ("body", "none")
 
@@ -60,10 +60,11 @@ class SlotineLiParams:
     """Parameters of the Slotine–Li adaptive law.
 
     Attributes:
-        lam: Λ, scalar or (nv,) [1/s] (> 0).
-        kd: KD, scalar or (nv,) [N·m·s/rad] (> 0); None = ``lam · diag M0(q_neutral)``, so that near
-            neutral the exact-model loop ``ë + (Λ + KD/M) ė + Λ KD/M e = 0`` matches computed
-            torque's defaults (Kp = 100, Kd = 20) for Λ = 10.
+        lam: Λ, scalar or (nv,) [1/s] (> 0); None = ω, the controller's bandwidth.
+        kd: KD [N·m·s/rad]: scalar, (nv,) (diagonal) or (nv, nv) symmetric positive definite;
+            None = ``ω M0(q̄)`` (q̄ the mid-range configuration), so that near q̄ the exact-model
+            loop ``ë + (Λ + M⁻¹KD) ė + M⁻¹KD Λ e = 0`` is ``ë + 2ω ė + ω² e = 0``, computed
+            torque's default loop (the tuning rule, docs/tuning.md).
         gamma: γ, scalar or one per inertial parameter (10·nbodies,) (≥ 0; 0 freezes a parameter);
             [1/J] with body scaling. Default 5: on the Panda with a 30 % perturbed nominal it cuts
             the error of the last of 3 s from 0.19 rad (computed torque) to 0.014 rad, with peak
@@ -74,9 +75,9 @@ class SlotineLiParams:
 
     """
 
-    lam: float | tuple[float, ...] = 10.0
-    kd: float | tuple[float, ...] | None = None
-    gamma: float | tuple[float, ...] = 5.0
+    lam: float | tuple[float, ...] | None = None
+    kd: float | tuple | None = None
+    gamma: float | tuple[float, ...] | None = None
     scaling: str = "body"
     min_mass_ratio: float | None = 0.1
 
@@ -108,13 +109,17 @@ class SlotineLi(Controller):
         """Validate the parameters; build Γ (diagonal) and the mass projection bounds."""
         p = self.params
         dyn = self.dynamics
-        self.lam = per_joint("lam", p.lam, self.nv, minimum=0.0, strict=True)
-        kd = self.lam * np.diag(dyn.mass_matrix(pin.neutral(dyn.model))) if p.kd is None else p.kd
-        self.kd = per_joint("kd", kd, self.nv, minimum=0.0, strict=True)
+        lam = self.bandwidth if p.lam is None else p.lam
+        self.lam = per_joint("lam", lam, self.nv, minimum=0.0, strict=True)
+        #: ω when KD follows the inertia (KD(q) = ω M0(q)), None for an explicit constant KD.
+        self.damping_rate = self.bandwidth if p.kd is None else None
+        self.kd = gain_matrix("kd", inertia_gain(dyn, self.bandwidth) if p.kd is None else p.kd,
+                              self.nv)
         self.pi0 = dyn.parameters()
         self.pi0.setflags(write=False)
         n_par = self.pi0.size
-        gamma = np.asarray(p.gamma, dtype=float)
+        gamma = np.asarray(adaptation_gain(self.bandwidth) if p.gamma is None else p.gamma,
+                           dtype=float)
         if gamma.ndim == 0:
             gamma = np.full(n_par, float(gamma))
         elif gamma.shape != (n_par,):
@@ -138,6 +143,19 @@ class SlotineLi(Controller):
                 raise ParameterError(f"min_mass_ratio must lie in [0, 1) or be None, got "
                                      f"{p.min_mass_ratio!r}")
             self._mass_floor = ratio * np.clip(self.pi0[self._mass_index], 0.0, None)
+
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains: ``lam`` Λ (nv,) [1/s], ``kd`` KD (nv, nv) [N·m·s/rad], ``gamma``.
+
+        ``gamma`` is Γ's diagonal (10·nbodies,): ``γ S²`` with body scaling. With the default
+        damping, ``kd`` is ``KD(q̄)`` and ``damping_rate`` = ω [1/s] the factor of
+        ``KD(q) = ω M0(q)``.
+        """
+        out: dict[str, np.ndarray | float] = {"lam": self.lam, "kd": self.kd,
+                                              "gamma": self.adaptation_gain}
+        if self.damping_rate is not None:
+            out["damping_rate"] = self.damping_rate
+        return out
 
     def reset(self) -> None:
         """π̂ = π0 (the nominal model's parameters); forget the previous time and update."""
@@ -176,7 +194,11 @@ class SlotineLi(Controller):
         ar = ref.a - self.lam * de
         s = de + self.lam * e
         y = self.regressor(q, v, vr, ar)
-        tau = y @ self.pi_hat - self.kd * s + self.nominal_friction(v)
+        if self.damping_rate is None:
+            damping = self.kd @ s
+        else:
+            damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * s)
+        tau = y @ self.pi_hat - damping + self.nominal_friction(v)
         self._pi_dot = -self.adaptation_gain * (y.T @ s)
         self._t_prev = float(t)
         self._s, self._tau = s, tau

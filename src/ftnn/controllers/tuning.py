@@ -1,27 +1,143 @@
-"""One tuning rule for the default gains of every controller.
+"""One tuning rule for the default gains of every controller (docs/tuning.md).
 
-Every controller is constructed with the control period ``control_dt`` it will run at and a
-closed-loop bandwidth ``ω`` [rad/s] (``Controller(..., control_dt=..., bandwidth=...)``); each
-law derives its default gains from ``ω`` (and, for gains in torque units, from the nominal
-inertia), so that the linearised error dynamics of all controllers are comparable. Any gain can
-still be given explicitly.
+Every controller is constructed with the control period ``dt`` it runs at and a closed-loop
+bandwidth ``ω`` [rad/s] (``Controller(..., control_dt=..., bandwidth=...)``). Each law derives its
+default gains from ``ω`` so that, with an exact nominal model, the error of every joint obeys (or,
+for the finite-time laws, is linearised at a stated error scale to) the same critically damped
+loop ``ë + 2ω ė + ω² e = 0``: a double pole at ``−ω``. Any gain can still be set explicitly.
 
-The default bandwidth follows from the control period alone: ``ω = BANDWIDTH_PER_RATE / dt``.
+1. **Bandwidth from the control period.** ``ω = BANDWIDTH_PER_RATE / dt`` (100 rad/s at 1 kHz).
+   The ZOH of the sampled loop adds a phase lag ``ω dt / 2`` at the crossover (3°), and the
+   sampled double pole at ``−ω`` stays stable while the plant's gain along any direction,
+   ``λ(M⁻¹ M0)``, stays below ``1 / (ω dt) = 10`` (:func:`sampled_gain_margin`): the margin
+   a 25 % (or 4×) error of the nominal inertia needs, and what the paper's estimated two-link arm
+   uses (``λ ≈ 6–14``).
+2. **Gains in acceleration units** (computed torque's Kp, Kd, which ``M0`` multiplies):
+   ``Kp = ω²``, ``Kd = 2ω`` (:func:`linear_gains`).
+3. **Gains in torque units** (PD + gravity's Kp, Kd; Slotine–Li's KD): the same gains times the
+   nominal joint-space inertia ``M0(q̄)`` at the mid-range configuration ``q̄``
+   (:func:`nominal_configuration`, the default reference's centre), the *full* symmetric matrix
+   (:func:`inertia_gain`). ``diag M0`` alone is not enough on a coupled chain: the loop then sees
+   ``M⁻¹ diag M0`` whose largest eigenvalue is 10 on the UR5, 77 on the Panda, 101 on the xArm7
+   and 364 on a light 5-link pendulum chain, i.e. a velocity gain ``2ω·λ`` far beyond the
+   sampled limit ``2/dt`` (those arms diverge or chatter); with the full ``M0`` it is 1 at ``q̄``.
+4. **Finite-time exponents** (FIDC's ``Kp Sig(e)^α1 + Kd Sig(ė)^α2``): ``|e|^α`` has the secant
+   gain ``|e|^(α−1)``, so the gains are chosen for the linear loop at the error scale
+   ``ERROR_SCALE = e0`` and the velocity scale ``ω e0``: ``Kp = ω² e0^(1−α1)``,
+   ``Kd = 2ω (ω e0)^(1−α2)`` (:func:`finite_time_gain`). Stiffer below ``e0``, softer above.
 """
 
 from __future__ import annotations
 
+import numpy as np
+import pinocchio as pin
+
+from ..dynamics import Dynamics, joint_limits
 from ..validation import positive
 
 #: Control period assumed when none is given [s].
 DEFAULT_CONTROL_DT = 1e-3
 
-#: ω·dt of the default bandwidth: ω = 0.1/dt (100 rad/s at 1 kHz). The zero-order hold then adds
-#: a phase lag of ω·dt/2 = 0.05 rad (3°) at the crossover, and a velocity gain 2ω·dt = 0.2 stays
-#: far from the discrete limit 2 even where the true inertia is 4× below the nominal one.
+#: ω·dt of the default bandwidth: ω = 0.1/dt (100 rad/s at 1 kHz), a tenth of the sampled-loop
+#: stability limit of the double pole, so the loop tolerates a plant gain λ(M⁻¹M0) up to
+#: :func:`sampled_gain_margin` = 1/(ω dt) = 10 (model error) before the hold destabilises it.
 BANDWIDTH_PER_RATE = 0.1
+
+#: e0 [rad], the error scale at which the finite-time laws match the linear loop (rule 4).
+ERROR_SCALE = 1e-2
 
 
 def default_bandwidth(control_dt: float) -> float:
-    """Default closed-loop bandwidth ω [rad/s] for a control period ``control_dt`` [s]."""
+    """Default closed-loop bandwidth ω = ``BANDWIDTH_PER_RATE / control_dt`` [rad/s]."""
     return BANDWIDTH_PER_RATE / positive("control_dt", control_dt)
+
+
+def linear_gains(omega: float) -> tuple[float, float]:
+    """(Kp, Kd) = (ω², 2ω) [1/s², 1/s]: the critically damped double pole at −ω."""
+    omega = positive("bandwidth", omega)
+    return omega**2, 2.0 * omega
+
+
+def finite_time_gain(linear_gain: float, alpha: float, scale: float) -> float:
+    """Gain k of ``k Sig(x)^α`` whose secant gain at ``|x| = scale`` is ``linear_gain``.
+
+    ``k |x|^α = linear_gain · |x|`` at ``|x| = scale`` gives ``k = linear_gain · scale^(1−α)``.
+    """
+    return linear_gain * positive("scale", scale) ** (1.0 - alpha)
+
+
+def nominal_configuration(model: pin.Model) -> np.ndarray:
+    """Mid-range configuration q̄ (nq,) of ``model``: limit midpoints, neutral where unbounded.
+
+    The same point as :meth:`ftnn.robot.Robot.home`, the centre of the default reference.
+    """
+    lo, hi = joint_limits(model)
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    mid = 0.5 * (np.where(bounded, lo, 0.0) + np.where(bounded, hi, 0.0))
+    return pin.integrate(model, pin.neutral(model), mid)
+
+
+def nominal_inertia(dynamics: Dynamics) -> np.ndarray:
+    """``M0(q̄)`` (nv, nv): the nominal joint-space inertia at :func:`nominal_configuration`."""
+    return dynamics.mass_matrix(nominal_configuration(dynamics.model))
+
+
+def inertia_gain(dynamics: Dynamics, rate: float) -> np.ndarray:
+    """A gain in torque units, ``rate · M0(q̄)`` (nv, nv), read-only (rule 3)."""
+    gain = rate * nominal_inertia(dynamics)
+    gain.setflags(write=False)
+    return gain
+
+
+def sampled_gain_margin(omega_dt: float) -> float:
+    """Largest plant gain λ for which the double pole at −ω stays stable under a ZOH of period dt.
+
+    The commanded acceleration reaches the joints multiplied by ``λ`` (an eigenvalue of
+    ``M⁻¹ M0``, 1 for an exact model): ``ë = −λ (ω² e + 2ω ė)``, with the command held over dt.
+    In units of dt the sampled loop is ``x⁺ = (A − B K) x`` with ``A = [[1, 1], [0, 1]]``,
+    ``B = [½, 1]``, ``K = λ [(ω dt)², 2 ω dt]``. At ``λ = 1/(ω dt)`` it is
+    ``[[1 − ω dt/2, 0], [−ω dt, −1]]``, with the eigenvalue −1: the margin is ``1/(ω dt)``
+    exactly (10 at the default ω dt = 0.1; tests/test_tuning.py checks it by bisection).
+    """
+    return 1.0 / positive("omega_dt", omega_dt)
+
+
+def gain_matrix(name: str, value, nv: int) -> np.ndarray:
+    """A gain in torque units as a read-only (nv, nv) matrix.
+
+    A scalar ``k`` means ``k I``, a (nv,) vector a diagonal matrix (both > 0), and an (nv, nv)
+    matrix must be symmetric positive definite (the stability proofs of PD + gravity and of
+    Slotine–Li need exactly that).
+    """
+    from ..errors import DimensionError, ParameterError
+    from ..validation import per_joint
+
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim < 2:
+        if arr.ndim == 1 and arr.shape != (nv,):
+            raise DimensionError(f"{name} must be a scalar or have shape ({nv},) or ({nv}, {nv}), "
+                                 f"got {arr.shape}")
+        out = np.diag(per_joint(name, arr, nv, minimum=0.0, strict=True))
+    else:
+        if arr.shape != (nv, nv):
+            raise DimensionError(f"{name} must be a scalar or have shape ({nv},) or ({nv}, {nv}), "
+                                 f"got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{name} must be finite")
+        if not np.allclose(arr, arr.T, rtol=1e-10, atol=0.0):
+            raise ParameterError(f"{name} must be symmetric")
+        out = 0.5 * (arr + arr.T)
+        if np.linalg.eigvalsh(out).min() <= 0.0:
+            raise ParameterError(f"{name} must be positive definite, smallest eigenvalue "
+                                 f"{np.linalg.eigvalsh(out).min():g}")
+    out.setflags(write=False)
+    return out
+
+
+#: γ ω² [1/(J·s²)] of Slotine–Li's default adaptation gain (rule 5): γ = 0.005 /J at ω = 100 rad/s.
+ADAPTATION_PER_BANDWIDTH2 = 50.0
+
+
+def adaptation_gain(omega: float) -> float:
+    """Slotine–Li's default γ = ``ADAPTATION_PER_BANDWIDTH2 / ω²`` [1/J] (rule 5)."""
+    return ADAPTATION_PER_BANDWIDTH2 / positive("bandwidth", omega) ** 2

@@ -1,0 +1,128 @@
+#!/usr/bin/env python3
+"""RMS tracking error of all six controllers on every serial example-robot-data arm, default gains.
+
+The experiment of issue 14 (pure model error): ``--perturb 0.25 --seed 3``, no friction, no
+disturbance, 4 s, the robot's default reference; the RMS error over joints after 1 s [rad]::
+
+    python examples/baselines_table.py                   # every serial arm + tests/fixtures chain
+    python examples/baselines_table.py --robots panda,ur5 --bandwidth 50 --json table.json
+
+An *arm* here is what ``load_robot`` accepts from example-robot-data whose reduced model is one
+serial chain (each joint's parent is the previous joint): hands, humanoid torsos and dual-arm
+robots are trees and left out. Robots whose reduced models are identical (``panda_collision`` and
+``panda``, for instance) are run once. Every controller uses its default gains (the tuning rule of
+``docs/tuning.md``); ``--bandwidth`` sets ω for all of them at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+CONTROLLERS = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
+FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures"
+
+
+def serial_arms() -> list[str]:
+    """example-robot-data names that load as one serial chain, without dynamic duplicates."""
+    from ftnn.errors import FtnnError
+    from ftnn.robot import available_robots, load_robot
+
+    names, seen = [], set()
+    for name in available_robots()["example-robot-data"]:
+        try:
+            robot = load_robot(name)
+        except FtnnError:
+            continue
+        model = robot.model
+        if any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
+            continue
+        key = fingerprint(robot)
+        if key not in seen:
+            seen.add(key)
+            names.append(name)
+    return names
+
+
+def fingerprint(robot) -> bytes:
+    """Bytes equal for robots with the same reduced dynamics, joint types and default reference."""
+    from ftnn.trajectories import default_reference
+
+    model = robot.model
+    reference = default_reference(robot.home(), robot.joint_range())
+    parts = [np.asarray(reference.amplitude, float).round(9).tobytes(),
+             np.asarray(reference.offset, float).round(9).tobytes(),
+             " ".join(j.shortname() for j in model.joints).encode()]
+    for j in range(1, model.njoints):
+        parts.append(np.asarray(model.inertias[j].toDynamicParameters()).round(9).tobytes())
+        parts.append(np.asarray(model.jointPlacements[j].homogeneous).round(9).tobytes())
+    return b"".join(parts)
+
+
+def run_one(job: tuple[str, str, float | None, float]) -> dict:
+    """One run: robot, controller, bandwidth (None = default), duration → status and metrics."""
+    from ftnn import metrics
+    from ftnn.errors import SimulationDiverged
+    from ftnn.scenario import Scenario, build, simulate_setup
+
+    robot, controller, bandwidth, duration = job
+    extra = {} if bandwidth is None else {"bandwidth": bandwidth}
+    scenario = Scenario(robot=robot, controller=controller, duration=duration, perturb=0.25,
+                        seed=3, friction="none", **extra)
+    setup = build(scenario)
+    row = {"robot": robot, "controller": controller}
+    gains = getattr(setup.controller, "gains", None)
+    if callable(gains):
+        row["gains"] = {k: np.asarray(v).round(6).tolist() for k, v in gains().items()}
+    try:
+        result = simulate_setup(setup)
+    except SimulationDiverged as exc:
+        row.update(status=f"diverged at {exc.time:.3f} s", rms=float("inf"),
+                   max_torque=float("inf"))
+        return row
+    m = metrics.summary(result, settle=1.0)
+    row.update(status="ok", rms=float(np.sqrt(np.mean(np.square(m["rms_error"])))),
+               max_torque=float(max(m["max_torque"])))
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the table (Markdown); optionally write the rows as JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", help="comma-separated (default: every serial arm + fixtures)")
+    parser.add_argument("--controllers", default=",".join(CONTROLLERS))
+    parser.add_argument("--bandwidth", type=float, default=None, help="ω [rad/s] for all")
+    parser.add_argument("--duration", type=float, default=4.0)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--json", type=Path, help="write the rows here")
+    args = parser.parse_args(argv)
+    if args.robots:
+        robots = args.robots.split(",")
+    else:
+        robots = serial_arms() + sorted(str(p) for p in FIXTURES.glob("light_chain*.urdf"))
+    controllers = args.controllers.split(",")
+    jobs = [(r, c, args.bandwidth, args.duration) for r in robots for c in controllers]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        rows = list(pool.map(run_one, jobs))
+    print("RMS error after 1 s [rad] (perturb 0.25, seed 3, no friction, no disturbance, "
+          f"{args.duration:g} s)")
+    print("| robot | " + " | ".join(controllers) + " |")
+    print("|---|" + "---|" * len(controllers))
+    for robot in robots:
+        cells = []
+        for r in rows:
+            if r["robot"] == robot:
+                cells.append(f"{r['rms']:.2g}" if r["status"] == "ok" else "diverged")
+        print(f"| {Path(robot).stem} | " + " | ".join(cells) + " |")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1, allow_nan=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
