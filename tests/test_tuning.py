@@ -1,0 +1,185 @@
+"""The tuning rule (docs/tuning.md): bandwidth, gains by hand for each law, the sampled limit."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftnn.controllers import CONTROLLERS, make_controller, tuning
+from ftnn.dynamics import Dynamics
+from ftnn.errors import DimensionError, ParameterError
+from ftnn.robot import load_robot
+from ftnn.simulation import Reference
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = ROOT / "tests" / "fixtures"
+BASELINES = ("computed-torque", "pd-gravity", "slotine-li", "fidc")
+
+
+@pytest.fixture(scope="module")
+def chain():
+    return load_robot(FIXTURES / "light_chain5.urdf")
+
+
+def test_default_bandwidth_is_a_tenth_of_the_rate():
+    assert tuning.default_bandwidth(1e-3) == pytest.approx(100.0)
+    assert tuning.default_bandwidth(1e-4) == pytest.approx(1000.0)
+    assert tuning.default_bandwidth(2e-3) == pytest.approx(50.0)
+    with pytest.raises(ParameterError, match="control_dt must be finite and > 0"):
+        tuning.default_bandwidth(0.0)
+
+
+def test_linear_and_finite_time_gains_by_hand():
+    assert tuning.linear_gains(100.0) == (1e4, 200.0)
+    assert tuning.linear_gains(7.0) == (49.0, 14.0)
+    # k |x|^α = g |x| at |x| = s: k = g s^(1−α); 1e4 · 0.01^0.3 = 2511.886
+    assert tuning.finite_time_gain(1e4, 0.7, 0.01) == pytest.approx(2511.886431509580, rel=1e-12)
+    assert tuning.finite_time_gain(5.0, 0.5, 4.0) == pytest.approx(10.0)
+    with pytest.raises(ParameterError, match="bandwidth must be finite and > 0"):
+        tuning.linear_gains(-1.0)
+
+
+def _radius(lam, omega_dt):
+    kp, kd = lam * omega_dt**2, 2 * lam * omega_dt
+    a = np.array([[1 - kp / 2, 1 - kd / 2], [-kp, 1 - kd]])
+    return np.abs(np.linalg.eigvals(a)).max()
+
+
+@pytest.mark.parametrize("omega_dt", [0.02, 0.05, 0.1, 0.3])
+def test_sampled_gain_margin_is_where_the_held_loop_loses_stability(omega_dt):
+    """Bisection on the spectral radius of the ZOH double integrator agrees with 1/(ω dt)."""
+    lo, hi = 0.0, 10.0 / omega_dt
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _radius(mid, omega_dt) < 1 - 1e-12 else (lo, mid)
+    margin = tuning.sampled_gain_margin(omega_dt)
+    assert margin == pytest.approx(1 / omega_dt)
+    assert lo == pytest.approx(margin, rel=1e-6)
+    assert _radius(0.99 * margin, omega_dt) < 1 < _radius(1.01 * margin, omega_dt)
+
+
+def test_nominal_configuration_is_the_robots_home(panda, chain):
+    for robot in (panda, chain):
+        np.testing.assert_allclose(tuning.nominal_configuration(robot.model),
+                                   robot.configuration(robot.home()), atol=1e-15)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2e-3])
+def test_computed_torque_gains_by_hand(two_link, dt):
+    ctrl = make_controller("computed-torque", two_link.model, control_dt=dt)
+    omega = 0.1 / dt  # 100 or 50 rad/s
+    np.testing.assert_allclose(ctrl.kp, [omega**2] * 2)
+    np.testing.assert_allclose(ctrl.kd, [2 * omega] * 2)
+    assert ctrl.gains() == {"kp": ctrl.kp, "kd": ctrl.kd}
+
+
+def test_bandwidth_option_and_explicit_gains(two_link):
+    ctrl = make_controller("computed-torque", two_link.model, bandwidth=30.0)
+    np.testing.assert_allclose(ctrl.kp, [900.0, 900.0])
+    np.testing.assert_allclose(ctrl.kd, [60.0, 60.0])
+    ctrl = make_controller("computed-torque", two_link.model, bandwidth=30.0, kp=(5.0, 6.0))
+    np.testing.assert_array_equal(ctrl.kp, [5.0, 6.0])
+    np.testing.assert_allclose(ctrl.kd, [60.0, 60.0])
+    with pytest.raises(ParameterError, match="bandwidth must be finite and > 0"):
+        make_controller("pd-gravity", two_link.model, bandwidth=0.0)
+
+
+def test_pd_gravity_gains_and_torque_by_hand(panda):
+    """Kp = ω² M0(q̄) constant, Kd(q) = 2ω M0(q): τ = −Kp e − 2ω M0(q) ė + G0(q)."""
+    ctrl = make_controller("pd-gravity", panda.model)
+    dyn = Dynamics(panda.model)
+    m_mid = dyn.mass_matrix(panda.configuration(panda.home()))
+    np.testing.assert_allclose(ctrl.kp, 1e4 * m_mid, rtol=1e-14)
+    np.testing.assert_allclose(ctrl.kd, 200.0 * m_mid, rtol=1e-14)
+    assert ctrl.gains()["damping_rate"] == 200.0
+    rng = np.random.default_rng(0)
+    coords = panda.home() + rng.uniform(-1, 1, 7)
+    e, de = rng.uniform(-0.05, 0.05, 7), rng.normal(size=7)
+    q, v = panda.configuration(coords), rng.normal(size=7)
+    ref = Reference(panda.configuration(coords - e), v - de, rng.normal(size=7))
+    tau = ctrl.compute(0.0, q, v, ref)
+    by_hand = -1e4 * m_mid @ e - 200.0 * dyn.mass_matrix(q) @ de + dyn.gravity(q)
+    np.testing.assert_allclose(tau, by_hand, rtol=1e-9, atol=1e-9)
+
+
+def test_pd_gravity_explicit_gains_are_constant(panda):
+    ctrl = make_controller("pd-gravity", panda.model, kp=50.0, kd=(1, 2, 3, 4, 5, 6, 7))
+    np.testing.assert_array_equal(ctrl.kp, 50.0 * np.eye(7))
+    np.testing.assert_array_equal(ctrl.kd, np.diag([1.0, 2, 3, 4, 5, 6, 7]))
+    assert "damping_rate" not in ctrl.gains()
+    q = panda.configuration(panda.home())
+    e = np.full(7, 0.01)
+    v = np.full(7, 0.1)
+    tau = ctrl.compute(0.0, q, v, Reference(panda.configuration(panda.home() - e), np.zeros(7),
+                                            np.zeros(7)))
+    np.testing.assert_allclose(tau, -0.5 - 0.1 * np.arange(1, 8) + ctrl.dynamics.gravity(q),
+                               rtol=1e-12)
+
+
+@pytest.mark.parametrize(("value", "error", "match"), [
+    ((1.0, 2.0), DimensionError, r"kp must be a scalar or have shape \(7,\) or \(7, 7\)"),
+    (np.ones((7, 6)), DimensionError, r"kp must be a scalar or have shape \(7,\) or \(7, 7\)"),
+    (-1.0, ParameterError, r"kp must be > 0"),
+    (np.diag([1.0] * 6 + [-1.0]), ParameterError, r"kp must be positive definite"),
+    (np.triu(np.ones((7, 7))), ParameterError, r"kp must be symmetric"),
+    (np.full((7, 7), np.nan), ParameterError, r"kp must be finite"),
+])
+def test_torque_gain_validation(panda, value, error, match):
+    with pytest.raises(error, match=match):
+        make_controller("pd-gravity", panda.model, kp=value)
+
+
+def test_diag_inertia_would_overdrive_a_coupled_chain(panda, chain):
+    """Why the full M0: with Kd = 2ω diag M0 the velocity loop is 2ω M⁻¹ diag M0, whose largest
+    eigenvalue times dt passes the sampled limit 2 (stable only below 1/(ω dt) = 10); with the
+    full M0 it is exactly 2ω dt = 0.2 at q̄."""
+    for robot, expected in ((panda, 77.5), (chain, 364.4)):
+        m = Dynamics(robot.model).mass_matrix(robot.configuration(robot.home()))
+        lam_diag = np.linalg.eigvals(np.linalg.solve(m, np.diag(np.diag(m)))).real.max()
+        assert lam_diag == pytest.approx(expected, abs=0.1)
+        assert lam_diag > tuning.sampled_gain_margin(0.1)
+        lam_full = np.linalg.eigvals(np.linalg.solve(m, tuning.nominal_inertia(Dynamics(
+            robot.model)))).real
+        np.testing.assert_allclose(lam_full, 1.0, rtol=1e-9)
+
+
+def test_every_baseline_takes_the_bandwidth_and_reports_gains(panda):
+    """One option sets every default; ``gains()`` says what each law ended up with."""
+    for name in BASELINES:
+        slow = make_controller(name, panda.model, bandwidth=10.0).gains()
+        fast = make_controller(name, panda.model, bandwidth=100.0).gains()
+        assert set(slow) == set(fast) and slow
+        for key, value in fast.items():
+            assert np.all(np.isfinite(np.asarray(value, float))), (name, key)
+        changed = [k for k in fast if not np.array_equal(np.asarray(fast[k]), np.asarray(slow[k]))]
+        assert changed, name
+    # Per law, the gain that scales as ω² (stiffness) grows by 100 from ω = 10 to ω = 100.
+    ratios = {"computed-torque": "kp", "pd-gravity": "kp", "fidc": "kp"}
+    for name, key in ratios.items():
+        slow = np.asarray(make_controller(name, panda.model, bandwidth=10.0).gains()[key])
+        fast = np.asarray(make_controller(name, panda.model, bandwidth=100.0).gains()[key])
+        expected = 100.0 if name != "fidc" else 100.0  # e0 fixed: Kp ∝ ω² for FIDC too
+        np.testing.assert_allclose(fast, expected * slow, rtol=1e-12)
+
+
+def test_every_registered_controller_accepts_bandwidth(two_link):
+    for name in CONTROLLERS:
+        ctrl = make_controller(name, two_link.model, bandwidth=42.0)
+        assert ctrl.bandwidth == 42.0
+
+
+def test_chain_generator_reproduces_the_fixtures(tmp_path):
+    subprocess.run([sys.executable, str(ROOT / "tools" / "make_chain_urdfs.py"), "--out",
+                    str(tmp_path)], check=True, capture_output=True)
+    for path in sorted(tmp_path.glob("*.urdf")):
+        assert path.read_text() == (FIXTURES / path.name).read_text(), path.name
+    assert {p.name for p in tmp_path.glob("*.urdf")} == {"light_chain5.urdf", "heavy_chain3.urdf"}
+
+
+def test_light_chain_is_what_it_claims(chain):
+    assert (chain.nv, chain.nq) == (5, 10)  # continuous joints
+    m = Dynamics(chain.model).mass_matrix(pin.neutral(chain.model))
+    assert m[4, 4] == pytest.approx(0.05 * 0.1**2 / 3)  # a rod about its end: m l²/3
