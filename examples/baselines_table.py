@@ -10,7 +10,8 @@ disturbance, 4 s, the robot's default reference; the RMS error over joints after
 An *arm* here is what ``load_robot`` accepts from example-robot-data whose reduced model is one
 serial chain (each joint's parent is the previous joint): hands, humanoid torsos and dual-arm
 robots are trees and left out. Robots whose reduced models are identical (``panda_collision`` and
-``panda``, for instance) are run once. Every controller uses its default gains (the tuning rule of
+``panda``; example-robot-data's ``ur3`` loads ``ur5_robot.urdf``) are run once, under the first
+name, the others given in brackets. Every controller uses its default gains (the tuning rule of
 ``docs/tuning.md``); ``--bandwidth`` sets ω for all of them at once.
 """
 
@@ -28,12 +29,13 @@ CONTROLLERS = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine
 FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures"
 
 
-def serial_arms() -> list[str]:
-    """example-robot-data names that load as one serial chain, without dynamic duplicates."""
+def serial_arms() -> dict[str, list[str]]:
+    """example-robot-data names that load as one serial chain → the names of identical models."""
     from ftnn.errors import FtnnError
     from ftnn.robot import available_robots, load_robot
 
-    names, seen = [], set()
+    first: dict[bytes, str] = {}
+    names: dict[str, list[str]] = {}
     for name in available_robots()["example-robot-data"]:
         try:
             robot = load_robot(name)
@@ -43,9 +45,11 @@ def serial_arms() -> list[str]:
         if any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
             continue
         key = fingerprint(robot)
-        if key not in seen:
-            seen.add(key)
-            names.append(name)
+        if key in first:
+            names[first[key]].append(name)
+        else:
+            first[key] = name
+            names[name] = []
     return names
 
 
@@ -101,10 +105,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", type=Path, help="write the rows here")
     args = parser.parse_args(argv)
+    aliases: dict[str, list[str]] = {}
     if args.robots:
         robots = args.robots.split(",")
     else:
-        robots = serial_arms() + sorted(str(p) for p in FIXTURES.glob("light_chain*.urdf"))
+        aliases = serial_arms()
+        robots = [*aliases, *(str(FIXTURES / n) for n in ("light_chain5.urdf", "heavy_chain3.urdf"))]
     controllers = args.controllers.split(",")
     jobs = [(r, c, args.bandwidth, args.duration) for r in robots for c in controllers]
     with ProcessPoolExecutor(args.jobs) as pool:
@@ -118,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
         for r in rows:
             if r["robot"] == robot:
                 cells.append(f"{r['rms']:.2g}" if r["status"] == "ok" else "diverged")
-        print(f"| {Path(robot).stem} | " + " | ".join(cells) + " |")
+        same = f" (= {', '.join(aliases[robot])})" if aliases.get(robot) else ""
+        print(f"| {Path(robot).stem}{same} | " + " | ".join(cells) + " |")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1, allow_nan=True))
     return 0

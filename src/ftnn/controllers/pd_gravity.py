@@ -5,11 +5,16 @@ gravity, a set point is globally asymptotically stable (Takegaki & Arimoto); a m
 is tracked with an error of order ``Kp⁻¹ (M q̈d + C q̇)`` since the law has no feedforward.
 
 Default gains (the tuning rule, :mod:`ftnn.controllers.tuning`, docs/tuning.md): near the
-mid-range configuration ``q̄`` the error obeys ``M ë + Kd ė + Kp e ≈ 0``, so ``Kp = ω² M0(q̄)``,
-``Kd = 2ω M0(q̄)`` (full matrices) give ``ë + 2ω ė + ω² e ≈ 0`` when ``M0 = M``: the same double
-pole at ``−ω`` as computed torque. The full nominal inertia and not ``diag M0``: on a coupled
-chain ``diag M0`` makes the loop ``M⁻¹ diag M0`` times stiffer along some direction (77× on the
-Panda, 364× on a light 5-link chain), far past the 1 ms sampled-loop limit.
+mid-range configuration ``q̄`` the error obeys ``M ë + Kd ė + Kp e ≈ 0``, so the constant
+stiffness ``Kp = ω² M0(q̄)`` and the damping ``Kd(q) = 2ω M0(q)`` (full matrices) give
+``ë + 2ω ė + ω² e ≈ 0`` when ``M0 = M``: the same double pole at ``−ω`` as computed torque. The
+full nominal inertia and not ``diag M0``: on a coupled chain ``diag M0`` makes the loop
+``M⁻¹ diag M0`` times stiffer along some direction (77× on the Panda, 364× on a light 5-link
+chain), far past the 1 ms sampled-loop limit. Kp stays constant (the proof needs a potential);
+Kd follows ``M0(q)`` because a constant Kd passes that limit where ``M(q)`` shrinks (xArm7), and
+any ``Kd(q) > 0`` keeps ``V = ½ ėᵀMė + ½ eᵀKp e`` non-increasing at a set point. The law still
+uses no inertia feedforward, no Coriolis term and no acceleration of the reference. Explicit
+gains (``kp``, ``kd``) are constant.
 """
 
 from __future__ import annotations

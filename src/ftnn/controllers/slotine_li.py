@@ -30,6 +30,14 @@ dimensionless ``θ = S⁻¹ π`` is ``θ̇ = −γ (Y S)ᵀ s``, every column of
 a nominal-sized parameter, so one γ [1/J] suits every parameter. ``scaling = "none"`` uses
 ``Γ = diag(γ)`` as given.
 
+Default gains (the tuning rule, :mod:`ftnn.controllers.tuning`, docs/tuning.md): ``Λ = ω`` and
+``KD(q) = ω M0(q)`` make the exact-model loop ``M ṡ + (C + KD) s = 0``, i.e. near any q
+``ë + 2ω ė + ω² e = 0``, computed torque's double pole at ``−ω``; KD follows the configuration
+(V̇ = −sᵀ KD(q) s holds for any positive-definite KD(q)), so the sampled velocity loop keeps its
+margin where M(q) shrinks. ``γ = 50/ω²`` [1/J] (0.005 at 1 kHz): the forward-Euler update's gain
+grows as ω², and 0.05 already diverges on the Bravo7 at ω = 100 rad/s. Explicit ``kd`` is
+constant.
+
 Integration. π̂ is advanced by forward Euler at the next :meth:`compute` call, with
 ``dt = t − t_prev`` and the ``Γ Yᵀ s`` of the previous call (so τ at time t uses π̂(t)).
 ``reset()`` restores π̂ = π0, the nominal model's parameters.
@@ -66,9 +74,9 @@ class SlotineLiParams:
             loop ``ë + (Λ + M⁻¹KD) ė + M⁻¹KD Λ e = 0`` is ``ë + 2ω ė + ω² e = 0``, computed
             torque's default loop (the tuning rule, docs/tuning.md).
         gamma: γ, scalar or one per inertial parameter (10·nbodies,) (≥ 0; 0 freezes a parameter);
-            [1/J] with body scaling. Default 5: on the Panda with a 30 % perturbed nominal it cuts
-            the error of the last of 3 s from 0.19 rad (computed torque) to 0.014 rad, with peak
-            torques like computed torque's (γ = 1: 0.024 rad; γ = 100: 0.007 rad but 4× the torque).
+            [1/J] with body scaling. None = ``50/ω²`` (0.5 at ω = 10 rad/s, 0.005 at 100): on the
+            Panda with a 30 % perturbed nominal and ω = 10 it cuts the error of the last of 3 s
+            from 0.19 rad (computed torque) to 0.048 rad (γ = 5: 0.010 rad).
         scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
         min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
             None for no projection.

@@ -15,16 +15,28 @@ loop ``ë + 2ω ė + ω² e = 0``: a double pole at ``−ω``. Any gain can stil
 2. **Gains in acceleration units** (computed torque's Kp, Kd, which ``M0`` multiplies):
    ``Kp = ω²``, ``Kd = 2ω`` (:func:`linear_gains`).
 3. **Gains in torque units** (PD + gravity's Kp, Kd; Slotine–Li's KD): the same gains times the
-   nominal joint-space inertia ``M0(q̄)`` at the mid-range configuration ``q̄``
-   (:func:`nominal_configuration`, the default reference's centre), the *full* symmetric matrix
-   (:func:`inertia_gain`). ``diag M0`` alone is not enough on a coupled chain: the loop then sees
-   ``M⁻¹ diag M0`` whose largest eigenvalue is 10 on the UR5, 77 on the Panda, 101 on the xArm7
-   and 364 on a light 5-link pendulum chain, i.e. a velocity gain ``2ω·λ`` far beyond the
-   sampled limit ``2/dt`` (those arms diverge or chatter); with the full ``M0`` it is 1 at ``q̄``.
+   nominal joint-space inertia, the *full* symmetric matrix (:func:`inertia_gain`), not
+   ``diag M0``: on a coupled chain the loop would then see ``M⁻¹ diag M0``, whose largest
+   eigenvalue is 9 on the UR5, 77 on the Panda, 101 on the xArm7 and 364 on a light 5-link
+   pendulum chain, i.e. a velocity gain ``2ω λ`` far beyond the sampled limit (those arms
+   diverge within milliseconds). The stiffness is constant, ``Kp = ω² M0(q̄)`` at the mid-range
+   configuration ``q̄`` (:func:`nominal_configuration`, the centre of the default reference):
+   it is a potential, and the Takegaki–Arimoto proof of PD + gravity needs it constant. The
+   damping follows the configuration, ``Kd(q) = 2ω M0(q)`` and ``KD(q) = ω M0(q)``: dissipation
+   only needs ``Kd(q) > 0`` (both proofs hold), and a constant one breaks the sampled limit as
+   ``M(q)`` moves away from ``M(q̄)`` (xArm7: ``λmax(M(q)⁻¹ M0(q̄))`` reaches 17 along its
+   default reference; PD + gravity with ``Kd = 2ω M0(q̄)`` diverges there after 0.57 s).
 4. **Finite-time exponents** (FIDC's ``Kp Sig(e)^α1 + Kd Sig(ė)^α2``): ``|e|^α`` has the secant
    gain ``|e|^(α−1)``, so the gains are chosen for the linear loop at the error scale
-   ``ERROR_SCALE = e0`` and the velocity scale ``ω e0``: ``Kp = ω² e0^(1−α1)``,
+   ``ERROR_SCALE = e0`` = 0.01 rad and the velocity scale ``ω e0``: ``Kp = ω² e0^(1−α1)``,
    ``Kd = 2ω (ω e0)^(1−α2)`` (:func:`finite_time_gain`). Stiffer below ``e0``, softer above.
+5. **Adaptation** (Slotine–Li's γ): ``γ = 50/ω²`` (:func:`adaptation_gain`). The regressor of
+   the transient grows with ``Λ ė ∝ ω``, so the forward-Euler update's gain
+   ``dt γ ‖Y S‖²`` grows as ``ω²``; at ω = 100 rad/s, γ = 0.05 diverges on the Bravo7 within
+   11 ms and γ = 0.02 within 37 ms, γ = 0.005 runs on every arm.
+
+FTC and NNFTC derive K1, K2 (and their robust and adaptive gains) from the same ω in their own
+modules. docs/tuning.md has the measurements behind each choice.
 """
 
 from __future__ import annotations
