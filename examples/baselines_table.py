@@ -7,6 +7,11 @@ disturbance, 4 s, the robot's default reference; the RMS error over joints after
     python examples/baselines_table.py                   # every serial arm + tests/fixtures chain
     python examples/baselines_table.py --robots panda,ur5 --bandwidth 50 --json table.json
 
+The "before" column of docs/tuning.md is the same script on the sources before issue 14::
+
+    mkdir /tmp/before && git archive 0d31ea5 src | tar -x -C /tmp/before
+    PYTHONPATH=/tmp/before/src python examples/baselines_table.py   # no --bandwidth there
+
 An *arm* here is what ``load_robot`` accepts from example-robot-data whose reduced model is one
 serial chain (each joint's parent is the previous joint): hands, humanoid torsos and dual-arm
 robots are trees and left out. Robots whose reduced models are identical (``panda_collision`` and
@@ -68,21 +73,26 @@ def fingerprint(robot) -> bytes:
     return b"".join(parts)
 
 
-def run_one(job: tuple[str, str, float | None, float]) -> dict:
-    """One run: robot, controller, bandwidth (None = default), duration → status and metrics."""
+def run_one(job: tuple[str, str, float | None, float, float]) -> dict:
+    """One run: robot, controller, bandwidth (None = default), duration, control period."""
     from ftnn import metrics
     from ftnn.errors import SimulationDiverged
     from ftnn.scenario import Scenario, build, simulate_setup
 
-    robot, controller, bandwidth, duration = job
+    try:
+        from ftnn.cli import controller_gains
+    except ImportError:  # an ftnn from before issue 14
+        def controller_gains(controller):
+            return {}
+
+    robot, controller, bandwidth, duration, control_dt = job
     extra = {} if bandwidth is None else {"bandwidth": bandwidth}
     scenario = Scenario(robot=robot, controller=controller, duration=duration, perturb=0.25,
-                        seed=3, friction="none", **extra)
+                        seed=3, friction="none", control_dt=control_dt, **extra)
     setup = build(scenario)
-    row = {"robot": robot, "controller": controller}
-    gains = getattr(setup.controller, "gains", None)
-    if callable(gains):
-        row["gains"] = {k: np.asarray(v).round(6).tolist() for k, v in gains().items()}
+    row = {"robot": robot, "controller": controller,
+           "bandwidth": getattr(setup.controller, "bandwidth", float("nan")),
+           "gains": controller_gains(setup.controller)}
     try:
         result = simulate_setup(setup)
     except SimulationDiverged as exc:
@@ -91,7 +101,7 @@ def run_one(job: tuple[str, str, float | None, float]) -> dict:
         return row
     m = metrics.summary(result, settle=1.0)
     row.update(status="ok", rms=float(np.sqrt(np.mean(np.square(m["rms_error"])))),
-               max_torque=float(max(m["max_torque"])))
+               max_joint_rms=float(max(m["rms_error"])), max_torque=float(max(m["max_torque"])))
     return row
 
 
@@ -102,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
     parser.add_argument("--bandwidth", type=float, default=None, help="ω [rad/s] for all")
     parser.add_argument("--duration", type=float, default=4.0)
+    parser.add_argument("--control-dt", type=float, default=1e-3)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--json", type=Path, help="write the rows here")
     args = parser.parse_args(argv)
@@ -112,11 +123,14 @@ def main(argv: list[str] | None = None) -> int:
         aliases = serial_arms()
         robots = [*aliases, *(str(FIXTURES / n) for n in ("light_chain5.urdf", "heavy_chain3.urdf"))]
     controllers = args.controllers.split(",")
-    jobs = [(r, c, args.bandwidth, args.duration) for r in robots for c in controllers]
+    jobs = [(r, c, args.bandwidth, args.duration, args.control_dt)
+            for r in robots for c in controllers]
     with ProcessPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(run_one, jobs))
-    print("RMS error after 1 s [rad] (perturb 0.25, seed 3, no friction, no disturbance, "
-          f"{args.duration:g} s)")
+    omega = rows[0]["bandwidth"] if rows else float("nan")
+    print("RMS error over the joints after 1 s [rad] (perturb 0.25, seed 3, no friction, no "
+          f"disturbance, {args.duration:g} s, control period {args.control_dt:g} s, "
+          f"bandwidth {omega:g} rad/s)")
     print("| robot | " + " | ".join(controllers) + " |")
     print("|---|" + "---|" * len(controllers))
     for robot in robots:

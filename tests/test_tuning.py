@@ -183,3 +183,57 @@ def test_light_chain_is_what_it_claims(chain):
     assert (chain.nv, chain.nq) == (5, 10)  # continuous joints
     m = Dynamics(chain.model).mass_matrix(pin.neutral(chain.model))
     assert m[4, 4] == pytest.approx(0.05 * 0.1**2 / 3)  # a rod about its end: m l²/3
+
+
+# -- the one option: scenario key and CLI flag; the comparison says how each was tuned ------------
+
+def test_scenario_bandwidth_reaches_the_controller_and_explicit_gains_win(tmp_path):
+    from ftnn.errors import ScenarioError
+    from ftnn.scenario import Scenario, build
+
+    path = tmp_path / "s.toml"
+    path.write_text('robot = "two_link_planar"\ncontroller = "computed-torque"\nbandwidth = 30.0\n'
+                    "[controller_params]\nkd = 7.0\n")
+    ctrl = build(Scenario.from_toml(path)).controller
+    assert ctrl.bandwidth == 30.0
+    np.testing.assert_allclose(ctrl.kp, [900.0, 900.0])
+    np.testing.assert_allclose(ctrl.kd, [7.0, 7.0])
+    default = build(Scenario(robot="two_link_planar", control_dt=2e-3)).controller
+    assert default.bandwidth == pytest.approx(50.0)
+    with pytest.raises(ScenarioError, match="bandwidth must be finite and > 0"):
+        Scenario.from_dict({"bandwidth": 0.0})
+
+
+def test_compare_prints_writes_and_jsons_the_effective_gains(tmp_path, capsys):
+    import json
+
+    from ftnn.cli import main
+
+    out = tmp_path / "compare.md"
+    argv = ["compare", "--robot", "two_link_planar", "--duration", "0.05", "--friction", "none",
+            "--controllers", "computed-torque,pd-gravity,fidc", "--bandwidth", "40"]
+    assert main([*argv, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "| computed-torque | 40 | kp = 1600; kd = 80 |" in text
+    # FIDC: Kp = 1600 · 0.01^0.3 = 401.9, Kd = 80 · (40 · 0.01)^(0.3/1.7) = 80 · 0.8507 = 68.06
+    assert "| fidc | 40 | kp = 401.9; kd = 68.06; alpha1 = 0.7; alpha2 = 0.8235 |" in text
+    assert "| pd-gravity | 40 | kp = M: diag [" in text and "damping_rate = 80" in text
+    assert out.read_text().strip() == text.split("wrote:")[0].strip()
+    assert main([*argv, "--json"]) == 0
+    rows = {r["controller"]: r for r in json.loads(capsys.readouterr().out)["controllers"]}
+    assert rows["computed-torque"]["gains"] == {"kp": [1600.0, 1600.0], "kd": [80.0, 80.0]}
+    assert rows["computed-torque"]["bandwidth"] == 40.0
+    kp = np.array(rows["pd-gravity"]["gains"]["kp"])
+    assert kp.shape == (2, 2) and kp[0, 1] != 0.0  # the full nominal inertia, coupled
+    assert rows["fidc"]["gains"]["kp"] == pytest.approx([1600 * 0.01**0.3] * 2)
+    assert rows["fidc"]["gains"]["kd"] == pytest.approx([80 * 0.4 ** (0.3 / 1.7)] * 2)
+
+
+def test_format_gain():
+    from ftnn.cli import format_gain
+
+    assert format_gain(2.0) == "2"
+    assert format_gain(np.array([3.0, 3.0])) == "3"
+    assert format_gain(np.array([1.0, 2.5])) == "[1, 2.5]"
+    assert format_gain(np.array([[1.0, 0.5], [0.5, 2.0]])) == "M: diag [1, 2]"
+    assert format_gain(np.arange(20.0)) == "20 values in [0, 19]"

@@ -77,6 +77,8 @@ def _parser() -> _Parser:
                          help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
     compare.add_argument("--settle", type=float, default=1.0,
                          help="RMS error window starts here [s] (default 1)")
+    compare.add_argument("--out", metavar="FILE.md",
+                         help="also write the table and the effective gains (Markdown)")
     _scenario_flags(compare)
 
     paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run",
@@ -105,6 +107,9 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
     p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
     p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
+    p.add_argument("--bandwidth", type=float, metavar="OMEGA",
+                   help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
+                        "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
     p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
@@ -129,7 +134,8 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
 #: Scenario keys set by a flag of the same meaning: (argparse dest, Scenario field).
 _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "control_dt"),
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
-              ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"))
+              ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
+              ("bandwidth", "bandwidth"))
 
 
 def _params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:
@@ -354,40 +360,79 @@ def _cmd_controllers(args: argparse.Namespace) -> int:
     return 0
 
 
+def controller_gains(controller: Any) -> dict[str, Any]:
+    """The effective gains a controller reports (``gains()``), as JSON values (lists)."""
+    gains = getattr(controller, "gains", None)
+    if not callable(gains):
+        return {}
+    return {k: (np.asarray(v).tolist() if np.ndim(v) else float(v)) for k, v in gains().items()}
+
+
+def format_gain(value: Any) -> str:
+    """One gain, short: a scalar; one value if all joints share it; a list; a matrix's diagonal."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return f"{float(arr):.4g}"
+    if arr.ndim == 2:
+        return f"M: diag [{', '.join(f'{x:.3g}' for x in np.diag(arr))}]"
+    if arr.size and np.all(arr == arr.flat[0]):
+        return f"{arr.flat[0]:.4g}"
+    if arr.size <= 8:
+        return f"[{', '.join(f'{x:.3g}' for x in arr)}]"
+    return f"{arr.size} values in [{arr.min():.3g}, {arr.max():.3g}]"
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from . import metrics
-    from .scenario import run
+    from .io import atomic_write, check_writable
+    from .scenario import build, simulate_setup
 
     names = _names(args.controllers)
     scenarios = [_scenario(args, controller=name, controllers=names) for name in names]
+    if args.out:
+        check_writable(args.out)  # before the runs, not after them
     rows: list[dict[str, Any]] = []
     status = 0
     for name, scenario in zip(names, scenarios):
+        setup = build(scenario)
         try:
-            res, state = run(scenario), "ok"
+            res, state = simulate_setup(setup), "ok"
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
         settle = min(args.settle, res.duration / 2) if res.steps else 0.0
         m = metrics.summary(res, settle=settle) if res.steps else {}
         rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
-                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1), "metrics": m})
+                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
+                     "bandwidth": setup.controller.bandwidth,
+                     "gains": controller_gains(setup.controller), "metrics": m})
     if args.json:
         print(_json({"robot": scenario.robot, "controllers": rows}))
         return status
-    print(f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
-          f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints")
-    print(f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
-          f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    lines = [f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
+             f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints",
+             f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
+             f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         m = r["metrics"]
         if r["status"] != "ok":
-            print(f"| {r['controller']} | {r['status']} |" + " – |" * 7)
+            lines.append(f"| {r['controller']} | {r['status']} |" + " – |" * 7)
             continue
         rms = float(np.sqrt(np.mean(np.square(m["rms_error"]))))
-        print(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
-              f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
-              f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+        lines.append(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
+                     f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
+                     f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+    lines += ["", "Effective gains (docs/tuning.md; M: a matrix in torque units, its diagonal "
+                  "shown, in full with --json):", "",
+              "| controller | bandwidth ω [rad/s] | gains |", "|---|---|---|"]
+    for r in rows:
+        gains = "; ".join(f"{k} = {format_gain(v)}" for k, v in r["gains"].items()) or "–"
+        lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        atomic_write(args.out, lambda f: f.write((text + "\n").encode()))
+        print(f"wrote: {args.out}")
     return status
 
 

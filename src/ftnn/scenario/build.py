@@ -66,7 +66,8 @@ def build(scenario: Scenario) -> Setup:
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
     controller = make_controller(s.controller, nominal, friction=nominal_friction,
-                                 control_dt=s.control_dt, **dict(s.controller_params))
+                                 control_dt=s.control_dt, bandwidth=s.bandwidth,
+                                 **dict(s.controller_params))
     ref = {k: v for k, v in s.reference.items() if k != "type"}
     reference = make_reference(spec_type("reference", s.reference), robot.home(),
                                robot.joint_range(), **ref)

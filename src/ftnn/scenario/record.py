@@ -49,6 +49,9 @@ class Scenario:
         lock_grippers: Lock finger/gripper/jaw joints (default True; mimic joints always).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
+        bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
+            follow (:mod:`ftnn.controllers.tuning`, docs/tuning.md); None = 0.1/control_dt
+            (100 rad/s at 1 kHz). Gains given in ``controller_params`` win.
         duration: Simulated time [s].
         control_dt: Control period [s].
         physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
@@ -74,6 +77,7 @@ class Scenario:
     lock_grippers: bool = True
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
+    bandwidth: float | None = None
     duration: float = 5.0
     control_dt: float = 1e-3
     physics_dt: float | None = None
@@ -100,6 +104,8 @@ class Scenario:
                                  f"{self.controller!r}; valid: {params}"
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
+        if self.bandwidth is not None:
+            positive("bandwidth", self.bandwidth)
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
