@@ -90,7 +90,7 @@ CLI_CASES = {
                             "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],
                          "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
-                         "'ftnn run': --control-dt --controller"),
+                         "'ftnn run': --bandwidth --control-dt --controller"),
     "scope of --param": (["--param", "ftc.k3=2"], "--param 'ftc.k3=2': 'ftc' is not a "
                          "controller of this command; they are ['computed-torque']"),
     "option value": (["--seed", "x"], "argument --seed: invalid int value: 'x'"),
@@ -201,6 +201,7 @@ def test_divergence_saves_partial_result_and_exits_3(tmp_path, capsys):
     out = tmp_path / "partial.npz"
     code = main(["run", "--robot", "two_link_planar", "--nominal", "two_link_planar_estimated",
                  "--controller", "fidc", "--control-dt", "0.002", "--duration", "2",
+                 "--param", "kp=1000", "--param", "kd=500",  # the paper's gains (unstable at 2 ms)
                  "--save", str(out)])
     assert code == 3
     err = capsys.readouterr().err

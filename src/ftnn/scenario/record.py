@@ -53,6 +53,9 @@ class Scenario:
         strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
+        bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
+            follow (:mod:`ftnn.controllers.tuning`, docs/tuning.md); None = 0.1/control_dt
+            (100 rad/s at 1 kHz). Gains given in ``controller_params`` win.
         duration: Simulated time [s].
         control_dt: Control period [s].
         physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
@@ -82,6 +85,7 @@ class Scenario:
     strict_urdf: bool = False
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
+    bandwidth: float | None = None
     duration: float = 5.0
     control_dt: float = 1e-3
     physics_dt: float | None = None
@@ -114,6 +118,8 @@ class Scenario:
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
+        if self.bandwidth is not None:
+            positive("bandwidth", self.bandwidth)
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
