@@ -5,6 +5,7 @@ message must contain (the file, link, joint or parameter, and the offending valu
 """
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,6 +45,9 @@ URDF_CASES = {
     "floating joint": (arm(jtype="floating", axis=None, limit=None), "floating base"),
     "massless moving link": (robot(link("base"), link("l1", None), joint("j1", "base", "l1")),
                              "joint 'j1'"),
+    "several defects, all in one line": (
+        (Path(__file__).parent / "fixtures" / "refused_many.urdf").read_text(),
+        "5 defects: link 'link1': mass -3.0 must be > 0 (or 0 for a massless link); link 'link2'"),
 }
 
 
@@ -86,7 +90,7 @@ CLI_CASES = {
                             "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],
                          "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
-                         "'ftnn run': --control-dt --controller"),
+                         "'ftnn run': --bandwidth --control-dt --controller"),
     "scope of --param": (["--param", "ftc.k3=2"], "--param 'ftc.k3=2': 'ftc' is not a "
                          "controller of this command; they are ['computed-torque']"),
     "option value": (["--seed", "x"], "argument --seed: invalid int value: 'x'"),
@@ -197,6 +201,7 @@ def test_divergence_saves_partial_result_and_exits_3(tmp_path, capsys):
     out = tmp_path / "partial.npz"
     code = main(["run", "--robot", "two_link_planar", "--nominal", "two_link_planar_estimated",
                  "--controller", "fidc", "--control-dt", "0.002", "--duration", "2",
+                 "--param", "kp=1000", "--param", "kd=500",  # the paper's gains (unstable at 2 ms)
                  "--save", str(out)])
     assert code == 3
     err = capsys.readouterr().err
@@ -364,9 +369,13 @@ def _commands():
     return sorted(sub.choices)
 
 
+#: Required positional arguments of the commands that have them.
+POSITIONAL = {"inspect": ["two_link_planar"]}
+
+
 @pytest.mark.parametrize("command", _commands())
 def test_every_cli_command_rejects_an_unknown_option(command, capsys):
-    assert main([command, "--bogus-option"]) == 2
+    assert main([command, *POSITIONAL.get(command, []), "--bogus-option"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"ftnn: error: unrecognized argument(s) ['--bogus-option']; valid "
                           f"options of 'ftnn {command}': ") and "--help" in err, err

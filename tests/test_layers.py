@@ -40,8 +40,6 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
 
 #: Known exceptions, each with its reason and where it will be removed.
 ALLOWED: dict[tuple[str, str], str] = {
-    ("robot", "dynamics"): "robot.py takes joint_limits from dynamics.py (a property of the "
-                           "robot description: it belongs in robot/, being split for issue 8)",
     ("controllers", "metrics"): "controllers/finite_time.py: settling_report analyses a result "
                                 "with metrics.settling_time (it belongs beside the metrics)",
 }

@@ -6,9 +6,12 @@ Errors are one line (exit 2); ``--traceback`` (before or after the command) show
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
@@ -16,7 +19,7 @@ import numpy as np
 from . import __version__
 from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
-from .errors import FtnnError, ParameterError, SimulationDiverged
+from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario, spec_type
 from .validation import check_name, did_you_mean
 
@@ -35,6 +38,7 @@ examples:
   ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
   ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
   ftnn robots | ftnn controllers              what can be loaded, and the controllers
+  ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs
 
 'ftnn COMMAND --help' shows a command's options. Errors are one line (exit 2); add --traceback
 for the full traceback. A run that diverges exits 3 and still writes what it computed.
@@ -77,6 +81,8 @@ def _parser() -> _Parser:
                          help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
     compare.add_argument("--settle", type=float, default=1.0,
                          help="RMS error window starts here [s] (default 1)")
+    compare.add_argument("--out", metavar="FILE.md",
+                         help="also write the table and the effective gains (Markdown)")
     _scenario_flags(compare)
 
     paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run",
@@ -92,7 +98,17 @@ def _parser() -> _Parser:
                        help="also rerun Section 5.1 under each variation of our choices "
                             "(about 2 minutes) and write sensitivity.md")
 
-    sub.add_parser("robots", help="list the robots that can be loaded", parents=[common])
+    sub.add_parser("robots", help="list the robot names, their controlled joints, and why a "
+                   "name is not a controllable arm", parents=[common])
+    inspect = sub.add_parser("inspect", help="print the load report of one robot: joints kept "
+                             "and locked, repairs, masses, limits, friction, meshes",
+                             parents=[common])
+    inspect.add_argument("robot", help="bundled or example-robot-data name, or URDF")
+    _lock_flags(inspect)
+    inspect.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                         help="a directory holding ROS packages, for package:// meshes "
+                              "(repeatable)")
+    inspect.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("controllers", help="list the controllers", parents=[common])
     return p
 
@@ -101,12 +117,14 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     """The options shared by ``run`` and ``compare``; each given overrides the --scenario file's key."""
     p.add_argument("--robot", default=None,
                    help="bundled or example-robot-data name, or URDF (default panda)")
-    p.add_argument("--keep-grippers", action="store_true",
-                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    _lock_flags(p)
     p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
     p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
     p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
+    p.add_argument("--bandwidth", type=float, metavar="OMEGA",
+                   help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
+                        "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
     p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
@@ -128,10 +146,22 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _lock_flags(p: argparse.ArgumentParser) -> None:
+    """The options of every command that loads a robot: what to lock, how strictly to load."""
+    p.add_argument("--keep-grippers", action="store_true",
+                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    p.add_argument("--lock", action="append", default=[], metavar="JOINT",
+                   help="lock this joint too (repeatable; adds to the scenario's lock)")
+    p.add_argument("--strict-urdf", action="store_true",
+                   help="refuse the small URDF defects that are repaired by default "
+                        "(docs/urdf.md)")
+
+
 #: Scenario keys set by a flag of the same meaning: (argparse dest, Scenario field).
 _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "control_dt"),
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
-              ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"))
+              ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
+              ("bandwidth", "bandwidth"))
 
 
 def _params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:
@@ -175,6 +205,10 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
             changes[key] = getattr(args, flag)
     if args.keep_grippers:
         changes["lock_grippers"] = False
+    if args.lock:
+        changes["lock"] = (*base.lock, *args.lock)
+    if args.strict_urdf:
+        changes["strict_urdf"] = True
     if args.viscous is not None or args.coulomb is not None:
         # The part not given stays as the file has it if explicit there, else the URDF's (None).
         keep = base.friction == "explicit"
@@ -258,6 +292,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "controller": scenario.controller,
             "joints": list(result.joint_names),
             "locked_joints": dict(setup.robot.locked_joints),
+            "warnings": list(args.urdf_warnings),
+            "load_report": setup.robot.report.as_dict(),
             "duration": result.duration,
             "control_dt": result.control_dt,
             "physics_dt": result.physics_dt,
@@ -342,10 +378,41 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from .robot import available_robots
+    from .robot import catalogue
 
-    for source, names in available_robots().items():
-        print(f"{source}: {' '.join(names)}")
+    entries = catalogue()
+    width = max(len(e.name) for e in entries)
+    source = None
+    for e in entries:
+        if e.source != source:
+            source = e.source
+            print(f"{source}:")
+        if e.controllable:
+            print(f"  {e.name:<{width}}  {e.joints:2d} joints  arm" + (f" ({e.why})" if e.why else ""))
+        else:
+            print(f"  {e.name:<{width}}  {'-':>9}  not an arm: {e.why}")
+    return 0
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+    from .viz.meshes import package_roots, resolve_mesh
+
+    robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
+                       strict=args.strict_urdf)
+    report = robot.report
+    roots = package_roots(robot, args.package_dir)
+    urdf_dir = Path(robot.urdf_path).resolve().parent
+    found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
+    if args.json:
+        out = {"robot": robot.name, **report.as_dict()}
+        out["meshes"] = [{"link": link, "filename": f,
+                          "found": None if found[f] is None else str(found[f])}
+                         for link, f in report.meshes]
+        print(_json(out))
+    else:
+        print(f"robot: {robot.name}")
+        print(report.format(found))
     return 0
 
 
@@ -356,40 +423,80 @@ def _cmd_controllers(args: argparse.Namespace) -> int:
     return 0
 
 
+def controller_gains(controller: Any) -> dict[str, Any]:
+    """The effective gains a controller reports (``gains()``), as JSON values (lists)."""
+    gains = getattr(controller, "gains", None)
+    if not callable(gains):
+        return {}
+    return {k: (np.asarray(v).tolist() if np.ndim(v) else float(v)) for k, v in gains().items()}
+
+
+def format_gain(value: Any) -> str:
+    """One gain, short: a scalar; one value if all joints share it; a list; a matrix's diagonal."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return f"{float(arr):.4g}"
+    if arr.ndim == 2:
+        return f"M: diag [{', '.join(f'{x:.3g}' for x in np.diag(arr))}]"
+    if arr.size and np.all(arr == arr.flat[0]):
+        return f"{arr.flat[0]:.4g}"
+    if arr.size <= 8:
+        return f"[{', '.join(f'{x:.3g}' for x in arr)}]"
+    return f"{arr.size} values in [{arr.min():.3g}, {arr.max():.3g}]"
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from . import metrics
-    from .scenario import run
+    from .io import atomic_write, check_writable
+    from .scenario import build, simulate_setup
 
     names = _names(args.controllers)
     scenarios = [_scenario(args, controller=name, controllers=names) for name in names]
+    if args.out:
+        check_writable(args.out)  # before the runs, not after them
     rows: list[dict[str, Any]] = []
     status = 0
     for name, scenario in zip(names, scenarios):
+        setup = build(scenario)
         try:
-            res, state = run(scenario), "ok"
+            res, state = simulate_setup(setup), "ok"
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
         settle = min(args.settle, res.duration / 2) if res.steps else 0.0
         m = metrics.summary(res, settle=settle) if res.steps else {}
         rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
-                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1), "metrics": m})
+                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
+                     "bandwidth": setup.controller.bandwidth,
+                     "gains": controller_gains(setup.controller), "metrics": m})
     if args.json:
-        print(_json({"robot": scenario.robot, "controllers": rows}))
+        print(_json({"robot": scenario.robot, "warnings": list(args.urdf_warnings),
+                     "controllers": rows}))
         return status
-    print(f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
-          f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints")
-    print(f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
-          f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    lines = [f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
+             f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints",
+             f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
+             f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         m = r["metrics"]
         if r["status"] != "ok":
-            print(f"| {r['controller']} | {r['status']} |" + " – |" * 7)
+            lines.append(f"| {r['controller']} | {r['status']} |" + " – |" * 7)
             continue
         rms = float(np.sqrt(np.mean(np.square(m["rms_error"]))))
-        print(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
-              f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
-              f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+        lines.append(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
+                     f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
+                     f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+    lines += ["", "Effective gains (docs/tuning.md; M: a matrix in torque units, its diagonal "
+                  "shown, in full with --json):", "",
+              "| controller | bandwidth ω [rad/s] | gains |", "|---|---|---|"]
+    for r in rows:
+        gains = "; ".join(f"{k} = {format_gain(v)}" for k, v in r["gains"].items()) or "–"
+        lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        atomic_write(args.out, lambda f: f.write((text + "\n").encode()))
+        print(f"wrote: {args.out}")
     return status
 
 
@@ -398,6 +505,7 @@ COMMANDS = {
     "compare": _cmd_compare,
     "paper": _cmd_paper,
     "robots": _cmd_robots,
+    "inspect": _cmd_inspect,
     "controllers": _cmd_controllers,
 }
 
@@ -412,6 +520,29 @@ def _unknown_options(parser: _Parser, command: str | None, extra: list[str]) -> 
             f"{' '.join(valid)}{did_you_mean(flag, valid)}")
 
 
+@contextlib.contextmanager
+def _warnings_to_stderr() -> Iterator[list[str]]:
+    """Show ftnn's warnings (URDF repairs) as one ``ftnn: warning: ...`` line each on stderr, once.
+
+    Yields the list of the messages shown so far (the JSON outputs carry it).
+    """
+    shown: list[str] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", FtnnWarning)
+        default = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                 file: Any = None, line: str | None = None) -> None:
+            if not issubclass(category, FtnnWarning):
+                default(message, category, filename, lineno, file, line)
+            elif str(message) not in shown:
+                shown.append(str(message))
+                print(f"ftnn: warning: {message}", file=sys.stderr)
+
+        warnings.showwarning = show
+        yield shown
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftnn`` command; returns the exit status."""
     parser = _parser()
@@ -420,7 +551,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args, extra = parser.parse_known_args(argv)
         if extra:
             raise _UsageError(_unknown_options(parser, getattr(args, "command", None), extra))
-        return COMMANDS[args.command](args)
+        with _warnings_to_stderr() as args.urdf_warnings:
+            return COMMANDS[args.command](args)
     except (FtnnError, _UsageError) as exc:
         if traceback:
             raise

@@ -51,7 +51,8 @@ def plant_friction(scenario: Scenario, robot: Robot) -> Friction:
 def build(scenario: Scenario) -> Setup:
     """Load the robot and make the nominal model, plant, controller and reference."""
     s = scenario
-    robot = load_robot(s.robot, lock_grippers=s.lock_grippers)
+    robot = load_robot(s.robot, lock=s.lock, lock_grippers=s.lock_grippers,
+                       strict=s.strict_urdf)
     nv = robot.nv
     if s.nominal_urdf is not None:
         nominal = load_nominal_urdf(robot, s.nominal_urdf)
@@ -69,7 +70,8 @@ def build(scenario: Scenario) -> Setup:
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
     controller = make_controller(s.controller, nominal, friction=nominal_friction,
-                                 control_dt=s.control_dt, **dict(s.controller_params))
+                                 control_dt=s.control_dt, bandwidth=s.bandwidth,
+                                 **dict(s.controller_params))
     ref = {k: v for k, v in s.reference.items() if k != "type"}
     reference = make_reference(spec_type("reference", s.reference), robot.home(),
                                robot.joint_range(), **ref)

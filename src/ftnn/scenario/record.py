@@ -47,9 +47,15 @@ class Scenario:
 
     Attributes:
         robot: Robot spec for :func:`ftnn.robot.load_robot` (name or URDF path).
-        lock_grippers: Lock finger/gripper/jaw joints (default True; mimic joints always).
+        lock_grippers: Lock finger/gripper/jaw joints and gripper mimic groups (default True;
+            mimic joints always).
+        lock: More joints to lock, by name (``--lock JOINT``).
+        strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
+        bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
+            follow (:mod:`ftnn.controllers.tuning`, docs/tuning.md); None = 0.1/control_dt
+            (100 rad/s at 1 kHz). Gains given in ``controller_params`` win.
         duration: Simulated time [s].
         control_dt: Control period [s].
         physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
@@ -75,8 +81,11 @@ class Scenario:
 
     robot: str = "panda"
     lock_grippers: bool = True
+    lock: tuple[str, ...] = ()
+    strict_urdf: bool = False
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
+    bandwidth: float | None = None
     duration: float = 5.0
     control_dt: float = 1e-3
     physics_dt: float | None = None
@@ -96,6 +105,8 @@ class Scenario:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
             object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
+        if isinstance(self.lock, str) or not all(isinstance(n, str) for n in self.lock):
+            raise ParameterError(f"lock must be a list of joint names, got {self.lock!r}")
         check_name("controller", self.controller, CONTROLLERS)
         params = [f.name for f in dataclasses.fields(CONTROLLERS[self.controller].Params)]
         unknown = sorted(set(self.controller_params) - set(params))
@@ -107,6 +118,8 @@ class Scenario:
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
+        if self.bandwidth is not None:
+            positive("bandwidth", self.bandwidth)
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
