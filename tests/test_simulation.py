@@ -187,7 +187,8 @@ def test_load_round_trips_a_diverged_run(tmp_path):
 
     with pytest.raises(SimulationDiverged) as info:
         run(Scenario(robot="two_link_planar", nominal_urdf="two_link_planar_estimated",
-                     controller="fidc", control_dt=2e-3, duration=2.0))
+                     controller="fidc", controller_params={"kp": 1000.0, "kd": 500.0},
+                     control_dt=2e-3, duration=2.0))  # the paper's gains at 2 ms diverge
     r = info.value.result
     back = SimulationResult.load(r.save(tmp_path / "d.npz"))
     assert_same_result(r, back)
