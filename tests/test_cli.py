@@ -287,3 +287,21 @@ def test_robots_lists_joint_counts_and_why_not(capsys):
     assert re.search(r"two_link_planar\s+2 joints\s+arm$", lines["two_link_planar"])
     assert re.search(r"solo12\s+-\s+not an arm: floating base", lines["solo12"])
     assert "not an arm: refused: no actuated joint left" in lines["finger_edu"]
+
+
+def test_network_plot_and_residual_line_for_nnftc(tmp_path, capsys):
+    png = tmp_path / "net.png"
+    argv = ["--robot", "two_link_planar", "--duration", "0.4", "--perturb", "0.2"]
+    assert main(["run", *argv, "--controller", "nnftc", "--network-plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "network: RMS(w − ŵ)/RMS(w) = " in out
+    assert main(["run", *argv, "--controller", "nnftc", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["metrics"]
+    assert 0.0 <= m["residual_ratio_all"] and len(m["residual_ratio"]) == 2
+    png2 = tmp_path / "cmp.png"
+    assert main(["compare", *argv, "--controllers", "nnftc,ftc", "--network-plot",
+                 str(png2)]) == 0
+    assert png2.is_file() and "nnftc network: RMS(w − ŵ)/RMS(w)" in capsys.readouterr().out
+    assert main(["run", *argv, "--controller", "ftc", "--network-plot", str(png)]) == 2
+    assert "--network-plot needs --controller nnftc" in capsys.readouterr().err

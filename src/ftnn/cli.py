@@ -21,6 +21,7 @@ from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
 from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario
+from .simulation import SimulationResult
 from .validation import check_name, did_you_mean
 
 #: Controllers compared by ``ftnn compare`` by default.
@@ -74,6 +75,9 @@ def _parser() -> _Parser:
     run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
     run.add_argument("--html", metavar="FILE.html",
                      help="write a standalone meshcat animation of the run (shareable)")
+    run.add_argument("--network-plot", metavar="FILE.png",
+                     help="nnftc: write the network's estimate ŵ against the true w per joint "
+                          "and ‖θ̂‖ (PNG)")
 
     compare = sub.add_parser("compare", help="run several controllers on the same scenario",
                              parents=[common])
@@ -83,6 +87,9 @@ def _parser() -> _Parser:
                          help="RMS error window starts here [s] (default 1)")
     compare.add_argument("--out", metavar="FILE.md",
                          help="also write the table and the effective gains (Markdown)")
+    compare.add_argument("--network-plot", metavar="FILE.png",
+                         help="write nnftc's estimate ŵ against the true w per joint and ‖θ̂‖ "
+                              "(PNG; needs nnftc among the controllers)")
     _scenario_flags(compare)
 
     paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run",
@@ -255,7 +262,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .scenario import build, simulate_setup
 
     scenario = _scenario(args)
-    for path in (args.save, args.html):
+    if args.network_plot and scenario.controller != "nnftc":
+        raise ParameterError(f"--network-plot needs --controller nnftc (the network's estimate), "
+                             f"got {scenario.controller!r}")
+    for path in (args.save, args.html, args.network_plot):
         if path:
             check_writable(path)  # before the run, not after it
     setup = build(scenario)
@@ -277,6 +287,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ftnn: wrote {export.path} ({export.frames} frames)", file=sys.stderr)
     if result is None or result.steps < 1:
         return status or 1
+    if args.network_plot:
+        _write_network_plot(result, args.network_plot)
     settle = min(1.0, result.duration / 2)
     m = metrics.summary(result, settle=settle)
     finite_time = None
@@ -321,6 +333,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         for i, name in enumerate(result.joint_names):
             print(f"{name:<{width}}  {m['iae'][i]:10.4g} {m['itae'][i]:10.4g} {m['isv'][i]:10.4g} "
                   f"{m['rms_error'][i]:10.4g} {m['max_error'][i]:10.4g}")
+        if "residual_ratio_all" in m:
+            print(_residual_line(m))
         if finite_time is not None:
             fmt = ", ".join
             print(f"eq. (23) settling bound {finite_time['bound_s']:.4g} s (holds for an exact "
@@ -330,6 +344,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
                   f"{finite_time['tol_z']:g} after "
                   f"{fmt(f'{x:.3g}' for x in finite_time['settling_z_s'])} s")
     return status
+
+
+def _residual_line(m: dict[str, Any]) -> str:
+    """What the network learned, from a summary's ``residual_ratio_all`` (nnftc runs)."""
+    return (f"network: RMS(w − ŵ)/RMS(w) = {m['residual_ratio_all']:.3f} over the last 2 s "
+            "(0: the lumped uncertainty w of eq. 45 estimated exactly, 1: ŵ no better than 0)")
+
+
+def _write_network_plot(result: SimulationResult, path: str) -> None:
+    from .plotting import plot_network
+
+    print(f"ftnn: wrote {plot_network(result, path)}", file=sys.stderr)
 
 
 def _names(text: str, extra: Sequence[str] = ()) -> list[str]:
@@ -452,8 +478,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     names = _names(args.controllers)
     scenarios = [_scenario(args, controller=name, controllers=names) for name in names]
-    if args.out:
-        check_writable(args.out)  # before the runs, not after them
+    if args.network_plot and "nnftc" not in names:
+        raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")
+    for path in (args.out, args.network_plot):
+        if path:
+            check_writable(path)  # before the runs, not after them
     rows: list[dict[str, Any]] = []
     status = 0
     for name, scenario in zip(names, scenarios):
@@ -464,6 +493,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
         settle = min(args.settle, res.duration / 2) if res.steps else 0.0
         m = metrics.summary(res, settle=settle) if res.steps else {}
+        if name == "nnftc" and args.network_plot and res.steps:
+            _write_network_plot(res, args.network_plot)
         rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
                      "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
                      "bandwidth": setup.controller.bandwidth,
@@ -486,6 +517,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         lines.append(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
                      f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
                      f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+    lines += [f"{r['controller']} {_residual_line(r['metrics'])}" for r in rows
+              if "residual_ratio_all" in r["metrics"]]
     lines += ["", "Effective gains (docs/tuning.md; M: a matrix in torque units, its diagonal "
                   "shown, in full with --json):", "",
               "| controller | bandwidth ω [rad/s] | gains |", "|---|---|---|"]

@@ -100,7 +100,7 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
             ax.set_ylim(lo - pad, hi + pad)
         ax.set_ylabel(f"{name}\n[rad/s²]")
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize=8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
     ax = axes[nv, 0]
     ax.plot(result.t, d["theta_norm"], color="tab:blue", linewidth=1.0)
     ax.set_ylabel("‖θ̂‖_F")
@@ -112,7 +112,10 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
     ratio = f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3f} (last 2 s)" if residual else ""
     fig.suptitle(title or f"{result.robot} {result.controller}: network estimate{ratio}",
                  fontsize=10)
-    fig.tight_layout()
+    top = 1.0 - 0.62 / (1.9 * (nv + 1) + 0.6)  # room for the title and the legend (0.62 in)
+    fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=8,
+               bbox_to_anchor=(0.5, top + 0.62 * (1.0 - top)))
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
     plt.close(fig)
