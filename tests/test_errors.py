@@ -86,6 +86,7 @@ CLI_CASES = {
     "gain not a number": (["--param", "kp=5O"],
                           "kp must be a number or one number per joint, got '5O'"),
     "near-miss controller": (["--controller", "nnftcc"], "; did you mean 'nnftc'?"),
+    "near-miss robot": (["--robot", "pandaa"], "; did you mean 'panda'?"),
     "near-miss parameter": (["--param", "kpp=1"], "unknown parameter(s) ['kpp'] for controller "
                             "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],

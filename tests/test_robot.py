@@ -379,3 +379,13 @@ def test_mimic_group_that_is_not_a_gripper_is_not_locked_silently(tmp_path):
     assert robot_.joint_names == ("j1",)
     assert robot_.report.mimic_groups == (MimicGroup("j2", ("j3",), gripper=False),)
     assert "mimic group: j2 drives j3 (locked as a group)" in robot_.report.format()
+
+
+def test_repr_is_short(two_link):
+    assert repr(two_link) == ("Robot('two_link_planar', nq=2, nv=2, joints=['joint1', 'joint2'], "
+                              "locked=[], repairs=0, urdf='two_link_planar.urdf')")
+
+
+def test_near_miss_robot_name_suggests_the_closest():
+    with pytest.raises(UnknownRobotError, match=r"; did you mean 'panda'\?$"):
+        load_robot("pandaa")

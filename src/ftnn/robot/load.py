@@ -56,6 +56,11 @@ class Robot:
     q_full_locked: np.ndarray
     report: LoadReport
 
+    def __repr__(self) -> str:  # the models are Pinocchio's long dumps: leave them out
+        locked = [n for n, _ in self.locked_joints]
+        return (f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, joints={list(self.joint_names)}, "
+                f"locked={locked}, repairs={len(self.report.repairs)}, urdf={self.urdf_path.name!r})")
+
     @property
     def nq(self) -> int:
         """Configuration dimension (continuous joints count 2)."""

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RobotNotFoundError, UnknownRobotError, UrdfError
+from ..validation import did_you_mean
 
 
 def bundled_robots_dir() -> Path:
@@ -74,4 +75,5 @@ def resolve(spec: str | os.PathLike[str]) -> tuple[str, Path]:
     raise UnknownRobotError(
         f"unknown robot {text!r}: not a file, and not one of the bundled robots "
         f"{names['bundled']} or example-robot-data arms {names['example-robot-data']}"
+        f"{did_you_mean(text, [n for group in names.values() for n in group])}"
     )
