@@ -250,13 +250,10 @@ def _public_classes():
     return found
 
 
-#: Modules another engineer is rewriting now; their classes are expected to fail until then.
+#: Modules being reworked by their owner; their classes are expected to fail until then.
 ELSEWHERE = {
     "ftnn.controllers.": "controllers/ is being reworked: decorate each Params with "
                         "ftnn.validation.strict_keywords",
-    "ftnn.robot": "robot.py is being split into robot/ (issue 8): decorate with strict_keywords",
-    "ftnn.urdf_check": "urdf_check.py is being split into robot/ (issue 8): decorate with "
-                       "strict_keywords",
 }
 
 
