@@ -1,17 +1,27 @@
-"""A long closed-loop run stays bounded (60 s simulated on the Panda, marked slow, run in CI)."""
+"""A long closed-loop run stays bounded (60 s simulated on the Panda, marked slow, run in CI).
+
+Eq. (47) as printed has no robustness term, so its weights may drift under a persistent
+disturbance (the classic parameter drift of gradient adaptation). With the paper's network (wide
+Gaussians on [e; ė], an adaptive integral of z) they do, and ``leakage`` (σ-modification) stops
+it; with ftnn's default network (per-joint, on the reference's state) the weights settle and
+nothing drifts without leakage (docs/reproduction.md).
+"""
 
 import numpy as np
 import pytest
 
 from ftnn.scenario import Scenario, run
 
+#: The paper's network with its Γ = 100 (the other gains: ftnn's defaults).
+PAPER_NETWORK = {"network": "paper", "gamma": 100.0}
 
-def long_run(leakage):
+
+def long_run(**params):
     return run(Scenario(
         robot="panda", controller="nnftc", duration=60.0, perturb=0.3, seed=0,
         friction="explicit", viscous=0.1, coulomb=0.5,
         disturbance={"type": "sine", "amplitude": 0.5, "omega": 10.0},
-        controller_params={"leakage": leakage},
+        controller_params=params,
     ))
 
 
@@ -20,9 +30,7 @@ def window_max(result, signal, a, b):
     return float(np.abs(signal[m]).max())
 
 
-@pytest.mark.slow
-def test_sixty_seconds_with_leakage_nothing_drifts():
-    r = long_run(leakage=0.01)
+def assert_nothing_drifts(r):
     assert r.status == "ok" and r.duration == pytest.approx(60.0)
     theta = r.diagnostics["theta_norm"]
     for signal, slack in ((r.error, 1.2), (theta, 1.1), (r.tau, 1.2)):
@@ -33,11 +41,20 @@ def test_sixty_seconds_with_leakage_nothing_drifts():
 
 
 @pytest.mark.slow
-def test_sixty_seconds_pure_law_error_and_torque_bounded_but_weights_drift():
-    """Eq. (47) as printed has no robustness term: error and torque stay bounded, but ‖θ̂‖ keeps
-    growing (the classic parameter drift of gradient adaptation under disturbances). This pins
-    the finding that motivates the ``leakage`` option (docs/reproduction.md)."""
-    r = long_run(leakage=0.0)
+def test_sixty_seconds_default_network_pure_law_nothing_drifts():
+    assert_nothing_drifts(long_run())
+
+
+@pytest.mark.slow
+def test_sixty_seconds_paper_network_with_leakage_nothing_drifts():
+    assert_nothing_drifts(long_run(**PAPER_NETWORK, leakage=1.0))
+
+
+@pytest.mark.slow
+def test_sixty_seconds_paper_network_pure_law_bounded_but_weights_drift():
+    """Error and torque stay bounded, but ‖θ̂‖ keeps growing: the finding that motivates the
+    ``leakage`` option."""
+    r = long_run(**PAPER_NETWORK)
     theta = r.diagnostics["theta_norm"]
     assert window_max(r, r.error, 50, 60) <= 1.2 * window_max(r, r.error, 10, 20)
     assert window_max(r, r.tau, 50, 60) <= 1.2 * window_max(r, r.tau, 10, 20)

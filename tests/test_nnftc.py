@@ -176,8 +176,8 @@ def test_leakage_step_by_hand(two_link):
     c.compute(0.01, Q, V, REF)
     theta1 = 0.02 * np.outer(PHI, Z)
     c.compute(0.02, Q, V, REF)
-    # θ̂2 = θ̂1 + dt Γ (φ zᵀ − 3 θ̂1)
-    np.testing.assert_allclose(c.theta, theta1 + 0.02 * (np.outer(PHI, Z) - 3.0 * theta1))
+    # θ̂2 = θ̂1 + dt (Γ φ zᵀ − 3 θ̂1), dt = 0.01, Γ = 2: the forgetting rate does not scale with Γ
+    np.testing.assert_allclose(c.theta, theta1 + 0.02 * np.outer(PHI, Z) - 0.03 * theta1)
 
 
 def test_w_sign_convention_eq45(two_link):
@@ -282,7 +282,7 @@ def test_closed_loop_exact_model_x1_settles_before_bound(two_link):
 
 def test_closed_loop_with_leakage_meets_bound(two_link):
     """σ-modification (off by default) forgets the transient-learned ŵ: z meets the bound too."""
-    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, **PAPER, leakage=1.0))
+    res, bound = paper_loop(two_link.model, NNFTC(two_link.model, **PAPER, leakage=100.0))
     t_e = settling_time(res.error, res.t, TOL_E)
     t_z = settling_time(res.diagnostics["z"], res.t, TOL_Z)
     assert np.all(t_e < bound) and np.all(t_z < bound), (t_e, t_z, bound)

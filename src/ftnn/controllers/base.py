@@ -96,6 +96,33 @@ class Controller(abc.ABC):
         return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
 
 
+class AdaptationClock:
+    """The time step of an adaptive law integrated by forward Euler at the control period.
+
+    ``step(t)`` returns ``dt = t − t_prev`` (0 on the first call after :meth:`reset`), so the
+    update computed at step k is applied at the start of step k + 1; a time that goes backwards
+    is an error naming the controller.
+    """
+
+    def __init__(self, owner: str) -> None:
+        self.owner = owner
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous time."""
+        self.t_prev: float | None = None
+
+    def step(self, t: float) -> float:
+        """``t − t_prev`` [s] (0 for the first call), after checking time does not go back."""
+        prev, self.t_prev = self.t_prev, float(t)
+        if prev is None:
+            return 0.0
+        if t < prev:
+            raise ParameterError(f"{self.owner}: time went backwards (t = {t:g} s after "
+                                 f"{prev:g} s); call reset() before a new run")
+        return t - prev
+
+
 def make_params(cls: type[Any], params: Any, overrides: dict[str, Any], owner: str) -> Any:
     """Build a ``Params`` dataclass from an instance and/or keyword overrides (unknown = error)."""
     valid = [f.name for f in dataclasses.fields(cls)]

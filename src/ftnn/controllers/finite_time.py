@@ -27,7 +27,7 @@ unit-consistent one — ``T`` changes if the units of ``x1`` and ``z`` are resca
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -93,10 +93,11 @@ def sat(z: np.ndarray, delta: float | np.ndarray) -> np.ndarray:
 
 
 #: Readings of the boundary layer of eq. (39) accepted by :func:`unit_vector_term`.
-BOUNDARIES = ("paper", "linear", "none")
+Boundary = Literal["paper", "linear", "none"]
+BOUNDARIES: tuple[Boundary, ...] = ("paper", "linear", "none")
 
 
-def unit_vector_term(z: np.ndarray, delta: float, boundary: str = "paper") -> np.ndarray:
+def unit_vector_term(z: np.ndarray, delta: float, boundary: Boundary = "paper") -> np.ndarray:
     """The direction ``z/‖z‖`` of the robust term of eqs. (30)/(46), with a boundary layer.
 
     The robust acceleration is ``−K3 · unit_vector_term(z)`` (then multiplied by ``M0``).

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..trajectories import Reference
 from ..validation import per_joint, positive
 from .base import Controller
 from .finite_time import check_alpha, sat
@@ -124,7 +125,8 @@ class FTC(Controller):
 
     # -- shared by FTC and NNFTC -------------------------------------------------------------------
 
-    def finite_time_terms(self, q: np.ndarray, v: np.ndarray, ref) -> tuple:
+    def finite_time_terms(self, q: np.ndarray, v: np.ndarray, ref: Reference,
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The finite-time part of eqs. (20)/(46) at one instant (caches ``M0`` and ``h0``).
 
         Returns:
@@ -166,7 +168,7 @@ class FTC(Controller):
 
     # -- FTC ---------------------------------------------------------------------------------------
 
-    def compute(self, t, q, v, ref):
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0, shape (nv,)."""
         _, _, z, a0 = self.finite_time_terms(q, v, ref)
         u2 = self.robust_term(z)

@@ -54,11 +54,12 @@ from ..dynamics import joint_limits
 from ..errors import DimensionError, ParameterError
 from ..rbf import JointwiseRBF, RBFNetwork
 from ..validation import per_joint, positive
-from .finite_time import BOUNDARIES, unit_vector_term
+from .base import AdaptationClock
+from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, FTCParams
 
 if TYPE_CHECKING:
-    from ..trajectories import Trajectory
+    from ..trajectories import Reference, Trajectory
 
 Input = Literal["reference", "state", "error"]
 Layout = Literal["per-joint", "diagonal", "grid"]
@@ -112,8 +113,8 @@ class NNFTCParams(FTCParams):
         centers: Explicit centres, shape (m, 2 nv), in normalised units (overrides nodes/layout;
             then give ``widths`` too).
         widths: σ in normalised units, scalar (or (m,) with ``centers``); None = the spacing.
-        leakage: σ-modification ``θ̂̇ = Γ (φ zᵀ − leakage θ̂)`` [1/s], ≥ 0. Default 0 (the paper
-            has none).
+        leakage: σ-modification ``θ̂̇ = Γ φ zᵀ − leakage θ̂``: the rate [1/s] at which the weights
+            forget, ≥ 0, independent of Γ. Default 0 (the paper has none).
         freeze_after: Stop adapting at this time [s] and hold θ̂ (None: adapt throughout). A
             network that has learned w as a function of its input keeps estimating w once
             frozen; one that only integrates z (wide Gaussians that are all ≈ 1) does not.
@@ -121,10 +122,10 @@ class NNFTCParams(FTCParams):
     """
 
     gamma: float | tuple[float, ...] | None = None
-    boundary: str = "linear"
-    network: str = "ftnn"
-    input: str | None = None
-    layout: str | None = None
+    boundary: Boundary = "linear"
+    network: Network = "ftnn"
+    input: Input | None = None
+    layout: Layout | None = None
     nodes: int | None = None
     span: tuple[Any, Any] | None = None
     centers: Any = None
@@ -251,18 +252,20 @@ class NNFTC(FTC):
         """θ̂ = 0 (m, nv), no previous step."""
         super().reset()
         self.theta = np.zeros((self.m, self.nv))
-        self._t_prev: float | None = None
+        self._clock = AdaptationClock(self.name)
         self._phi: np.ndarray | None = None
         self._gz: np.ndarray | None = None
         self._w_hat = np.zeros(self.nv)
 
     def network_input(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-                      ref: Any = None) -> np.ndarray:
+                      ref: Reference | None = None) -> np.ndarray:
         """Normalised network input ``x̄`` (2 nv,): ``(x − x_mid)/span``.
 
         x is [q_d coordinates; q̇_d], [q coordinates; q̇] or [e; ė] by ``input``.
         """
         if self.input == "reference":
+            if ref is None:
+                raise ParameterError("the reference input needs ref (the reference at t)")
             x = np.concatenate((pin.difference(self._model, self._neutral, ref.q), ref.v))
         elif self.input == "state":
             x = np.concatenate((pin.difference(self._model, self._neutral, q), v))
@@ -279,7 +282,7 @@ class NNFTC(FTC):
         return self.network.features_unchecked(x)[:, None]
 
     def _step_features(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-                       ref: Any) -> np.ndarray:
+                       ref: Reference) -> np.ndarray:
         """``features(network_input(...))`` without the concatenation (the per-joint hot path)."""
         if self.jointwise is None or self.input == "error":
             return self.features(self.network_input(q, v, e, de, ref))
@@ -294,20 +297,15 @@ class NNFTC(FTC):
         """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
         return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Any) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47)."""
-        if self._t_prev is not None:
-            dt = t - self._t_prev
-            if dt < 0:
-                raise ParameterError(f"time went backwards ({self._t_prev:g} s -> {t:g} s): "
-                                     "call reset() before a new run")
-            if dt > 0 and t <= self.freeze_after:
-                # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage Γ θ̂_k), Γ per column
-                assert self._phi is not None and self._gz is not None
-                if self.leakage:
-                    self.theta -= (dt * self.leakage * self.gamma) * self.theta
-                self.theta += self._phi * (dt * self._gz)
-        self._t_prev = t
+        dt = self._clock.step(t)
+        if dt > 0 and t <= self.freeze_after:
+            # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage θ̂_k), Γ per column
+            assert self._phi is not None and self._gz is not None
+            if self.leakage:
+                self.theta *= 1.0 - dt * self.leakage
+            self.theta += self._phi * (dt * self._gz)
         e, de, z, a0 = self.finite_time_terms(q, v, ref)
         phi = self._step_features(q, v, e, de, ref)
         w_hat = np.einsum("ij,ij->j", phi, self.theta) if phi.shape[1] > 1 else phi[:, 0] @ self.theta
