@@ -99,3 +99,20 @@ def test_scara_fixture_is_generated_by_the_committed_tool(tmp_path):
     subprocess.run([sys.executable, str(tool), "--out", str(tmp_path)], check=True)
     assert (tmp_path / "scara_friction.urdf").read_text() == (
         FIXTURES / "scara_friction.urdf").read_text()
+
+
+def frozen_residual(params, learn):
+    """RMS(w − ŵ)/RMS(w) on the Panda over the 2 s after adaptation stops at ``learn`` s."""
+    res = run(Scenario(robot="panda", controller="nnftc", duration=learn + 2.0, perturb=0.25,
+                       seed=3, friction="urdf", controller_params={**params, "freeze_after": learn}))
+    k = res.t > learn
+    w, w_hat = res.diagnostics["w"][k], res.diagnostics["w_hat"][k]
+    return float(np.sqrt(np.mean((w - w_hat) ** 2) / np.mean(w**2)))
+
+
+@pytest.mark.slow
+def test_the_default_network_learns_w_as_a_function_the_papers_only_integrates():
+    """Held after 16 s (8 periods of the reference), the default network still estimates w over
+    the next period; the paper's wide Gaussians (≈ 1 everywhere) keep only a constant."""
+    assert frozen_residual({}, 16.0) < 0.3  # measured 0.19
+    assert frozen_residual({"network": "paper"}, 16.0) > 0.7  # measured 0.85 (frozen at 6 s)
