@@ -1,10 +1,11 @@
 """A long closed-loop run stays bounded (60 s simulated on the Panda, marked slow, run in CI).
 
 Eq. (47) as printed has no robustness term, so its weights may drift under a persistent
-disturbance (the classic parameter drift of gradient adaptation). With the paper's network (wide
-Gaussians on [e; ė], an adaptive integral of z) they do, and ``leakage`` (σ-modification) stops
-it; with ftnn's default network (per-joint, on the reference's state) the weights settle and
-nothing drifts without leakage (docs/reproduction.md).
+disturbance (the classic parameter drift of gradient adaptation). With ftnn's default network
+(per-joint, on the reference's state) the weights settle and nothing drifts. With a network that
+cannot represent w, seven Gaussians on the diagonal of the normalised [e; ė] with the paper's
+gains (ftnn's earlier default), they drift, and ``leakage`` (σ-modification) stops it
+(docs/reproduction.md).
 """
 
 import numpy as np
@@ -12,8 +13,9 @@ import pytest
 
 from ftnn.scenario import Scenario, run
 
-#: The paper's network with its Γ = 100 (the other gains: ftnn's defaults).
-PAPER_NETWORK = {"network": "paper", "gamma": 100.0}
+#: The paper's gains with 7 Gaussians on the diagonal of [e; ė] normalised by (0.5 rad, 5 rad/s).
+DIAGONAL = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0, boundary="paper",
+                input="error", layout="diagonal", nodes=7, span=(0.5, 5.0))
 
 
 def long_run(**params):
@@ -46,15 +48,15 @@ def test_sixty_seconds_default_network_pure_law_nothing_drifts():
 
 
 @pytest.mark.slow
-def test_sixty_seconds_paper_network_with_leakage_nothing_drifts():
-    assert_nothing_drifts(long_run(**PAPER_NETWORK, leakage=1.0))
+def test_sixty_seconds_diagonal_network_with_leakage_nothing_drifts():
+    assert_nothing_drifts(long_run(**DIAGONAL, leakage=1.0))
 
 
 @pytest.mark.slow
-def test_sixty_seconds_paper_network_pure_law_bounded_but_weights_drift():
-    """Error and torque stay bounded, but ‖θ̂‖ keeps growing: the finding that motivates the
-    ``leakage`` option."""
-    r = long_run(**PAPER_NETWORK)
+def test_sixty_seconds_diagonal_network_pure_law_bounded_but_weights_drift():
+    """Error and torque stay bounded, but ‖θ̂‖ keeps growing (measured 94 → 128): the finding
+    that motivates the ``leakage`` option."""
+    r = long_run(**DIAGONAL)
     theta = r.diagnostics["theta_norm"]
     assert window_max(r, r.error, 50, 60) <= 1.2 * window_max(r, r.error, 10, 20)
     assert window_max(r, r.tau, 50, 60) <= 1.2 * window_max(r, r.tau, 10, 20)
