@@ -33,8 +33,10 @@ def main() -> None:
     model = perturb(robot.model, 0.3, args.seed)  # the controller's nominal model
     data = model.createData()
     nnftc = make_controller("nnftc", model)
+    paper_net = make_controller("nnftc", model, network="paper")
     ftc = make_controller("ftc", model)
     ref_traj = default_reference(robot.home(), robot.joint_range())
+    nnftc.plan(ref_traj, args.calls * 1e-3)  # as simulate() does: the network on the reference
     rng = np.random.default_rng(args.seed)
     n = args.calls
     dt = 1e-3
@@ -48,10 +50,10 @@ def main() -> None:
 
     rows = {name: np.empty(n) for name in
             ("pin.crba", "pin.nonLinearEffects", "crba + nonLinearEffects",
-             "NNFTC.compute", "NNFTC.diagnostics", "FTC.compute")}
+             "NNFTC.compute", "NNFTC.diagnostics", "NNFTC.compute (paper net)", "FTC.compute")}
     clock = time.perf_counter
-    nnftc.reset()
-    ftc.reset()
+    for c in (nnftc, paper_net, ftc):
+        c.reset()
     for k in range(n):
         q, v, ref, t = qs[k], vs[k], refs[k], k * dt
         t0 = clock()
@@ -66,13 +68,17 @@ def main() -> None:
         t4 = clock()
         nnftc.diagnostics()
         t5 = clock()
-        ftc.compute(t, q, v, ref)
+        paper_net.compute(t, q, v, ref)
         t6 = clock()
-        for name, dt_call in zip(rows, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
+        ftc.compute(t, q, v, ref)
+        t7 = clock()
+        for name, dt_call in zip(rows, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5,
+                                        t7 - t6)):
             rows[name][k] = dt_call
 
-    print(f"{args.robot}: nv = {robot.nv}, RBF nodes m = {nnftc.network.m}, input dim = "
-          f"{nnftc.network.dim}, {n} calls, median [µs]")
+    nodes = nnftc.m * (robot.nv if nnftc.jointwise is not None else 1)
+    print(f"{args.robot}: nv = {robot.nv}, RBF nodes {nodes} ({nnftc.layout} on {nnftc.input}), "
+          f"{n} calls, median [µs]")
     print(f"{'call':<26}{'median':>9}{'p10':>9}{'p90':>9}")
     for name, x in rows.items():
         us = 1e6 * x

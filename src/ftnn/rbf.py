@@ -228,9 +228,17 @@ class JointwiseRBF:
             xq, xv: normalised position-like and velocity-like inputs, each shape (n,).
 
         """
-        eq = np.exp(np.square(xq - self._col) * self._neg_inv_2s2)  # (k, n)
-        ev = np.exp(np.square(xv - self._col) * self._neg_inv_2s2)  # (k, n)
-        return (eq[:, None, :] * ev[None, :, :]).reshape(self.m, -1)
+        return self.features_stacked(np.concatenate((xq, xv)))
+
+    def features_stacked(self, x: np.ndarray) -> np.ndarray:
+        """:meth:`features` of ``x = [xq; xv]``, shape (2n,) (the hot path: one exp for both).
+
+        A Gaussian on the grid is separable, ``exp(−(dq² + dv²)/(2σ²)) = exp(−dq²/(2σ²))
+        exp(−dv²/(2σ²))``: the k one-dimensional factors of every coordinate, then their products.
+        """
+        n = x.shape[0] // 2
+        e = np.exp(np.square(x - self._col) * self._neg_inv_2s2)  # (k, 2n)
+        return (e[:, None, :n] * e[None, :, n:]).reshape(self.m, n)
 
     def __repr__(self) -> str:
         return f"JointwiseRBF(k={self.k}, m={self.m} per joint, sigma={self.width:g})"

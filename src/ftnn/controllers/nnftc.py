@@ -228,6 +228,10 @@ class NNFTC(FTC):
         self.input_mid = np.concatenate([mid, np.zeros(self.nv)])
         self.input_span = np.concatenate([half_q, half_v])
         self._inv_span = 1.0 / self.input_span
+        # the hot path subtracts x_mid from raw coordinates when nq = nv (q − q_neutral = q − 0)
+        neutral = pin.neutral(self._model) if self._vector_space else None
+        self._stacked_mid = self.input_mid + (np.concatenate([neutral, np.zeros(self.nv)])
+                                              if neutral is not None else 0.0)
 
     def plan(self, reference: Trajectory, duration: float) -> None:
         """Place the network on the range ``reference`` sweeps over ``[0, duration]`` s.
@@ -283,15 +287,16 @@ class NNFTC(FTC):
 
     def _step_features(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
                        ref: Reference) -> np.ndarray:
-        """``features(network_input(...))`` without the concatenation (the per-joint hot path)."""
+        """``features(network_input(...))`` with fewer array operations (the per-joint hot path)."""
         if self.jointwise is None or self.input == "error":
             return self.features(self.network_input(q, v, e, de, ref))
         qs, vs = (ref.q, ref.v) if self.input == "reference" else (q, v)
-        coords = qs - self._neutral if self._vector_space else pin.difference(
-            self._model, self._neutral, qs)
-        nv = self.nv
-        return self.jointwise.features((coords - self.input_mid[:nv]) * self._inv_span[:nv],
-                                       vs * self._inv_span[nv:])
+        coords = qs if self._vector_space else pin.difference(self._model, self._neutral, qs)
+        # x̄ = ([coords; v] − x_mid)/span; with nq = nv the neutral (0) is already in x_mid
+        x = np.concatenate((coords, vs))
+        x -= self._stacked_mid
+        x *= self._inv_span
+        return self.jointwise.features_stacked(x)
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
