@@ -84,7 +84,8 @@ SCENARIO_FILES = (
     '[disturbance]\ntype = "sine"\namplitude = 0.3\nomega = 5.0\n'
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
-    'nominal_friction = "nominal_urdf"\nlock = ["joint2"]\nstrict_urdf = true\n',
+    'nominal_friction = "nominal_urdf"\nlock = ["joint2"]\nstrict_urdf = true\n'
+    'initial_velocity = "reference"\n',
 )
 
 

@@ -197,7 +197,7 @@ def test_fixtures_are_generated_by_the_committed_tool(tmp_path):
                                         "make_urdf_fixtures.py"), "--out", str(tmp_path)],
                    check=True, capture_output=True)
     made = sorted(p.name for p in tmp_path.glob("*.urdf"))
-    assert made == sorted(p.name for p in FIXTURES.glob("*.urdf"))
+    assert made == sorted(f"{n}.urdf" for n in [*WARNINGS, "refused_many"])
     for name in made:
         assert (tmp_path / name).read_text() == (FIXTURES / name).read_text(), name
 
