@@ -19,6 +19,7 @@ from .errors import (
     UnknownNameError,
     UnknownRobotError,
     UrdfError,
+    UrdfRepairWarning,
 )
 from .friction import Friction
 from .plant import Plant
@@ -33,6 +34,6 @@ __all__ = [
     "FtnnError", "MultiSine", "NoDisturbance", "ParameterError", "Plant", "Quintic", "Reference",
     "Robot", "RobotNotFoundError", "Scenario", "ScenarioError", "SimulationDiverged",
     "SimulationResult", "SinusoidalDisturbance", "Sinusoid", "StepDisturbance", "UnknownNameError",
-    "UnknownRobotError", "UrdfError", "__version__", "available_robots", "build",
+    "UnknownRobotError", "UrdfError", "UrdfRepairWarning", "__version__", "available_robots", "build",
     "load_nominal_urdf", "load_robot", "make_controller", "perturb", "run", "simulate",
 ]
