@@ -246,7 +246,9 @@ def test_repaired_dynamics_physical_and_changed_only_where_a_warning_says(name, 
                            [v["ixz"], v["iyz"], v["izz"]]])
         body = 0 if rep.carrier is None else full.getJointId(rep.carrier)
         assert rep.carrier == info.carrier(rep.link)
-        change[body][3:, 3:] += tensor - np.array(rep.inertia)
+        new = np.array(rep.inertia)
+        np.testing.assert_allclose(tensor @ new, new @ tensor, atol=1e-12)  # same principal axes
+        change[body][3:, 3:] += tensor - new
     for i in range(full.njoints):
         np.testing.assert_allclose(raw.inertias[i].matrix() - full.inertias[i].matrix(),
                                    change[i], rtol=0, atol=1e-15, err_msg=f"body {full.names[i]}")
@@ -256,6 +258,10 @@ def test_repaired_dynamics_physical_and_changed_only_where_a_warning_says(name, 
         np.testing.assert_array_equal(getattr(full, attr), getattr(raw, attr))
     for a, b in zip(full.jointPlacements, raw.jointPlacements):
         np.testing.assert_array_equal(a.homogeneous, b.homogeneous)
+    assert [(f.name, f.parentJoint) for f in full.frames] == [(f.name, f.parentJoint)
+                                                              for f in raw.frames]
+    for a, b in zip(full.frames, raw.frames):
+        np.testing.assert_array_equal(a.placement.homogeneous, b.placement.homogeneous)
 
 
 def test_massless_root_repair_leaves_the_arm_dynamics_unchanged():
