@@ -12,8 +12,10 @@ import numpy as np
 import pinocchio as pin
 
 from .robot.limits import joint_limits as joint_limits  # re-exported: it lives with the robot
+from .validation import strict_keywords
 
 
+@strict_keywords
 class Dynamics:
     """Dynamics of ``model`` with a private ``pin.Data``.
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import time as _time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -24,7 +24,7 @@ from .errors import LogTooLargeError, ParameterError, ResultFileError, Simulatio
 from .io import atomic_write
 from .plant import Plant, check_steps
 from .trajectories import Reference, Trajectory
-from .validation import positive
+from .validation import positive, strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
 Status = Literal["ok", "diverged"]
@@ -34,6 +34,7 @@ ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", 
           "tau_applied", "tau_friction", "tau_disturbance")
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class DivergenceLimits:
     """Bounds beyond which a run is declared diverged (besides NaN/inf).
@@ -50,6 +51,7 @@ class DivergenceLimits:
     torque: float = 1e7
 
 
+@strict_keywords
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
     """Immutable record of a closed-loop run; every array is read-only, first axis = sample.
@@ -235,7 +237,7 @@ def simulate(
     neutral = pin.neutral(model)
     names = plant.joint_names
 
-    def configuration(coords):
+    def configuration(coords: np.ndarray) -> np.ndarray:
         return pin.integrate(model, neutral, coords)
 
     qd0, _, _ = reference.evaluate(0.0)
@@ -305,7 +307,12 @@ def simulate(
     return result
 
 
-def _check(t, x, quantity, bound, names, to_joints=None):
+#: A detected fault: (time [s], joint name, quantity, offending value).
+Fault = tuple[float, str, str, float]
+
+
+def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
+           to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> Fault | None:
     """None if ``x`` is finite and within ``bound``; else (t, joint, quantity, value).
 
     ``to_joints`` maps ``x`` to per-joint values for the message (configurations: nq ≠ nv).
@@ -321,7 +328,9 @@ def _check(t, x, quantity, bound, names, to_joints=None):
     return (t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
 
 
-def _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall, fault):
+def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
+            controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
+            wall: float, fault: Fault | None) -> SimulationResult:
     arrays = {}
     for name, arr in rec.items():
         arr = np.ascontiguousarray(arr[:recorded])

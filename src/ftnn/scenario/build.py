@@ -17,10 +17,11 @@ from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
 from ..trajectories import Trajectory, make_reference
 from ..uncertainty import perturb
-from ..validation import per_joint
+from ..validation import per_joint, strict_keywords
 from .record import Scenario, spec_type
 
 
+@strict_keywords
 @dataclass(frozen=True, eq=False)
 class Setup:
     """The objects a scenario builds: robot, nominal model, plant, controller, reference, q0, v0."""
@@ -69,7 +70,8 @@ def build(scenario: Scenario) -> Setup:
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
     controller = make_controller(s.controller, nominal, friction=nominal_friction,
-                                 control_dt=s.control_dt, **dict(s.controller_params))
+                                 control_dt=s.control_dt, bandwidth=s.bandwidth,
+                                 **dict(s.controller_params))
     ref = {k: v for k, v in s.reference.items() if k != "type"}
     reference = make_reference(spec_type("reference", s.reference), robot.home(),
                                robot.joint_range(), **ref)

@@ -21,7 +21,7 @@ from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
 from ..plant import check_steps
 from ..trajectories import reference_keys
-from ..validation import check_keys, check_name, did_you_mean, positive
+from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -40,6 +40,7 @@ def spec_type(what: str, spec: Mapping[str, Any]) -> str:
     return spec.get("type", DEFAULT_TYPE[what])
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Scenario:
     """One closed-loop experiment (hashable; mappings and sequences are stored frozen).
@@ -52,6 +53,9 @@ class Scenario:
         strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
+        bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
+            follow (:mod:`ftnn.controllers.tuning`, docs/tuning.md); None = 0.1/control_dt
+            (100 rad/s at 1 kHz). Gains given in ``controller_params`` win.
         duration: Simulated time [s].
         control_dt: Control period [s].
         physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
@@ -81,6 +85,7 @@ class Scenario:
     strict_urdf: bool = False
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
+    bandwidth: float | None = None
     duration: float = 5.0
     control_dt: float = 1e-3
     physics_dt: float | None = None
@@ -113,6 +118,8 @@ class Scenario:
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
+        if self.bandwidth is not None:
+            positive("bandwidth", self.bandwidth)
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
