@@ -253,9 +253,6 @@ def _public_classes():
 ELSEWHERE = {
     "ftnn.controllers.": "controllers/ is being reworked: decorate each Params with "
                         "ftnn.validation.strict_keywords",
-    "ftnn.robot": "robot.py is being split into robot/ (issue 8): decorate with strict_keywords",
-    "ftnn.urdf_check": "urdf_check.py is being split into robot/ (issue 8): decorate with "
-                       "strict_keywords",
 }
 
 

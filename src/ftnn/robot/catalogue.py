@@ -6,12 +6,14 @@ import warnings
 from dataclasses import dataclass
 
 from ..errors import FtnnError, UrdfRepairWarning
+from ..validation import strict_keywords
 from .load import load_robot
 from .sources import bundled_robots, erd_loaders, resolve
 
 __all__ = ["RobotStatus", "catalogue"]
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class RobotStatus:
     """One loadable name.

@@ -36,6 +36,7 @@ from xml.parsers.expat import ErrorString
 import numpy as np
 
 from ..errors import RobotNotFoundError, UrdfError
+from ..validation import strict_keywords
 from .repair import (
     INERTIA_REPAIR_RTOL,
     INERTIA_RTOL,
@@ -67,6 +68,7 @@ class _Defect(Exception):
     """One refused item (internal: collected, then raised together as a UrdfError)."""
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class JointInfo:
     """One ``<joint>`` of a URDF.
@@ -94,6 +96,7 @@ class JointInfo:
         return self.type in MOVING_JOINT_TYPES
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class UrdfInfo:
     """Summary of a URDF that passed :func:`inspect_urdf` (links and joints in file order).

@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import UrdfError, UrdfRepairWarning
+from ..validation import strict_keywords
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
 from .limits import joint_limits
 from .lock import plan_locks
@@ -30,6 +31,7 @@ from .sources import resolve
 __all__ = ["Robot", "load_nominal_urdf", "load_robot"]
 
 
+@strict_keywords
 @dataclass(frozen=True, eq=False)
 class Robot:
     """A fixed-base manipulator reduced to its actuated joints.

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UrdfError
+from ..validation import strict_keywords
 from .checks import UrdfInfo
 
 __all__ = ["GRIPPER_PATTERN", "LockPlan", "MimicGroup", "plan_locks"]
@@ -29,6 +30,7 @@ __all__ = ["GRIPPER_PATTERN", "LockPlan", "MimicGroup", "plan_locks"]
 GRIPPER_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class MimicGroup:
     """A joint driving others through ``<mimic>``.
@@ -45,6 +47,7 @@ class MimicGroup:
     gripper: bool
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class LockPlan:
     """The joints to lock, in model order, each with the reason (one short phrase)."""

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..validation import strict_keywords
+
 __all__ = [
     "INERTIA_REPAIR_RTOL",
     "INERTIA_RTOL",
@@ -116,6 +118,7 @@ def _moments(values: Sequence[float]) -> str:
     return ", ".join(f"{v:.6g}" for v in values)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Repair:
     """One link whose rotational inertia ftnn changed at load.

@@ -11,12 +11,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..validation import strict_keywords
 from .lock import MimicGroup
 from .repair import Repair
 
 __all__ = ["JointReport", "LoadReport"]
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class JointReport:
     """One kept (controlled) joint, with the values the file gives it.
@@ -42,6 +44,7 @@ class JointReport:
     friction: float
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class LoadReport:
     """What :func:`ftnn.robot.load_robot` did with a URDF.
