@@ -9,7 +9,7 @@ disturbance, 4 s, the robot's default reference; the RMS error over joints after
 
 The "before" column of docs/tuning.md is the same script on the sources before issue 14::
 
-    mkdir /tmp/before && git archive 0d31ea5 src | tar -x -C /tmp/before
+    mkdir /tmp/before && git archive 0d31ea5 src robots | tar -x -C /tmp/before
     PYTHONPATH=/tmp/before/src python examples/baselines_table.py   # no --bandwidth there
 
 An *arm* here is what ``load_robot`` accepts from example-robot-data whose reduced model is one

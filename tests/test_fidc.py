@@ -196,21 +196,26 @@ def test_closed_loop_exact_nominal_at_1ms(arm):
 
 
 def test_default_gains_by_hand_from_the_bandwidth(arm):
-    # Rule 4 (docs/tuning.md): Kp = ω² e0^(1−α1), Kd = 2ω (ω e0)^(1−α2), e0 = 0.01 rad.
-    # 1 ms → ω = 100: Kp = 1e4 · 0.01^0.3 = 2511.886, Kd = 200 · 1^(1−α2) = 200.
+    # Rule 4 (docs/tuning.md): Kp = ω² e0^(1−α1), Kd = 2ω (ω e0)^(1−α2), e0 = 1e-3 rad.
+    # 1 ms → ω = 100: Kp = 1e4 · 10^-0.9 = 1258.925, Kd = 200 · 0.1^(0.3/1.7) = 200 · 0.6660846.
     ctrl = make_controller("fidc", arm.model)
-    np.testing.assert_allclose(ctrl.kp, [2511.886431509580] * 2, rtol=1e-12)
-    np.testing.assert_allclose(ctrl.kd, [200.0] * 2, rtol=1e-12)
-    # ω = 20 rad/s (5 ms): Kp = 400 · 0.01^0.3 = 100.4755, Kd = 40 · 0.2^(0.3/1.7) = 40 · 0.75275 = 30.1101.
+    np.testing.assert_allclose(ctrl.kp, [1258.925411794167] * 2, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.kd, [133.21693] * 2, rtol=1e-7)
+    # ω = 20 rad/s (5 ms): Kp = 400 · 10^-0.9 = 50.357, Kd = 40 · 0.02^(0.3/1.7) = 40 · 0.501397.
     slow = make_controller("fidc", arm.model, control_dt=5e-3)
-    np.testing.assert_allclose(slow.kp, [400 * 0.01**0.3] * 2, rtol=1e-12)
-    np.testing.assert_allclose(slow.kd, [40 * 0.2 ** (0.3 / 1.7)] * 2, rtol=1e-12)
-    assert slow.kd[0] == pytest.approx(30.1101, abs=1e-4)
+    np.testing.assert_allclose(slow.kp, [50.35702] * 2, rtol=1e-6)
+    np.testing.assert_allclose(slow.kd, [20.05588] * 2, rtol=1e-6)
     # At |e| = e0 and |ė| = ω e0 the secant gains equal the linear loop's ω² and 2ω.
-    e0 = 0.01
+    e0 = 1e-3
     assert ctrl.kp[0] * e0**ctrl.alpha1 / e0 == pytest.approx(1e4)
     assert ctrl.kd[0] * (100 * e0) ** ctrl.alpha2 / (100 * e0) == pytest.approx(200.0)
     assert ctrl.gains() == {"kp": ctrl.kp, "kd": ctrl.kd, "alpha1": 0.7, "alpha2": ctrl.alpha2}
+    # Another error scale: e0 = 0.01 → Kp = 1e4 · 0.01^0.3 = 2511.886, Kd = 200 · 1^… = 200.
+    wide = make_controller("fidc", arm.model, error_scale=0.01)
+    np.testing.assert_allclose(wide.kp, [2511.886431509580] * 2, rtol=1e-12)
+    np.testing.assert_allclose(wide.kd, [200.0] * 2, rtol=1e-12)
+    with pytest.raises(ParameterError, match="error_scale must be finite and > 0"):
+        make_controller("fidc", arm.model, error_scale=0.0)
 
 
 def test_explicit_gains_win_over_the_bandwidth(arm):
@@ -221,12 +226,9 @@ def test_explicit_gains_win_over_the_bandwidth(arm):
 
 def test_paper_preset_keeps_the_paper_gains():
     """The paper's presets pass Kp = 1000, Kd = 500 explicitly: the rule never touches them."""
+    from ftnn.paper import scenario as paper_scenario
     from ftnn.scenario import build
 
-    try:
-        from ftnn.paper import scenario as paper_scenario
-    except ImportError:  # pragma: no cover - the presets moved into a package
-        from ftnn.paper.presets import scenario as paper_scenario  # type: ignore[no-redef]
     for experiment in (False, True):
         ctrl = build(paper_scenario("fidc", experiment=experiment)).controller
         np.testing.assert_array_equal(ctrl.kp, [1000.0, 1000.0])

@@ -215,8 +215,8 @@ def test_compare_prints_writes_and_jsons_the_effective_gains(tmp_path, capsys):
     assert main([*argv, "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "| computed-torque | 40 | kp = 1600; kd = 80 |" in text
-    # FIDC: Kp = 1600 · 0.01^0.3 = 401.9, Kd = 80 · (40 · 0.01)^(0.3/1.7) = 80 · 0.8507 = 68.06
-    assert "| fidc | 40 | kp = 401.9; kd = 68.06; alpha1 = 0.7; alpha2 = 0.8235 |" in text
+    # FIDC: Kp = 1600 · 0.001^0.3 = 201.4, Kd = 80 · (40 · 0.001)^(0.3/1.7) = 80 · 0.56665 = 45.33
+    assert "| fidc | 40 | kp = 201.4; kd = 45.33; alpha1 = 0.7; alpha2 = 0.8235 |" in text
     assert "| pd-gravity | 40 | kp = M: diag [" in text and "damping_rate = 80" in text
     assert out.read_text().strip() == text.split("wrote:")[0].strip()
     assert main([*argv, "--json"]) == 0
@@ -225,8 +225,20 @@ def test_compare_prints_writes_and_jsons_the_effective_gains(tmp_path, capsys):
     assert rows["computed-torque"]["bandwidth"] == 40.0
     kp = np.array(rows["pd-gravity"]["gains"]["kp"])
     assert kp.shape == (2, 2) and kp[0, 1] != 0.0  # the full nominal inertia, coupled
-    assert rows["fidc"]["gains"]["kp"] == pytest.approx([1600 * 0.01**0.3] * 2)
-    assert rows["fidc"]["gains"]["kd"] == pytest.approx([80 * 0.4 ** (0.3 / 1.7)] * 2)
+    assert rows["fidc"]["gains"]["kp"] == pytest.approx([1600 * 0.001**0.3] * 2)
+    assert rows["fidc"]["gains"]["kd"] == pytest.approx([80 * 0.04 ** (0.3 / 1.7)] * 2)
+
+
+def test_run_json_has_the_gains(capsys):
+    import json
+
+    from ftnn.cli import main
+
+    assert main(["run", "--robot", "two_link_planar", "--controller", "computed-torque",
+                 "--duration", "0.02", "--control-dt", "0.002", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["bandwidth"] == pytest.approx(50.0)
+    assert out["gains"] == {"kp": [2500.0, 2500.0], "kd": [100.0, 100.0]}
 
 
 def test_format_gain():

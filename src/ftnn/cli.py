@@ -272,6 +272,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "sim_wall_s": result.wall_time,
             "metrics": m,
             "settle_window_s": settle,
+            "bandwidth": setup.controller.bandwidth,
+            "gains": controller_gains(setup.controller),
         }
         if finite_time is not None:
             out["finite_time"] = finite_time

@@ -22,10 +22,11 @@ and runs cleanly at 0.1 ms
 
 Default gains (the tuning rule, :mod:`ftnn.controllers.tuning`, docs/tuning.md). The secant gain
 of ``Kp Sig(e)^α1`` at ``|e| = e0`` is ``Kp e0^(α1−1)``; matching the linear loop
-``ë + 2ω ė + ω² e = 0`` of the other controllers at the error scale ``e0 = ERROR_SCALE``
-(0.01 rad) and the velocity scale ``ω e0`` gives ``Kp = ω² e0^(1−α1)``, ``Kd = 2ω (ω e0)^(1−α2)``:
-at 1 kHz (ω = 100 rad/s) and the paper's α1 = 0.7, Kp = 10⁴ · 0.01^0.3 = 2512 and
-Kd = 200 · 1^0.1765 = 200. Below e0 the law is stiffer than the linear loop, above it softer.
+``ë + 2ω ė + ω² e = 0`` of the other controllers at the error scale ``e0`` (``error_scale``,
+default ``tuning.ERROR_SCALE`` = 1e-3 rad, as FTC/NNFTC) and the velocity scale ``ω e0`` gives
+``Kp = ω² e0^(1−α1)``, ``Kd = 2ω (ω e0)^(1−α2)``: at 1 kHz (ω = 100 rad/s) and the paper's
+α1 = 0.7, Kp = 10⁴ · 0.001^0.3 = 1259 and Kd = 200 · 0.1^0.1765 = 133.2 (the paper's Kp = 1000
+is this rule at ω = 89 rad/s). Below e0 the law is stiffer than the linear loop, above it softer.
 The paper's presets (:mod:`ftnn.paper`) pass the paper's Kp = 1000, Kd = 500 explicitly.
 """
 
@@ -36,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..validation import per_joint
+from ..validation import per_joint, positive
 from .base import Controller
 from .finite_time import sig
 from .tuning import ERROR_SCALE, finite_time_gain, linear_gains
@@ -54,6 +55,8 @@ class FIDCParams:
         alpha1: α1 in (0, 1), exponent on the position error; paper 0.7.
         alpha2: α2 in (0, 1), exponent on the velocity error; None = 2α1/(α1 + 1) (the pairing of
             the finite-time stability proof; 0.8235 for α1 = 0.7).
+        error_scale: e0 > 0 [rad], the error at which the default gains linearise to the
+            bandwidth; None = ``tuning.ERROR_SCALE`` (1e-3 rad).
 
     """
 
@@ -61,6 +64,7 @@ class FIDCParams:
     kd: float | tuple[float, ...] | None = None
     alpha1: float = 0.7
     alpha2: float | None = None
+    error_scale: float | None = None
 
 
 def _exponent(name: str, value) -> float:
@@ -86,7 +90,7 @@ class FIDC(Controller):
         alpha2 = 2.0 * self.alpha1 / (self.alpha1 + 1.0) if p.alpha2 is None else p.alpha2
         self.alpha2 = _exponent("alpha2", alpha2)
         kp0, kd0 = linear_gains(self.bandwidth)
-        e0 = ERROR_SCALE
+        e0 = ERROR_SCALE if p.error_scale is None else positive("error_scale", p.error_scale)
         kp = finite_time_gain(kp0, self.alpha1, e0) if p.kp is None else p.kp
         kd = finite_time_gain(kd0, self.alpha2, self.bandwidth * e0) if p.kd is None else p.kd
         self.kp = per_joint("kp", kp, self.nv, minimum=0.0, strict=True)

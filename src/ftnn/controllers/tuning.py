@@ -28,7 +28,7 @@ loop ``ë + 2ω ė + ω² e = 0``: a double pole at ``−ω``. Any gain can stil
    default reference; PD + gravity with ``Kd = 2ω M0(q̄)`` diverges there after 0.57 s).
 4. **Finite-time exponents** (FIDC's ``Kp Sig(e)^α1 + Kd Sig(ė)^α2``): ``|e|^α`` has the secant
    gain ``|e|^(α−1)``, so the gains are chosen for the linear loop at the error scale
-   ``ERROR_SCALE = e0`` = 0.01 rad and the velocity scale ``ω e0``: ``Kp = ω² e0^(1−α1)``,
+   ``ERROR_SCALE = e0`` = 1e-3 rad and the velocity scale ``ω e0``: ``Kp = ω² e0^(1−α1)``,
    ``Kd = 2ω (ω e0)^(1−α2)`` (:func:`finite_time_gain`). Stiffer below ``e0``, softer above.
 5. **Adaptation** (Slotine–Li's γ): ``γ = 50/ω²`` (:func:`adaptation_gain`). The regressor of
    the transient grows with ``Λ ė ∝ ω``, so the forward-Euler update's gain
@@ -55,8 +55,10 @@ DEFAULT_CONTROL_DT = 1e-3
 #: :func:`sampled_gain_margin` = 1/(ω dt) = 10 (model error) before the hold destabilises it.
 BANDWIDTH_PER_RATE = 0.1
 
-#: e0 [rad], the error scale at which the finite-time laws match the linear loop (rule 4).
-ERROR_SCALE = 1e-2
+#: e0 [rad], the error scale at which the finite-time laws match the linear loop (rule 4): where
+#: the comparison lives after the transient (the linear baselines' RMS errors at ω dt = 0.1 are
+#: 1e-4 to 5e-3 rad); FTC/NNFTC's ``error_scale`` has the same default.
+ERROR_SCALE = 1e-3
 
 
 def default_bandwidth(control_dt: float) -> float:
