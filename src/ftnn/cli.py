@@ -6,9 +6,12 @@ Errors are one line (exit 2); ``--traceback`` (before or after the command) show
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
@@ -16,8 +19,9 @@ import numpy as np
 from . import __version__
 from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
-from .errors import FtnnError, ParameterError, SimulationDiverged
+from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario
+from .simulation import SimulationResult
 from .validation import check_name, did_you_mean
 
 #: Controllers compared by ``ftnn compare`` by default.
@@ -35,6 +39,7 @@ examples:
   ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
   ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
   ftnn robots | ftnn controllers              what can be loaded, and the controllers
+  ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs
 
 'ftnn COMMAND --help' shows a command's options. Errors are one line (exit 2); add --traceback
 for the full traceback. A run that diverges exits 3 and still writes what it computed.
@@ -70,6 +75,9 @@ def _parser() -> _Parser:
     run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
     run.add_argument("--html", metavar="FILE.html",
                      help="write a standalone meshcat animation of the run (shareable)")
+    run.add_argument("--network-plot", metavar="FILE.png",
+                     help="nnftc: write the network's estimate ŵ against the true w per joint "
+                          "and ‖θ̂‖ (PNG)")
 
     compare = sub.add_parser("compare", help="run several controllers on the same scenario",
                              parents=[common])
@@ -79,6 +87,9 @@ def _parser() -> _Parser:
                          help="RMS error window starts here [s] (default 1)")
     compare.add_argument("--out", metavar="FILE.md",
                          help="also write the table and the effective gains (Markdown)")
+    compare.add_argument("--network-plot", metavar="FILE.png",
+                         help="write nnftc's estimate ŵ against the true w per joint and ‖θ̂‖ "
+                              "(PNG; needs nnftc among the controllers)")
     _scenario_flags(compare)
 
     paper = sub.add_parser("paper", help="reproduce Liu & Zhang's Section 5.1 (or 5.2) run",
@@ -86,13 +97,25 @@ def _parser() -> _Parser:
     paper.add_argument("--out", default="out/paper", help="output folder (default out/paper)")
     paper.add_argument("--experiment", action="store_true",
                        help="the Section 5.2 setting: q_d = sin πt, 2 ms control period")
-    paper.add_argument("--controllers", default="nnftc,fidc",
-                       help="comma-separated controllers (default nnftc,fidc)")
+    paper.add_argument("--controllers", default="nnftc,nnftc-state,fidc",
+                       help="comma-separated runs: nnftc (the printed reading, network on [e; ė]),"
+                            " nnftc-state (network on [q; q̇]), ftc, fidc, or any controller "
+                            "(default nnftc,nnftc-state,fidc)")
     paper.add_argument("--sensitivity", action="store_true",
                        help="also rerun Section 5.1 under each variation of our choices "
                             "(about 2 minutes) and write sensitivity.md")
 
-    sub.add_parser("robots", help="list the robots that can be loaded", parents=[common])
+    sub.add_parser("robots", help="list the robot names, their controlled joints, and why a "
+                   "name is not a controllable arm", parents=[common])
+    inspect = sub.add_parser("inspect", help="print the load report of one robot: joints kept "
+                             "and locked, repairs, masses, limits, friction, meshes",
+                             parents=[common])
+    inspect.add_argument("robot", help="bundled or example-robot-data name, or URDF")
+    _lock_flags(inspect)
+    inspect.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                         help="a directory holding ROS packages, for package:// meshes "
+                              "(repeatable)")
+    inspect.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("controllers", help="list the controllers", parents=[common])
     return p
 
@@ -101,8 +124,7 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
     """The options shared by ``run`` and ``compare``; each given overrides the --scenario file's key."""
     p.add_argument("--robot", default=None,
                    help="bundled or example-robot-data name, or URDF (default panda)")
-    p.add_argument("--keep-grippers", action="store_true",
-                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    _lock_flags(p)
     p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
     p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
@@ -129,6 +151,17 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="controller parameter, e.g. --param kp=50, or for one controller only "
                         "--param nnftc.leakage=0.01 (repeatable; JSON values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _lock_flags(p: argparse.ArgumentParser) -> None:
+    """The options of every command that loads a robot: what to lock, how strictly to load."""
+    p.add_argument("--keep-grippers", action="store_true",
+                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    p.add_argument("--lock", action="append", default=[], metavar="JOINT",
+                   help="lock this joint too (repeatable; adds to the scenario's lock)")
+    p.add_argument("--strict-urdf", action="store_true",
+                   help="refuse the small URDF defects that are repaired by default "
+                        "(docs/urdf.md)")
 
 
 #: Scenario keys set by a flag of the same meaning: (argparse dest, Scenario field).
@@ -179,6 +212,10 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
             changes[key] = getattr(args, flag)
     if args.keep_grippers:
         changes["lock_grippers"] = False
+    if args.lock:
+        changes["lock"] = (*base.lock, *args.lock)
+    if args.strict_urdf:
+        changes["strict_urdf"] = True
     if args.viscous is not None or args.coulomb is not None:  # the other part: as it was
         explicit = base.friction == "explicit"
         changes.update(friction="explicit",
@@ -205,9 +242,9 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
     return base.replace(**changes)
 
 
-def _json(obj) -> str:
+def _json(obj: Any) -> str:
     """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
-    def clean(x):
+    def clean(x: Any) -> Any:
         if isinstance(x, float) and not np.isfinite(x):
             return None
         if isinstance(x, dict):
@@ -225,7 +262,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .scenario import build, simulate_setup
 
     scenario = _scenario(args)
-    for path in (args.save, args.html):
+    if args.network_plot and scenario.controller != "nnftc":
+        raise ParameterError(f"--network-plot needs --controller nnftc (the network's estimate), "
+                             f"got {scenario.controller!r}")
+    for path in (args.save, args.html, args.network_plot):
         if path:
             check_writable(path)  # before the run, not after it
     setup = build(scenario)
@@ -247,6 +287,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ftnn: wrote {export.path} ({export.frames} frames)", file=sys.stderr)
     if result is None or result.steps < 1:
         return status or 1
+    if args.network_plot:
+        _write_network_plot(result, args.network_plot)
     settle = min(1.0, result.duration / 2)
     m = metrics.summary(result, settle=settle)
     finite_time = None
@@ -262,6 +304,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "controller": scenario.controller,
             "joints": list(result.joint_names),
             "locked_joints": dict(setup.robot.locked_joints),
+            "warnings": list(args.urdf_warnings),
+            "load_report": setup.robot.report.as_dict(),
             "duration": result.duration,
             "control_dt": result.control_dt,
             "physics_dt": result.physics_dt,
@@ -291,6 +335,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         for i, name in enumerate(result.joint_names):
             print(f"{name:<{width}}  {m['iae'][i]:10.4g} {m['itae'][i]:10.4g} {m['isv'][i]:10.4g} "
                   f"{m['rms_error'][i]:10.4g} {m['max_error'][i]:10.4g}")
+        if "residual_ratio_all" in m:
+            print(_residual_line(m))
         if finite_time is not None:
             fmt = ", ".join
             print(f"eq. (23) settling bound {finite_time['bound_s']:.4g} s (holds for an exact "
@@ -302,9 +348,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return status
 
 
-def _names(text: str) -> list[str]:
-    """Controller names from a comma-separated list (each checked, with "did you mean")."""
-    names = [check_name("controller", c.strip(), CONTROLLERS) for c in text.split(",") if c.strip()]
+def _residual_line(m: dict[str, Any]) -> str:
+    """What the network learned, from a summary's ``residual_ratio_all`` (nnftc runs)."""
+    return (f"network: RMS(w − ŵ)/RMS(w) = {m['residual_ratio_all']:.3f} over the last 2 s "
+            "(0: the lumped uncertainty w of eq. 45 estimated exactly, 1: ŵ no better than 0)")
+
+
+def _write_network_plot(result: SimulationResult, path: str) -> None:
+    from .plotting import plot_network
+
+    print(f"ftnn: wrote {plot_network(result, path)}", file=sys.stderr)
+
+
+def _names(text: str, extra: Sequence[str] = ()) -> list[str]:
+    """Controller names (or ``extra`` labels) from a comma-separated list, each checked."""
+    valid = {**CONTROLLERS, **dict.fromkeys(extra)}
+    names = [check_name("controller", c.strip(), valid) for c in text.split(",") if c.strip()]
     if not names:
         raise ParameterError(f"--controllers names no controller: {text!r}")
     return names
@@ -314,7 +373,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     from . import paper
     from .io import check_writable
 
-    controllers = tuple(_names(args.controllers))
+    controllers = tuple(_names(args.controllers, extra=tuple(paper.VARIANTS)))
     check_writable(args.out, folder=True)
     result = paper.run_paper(controllers, experiment=args.experiment)
     files = paper.write_outputs(result, args.out)
@@ -326,11 +385,10 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         print(f"{name}: {why}")
     if args.experiment:
         print(paper.experiment_summary(result.results))
-    if {"nnftc", "fidc"} <= set(controllers) and not args.experiment:
-        wins = paper.ordering(rows)
-        losses = [k for k, below in wins.items() if not below]
-        print(f"nnftc below fidc on {len(wins) - len(losses)}/{len(wins)} indices (IAE, ITAE, "
-              "ISV per joint)" + (f"; not on {', '.join(losses)}" if losses else ""))
+    if "fidc" in controllers and not args.experiment:
+        for name in controllers:
+            if name != "fidc" and paper.scenario(name).controller == "nnftc":
+                print(paper.ordering_line(rows, name))
     print("wall time: " + ", ".join(f"{k} {v:.2f} s" for k, v in result.wall.items()))
     if args.sensitivity:
         from pathlib import Path
@@ -348,10 +406,41 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from .robot import available_robots
+    from .robot import catalogue
 
-    for source, names in available_robots().items():
-        print(f"{source}: {' '.join(names)}")
+    entries = catalogue()
+    width = max(len(e.name) for e in entries)
+    source = None
+    for e in entries:
+        if e.source != source:
+            source = e.source
+            print(f"{source}:")
+        if e.controllable:
+            print(f"  {e.name:<{width}}  {e.joints:2d} joints  arm" + (f" ({e.why})" if e.why else ""))
+        else:
+            print(f"  {e.name:<{width}}  {'-':>9}  not an arm: {e.why}")
+    return 0
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+    from .viz.meshes import package_roots, resolve_mesh
+
+    robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
+                       strict=args.strict_urdf)
+    report = robot.report
+    roots = package_roots(robot, args.package_dir)
+    urdf_dir = Path(robot.urdf_path).resolve().parent
+    found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
+    if args.json:
+        out = {"robot": robot.name, **report.as_dict()}
+        out["meshes"] = [{"link": link, "filename": f,
+                          "found": None if found[f] is None else str(found[f])}
+                         for link, f in report.meshes]
+        print(_json(out))
+    else:
+        print(f"robot: {robot.name}")
+        print(report.format(found))
     return 0
 
 
@@ -391,8 +480,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     names = _names(args.controllers)
     scenarios = [_scenario(args, controller=name, controllers=names) for name in names]
-    if args.out:
-        check_writable(args.out)  # before the runs, not after them
+    if args.network_plot and "nnftc" not in names:
+        raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")
+    for path in (args.out, args.network_plot):
+        if path:
+            check_writable(path)  # before the runs, not after them
     rows: list[dict[str, Any]] = []
     status = 0
     for name, scenario in zip(names, scenarios):
@@ -403,12 +495,15 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
         settle = min(args.settle, res.duration / 2) if res.steps else 0.0
         m = metrics.summary(res, settle=settle) if res.steps else {}
+        if name == "nnftc" and args.network_plot and res.steps:
+            _write_network_plot(res, args.network_plot)
         rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
                      "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
                      "bandwidth": setup.controller.bandwidth,
                      "gains": controller_gains(setup.controller), "metrics": m})
     if args.json:
-        print(_json({"robot": scenario.robot, "controllers": rows}))
+        print(_json({"robot": scenario.robot, "warnings": list(args.urdf_warnings),
+                     "controllers": rows}))
         return status
     lines = [f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
              f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints",
@@ -424,6 +519,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         lines.append(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
                      f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
                      f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+    lines += [f"{r['controller']} {_residual_line(r['metrics'])}" for r in rows
+              if "residual_ratio_all" in r["metrics"]]
     lines += ["", "Effective gains (docs/tuning.md; M: a matrix in torque units, its diagonal "
                   "shown, in full with --json):", "",
               "| controller | bandwidth ω [rad/s] | gains |", "|---|---|---|"]
@@ -443,6 +540,7 @@ COMMANDS = {
     "compare": _cmd_compare,
     "paper": _cmd_paper,
     "robots": _cmd_robots,
+    "inspect": _cmd_inspect,
     "controllers": _cmd_controllers,
 }
 
@@ -457,6 +555,29 @@ def _unknown_options(parser: _Parser, command: str | None, extra: list[str]) -> 
             f"{' '.join(valid)}{did_you_mean(flag, valid)}")
 
 
+@contextlib.contextmanager
+def _warnings_to_stderr() -> Iterator[list[str]]:
+    """Show ftnn's warnings (URDF repairs) as one ``ftnn: warning: ...`` line each on stderr, once.
+
+    Yields the list of the messages shown so far (the JSON outputs carry it).
+    """
+    shown: list[str] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", FtnnWarning)
+        default = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                 file: Any = None, line: str | None = None) -> None:
+            if not issubclass(category, FtnnWarning):
+                default(message, category, filename, lineno, file, line)
+            elif str(message) not in shown:
+                shown.append(str(message))
+                print(f"ftnn: warning: {message}", file=sys.stderr)
+
+        warnings.showwarning = show
+        yield shown
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftnn`` command; returns the exit status."""
     parser = _parser()
@@ -465,7 +586,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args, extra = parser.parse_known_args(argv)
         if extra:
             raise _UsageError(_unknown_options(parser, getattr(args, "command", None), extra))
-        return COMMANDS[args.command](args)
+        with _warnings_to_stderr() as args.urdf_warnings:
+            return COMMANDS[args.command](args)
     except (FtnnError, _UsageError) as exc:
         if traceback:
             raise

@@ -12,11 +12,13 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import DimensionError
-from .validation import check_keys, check_name, keyword_names, per_joint, positive
+from .validation import check_keys, check_name, keyword_names, per_joint, positive, strict_keywords
 
 
+@strict_keywords
 class Reference(NamedTuple):
     """Reference at one instant, as a controller receives it: ``q`` (nq,) configuration,
     ``v`` (nv,) [rad/s], ``a`` (nv,) [rad/s²].
@@ -40,11 +42,12 @@ class Trajectory:
         raise NotImplementedError
 
 
-def _vec(name: str, value, nv: int | None = None) -> np.ndarray:
+def _vec(name: str, value: ArrayLike, nv: int | None = None) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     return per_joint(name, arr, arr.size if nv is None else nv)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Sinusoid(Trajectory):
     """``q_d = offset + A sin(ω t + φ)`` per joint; the paper: A = 1 rad, ω = 2π rad/s, offset 0.
@@ -75,7 +78,7 @@ class Sinusoid(Trajectory):
         """Number of joints."""
         return self.amplitude.shape[0]
 
-    def evaluate(self, t: float):
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         arg = self.omega * t + self.phase
         s, c = np.sin(arg), np.cos(arg)
@@ -83,6 +86,7 @@ class Sinusoid(Trajectory):
         return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class MultiSine(Trajectory):
     """``q_d = offset + Σ_k A_k sin(ω_k t + φ_k)`` (a richer, persistently exciting reference).
@@ -123,7 +127,7 @@ class MultiSine(Trajectory):
         """Number of joints."""
         return self.amplitudes.shape[1]
 
-    def evaluate(self, t: float):
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         arg = self.omegas[:, None] * t + self.phases
         s, c = np.sin(arg), np.cos(arg)
@@ -132,6 +136,7 @@ class MultiSine(Trajectory):
         return (self.offset + (a * s).sum(0), (a * w * c).sum(0), -(a * w * w * s).sum(0))
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Quintic(Trajectory):
     """Rest-to-rest quintic (minimum-jerk) move from ``start`` to ``goal`` over ``duration``,
@@ -160,7 +165,7 @@ class Quintic(Trajectory):
         """Number of joints."""
         return self.start.shape[0]
 
-    def evaluate(self, t: float):
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         T = self.duration
         s = min(max((t - self.t0) / T, 0.0), 1.0)

@@ -21,7 +21,7 @@ from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
 from ..plant import check_steps
 from ..trajectories import reference_keys
-from ..validation import check_keys, check_name, did_you_mean, positive
+from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -40,13 +40,17 @@ def spec_type(what: str, spec: Mapping[str, Any]) -> str:
     return spec.get("type", DEFAULT_TYPE[what])
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Scenario:
     """One closed-loop experiment (hashable; mappings and sequences are stored frozen).
 
     Attributes:
         robot: Robot spec for :func:`ftnn.robot.load_robot` (name or URDF path).
-        lock_grippers: Lock finger/gripper/jaw joints (default True; mimic joints always).
+        lock_grippers: Lock finger/gripper/jaw joints and gripper mimic groups (default True;
+            mimic joints always).
+        lock: More joints to lock, by name (``--lock JOINT``).
+        strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
         bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
@@ -69,12 +73,16 @@ class Scenario:
         reference: ``{"type": name, ...}`` with a name of ``ftnn.trajectories.REFERENCES``, in
             joint coordinates [rad].
         initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint.
+        initial_velocity: q̇(0) [rad/s], scalar or per joint, or ``"reference"`` for
+            q̇(0) = q̇_d(0). Default 0 (the arm starts at rest).
         saturate: Clip torques at the URDF effort limits.
 
     """
 
     robot: str = "panda"
     lock_grippers: bool = True
+    lock: tuple[str, ...] = ()
+    strict_urdf: bool = False
     controller: str = "computed-torque"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
     bandwidth: float | None = None
@@ -91,11 +99,14 @@ class Scenario:
     disturbance: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "none"}))
     reference: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "default"}))
     initial_offset: float | tuple[float, ...] = 0.1
+    initial_velocity: float | tuple[float, ...] | str = 0.0
     saturate: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
             object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
+        if isinstance(self.lock, str) or not all(isinstance(n, str) for n in self.lock):
+            raise ParameterError(f"lock must be a list of joint names, got {self.lock!r}")
         check_name("controller", self.controller, CONTROLLERS)
         params = [f.name for f in dataclasses.fields(CONTROLLERS[self.controller].Params)]
         unknown = sorted(set(self.controller_params) - set(params))
@@ -104,6 +115,9 @@ class Scenario:
                                  f"{self.controller!r}; valid: {params}"
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
+        if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
+            raise ParameterError(f"initial_velocity must be a number, one per joint, or "
+                                 f"'reference', got {self.initial_velocity!r}")
         if self.bandwidth is not None:
             positive("bandwidth", self.bandwidth)
         check_steps(self.control_dt, self.physics_dt or self.control_dt)
