@@ -57,7 +57,7 @@ import numpy as np
 
 from ..errors import DimensionError, ParameterError
 from ..validation import per_joint
-from .base import Controller
+from .base import AdaptationClock, Controller
 from .tuning import adaptation_gain, gain_matrix, inertia_gain
 
 SCALINGS = ("body", "none")
@@ -168,7 +168,7 @@ class SlotineLi(Controller):
     def reset(self) -> None:
         """π̂ = π0 (the nominal model's parameters); forget the previous time and update."""
         self.pi_hat = np.array(self.pi0)
-        self._t_prev: float | None = None
+        self._clock = AdaptationClock(self.name)
         self._pi_dot = np.zeros_like(self.pi_hat)
         self._s = np.zeros(self.nv)
         self._tau = np.zeros(self.nv)
@@ -188,15 +188,9 @@ class SlotineLi(Controller):
 
     def compute(self, t, q, v, ref):
         """τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇), shape (nv,); advances π̂ from the last call."""
-        if self._t_prev is not None:
-            dt = t - self._t_prev
-            if dt < 0:
-                raise ParameterError(
-                    f"slotine-li: time went backwards (t = {t:g} s after {self._t_prev:g} s); "
-                    "call reset() before a new run"
-                )
-            if dt > 0:
-                self.pi_hat = self._project(self.pi_hat + dt * self._pi_dot)
+        dt = self._clock.step(t)
+        if dt > 0:
+            self.pi_hat = self._project(self.pi_hat + dt * self._pi_dot)
         e, de = self.tracking_error(q, v, ref)
         vr = ref.v - self.lam * e
         ar = ref.a - self.lam * de
@@ -208,7 +202,6 @@ class SlotineLi(Controller):
             damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * s)
         tau = y @ self.pi_hat - damping + self.nominal_friction(v)
         self._pi_dot = -self.adaptation_gain * (y.T @ s)
-        self._t_prev = float(t)
         self._s, self._tau = s, tau
         return tau
 
