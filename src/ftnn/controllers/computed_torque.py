@@ -14,11 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..validation import per_joint
+from ..validation import per_joint, strict_keywords
 from .base import Controller
 from .tuning import linear_gains
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class ComputedTorqueParams:
     """Gains of ``τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇)``.

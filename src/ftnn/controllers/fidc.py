@@ -37,12 +37,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..validation import per_joint, positive
+from ..validation import per_joint, positive, strict_keywords
 from .base import Controller
 from .finite_time import sig
 from .tuning import ERROR_SCALE, finite_time_gain, linear_gains
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class FIDCParams:
     """Gains of eq. (52); the defaults follow the tuning rule (the paper's are explicit presets).

@@ -23,10 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import strict_keywords
 from .base import Controller
 from .tuning import gain_matrix, inertia_gain, linear_gains
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class PDGravityParams:
     """Gains of ``τ = −Kp e − Kd ė + G0(q)``.

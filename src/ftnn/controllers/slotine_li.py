@@ -56,13 +56,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
-from ..validation import per_joint
+from ..validation import per_joint, strict_keywords
 from .base import AdaptationClock, Controller
 from .tuning import adaptation_gain, gain_matrix, inertia_gain
 
 SCALINGS = ("body", "none")
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class SlotineLiParams:
     """Parameters of the Slotine–Li adaptive law.
