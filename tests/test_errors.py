@@ -251,10 +251,7 @@ def _public_classes():
 
 
 #: Modules being reworked by their owner; their classes are expected to fail until then.
-ELSEWHERE = {
-    "ftnn.controllers.": "controllers/ is being reworked: decorate each Params with "
-                        "ftnn.validation.strict_keywords",
-}
+ELSEWHERE: dict[str, str] = {}
 
 
 def _constructor_cases():

@@ -18,7 +18,7 @@ from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
 from ..trajectories import Reference
-from ..validation import positive
+from ..validation import positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 if TYPE_CHECKING:
@@ -96,6 +96,7 @@ class Controller(abc.ABC):
         return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
 
 
+@strict_keywords
 class AdaptationClock:
     """The time step of an adaptive law integrated by forward Euler at the control period.
 

@@ -23,11 +23,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..trajectories import Reference
-from ..validation import per_joint, positive
+from ..validation import per_joint, positive, strict_keywords
 from .base import Controller
 from .finite_time import check_alpha, sat
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class FTCParams:
     """Parameters of the finite-time law (eq. 20; shared with NNFTC, eq. 46).

@@ -53,7 +53,7 @@ import pinocchio as pin
 from ..dynamics import joint_limits
 from ..errors import DimensionError, ParameterError
 from ..rbf import JointwiseRBF, RBFNetwork
-from ..validation import per_joint, positive
+from ..validation import per_joint, positive, strict_keywords
 from .base import AdaptationClock
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, FTCParams
@@ -80,6 +80,7 @@ NETWORKS: dict[str, dict[str, Any]] = {
 SPAN_PAD, MIN_SPAN_Q, MIN_SPAN_V = 1.1, 0.05, 0.5
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class NNFTCParams(FTCParams):
     """Parameters of NNFTC (eqs. 46–47); ``k1 … error_scale`` as in :class:`FTCParams`.
