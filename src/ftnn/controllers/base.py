@@ -74,6 +74,10 @@ class Controller(abc.ABC):
         its network on the reference's range); the default does nothing.
         """
 
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains by name (what the defaults or the parameters gave); default {}."""
+        return {}
+
     def diagnostics(self) -> dict[str, Any]:
         """Internal signals of the last :meth:`compute` (logged by the simulation), each array.
 
@@ -83,7 +87,8 @@ class Controller(abc.ABC):
         """
         return {}
 
-    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference):
+    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference,
+                       ) -> tuple[np.ndarray, np.ndarray]:
         """(e, ė) = (q ⊖ q_d, v − v_d), each (nv,) (eq. 44)."""
         return self.configuration_error(q, ref.q), v - ref.v
 

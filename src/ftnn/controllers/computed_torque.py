@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..trajectories import Reference
 from ..validation import per_joint, strict_keywords
 from .base import Controller
 from .tuning import linear_gains
@@ -51,7 +52,7 @@ class ComputedTorque(Controller):
         """The effective gains: ``kp`` [1/s²] and ``kd`` [1/s], each (nv,)."""
         return {"kp": self.kp, "kd": self.kd}
 
-    def compute(self, t, q, v, ref):
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇), shape (nv,)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics

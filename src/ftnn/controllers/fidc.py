@@ -36,10 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..trajectories import Reference
 from ..validation import per_joint, positive, strict_keywords
 from .base import Controller
-from .finite_time import sig
+from .finite_time import check_exponent, sig
 from .tuning import ERROR_SCALE, finite_time_gain, linear_gains
 
 
@@ -68,16 +68,6 @@ class FIDCParams:
     error_scale: float | None = None
 
 
-def _exponent(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number in (0, 1), got {value!r}") from None
-    if not (np.isfinite(x) and 0.0 < x < 1.0):
-        raise ParameterError(f"{name} must lie in the open interval (0, 1), got {value!r}")
-    return x
-
-
 class FIDC(Controller):
     """Finite-time inverse dynamics control, eq. (52) (Su & Zheng; the paper's baseline)."""
 
@@ -87,9 +77,9 @@ class FIDC(Controller):
     def setup(self) -> None:
         """Validate gains (> 0, scalar or per joint) and exponents (in (0, 1)); derive α2."""
         p = self.params
-        self.alpha1 = _exponent("alpha1", p.alpha1)
+        self.alpha1 = check_exponent("alpha1", p.alpha1)
         alpha2 = 2.0 * self.alpha1 / (self.alpha1 + 1.0) if p.alpha2 is None else p.alpha2
-        self.alpha2 = _exponent("alpha2", alpha2)
+        self.alpha2 = check_exponent("alpha2", alpha2)
         kp0, kd0 = linear_gains(self.bandwidth)
         e0 = ERROR_SCALE if p.error_scale is None else positive("error_scale", p.error_scale)
         kp = finite_time_gain(kp0, self.alpha1, e0) if p.kp is None else p.kp
@@ -101,7 +91,7 @@ class FIDC(Controller):
         """The effective gains: ``kp``, ``kd`` (each (nv,)), ``alpha1``, ``alpha2``."""
         return {"kp": self.kp, "kd": self.kd, "alpha1": self.alpha1, "alpha2": self.alpha2}
 
-    def compute(self, t, q, v, ref):
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ (nv,) of eq. (52): M0 [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0 q̇ + G0 + F0(q̇)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics

@@ -27,26 +27,35 @@ unit-consistent one — ``T`` changes if the units of ``x1`` and ``z`` are resca
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
 from ..validation import per_joint
 
+if TYPE_CHECKING:
+    from ..simulation import SimulationResult
 
-def check_alpha(alpha) -> float:
-    """The exponent α of eq. (7) as a float in the open interval (0, 1), else ParameterError."""
+
+def check_exponent(name: str, value: Any, hint: str = "") -> float:
+    """An exponent of a Sig(·)^α term as a float in the open interval (0, 1), else ParameterError.
+
+    ``hint`` is added to the message (where the paper advises a range).
+    """
     try:
-        a = float(alpha)
+        x = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"alpha must be a number in (0, 1), got {alpha!r}") from None
-    if not (0.0 < a < 1.0):
-        raise ParameterError(
-            f"alpha must lie in the open interval (0, 1) (eq. 7; Remark 2 advises 0.7 < alpha "
-            f"< 0.9), got alpha = {alpha!r}"
-        )
-    return a
+        raise ParameterError(f"{name} must be a number in (0, 1), got {value!r}") from None
+    if not (0.0 < x < 1.0):  # False for NaN too
+        raise ParameterError(f"{name} must lie in the open interval (0, 1){hint}, got "
+                             f"{name} = {value!r}")
+    return x
+
+
+def check_alpha(alpha: Any) -> float:
+    """The exponent α of eq. (7), see :func:`check_exponent`."""
+    return check_exponent("alpha", alpha, " (eq. 7; Remark 2 advises 0.7 < alpha < 0.9)")
 
 
 def sig(x: np.ndarray, alpha: float) -> np.ndarray:
@@ -125,7 +134,7 @@ def unit_vector_term(z: np.ndarray, delta: float, boundary: Boundary = "paper") 
     raise ParameterError(f"boundary must be one of {list(BOUNDARIES)}, got {boundary!r}")
 
 
-def settling_time_bound(x1_0, z_0, k1, k2, alpha: float) -> float:
+def settling_time_bound(x1_0: Any, z_0: Any, k1: Any, k2: Any, alpha: float) -> float:
     """Upper bound on the settling time of ``(x1, z)``, eq. (23) [s].
 
     ``T ≤ V2(x0)^(1−μ) / (k (1−μ))`` with ``V2 = ½x1ᵀx1 + ½zᵀz``, ``μ = (1+α)/2`` and
@@ -154,7 +163,7 @@ def settling_time_bound(x1_0, z_0, k1, k2, alpha: float) -> float:
     return v2 ** (1.0 - mu) / (k * (1.0 - mu))
 
 
-def settling_report(result, k1, k2, alpha: float, tol_e: float = 1e-3,
+def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,
                     tol_z: float = 3e-3) -> dict[str, Any]:
     """The eq. (23) bound from a run's initial state next to the measured settling times.
 

@@ -26,6 +26,7 @@ from ..trajectories import Reference
 from ..validation import per_joint, positive, strict_keywords
 from .base import Controller
 from .finite_time import check_alpha, sat
+from .tuning import ERROR_SCALE
 
 
 @strict_keywords
@@ -78,7 +79,7 @@ class FTCParams:
     delta: float | None = None
     lam: float = 1e-4
     Delta: float | tuple[float, ...] = 1e-4
-    error_scale: float = 1e-3
+    error_scale: float = ERROR_SCALE
 
 
 def nominal_joint_scales(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -150,6 +151,11 @@ class FTC(Controller):
         dphi = self._neg_alpha_k1 * base ** (alpha - 1.0) * de
         a0 = ref.a - e - self.k2 * np.copysign(np.abs(z) ** alpha, z) + dphi
         return e, de, z, a0
+
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta``."""
+        return {"k1": self.k1, "k2": self.k2, "k3": self.k3, "alpha": self.alpha,
+                "delta": self.delta}
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 sat(z/δ)`` of eqs. (20)/(25), per joint [rad/s²]."""

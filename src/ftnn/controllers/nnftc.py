@@ -299,6 +299,10 @@ class NNFTC(FTC):
         x *= self._inv_span
         return self.jointwise.features_stacked(x)
 
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """FTC's gains and ``gamma`` (Γ per joint, (nv,))."""
+        return {**super().gains(), "gamma": self.gamma}
+
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
         return -self.k3 * unit_vector_term(z, self.delta, self.boundary)

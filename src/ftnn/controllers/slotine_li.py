@@ -52,10 +52,12 @@ projection onto a convex set; if the true masses satisfy the bound it cannot inc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
+from ..trajectories import Reference
 from ..validation import per_joint, strict_keywords
 from .base import AdaptationClock, Controller
 from .tuning import adaptation_gain, gain_matrix, inertia_gain
@@ -187,7 +189,7 @@ class SlotineLi(Controller):
             pi[idx] = np.maximum(pi[idx], self._mass_floor)
         return pi
 
-    def compute(self, t, q, v, ref):
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇), shape (nv,); advances π̂ from the last call."""
         dt = self._clock.step(t)
         if dt > 0:
@@ -206,7 +208,7 @@ class SlotineLi(Controller):
         self._s, self._tau = s, tau
         return tau
 
-    def diagnostics(self):
+    def diagnostics(self) -> dict[str, Any]:
         """``s`` (nv,), ``pi_hat_norm`` = ‖π̂ − π0‖ (scalar, π̂ used for τ) and ``tau`` (nv,)."""
         return {
             "s": self._s,

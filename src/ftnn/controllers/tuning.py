@@ -41,6 +41,8 @@ modules. docs/tuning.md has the measurements behind each choice.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
@@ -116,7 +118,7 @@ def sampled_gain_margin(omega_dt: float) -> float:
     return 1.0 / positive("omega_dt", omega_dt)
 
 
-def gain_matrix(name: str, value, nv: int) -> np.ndarray:
+def gain_matrix(name: str, value: Any, nv: int) -> np.ndarray:
     """A gain in torque units as a read-only (nv, nv) matrix.
 
     A scalar ``k`` means ``k I``, a (nv,) vector a diagonal matrix (both > 0), and an (nv, nv)
