@@ -36,41 +36,9 @@ FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures"
 
 def serial_arms() -> dict[str, list[str]]:
     """example-robot-data names that load as one serial chain → the names of identical models."""
-    from ftnn.errors import FtnnError
-    from ftnn.robot import available_robots, load_robot
+    from ftnn.robot.catalogue import distinct_arms
 
-    first: dict[bytes, str] = {}
-    names: dict[str, list[str]] = {}
-    for name in available_robots()["example-robot-data"]:
-        try:
-            robot = load_robot(name)
-        except FtnnError:
-            continue
-        model = robot.model
-        if any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
-            continue
-        key = fingerprint(robot)
-        if key in first:
-            names[first[key]].append(name)
-        else:
-            first[key] = name
-            names[name] = []
-    return names
-
-
-def fingerprint(robot) -> bytes:
-    """Bytes equal for robots with the same reduced dynamics, joint types and default reference."""
-    from ftnn.trajectories import default_reference
-
-    model = robot.model
-    reference = default_reference(robot.home(), robot.joint_range())
-    parts = [np.asarray(reference.amplitude, float).round(9).tobytes(),
-             np.asarray(reference.offset, float).round(9).tobytes(),
-             " ".join(j.shortname() for j in model.joints).encode()]
-    for j in range(1, model.njoints):
-        parts.append(np.asarray(model.inertias[j].toDynamicParameters()).round(9).tobytes())
-        parts.append(np.asarray(model.jointPlacements[j].homogeneous).round(9).tobytes())
-    return b"".join(parts)
+    return distinct_arms(serial=True)
 
 
 def run_one(job: tuple[str, str, float | None, float, float]) -> dict:

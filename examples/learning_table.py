@@ -15,33 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import warnings
-
-import numpy as np
 
 from ftnn import metrics
-from ftnn.errors import FtnnError, SimulationDiverged
-from ftnn.robot import available_robots, load_robot
+from ftnn.errors import SimulationDiverged
+from ftnn.robot.catalogue import distinct_arms
 from ftnn.scenario import Scenario, build, simulate_setup
 
 SCENARIO = dict(perturb=0.25, seed=3, friction="urdf", disturbance={"type": "sine"})
-
-
-def loadable_arms() -> list[str]:
-    """example-robot-data names that load as fixed-base robots, one per distinct model."""
-    seen: dict[tuple, str] = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for name in available_robots().get("example-robot-data", []):
-            try:
-                robot = load_robot(name)
-            except FtnnError:
-                continue
-            m = robot.model
-            key = (m.nq, m.nv, tuple(np.round([i.mass for i in m.inertias], 9)),
-                   tuple(np.round(m.damping, 9)), tuple(np.round(m.friction, 9)))
-            seen.setdefault(key, name)
-    return sorted(seen.values())
 
 
 def row(robot: str, controller: str, duration: float) -> dict:
@@ -67,7 +47,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    robots = args.robots.split(",") if args.robots else loadable_arms()
+    robots = args.robots.split(",") if args.robots else list(distinct_arms())
     rows = []
     if not args.json:
         print("| robot | n | controller | RMS e after 1 s [rad] | max abs τ [N·m] | "

@@ -19,10 +19,9 @@ import numpy as np
 import pytest
 
 from ftnn import metrics
-from ftnn.errors import FtnnError
-from ftnn.robot import available_robots, load_robot
+from ftnn.robot import available_robots
+from ftnn.robot.catalogue import distinct_arms
 from ftnn.scenario import Scenario, build, simulate_setup
-from ftnn.trajectories import default_reference
 
 CONTROLLERS = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
@@ -32,36 +31,10 @@ RMS_LIMIT = 5e-2  # rad, after 1 s, every joint
 KNOWN_FAILURES: dict[tuple[str, str], str] = {}
 
 
-def _fingerprint(robot) -> bytes:
-    """Equal for robots with the same reduced dynamics, joint types and default reference."""
-    model = robot.model
-    reference = default_reference(robot.home(), robot.joint_range())
-    parts = [np.asarray(reference.amplitude, float).round(9).tobytes(),
-             np.asarray(reference.offset, float).round(9).tobytes(),
-             " ".join(j.shortname() for j in model.joints).encode()]
-    for j in range(1, model.njoints):
-        parts.append(np.asarray(model.inertias[j].toDynamicParameters()).round(9).tobytes())
-        parts.append(np.asarray(model.jointPlacements[j].homogeneous).round(9).tobytes())
-    return b"".join(parts)
-
-
 @functools.lru_cache(maxsize=1)
 def serial_arms() -> tuple[str, ...]:
     """The example-robot-data names that load as one serial chain (first of identical models)."""
-    names, seen = [], set()
-    for name in available_robots()["example-robot-data"]:
-        try:
-            robot = load_robot(name)
-        except FtnnError:
-            continue
-        model = robot.model
-        if any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
-            continue
-        key = _fingerprint(robot)
-        if key not in seen:
-            seen.add(key)
-            names.append(name)
-    return tuple(names)
+    return tuple(distinct_arms(serial=True))
 
 
 def robots() -> list[str]:

@@ -7,38 +7,21 @@ The scenario of issue "NNFTC whose network really learns": the nominal model per
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ftnn import metrics
-from ftnn.errors import FtnnError
-from ftnn.robot import available_robots, load_robot
+from ftnn.robot.catalogue import distinct_arms
 from ftnn.scenario import Scenario, run
 
 FIXTURES = Path(__file__).parent / "fixtures"
 SCENARIO = dict(perturb=0.25, seed=3, friction="urdf", disturbance={"type": "sine"})
 
 
-def _arms() -> list[str]:
-    """Every example-robot-data name that loads as a fixed-base arm, one per distinct model."""
-    seen: dict[tuple, str] = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for name in available_robots().get("example-robot-data", []):
-            try:
-                m = load_robot(name).model
-            except FtnnError:
-                continue
-            key = (m.nq, m.nv, tuple(np.round([i.mass for i in m.inertias], 9)),
-                   tuple(np.round(m.damping, 9)), tuple(np.round(m.friction, 9)))
-            seen.setdefault(key, name)
-    return sorted(seen.values())
-
-
-ROBOTS = [*_arms(), str(FIXTURES / "scara_friction.urdf")]
+#: Every controllable example-robot-data arm (one name per distinct model), and a fixture of ours.
+ROBOTS = [*distinct_arms(), str(FIXTURES / "scara_friction.urdf")]
 
 
 def worst_rms(robot: str, controller: str) -> tuple[np.ndarray, object]:

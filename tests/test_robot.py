@@ -395,3 +395,15 @@ def test_repr_is_short(two_link):
 def test_near_miss_robot_name_suggests_the_closest():
     with pytest.raises(UnknownRobotError, match=r"; did you mean 'panda'\?$"):
         load_robot("pandaa")
+
+
+def test_distinct_arms_one_name_per_model():
+    from ftnn.robot.catalogue import distinct_arms
+
+    arms = distinct_arms()
+    assert "panda" in arms and "panda_collision" in arms["panda"]  # same dynamics, one run
+    assert "ur5" in arms["ur3"]  # example-robot-data's ur3 loads the UR5 file
+    for name in arms:  # every name is a controllable arm
+        assert load_robot(name).nv >= 1
+    serial = distinct_arms(serial=True)
+    assert set(serial) <= set(arms) and "baxter" in arms and "baxter" not in serial

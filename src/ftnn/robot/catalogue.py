@@ -5,12 +5,14 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import FtnnError, UrdfRepairWarning
 from ..validation import strict_keywords
-from .load import load_robot
+from .load import Robot, load_robot
 from .sources import bundled_robots, erd_loaders, resolve
 
-__all__ = ["RobotStatus", "catalogue"]
+__all__ = ["RobotStatus", "catalogue", "distinct_arms"]
 
 
 @strict_keywords
@@ -70,3 +72,46 @@ def catalogue() -> list[RobotStatus]:
         else:
             out.append(_status(name, "example-robot-data"))
     return out
+
+
+def _fingerprint(robot: Robot) -> bytes:
+    """Equal for robots with the same reduced dynamics, joint types, friction, home and range."""
+    model = robot.model
+    parts = [" ".join(j.shortname() for j in model.joints).encode(),
+             *(np.asarray(x, float).round(9).tobytes()
+               for x in (robot.home(), robot.joint_range(), model.damping, model.friction))]
+    for j in range(1, model.njoints):
+        parts.append(np.asarray(model.inertias[j].toDynamicParameters()).round(9).tobytes())
+        parts.append(np.asarray(model.jointPlacements[j].homogeneous).round(9).tobytes())
+    return b"".join(parts)
+
+
+def distinct_arms(serial: bool = False) -> dict[str, list[str]]:
+    """The controllable example-robot-data arms, one name per distinct model.
+
+    Maps the first name (alphabetically) of each distinct robot to the other names that load the
+    same model (example-robot-data ships variants: ``_limited``, ``_collision``, ...). With
+    ``serial=True`` only robots whose reduced model is one serial chain (not hands, torsos or
+    dual arms). Loads every name: a few seconds.
+    """
+    first: dict[bytes, str] = {}
+    names: dict[str, list[str]] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UrdfRepairWarning)
+        for name, loader in sorted(erd_loaders().items()):
+            if loader.free_flyer:
+                continue
+            try:
+                robot = load_robot(name)
+            except FtnnError:
+                continue
+            model = robot.model
+            if serial and any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
+                continue
+            key = _fingerprint(robot)
+            if key in first:
+                names[first[key]].append(name)
+            else:
+                first[key] = name
+                names[name] = []
+    return names
