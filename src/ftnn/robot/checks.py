@@ -150,6 +150,17 @@ class UrdfInfo:
         return None
 
 
+
+def _check_origin(origin: ET.Element | None, where: str, defects: list[str]) -> None:
+    """Append a defect for each of ``origin``'s ``xyz``/``rpy`` that is not three numbers."""
+    if origin is None:
+        return
+    for attr in ("xyz", "rpy"):
+        try:
+            _floats(origin.get(attr), 3, where, attr)
+        except _Defect as d:
+            defects.append(str(d))
+
 def _floats(text: str | None, n: int, where: str, attr: str) -> tuple[float, ...] | None:
     """Parse ``n`` finite floats from ``text`` (``None`` -> ``None``), else raise ``_Defect``."""
     if text is None:
@@ -305,13 +316,7 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
             defects.append(f"{where}: missing <{tag} link='...'>")
         else:
             ends[tag] = link
-    origin = el.find("origin")
-    if origin is not None:
-        for attr in ("xyz", "rpy"):
-            try:
-                _floats(origin.get(attr), 3, f"{where}: <origin>", attr)
-            except _Defect as d:
-                defects.append(str(d))
+    _check_origin(el.find("origin"), f"{where}: <origin>", defects)
 
     moving = jtype in MOVING_JOINT_TYPES
     axis: tuple[float, float, float] | None = None
@@ -436,13 +441,7 @@ def _check_inertial(
     if inertial is None:
         return None, None
     n_before = len(defects)
-    origin = inertial.find("origin")
-    if origin is not None:
-        for attr in ("xyz", "rpy"):
-            try:
-                _floats(origin.get(attr), 3, f"{where}: <inertial><origin>", attr)
-            except _Defect as d:
-                defects.append(str(d))
+    _check_origin(inertial.find("origin"), f"{where}: <inertial><origin>", defects)
     mass_el = inertial.find("mass")
     mass = None
     if mass_el is None or mass_el.get("value") is None:
