@@ -150,7 +150,6 @@ class UrdfInfo:
         return None
 
 
-
 def _check_origin(origin: ET.Element | None, where: str, defects: list[str]) -> None:
     """Append a defect for each of ``origin``'s ``xyz``/``rpy`` that is not three numbers."""
     if origin is None:
