@@ -86,3 +86,20 @@ def test_errors():
         RBFNetwork.diagonal([0.0, 1.0], [1.0, 1.0], 3)
     with pytest.raises(DimensionError, match="same length"):
         RBFNetwork.diagonal([0.0, 0.0], [1.0, 1.0, 1.0], 3)
+
+
+def test_jointwise_features_by_hand_and_the_raw_hot_path():
+    from ftnn.rbf import JointwiseRBF
+
+    net = JointwiseRBF(3)  # grid −1, 0, 1 per axis, σ = 1
+    phi = net.features(np.array([0.0, 1.0]), np.array([1.0, -1.0]))  # joint 0: (0, 1); 1: (1, −1)
+    assert phi.shape == (9, 2)
+    # node (a, b) = (g_a, g_b) at row 3a + b: joint 0 sits on node (0, 1) -> row 5
+    assert phi[5, 0] == 1.0 and phi[6, 1] == 1.0  # joint 1 on node (1, −1) -> row 6
+    assert phi[0, 0] == pytest.approx(math.exp(-(1 + 4) / 2))  # node (−1, −1) from (0, 1)
+    rng = np.random.default_rng(0)
+    x, o, s = rng.normal(size=6), rng.normal(size=6), rng.uniform(0.5, 2.0, size=6)
+    np.testing.assert_allclose(net.raw_features(x, *net.raw_grid(o, s)),
+                               net.features_stacked((x - o) * s), rtol=1e-12)
+    with pytest.raises(ParameterError, match="integer ≥ 2"):
+        JointwiseRBF(1)

@@ -238,6 +238,24 @@ class JointwiseRBF:
         """
         n = x.shape[0] // 2
         e = np.exp(np.square(x - self._col) * self._neg_inv_2s2)  # (k, 2n)
+        return self._products(e, n)
+
+    def raw_features(self, x: np.ndarray, grid: np.ndarray, factor: np.ndarray) -> np.ndarray:
+        """:meth:`features_stacked` of ``(x − o)·s`` without forming it (the hot path).
+
+        ``((x − o) s − g)² = (x − (o + g/s))² s²``, so with ``grid, factor = raw_grid(o, s)``
+        (the centres in raw units, (k, 2n), and ``−s²/(2σ²)``, (2n,)) a step costs one
+        subtraction, one square, one product and one exp.
+        """
+        e = np.exp(np.square(x - grid) * factor)  # (k, 2n)
+        return self._products(e, x.shape[0] // 2)
+
+    def raw_grid(self, offset: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(o + g/s, −s²/(2σ²))`` for :meth:`raw_features`, shapes (k, 2n) and (2n,)."""
+        return offset + self._col / scale, (scale * scale) * self._neg_inv_2s2
+
+    def _products(self, e: np.ndarray, n: int) -> np.ndarray:
+        """φ (m, n) from the k one-dimensional factors of each coordinate, e (k, 2n)."""
         return (e[:, None, :n] * e[None, :, n:]).reshape(self.m, n)
 
     def __repr__(self) -> str:

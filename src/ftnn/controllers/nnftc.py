@@ -158,11 +158,11 @@ class NNFTC(FTC):
         self.layout = _choice("layout", spec["layout"], LAYOUTS)
         self.boundary = _choice("boundary", p.boundary, BOUNDARIES)
         self.leakage = positive("leakage", p.leakage, allow_zero=True)
+        self._neg_k3 = -self.k3
         self.freeze_after = (np.inf if p.freeze_after is None
                              else positive("freeze_after", p.freeze_after, allow_zero=True))
         self._neutral = pin.neutral(self._model)
         self._span_spec = spec["span"]
-        self._set_box(*self._default_box())
         self.jointwise: JointwiseRBF | None = None
         self.network: RBFNetwork | None = None
         dim = 2 * nv
@@ -182,6 +182,7 @@ class NNFTC(FTC):
         else:
             self.network = RBFNetwork.grid(-np.ones(dim), np.ones(dim), spec["nodes"],
                                            width=spec["widths"])
+        self._set_box(*self._default_box())
         self.m = self.jointwise.m if self.jointwise is not None else self.network.m  # type: ignore[union-attr]
         if p.gamma is None:
             w, dt = self.bandwidth, self.control_dt
@@ -231,8 +232,10 @@ class NNFTC(FTC):
         self._inv_span = 1.0 / self.input_span
         # the hot path subtracts x_mid from raw coordinates when nq = nv (q − q_neutral = q − 0)
         neutral = pin.neutral(self._model) if self._vector_space else None
-        self._stacked_mid = self.input_mid + (np.concatenate([neutral, np.zeros(self.nv)])
-                                              if neutral is not None else 0.0)
+        stacked_mid = self.input_mid + (np.concatenate([neutral, np.zeros(self.nv)])
+                                        if neutral is not None else 0.0)
+        if self.jointwise is not None:
+            self._raw_grid = self.jointwise.raw_grid(stacked_mid, self._inv_span)
 
     def plan(self, reference: Trajectory, duration: float) -> None:
         """Place the network on the range ``reference`` sweeps over ``[0, duration]`` s.
@@ -293,11 +296,8 @@ class NNFTC(FTC):
             return self.features(self.network_input(q, v, e, de, ref))
         qs, vs = (ref.q, ref.v) if self.input == "reference" else (q, v)
         coords = qs if self._vector_space else pin.difference(self._model, self._neutral, qs)
-        # x̄ = ([coords; v] − x_mid)/span; with nq = nv the neutral (0) is already in x_mid
-        x = np.concatenate((coords, vs))
-        x -= self._stacked_mid
-        x *= self._inv_span
-        return self.jointwise.features_stacked(x)
+        # x̄ = ([coords; v] − x_mid)/span, folded into the grid (with nq = nv the neutral too)
+        return self.jointwise.raw_features(np.concatenate((coords, vs)), *self._raw_grid)
 
     def gains(self) -> dict[str, np.ndarray | float]:
         """FTC's gains and ``gamma`` (Γ per joint, (nv,))."""
@@ -305,7 +305,7 @@ class NNFTC(FTC):
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
-        return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
+        return self._neg_k3 * unit_vector_term(z, self.delta, self.boundary)
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47)."""
