@@ -57,3 +57,20 @@ def test_mdot_minus_2c_skew_symmetric(robot, rng):
             - dyn.mass_matrix(pin.integrate(robot.model, q, -h * v))) / (2 * h)
     n = mdot - 2 * dyn.coriolis_matrix(q, v)
     np.testing.assert_allclose(n, -n.T, atol=1e-6)
+
+
+def test_returned_arrays_are_fresh_not_views_of_data(panda):
+    """mass_matrix and nonlinear_effects return Pinocchio's result without copying it again:
+    safe only because Pinocchio returns a fresh array; pinned here."""
+    from ftnn.dynamics import Dynamics
+
+    dyn = Dynamics(panda.model)
+    q, v = panda.configuration(panda.home() + 0.1), np.full(panda.nv, 0.2)
+    m1, h1 = dyn.mass_matrix(q), dyn.nonlinear_effects(q, v)
+    m_ref, h_ref = m1.copy(), h1.copy()
+    m1[:] = 0.0
+    h1[:] = 0.0
+    np.testing.assert_array_equal(dyn.mass_matrix(q), m_ref)
+    np.testing.assert_array_equal(dyn.nonlinear_effects(q, v), h_ref)
+    assert not np.shares_memory(dyn.mass_matrix(q), dyn.data.M)
+    np.testing.assert_array_equal(dyn.mass_matrix(q), dyn.mass_matrix(q).T)  # symmetric

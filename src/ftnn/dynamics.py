@@ -3,7 +3,9 @@
 ``M(q)`` comes from CRBA (symmetrised), ``C(q, v)`` from ``computeCoriolisMatrix``, ``G(q)`` from
 ``computeGeneralizedGravity``, ``C(q, v) v + G(q)`` from ``nonLinearEffects`` (RNEA with a = 0,
 cheaper than forming C and the same vector), forward dynamics from ABA. Each instance owns its own
-``pin.Data``, so a controller and the plant never share state.
+``pin.Data``, so a controller and the plant never share state. Pinocchio's Python functions
+return fresh arrays (copies of ``data.M``, ``data.nle``, ...): the hot-path methods hand them on
+without a second copy (``tests/test_dynamics.py`` checks that they do not alias ``data``).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ class Dynamics:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), shape (nv, nv), symmetric positive definite [kg·m²]."""
         upper = pin.crba(self.model, self.data, q)
-        return np.array(upper) if self._crba_full else self._sym(upper)
+        return upper if self._crba_full else self._sym(upper)
 
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)⁻¹, shape (nv, nv), from Pinocchio's ``computeMinverse``."""
@@ -57,7 +59,7 @@ class Dynamics:
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v + G(q), shape (nv,) [N·m]."""
-        return np.array(pin.nonLinearEffects(self.model, self.data, q, v))
+        return pin.nonLinearEffects(self.model, self.data, q, v)
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """RNEA: M(q) a + C(q, v) v + G(q), shape (nv,)."""

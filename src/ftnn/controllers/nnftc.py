@@ -318,7 +318,7 @@ class NNFTC(FTC):
             self.theta += self._phi * (dt * self._gz)
         e, de, z, a0 = self.finite_time_terms(q, v, ref)
         phi = self._step_features(q, v, e, de, ref)
-        w_hat = np.einsum("ij,ij->j", phi, self.theta) if phi.shape[1] > 1 else phi[:, 0] @ self.theta
+        w_hat = (phi * self.theta).sum(axis=0) if phi.shape[1] > 1 else phi[:, 0] @ self.theta
         u2 = self.robust_term(z)
         a_cmd = a0 - w_hat + u2
         self._phi, self._gz = phi, self.gamma * z
