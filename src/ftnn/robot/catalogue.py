@@ -75,11 +75,11 @@ def catalogue() -> list[RobotStatus]:
 
 
 def _fingerprint(robot: Robot) -> bytes:
-    """Equal for robots with the same reduced dynamics, joint types, friction, home and range."""
+    """Equal for robots with the same reduced dynamics, joint types, friction and home."""
     model = robot.model
     parts = [" ".join(j.shortname() for j in model.joints).encode(),
              *(np.asarray(x, float).round(9).tobytes()
-               for x in (robot.home(), robot.joint_range(), model.damping, model.friction))]
+               for x in (robot.home(), model.damping, model.friction))]
     for j in range(1, model.njoints):
         parts.append(np.asarray(model.inertias[j].toDynamicParameters()).round(9).tobytes())
         parts.append(np.asarray(model.jointPlacements[j].homogeneous).round(9).tobytes())
@@ -90,7 +90,8 @@ def distinct_arms(serial: bool = False) -> dict[str, list[str]]:
     """The controllable example-robot-data arms, one name per distinct model.
 
     Maps the first name (alphabetically) of each distinct robot to the other names that load the
-    same model (example-robot-data ships variants: ``_limited``, ``_collision``, ...). With
+    same dynamics (example-robot-data ships variants: ``_limited`` with other joint limits,
+    ``_collision``, ...). With
     ``serial=True`` only robots whose reduced model is one serial chain (not hands, torsos or
     dual arms). Loads every name: a few seconds.
     """
