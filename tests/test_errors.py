@@ -250,22 +250,22 @@ def _public_classes():
     return found
 
 
-#: Modules being reworked by their owner; their classes are expected to fail until then.
+#: Classes being reworked by their owner (controllers/), expected to fail until they are
+#: decorated with ftnn.validation.strict_keywords; strict, so each must leave this set when fixed.
 ELSEWHERE = {
-    "ftnn.controllers.": "controllers/ is being reworked: decorate each Params with "
-                        "ftnn.validation.strict_keywords",
+    "ftnn.controllers.base.AdaptationClock", "ftnn.controllers.ftc.FTCParams",
+    "ftnn.controllers.nnftc.NNFTCParams",
 }
 
 
 def _constructor_cases():
-    from ftnn.controllers import Controller
 
     cases = []
     for name, cls in sorted(_public_classes().items()):
         if cls.__init__ is object.__init__ and not issubclass(cls, tuple):
             continue  # a base class without a constructor of its own takes no arguments at all
-        marks = [pytest.mark.xfail(reason=why) for prefix, why in ELSEWHERE.items()
-                 if name.startswith(prefix) and not issubclass(cls, Controller)]
+        marks = [pytest.mark.xfail(strict=True, reason="controllers/: decorate with "
+                                   "strict_keywords")] if name in ELSEWHERE else []
         cases.append(pytest.param(cls, id=name, marks=marks))
     return cases
 
