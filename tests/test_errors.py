@@ -250,12 +250,9 @@ def _public_classes():
     return found
 
 
-#: Classes being reworked by their owner (controllers/), expected to fail until they are
-#: decorated with ftnn.validation.strict_keywords; strict, so each must leave this set when fixed.
-ELSEWHERE = {
-    "ftnn.controllers.base.AdaptationClock", "ftnn.controllers.ftc.FTCParams",
-    "ftnn.controllers.nnftc.NNFTCParams",
-}
+#: Classes whose owner has yet to decorate them with ftnn.validation.strict_keywords: expected
+#: failures, strict, so each must leave this set once fixed. Empty: every public class complies.
+ELSEWHERE: set[str] = set()
 
 
 def _constructor_cases():

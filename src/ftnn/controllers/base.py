@@ -18,7 +18,7 @@ from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
 from ..trajectories import Reference
-from ..validation import positive
+from ..validation import positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 if TYPE_CHECKING:
@@ -74,6 +74,10 @@ class Controller(abc.ABC):
         its network on the reference's range); the default does nothing.
         """
 
+    def gains(self) -> dict[str, np.ndarray | float]:
+        """The effective gains by name (what the defaults or the parameters gave); default {}."""
+        return {}
+
     def diagnostics(self) -> dict[str, Any]:
         """Internal signals of the last :meth:`compute` (logged by the simulation), each array.
 
@@ -83,7 +87,8 @@ class Controller(abc.ABC):
         """
         return {}
 
-    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference):
+    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference,
+                       ) -> tuple[np.ndarray, np.ndarray]:
         """(e, ė) = (q ⊖ q_d, v − v_d), each (nv,) (eq. 44)."""
         return self.configuration_error(q, ref.q), v - ref.v
 
@@ -96,6 +101,7 @@ class Controller(abc.ABC):
         return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
 
 
+@strict_keywords
 class AdaptationClock:
     """The time step of an adaptive law integrated by forward Euler at the control period.
 
