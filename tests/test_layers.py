@@ -39,10 +39,7 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
 )
 
 #: Known exceptions, each with its reason and where it will be removed.
-ALLOWED: dict[tuple[str, str], str] = {
-    ("controllers", "metrics"): "controllers/finite_time.py: settling_report analyses a result "
-                                "with metrics.settling_time (it belongs beside the metrics)",
-}
+ALLOWED: dict[tuple[str, str], str] = {}
 
 
 def stage_of(module: str) -> tuple[int, int]:

@@ -48,7 +48,7 @@ def test_ci_runs_the_readmes_test_command_then_the_linters():
 
 #: Files that still cite a document outside the repository, to be fixed where they live (the
 #: controllers are being reworked: they should cite docs/equations.md). Remove entries when fixed.
-STILL_CITING_OUTSIDE = {"src/ftnn/controllers/fidc.py", "src/ftnn/controllers/slotine_li.py"}
+STILL_CITING_OUTSIDE: set[str] = set()
 
 
 def test_the_repository_stands_alone():

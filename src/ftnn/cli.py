@@ -292,8 +292,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     settle = min(1.0, result.duration / 2)
     m = metrics.summary(result, settle=settle)
     finite_time = None
-    from .controllers.finite_time import settling_report
     from .controllers.ftc import FTC
+    from .metrics import settling_report
 
     if isinstance(setup.controller, FTC) and "z" in result.diagnostics:
         c = setup.controller

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
@@ -159,3 +160,30 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         lists["residual_ratio"] = [float(x) for x in residual[0]]
         lists["residual_ratio_all"] = residual[1]
     return lists
+
+
+def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,
+                    tol_z: float = 3e-3) -> dict[str, Any]:
+    """The eq. (23) bound from a run's initial state next to the measured settling times.
+
+    The bound applies to the ideal loop (exact nominal model, no disturbance, continuous time);
+    elsewhere it is reported for comparison only.
+
+    Args:
+        result: A run of ``ftc`` or ``nnftc`` (its diagnostics carry ``z``).
+        k1, k2, alpha: The controller's gains.
+        tol_e: Band for x1 = e [rad]. tol_z: Band for z [rad/s] (z = ė + K1 Sig(e)^α
+            magnifies tiny errors: 1e-6 rad of hold error already gives z ~ 1e-3).
+
+    Returns:
+        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands.
+
+    """
+    z = result.diagnostics["z"]
+    return {
+        "bound_s": settling_time_bound(result.error[0], z[0], k1, k2, alpha),
+        "settling_e_s": [float(x) for x in settling_time(result.error, result.t, tol_e)],
+        "settling_z_s": [float(x) for x in settling_time(z, result.t, tol_z)],
+        "tol_e": tol_e,
+        "tol_z": tol_z,
+    }

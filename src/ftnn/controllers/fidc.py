@@ -7,7 +7,7 @@ with ``e = q ⊖ qd``, ``ė = q̇ − q̇d`` (eq. 44) and ``Sig(ξ)^α = |ξ|^α
 which is globally finite-time stable (Bhat & Bernstein) when ``0 < α1 < 1`` and
 ``α2 = 2α1/(1 + α1)``; this pairing is the default (α2 = 0.8235 for α1 = 0.7, as in the paper).
 
-Readings taken (documented in EQUATIONS.md): ``C0 q̇ + G0`` is Pinocchio's ``nonLinearEffects`` of
+Readings taken (documented in docs/equations.md): ``C0 q̇ + G0`` is Pinocchio's ``nonLinearEffects`` of
 the nominal model (on the horizontal two-link arm G0 = 0, so this is exactly eq. 52; on a robot
 with gravity G0 is added, as the paper's remark says); ``F0`` is the nominal friction the controller
 was given (zero without one); the paper's F0 is the *estimated* arm's friction.

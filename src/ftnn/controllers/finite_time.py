@@ -8,7 +8,8 @@ Pure, vectorised functions of per-joint arrays (no model, no state):
 - :func:`sat` — the per-joint boundary layer of Remark 3, eq. (25);
 - :func:`unit_vector_term` — ``z/‖z‖`` of eqs. (30)/(46) with the boundary layer of Remark 6,
   eq. (39);
-- :func:`settling_time_bound` — the settling-time estimate of eq. (23).
+- :func:`settling_time_bound` — the settling-time estimate of eq. (23) (a run's measured
+  settling next to it: :func:`ftnn.metrics.settling_report`).
 
 On eq. (23) and Lemma 2.3 (checked, not only transcribed): if ``V̇ ≤ −k V^μ`` with ``0 < μ < 1``,
 then ``d/dt V^(1−μ) = (1−μ) V^(−μ) V̇ ≤ −(1−μ) k``, so ``V`` reaches 0 no later than
@@ -27,15 +28,12 @@ unit-consistent one — ``T`` changes if the units of ``x1`` and ``z`` are resca
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
 from ..validation import per_joint
-
-if TYPE_CHECKING:
-    from ..simulation import SimulationResult
 
 
 def check_exponent(name: str, value: Any, hint: str = "") -> float:
@@ -161,32 +159,3 @@ def settling_time_bound(x1_0: Any, z_0: Any, k1: Any, k2: Any, alpha: float) -> 
     k = min(2.0**mu * k1.min(), 2.0**mu * k2.min())
     v2 = 0.5 * float(x1 @ x1) + 0.5 * float(z @ z)
     return v2 ** (1.0 - mu) / (k * (1.0 - mu))
-
-
-def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,
-                    tol_z: float = 3e-3) -> dict[str, Any]:
-    """The eq. (23) bound from a run's initial state next to the measured settling times.
-
-    The bound applies to the ideal loop (exact nominal model, no disturbance, continuous time);
-    elsewhere it is reported for comparison only.
-
-    Args:
-        result: A run of ``ftc`` or ``nnftc`` (its diagnostics carry ``z``).
-        k1, k2, alpha: The controller's gains.
-        tol_e: Band for x1 = e [rad]. tol_z: Band for z [rad/s] (z = ė + K1 Sig(e)^α
-            magnifies tiny errors: 1e-6 rad of hold error already gives z ~ 1e-3).
-
-    Returns:
-        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands.
-
-    """
-    from ..metrics import settling_time
-
-    z = result.diagnostics["z"]
-    return {
-        "bound_s": settling_time_bound(result.error[0], z[0], k1, k2, alpha),
-        "settling_e_s": [float(x) for x in settling_time(result.error, result.t, tol_e)],
-        "settling_z_s": [float(x) for x in settling_time(z, result.t, tol_z)],
-        "tol_e": tol_e,
-        "tol_z": tol_z,
-    }

@@ -1,6 +1,6 @@
 """Slotine & Li adaptive control on the inertial parameters, with Pinocchio's regressor.
 
-Beyond the paper (EQUATIONS.md, last section). With ``e = q ⊖ qd``, ``ė = q̇ − q̇d`` (eq. 44):
+Beyond the paper (docs/equations.md, "Beyond the paper"). With ``e = q ⊖ qd``, ``ė = q̇ − q̇d`` (eq. 44):
 
 - reference velocity and acceleration ``q̇r = q̇d − Λ e``, ``q̈r = q̈d − Λ ė``;
 - sliding variable ``s = q̇ − q̇r = ė + Λ e``;
