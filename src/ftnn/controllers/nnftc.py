@@ -183,7 +183,9 @@ class NNFTC(FTC):
             self.network = RBFNetwork.grid(-np.ones(dim), np.ones(dim), spec["nodes"],
                                            width=spec["widths"])
         self._set_box(*self._default_box())
-        self.m = self.jointwise.m if self.jointwise is not None else self.network.m  # type: ignore[union-attr]
+        net = self.jointwise if self.jointwise is not None else self.network
+        assert net is not None
+        self.m = net.m  # nodes per joint (per-joint layout) or in all (one shared network)
         if p.gamma is None:
             w, dt = self.bandwidth, self.control_dt
             damped = 0.25 * w * w * (1.0 + self.viscous / (self.inertia * w))
