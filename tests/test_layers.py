@@ -24,7 +24,7 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
         ("validation io frozen",),
-        ("robot urdf_check",),
+        ("robot",),
         ("dynamics uncertainty friction rbf",),
         ("trajectories",),
         ("plant disturbances", "controllers"),

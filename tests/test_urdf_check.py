@@ -1,4 +1,4 @@
-"""Tests for ftnn.urdf_check: every rejection path, and real example-robot-data arms passing."""
+"""Tests for the URDF checks of ftnn.robot: every rejection path, and real example-robot-data arms passing."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ftnn.errors import RobotNotFoundError, UrdfError
-from ftnn.urdf_check import check_mass_matrix, inspect_urdf
+from ftnn.robot import check_mass_matrix, inspect_urdf
 
 pin = pytest.importorskip("pinocchio")
 
