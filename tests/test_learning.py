@@ -99,3 +99,10 @@ def test_the_default_network_learns_w_as_a_function_the_papers_only_integrates()
     the next period; the paper's wide Gaussians (≈ 1 everywhere) keep only a constant."""
     assert frozen_residual({}, 16.0) < 0.3  # measured 0.19
     assert frozen_residual({"network": "paper"}, 16.0) > 0.7  # measured 0.85 (frozen at 6 s)
+
+
+def test_residual_window_is_at_most_half_the_run():
+    res = run(Scenario(robot="two_link_planar", controller="nnftc", duration=1.0))
+    m = metrics.summary(res)
+    assert m["residual_window_s"] == 0.5 == metrics.residual_window(res)
+    assert metrics.residual_window(res, last=0.2) == 0.2

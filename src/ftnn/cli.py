@@ -350,8 +350,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _residual_line(m: dict[str, Any]) -> str:
     """What the network learned, from a summary's ``residual_ratio_all`` (nnftc runs)."""
-    return (f"network: RMS(w − ŵ)/RMS(w) = {m['residual_ratio_all']:.3f} over the last 2 s "
-            "(0: the lumped uncertainty w of eq. 45 estimated exactly, 1: ŵ no better than 0)")
+    return (f"network: RMS(w − ŵ)/RMS(w) = {m['residual_ratio_all']:.3f} over the last "
+            f"{m['residual_window_s']:g} s (0: the lumped uncertainty w of eq. 45 estimated "
+            "exactly, 1: ŵ no better than 0)")
 
 
 def _write_network_plot(result: SimulationResult, path: str) -> None:

@@ -119,7 +119,13 @@ def chattering(result: SimulationResult) -> np.ndarray:
     return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
 
 
-def network_residual(result: SimulationResult, last: float = 2.0) -> tuple[np.ndarray, float] | None:
+def residual_window(result: SimulationResult, last: float = 2.0) -> float:
+    """The window of :func:`network_residual` [s]: the last ``last`` s, at most half the run."""
+    return min(last, 0.5 * result.duration)
+
+
+def network_residual(result: SimulationResult, last: float = 2.0,
+                     ) -> tuple[np.ndarray, float] | None:
     """How much of the lumped uncertainty the network leaves: ``RMS(w − ŵ)/RMS(w)``.
 
     Over the last ``last`` seconds (at most the second half of the run); per joint (nv,) and
@@ -129,7 +135,7 @@ def network_residual(result: SimulationResult, last: float = 2.0) -> tuple[np.nd
     d = result.diagnostics
     if "w" not in d or "w_hat" not in d or result.steps < 1:
         return None
-    window = min(last, 0.5 * result.duration)
+    window = residual_window(result, last)
     k = result.t >= result.t[-1] - window - 1e-12
     w, r = d["w"][k], d["w"][k] - d["w_hat"][k]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -140,8 +146,8 @@ def network_residual(result: SimulationResult, last: float = 2.0) -> tuple[np.nd
 def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:
     """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
     max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque;
-    for NNFTC also ``residual_ratio`` per joint and ``residual_ratio_all`` (a float), see
-    :func:`network_residual`.
+    for NNFTC also ``residual_ratio`` per joint, ``residual_ratio_all`` and its window
+    ``residual_window_s`` (floats), see :func:`network_residual`.
     """
     out = {
         "iae": iae(result),
@@ -159,6 +165,7 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     if residual is not None:
         lists["residual_ratio"] = [float(x) for x in residual[0]]
         lists["residual_ratio_all"] = residual[1]
+        lists["residual_window_s"] = residual_window(result)
     return lists
 
 

@@ -106,10 +106,11 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
     ax.set_ylabel("‖θ̂‖_F")
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("t [s]")
-    from .metrics import network_residual
+    from .metrics import network_residual, residual_window
 
     residual = network_residual(result)
-    ratio = f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3f} (last 2 s)" if residual else ""
+    ratio = (f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3f} (last {residual_window(result):g} s)"
+             if residual else "")
     fig.suptitle(title or f"{result.robot} {result.controller}: network estimate{ratio}",
                  fontsize=10)
     top = 1.0 - 0.62 / (1.9 * (nv + 1) + 0.6)  # room for the title and the legend (0.62 in)
