@@ -26,6 +26,7 @@ Policies adopted so that real robots (example-robot-data) pass:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -239,7 +240,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
     links: list[str] = []
     masses: list[tuple[str, float]] = []
     meshes: list[tuple[str, str]] = []
-    pending: list[_Planned] = []
+    pending: list[Repair] = []  # their carrier joint is known once the tree is
     for link in root.findall("link"):
         name = link.get("name")
         if not name:
@@ -249,7 +250,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
             defects.append(f"duplicate link name '{name}'")
             continue
         links.append(name)
-        mass, planned = _check_inertial(link, f"link '{name}'", strict, defects)
+        mass, planned = _check_inertial(path, link, f"link '{name}'", strict, defects)
         if mass is not None:
             masses.append((name, mass))
         if planned is not None:
@@ -281,11 +282,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
     root_link = next(lk for lk in links if lk not in children)
     info = UrdfInfo(path, root.get("name", ""), root_link, tuple(links), tuple(joints),
                     tuple(masses), tuple(meshes))
-    repairs = tuple(
-        Repair(path=path, link=p.link, kind=p.kind, problem=p.problem, before=p.before,
-               after=p.after, inertia=p.inertia, carrier=info.carrier(p.link))
-        for p in pending
-    )
+    repairs = tuple(dataclasses.replace(p, carrier=info.carrier(p.link)) for p in pending)
     return UrdfInfo(info.path, info.robot_name, info.root_link, info.links, info.joints,
                     info.masses, info.meshes, repairs)
 
@@ -416,25 +413,13 @@ def _check_tree(links: list[str], joints: list[JointInfo], defects: list[str]) -
         )
 
 
-@dataclass(frozen=True)
-class _Planned:
-    """A repair decided for one link (the carrier joint is known only once the tree is)."""
-
-    link: str
-    kind: str
-    problem: str
-    before: tuple[float, float, float]
-    after: tuple[float, float, float]
-    inertia: tuple[tuple[float, float, float], ...]
-
-
 def _triple(x: np.ndarray) -> tuple[float, float, float]:
     return (float(x[0]), float(x[1]), float(x[2]))
 
 
 def _check_inertial(
-    link: ET.Element, where: str, strict: bool, defects: list[str]
-) -> tuple[float | None, _Planned | None]:
+    path: Path, link: ET.Element, where: str, strict: bool, defects: list[str]
+) -> tuple[float | None, Repair | None]:
     """Check one link's ``<inertial>``: returns (mass [kg] or None, planned repair or None)."""
     inertial = link.find("inertial")
     if inertial is None:
@@ -486,9 +471,10 @@ def _check_inertial(
                 "strict loading refuses it (the default treats the link as massless)"
             )
             return mass, None
-        return mass, _Planned(link.get("name", ""), "massless", "mass 0 with a non-zero rotational "
-                              "inertia", _triple(moments), (0.0, 0.0, 0.0),
-                              ((0.0, 0.0, 0.0),) * 3)
+        return mass, Repair(path=path, link=link.get("name", ""), kind="massless",
+                            problem="mass 0 with a non-zero rotational inertia",
+                            before=_triple(moments), after=(0.0, 0.0, 0.0),
+                            inertia=((0.0, 0.0, 0.0),) * 3, carrier=None)
     violation = inertia_violation(moments)
     if violation <= INERTIA_RTOL:
         return mass, None
@@ -510,8 +496,9 @@ def _check_inertial(
                        "strict loading refuses it (the default takes the nearest physical tensor)")
         return mass, None
     fixed = nearest_physical_inertia(tensor)
-    return mass, _Planned(
-        link.get("name", ""), "inertia", problem, _triple(moments),
-        _triple(project_moments(moments)),
-        cast("tuple[tuple[float, float, float], ...]", tuple(_triple(r) for r in fixed)),
+    return mass, Repair(
+        path=path, link=link.get("name", ""), kind="inertia", problem=problem,
+        before=_triple(moments), after=_triple(project_moments(moments)),
+        inertia=cast("tuple[tuple[float, float, float], ...]", tuple(_triple(r) for r in fixed)),
+        carrier=None,
     )
