@@ -305,3 +305,17 @@ def test_network_plot_and_residual_line_for_nnftc(tmp_path, capsys):
     assert png2.is_file() and "nnftc network: RMS(w − ŵ)/RMS(w)" in capsys.readouterr().out
     assert main(["run", *argv, "--controller", "ftc", "--network-plot", str(png)]) == 2
     assert "--network-plot needs --controller nnftc" in capsys.readouterr().err
+
+
+def test_closed_stdout_is_not_a_traceback():
+    """``ftnn controllers | head -0``: the reader is gone before we print; exit quietly."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "ftnn", "controllers"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # before the interpreter has even imported ftnn
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
