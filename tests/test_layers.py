@@ -2,7 +2,7 @@
 
 The stages, lowest first (siblings on one level must not import each other):
 errors → validation/io/frozen → robot → models → references → plant | controllers → simulation
-→ scenario | metrics | viz → plotting (a figure may show a metric) → paper → the public API
+→ scenario | metrics | viz → plotting (a figure may show a metric) → paper | bench → the public API
 (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
@@ -31,7 +31,7 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("simulation",),
         ("scenario", "metrics", "viz"),
         ("plotting",),
-        ("paper",),
+        ("paper", "bench"),
         ("__init__",),
         ("cli",),
         ("__main__",),

@@ -117,6 +117,20 @@ def _parser() -> _Parser:
                               "(repeatable)")
     inspect.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("controllers", help="list the controllers", parents=[common])
+    bench = sub.add_parser("bench", help="time the control step of every controller and the "
+                           "closed loop against a bare Pinocchio loop, in one run",
+                           parents=[common])
+    bench.add_argument("--quick", action="store_true",
+                       help="a tiny bench (two-link arm, a few calls) to check that it runs")
+    bench.add_argument("--robots", help="comma-separated robots (default two_link_planar,ur5,"
+                                        "panda,baxter)")
+    bench.add_argument("--calls", type=int, help="timed control steps per row (default 2000)")
+    bench.add_argument("--duration", type=float, help="simulated seconds per loop run "
+                                                      "(default 1)")
+    bench.add_argument("--repeats", type=int, help="runs of each loop (default 5)")
+    bench.add_argument("--nodes", help="NNFTC nodes per axis to sweep, comma-separated "
+                                       "(default 3,5,7,9; '' for none)")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
 
@@ -452,6 +466,26 @@ def _cmd_controllers(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import format_bench, run_bench
+    from .bench.suite import bench_settings
+
+    robots = [r.strip() for r in args.robots.split(",") if r.strip()] if args.robots else None
+    given = {"robots": robots, "calls": args.calls,
+             "duration": args.duration, "repeats": args.repeats,
+             "nodes": None if args.nodes is None else _integers("--nodes", args.nodes)}
+    result = run_bench(**bench_settings(args.quick, **given))
+    print(_json(result.as_dict()) if args.json else format_bench(result))
+    return 0
+
+
+def _integers(flag: str, text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ParameterError(f"{flag} takes comma-separated integers, got {text!r}") from None
+
+
 def controller_gains(controller: Any) -> dict[str, Any]:
     """The effective gains a controller reports (``gains()``), as JSON values (lists)."""
     gains = getattr(controller, "gains", None)
@@ -543,6 +577,7 @@ COMMANDS = {
     "robots": _cmd_robots,
     "inspect": _cmd_inspect,
     "controllers": _cmd_controllers,
+    "bench": _cmd_bench,
 }
 
 

@@ -1,0 +1,237 @@
+"""``run_bench``: the control step of every controller, the closed loop against the bare loop, and
+how both grow with the number of joints and of RBF nodes — one process, one run.
+"""
+
+from __future__ import annotations
+
+import datetime
+import importlib.metadata
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers import CONTROLLERS, Controller, make_controller
+from ..errors import ParameterError
+from ..scenario import Setup, build, simulate_setup
+from ..validation import positive, strict_keywords
+from .measure import CONTROL_DT, bare_loop, bench_scenario, interleaved, step_inputs
+
+#: Default robots: 2, 6, 7 and 15 joints (baxter: a tree, two arms and the head).
+ROBOTS = ("two_link_planar", "ur5", "panda", "baxter")
+#: RBF nodes per axis of NNFTC's per-joint grid in the node sweep (k² nodes per joint).
+NODES = (3, 5, 7, 9)
+#: The robot of the main loop figure and of the node sweep.
+MAIN_ROBOT = "panda"
+#: The row with Pinocchio's own calls inside a control step (one crba, one nonLinearEffects).
+PINOCCHIO = "pinocchio crba+nle"
+#: NNFTC with the paper's network (one network on [e; ė], 5 diagonal nodes).
+PAPER_NET = "nnftc (paper net)"
+
+
+#: ``--quick``: a tiny bench on the two-link arm, enough to check that everything runs.
+QUICK: dict[str, Any] = {"robots": ("two_link_planar",), "main_robot": "two_link_planar",
+                         "calls": 100, "duration": 0.05, "repeats": 1, "nodes": (3,)}
+
+
+def bench_settings(quick: bool = False, **given: Any) -> dict[str, Any]:
+    """Keyword arguments of :func:`run_bench`: the ``QUICK`` ones if ``quick``, then every
+    value of ``given`` that is not None (a ``robots`` given without ``main_robot`` in quick
+    mode makes its first robot the main one).
+    """
+    out = dict(QUICK) if quick else {}
+    chosen = {k: v for k, v in given.items() if v is not None}
+    if quick and "robots" in chosen and "main_robot" not in chosen:
+        out["main_robot"] = chosen["robots"][0]
+    return {**out, **chosen}
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class StepTiming:
+    """One row of control-step timings on one robot: median, 10th and 90th percentile [µs]."""
+
+    robot: str
+    nv: int
+    name: str
+    nodes: int
+    median_us: float
+    p10_us: float
+    p90_us: float
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class LoopTiming:
+    """Wall seconds per simulated second of closed loops on one robot, interleaved run by run.
+
+    ``bare`` is :func:`ftnn.bench.measure.bare_loop`; ``loops`` maps a loop's name to its median
+    [s/s]; ``ratios`` each loop's median over the repeats of (its time / the bare loop's time in
+    the same repeat); ``final_error`` max |e(T)| of each loop [rad] (the bare loop's included).
+    """
+
+    robot: str
+    nv: int
+    duration: float
+    repeats: int
+    bare: float
+    loops: dict[str, float]
+    ratios: dict[str, float]
+    final_error: dict[str, float]
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class BenchResult:
+    """Everything ``ftnn bench`` measured, and where (machine, versions, settings)."""
+
+    machine: dict[str, Any]
+    settings: dict[str, Any]
+    steps: tuple[StepTiming, ...]
+    loops: tuple[LoopTiming, ...]
+    nodes: tuple[StepTiming, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready values."""
+        return asdict(self)
+
+    def loop(self, robot: str) -> LoopTiming:
+        """The loop timing of ``robot`` (KeyError if it was not benched)."""
+        for row in self.loops:
+            if row.robot == robot:
+                return row
+        raise KeyError(robot)
+
+    def step(self, robot: str, name: str) -> StepTiming:
+        """The control-step row ``name`` on ``robot`` (KeyError if absent)."""
+        for row in self.steps:
+            if (row.robot, row.name) == (robot, name):
+                return row
+        raise KeyError((robot, name))
+
+
+def machine() -> dict[str, Any]:
+    """Where the bench ran: CPU, cores, load, versions, date (UTC)."""
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f
+                        if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "load_average": list(os.getloadavg()),
+            "platform": platform.platform(), "python": platform.python_version(),
+            "numpy": np.__version__, "pinocchio": pin.__version__,
+            "ftnn": importlib.metadata.version("ftnn"),
+            "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")}
+
+
+def _nodes(c: Controller) -> int:
+    """RBF nodes of an NNFTC in all (0 for other controllers)."""
+    m = getattr(c, "m", 0)
+    return m * c.nv if getattr(c, "jointwise", None) is not None else m
+
+
+def _step_rows(setup: Setup, controllers: dict[str, Controller], calls: int) -> list[StepTiming]:
+    """Interleaved control-step timings of ``controllers`` and Pinocchio's calls on ``setup``."""
+    qs, vs, refs = step_inputs(setup, calls)
+    model, data = setup.nominal_model, setup.nominal_model.createData()
+    for c in controllers.values():
+        c.plan(setup.reference, calls * CONTROL_DT)
+        c.reset()
+
+    def pinocchio(k: int) -> None:
+        pin.crba(model, data, qs[k])
+        pin.nonLinearEffects(model, data, qs[k], vs[k])
+
+    def stepper(c: Controller) -> Callable[[int], object]:
+        return lambda k: c.compute(k * CONTROL_DT, qs[k], vs[k], refs[k])
+
+    names = [PINOCCHIO, *controllers]
+    times = interleaved([pinocchio, *(stepper(c) for c in controllers.values())], calls)
+    robot = setup.robot
+    rows = []
+    for name, x in zip(names, 1e6 * times):
+        p10, med, p90 = np.percentile(x, [10, 50, 90])
+        rows.append(StepTiming(robot=robot.name, nv=robot.nv, name=name,
+                               nodes=_nodes(controllers[name]) if name in controllers else 0,
+                               median_us=float(med), p10_us=float(p10), p90_us=float(p90)))
+    return rows
+
+
+def _loop_row(robot: str, duration: float, repeats: int) -> LoopTiming:
+    """The bare loop, computed-torque and NNFTC through :func:`ftnn.simulate`, run by run."""
+    bare = build(bench_scenario(robot, "computed-torque", duration, physics=False))
+    runs = {"computed-torque, no friction (simulate)": bare,
+            "nnftc, friction + disturbance (simulate)":
+                build(bench_scenario(robot, "nnftc", duration))}
+    walls: dict[str, list[float]] = {"bare": [], **{name: [] for name in runs}}
+    errors: dict[str, float] = {}
+    bare_loop(bare)  # warm-up (caches, lazy set-up), not timed
+    for setup in runs.values():
+        simulate_setup(setup)
+    for _ in range(repeats):
+        e, wall = bare_loop(bare)
+        walls["bare"].append(wall)
+        errors["bare"] = float(np.abs(e).max())
+        for name, setup in runs.items():
+            result = simulate_setup(setup)
+            walls[name].append(result.wall_time)
+            errors[name] = float(np.abs(result.error[-1]).max())
+    base = np.array(walls["bare"])
+    return LoopTiming(
+        robot=bare.robot.name, nv=bare.robot.nv, duration=duration, repeats=repeats,
+        bare=float(np.median(base)) / duration,
+        loops={name: float(np.median(walls[name])) / duration for name in runs},
+        ratios={name: float(np.median(np.array(walls[name]) / base)) for name in runs},
+        final_error=errors)
+
+
+def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: float = 1.0,
+              repeats: int = 5, nodes: Sequence[int] = NODES, main_robot: str = MAIN_ROBOT,
+              ) -> BenchResult:
+    """Measure the control step of every controller and the closed loop on each of ``robots``.
+
+    Args:
+        robots: Robot names (each: every controller's step, NNFTC with the paper's network, and
+            the loops); ``main_robot`` is added if missing.
+        calls: Timed control steps per row (interleaved call by call).
+        duration: Simulated time of each loop run [s].
+        repeats: Runs of each loop (interleaved run by run).
+        nodes: NNFTC's nodes per axis for the node sweep on ``main_robot`` (empty: no sweep).
+        main_robot: The robot of the node sweep.
+
+    """
+    if isinstance(calls, bool) or int(calls) != calls or calls < 1:
+        raise ParameterError(f"calls must be an integer ≥ 1, got {calls!r}")
+    if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
+        raise ParameterError(f"repeats must be an integer ≥ 1, got {repeats!r}")
+    positive("duration", duration)
+    robots = list(dict.fromkeys([*robots, main_robot]))
+    settings = {"robots": robots, "calls": int(calls), "duration_s": duration,
+                "repeats": int(repeats), "nodes_per_axis": list(nodes), "main_robot": main_robot,
+                "control_dt_s": CONTROL_DT}
+    info = machine()
+    start = time.perf_counter()
+    steps: list[StepTiming] = []
+    loops: list[LoopTiming] = []
+    node_rows: list[StepTiming] = []
+    for robot in robots:
+        setup = build(bench_scenario(robot, "nnftc", calls * CONTROL_DT))
+        model = setup.nominal_model
+        controllers = {name: make_controller(name, model) for name in sorted(CONTROLLERS)}
+        controllers[PAPER_NET] = make_controller("nnftc", model, network="paper")
+        steps += _step_rows(setup, controllers, int(calls))
+        if robot == main_robot and nodes:
+            sweep = {f"nnftc, {k}x{k} nodes per joint": make_controller("nnftc", model, nodes=k)
+                     for k in nodes}
+            node_rows = _step_rows(setup, sweep, int(calls))
+        loops.append(_loop_row(robot, duration, int(repeats)))
+    info["bench_wall_s"] = time.perf_counter() - start
+    return BenchResult(machine=info, settings=settings, steps=tuple(steps), loops=tuple(loops),
+                       nodes=tuple(node_rows))
