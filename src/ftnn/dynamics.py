@@ -29,11 +29,14 @@ class Dynamics:
         self.data = model.createData()
         self.nq, self.nv = model.nq, model.nv
         self._lower = np.tril_indices(model.nv, -1)
-        # Pinocchio's Python crba fills the whole matrix (its C++ fills the upper triangle only):
-        # symmetrise only where this build does not, checked once away from any symmetry.
-        probe = pin.crba(model, self.data, pin.integrate(model, pin.neutral(model),
-                                                         np.linspace(0.3, 0.9, model.nv)))
+        # Pinocchio's Python crba and computeMinverse fill the whole matrix (its C++ fills the
+        # upper triangle only): symmetrise only where this build does not, checked once away
+        # from any symmetry.
+        q = pin.integrate(model, pin.neutral(model), np.linspace(0.3, 0.9, model.nv))
+        probe = pin.crba(model, self.data, q)
         self._crba_full = bool(np.array_equal(probe, probe.T))
+        probe = pin.computeMinverse(model, self.data, q)
+        self._minv_full = bool(np.array_equal(probe, probe.T))
 
     def _sym(self, upper: np.ndarray) -> np.ndarray:
         out = np.array(upper)
@@ -47,7 +50,8 @@ class Dynamics:
 
     def mass_matrix_inverse(self, q: np.ndarray) -> np.ndarray:
         """M(q)⁻¹, shape (nv, nv), from Pinocchio's ``computeMinverse``."""
-        return self._sym(pin.computeMinverse(self.model, self.data, q))
+        upper = pin.computeMinverse(self.model, self.data, q)
+        return upper if self._minv_full else self._sym(upper)
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Christoffel-consistent C(q, v), shape (nv, nv): Ṁ − 2C is skew-symmetric."""

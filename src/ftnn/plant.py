@@ -89,6 +89,14 @@ class Plant:
         self._friction = self._coulomb or bool(np.any(self._fv > 0))
         self._no_joint = np.zeros(nv, dtype=bool)
         self._damped: tuple[float, Dynamics] | None = None  # (h, model with armature + h fv)
+        self._disturbed = not isinstance(self.disturbance, NoDisturbance)
+        self._memo: list[tuple[float, np.ndarray]] = []  # the last two (t, τd(t)) evaluated
+        #: True where every joint is a vector space (revolute, prismatic: nq = nv): q ⊕ dq = q + dq
+        #: and q1 ⊖ q0 = q1 − q0 exactly (checked once), so the step does NumPy's arithmetic.
+        q, dq = np.linspace(0.3, 0.9, model.nq), np.linspace(-0.7, 0.4, nv)
+        self.vector_space = model.nq == nv and bool(
+            np.array_equal(pin.integrate(model, q, dq), q + dq)
+            and np.array_equal(pin.difference(model, q, dq), dq - q))
 
     @property
     def nq(self) -> int:
@@ -106,6 +114,20 @@ class Plant:
             return tau
         return np.clip(tau, -self.effort_limit, self.effort_limit)
 
+    def _tau_d(self, t: float) -> np.ndarray:
+        """τd(t), read-only; each disturbance is a function of t alone, so the last two values
+        are kept (a step needs t, t + h/2 and t + h, the next control instant t + h again).
+        """
+        if not self._disturbed:
+            return self.disturbance(t)
+        for t_memo, value in self._memo:
+            if t_memo == t:
+                return value
+        value = np.array(self.disturbance(t), dtype=float)
+        value.setflags(write=False)
+        self._memo = [self._memo[-1], (t, value)] if self._memo else [(t, value)]
+        return value
+
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Instant:
         """True q̈, joint friction and disturbance at (t, q, v) under applied torque ``tau``.
 
@@ -120,10 +142,10 @@ class Plant:
         """
         fc = self._fc
         friction = self._fv * v + fc * np.sign(v)
-        disturbance = self.disturbance(t)
-        a = np.array(pin.aba(self.model, self.dynamics.data, q, v, tau - friction - disturbance))
-        at_rest = (v == 0.0) & self._has_coulomb
-        if at_rest.any():
+        disturbance = self._tau_d(t)
+        a = pin.aba(self.model, self.dynamics.data, q, v, tau - friction - disturbance)
+        if self._coulomb and not v.all():  # some joint at rest: it may stick
+            at_rest = (v == 0.0) & self._has_coulomb
             minv = self.dynamics.mass_matrix_inverse(q)
             lam, a, _ = solve_coulomb_box(minv, a, np.where(at_rest, fc, 0.0), at_rest)
             friction = friction + lam
@@ -137,28 +159,37 @@ class Plant:
             (q, v) after the step, shapes (nq,) and (nv,).
 
         """
-        model, data = self.model, self.dynamics.data
+        model, data, aba = self.model, self.dynamics.data, pin.aba  # aba returns a fresh array
+        integrate = self._integrate
         # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
-        u0 = tau - self.disturbance(t)
-        u_mid = tau - self.disturbance(t + 0.5 * h)
-        u1 = tau - self.disturbance(t + h)
-        a1 = pin.aba(model, data, q, v, u0).copy()
+        if self._disturbed:
+            u0, u_mid, u1 = (tau - self._tau_d(t), tau - self._tau_d(t + 0.5 * h),
+                             tau - self._tau_d(t + h))
+        else:
+            u0 = u_mid = u1 = tau
+        a1 = aba(model, data, q, v, u0)
         v2 = v + 0.5 * h * a1
-        a2 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v), v2, u_mid).copy()
+        a2 = aba(model, data, integrate(q, 0.5 * h * v), v2, u_mid)
         v3 = v + 0.5 * h * a2
-        a3 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v2), v3, u_mid).copy()
+        a3 = aba(model, data, integrate(q, 0.5 * h * v2), v3, u_mid)
         v4 = v + h * a3
-        a4 = pin.aba(model, data, pin.integrate(model, q, h * v3), v4, u1)
-        q_new = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+        a4 = aba(model, data, integrate(q, h * v3), v4, u1)
+        q_new = integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
         v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
         if not self._friction:
             return q_new, v_new
         v_plus, stuck = self._implicit_friction(q_new, v_new, h)
         # Sliding joints: RK4 displacement + ½ h Δv. Stuck joints: velocity ramps from v to 0
         # over the step, so they move by exactly ½ h v (zero for a joint already at rest).
-        dq = pin.difference(model, q, q_new) + 0.5 * h * (v_plus - v_new)
-        dq[stuck] = 0.5 * h * v[stuck]
-        return pin.integrate(model, q, dq), v_plus
+        moved = q_new - q if self.vector_space else pin.difference(model, q, q_new)
+        dq = moved + 0.5 * h * (v_plus - v_new)
+        if stuck.any():
+            dq[stuck] = 0.5 * h * v[stuck]
+        return integrate(q, dq), v_plus
+
+    def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """q ⊕ dq (nq,): ``pin.integrate``, or ``q + dq`` where every joint is a vector space."""
+        return q + dq if self.vector_space else pin.integrate(self.model, q, dq)
 
     def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float,
                            ) -> tuple[np.ndarray, np.ndarray]:
@@ -202,11 +233,13 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
 
     """
     sign = np.sign(b)
-    stuck = has & (np.abs(b) <= fc * np.diag(a))
+    stuck = np.abs(b) <= fc * a.diagonal()
+    stuck &= has
     if not stuck.any():  # fast path: every joint slides and keeps its direction
         lam = fc * sign
         b_plus = b - a @ lam
-        if np.all((b_plus * sign > 0) | ~has):
+        kept = b_plus * sign > 0
+        if kept.all() or (kept | ~has).all():
             return lam, b_plus, stuck
     safe_fc = np.where(has, fc, 1.0)
     for _ in range(4 * len(b) + 1):

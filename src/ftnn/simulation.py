@@ -236,9 +236,11 @@ def simulate(
         raise ParameterError(f"reference has {reference.nv} joints, the robot has {nv}")
     neutral = pin.neutral(model)
     names = plant.joint_names
+    # revolute/prismatic joints only (nq = nv) with q_neutral = 0: q = coordinates, e = q − q_d
+    flat = plant.vector_space and not neutral.any()
 
     def configuration(coords: np.ndarray) -> np.ndarray:
-        return pin.integrate(model, neutral, coords)
+        return coords if flat else pin.integrate(model, neutral, coords)
 
     qd0, _, _ = reference.evaluate(0.0)
     q = configuration(qd0) if q0 is None else np.array(q0, dtype=float)
@@ -273,12 +275,10 @@ def simulate(
         a, rec["tau_friction"][k], rec["tau_disturbance"][k] = plant.acceleration(t, q, v, tau_app)
         rec["q"][k], rec["v"][k], rec["a"][k] = q, v, a
         rec["q_ref"][k], rec["v_ref"][k], rec["a_ref"][k] = qd, vd, ad
-        rec["error"][k] = pin.difference(model, qd, q)
-        rec["error_rate"][k] = v - vd
+        if not flat:  # else e and ė are taken over the whole log after the loop
+            rec["error"][k] = pin.difference(model, qd, q)
         rec["tau"][k], rec["tau_applied"][k] = tau, tau_app
         diag = controller.diagnostics()
-        if "a_cmd" in diag:  # eq. (45): w = q̈ − M0⁻¹(τ − C0 q̇ − G0), from the plant's q̈
-            diag["w"] = a - diag["a_cmd"]
         for key, val in diag.items():
             if key not in diags:
                 diags[key] = np.zeros((n, *np.shape(val)))
@@ -294,6 +294,11 @@ def simulate(
             lambda x: pin.difference(model, neutral, x))
         if fault:
             break
+    np.subtract(rec["v"], rec["v_ref"], out=rec["error_rate"])
+    if flat:
+        np.subtract(rec["q"], rec["q_ref"], out=rec["error"])
+    if "a_cmd" in diags:  # eq. (45): w = q̈ − M0⁻¹(τ − C0 q̇ − G0), from the plant's q̈
+        diags["w"] = rec["a"] - diags["a_cmd"]
     wall = _time.perf_counter() - start
     result = _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall,
                      fault)
