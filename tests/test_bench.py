@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ftnn.bench import bare_loop, bench_scenario, format_bench, interleaved, run_bench
-from ftnn.bench.suite import PAPER_NET, PINOCCHIO, QUICK, bench_settings
+from ftnn.bench.suite import DIAGNOSTICS, PAPER_NET, PINOCCHIO, QUICK, bench_settings
 from ftnn.cli import main
 from ftnn.controllers import CONTROLLERS
 from ftnn.errors import ParameterError
@@ -20,7 +20,9 @@ def quick():
 
 def test_quick_bench_has_every_row(quick):
     names = [r.name for r in quick.steps]
-    assert names == [PINOCCHIO, *sorted(CONTROLLERS), PAPER_NET]
+    controllers = sorted(CONTROLLERS)
+    at = controllers.index("nnftc") + 1
+    assert names == [PINOCCHIO, *controllers[:at], DIAGNOSTICS, *controllers[at:], PAPER_NET]
     assert {r.robot for r in quick.steps} == {"two_link_planar"} and quick.steps[0].nv == 2
     for r in (*quick.steps, *quick.nodes):
         assert 0 < r.p10_us <= r.median_us <= r.p90_us
@@ -76,6 +78,12 @@ def test_settings_and_bad_values():
         run_bench(repeats=1.5)
 
 
+def test_steps_only():
+    result = run_bench(**{**QUICK, "nodes": ()}, loops=False)
+    assert result.loops == () and result.nodes == () and len(result.steps) == 9
+    assert "closed loop" not in format_bench(result)
+
+
 def test_format_names_every_table(quick):
     text = format_bench(quick)
     for part in ("control step [µs]", "closed loop [wall s per simulated s]", "bare loop",
@@ -87,6 +95,6 @@ def test_cli_bench_quick_json(capsys):
     assert main(["bench", "--quick", "--json", "--nodes", ""]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["settings"]["calls"] == QUICK["calls"] and out["nodes"] == []
-    assert out["loops"][0]["robot"] == "two_link_planar" and len(out["steps"]) == 8
+    assert out["loops"][0]["robot"] == "two_link_planar" and len(out["steps"]) == 9
     assert main(["bench", "--nodes", "3,x"]) == 2
     assert "--nodes takes comma-separated integers, got '3,x'" in capsys.readouterr().err

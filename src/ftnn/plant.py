@@ -81,6 +81,7 @@ class Plant:
             None if effort_limit is None
             else per_joint("effort_limit", effort_limit, nv, minimum=0.0, strict=True)
         )
+        self._neg_limit = None if self.effort_limit is None else -self.effort_limit
         self.joint_names = joint_names or tuple(list(model.names)[1:])
         self._fv = np.array(self.friction.viscous)
         self._fc = np.array(self.friction.coulomb)
@@ -110,9 +111,9 @@ class Plant:
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Applied torque: ``tau`` clipped to the effort limits (unchanged without saturation)."""
-        if self.effort_limit is None:
+        if self.effort_limit is None or self._neg_limit is None:
             return tau
-        return np.clip(tau, -self.effort_limit, self.effort_limit)
+        return np.minimum(np.maximum(tau, self._neg_limit), self.effort_limit)  # np.clip, faster
 
     def _tau_d(self, t: float) -> np.ndarray:
         """τd(t), read-only; each disturbance is a function of t alone, so the last two values
@@ -188,7 +189,7 @@ class Plant:
         return integrate(q, dq), v_plus
 
     def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """q ⊕ dq (nq,): ``pin.integrate``, or ``q + dq`` where every joint is a vector space."""
+        """The configuration ``q ⊕ dq`` (nq,): ``pin.integrate``, or ``q + dq`` (vector space)."""
         return q + dq if self.vector_space else pin.integrate(self.model, q, dq)
 
     def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float,

@@ -24,13 +24,15 @@ def format_bench(result: BenchResult) -> str:
              f"ftnn {m['ftnn']}; {m['date_utc']} UTC",
              f"scenario: perturb 0.2, friction 0.1 N·m·s/rad + 0.3 N·m, τd = 0.5 sin(10 t) N·m, "
              f"{1e3 * s['control_dt_s']:g} ms control, RK4 at the control period; medians of "
-             f"{s['calls']} interleaved calls, {s['repeats']} interleaved runs of "
-             f"{s['duration_s']:g} s", ""]
+             f"{s['calls']} interleaved calls"
+             + (f", {s['repeats']} interleaved runs of {s['duration_s']:g} s" if result.loops
+                else ""), ""]
     lines += _step_table(result.steps, "control step [µs] (/pin: over Pinocchio's crba + "
                                        "nonLinearEffects in the same run)")
-    lines += ["", "closed loop [wall s per simulated s] (ratio: over the bare Pinocchio + NumPy "
-                  "computed-torque RK4 loop, median of per-run ratios)"]
-    lines.append(f"{'robot':<16}{'nv':>3}  {'loop':<42}{'s/s':>9}{'ratio':>8}{'max|e(T)|':>11}")
+    if result.loops:
+        lines += ["", "closed loop [wall s per simulated s] (ratio: over the bare Pinocchio + "
+                      "NumPy computed-torque RK4 loop, median of per-run ratios)",
+                  f"{'robot':<16}{'nv':>3}  {'loop':<42}{'s/s':>9}{'ratio':>8}{'max|e(T)|':>11}"]
     for row in result.loops:
         lines.append(f"{row.robot:<16}{row.nv:>3}  {'bare loop':<42}{row.bare:>9.4f}{1.0:>8.2f}"
                      f"{row.final_error['bare']:>11.3g}")

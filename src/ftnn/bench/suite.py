@@ -32,6 +32,8 @@ MAIN_ROBOT = "panda"
 PINOCCHIO = "pinocchio crba+nle"
 #: NNFTC with the paper's network (one network on [e; ė], 5 diagonal nodes).
 PAPER_NET = "nnftc (paper net)"
+#: NNFTC's diagnostics() after its step (what simulate() logs each step).
+DIAGNOSTICS = "nnftc diagnostics()"
 
 
 #: ``--quick``: a tiny bench on the two-link arm, enough to check that everything runs.
@@ -152,8 +154,18 @@ def _step_rows(setup: Setup, controllers: dict[str, Controller], calls: int) -> 
     def stepper(c: Controller) -> Callable[[int], object]:
         return lambda k: c.compute(k * CONTROL_DT, qs[k], vs[k], refs[k])
 
-    names = [PINOCCHIO, *controllers]
-    times = interleaved([pinocchio, *(stepper(c) for c in controllers.values())], calls)
+    def diagnostics(c: Controller) -> Callable[[int], object]:
+        return lambda k: c.diagnostics()
+
+    names: list[str] = [PINOCCHIO]
+    calls_: list[Callable[[int], object]] = [pinocchio]
+    for name, c in controllers.items():
+        names.append(name)
+        calls_.append(stepper(c))
+        if name == "nnftc":
+            names.append(DIAGNOSTICS)
+            calls_.append(diagnostics(c))
+    times = interleaved(calls_, calls)
     robot = setup.robot
     rows = []
     for name, x in zip(names, 1e6 * times):
@@ -194,7 +206,7 @@ def _loop_row(robot: str, duration: float, repeats: int) -> LoopTiming:
 
 def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: float = 1.0,
               repeats: int = 5, nodes: Sequence[int] = NODES, main_robot: str = MAIN_ROBOT,
-              ) -> BenchResult:
+              loops: bool = True) -> BenchResult:
     """Measure the control step of every controller and the closed loop on each of ``robots``.
 
     Args:
@@ -205,6 +217,7 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
         repeats: Runs of each loop (interleaved run by run).
         nodes: NNFTC's nodes per axis for the node sweep on ``main_robot`` (empty: no sweep).
         main_robot: The robot of the node sweep.
+        loops: Time the closed loops too (False: the control steps only).
 
     """
     if isinstance(calls, bool) or int(calls) != calls or calls < 1:
@@ -219,7 +232,7 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
     info = machine()
     start = time.perf_counter()
     steps: list[StepTiming] = []
-    loops: list[LoopTiming] = []
+    loop_rows: list[LoopTiming] = []
     node_rows: list[StepTiming] = []
     for robot in robots:
         setup = build(bench_scenario(robot, "nnftc", calls * CONTROL_DT))
@@ -231,7 +244,8 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
             sweep = {f"nnftc, {k}x{k} nodes per joint": make_controller("nnftc", model, nodes=k)
                      for k in nodes}
             node_rows = _step_rows(setup, sweep, int(calls))
-        loops.append(_loop_row(robot, duration, int(repeats)))
+        if loops:
+            loop_rows.append(_loop_row(robot, duration, int(repeats)))
     info["bench_wall_s"] = time.perf_counter() - start
-    return BenchResult(machine=info, settings=settings, steps=tuple(steps), loops=tuple(loops),
-                       nodes=tuple(node_rows))
+    return BenchResult(machine=info, settings=settings, steps=tuple(steps),
+                       loops=tuple(loop_rows), nodes=tuple(node_rows))

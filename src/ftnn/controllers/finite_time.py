@@ -96,7 +96,7 @@ def virtual_control_rate(x1: np.ndarray, dx1: np.ndarray, k1: np.ndarray, alpha:
 
 def sat(z: np.ndarray, delta: float | np.ndarray) -> np.ndarray:
     """Per-joint saturation of Remark 3, eq. (25): ``sgn(z/δ)`` if ``|z/δ| ≥ 1``, else ``z/δ``."""
-    return np.clip(z / delta, -1.0, 1.0)
+    return np.minimum(np.maximum(z / delta, -1.0), 1.0)  # np.clip, without its Python wrapper
 
 
 #: Readings of the boundary layer of eq. (39) accepted by :func:`unit_vector_term`.
@@ -122,7 +122,9 @@ def unit_vector_term(z: np.ndarray, delta: float, boundary: Boundary = "paper") 
             - ``"none"``: eq. (46) as printed, ``z/‖z‖`` for ``z ≠ 0`` and 0 at ``z = 0``.
 
     """
-    nz = math.hypot(*z)  # scaled: sqrt(z·z) loses precision once z·z is subnormal (|z| < 1e-154)
+    # scaled: sqrt(z·z) loses precision once z·z is subnormal (|z| < 1e-154); Python floats
+    # are unpacked faster than NumPy scalars
+    nz = math.hypot(*z.tolist())
     if boundary == "paper":
         return z / nz if nz >= delta else z / (nz + delta)
     if boundary == "linear":

@@ -44,6 +44,7 @@ directly) the joint limits and velocity limits.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -320,7 +321,9 @@ class NNFTC(FTC):
             self.theta += self._phi * (dt * self._gz)
         e, de, z, a0 = self.finite_time_terms(q, v, ref)
         phi = self._step_features(q, v, e, de, ref)
-        w_hat = (phi * self.theta).sum(axis=0) if phi.shape[1] > 1 else phi[:, 0] @ self.theta
+        # column sums of φ ∘ θ̂ (np.add.reduce is ndarray.sum without its Python wrapper)
+        w_hat = (np.add.reduce(phi * self.theta, axis=0) if phi.shape[1] > 1
+                 else phi[:, 0] @ self.theta)
         u2 = self.robust_term(z)
         a_cmd = a0 - w_hat + u2
         self._phi, self._gz = phi, self.gamma * z
@@ -335,5 +338,6 @@ class NNFTC(FTC):
         out = self._diagnostics()
         out["w_hat"] = self._w_hat
         out["tau1"] = -(self._M0 @ self._w_hat)
-        out["theta_norm"] = float(np.linalg.norm(self.theta))
+        flat = self.theta.ravel()
+        out["theta_norm"] = math.sqrt(flat @ flat)  # ‖θ̂‖_F, as np.linalg.norm computes it
         return out
