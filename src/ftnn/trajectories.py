@@ -8,7 +8,7 @@ matters for continuous joints (nq = 2 per joint). All derivatives are analytic.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -64,6 +64,8 @@ class Sinusoid(Trajectory):
     omega: np.ndarray | float = 2 * np.pi
     offset: np.ndarray | float = 0.0
     phase: np.ndarray | float = 0.0
+    _rate: np.ndarray = field(init=False, repr=False, compare=False)  # A ω
+    _curvature: np.ndarray = field(init=False, repr=False, compare=False)  # −A ω²
 
     def __post_init__(self) -> None:
         amp = _vec("sinusoid amplitude", self.amplitude)
@@ -72,6 +74,9 @@ class Sinusoid(Trajectory):
         object.__setattr__(self, "omega", per_joint("sinusoid omega", self.omega, nv, minimum=0))
         object.__setattr__(self, "offset", per_joint("sinusoid offset", self.offset, nv))
         object.__setattr__(self, "phase", per_joint("sinusoid phase", self.phase, nv))
+        w = self.omega
+        object.__setattr__(self, "_rate", amp * w)  # the factors of evaluate(), once
+        object.__setattr__(self, "_curvature", -amp * w * w)
 
     @property
     def nv(self) -> int:
@@ -81,9 +86,8 @@ class Sinusoid(Trajectory):
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s]."""
         arg = self.omega * t + self.phase
-        s, c = np.sin(arg), np.cos(arg)
-        w = self.omega
-        return self.offset + self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s
+        s = np.sin(arg)
+        return self.offset + self.amplitude * s, self._rate * np.cos(arg), self._curvature * s
 
 
 @strict_keywords
