@@ -44,6 +44,16 @@ def test_quick_bench_loops_are_sane(quick):
     assert quick.machine["cores"] >= 1 and quick.machine["pinocchio"].startswith("4.")
 
 
+def test_parts_of_a_loop_step(quick):
+    names = [r.name for r in quick.parts]
+    assert names[:5] == ["reference.evaluate", "controller.compute", "controller.diagnostics",
+                         "plant.acceleration (logged q̈)", "plant.step (RK4 + implicit friction)"]
+    assert PINOCCHIO in names and all(r.median_us > 0 for r in quick.parts)
+    part = {r.name: r.median_us for r in quick.parts}
+    # a step makes four ABA calls and more: never cheaper than one (medians of the same run)
+    assert part["plant.step (RK4 + implicit friction)"] > part["one pin.aba"]
+
+
 def test_bare_loop_is_computed_torque_physics():
     setup = build(bench_scenario("two_link_planar", "computed-torque", 0.2, physics=False))
     e, wall = bare_loop(setup)

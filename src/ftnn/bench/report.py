@@ -39,6 +39,9 @@ def format_bench(result: BenchResult) -> str:
         for name, value in row.loops.items():
             lines.append(f"{'':<16}{'':>3}  {name:<42}{value:>9.4f}{row.ratios[name]:>8.2f}"
                          f"{row.final_error[name]:>11.3g}")
+    if result.parts:
+        lines += [""] + _step_table(result.parts, "where a step of the NNFTC loop goes [µs] "
+                                                  "(each call simulate() makes per period)")
     if result.nodes:
         lines += [""] + _step_table(result.nodes, "NNFTC control step against RBF nodes [µs]")
     lines += ["", f"bench wall time {m['bench_wall_s']:.1f} s"]

@@ -19,6 +19,8 @@ import pinocchio as pin
 from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import ParameterError
 from ..scenario import Setup, build, simulate_setup
+from ..simulation import SimulationResult
+from ..trajectories import Reference
 from ..validation import positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bench_scenario, interleaved, step_inputs
 
@@ -90,13 +92,18 @@ class LoopTiming:
 @strict_keywords
 @dataclass(frozen=True)
 class BenchResult:
-    """Everything ``ftnn bench`` measured, and where (machine, versions, settings)."""
+    """Everything ``ftnn bench`` measured, and where (machine, versions, settings).
+
+    ``steps``: control steps per robot; ``loops``: closed loops per robot; ``nodes``: NNFTC's
+    step against its RBF nodes; ``parts``: the calls of one NNFTC loop step on the main robot.
+    """
 
     machine: dict[str, Any]
     settings: dict[str, Any]
     steps: tuple[StepTiming, ...]
     loops: tuple[LoopTiming, ...]
     nodes: tuple[StepTiming, ...]
+    parts: tuple[StepTiming, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values."""
@@ -166,22 +173,51 @@ def _step_rows(setup: Setup, controllers: dict[str, Controller], calls: int) -> 
             names.append(DIAGNOSTICS)
             calls_.append(diagnostics(c))
     times = interleaved(calls_, calls)
-    robot = setup.robot
-    rows = []
-    for name, x in zip(names, 1e6 * times):
-        p10, med, p90 = np.percentile(x, [10, 50, 90])
-        rows.append(StepTiming(robot=robot.name, nv=robot.nv, name=name,
-                               nodes=_nodes(controllers[name]) if name in controllers else 0,
-                               median_us=float(med), p10_us=float(p10), p90_us=float(p90)))
-    return rows
+    return [_timing(setup, name, _nodes(controllers[name]) if name in controllers else 0, x)
+            for name, x in zip(names, times)]
 
 
-def _loop_row(robot: str, duration: float, repeats: int) -> LoopTiming:
-    """The bare loop, computed-torque and NNFTC through :func:`ftnn.simulate`, run by run."""
+def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepTiming]:
+    """Where a step of the NNFTC loop goes: each call simulate() makes per control period, on
+    the states of ``result`` (a run of ``setup``), next to single Pinocchio and NumPy calls.
+    """
+    plant, c, traj = setup.plant, setup.controller, setup.reference
+    model, data = plant.model, plant.model.createData()
+    nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
+    q, v, tau, h = result.q, result.v, result.tau_applied, CONTROL_DT
+    refs = [Reference(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
+    c.reset()
+    parts: dict[str, Callable[[int], object]] = {
+        "reference.evaluate": lambda k: traj.evaluate(k * h),
+        "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
+        "controller.diagnostics": lambda k: c.diagnostics(),
+        "plant.acceleration (logged q̈)": lambda k: plant.acceleration(k * h, q[k], v[k], tau[k]),
+        "plant.step (RK4 + implicit friction)": lambda k: plant.step(k * h, q[k], v[k], tau[k], h),
+        "one pin.aba": lambda k: pin.aba(model, data, q[k], v[k], tau[k]),
+        PINOCCHIO: lambda k: (pin.crba(nominal, ndata, q[k]),
+                              pin.nonLinearEffects(nominal, ndata, q[k], v[k])),
+        "one pin.computeMinverse": lambda k: pin.computeMinverse(model, data, q[k]),
+        "one NumPy call (q + v)": lambda k: q[k] + v[k],
+    }
+    times = interleaved(list(parts.values()), min(calls, result.steps))
+    return [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
+
+
+def _timing(setup: Setup, name: str, nodes: int, seconds: np.ndarray) -> StepTiming:
+    p10, med, p90 = np.percentile(1e6 * seconds, [10, 50, 90])
+    return StepTiming(robot=setup.robot.name, nv=setup.robot.nv, name=name, nodes=nodes,
+                      median_us=float(med), p10_us=float(p10), p90_us=float(p90))
+
+
+def _loop_row(robot: str, duration: float, repeats: int,
+              ) -> tuple[LoopTiming, Setup, SimulationResult]:
+    """The bare loop, computed-torque and NNFTC through :func:`ftnn.simulate`, run by run;
+    with the NNFTC setup and its last result.
+    """
     bare = build(bench_scenario(robot, "computed-torque", duration, physics=False))
+    nnftc = build(bench_scenario(robot, "nnftc", duration))
     runs = {"computed-torque, no friction (simulate)": bare,
-            "nnftc, friction + disturbance (simulate)":
-                build(bench_scenario(robot, "nnftc", duration))}
+            "nnftc, friction + disturbance (simulate)": nnftc}
     walls: dict[str, list[float]] = {"bare": [], **{name: [] for name in runs}}
     errors: dict[str, float] = {}
     bare_loop(bare)  # warm-up (caches, lazy set-up), not timed
@@ -196,12 +232,12 @@ def _loop_row(robot: str, duration: float, repeats: int) -> LoopTiming:
             walls[name].append(result.wall_time)
             errors[name] = float(np.abs(result.error[-1]).max())
     base = np.array(walls["bare"])
-    return LoopTiming(
+    return (LoopTiming(
         robot=bare.robot.name, nv=bare.robot.nv, duration=duration, repeats=repeats,
         bare=float(np.median(base)) / duration,
         loops={name: float(np.median(walls[name])) / duration for name in runs},
         ratios={name: float(np.median(np.array(walls[name]) / base)) for name in runs},
-        final_error=errors)
+        final_error=errors), nnftc, result)
 
 
 def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: float = 1.0,
@@ -234,6 +270,7 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
     steps: list[StepTiming] = []
     loop_rows: list[LoopTiming] = []
     node_rows: list[StepTiming] = []
+    part_rows: list[StepTiming] = []
     for robot in robots:
         setup = build(bench_scenario(robot, "nnftc", calls * CONTROL_DT))
         model = setup.nominal_model
@@ -245,7 +282,10 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
                      for k in nodes}
             node_rows = _step_rows(setup, sweep, int(calls))
         if loops:
-            loop_rows.append(_loop_row(robot, duration, int(repeats)))
+            row, nnftc, result = _loop_row(robot, duration, int(repeats))
+            loop_rows.append(row)
+            if robot == main_robot:
+                part_rows = _part_rows(nnftc, result, int(calls))
     info["bench_wall_s"] = time.perf_counter() - start
     return BenchResult(machine=info, settings=settings, steps=tuple(steps),
-                       loops=tuple(loop_rows), nodes=tuple(node_rows))
+                       loops=tuple(loop_rows), nodes=tuple(node_rows), parts=tuple(part_rows))
