@@ -74,3 +74,11 @@ def test_returned_arrays_are_fresh_not_views_of_data(panda):
     np.testing.assert_array_equal(dyn.nonlinear_effects(q, v), h_ref)
     assert not np.shares_memory(dyn.mass_matrix(q), dyn.data.M)
     np.testing.assert_array_equal(dyn.mass_matrix(q), dyn.mass_matrix(q).T)  # symmetric
+    minv = dyn.mass_matrix_inverse(q)
+    np.testing.assert_array_equal(minv, minv.T)
+    np.testing.assert_allclose(minv @ dyn.mass_matrix(q), np.eye(panda.nv), atol=1e-9)
+    # ABA's result, which Plant.step keeps across its four stages without copying
+    a1 = pin.aba(panda.model, dyn.data, q, v, np.ones(panda.nv))
+    kept = a1.copy()
+    pin.aba(panda.model, dyn.data, q, -v, -np.ones(panda.nv))
+    np.testing.assert_array_equal(a1, kept)

@@ -203,3 +203,40 @@ def test_sample_equation_of_motion_holds_while_joints_stick(panda):
         assert np.all(np.abs(r.tau_friction[k][rest]) <= 3.0 + 1e-9)
         stuck_samples += int(rest.any())
     assert stuck_samples > 5  # the case under test really happened
+
+
+def test_vector_space_shortcut_is_pinocchios_arithmetic(panda, pendulum_continuous):
+    """Where every joint is revolute/prismatic the step adds with NumPy instead of calling
+    pin.integrate/difference: the same numbers bit for bit, with friction and a disturbance."""
+    assert Plant(panda.model).vector_space and not Plant(pendulum_continuous.model).vector_space
+    def make():
+        return Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3),
+                     disturbance=SinusoidalDisturbance(np.full(7, 0.5), 10.0))
+
+    fast, slow = make(), make()
+    slow.vector_space = False  # the general path: pin.integrate / pin.difference
+    q, v, tau = panda.configuration(panda.home() + 0.2), np.linspace(-1, 1, 7), np.full(7, 2.0)
+    qf, vf, qs, vs = q, v, q, v
+    for k in range(200):
+        qf, vf = fast.step(k * 1e-3, qf, vf, tau, 1e-3)
+        qs, vs = slow.step(k * 1e-3, qs, vs, tau, 1e-3)
+    np.testing.assert_array_equal(qf, qs)
+    np.testing.assert_array_equal(vf, vs)
+    assert (vf == 0.0).any()  # the zero joint velocity stuck at some point: the box's slow path ran
+
+
+def test_disturbance_is_evaluated_once_per_instant_and_read_only(panda):
+    calls = []
+
+    class Counted(SinusoidalDisturbance):
+        def __call__(self, t):
+            calls.append(t)
+            return super().__call__(t)
+
+    plant = Plant(panda.model, disturbance=Counted(np.full(7, 0.5), 10.0))
+    q, v, tau = panda.configuration(panda.home()), np.zeros(7), np.zeros(7)
+    d = plant.acceleration(0.0, q, v, tau).disturbance
+    plant.step(0.0, q, v, tau, 1e-3)
+    assert calls == [0.0, 0.5e-3, 1e-3]  # the step reuses τd(0) of acceleration()
+    with pytest.raises(ValueError, match="read-only"):
+        d += 1.0
