@@ -58,6 +58,10 @@ class Plant:
         effort_limit: If given, torques are clipped to ±effort_limit (shape (nv,) or scalar) [N·m].
         joint_names: Names for messages; default the model's joint names.
 
+    Friction and disturbance are fixed at construction (the step keeps values derived from
+    them, and the last two τd(t) it evaluated). ``vector_space`` says whether every joint is
+    revolute or prismatic (then configurations are advanced with NumPy's ``q + dq``).
+
     """
 
     def __init__(
@@ -81,7 +85,6 @@ class Plant:
             None if effort_limit is None
             else per_joint("effort_limit", effort_limit, nv, minimum=0.0, strict=True)
         )
-        self._neg_limit = None if self.effort_limit is None else -self.effort_limit
         self.joint_names = joint_names or tuple(list(model.names)[1:])
         self._fv = np.array(self.friction.viscous)
         self._fc = np.array(self.friction.coulomb)
@@ -111,9 +114,10 @@ class Plant:
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Applied torque: ``tau`` clipped to the effort limits (unchanged without saturation)."""
-        if self.effort_limit is None or self._neg_limit is None:
+        limit = self.effort_limit
+        if limit is None:
             return tau
-        return np.minimum(np.maximum(tau, self._neg_limit), self.effort_limit)  # np.clip, faster
+        return np.minimum(np.maximum(tau, -limit), limit)  # np.clip without its Python wrapper
 
     def _tau_d(self, t: float) -> np.ndarray:
         """τd(t), read-only; each disturbance is a function of t alone, so the last two values
