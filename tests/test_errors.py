@@ -289,7 +289,7 @@ def test_the_decorator_names_the_class_the_keyword_and_the_valid_ones():
 
 def _kwargs_functions(two_link):
     """Every public function or method taking **kwargs, with the arguments it needs."""
-    from ftnn import Scenario, disturbances, paper, trajectories
+    from ftnn import Scenario, bench, disturbances, paper, trajectories
     from ftnn.controllers import make_controller
 
     return {
@@ -302,6 +302,9 @@ def _kwargs_functions(two_link):
         "ftnn.scenario.record.Scenario.replace": lambda **kw: Scenario().replace(**kw),
         "ftnn.paper.presets.scenario": lambda **kw: paper.scenario("nnftc", **kw),
         "ftnn.paper.runner.run_paper": lambda **kw: paper.run_paper(("nnftc",), **kw),
+        "ftnn.bench.measure.bench_scenario": lambda **kw: bench.bench_scenario(
+            "two_link_planar", "nnftc", 0.1, **kw),
+        "ftnn.bench.suite.bench_settings": lambda **kw: bench.suite.bench_settings(True, **kw),
     }
 
 

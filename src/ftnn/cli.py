@@ -123,7 +123,9 @@ def _parser() -> _Parser:
     bench.add_argument("--quick", action="store_true",
                        help="a tiny bench (two-link arm, a few calls) to check that it runs")
     bench.add_argument("--robots", help="comma-separated robots (default two_link_planar,ur5,"
-                                        "panda,baxter)")
+                                        "panda,baxter); the Panda, whose loop is broken down "
+                                        "and whose nodes are swept, is added (with --quick: "
+                                        "the first robot is)")
     bench.add_argument("--calls", type=int, help="timed control steps per row (default 2000)")
     bench.add_argument("--duration", type=float, help="simulated seconds per loop run "
                                                       "(default 1)")

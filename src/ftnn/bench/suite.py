@@ -21,7 +21,7 @@ from ..errors import ParameterError
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import SimulationResult
 from ..trajectories import Reference
-from ..validation import positive, strict_keywords
+from ..validation import check_keywords, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bench_scenario, interleaved, step_inputs
 
 #: Default robots: 2, 6, 7 and 15 joints (baxter: a tree, two arms and the head).
@@ -48,6 +48,7 @@ def bench_settings(quick: bool = False, **given: Any) -> dict[str, Any]:
     value of ``given`` that is not None (a ``robots`` given without ``main_robot`` in quick
     mode makes its first robot the main one).
     """
+    check_keywords("bench_settings", given, keyword_names(run_bench))
     out = dict(QUICK) if quick else {}
     chosen = {k: v for k, v in given.items() if v is not None}
     if quick and "robots" in chosen and "main_robot" not in chosen:
