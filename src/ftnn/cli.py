@@ -21,6 +21,7 @@ from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
 from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario, spec_type
+from .sensor_flags import sensor_changes, sensor_flags
 from .simulation import SimulationResult
 from .validation import check_name, did_you_mean
 
@@ -147,6 +148,7 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits")
+    sensor_flags(p)
     p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
                    help="controller parameter, e.g. --param kp=50, or for one controller only "
                         "--param nnftc.leakage=0.01 (repeatable; JSON values)")
@@ -239,6 +241,9 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
     params = _params(args.param, name, controllers or [name])
     if params or own is not base.controller_params:
         changes["controller_params"] = {**own, **params}
+    sensors = sensor_changes(args)
+    if sensors:
+        changes["sensors"] = {**base.sensors, **sensors}
     return base.replace(**changes)
 
 

@@ -115,3 +115,9 @@ class UrdfRepairWarning(FtnnWarning):
     (principal moments before and after). The same lines are on ``Robot.report.warnings``;
     ``load_robot(..., strict=True)`` refuses instead of repairing.
     """
+
+
+class EffortLimitWarning(FtnnWarning):
+    """A run whose commanded torque passed a joint's URDF effort limit without ``saturate``
+    (one per joint: the joint, its limit, the peak and the time spent beyond it).
+    """

@@ -147,7 +147,10 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
     max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque;
     for NNFTC also ``residual_ratio`` per joint, ``residual_ratio_all`` and its window
-    ``residual_window_s`` (floats), see :func:`network_residual`.
+    ``residual_window_s`` (floats), see :func:`network_residual`. Always ``sensors`` (the
+    measurement model, one line) and ``effort_excess``: the joints whose commanded torque passed
+    the run's ``effort_limit``, each ``{joint, limit, peak, time_beyond_s}`` [N·m, s]
+    (:func:`ftnn.effort.excess`).
     """
     out = {
         "iae": iae(result),
@@ -166,6 +169,8 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         lists["residual_ratio"] = [float(x) for x in residual[0]]
         lists["residual_ratio_all"] = residual[1]
         lists["residual_window_s"] = residual_window(result)
+    lists["sensors"] = result.sensors
+    lists["effort_excess"] = result.effort_excess
     return lists
 
 

@@ -14,15 +14,17 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
 import pinocchio as pin
 
 from .controllers import Controller
+from .effort import excess, warn_excess
 from .errors import LogTooLargeError, ParameterError, ResultFileError, SimulationDiverged
 from .io import atomic_write
 from .plant import Plant, check_steps
+from .sensors import Sensing, SensorModel
 from .trajectories import Reference, Trajectory
 from .validation import positive, strict_keywords
 
@@ -32,6 +34,9 @@ Status = Literal["ok", "diverged"]
 #: Names of the result arrays saved by :meth:`SimulationResult.save`.
 ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", "tau",
           "tau_applied", "tau_friction", "tau_disturbance")
+
+#: Arrays saved when present; a file without them (written before they existed) still loads.
+OPTIONAL_ARRAYS = ("q_measured", "v_measured", "effort_limit")
 
 
 @strict_keywords
@@ -61,7 +66,10 @@ class SimulationResult:
     (= v − v_ref), ``tau`` (commanded), ``tau_applied`` (after saturation), ``tau_friction``,
     ``tau_disturbance``: (N+1, nv), with ``tau_friction`` the friction at the sample instant
     (``M a + C v + G + tau_friction + tau_disturbance = tau_applied``); ``q_ref`` (N+1, nq).
-    ``diagnostics`` maps names to arrays
+    ``q_measured`` (N+1, nq) and ``v_measured`` (N+1, nv): what the sensors read at each sample
+    instant, before any delay (:mod:`ftnn.sensors`; with exact sensing, ``q`` and ``v`` themselves).
+    ``effort_limit`` (nv,) [N·m]: the limits the commanded torque was checked against (None: not
+    checked); ``sensors`` describes the measurement model. ``diagnostics`` maps names to arrays
     with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why).
     """
 
@@ -87,6 +95,23 @@ class SimulationResult:
     wall_time: float = 0.0
     status: Status = "ok"
     message: str = ""
+    q_measured: np.ndarray = None  # type: ignore[assignment]  # None: q (exact sensing)
+    v_measured: np.ndarray = None  # type: ignore[assignment]  # None: v
+    effort_limit: np.ndarray | None = None
+    sensors: str = "exact sensing"
+
+    def __post_init__(self) -> None:
+        if self.q_measured is None:
+            object.__setattr__(self, "q_measured", self.q)
+        if self.v_measured is None:
+            object.__setattr__(self, "v_measured", self.v)
+
+    @property
+    def effort_excess(self) -> list[dict[str, Any]]:
+        """Joints whose commanded torque passed ``effort_limit`` (:func:`ftnn.effort.excess`)."""
+        if self.effort_limit is None:
+            return []
+        return excess(self.tau, self.effort_limit, self.control_dt, self.joint_names)
 
     def __repr__(self) -> str:
         nq = self.q.shape[1] if self.q.ndim == 2 else 0
@@ -110,9 +135,13 @@ class SimulationResult:
         to an ``.npz``, atomically; :meth:`load` reads it back exactly.
         """
         arrays = {name: getattr(self, name) for name in ARRAYS}
+        if self.q_measured is not self.q or self.v_measured is not self.v:  # else q, v again
+            arrays.update(q_measured=self.q_measured, v_measured=self.v_measured)
+        if self.effort_limit is not None:
+            arrays["effort_limit"] = self.effort_limit
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
         arrays["joint_names"] = np.array(self.joint_names, dtype=str)
-        arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in _META})
+        arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in (*_META, *_OPTIONAL_META)})
         return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
     @classmethod
@@ -138,17 +167,21 @@ class SimulationResult:
         for arr in data.values():
             arr.setflags(write=False)
         meta = {k: data[f"meta_{k}"].item() for k in _META}
+        meta.update({k: data[f"meta_{k}"].item() for k in _OPTIONAL_META if f"meta_{k}" in data})
         if meta["status"] not in get_args(Status):
             raise ResultFileError(f"{path}: status must be one of {list(get_args(Status))}, "
                                   f"got {meta['status']!r}")
         diagnostics = {k[len("diag_"):]: v for k, v in data.items() if k.startswith("diag_")}
         return cls(joint_names=tuple(str(n) for n in data["joint_names"]),
                    diagnostics=MappingProxyType(diagnostics),
-                   **{name: data[name] for name in ARRAYS}, **meta)
+                   **{name: data[name] for name in (*ARRAYS, *OPTIONAL_ARRAYS) if name in data},
+                   **meta)
 
 
 #: The scalar fields :meth:`SimulationResult.save` stores as ``meta_<name>``.
 _META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
+#: Metadata saved too but optional at load (files written before it existed).
+_OPTIONAL_META = ("sensors",)
 
 #: Bytes of one logged value (float64).
 _VALUE_BYTES = 8
@@ -203,6 +236,8 @@ def simulate(
     v0: np.ndarray | None = None,
     robot_name: str | None = None,
     limits: DivergenceLimits = DivergenceLimits(),
+    sensors: SensorModel | None = None,
+    effort_limit: np.ndarray | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -217,6 +252,11 @@ def simulate(
         v0: Initial velocity (nv,); default zero.
         robot_name: Stored in the result; default the plant model's name (the URDF's robot).
         limits: Divergence bounds.
+        sensors: What the controller sees (:class:`ftnn.sensors.SensorModel`); None = the true
+            (q, q̇) at once.
+        effort_limit: Per-joint limits (nv,) [N·m] the commanded torque is checked against
+            (default the plant's saturation limits, if any); without saturation, each joint
+            commanded beyond its limit gets one :class:`ftnn.errors.EffortLimitWarning`.
 
     Raises:
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
@@ -257,6 +297,7 @@ def simulate(
     if hasattr(controller, "plan"):
         controller.plan(reference, duration)
     controller.reset()
+    sensing = None if sensors is None or sensors.exact else Sensing(sensors, model, control_dt, n)
     h = physics_dt
     fault = None
     recorded = 0  # samples recorded so far (all finite)
@@ -265,7 +306,9 @@ def simulate(
         t = k * control_dt
         qd_c, vd, ad = reference.evaluate(t)
         qd = configuration(qd_c)
-        tau = controller.compute(t, q, v, Reference(qd, vd, ad))
+        ref = Reference(qd, vd, ad)
+        tau = (controller.compute(t, q, v, ref) if sensing is None  # exact sensing
+               else sensing.compute(controller, t, q, v, ref))
         fault = _check(t, tau, "tau", limits.torque, names)
         if fault:
             break
@@ -295,8 +338,14 @@ def simulate(
         if fault:
             break
     wall = _time.perf_counter() - start
+    if sensing is not None:
+        rec["q_measured"], rec["v_measured"] = sensing.q_measured, sensing.v_measured
+    if effort_limit is None:
+        effort_limit = plant.effort_limit
     result = _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall,
-                     fault)
+                     fault, effort_limit, "exact sensing" if sensors is None else sensors.describe())
+    if plant.effort_limit is None:
+        warn_excess(result.effort_excess, result.controller)
     if fault:
         time, joint, quantity, value = fault
         msg = (f"simulation diverged at t = {time:.4f} s: {quantity} of joint {joint!r} is "
@@ -330,7 +379,8 @@ def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence
 
 def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
             controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
-            wall: float, fault: Fault | None) -> SimulationResult:
+            wall: float, fault: Fault | None, effort_limit: np.ndarray | None,
+            sensors: str) -> SimulationResult:
     arrays = {}
     for name, arr in rec.items():
         arr = np.ascontiguousarray(arr[:recorded])
@@ -351,5 +401,13 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
         wall_time=wall,
         status="diverged" if fault else "ok",
         message="" if not fault else f"diverged at t = {fault[0]:.4f} s, joint {fault[1]!r}",
+        effort_limit=None if effort_limit is None else _read_only(effort_limit),
+        sensors=sensors,
         **arrays,
     )
+
+
+def _read_only(x: np.ndarray) -> np.ndarray:
+    arr = np.array(x, dtype=float)
+    arr.setflags(write=False)
+    return arr

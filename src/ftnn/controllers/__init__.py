@@ -26,10 +26,11 @@ CONTROLLERS: dict[str, type[Controller]] = {
 
 def make_controller(name: str, model: pin.Model, *, friction: Friction | None = None,
                     control_dt: float = DEFAULT_CONTROL_DT, bandwidth: float | None = None,
-                    **params: Any) -> Controller:
+                    effort_limit: Any = None, **params: Any) -> Controller:
     """Instantiate controller ``name`` on the nominal ``model``; unknown names list the valid ones.
 
-    ``control_dt`` [s] and ``bandwidth`` [rad/s] set the default gains (:mod:`.tuning`).
+    ``control_dt`` [s] and ``bandwidth`` [rad/s] set the default gains (:mod:`.tuning`);
+    ``effort_limit`` [N·m] tells it the actuators clip its command there (:class:`Controller`).
     """
     try:
         cls = CONTROLLERS[name]
@@ -37,7 +38,8 @@ def make_controller(name: str, model: pin.Model, *, friction: Friction | None = 
         raise UnknownNameError(
             f"unknown controller {name!r}; valid: {sorted(CONTROLLERS)}"
         ) from None
-    return cls(model, friction=friction, control_dt=control_dt, bandwidth=bandwidth, **params)
+    return cls(model, friction=friction, control_dt=control_dt, bandwidth=bandwidth,
+               effort_limit=effort_limit, **params)
 
 
 __all__ = ["CONTROLLERS", "Controller", "make_controller"]

@@ -18,7 +18,7 @@ from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
 from ..trajectories import Reference
-from ..validation import positive, strict_keywords
+from ..validation import per_joint, positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 if TYPE_CHECKING:
@@ -36,6 +36,9 @@ class Controller(abc.ABC):
             derived from it (see :mod:`ftnn.controllers.tuning`).
         bandwidth: Closed-loop bandwidth ω [rad/s] from which every default gain follows;
             None = :func:`ftnn.controllers.tuning.default_bandwidth` of ``control_dt``.
+        effort_limit: The actuators' torque limits (nv,) or scalar [N·m] when they clip the
+            command (``saturate``); None = no clipping. Adaptive laws use it not to wind up
+            (:meth:`unsaturated`, docs/sensors.md).
 
     """
 
@@ -44,7 +47,7 @@ class Controller(abc.ABC):
 
     def __init__(self, model: pin.Model, params: Any = None, *, friction: Friction | None = None,
                  control_dt: float = DEFAULT_CONTROL_DT, bandwidth: float | None = None,
-                 **overrides: Any) -> None:
+                 effort_limit: Any = None, **overrides: Any) -> None:
         self.dynamics = Dynamics(model)
         self.nv = model.nv
         # nq == nv: every joint is a 1-DoF (or vector-space) joint, where q1 ⊖ q0 = q1 − q0
@@ -53,6 +56,10 @@ class Controller(abc.ABC):
         self.control_dt = positive("control_dt", control_dt)
         self.bandwidth = (default_bandwidth(self.control_dt) if bandwidth is None
                           else positive("bandwidth", bandwidth))
+        #: Torque limits the command is clipped to (nv,) [N·m], or None (no clipping).
+        self.effort_limit = (None if effort_limit is None else
+                             per_joint("effort_limit", effort_limit, model.nv, minimum=0.0,
+                                       strict=True))
         self.params = make_params(self.Params, params, overrides, self.name)
         self.setup()
         self.reset()
@@ -95,6 +102,12 @@ class Controller(abc.ABC):
     def configuration_error(self, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         """``q ⊖ q_ref`` (nv,): ``pin.difference``, or plain subtraction where nq = nv."""
         return q - q_ref if self._vector_space else pin.difference(self.dynamics.model, q_ref, q)
+
+    def unsaturated(self, tau: np.ndarray) -> np.ndarray | None:
+        """Mask (nv,) of the joints whose command ``tau`` is within the effort limit, i.e. will be
+        applied as asked; None without limits (every joint applied).
+        """
+        return None if self.effort_limit is None else np.abs(tau) < self.effort_limit
 
     def nominal_friction(self, v: np.ndarray) -> np.ndarray:
         """F0(v) (nv,), zero if the controller was given no friction model."""

@@ -119,6 +119,9 @@ class NNFTCParams(FTCParams):
         freeze_after: Stop adapting at this time [s] and hold θ̂ (None: adapt throughout). A
             network that has learned w as a function of its input keeps estimating w once
             frozen; one that only integrates z (wide Gaussians that are all ≈ 1) does not.
+        anti_windup: With effort limits (the controller's ``effort_limit``), pause joint i's
+            column of θ̂ at every step whose command τ_i is at the limit (default True; False
+            adapts on regardless, and winds up; docs/sensors.md).
 
     """
 
@@ -133,6 +136,7 @@ class NNFTCParams(FTCParams):
     widths: Any = None
     leakage: float = 0.0
     freeze_after: float | None = None
+    anti_windup: bool = True
 
 
 def _choice(name: str, value: Any, valid: tuple[str, ...]) -> Any:
@@ -326,7 +330,10 @@ class NNFTC(FTC):
         self._phi, self._gz = phi, self.gamma * z
         self._last = (z, a0, u2, a_cmd)
         self._w_hat = w_hat
-        return self._M0 @ a_cmd + self._h0
+        tau = self._M0 @ a_cmd + self._h0
+        if self.effort_limit is not None and self.params.anti_windup:
+            self._gz = self._gz * self.unsaturated(tau)  # no adaptation on a clipped joint
+        return tau
 
     def diagnostics(self) -> dict[str, Any]:
         """FTC's (z, tau0, tau2, a_cmd) plus w_hat (= θ̂ᵀφ), tau1 and theta_norm (‖θ̂‖_F)."""

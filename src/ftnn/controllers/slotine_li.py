@@ -83,6 +83,9 @@ class SlotineLiParams:
         scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
         min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
             None for no projection.
+        anti_windup: With effort limits (the controller's ``effort_limit``), adapt only on the
+            joints whose command is within its limit, ``π̂̇ = −Γ Yᵀ (s ⊙ unsaturated)``
+            (default True; False adapts on every joint's s and winds up; docs/sensors.md).
 
     """
 
@@ -91,6 +94,7 @@ class SlotineLiParams:
     gamma: float | tuple[float, ...] | None = None
     scaling: str = "body"
     min_mass_ratio: float | None = 0.1
+    anti_windup: bool = True
 
 
 def parameter_scales(pi0: np.ndarray) -> np.ndarray:
@@ -204,7 +208,10 @@ class SlotineLi(Controller):
         else:
             damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * s)
         tau = y @ self.pi_hat - damping + self.nominal_friction(v)
-        self._pi_dot = -self.adaptation_gain * (y.T @ s)
+        if self.effort_limit is not None and self.params.anti_windup:
+            self._pi_dot = -self.adaptation_gain * (y.T @ (s * self.unsaturated(tau)))
+        else:
+            self._pi_dot = -self.adaptation_gain * (y.T @ s)
         self._s, self._tau = s, tau
         return tau
 

@@ -71,6 +71,7 @@ def build(scenario: Scenario) -> Setup:
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
     controller = make_controller(s.controller, nominal, friction=nominal_friction,
                                  control_dt=s.control_dt, bandwidth=s.bandwidth,
+                                 effort_limit=robot.effort_limit if s.saturate else None,
                                  **dict(s.controller_params))
     ref = {k: v for k, v in s.reference.items() if k != "type"}
     reference = make_reference(spec_type("reference", s.reference), robot.home(),
@@ -95,4 +96,5 @@ def simulate_setup(setup: Setup) -> SimulationResult:
     s = setup.scenario
     return simulate(setup.plant, setup.controller, setup.reference, s.duration,
                     control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
-                    robot_name=setup.robot.name)
+                    robot_name=setup.robot.name, sensors=s.sensor_model(),
+                    effort_limit=setup.robot.effort_limit)

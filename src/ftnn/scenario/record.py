@@ -20,6 +20,7 @@ from ..disturbances import disturbance_keys
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
 from ..plant import check_steps
+from ..sensors import SENSOR_KEYS, SensorModel
 from ..trajectories import reference_keys
 from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
 
@@ -75,7 +76,12 @@ class Scenario:
         initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint.
         initial_velocity: q̇(0) [rad/s], scalar or per joint, or ``"reference"`` for
             q̇(0) = q̇_d(0). Default 0 (the arm starts at rest).
-        saturate: Clip torques at the URDF effort limits.
+        saturate: Clip torques at the URDF effort limits (the controller is told them, so that
+            the adaptive laws do not wind up); without it, a command beyond a limit warns.
+        sensors: What the controller sees (:mod:`ftnn.sensors`): ``encoder_resolution`` [rad],
+            ``position_noise`` [rad], ``velocity`` (``"exact"``, ``"difference"``,
+            ``"filtered"``), ``velocity_cutoff`` [Hz], ``delay_steps``; the noise is seeded by
+            ``seed``. Default (empty): the true q, q̇ at once.
 
     """
 
@@ -101,6 +107,7 @@ class Scenario:
     initial_offset: float | tuple[float, ...] = 0.1
     initial_velocity: float | tuple[float, ...] | str = 0.0
     saturate: bool = False
+    sensors: Mapping[str, Any] = field(default_factory=FrozenMap)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -137,10 +144,16 @@ class Scenario:
             raise ParameterError("give either nominal_urdf or perturb, not both")
         if self.nominal_friction == "nominal_urdf" and self.nominal_urdf is None:
             raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
+        check_keys("sensors", self.sensors, SENSOR_KEYS)
+        self.sensor_model()  # validates the values
         for name, spec, keys in (("disturbance", self.disturbance, disturbance_keys),
                                  ("reference", self.reference, reference_keys)):
             kind = spec_type(name, spec)
             check_keys(f"{name} {kind!r}", [k for k in spec if k != "type"], keys(kind))
+
+    def sensor_model(self) -> SensorModel:
+        """The :class:`ftnn.sensors.SensorModel` of ``sensors``, seeded by ``seed``."""
+        return SensorModel(**self.sensors, seed=self.seed)
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""
