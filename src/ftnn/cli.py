@@ -381,7 +381,9 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
     controllers = tuple(_names(args.controllers, extra=tuple(paper.VARIANTS)))
     check_writable(args.out, folder=True)
-    result = paper.run_paper(controllers, experiment=args.experiment)
+    study = paper.sensing_study(controllers) if args.experiment else None
+    result = (study[(paper.PERIODS[0], "stated")] if study is not None
+              else paper.run_paper(controllers))
     files = paper.write_outputs(result, args.out)
     rows = paper.table1(result.results)
     setting = "Section 5.2 experiment setting" if args.experiment else "Section 5.1 simulation"
@@ -389,8 +391,10 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     print(paper.table1_markdown(rows))
     for name, why in result.diverged.items():
         print(f"{name}: {why}")
-    if args.experiment:
+    if study is not None:
         print(paper.experiment_summary(result.results))
+        print(paper.sensing_markdown(study))
+        files["sensing"] = paper.write_sensing(study, args.out)
     if "fidc" in controllers and not args.experiment:
         for name in controllers:
             if name != "fidc" and paper.scenario(name).controller == "nnftc":

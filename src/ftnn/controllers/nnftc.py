@@ -331,8 +331,9 @@ class NNFTC(FTC):
         self._last = (z, a0, u2, a_cmd)
         self._w_hat = w_hat
         tau = self._M0 @ a_cmd + self._h0
-        if self.effort_limit is not None and self.params.anti_windup:
-            self._gz = self._gz * self.unsaturated(tau)  # no adaptation on a clipped joint
+        free = self.unsaturated(tau) if self.params.anti_windup else None
+        if free is not None:
+            self._gz = self._gz * free  # no adaptation on a clipped joint
         return tau
 
     def diagnostics(self) -> dict[str, Any]:

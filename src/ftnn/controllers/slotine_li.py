@@ -83,9 +83,10 @@ class SlotineLiParams:
         scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
         min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
             None for no projection.
-        anti_windup: With effort limits (the controller's ``effort_limit``), adapt only on the
-            joints whose command is within its limit, ``π̂̇ = −Γ Yᵀ (s ⊙ unsaturated)``
-            (default True; False adapts on every joint's s and winds up; docs/sensors.md).
+        anti_windup: With effort limits (the controller's ``effort_limit``), pause the
+            adaptation (π̂̇ = 0) at every step where some joint's command is at its limit: π̂
+            couples all joints, so any clipped joint voids the cancellation of ``sᵀ Y π̃``
+            (default True; False adapts on regardless; docs/sensors.md).
 
     """
 
@@ -208,10 +209,10 @@ class SlotineLi(Controller):
         else:
             damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * s)
         tau = y @ self.pi_hat - damping + self.nominal_friction(v)
-        if self.effort_limit is not None and self.params.anti_windup:
-            self._pi_dot = -self.adaptation_gain * (y.T @ (s * self.unsaturated(tau)))
-        else:
-            self._pi_dot = -self.adaptation_gain * (y.T @ s)
+        self._pi_dot = -self.adaptation_gain * (y.T @ s)
+        free = self.unsaturated(tau) if self.params.anti_windup else None
+        if free is not None and not free.all():  # pause while a joint is clipped
+            self._pi_dot[:] = 0.0
         self._s, self._tau = s, tau
         return tau
 

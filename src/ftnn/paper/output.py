@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 from ..io import atomic_write
+from .experiment import sensing_markdown
 from .runner import PaperRun
 from .table import table1, table1_csv, table1_markdown
 
@@ -31,3 +33,11 @@ def write_outputs(paper: PaperRun, out_dir: str | Path) -> dict[str, Path]:
     for name, res in paper.results.items():
         files[f"npz_{name}"] = res.save(out / f"{tag}_{name}.npz")
     return files
+
+
+def write_sensing(study: Mapping[tuple[float, str], PaperRun], out_dir: str | Path) -> Path:
+    """Write :func:`~ftnn.paper.experiment.sensing_markdown` to ``experiment_sensing.md``."""
+    path = Path(out_dir) / "experiment_sensing.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = sensing_markdown(study)
+    return atomic_write(path, lambda f: f.write(text.encode()))

@@ -53,6 +53,13 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "fidc": ("fidc", FIDC_PARAMS),
 }
 
+#: The measurement model of the Section 5.2 setting (the paper's hardware gives none): a 17-bit
+#: absolute encoder on each joint (2π/2¹⁷ ≈ 4.8e-5 rad), the velocity as the backward difference
+#: of its readings (what a drive without a tachometer gives) and one control period of
+#: computation delay (read the encoders, compute, write the torque at the next tick).
+EXPERIMENT_SENSORS: dict[str, Any] = {"encoder_resolution": 2 * np.pi / 2**17,
+                                      "velocity": "difference", "delay_steps": 1}
+
 #: The choices the paper leaves open, as used by the presets (documented in docs/reproduction.md).
 CHOICES: dict[str, str] = {
     "control_dt": "0.1 ms for Section 5.1 (FIDC's paper gains are unstable under a 1 ms hold); "
@@ -68,6 +75,8 @@ CHOICES: dict[str, str] = {
     "'= 0.01'": "read as δ, the boundary layer of eq. (39), read as z/(‖z‖ + δ)",
     "FIDC F0": "the estimated arm's viscous + Coulomb friction",
     "NNFTC friction": "none in the law: friction is part of the uncertainty ρ (eq. 43)",
+    "Section 5.2 sensing": "17-bit encoder (4.8e-5 rad), backward-difference velocity, one "
+                           "period of computation delay (EXPERIMENT_SENSORS)",
 }
 
 #: Table 1 as printed: (controller, joint) → (IAE, ITAE, ISV [10⁴ V²]).
@@ -85,7 +94,8 @@ def scenario(controller: str, *, experiment: bool = False, **changes: Any) -> Sc
     Section 5.1 (default): the actual two-link arm with its friction, the estimated arm as the
     nominal model, ``q_d = sin 2πt``, ``q(0) = [0.2, 0.2]``, ``τd = [0.2, 0.1] sin 10t``, 5 s.
     ``experiment=True``: Section 5.2, ``q_d = sin πt``, 2 ms control period, no external
-    disturbance (the paper's uncertainties there are the model error and the friction).
+    disturbance (the paper's uncertainties there are the model error and the friction), and
+    the controller sees the arm through :data:`EXPERIMENT_SENSORS` (``sensors={}``: exactly).
     ``changes`` override Scenario fields; ``controller_params`` entries are merged.
     """
     name, params = VARIANTS.get(controller, (controller, {}))
@@ -105,5 +115,6 @@ def scenario(controller: str, *, experiment: bool = False, **changes: Any) -> Sc
         reference={"type": "sinusoid", "amplitude": 1.0, "omega": np.pi if experiment else
                    2 * np.pi, "offset": [0.0, 0.0]},
         initial_offset=0.2,
+        sensors=EXPERIMENT_SENSORS if experiment else {},
     )
     return base.replace(**changes)
