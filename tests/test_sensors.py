@@ -232,3 +232,27 @@ def test_anti_windup_keeps_saturated_nnftc_on_track_where_the_unprotected_law_wi
         rms[protect] = float(np.sqrt(np.mean(res.error[res.t >= 1.0] ** 2)))
     assert rms[False] >= 5 * rms[True]
     assert rms[True] < 1e-3
+
+
+def test_section_5_2_runs_with_the_stated_sensing_and_exactly_at_2_and_1_ms(tmp_path):
+    from ftnn import paper
+
+    s = paper.scenario("nnftc", experiment=True)
+    assert dict(s.sensors) == paper.EXPERIMENT_SENSORS
+    assert s.sensor_model().describe() == ("encoder 4.79369e-05 rad, difference velocity, "
+                                           "delay 1 period")
+    assert paper.scenario("nnftc").sensor_model().exact  # Section 5.1: exact, as before
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EffortLimitWarning)
+        study = paper.sensing_study(("fidc",), duration=0.3)
+    assert list(study) == [(2e-3, "stated"), (2e-3, "exact"), (1e-3, "stated"), (1e-3, "exact")]
+    for (dt, label), case in study.items():
+        res = case.results["fidc"]
+        assert res.control_dt == dt
+        assert (res.sensors == "exact sensing") == (label == "exact")
+    assert study[(1e-3, "exact")].results["fidc"].status == "ok"
+    assert "fidc" in study[(2e-3, "exact")].diverged  # the documented 2 ms divergence
+    table = paper.sensing_markdown(study, after=0.1, settle=0.1)
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "ms |" in line]
+    assert len(rows) == 4 and rows[0].startswith("| 2 ms | stated | fidc | diverged at t =")
+    assert paper.write_sensing(study, tmp_path, after=0.1, settle=0.1).read_text() == table

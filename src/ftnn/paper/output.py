@@ -35,9 +35,12 @@ def write_outputs(paper: PaperRun, out_dir: str | Path) -> dict[str, Path]:
     return files
 
 
-def write_sensing(study: Mapping[tuple[float, str], PaperRun], out_dir: str | Path) -> Path:
-    """Write :func:`~ftnn.paper.experiment.sensing_markdown` to ``experiment_sensing.md``."""
+def write_sensing(study: Mapping[tuple[float, str], PaperRun], out_dir: str | Path,
+                  **windows: float) -> Path:
+    """Write :func:`~ftnn.paper.experiment.sensing_markdown` (``windows``: its ``after`` and
+    ``settle`` [s]) to ``experiment_sensing.md``.
+    """
     path = Path(out_dir) / "experiment_sensing.md"
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = sensing_markdown(study)
+    text = sensing_markdown(study, **windows)
     return atomic_write(path, lambda f: f.write(text.encode()))
