@@ -86,7 +86,8 @@ SCENARIO_FILES = (
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
     'nominal_friction = "nominal_urdf"\ninitial_velocity = "reference"\nlock = ["joint2"]\n'
-    'strict_urdf = true\n',
+    'strict_urdf = true\n'
+    '[sensors]\nencoder_resolution = 1e-4\nvelocity = "filtered"\ndelay_steps = 1\n',
 )
 
 
@@ -199,8 +200,11 @@ def test_default_nnftc_runs_on_every_loadable_fixture(name, capsys):
     assert max(out["metrics"]["max_error"]) < 0.2  # tracks, does not merely survive
     warned = [line.removeprefix("ftnn: warning: ") for line in captured.err.splitlines()
               if line.startswith("ftnn: warning: ")]
-    assert warned == out["warnings"] == out["load_report"]["warnings"]
-    assert len(warned) == {"all_repairs": 4, "mimic_gripper": 0, "missing_meshes": 0}.get(name, 1)
+    assert warned == out["warnings"]
+    repairs = [w for w in warned if "URDF effort limit" not in w]  # effort: one per joint beyond
+    assert repairs == out["load_report"]["warnings"]
+    assert len(repairs) == {"all_repairs": 4, "mimic_gripper": 0, "missing_meshes": 0}.get(name, 1)
+    assert len(warned) - len(repairs) == len(out["metrics"]["effort_excess"])
 
 
 def test_repair_warnings_once_on_stderr_and_in_compare_json(capsys):
@@ -208,9 +212,9 @@ def test_repair_warnings_once_on_stderr_and_in_compare_json(capsys):
     assert main(["compare", "--robot", str(path), "--controllers", "pd-gravity,computed-torque",
                  "--duration", "0.05", "--json"]) == 0
     captured = capsys.readouterr()
-    lines = captured.err.splitlines()
+    lines = [x for x in captured.err.splitlines() if "URDF effort limit" not in x]
     assert len(lines) == 1 and lines[0].startswith(f"ftnn: warning: {path}: link 'flange': mass 0")
-    assert json.loads(captured.out)["warnings"] == [lines[0].removeprefix("ftnn: warning: ")]
+    assert json.loads(captured.out)["warnings"][0] == lines[0].removeprefix("ftnn: warning: ")
 
 
 def test_strict_urdf_flag_and_scenario_key(tmp_path, capsys):

@@ -13,12 +13,14 @@ from ftnn.cli import main
 from ftnn.controllers import make_controller
 from ftnn.effort import excess
 from ftnn.errors import EffortLimitWarning, ParameterError, ScenarioError, SimulationDiverged
+from ftnn.friction import Friction
 from ftnn.plant import Plant
 from ftnn.scenario import build, run
 from ftnn.scenario.record import Scenario
 from ftnn.sensors import SensorModel
 from ftnn.simulation import SimulationResult, simulate
-from ftnn.trajectories import Reference, Sinusoid
+from ftnn.trajectories import Reference, Sinusoid, default_reference
+from ftnn.uncertainty import perturb
 
 DT = 1e-3
 
@@ -218,7 +220,7 @@ def test_panda_nnftc_with_encoder_difference_velocity_and_one_period_delay_track
 def test_anti_windup_keeps_saturated_nnftc_on_track_where_the_unprotected_law_winds_up():
     """With --saturate on the Panda (87/12 N·m), the unprotected law keeps integrating z into
     θ̂ while the torque is clipped and loses the arm; pausing the clipped joints' adaptation
-    keeps it within a fraction of a mrad. Asserted: at least 5× (measured ~1e5×).
+    keeps it within 0.1 mrad. Asserted: at least 5× (measured 5.2e-5 against 35.8 rad).
     """
     rms = {}
     for protect in (True, False):
@@ -256,3 +258,30 @@ def test_section_5_2_runs_with_the_stated_sensing_and_exactly_at_2_and_1_ms(tmp_
     rows = [line for line in table.splitlines() if line.startswith("| ") and "ms |" in line]
     assert len(rows) == 4 and rows[0].startswith("| 2 ms | stated | fidc | diverged at t =")
     assert paper.write_sensing(study, tmp_path, after=0.1, settle=0.1).read_text() == table
+
+
+@pytest.mark.slow
+def test_anti_windup_keeps_slotine_li_on_track_with_a_weak_motor(two_link):
+    """Slotine–Li, γ = 0.5, on the two-link arm whose joint-1 motor gives 2.6 N·m (1.5× what the
+    reference needs once tracking), from a 0.5 rad offset: while the start is clipped, the
+    unprotected law drives π̂ away and the arm is lost; paused, π̂ stays put and the arm tracks.
+    """
+    limit = np.array([2.6, 1e3])
+    nominal = perturb(two_link.model, 0.25, seed=3)
+    ref = default_reference(two_link.home(), two_link.joint_range())
+    q0 = two_link.configuration(ref.evaluate(0.0)[0] + 0.5)
+    late_rms = {}
+    for protect in (True, False):
+        plant = Plant(two_link.model, friction=Friction.from_model(two_link.model),
+                      effort_limit=limit)
+        ctrl = make_controller("slotine-li", nominal, effort_limit=limit, gamma=0.5,
+                               anti_windup=protect)
+        try:
+            res = simulate(plant, ctrl, ref, 3.0, q0=q0)
+        except SimulationDiverged as exc:
+            res = exc.result
+        late = res.t >= 1.0
+        late_rms[protect] = (float(np.sqrt(np.mean(res.error[late] ** 2))) if late.any()
+                             and res.status == "ok" else np.inf)  # lost = wound up for good
+    assert late_rms[True] < 1e-2
+    assert late_rms[False] >= 5 * late_rms[True]

@@ -332,6 +332,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"{scenario.controller}: {result.steps} steps in {result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
               f"{result.status}")
+        if result.sensors != "exact sensing":
+            print(f"sensors: {result.sensors}")
         width = max(len(n) for n in result.joint_names)
         print(f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
               f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}")

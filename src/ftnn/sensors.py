@@ -104,6 +104,7 @@ class SensorModel:
 SENSOR_KEYS: tuple[str, ...] = tuple(f.name for f in fields(SensorModel) if f.name != "seed")
 
 
+@strict_keywords
 class Sensing:
     """One run of a :class:`SensorModel`: measure, evaluate the law, delay its output.
 
