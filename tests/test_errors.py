@@ -302,6 +302,7 @@ def _kwargs_functions(two_link):
         "ftnn.scenario.record.Scenario.replace": lambda **kw: Scenario().replace(**kw),
         "ftnn.paper.presets.scenario": lambda **kw: paper.scenario("nnftc", **kw),
         "ftnn.paper.runner.run_paper": lambda **kw: paper.run_paper(("nnftc",), **kw),
+        "ftnn.paper.experiment.sensing_study": lambda **kw: paper.sensing_study(("nnftc",), **kw),
     }
 
 

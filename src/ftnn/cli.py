@@ -518,7 +518,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                      "controllers": rows}))
         return status
     lines = [f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
-             f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints",
+             f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s, "
+             f"{scenario.sensor_model().describe()}; sums over joints",
              f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
              f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |",
              "|---|---|---|---|---|---|---|---|---|"]

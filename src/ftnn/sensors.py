@@ -9,9 +9,9 @@ Between the plant and the controller, at every control instant ``t_k`` (docs/sen
 2. **Velocity** (``velocity``): ``"exact"`` (the true q̇, a perfect tachometer), ``"difference"``
    (``v_m,k = (q_m,k ⊖ q_m,k−1) / dt``, the backward difference of the measured positions; 0 at
    k = 0, when there is no earlier reading) or ``"filtered"`` (that difference through a
-   first-order low-pass, ``v_f,k = v_f,k−1 + β (v_m,k − v_f,k−1)``, ``β = 1 − exp(−2π f_c dt)``,
-   the exact discretisation of ``1/(1 + s/(2π f_c))`` for a held input; ``velocity_cutoff``
-   f_c [Hz]; ``v_f,0 = 0``).
+   first-order low-pass, ``v_f,k = v_f,k−1 + β (v_m,k − v_f,k−1)``, ``β = 1 − exp(−2π f_c dt)``:
+   the pole of ``1/(1 + s/(2π f_c))`` mapped exactly, unit DC gain, no sample of delay added;
+   ``velocity_cutoff`` f_c [Hz]; ``v_f,0 = 0``).
 3. **Computation delay** of ``delay_steps`` = N whole control periods: the law evaluated at
    sample k (its time, reference and measurement) is applied from sample k + N on, so the torque
    held over ``[t_k, t_k+1)`` is the law of sample ``k − N`` (of sample 0 while ``k < N``, as if

@@ -36,11 +36,11 @@ def write_outputs(paper: PaperRun, out_dir: str | Path) -> dict[str, Path]:
 
 
 def write_sensing(study: Mapping[tuple[float, str], PaperRun], out_dir: str | Path,
-                  **windows: float) -> Path:
-    """Write :func:`~ftnn.paper.experiment.sensing_markdown` (``windows``: its ``after`` and
-    ``settle`` [s]) to ``experiment_sensing.md``.
+                  after: float = 0.2, settle: float = 1.0) -> Path:
+    """Write :func:`~ftnn.paper.experiment.sensing_markdown` (windows ``after``, ``settle``
+    [s]) to ``experiment_sensing.md``.
     """
     path = Path(out_dir) / "experiment_sensing.md"
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = sensing_markdown(study, **windows)
+    text = sensing_markdown(study, after, settle)
     return atomic_write(path, lambda f: f.write(text.encode()))
