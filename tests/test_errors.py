@@ -305,6 +305,7 @@ def _kwargs_functions(two_link):
         "ftnn.bench.measure.bench_scenario": lambda **kw: bench.bench_scenario(
             "two_link_planar", "nnftc", 0.1, **kw),
         "ftnn.bench.suite.bench_settings": lambda **kw: bench.suite.bench_settings(True, **kw),
+        "ftnn.paper.experiment.sensing_study": lambda **kw: paper.sensing_study(("nnftc",), **kw),
     }
 
 

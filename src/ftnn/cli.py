@@ -22,6 +22,7 @@ from .controllers import CONTROLLERS
 from .disturbances import DISTURBANCES
 from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario, spec_type
+from .sensor_flags import sensor_changes, sensor_flags
 from .simulation import SimulationResult
 from .validation import check_name, did_you_mean
 
@@ -164,6 +165,7 @@ def _scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits")
+    sensor_flags(p)
     p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
                    help="controller parameter, e.g. --param kp=50, or for one controller only "
                         "--param nnftc.leakage=0.01 (repeatable; JSON values)")
@@ -256,6 +258,9 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
     params = _params(args.param, name, controllers or [name])
     if params or own is not base.controller_params:
         changes["controller_params"] = {**own, **params}
+    sensors = sensor_changes(args)
+    if sensors:
+        changes["sensors"] = {**base.sensors, **sensors}
     return base.replace(**changes)
 
 
@@ -344,6 +349,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"{scenario.controller}: {result.steps} steps in {result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
               f"{result.status}")
+        if result.sensors != "exact sensing":
+            print(f"sensors: {result.sensors}")
         width = max(len(n) for n in result.joint_names)
         print(f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
               f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}")
@@ -393,7 +400,9 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
     controllers = tuple(_names(args.controllers, extra=tuple(paper.VARIANTS)))
     check_writable(args.out, folder=True)
-    result = paper.run_paper(controllers, experiment=args.experiment)
+    study = paper.sensing_study(controllers) if args.experiment else None
+    result = (study[(paper.PERIODS[0], "stated")] if study is not None
+              else paper.run_paper(controllers))
     files = paper.write_outputs(result, args.out)
     rows = paper.table1(result.results)
     setting = "Section 5.2 experiment setting" if args.experiment else "Section 5.1 simulation"
@@ -401,8 +410,10 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     print(paper.table1_markdown(rows))
     for name, why in result.diverged.items():
         print(f"{name}: {why}")
-    if args.experiment:
+    if study is not None:
         print(paper.experiment_summary(result.results))
+        print(paper.sensing_markdown(study))
+        files["sensing"] = paper.write_sensing(study, args.out)
     if "fidc" in controllers and not args.experiment:
         for name in controllers:
             if name != "fidc" and paper.scenario(name).controller == "nnftc":
@@ -544,7 +555,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                      "controllers": rows}))
         return status
     lines = [f"robot {scenario.robot}, perturb {scenario.perturb}, friction {scenario.friction}, "
-             f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s; sums over joints",
+             f"disturbance {dict(scenario.disturbance)}, {scenario.duration} s, "
+             f"{scenario.sensor_model().describe()}; sums over joints",
              f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
              f"{args.settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |",
              "|---|---|---|---|---|---|---|---|---|"]

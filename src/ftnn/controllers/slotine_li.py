@@ -83,6 +83,10 @@ class SlotineLiParams:
         scaling: ``"body"`` (Γ = γ diag(S²), see the module docstring) or ``"none"`` (Γ = γ).
         min_mass_ratio: Project every body's mass to ``m̂ ≥ min_mass_ratio · m0``; in [0, 1), or
             None for no projection.
+        anti_windup: With effort limits (the controller's ``effort_limit``), pause the
+            adaptation (π̂̇ = 0) at every step where some joint's command is at its limit: π̂
+            couples all joints, so any clipped joint voids the cancellation of ``sᵀ Y π̃``
+            (default True; False adapts on regardless; docs/sensors.md).
 
     """
 
@@ -91,6 +95,7 @@ class SlotineLiParams:
     gamma: float | tuple[float, ...] | None = None
     scaling: str = "body"
     min_mass_ratio: float | None = 0.1
+    anti_windup: bool = True
 
 
 def parameter_scales(pi0: np.ndarray) -> np.ndarray:
@@ -205,6 +210,9 @@ class SlotineLi(Controller):
             damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * s)
         tau = y @ self.pi_hat - damping + self.nominal_friction(v)
         self._pi_dot = -self.adaptation_gain * (y.T @ s)
+        free = self.unsaturated(tau) if self.params.anti_windup else None
+        if free is not None and not free.all():  # pause while a joint is clipped
+            self._pi_dot[:] = 0.0
         self._s, self._tau = s, tau
         return tau
 
