@@ -249,3 +249,5 @@ def test_log_size_counts_every_array():
 
     # t (1) + q, q_ref (nq each) + the other ten arrays (nv each), float64
     assert log_size(11, nq=3, nv=2) == 11 * (1 + 2 * 3 + 10 * 2) * 8
+    # with sensors, q_measured (nq) and v_measured (nv) as well
+    assert log_size(11, nq=3, nv=2, measured=True) == 11 * (1 + 3 * 3 + 11 * 2) * 8

@@ -187,9 +187,12 @@ _OPTIONAL_META = ("sensors",)
 _VALUE_BYTES = 8
 
 
-def log_size(samples: int, nq: int, nv: int) -> int:
-    """Bytes of the arrays :func:`simulate` logs for ``samples`` samples (diagnostics not counted)."""
-    return samples * (1 + 2 * nq + (len(ARRAYS) - 3) * nv) * _VALUE_BYTES
+def log_size(samples: int, nq: int, nv: int, measured: bool = False) -> int:
+    """Bytes of the arrays :func:`simulate` logs for ``samples`` samples (diagnostics not counted);
+    ``measured``: the sensors' ``q_measured`` and ``v_measured`` are logged too.
+    """
+    values = 1 + 2 * nq + (len(ARRAYS) - 3) * nv + (nq + nv if measured else 0)
+    return samples * values * _VALUE_BYTES
 
 
 def available_memory() -> int | None:
@@ -207,14 +210,15 @@ def available_memory() -> int | None:
         return None
 
 
-def check_log_fits(samples: int, nq: int, nv: int, control_dt: float) -> None:
+def check_log_fits(samples: int, nq: int, nv: int, control_dt: float,
+                   measured: bool = False) -> None:
     """Refuse a run whose log cannot fit in the available memory, saying how big it is.
 
     Raises:
         LogTooLargeError: with the size, the memory available and the way out.
 
     """
-    need, free = log_size(samples, nq, nv), available_memory()
+    need, free = log_size(samples, nq, nv, measured), available_memory()
     if free is not None and need > free:
         raise LogTooLargeError(
             f"the run's log needs {need / 1e9:.3g} GB ({samples} samples, one per control "
@@ -289,7 +293,7 @@ def simulate(
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
 
     n = n_steps + 1
-    check_log_fits(n, nq, nv, control_dt)
+    check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
     if robot_name is None:
         robot_name = model.name
     rec: dict[str, np.ndarray]
