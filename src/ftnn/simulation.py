@@ -8,13 +8,14 @@ instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1)
 
 from __future__ import annotations
 
+import json
 import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
 import pinocchio as pin
@@ -63,6 +64,8 @@ class SimulationResult:
     (``M a + C v + G + tau_friction + tau_disturbance = tau_applied``); ``q_ref`` (N+1, nq).
     ``diagnostics`` maps names to arrays
     with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why).
+    ``provenance`` (JSON values) says how to rebuild the run's robot and scene (robot source,
+    locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown.
     """
 
     robot: str
@@ -87,6 +90,7 @@ class SimulationResult:
     wall_time: float = 0.0
     status: Status = "ok"
     message: str = ""
+    provenance: Mapping[str, Any] = field(default_factory=dict)
 
     def __repr__(self) -> str:
         nq = self.q.shape[1] if self.q.ndim == 2 else 0
@@ -113,6 +117,8 @@ class SimulationResult:
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
         arrays["joint_names"] = np.array(self.joint_names, dtype=str)
         arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in _META})
+        if self.provenance:
+            arrays["meta_provenance"] = np.array(json.dumps(dict(self.provenance)))
         return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
     @classmethod
@@ -142,13 +148,17 @@ class SimulationResult:
             raise ResultFileError(f"{path}: status must be one of {list(get_args(Status))}, "
                                   f"got {meta['status']!r}")
         diagnostics = {k[len("diag_"):]: v for k, v in data.items() if k.startswith("diag_")}
+        provenance = json.loads(str(data["meta_provenance"])) if "meta_provenance" in data else {}
         return cls(joint_names=tuple(str(n) for n in data["joint_names"]),
-                   diagnostics=MappingProxyType(diagnostics),
+                   diagnostics=MappingProxyType(diagnostics), provenance=provenance,
                    **{name: data[name] for name in ARRAYS}, **meta)
 
 
 #: The scalar fields :meth:`SimulationResult.save` stores as ``meta_<name>``.
 _META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
+
+#: Control steps between two calls of :func:`simulate`'s ``progress`` callback.
+PROGRESS_EVERY = 256
 
 #: Bytes of one logged value (float64).
 _VALUE_BYTES = 8
@@ -203,6 +213,7 @@ def simulate(
     v0: np.ndarray | None = None,
     robot_name: str | None = None,
     limits: DivergenceLimits = DivergenceLimits(),
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -217,6 +228,8 @@ def simulate(
         v0: Initial velocity (nv,); default zero.
         robot_name: Stored in the result; default the plant model's name (the URDF's robot).
         limits: Divergence bounds.
+        progress: Called as ``progress(steps done, steps in all)`` every
+            :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
 
     Raises:
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
@@ -284,6 +297,8 @@ def simulate(
                 diags[key] = np.zeros((n, *np.shape(val)))
             diags[key][k] = val
         recorded = k + 1
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k, n - 1)
         if k == n - 1:  # final sample: nothing more to apply
             break
         for s in range(substeps):
@@ -331,7 +346,7 @@ def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence
 def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
             controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
             wall: float, fault: Fault | None) -> SimulationResult:
-    arrays = {}
+    arrays: dict[str, Any] = {}
     for name, arr in rec.items():
         arr = np.ascontiguousarray(arr[:recorded])
         arr.setflags(write=False)

@@ -4,13 +4,17 @@ controller, reference, q(0)) and run it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..controllers import Controller, make_controller
 from ..disturbances import make_disturbance
+from ..errors import SimulationDiverged
 from ..friction import Friction
 from ..plant import Plant
 from ..robot import Robot, load_nominal_urdf, load_robot
@@ -90,9 +94,39 @@ def run(scenario: Scenario) -> SimulationResult:
     return simulate_setup(build(scenario))
 
 
-def simulate_setup(setup: Setup) -> SimulationResult:
-    """Simulate an already built :class:`Setup`."""
+def provenance(setup: Setup) -> dict[str, Any]:
+    """What a saved run needs to rebuild its robot and scene (JSON values).
+
+    ``robot_source`` (the name, or the URDF's absolute path), ``lock``, ``lock_grippers``,
+    ``strict_urdf`` (as :func:`ftnn.robot.load_robot` takes them), ``locked_joints``
+    (name → position), ``controller``, and ``scenario``: a one-line summary for captions.
+    """
     s = setup.scenario
-    return simulate(setup.plant, setup.controller, setup.reference, s.duration,
-                    control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
-                    robot_name=setup.robot.name)
+    source = str(Path(s.robot).resolve()) if Path(s.robot).suffix == ".urdf" else s.robot
+    parts = [f"perturb {s.perturb:g}", f"friction {s.friction}",
+             f"disturbance {spec_type('disturbance', s.disturbance)}"]
+    if spec_type("reference", s.reference) != "default":
+        parts.append(f"reference {spec_type('reference', s.reference)}")
+    return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
+            "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
+            "controller": s.controller, "scenario": ", ".join(parts)}
+
+
+def simulate_setup(setup: Setup,
+                   progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+    """Simulate an already built :class:`Setup`; the result carries its :func:`provenance`.
+
+    ``progress`` is passed to :func:`ftnn.simulation.simulate`. A diverged run's partial result
+    (``SimulationDiverged.result``) carries it too.
+    """
+    s = setup.scenario
+    origin = provenance(setup)
+    try:
+        result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
+                          control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
+                          v0=setup.v0, robot_name=setup.robot.name, progress=progress)
+    except SimulationDiverged as exc:
+        if exc.result is not None:
+            exc.result = replace(exc.result, provenance=origin)
+        raise
+    return replace(result, provenance=origin)
