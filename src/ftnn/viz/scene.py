@@ -1,38 +1,51 @@
-"""The meshcat scene: the robot (and a translucent reference ghost), a standalone HTML animation,
-and a live replay.
+"""The meshcat scene: the robot and a translucent reference ghost, framed by :mod:`.camera`; a
+standalone HTML animation (looping, captioned, openable at an instant) and a live replay.
 
 meshcat and ``pinocchio.visualize`` are imported only when a viewer is needed. Each export (and each
-replay without ``zmq_url``) starts meshcat's local server (a subprocess on 127.0.0.1) and kills it
+replay without ``zmq_url``) starts meshcat's server on 127.0.0.1 (:mod:`.server`) and kills it
 before returning.
 """
 
 from __future__ import annotations
 
 import contextlib
+import html as _html
 import io
+import json
+import math
 import os
+import sys
 import time as _time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ViewerUnavailableError
+from ..errors import ParameterError, ViewerUnavailableError
 from ..io import atomic_write
 from ..robot import Robot
 from ..simulation import SimulationResult
 from ..validation import positive, strict_keywords
+from . import server as _server
+from .camera import View, frame_view
 from .configuration import Shown, frames, full_configuration
 from .meshes import visual_model
 
-#: Colour (RGBA) of the translucent reference robot (overrides the meshes' own materials).
-REFERENCE_COLOR = (0.2, 0.8, 0.3, 0.35)
+#: Colour (RGBA) of the translucent reference robot, the same for every mesh format (meshes'
+#: own materials are replaced).
+REFERENCE_COLOR = (0.1, 0.85, 0.25, 0.45)
+
+#: Highest display rate of an animation [frames/s]; a browser shows no more.
+MAX_FPS = 60.0
 
 _INSTALL_HINT = "the 3-D viewer needs meshcat: pip install 'meshcat>=0.3.2,<0.4'"
+
+#: Progress callback: (frames done, frames in all).
+Progress = Callable[[int, int], None]
 
 
 def _meshcat() -> tuple[Any, Any]:
@@ -46,6 +59,14 @@ def _meshcat() -> tuple[Any, Any]:
     except ImportError as exc:
         raise ViewerUnavailableError(f"{_INSTALL_HINT} ({exc})") from exc
     return meshcat, MeshcatVisualizer
+
+
+def display_rate(fps: float) -> float:
+    """``fps`` checked: finite, > 0 and at most :data:`MAX_FPS` [frames/s]."""
+    fps = positive("fps", fps)
+    if fps > MAX_FPS:
+        raise ParameterError(f"fps must be at most {MAX_FPS:g} frames/s (a display rate), got {fps:g}")
+    return fps
 
 
 @strict_keywords
@@ -65,39 +86,65 @@ class Export:
         return os.fspath(self.path)
 
 
+def caption(result: SimulationResult) -> str:
+    """One line naming the run: robot, controller, scenario (from ``result.provenance``)."""
+    parts = [f"robot {result.robot}", f"controller {result.controller}"]
+    scenario = result.provenance.get("scenario")
+    if scenario:
+        parts.append(f"scenario {scenario}")
+    return " · ".join(parts)
+
+
 class _Scene:
     """A meshcat Visualizer holding the robot (and optionally a reference ghost)."""
 
     def __init__(self, robot: Robot, geom: pin.GeometryModel, zmq_url: str | None = None,
                  show_reference: bool = False):
         meshcat, MeshcatVisualizer = _meshcat()
-        self.owned = zmq_url is None
-        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
-            self.vis = meshcat.Visualizer(zmq_url=zmq_url)
+        self.server = _server.start() if zmq_url is None else None
         self.robot = robot
         self.layers: list[tuple[Any, Shown]] = []  # (MeshcatVisualizer, the array it shows)
         try:
-            specs: list[tuple[str, Shown, list[float] | None]] = [("robot", "q", None)]
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+                self.vis = meshcat.Visualizer(
+                    zmq_url=self.server.zmq_url if self.server else zmq_url)
+            self._add_layer(MeshcatVisualizer, geom, "robot", "q")
             if show_reference:
-                specs.append(("reference", "q_ref", list(REFERENCE_COLOR)))
-            for root, which, color in specs:
-                layer_geom = geom
-                if color is not None:  # meshes keep their own materials unless overridden
-                    layer_geom = geom.copy()
-                    for obj in layer_geom.geometryObjects:
-                        obj.overrideMaterial = True
-                viz = MeshcatVisualizer(robot.full_model, None, layer_geom)
-                viz.initViewer(viewer=self.vis)
-                viz.loadViewerModel(rootNodeName=root, visual_color=color)
-                viz.display(robot.q_full_locked)
-                self.layers.append((viz, which))
+                self._add_layer(MeshcatVisualizer, geom, "reference", "q_ref")
         except BaseException:
             self.close()
             raise
 
+    def _add_layer(self, MeshcatVisualizer: Any, geom: pin.GeometryModel, root: str,
+                   which: Shown) -> None:
+        color = None
+        if which == "q_ref":  # the ghost: every mesh as its triangles, in one colour
+            color, geom = list(REFERENCE_COLOR), geom.copy()
+            for obj in geom.geometryObjects:
+                if hasattr(obj.geometry, "tri_indices"):
+                    obj.meshPath = ""  # no file: Pinocchio sends the triangles, in ``color``
+        viz = MeshcatVisualizer(self.robot.full_model, None, geom)
+        viz.initViewer(viewer=self.vis)
+        viz.loadViewerModel(rootNodeName=root, visual_color=color)
+        viz.display(self.robot.q_full_locked)
+        self.layers.append((viz, which))
+
     @property
     def url(self) -> str:
-        return self.vis.url()
+        return str(self.vis.url())
+
+    def frame(self, view: View) -> None:
+        """Frame ``view``: the robots are shifted so that ``view.target`` is at
+        the origin, where meshcat's orbit controls look, and the camera placed around it.
+        """
+        shift = pin.SE3(np.eye(3), -np.asarray(view.target, dtype=float)).homogeneous
+        self.vis.set_transform(shift)  # the "/meshcat" node, parent of every layer
+        for helper in ("/Grid", "/Axes"):  # drawn about the unshifted origin: misleading
+            self.vis[helper].set_property("visible", False)
+        offset = view.distance * view.direction
+        # The camera object lives in meshcat's y-up frame: (x, y, z)_world = (x, -z, y)_three.
+        self.vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
 
     def poses(self, viz: Any, q_full: np.ndarray) -> Iterator[tuple[str, np.ndarray]]:
         """(meshcat node name, 4×4 pose) of each visual at ``q_full`` (no scaling: see below)."""
@@ -111,23 +158,27 @@ class _Scene:
             yield (viz.getViewerNodeName(obj, pin.GeometryType.VISUAL),
                    viz.visual_data.oMg[gid].homogeneous)
 
-    def animation(self, result: SimulationResult, fps: float) -> tuple[Any, int]:
+    def animation(self, qs_by_layer: dict[Shown, np.ndarray], fps: float,
+                  progress: Progress | None = None) -> tuple[Any, int]:
         """A meshcat Animation with one keyframe per 1/fps; returns (animation, frame count)."""
         import meshcat.animation
 
         anim = meshcat.animation.Animation(default_framerate=fps)
-        count = 0
+        total = sum(len(qs) for qs in qs_by_layer.values())
+        done = 0
         for viz, which in self.layers:
-            _, qs = frames(result, self.robot, fps, which)
-            count = len(qs)
+            qs = qs_by_layer[which]
             for k, q in enumerate(qs):
                 q_full = full_configuration(self.robot, q)
                 with anim.at_frame(self.vis, k) as frame:
                     for name, pose in self.poses(viz, q_full):
                         frame[name].set_transform(pose)
-        return anim, count
+                done += 1
+                if progress is not None and (done % 32 == 0 or done == total):
+                    progress(done, total)
+        return anim, len(qs_by_layer["q"])
 
-    def show(self, q_by_layer: dict[str, np.ndarray]) -> None:
+    def show(self, q_by_layer: dict[Shown, np.ndarray]) -> None:
         """Place each layer at its reduced configuration (live)."""
         for viz, which in self.layers:
             viz.display(full_configuration(self.robot, q_by_layer[which]))
@@ -135,25 +186,82 @@ class _Scene:
     def close(self) -> None:
         """Close the zmq socket and kill the server subprocess if this scene started it."""
         window = getattr(getattr(self, "vis", None), "window", None)
-        if window is None:
-            return
-        with contextlib.suppress(Exception):
-            window.zmq_socket.close(linger=0)
-        proc = getattr(window, "server_proc", None)
-        if self.owned and proc is not None:
-            if proc.poll() is None:
-                proc.kill()
-            with contextlib.suppress(Exception):
-                proc.wait(timeout=10)
-            for stream in (proc.stdout, proc.stderr):
-                with contextlib.suppress(Exception):
-                    stream.close()
+        if window is not None:
+            try:
+                window.zmq_socket.close(linger=0)
+            except Exception:  # noqa: BLE001 - closing is best effort, the server goes anyway
+                pass
+        if self.server is not None:
+            self.server.close()
 
     def __enter__(self) -> _Scene:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _layers(result: SimulationResult, robot: Robot, fps: float,
+            show_reference: bool) -> tuple[np.ndarray, dict[Shown, np.ndarray]]:
+    """Frame times and the configurations of each layer there (validates the result)."""
+    times, q = frames(result, robot, fps)
+    layers: dict[Shown, np.ndarray] = {"q": q}
+    if show_reference:
+        layers["q_ref"] = frames(result, robot, fps, "q_ref")[1]
+    return times, layers
+
+
+#: Script appended to the page: the caption's clock, and ``#t=SECONDS`` (also ``?t=``) to open the
+#: run paused at an instant; ``&controls=0`` hides meshcat's control panel, ``&only=reference``
+#: the robot (to see the reference alone).
+_PAGE_SCRIPT = """
+<div id="ftnn-caption" style="position:fixed;left:12px;top:10px;z-index:10;padding:6px 10px;
+ font:14px/1.35 sans-serif;color:#111;background:rgba(255,255,255,0.82);border-radius:4px;
+ pointer-events:none">
+ <b>{title}</b><br>
+ <span style="color:#555">solid: the robot · translucent green: the reference q<sub>d</sub>(t)
+ </span><br><span id="ftnn-clock">t = {t0:.2f} s of {duration:.2f} s</span></div>
+<script>
+(function() {{
+  var info = {info};
+  var animator = viewer.animator;
+  var query = (location.hash + "&" + location.search).replace(/[#?]/g, "&");
+  var at = /&t=([0-9.eE+-]+)/.exec(query);
+  if (/&controls=0/.test(query)) {{ viewer.gui.close(); }}
+  if (/&only=reference/.test(query)) {{
+    viewer.scene_tree.find(["meshcat", "robot"]).set_property("visible", false);
+  }}
+  function hold() {{  // once the animation is loaded: pause it at the instant asked for
+    if (animator.actions.length === 0) {{ return setTimeout(hold, 20); }}
+    var s = Math.min(Math.max(parseFloat(at[1]) - info.t0, 0), info.duration);
+    animator.pause();
+    animator.seek(s);
+    animator.display_progress(s);
+  }}
+  if (at) {{ hold(); }}
+  var clock = document.getElementById("ftnn-clock");
+  function tick() {{
+    var t = info.t0 + Math.min(animator.time, info.duration);
+    clock.textContent = "t = " + t.toFixed(2) + " s of " + info.duration.toFixed(2) + " s";
+    requestAnimationFrame(tick);
+  }}
+  tick();
+}})();
+</script>
+"""
+
+
+def _page(html: str, result: SimulationResult, title: str) -> str:
+    """The static meshcat page with the caption and the instant/clock script before ``</body>``."""
+    t0 = float(result.t[0])
+    info = json.dumps({"t0": t0, "duration": result.duration})
+    script = _PAGE_SCRIPT.format(title=_html.escape(title), t0=t0, duration=result.duration,
+                                 info=info)
+    head, sep, tail = html.rpartition("</body>")
+    if not sep:
+        raise ViewerUnavailableError("meshcat's static page has no </body>: unsupported meshcat")
+    return f"{head.replace('<title>MeshCat</title>', f'<title>{_html.escape(title)}</title>')}" \
+           f"{script}{sep}{tail}"
 
 
 def export_html(
@@ -164,30 +272,40 @@ def export_html(
     show_reference: bool = False,
     *,
     package_dirs: list[str | os.PathLike] | None = None,
+    title: str | None = None,
+    progress: Progress | None = None,
 ) -> Export:
-    """Write a standalone HTML file (meshcat's static viewer) animating the run.
+    """Write a standalone HTML file (meshcat's static viewer) animating the run, looping.
+
+    The page carries a caption (``title``, default :func:`caption`) and the simulated time; open it
+    as ``FILE.html#t=1.5`` to show the run paused at t = 1.5 s (``&controls=0``: no control panel,
+    ``&only=reference``: the reference alone).
 
     Args:
         result: The run; ``result.q`` must be configurations of ``robot.model``.
         robot: The robot the run was simulated on.
         path: Output HTML file (written atomically).
-        fps: Frames per second of the animation (one keyframe per 1/fps of simulated time).
+        fps: Display rate [frames/s], at most :data:`MAX_FPS`: one keyframe per 1/fps of
+            simulated time, whatever the control rate (the file grows by frames, not samples).
         show_reference: Also animate a translucent "reference" robot following ``result.q_ref``.
         package_dirs: Extra ROS package directories for the meshes.
+        title: The caption's first line.
+        progress: Called as ``progress(done, total)`` while keyframes are computed.
 
     Returns:
         :class:`Export` with the path and the meshes that were skipped (also logged).
 
     """
-    fps = positive("fps", fps)
+    fps = display_rate(fps)
     path = Path(path)
     geom, skipped = visual_model(robot, package_dirs)
-    frames(result, robot, fps)  # validate before starting a server
+    _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
     with _Scene(robot, geom, show_reference=show_reference) as scene:
-        anim, count = scene.animation(result, fps)
-        scene.vis.set_animation(anim, play=True, repetitions=1)
-        html = scene.vis.static_html()
-    atomic_write(path, lambda f: f.write(html.encode("utf-8")))
+        scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
+        anim, count = scene.animation(layers, fps, progress)
+        scene.vis.set_animation(anim, play=True, repetitions=math.inf)
+        page = _page(scene.vis.static_html(), result, title or caption(result))
+    atomic_write(path, lambda f: f.write(page.encode("utf-8")))
     return Export(path=path, skipped=tuple(skipped), frames=count, fps=fps)
 
 
@@ -203,34 +321,41 @@ def replay(
     wait: bool | None = None,
     hold: float | None = 0.0,
     package_dirs: list[str | os.PathLike] | None = None,
+    stream: TextIO | None = None,
 ) -> str:
     """Replay the run live in a meshcat viewer (prints its URL); returns the URL.
+
+    The scene is framed as in :func:`export_html`; the run is played in real time (``speed``),
+    then loaded as meshcat's own animation (looping) so the viewer's controls can play it again.
 
     Args:
         speed: Playback speed (2 = twice real time).
         open_browser: Open the viewer in a web browser.
-        fps: Frames per second of simulated time.
+        fps: Display rate [frames/s], at most :data:`MAX_FPS`.
         show_reference: Also show a translucent robot following ``result.q_ref``.
         zmq_url: An already running ``meshcat-server`` to use (it is left running); default:
-            start a private server, killed when this function returns.
+            start a private server on 127.0.0.1, killed when this function returns.
         wait: Block until a browser is connected before playing (default: ``open_browser``).
             Never set this headless: it would wait forever.
-        hold: Seconds to keep the viewer up after playback (None: until Ctrl-C). The animation
-            is also loaded into the scene, so the viewer's controls can play it again meanwhile.
+        hold: Seconds to keep the viewer up after playback (None: until Ctrl-C).
+        stream: Where the URL (and skipped meshes) are printed (default stdout).
 
     """
     speed = positive("speed", speed)
-    fps = positive("fps", fps)
+    fps = display_rate(fps)
     if hold is not None:
         hold = positive("hold", hold, allow_zero=True)
     geom, skipped = visual_model(robot, package_dirs)
+    stream = sys.stdout if stream is None else stream
     for line in skipped:
-        print(f"skipped: {line}")
-    times, q = frames(result, robot, fps)
-    q_ref = frames(result, robot, fps, "q_ref")[1] if show_reference else q
+        print(f"skipped: {line}", file=stream)
+    times, layers = _layers(result, robot, fps, show_reference)
     with _Scene(robot, geom, zmq_url=zmq_url, show_reference=show_reference) as scene:
         url = scene.url
-        print(f"meshcat viewer: {url}", flush=True)
+        print(f"meshcat viewer: {url} (plays {result.duration:g} s, then "
+              f"{'stays open until Ctrl-C' if hold is None else f'closes after {hold:g} s'})",
+              file=stream, flush=True)
+        scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
         if open_browser:
             scene.vis.open()
         try:
@@ -242,9 +367,9 @@ def replay(
                 delay = due - _time.perf_counter()
                 if delay > 0:
                     _time.sleep(delay)
-                scene.show({"q": q[k], "q_ref": q_ref[k]})
-            anim, _ = scene.animation(result, fps)
-            scene.vis.set_animation(anim, play=False, repetitions=1)
+                scene.show({which: qs[k] for which, qs in layers.items()})
+            anim, _ = scene.animation(layers, fps)
+            scene.vis.set_animation(anim, play=False, repetitions=math.inf)
             if hold is None:
                 while True:
                     _time.sleep(3600)
