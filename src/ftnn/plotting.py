@@ -28,8 +28,11 @@ def _plt() -> Any:
 
 
 def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, ylabel: str,
-                       title: str, path: str | Path, ylim_after: float | None = None) -> Path:
+                       title: str, path: str | Path, ylim_after: float | None = None, *,
+                       limits: np.ndarray | None = None, transient: float | None = None) -> Path:
     """One panel per joint with ``signal`` (a result array name) of every labelled result.
+
+    The legend sits above the panels, clear of the data.
 
     Args:
         results: Label → result; all on the same robot.
@@ -39,16 +42,27 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
         path: PNG file to write (atomically).
         ylim_after: If given, the y axes fit the data from this time on [s] (an initial peak is
             then cut off by the axis, not removed from the data).
+        limits: Per-joint bounds (nv,) drawn as ±limit lines (e.g. the effort limits [N·m]); a
+            bound beyond twice the data's range is written in the panel instead.
+        transient: If given [s], a narrow left column shows the first ``transient`` seconds at
+            their whole range (so peaks cut off by ``ylim_after`` stay visible).
 
     """
     plt = _plt()
     first = next(iter(results.values()))
     nv = len(first.joint_names)
-    fig, axes = plt.subplots(nv, 1, figsize=(7, 2.2 * nv + 0.6), sharex=True, squeeze=False)
+    cols = 2 if transient is not None else 1
+    height = 2.2 * nv + 0.9
+    fig, axes = plt.subplots(nv, cols, figsize=(7 + 2.5 * (cols - 1), height), squeeze=False,
+                             sharex="col", gridspec_kw={"width_ratios": [1, 3][-cols:]})
+    main = axes[:, -1]
     for label, res in results.items():
         data = getattr(res, signal)
         for i in range(nv):
-            axes[i, 0].plot(res.t, data[:, i], label=label, linewidth=1.0)
+            main[i].plot(res.t, data[:, i], label=label, linewidth=1.0)
+            if transient is not None:
+                early = res.t <= res.t[0] + transient
+                axes[i, 0].plot(res.t[early], data[early, i], linewidth=1.0)
     if ylim_after is not None:
         for i in range(nv):
             vals = [getattr(r, signal)[r.t >= ylim_after, i] for r in results.values()]
@@ -57,19 +71,46 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
                 lo = min(v.min() for v in vals)
                 hi = max(v.max() for v in vals)
                 pad = 0.1 * (hi - lo) or 1e-9
-                axes[i, 0].set_ylim(lo - pad, hi + pad)
+                main[i].set_ylim(lo - pad, hi + pad)
     for i, name in enumerate(first.joint_names):
         ax = axes[i, 0]
         ax.set_ylabel(f"{name}\n{ylabel}")
-        ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="upper right")
-    axes[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
+        for a in axes[i]:
+            a.grid(True, alpha=0.3)
+        if limits is not None:
+            _draw_limit(main[i], float(limits[i]), ylabel)
+    if transient is not None:
+        axes[0, 0].set_title(f"first {transient:g} s (whole range)", fontsize=9)
+        axes[0, 1].set_title("whole run" + (f" (axis from t ≥ {ylim_after:g} s)"
+                                            if ylim_after is not None else ""), fontsize=9)
+        axes[-1, 0].set_xlabel("t [s]")
+    main[-1].set_xlabel("t [s]")
+    handles, labels = main[0].get_legend_handles_labels()
+    top = 1.0 - 0.7 / height  # room for the title and the legend (0.7 in)
+    fig.suptitle(title, fontsize=11)
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8,
+               bbox_to_anchor=(0.5, top - 0.02))
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
     plt.close(fig)
     return path
+
+
+def _draw_limit(ax: Any, limit: float, ylabel: str) -> None:
+    """±``limit`` as dashed lines if near the data, else a note in the panel's corner."""
+    if not np.isfinite(limit) or limit <= 0:
+        return
+    lo, hi = ax.get_ylim()
+    unit = ylabel[ylabel.find("[") + 1: ylabel.find("]")] if "[" in ylabel else ""
+    if limit <= 2 * max(abs(lo), abs(hi)):
+        for sign in (1, -1):
+            ax.axhline(sign * limit, color="tab:red", linestyle="--", linewidth=0.8)
+        ax.text(0.99, 0.97, f"effort limit ±{limit:.4g} {unit}", transform=ax.transAxes,
+                ha="right", va="top", fontsize=7, color="tab:red")
+    else:
+        ax.text(0.99, 0.97, f"effort limit ±{limit:.4g} {unit} (off the axis)",
+                transform=ax.transAxes, ha="right", va="top", fontsize=7, color="tab:red")
 
 
 def plot_network(result: SimulationResult, path: str | Path, title: str | None = None) -> Path:

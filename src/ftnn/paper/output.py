@@ -20,8 +20,8 @@ def write_outputs(paper: PaperRun, out_dir: str | Path) -> dict[str, Path]:
         "fig3": plot_joint_signals(paper.results, "error", "e [rad]",
                                    f"Fig. 3 ({tag}): tracking error", out / f"fig3_{tag}.png"),
         "fig4": plot_joint_signals(paper.results, "tau_applied", "τ [N·m]",
-                                   f"Fig. 4 ({tag}): control torque (axis from t ≥ 0.05 s)",
-                                   out / f"fig4_{tag}.png", ylim_after=0.05),
+                                   f"Fig. 4 ({tag}): control torque",
+                                   out / f"fig4_{tag}.png", ylim_after=0.05, transient=0.05),
     }
     rows = table1(paper.results)
     md, cs = out / f"table1_{tag}.md", out / f"table1_{tag}.csv"

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from ..errors import SimulationDiverged
-from ..scenario import run
+from ..scenario import build, simulate_setup
 from ..simulation import SimulationResult
 from ..validation import strict_keywords
 from .presets import scenario
@@ -34,20 +34,24 @@ class PaperRun:
 
 
 def run_paper(controllers: tuple[str, ...] = ("nnftc", "nnftc-state", "fidc"), *,
-              experiment: bool = False, **changes: Any) -> PaperRun:
+              experiment: bool = False,
+              progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
+              **changes: Any) -> PaperRun:
     """Simulate the paper's setting for each run (same plant, same nominal model).
 
     ``controllers`` are labels of :data:`ftnn.paper.presets.VARIANTS` (the printed and the
     state-input reading of NNFTC, FTC, FIDC) or controller names.
 
     A run that diverges does not stop the others: its partial result is kept and the reason
-    recorded in :attr:`PaperRun.diverged`.
+    recorded in :attr:`PaperRun.diverged`. ``progress(label)`` gives each run's progress
+    callback (see :func:`ftnn.simulation.simulate`), or None.
     """
     results, wall, diverged = {}, {}, {}
     for name in controllers:
         start = time.perf_counter()
         try:
-            results[name] = run(scenario(name, experiment=experiment, **dict(changes)))
+            setup = build(scenario(name, experiment=experiment, **dict(changes)))
+            results[name] = simulate_setup(setup, progress=progress(name) if progress else None)
         except SimulationDiverged as exc:
             results[name], diverged[name] = exc.result, str(exc)
         wall[name] = time.perf_counter() - start

@@ -1,0 +1,107 @@
+"""Files for a run or a comparison (``ftnn run/compare --out DIR``): the per-joint table
+(Markdown and CSV, units in the headers) and the figures (tracking error, torque with the
+effort limits, and NNFTC's estimate ŵ against the true w).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import metrics
+from .io import atomic_write
+from .simulation import SimulationResult
+
+#: Table columns: (header with unit, metrics.summary key).
+COLUMNS = (("IAE [rad·s]", "iae"), ("ITAE [rad·s²]", "itae"), ("ISV [N²·m²·s]", "isv"),
+           ("RMS e after settle [rad]", "rms_error"), ("max |e| after settle [rad]", "max_error"),
+           ("chattering [N·m/s]", "chattering"), ("max |τ| [N·m]", "max_torque"))
+
+
+def table_rows(results: Mapping[str, SimulationResult], settle: float) -> list[dict[str, Any]]:
+    """One row per (label, joint): ``label``, ``joint``, ``settle_s`` and each :data:`COLUMNS` key.
+
+    ``settle`` [s] is the start of the RMS/max error window (at most half of each run).
+    """
+    rows = []
+    for label, res in results.items():
+        if res.steps < 1:
+            continue
+        window = min(settle, res.duration / 2)
+        m = metrics.summary(res, settle=window)
+        for i, joint in enumerate(res.joint_names):
+            rows.append({"label": label, "joint": joint, "settle_s": window,
+                         **{key: m[key][i] for _, key in COLUMNS}})
+    return rows
+
+
+def table_markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows as a Markdown table (4 significant digits)."""
+    head = ["controller", "joint", *(h for h, _ in COLUMNS)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["label"], r["joint"], *(f"{r[key]:.4g}" for _, key in COLUMNS)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table_csv(rows: list[dict[str, Any]]) -> str:
+    """The rows as CSV (full precision), with the error window ``settle [s]``."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["controller", "joint", "settle [s]", *(h for h, _ in COLUMNS)])
+    for r in rows:
+        writer.writerow([r["label"], r["joint"], repr(r["settle_s"]),
+                         *(repr(float(r[key])) for _, key in COLUMNS)])
+    return buf.getvalue()
+
+
+def _write_text(path: Path, text: str) -> Path:
+    return atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
+                 effort_limits: np.ndarray, settle: float = 1.0,
+                 title: str = "") -> dict[str, Path]:
+    """Write ``table.md``, ``table.csv``, ``error.png``, ``torque.png`` and, for each result with
+    a network estimate (nnftc), ``network_<label>.png`` into ``out_dir`` (created).
+
+    Args:
+        out_dir: The folder.
+        results: Label → result, all on one robot (a diverged run's partial result is fine).
+        effort_limits: The robot's effort limits (nv,) [N·m], drawn on the torque figure.
+        settle: Start of the RMS/max error window [s] (at most half of each run).
+        title: Prefix of the figure titles (robot, scenario).
+
+    Returns:
+        Name → path of every file written.
+
+    """
+    from .plotting import plot_joint_signals, plot_network
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    shown = {k: r for k, r in results.items() if r.steps >= 1}
+    rows = table_rows(shown, settle)
+    files: dict[str, Path] = {}
+    for name, text in (("table.md", table_markdown(rows)), ("table.csv", table_csv(rows))):
+        files[name] = _write_text(out / name, text)
+    if not shown:
+        return files
+    prefix = f"{title}: " if title else ""
+    files["error.png"] = plot_joint_signals(shown, "error", "e [rad]",
+                                            f"{prefix}tracking error e = q − q_d",
+                                            out / "error.png")
+    files["torque.png"] = plot_joint_signals(
+        shown, "tau_applied", "τ [N·m]", f"{prefix}applied torque (dashed: effort limits)",
+        out / "torque.png", limits=np.asarray(effort_limits, dtype=float))
+    for label, res in shown.items():
+        if "w" in res.diagnostics and "w_hat" in res.diagnostics:
+            name = f"network_{label}.png"
+            files[name] = plot_network(res, out / name)
+    return files
