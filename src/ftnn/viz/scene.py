@@ -123,6 +123,7 @@ class _Scene:
             for obj in geom.geometryObjects:
                 if hasattr(obj.geometry, "tri_indices"):
                     obj.meshPath = ""  # no file: Pinocchio sends the triangles, in ``color``
+                    obj.meshScale = np.ones(3)  # the loaded triangles are already scaled
         viz = MeshcatVisualizer(self.robot.full_model, None, geom)
         viz.initViewer(viewer=self.vis)
         viz.loadViewerModel(rootNodeName=root, visual_color=color)
@@ -231,16 +232,18 @@ _PAGE_SCRIPT = """
   if (/&only=reference/.test(query)) {{
     viewer.scene_tree.find(["meshcat", "robot"]).set_property("visible", false);
   }}
-  function hold() {{  // once the animation is loaded: pause it at the instant asked for
-    if (animator.actions.length === 0) {{ return setTimeout(hold, 20); }}
-    var s = Math.min(Math.max(parseFloat(at[1]) - info.t0, 0), info.duration);
+  var held = at ? Math.min(Math.max(parseFloat(at[1]) - info.t0, 0), info.duration) : null;
+  function hold() {{  // pause at the instant asked for, again until the user presses play
+    if (held === null || animator.actions.length === 0) {{ return; }}
+    if (animator.playing && hold.done) {{ held = null; return; }}  // the user pressed play
     animator.pause();
-    animator.seek(s);
-    animator.display_progress(s);
+    animator.seek(held);  // meshes that load late are placed too
+    animator.display_progress(held);
+    hold.done = true;
   }}
-  if (at) {{ hold(); }}
   var clock = document.getElementById("ftnn-clock");
   function tick() {{
+    hold();
     var t = info.t0 + Math.min(animator.time, info.duration);
     clock.textContent = "t = " + t.toFixed(2) + " s of " + info.duration.toFixed(2) + " s";
     requestAnimationFrame(tick);
@@ -302,6 +305,7 @@ def export_html(
     _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
     with _Scene(robot, geom, show_reference=show_reference) as scene:
         scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
+        scene.show({which: qs[0] for which, qs in layers.items()})  # before the animation runs
         anim, count = scene.animation(layers, fps, progress)
         scene.vis.set_animation(anim, play=True, repetitions=math.inf)
         page = _page(scene.vis.static_html(), result, title or caption(result))
