@@ -1,8 +1,9 @@
 """Every import follows the data flow: a module imports only stages below its own.
 
 The stages, lowest first (siblings on one level must not import each other):
-errors → validation/io/frozen → robot → models → references → plant | controllers → simulation
-→ scenario | metrics | viz → plotting (a figure may show a metric) → paper → the public API
+errors → validation/io/frozen/progress → robot → models → references → plant | controllers → simulation
+→ scenario | metrics | viz → plotting (a figure may show a metric) → paper | report (a run's
+files) → the public API
 (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
@@ -23,7 +24,7 @@ SRC = Path(ftnn.__file__).parent
 LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
-        ("validation io frozen",),
+        ("validation io frozen progress",),
         ("robot",),
         ("dynamics uncertainty friction rbf",),
         ("trajectories",),
@@ -31,7 +32,7 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("simulation",),
         ("scenario", "metrics", "viz"),
         ("plotting",),
-        ("paper",),
+        ("paper", "report"),
         ("__init__",),
         ("cli",),
         ("__main__",),

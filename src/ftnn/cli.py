@@ -23,6 +23,7 @@ from .errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from .scenario.record import FRICTIONS, Scenario, spec_type
 from .simulation import SimulationResult
 from .validation import check_name, did_you_mean
+from .viz.command import add_view_flags
 
 #: Controllers compared by ``ftnn compare`` by default.
 COMPARE_DEFAULT = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
@@ -74,7 +75,15 @@ def _parser() -> _Parser:
     _scenario_flags(run)
     run.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
     run.add_argument("--html", metavar="FILE.html",
-                     help="write a standalone meshcat animation of the run (shareable)")
+                     help="write a standalone meshcat animation of the run (shareable; open it "
+                          "as FILE.html#t=SECONDS for one instant)")
+    run.add_argument("--meshcat", action="store_true",
+                     help="replay the run live in meshcat (on 127.0.0.1; prints the URL, plays, "
+                          "then ends)")
+    run.add_argument("--out", metavar="DIR",
+                     help="write the per-joint table (Markdown, CSV) and the figures (error, "
+                          "torque, nnftc's network) into DIR")
+    add_view_flags(run)
     run.add_argument("--network-plot", metavar="FILE.png",
                      help="nnftc: write the network's estimate ŵ against the true w per joint "
                           "and ‖θ̂‖ (PNG)")
@@ -85,8 +94,11 @@ def _parser() -> _Parser:
                          help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
     compare.add_argument("--settle", type=float, default=1.0,
                          help="RMS error window starts here [s] (default 1)")
-    compare.add_argument("--out", metavar="FILE.md",
-                         help="also write the table and the effective gains (Markdown)")
+    compare.add_argument("--out", metavar="DIR",
+                         help="write the summary with the effective gains (summary.md), the "
+                              "per-joint table (table.md, table.csv) and the figures (error, "
+                              "torque, nnftc's network) into DIR; a FILE.md writes the summary "
+                              "only")
     compare.add_argument("--network-plot", metavar="FILE.png",
                          help="write nnftc's estimate ŵ against the true w per joint and ‖θ̂‖ "
                               "(PNG; needs nnftc among the controllers)")
@@ -117,6 +129,9 @@ def _parser() -> _Parser:
                               "(repeatable)")
     inspect.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("controllers", help="list the controllers", parents=[common])
+    replay = sub.add_parser("replay", help="replay a saved run (--save) live in meshcat, or "
+                            "write it as a standalone HTML animation", parents=[common])
+    add_view_flags(replay, replay_command=True)
     return p
 
 
@@ -268,27 +283,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for path in (args.save, args.html, args.network_plot):
         if path:
             check_writable(path)  # before the run, not after it
+    if args.out:
+        check_writable(args.out, folder=True)
     setup = build(scenario)
     status = 0
+    bars = _bars(args)
     try:
-        result = simulate_setup(setup)
+        with bars:
+            result = simulate_setup(setup, progress=bars.task(scenario.controller))
     except SimulationDiverged as exc:
         result = exc.result
         print(f"ftnn: {exc}", file=sys.stderr)
         status = 3
     if args.save and result is not None:
         result.save(args.save)
-    if args.html and result is not None and result.steps >= 1:
-        from .viz import export_html
+    if (args.html or args.meshcat) and result is not None and result.steps >= 1:
+        from .viz.command import show
 
-        export = export_html(result, setup.robot, args.html, show_reference=True)
-        for line in export.skipped:
-            print(f"ftnn: viewer skipped {line}", file=sys.stderr)
-        print(f"ftnn: wrote {export.path} ({export.frames} frames)", file=sys.stderr)
+        with bars:
+            show(result, setup.robot, args, html=args.html, live=args.meshcat,
+                 progress=bars.task("viewer", unit="frame"))
     if result is None or result.steps < 1:
         return status or 1
     if args.network_plot:
         _write_network_plot(result, args.network_plot)
+    if args.out:
+        _write_report(args.out, {scenario.controller: result}, setup.robot, min(1.0, result.duration / 2))
     settle = min(1.0, result.duration / 2)
     m = metrics.summary(result, settle=settle)
     finite_time = None
@@ -355,6 +375,21 @@ def _residual_line(m: dict[str, Any]) -> str:
             "exactly, 1: ŵ no better than 0)")
 
 
+def _bars(args: argparse.Namespace) -> Any:
+    """Progress bars on stderr, unless ``--json`` or stderr is not a terminal."""
+    from .progress import Bars, wanted
+
+    return Bars(wanted(getattr(args, "json", False)))
+
+
+def _write_report(out: str, results: dict[str, SimulationResult], robot: Any,
+                  settle: float) -> None:
+    from .report import write_report
+
+    files = write_report(out, results, robot.model.effortLimit, settle, title=robot.name)
+    print("ftnn: wrote " + ", ".join(str(p) for p in files.values()), file=sys.stderr)
+
+
 def _write_network_plot(result: SimulationResult, path: str) -> None:
     from .plotting import plot_network
 
@@ -376,7 +411,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
     controllers = tuple(_names(args.controllers, extra=tuple(paper.VARIANTS)))
     check_writable(args.out, folder=True)
-    result = paper.run_paper(controllers, experiment=args.experiment)
+    with _bars(args) as bars:
+        result = paper.run_paper(controllers, experiment=args.experiment, progress=bars.task)
     files = paper.write_outputs(result, args.out)
     rows = paper.table1(result.results)
     setting = "Section 5.2 experiment setting" if args.experiment else "Section 5.1 simulation"
@@ -445,6 +481,13 @@ def _cmd_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from .viz.command import replay_command
+
+    with _bars(args) as bars:
+        return replay_command(args, progress=bars.task("viewer", unit="frame"))
+
+
 def _cmd_controllers(args: argparse.Namespace) -> int:
     for name, cls in sorted(CONTROLLERS.items()):
         doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
@@ -483,17 +526,23 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     scenarios = [_scenario(args, controller=name, controllers=names) for name in names]
     if args.network_plot and "nnftc" not in names:
         raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")
-    for path in (args.out, args.network_plot):
-        if path:
-            check_writable(path)  # before the runs, not after them
+    if args.network_plot:
+        check_writable(args.network_plot)  # before the runs, not after them
+    summary_only = bool(args.out) and args.out.endswith(".md")
+    if args.out:
+        check_writable(args.out, folder=not summary_only)
     rows: list[dict[str, Any]] = []
+    results: dict[str, SimulationResult] = {}
     status = 0
+    bars = _bars(args)
     for name, scenario in zip(names, scenarios):
         setup = build(scenario)
         try:
-            res, state = simulate_setup(setup), "ok"
+            with bars:
+                res, state = simulate_setup(setup, progress=bars.task(name)), "ok"
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
+        results[name] = res
         settle = min(args.settle, res.duration / 2) if res.steps else 0.0
         m = metrics.summary(res, settle=settle) if res.steps else {}
         if name == "nnftc" and args.network_plot and res.steps:
@@ -530,9 +579,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
     text = "\n".join(lines)
     print(text)
-    if args.out:
+    if summary_only:
         atomic_write(args.out, lambda f: f.write((text + "\n").encode()))
         print(f"wrote: {args.out}")
+    elif args.out:
+        atomic_write(Path(args.out) / "summary.md", lambda f: f.write((text + "\n").encode()))
+        print(f"wrote: {Path(args.out) / 'summary.md'}")
+        _write_report(args.out, results, setup.robot, args.settle)
     return status
 
 
@@ -543,6 +596,7 @@ COMMANDS = {
     "robots": _cmd_robots,
     "inspect": _cmd_inspect,
     "controllers": _cmd_controllers,
+    "replay": _cmd_replay,
 }
 
 
