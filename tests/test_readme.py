@@ -41,7 +41,10 @@ def test_ci_runs_the_readmes_test_command_then_the_linters():
     readme = README.read_text().splitlines()
     test_command = readme[readme.index("```bash") + 2]
     ci = (README.parent / ".ci" / "run").read_text().splitlines()
-    commands = [line for line in ci if line and not line.startswith(("#", "set ", "cd ", "rm "))]
+    browser = "if [ ! -x /usr/bin/chromium ]; then apt-get update && apt-get install -y chromium; fi"
+    assert browser in ci  # for tests/test_viewer.py's real-browser test
+    commands = [line for line in ci
+                if line and line != browser and not line.startswith(("#", "set ", "cd ", "rm "))]
     assert commands == [test_command, ".venv/bin/ruff check src tests examples tools",
                         ".venv/bin/mypy"]
 

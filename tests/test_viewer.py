@@ -1,0 +1,264 @@
+"""The viewer as a person uses it: replay on loopback only, the HTML export in a real browser
+(framing, ghost colour, an instant), file size by display rate, ``ftnn replay`` and the files of
+``--out``.
+"""
+
+import base64
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftnn import viz
+from ftnn.cli import main
+from ftnn.errors import ParameterError, ResultFileError
+from ftnn.scenario import Scenario, build, simulate_setup
+from ftnn.simulation import SimulationResult
+from ftnn.viz import camera
+from ftnn.viz import server as viz_server
+from ftnn.viz.command import load_run
+
+umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
+
+ROOT = Path(__file__).resolve().parents[1]
+IMG = ROOT / "docs" / "img"
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+# --------------------------------------------------------------------------- sockets, from /proc
+
+
+def _listeners() -> dict[int, tuple[str, int]]:
+    """Socket inode → (local address, port) of every TCP listener on the machine (/proc/net)."""
+    found = {}
+    for name, width in (("tcp", 8), ("tcp6", 32)):
+        path = Path("/proc/net") / name
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] != "0A":  # TCP_LISTEN
+                continue
+            hex_addr, hex_port = fields[1].split(":")
+            raw = bytes.fromhex(hex_addr)
+            if width == 8:
+                addr = ".".join(str(b) for b in raw[::-1])
+            else:  # four little-endian 32-bit words
+                words = [raw[i:i + 4][::-1] for i in range(0, 16, 4)]
+                addr = ":".join(b"".join(words).hex()[i:i + 4] for i in range(0, 32, 4))
+            found[int(fields[9])] = (addr, int(hex_port, 16))
+    return found
+
+
+def _sockets_of(pid: int) -> set[int]:
+    """Socket inodes held by process ``pid``."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(int(target[8:-1]))
+    return inodes
+
+
+LOOPBACK = {"127.0.0.1", "0000:0000:0000:0000:0000:0000:0000:0001"}
+
+
+@pytest.fixture(scope="module")
+def two_link_run():
+    setup = build(Scenario(robot="two_link_planar", duration=0.4, controller="pd-gravity",
+                           initial_offset=0.3))
+    return simulate_setup(setup), setup.robot
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net")
+def test_replay_and_export_listen_on_loopback_only_and_leave_nothing(tmp_path, two_link_run,
+                                                                      monkeypatch):
+    result, robot = two_link_run
+    seen = []  # (pid, [(addr, port)]) of each server, read from the OS while it runs
+    original = viz_server.start
+
+    def spying_start():
+        server = original()
+        table = _listeners()
+        seen.append((server.process.pid,
+                     [table[i] for i in _sockets_of(server.process.pid) if i in table]))
+        return server
+
+    monkeypatch.setattr(viz_server, "start", spying_start)
+    url = viz.replay(result, robot, speed=100.0, hold=0, show_reference=True)
+    export = viz.export_html(result, robot, tmp_path / "run.html", show_reference=True)
+    assert url.startswith("http://127.0.0.1:") and export.path.is_file()
+    assert len(seen) == 2
+    for pid, listening in seen:
+        ports = {port for _, port in listening}
+        assert len(ports) >= 2, listening  # meshcat's ZeroMQ port and its web port
+        assert {addr for addr, _ in listening} <= LOOPBACK, listening
+        assert not Path(f"/proc/{pid}").exists()  # the server is gone (killed and reaped)
+        left = [(a, p) for a, p in _listeners().values() if p in ports]
+        assert left == []  # and so are its ports
+
+
+def test_ghost_is_one_colour_and_camera_faces_the_plane(tmp_path, panda, two_link_run):
+    result, robot = two_link_run
+    # The Panda's DAE meshes: the robot keeps them, the ghost is their triangles in one colour.
+    res = simulate_setup(build(Scenario(robot="panda", duration=0.02, control_dt=0.01,
+                                        controller="pd-gravity")))
+    html = viz.export_html(res, panda, tmp_path / "p.html", show_reference=True,
+                           fps=10).path.read_text()
+    cmds = [umsgpack.unpackb(base64.b64decode(m)) for m in
+            re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+    objects = {c["path"]: c["object"] for c in cmds if c["type"] == "set_object"}
+    ghost = {p: o for p, o in objects.items() if p.startswith("/meshcat/reference/visuals/")}
+    robot_meshes = [o for p, o in objects.items() if p.startswith("/meshcat/robot/visuals/")]
+    assert len(ghost) == len(robot_meshes) == 11
+    assert all(o["object"]["type"] == "_meshfile_object" for o in robot_meshes)
+    r, g, b, a = viz.REFERENCE_COLOR
+    colour = int(255 * r) * 65536 + int(255 * g) * 256 + int(255 * b)
+    for obj in ghost.values():
+        assert obj["geometries"][0]["type"] == "BufferGeometry"  # no file, so no own material
+        (material,) = obj["materials"]
+        assert (material["color"], material["opacity"], material["transparent"]) == (colour, a,
+                                                                                        True)
+    # Planar arm: every joint turns about world z, so the camera looks along z.
+    q = result.q[0]
+    assert camera.plane_normal(robot, q) == pytest.approx([0, 0, 1])
+    assert camera.plane_normal(panda, panda.configuration(panda.home())) is None
+    view = camera.frame_view(robot, result.q)
+    assert view.planar and view.direction[2] == pytest.approx(np.cos(camera.TILT))
+    # Reach of the bundled arm: link offsets 0.2 m + 0.15 m (+ the tool frame, 0.005 m).
+    assert camera.reach(robot) == pytest.approx(0.355, abs=1e-9)
+    assert 0.3 * view.reach <= view.radius / 1.15 <= view.reach
+
+
+def test_fps_is_a_display_rate(tmp_path, two_link_run):
+    result, robot = two_link_run
+    with pytest.raises(ParameterError, match="fps must be at most 60"):
+        viz.export_html(result, robot, tmp_path / "x.html", fps=1000)
+
+
+@pytest.fixture(scope="module")
+def panda_exports(tmp_path_factory, panda):
+    """HTML exports of a 1 s and a 10 s Panda run (10 ms control period: cheap to simulate),
+    starting 0.4 rad per joint off the reference (robot and ghost apart at first).
+    """
+    out = tmp_path_factory.mktemp("panda")
+    files = {}
+    for duration in (1.0, 10.0):
+        res = simulate_setup(build(Scenario(robot="panda", duration=duration, control_dt=0.01,
+                                            controller="pd-gravity", initial_offset=0.4)))
+        files[duration] = (res, viz.export_html(res, panda, out / f"panda_{duration:g}s.html",
+                                                show_reference=True))
+    return files
+
+
+def test_export_size_grows_by_frames_not_samples(panda_exports):
+    (_, short), (_, long) = panda_exports[1.0], panda_exports[10.0]
+    assert (short.frames, long.frames) == (31, 301)  # 30 frames/s, both ends
+    ratio = os.path.getsize(long.path) / os.path.getsize(short.path)
+    assert ratio <= 1.5, ratio
+
+
+# --------------------------------------------------------------------------- real browser
+
+
+def _screenshot(html: Path, fragment: str, png: Path, tmp_path: Path) -> np.ndarray:
+    """Headless Chromium's screenshot of ``html#fragment`` (software WebGL) as an RGB array."""
+    import matplotlib.image
+
+    profile = tmp_path / f"profile_{png.stem}"
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--enable-unsafe-swiftshader",
+           "--use-angle=swiftshader", "--disable-background-networking",
+           "--disable-component-update", "--disable-sync", "--no-first-run",
+           f"--user-data-dir={profile}", "--virtual-time-budget=10000", "--window-size=960,640",
+           "--hide-scrollbars", f"--screenshot={png}", f"{html.as_uri()}#{fragment}"]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=240)
+    shutil.rmtree(profile, ignore_errors=True)
+    return (matplotlib.image.imread(png)[..., :3] * 255).astype(int)
+
+
+def _ghost_pixels(img: np.ndarray) -> np.ndarray:
+    """Pixels of the ghost's green over meshcat's blue background (green well above red, blue)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (g > r + 40) & (g > b + 20)
+
+
+def _instant(result: SimulationResult) -> float:
+    """The first instant, where the initial offset puts robot and reference apart (checked)."""
+    assert np.all(np.abs(result.error[0]) >= 0.3 - 1e-9)  # rad, every joint
+    return float(result.t[0])
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
+def test_exports_in_a_real_browser(tmp_path, two_link_run, panda_exports):
+    result, robot = two_link_run
+    two_link = viz.export_html(result, robot, tmp_path / "two_link.html", show_reference=True)
+    cases = {"two_link": (two_link.path, _instant(result)),
+             "panda": (panda_exports[1.0][1].path, _instant(panda_exports[1.0][0]))}
+    IMG.mkdir(parents=True, exist_ok=True)
+    for name, (html, t) in cases.items():
+        full = _screenshot(html, f"t={t:.3f}&controls=0", IMG / f"viewer_{name}.png", tmp_path)
+        alone = _screenshot(html, f"t={t:.3f}&controls=0&only=reference",
+                            tmp_path / f"{name}_reference.png", tmp_path)
+        robot_px = np.abs(full - alone).sum(axis=2) > 30  # where the robot hides something
+        share = robot_px.mean()
+        assert 0.01 < share < 0.6, (name, share)  # present, and framed: neither a speck nor all
+        assert _ghost_pixels(alone).mean() > 0.005, name  # the reference, in its colour
+        assert _ghost_pixels(full).mean() > 0.001, name  # and visible beside the robot
+        assert (_ghost_pixels(full) & ~robot_px).sum() > 0, name
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def test_replay_command_and_out_folder(tmp_path, capsys):
+    npz, out = tmp_path / "run.npz", tmp_path / "files"
+    argv = ["run", "--robot", "two_link_planar", "--duration", "0.2", "--controller", "nnftc",
+            "--save", str(npz), "--out", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    saved = SimulationResult.load(npz)
+    assert saved.provenance["robot_source"] == "two_link_planar"
+    assert saved.provenance["controller"] == "nnftc"
+    assert {p.name for p in out.iterdir()} == {"table.md", "table.csv", "error.png",
+                                                "torque.png", "network_nnftc.png"}
+    table = (out / "table.csv").read_text().splitlines()
+    assert table[0].startswith("controller,joint,settle [s],IAE [rad·s],ITAE [rad·s²]")
+    assert [row.split(",")[:2] for row in table[1:]] == [["nnftc", "joint1"], ["nnftc", "joint2"]]
+    iae = float(table[1].split(",")[3])
+    e = np.abs(saved.error[:, 0])  # eq. (48) by the trapezoidal rule, by hand
+    assert iae == pytest.approx(np.sum(0.5 * (e[1:] + e[:-1]) * np.diff(saved.t)), rel=1e-9)
+    html = tmp_path / "replay.html"
+    assert main(["replay", str(npz), "--html", str(html), "--fps", "20"]) == 0
+    err = capsys.readouterr().err
+    assert f"wrote {html} (5 frames at 20 fps" in err
+    assert "robot two_link_planar · controller nnftc · scenario perturb 0" in html.read_text()
+    assert main(["replay", str(npz), "--hold", "0", "--speed", "50"]) == 0
+    assert "meshcat viewer: http://127.0.0.1:" in capsys.readouterr().err
+    # A result without provenance (saved from Python before this field) is refused clearly.
+    bare = tmp_path / "bare.npz"
+    with np.load(npz) as data:
+        np.savez(bare, **{k: data[k] for k in data.files if k != "meta_provenance"})
+    assert SimulationResult.load(bare).provenance == {}
+    assert main(["replay", str(bare)]) == 2
+    assert "saved without its robot's source" in capsys.readouterr().err
+    with pytest.raises(ResultFileError):
+        load_run(bare)
+
+
+def test_compare_out_folder(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    argv = ["compare", "--robot", "two_link_planar", "--duration", "0.1", "--controllers",
+            "computed-torque,pd-gravity", "--out", str(out)]
+    assert main(argv) == 0
+    assert {p.name for p in out.iterdir()} == {"summary.md", "table.md", "table.csv",
+                                                "error.png", "torque.png"}
+    md = (out / "table.md").read_text()
+    assert "| controller | joint | IAE [rad·s] |" in md and "| pd-gravity | joint2 |" in md
+    assert (out / "summary.md").read_text().strip() in capsys.readouterr().out
