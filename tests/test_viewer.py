@@ -262,3 +262,33 @@ def test_compare_out_folder(tmp_path, capsys):
     md = (out / "table.md").read_text()
     assert "| controller | joint | IAE [rad·s] |" in md and "| pd-gravity | joint2 |" in md
     assert (out / "summary.md").read_text().strip() in capsys.readouterr().out
+
+
+def test_torque_figure_keeps_the_peaks_the_limits_and_a_clear_legend(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from ftnn.plotting import plot_joint_signals
+
+    figures = []
+    monkeypatch.setattr(plt, "close", figures.append)  # keep the figure to look at it
+    runs = {name: simulate_setup(build(Scenario(robot="two_link_planar", duration=0.3,
+                                                controller=name, initial_offset=0.3)))
+            for name in ("fidc", "pd-gravity")}
+    peak = max(np.abs(r.tau_applied[r.t <= 0.05]).max() for r in runs.values())
+    late = max(np.abs(r.tau_applied[r.t >= 0.05, 0]).max() for r in runs.values())
+    assert peak > 3 * late  # the initial peak would be cut off by an axis fitted after 0.05 s
+    limits = np.array([1.5 * late, 1e6])  # joint 1: near the data (drawn); joint 2: far (noted)
+    plot_joint_signals(runs, "tau_applied", "τ [N·m]", "torque", tmp_path / "t.png",
+                       ylim_after=0.05, limits=limits, transient=0.05)
+    (fig,) = figures
+    axes = np.array(fig.axes).reshape(2, 2)
+    for i in range(2):
+        lo, hi = axes[i, 0].get_ylim()  # the transient column shows the whole early range
+        early = [r.tau_applied[r.t <= 0.05, i] for r in runs.values()]
+        assert lo <= min(e.min() for e in early) and hi >= max(e.max() for e in early)
+    dashed = [line.get_ydata()[0] for line in axes[0, 1].get_lines() if line.get_linestyle() == "--"]
+    assert sorted(dashed) == pytest.approx([-limits[0], limits[0]])
+    assert [t.get_text() for t in axes[1, 1].texts] == ["effort limit ±1e+06 N·m (off the axis)"]
+    fig.canvas.draw()
+    legend = fig.legends[0].get_window_extent()
+    assert all(legend.y0 >= ax.get_window_extent().y1 for ax in fig.axes)  # above every panel
