@@ -86,11 +86,12 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
         axes[-1, 0].set_xlabel("t [s]")
     main[-1].set_xlabel("t [s]")
     handles, labels = main[0].get_legend_handles_labels()
-    top = 1.0 - 0.7 / height  # room for the title and the legend (0.7 in)
+    top = 1.0 - 0.35 / height  # room for the legend (tight_layout leaves room for the title)
     fig.suptitle(title, fontsize=11)
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8,
-               bbox_to_anchor=(0.5, top - 0.02))
     fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
+    above = max(ax.get_position().y1 for ax in fig.axes) + (0.25 if transient else 0.03) / height
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8,
+               bbox_to_anchor=(0.5, above))  # after the layout: just above the panels
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
     plt.close(fig)
