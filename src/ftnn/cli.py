@@ -307,9 +307,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return status or 1
     if args.network_plot:
         _write_network_plot(result, args.network_plot)
-    if args.out:
-        _write_report(args.out, {scenario.controller: result}, setup.robot, min(1.0, result.duration / 2))
     settle = min(1.0, result.duration / 2)
+    if args.out:
+        _write_report(args.out, {scenario.controller: result}, setup.robot, settle)
     m = metrics.summary(result, settle=settle)
     finite_time = None
     from .controllers.ftc import FTC
