@@ -141,6 +141,10 @@ def test_fps_is_a_display_rate(tmp_path, two_link_run):
     result, robot = two_link_run
     with pytest.raises(ParameterError, match="fps must be at most 60"):
         viz.export_html(result, robot, tmp_path / "x.html", fps=1000)
+    argv = ["run", "--robot", "two_link_planar", "--duration", "0.1", "--save",
+            str(tmp_path / "r.npz"), "--html", str(tmp_path / "x.html"), "--fps", "100"]
+    assert main(argv) == 2  # refused before the run: nothing written
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.fixture(scope="module")

@@ -285,6 +285,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
             check_writable(path)  # before the run, not after it
     if args.out:
         check_writable(args.out, folder=True)
+    if args.html or args.meshcat:
+        from .viz.command import check_view_flags
+
+        check_view_flags(args)
     setup = build(scenario)
     status = 0
     bars = _bars(args)

@@ -12,7 +12,8 @@ from pathlib import Path
 from ..errors import ResultFileError
 from ..robot import Robot, load_robot
 from ..simulation import SimulationResult
-from .scene import MAX_FPS, Progress, export_html, replay
+from ..validation import positive
+from .scene import MAX_FPS, Progress, display_rate, export_html, replay
 
 #: Seconds the live viewer stays up after playing, unless ``--keep-open`` or ``--hold``.
 DEFAULT_HOLD = 2.0
@@ -62,6 +63,18 @@ def add_view_flags(p: argparse.ArgumentParser, *, replay_command: bool = False) 
                    help="live replay: open the viewer in a web browser (and wait for it)")
 
 
+def check_view_flags(args: argparse.Namespace) -> None:
+    """Check ``--fps``, ``--speed`` and ``--hold`` before a run (not after it).
+
+    Raises:
+        ParameterError: naming the option and its value.
+
+    """
+    display_rate(args.fps)
+    positive("--speed", args.speed)
+    positive("--hold", args.hold, allow_zero=True)
+
+
 def show(result: SimulationResult, robot: Robot, args: argparse.Namespace, *,
          html: str | None = None, live: bool = False, progress: Progress | None = None) -> None:
     """Export ``result`` to ``html`` and/or replay it live, as the viewer options ask.
@@ -87,6 +100,7 @@ def replay_command(args: argparse.Namespace, progress: Progress | None = None) -
 
     if args.html:
         check_writable(args.html)
+    check_view_flags(args)
     result, robot = load_run(args.run)
     if result.steps < 1:
         raise ResultFileError(f"{args.run}: the run has no step to show")
