@@ -365,7 +365,7 @@ def _commands():
 
 
 #: Required positional arguments of the commands that have them.
-POSITIONAL = {"inspect": ["two_link_planar"]}
+POSITIONAL = {"inspect": ["two_link_planar"], "replay": ["run.npz"]}
 
 
 @pytest.mark.parametrize("command", _commands())

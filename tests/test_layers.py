@@ -1,7 +1,7 @@
 """Every import follows the data flow: a module imports only stages below its own.
 
 The stages, lowest first (siblings on one level must not import each other):
-errors → validation/io/frozen/progress → robot → models → references → plant | controllers → simulation
+errors → validation/io/frozen → robot | progress → models → references → plant | controllers → simulation
 → scenario | metrics | viz → plotting (a figure may show a metric) → paper | report (a run's
 files) → the public API
 (``ftnn``) → cli → __main__.
@@ -24,8 +24,8 @@ SRC = Path(ftnn.__file__).parent
 LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
-        ("validation io frozen progress",),
-        ("robot",),
+        ("validation io frozen",),
+        ("robot", "progress"),
         ("dynamics uncertainty friction rbf",),
         ("trajectories",),
         ("plant disturbances", "controllers"),

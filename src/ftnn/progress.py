@@ -12,6 +12,8 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from .validation import strict_keywords
+
 #: A progress callback: (units done, units in all).
 Callback = Callable[[int, int], None]
 
@@ -22,6 +24,7 @@ def wanted(json_output: bool = False, stream: Any = None) -> bool:
     return not json_output and bool(getattr(stream, "isatty", lambda: False)())
 
 
+@strict_keywords
 class Bars:
     """One tqdm bar at a time on stderr (each new task closes the previous bar).
 

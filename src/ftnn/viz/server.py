@@ -17,14 +17,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ViewerUnavailableError
+from ..validation import strict_keywords
 
 #: The only interface the viewer's server listens on.
 HOST = "127.0.0.1"
 
-#: Seconds to wait for the subprocess to print its URLs.
-START_TIMEOUT = 60.0
 
-
+@strict_keywords
 @dataclass
 class LoopbackServer:
     """A running meshcat server subprocess: its ZeroMQ URL (for ``meshcat.Visualizer``), its web
