@@ -107,11 +107,12 @@ def _draw_limit(ax: Any, limit: float, ylabel: str) -> None:
     if limit <= 2 * max(abs(lo), abs(hi)):
         for sign in (1, -1):
             ax.axhline(sign * limit, color="tab:red", linestyle="--", linewidth=0.8)
-        ax.text(0.99, 0.97, f"effort limit ±{limit:.4g} {unit}", transform=ax.transAxes,
-                ha="right", va="top", fontsize=7, color="tab:red")
+        note = f"effort limit ±{limit:.4g} {unit}"
     else:
-        ax.text(0.99, 0.97, f"effort limit ±{limit:.4g} {unit} (off the axis)",
-                transform=ax.transAxes, ha="right", va="top", fontsize=7, color="tab:red")
+        note = f"effort limit ±{limit:.4g} {unit} (off the axis)"
+    ax.text(0.99, 0.97, note, transform=ax.transAxes, ha="right", va="top", fontsize=7,
+            color="tab:red", bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none",
+                                   "pad": 1.0})
 
 
 def plot_network(result: SimulationResult, path: str | Path, title: str | None = None) -> Path:

@@ -17,10 +17,11 @@ from . import metrics
 from .io import atomic_write
 from .simulation import SimulationResult
 
-#: Table columns: (header with unit, metrics.summary key).
+#: Table columns: (header with unit, metrics.summary key); no "|" in a header (it would split a
+#: Markdown cell).
 COLUMNS = (("IAE [rad·s]", "iae"), ("ITAE [rad·s²]", "itae"), ("ISV [N²·m²·s]", "isv"),
-           ("RMS e after settle [rad]", "rms_error"), ("max |e| after settle [rad]", "max_error"),
-           ("chattering [N·m/s]", "chattering"), ("max |τ| [N·m]", "max_torque"))
+           ("RMS e after settle [rad]", "rms_error"), ("max abs e after settle [rad]", "max_error"),
+           ("chattering [N·m/s]", "chattering"), ("max abs τ [N·m]", "max_torque"))
 
 
 def table_rows(results: Mapping[str, SimulationResult], settle: float) -> list[dict[str, Any]]:
