@@ -267,7 +267,7 @@ def test_compare_out_folder(tmp_path, capsys):
     assert "| controller | joint | IAE [rad·s] |" in md and "| pd-gravity | joint2 |" in md
     lines = md.splitlines()
     assert len(lines) == 2 + 2 * 2  # header, rule, 2 controllers × 2 joints
-    assert {line.count("|") for line in lines} == {2 + 9}  # 9 cells on every row
+    assert {line.count("|") for line in lines} == {9 + 1}  # 9 cells on every row
     assert (out / "summary.md").read_text().strip() in capsys.readouterr().out
 
 
