@@ -25,7 +25,9 @@ from ftnn.viz.command import load_run
 umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
 
 ROOT = Path(__file__).resolve().parents[1]
-IMG = ROOT / "docs" / "img"
+#: Where the browser test's screenshots go: docs/img (README shows them) when this variable is
+#: set, else the test's temporary folder (a test run leaves the tree as it was).
+UPDATE_IMAGES = "FTNN_UPDATE_DOCS_IMAGES"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
@@ -205,9 +207,10 @@ def test_exports_in_a_real_browser(tmp_path, two_link_run, panda_exports):
     two_link = viz.export_html(result, robot, tmp_path / "two_link.html", show_reference=True)
     cases = {"two_link": (two_link.path, _instant(result)),
              "panda": (panda_exports[1.0][1].path, _instant(panda_exports[1.0][0]))}
-    IMG.mkdir(parents=True, exist_ok=True)
+    img = ROOT / "docs" / "img" if os.environ.get(UPDATE_IMAGES) else tmp_path
+    img.mkdir(parents=True, exist_ok=True)
     for name, (html, t) in cases.items():
-        full = _screenshot(html, f"t={t:.3f}&controls=0", IMG / f"viewer_{name}.png", tmp_path)
+        full = _screenshot(html, f"t={t:.3f}&controls=0", img / f"viewer_{name}.png", tmp_path)
         alone = _screenshot(html, f"t={t:.3f}&controls=0&only=reference",
                             tmp_path / f"{name}_reference.png", tmp_path)
         robot_px = np.abs(full - alone).sum(axis=2) > 30  # where the robot hides something
