@@ -1,8 +1,9 @@
 """Every import follows the data flow: a module imports only stages below its own.
 
 The stages, lowest first (siblings on one level must not import each other):
-errors → validation/io/frozen → robot → models → references → plant | controllers → simulation
-→ scenario | metrics | viz → plotting (a figure may show a metric) → paper | bench → the public API
+errors → validation/io/frozen → robot | progress → models → references → plant | controllers → simulation
+→ scenario | metrics | viz → plotting (a figure may show a metric) → paper | bench | report (a
+run's files) → the public API
 (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
@@ -24,14 +25,14 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
         ("validation io frozen",),
-        ("robot",),
+        ("robot", "progress"),
         ("dynamics uncertainty friction rbf",),
         ("trajectories",),
         ("plant disturbances sensors effort", "controllers"),
         ("simulation",),
         ("scenario", "metrics", "viz"),
         ("plotting",),
-        ("paper", "bench"),
+        ("paper", "bench", "report"),
         ("__init__",),
         ("sensor_flags",),
         ("cli",),

@@ -8,6 +8,7 @@ instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1)
 
 from __future__ import annotations
 
+import json
 import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
@@ -71,6 +72,8 @@ class SimulationResult:
     ``effort_limit`` (nv,) [N·m]: the limits the commanded torque was checked against (None: not
     checked); ``sensors`` describes the measurement model. ``diagnostics`` maps names to arrays
     with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why).
+    ``provenance`` (JSON values) says how to rebuild the run's robot and scene (robot source,
+    locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown.
     """
 
     robot: str
@@ -99,6 +102,7 @@ class SimulationResult:
     v_measured: np.ndarray = None  # type: ignore[assignment]  # None: v
     effort_limit: np.ndarray | None = None
     sensors: str = "exact sensing"
+    provenance: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.q_measured is None:
@@ -142,6 +146,8 @@ class SimulationResult:
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
         arrays["joint_names"] = np.array(self.joint_names, dtype=str)
         arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in (*_META, *_OPTIONAL_META)})
+        if self.provenance:
+            arrays["meta_provenance"] = np.array(json.dumps(dict(self.provenance)))
         return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
     @classmethod
@@ -172,8 +178,9 @@ class SimulationResult:
             raise ResultFileError(f"{path}: status must be one of {list(get_args(Status))}, "
                                   f"got {meta['status']!r}")
         diagnostics = {k[len("diag_"):]: v for k, v in data.items() if k.startswith("diag_")}
+        provenance = json.loads(str(data["meta_provenance"])) if "meta_provenance" in data else {}
         return cls(joint_names=tuple(str(n) for n in data["joint_names"]),
-                   diagnostics=MappingProxyType(diagnostics),
+                   diagnostics=MappingProxyType(diagnostics), provenance=provenance,
                    **{name: data[name] for name in (*ARRAYS, *OPTIONAL_ARRAYS) if name in data},
                    **meta)
 
@@ -182,6 +189,9 @@ class SimulationResult:
 _META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
 #: Metadata saved too but optional at load (files written before it existed).
 _OPTIONAL_META = ("sensors",)
+
+#: Control steps between two calls of :func:`simulate`'s ``progress`` callback.
+PROGRESS_EVERY = 256
 
 #: Bytes of one logged value (float64).
 _VALUE_BYTES = 8
@@ -242,6 +252,7 @@ def simulate(
     limits: DivergenceLimits = DivergenceLimits(),
     sensors: SensorModel | None = None,
     effort_limit: np.ndarray | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -261,6 +272,8 @@ def simulate(
         effort_limit: Per-joint limits (nv,) [N·m] the commanded torque is checked against
             (default the plant's saturation limits, if any); without saturation, each joint
             commanded beyond its limit gets one :class:`ftnn.errors.EffortLimitWarning`.
+        progress: Called as ``progress(steps done, steps in all)`` every
+            :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
 
     Raises:
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
@@ -331,6 +344,8 @@ def simulate(
                 diags[key] = np.zeros((n, *np.shape(val)))
             diags[key][k] = val
         recorded = k + 1
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k, n - 1)
         if k == n - 1:  # final sample: nothing more to apply
             break
         for s in range(substeps):
@@ -390,7 +405,7 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
             controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
             wall: float, fault: Fault | None, effort_limit: np.ndarray | None,
             sensors: str) -> SimulationResult:
-    arrays = {}
+    arrays: dict[str, Any] = {}
     for name, arr in rec.items():
         arr = np.ascontiguousarray(arr[:recorded])
         arr.setflags(write=False)
