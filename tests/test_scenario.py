@@ -37,8 +37,6 @@ def test_nominal_urdf_and_friction_wiring():
 
 
 def test_conflicting_options():
-    with pytest.raises(ParameterError, match="either nominal_urdf or perturb"):
-        Scenario(nominal_urdf="x.urdf", perturb=0.2)
     with pytest.raises(ParameterError, match="friction must be one of"):
         Scenario(friction="lots")
 

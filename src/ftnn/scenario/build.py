@@ -54,10 +54,12 @@ def build(scenario: Scenario) -> Setup:
     robot = load_robot(s.robot, lock=s.lock, lock_grippers=s.lock_grippers,
                        strict=s.strict_urdf)
     nv = robot.nv
-    if s.nominal_urdf is not None:
-        nominal = load_nominal_urdf(robot, s.nominal_urdf)
-    else:
+    if s.nominal_urdf is None:
         nominal = perturb(robot.model, s.perturb, s.seed)
+    else:  # a second URDF, perturbed further only when asked (a sweep's levels on top of it)
+        nominal = load_nominal_urdf(robot, s.nominal_urdf)
+        if s.perturb:
+            nominal = perturb(nominal, s.perturb, s.seed)
     friction = plant_friction(s, robot)
     dist = {k: v for k, v in s.disturbance.items() if k != "type"}
     plant = Plant(

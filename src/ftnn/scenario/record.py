@@ -59,9 +59,10 @@ class Scenario:
         duration: Simulated time [s].
         control_dt: Control period [s].
         physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
-        perturb: Relative perturbation of the nominal inertial parameters, in [0, 1).
+        perturb: Relative perturbation of the nominal inertial parameters, in [0, 1): of the
+            robot's own, or of ``nominal_urdf``'s when one is given.
         seed: Seed of the perturbation (and of noise disturbances).
-        nominal_urdf: A second URDF for the nominal model (then ``perturb`` must be 0).
+        nominal_urdf: A second URDF for the nominal model (``perturb`` > 0 perturbs it further).
         friction: ``"urdf"`` (the URDF's damping/friction), ``"none"`` or ``"explicit"``.
         viscous, coulomb: Friction for ``friction = "explicit"``: scalar or per joint; None
             keeps the URDF's value of that part. Giving either with another ``friction`` is an
@@ -133,8 +134,6 @@ class Scenario:
                 f"viscous/coulomb are only used with friction = 'explicit' (got friction = "
                 f"{self.friction!r}, viscous = {self.viscous!r}, coulomb = {self.coulomb!r})"
             )
-        if self.nominal_urdf is not None and self.perturb:
-            raise ParameterError("give either nominal_urdf or perturb, not both")
         if self.nominal_friction == "nominal_urdf" and self.nominal_urdf is None:
             raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
         for name, spec, keys in (("disturbance", self.disturbance, disturbance_keys),
