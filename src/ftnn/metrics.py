@@ -13,7 +13,7 @@ Per joint (arrays of shape (nv,)):
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -24,6 +24,29 @@ if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import 
     from .simulation import SimulationResult
 
 
+class Trace(Protocol):
+    """What the error and torque indices read of a run; a SimulationResult is one, and so is
+    the smaller record of a batched sweep run (``ftnn.sweep``). Arrays: first axis = sample:
+    ``t`` (N+1,) [s], ``error`` (N+1, nv) [rad], ``tau`` (commanded) and ``tau_applied``
+    (N+1, nv) [N·m]; ``control_dt`` [s], ``steps`` (N), ``duration`` [s].
+    """
+
+    @property
+    def t(self) -> np.ndarray: ...  # noqa: D102
+    @property
+    def error(self) -> np.ndarray: ...  # noqa: D102
+    @property
+    def tau(self) -> np.ndarray: ...  # noqa: D102
+    @property
+    def tau_applied(self) -> np.ndarray: ...  # noqa: D102
+    @property
+    def control_dt(self) -> float: ...  # noqa: D102
+    @property
+    def steps(self) -> int: ...  # noqa: D102
+    @property
+    def duration(self) -> float: ...  # noqa: D102
+
+
 def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     if len(t) < 2:
         return np.zeros(y.shape[1:])
@@ -31,17 +54,17 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     return (0.5 * (y[1:] + y[:-1]) * dt).sum(axis=0)
 
 
-def iae(result: SimulationResult) -> np.ndarray:
+def iae(result: Trace) -> np.ndarray:
     """∫ |e(t)| dt per joint [rad·s], eq. (48)."""
     return _trapz(np.abs(result.error), result.t)
 
 
-def itae(result: SimulationResult) -> np.ndarray:
+def itae(result: Trace) -> np.ndarray:
     """∫ t |e(t)| dt per joint [rad·s²], eq. (49)."""
     return _trapz(result.t[:, None] * np.abs(result.error), result.t)
 
 
-def isv(result: SimulationResult) -> np.ndarray:
+def isv(result: Trace) -> np.ndarray:
     """∫ u(t)² dt per joint [N²·m²·s], eq. (50), exact for the held torque."""
     tau = result.tau_applied[:-1]
     return (tau**2).sum(axis=0) * result.control_dt
@@ -70,7 +93,7 @@ def sample_sums(result: SimulationResult, sample_dt: float | None = None) -> dic
     }
 
 
-def _after(result: SimulationResult, settle: float) -> np.ndarray:
+def _after(result: Trace, settle: float) -> np.ndarray:
     if settle < 0:
         raise ParameterError(f"settle window must be ≥ 0 s, got {settle}")
     mask = result.t >= result.t[0] + settle - 1e-12
@@ -79,13 +102,13 @@ def _after(result: SimulationResult, settle: float) -> np.ndarray:
     return mask
 
 
-def rms_error(result: SimulationResult, settle: float = 1.0) -> np.ndarray:
+def rms_error(result: Trace, settle: float = 1.0) -> np.ndarray:
     """RMS of e after ``settle`` seconds, per joint [rad]."""
     e = result.error[_after(result, settle)]
     return np.sqrt(np.mean(e**2, axis=0))
 
 
-def max_error(result: SimulationResult, settle: float = 1.0) -> np.ndarray:
+def max_error(result: Trace, settle: float = 1.0) -> np.ndarray:
     """Max |e| after ``settle`` seconds, per joint [rad]."""
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
@@ -112,7 +135,7 @@ def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
     return out
 
 
-def chattering(result: SimulationResult) -> np.ndarray:
+def chattering(result: Trace) -> np.ndarray:
     """Total variation of the commanded torque per second, per joint [N·m/s]."""
     if result.steps < 1:
         return np.zeros(result.tau.shape[1])

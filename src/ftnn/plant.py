@@ -26,6 +26,7 @@ and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -137,20 +138,12 @@ class Plant:
             (q, v) after the step, shapes (nq,) and (nv,).
 
         """
-        model, data = self.model, self.dynamics.data
+        model = self.model
         # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
         u0 = tau - self.disturbance(t)
         u_mid = tau - self.disturbance(t + 0.5 * h)
         u1 = tau - self.disturbance(t + h)
-        a1 = pin.aba(model, data, q, v, u0).copy()
-        v2 = v + 0.5 * h * a1
-        a2 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v), v2, u_mid).copy()
-        v3 = v + 0.5 * h * a2
-        a3 = pin.aba(model, data, pin.integrate(model, q, 0.5 * h * v2), v3, u_mid).copy()
-        v4 = v + h * a3
-        a4 = pin.aba(model, data, pin.integrate(model, q, h * v3), v4, u1)
-        q_new = pin.integrate(model, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
-        v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        q_new, v_new = rk4(self._aba, self._integrate, q, v, u0, u_mid, u1, h)
         if not self._friction:
             return q_new, v_new
         v_plus, stuck = self._implicit_friction(q_new, v_new, h)
@@ -159,6 +152,12 @@ class Plant:
         dq = pin.difference(model, q, q_new) + 0.5 * h * (v_plus - v_new)
         dq[stuck] = 0.5 * h * v[stuck]
         return pin.integrate(model, q, dq), v_plus
+
+    def _aba(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return pin.aba(self.model, self.dynamics.data, q, v, u).copy()
+
+    def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return pin.integrate(self.model, q, dq)
 
     def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float,
                            ) -> tuple[np.ndarray, np.ndarray]:
@@ -177,6 +176,28 @@ class Plant:
             return b, self._no_joint
         _, v_plus, stuck = solve_coulomb_box(h * k_inv, b, self._fc, self._has_coulomb)
         return v_plus, stuck
+
+
+def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+        integrate: Callable[[np.ndarray, np.ndarray], np.ndarray], q: np.ndarray, v: np.ndarray,
+        u0: np.ndarray, u_mid: np.ndarray, u1: np.ndarray, h: float,
+        ) -> tuple[np.ndarray, np.ndarray]:
+    """One classic RK4 step of length ``h`` [s] of ``q̈ = forward(q, v, u)``.
+
+    ``u0``, ``u_mid``, ``u1``: the input at t, t + h/2 (both midpoint stages) and t + h;
+    ``integrate(q, dq)`` moves a configuration by a velocity-space step. Elementwise in the
+    velocity arrays, so the same step advances (nq,)/(nv,) states or a batch (B, nv) with a
+    batched ``forward`` (``ftnn.sweep``). Returns (q, v) after the step.
+    """
+    a1 = forward(q, v, u0)
+    v2 = v + 0.5 * h * a1
+    a2 = forward(integrate(q, 0.5 * h * v), v2, u_mid)
+    v3 = v + 0.5 * h * a2
+    a3 = forward(integrate(q, 0.5 * h * v2), v3, u_mid)
+    v4 = v + h * a3
+    a4 = forward(integrate(q, h * v3), v4, u1)
+    return (integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)),
+            v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4))
 
 
 def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,

@@ -247,16 +247,18 @@ class JointwiseRBF:
         (the centres in raw units, (k, 2n), and ``−s²/(2σ²)``, (2n,)) a step costs one
         subtraction, one square, one product and one exp.
         """
-        e = np.exp(np.square(x - grid) * factor)  # (k, 2n)
-        return self._products(e, x.shape[0] // 2)
+        e = np.exp(np.square(x - grid) * factor)  # (k, 2n), or (B, k, 2n) for x (B, 1, 2n)
+        return self._products(e, x.shape[-1] // 2)
 
     def raw_grid(self, offset: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(o + g/s, −s²/(2σ²))`` for :meth:`raw_features`, shapes (k, 2n) and (2n,)."""
         return offset + self._col / scale, (scale * scale) * self._neg_inv_2s2
 
     def _products(self, e: np.ndarray, n: int) -> np.ndarray:
-        """φ (m, n) from the k one-dimensional factors of each coordinate, e (k, 2n)."""
-        return (e[:, None, :n] * e[None, :, n:]).reshape(self.m, n)
+        """φ (m, n) from the k one-dimensional factors of each coordinate, e (k, 2n); with
+        leading batch axes, e (..., k, 2n) gives φ (..., m, n).
+        """
+        return (e[..., :, None, :n] * e[..., None, :, n:]).reshape(*e.shape[:-2], self.m, n)
 
     def __repr__(self) -> str:
         return f"JointwiseRBF(k={self.k}, m={self.m} per joint, sigma={self.width:g})"

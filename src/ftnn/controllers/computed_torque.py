@@ -35,6 +35,12 @@ class ComputedTorqueParams:
     kd: float | tuple[float, ...] | None = None
 
 
+def commanded_acceleration(a_ref: np.ndarray, e: np.ndarray, de: np.ndarray, kp: np.ndarray,
+                           kd: np.ndarray) -> np.ndarray:
+    """``q̈d − Kp e − Kd ė`` [rad/s²], elementwise: shapes (nv,) or with leading batch axes."""
+    return a_ref - kp * e - kd * de
+
+
 class ComputedTorque(Controller):
     """Classic computed torque: exact linearisation when the nominal model is exact."""
 
@@ -56,5 +62,5 @@ class ComputedTorque(Controller):
         """τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇), shape (nv,)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
-        a_cmd = ref.a - self.kp * e - self.kd * de
+        a_cmd = commanded_acceleration(ref.a, e, de, self.kp, self.kd)
         return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)

@@ -68,6 +68,14 @@ class FIDCParams:
     error_scale: float | None = None
 
 
+def commanded_acceleration(a_ref: np.ndarray, e: np.ndarray, de: np.ndarray, kp: np.ndarray,
+                           kd: np.ndarray, alpha1: float, alpha2: float) -> np.ndarray:
+    """``q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2`` of eq. (52) [rad/s²], elementwise: shapes (nv,) or
+    with leading batch axes.
+    """
+    return a_ref - kp * sig(e, alpha1) - kd * sig(de, alpha2)
+
+
 class FIDC(Controller):
     """Finite-time inverse dynamics control, eq. (52) (Su & Zheng; the paper's baseline)."""
 
@@ -95,5 +103,5 @@ class FIDC(Controller):
         """τ (nv,) of eq. (52): M0 [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0 q̇ + G0 + F0(q̇)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
-        a_cmd = ref.a - self.kp * sig(e, self.alpha1) - self.kd * sig(de, self.alpha2)
+        a_cmd = commanded_acceleration(ref.a, e, de, self.kp, self.kd, self.alpha1, self.alpha2)
         return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)

@@ -70,7 +70,7 @@ def virtual_control(x1: np.ndarray, k1: np.ndarray, alpha: float) -> np.ndarray:
 
 
 def virtual_control_rate(x1: np.ndarray, dx1: np.ndarray, k1: np.ndarray, alpha: float,
-                         lam: float, Delta: np.ndarray | float) -> np.ndarray:
+                         lam: float | np.ndarray, Delta: np.ndarray | float) -> np.ndarray:
     """``φ̇(x1)``, the time derivative of eq. (10), guarded as in Remark 1, eq. (24).
 
     Per joint i (``ẋ1i = dx1[i]``, the measured ``ė_i``)::
@@ -104,14 +104,15 @@ Boundary = Literal["paper", "linear", "none"]
 BOUNDARIES: tuple[Boundary, ...] = ("paper", "linear", "none")
 
 
-def unit_vector_term(z: np.ndarray, delta: float, boundary: Boundary = "paper") -> np.ndarray:
+def unit_vector_term(z: np.ndarray, delta: float | np.ndarray, boundary: Boundary = "paper",
+                     ) -> np.ndarray:
     """The direction ``z/‖z‖`` of the robust term of eqs. (30)/(46), with a boundary layer.
 
     The robust acceleration is ``−K3 · unit_vector_term(z)`` (then multiplied by ``M0``).
 
     Args:
-        z: shape (n,).
-        delta: δ > 0, boundary-layer thickness (of ``‖z‖``).
+        z: shape (n,), or (..., n): a batch of vectors, each along the last axis.
+        delta: δ > 0, boundary-layer thickness (of ``‖z‖``); for a batch also (..., 1).
         boundary: Which law to use inside ``‖z‖ < δ``:
 
             - ``"paper"`` (default): eq. (39) read as ``z / (‖z‖ + δ)``; outside, ``z/‖z‖``. The
@@ -122,6 +123,8 @@ def unit_vector_term(z: np.ndarray, delta: float, boundary: Boundary = "paper") 
             - ``"none"``: eq. (46) as printed, ``z/‖z‖`` for ``z ≠ 0`` and 0 at ``z = 0``.
 
     """
+    if z.ndim > 1:  # a batch of vectors along the last axis (lockstep runs, ftnn.sweep)
+        return _unit_vector_terms(z, delta, boundary)
     nz = math.hypot(*z)  # scaled: sqrt(z·z) loses precision once z·z is subnormal (|z| < 1e-154)
     if boundary == "paper":
         return z / nz if nz >= delta else z / (nz + delta)
@@ -129,6 +132,19 @@ def unit_vector_term(z: np.ndarray, delta: float, boundary: Boundary = "paper") 
         return z / max(nz, delta)
     if boundary == "none":
         return z / nz if nz > 0.0 else np.zeros_like(z)
+    raise ParameterError(f"boundary must be one of {list(BOUNDARIES)}, got {boundary!r}")
+
+
+def _unit_vector_terms(z: np.ndarray, delta: float | np.ndarray, boundary: Boundary,
+                       ) -> np.ndarray:
+    """:func:`unit_vector_term` of each z[..., :] (``delta`` scalar or broadcast as (..., 1))."""
+    nz = np.hypot.reduce(z, axis=-1, keepdims=True)  # scaled, as math.hypot
+    if boundary == "paper":
+        return z / np.where(nz >= delta, nz, nz + delta)
+    if boundary == "linear":
+        return z / np.maximum(nz, delta)
+    if boundary == "none":
+        return np.where(nz > 0.0, z / np.where(nz > 0.0, nz, 1.0), 0.0)
     raise ParameterError(f"boundary must be one of {list(BOUNDARIES)}, got {boundary!r}")
 
 
