@@ -31,9 +31,9 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("simulation",),
         ("scenario", "metrics", "viz"),
         ("plotting",),
-        ("paper",),
+        ("paper", "sweep"),
         ("__init__",),
-        ("cli",),
+        ("cli cli_sweep",),
         ("__main__",),
     )
 )

@@ -38,6 +38,7 @@ examples:
   ftnn run --robot ur5 --controller nnftc --perturb 0.3 --disturbance sine
   ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
   ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
+  ftnn sweep --paper --seeds 25 --perturb 0,0.1,0.2,0.3   Monte Carlo on a process pool
   ftnn robots | ftnn controllers              what can be loaded, and the controllers
   ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs
 
@@ -117,6 +118,9 @@ def _parser() -> _Parser:
                               "(repeatable)")
     inspect.add_argument("--json", action="store_true", help="print one JSON object")
     sub.add_parser("controllers", help="list the controllers", parents=[common])
+    from .cli_sweep import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub, common, _scenario_flags)
     return p
 
 
@@ -536,6 +540,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .cli_sweep import cmd_sweep
+
+    return cmd_sweep(args, _scenario)
+
+
 COMMANDS = {
     "run": _cmd_run,
     "compare": _cmd_compare,
@@ -543,6 +553,7 @@ COMMANDS = {
     "robots": _cmd_robots,
     "inspect": _cmd_inspect,
     "controllers": _cmd_controllers,
+    "sweep": _cmd_sweep,
 }
 
 

@@ -1,0 +1,164 @@
+"""``ftnn sweep``: the command-line face of :mod:`ftnn.sweep` (registered by :mod:`ftnn.cli`).
+
+The base scenario of each controller is what ``ftnn run`` would build from the same flags
+(``cli._scenario``), or the paper's Section 5.1 setting with ``--paper``; the sweep then sets the
+perturbation level, the seed and the disturbance amplitude of every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .errors import ParameterError
+from .scenario import Scenario
+
+#: Defaults of the swept values.
+DEFAULT_LEVELS = "0,0.1,0.2,0.3"
+DEFAULT_SEEDS = 10
+DEFAULT_CONTROLLERS = "nnftc,fidc"
+
+
+def _floats(flag: str) -> Callable[[str], list[float]]:
+    def parse(text: str) -> list[float]:
+        try:
+            values = [float(x) for x in text.split(",") if x.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} expects comma-separated numbers, got "
+                                             f"{text!r}") from None
+        if not values:
+            raise argparse.ArgumentTypeError(f"{flag} names no value: {text!r}")
+        return values
+    return parse
+
+
+def add_parser(sub: Any, common: argparse.ArgumentParser,
+               scenario_flags: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Register ``sweep`` on the subcommands ``sub``: the scenario flags of ``run`` (with
+    ``--perturb`` and ``--disturbance-amplitude`` taking lists) and the sweep's own.
+    """
+    p = sub.add_parser("sweep", help="Monte Carlo over perturbation seeds and levels, disturbance "
+                       "amplitudes and controllers (process pool or Dask)", parents=[common],
+                       conflict_handler="resolve")
+    scenario_flags(p)
+    p.add_argument("--controllers", default=DEFAULT_CONTROLLERS,
+                   help=f"comma-separated (default {DEFAULT_CONTROLLERS}); with --paper also "
+                        "the paper's labels (nnftc-state)")
+    p.add_argument("--paper", action="store_true",
+                   help="sweep the paper's Section 5.1 scenario (two-link arm, the estimated "
+                        "arm as nominal, its gains); --perturb then perturbs the estimated arm")
+    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+                   help=f"runs per combination, seeded 0..N-1 (default {DEFAULT_SEEDS})")
+    p.add_argument("--perturb", type=_floats("--perturb"), default=None, metavar="L1,L2,...",
+                   help=f"perturbation levels of the nominal inertias (default {DEFAULT_LEVELS})")
+    p.add_argument("--disturbance-amplitude", type=_floats("--disturbance-amplitude"),
+                   default=None, metavar="A1,A2,...",
+                   help="disturbance amplitudes (noise: std) [N·m] (default: the scenario's)")
+    p.add_argument("--seed", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--engine", default="process", choices=["process", "dask"],
+                   help="process: a local process pool (default); dask: dask.distributed "
+                        "(pip install 'ftnn[dask]')")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="a running dask scheduler, e.g. tcp://host:8786 (default: a local "
+                        "cluster); implies --engine dask")
+    p.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    p.add_argument("--no-batch", action="store_true",
+                   help="simulate every run alone (default: lockstep batches where possible)")
+    p.add_argument("--max-batch", type=int, default=128, help="runs per batch (default 128)")
+    p.add_argument("--save-runs", action="store_true",
+                   help="also write every run's arrays (OUT/runs/runNNNNN.npz; runs unbatched)")
+    p.add_argument("--out", default="out/sweep",
+                   help="output folder: runs.csv, summary.csv, sweep.json, robustness.png "
+                        "(default out/sweep)")
+    p.add_argument("--no-bare", action="store_true",
+                   help="do not time the bare Pinocchio loop the wall time is compared with")
+
+
+def bases(args: argparse.Namespace,
+          scenario: Callable[..., Scenario]) -> dict[str, Scenario]:
+    """Controller label → base scenario, from the flags (``scenario`` is ``cli._scenario``)."""
+    from .cli import _names
+
+    if args.seed is not None:
+        raise ParameterError("ftnn sweep seeds its runs 0..N-1 itself: use --seeds N, not --seed")
+    if args.paper:
+        from . import paper
+
+        given = [flag for flag in ("scenario", "robot", "nominal", "control_dt", "physics_dt",
+                                   "friction", "viscous", "coulomb", "bandwidth", "disturbance")
+                 if getattr(args, flag) is not None] + (["param"] if args.param else [])
+        if given:
+            raise ParameterError(f"--paper fixes the scenario; it cannot be combined with "
+                                 f"{', '.join('--' + g.replace('_', '-') for g in given)}")
+        labels = _names(args.controllers, extra=tuple(paper.VARIANTS))
+        changes = {} if args.duration is None else {"duration": args.duration}
+        return {label: paper.scenario(label, **changes) for label in labels}
+    names = _names(args.controllers)
+    one = argparse.Namespace(**{**vars(args), "perturb": None, "disturbance_amplitude": None})
+    return {name: scenario(one, controller=name, controllers=names) for name in names}
+
+
+def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> int:
+    """Run the sweep, write its tables and figure, print the summary (or JSON)."""
+    from .io import check_writable
+    from .sweep import robustness_figure, run_sweep, summary_markdown, write_tables
+    from .sweep.bare import bare_loop
+
+    base = bases(args, scenario)
+    levels = args.perturb or [float(x) for x in DEFAULT_LEVELS.split(",")]
+    engine = "dask" if args.dask else args.engine
+    out = Path(args.out)
+    check_writable(out, folder=True)
+    save_dir = None
+    if args.save_runs:
+        save_dir = str(out / "runs")
+        Path(save_dir).mkdir(parents=True, exist_ok=True)
+    if args.max_batch < 1:
+        raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
+    result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
+                       workers=args.workers, address=args.dask, batch=not args.no_batch,
+                       max_batch=args.max_batch, save_dir=save_dir)
+    bare = None if args.no_bare else bare_loop()
+    n = len(result.rows)
+    per_run = result.wall_s / result.simulated_s  # wall per simulated second per run
+    first = next(iter(base.values()))
+    singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
+    meta: dict[str, Any] = {
+        "robot": first.robot, "controllers": list(base), "levels": levels,
+        "amplitudes": args.disturbance_amplitude, "seeds": args.seeds, "runs": n,
+        "duration_s": first.duration, "control_dt": first.control_dt,
+        "physics_dt": first.physics_dt or first.control_dt, "engine": result.engine,
+        "workers": result.workers, "modes": result.modes, "single_because": singles,
+        "wall_s": result.wall_s, "wall_per_simulated_s_per_run": per_run,
+        "bare_loop_panda_1khz_wall_per_simulated_s": bare,
+        "ratio_to_bare": None if bare is None else per_run / bare,
+    }
+    files = write_tables(result.rows, result.summary, out, meta)
+    files["figure"] = robustness_figure(
+        result.rows, out / "robustness.png",
+        title=f"{first.robot}: RMS tracking error after the settling window, {n} runs of "
+              f"{first.duration:g} s")
+    if args.json:
+        from .cli import _json
+
+        print(_json({**meta, "summary": result.summary,
+                     "files": {k: str(v) for k, v in files.items()}}))
+        return 0
+    print(f"sweep of {first.robot}: {n} runs ({len(base)} controllers × {len(levels)} levels × "
+          f"{len(args.disturbance_amplitude or [None])} amplitudes × {args.seeds} seeds), "
+          f"{first.duration:g} s each, engine {result.engine} with {result.workers} workers")
+    print("runs: " + ", ".join(f"{k} {v}" for k, v in result.modes.items())
+          + "".join(f"; single because {why}" for why in singles))
+    print(summary_markdown(result.summary))
+    line = (f"wall time {result.wall_s:.1f} s for {result.simulated_s:g} simulated s: "
+            f"{per_run:.4g} s per simulated second per run")
+    if bare is not None:
+        line += (f"; bare Pinocchio loop (panda, 1 kHz, this process) {bare:.4g} s per simulated "
+                 f"second: ratio {per_run / bare:.3g}")
+    print(line)
+    print("wrote: " + ", ".join(str(p) for p in files.values())
+          + (f", {save_dir}/run*.npz" if save_dir else ""), file=sys.stderr)
+    return 0

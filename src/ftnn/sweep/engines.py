@@ -1,0 +1,86 @@
+"""Where a sweep's jobs run: a local process pool or a dask.distributed cluster, one interface.
+
+:func:`map_jobs` applies a picklable function to each job and returns the results in the jobs'
+order, whichever worker ran them and in whatever order they finished. There is no scheduler
+here: ``concurrent.futures.ProcessPoolExecutor`` or dask.distributed's futures do the work.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, Literal, TypeVar, get_args
+
+from ..errors import ParameterError
+
+#: The engines of :func:`map_jobs`.
+Engine = Literal["process", "dask"]
+ENGINES: tuple[str, ...] = get_args(Engine)
+
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+def default_workers() -> int:
+    """The number of cores this process may use (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *,
+             workers: int | None = None, address: str | None = None) -> list[R]:
+    """``[fn(job) for job in jobs]``, computed on ``engine``.
+
+    Args:
+        fn: A module-level (picklable) function.
+        jobs: Picklable arguments, one per call.
+        engine: ``"process"`` (a local process pool) or ``"dask"`` (dask.distributed: the
+            scheduler at ``address``, or a LocalCluster of ``workers`` processes).
+        workers: Worker processes (default: every core); ignored with an ``address``.
+        address: A running dask scheduler, e.g. ``tcp://10.0.0.5:8786`` (dask only).
+
+    Raises:
+        ParameterError: an unknown engine, a bad worker count, or an address without dask.
+        ModuleNotFoundError: dask.distributed is not installed (install ``ftnn[dask]``).
+
+    """
+    if engine not in ENGINES:
+        raise ParameterError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    if workers is not None and (isinstance(workers, bool) or int(workers) != workers
+                                or workers < 1):
+        raise ParameterError(f"workers must be an integer ≥ 1, got {workers!r}")
+    if address is not None and engine != "dask":
+        raise ParameterError(f"a scheduler address ({address!r}) needs engine 'dask', "
+                             f"got {engine!r}")
+    if not jobs:
+        return []
+    n = min(workers or default_workers(), len(jobs))
+    if engine == "process":
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=n) as pool:
+            return list(pool.map(fn, jobs))
+    return _dask_map(fn, jobs, n, address)
+
+
+def _dask_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None,
+              ) -> list[R]:
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ModuleNotFoundError as exc:
+        raise ModuleNotFoundError(
+            "the dask engine needs dask.distributed: pip install 'ftnn[dask]' "
+            f"(missing module {exc.name!r})") from exc
+    cluster: Any = None
+    if address is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+    try:
+        with Client(cluster if cluster is not None else address) as client:
+            futures = client.map(fn, list(jobs), pure=False)
+            return list(client.gather(futures))
+    finally:
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,134 @@
+"""One job of a sweep, run inside a worker: a group of runs, batched where possible.
+
+Each run is reduced to a row of scalar metrics (:data:`METRICS`) at once, so a worker's memory
+does not grow with the number of runs; a run's arrays are written only when asked
+(``save_dir``), and then the run is simulated alone so that the file is a complete
+:class:`~ftnn.simulation.SimulationResult`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import metrics
+from ..errors import SimulationDiverged
+from ..scenario import build, simulate_setup
+from ..validation import strict_keywords
+from .plan import RunSpec
+
+#: The metrics of a run's row: name → meaning and unit (joint values reduced as stated).
+METRICS: dict[str, str] = {
+    "rms_error": "RMS tracking error over every joint after the settling window [rad]",
+    "max_error": "largest |e| of any joint after the settling window [rad]",
+    "iae": "IAE, eq. (48), summed over joints [rad·s]",
+    "itae": "ITAE, eq. (49), summed over joints [rad·s²]",
+    "isv": "ISV, eq. (50), summed over joints [N²·m²·s]",
+    "chattering": "total variation of τ per second, summed over joints [N·m/s]",
+    "max_torque": "largest |τ| applied to any joint [N·m]",
+}
+
+
+def settle_window(duration: float) -> float:
+    """The settling window of a run's error metrics: 1 s, at most half the run [s]."""
+    return min(1.0, 0.5 * duration)
+
+
+def trace_metrics(trace: metrics.Trace) -> dict[str, float]:
+    """The :data:`METRICS` of one run, from :mod:`ftnn.metrics`."""
+    settle = settle_window(trace.duration)
+    rms = metrics.rms_error(trace, settle)
+    return {
+        "rms_error": float(np.sqrt(np.mean(rms**2))),
+        "max_error": float(metrics.max_error(trace, settle).max()),
+        "iae": float(metrics.iae(trace).sum()),
+        "itae": float(metrics.itae(trace).sum()),
+        "isv": float(metrics.isv(trace).sum()),
+        "chattering": float(metrics.chattering(trace).sum()),
+        "max_torque": float(np.abs(trace.tau_applied).max()),
+    }
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class Outcome:
+    """How one run ended: its trace (None if it diverged), the time it diverged, the message."""
+
+    trace: metrics.Trace | None
+    diverged_at: float | None = None
+    message: str = ""
+
+
+def row(spec: RunSpec, outcome: Outcome, mode: str, wall: float) -> dict[str, Any]:
+    """The table row of a run: its parameters, status, metrics (NaN if diverged) and wall time."""
+    ok = outcome.trace is not None
+    values = trace_metrics(outcome.trace) if outcome.trace is not None else dict.fromkeys(
+        METRICS, float("nan"))
+    return {"index": spec.index, "controller": spec.label, "perturb": spec.perturb,
+            "amplitude": spec.amplitude, "seed": spec.seed,
+            "status": "ok" if ok else "diverged", "diverged_at": outcome.diverged_at,
+            "message": outcome.message, **values, "mode": mode, "wall_s": wall}
+
+
+def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
+    """Build and simulate one run alone (``ftnn.scenario``), optionally saving its arrays."""
+    start = time.perf_counter()
+    setup = build(spec.scenario)
+    try:
+        result = simulate_setup(setup)
+        outcome = Outcome(result)
+    except SimulationDiverged as exc:
+        result = exc.result
+        outcome = Outcome(None, exc.time, str(exc))
+    if save_dir is not None and result is not None:
+        result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
+    return row(spec, outcome, "single", time.perf_counter() - start)
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class Job:
+    """A group of runs for one worker: batched together if ``batch`` and they can be."""
+
+    specs: tuple[RunSpec, ...]
+    batch: bool = True
+    save_dir: str | None = None
+
+
+def run_job(job: Job) -> list[dict[str, Any]]:
+    """The rows of a job's runs (the engines' worker function)."""
+    from .batched import simulate_batch, unbatchable
+
+    why = ("not asked" if not job.batch else "--save-runs writes each run's full result"
+           if job.save_dir is not None else "one run" if len(job.specs) < 2 else None)
+    if why is None:
+        start = time.perf_counter()
+        setups = [build(s.scenario) for s in job.specs]
+        why = unbatchable(setups)
+        if why is None:
+            outcomes = simulate_batch(setups)
+            wall = (time.perf_counter() - start) / len(job.specs)
+            return [row(s, o, "batched", wall) for s, o in zip(job.specs, outcomes)]
+    return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
+
+
+def jobs(specs: Sequence[RunSpec], workers: int, batch: bool = True, max_batch: int = 128,
+         save_dir: str | None = None) -> list[Job]:
+    """Split the runs into jobs: runs of one label together (they can step in lockstep), each
+    label's runs in at least ``workers`` jobs of at most ``max_batch`` runs (balanced).
+    """
+    by_label: dict[str, list[RunSpec]] = {}
+    for s in specs:
+        by_label.setdefault(s.label, []).append(s)
+    out = []
+    for group in by_label.values():
+        n_jobs = max(min(workers, len(group)), -(-len(group) // max_batch))
+        size = -(-len(group) // n_jobs)
+        out += [Job(specs=tuple(group[i:i + size]), batch=batch, save_dir=save_dir)
+                for i in range(0, len(group), size)]
+    return out
