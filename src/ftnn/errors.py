@@ -61,6 +61,10 @@ class ViewerUnavailableError(FtnnError, ImportError):
     """The optional viewer dependency (meshcat) cannot be imported; the message says what to install."""
 
 
+class EngineUnavailableError(FtnnError, ImportError):
+    """A sweep engine whose optional dependency is missing (names the extra to install)."""
+
+
 class LogTooLargeError(FtnnError, MemoryError):
     """A run whose log would not fit in the available memory (refused before it starts)."""
 

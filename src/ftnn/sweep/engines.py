@@ -11,7 +11,7 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any, Literal, TypeVar, get_args
 
-from ..errors import ParameterError
+from ..errors import EngineUnavailableError, ParameterError
 
 #: The engines of :func:`map_jobs`.
 Engine = Literal["process", "dask"]
@@ -43,7 +43,7 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
 
     Raises:
         ParameterError: an unknown engine, a bad worker count, or an address without dask.
-        ModuleNotFoundError: dask.distributed is not installed (install ``ftnn[dask]``).
+        EngineUnavailableError: dask.distributed is not installed (install ``ftnn[dask]``).
 
     """
     if engine not in ENGINES:
@@ -69,10 +69,10 @@ def _dask_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: st
               ) -> list[R]:
     try:
         from dask.distributed import Client, LocalCluster
-    except ModuleNotFoundError as exc:
-        raise ModuleNotFoundError(
-            "the dask engine needs dask.distributed: pip install 'ftnn[dask]' "
-            f"(missing module {exc.name!r})") from exc
+    except ImportError as exc:
+        raise EngineUnavailableError(
+            "engine 'dask' needs the optional extra ftnn[dask] (dask.distributed): "
+            f"pip install 'ftnn[dask]' ({exc})") from exc
     cluster: Any = None
     if address is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -1,0 +1,189 @@
+"""ftnn sweep: the plan, the engines (process pool and Dask give the same metrics, in any order),
+the batched lockstep runs (equal to single runs to round-off), the tables and the command.
+
+Tolerance of batched against single runs: the two differ only in the order of floating-point
+operations (RNEA for M0 a + C0 q̇ + G0 instead of CRBA·a + NLE, ABA on unit torques for (M + h Fv)⁻¹
+instead of computeMinverse, a batched hypot), so every metric agrees to a relative 1e-9 and the
+error signal to 1e-12 rad.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ftnn import paper
+from ftnn.cli import main
+from ftnn.errors import EngineUnavailableError, ParameterError, SimulationDiverged
+from ftnn.scenario import Scenario, build, simulate_setup
+from ftnn.simulation import DivergenceLimits, simulate
+from ftnn.sweep import METRICS, jobs, map_jobs, plan, run_job, summarize, with_amplitude
+from ftnn.sweep import batched
+from ftnn.sweep.runs import Job, run_single, trace_metrics
+
+#: Relative agreement of a batched run's metrics with the same run alone, and of its error [rad].
+METRIC_RTOL, ERROR_ATOL = 1e-9, 1e-12
+
+
+def small_bases():
+    """Two controllers on the two-link arm at 1 kHz, 0.05 s: runs of a few ms each."""
+    base = Scenario(robot="two_link_planar", duration=0.05, control_dt=1e-3,
+                    disturbance={"type": "sine", "amplitude": 0.1})
+    return {"computed-torque": base, "fidc": base.replace(controller="fidc")}
+
+
+def comparable(rows):
+    """The rows without what legitimately differs between engines (wall time)."""
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_plan_covers_every_combination_seeded_by_its_own_parameters():
+    runs = plan(small_bases(), seeds=3, levels=[0.0, 0.2], amplitudes=[0.1, 0.5])
+    assert len(runs) == 2 * 2 * 2 * 3
+    assert [r.index for r in runs] == list(range(24))
+    keys = {(r.label, r.perturb, r.amplitude, r.seed) for r in runs}
+    assert len(keys) == 24
+    r = runs[-1]
+    assert (r.scenario.perturb, r.scenario.seed, r.scenario.disturbance["amplitude"]) == (
+        0.2, 2, 0.5)
+    # the same seed perturbs the same way whatever the controller: one nominal model per seed
+    a = build(runs[3].scenario).nominal_model  # computed-torque, level 0, amplitude 0.5, seed 0
+    b = build(runs[15].scenario).nominal_model  # fidc, the same
+    assert a.inertias[1].mass == b.inertias[1].mass
+
+
+def test_plan_errors_name_the_value():
+    with pytest.raises(ParameterError, match=r"seeds must be an integer ≥ 1, got 0"):
+        plan(small_bases(), seeds=0, levels=[0.1])
+    with pytest.raises(ParameterError, match=r"\[0, 1\), got 1.5"):
+        plan(small_bases(), seeds=1, levels=[1.5])
+    with pytest.raises(ParameterError, match="needs a disturbance"):
+        with_amplitude(Scenario(), 0.3)
+    noise = with_amplitude(Scenario(disturbance={"type": "noise"}), 0.3)
+    assert noise.disturbance["std"] == 0.3
+
+
+def test_process_pool_and_dask_give_identical_metrics_in_any_order():
+    specs = plan(small_bases(), seeds=2, levels=[0.0, 0.3])
+    work = jobs(specs, workers=2)
+    assert len(work) == 4  # two jobs per controller label, balanced over two workers
+    on_pool = [r for part in map_jobs(run_job, work, "process", workers=2) for r in part]
+    on_dask = [r for part in map_jobs(run_job, work[::-1], "dask", workers=2) for r in part]
+    on_dask.sort(key=lambda r: r["index"])
+    assert comparable(on_pool) == comparable(on_dask)
+    assert all(r["status"] == "ok" and r["mode"] == "batched" for r in on_pool)
+    perturbed = [r["rms_error"] for r in on_pool if r["perturb"] > 0]
+    assert len(set(perturbed)) == len(perturbed)  # each seed its own nominal model
+    exact = [(r["controller"], r["rms_error"]) for r in on_pool if r["perturb"] == 0]
+    assert len(set(exact)) == 2  # at level 0 the seed changes nothing (no noise)
+
+
+def test_dask_missing_names_the_extra(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(EngineUnavailableError, match=r"ftnn\[dask\]"):
+        map_jobs(abs, [1, 2], "dask")
+    with pytest.raises(ParameterError, match="engine must be one of"):
+        map_jobs(abs, [1], "threads")
+
+
+def _compare(scenarios):
+    setups = [build(s) for s in scenarios]
+    assert batched.unbatchable(setups) is None
+    outcomes = batched.simulate_batch(setups)
+    for s, out in zip(scenarios, outcomes):
+        single = simulate_setup(build(s))
+        assert out.trace is not None
+        np.testing.assert_allclose(out.trace.error, single.error, rtol=0, atol=ERROR_ATOL)
+        got, want = trace_metrics(out.trace), trace_metrics(single)
+        for name in METRICS:
+            assert got[name] == pytest.approx(want[name], rel=METRIC_RTOL), name
+
+
+@pytest.mark.parametrize("label", ["nnftc", "fidc", "nnftc-state"])
+def test_batched_runs_equal_single_runs_on_the_paper_arm(label, monkeypatch):
+    """The paper's scenario (Coulomb friction, sine disturbance, 10 kHz) through a velocity
+    reversal at t = 0.25 s, where joints stick: the per-run box solve is exercised too."""
+    calls = []
+    solve = batched.solve_coulomb_box
+    monkeypatch.setattr(batched, "solve_coulomb_box",
+                        lambda *a: calls.append(1) or solve(*a))
+    scenarios = [paper.scenario(label, duration=0.3, perturb=level, seed=seed,
+                                disturbance={"type": "sine", "amplitude": amp, "omega": 10.0})
+                 for level, seed, amp in ((0.0, 0, 0.2), (0.3, 1, 0.5), (0.3, 2, 0.0))]
+    _compare(scenarios)
+    assert calls, "no run stuck: the sticking branch was not compared"
+
+
+@pytest.mark.parametrize("controller", ["computed-torque", "nnftc"])
+def test_batched_runs_equal_single_runs_on_the_panda(controller):
+    """Seven joints, the default per-joint network, explicit Coulomb friction, 1 kHz."""
+    base = Scenario(robot="panda", controller=controller, duration=0.1, friction="explicit",
+                    viscous=0.2, coulomb=0.5, saturate=True)
+    _compare([base.replace(perturb=0.2, seed=s) for s in range(3)])
+
+
+def test_batched_divergence_at_the_same_time_as_single_runs(monkeypatch):
+    limits = DivergenceLimits(velocity=3.0)  # the reference reaches 2π rad/s at t = 0
+    scenarios = [paper.scenario("fidc", duration=0.2, perturb=0.2, seed=s) for s in range(2)]
+    outcomes = batched.simulate_batch([build(s) for s in scenarios], limits)
+    for s, out in zip(scenarios, outcomes):
+        setup = build(s)
+        with pytest.raises(SimulationDiverged) as exc:
+            simulate(setup.plant, setup.controller, setup.reference, s.duration,
+                     control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
+                     limits=limits)
+        assert out.trace is None and out.diverged_at == pytest.approx(exc.value.time, abs=1e-12)
+
+
+def test_controllers_without_a_batched_law_run_alone_and_say_why():
+    base = Scenario(robot="two_link_planar", controller="pd-gravity", duration=0.05)
+    specs = plan({"pd-gravity": base}, seeds=2, levels=[0.1])
+    rows = run_job(Job(specs=tuple(specs)))
+    assert [r["mode"] for r in rows] == ["single", "single"]
+    assert "no batched law" in rows[0]["single_because"]
+    alone = run_single(specs[0])
+    assert {k: rows[0][k] for k in METRICS} == {k: alone[k] for k in METRICS}
+
+
+def test_summary_mean_spread_and_worst_by_hand():
+    rows = [{"controller": "a", "perturb": 0.1, "amplitude": None, "status": s,
+             **dict.fromkeys(METRICS, x)} for s, x in (("ok", 1.0), ("ok", 3.0),
+                                                          ("diverged", math.nan))]
+    (entry,) = summarize(rows)
+    assert (entry["runs"], entry["diverged"]) == (3, 1)
+    assert (entry["rms_error_mean"], entry["rms_error_std"], entry["rms_error_worst"]) == (
+        2.0, 1.0, 3.0)
+
+
+def test_cli_sweep_writes_tables_and_figure(tmp_path, capsys):
+    out = tmp_path / "sw"
+    status = main(["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque,fidc",
+                   "--seeds", "2", "--perturb", "0,0.2", "--duration", "0.05", "--control-dt",
+                   "0.001", "--disturbance", "sine", "--disturbance-amplitude", "0.1,0.4",
+                   "--workers", "1", "--no-bare", "--json", "--out", str(out)])
+    assert status == 0
+    meta = json.loads(capsys.readouterr().out)
+    assert meta["runs"] == 16 and len(meta["summary"]) == 8
+    assert meta["modes"] == {"batched": 16}
+    table = (out / "runs.csv").read_text().splitlines()
+    assert len(table) == 17 and table[0].startswith("index,controller,perturb,amplitude,seed")
+    saved = json.loads((out / "sweep.json").read_text())
+    assert [r["index"] for r in saved["runs"]] == list(range(16))
+    assert (out / "robustness.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seed", "3"], "use --seeds N"),
+    (["--disturbance-amplitude", "0.1"], "needs a disturbance"),
+    (["--perturb", "0,x"], "--perturb expects comma-separated numbers"),
+    (["--paper", "--robot", "panda"], "--paper fixes the scenario; it cannot be combined with "
+                                      "--robot"),
+])
+def test_cli_sweep_errors_are_one_line(argv, message, tmp_path, capsys):
+    status = main(["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque",
+                   "--seeds", "1", "--duration", "0.01", "--out", str(tmp_path), *argv])
+    err = capsys.readouterr().err
+    assert status == 2 and message in err and err.count("\n") == 1
