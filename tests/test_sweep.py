@@ -18,8 +18,7 @@ from ftnn.cli import main
 from ftnn.errors import EngineUnavailableError, ParameterError, SimulationDiverged
 from ftnn.scenario import Scenario, build, simulate_setup
 from ftnn.simulation import DivergenceLimits, simulate
-from ftnn.sweep import METRICS, jobs, map_jobs, plan, run_job, summarize, with_amplitude
-from ftnn.sweep import batched
+from ftnn.sweep import METRICS, batched, jobs, map_jobs, plan, run_job, summarize, with_amplitude
 from ftnn.sweep.runs import Job, run_single, trace_metrics
 
 #: Relative agreement of a batched run's metrics with the same run alone, and of its error [rad].
