@@ -248,16 +248,9 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
 
 def _json(obj: Any) -> str:
     """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
-    def clean(x: Any) -> Any:
-        if isinstance(x, float) and not np.isfinite(x):
-            return None
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        return x
+    from .io import json_ready
 
-    return json.dumps(clean(obj), indent=2, allow_nan=False)
+    return json.dumps(json_ready(obj), indent=2, allow_nan=False)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

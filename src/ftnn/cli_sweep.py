@@ -101,6 +101,28 @@ def bases(args: argparse.Namespace,
     return {name: scenario(one, controller=name, controllers=names) for name in names}
 
 
+def timing(wall: float, cpu: float, simulated: float, before: tuple[float, float] | None,
+           after: tuple[float, float] | None) -> dict[str, float | None]:
+    """A sweep's time per simulated second per run, and its ratios to the bare loop.
+
+    Args:
+        wall: The sweep's wall time [s]; ``cpu``: its runs' CPU time, summed [s].
+        simulated: The simulated time of all runs [s].
+        before, after: (wall, CPU) per simulated second of the bare loop, timed just before and
+            after the sweep (their mean is the yardstick), or None.
+
+    """
+    out: dict[str, float | None] = {"wall_per_run_s": wall / simulated,
+                                    "cpu_per_run_s": cpu / simulated}
+    if before is None or after is None:
+        return {**out, **dict.fromkeys(("bare_wall_s", "bare_cpu_s", "bare_wall_before_s",
+                                        "bare_wall_after_s", "ratio_wall", "ratio_cpu"))}
+    bare_wall, bare_cpu = 0.5 * (before[0] + after[0]), 0.5 * (before[1] + after[1])
+    return {**out, "bare_wall_s": bare_wall, "bare_cpu_s": bare_cpu,
+            "bare_wall_before_s": before[0], "bare_wall_after_s": after[0],
+            "ratio_wall": wall / simulated / bare_wall, "ratio_cpu": cpu / simulated / bare_cpu}
+
+
 def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> int:
     """Run the sweep, write its tables and figure, print the summary (or JSON)."""
     from .io import check_writable
@@ -118,12 +140,12 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         Path(save_dir).mkdir(parents=True, exist_ok=True)
     if args.max_batch < 1:
         raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
+    before = None if args.no_bare else bare_loop()
     result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
                        workers=args.workers, address=args.dask, batch=not args.no_batch,
                        max_batch=args.max_batch, save_dir=save_dir)
-    bare = None if args.no_bare else bare_loop()
+    after = None if args.no_bare else bare_loop()
     n = len(result.rows)
-    per_run = result.wall_s / result.simulated_s  # wall per simulated second per run
     first = next(iter(base.values()))
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
     meta: dict[str, Any] = {
@@ -132,15 +154,14 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         "duration_s": first.duration, "control_dt": first.control_dt,
         "physics_dt": first.physics_dt or first.control_dt, "engine": result.engine,
         "workers": result.workers, "modes": result.modes, "single_because": singles,
-        "wall_s": result.wall_s, "wall_per_simulated_s_per_run": per_run,
-        "bare_loop_panda_1khz_wall_per_simulated_s": bare,
-        "ratio_to_bare": None if bare is None else per_run / bare,
+        "wall_s": result.wall_s, **timing(result.wall_s, sum(r["cpu_s"] for r in result.rows),
+                                          result.simulated_s, before, after),
     }
     files = write_tables(result.rows, result.summary, out, meta)
     files["figure"] = robustness_figure(
         result.rows, out / "robustness.png",
-        title=f"{first.robot}: RMS tracking error after the settling window, {n} runs of "
-              f"{first.duration:g} s")
+        title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
+              "band ±1 std, dashed worst")
     if args.json:
         from .cli import _json
 
@@ -153,12 +174,14 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
     print("runs: " + ", ".join(f"{k} {v}" for k, v in result.modes.items())
           + "".join(f"; single because {why}" for why in singles))
     print(summary_markdown(result.summary))
-    line = (f"wall time {result.wall_s:.1f} s for {result.simulated_s:g} simulated s: "
-            f"{per_run:.4g} s per simulated second per run")
-    if bare is not None:
-        line += (f"; bare Pinocchio loop (panda, 1 kHz, this process) {bare:.4g} s per simulated "
-                 f"second: ratio {per_run / bare:.3g}")
-    print(line)
+    print(f"wall time {result.wall_s:.1f} s for {result.simulated_s:g} simulated s: "
+          f"{meta['wall_per_run_s']:.4g} s per simulated second per run (CPU "
+          f"{meta['cpu_per_run_s']:.4g} s)")
+    if meta["bare_wall_s"] is not None:
+        print(f"bare Pinocchio loop (panda, 1 kHz, timed before and after in this process): "
+              f"{meta['bare_wall_s']:.4g} s wall, {meta['bare_cpu_s']:.4g} s CPU per simulated "
+              f"second; ratio per run: wall {meta['ratio_wall']:.3g}, CPU "
+              f"{meta['ratio_cpu']:.3g}")
     print("wrote: " + ", ".join(str(p) for p in files.values())
           + (f", {save_dir}/run*.npz" if save_dir else ""), file=sys.stderr)
     return 0

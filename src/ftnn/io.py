@@ -1,14 +1,16 @@
-"""File output shared by every writer (results, figures, tables, HTML): atomic writes, and a check
-that an output path can be written, made before a long run rather than after it.
+"""File output shared by every writer (results, figures, tables, HTML): atomic writes, a check
+that an output path can be written, made before a long run rather than after it, and values made
+ready for strict JSON.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 from .errors import OutputError
 
@@ -65,3 +67,16 @@ def check_writable(path: str | os.PathLike, *, folder: bool = False) -> Path:
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise OutputError(f"cannot write {path}: permission denied in {ancestor}")
     return path
+
+
+def json_ready(x: Any) -> Any:
+    """``x`` with every non-finite float as None, through dicts, lists and tuples (strict JSON
+    has no NaN or Infinity).
+    """
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_ready(v) for v in x]
+    return x

@@ -18,9 +18,10 @@ from ..plant import rk4
 from ..robot import load_robot
 
 
-def bare_loop(robot: str = "panda", duration: float = 2.0, dt: float = 1e-3) -> float:
-    """Wall seconds per simulated second of the bare loop on ``robot`` (joints with nq = nv) at
-    period ``dt`` [s], tracking ``q_d = home + 0.2 sin(πt)`` rad on every joint.
+def bare_loop(robot: str = "panda", duration: float = 2.0, dt: float = 1e-3,
+              ) -> tuple[float, float]:
+    """(wall, CPU) seconds per simulated second of the bare loop on ``robot`` (joints with
+    nq = nv) at period ``dt`` [s], tracking ``q_d = home + 0.2 sin(πt)`` rad on every joint.
     """
     model = load_robot(robot).model
     data = model.createData()
@@ -37,7 +38,7 @@ def bare_loop(robot: str = "panda", duration: float = 2.0, dt: float = 1e-3) -> 
     def integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return q + dq  # the Panda's joints: nq = nv
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for k in range(steps):
         t = k * dt
         s, c = np.sin(omega * t), np.cos(omega * t)
@@ -45,8 +46,8 @@ def bare_loop(robot: str = "panda", duration: float = 2.0, dt: float = 1e-3) -> 
         a_cmd = ad - kp * (q - qd) - kd * (v - vd)
         tau = pin.crba(model, data, q) @ a_cmd + pin.nonLinearEffects(model, data, q, v)
         q, v = rk4(forward, integrate, q, v, tau, tau, tau, dt)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     if not np.all(np.isfinite(q)) or np.abs(q - home).max() > 1.0:  # the loop must track
         raise RuntimeError(f"the bare loop on {robot} did not track its reference: "
                            f"|q − home| = {np.abs(q - home).max():.3g} rad")
-    return wall / duration
+    return wall / duration, cpu / duration

@@ -1,4 +1,4 @@
-"""The robustness figure of a sweep: a metric against the perturbation level, per controller."""
+"""The robustness figure of a sweep: metrics against the perturbation level, per controller."""
 
 from __future__ import annotations
 
@@ -12,51 +12,59 @@ from ..io import atomic_write
 from ..plotting import _plt
 from .runs import METRICS
 
+#: Axis labels of the metrics the figure shows by default.
+LABELS = {"rms_error": "RMS error after the settling window [rad]",
+          "iae": "IAE, summed over joints [rad·s]"}
+
 
 def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
-                      metric: str = "rms_error", title: str = "") -> Path:
-    """``metric`` against the perturbation level: each run a dot, the mean a line, ±1 std a band,
-    the worst case a dashed line; one colour per controller, one panel per disturbance amplitude.
-    Log scale when the values span more than a decade. Written atomically as a PNG.
+                      metrics: Sequence[str] = ("rms_error", "iae"), title: str = "") -> Path:
+    """Each of ``metrics`` (columns) against the perturbation level, one row of panels per
+    disturbance amplitude: each run a dot (spread sideways per controller), the mean a line,
+    ±1 std a band, the worst case a dashed line; one colour per controller; log scale when a
+    panel's values span more than a decade. Written atomically as a PNG.
     """
     plt = _plt()
     amplitudes = list(dict.fromkeys(r["amplitude"] for r in rows))
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
-    fig, axes = plt.subplots(1, len(amplitudes), figsize=(5.5 * len(amplitudes), 4.2),
-                             squeeze=False, sharey=True)
-    values = [r[metric] for r in rows if r["status"] == "ok"]
-    log = bool(values) and min(values) > 0 and max(values) / min(values) > 10
-    for ax, amp in zip(axes[0], amplitudes):
-        for i, name in enumerate(controllers):
-            color = f"C{i}"
-            runs = [r for r in rows if r["controller"] == name and r["amplitude"] == amp]
-            levels = sorted({r["perturb"] for r in runs})
-            ok = [r for r in runs if r["status"] == "ok"]
-            ax.plot([r["perturb"] for r in ok], [r[metric] for r in ok], ".", color=color,
-                    alpha=0.25, ms=4)
-            stats = []
-            for level in levels:
-                x = np.array([r[metric] for r in ok if r["perturb"] == level])
-                stats.append((x.mean(), x.std(), x.max()) if x.size else (np.nan,) * 3)
-            mean, std, worst = (np.array(s) for s in zip(*stats))
-            diverged = sum(r["status"] != "ok" for r in runs)
-            label = name + (f" ({diverged} diverged)" if diverged else "")
-            ax.plot(levels, mean, "-o", color=color, label=f"{label}: mean")
-            ax.fill_between(levels, np.maximum(mean - std, 0 if not log else mean * 0.5),
-                            mean + std, color=color, alpha=0.2)
-            ax.plot(levels, worst, "--", color=color, lw=1, label=f"{name}: worst")
-        ax.set_xlabel("perturbation level of the nominal inertias")
-        ax.set_title("disturbance: the scenario's" if amp is None else
-                     f"disturbance amplitude {amp:g} N·m", fontsize=10)
-        ax.grid(True, alpha=0.3)
-        if log:
-            ax.set_yscale("log")
-    axes[0][0].set_ylabel(METRICS[metric].replace(" after the settling window", "\n(after the "
-                                                   "settling window)"))
-    axes[0][-1].legend(fontsize=8)
-    n = len(rows)
-    fig.suptitle(title or f"{metric} over {n} runs (dots: runs; band: mean ± 1 std)",
-                 fontsize=11)
+    levels_all = sorted({r["perturb"] for r in rows})
+    step = min(np.diff(levels_all)) if len(levels_all) > 1 else 0.1
+    fig, axes = plt.subplots(len(amplitudes), len(metrics), squeeze=False,
+                             figsize=(5.2 * len(metrics), 3.8 * len(amplitudes) + 0.6))
+    for row_axes, amp in zip(axes, amplitudes):
+        for ax, metric in zip(row_axes, metrics):
+            values = [r[metric] for r in rows if r["status"] == "ok" and r["amplitude"] == amp]
+            log = bool(values) and min(values) > 0 and max(values) / min(values) > 10
+            for i, name in enumerate(controllers):
+                color = f"C{i}"
+                runs = [r for r in rows if r["controller"] == name and r["amplitude"] == amp]
+                ok = [r for r in runs if r["status"] == "ok"]
+                levels = sorted({r["perturb"] for r in runs})
+                shift = 0.12 * step * (i - 0.5 * (len(controllers) - 1))
+                ax.plot([r["perturb"] + shift for r in ok], [r[metric] for r in ok], ".",
+                        color=color, alpha=0.3, ms=3)
+                stats = []
+                for level in levels:
+                    x = np.array([r[metric] for r in ok if r["perturb"] == level])
+                    stats.append((x.mean(), x.std(), x.max()) if x.size else (np.nan,) * 3)
+                mean, std, worst = (np.array(s) for s in zip(*stats))
+                diverged = len(runs) - len(ok)
+                ax.plot(levels, mean, "-o", color=color, ms=4,
+                        label=f"{name} mean" + (f" ({diverged} diverged)" if diverged else ""))
+                low = np.maximum(mean - std, 0.5 * mean if log else 0.0)
+                ax.fill_between(levels, low, mean + std, color=color, alpha=0.15)
+                ax.plot(levels, worst, "--", color=color, lw=1, label=f"{name} worst")
+            ax.set_xlabel("perturbation level of the nominal inertias")
+            ax.set_ylabel(LABELS.get(metric, METRICS[metric]), fontsize=9)
+            if len(amplitudes) > 1 or amp is not None:
+                ax.set_title(f"disturbance amplitude {amp:g} N·m" if amp is not None else
+                             "the scenario's disturbance", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            if log:
+                ax.set_yscale("log")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(title or f"{len(rows)} runs: dots runs, line mean, band ±1 std, dashed worst",
+                 fontsize=10)
     fig.tight_layout()
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))

@@ -64,20 +64,37 @@ class Outcome:
     message: str = ""
 
 
-def row(spec: RunSpec, outcome: Outcome, mode: str, wall: float) -> dict[str, Any]:
-    """The table row of a run: its parameters, status, metrics (NaN if diverged) and wall time."""
+class Clock:
+    """Wall and CPU time of this process since it was made [s] (``time.process_time``: the
+    time the run had a core, which a loaded machine does not inflate as it does wall time).
+    """
+
+    def __init__(self) -> None:
+        self.wall, self.cpu = time.perf_counter(), time.process_time()
+
+    def split(self, runs: int = 1) -> tuple[float, float]:
+        """(wall, CPU) per run of ``runs`` sharing the time since the clock was made [s]."""
+        return ((time.perf_counter() - self.wall) / runs, (time.process_time() - self.cpu) / runs)
+
+
+def row(spec: RunSpec, outcome: Outcome, mode: str, times: tuple[float, float],
+        ) -> dict[str, Any]:
+    """The table row of a run: its parameters, status, metrics (NaN if diverged), wall and CPU
+    time (for a batched run: its share of the batch's).
+    """
     ok = outcome.trace is not None
     values = trace_metrics(outcome.trace) if outcome.trace is not None else dict.fromkeys(
         METRICS, float("nan"))
     return {"index": spec.index, "controller": spec.label, "perturb": spec.perturb,
             "amplitude": spec.amplitude, "seed": spec.seed,
             "status": "ok" if ok else "diverged", "diverged_at": outcome.diverged_at,
-            "message": outcome.message, **values, "mode": mode, "wall_s": wall}
+            "message": outcome.message, **values, "mode": mode, "wall_s": times[0],
+            "cpu_s": times[1]}
 
 
 def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
     """Build and simulate one run alone (``ftnn.scenario``), optionally saving its arrays."""
-    start = time.perf_counter()
+    clock = Clock()
     setup = build(spec.scenario)
     try:
         result = simulate_setup(setup)
@@ -87,7 +104,7 @@ def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
         outcome = Outcome(None, exc.time, str(exc))
     if save_dir is not None and result is not None:
         result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
-    return row(spec, outcome, "single", time.perf_counter() - start)
+    return row(spec, outcome, "single", clock.split())
 
 
 @strict_keywords
@@ -107,13 +124,13 @@ def run_job(job: Job) -> list[dict[str, Any]]:
     why = ("not asked" if not job.batch else "--save-runs writes each run's full result"
            if job.save_dir is not None else "one run" if len(job.specs) < 2 else None)
     if why is None:
-        start = time.perf_counter()
+        clock = Clock()
         setups = [build(s.scenario) for s in job.specs]
         why = unbatchable(setups)
         if why is None:
             outcomes = simulate_batch(setups)
-            wall = (time.perf_counter() - start) / len(job.specs)
-            return [row(s, o, "batched", wall) for s, o in zip(job.specs, outcomes)]
+            times = clock.split(len(job.specs))
+            return [row(s, o, "batched", times) for s, o in zip(job.specs, outcomes)]
     return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
 
 

@@ -14,12 +14,12 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from ..io import atomic_write
+from ..io import atomic_write, json_ready
 from .runs import METRICS
 
-#: The columns of the per-run table, in order (then the :data:`METRICS`, mode and wall time).
+#: The columns of the per-run table, in order.
 COLUMNS = ("index", "controller", "perturb", "amplitude", "seed", "status", "diverged_at",
-           *METRICS, "mode", "wall_s")
+           *METRICS, "mode", "wall_s", "cpu_s")
 
 
 def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -55,17 +55,6 @@ def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
     for r in rows:
         writer.writerow({k: "" if r.get(k) is None else r[k] for k in columns})
     return buf.getvalue()
-
-
-def json_ready(x: Any) -> Any:
-    """``x`` with non-finite floats as None (strict JSON has no NaN)."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: json_ready(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [json_ready(v) for v in x]
-    return x
 
 
 def _writer(text: str) -> Callable[[BinaryIO], object]:
