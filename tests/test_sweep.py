@@ -33,8 +33,8 @@ def small_bases():
 
 
 def comparable(rows):
-    """The rows without what legitimately differs between engines (wall time)."""
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+    """The rows without what legitimately differs between engines (wall and CPU time)."""
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")} for r in rows]
 
 
 def test_plan_covers_every_combination_seeded_by_its_own_parameters():
@@ -66,7 +66,8 @@ def test_plan_errors_name_the_value():
 def test_process_pool_and_dask_give_identical_metrics_in_any_order():
     specs = plan(small_bases(), seeds=2, levels=[0.0, 0.3])
     work = jobs(specs, workers=2)
-    assert len(work) == 4  # two jobs per controller label, balanced over two workers
+    assert [len(j.specs) for j in work] == [4, 4]  # one batch per label, one per worker
+    assert [len(j.specs) for j in jobs(specs, workers=3, max_batch=3)] == [2, 2, 2, 2]
     on_pool = [r for part in map_jobs(run_job, work, "process", workers=2) for r in part]
     on_dask = [r for part in map_jobs(run_job, work[::-1], "dask", workers=2) for r in part]
     on_dask.sort(key=lambda r: r["index"])

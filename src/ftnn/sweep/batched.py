@@ -363,9 +363,10 @@ def simulate_batch(setups: Sequence[Setup], limits: DivergenceLimits | None = No
     q_safe, v_safe = q.copy(), v.copy()
 
     def check(t: float, x: np.ndarray, bound: float) -> None:
+        if np.abs(x).max() <= bound:  # False for NaN too: one cheap test per step, as simulate
+            return
         bad = alive & ~(np.abs(x).max(axis=1) <= bound)
-        if bad.any():
-            alive[bad], fault_t[bad] = False, t
+        alive[bad], fault_t[bad] = False, t
 
     for k in range(n):
         t = k * control_dt

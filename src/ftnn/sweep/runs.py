@@ -136,15 +136,17 @@ def run_job(job: Job) -> list[dict[str, Any]]:
 
 def jobs(specs: Sequence[RunSpec], workers: int, batch: bool = True, max_batch: int = 128,
          save_dir: str | None = None) -> list[Job]:
-    """Split the runs into jobs: runs of one label together (they can step in lockstep), each
-    label's runs in at least ``workers`` jobs of at most ``max_batch`` runs (balanced).
+    """Split the runs into jobs: runs of one label together (they can step in lockstep), in
+    jobs of at most ``max_batch`` runs, and at least ``workers`` jobs in all (equal shares of
+    each label), so that every worker has one; fewer, larger batches step faster per run.
     """
     by_label: dict[str, list[RunSpec]] = {}
     for s in specs:
         by_label.setdefault(s.label, []).append(s)
+    per_label = -(-workers // max(len(by_label), 1))
     out = []
     for group in by_label.values():
-        n_jobs = max(min(workers, len(group)), -(-len(group) // max_batch))
+        n_jobs = max(min(per_label, len(group)), -(-len(group) // max_batch))
         size = -(-len(group) // n_jobs)
         out += [Job(specs=tuple(group[i:i + size]), batch=batch, save_dir=save_dir)
                 for i in range(0, len(group), size)]
