@@ -117,11 +117,14 @@ def test_batched_runs_equal_single_runs_on_the_paper_arm(label, monkeypatch):
     assert calls, "no run stuck: the sticking branch was not compared"
 
 
-@pytest.mark.parametrize("controller", ["computed-torque", "nnftc"])
-def test_batched_runs_equal_single_runs_on_the_panda(controller):
-    """Seven joints, the default per-joint network, explicit Coulomb friction, 1 kHz."""
-    base = Scenario(robot="panda", controller=controller, duration=0.1, friction="explicit",
-                    viscous=0.2, coulomb=0.5, saturate=True)
+@pytest.mark.parametrize("controller, friction", [
+    ("computed-torque", {}),  # the URDF's: viscous only (one damped ABA per step)
+    ("nnftc", {"friction": "explicit", "viscous": 0.2, "coulomb": 0.5}),
+])
+def test_batched_runs_equal_single_runs_on_the_panda(controller, friction):
+    """Seven joints, the default per-joint network, with and without Coulomb friction, 1 kHz."""
+    base = Scenario(robot="panda", controller=controller, duration=0.1, saturate=True,
+                    **friction)
     _compare([base.replace(perturb=0.2, seed=s) for s in range(3)])
 
 

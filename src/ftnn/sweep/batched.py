@@ -153,15 +153,20 @@ class _Plant:
                            tau - d(t + h), h)
         if not self.friction:
             return q_new, v_new
-        k_inv = self._k_inv(q_new)
-        b = v_new - h * np.einsum("bij,bj->bi", k_inv, self.fv * v_new)
-        stuck = np.zeros(b.shape, dtype=bool)
-        v_plus = b
-        if self.coulomb:
+        stuck = np.zeros(v.shape, dtype=bool)
+        if self.coulomb:  # the box problem needs K⁻¹ itself
+            k_inv = self._k_inv(q_new)
+            b = v_new - h * np.einsum("bij,bj->bi", k_inv, self.fv * v_new)
             v_plus, stuck = self._coulomb(h * k_inv, b)
+        else:  # viscous only: one product K⁻¹ (Fv v*), one ABA of the damped model
+            v_plus = v_new - h * self._k_inv_times(q_new, self.fv * v_new)
         dq = (q_new - q) + 0.5 * h * (v_plus - v_new)
         dq = np.where(stuck, 0.5 * h * v, dq)
         return q + dq, v_plus
+
+    def _k_inv_times(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """(M(q) + h Fv)⁻¹ x of every run, (B, nv)."""
+        return pin.abaInParallel(1, self.damped, q.T, np.zeros(x.shape[::-1]), x.T).T
 
     def _k_inv(self, q: np.ndarray) -> np.ndarray:
         """(M(q) + h Fv)⁻¹ of every run, (B, nv, nv): ABA of the damped model on unit torques."""
