@@ -139,6 +139,7 @@ def test_batched_divergence_at_the_same_time_as_single_runs(monkeypatch):
                      control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
                      limits=limits)
         assert out.trace is None and out.diverged_at == pytest.approx(exc.value.time, abs=1e-12)
+        assert f"{exc.value.quantity} of joint {exc.value.joint!r}" in out.message
 
 
 def test_controllers_without_a_batched_law_run_alone_and_say_why():

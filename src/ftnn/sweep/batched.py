@@ -364,21 +364,24 @@ def simulate_batch(setups: Sequence[Setup], limits: DivergenceLimits | None = No
     batch, nv = v.shape
     rec = {name: np.zeros((n, batch, nv)) for name in ("error", "tau", "tau_applied")}
     alive = np.ones(batch, dtype=bool)
-    fault_t = np.full(batch, np.nan)
+    faults: dict[int, tuple[float, str]] = {}  # run → (time, what), as simulate's message
     q_safe, v_safe = q.copy(), v.copy()
+    names = setups[0].plant.joint_names
 
-    def check(t: float, x: np.ndarray, bound: float) -> None:
+    def check(t: float, x: np.ndarray, bound: float, quantity: str) -> None:
         if np.abs(x).max() <= bound:  # False for NaN too: one cheap test per step, as simulate
             return
-        bad = alive & ~(np.abs(x).max(axis=1) <= bound)
-        alive[bad], fault_t[bad] = False, t
+        for i in map(int, np.flatnonzero(alive & ~(np.abs(x).max(axis=1) <= bound))):
+            j = int(np.flatnonzero(~(np.abs(x[i]) <= bound))[0])
+            faults[i] = (t, f"{quantity} of joint {names[j]!r} is {x[i, j]:.6g}")
+            alive[i] = False
 
     for k in range(n):
         t = k * control_dt
         qd_c, vd, ad = reference.evaluate(t)
         qd = pin.integrate(model, neutral, qd_c)
         tau = law.torque(k, t, q, v, qd, vd, ad)
-        check(t, tau, limits.torque)
+        check(t, tau, limits.torque, "tau")
         tau_app = plant.saturate(tau)
         rec["error"][k], rec["tau"][k], rec["tau_applied"][k] = q - qd, tau, tau_app
         if k == n - 1:
@@ -386,16 +389,16 @@ def simulate_batch(setups: Sequence[Setup], limits: DivergenceLimits | None = No
         for j in range(substeps):
             q, v = plant.step(t + j * h, q, v, tau_app)
         t_next = t + control_dt
-        check(t_next, v, limits.velocity)
-        check(t_next, q - neutral, limits.position)
+        check(t_next, v, limits.velocity, "v")
+        check(t_next, q - neutral, limits.position, "q")
         if not alive.all():  # a diverged run restarts from its initial state, ignored
             q, v = np.where(alive[:, None], q, q_safe), np.where(alive[:, None], v, v_safe)
     t_all = np.arange(n) * control_dt
     out = []
     for i in range(batch):
-        if not alive[i]:
-            out.append(Outcome(None, float(fault_t[i]),
-                               f"diverged at t = {fault_t[i]:.4f} s (batched run)"))
+        if i in faults:
+            time, what = faults[i]
+            out.append(Outcome(None, time, f"simulation diverged at t = {time:.4f} s: {what}"))
             continue
         out.append(Outcome(BatchTrace(t=t_all, error=rec["error"][:, i], tau=rec["tau"][:, i],
                                       tau_applied=rec["tau_applied"][:, i],

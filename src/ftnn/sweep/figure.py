@@ -62,10 +62,11 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
             ax.grid(True, alpha=0.3)
             if log:
                 ax.set_yscale("log")
-    axes[0][0].legend(fontsize=8)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8)
     fig.suptitle(title or f"{len(rows)} runs: dots runs, line mean, band ±1 std, dashed worst",
                  fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.07 + 0.03 * (len(labels) > 6), 1.0, 1.0))
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
     plt.close(fig)
