@@ -191,3 +191,36 @@ def test_cli_sweep_errors_are_one_line(argv, message, tmp_path, capsys):
                    "--seeds", "1", "--duration", "0.01", "--out", str(tmp_path), *argv])
     err = capsys.readouterr().err
     assert status == 2 and message in err and err.count("\n") == 1
+
+
+def test_dask_scheduler_address_gives_the_same_rows():
+    """``--dask ADDRESS``: a running scheduler (here an in-process cluster of threads)."""
+    from dask.distributed import LocalCluster
+
+    specs = plan(small_bases(), seeds=1, levels=[0.2])
+    work = jobs(specs, workers=1)
+    local = [r for part in map_jobs(run_job, work, "process", workers=1) for r in part]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        remote = [r for part in map_jobs(run_job, work, "dask", address=cluster.scheduler_address)
+                  for r in part]
+    assert comparable(local) == comparable(remote)
+    with pytest.raises(ParameterError, match="needs engine 'dask'"):
+        map_jobs(run_job, work, "process", address=cluster.scheduler_address)
+
+
+def test_cli_save_runs_writes_complete_results_run_alone(tmp_path, capsys):
+    from ftnn.simulation import SimulationResult
+
+    out = tmp_path / "sw"
+    status = main(["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque",
+                   "--seeds", "2", "--perturb", "0.1", "--duration", "0.02", "--control-dt",
+                   "0.001", "--workers", "1", "--no-bare", "--save-runs", "--out", str(out)])
+    assert status == 0
+    text = capsys.readouterr().out
+    assert "runs: single 2; single because --save-runs writes each run's full result" in text
+    saved = sorted((out / "runs").glob("run*.npz"))
+    assert [p.name for p in saved] == ["run00000.npz", "run00001.npz"]
+    result = SimulationResult.load(saved[1])
+    row = json.loads((out / "sweep.json").read_text())["runs"][1]
+    assert row["rms_error"] == pytest.approx(trace_metrics(result)["rms_error"], rel=1e-15)
