@@ -27,6 +27,7 @@ and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -90,6 +91,9 @@ class Plant:
         self._friction = self._coulomb or bool(np.any(self._fv > 0))
         self._no_joint = np.zeros(nv, dtype=bool)
         self._damped: tuple[float, Dynamics] | None = None  # (h, model with armature + h fv)
+        # RK4's forward dynamics and configuration update (pin.aba returns a fresh array)
+        self._aba = partial(pin.aba, model, self.dynamics.data)
+        self._integrate = partial(pin.integrate, model)
 
     @property
     def nq(self) -> int:
@@ -152,12 +156,6 @@ class Plant:
         dq = pin.difference(model, q, q_new) + 0.5 * h * (v_plus - v_new)
         dq[stuck] = 0.5 * h * v[stuck]
         return pin.integrate(model, q, dq), v_plus
-
-    def _aba(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return pin.aba(self.model, self.dynamics.data, q, v, u).copy()
-
-    def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return pin.integrate(self.model, q, dq)
 
     def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float,
                            ) -> tuple[np.ndarray, np.ndarray]:
