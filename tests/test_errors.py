@@ -261,6 +261,8 @@ def _constructor_cases():
     for name, cls in sorted(_public_classes().items()):
         if cls.__init__ is object.__init__ and not issubclass(cls, tuple):
             continue  # a base class without a constructor of its own takes no arguments at all
+        if getattr(cls, "_is_protocol", False):
+            continue  # a typing.Protocol (metrics.Trace) is a type to check against, never built
         marks = [pytest.mark.xfail(strict=True, reason="controllers/: decorate with "
                                    "strict_keywords")] if name in ELSEWHERE else []
         cases.append(pytest.param(cls, id=name, marks=marks))

@@ -64,6 +64,7 @@ class Outcome:
     message: str = ""
 
 
+@strict_keywords
 class Clock:
     """Wall and CPU time of this process since it was made [s] (``time.process_time``: the
     time the run had a core, which a loaded machine does not inflate as it does wall time).
