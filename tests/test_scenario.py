@@ -114,3 +114,17 @@ def test_initial_velocity_zero_value_or_the_references():
                                              "or 'reference', got 'ref'"):
         base.replace(initial_velocity="ref")
 
+
+
+def test_perturb_refines_a_nominal_urdf():
+    """perturb > 0 with nominal_urdf perturbs the nominal URDF's model (not the robot's);
+    perturb = 0 keeps it exactly, and its <dynamics> friction stays the nominal URDF's."""
+    s = Scenario(robot="two_link_planar", nominal_urdf="two_link_planar_estimated",
+                 controller="fidc", nominal_friction="nominal_urdf")
+    exact = build(s).nominal_model
+    moved = build(s.replace(perturb=0.3, seed=4)).nominal_model
+    assert moved.inertias[2].mass != exact.inertias[2].mass
+    assert abs(moved.inertias[2].mass / exact.inertias[2].mass - 1) <= 0.3
+    np.testing.assert_array_equal(np.array(moved.damping), np.array(exact.damping))
+    again = build(s.replace(perturb=0.3, seed=4)).nominal_model
+    assert again.inertias[2].mass == moved.inertias[2].mass
