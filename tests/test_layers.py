@@ -3,7 +3,7 @@
 The stages, lowest first (siblings on one level must not import each other):
 errors → validation/io/frozen → robot | progress → models → references → plant | controllers → simulation
 → scenario | metrics | viz → plotting (a figure may show a metric) → paper | bench | report (a
-run's files) → the public API
+run's files) → sweep (timed against the bench's bare loop) → the public API
 (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
@@ -33,9 +33,10 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("scenario", "metrics", "viz"),
         ("plotting",),
         ("paper", "bench", "report"),
+        ("sweep",),
         ("__init__",),
         ("sensor_flags",),
-        ("cli",),
+        ("cli cli_sweep",),
         ("__main__",),
     )
 )

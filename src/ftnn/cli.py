@@ -41,6 +41,7 @@ examples:
   ftnn run --robot ur5 --controller nnftc --perturb 0.3 --disturbance sine
   ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
   ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
+  ftnn sweep --paper --seeds 25 --perturb 0,0.1,0.2,0.3   Monte Carlo on a process pool
   ftnn robots | ftnn controllers              what can be loaded, and the controllers
   ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs
 
@@ -150,6 +151,9 @@ def _parser() -> _Parser:
     replay = sub.add_parser("replay", help="replay a saved run (--save) live in meshcat, or "
                             "write it as a standalone HTML animation", parents=[common])
     add_view_flags(replay, replay_command=True)
+    from .cli_sweep import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub, common, _scenario_flags)
     return p
 
 
@@ -281,16 +285,9 @@ def _scenario(args: argparse.Namespace, controller: str | None = None,
 
 def _json(obj: Any) -> str:
     """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
-    def clean(x: Any) -> Any:
-        if isinstance(x, float) and not np.isfinite(x):
-            return None
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        return x
+    from .io import json_ready
 
-    return json.dumps(clean(obj), indent=2, allow_nan=False)
+    return json.dumps(json_ready(obj), indent=2, allow_nan=False)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -643,6 +640,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .cli_sweep import cmd_sweep
+
+    return cmd_sweep(args, _scenario)
+
+
 COMMANDS = {
     "run": _cmd_run,
     "compare": _cmd_compare,
@@ -652,6 +655,7 @@ COMMANDS = {
     "controllers": _cmd_controllers,
     "bench": _cmd_bench,
     "replay": _cmd_replay,
+    "sweep": _cmd_sweep,
 }
 
 

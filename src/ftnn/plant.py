@@ -26,6 +26,8 @@ and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -101,6 +103,8 @@ class Plant:
         self.vector_space = model.nq == nv and bool(
             np.array_equal(pin.integrate(model, q, dq), q + dq)
             and np.array_equal(pin.difference(model, q, dq), dq - q))
+        # RK4's forward dynamics (pin.aba returns a fresh array)
+        self._aba = partial(pin.aba, model, self.dynamics.data)
 
     @property
     def nq(self) -> int:
@@ -164,23 +168,14 @@ class Plant:
             (q, v) after the step, shapes (nq,) and (nv,).
 
         """
-        model, data, aba = self.model, self.dynamics.data, pin.aba  # aba returns a fresh array
-        integrate = self._integrate
+        model, integrate = self.model, self._integrate
         # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
         if self._disturbed:
             u0, u_mid, u1 = (tau - self._tau_d(t), tau - self._tau_d(t + 0.5 * h),
                              tau - self._tau_d(t + h))
         else:
             u0 = u_mid = u1 = tau
-        a1 = aba(model, data, q, v, u0)
-        v2 = v + 0.5 * h * a1
-        a2 = aba(model, data, integrate(q, 0.5 * h * v), v2, u_mid)
-        v3 = v + 0.5 * h * a2
-        a3 = aba(model, data, integrate(q, 0.5 * h * v2), v3, u_mid)
-        v4 = v + h * a3
-        a4 = aba(model, data, integrate(q, h * v3), v4, u1)
-        q_new = integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
-        v_new = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        q_new, v_new = rk4(self._aba, integrate, q, v, u0, u_mid, u1, h)
         if not self._friction:
             return q_new, v_new
         v_plus, stuck = self._implicit_friction(q_new, v_new, h)
@@ -213,6 +208,28 @@ class Plant:
             return b, self._no_joint
         _, v_plus, stuck = solve_coulomb_box(h * k_inv, b, self._fc, self._has_coulomb)
         return v_plus, stuck
+
+
+def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+        integrate: Callable[[np.ndarray, np.ndarray], np.ndarray], q: np.ndarray, v: np.ndarray,
+        u0: np.ndarray, u_mid: np.ndarray, u1: np.ndarray, h: float,
+        ) -> tuple[np.ndarray, np.ndarray]:
+    """One classic RK4 step of length ``h`` [s] of ``q̈ = forward(q, v, u)``.
+
+    ``u0``, ``u_mid``, ``u1``: the input at t, t + h/2 (both midpoint stages) and t + h;
+    ``integrate(q, dq)`` moves a configuration by a velocity-space step. Elementwise in the
+    velocity arrays, so the same step advances (nq,)/(nv,) states or a batch (B, nv) with a
+    batched ``forward`` (``ftnn.sweep``). Returns (q, v) after the step.
+    """
+    a1 = forward(q, v, u0)
+    v2 = v + 0.5 * h * a1
+    a2 = forward(integrate(q, 0.5 * h * v), v2, u_mid)
+    v3 = v + 0.5 * h * a2
+    a3 = forward(integrate(q, 0.5 * h * v2), v3, u_mid)
+    v4 = v + h * a3
+    a4 = forward(integrate(q, h * v3), v4, u1)
+    return (integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)),
+            v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4))
 
 
 def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,
