@@ -140,13 +140,13 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         Path(save_dir).mkdir(parents=True, exist_ok=True)
     if args.max_batch < 1:
         raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
-    before = None if args.no_bare else bare_loop()
+    first = next(iter(base.values()))
+    before = None if args.no_bare else bare_loop(first)
     result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
                        workers=args.workers, address=args.dask, batch=not args.no_batch,
                        max_batch=args.max_batch, save_dir=save_dir)
-    after = None if args.no_bare else bare_loop()
+    after = None if args.no_bare else bare_loop(first)
     n = len(result.rows)
-    first = next(iter(base.values()))
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
     meta: dict[str, Any] = {
         "robot": first.robot, "controllers": list(base), "levels": levels,
@@ -178,7 +178,8 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
           f"{meta['wall_per_run_s']:.4g} s per simulated second per run (CPU "
           f"{meta['cpu_per_run_s']:.4g} s)")
     if meta["bare_wall_s"] is not None:
-        print(f"bare Pinocchio loop (panda, 1 kHz, timed before and after in this process): "
+        print(f"bare Pinocchio loop ({first.robot}, computed torque, RK4 at "
+              f"{first.control_dt:g} s, no friction; timed before and after in this process): "
               f"{meta['bare_wall_s']:.4g} s wall, {meta['bare_cpu_s']:.4g} s CPU per simulated "
               f"second; ratio per run: wall {meta['ratio_wall']:.3g}, CPU "
               f"{meta['ratio_cpu']:.3g}")

@@ -1,7 +1,8 @@
 """The yardstick of a sweep's wall time: ``ftnn bench``'s bare Pinocchio + NumPy loop.
 
 :func:`ftnn.bench.bare_loop` (computed torque on the nominal model, classic RK4 of ABA on the
-true model, nothing logged or checked) on the bench's frictionless Panda scenario, measured in the
+true model at the control period, nothing logged or checked) on the sweep's own robot, nominal
+model, reference, duration and control period, without friction or disturbance; measured in the
 same process as the sweep it is compared with, so that the ratio survives a loaded machine.
 """
 
@@ -10,13 +11,22 @@ from __future__ import annotations
 import time
 
 from ..bench import bare_loop as _bare_loop
-from ..bench import bench_scenario
-from ..scenario import build
+from ..scenario import Scenario, build
 
 
-def bare_loop(robot: str = "panda", duration: float = 2.0) -> tuple[float, float]:
-    """(wall, CPU) seconds per simulated second of the bare loop on ``robot`` (1 kHz control)."""
-    setup = build(bench_scenario(robot, "computed-torque", duration, physics=False))
+def bare_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` as the bare loop runs it: computed torque (default gains), no friction, no
+    disturbance, exact sensing, no saturation, one physics step per control period.
+    """
+    return scenario.replace(controller="computed-torque", controller_params={}, friction="none",
+                            nominal_friction="none", disturbance={"type": "none"}, sensors={},
+                            saturate=False, physics_dt=None)
+
+
+def bare_loop(scenario: Scenario) -> tuple[float, float]:
+    """(wall, CPU) seconds per simulated second of the bare loop of :func:`bare_scenario`."""
+    setup = build(bare_scenario(scenario))
     cpu = time.process_time()
     _, wall = _bare_loop(setup)
+    duration = scenario.duration
     return wall / duration, (time.process_time() - cpu) / duration

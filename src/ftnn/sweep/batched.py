@@ -289,6 +289,11 @@ class _NNFTC(_Law):
             self.grid = _stack([c._raw_grid[0] for c in cs])  # (B, k, 2 nv)
             self.factor = _stack([c._raw_grid[1] for c in cs])[:, None, :]  # (B, 1, 2 nv)
         self.theta = np.zeros((len(cs), c0.m, c0.nv))
+        # anti-windup (NNFTCParams.anti_windup): no adaptation of a joint whose command is clipped
+        limits = [c.effort_limit if c.params.anti_windup else None for c in cs]
+        self.windup_limit = (None if all(lim is None for lim in limits) else
+                             _stack([np.full(c0.nv, np.inf) if lim is None else lim
+                                     for lim in limits]))
         self.phi: np.ndarray | None = None
         self.gz: np.ndarray | None = None
         self.t_prev: float | None = None
@@ -330,7 +335,10 @@ class _NNFTC(_Law):
             w_hat = (phi[:, :, 0, None] * self.theta).sum(axis=1)
         u2 = -self.k3 * unit_vector_term(z, self.delta, self.boundary)
         self.phi, self.gz = phi, self.gamma * z
-        return self.nominal_torque(q, v, a0 - w_hat + u2)
+        tau = self.nominal_torque(q, v, a0 - w_hat + u2)
+        if self.windup_limit is not None:
+            self.gz = self.gz * (np.abs(tau) < self.windup_limit)
+        return tau
 
 
 LAWS: dict[type, type[_Law]] = {ComputedTorque: _ComputedTorque, FIDC: _FIDC, NNFTC: _NNFTC}
