@@ -224,3 +224,24 @@ def test_cli_save_runs_writes_complete_results_run_alone(tmp_path, capsys):
     result = SimulationResult.load(saved[1])
     row = json.loads((out / "sweep.json").read_text())["runs"][1]
     assert row["rms_error"] == pytest.approx(trace_metrics(result)["rms_error"], rel=1e-15)
+
+
+@pytest.mark.parametrize("engine", ["process", "dask"])
+def test_progress_counts_every_control_step_once(engine):
+    """The progress callback ends at the sweep's total control steps, never goes back, and on the
+    process pool hears from the workers while their jobs run (not only when a job ends)."""
+    from ftnn.sweep import run_sweep
+
+    bases = {name: s.replace(duration=0.6) for name, s in small_bases().items()}
+    seen: list[tuple[int, int]] = []
+    result = run_sweep(bases, 2, [0.0, 0.2], engine=engine, workers=2,
+                       progress=lambda done, total: seen.append((done, total)))
+    total = 2 * 2 * 2 * 600  # controllers × levels × seeds × control steps
+    assert len(result.rows) == 8 and seen[0] == (0, total) and seen[-1] == (total, total)
+    assert all(t == total for _, t in seen)
+    assert all(a[0] <= b[0] for a, b in zip(seen, seen[1:]))
+    jobs_ = len(jobs(plan(bases, 2, [0.0, 0.2]), workers=2))
+    if engine == "process":
+        assert len(seen) > 1 + jobs_  # reports every 256 steps within a job
+    else:
+        assert len(seen) == 1 + jobs_  # one report per completed job

@@ -126,6 +126,7 @@ def timing(wall: float, cpu: float, simulated: float, before: tuple[float, float
 def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> int:
     """Run the sweep, write its tables and figure, print the summary (or JSON)."""
     from .io import check_writable
+    from .progress import Bars, wanted
     from .sweep import robustness_figure, run_sweep, summary_markdown, write_tables
     from .sweep.bare import bare_loop
 
@@ -142,9 +143,11 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
     first = next(iter(base.values()))
     before = None if args.no_bare else bare_loop(first)
-    result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
-                       workers=args.workers, address=args.dask, batch=not args.no_batch,
-                       max_batch=args.max_batch, save_dir=save_dir)
+    with Bars(wanted(args.json)) as bars:
+        result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
+                           workers=args.workers, address=args.dask, batch=not args.no_batch,
+                           max_batch=args.max_batch, save_dir=save_dir,
+                           progress=bars.task("sweep", unit="step"))
     after = None if args.no_bare else bare_loop(first)
     n = len(result.rows)
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})

@@ -14,7 +14,7 @@ amplitudes and controllers, on a process pool or a Dask cluster, batched inside 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +23,7 @@ from ..validation import strict_keywords
 from .engines import ENGINES, Engine, default_workers, map_jobs
 from .figure import robustness_figure
 from .plan import RunSpec, plan, with_amplitude
-from .runs import METRICS, Job, jobs, run_job
+from .runs import METRICS, Job, jobs, run_job, steps
 from .summary import summarize, summary_markdown, write_tables
 
 
@@ -47,15 +47,30 @@ class SweepResult:
 def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float],
               amplitudes: Sequence[float] | None = None, *, engine: str = "process",
               workers: int | None = None, address: str | None = None, batch: bool = True,
-              max_batch: int = 128, save_dir: str | None = None) -> SweepResult:
+              max_batch: int = 128, save_dir: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Plan, run on ``engine`` and summarise a sweep (arguments of :func:`plan`, :func:`map_jobs`
     and :func:`jobs`; ``save_dir`` writes each run's arrays and runs them alone).
+
+    ``progress(control steps done, in all)``, summed over the runs, is called as they advance
+    (e.g. a progress bar's callback, :class:`ftnn.progress.Bars`).
     """
     specs = plan(bases, seeds, levels, amplitudes)
     n = workers or default_workers()
+    work = jobs(specs, n, batch, max_batch, save_dir)
+    tally = None
+    if progress is not None:
+        total, done = sum(steps(s) for s in specs), 0
+
+        def tally(units: int) -> None:
+            nonlocal done
+            done += units
+            progress(done, total)
+
+        progress(0, total)
     start = time.perf_counter()
-    parts = map_jobs(run_job, jobs(specs, n, batch, max_batch, save_dir), engine,
-                     workers=workers, address=address)
+    parts = map_jobs(run_job, work, engine, workers=workers, address=address, progress=tally,
+                     units=lambda job: sum(steps(s) for s in job.specs))
     wall = time.perf_counter() - start
     rows = sorted((r for part in parts for r in part), key=lambda r: r["index"])
     modes: dict[str, int] = {}

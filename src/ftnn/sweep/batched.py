@@ -42,7 +42,7 @@ from ..disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, St
 from ..friction import Friction
 from ..plant import check_steps, rk4, solve_coulomb_box
 from ..scenario import Setup
-from ..simulation import DivergenceLimits
+from ..simulation import PROGRESS_EVERY, DivergenceLimits
 from ..validation import strict_keywords
 from .runs import Outcome
 
@@ -345,11 +345,12 @@ LAWS: dict[type, type[_Law]] = {ComputedTorque: _ComputedTorque, FIDC: _FIDC, NN
 
 
 def simulate_batch(setups: Sequence[Setup], limits: DivergenceLimits | None = None,
-                   ) -> list[Outcome]:
+                   progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
     """Simulate every run of ``setups`` (see :func:`unbatchable`) in lockstep.
 
     The loop is :func:`ftnn.simulation.simulate`'s (zero-order hold, the same samples, the same
-    divergence checks), without the logs the sweep's metrics do not read.
+    divergence checks), without the logs the sweep's metrics do not read; ``progress(steps
+    done, steps in all)`` is called as :func:`~ftnn.simulation.simulate` calls it.
     """
     limits = DivergenceLimits() if limits is None else limits
     reason = unbatchable(setups)
@@ -385,6 +386,8 @@ def simulate_batch(setups: Sequence[Setup], limits: DivergenceLimits | None = No
             alive[i] = False
 
     for k in range(n):
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k, n - 1)
         t = k * control_dt
         qd_c, vd, ad = reference.evaluate(t)
         qd = pin.integrate(model, neutral, qd_c)

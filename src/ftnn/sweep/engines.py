@@ -3,11 +3,15 @@
 :func:`map_jobs` applies a picklable function to each job and returns the results in the jobs'
 order, whichever worker ran them and in whatever order they finished. There is no scheduler
 here: ``concurrent.futures.ProcessPoolExecutor`` or dask.distributed's futures do the work.
+
+Progress: on the process pool a worker's job calls :func:`report` as its runs advance, through a
+queue the pool's workers are started with; on dask a job counts when it completes.
 """
 
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any, Literal, TypeVar, get_args
 
@@ -21,6 +25,26 @@ J = TypeVar("J")
 R = TypeVar("R")
 
 
+#: In a pool worker started with a progress queue: that queue (see :func:`report`).
+_QUEUE: Any = None
+
+
+def _start_worker(queue: Any) -> None:
+    global _QUEUE
+    _QUEUE = queue
+
+
+def reporting() -> bool:
+    """Whether this process reports progress (a pool worker of a sweep with a progress bar)."""
+    return _QUEUE is not None
+
+
+def report(units: int) -> None:
+    """In a worker: ``units`` more units of work done (a no-op where nobody listens)."""
+    if _QUEUE is not None and units:
+        _QUEUE.put(units)
+
+
 def default_workers() -> int:
     """The number of cores this process may use (at least 1)."""
     try:
@@ -30,7 +54,9 @@ def default_workers() -> int:
 
 
 def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *,
-             workers: int | None = None, address: str | None = None) -> list[R]:
+             workers: int | None = None, address: str | None = None,
+             progress: Callable[[int], None] | None = None,
+             units: Callable[[J], int] | None = None) -> list[R]:
     """``[fn(job) for job in jobs]``, computed on ``engine``.
 
     Args:
@@ -40,6 +66,9 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
             scheduler at ``address``, or a LocalCluster of ``workers`` processes).
         workers: Worker processes (default: every core); ignored with an ``address``.
         address: A running dask scheduler, e.g. ``tcp://10.0.0.5:8786`` (dask only).
+        progress: Called in this process with each increment of work done: what the workers
+            :func:`report` (process pool), or ``units(job)`` when a job completes (dask).
+        units: The work in a job (dask's progress); None: 1 per job.
 
     Raises:
         ParameterError: an unknown engine, a bad worker count, or an address without dask.
@@ -58,15 +87,38 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
         return []
     n = min(workers or default_workers(), len(jobs))
     if engine == "process":
-        from concurrent.futures import ProcessPoolExecutor
+        return _pool_map(fn, jobs, n, progress)
+    done = None if progress is None else (lambda job: progress(1 if units is None else units(job)))
+    return _dask_map(fn, jobs, n, address, done)
 
-        with ProcessPoolExecutor(max_workers=n) as pool:
+
+def _pool_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int,
+              progress: Callable[[int], None] | None) -> list[R]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    if progress is None:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
             return list(pool.map(fn, jobs))
-    return _dask_map(fn, jobs, n, address)
+    queue = multiprocessing.get_context().Queue()
+
+    def drain() -> None:
+        while (units := queue.get()) is not None:
+            progress(units)
+
+    listener = threading.Thread(target=drain, daemon=True)
+    listener.start()
+    try:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
+                                 initargs=(queue,)) as pool:
+            return list(pool.map(fn, jobs))
+    finally:  # the workers have exited, their reports are in the queue before this
+        queue.put(None)
+        listener.join()
 
 
 def _dask_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None,
-              ) -> list[R]:
+              done: Callable[[J], None] | None = None) -> list[R]:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as exc:
@@ -80,6 +132,12 @@ def _dask_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: st
     try:
         with Client(cluster if cluster is not None else address) as client:
             futures = client.map(fn, list(jobs), pure=False)
+            if done is not None:
+                from dask.distributed import as_completed
+
+                job_of = {f.key: job for f, job in zip(futures, jobs)}
+                for future in as_completed(futures):
+                    done(job_of[future.key])
             return list(client.gather(futures))
     finally:
         if cluster is not None:

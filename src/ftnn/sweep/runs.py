@@ -9,7 +9,7 @@ does not grow with the number of runs; a run's arrays are written only when aske
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ from .. import metrics
 from ..errors import SimulationDiverged
 from ..scenario import build, simulate_setup
 from ..validation import strict_keywords
+from .engines import report, reporting
 from .plan import RunSpec
 
 #: The metrics of a run's row: name → meaning and unit (joint values reduced as stated).
@@ -93,16 +94,43 @@ def row(spec: RunSpec, outcome: Outcome, mode: str, times: tuple[float, float],
             "cpu_s": times[1]}
 
 
+def steps(spec: RunSpec) -> int:
+    """The control steps of a run: its unit of work in a sweep's progress."""
+    return int(round(spec.scenario.duration / spec.scenario.control_dt))
+
+
+class _Progress:
+    """Reports a job's control steps done to the pool's progress queue (see ``engines``)."""
+
+    def __init__(self, runs: int) -> None:
+        self.runs, self.done = runs, 0
+
+    def callback(self) -> Callable[[int, int], None] | None:
+        """The ``progress`` callback of :func:`ftnn.simulate` (None where nobody listens)."""
+        return self.update if reporting() else None
+
+    def update(self, done: int, total: int) -> None:
+        report((done - self.done) * self.runs)
+        self.done = done
+
+    def finish(self, total: int) -> None:
+        """The run is over (or diverged): the steps not yet reported count as done."""
+        self.update(total, total)
+        self.done = 0
+
+
 def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
     """Build and simulate one run alone (``ftnn.scenario``), optionally saving its arrays."""
     clock = Clock()
     setup = build(spec.scenario)
+    progress = _Progress(1)
     try:
-        result = simulate_setup(setup)
+        result = simulate_setup(setup, progress=progress.callback())
         outcome = Outcome(result)
     except SimulationDiverged as exc:
         result = exc.result
         outcome = Outcome(None, exc.time, str(exc))
+    progress.finish(steps(spec))
     if save_dir is not None and result is not None:
         result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
     return row(spec, outcome, "single", clock.split())
@@ -129,7 +157,9 @@ def run_job(job: Job) -> list[dict[str, Any]]:
         setups = [build(s.scenario) for s in job.specs]
         why = unbatchable(setups)
         if why is None:
-            outcomes = simulate_batch(setups)
+            progress = _Progress(len(setups))
+            outcomes = simulate_batch(setups, progress=progress.callback())
+            progress.finish(steps(job.specs[0]))
             times = clock.split(len(job.specs))
             return [row(s, o, "batched", times) for s, o in zip(job.specs, outcomes)]
     return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
