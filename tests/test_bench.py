@@ -108,3 +108,10 @@ def test_cli_bench_quick_json(capsys):
     assert out["loops"][0]["robot"] == "two_link_planar" and len(out["steps"]) == 9
     assert main(["bench", "--nodes", "3,x"]) == 2
     assert "--nodes takes comma-separated integers, got '3,x'" in capsys.readouterr().err
+
+
+def test_progress_between_robots():
+    seen = []
+    run_bench(**{**QUICK, "robots": ("two_link_planar", "ur5"), "nodes": ()}, loops=False,
+              progress=lambda done, total: seen.append((done, total)))
+    assert seen == [(0, 2), (1, 2), (2, 2)]

@@ -88,3 +88,18 @@ def test_cli_paper_prints_table(tmp_path, capsys, monkeypatch):
     assert "| controller | joint | status |" in out and "nnftc below fidc on" in out
     assert "nnftc-state below fidc on" in out
     assert (tmp_path / "fig3_simulation.png").is_file()
+
+
+def test_sensitivity_progress_names_the_variation_and_run():
+    from ftnn.paper.sensitivity import sensitivity
+
+    labels, calls = [], []
+
+    def task(label):
+        labels.append(label)
+        return lambda done, total: calls.append((done, total))
+
+    rows = sensitivity({"short": ({"duration": 0.01}, {})}, progress=task)
+    assert [r["variation"] for r in rows] == ["short"]
+    assert labels == ["short: fidc", "short: nnftc"]
+    assert calls and all(total == 100 for _, total in calls)  # 0.01 s at 0.1 ms

@@ -462,7 +462,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
         from .io import atomic_write
 
-        table = paper.sensitivity_markdown(paper.sensitivity())
+        with _bars(args) as bars:
+            table = paper.sensitivity_markdown(paper.sensitivity(progress=bars.task))
         path = Path(args.out) / "sensitivity.md"
         atomic_write(path, lambda f: f.write(table.encode()))
         print("Sensitivity (NNFTC / FIDC), Section 5.1:")
@@ -533,7 +534,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     given = {"robots": robots, "calls": args.calls,
              "duration": args.duration, "repeats": args.repeats,
              "nodes": None if args.nodes is None else _integers("--nodes", args.nodes)}
-    result = run_bench(**bench_settings(args.quick, **given))
+    with _bars(args) as bars:
+        result = run_bench(**bench_settings(args.quick, **given),
+                           progress=bars.task("bench", unit="robot"))
     print(_json(result.as_dict()) if args.json else format_bench(result))
     return 0
 

@@ -243,7 +243,8 @@ def _loop_row(robot: str, duration: float, repeats: int,
 
 def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: float = 1.0,
               repeats: int = 5, nodes: Sequence[int] = NODES, main_robot: str = MAIN_ROBOT,
-              loops: bool = True) -> BenchResult:
+              loops: bool = True,
+              progress: Callable[[int, int], None] | None = None) -> BenchResult:
     """Measure the control step of every controller and the closed loop on each of ``robots``.
 
     Args:
@@ -255,6 +256,8 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
         nodes: NNFTC's nodes per axis for the node sweep on ``main_robot`` (empty: no sweep).
         main_robot: The robot of the node sweep.
         loops: Time the closed loops too (False: the control steps only).
+        progress: Called as ``progress(robots done, robots in all)`` between robots (a progress
+            bar; nothing is called while a measurement runs).
 
     """
     if isinstance(calls, bool) or int(calls) != calls or calls < 1:
@@ -272,7 +275,9 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
     loop_rows: list[LoopTiming] = []
     node_rows: list[StepTiming] = []
     part_rows: list[StepTiming] = []
-    for robot in robots:
+    for i, robot in enumerate(robots):
+        if progress is not None:
+            progress(i, len(robots))
         setup = build(bench_scenario(robot, "nnftc", calls * CONTROL_DT))
         model = setup.nominal_model
         controllers = {name: make_controller(name, model) for name in sorted(CONTROLLERS)}
@@ -288,5 +293,7 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
             if robot == main_robot:
                 part_rows = _part_rows(nnftc, result, int(calls))
     info["bench_wall_s"] = time.perf_counter() - start
+    if progress is not None:
+        progress(len(robots), len(robots))
     return BenchResult(machine=info, settings=settings, steps=tuple(steps),
                        loops=tuple(loop_rows), nodes=tuple(node_rows), parts=tuple(part_rows))

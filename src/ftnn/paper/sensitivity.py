@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from .runner import run_paper
@@ -33,8 +33,11 @@ SENSITIVITY: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
 
 
 def sensitivity(variations: Mapping[str, tuple[dict[str, Any], dict[str, Any]]] = SENSITIVITY,
+                progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
                 ) -> list[dict[str, Any]]:
     """Run the Section 5.1 comparison under each variation of our choices.
+
+    ``progress(label)`` gives each run's progress callback, as in :func:`run_paper`.
 
     FIDC is rerun only where the scenario itself changes (its law has none of NNFTC's choices).
     Returns one row per variation: NNFTC's and FIDC's IAE, ITAE, ISV per joint, how many of these
@@ -44,8 +47,10 @@ def sensitivity(variations: Mapping[str, tuple[dict[str, Any], dict[str, Any]]] 
     for label, (scenario_changes, nn_changes) in variations.items():
         key = tuple(sorted(scenario_changes.items()))
         if key not in fidc_cache:
-            fidc_cache[key] = run_paper(("fidc",), **scenario_changes)
-        nn = run_paper(("nnftc",), controller_params=nn_changes, **scenario_changes)
+            fidc_cache[key] = run_paper(("fidc",), progress=_named(progress, label),
+                                        **scenario_changes)
+        nn = run_paper(("nnftc",), controller_params=nn_changes,
+                       progress=_named(progress, label), **scenario_changes)
         both = {**nn.results, **fidc_cache[key].results}
         table = table1(both)
         wins = ordering(table)
@@ -59,6 +64,12 @@ def sensitivity(variations: Mapping[str, tuple[dict[str, Any], dict[str, Any]]] 
         row["nnftc_wins"] = sum(wins.values())
         rows.append(row)
     return rows
+
+
+def _named(progress: Callable[[str], Callable[[int, int], None] | None] | None, variation: str,
+           ) -> Callable[[str], Callable[[int, int], None] | None] | None:
+    """``progress`` with each run's label prefixed by its variation."""
+    return None if progress is None else (lambda name: progress(f"{variation}: {name}"))
 
 
 def sensitivity_markdown(rows: list[dict[str, Any]]) -> str:
