@@ -8,6 +8,7 @@ import os
 import re
 import shutil
 import subprocess
+import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -84,13 +85,19 @@ def test_replay_and_export_listen_on_loopback_only_and_leave_nothing(tmp_path, t
                                                                       monkeypatch):
     result, robot = two_link_run
     seen = []  # (pid, [(addr, port)]) of each server, read from the OS while it runs
+    served, pages = [], []  # what the live server's page address serves; its page file
     original = viz_server.start
 
-    def spying_start():
-        server = original()
+    def spying_start(page=None):
+        server = original(page)
         table = _listeners()
         seen.append((server.process.pid,
                      [table[i] for i in _sockets_of(server.process.pid) if i in table]))
+        if page is not None:  # the live page: the caption, and meshcat's viewer script
+            served.append(urllib.request.urlopen(server.web_url, timeout=30).read().decode())
+            script = server.web_url.rstrip("/") + "/main.min.js"
+            served.append(urllib.request.urlopen(script, timeout=30).status)
+            pages.append(server.page)
         return server
 
     monkeypatch.setattr(viz_server, "start", spying_start)
@@ -98,6 +105,9 @@ def test_replay_and_export_listen_on_loopback_only_and_leave_nothing(tmp_path, t
     export = viz.export_html(result, robot, tmp_path / "run.html", show_reference=True)
     assert url.startswith("http://127.0.0.1:") and export.path.is_file()
     assert len(seen) == 2
+    page, status = served
+    assert "ftnn-caption" in page and f"robot {result.robot}" in page and "viewer.connect()" in page
+    assert status == 200 and not pages[0].exists()  # the page file is removed with the server
     for pid, listening in seen:
         ports = {port for _, port in listening}
         assert len(ports) >= 2, listening  # meshcat's ZeroMQ port and its web port

@@ -99,9 +99,9 @@ class _Scene:
     """A meshcat Visualizer holding the robot (and optionally a reference ghost)."""
 
     def __init__(self, robot: Robot, geom: pin.GeometryModel, zmq_url: str | None = None,
-                 show_reference: bool = False):
+                 show_reference: bool = False, page: str | None = None):
         meshcat, MeshcatVisualizer = _meshcat()
-        self.server = _server.start() if zmq_url is None else None
+        self.server = _server.start(page) if zmq_url is None else None
         self.robot = robot
         self.layers: list[tuple[Any, Shown]] = []  # (MeshcatVisualizer, the array it shows)
         try:
@@ -245,7 +245,9 @@ _PAGE_SCRIPT = """
   function tick() {{
     hold();
     var t = info.t0 + Math.min(animator.time, info.duration);
-    clock.textContent = "t = " + t.toFixed(2) + " s of " + info.duration.toFixed(2) + " s";
+    clock.textContent = animator.actions.length === 0  // live, before the animation is loaded
+      ? "playing " + info.duration.toFixed(2) + " s live"
+      : "t = " + t.toFixed(2) + " s of " + info.duration.toFixed(2) + " s";
     requestAnimationFrame(tick);
   }}
   tick();
@@ -265,6 +267,17 @@ def _page(html: str, result: SimulationResult, title: str) -> str:
         raise ViewerUnavailableError("meshcat's static page has no </body>: unsupported meshcat")
     return f"{head.replace('<title>MeshCat</title>', f'<title>{_html.escape(title)}</title>')}" \
            f"{script}{sep}{tail}"
+
+
+def _live_page(result: SimulationResult, title: str) -> str:
+    """The viewer page of meshcat (it connects to the server) with the caption and clock."""
+    meshcat, _ = _meshcat()
+    index = Path(meshcat.__file__).parent / "viewer" / "dist" / "index.html"
+    try:
+        html = index.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ViewerUnavailableError(f"meshcat's viewer page {index} cannot be read: {exc}") from exc
+    return _page(html, result, title)
 
 
 def export_html(
@@ -326,11 +339,14 @@ def replay(
     hold: float | None = 0.0,
     package_dirs: list[str | os.PathLike] | None = None,
     stream: TextIO | None = None,
+    title: str | None = None,
 ) -> str:
     """Replay the run live in a meshcat viewer (prints its URL); returns the URL.
 
     The scene is framed as in :func:`export_html`; the run is played in real time (``speed``),
     then loaded as meshcat's own animation (looping) so the viewer's controls can play it again.
+    With the private server, the page carries the caption (``title``, default :func:`caption`)
+    and, once the animation is loaded, the simulated time, as the HTML export does.
 
     Args:
         speed: Playback speed (2 = twice real time).
@@ -343,6 +359,7 @@ def replay(
             Never set this headless: it would wait forever.
         hold: Seconds to keep the viewer up after playback (None: until Ctrl-C).
         stream: Where the URL (and skipped meshes) are printed (default stdout).
+        title: The caption's first line.
 
     """
     speed = positive("speed", speed)
@@ -354,7 +371,8 @@ def replay(
     for line in skipped:
         print(f"skipped: {line}", file=stream)
     times, layers = _layers(result, robot, fps, show_reference)
-    with _Scene(robot, geom, zmq_url=zmq_url, show_reference=show_reference) as scene:
+    page = None if zmq_url is not None else _live_page(result, title or caption(result))
+    with _Scene(robot, geom, zmq_url=zmq_url, show_reference=show_reference, page=page) as scene:
         url = scene.url
         print(f"meshcat viewer: {url} (plays {result.duration:g} s, then "
               f"{'stays open until Ctrl-C' if hold is None else f'closes after {hold:g} s'})",
