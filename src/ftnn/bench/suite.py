@@ -9,6 +9,7 @@ import importlib.metadata
 import os
 import platform
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -17,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller, make_controller
-from ..errors import ParameterError
+from ..errors import EffortLimitWarning, ParameterError
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import SimulationResult
 from ..trajectories import Reference
@@ -222,16 +223,20 @@ def _loop_row(robot: str, duration: float, repeats: int,
     walls: dict[str, list[float]] = {"bare": [], **{name: [] for name in runs}}
     errors: dict[str, float] = {}
     bare_loop(bare)  # warm-up (caches, lazy set-up), not timed
-    for setup in runs.values():
-        simulate_setup(setup)
-    for _ in range(repeats):
-        e, wall = bare_loop(bare)
-        walls["bare"].append(wall)
-        errors["bare"] = float(np.abs(e).max())
-        for name, setup in runs.items():
-            result = simulate_setup(setup)
-            walls[name].append(result.wall_time)
-            errors[name] = float(np.abs(result.error[-1]).max())
+    with warnings.catch_warnings():
+        # the bench times loops; their torques pass the URDF limits on purpose (one fixed
+        # high-gain scenario on every robot, no saturation), which is not news to the reader
+        warnings.simplefilter("ignore", EffortLimitWarning)
+        for setup in runs.values():
+            simulate_setup(setup)
+        for _ in range(repeats):
+            e, wall = bare_loop(bare)
+            walls["bare"].append(wall)
+            errors["bare"] = float(np.abs(e).max())
+            for name, setup in runs.items():
+                result = simulate_setup(setup)
+                walls[name].append(result.wall_time)
+                errors[name] = float(np.abs(result.error[-1]).max())
     base = np.array(walls["bare"])
     return (LoopTiming(
         robot=bare.robot.name, nv=bare.robot.nv, duration=duration, repeats=repeats,
