@@ -128,3 +128,16 @@ def test_perturb_refines_a_nominal_urdf():
     np.testing.assert_array_equal(np.array(moved.damping), np.array(exact.damping))
     again = build(s.replace(perturb=0.3, seed=4)).nominal_model
     assert again.inertias[2].mass == moved.inertias[2].mass
+
+
+def test_a_non_numeric_disturbance_or_reference_value_names_the_file_and_key(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('robot = "two_link_planar"\n[disturbance]\ntype = "sine"\nomega = "fast"\n')
+    with pytest.raises(ScenarioError, match=r"s\.toml: disturbance 'sine': omega must be a finite "
+                                            r"number or one per joint, got 'fast'"):
+        Scenario.from_toml(path)
+    path.write_text('[reference]\ntype = "sinusoid"\namplitude = [0.1, nan]\n')
+    with pytest.raises(ScenarioError, match=r"reference 'sinusoid': amplitude"):
+        Scenario.from_toml(path)
+    ok = Scenario(reference={"type": "quintic", "start": None, "goal": np.zeros(2)})
+    assert ok.reference["start"] is None

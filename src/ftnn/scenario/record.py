@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+import numpy as np
+
 from ..controllers import CONTROLLERS
 from ..disturbances import disturbance_keys
 from ..errors import ParameterError, ScenarioError
@@ -149,6 +151,11 @@ class Scenario:
                                  ("reference", self.reference, reference_keys)):
             kind = spec_type(name, spec)
             check_keys(f"{name} {kind!r}", [k for k in spec if k != "type"], keys(kind))
+            for key, value in spec.items():  # every key of either registry is numeric (None: its
+                # default)
+                if key != "type" and value is not None and not _numbers(value):
+                    raise ParameterError(f"{name} {kind!r}: {key} must be a finite number or one "
+                                         f"per joint, got {value!r}")
 
     def sensor_model(self) -> SensorModel:
         """The :class:`ftnn.sensors.SensorModel` of ``sensors``, seeded by ``seed``."""
@@ -184,3 +191,12 @@ class Scenario:
             raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
         return cls.from_dict(data, source=str(path))
 
+
+def _numbers(value: Any) -> bool:
+    """Whether ``value`` is a finite real number or a non-empty 1-D sequence of them (no bools)."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        return False
+    return (arr.dtype.kind in "iuf" and arr.ndim <= 1 and arr.size > 0
+            and bool(np.all(np.isfinite(arr))))
