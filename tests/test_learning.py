@@ -72,6 +72,20 @@ def test_network_residual_by_hand():
     np.testing.assert_allclose(per_joint, [0.5, 0.0])
     assert total == pytest.approx(np.sqrt(0.125 / 2.5))  # mean r² = 0.125, mean w² = 2.5
     assert metrics.network_residual(type("R", (), {"diagnostics": {}, "steps": 4})()) is None
+    # joint 1's w is round-off next to the commanded acceleration: nothing to learn, NaN
+    Result.diagnostics = {"w": np.array([[1e-13, 2.0]] * 5), "w_hat": np.array([[0.1, 2.0]] * 5),
+                          "a_cmd": np.array([[1.0, 1.0]] * 5)}
+    per_joint, total = metrics.network_residual(Result(), last=2.0)
+    assert np.isnan(per_joint[0]) and per_joint[1] == 0.0 and total == pytest.approx(0.05)
+
+
+def test_exact_model_reports_nothing_to_learn(capsys):
+    """ur5 at perturb 0 without friction or disturbance: w is round-off; the line says so."""
+    from ftnn.cli import main
+
+    assert main(["run", "--robot", "ur5", "--controller", "nnftc", "--duration", "0.4",
+                 "--friction", "none"]) == 0
+    assert "network: no uncertainty to learn" in capsys.readouterr().out
 
 
 def test_scara_fixture_is_generated_by_the_committed_tool(tmp_path):

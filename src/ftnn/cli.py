@@ -395,9 +395,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _residual_line(m: dict[str, Any]) -> str:
     """What the network learned, from a summary's ``residual_ratio_all`` (nnftc runs)."""
-    return (f"network: RMS(w − ŵ)/RMS(w) = {m['residual_ratio_all']:.3f} over the last "
+    ratio = m["residual_ratio_all"]
+    if ratio is None or not np.isfinite(ratio):
+        return (f"network: no uncertainty to learn over the last {m['residual_window_s']:g} s "
+                "(w of eq. 45 is round-off: the nominal model matches the plant)")
+    return (f"network: RMS(w − ŵ)/RMS(w) = {ratio:.3g} over the last "
             f"{m['residual_window_s']:g} s (0: the lumped uncertainty w of eq. 45 estimated "
-            "exactly, 1: ŵ no better than 0)")
+            "exactly, 1: ŵ no better than 0, above 1: worse)")
 
 
 def _bars(args: argparse.Namespace) -> Any:

@@ -153,7 +153,10 @@ def network_residual(result: SimulationResult, last: float = 2.0,
 
     Over the last ``last`` seconds (at most the second half of the run); per joint (nv,) and
     over all joints together (the RMS of the whole vectors). 0 is a perfect estimate, 1 is no
-    better than ŵ = 0. None for a run without both ``w`` and ``w_hat`` diagnostics (not NNFTC).
+    better than ŵ = 0, above 1 worse. NaN where there is no uncertainty to learn: RMS(w) at most
+    :data:`NO_UNCERTAINTY` times the RMS of the commanded acceleration (an exact nominal model
+    without friction or disturbance leaves only round-off in w). None for a run without both
+    ``w`` and ``w_hat`` diagnostics (not NNFTC).
     """
     d = result.diagnostics
     if "w" not in d or "w_hat" not in d or result.steps < 1:
@@ -161,9 +164,17 @@ def network_residual(result: SimulationResult, last: float = 2.0,
     window = residual_window(result, last)
     k = result.t >= result.t[-1] - window - 1e-12
     w, r = d["w"][k], d["w"][k] - d["w_hat"][k]
+    floor = (NO_UNCERTAINTY * float(np.sqrt(np.mean(d["a_cmd"][k] ** 2))) if "a_cmd" in d
+             else 0.0) ** 2
+    w2, w2_all = np.mean(w**2, axis=0), float(np.mean(w**2))
     with np.errstate(invalid="ignore", divide="ignore"):
-        per_joint = np.sqrt(np.mean(r**2, axis=0) / np.mean(w**2, axis=0))
-    return per_joint, float(np.sqrt(np.mean(r**2) / np.mean(w**2)))
+        per_joint = np.where(w2 > floor, np.sqrt(np.mean(r**2, axis=0) / w2), np.nan)
+        whole = float(np.sqrt(np.mean(r**2) / w2_all)) if w2_all > floor else float("nan")
+    return per_joint, whole
+
+
+#: Relative size of w (to the commanded acceleration) below which a run has nothing to learn.
+NO_UNCERTAINTY = 1e-6
 
 
 def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:

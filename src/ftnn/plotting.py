@@ -128,8 +128,8 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
                          "run of nnftc (diagnostics w and w_hat)")
     plt = _plt()
     nv = len(result.joint_names)
-    fig, axes = plt.subplots(nv + 1, 1, figsize=(7, 1.9 * (nv + 1) + 0.6), sharex=True,
-                             squeeze=False)
+    height = 1.9 * (nv + 1) + 0.9  # [in]: the panels, then 0.9 in for the title and legend
+    fig, axes = plt.subplots(nv + 1, 1, figsize=(7, height), sharex=True, squeeze=False)
     late = result.t >= result.t[0] + 0.1 * result.duration
     for i, name in enumerate(result.joint_names):
         ax = axes[i, 0]
@@ -152,14 +152,16 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
     from .metrics import network_residual, residual_window
 
     residual = network_residual(result)
-    ratio = (f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3f} (last {residual_window(result):g} s)"
-             if residual else "")
+    window = f"last {residual_window(result):g} s" if residual else ""
+    ratio = ("" if residual is None else f", nothing to learn ({window}: w is round-off)"
+             if not np.isfinite(residual[1])
+             else f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3g} ({window})")
+    # title 0.1 in below the top edge, the legend 0.4 in below it, the panels from 0.9 in
     fig.suptitle(title or f"{result.robot} {result.controller}: network estimate{ratio}",
-                 fontsize=10)
-    top = 1.0 - 0.62 / (1.9 * (nv + 1) + 0.6)  # room for the title and the legend (0.62 in)
+                 fontsize=10, y=1.0 - 0.1 / height, va="top")
     fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=8,
-               bbox_to_anchor=(0.5, top + 0.62 * (1.0 - top)))
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
+               bbox_to_anchor=(0.5, 1.0 - 0.4 / height))
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.9 / height))
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
     plt.close(fig)
