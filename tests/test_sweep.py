@@ -218,7 +218,8 @@ def test_cli_save_runs_writes_complete_results_run_alone(tmp_path, capsys):
                    "0.001", "--workers", "1", "--no-bare", "--save-runs", "--out", str(out)])
     assert status == 0
     text = capsys.readouterr().out
-    assert "runs: single 2; single because --save-runs writes each run's full result" in text
+    assert ("runs: 2 run one at a time; one at a time because --save-runs writes each run's "
+            "full result") in text
     saved = sorted((out / "runs").glob("run*.npz"))
     assert [p.name for p in saved] == ["run00000.npz", "run00001.npz"]
     result = SimulationResult.load(saved[1])

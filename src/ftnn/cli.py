@@ -319,7 +319,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ftnn: {exc}", file=sys.stderr)
         status = 3
     if args.save and result is not None:
-        result.save(args.save)
+        print(f"ftnn: wrote {result.save(args.save)}", file=sys.stderr)
     if (args.html or args.meshcat) and result is not None and result.steps >= 1:
         from .viz.command import show
 
@@ -383,13 +383,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if "residual_ratio_all" in m:
             print(_residual_line(m))
         if finite_time is not None:
-            fmt = ", ".join
+            def when(times: Sequence[float]) -> str:  # inf: never within the band in this run
+                return ", ".join(f"{x:.3g} s" if np.isfinite(x) else "never" for x in times)
+
             print(f"eq. (23) settling bound {finite_time['bound_s']:.4g} s (holds for an exact "
                   "nominal model without disturbance); measured: e within "
-                  f"{finite_time['tol_e']:g} after "
-                  f"{fmt(f'{x:.3g}' for x in finite_time['settling_e_s'])} s, z within "
-                  f"{finite_time['tol_z']:g} after "
-                  f"{fmt(f'{x:.3g}' for x in finite_time['settling_z_s'])} s")
+                  f"{finite_time['tol_e']:g} after {when(finite_time['settling_e_s'])}, z within "
+                  f"{finite_time['tol_z']:g} after {when(finite_time['settling_z_s'])}")
     return status
 
 

@@ -171,11 +171,14 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         print(_json({**meta, "summary": result.summary,
                      "files": {k: str(v) for k, v in files.items()}}))
         return 0
+    amplitudes = (f"{len(args.disturbance_amplitude)} disturbance amplitudes"
+                  if args.disturbance_amplitude else "the scenario's disturbance")
     print(f"sweep of {first.robot}: {n} runs ({len(base)} controllers × {len(levels)} levels × "
-          f"{len(args.disturbance_amplitude or [None])} amplitudes × {args.seeds} seeds), "
-          f"{first.duration:g} s each, engine {result.engine} with {result.workers} workers")
-    print("runs: " + ", ".join(f"{k} {v}" for k, v in result.modes.items())
-          + "".join(f"; single because {why}" for why in singles))
+          f"{amplitudes} × {args.seeds} seeds), {first.duration:g} s each, engine "
+          f"{result.engine} with {result.workers} workers")
+    how = {"batched": "stepped together in lockstep batches", "single": "run one at a time"}
+    print("runs: " + ", ".join(f"{v} {how.get(k, k)}" for k, v in result.modes.items())
+          + "".join(f"; one at a time because {why}" for why in singles))
     print(summary_markdown(result.summary))
     print(f"wall time {result.wall_s:.1f} s for {result.simulated_s:g} simulated s: "
           f"{meta['wall_per_run_s']:.4g} s per simulated second per run (CPU "
