@@ -95,12 +95,17 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
     if not shown:
         return files
     prefix = f"{title}: " if title else ""
+    # the start (initial offset, torque peaks) at its whole range in a narrow left column, the
+    # rest of the run on axes fitted after it, as in Fig. 4 of ftnn paper
+    duration = max(r.duration for r in shown.values())
+    early = min(0.05, 0.1 * duration) if duration > 0 else None
     files["error.png"] = plot_joint_signals(shown, "error", "e [rad]",
                                             f"{prefix}tracking error e = q − q_d",
-                                            out / "error.png")
+                                            out / "error.png", ylim_after=early, transient=early)
     files["torque.png"] = plot_joint_signals(
         shown, "tau_applied", "τ [N·m]", f"{prefix}applied torque (dashed: effort limits)",
-        out / "torque.png", limits=np.asarray(effort_limits, dtype=float))
+        out / "torque.png", ylim_after=early, transient=early,
+        limits=np.asarray(effort_limits, dtype=float))
     for label, res in shown.items():
         if "w" in res.diagnostics and "w_hat" in res.diagnostics:
             name = f"network_{label}.png"
