@@ -240,3 +240,14 @@ def test_disturbance_is_evaluated_once_per_instant_and_read_only(panda):
     assert calls == [0.0, 0.5e-3, 1e-3]  # the step reuses τd(0) of acceleration()
     with pytest.raises(ValueError, match="read-only"):
         d += 1.0
+
+
+def test_a_zero_effort_limit_is_no_limit(two_link):
+    """A URDF's effort 0 means "not given": the plant does not clip that joint, the controller's
+    anti-windup does not pause it (both as ftnn.effort's report reads it)."""
+    from ftnn.controllers import make_controller
+
+    plant = Plant(two_link.model, effort_limit=[0.0, 5.0])
+    np.testing.assert_array_equal(plant.saturate(np.array([100.0, -100.0])), [100.0, -5.0])
+    c = make_controller("nnftc", two_link.model, effort_limit=[0.0, 5.0])
+    np.testing.assert_array_equal(c.unsaturated(np.array([100.0, 6.0])), [True, False])

@@ -246,3 +246,24 @@ def test_progress_counts_every_control_step_once(engine):
         assert len(seen) > 1 + jobs_  # reports every 256 steps within a job
     else:
         assert len(seen) == 1 + jobs_  # one report per completed job
+
+
+def test_a_failing_progress_callback_stops_the_sweep_with_its_error():
+    """The listener keeps draining the workers' reports (else they block on a full pipe), and the
+    callback's error is raised once the pool is done, instead of a hang."""
+    from ftnn.sweep import run_sweep
+
+    def progress(done, total):
+        if done:
+            raise RuntimeError("bar broke")
+
+    with pytest.raises(RuntimeError, match="bar broke"):
+        run_sweep(small_bases(), 2, [0.0], engine="process", workers=2, progress=progress)
+
+
+def test_sensors_are_not_batched():
+    """A batched sweep would feed the law the true state: runs with a sensor model run alone."""
+    base = Scenario(robot="two_link_planar", controller="nnftc", duration=0.05,
+                    sensors={"encoder_resolution": 1e-3, "velocity": "difference"})
+    setups = [build(base.replace(perturb=0.2, seed=s)) for s in range(2)]
+    assert "sensors" in batched.unbatchable(setups)

@@ -154,8 +154,9 @@ def network_residual(result: SimulationResult, last: float = 2.0,
     Over the last ``last`` seconds (at most the second half of the run); per joint (nv,) and
     over all joints together (the RMS of the whole vectors). 0 is a perfect estimate, 1 is no
     better than ŵ = 0, above 1 worse. NaN where there is no uncertainty to learn: RMS(w) at most
-    :data:`NO_UNCERTAINTY` times the RMS of the commanded acceleration (an exact nominal model
-    without friction or disturbance leaves only round-off in w). None for a run without both
+    :data:`NO_UNCERTAINTY` times the RMS of the commanded acceleration, or at most
+    :data:`NO_UNCERTAINTY_FLOOR` (an exact nominal model without friction or disturbance leaves
+    only round-off in w, also while a set-point is held). None for a run without both
     ``w`` and ``w_hat`` diagnostics (not NNFTC).
     """
     d = result.diagnostics
@@ -164,8 +165,8 @@ def network_residual(result: SimulationResult, last: float = 2.0,
     window = residual_window(result, last)
     k = result.t >= result.t[-1] - window - 1e-12
     w, r = d["w"][k], d["w"][k] - d["w_hat"][k]
-    floor = (NO_UNCERTAINTY * float(np.sqrt(np.mean(d["a_cmd"][k] ** 2))) if "a_cmd" in d
-             else 0.0) ** 2
+    scale = float(np.sqrt(np.mean(d["a_cmd"][k] ** 2))) if "a_cmd" in d else 0.0
+    floor = max(NO_UNCERTAINTY * scale, NO_UNCERTAINTY_FLOOR) ** 2
     w2, w2_all = np.mean(w**2, axis=0), float(np.mean(w**2))
     with np.errstate(invalid="ignore", divide="ignore"):
         per_joint = np.where(w2 > floor, np.sqrt(np.mean(r**2, axis=0) / w2), np.nan)
@@ -175,6 +176,8 @@ def network_residual(result: SimulationResult, last: float = 2.0,
 
 #: Relative size of w (to the commanded acceleration) below which a run has nothing to learn.
 NO_UNCERTAINTY = 1e-6
+#: ... and the absolute RMS(w) [rad/s²] below which it has nothing to learn in any case.
+NO_UNCERTAINTY_FLOOR = 1e-9
 
 
 def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:

@@ -37,7 +37,7 @@ from .disturbances import Disturbance, NoDisturbance
 from .dynamics import Dynamics
 from .errors import DimensionError, ParameterError
 from .friction import Friction
-from .validation import per_joint, positive, strict_keywords
+from .validation import no_zero_limits, per_joint, positive, strict_keywords
 
 
 @strict_keywords
@@ -57,7 +57,8 @@ class Plant:
         model: The exact Pinocchio model (never shown to the controller).
         friction: Joint friction; default none.
         disturbance: External torque τd(t), shape (nv,), sign as in eq. (40); default none.
-        effort_limit: If given, torques are clipped to ±effort_limit (shape (nv,) or scalar) [N·m].
+        effort_limit: If given, torques are clipped to ±effort_limit (shape (nv,) or scalar) [N·m];
+            0 means no limit (a URDF's effort 0: not given).
         joint_names: Names for messages; default the model's joint names.
 
     Friction and disturbance are fixed at construction (the step keeps values derived from
@@ -83,9 +84,10 @@ class Plant:
             raise DimensionError(f"friction has {self.friction.nv} joints, the model has {nv}")
         if self.disturbance.nv != nv:
             raise DimensionError(f"disturbance has {self.disturbance.nv} joints, the model has {nv}")
+        # a limit of 0 is a URDF's "not given" (as ftnn.effort reads it): that joint is not clipped
         self.effort_limit = (
             None if effort_limit is None
-            else per_joint("effort_limit", effort_limit, nv, minimum=0.0, strict=True)
+            else no_zero_limits(per_joint("effort_limit", effort_limit, nv, minimum=0.0))
         )
         self.joint_names = joint_names or tuple(list(model.names)[1:])
         self._fv = np.array(self.friction.viscous)

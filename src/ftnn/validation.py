@@ -131,3 +131,8 @@ def check_keywords(owner: str, given: Iterable[str], valid: Sequence[str]) -> No
     if unknown:
         raise UnknownKeywordError(f"{owner}: unknown keyword argument(s) {unknown}; valid: "
                                   f"{list(valid)}{did_you_mean(unknown[0], valid)}")
+
+
+def no_zero_limits(limit: np.ndarray) -> np.ndarray:
+    """Effort limits (nv,) [N·m] with each 0 (a URDF's effort not given) read as no limit (inf)."""
+    return np.where(limit > 0, limit, np.inf)

@@ -18,7 +18,7 @@ from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
 from ..trajectories import Reference
-from ..validation import per_joint, positive, strict_keywords
+from ..validation import no_zero_limits, per_joint, positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 if TYPE_CHECKING:
@@ -37,8 +37,8 @@ class Controller(abc.ABC):
         bandwidth: Closed-loop bandwidth ω [rad/s] from which every default gain follows;
             None = :func:`ftnn.controllers.tuning.default_bandwidth` of ``control_dt``.
         effort_limit: The actuators' torque limits (nv,) or scalar [N·m] when they clip the
-            command (``saturate``); None = no clipping. Adaptive laws use it not to wind up
-            (:meth:`unsaturated`, docs/sensors.md).
+            command (``saturate``; 0: no limit on that joint); None = no clipping. Adaptive laws
+            use it not to wind up (:meth:`unsaturated`, docs/sensors.md).
 
     """
 
@@ -57,9 +57,8 @@ class Controller(abc.ABC):
         self.bandwidth = (default_bandwidth(self.control_dt) if bandwidth is None
                           else positive("bandwidth", bandwidth))
         #: Torque limits the command is clipped to (nv,) [N·m], or None (no clipping).
-        self.effort_limit = (None if effort_limit is None else
-                             per_joint("effort_limit", effort_limit, model.nv, minimum=0.0,
-                                       strict=True))
+        self.effort_limit = (None if effort_limit is None else no_zero_limits(
+            per_joint("effort_limit", effort_limit, model.nv, minimum=0.0)))
         self.params = make_params(self.Params, params, overrides, self.name)
         self.setup()
         self.reset()

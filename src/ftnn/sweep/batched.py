@@ -60,6 +60,8 @@ def unbatchable(setups: Sequence[Setup]) -> str | None:
                f"{', '.join(c.name for c in BATCHED)})"
     if first.plant.nq != first.plant.nv:
         return "the robot has joints with nq ≠ nv (continuous joints)"
+    if not s0.sensor_model().exact:
+        return "the runs model sensors (encoder, noise, velocity estimate or delay)"
     common = s0.replace(perturb=0.0, seed=0)
     for s in setups[1:]:
         if type(s.controller) is not kind:

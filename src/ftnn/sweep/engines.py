@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable, Sequence
+from queue import Empty
 from typing import Any, Literal, TypeVar, get_args
 
 from ..errors import EngineUnavailableError, ParameterError
@@ -101,20 +102,33 @@ def _pool_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int,
         with ProcessPoolExecutor(max_workers=workers) as pool:
             return list(pool.map(fn, jobs))
     queue = multiprocessing.get_context().Queue()
+    finished = threading.Event()
+    failures: list[BaseException] = []
 
-    def drain() -> None:
-        while (units := queue.get()) is not None:
-            progress(units)
+    def drain() -> None:  # until the pool is done and every report is read
+        while not (finished.is_set() and queue.empty()):
+            try:
+                units = queue.get(timeout=0.1)
+            except Empty:
+                continue
+            try:
+                if not failures:
+                    progress(units)
+            except Exception as exc:  # keep reading, or the workers block on a full pipe
+                failures.append(exc)
 
     listener = threading.Thread(target=drain, daemon=True)
     listener.start()
     try:
         with ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
                                  initargs=(queue,)) as pool:
-            return list(pool.map(fn, jobs))
-    finally:  # the workers have exited, their reports are in the queue before this
-        queue.put(None)
-        listener.join()
+            out = list(pool.map(fn, jobs))
+    finally:  # the workers have exited (their reports are in the queue) or the pool broke
+        finished.set()
+        listener.join(timeout=10)
+    if failures:
+        raise failures[0]
+    return out
 
 
 def _dask_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None,

@@ -220,8 +220,8 @@ _PAGE_SCRIPT = """
  font:14px/1.35 sans-serif;color:#111;background:rgba(255,255,255,0.82);border-radius:4px;
  pointer-events:none">
  <b>{title}</b><br>
- <span style="color:#555">solid: the robot · translucent green: the reference q<sub>d</sub>(t)
- </span><br><span id="ftnn-clock">t = {t0:.2f} s of {duration:.2f} s</span></div>
+ <span style="color:#555">{legend}</span><br>
+ <span id="ftnn-clock">t = {t0:.2f} s of {duration:.2f} s</span></div>
 <script>
 (function() {{
   var info = {info};
@@ -256,12 +256,14 @@ _PAGE_SCRIPT = """
 """
 
 
-def _page(html: str, result: SimulationResult, title: str) -> str:
+def _page(html: str, result: SimulationResult, title: str, show_reference: bool) -> str:
     """The static meshcat page with the caption and the instant/clock script before ``</body>``."""
     t0 = float(result.t[0])
     info = json.dumps({"t0": t0, "duration": result.duration})
+    legend = ("solid: the robot · translucent green: the reference q<sub>d</sub>(t)"
+              if show_reference else "the robot")
     script = _PAGE_SCRIPT.format(title=_html.escape(title), t0=t0, duration=result.duration,
-                                 info=info)
+                                 info=info, legend=legend)
     head, sep, tail = html.rpartition("</body>")
     if not sep:
         raise ViewerUnavailableError("meshcat's static page has no </body>: unsupported meshcat")
@@ -269,7 +271,7 @@ def _page(html: str, result: SimulationResult, title: str) -> str:
            f"{script}{sep}{tail}"
 
 
-def _live_page(result: SimulationResult, title: str) -> str:
+def _live_page(result: SimulationResult, title: str, show_reference: bool) -> str:
     """The viewer page of meshcat (it connects to the server) with the caption and clock."""
     meshcat, _ = _meshcat()
     index = Path(meshcat.__file__).parent / "viewer" / "dist" / "index.html"
@@ -277,7 +279,7 @@ def _live_page(result: SimulationResult, title: str) -> str:
         html = index.read_text(encoding="utf-8")
     except OSError as exc:
         raise ViewerUnavailableError(f"meshcat's viewer page {index} cannot be read: {exc}") from exc
-    return _page(html, result, title)
+    return _page(html, result, title, show_reference)
 
 
 def export_html(
@@ -321,7 +323,7 @@ def export_html(
         scene.show({which: qs[0] for which, qs in layers.items()})  # before the animation runs
         anim, count = scene.animation(layers, fps, progress)
         scene.vis.set_animation(anim, play=True, repetitions=math.inf)
-        page = _page(scene.vis.static_html(), result, title or caption(result))
+        page = _page(scene.vis.static_html(), result, title or caption(result), show_reference)
     atomic_write(path, lambda f: f.write(page.encode("utf-8")))
     return Export(path=path, skipped=tuple(skipped), frames=count, fps=fps)
 
@@ -371,7 +373,8 @@ def replay(
     for line in skipped:
         print(f"skipped: {line}", file=stream)
     times, layers = _layers(result, robot, fps, show_reference)
-    page = None if zmq_url is not None else _live_page(result, title or caption(result))
+    page = (None if zmq_url is not None
+            else _live_page(result, title or caption(result), show_reference))
     with _Scene(robot, geom, zmq_url=zmq_url, show_reference=show_reference, page=page) as scene:
         url = scene.url
         print(f"meshcat viewer: {url} (plays {result.duration:g} s, then "

@@ -130,6 +130,12 @@ def _serve(page: str | None = None) -> None:  # pragma: no cover - the subproces
     bridge = Bridge(host=HOST)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
+    # nobody reads our pipes once the URLs are out: meshcat prints a line per websocket and
+    # tornado one per request, which would fill them and block the server, so they go nowhere
+    sys.stderr.flush()
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
     with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
 
