@@ -405,16 +405,8 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
             controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
             wall: float, fault: Fault | None, effort_limit: np.ndarray | None,
             sensors: str) -> SimulationResult:
-    arrays: dict[str, Any] = {}
-    for name, arr in rec.items():
-        arr = np.ascontiguousarray(arr[:recorded])
-        arr.setflags(write=False)
-        arrays[name] = arr
-    frozen = {}
-    for name, arr in diags.items():
-        arr = np.ascontiguousarray(arr[:recorded])
-        arr.setflags(write=False)
-        frozen[name] = arr
+    arrays: dict[str, Any] = {name: _read_only(arr[:recorded]) for name, arr in rec.items()}
+    frozen = {name: _read_only(arr[:recorded]) for name, arr in diags.items()}
     return SimulationResult(
         robot=robot_name,
         controller=getattr(controller, "name", type(controller).__name__),
@@ -425,13 +417,14 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
         wall_time=wall,
         status="diverged" if fault else "ok",
         message="" if not fault else f"diverged at t = {fault[0]:.4f} s, joint {fault[1]!r}",
-        effort_limit=None if effort_limit is None else _read_only(effort_limit),
+        effort_limit=None if effort_limit is None else _read_only(np.array(effort_limit)),
         sensors=sensors,
         **arrays,
     )
 
 
 def _read_only(x: np.ndarray) -> np.ndarray:
-    arr = np.array(x, dtype=float)
+    """``x`` as a contiguous float array (no copy if it is one already), made read-only."""
+    arr = np.ascontiguousarray(x, dtype=float)
     arr.setflags(write=False)
     return arr

@@ -134,5 +134,9 @@ def check_keywords(owner: str, given: Iterable[str], valid: Sequence[str]) -> No
 
 
 def no_zero_limits(limit: np.ndarray) -> np.ndarray:
-    """Effort limits (nv,) [N·m] with each 0 (a URDF's effort not given) read as no limit (inf)."""
-    return np.where(limit > 0, limit, np.inf)
+    """Effort limits (nv,) [N·m] with each 0 (a URDF's effort not given) read as no limit (inf);
+    read-only, as :func:`per_joint` returns them.
+    """
+    out = np.where(limit > 0, limit, np.inf)
+    out.setflags(write=False)
+    return out
