@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from ftnn.bench import bare_loop, bench_scenario, format_bench, interleaved, run_bench
+from ftnn.bench import bare_loop, bare_scenario, bench_scenario, format_bench, interleaved, run_bench
 from ftnn.bench.suite import DIAGNOSTICS, PAPER_NET, PINOCCHIO, QUICK, bench_settings
 from ftnn.cli import main
 from ftnn.controllers import CONTROLLERS
@@ -55,7 +55,7 @@ def test_parts_of_a_loop_step(quick):
 
 
 def test_bare_loop_is_computed_torque_physics():
-    setup = build(bench_scenario("two_link_planar", "computed-torque", 0.2, physics=False))
+    setup = build(bare_scenario(bench_scenario("two_link_planar", "computed-torque", 0.2)))
     e, wall = bare_loop(setup)
     result = simulate_setup(setup)
     np.testing.assert_allclose(e, result.error[-1], rtol=0, atol=1e-12)
@@ -67,7 +67,7 @@ def test_the_bench_plant_has_friction_and_disturbance():
     np.testing.assert_array_equal(plant.friction.viscous, 0.1)
     np.testing.assert_array_equal(plant.friction.coulomb, 0.3)
     assert plant.disturbance(np.pi / 20) == pytest.approx(0.5)  # 0.5 sin(10 t) at 10 t = π/2
-    bare = build(bench_scenario("two_link_planar", "nnftc", 0.1, physics=False)).plant
+    bare = build(bare_scenario(bench_scenario("two_link_planar", "nnftc", 0.1))).plant
     assert not bare.friction.has_coulomb and not np.any(bare.friction.viscous)
 
 

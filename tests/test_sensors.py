@@ -257,7 +257,8 @@ def test_section_5_2_runs_with_the_stated_sensing_and_exactly_at_2_and_1_ms(tmp_
     table = paper.sensing_markdown(study, after=0.1, settle=0.1)
     rows = [line for line in table.splitlines() if line.startswith("| ") and "ms |" in line]
     assert len(rows) == 4 and rows[0].startswith("| 2 ms | stated | fidc | diverged at t =")
-    assert paper.write_sensing(study, tmp_path, after=0.1, settle=0.1).read_text() == table
+    path = paper.write_sensing(table, tmp_path)
+    assert path.name == "experiment_sensing.md" and path.read_text() == table
 
 
 @pytest.mark.slow

@@ -330,7 +330,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return status or 1
     if args.network_plot:
         _write_network_plot(result, args.network_plot)
-    settle = min(1.0, result.duration / 2)
+    settle = metrics.settle_window(result.duration)
     if args.out:
         _write_report(args.out, {scenario.controller: result}, setup.robot, settle)
     m = metrics.summary(result, settle=settle)
@@ -454,8 +454,9 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         print(f"{name}: {why}")
     if study is not None:
         print(paper.experiment_summary(result.results))
-        print(paper.sensing_markdown(study))
-        files["sensing"] = paper.write_sensing(study, args.out)
+        sensing = paper.sensing_markdown(study)
+        print(sensing)
+        files["sensing"] = paper.write_sensing(sensing, args.out)
     if "fidc" in controllers and not args.experiment:
         for name in controllers:
             if name != "fidc" and paper.scenario(name).controller == "nnftc":
@@ -464,12 +465,11 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     if args.sensitivity:
         from pathlib import Path
 
-        from .io import atomic_write
+        from .io import write_text
 
         with _bars(args) as bars:
             table = paper.sensitivity_markdown(paper.sensitivity(progress=bars.task))
-        path = Path(args.out) / "sensitivity.md"
-        atomic_write(path, lambda f: f.write(table.encode()))
+        path = write_text(Path(args.out) / "sensitivity.md", table)
         print("Sensitivity (NNFTC / FIDC), Section 5.1:")
         print(table)
         files["sensitivity"] = path
@@ -576,7 +576,7 @@ def format_gain(value: Any) -> str:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from . import metrics
-    from .io import atomic_write, check_writable
+    from .io import check_writable, write_text
     from .scenario import build, simulate_setup
 
     names = _names(args.controllers)
@@ -600,7 +600,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
         results[name] = res
-        settle = min(args.settle, res.duration / 2) if res.steps else 0.0
+        settle = metrics.settle_window(res.duration, args.settle) if res.steps else 0.0
         m = metrics.summary(res, settle=settle) if res.steps else {}
         if name == "nnftc" and args.network_plot and res.steps:
             _write_network_plot(res, args.network_plot)
@@ -638,10 +638,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     text = "\n".join(lines)
     print(text)
     if summary_only:
-        atomic_write(args.out, lambda f: f.write((text + "\n").encode()))
+        write_text(args.out, text + "\n")
         print(f"wrote: {args.out}")
     elif args.out:
-        atomic_write(Path(args.out) / "summary.md", lambda f: f.write((text + "\n").encode()))
+        write_text(Path(args.out) / "summary.md", text + "\n")
         print(f"wrote: {Path(args.out) / 'summary.md'}")
         _write_report(args.out, results, setup.robot, args.settle)
     return status

@@ -46,6 +46,12 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -
     return path
 
 
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_write`); returns ``path``."""
+    data = text.encode("utf-8")
+    return atomic_write(path, lambda f: f.write(data))
+
+
 def check_writable(path: str | os.PathLike, *, folder: bool = False) -> Path:
     """Check that ``path`` (a file, or a folder with ``folder=True``) could be written now.
 

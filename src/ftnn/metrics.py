@@ -142,6 +142,11 @@ def chattering(result: Trace) -> np.ndarray:
     return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
 
 
+def settle_window(duration: float, settle: float = 1.0) -> float:
+    """The settling window of a run's error metrics [s]: ``settle``, at most half the run."""
+    return min(settle, 0.5 * duration)
+
+
 def residual_window(result: SimulationResult, last: float = 2.0) -> float:
     """The window of :func:`network_residual` [s]: the last ``last`` s, at most half the run."""
     return min(last, 0.5 * result.duration)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics
-from .io import atomic_write
+from .io import write_text
 from .simulation import SimulationResult
 
 #: Table columns: (header with unit, metrics.summary key); no "|" in a header (it would split a
@@ -33,7 +33,7 @@ def table_rows(results: Mapping[str, SimulationResult], settle: float) -> list[d
     for label, res in results.items():
         if res.steps < 1:
             continue
-        window = min(settle, res.duration / 2)
+        window = metrics.settle_window(res.duration, settle)
         m = metrics.summary(res, settle=window)
         for i, joint in enumerate(res.joint_names):
             rows.append({"label": label, "joint": joint, "settle_s": window,
@@ -62,10 +62,6 @@ def table_csv(rows: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def _write_text(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text.encode()))
-
-
 def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
                  effort_limits: np.ndarray, settle: float = 1.0,
                  title: str = "") -> dict[str, Path]:
@@ -91,7 +87,7 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
     rows = table_rows(shown, settle)
     files: dict[str, Path] = {}
     for name, text in (("table.md", table_markdown(rows)), ("table.csv", table_csv(rows))):
-        files[name] = _write_text(out / name, text)
+        files[name] = write_text(out / name, text)
     if not shown:
         return files
     prefix = f"{title}: " if title else ""

@@ -4,9 +4,9 @@
 and its records), :mod:`.report` (:func:`format_bench`); docs/performance.md has the results.
 """
 
-from .measure import bare_loop, bench_scenario, interleaved
+from .measure import bare_loop, bare_scenario, bench_scenario, interleaved
 from .report import format_bench
 from .suite import BenchResult, LoopTiming, StepTiming, run_bench
 
-__all__ = ["BenchResult", "LoopTiming", "StepTiming", "bare_loop", "bench_scenario", "format_bench",
-           "interleaved", "run_bench"]
+__all__ = ["BenchResult", "LoopTiming", "StepTiming", "bare_loop", "bare_scenario", "bench_scenario",
+           "format_bench", "interleaved", "run_bench"]

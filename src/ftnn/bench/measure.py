@@ -23,17 +23,24 @@ PERTURB, VISCOUS, COULOMB, DISTURBANCE = 0.2, 0.1, 0.3, (0.5, 10.0)
 CONTROL_DT = 1e-3
 
 
-def bench_scenario(robot: str, controller: str, duration: float, *, physics: bool = True,
-                   **params: object) -> Scenario:
-    """The bench scenario on ``robot`` (see the constants above); ``physics=False``: the same
-    nominal model and reference but a plant without friction and disturbance (the bare loop's).
-    """
+def bench_scenario(robot: str, controller: str, duration: float, **params: object) -> Scenario:
+    """The bench scenario on ``robot`` (see the constants above)."""
     amplitude, omega = DISTURBANCE
-    plant = (dict(friction="explicit", viscous=VISCOUS, coulomb=COULOMB,
-                  disturbance={"type": "sine", "amplitude": amplitude, "omega": omega})
-             if physics else dict(friction="none"))
     return Scenario(robot=robot, controller=controller, controller_params=params, perturb=PERTURB,
-                    seed=0, duration=duration, control_dt=CONTROL_DT, **plant)  # type: ignore[arg-type]
+                    seed=0, duration=duration, control_dt=CONTROL_DT, friction="explicit",
+                    viscous=VISCOUS, coulomb=COULOMB,
+                    disturbance={"type": "sine", "amplitude": amplitude, "omega": omega})
+
+
+def bare_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` as :func:`bare_loop` runs it: the same robot, nominal model, reference,
+    duration and control period; computed torque (default gains), no friction, no disturbance,
+    exact sensing, no saturation, one physics step per control period.
+    """
+    return scenario.replace(controller="computed-torque", controller_params={}, friction="none",
+                            viscous=None, coulomb=None, nominal_friction="none",
+                            disturbance={"type": "none"}, sensors={}, saturate=False,
+                            physics_dt=None)
 
 
 def interleaved(calls: Sequence[Callable[[int], object]], n: int) -> np.ndarray:
@@ -69,7 +76,7 @@ def bare_loop(setup: Setup) -> tuple[np.ndarray, float]:
     kp, kd = np.asarray(gains["kp"]), np.asarray(gains["kd"])
     h, n = s.control_dt, int(round(s.duration / s.control_dt))
     neutral = pin.neutral(model)
-    vector_space = model.nq == model.nv and not neutral.any()
+    vector_space = setup.plant.vector_space and not neutral.any()
 
     def integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return q + dq if vector_space else pin.integrate(model, q, dq)

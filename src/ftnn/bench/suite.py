@@ -23,7 +23,7 @@ from ..scenario import Setup, build, simulate_setup
 from ..simulation import SimulationResult
 from ..trajectories import Reference
 from ..validation import check_keywords, keyword_names, positive, strict_keywords
-from .measure import CONTROL_DT, bare_loop, bench_scenario, interleaved, step_inputs
+from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
 
 #: Default robots: 2, 6, 7 and 15 joints (baxter: a tree, two arms and the head).
 ROBOTS = ("two_link_planar", "ur5", "panda", "baxter")
@@ -216,7 +216,7 @@ def _loop_row(robot: str, duration: float, repeats: int,
     """The bare loop, computed-torque and NNFTC through :func:`ftnn.simulate`, run by run;
     with the NNFTC setup and its last result.
     """
-    bare = build(bench_scenario(robot, "computed-torque", duration, physics=False))
+    bare = build(bare_scenario(bench_scenario(robot, "computed-torque", duration)))
     nnftc = build(bench_scenario(robot, "nnftc", duration))
     runs = {"computed-torque, no friction (simulate)": bare,
             "nnftc, friction + disturbance (simulate)": nnftc}

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
 
-from ..io import atomic_write
-from .experiment import sensing_markdown
+from ..io import write_text
 from .runner import PaperRun
 from .table import table1, table1_csv, table1_markdown
 
@@ -27,20 +25,16 @@ def write_outputs(paper: PaperRun, out_dir: str | Path) -> dict[str, Path]:
     }
     rows = table1(paper.results)
     md, cs = out / f"table1_{tag}.md", out / f"table1_{tag}.csv"
-    atomic_write(md, lambda f: f.write(table1_markdown(rows).encode()))
-    atomic_write(cs, lambda f: f.write(table1_csv(rows).encode()))
+    write_text(md, table1_markdown(rows))
+    write_text(cs, table1_csv(rows))
     files.update(table_md=md, table_csv=cs)
     for name, res in paper.results.items():
         files[f"npz_{name}"] = res.save(out / f"{tag}_{name}.npz")
     return files
 
 
-def write_sensing(study: Mapping[tuple[float, str], PaperRun], out_dir: str | Path,
-                  after: float = 0.2, settle: float = 1.0) -> Path:
-    """Write :func:`~ftnn.paper.experiment.sensing_markdown` (windows ``after``, ``settle``
-    [s]) to ``experiment_sensing.md``.
+def write_sensing(table: str, out_dir: str | Path) -> Path:
+    """Write a :func:`~ftnn.paper.experiment.sensing_markdown` table to
+    ``experiment_sensing.md`` in ``out_dir``.
     """
-    path = Path(out_dir) / "experiment_sensing.md"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = sensing_markdown(study, after, settle)
-    return atomic_write(path, lambda f: f.write(text.encode()))
+    return write_text(Path(out_dir) / "experiment_sensing.md", table)

@@ -2,8 +2,9 @@
 
 :func:`ftnn.bench.bare_loop` (computed torque on the nominal model, classic RK4 of ABA on the
 true model at the control period, nothing logged or checked) on the sweep's own robot, nominal
-model, reference, duration and control period, without friction or disturbance; measured in the
-same process as the sweep it is compared with, so that the ratio survives a loaded machine.
+model, reference, duration and control period, without friction or disturbance
+(:func:`ftnn.bench.bare_scenario`); measured in the same process as the sweep it is compared
+with, so that the ratio survives a loaded machine.
 """
 
 from __future__ import annotations
@@ -11,20 +12,12 @@ from __future__ import annotations
 import time
 
 from ..bench import bare_loop as _bare_loop
+from ..bench import bare_scenario
 from ..scenario import Scenario, build
 
 
-def bare_scenario(scenario: Scenario) -> Scenario:
-    """``scenario`` as the bare loop runs it: computed torque (default gains), no friction, no
-    disturbance, exact sensing, no saturation, one physics step per control period.
-    """
-    return scenario.replace(controller="computed-torque", controller_params={}, friction="none",
-                            nominal_friction="none", disturbance={"type": "none"}, sensors={},
-                            saturate=False, physics_dt=None)
-
-
 def bare_loop(scenario: Scenario) -> tuple[float, float]:
-    """(wall, CPU) seconds per simulated second of the bare loop of :func:`bare_scenario`."""
+    """(wall, CPU) seconds per simulated second of the bare loop of ``scenario``."""
     setup = build(bare_scenario(scenario))
     cpu = time.process_time()
     _, wall = _bare_loop(setup)

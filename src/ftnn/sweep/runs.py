@@ -35,14 +35,9 @@ METRICS: dict[str, str] = {
 }
 
 
-def settle_window(duration: float) -> float:
-    """The settling window of a run's error metrics: 1 s, at most half the run [s]."""
-    return min(1.0, 0.5 * duration)
-
-
 def trace_metrics(trace: metrics.Trace) -> dict[str, float]:
     """The :data:`METRICS` of one run, from :mod:`ftnn.metrics`."""
-    settle = settle_window(trace.duration)
+    settle = metrics.settle_window(trace.duration)
     rms = metrics.rms_error(trace, settle)
     return {
         "rms_error": float(np.sqrt(np.mean(rms**2))),

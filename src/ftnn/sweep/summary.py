@@ -8,13 +8,13 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 
-from ..io import atomic_write, json_ready
+from ..io import json_ready, write_text
 from .runs import METRICS
 
 #: The columns of the per-run table, in order.
@@ -57,11 +57,6 @@ def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
     return buf.getvalue()
 
 
-def _writer(text: str) -> Callable[[BinaryIO], object]:
-    data = text.encode()
-    return lambda f: f.write(data)
-
-
 def write_tables(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]],
                  out: str | Path, meta: dict[str, Any]) -> dict[str, Path]:
     """Write ``runs.csv``, ``summary.csv`` and ``sweep.json`` (meta, summary, runs) to ``out``."""
@@ -75,7 +70,7 @@ def write_tables(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any
                                                      for r in rows]}),
                                 indent=1, allow_nan=False) + "\n"}
     for key, path in files.items():
-        atomic_write(path, _writer(texts[key]))
+        write_text(path, texts[key])
     return files
 
 

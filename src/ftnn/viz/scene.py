@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError, ViewerUnavailableError
-from ..io import atomic_write
+from ..io import write_text
 from ..robot import Robot
 from ..simulation import SimulationResult
 from ..validation import positive, strict_keywords
@@ -324,7 +324,7 @@ def export_html(
         anim, count = scene.animation(layers, fps, progress)
         scene.vis.set_animation(anim, play=True, repetitions=math.inf)
         page = _page(scene.vis.static_html(), result, title or caption(result), show_reference)
-    atomic_write(path, lambda f: f.write(page.encode("utf-8")))
+    write_text(path, page)
     return Export(path=path, skipped=tuple(skipped), frames=count, fps=fps)
 
 
