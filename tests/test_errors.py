@@ -381,3 +381,12 @@ def test_every_cli_command_rejects_an_unknown_option(command, capsys):
     assert err.startswith(f"ftnn: error: unrecognized argument(s) ['--bogus-option']; valid "
                           f"options of 'ftnn {command}': ") and "--help" in err, err
     assert err.count("\n") == 1
+
+
+def test_integer_names_the_parameter_for_any_bad_value():
+    from ftnn.validation import integer
+
+    assert integer("seeds", 3) == 3 and integer("nodes", 4.0, minimum=2) == 4
+    for bad in (0, 2.5, True, "three", None):
+        with pytest.raises(ParameterError, match=r"seeds must be an integer ≥ 1, got "):
+            integer("seeds", bad)

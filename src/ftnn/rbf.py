@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import DimensionError, ParameterError
-from .validation import strict_keywords
+from .validation import integer, strict_keywords
 
 #: Largest number of nodes :meth:`RBFNetwork.grid` accepts.
 MAX_GRID_NODES = 10_000
@@ -176,9 +176,7 @@ class RBFNetwork:
 
         """
         lo, hi = _box("low", low, "high", high, dim)
-        if isinstance(m, bool) or int(m) != m or m < 2:
-            raise ParameterError(f"the number of RBF nodes m must be an integer ≥ 2, got {m!r}")
-        m = int(m)
+        m = integer("the number of RBF nodes m", m, minimum=2)
         s = np.arange(m, dtype=float) / (m - 1)
         centers = lo + s[:, None] * (hi - lo)
         if width is None:
@@ -200,10 +198,8 @@ class JointwiseRBF:
     """
 
     def __init__(self, nodes: int = 5, width: float | None = None) -> None:
-        if isinstance(nodes, bool) or int(nodes) != nodes or nodes < 2:
-            raise ParameterError(f"nodes (per axis of the per-joint grid) must be an integer ≥ 2, "
-                                 f"got {nodes!r}")
-        self.k = int(nodes)
+        nodes = integer("nodes (per axis of the per-joint grid)", nodes, minimum=2)
+        self.k = nodes
         self.m = self.k * self.k
         spacing = 2.0 / (self.k - 1)
         if width is not None and np.ndim(width) != 0:

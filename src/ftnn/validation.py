@@ -50,6 +50,17 @@ def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = N
     return arr
 
 
+def integer(name: str, value: Any, minimum: int = 1) -> int:
+    """A whole number ≥ ``minimum`` (not a bool), as int; else a ParameterError naming it."""
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and value >= minimum
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ParameterError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
+    return int(value)
+
+
 def positive(name: str, value: float, *, allow_zero: bool = False) -> float:
     """A finite positive scalar (or non-negative with ``allow_zero``)."""
     try:
@@ -81,14 +92,14 @@ def check_name(what: str, name: object, valid: Iterable[str]) -> str:
 
 
 def check_keys(what: str, given: Iterable[str], valid: Sequence[str],
-               error: type[ParameterError] = ParameterError) -> None:
+               error: type[ParameterError] = ParameterError, noun: str = "key") -> None:
     """Raise ``error`` naming the keys of ``given`` that are not in ``valid``, and the valid ones.
 
-    The message reads ``<what>: unknown key(s) [...]; valid: [...]`` (and a suggestion).
+    The message reads ``<what>: unknown <noun>(s) [...]; valid: [...]`` (and a suggestion).
     """
     unknown = sorted(set(given) - set(valid))
     if unknown:
-        raise error(f"{what}: unknown key(s) {unknown}; valid: {list(valid)}"
+        raise error(f"{what}: unknown {noun}(s) {unknown}; valid: {list(valid)}"
                     f"{did_you_mean(unknown[0], valid)}")
 
 
@@ -127,10 +138,7 @@ def check_keywords(owner: str, given: Iterable[str], valid: Sequence[str]) -> No
 
     The message reads ``<owner>: unknown keyword argument(s) [...]; valid: [...]``.
     """
-    unknown = sorted(set(given) - set(valid))
-    if unknown:
-        raise UnknownKeywordError(f"{owner}: unknown keyword argument(s) {unknown}; valid: "
-                                  f"{list(valid)}{did_you_mean(unknown[0], valid)}")
+    check_keys(owner, given, valid, UnknownKeywordError, noun="keyword argument")
 
 
 def no_zero_limits(limit: np.ndarray) -> np.ndarray:

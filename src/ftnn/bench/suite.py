@@ -18,11 +18,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller, make_controller
-from ..errors import EffortLimitWarning, ParameterError
+from ..errors import EffortLimitWarning
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import SimulationResult
 from ..trajectories import Reference
-from ..validation import check_keywords, keyword_names, positive, strict_keywords
+from ..validation import check_keywords, integer, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
 
 #: Default robots: 2, 6, 7 and 15 joints (baxter: a tree, two arms and the head).
@@ -265,10 +265,8 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
             bar; nothing is called while a measurement runs).
 
     """
-    if isinstance(calls, bool) or int(calls) != calls or calls < 1:
-        raise ParameterError(f"calls must be an integer ≥ 1, got {calls!r}")
-    if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
-        raise ParameterError(f"repeats must be an integer ≥ 1, got {repeats!r}")
+    integer("calls", calls)
+    integer("repeats", repeats)
     positive("duration", duration)
     robots = list(dict.fromkeys([*robots, main_robot]))
     settings = {"robots": robots, "calls": int(calls), "duration_s": duration,

@@ -17,6 +17,7 @@ from queue import Empty
 from typing import Any, Literal, TypeVar, get_args
 
 from ..errors import EngineUnavailableError, ParameterError
+from ..validation import integer
 
 #: The engines of :func:`map_jobs`.
 Engine = Literal["process", "dask"]
@@ -78,9 +79,8 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
     """
     if engine not in ENGINES:
         raise ParameterError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
-    if workers is not None and (isinstance(workers, bool) or int(workers) != workers
-                                or workers < 1):
-        raise ParameterError(f"workers must be an integer ≥ 1, got {workers!r}")
+    if workers is not None:
+        integer("workers", workers)
     if address is not None and engine != "dask":
         raise ParameterError(f"a scheduler address ({address!r}) needs engine 'dask', "
                              f"got {engine!r}")

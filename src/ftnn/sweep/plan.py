@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..scenario import Scenario
 from ..scenario.record import spec_type
-from ..validation import strict_keywords
+from ..validation import integer, strict_keywords
 
 
 @strict_keywords
@@ -73,8 +73,7 @@ def plan(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float],
     """
     if not bases:
         raise ParameterError("a sweep needs at least one controller")
-    if isinstance(seeds, bool) or int(seeds) != seeds or seeds < 1:
-        raise ParameterError(f"seeds must be an integer ≥ 1, got {seeds!r}")
+    integer("seeds", seeds)
     if not levels:
         raise ParameterError("a sweep needs at least one perturbation level")
     for level in levels:
