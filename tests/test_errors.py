@@ -388,5 +388,5 @@ def test_integer_names_the_parameter_for_any_bad_value():
 
     assert integer("seeds", 3) == 3 and integer("nodes", 4.0, minimum=2) == 4
     for bad in (0, 2.5, True, "three", None):
-        with pytest.raises(ParameterError, match=r"seeds must be an integer ≥ 1, got "):
+        with pytest.raises(errors.ParameterError, match=r"seeds must be an integer ≥ 1, got "):
             integer("seeds", bad)
