@@ -13,6 +13,7 @@ import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal, get_args
@@ -24,6 +25,7 @@ from .controllers import Controller
 from .effort import excess, warn_excess
 from .errors import LogTooLargeError, ParameterError, ResultFileError, SimulationDiverged
 from .io import atomic_write
+from .kernels.checks import within
 from .plant import Plant, check_steps
 from .sensors import Sensing, SensorModel
 from .trajectories import Reference, Trajectory
@@ -320,6 +322,11 @@ def simulate(
     h = physics_dt
     fault = None
     recorded = 0  # samples recorded so far (all finite)
+    # the log's rows, bound once (the loop body is the hot path)
+    log_q, log_v, log_a, log_tau, log_applied = rec["q"], rec["v"], rec["a"], rec["tau"], rec["tau_applied"]
+    log_qd, log_vd, log_ad, log_error = rec["q_ref"], rec["v_ref"], rec["a_ref"], rec["error"]
+    log_friction, log_disturbance = rec["tau_friction"], rec["tau_disturbance"]
+    coordinates = partial(pin.difference, model, neutral)
     start = _time.perf_counter()
     for k in range(n):
         t = k * control_dt
@@ -332,17 +339,16 @@ def simulate(
         if fault:
             break
         tau_app = plant.saturate(tau)
-        a, rec["tau_friction"][k], rec["tau_disturbance"][k] = plant.acceleration(t, q, v, tau_app)
-        rec["q"][k], rec["v"][k], rec["a"][k] = q, v, a
-        rec["q_ref"][k], rec["v_ref"][k], rec["a_ref"][k] = qd, vd, ad
+        log_a[k], log_friction[k], log_disturbance[k] = plant.acceleration(t, q, v, tau_app)
+        log_q[k], log_v[k], log_qd[k], log_vd[k], log_ad[k] = q, v, qd, vd, ad
         if not flat:  # else e and ė are taken over the whole log after the loop
-            rec["error"][k] = pin.difference(model, qd, q)
-        rec["tau"][k], rec["tau_applied"][k] = tau, tau_app
-        diag = controller.diagnostics()
-        for key, val in diag.items():
-            if key not in diags:
-                diags[key] = np.zeros((n, *np.shape(val)))
-            diags[key][k] = val
+            log_error[k] = pin.difference(model, qd, q)
+        log_tau[k], log_applied[k] = tau, tau_app
+        for key, val in controller.diagnostics().items():
+            logged = diags.get(key)
+            if logged is None:
+                logged = diags[key] = np.zeros((n, *np.shape(val)))
+            logged[k] = val
         recorded = k + 1
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k, n - 1)
@@ -351,9 +357,8 @@ def simulate(
         for s in range(substeps):
             q, v = plant.step(t + s * h, q, v, tau_app, h)
         t_next = t + control_dt
-        fault = _check(t_next, v, "v", limits.velocity, names) or _check(
-            t_next, q, "q", limits.position, names,
-            lambda x: pin.difference(model, neutral, x))
+        fault = (_check(t_next, v, "v", limits.velocity, names)
+                 or _check(t_next, q, "q", limits.position, names, coordinates))
         if fault:
             break
     np.subtract(rec["v"], rec["v_ref"], out=rec["error_rate"])
@@ -390,7 +395,7 @@ def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence
 
     ``to_joints`` maps ``x`` to per-joint values for the message (configurations: nq ≠ nv).
     """
-    if np.abs(x).max() <= bound:  # False for NaN too: one cheap test on the hot path
+    if within(x, bound):  # False for NaN too: one compiled test on the hot path
         return None
     if to_joints is not None:
         x = to_joints(x)

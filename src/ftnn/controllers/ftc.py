@@ -22,10 +22,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..kernels import law
 from ..trajectories import Reference
 from ..validation import per_joint, positive, strict_keywords
 from .base import Controller
-from .finite_time import check_alpha, sat
+from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate
 from .tuning import ERROR_SCALE
 
 
@@ -120,37 +121,60 @@ class FTC(Controller):
         self._delta_is_lam = bool(np.all(self.Delta == self.lam))  # then eq. (24) is a clamp
         self._neg_alpha_k1 = -self.alpha * self.k1
         self._model = self.dynamics.model
+        self._pack(law.SAT)
+        self._no_work, self._no_net = np.zeros((1, nv)), np.zeros((1, 1))
 
     def reset(self) -> None:
         """Forget the last step (FTC itself has no adaptive state)."""
-        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._out: np.ndarray | None = None  # the last step's rows (ftnn.kernels.law)
+        self._theta_norm = 0.0
 
     # -- shared by FTC and NNFTC -------------------------------------------------------------------
 
+    def _pack(self, robust: int, network: int = law.NO_NETWORK, source: int = law.GIVEN) -> None:
+        """The packed gains and constants of :func:`ftnn.kernels.law.law` (see that module)."""
+        nv = self.nv
+        gains = np.empty((law.GAIN_ROWS, nv))
+        gains[law.K1], gains[law.K2], gains[law.NEG_ALPHA_K1] = self.k1, self.k2, self._neg_alpha_k1
+        gains[law.DELTA_GUARD], gains[law.K3] = self.Delta, self.k3
+        gains[law.GAMMA], gains[law.WINDUP_LIMIT] = 0.0, np.inf
+        consts = np.zeros(law.N_CONSTS)
+        consts[law.ALPHA], consts[law.LAM], consts[law.DELTA] = self.alpha, self.lam, self.delta
+        consts[law.DELTA_IS_LAM] = float(self._delta_is_lam)
+        consts[law.ROBUST], consts[law.NETWORK], consts[law.INPUT] = robust, network, source
+        self._gains, self._consts = gains, consts
+        self._zeros = np.zeros(nv)
+
+    def _law(self, q: np.ndarray, v: np.ndarray, ref: Reference, xq: np.ndarray, xv: np.ndarray,
+             work: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: float, keep: float,
+             ) -> np.ndarray:
+        """τ of eqs. (20)/(46) (nv,), by :func:`ftnn.kernels.law.law` after Pinocchio's two calls
+        (``M0 = crba``, symmetrised; ``C0 q̇ + G0 = nonLinearEffects``); keeps the step's rows.
+        """
+        dyn = self.dynamics
+        self._M0 = M0 = dyn.mass_matrix(q)
+        h0 = dyn.nonlinear_effects(q, v)
+        qa, qb = (q, ref.q) if self._vector_space else (
+            pin.difference(self._model, ref.q, q), self._zeros)
+        out, self._theta_norm = law.law(qa, qb, v, ref.v, ref.a, M0, h0, xq, xv, work,
+                                        self._gains, self._consts, net, node_factor, dt, keep)
+        self._out = out
+        return out[law.TAU]
+
     def finite_time_terms(self, q: np.ndarray, v: np.ndarray, ref: Reference,
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The finite-time part of eqs. (20)/(46) at one instant (caches ``M0`` and ``h0``).
+        """The finite-time part of eqs. (20)/(46) at one instant, in NumPy (what the compiled step
+        computes, for checks and plots; the controller itself does not call it).
 
         Returns:
-            ``(e, de, z, a0)``: ``x1 = e`` (nv,), ``x2 = ė`` (nv,), ``z`` of eq. (10) and
-            ``a0 = q̈d − x1 − K2 Sig(z)^α + φ̇(x1)`` so that ``τ0 = M0 a0 + C0 q̇ + G0``
-            (eq. 46). Sets ``self._M0`` (crba, symmetrised) and ``self._h0 = C0 q̇ + G0``
-            (``nonLinearEffects``) — the only two Pinocchio dynamics calls of a step.
+            ``(e, de, z, a0)``: ``x1 = e = q ⊖ q_d`` (nv,), ``x2 = ė`` (nv,), ``z`` of eq. (10)
+            and ``a0 = q̈d − x1 − K2 Sig(z)^α + φ̇(x1)`` so that ``τ0 = M0 a0 + C0 q̇ + G0``.
 
         """
-        e = self.configuration_error(q, ref.q)
-        de = v - ref.v
-        self._M0 = self.dynamics.mass_matrix(q)
-        self._h0 = self.dynamics.nonlinear_effects(q, v)
-        alpha = self.alpha
-        abs_e = np.abs(e)
-        z = de + self.k1 * np.copysign(abs_e**alpha, e)  # z = x2 − φ(x1), φ = −K1 Sig(x1)^α
-        # φ̇ of eq. (24), as virtual_control_rate: |x1i| clamped from below at λ (to Δ)
-        base = np.maximum(abs_e, self.lam) if self._delta_is_lam else np.where(
-            abs_e >= self.lam, abs_e, self.Delta)
-        dphi = self._neg_alpha_k1 * base ** (alpha - 1.0) * de
-        a0 = ref.a - e - self.k2 * np.copysign(np.abs(z) ** alpha, z) + dphi
-        return e, de, z, a0
+        e, de = self.tracking_error(q, v, ref)
+        z = de - virtual_control(e, self.k1, self.alpha)
+        dphi = virtual_control_rate(e, de, self.k1, self.alpha, self.lam, self.Delta)
+        return e, de, z, ref.a - e - self.k2 * sig(z, self.alpha) + dphi
 
     def gains(self) -> dict[str, np.ndarray | float]:
         """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta``."""
@@ -158,31 +182,28 @@ class FTC(Controller):
                 "delta": self.delta}
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
-        """``−K3 sat(z/δ)`` of eqs. (20)/(25), per joint [rad/s²]."""
+        """``−K3 sat(z/δ)`` of eqs. (20)/(25), per joint [rad/s²] (NumPy, as :meth:`finite_time_terms`)."""
         return -self.k3 * sat(z, self.delta)
 
     def _diagnostics(self) -> dict[str, Any]:
-        """z, tau0, tau2 and a_cmd from the cache of the last compute().
+        """z, tau0, tau2 and a_cmd of the last compute() (views of its rows).
 
         ``a_cmd = M0⁻¹(τ − C0 q̇ − G0)`` exactly (τ − h0 = M0 a_cmd, so no solve): the simulation
         logs the lumped uncertainty of eq. (45) as ``w = q̈ − a_cmd`` from the plant's q̈ (with
         saturation, the clipped part counts as w).
         """
-        assert self._last is not None
-        z, a0, u2, a_cmd = self._last
-        M0 = self._M0
-        return {"z": z, "tau0": M0 @ a0 + self._h0, "tau2": M0 @ u2, "a_cmd": a_cmd}
+        out = self._out
+        assert out is not None
+        return {"z": out[law.Z], "tau0": out[law.TAU0], "tau2": out[law.TAU2],
+                "a_cmd": out[law.A_CMD]}
 
     # -- FTC ---------------------------------------------------------------------------------------
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0, shape (nv,)."""
-        _, _, z, a0 = self.finite_time_terms(q, v, ref)
-        u2 = self.robust_term(z)
-        a_cmd = a0 + u2
-        self._last = (z, a0, u2, a_cmd)
-        return self._M0 @ a_cmd + self._h0
+        zeros = self._zeros
+        return self._law(q, v, ref, zeros, zeros, self._no_work, self._no_net, zeros, 0.0, 1.0)
 
     def diagnostics(self) -> dict[str, Any]:
         """``z``, ``tau0``, ``tau2`` and ``a_cmd``, each (nv,) (see :meth:`_diagnostics`)."""
-        return {} if self._last is None else self._diagnostics()
+        return {} if self._out is None else self._diagnostics()

@@ -44,7 +44,6 @@ directly) the joint limits and velocity limits.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -53,6 +52,7 @@ import pinocchio as pin
 
 from ..dynamics import joint_limits
 from ..errors import DimensionError, ParameterError
+from ..kernels import law
 from ..rbf import JointwiseRBF, RBFNetwork
 from ..validation import per_joint, positive, strict_keywords
 from .base import AdaptationClock
@@ -163,7 +163,6 @@ class NNFTC(FTC):
         self.layout = _choice("layout", spec["layout"], LAYOUTS)
         self.boundary = _choice("boundary", p.boundary, BOUNDARIES)
         self.leakage = positive("leakage", p.leakage, allow_zero=True)
-        self._neg_k3 = -self.k3
         self.freeze_after = (np.inf if p.freeze_after is None
                              else positive("freeze_after", p.freeze_after, allow_zero=True))
         self._neutral = pin.neutral(self._model)
@@ -198,6 +197,14 @@ class NNFTC(FTC):
         else:
             gamma = p.gamma
         self.gamma = per_joint("gamma", gamma, nv, minimum=0.0, strict=True)
+        robust = {"paper": law.PAPER, "linear": law.LINEAR, "none": law.NONE}[self.boundary]
+        network = law.PER_JOINT if self.jointwise is not None else law.SHARED
+        self._pack(robust, network, law.ERROR if self.input == "error" else law.GIVEN)
+        self._gains[law.GAMMA] = self.gamma
+        if p.anti_windup and self.effort_limit is not None:
+            self._gains[law.WINDUP_LIMIT] = self.effort_limit
+        self._node_factor = (np.zeros(1) if self.network is None
+                             else np.array(self.network._neg_inv_2s2))
 
     def max_feature_norm2(self) -> float:
         """The largest ‖φ(x)‖² of the layout (at its centres, where the Gaussians pile up)."""
@@ -237,12 +244,17 @@ class NNFTC(FTC):
         self.input_mid = np.concatenate([mid, np.zeros(self.nv)])
         self.input_span = np.concatenate([half_q, half_v])
         self._inv_span = 1.0 / self.input_span
-        # the hot path subtracts x_mid from raw coordinates when nq = nv (q − q_neutral = q − 0)
-        neutral = pin.neutral(self._model) if self._vector_space else None
-        stacked_mid = self.input_mid + (np.concatenate([neutral, np.zeros(self.nv)])
-                                        if neutral is not None else 0.0)
+        # the compiled step reads raw coordinates where nq = nv (q − q_neutral = q − 0 there), so
+        # the neutral is folded into the offset (not for the error input: e is a tangent vector)
+        raw = self._vector_space and self.input != "error"
+        offset = self.input_mid + (np.concatenate([pin.neutral(self._model), np.zeros(self.nv)])
+                                   if raw else 0.0)
         if self.jointwise is not None:
-            self._raw_grid = self.jointwise.raw_grid(stacked_mid, self._inv_span)
+            grid, factor = self.jointwise.raw_grid(offset, self._inv_span)
+            self._net = np.vstack([grid, factor])  # (k + 1, 2 nv), as ftnn.kernels.law reads it
+        else:
+            assert self.network is not None
+            self._net = np.vstack([self.network.centers, offset, self._inv_span])  # (m + 2, 2 nv)
 
     def plan(self, reference: Trajectory, duration: float) -> None:
         """Place the network on the range ``reference`` sweeps over ``[0, duration]`` s.
@@ -266,11 +278,11 @@ class NNFTC(FTC):
     def reset(self) -> None:
         """θ̂ = 0 (m, nv), no previous step."""
         super().reset()
-        self.theta = np.zeros((self.m, self.nv))
+        m, nv = self.m, self.nv
+        #: θ̂ (rows 0…m−1), the last φ (m…2m−1) and Γ z (2m), as ftnn.kernels.law updates them
+        self._work = np.zeros((2 * m + 1, nv))
+        self.theta = self._work[:m]  # (m, nv), a view: the compiled step updates it in place
         self._clock = AdaptationClock(self.name)
-        self._phi: np.ndarray | None = None
-        self._gz: np.ndarray | None = None
-        self._w_hat = np.zeros(self.nv)
 
     def network_input(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
                       ref: Reference | None = None) -> np.ndarray:
@@ -296,56 +308,41 @@ class NNFTC(FTC):
         assert self.network is not None
         return self.network.features_unchecked(x)[:, None]
 
-    def _step_features(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-                       ref: Reference) -> np.ndarray:
-        """``features(network_input(...))`` with fewer array operations (the per-joint hot path)."""
-        if self.jointwise is None or self.input == "error":
-            return self.features(self.network_input(q, v, e, de, ref))
-        qs, vs = (ref.q, ref.v) if self.input == "reference" else (q, v)
-        coords = qs if self._vector_space else pin.difference(self._model, self._neutral, qs)
-        # x̄ = ([coords; v] − x_mid)/span, folded into the grid (with nq = nv the neutral too)
-        return self.jointwise.raw_features(np.concatenate((coords, vs)), *self._raw_grid)
-
     def gains(self) -> dict[str, np.ndarray | float]:
         """FTC's gains and ``gamma`` (Γ per joint, (nv,))."""
         return {**super().gains(), "gamma": self.gamma}
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
-        """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²]."""
-        return self._neg_k3 * unit_vector_term(z, self.delta, self.boundary)
+        """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²] (NumPy, as
+        :meth:`finite_time_terms`).
+        """
+        return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
-        """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47)."""
+        """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47).
+
+        One compiled step (:func:`ftnn.kernels.law.law`): ``θ̂_k = θ̂_{k−1}(1 − dt·leakage) +
+        dt Γ φ(x_{k−1}) z_{k−1}ᵀ`` (none on the first step, after ``freeze_after`` or on a joint
+        whose last command was clipped), then the torque on ``θ̂_k``.
+        """
         dt = self._clock.step(t)
-        if dt > 0 and t <= self.freeze_after:
-            # θ̂_{k+1} = θ̂_k + dt (Γ φ(x_k) z_kᵀ − leakage θ̂_k), Γ per column
-            assert self._phi is not None and self._gz is not None
-            if self.leakage:
-                self.theta *= 1.0 - dt * self.leakage
-            self.theta += self._phi * (dt * self._gz)
-        e, de, z, a0 = self.finite_time_terms(q, v, ref)
-        phi = self._step_features(q, v, e, de, ref)
-        # column sums of φ ∘ θ̂ (np.add.reduce is ndarray.sum without its Python wrapper)
-        w_hat = (np.add.reduce(phi * self.theta, axis=0) if phi.shape[1] > 1
-                 else phi[:, 0] @ self.theta)
-        u2 = self.robust_term(z)
-        a_cmd = a0 - w_hat + u2
-        self._phi, self._gz = phi, self.gamma * z
-        self._last = (z, a0, u2, a_cmd)
-        self._w_hat = w_hat
-        tau = self._M0 @ a_cmd + self._h0
-        free = self.unsaturated(tau) if self.params.anti_windup else None
-        if free is not None:
-            self._gz = self._gz * free  # no adaptation on a clipped joint
-        return tau
+        if not (dt > 0 and t <= self.freeze_after):
+            dt = 0.0
+        if self.input == "reference":
+            xq, xv = ref.q, ref.v
+        else:  # measured state (the error input ignores these)
+            xq, xv = q, v
+        if not self._vector_space and self.input != "error":
+            xq = pin.difference(self._model, self._neutral, xq)
+        return self._law(q, v, ref, xq, xv, self._work, self._net, self._node_factor, dt,
+                         1.0 - dt * self.leakage)
 
     def diagnostics(self) -> dict[str, Any]:
         """FTC's (z, tau0, tau2, a_cmd) plus w_hat (= θ̂ᵀφ), tau1 and theta_norm (‖θ̂‖_F)."""
-        if self._last is None:
+        out = self._out
+        if out is None:
             return {}
-        out = self._diagnostics()
-        out["w_hat"] = self._w_hat
-        out["tau1"] = -(self._M0 @ self._w_hat)
-        flat = self.theta.ravel()
-        out["theta_norm"] = math.sqrt(flat @ flat)  # ‖θ̂‖_F, as np.linalg.norm computes it
-        return out
+        diag = self._diagnostics()
+        diag["w_hat"], diag["tau1"] = out[law.W_HAT], out[law.TAU1]
+        diag["theta_norm"] = self._theta_norm
+        return diag

@@ -11,11 +11,12 @@ objects and steps them together:
   :class:`ftnn.plant.Plant` over the batch (the Coulomb box problem is solved vectorised where
   every joint slides, by :func:`ftnn.plant.solve_coulomb_box` per run where one sticks);
 - the controller: the shared math of the laws (``commanded_acceleration`` of
-  :mod:`ftnn.controllers.computed_torque` and :mod:`ftnn.controllers.fidc`, the functions of
-  :mod:`ftnn.controllers.finite_time` and :class:`ftnn.rbf.JointwiseRBF` for NNFTC), elementwise
-  over (B, nv); the nominal torque ``M0 a + C0 q̇ + G0`` is one ``pin.rnea`` per run on its own
-  nominal model. A ``ModelPool`` cannot batch these: ``rneaInParallel`` uses the pool's model of
-  the *thread*, not of the batch item, so differing models in ``getModels()`` are not per run.
+  :mod:`ftnn.controllers.computed_torque` and :mod:`ftnn.controllers.fidc`, elementwise over
+  (B, nv); for NNFTC the compiled law single runs use, :func:`ftnn.kernels.law.law_batch`, on
+  each run's own packed gains, network and θ̂); the nominal torque ``M0 a + C0 q̇ + G0`` is one
+  ``pin.rnea`` per run on its own nominal model. A ``ModelPool`` cannot batch these:
+  ``rneaInParallel`` uses the pool's model of the *thread*, not of the batch item, so differing
+  models in ``getModels()`` are not per run.
 
 What it does not cover falls back to single runs (:func:`unbatchable` says why): controllers
 other than computed-torque, FIDC and NNFTC, robots with nq ≠ nv (continuous joints). A batched
@@ -36,10 +37,10 @@ import pinocchio as pin
 from ..controllers import computed_torque, fidc
 from ..controllers.computed_torque import ComputedTorque
 from ..controllers.fidc import FIDC
-from ..controllers.finite_time import sig, unit_vector_term, virtual_control, virtual_control_rate
 from ..controllers.nnftc import NNFTC
 from ..disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, StepDisturbance
 from ..friction import Friction
+from ..kernels import law as kernel_law
 from ..plant import check_steps, rk4, solve_coulomb_box
 from ..scenario import Setup
 from ..simulation import PROGRESS_EVERY, DivergenceLimits
@@ -268,78 +269,35 @@ class _FIDC(_ComputedTorque):
 
 
 class _NNFTC(_Law):
-    """Eqs. (46)–(47) of every run (see :class:`ftnn.controllers.nnftc.NNFTC`); θ̂ (B, m, nv)."""
+    """Eqs. (46)–(47) of every run: the compiled law of :class:`ftnn.controllers.nnftc.NNFTC`
+    (:func:`ftnn.kernels.law.law_batch`) on each run's own packed gains, network and θ̂, with
+    the torque from each run's nominal model (RNEA).
+    """
 
     def __init__(self, setups: Sequence[Setup]) -> None:
         super().__init__(setups)
         cs: list[NNFTC] = [c for c in self.controllers if isinstance(c, NNFTC)]
-        c0 = cs[0]
-        self.c0, self.nv = c0, c0.nv
-        self.alpha, self.boundary = c0.alpha, c0.boundary
-        def per_joint(name: str) -> np.ndarray:  # (B, nv) or (B, 2 nv)
-            return _stack([getattr(c, name) for c in cs])
-
-        def per_run(name: str) -> np.ndarray:  # (B, 1)
-            return _stack([[getattr(c, name)] for c in cs])
-
-        self.k1, self.k2, self.k3 = per_joint("k1"), per_joint("k2"), per_joint("k3")
-        self.Delta, self.gamma = per_joint("Delta"), per_joint("gamma")
-        self.input_mid, self.inv_span = per_joint("input_mid"), per_joint("_inv_span")
-        self.lam, self.delta = per_run("lam"), per_run("delta")
-        self.leakage, self.freeze_after = per_run("leakage"), per_run("freeze_after")
-        if c0.jointwise is not None:
-            self.grid = _stack([c._raw_grid[0] for c in cs])  # (B, k, 2 nv)
-            self.factor = _stack([c._raw_grid[1] for c in cs])[:, None, :]  # (B, 1, 2 nv)
-        self.theta = np.zeros((len(cs), c0.m, c0.nv))
-        # anti-windup (NNFTCParams.anti_windup): no adaptation of a joint whose command is clipped
-        limits = [c.effort_limit if c.params.anti_windup else None for c in cs]
-        self.windup_limit = (None if all(lim is None for lim in limits) else
-                             _stack([np.full(c0.nv, np.inf) if lim is None else lim
-                                     for lim in limits]))
-        self.phi: np.ndarray | None = None
-        self.gz: np.ndarray | None = None
+        self.cs = cs
+        self.work = _stack([c._work for c in cs])  # θ̂, φ, Γ z of every run (B, 2m + 1, nv)
+        self.gains, self.consts = _stack([c._gains for c in cs]), _stack([c._consts for c in cs])
+        self.net, self.node_factor = _stack([c._net for c in cs]), _stack([c._node_factor for c in cs])
+        self.leakage = _stack([c.leakage for c in cs])
+        self.freeze_after = _stack([c.freeze_after for c in cs])
+        self.reference_input = cs[0].input == "reference"
         self.t_prev: float | None = None
-
-    def features(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-                 qd: np.ndarray, vd: np.ndarray) -> np.ndarray:
-        """φ of every run: (B, m, nv) (per-joint networks) or (B, m, 1) (one shared network)."""
-        c0, batch = self.c0, q.shape[0]
-        if c0.input == "reference":
-            x = np.broadcast_to(np.concatenate((qd, vd)), (batch, 2 * self.nv))
-        elif c0.input == "state":
-            x = np.concatenate((q, v), axis=1)
-        else:
-            x = np.concatenate((e, de), axis=1)
-        if c0.jointwise is not None:  # raw coordinates, as NNFTC does
-            return c0.jointwise.raw_features(x[:, None, :], self.grid, self.factor)
-        xbar = (x - self.input_mid) * self.inv_span
-        assert c0.network is not None
-        return c0.network.features(xbar)[:, :, None]
 
     def torque(self, k: int, t: float, q: np.ndarray, v: np.ndarray, qd: np.ndarray,
                vd: np.ndarray, ad: np.ndarray) -> np.ndarray:
         prev, self.t_prev = self.t_prev, t
-        dt = 0.0 if prev is None else t - prev
-        if dt > 0:
-            assert self.phi is not None and self.gz is not None
-            adapt = t <= self.freeze_after  # (B, 1)
-            if np.any(self.leakage):
-                self.theta *= np.where(adapt, 1.0 - dt * self.leakage, 1.0)[:, :, None]
-            self.theta += np.where(adapt[:, :, None], self.phi * (dt * self.gz)[:, None, :], 0.0)
-        e, de, alpha = q - qd, v - vd, self.alpha
-        z = de - virtual_control(e, self.k1, alpha)
-        dphi = virtual_control_rate(e, de, self.k1, alpha, self.lam, self.Delta)
-        a0 = ad - e - self.k2 * sig(z, alpha) + dphi
-        phi = self.features(q, v, e, de, qd, vd)
-        if phi.shape[2] > 1:
-            w_hat = (phi * self.theta).sum(axis=1)
-        else:
-            w_hat = (phi[:, :, 0, None] * self.theta).sum(axis=1)
-        u2 = -self.k3 * unit_vector_term(z, self.delta, self.boundary)
-        self.phi, self.gz = phi, self.gamma * z
-        tau = self.nominal_torque(q, v, a0 - w_hat + u2)
-        if self.windup_limit is not None:
-            self.gz = self.gz * (np.abs(tau) < self.windup_limit)
+        dt = np.where(t <= self.freeze_after, 0.0 if prev is None else t - prev, 0.0)
+        batch = q.shape[0]
+        rqd, rvd, rad = (np.repeat(x[None], batch, axis=0) for x in (qd, vd, ad))
+        xq, xv = (rqd, rvd) if self.reference_input else (q, v)
+        out = kernel_law.law_batch(q, rqd, v, rvd, rad, xq, xv, self.work, self.gains,
+                                   self.consts, self.net, self.node_factor, dt,
+                                   1.0 - dt * self.leakage)
+        tau = self.nominal_torque(q, v, np.ascontiguousarray(out[:, kernel_law.A_CMD]))
+        kernel_law.windup_batch(self.work, self.gains, self.consts, out, tau)
         return tau
 
 

@@ -1,0 +1,216 @@
+"""The finite-time laws of FTC (eq. 20) and NNFTC (eqs. 46–47), compiled: one call per control step.
+
+:func:`law` is the whole step after Pinocchio's two calls (``M0 = crba``, ``h0 =
+nonLinearEffects``): the adaptation of θ̂ (eq. 47, forward Euler), the finite-time terms (eqs. 10,
+24), the RBF features (eqs. 26–27), the robust term with its boundary layer (eqs. 25/39), the
+torque (eq. 46) and the diagnostics. :mod:`ftnn.controllers.ftc` and
+:mod:`ftnn.controllers.nnftc` document each term and pack the arrays below;
+:mod:`ftnn.controllers.finite_time` keeps the same terms as plain NumPy functions (the reference
+the tests compare with).
+
+Packed arrays (n joints, m nodes per joint or in all):
+
+- ``gains`` (:data:`GAIN_ROWS`, n): k1, k2, −α k1, Δ, k3, Γ, the anti-windup limit (inf: none).
+- ``consts`` (:data:`N_CONSTS`,): α, λ, δ, and codes: Δ = λ (1/0), robust term, network, input.
+- ``work`` (2m + 1, n), read and written: θ̂ (rows 0…m−1), φ of the last step (rows m…2m−1;
+  column 0 only for one shared network), Γ z of the last step after anti-windup (row 2m).
+- ``net`` (network codes): per joint, ``(k + 1, 2n)``: the centres in raw input units (k rows)
+  and the factors ``−s²/(2σ²)`` (last row), see :meth:`ftnn.rbf.JointwiseRBF.raw_features`;
+  one shared network, ``(m + 2, 2n)``: the centres (m rows), the input offset and the inverse
+  span (x̄ = (x − offset)·inv_span); ``node_factor`` (m,) its ``−1/(2σ_i²)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kernel
+
+#: Rows of ``gains``.
+K1, K2, NEG_ALPHA_K1, DELTA_GUARD, K3, GAMMA, WINDUP_LIMIT = range(7)
+GAIN_ROWS = 7
+#: Entries of ``consts``.
+ALPHA, LAM, DELTA, DELTA_IS_LAM, ROBUST, NETWORK, INPUT = range(7)
+N_CONSTS = 7
+#: Robust terms: per-joint ``sat`` (FTC, eq. 25) or ``z/‖z‖`` with a boundary layer (eq. 39).
+SAT, PAPER, LINEAR, NONE = 0, 1, 2, 3
+#: Networks: none (FTC), per-joint grids, one shared network.
+NO_NETWORK, PER_JOINT, SHARED = 0, 1, 2
+#: Network inputs: the given coordinates (reference or measured state), or the error [e; ė].
+GIVEN, ERROR = 0, 1
+#: Rows of the output of :func:`law`.
+TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2 = range(9)
+OUT_ROWS = 9
+
+
+@kernel
+def law(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.ndarray,
+        M0: np.ndarray, h0: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
+        gains: np.ndarray, consts: np.ndarray, net: np.ndarray, node_factor: np.ndarray,
+        dt: float, keep: float) -> tuple[np.ndarray, float]:
+    """One control step: ``(out, ‖θ̂‖_F)``, out (:data:`OUT_ROWS`, n) with the rows named above.
+
+    Args:
+        qa, qb: ``x1 = e = qa − qb`` (n,): (q, q_d) where nq = nv, else (q ⊖ q_d, 0) [rad].
+        v, vd, ad: q̇, q̇_d, q̈_d (n,).
+        M0, h0: the nominal ``M0(q)`` (n, n) and ``C0 q̇ + G0`` (n,).
+        xq, xv: the network's raw input coordinates (n,) each (reference or measured state;
+            unused for the error input and without a network).
+        work, gains, consts, net, node_factor: see the module docstring (``work`` is updated).
+        dt: the adaptation step (0: no adaptation this step) [s].
+        keep: ``1 − dt·leakage``, the factor θ̂ keeps before the update.
+
+    """
+    out = np.empty((OUT_ROWS, qa.shape[0]))
+    norm = _acceleration(qa, qb, v, vd, ad, xq, xv, work, gains, consts, net, node_factor, dt,
+                         keep, out)
+    _torque(M0, h0, out)
+    _windup(work, gains, consts, out[Z], out[TAU])
+    return out, norm
+
+
+@kernel
+def law_batch(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.ndarray,
+              xq: np.ndarray, xv: np.ndarray, work: np.ndarray, gains: np.ndarray,
+              consts: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: np.ndarray,
+              keep: np.ndarray) -> np.ndarray:
+    """The commanded acceleration of B runs: :func:`law` up to ``a_cmd``, without M0 and h0.
+
+    Every argument of :func:`law` with a leading batch axis (B runs; ``dt``, ``keep`` (B,));
+    returns out (B, :data:`OUT_ROWS`, n) with the rows Z … W_HAT set (the torque rows are left
+    to the caller's ``τ = M0 a_cmd + C0 q̇ + G0``, then :func:`windup_batch`).
+    """
+    batch, n = qa.shape
+    out = np.zeros((batch, OUT_ROWS, n))
+    for r in range(batch):
+        _acceleration(qa[r], qb[r], v[r], vd[r], ad[r], xq[r], xv[r], work[r], gains[r],
+                      consts[r], net[r], node_factor[r], dt[r], keep[r], out[r])
+    return out
+
+
+@kernel
+def windup_batch(work: np.ndarray, gains: np.ndarray, consts: np.ndarray, out: np.ndarray,
+                 tau: np.ndarray) -> None:
+    """Γ z of B runs for their next step given the torques ``tau`` (B, n) (see :func:`law`)."""
+    for r in range(tau.shape[0]):
+        _windup(work[r], gains[r], consts[r], out[r, Z], tau[r])
+
+
+@kernel
+def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
+                  ad: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
+                  gains: np.ndarray, consts: np.ndarray, net: np.ndarray,
+                  node_factor: np.ndarray, dt: float, keep: float, out: np.ndarray) -> float:
+    """Rows Z, A0, U2, A_CMD and W_HAT of ``out`` (adapting θ̂ first); returns ‖θ̂‖_F."""
+    n = qa.shape[0]
+    alpha, lam, delta = consts[ALPHA], consts[LAM], consts[DELTA]
+    delta_is_lam = consts[DELTA_IS_LAM] != 0.0
+    robust, network, source = int(consts[ROBUST]), int(consts[NETWORK]), int(consts[INPUT])
+    e, de, z = np.empty(n), np.empty(n), out[Z]
+    # finite-time terms, eqs. (10), (24): z = ė + K1 Sig(e)^α, a0 = q̈d − e − K2 Sig(z)^α + φ̇
+    for i in range(n):
+        e[i] = qa[i] - qb[i]
+        de[i] = v[i] - vd[i]
+        ae = abs(e[i])
+        z[i] = de[i] + gains[K1, i] * math.copysign(ae ** alpha, e[i])
+        if delta_is_lam:
+            base = max(ae, lam)
+        else:
+            base = ae if ae >= lam else gains[DELTA_GUARD, i]
+        dphi = gains[NEG_ALPHA_K1, i] * base ** (alpha - 1.0) * de[i]
+        out[A0, i] = ad[i] - e[i] - gains[K2, i] * math.copysign(abs(z[i]) ** alpha, z[i]) + dphi
+    # the network: adapt θ̂ on the last step's φ and Γ z (eq. 47), then ŵ = θ̂ᵀφ (eq. 26)
+    w_hat = out[W_HAT]
+    w_hat[:] = 0.0
+    theta_norm2 = 0.0
+    if network != NO_NETWORK:
+        m = (work.shape[0] - 1) // 2
+        cols = n if network == PER_JOINT else 1
+        gz = work[2 * m]
+        if dt > 0.0:
+            for a in range(m):
+                for i in range(n):
+                    work[a, i] = work[a, i] * keep + work[m + a, i if cols > 1 else 0] * (dt * gz[i])
+        x = np.empty(2 * n)
+        for i in range(n):
+            if source == ERROR:
+                x[i], x[n + i] = e[i], de[i]
+            else:
+                x[i], x[n + i] = xq[i], xv[i]
+        if network == PER_JOINT:
+            k = net.shape[0] - 1
+            g = np.empty((k, 2 * n))
+            for b in range(k):
+                for j in range(2 * n):
+                    d = x[j] - net[b, j]
+                    g[b, j] = math.exp(d * d * net[k, j])
+            for b in range(k):
+                for c in range(k):
+                    for i in range(n):
+                        work[m + b * k + c, i] = g[b, i] * g[c, n + i]
+        else:
+            for a in range(m):
+                s = 0.0
+                for j in range(2 * n):
+                    d = (x[j] - net[m, j]) * net[m + 1, j] - net[a, j]
+                    s += d * d
+                work[m + a, 0] = math.exp(s * node_factor[a])
+        for a in range(m):
+            for i in range(n):
+                th = work[a, i]
+                w_hat[i] += work[m + a, i if cols > 1 else 0] * th
+                theta_norm2 += th * th
+    # the robust term: −K3 sat(z/δ) per joint (eq. 25) or −K3 z/‖z‖ with a boundary (eq. 39)
+    u2 = out[U2]
+    if robust == SAT:
+        for i in range(n):
+            u2[i] = -gains[K3, i] * min(max(z[i] / delta, -1.0), 1.0)
+    else:
+        scale = 0.0
+        for i in range(n):
+            scale = max(scale, abs(z[i]))
+        nz = 0.0
+        if scale > 0.0:  # ‖z‖ scaled, as math.hypot (no underflow of z·z)
+            for i in range(n):
+                nz += (z[i] / scale) ** 2
+            nz = scale * math.sqrt(nz)
+        if robust == PAPER:
+            den = nz if nz >= delta else nz + delta
+        elif robust == LINEAR:
+            den = max(nz, delta)
+        else:
+            den = nz if nz > 0.0 else math.inf
+        for i in range(n):
+            u2[i] = -gains[K3, i] * (z[i] / den)
+    for i in range(n):  # a_cmd = a0 − ŵ + u2
+        out[A_CMD, i] = out[A0, i] - w_hat[i] + u2[i]
+    return math.sqrt(theta_norm2)
+
+
+@kernel
+def _torque(M0: np.ndarray, h0: np.ndarray, out: np.ndarray) -> None:
+    """Rows TAU, TAU0, TAU1, TAU2 of ``out``: τ = M0 a_cmd + h0 (eq. 46) and its three parts."""
+    n = h0.shape[0]
+    for i in range(n):
+        t0, t1, t2, tau = h0[i], 0.0, 0.0, h0[i]
+        for j in range(n):
+            mij = M0[i, j]
+            t0 += mij * out[A0, j]
+            t1 -= mij * out[W_HAT, j]
+            t2 += mij * out[U2, j]
+            tau += mij * out[A_CMD, j]
+        out[TAU, i], out[TAU0, i], out[TAU1, i], out[TAU2, i] = tau, t0, t1, t2
+
+
+@kernel
+def _windup(work: np.ndarray, gains: np.ndarray, consts: np.ndarray, z: np.ndarray,
+            tau: np.ndarray) -> None:
+    """Γ z for the next step (row 2m of ``work``), none on a joint the actuator clips."""
+    if int(consts[NETWORK]) == NO_NETWORK:
+        return
+    m = (work.shape[0] - 1) // 2
+    for i in range(z.shape[0]):
+        free = abs(tau[i]) < gains[WINDUP_LIMIT, i]
+        work[2 * m, i] = gains[GAMMA, i] * z[i] if free else 0.0

@@ -1,0 +1,108 @@
+"""The compiled control law (ftnn.kernels.law) against the NumPy formulas it replaces.
+
+Each controller step is recomputed here from the NumPy reference pieces the controllers keep
+(``finite_time_terms``, ``robust_term``, ``network_input``/``features``, Pinocchio's crba and
+nonLinearEffects) and the forward-Euler update of eq. (47) written out; torque, θ̂ and every
+diagnostic must agree to round-off over a sequence of steps.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftnn.controllers import make_controller
+from ftnn.kernels.checks import within
+from ftnn.simulation import Reference
+from ftnn.trajectories import Sinusoid
+from ftnn.uncertainty import perturb
+
+RTOL = 1e-11  # relative to the largest entry of each compared vector
+
+
+def close(got, want, what):
+    scale = max(1.0, float(np.max(np.abs(want))))
+    np.testing.assert_allclose(got, want, rtol=0, atol=RTOL * scale, err_msg=what)
+
+
+def reference_step(c, q, v, ref, state, dt):
+    """τ, θ̂ and the diagnostics of one NNFTC/FTC step from the NumPy reference formulas."""
+    model, data = c.dynamics.model, c.dynamics.model.createData()
+    M0, h0 = pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
+    M0 = np.triu(M0) + np.triu(M0, 1).T
+    e, de, z, a0 = c.finite_time_terms(q, v, ref)
+    u2 = c.robust_term(z)
+    if c.name == "ftc":
+        a_cmd = a0 + u2
+        return M0 @ a_cmd + h0, {"z": z, "tau0": M0 @ a0 + h0, "tau2": M0 @ u2, "a_cmd": a_cmd}
+    theta, phi_prev, gz_prev = state
+    if dt > 0 and phi_prev is not None:
+        theta = theta * (1.0 - dt * c.leakage) + phi_prev * (dt * gz_prev)
+    phi = c.features(c.network_input(q, v, e, de, ref))
+    w_hat = (phi * theta).sum(axis=0) if phi.shape[1] > 1 else phi[:, 0] @ theta
+    a_cmd = a0 - w_hat + u2
+    tau = M0 @ a_cmd + h0
+    gz = c.gamma * z
+    if c.params.anti_windup and c.effort_limit is not None:
+        gz = gz * (np.abs(tau) < c.effort_limit)
+    state[:] = [theta, phi, gz]
+    return tau, {"z": z, "tau0": M0 @ a0 + h0, "tau2": M0 @ u2, "a_cmd": a_cmd, "w_hat": w_hat,
+                 "tau1": -(M0 @ w_hat), "theta_norm": np.linalg.norm(theta)}
+
+
+CASES = [
+    ("panda", "nnftc", {}),
+    ("panda", "nnftc", {"network": "paper", "boundary": "paper"}),
+    ("panda", "nnftc", {"boundary": "none", "leakage": 2.0, "input": "error"}),
+    ("panda", "nnftc", {"input": "state", "nodes": 3, "freeze_after": 0.004}),
+    ("panda", "ftc", {}),
+    ("two_link", "nnftc", {"network": "state-grid", "Delta": 3e-4}),
+    ("two_link", "nnftc", {"effort_limit": [0.5, 0.05]}),
+    ("pendulum_continuous", "nnftc", {}),
+    ("pendulum_continuous", "nnftc", {"network": "state-grid"}),
+]
+
+
+@pytest.mark.parametrize("robot, name, params", CASES)
+def test_compiled_law_equals_the_numpy_formulas(robot, name, params, request):
+    robot = request.getfixturevalue(robot)
+    nominal = perturb(robot.model, 0.2, seed=1)
+    params = dict(params)
+    limit = params.pop("effort_limit", None)
+    c = make_controller(name, nominal, effort_limit=limit, **params)
+    nv = robot.nv
+    traj = Sinusoid(amplitude=np.full(nv, 0.4), omega=np.linspace(1.0, 3.0, nv),
+                    offset=np.linspace(-0.3, 0.3, nv))
+    if hasattr(c, "plan"):
+        c.plan(traj, 0.02)
+    c.reset()
+    rng = np.random.default_rng(7)
+    state = [np.zeros_like(getattr(c, "theta", np.zeros((1, nv)))), None, None]
+    for k in range(12):
+        t = k * 1e-3
+        qd_c, vd, ad = traj.evaluate(t)
+        qd = pin.integrate(robot.model, pin.neutral(robot.model), qd_c)
+        q = pin.integrate(robot.model, qd, 0.02 * rng.standard_normal(nv))
+        v = vd + 0.3 * rng.standard_normal(nv)
+        if k == 5:
+            q, v = qd.copy(), vd.copy()  # e = ė = 0: the guards of eqs. (24) and (39)
+        ref = Reference(qd, vd, ad)
+        dt = 1e-3 if (k > 0 and t <= getattr(c, "freeze_after", np.inf)) else 0.0
+        want_tau, want = reference_step(c, q, v, ref, state, dt)
+        got_tau = c.compute(t, q, v, ref)
+        close(got_tau, want_tau, f"tau at step {k}")
+        got = c.diagnostics()
+        assert set(got) == set(want)
+        for key in want:
+            close(got[key], want[key], f"{key} at step {k}")
+        if name == "nnftc":
+            close(c.theta, state[0], f"theta at step {k}")
+    if limit is not None:  # the anti-windup branch was taken
+        assert not np.all(np.abs(got_tau) < c.effort_limit)
+
+
+def test_within_is_false_for_nan_inf_and_out_of_bound():
+    assert within(np.array([1.0, -2.0]), 2.0)
+    assert not within(np.array([1.0, -2.5]), 2.0)
+    assert not within(np.array([np.nan, 0.0]), 2.0)
+    assert not within(np.array([0.0, np.inf]), 1e300)
+    assert within(np.zeros(0), 0.0)
