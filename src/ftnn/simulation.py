@@ -3,7 +3,9 @@
 The controller and the plant never share state: the controller sees only (t, q, v, reference) and
 its own nominal model; the plant sees only the applied torque. Samples are taken at the control
 instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1). The last sample
-(t = duration) carries the torque the controller would command there (not applied).
+(t = duration) carries the torque the controller would command there (not applied). The true
+q̈, the friction and τd of every sample are computed from the log once the loop ends
+(:meth:`ftnn.plant.Plant.accelerations`, one batched ABA): nothing in the loop needs them.
 """
 
 from __future__ import annotations
@@ -339,7 +341,6 @@ def simulate(
         if fault:
             break
         tau_app = plant.saturate(tau)
-        log_a[k], log_friction[k], log_disturbance[k] = plant.acceleration(t, q, v, tau_app)
         log_q[k], log_v[k], log_qd[k], log_vd[k], log_ad[k] = q, v, qd, vd, ad
         if not flat:  # else e and ė are taken over the whole log after the loop
             log_error[k] = pin.difference(model, qd, q)
@@ -361,6 +362,9 @@ def simulate(
                  or _check(t_next, q, "q", limits.position, names, coordinates))
         if fault:
             break
+    # q̈, friction and τd of every sample, from the log (one batched ABA, Plant.accelerations)
+    log_a[:recorded], log_friction[:recorded], log_disturbance[:recorded] = plant.accelerations(
+        rec["t"][:recorded], log_q[:recorded], log_v[:recorded], log_applied[:recorded])
     np.subtract(rec["v"], rec["v_ref"], out=rec["error_rate"])
     if flat:
         np.subtract(rec["q"], rec["q_ref"], out=rec["error"])
