@@ -1,23 +1,28 @@
 """External torque disturbances τd(t), entering the plant as in eq. (40): ``M q̈ + C q̇ + G + τd = τ``.
 
 Every disturbance is a deterministic function of time (noise is drawn once from its seed), so the
-RK4 stages of the plant see a smooth, reproducible signal.
+RK4 stages of the plant see a smooth, reproducible signal. ``d(t)`` is one instant,
+``d.at_times(ts)`` several at once (the plant step's three RK4 times, a whole log): the same values,
+row by row, bit for bit.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from .errors import ParameterError
+from .kernels.plant import sine_sum_values, sine_values
 from .validation import check_keys, check_name, keyword_names, per_joint, positive, strict_keywords
 
 
 class Disturbance:
-    """Base: ``d(t) -> τd`` of shape (nv,) [N·m]."""
+    """Base: ``d(t) -> τd`` of shape (nv,) [N·m]; a subclass defines ``nv`` and ``__call__``
+    (and may define a faster :meth:`at_times`).
+    """
 
     @property
     def nv(self) -> int:
@@ -27,6 +32,21 @@ class Disturbance:
     def __call__(self, t: float) -> np.ndarray:
         """τd(t), shape (nv,) [N·m]."""
         raise NotImplementedError
+
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        """τd at each instant of ``t`` (m,) [s]: a fresh float array (m, nv) [N·m] whose row i
+        is ``self(t[i])`` (here by calling it; the built-in types compute all rows at once).
+        """
+        rows = [np.asarray(self(x), dtype=float) for x in np.asarray(t, dtype=float).tolist()]
+        return np.array(rows, dtype=float).reshape(len(rows), self.nv)
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A subclass that redefines ``__call__`` but not ``at_times`` gets the base class's
+        ``at_times`` (which calls it), never an inherited one computing another τd.
+        """
+        super().__init_subclass__(**kwargs)
+        if "__call__" in vars(cls) and "at_times" not in vars(cls):
+            cls.at_times = Disturbance.at_times  # type: ignore[method-assign]
 
 
 @strict_keywords
@@ -52,8 +72,12 @@ class NoDisturbance(Disturbance):
         return self._zero.shape[0]
 
     def __call__(self, t: float) -> np.ndarray:
-        """τd(t), shape (nv,) [N·m]."""
+        """τd(t), shape (nv,) [N·m] (one read-only array of zeros)."""
         return self._zero
+
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        """τd at each instant of ``t`` (m,) [s]: zeros (m, nv) [N·m]."""
+        return np.zeros((len(t), self.nv))
 
 
 @strict_keywords
@@ -85,7 +109,13 @@ class SinusoidalDisturbance(Disturbance):
 
     def __call__(self, t: float) -> np.ndarray:
         """τd(t), shape (nv,) [N·m]."""
-        return self.amplitude * np.sin(self.omega * t + self.phase)
+        return sine_values(self.amplitude, float(self.omega), cast(np.ndarray, self.phase),
+                           np.array([t], dtype=float))[0]
+
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        """τd at each instant of ``t`` (m,) [s]: (m, nv) [N·m], one compiled call."""
+        return sine_values(self.amplitude, float(self.omega), cast(np.ndarray, self.phase),
+                           np.asarray(t, dtype=float))
 
 
 @strict_keywords
@@ -110,6 +140,11 @@ class StepDisturbance(Disturbance):
         """τd(t), shape (nv,) [N·m]."""
         return self.amplitude if t >= self.t_start else np.zeros_like(self.amplitude)
 
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        """τd at each instant of ``t`` (m,) [s]: (m, nv) [N·m]."""
+        on = np.asarray(t, dtype=float)[:, None] >= self.t_start
+        return np.where(on, self.amplitude, 0.0)
+
 
 @strict_keywords
 @dataclass(frozen=True)
@@ -131,6 +166,7 @@ class BandLimitedNoise(Disturbance):
     n_components: int = 32
     _omega: np.ndarray = field(init=False, repr=False)
     _phase: np.ndarray = field(init=False, repr=False)
+    _scale: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         std = np.asarray(self.std, float)
@@ -142,6 +178,8 @@ class BandLimitedNoise(Disturbance):
         shape = (self.n_components, std.size)
         object.__setattr__(self, "_omega", 2 * np.pi * self.cutoff_hz * rng.uniform(0.0, 1.0, shape))
         object.__setattr__(self, "_phase", rng.uniform(0.0, 2 * np.pi, shape))
+        # Each sinusoid has RMS 1/√2, so the sum of n has RMS √(n/2).
+        object.__setattr__(self, "_scale", self.std * np.sqrt(2.0 / self.n_components))
 
     @property
     def nv(self) -> int:
@@ -150,9 +188,11 @@ class BandLimitedNoise(Disturbance):
 
     def __call__(self, t: float) -> np.ndarray:
         """τd(t), shape (nv,) [N·m]."""
-        # Each sinusoid has RMS 1/√2, so the sum of n has RMS √(n/2).
-        scale = self.std * np.sqrt(2.0 / self.n_components)
-        return scale * np.sin(self._omega * t + self._phase).sum(axis=0)
+        return sine_sum_values(self._scale, self._omega, self._phase, np.array([t], dtype=float))[0]
+
+    def at_times(self, t: np.ndarray) -> np.ndarray:
+        """τd at each instant of ``t`` (m,) [s]: (m, nv) [N·m], one compiled call."""
+        return sine_sum_values(self._scale, self._omega, self._phase, np.asarray(t, dtype=float))
 
 
 # --------------------------------------------------------------------------- registry
