@@ -226,6 +226,8 @@ def test_vector_space_shortcut_is_pinocchios_arithmetic(panda, pendulum_continuo
 
 
 def test_disturbance_is_evaluated_once_per_instant_and_read_only(panda):
+    """A step asks for τd at its three RK4 instants in one ``at_times`` call (a subclass with
+    its own ``__call__`` is called once per instant); acceleration() once, read-only."""
     calls = []
 
     class Counted(SinusoidalDisturbance):
@@ -233,13 +235,17 @@ def test_disturbance_is_evaluated_once_per_instant_and_read_only(panda):
             calls.append(t)
             return super().__call__(t)
 
-    plant = Plant(panda.model, disturbance=Counted(np.full(7, 0.5), 10.0))
+    d = Counted(np.full(7, 0.5), 10.0)
+    plant = Plant(panda.model, disturbance=d)
     q, v, tau = panda.configuration(panda.home()), np.zeros(7), np.zeros(7)
-    d = plant.acceleration(0.0, q, v, tau).disturbance
     plant.step(0.0, q, v, tau, 1e-3)
-    assert calls == [0.0, 0.5e-3, 1e-3]  # the step reuses τd(0) of acceleration()
+    assert calls == [0.0, 0.5e-3, 1e-3]
+    calls.clear()
+    instant = plant.acceleration(1e-3, q, v, tau)
+    assert calls == [1e-3]
+    np.testing.assert_array_equal(instant.disturbance, SinusoidalDisturbance(np.full(7, 0.5))(1e-3))
     with pytest.raises(ValueError, match="read-only"):
-        d += 1.0
+        instant.disturbance[0] += 1.0
 
 
 def test_a_zero_effort_limit_is_no_limit(two_link):

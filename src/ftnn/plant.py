@@ -22,6 +22,11 @@ friction):
 
 This avoids the classic failures of ``sgn(v)`` (chatter at 1 ms), of a narrow ``tanh`` (stiff,
 and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
+
+Where every joint is revolute or prismatic (``Plant.vector_space``) the arithmetic between
+Pinocchio's calls (four ``aba``, one ``computeMinverse`` of the damped model) is compiled
+(:mod:`ftnn.kernels.plant`); other models step with :func:`rk4` and ``pin.integrate`` and the same
+compiled friction step. :func:`solve_coulomb_box` is the compiled box solver.
 """
 
 from __future__ import annotations
@@ -37,8 +42,11 @@ from .disturbances import Disturbance, NoDisturbance
 from .dynamics import Dynamics
 from .errors import DimensionError, ParameterError
 from .friction import Friction
+from .kernels import plant as kernels
+from .kernels.plant import solve_coulomb_box
 from .validation import no_zero_limits, per_joint, positive, strict_keywords
 
+__all__ = ["Instant", "Plant", "check_steps", "rk4", "solve_coulomb_box"]
 
 @strict_keywords
 class Instant(NamedTuple):
@@ -62,8 +70,9 @@ class Plant:
         joint_names: Names for messages; default the model's joint names.
 
     Friction and disturbance are fixed at construction (the step keeps values derived from
-    them, and the last two τd(t) it evaluated). ``vector_space`` says whether every joint is
-    revolute or prismatic (then configurations are advanced with NumPy's ``q + dq``).
+    them, and a scratch array: a plant steps one state at a time, like its ``pin.Data``).
+    ``vector_space`` says whether every joint is revolute or prismatic (then configurations are
+    advanced with ``q + dq``, in compiled code).
 
     """
 
@@ -95,10 +104,8 @@ class Plant:
         self._coulomb = self.friction.has_coulomb
         self._has_coulomb = self._fc > 0
         self._friction = self._coulomb or bool(np.any(self._fv > 0))
-        self._no_joint = np.zeros(nv, dtype=bool)
-        self._damped: tuple[float, Dynamics] | None = None  # (h, model with armature + h fv)
+        self._damped: tuple[float, pin.Model, pin.Data] | None = None  # h, armature + h fv
         self._disturbed = not isinstance(self.disturbance, NoDisturbance)
-        self._memo: list[tuple[float, np.ndarray]] = []  # the last two (t, τd(t)) evaluated
         #: True where every joint is a vector space (revolute, prismatic: nq = nv): q ⊕ dq = q + dq
         #: and q1 ⊖ q0 = q1 − q0 exactly (checked once), so the step does NumPy's arithmetic.
         q, dq = np.linspace(0.3, 0.9, model.nq), np.linspace(-0.7, 0.4, nv)
@@ -107,6 +114,23 @@ class Plant:
             and np.array_equal(pin.difference(model, q, dq), dq - q))
         # RK4's forward dynamics (pin.aba returns a fresh array)
         self._aba = partial(pin.aba, model, self.dynamics.data)
+        # The vector-space step's stages, one row each (ftnn.kernels.plant; no state is kept
+        # there from one step to the next), and views of the rows that go to pin.aba.
+        self._work = np.zeros((kernels.ROWS, nv))
+        self._work[kernels.FV], self._work[kernels.FC] = self._fv, self._fc
+        self._work[kernels.HAS] = self._has_coulomb
+        self._zero = np.zeros(nv)
+        self._zero.setflags(write=False)
+        self._zeros3 = np.zeros((3, nv))  # τd of an undisturbed step
+        self._zeros3.setflags(write=False)
+        w = self._work
+        self._stage_inputs = ((w[kernels.Q2], w[kernels.V2], w[kernels.UM]),
+                              (w[kernels.Q3], w[kernels.V3], w[kernels.UM]),
+                              (w[kernels.Q4], w[kernels.V4], w[kernels.U1]))
+        self._u0, self._q_new = w[kernels.U0], w[kernels.QN]
+        self._data = self.dynamics.data
+        self._tau_d_at = self.disturbance.at_times  # τd at the step's three instants …
+        self._times = np.empty(3)  # … t, t + h/2, t + h (a scratch array)
 
     @property
     def nq(self) -> int:
@@ -126,17 +150,11 @@ class Plant:
         return np.minimum(np.maximum(tau, -limit), limit)  # np.clip without its Python wrapper
 
     def _tau_d(self, t: float) -> np.ndarray:
-        """τd(t), read-only; each disturbance is a function of t alone, so the last two values
-        are kept (a step needs t, t + h/2 and t + h, the next control instant t + h again).
-        """
+        """τd(t) (nv,) [N·m], a read-only copy."""
         if not self._disturbed:
-            return self.disturbance(t)
-        for t_memo, value in self._memo:
-            if t_memo == t:
-                return value
+            return self._zero
         value = np.array(self.disturbance(t), dtype=float)
         value.setflags(write=False)
-        self._memo = [self._memo[-1], (t, value)] if self._memo else [(t, value)]
         return value
 
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Instant:
@@ -167,49 +185,66 @@ class Plant:
         """Advance one physics step of length ``h`` [s] under constant applied torque ``tau``.
 
         Returns:
-            (q, v) after the step, shapes (nq,) and (nv,).
+            (q, v) after the step, shapes (nq,) and (nv,) (fresh arrays; for a vector-space
+            model the two rows of one (2, nv) array).
 
         """
-        model, integrate = self.model, self._integrate
-        # τ − τd(t) at the three distinct RK4 times (the two midpoint stages share one).
-        if self._disturbed:
-            u0, u_mid, u1 = (tau - self._tau_d(t), tau - self._tau_d(t + 0.5 * h),
-                             tau - self._tau_d(t + h))
+        if self._disturbed:  # τd at the three distinct RK4 times (both midpoint stages share one)
+            times = self._times
+            times[0], times[1], times[2] = t, t + 0.5 * h, t + h
+            d = self._tau_d_at(times)
         else:
-            u0 = u_mid = u1 = tau
+            d = self._zeros3
+        if not self.vector_space:
+            return self._step_manifold(q, v, tau - d[0], tau - d[1], tau - d[2], h)
+        # The vector-space step: the RK4 combinations and the friction step compiled
+        # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
+        w, model, data, aba, stage = self._work, self.model, self._data, pin.aba, kernels.rk4_stage
+        kernels.rk4_load(w, q, v, tau, d)
+        stage(w, aba(model, data, q, v, self._u0), 1, h)
+        (q2, v2, u2), (q3, v3, u3), (q4, v4, u4) = self._stage_inputs
+        stage(w, aba(model, data, q2, v2, u2), 2, h)
+        stage(w, aba(model, data, q3, v3, u3), 3, h)  # also q_new (row QN)
+        a4 = aba(model, data, q4, v4, u4)
+        if self._friction:
+            damped = self._damped
+            if damped is None or damped[0] != h:
+                damped = self._damp(h)
+            k_inv = pin.computeMinverse(damped[1], damped[2], self._q_new)
+            x = kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb)
+        else:
+            x = kernels.rk4_final(w, a4, w, h, False, False)
+        return x[0], x[1]
+
+    def _step_manifold(self, q: np.ndarray, v: np.ndarray, u0: np.ndarray, u_mid: np.ndarray,
+                       u1: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` of any model (continuous joints, free flyers: nq ≠ nv), ``u = τ − τd``
+        at t, t + h/2 and t + h: :func:`rk4` with ``pin.integrate``, then the friction step.
+        """
+        model = self.model
+        integrate = partial(pin.integrate, model)
         q_new, v_new = rk4(self._aba, integrate, q, v, u0, u_mid, u1, h)
         if not self._friction:
             return q_new, v_new
-        v_plus, stuck = self._implicit_friction(q_new, v_new, h)
+        damped = self._damped
+        if damped is None or damped[0] != h:
+            damped = self._damp(h)
         # Sliding joints: RK4 displacement + ½ h Δv. Stuck joints: velocity ramps from v to 0
         # over the step, so they move by exactly ½ h v (zero for a joint already at rest).
-        moved = q_new - q if self.vector_space else pin.difference(model, q, q_new)
-        dq = moved + 0.5 * h * (v_plus - v_new)
-        if stuck.any():
-            dq[stuck] = 0.5 * h * v[stuck]
+        dq, v_plus = kernels.friction_correction(
+            pin.computeMinverse(damped[1], damped[2], q_new), v, v_new,
+            pin.difference(model, q, q_new), self._fv, self._fc, self._has_coulomb, h,
+            self._coulomb)
         return integrate(q, dq), v_plus
 
-    def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """The configuration ``q ⊕ dq`` (nq,): ``pin.integrate``, or ``q + dq`` (vector space)."""
-        return q + dq if self.vector_space else pin.integrate(self.model, q, dq)
-
-    def _implicit_friction(self, q: np.ndarray, v_star: np.ndarray, h: float,
-                           ) -> tuple[np.ndarray, np.ndarray]:
-        """Backward-Euler friction step at (q, v*): (v⁺, stuck mask), see the module docstring.
-
-        ``K⁻¹ = (M + h Fv)⁻¹`` comes from Pinocchio's ``computeMinverse`` on a copy of the model
-        whose rotor armature is raised by ``h fv`` (armature adds to the diagonal of M).
+    def _damp(self, h: float) -> tuple[float, pin.Model, pin.Data]:
+        """(h, the model whose mass matrix is ``K = M + h Fv``, its data): the rotor armature
+        raised by ``h fv`` (armature adds to the diagonal of M), so ``computeMinverse`` gives K⁻¹.
         """
-        if self._damped is None or self._damped[0] != h:
-            damped = pin.Model(self.model)
-            damped.armature = np.array(self.model.armature) + h * self._fv
-            self._damped = (h, Dynamics(damped))
-        k_inv = self._damped[1].mass_matrix_inverse(q)
-        b = v_star - h * (k_inv @ (self._fv * v_star))  # K⁻¹ M v* = v* − h K⁻¹ Fv v*
-        if not self._coulomb:
-            return b, self._no_joint
-        _, v_plus, stuck = solve_coulomb_box(h * k_inv, b, self._fc, self._has_coulomb)
-        return v_plus, stuck
+        damped = pin.Model(self.model)
+        damped.armature = np.array(self.model.armature) + h * self._fv
+        self._damped = (h, damped, damped.createData())
+        return self._damped
 
 
 def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
@@ -232,58 +267,6 @@ def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
     a4 = forward(integrate(q, h * v3), v4, u1)
     return (integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)),
             v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4))
-
-
-def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coulomb friction as a box problem: find λ with |λ_i| ≤ fc_i and ``b⁺ = b − a λ`` such
-    that ``λ_i = fc_i sgn(b⁺_i)`` wherever ``b⁺_i ≠ 0`` (joints where ``has`` is False: λ = 0).
-
-    With ``a = h K⁻¹`` and ``b = K⁻¹M v*`` it is the implicit friction of a step (b⁺ = v⁺);
-    with ``a = M⁻¹`` and ``b`` the acceleration without the unknown friction it is the sticking
-    condition at one instant (b⁺ = q̈). Active-set method, exact for the joints found to stick
-    (their b⁺ is set to 0 exactly): sticking joints S satisfy ``(a λ)_S = b_S``, sliding joints
-    have ``λ = fc sgn``; a sticking joint whose λ exceeds fc breaks away, a sliding joint that
-    friction would reverse sticks. Converges in a few passes (bounded by 4 n).
-
-    Args:
-        a: Symmetric positive definite, (n, n).
-        b: (n,).
-        fc: Bounds, (n,), ≥ 0.
-        has: Boolean mask (n,) of the joints with friction.
-
-    Returns:
-        ``(λ, b⁺, stuck)``: (n,), (n,) and a boolean mask (n,).
-
-    """
-    sign = np.sign(b)
-    stuck = np.abs(b) <= fc * a.diagonal()
-    stuck &= has
-    if not stuck.any():  # fast path: every joint slides and keeps its direction
-        lam = fc * sign
-        b_plus = b - a @ lam
-        kept = b_plus * sign > 0
-        if kept.all() or (kept | ~has).all():
-            return lam, b_plus, stuck
-    safe_fc = np.where(has, fc, 1.0)
-    for _ in range(4 * len(b) + 1):
-        slide = has & ~stuck
-        lam = np.where(slide, fc * sign, 0.0)
-        if stuck.any():
-            rhs = b[stuck] - a[np.ix_(stuck, slide)] @ lam[slide]
-            lam[stuck] = np.linalg.solve(a[np.ix_(stuck, stuck)], rhs)
-        b_plus = b - a @ lam
-        ratio = np.where(stuck, np.abs(lam) / safe_fc, 0.0)
-        reverse = slide & (b_plus * sign < 0)
-        if ratio.max(initial=0.0) > 1.0 + 1e-12:
-            i = int(np.argmax(ratio))  # the most overloaded joint breaks away
-            stuck[i], sign[i] = False, np.sign(lam[i])
-        elif reverse.any():
-            stuck |= reverse
-        else:
-            break
-    b_plus[stuck] = 0.0
-    return lam, b_plus, stuck
 
 
 def check_steps(control_dt: float, physics_dt: float) -> int:

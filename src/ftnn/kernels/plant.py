@@ -1,7 +1,16 @@
-"""Compiled arithmetic of the plant (:mod:`ftnn.plant`, :mod:`ftnn.disturbances`).
+"""Compiled arithmetic of :class:`ftnn.plant.Plant`: the RK4 stage combinations, the implicit
+friction step (backward Euler, the Coulomb box problem) and the position correction.
 
-τd(t) of the built-in disturbances at several instants at once: the same floating-point
-operations in the same order as their NumPy formulas (bit for bit).
+The algorithm is the one of :mod:`ftnn.plant` (its module docstring); these kernels only do its
+NumPy arithmetic in a few compiled calls between Pinocchio's ``aba`` and ``computeMinverse``.
+The RK4 combinations are the same floating-point operations in the same order as the NumPy
+formulas (bit for bit); matrix-vector products and the stuck joints' solve (a Cholesky
+factorisation, the subsystem being symmetric positive definite) sum in their own order, so the
+friction step agrees with a NumPy version to round-off.
+
+An RK4 step keeps its stages in a work array ``w`` of shape (ROWS, nv), one row per vector
+(the row constants below), so that each kernel call passes one array instead of many; its last
+three rows hold the friction coefficients, set once per plant.
 """
 
 from __future__ import annotations
@@ -9,6 +18,269 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernel
+
+#: Rows of the RK4 work array: q, v (start of the step), the stage states (q2, v2), (q3, v3),
+#: (q4, v4), the inputs τ − τd(t), τ − τd(t + h/2), τ − τd(t + h), the accelerations a1…a3,
+#: the step's q_new (known once v4 is); then the constants fv [N·m·s/rad], fc [N·m] and 1.0
+#: where fc > 0 (else 0.0).
+Q, V, Q2, V2, Q3, V3, Q4, V4, U0, UM, U1, A1, A2, A3, QN, FV, FC, HAS = range(18)
+ROWS = 18
+
+
+@kernel
+def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np.ndarray,
+             ) -> None:
+    """Start an RK4 step: rows Q, V of ``w`` (ROWS, nv) ← q, v (nv,) and U0, UM, U1 ←
+    ``tau − d[i]``, where ``d`` (3, nv) [N·m] holds τd at t, t + h/2 and t + h.
+    """
+    for j in range(q.shape[0]):
+        w[Q, j] = q[j]
+        w[V, j] = v[j]
+        w[U0, j] = tau[j] - d[0, j]
+        w[UM, j] = tau[j] - d[1, j]
+        w[U1, j] = tau[j] - d[2, j]
+
+
+@kernel
+def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
+    """After the ABA of RK4 stage ``stage`` (1, 2 or 3), whose acceleration is ``a`` (nv,):
+    keep it and write the next stage's state into ``w`` (ROWS, nv); ``h`` [s].
+
+    Stage 1: (q2, v2) = (q + ½h v, v + ½h a1); stage 2: (q + ½h v2, v + ½h a2);
+    stage 3: (q + h v3, v + h a3) and the step's q_new = q + h/6 (v + 2 (v2 + v3) + v4).
+    """
+    c = 0.5 * h if stage < 3 else h
+    row_a = A1 + stage - 1
+    row_q = Q2 + 2 * (stage - 1)
+    row_v = row_q - 1  # the velocity that moves q: v, v2, v3
+    for j in range(a.shape[0]):
+        w[row_a, j] = a[j]
+        w[row_q, j] = w[Q, j] + c * w[row_v, j]
+        w[row_q + 1, j] = w[V, j] + c * a[j]
+    if stage == 3:
+        c = h / 6.0
+        for j in range(a.shape[0]):
+            w[QN, j] = w[Q, j] + c * (w[V, j] + 2.0 * (w[V2, j] + w[V3, j]) + w[V4, j])
+
+
+@kernel
+def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, friction: bool,
+              coulomb: bool) -> np.ndarray:
+    """The end of a vector-space step from ``w`` (ROWS, nv) and the last stage's acceleration
+    ``a4`` (nv,): a fresh (2, nv) array (q⁺, v⁺).
+
+    RK4 gives q_new (row QN) and v* = v + h/6 (a1 + 2 (a2 + a3) + a4); without ``friction``
+    that is the result. Else the implicit friction step (coefficients in rows FV, FC, HAS):
+    ``k_inv`` = (M(q_new) + h Fv)⁻¹ (nv, nv), only its upper triangle read; v⁺ from the
+    backward-Euler step and the box problem (if ``coulomb``: any fc > 0); sliding joints
+    q⁺ = q + ((q_new − q) + ½ h (v⁺ − v*)), stuck joints q⁺ = q + ½ h v. h [s].
+    """
+    n = a4.shape[0]
+    out = np.empty((2, n))
+    c = h / 6.0
+    for j in range(n):
+        out[0, j] = w[QN, j]
+        out[1, j] = w[V, j] + c * (w[A1, j] + 2.0 * (w[A2, j] + w[A3, j]) + a4[j])
+    if not friction:
+        return out
+    v_plus, stuck = np.empty(n), np.empty(n, dtype=np.bool_)
+    _implicit_friction(k_inv, out[1], w[FV], w[FC], w[HAS] != 0.0, h, coulomb, v_plus, stuck)
+    c = 0.5 * h
+    for j in range(n):
+        q = w[Q, j]
+        dq = c * w[V, j] if stuck[j] else (w[QN, j] - q) + c * (v_plus[j] - out[1, j])
+        out[0, j] = q + dq
+        out[1, j] = v_plus[j]
+    return out
+
+
+@kernel
+def _symmetric(upper: np.ndarray, scale: float) -> np.ndarray:
+    """``scale`` times the symmetric matrix whose upper triangle is ``upper`` (n, n)."""
+    n = upper.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            x = scale * upper[i, j]
+            out[i, j] = x
+            out[j, i] = x
+    return out
+
+
+@kernel
+def _box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray, lam: np.ndarray,
+         b_plus: np.ndarray, stuck: np.ndarray) -> None:
+    """:func:`solve_coulomb_box` into ``lam``, ``b_plus`` and ``stuck`` (n,)."""
+    n = b.shape[0]
+    sign = np.sign(b)
+    any_stuck = False
+    for i in range(n):
+        stuck[i] = has[i] and abs(b[i]) <= fc[i] * a[i, i]
+        any_stuck = any_stuck or stuck[i]
+    if not any_stuck:  # fast path: every joint slides and keeps its direction
+        for i in range(n):
+            lam[i] = fc[i] * sign[i] if has[i] else 0.0
+        _residual(a, b, lam, b_plus)
+        kept = True
+        for i in range(n):
+            if has[i] and not b_plus[i] * sign[i] > 0.0:
+                kept = False
+        if kept:
+            return
+    slide = np.empty(n, dtype=np.bool_)
+    index = np.empty(n, dtype=np.int64)
+    for _ in range(4 * n + 1):
+        m = 0
+        for i in range(n):
+            slide[i] = has[i] and not stuck[i]
+            lam[i] = fc[i] * sign[i] if slide[i] else 0.0
+            if stuck[i]:
+                index[m] = i
+                m += 1
+        if m:  # the stuck joints S hold: (a λ)_S = b_S
+            _solve_stuck(a, b, lam, index[:m])
+        _residual(a, b, lam, b_plus)
+        worst, overload, reverse = -1, 1.0 + 1e-12, False
+        for i in range(n):
+            if stuck[i]:
+                ratio = abs(lam[i]) / fc[i]
+                if ratio > overload:
+                    worst, overload = i, ratio
+            elif slide[i] and b_plus[i] * sign[i] < 0.0:
+                reverse = True
+        if worst >= 0:  # the most overloaded joint breaks away
+            stuck[worst] = False
+            sign[worst] = np.sign(lam[worst])
+        elif reverse:  # sliding joints that friction would reverse stick
+            for i in range(n):
+                if slide[i] and b_plus[i] * sign[i] < 0.0:
+                    stuck[i] = True
+        else:
+            break
+    for i in range(n):
+        if stuck[i]:
+            b_plus[i] = 0.0
+
+
+@kernel
+def _residual(a: np.ndarray, b: np.ndarray, lam: np.ndarray, out: np.ndarray) -> None:
+    """``out = b − a λ``, (n,)."""
+    n = b.shape[0]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += a[i, j] * lam[j]
+        out[i] = b[i] - s
+
+
+@kernel
+def _solve_stuck(a: np.ndarray, b: np.ndarray, lam: np.ndarray, index: np.ndarray) -> None:
+    """λ_S of the stuck joints S = ``index`` (m,) such that ``(a λ)_S = b_S`` with the other
+    λ as given: a Cholesky solve of the SPD subsystem ``a_SS``; writes ``lam[index]``.
+    """
+    m, n = index.shape[0], b.shape[0]
+    low = np.zeros((m, m))
+    rhs = np.empty(m)
+    for r in range(m):
+        i = index[r]
+        s = b[i]
+        for j in range(n):
+            s -= a[i, j] * lam[j]  # λ_S is 0 here: the sliding joints' push
+        rhs[r] = s
+    for r in range(m):  # a_SS = L Lᵀ
+        for c in range(r + 1):
+            s = a[index[r], index[c]]
+            for k in range(c):
+                s -= low[r, k] * low[c, k]
+            low[r, c] = np.sqrt(s) if r == c else s / low[c, c]
+    for r in range(m):  # L y = rhs
+        s = rhs[r]
+        for k in range(r):
+            s -= low[r, k] * rhs[k]
+        rhs[r] = s / low[r, r]
+    for r in range(m - 1, -1, -1):  # Lᵀ x = y
+        s = rhs[r]
+        for k in range(r + 1, m):
+            s -= low[k, r] * rhs[k]
+        rhs[r] = s / low[r, r]
+    for r in range(m):
+        lam[index[r]] = rhs[r]
+
+
+@kernel
+def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Coulomb friction as a box problem: find λ with |λ_i| ≤ fc_i and ``b⁺ = b − a λ`` such
+    that ``λ_i = fc_i sgn(b⁺_i)`` wherever ``b⁺_i ≠ 0`` (joints where ``has`` is False: λ = 0).
+
+    With ``a = h K⁻¹`` and ``b = K⁻¹M v*`` it is the implicit friction of a step (b⁺ = v⁺);
+    with ``a = M⁻¹`` and ``b`` the acceleration without the unknown friction it is the sticking
+    condition at one instant (b⁺ = q̈). Active-set method, exact for the joints found to stick
+    (their b⁺ is set to 0 exactly): sticking joints S satisfy ``(a λ)_S = b_S``, sliding joints
+    have ``λ = fc sgn``; a sticking joint whose λ exceeds fc breaks away, a sliding joint that
+    friction would reverse sticks. Converges in a few passes (bounded by 4 n). Compiled (numba).
+
+    Args:
+        a: Symmetric positive definite, (n, n), float64.
+        b: (n,), float64.
+        fc: Bounds, (n,), ≥ 0, float64.
+        has: Boolean mask (n,) of the joints with friction.
+
+    Returns:
+        ``(λ, b⁺, stuck)``: (n,), (n,) and a boolean mask (n,), fresh arrays.
+
+    """
+    n = b.shape[0]
+    lam, b_plus, stuck = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
+    _box(a, b, fc, has, lam, b_plus, stuck)
+    return lam, b_plus, stuck
+
+
+@kernel
+def _implicit_friction(k_inv: np.ndarray, v_star: np.ndarray, fv: np.ndarray, fc: np.ndarray,
+                       has: np.ndarray, h: float, coulomb: bool, v_plus: np.ndarray,
+                       stuck: np.ndarray) -> None:
+    """The backward-Euler friction step at v* into ``v_plus`` and ``stuck`` (n,): ``b = v* −
+    h K⁻¹ (fv v*)`` (= K⁻¹M v*), then the box problem ``(h K⁻¹, b)`` if ``coulomb``.
+    ``k_inv``: (M + h Fv)⁻¹, (n, n), only its upper triangle is read.
+    """
+    n = v_star.shape[0]
+    k = _symmetric(k_inv, 1.0)
+    x = fv * v_star
+    b = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += k[i, j] * x[j]
+        b[i] = v_star[i] - h * s
+    if coulomb:
+        lam = np.empty(n)
+        _box(_symmetric(k_inv, h), b, fc, has, lam, v_plus, stuck)
+    else:
+        for i in range(n):
+            v_plus[i] = b[i]
+            stuck[i] = False
+
+
+@kernel
+def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,
+                        moved: np.ndarray, fv: np.ndarray, fc: np.ndarray, has: np.ndarray,
+                        h: float, coulomb: bool) -> np.ndarray:
+    """The implicit friction of a step on any joints: a fresh (2, nv) array (dq, v⁺), where
+    ``dq`` is the velocity-space displacement over the step (``q⁺ = q ⊕ dq``).
+
+    ``moved`` = q_new ⊖ q (nv,) of the RK4 step, v and v* (nv,) its start and end velocities;
+    ``k_inv`` as in :func:`rk4_final`, fv, fc (nv,) [N·m·s/rad, N·m], ``has`` (fc > 0), h [s],
+    ``coulomb`` (any fc > 0).
+    """
+    n = fv.shape[0]
+    out = np.empty((2, n))
+    stuck = np.empty(n, dtype=np.bool_)
+    _implicit_friction(k_inv, v_star, fv, fc, has, h, coulomb, out[1], stuck)
+    c = 0.5 * h
+    for j in range(n):
+        out[0, j] = c * v[j] if stuck[j] else moved[j] + c * (out[1, j] - v_star[j])
+    return out
 
 
 @kernel

@@ -1,0 +1,231 @@
+"""The compiled plant (ftnn.kernels.plant) against the NumPy code it replaced, the Coulomb box
+solver's conditions."""
+
+from functools import partial
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ftnn import scenario
+from ftnn.bench.measure import bench_scenario
+from ftnn.disturbances import SinusoidalDisturbance
+from ftnn.dynamics import Dynamics
+from ftnn.friction import Friction
+from ftnn.plant import Plant, rk4, solve_coulomb_box
+from ftnn.simulation import simulate
+
+# ----------------------------------------------------------------- the NumPy reference (8efd142)
+
+
+def reference_box(a, b, fc, has):
+    """solve_coulomb_box as NumPy code, before it was compiled."""
+    sign = np.sign(b)
+    stuck = np.abs(b) <= fc * a.diagonal()
+    stuck &= has
+    if not stuck.any():
+        lam = fc * sign
+        b_plus = b - a @ lam
+        kept = b_plus * sign > 0
+        if kept.all() or (kept | ~has).all():
+            return lam, b_plus, stuck
+    safe_fc = np.where(has, fc, 1.0)
+    for _ in range(4 * len(b) + 1):
+        slide = has & ~stuck
+        lam = np.where(slide, fc * sign, 0.0)
+        if stuck.any():
+            rhs = b[stuck] - a[np.ix_(stuck, slide)] @ lam[slide]
+            lam[stuck] = np.linalg.solve(a[np.ix_(stuck, stuck)], rhs)
+        b_plus = b - a @ lam
+        ratio = np.where(stuck, np.abs(lam) / safe_fc, 0.0)
+        reverse = slide & (b_plus * sign < 0)
+        if ratio.max(initial=0.0) > 1.0 + 1e-12:
+            i = int(np.argmax(ratio))
+            stuck[i], sign[i] = False, np.sign(lam[i])
+        elif reverse.any():
+            stuck |= reverse
+        else:
+            break
+    b_plus[stuck] = 0.0
+    return lam, b_plus, stuck
+
+
+class ReferencePlant(Plant):
+    """Plant.step as NumPy code (RK4, backward-Euler friction, the box), before the kernels."""
+
+    def step(self, t, q, v, tau, h):
+        model, fv, fc = self.model, np.array(self.friction.viscous), np.array(self.friction.coulomb)
+        if self.vector_space:
+            def integrate(q, dq):
+                return q + dq
+
+            def difference(q0, q1):
+                return q1 - q0
+        else:
+            integrate, difference = partial(pin.integrate, model), partial(pin.difference, model)
+        d = self.disturbance
+        aba = partial(pin.aba, model, model.createData())
+        q_new, v_new = rk4(aba, integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
+                           tau - d(t + h), h)
+        if not (fc > 0).any() and not (fv > 0).any():
+            return q_new, v_new
+        damped = pin.Model(model)
+        damped.armature = np.array(model.armature) + h * fv
+        k_inv = Dynamics(damped).mass_matrix_inverse(q_new)
+        b = v_new - h * (k_inv @ (fv * v_new))
+        if (fc > 0).any():
+            _, v_plus, stuck = reference_box(h * k_inv, b, fc, fc > 0)
+        else:
+            v_plus, stuck = b, np.zeros(len(b), dtype=bool)
+        dq = difference(q, q_new) + 0.5 * h * (v_plus - v_new)
+        if stuck.any():
+            dq[stuck] = 0.5 * h * v[stuck]
+        return integrate(q, dq), v_plus
+
+
+def _relative(x, y):
+    return np.max(np.abs(x - y)) / max(np.max(np.abs(y)), 1e-300)
+
+
+# ----------------------------------------------------------------- the step
+
+
+def test_closed_loop_on_the_bench_scenario_agrees_with_the_numpy_step():
+    """2000 steps (2 s) of the bench scenario (NNFTC on the Panda, viscous + Coulomb friction,
+    sine disturbance), once with each step: q and v agree within 1e-9 relative at every sample
+    (in practice ~1e-16), and the joints stick at the same samples."""
+    runs = []
+    for reference in (False, True):
+        setup = scenario.build(bench_scenario("panda", "nnftc", 2.0))
+        plant = setup.plant
+        if reference:
+            plant = ReferencePlant(plant.model, friction=plant.friction,
+                                   disturbance=plant.disturbance, effort_limit=plant.effort_limit)
+        s = setup.scenario
+        runs.append(simulate(plant, setup.controller, setup.reference, s.duration,
+                             control_dt=s.control_dt, q0=setup.q0, v0=setup.v0))
+    new, old = runs
+    assert new.steps == 2000
+    np.testing.assert_array_equal(new.v == 0.0, old.v == 0.0)
+    assert (old.v == 0.0).any()  # joints stuck at some samples: the box's slow path ran
+    for k in range(1, new.steps + 1):
+        assert _relative(new.q[k], old.q[k]) < 1e-9
+        assert _relative(new.v[k], old.v[k]) < 1e-9
+
+
+@pytest.mark.parametrize("robot", ["panda", "pendulum_continuous"])
+def test_single_steps_agree_with_the_numpy_step(robot, panda, pendulum_continuous, rng):
+    """Random states, one step each, with friction (several joints at rest, some of them
+    sticking) and a disturbance: vector space (Panda) and pin.integrate (continuous joints)."""
+    r = {"panda": panda, "pendulum_continuous": pendulum_continuous}[robot]
+    nv = r.nv
+    kw = {"friction": Friction.create(nv, viscous=0.2, coulomb=1.0),
+          "disturbance": SinusoidalDisturbance(np.full(nv, 0.5), 10.0)}
+    new, old = Plant(r.model, **kw), ReferencePlant(r.model, **kw)
+    assert new.vector_space == (robot == "panda")
+    stuck = 0
+    for k in range(200):
+        q = r.configuration(r.home() + 0.5 * rng.standard_normal(nv))
+        v = rng.standard_normal(nv) * (rng.random(nv) < 0.5)  # about half the joints at rest
+        tau = 2.0 * rng.standard_normal(nv)
+        (qn, vn), (qo, vo) = new.step(k * 1e-3, q, v, tau, 1e-3), old.step(k * 1e-3, q, v, tau, 1e-3)
+        np.testing.assert_allclose(qn, qo, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(vn, vo, rtol=1e-12, atol=1e-14)
+        np.testing.assert_array_equal(vn == 0.0, vo == 0.0)
+        stuck += int((vo == 0.0).any())
+    assert stuck > 20
+
+
+def test_frictionless_rk4_is_numpys_arithmetic_bit_for_bit(panda, rng):
+    """Without friction the compiled step is rk4() with q + dq, the same numbers bit for bit."""
+    d = SinusoidalDisturbance(np.full(7, 0.5), 10.0)
+    plant, old = Plant(panda.model, disturbance=d), ReferencePlant(panda.model, disturbance=d)
+    q, v = panda.configuration(panda.home()), np.zeros(7)
+    qo, vo = q, v
+    for k in range(300):
+        tau = rng.standard_normal(7)
+        q, v = plant.step(k * 1e-3, q, v, tau, 1e-3)
+        qo, vo = old.step(k * 1e-3, qo, vo, tau, 1e-3)
+    np.testing.assert_array_equal(q, qo)
+    np.testing.assert_array_equal(v, vo)
+
+
+def test_the_step_returns_fresh_arrays(panda):
+    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3))
+    q0, v0 = panda.configuration(panda.home()), np.ones(7)
+    q1, v1 = plant.step(0.0, q0, v0, np.zeros(7), 1e-3)
+    q1_before, v1_before = q1.copy(), v1.copy()
+    plant.step(1e-3, q1, v1, np.ones(7), 1e-3)  # the next step must not overwrite them
+    np.testing.assert_array_equal(q1, q1_before)
+    np.testing.assert_array_equal(v1, v1_before)
+    assert not np.shares_memory(q1, q0) and not np.shares_memory(v1, v0)
+
+
+# ----------------------------------------------------------------- the Coulomb box
+
+
+def _box_problem(seed, n, stick):
+    """A random SPD a (n, n), b, fc and mask; ``stick`` scales fc up so that several stick."""
+    rng = np.random.default_rng(seed)
+    m = rng.standard_normal((n, n))
+    a = m @ m.T + 0.1 * n * np.eye(n)
+    a *= 10.0 ** rng.uniform(-3, 1)
+    b = rng.standard_normal(n) * 10.0 ** rng.uniform(-2, 2)
+    has = rng.random(n) < 0.8
+    fc = np.where(has, rng.uniform(0.1, 1.0, n) * stick * np.abs(b).max() / a.diagonal(), 0.0)
+    b[rng.random(n) < 0.2] = 0.0  # joints at rest
+    return a, b, fc, has
+
+
+def _check_box_conditions(a, b, fc, has, lam, b_plus, stuck):
+    scale = np.abs(b).max() + np.abs(a).max() * np.abs(fc).max() + 1e-300
+    assert np.all(np.abs(lam) <= fc * (1 + 1e-12) + 1e-300)  # |λ| ≤ fc
+    np.testing.assert_array_equal(lam[~has], 0.0)
+    np.testing.assert_array_equal(stuck[has], b_plus[has] == 0.0)  # stuck ⇔ b⁺ = 0 (exactly)
+    assert not stuck[~has].any()
+    np.testing.assert_allclose(b_plus, b - a @ lam, rtol=0, atol=1e-12 * scale)  # b⁺ = b − aλ
+    moving = b_plus != 0.0
+    np.testing.assert_allclose(lam[moving & has], (fc * np.sign(b_plus))[moving & has],
+                               rtol=1e-15)  # λ = fc sgn(b⁺) where b⁺ ≠ 0
+
+
+@settings(max_examples=300, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 9),
+       stick=st.sampled_from([0.1, 0.5, 1.0, 2.0, 5.0, 50.0]))
+def test_coulomb_box_conditions_on_random_spd_matrices(seed, n, stick):
+    a, b, fc, has = _box_problem(seed, n, stick)
+    lam, b_plus, stuck = solve_coulomb_box(a, b, fc, has)
+    _check_box_conditions(a, b, fc, has, lam, b_plus, stuck)
+    lam_ref, b_ref, stuck_ref = reference_box(a, b, fc, has)  # the NumPy solver it replaced
+    np.testing.assert_array_equal(stuck, stuck_ref)
+    np.testing.assert_allclose(lam, lam_ref, rtol=1e-9, atol=1e-12 * np.abs(fc).max())
+    np.testing.assert_allclose(b_plus, b_ref, rtol=1e-9, atol=1e-12 * np.abs(b).max())
+
+
+def test_coulomb_box_with_several_joints_stuck():
+    """Many draws where fc is large next to b: several joints stick at once (a real solve of
+    the stuck subsystem), some break away; every solution meets the box conditions."""
+    counts = {}
+    for seed in range(400):
+        a, b, fc, has = _box_problem(seed, 7, [0.5, 1.0, 2.0, 5.0][seed % 4])
+        lam, b_plus, stuck = solve_coulomb_box(a, b, fc, has)
+        _check_box_conditions(a, b, fc, has, lam, b_plus, stuck)
+        n_stuck = int(stuck.sum())
+        counts[n_stuck] = counts.get(n_stuck, 0) + 1
+        if 0 < n_stuck:  # a stuck joint's force holds it: (a λ)_S = b_S within its bound
+            np.testing.assert_allclose((a @ lam)[stuck], b[stuck], rtol=1e-10,
+                                       atol=1e-12 * np.abs(b).max())
+    assert sum(c for k, c in counts.items() if k >= 2) > 50, counts
+    assert sum(c for k, c in counts.items() if 0 < k < 7) > 50, counts
+
+
+def test_coulomb_box_returns_fresh_arrays_and_keeps_its_inputs():
+    a, b, fc, has = _box_problem(3, 5, 2.0)
+    copies = [x.copy() for x in (a, b, fc, has)]
+    out = solve_coulomb_box(a, b, fc, has)
+    for x, y in zip((a, b, fc, has), copies):
+        np.testing.assert_array_equal(x, y)
+    assert out[2].dtype == bool and all(o.shape == (5,) for o in out)
+    assert not any(np.shares_memory(o, x) for o in out for x in (a, b, fc, has))
