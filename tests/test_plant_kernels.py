@@ -1,5 +1,5 @@
 """The compiled plant (ftnn.kernels.plant) against the NumPy code it replaced, the Coulomb box
-solver's conditions."""
+solver's conditions, and the batched accelerations."""
 
 from functools import partial
 
@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 
 from ftnn import scenario
 from ftnn.bench.measure import bench_scenario
-from ftnn.disturbances import SinusoidalDisturbance
+from ftnn.disturbances import SinusoidalDisturbance, make_disturbance
 from ftnn.dynamics import Dynamics
+from ftnn.errors import DimensionError
 from ftnn.friction import Friction
 from ftnn.plant import Plant, rk4, solve_coulomb_box
 from ftnn.simulation import simulate
@@ -229,3 +230,54 @@ def test_coulomb_box_returns_fresh_arrays_and_keeps_its_inputs():
         np.testing.assert_array_equal(x, y)
     assert out[2].dtype == bool and all(o.shape == (5,) for o in out)
     assert not any(np.shares_memory(o, x) for o in out for x in (a, b, fc, has))
+
+
+# ----------------------------------------------------------------- accelerations over a log
+
+
+@pytest.mark.parametrize("disturbed", [False, True])
+def test_accelerations_equal_acceleration_row_by_row(panda, disturbed):
+    """A logged run with Coulomb friction where joints stick (v = 0 exactly at many samples):
+    every row of the batch equals acceleration() at that instant, the at-rest rows included."""
+    from ftnn.controllers import make_controller
+    from ftnn.trajectories import Quintic
+
+    d = SinusoidalDisturbance(np.full(7, 0.5), 10.0) if disturbed else None
+    coulomb = [3.0, 3.0, 3.0, 0.0, 0.0, 0.0, 0.0]  # joints 4-7 keep moving, 1-3 stick and slip
+    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=coulomb),
+                  disturbance=d, effort_limit=panda.effort_limit)
+    ctrl = make_controller("pd-gravity", panda.model, bandwidth=5.0)
+    home = panda.home()
+    ref = Quintic(start=home, goal=home + 0.2, duration=0.5, t0=0.2)
+    r = simulate(plant, ctrl, ref, 1.0, q0=panda.configuration(home))
+    batch = plant.accelerations(r.t, r.q, r.v, r.tau_applied)
+    rest = (r.v == 0.0).any(axis=1)
+    assert rest.sum() > 100 and (~rest).sum() > 100  # both kinds of rows
+    assert (batch.a[r.v == 0.0] == 0.0).sum() > 100  # joints at rest that stick
+    for i in range(len(r.t)):
+        one = plant.acceleration(r.t[i], r.q[i], r.v[i], r.tau_applied[i])
+        for got, want in zip(batch, one):
+            np.testing.assert_allclose(got[i], want, rtol=1e-10, atol=1e-10)
+        np.testing.assert_array_equal(batch.a[i][r.v[i] == 0.0] == 0.0, one.a[r.v[i] == 0.0] == 0.0)
+    np.testing.assert_allclose(batch.a, r.a, rtol=1e-10, atol=1e-10)  # what simulate() logged
+    assert all(x.shape == r.v.shape and x.flags.writeable for x in batch)
+
+
+def test_accelerations_of_continuous_joints_and_threads(pendulum_continuous, rng):
+    r = pendulum_continuous
+    plant = Plant(r.model, friction=Friction.create(2, viscous=0.1, coulomb=0.5),
+                  disturbance=make_disturbance("noise", 2, seed=3, std=0.2))
+    n = 50
+    t = np.arange(n) * 1e-3
+    q = np.array([r.configuration(x) for x in rng.standard_normal((n, 2))])
+    v = rng.standard_normal((n, 2)) * (rng.random((n, 2)) < 0.6)
+    tau = rng.standard_normal((n, 2))
+    for threads in (1, 2):
+        batch = plant.accelerations(t, q, v, tau, threads=threads)
+        for i in range(n):
+            for got, want in zip(batch, plant.acceleration(t[i], q[i], v[i], tau[i])):
+                np.testing.assert_allclose(got[i], want, rtol=1e-10, atol=1e-12)
+    empty = plant.accelerations(t[:0], q[:0], v[:0], tau[:0])
+    assert all(x.shape == (0, 2) for x in empty)
+    with pytest.raises(DimensionError, match="accelerations needs"):
+        plant.accelerations(t, q[:, :2], v, tau)

@@ -48,6 +48,12 @@ from .validation import no_zero_limits, per_joint, positive, strict_keywords
 
 __all__ = ["Instant", "Plant", "check_steps", "rk4", "solve_coulomb_box"]
 
+#: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. Two are ~1.9x faster on an
+#: idle 2-core machine, but simulate() calls it once per run after the loop (a few ms) and runs
+#: often go two at a time (sweep workers), where a second thread per run only oversubscribes.
+ACCELERATION_THREADS = 1
+
+
 @strict_keywords
 class Instant(NamedTuple):
     """What acts on the plant at one instant, each (nv,): q̈ [rad/s²], friction and τd [N·m]."""
@@ -105,6 +111,7 @@ class Plant:
         self._has_coulomb = self._fc > 0
         self._friction = self._coulomb or bool(np.any(self._fv > 0))
         self._damped: tuple[float, pin.Model, pin.Data] | None = None  # h, armature + h fv
+        self._pool: tuple[int, pin.ModelPool] | None = None  # accelerations(): threads, pool
         self._disturbed = not isinstance(self.disturbance, NoDisturbance)
         #: True where every joint is a vector space (revolute, prismatic: nq = nv): q ⊕ dq = q + dq
         #: and q1 ⊖ q0 = q1 − q0 exactly (checked once), so the step does NumPy's arithmetic.
@@ -178,6 +185,53 @@ class Plant:
             minv = self.dynamics.mass_matrix_inverse(q)
             lam, a, _ = solve_coulomb_box(minv, a, np.where(at_rest, fc, 0.0), at_rest)
             friction = friction + lam
+        return Instant(a, friction, disturbance)
+
+    def accelerations(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                      threads: int = ACCELERATION_THREADS) -> Instant:
+        """:meth:`acceleration` at N instants at once (a whole log): row i of each array equals
+        ``acceleration(t[i], q[i], v[i], tau[i])`` to round-off.
+
+        One ``pin.abaInParallel`` over the batch (a ``pin.ModelPool`` of the model, made on
+        the first call, with ``threads`` threads), τd from one ``disturbance.at_times(t)``;
+        then, for the rows where a joint with Coulomb friction is at rest (v = 0 exactly), the
+        sticking box problem of that row as in :meth:`acceleration`.
+
+        Args:
+            t: Instants (N,) [s].
+            q: Configurations (N, nq).
+            v: Velocities (N, nv) [rad/s].
+            tau: Applied torques (N, nv) [N·m] (after saturation).
+            threads: Threads of ``abaInParallel``.
+
+        Returns:
+            ``Instant(a, friction, disturbance)`` of fresh (N, nv) arrays: q̈ [rad/s²], the
+            friction torque and τd [N·m].
+
+        """
+        t = np.asarray(t, dtype=float)
+        q, v, tau = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
+        n, nq, nv = t.shape[0], self.nq, self.nv
+        if t.shape != (n,) or q.shape != (n, nq) or v.shape != (n, nv) or tau.shape != (n, nv):
+            raise DimensionError(f"accelerations needs t (N,), q (N, {nq}), v and tau (N, {nv}); "
+                                 f"got {t.shape}, {q.shape}, {v.shape}, {tau.shape}")
+        fc = self._fc
+        friction = self._fv * v + fc * np.sign(v)
+        disturbance = (np.array(self.disturbance.at_times(t), dtype=float) if self._disturbed
+                       else np.zeros((n, nv)))
+        if n == 0:
+            return Instant(np.zeros((0, nv)), friction, disturbance)
+        if self._pool is None or self._pool[0] != threads:
+            self._pool = (threads, pin.ModelPool(self.model, threads))
+        u = tau - friction - disturbance
+        a = np.ascontiguousarray(pin.abaInParallel(threads, self._pool[1], q.T, v.T, u.T).T)
+        if self._coulomb:
+            at_rest_rows = (v == 0.0) & self._has_coulomb
+            for i in np.flatnonzero(at_rest_rows.any(axis=1)):  # a joint at rest: it may stick
+                at_rest = at_rest_rows[i]
+                minv = self.dynamics.mass_matrix_inverse(q[i])
+                lam, a[i], _ = solve_coulomb_box(minv, a[i], np.where(at_rest, fc, 0.0), at_rest)
+                friction[i] += lam
         return Instant(a, friction, disturbance)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
