@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ftnn.bench import bare_loop, bare_scenario, bench_scenario, format_bench, interleaved, run_bench
-from ftnn.bench.suite import DIAGNOSTICS, PAPER_NET, PINOCCHIO, QUICK, bench_settings
+from ftnn.bench.suite import ACCELERATIONS, DIAGNOSTICS, PAPER_NET, PINOCCHIO, QUICK, bench_settings
 from ftnn.cli import main
 from ftnn.controllers import CONTROLLERS
 from ftnn.errors import ParameterError
@@ -47,7 +47,7 @@ def test_quick_bench_loops_are_sane(quick):
 def test_parts_of_a_loop_step(quick):
     names = [r.name for r in quick.parts]
     assert names[:5] == ["reference.evaluate", "controller.compute", "controller.diagnostics",
-                         "plant.acceleration (logged q̈)", "plant.step (RK4 + implicit friction)"]
+                         ACCELERATIONS, "plant.step (RK4 + implicit friction)"]
     assert PINOCCHIO in names and all(r.median_us > 0 for r in quick.parts)
     part = {r.name: r.median_us for r in quick.parts}
     # a step makes four ABA calls and more: never cheaper than one (medians of the same run)

@@ -37,6 +37,9 @@ PINOCCHIO = "pinocchio crba+nle"
 PAPER_NET = "nnftc (paper net)"
 #: NNFTC's diagnostics() after its step (what simulate() logs each step).
 DIAGNOSTICS = "nnftc diagnostics()"
+#: The logged q̈, friction and τd, which simulate() computes over the whole log after the loop:
+#: timed on blocks of ``BLOCK`` samples (fewer in a short run), per sample.
+ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
 
 
 #: ``--quick``: a tiny bench on the two-link arm, enough to check that everything runs.
@@ -186,14 +189,15 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepT
     plant, c, traj = setup.plant, setup.controller, setup.reference
     model, data = plant.model, plant.model.createData()
     nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
-    q, v, tau, h = result.q, result.v, result.tau_applied, CONTROL_DT
+    t, q, v, tau, h = result.t, result.q, result.v, result.tau_applied, CONTROL_DT
+    block = min(BLOCK, max(1, result.steps // 2))
     refs = [Reference(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
     c.reset()
     parts: dict[str, Callable[[int], object]] = {
         "reference.evaluate": lambda k: traj.evaluate(k * h),
         "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
         "controller.diagnostics": lambda k: c.diagnostics(),
-        "plant.acceleration (logged q̈)": lambda k: plant.acceleration(k * h, q[k], v[k], tau[k]),
+        ACCELERATIONS: lambda k: plant.accelerations(*(x[k:k + block] for x in (t, q, v, tau))),
         "plant.step (RK4 + implicit friction)": lambda k: plant.step(k * h, q[k], v[k], tau[k], h),
         "one pin.aba": lambda k: pin.aba(model, data, q[k], v[k], tau[k]),
         PINOCCHIO: lambda k: (pin.crba(nominal, ndata, q[k]),
@@ -201,7 +205,8 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepT
         "one pin.computeMinverse": lambda k: pin.computeMinverse(model, data, q[k]),
         "one NumPy call (q + v)": lambda k: q[k] + v[k],
     }
-    times = interleaved(list(parts.values()), min(calls, result.steps))
+    times = interleaved(list(parts.values()), min(calls, result.steps - block))
+    times[list(parts).index(ACCELERATIONS)] /= block
     return [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
 
 
