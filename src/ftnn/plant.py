@@ -224,7 +224,9 @@ class Plant:
         if self._pool is None or self._pool[0] != threads:
             self._pool = (threads, pin.ModelPool(self.model, threads))
         u = tau - friction - disturbance
-        a = np.ascontiguousarray(pin.abaInParallel(threads, self._pool[1], q.T, v.T, u.T).T)
+        # (nv, N) from Pinocchio, or (N,) for one joint: (N, nv) either way
+        a = np.ascontiguousarray(
+            pin.abaInParallel(threads, self._pool[1], q.T, v.T, u.T).T).reshape(n, nv)
         if self._coulomb:
             at_rest_rows = (v == 0.0) & self._has_coulomb
             for i in np.flatnonzero(at_rest_rows.any(axis=1)):  # a joint at rest: it may stick
