@@ -115,3 +115,15 @@ def test_progress_between_robots():
     run_bench(**{**QUICK, "robots": ("two_link_planar", "ur5"), "nodes": ()}, loops=False,
               progress=lambda done, total: seen.append((done, total)))
     assert seen == [(0, 2), (1, 2), (2, 2)]
+
+
+def test_the_compiled_hot_path_keeps_its_ratios_on_the_panda():
+    """Issue 11 item 2 and issue 9, as ratios in one run (never absolute times): NNFTC's control
+    step within a few times Pinocchio's own two calls, its whole loop within 2× the bare loop.
+    Measured on an idle machine: 2.7× and 1.2–1.4× (NumPy's law and plant before: 11.7× and
+    3.7×); the bounds leave room for a loaded CI machine, not for losing the kernels.
+    """
+    result = run_bench(robots=("panda",), calls=600, duration=0.3, repeats=3, nodes=())
+    step = result.step("panda", "nnftc").median_us
+    assert step < 5.0 * result.step("panda", PINOCCHIO).median_us
+    assert result.loop("panda").ratios["nnftc, friction + disturbance (simulate)"] < 2.0
