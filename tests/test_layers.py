@@ -1,10 +1,10 @@
 """Every import follows the data flow: a module imports only stages below its own.
 
 The stages, lowest first (siblings on one level must not import each other):
-errors → validation/io/frozen → robot | progress → models → references → plant | controllers → simulation
-→ scenario | metrics | viz → plotting (a figure may show a metric) → paper | bench | report (a
-run's files) → sweep (timed against the bench's bare loop) → the public API
-(``ftnn``) → cli → __main__.
+errors → validation/io/frozen | kernels (numba) → robot | progress → models → references → plant |
+controllers → simulation → scenario | metrics | viz → plotting (a figure may show a metric) →
+paper | bench | report (a run's files) → sweep (timed against the bench's bare loop) → the public
+API (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 
@@ -24,7 +24,7 @@ SRC = Path(ftnn.__file__).parent
 LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
-        ("validation io frozen",),
+        ("validation io frozen", "kernels"),
         ("robot", "progress"),
         ("dynamics uncertainty friction rbf",),
         ("trajectories",),
