@@ -48,9 +48,9 @@ from .validation import no_zero_limits, per_joint, positive, strict_keywords
 
 __all__ = ["Instant", "Plant", "check_steps", "rk4", "solve_coulomb_box"]
 
-#: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. Two are ~1.9x faster on an
-#: idle 2-core machine, but simulate() calls it once per run after the loop (a few ms) and runs
-#: often go two at a time (sweep workers), where a second thread per run only oversubscribes.
+#: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
+#: ~1.4x faster (3.2 against 4.4 µs per Panda state) when one process runs it, but ~1.6x slower
+#: (7.5 against 4.5 µs) when two processes run it at once, as sweep workers do.
 ACCELERATION_THREADS = 1
 
 
