@@ -281,3 +281,25 @@ def test_accelerations_of_continuous_joints_and_threads(pendulum_continuous, rng
     assert all(x.shape == (0, 2) for x in empty)
     with pytest.raises(DimensionError, match="accelerations needs"):
         plant.accelerations(t, q[:, :2], v, tau)
+
+
+def test_accelerations_of_a_one_joint_arm():
+    """abaInParallel hands back (N,) for one joint: still (N, 1) rows, the at-rest rows too."""
+    from pathlib import Path
+
+    from ftnn.robot import load_robot
+
+    robot = load_robot(Path(__file__).parent / "fixtures" / "mimic_gripper.urdf",
+                       lock=["joint2", "joint3"])
+    assert robot.nv == 1
+    plant = Plant(robot.model, friction=Friction.create(1, viscous=0.1, coulomb=0.2))
+    n = 40
+    t = np.arange(n) * 1e-3
+    q = np.linspace(-0.2, 0.3, n)[:, None]
+    v = np.where(np.arange(n) % 3 == 0, 0.0, np.linspace(-1.0, 1.0, n))[:, None]
+    tau = np.linspace(-0.5, 0.5, n)[:, None]
+    batch = plant.accelerations(t, q, v, tau)
+    assert all(x.shape == (n, 1) for x in batch)
+    for i in range(n):
+        for got, want in zip(batch, plant.acceleration(t[i], q[i], v[i], tau[i])):
+            np.testing.assert_allclose(got[i], want, rtol=1e-10, atol=1e-12)

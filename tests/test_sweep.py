@@ -128,6 +128,15 @@ def test_batched_runs_equal_single_runs_on_the_panda(controller, friction):
     _compare([base.replace(perturb=0.2, seed=s) for s in range(3)])
 
 
+def test_batched_runs_of_a_one_joint_arm():
+    """One joint: Pinocchio's batched ABA hands back 1-D arrays (once broadcast to (B, B))."""
+    from pathlib import Path
+
+    urdf = str(Path(__file__).parent / "fixtures" / "mimic_gripper.urdf")
+    base = Scenario(robot=urdf, lock=["joint2", "joint3"], controller="nnftc", duration=0.05)
+    _compare([base.replace(perturb=0.2, seed=s) for s in range(2)])
+
+
 def test_batched_divergence_at_the_same_time_as_single_runs(monkeypatch):
     limits = DivergenceLimits(velocity=3.0)  # the reference reaches 2π rad/s at t = 0
     scenarios = [paper.scenario("fidc", duration=0.2, perturb=0.2, seed=s) for s in range(2)]

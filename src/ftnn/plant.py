@@ -46,7 +46,7 @@ from .kernels import plant as kernels
 from .kernels.plant import solve_coulomb_box
 from .validation import no_zero_limits, per_joint, positive, strict_keywords
 
-__all__ = ["Instant", "Plant", "check_steps", "rk4", "solve_coulomb_box"]
+__all__ = ["Instant", "Plant", "aba_in_parallel", "check_steps", "rk4", "solve_coulomb_box"]
 
 #: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
 #: ~1.4x faster (3.2 against 4.4 µs per Panda state) when one process runs it, but ~1.6x slower
@@ -224,9 +224,7 @@ class Plant:
         if self._pool is None or self._pool[0] != threads:
             self._pool = (threads, pin.ModelPool(self.model, threads))
         u = tau - friction - disturbance
-        # (nv, N) from Pinocchio, or (N,) for one joint: (N, nv) either way
-        a = np.ascontiguousarray(
-            pin.abaInParallel(threads, self._pool[1], q.T, v.T, u.T).T).reshape(n, nv)
+        a = aba_in_parallel(threads, self._pool[1], q, v, u)
         if self._coulomb:
             at_rest_rows = (v == 0.0) & self._has_coulomb
             for i in np.flatnonzero(at_rest_rows.any(axis=1)):  # a joint at rest: it may stick
@@ -301,6 +299,17 @@ class Plant:
         damped.armature = np.array(self.model.armature) + h * self._fv
         self._damped = (h, damped, damped.createData())
         return self._damped
+
+
+def aba_in_parallel(threads: int, pool: pin.ModelPool, q: np.ndarray, v: np.ndarray,
+                    u: np.ndarray) -> np.ndarray:
+    """Pinocchio's ``abaInParallel`` over N states, q (N, nq), v and u (N, nv): q̈ (N, nv).
+
+    Pinocchio takes and gives the states as columns, and gives a 1-D array for one joint; this
+    is (N, nv) either way (a fresh C-contiguous array).
+    """
+    n, nv = v.shape
+    return np.ascontiguousarray(pin.abaInParallel(threads, pool, q.T, v.T, u.T).T).reshape(n, nv)
 
 
 def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],

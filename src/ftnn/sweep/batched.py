@@ -41,7 +41,7 @@ from ..controllers.nnftc import NNFTC
 from ..disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, StepDisturbance
 from ..friction import Friction
 from ..kernels import law as kernel_law
-from ..plant import check_steps, rk4, solve_coulomb_box
+from ..plant import aba_in_parallel, check_steps, rk4, solve_coulomb_box
 from ..scenario import Setup
 from ..simulation import PROGRESS_EVERY, DivergenceLimits
 from ..validation import strict_keywords
@@ -142,7 +142,7 @@ class _Plant:
         return tau if self.limit is None else np.clip(tau, -self.limit, self.limit)
 
     def _aba(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return pin.abaInParallel(1, self.pool, q.T, v.T, u.T).T
+        return aba_in_parallel(1, self.pool, q, v, u)
 
     @staticmethod
     def _integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -169,20 +169,18 @@ class _Plant:
 
     def _k_inv_times(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """(M(q) + h Fv)⁻¹ x of every run, (B, nv)."""
-        return pin.abaInParallel(1, self.damped, q.T, np.zeros(x.shape[::-1]), x.T).T
+        return aba_in_parallel(1, self.damped, q, np.zeros(x.shape), x)
 
     def _k_inv(self, q: np.ndarray) -> np.ndarray:
         """(M(q) + h Fv)⁻¹ of every run, (B, nv, nv): ABA of the damped model on unit torques."""
         batch, nv = q.shape
-        if self._units is None or self._units[0].shape[1] != batch:
-            zero = np.zeros((nv, batch))
-            self._units = (zero, [np.repeat(np.eye(nv)[:, i:i + 1], batch, axis=1)
-                                  for i in range(nv)])
+        if self._units is None or self._units[0].shape[0] != batch:
+            zero = np.zeros((batch, nv))
+            self._units = (zero, [np.repeat(np.eye(nv)[i:i + 1], batch, axis=0) for i in range(nv)])
         zero, units = self._units
         out = np.empty((batch, nv, nv))
-        qt = q.T
         for i, unit in enumerate(units):
-            out[:, :, i] = pin.abaInParallel(1, self.damped, qt, zero, unit).T
+            out[:, :, i] = aba_in_parallel(1, self.damped, q, zero, unit)
         return out
 
     def _coulomb(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
