@@ -1,6 +1,8 @@
-"""Finite-time control primitives shared by :mod:`.ftc` and :mod:`.nnftc` (Liu & Zhang 2013).
+"""Finite-time control primitives of Liu & Zhang (2013), in NumPy.
 
-Pure, vectorised functions of per-joint arrays (no model, no state):
+Pure, vectorised functions of per-joint arrays (no model, no state). They state each term as the
+paper writes it and are what the tests check by hand; FTC and NNFTC run the same terms compiled,
+in one call per step (:mod:`ftnn.kernels.law`, tested equal to these to round-off):
 
 - :func:`sig` — ``Sig(ξ)^α`` of eq. (7) with ``sgn(0) = 0`` (eq. 8);
 - :func:`virtual_control` — ``φ(x1) = −K1 Sig(x1)^α`` of eq. (10);
