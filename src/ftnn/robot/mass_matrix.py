@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UrdfError
+from .limits import joint_limits
 
 __all__ = ["check_mass_matrix"]
 
@@ -24,7 +25,7 @@ def _sample_configurations(model: Any, samples: int, rng: np.random.Generator) -
     import pinocchio as pin
 
     q0 = pin.neutral(model)
-    lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    lo, hi = joint_limits(model)  # per velocity index, ±inf where a joint is unbounded
     qs = [q0]  # sampled with numpy: never touch Pinocchio's global random generator
     for _ in range(samples):
         q, v = q0.copy(), np.zeros(model.nv)
@@ -32,13 +33,11 @@ def _sample_configurations(model: Any, samples: int, rng: np.random.Generator) -
             iq, iv, nq, nv = jm.idx_q, jm.idx_v, jm.nq, jm.nv
             if nv == 0:
                 continue
-            sl = slice(iq, iq + nq)
-            bounded = np.all(np.isfinite(lo[sl])) and np.all(np.isfinite(hi[sl])) and np.all(
-                hi[sl] - lo[sl] < 1e10)
-            if nq == nv and bounded:
-                q[sl] = rng.uniform(lo[sl], hi[sl])
+            sv = slice(iv, iv + nv)
+            if np.all(np.isfinite(lo[sv]) & np.isfinite(hi[sv])):  # bounded, so nq == nv
+                q[iq : iq + nq] = rng.uniform(lo[sv], hi[sv])
             else:  # unbounded or Lie-group joint: random tangent step from neutral
-                v[iv : iv + nv] = rng.uniform(-math.pi, math.pi, nv)
+                v[sv] = rng.uniform(-math.pi, math.pi, nv)
         qs.append(np.asarray(pin.integrate(model, q, v)))
     return qs
 
