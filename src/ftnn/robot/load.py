@@ -42,7 +42,8 @@ class Robot:
         model: Reduced Pinocchio model of the arm (exact dynamics as described by the URDF, after
             the repairs listed in ``report``).
         joint_names: Names of the model's joints, in order (length ``model.njoints - 1``).
-        locked_joints: Joints of the URDF that were locked, with the position they were locked at.
+        locked_joints: ``(joint, position [rad or m])`` of each locked joint, read-only: the
+            ``report.locked`` entries without their reasons.
         full_model: The model before reduction (for visualisation of the whole robot).
         q_full_locked: Full-model configuration used for the locked joints, shape (full nq,).
         report: What loading did: joints kept and locked (and why), repairs, masses, meshes.
@@ -53,10 +54,14 @@ class Robot:
     urdf_path: Path
     model: pin.Model
     joint_names: tuple[str, ...]
-    locked_joints: tuple[tuple[str, float], ...]
     full_model: pin.Model
     q_full_locked: np.ndarray
     report: LoadReport
+
+    @property
+    def locked_joints(self) -> tuple[tuple[str, float], ...]:
+        """``(joint, position [rad or m])`` of each locked joint (``report.locked`` without reasons)."""
+        return tuple((name, position) for name, position, _ in self.report.locked)
 
     def __repr__(self) -> str:  # the models are Pinocchio's long dumps: leave them out
         locked = [n for n, _ in self.locked_joints]
@@ -218,7 +223,6 @@ def load_robot(
         urdf_path=path,
         model=model,
         joint_names=joint_names,
-        locked_joints=tuple(zip(to_lock, positions, strict=True)),
         full_model=full,
         q_full_locked=q_full,
         report=report,
