@@ -283,8 +283,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
     info = UrdfInfo(path, root.get("name", ""), root_link, tuple(links), tuple(joints),
                     tuple(masses), tuple(meshes))
     repairs = tuple(dataclasses.replace(p, carrier=info.carrier(p.link)) for p in pending)
-    return UrdfInfo(info.path, info.robot_name, info.root_link, info.links, info.joints,
-                    info.masses, info.meshes, repairs)
+    return dataclasses.replace(info, repairs=repairs)
 
 
 def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
