@@ -11,9 +11,9 @@ import json
 import os
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
@@ -425,13 +425,47 @@ def _write_network_plot(result: SimulationResult, path: str) -> None:
     print(f"ftnn: wrote {plot_network(result, path)}", file=sys.stderr)
 
 
+T = TypeVar("T", str, int, float)
+
+#: How the error of a comma-separated flag of numbers reads: item type -> (verb, noun).
+_LIST_WORDS: dict[type, tuple[str, str]] = {int: ("takes", "integers"),
+                                            float: ("expects", "numbers")}
+
+
+def comma_list(flag: str, text: str, kind: type[T], *, empty: str | None = None) -> list[T]:
+    """The items of the comma-separated value ``text`` of ``flag`` (``--robots a,b``,
+    ``--nodes 3,5``, ``--perturb 0,0.1``), each stripped and read as ``kind`` (str, int or
+    float); empty items are skipped.
+
+    Raises :class:`ParameterError` naming the flag and the value: an item that is not a
+    ``kind``, or no item at all when ``empty`` is given (the noun of the message, e.g.
+    ``"--controllers names no controller: ''"``); without ``empty`` an empty list is returned.
+    """
+    try:
+        items = [kind(x.strip()) for x in text.split(",") if x.strip()]
+    except ValueError:
+        verb, noun = _LIST_WORDS[kind]
+        raise ParameterError(f"{flag} {verb} comma-separated {noun}, got {text!r}") from None
+    if not items and empty is not None:
+        raise ParameterError(f"{flag} names no {empty}: {text!r}")
+    return items
+
+
+def comma_type(flag: str, kind: type[T], *, empty: str | None = None) -> Callable[[str], list[T]]:
+    """:func:`comma_list` as an argparse ``type=``: its error becomes argparse's usage error."""
+    def parse(text: str) -> list[T]:
+        try:
+            return comma_list(flag, text, kind, empty=empty)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return parse
+
+
 def _names(text: str, extra: Sequence[str] = ()) -> list[str]:
-    """Controller names (or ``extra`` labels) from a comma-separated list, each checked."""
+    """Controller names (or ``extra`` labels) from a comma-separated ``--controllers``, each checked."""
     valid = {**CONTROLLERS, **dict.fromkeys(extra)}
-    names = [check_name("controller", c.strip(), valid) for c in text.split(",") if c.strip()]
-    if not names:
-        raise ParameterError(f"--controllers names no controller: {text!r}")
-    return names
+    return [check_name("controller", c, valid)
+            for c in comma_list("--controllers", text, str, empty="controller")]
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -534,22 +568,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import format_bench, run_bench
     from .bench.suite import bench_settings
 
-    robots = [r.strip() for r in args.robots.split(",") if r.strip()] if args.robots else None
+    robots = comma_list("--robots", args.robots, str) if args.robots else None
     given = {"robots": robots, "calls": args.calls,
              "duration": args.duration, "repeats": args.repeats,
-             "nodes": None if args.nodes is None else _integers("--nodes", args.nodes)}
+             "nodes": None if args.nodes is None else comma_list("--nodes", args.nodes, int)}
     with _bars(args) as bars:
         result = run_bench(**bench_settings(args.quick, **given),
                            progress=bars.task("bench", unit="robot"))
     print(_json(result.as_dict()) if args.json else format_bench(result))
     return 0
-
-
-def _integers(flag: str, text: str) -> list[int]:
-    try:
-        return [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise ParameterError(f"{flag} takes comma-separated integers, got {text!r}") from None
 
 
 def controller_gains(controller: Any) -> dict[str, Any]:

@@ -22,24 +22,13 @@ DEFAULT_SEEDS = 10
 DEFAULT_CONTROLLERS = "nnftc,fidc"
 
 
-def _floats(flag: str) -> Callable[[str], list[float]]:
-    def parse(text: str) -> list[float]:
-        try:
-            values = [float(x) for x in text.split(",") if x.strip()]
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} expects comma-separated numbers, got "
-                                             f"{text!r}") from None
-        if not values:
-            raise argparse.ArgumentTypeError(f"{flag} names no value: {text!r}")
-        return values
-    return parse
-
-
 def add_parser(sub: Any, common: argparse.ArgumentParser,
                scenario_flags: Callable[[argparse.ArgumentParser], None]) -> None:
     """Register ``sweep`` on the subcommands ``sub``: the scenario flags of ``run`` (with
     ``--perturb`` and ``--disturbance-amplitude`` taking lists) and the sweep's own.
     """
+    from .cli import comma_type
+
     p = sub.add_parser("sweep", help="Monte Carlo over perturbation seeds and levels, disturbance "
                        "amplitudes and controllers (process pool or Dask)", parents=[common],
                        conflict_handler="resolve")
@@ -52,10 +41,11 @@ def add_parser(sub: Any, common: argparse.ArgumentParser,
                         "arm as nominal, its gains); --perturb then perturbs the estimated arm")
     p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
                    help=f"runs per combination, seeded 0..N-1 (default {DEFAULT_SEEDS})")
-    p.add_argument("--perturb", type=_floats("--perturb"), default=None, metavar="L1,L2,...",
+    p.add_argument("--perturb", type=comma_type("--perturb", float, empty="value"), default=None,
+                   metavar="L1,L2,...",
                    help=f"perturbation levels of the nominal inertias (default {DEFAULT_LEVELS})")
-    p.add_argument("--disturbance-amplitude", type=_floats("--disturbance-amplitude"),
-                   default=None, metavar="A1,A2,...",
+    p.add_argument("--disturbance-amplitude", default=None, metavar="A1,A2,...",
+                   type=comma_type("--disturbance-amplitude", float, empty="value"),
                    help="disturbance amplitudes (noise: std) [N·m] (default: the scenario's)")
     p.add_argument("--seed", type=int, help=argparse.SUPPRESS)
     p.add_argument("--engine", default="process", choices=["process", "dask"],
@@ -125,13 +115,14 @@ def timing(wall: float, cpu: float, simulated: float, before: tuple[float, float
 
 def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> int:
     """Run the sweep, write its tables and figure, print the summary (or JSON)."""
+    from .cli import comma_list
     from .io import check_writable
     from .progress import Bars, wanted
     from .sweep import robustness_figure, run_sweep, summary_markdown, write_tables
     from .sweep.bare import bare_loop
 
     base = bases(args, scenario)
-    levels = args.perturb or [float(x) for x in DEFAULT_LEVELS.split(",")]
+    levels = args.perturb or comma_list("--perturb", DEFAULT_LEVELS, float)
     engine = "dask" if args.dask else args.engine
     out = Path(args.out)
     check_writable(out, folder=True)
