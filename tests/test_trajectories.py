@@ -55,3 +55,19 @@ def test_default_reference_stays_in_range(panda):
     for t in np.linspace(0, 4, 81):
         q, _, _ = ref.evaluate(t)
         assert np.all(q > lo) and np.all(q < hi)
+
+
+@pytest.mark.parametrize("traj", [
+    Sinusoid(amplitude=[1.0, 0.5], omega=[2.0, 3.0], offset=[0.1, -0.2], phase=[0.3, 0.0]),
+    Quintic(start=[0.0, 0.0], goal=[1.0, 2.0], duration=0.5, t0=0.2),
+    MultiSine(amplitudes=[[1.0, 2.0], [0.5, 0.1]], omegas=[1.0, 2.0], phases=[[0, 1], [2, 3]],
+              offset=[0.0, 0.0]),
+])
+def test_sample_is_evaluate_at_each_instant(traj):
+    t = np.linspace(0.0, 1.0, 9)
+    q, v, a = traj.sample(t)
+    assert q.shape == v.shape == a.shape == (9, 2)
+    for i, ti in enumerate(t):
+        for got, want in zip((q[i], v[i], a[i]), traj.evaluate(float(ti))):
+            np.testing.assert_array_equal(got, want)  # the same arithmetic, instant by instant
+    assert all(x.shape == (0, 2) for x in traj.sample([]))

@@ -41,6 +41,17 @@ class Trajectory:
         """Position, velocity, acceleration at ``t`` [s], each (nv,)."""
         raise NotImplementedError
 
+    def sample(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at each of ``times`` (T,) [s]: position, velocity, acceleration,
+        each (T, nv), row i at ``times[i]`` (one evaluation per instant unless a subclass does
+        better).
+        """
+        rows = [self.evaluate(float(t)) for t in np.asarray(times, dtype=float).ravel()]
+        if not rows:
+            return tuple(np.zeros((0, self.nv)) for _ in range(3))  # type: ignore[return-value]
+        q, v, a = (np.array(x) for x in zip(*rows))
+        return q, v, a
+
 
 def _vec(name: str, value: ArrayLike, nv: int | None = None) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value, dtype=float))
@@ -88,6 +99,10 @@ class Sinusoid(Trajectory):
         arg = self.omega * t + self.phase
         s = np.sin(arg)
         return self.offset + self.amplitude * s, self._rate * np.cos(arg), self._curvature * s
+
+    def sample(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at each of ``times`` (T,) [s], each (T, nv), in one broadcast."""
+        return self.evaluate(np.asarray(times, dtype=float).reshape(-1, 1))  # type: ignore[arg-type]
 
 
 @strict_keywords

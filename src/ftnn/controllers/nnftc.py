@@ -265,9 +265,7 @@ class NNFTC(FTC):
         if self.input == "error" or self._span_spec is not None:
             return
         t = np.linspace(0.0, duration, int(min(2001, max(2, duration / self.control_dt + 1))))
-        samples = [reference.evaluate(float(ti)) for ti in t]
-        q = np.array([s[0] for s in samples])
-        v = np.array([s[1] for s in samples])
+        q, v, _ = reference.sample(t)
         lo, hi = q.min(axis=0), q.max(axis=0)
         half_q = np.maximum(SPAN_PAD * 0.5 * (hi - lo), MIN_SPAN_Q)
         half_v = np.maximum(SPAN_PAD * np.abs(v).max(axis=0), MIN_SPAN_V)
