@@ -106,3 +106,113 @@ def test_within_is_false_for_nan_inf_and_out_of_bound():
     assert not within(np.array([np.nan, 0.0]), 2.0)
     assert not within(np.array([0.0, np.inf]), 1e300)
     assert within(np.zeros(0), 0.0)
+
+
+# ------------------------------------------------------------ what reaches the kernels
+
+
+def test_compute_takes_lists_and_scalar_references_and_names_a_wrong_shape(two_link):
+    from ftnn.errors import DimensionError
+
+    for name in ("ftc", "nnftc"):
+        c = make_controller(name, two_link.model)
+        qd = np.array([0.1, 0.2])
+        arrays = c.compute(0.0, qd + 0.01, np.zeros(2), Reference(qd, np.zeros(2), np.zeros(2)))
+        c.reset()
+        plain = c.compute(0.0, list(qd + 0.01), [0, 0], Reference([0.1, 0.2], 0.0, 0))
+        np.testing.assert_array_equal(arrays, plain)  # lists, ints and scalars: the same step
+        with pytest.raises(DimensionError, match=r"ref.v must have shape \(2,\), got \(3,\)"):
+            c.compute(0.001, qd, np.zeros(2), Reference(qd, np.zeros(3), np.zeros(2)))
+
+
+def test_the_law_kernel_refuses_arrays_of_different_lengths(two_link):
+    from ftnn.errors import DimensionError
+    from ftnn.kernels import law
+
+    c = make_controller("nnftc", two_link.model)
+    x, bad = np.zeros(2), np.zeros(3)
+    with pytest.raises(DimensionError, match="same number of joints"):
+        law.law(x, x, x, bad, x, np.eye(2), x, x, x, c._work, c._gains, c._consts, c._net,
+                c._node_factor, 0.0, 1.0)
+
+
+def test_plant_step_and_box_refuse_wrong_shapes(two_link):
+    from ftnn.errors import DimensionError
+    from ftnn.friction import Friction
+    from ftnn.plant import Plant, solve_coulomb_box
+
+    plant = Plant(two_link.model, friction=Friction.create(2, viscous=0.1, coulomb=0.2))
+    q, v = np.array([0.1, 0.2]), np.zeros(2)
+    with pytest.raises(DimensionError, match=r"tau must have shape \(2,\), got \(1,\)"):
+        plant.step(0.0, q, v, np.zeros(1), 1e-3)
+    with pytest.raises(DimensionError, match="nq = nv joints"):
+        plant.step(0.0, np.zeros(3), v, np.zeros(2), 1e-3)
+    q1, v1 = plant.step(0.0, q, v, [0.5, 0], 1e-3)  # a list is converted
+    q2, v2 = plant.step(0.0, q, v, np.array([0.5, 0.0]), 1e-3)
+    np.testing.assert_array_equal(np.r_[q1, v1], np.r_[q2, v2])
+    with pytest.raises(DimensionError, match="solve_coulomb_box"):
+        solve_coulomb_box(np.eye(2), np.zeros(3), np.ones(3), np.ones(3, dtype=bool))
+
+
+def test_simulate_takes_a_list_torque_and_names_a_controller_with_the_wrong_shape(two_link):
+    from ftnn.controllers import Controller
+    from ftnn.errors import DimensionError
+    from ftnn.plant import Plant
+    from ftnn.simulation import simulate
+
+    class Hold(Controller):
+        name = "hold"
+        Params = type(make_controller("pd-gravity", two_link.model).params)
+        size = 2
+
+        def compute(self, t, q, v, ref):
+            return [0.0] * self.size
+
+    traj = Sinusoid(amplitude=np.full(2, 0.1))
+    r = simulate(Plant(two_link.model), Hold(two_link.model), traj, 0.01)
+    assert r.status == "ok" and r.tau.shape == (11, 2) and not r.tau.any()
+    Hold.size = 3
+    with pytest.raises(DimensionError, match=r"the torque hold returned must have shape \(2,\)"):
+        simulate(Plant(two_link.model), Hold(two_link.model), traj, 0.01)
+
+
+def test_theta_is_the_weights_the_step_uses_and_can_be_set(two_link):
+    from ftnn.errors import DimensionError
+
+    c = make_controller("nnftc", two_link.model, network="paper")
+    qd = np.array([0.1, 0.2])
+    ref = Reference(qd, np.zeros(2), np.zeros(2))
+    cold = c.compute(0.0, qd + 0.01, np.zeros(2), ref)
+    c.reset()
+    c.theta = np.ones((c.m, 2))  # a warm start reaches the law: ŵ = Σφ per joint
+    warm = c.compute(0.0, qd + 0.01, np.zeros(2), ref)
+    w_hat = c.diagnostics()["w_hat"]
+    np.testing.assert_allclose(w_hat, c.features(c.network_input(
+        qd + 0.01, np.zeros(2), np.full(2, 0.01), np.zeros(2), ref)).sum(), rtol=1e-12)
+    assert not np.allclose(cold, warm)
+    with pytest.raises(DimensionError, match="theta must have shape"):
+        c.theta = np.ones((2, 2))
+
+
+def test_kernels_compile_uncached_where_numba_cannot_cache(monkeypatch):
+    import numba
+
+    from ftnn import kernels
+
+    real = numba.njit
+
+    def no_locator(**options):
+        if options.get("cache"):
+            raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
+        return real(**options)
+
+    monkeypatch.setattr(numba, "njit", no_locator)
+    monkeypatch.setattr(kernels, "_NO_CACHE", [])
+
+    def double(x):
+        return 2.0 * x
+
+    with pytest.warns(RuntimeWarning, match="NUMBA_CACHE_DIR"):
+        compiled = kernels.kernel(double)
+    assert compiled(1.5) == 3.0
+    assert kernels.kernel(double)(2.0) == 4.0  # later kernels: no second warning, no retry

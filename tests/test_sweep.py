@@ -128,6 +128,13 @@ def test_batched_runs_equal_single_runs_on_the_panda(controller, friction):
     _compare([base.replace(perturb=0.2, seed=s) for s in range(3)])
 
 
+def test_batched_runs_of_per_joint_networks_on_the_error_input():
+    """The compiled batched law forms [e; ė] per run, as a single run does."""
+    base = Scenario(robot="panda", controller="nnftc", controller_params={"input": "error"},
+                    duration=0.1, friction="explicit", viscous=0.2, coulomb=0.5)
+    _compare([base.replace(perturb=0.2, seed=s) for s in range(3)])
+
+
 def test_batched_runs_of_a_one_joint_arm():
     """One joint: Pinocchio's batched ABA hands back 1-D arrays (once broadcast to (B, B))."""
     from pathlib import Path

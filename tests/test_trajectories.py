@@ -71,3 +71,15 @@ def test_sample_is_evaluate_at_each_instant(traj):
         for got, want in zip((q[i], v[i], a[i]), traj.evaluate(float(ti))):
             np.testing.assert_array_equal(got, want)  # the same arithmetic, instant by instant
     assert all(x.shape == (0, 2) for x in traj.sample([]))
+
+
+def test_a_subclass_with_its_own_evaluate_samples_through_it():
+    class Gated(Sinusoid):
+        def evaluate(self, t):
+            q, v, a = super().evaluate(t)
+            return (q, v, a) if t >= 0.1 else (q * 0.0, v * 0.0, a * 0.0)  # a scalar t only
+
+    g = Gated(amplitude=[1.0, 0.5])
+    q, v, a = g.sample([0.0, 0.2])
+    assert not q[0].any() and q[1].any()
+    np.testing.assert_array_equal(q[1], g.evaluate(0.2)[0])

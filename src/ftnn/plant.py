@@ -44,7 +44,7 @@ from .errors import DimensionError, ParameterError
 from .friction import Friction
 from .kernels import plant as kernels
 from .kernels.plant import solve_coulomb_box
-from .validation import no_zero_limits, per_joint, positive, strict_keywords
+from .validation import no_zero_limits, per_joint, positive, signal, strict_keywords
 
 __all__ = ["Instant", "Plant", "aba_in_parallel", "check_steps", "rk4", "solve_coulomb_box"]
 
@@ -129,6 +129,7 @@ class Plant:
         self._zero = np.zeros(nv)
         self._zero.setflags(write=False)
         self._zeros3 = np.zeros((3, nv))  # τd of an undisturbed step
+        self._v_shape = (nv,)
         self._zeros3.setflags(write=False)
         w = self._work
         self._stage_inputs = ((w[kernels.Q2], w[kernels.V2], w[kernels.UM]),
@@ -243,6 +244,8 @@ class Plant:
             model the two rows of one (2, nv) array).
 
         """
+        if not (type(tau) is np.ndarray and tau.shape == self._v_shape):
+            tau = signal("tau", tau, self.nv)
         if self._disturbed:  # τd at the three distinct RK4 times (both midpoint stages share one)
             times = self._times
             times[0], times[1], times[2] = t, t + 0.5 * h, t + h

@@ -31,7 +31,7 @@ from .kernels.checks import within
 from .plant import Plant, check_steps
 from .sensors import Sensing, SensorModel
 from .trajectories import Reference, Trajectory
-from .validation import positive, strict_keywords
+from .validation import positive, signal, strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
 Status = Literal["ok", "diverged"]
@@ -329,6 +329,7 @@ def simulate(
     log_qd, log_vd, log_ad, log_error = rec["q_ref"], rec["v_ref"], rec["a_ref"], rec["error"]
     log_friction, log_disturbance = rec["tau_friction"], rec["tau_disturbance"]
     coordinates = partial(pin.difference, model, neutral)
+    v_shape = (nv,)
     start = _time.perf_counter()
     for k in range(n):
         t = k * control_dt
@@ -337,6 +338,9 @@ def simulate(
         ref = Reference(qd, vd, ad)
         tau = (controller.compute(t, q, v, ref) if sensing is None  # exact sensing
                else sensing.compute(controller, t, q, v, ref))
+        if not (type(tau) is np.ndarray and tau.shape == v_shape):
+            tau = signal(f"the torque {getattr(controller, 'name', 'the controller')} returned",
+                         tau, nv)
         fault = _check(t, tau, "tau", limits.torque, names)
         if fault:
             break

@@ -30,7 +30,16 @@ class Reference(NamedTuple):
 
 
 class Trajectory:
-    """Base class: ``evaluate(t)`` returns (position, velocity, acceleration), each shape (nv,)."""
+    """Base class: ``evaluate(t)`` returns (position, velocity, acceleration), each shape (nv,).
+
+    A subclass that redefines :meth:`evaluate` without :meth:`sample` gets the base
+    :meth:`sample` (one ``evaluate`` per instant), not a parent's broadcast over instants.
+    """
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "evaluate" in cls.__dict__ and "sample" not in cls.__dict__:
+            cls.sample = Trajectory.sample  # type: ignore[method-assign]
 
     @property
     def nv(self) -> int:

@@ -16,6 +16,25 @@ from numpy.typing import ArrayLike
 from .errors import DimensionError, ParameterError, UnknownKeywordError, UnknownNameError
 
 
+def signal(name: str, value: ArrayLike, size: int) -> np.ndarray:
+    """A state, reference or torque as a fresh C-contiguous float array of shape (size,) (a
+    scalar is broadcast); unlike :func:`per_joint`, NaN and inf pass (the divergence checks of
+    :func:`ftnn.simulate` report them, with the time and the joint).
+
+    The slow path of the hot path's callers: they check ``type(x) is np.ndarray and x.shape ==
+    (size,)`` first and call this only when that fails.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be an array of {size} numbers, got {value!r}") from None
+    if arr.ndim == 0:
+        return np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise DimensionError(f"{name} must have shape ({size},), got {arr.shape}")
+    return np.array(arr, dtype=float, order="C")
+
+
 def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = None,
               strict: bool = False) -> np.ndarray:
     """A scalar or a shape-(nv,) sequence as a read-only float array of shape (nv,).

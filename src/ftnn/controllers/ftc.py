@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from ..kernels import law
 from ..trajectories import Reference
-from ..validation import per_joint, positive, strict_keywords
+from ..validation import per_joint, positive, signal, strict_keywords
 from .base import Controller
 from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate
 from .tuning import ERROR_SCALE
@@ -95,7 +95,13 @@ def nominal_joint_scales(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 class FTC(Controller):
-    """Finite-time controller of Theorem 3.1 (eq. 20) on the nominal model, with eq. (25)."""
+    """Finite-time controller of Theorem 3.1 (eq. 20) on the nominal model, with eq. (25).
+
+    The gains are packed for the compiled step (:mod:`ftnn.kernels.law`) when the controller is
+    built: to change one, build a new controller (``make_controller(..., k3=...)``); assigning
+    ``k3`` afterwards does not reach the law. :meth:`finite_time_terms` and :meth:`robust_term`
+    are the same terms in NumPy, for checks and plots: ``compute()`` does not call them.
+    """
 
     name = "ftc"
     Params = FTCParams
@@ -122,6 +128,7 @@ class FTC(Controller):
         self._neg_alpha_k1 = -self.alpha * self.k1
         self._model = self.dynamics.model
         self._pack(law.SAT)
+        self._q_shape, self._v_shape = (self._model.nq,), (nv,)
         self._no_work, self._no_net = np.zeros((1, nv)), np.zeros((1, 1))
 
     def reset(self) -> None:
@@ -145,6 +152,21 @@ class FTC(Controller):
         self._gains, self._consts = gains, consts
         self._zeros = np.zeros(nv)
 
+    def _signals(self, q: np.ndarray, v: np.ndarray, ref: Reference,
+                 ) -> tuple[np.ndarray, np.ndarray, Reference]:
+        """``compute()``'s inputs as the compiled step reads them: float arrays q, ref.q (nq,)
+        and v, ref.v, ref.a (nv,); a scalar reference is broadcast, a wrong shape is a
+        DimensionError naming the argument (the kernel itself does not check what it reads).
+        """
+        sq, sv, nd = self._q_shape, self._v_shape, np.ndarray
+        if (type(q) is nd and q.shape == sq and type(v) is nd and v.shape == sv
+                and type(ref.q) is nd and ref.q.shape == sq and type(ref.v) is nd
+                and ref.v.shape == sv and type(ref.a) is nd and ref.a.shape == sv):
+            return q, v, ref
+        nq, nv = sq[0], sv[0]
+        return signal("q", q, nq), signal("v", v, nv), Reference(
+            signal("ref.q", ref.q, nq), signal("ref.v", ref.v, nv), signal("ref.a", ref.a, nv))
+
     def _law(self, q: np.ndarray, v: np.ndarray, ref: Reference, xq: np.ndarray, xv: np.ndarray,
              work: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: float, keep: float,
              ) -> np.ndarray:
@@ -152,8 +174,7 @@ class FTC(Controller):
         (``M0 = crba``, symmetrised; ``C0 q̇ + G0 = nonLinearEffects``); keeps the step's rows.
         """
         dyn = self.dynamics
-        self._M0 = M0 = dyn.mass_matrix(q)
-        h0 = dyn.nonlinear_effects(q, v)
+        M0, h0 = dyn.mass_matrix(q), dyn.nonlinear_effects(q, v)
         qa, qb = (q, ref.q) if self._vector_space else (
             pin.difference(self._model, ref.q, q), self._zeros)
         out, self._theta_norm = law.law(qa, qb, v, ref.v, ref.a, M0, h0, xq, xv, work,
@@ -201,6 +222,7 @@ class FTC(Controller):
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0, shape (nv,)."""
+        q, v, ref = self._signals(q, v, ref)
         zeros = self._zeros
         return self._law(q, v, ref, zeros, zeros, self._no_work, self._no_net, zeros, 0.0, 1.0)
 

@@ -279,8 +279,20 @@ class NNFTC(FTC):
         m, nv = self.m, self.nv
         #: θ̂ (rows 0…m−1), the last φ (m…2m−1) and Γ z (2m), as ftnn.kernels.law updates them
         self._work = np.zeros((2 * m + 1, nv))
-        self.theta = self._work[:m]  # (m, nv), a view: the compiled step updates it in place
         self._clock = AdaptationClock(self.name)
+
+    @property
+    def theta(self) -> np.ndarray:
+        """θ̂ (m, nv): a view of the weights the compiled step updates in place."""
+        return self._work[:self.m]
+
+    @theta.setter
+    def theta(self, value: Any) -> None:
+        """Set θ̂ (e.g. a warm start): copied into the weights, shape (m, nv)."""
+        theta = np.asarray(value, dtype=float)
+        if theta.shape != (self.m, self.nv):
+            raise DimensionError(f"theta must have shape ({self.m}, {self.nv}), got {theta.shape}")
+        self._work[:self.m] = theta
 
     def network_input(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
                       ref: Reference | None = None) -> np.ndarray:
@@ -323,6 +335,7 @@ class NNFTC(FTC):
         dt Γ φ(x_{k−1}) z_{k−1}ᵀ`` (none on the first step, after ``freeze_after`` or on a joint
         whose last command was clipped), then the torque on ``θ̂_k``.
         """
+        q, v, ref = self._signals(q, v, ref)
         dt = self._clock.step(t)
         if not (dt > 0 and t <= self.freeze_after):
             dt = 0.0

@@ -11,6 +11,7 @@ formulas they replace to round-off.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -19,6 +20,23 @@ import numba
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+#: Set once a kernel could not be cached (then the others are compiled without trying).
+_NO_CACHE: list[str] = []
+
+
 def kernel(fn: F) -> F:
-    """``numba.njit`` with the settings every kernel shares (cached, no GIL, NumPy's errors)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+    """``numba.njit`` with the settings every kernel shares (cached, no GIL, NumPy's errors).
+
+    Where numba finds no writable place for its cache (a read-only install and no writable
+    home, e.g. some containers), the kernels are compiled in every process instead, with one
+    warning that says how to keep them (``NUMBA_CACHE_DIR``).
+    """
+    if not _NO_CACHE:
+        try:
+            return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+        except RuntimeError as exc:  # numba: "cannot cache function …: no locator available"
+            _NO_CACHE.append(str(exc))
+            warnings.warn(f"ftnn: numba cannot cache the compiled kernels ({exc}); they are "
+                          "compiled again in every process (a few seconds): set NUMBA_CACHE_DIR "
+                          "to a writable directory to keep them", RuntimeWarning, stacklevel=2)
+    return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]

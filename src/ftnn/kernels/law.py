@@ -18,6 +18,10 @@ Packed arrays (n joints, m nodes per joint or in all):
   and the factors ``−s²/(2σ²)`` (last row), see :meth:`ftnn.rbf.JointwiseRBF.raw_features`;
   one shared network, ``(m + 2, 2n)``: the centres (m rows), the input offset and the inverse
   span (x̄ = (x − offset)·inv_span); ``node_factor`` (m,) its ``−1/(2σ_i²)``.
+
+``‖z‖`` of the robust term is the scaled 2-norm ``s·sqrt(Σ(z_i/s)²)``, ``s = max|z_i|`` (no
+underflow); it can differ from the NumPy reference's ``math.hypot`` by one ulp, so exactly at
+``‖z‖ = δ`` the paper's boundary layer (which jumps from ½ to 1 there) may fall on either side.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import math
 
 import numpy as np
 
+from ..errors import DimensionError
 from . import kernel
 
 #: Rows of ``gains``.
@@ -40,6 +45,10 @@ SAT, PAPER, LINEAR, NONE = 0, 1, 2, 3
 NO_NETWORK, PER_JOINT, SHARED = 0, 1, 2
 #: Network inputs: the given coordinates (reference or measured state), or the error [e; ė].
 GIVEN, ERROR = 0, 1
+#: What :func:`law` and :func:`law_batch` say when their arrays disagree in length (the kernels
+#: read without bounds checks; the controllers pass shapes they have checked).
+SHAPES = ("ftnn.kernels.law: the state, the reference, M0, h0, the network inputs and the packed "
+          "arrays must all have the same number of joints (and runs)")
 #: Rows of the output of :func:`law`.
 TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2 = range(9)
 OUT_ROWS = 9
@@ -63,7 +72,12 @@ def law(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.nd
         keep: ``1 − dt·leakage``, the factor θ̂ keeps before the update.
 
     """
-    out = np.empty((OUT_ROWS, qa.shape[0]))
+    n = qa.shape[0]
+    if not (qb.shape[0] == v.shape[0] == vd.shape[0] == ad.shape[0] == h0.shape[0] == n
+            and xq.shape[0] == xv.shape[0] == M0.shape[0] == M0.shape[1] == n
+            and work.shape[1] == gains.shape[1] == n):
+        raise DimensionError(SHAPES)
+    out = np.empty((OUT_ROWS, n))
     norm = _acceleration(qa, qb, v, vd, ad, xq, xv, work, gains, consts, net, node_factor, dt,
                          keep, out)
     _torque(M0, h0, out)
@@ -83,6 +97,10 @@ def law_batch(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad:
     to the caller's ``τ = M0 a_cmd + C0 q̇ + G0``, then :func:`windup_batch`).
     """
     batch, n = qa.shape
+    if not (qb.shape == v.shape == vd.shape == ad.shape == xq.shape == xv.shape == (batch, n)
+            and work.shape[0] == gains.shape[0] == consts.shape[0] == net.shape[0] == batch
+            and work.shape[2] == gains.shape[2] == n and dt.shape[0] == keep.shape[0] == batch):
+        raise DimensionError(SHAPES)
     out = np.zeros((batch, OUT_ROWS, n))
     for r in range(batch):
         _acceleration(qa[r], qb[r], v[r], vd[r], ad[r], xq[r], xv[r], work[r], gains[r],

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import DimensionError
 from . import kernel
 
 #: Rows of the RK4 work array: q, v (start of the step), the stage states (q2, v2), (q3, v3),
@@ -33,7 +34,11 @@ def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np
     """Start an RK4 step: rows Q, V of ``w`` (ROWS, nv) ← q, v (nv,) and U0, UM, U1 ←
     ``tau − d[i]``, where ``d`` (3, nv) [N·m] holds τd at t, t + h/2 and t + h.
     """
-    for j in range(q.shape[0]):
+    n = w.shape[1]
+    if not (q.shape[0] == v.shape[0] == tau.shape[0] == d.shape[1] == n and d.shape[0] == 3):
+        raise DimensionError("ftnn.kernels.plant.rk4_load: q, v, tau and τd must each have the "
+                             "plant's nq = nv joints")
+    for j in range(n):
         w[Q, j] = q[j]
         w[V, j] = v[j]
         w[U0, j] = tau[j] - d[0, j]
@@ -231,6 +236,9 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
 
     """
     n = b.shape[0]
+    if not (a.shape[0] == a.shape[1] == fc.shape[0] == has.shape[0] == n):
+        raise DimensionError("solve_coulomb_box: a must be (n, n) and fc, has (n,) for b of "
+                             "shape (n,)")
     lam, b_plus, stuck = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
     _box(a, b, fc, has, lam, b_plus, stuck)
     return lam, b_plus, stuck

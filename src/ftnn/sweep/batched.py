@@ -74,8 +74,6 @@ def unbatchable(setups: Sequence[Setup]) -> str | None:
     if kind is NNFTC:
         c0 = first.controller
         assert isinstance(c0, NNFTC)
-        if c0.jointwise is not None and c0.input == "error":
-            return "NNFTC's per-joint networks on the error input have no batched features"
         for s in setups[1:]:
             c = s.controller
             assert isinstance(c0, NNFTC) and isinstance(c, NNFTC)
