@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numba.core.errors import NumbaError
 
 from ..kernels import law
 from ..trajectories import Reference
@@ -94,6 +95,10 @@ def nominal_joint_scales(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.n
     return inertia, np.maximum(fv, 0.0), np.maximum(fc, 0.0)
 
 
+#: The network input coordinates the compiled step reads (see :meth:`FTC._law`).
+NO_INPUT, REFERENCE, STATE = 0, 1, 2
+
+
 class FTC(Controller):
     """Finite-time controller of Theorem 3.1 (eq. 20) on the nominal model, with eq. (25).
 
@@ -128,7 +133,7 @@ class FTC(Controller):
         self._neg_alpha_k1 = -self.alpha * self.k1
         self._model = self.dynamics.model
         self._pack(law.SAT)
-        self._q_shape, self._v_shape = (self._model.nq,), (nv,)
+        self._neutral = pin.neutral(self._model)
         self._no_work, self._no_net = np.zeros((1, nv)), np.zeros((1, 1))
 
     def reset(self) -> None:
@@ -152,31 +157,48 @@ class FTC(Controller):
         self._gains, self._consts = gains, consts
         self._zeros = np.zeros(nv)
 
-    def _signals(self, q: np.ndarray, v: np.ndarray, ref: Reference,
-                 ) -> tuple[np.ndarray, np.ndarray, Reference]:
-        """``compute()``'s inputs as the compiled step reads them: float arrays q, ref.q (nq,)
-        and v, ref.v, ref.a (nv,); a scalar reference is broadcast, a wrong shape is a
-        DimensionError naming the argument (the kernel itself does not check what it reads).
+    def _signals(self, q: Any, v: Any, ref: Reference) -> tuple[np.ndarray, np.ndarray, Reference]:
+        """``compute()``'s inputs as float arrays: q, ref.q (nq,) and v, ref.v, ref.a (nv,), a
+        scalar broadcast; a wrong shape is a DimensionError naming the argument.
         """
-        sq, sv, nd = self._q_shape, self._v_shape, np.ndarray
-        if (type(q) is nd and q.shape == sq and type(v) is nd and v.shape == sv
-                and type(ref.q) is nd and ref.q.shape == sq and type(ref.v) is nd
-                and ref.v.shape == sv and type(ref.a) is nd and ref.a.shape == sv):
-            return q, v, ref
-        nq, nv = sq[0], sv[0]
+        nq, nv = self._model.nq, self.nv
         return signal("q", q, nq), signal("v", v, nv), Reference(
             signal("ref.q", ref.q, nq), signal("ref.v", ref.v, nv), signal("ref.a", ref.a, nv))
 
-    def _law(self, q: np.ndarray, v: np.ndarray, ref: Reference, xq: np.ndarray, xv: np.ndarray,
-             work: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: float, keep: float,
-             ) -> np.ndarray:
+    def _law(self, q: np.ndarray, v: np.ndarray, ref: Reference, source: int, work: np.ndarray,
+             net: np.ndarray, node_factor: np.ndarray, dt: float, keep: float) -> np.ndarray:
         """τ of eqs. (20)/(46) (nv,), by :func:`ftnn.kernels.law.law` after Pinocchio's two calls
         (``M0 = crba``, symmetrised; ``C0 q̇ + G0 = nonLinearEffects``); keeps the step's rows.
+
+        ``source``: the network's input coordinates, :data:`REFERENCE` (q_d, q̇_d),
+        :data:`STATE` (q, q̇) or :data:`NO_INPUT` (none, or the error [e; ė] the kernel forms).
+        Inputs that are not float arrays of the model's shapes (lists, scalars) make Pinocchio or
+        the kernel refuse them before anything is computed or adapted; they are then converted
+        (:meth:`_signals`, which names a wrong shape) and the step is taken once more.
         """
-        dyn = self.dynamics
+        try:
+            return self._compiled_step(q, v, ref, source, work, net, node_factor, dt, keep)
+        except (TypeError, ValueError, NumbaError):
+            q, v, ref = self._signals(q, v, ref)
+            return self._compiled_step(q, v, ref, source, work, net, node_factor, dt, keep)
+
+    def _compiled_step(self, q: np.ndarray, v: np.ndarray, ref: Reference, source: int,
+                       work: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: float,
+                       keep: float) -> np.ndarray:
+        dyn, model = self.dynamics, self._model
         M0, h0 = dyn.mass_matrix(q), dyn.nonlinear_effects(q, v)
-        qa, qb = (q, ref.q) if self._vector_space else (
-            pin.difference(self._model, ref.q, q), self._zeros)
+        if self._vector_space:
+            qa, qb = q, ref.q
+        else:
+            qa, qb = pin.difference(model, ref.q, q), self._zeros
+        if source == REFERENCE:
+            xq, xv = ref.q, ref.v
+        elif source == STATE:
+            xq, xv = q, v
+        else:
+            xq = xv = self._zeros
+        if source != NO_INPUT and not self._vector_space:
+            xq = pin.difference(model, self._neutral, xq)
         out, self._theta_norm = law.law(qa, qb, v, ref.v, ref.a, M0, h0, xq, xv, work,
                                         self._gains, self._consts, net, node_factor, dt, keep)
         self._out = out
@@ -222,9 +244,7 @@ class FTC(Controller):
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
         """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0, shape (nv,)."""
-        q, v, ref = self._signals(q, v, ref)
-        zeros = self._zeros
-        return self._law(q, v, ref, zeros, zeros, self._no_work, self._no_net, zeros, 0.0, 1.0)
+        return self._law(q, v, ref, NO_INPUT, self._no_work, self._no_net, self._zeros, 0.0, 1.0)
 
     def diagnostics(self) -> dict[str, Any]:
         """``z``, ``tau0``, ``tau2`` and ``a_cmd``, each (nv,) (see :meth:`_diagnostics`)."""

@@ -57,7 +57,7 @@ from ..rbf import JointwiseRBF, RBFNetwork
 from ..validation import per_joint, positive, strict_keywords
 from .base import AdaptationClock
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
-from .ftc import FTC, FTCParams
+from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
 
 if TYPE_CHECKING:
     from ..trajectories import Reference, Trajectory
@@ -165,7 +165,6 @@ class NNFTC(FTC):
         self.leakage = positive("leakage", p.leakage, allow_zero=True)
         self.freeze_after = (np.inf if p.freeze_after is None
                              else positive("freeze_after", p.freeze_after, allow_zero=True))
-        self._neutral = pin.neutral(self._model)
         self._span_spec = spec["span"]
         self.jointwise: JointwiseRBF | None = None
         self.network: RBFNetwork | None = None
@@ -200,6 +199,7 @@ class NNFTC(FTC):
         robust = {"paper": law.PAPER, "linear": law.LINEAR, "none": law.NONE}[self.boundary]
         network = law.PER_JOINT if self.jointwise is not None else law.SHARED
         self._pack(robust, network, law.ERROR if self.input == "error" else law.GIVEN)
+        self._source = {"reference": REFERENCE, "state": STATE, "error": NO_INPUT}[self.input]
         self._gains[law.GAMMA] = self.gamma
         if p.anti_windup and self.effort_limit is not None:
             self._gains[law.WINDUP_LIMIT] = self.effort_limit
@@ -335,17 +335,10 @@ class NNFTC(FTC):
         dt Γ φ(x_{k−1}) z_{k−1}ᵀ`` (none on the first step, after ``freeze_after`` or on a joint
         whose last command was clipped), then the torque on ``θ̂_k``.
         """
-        q, v, ref = self._signals(q, v, ref)
         dt = self._clock.step(t)
         if not (dt > 0 and t <= self.freeze_after):
             dt = 0.0
-        if self.input == "reference":
-            xq, xv = ref.q, ref.v
-        else:  # measured state (the error input ignores these)
-            xq, xv = q, v
-        if not self._vector_space and self.input != "error":
-            xq = pin.difference(self._model, self._neutral, xq)
-        return self._law(q, v, ref, xq, xv, self._work, self._net, self._node_factor, dt,
+        return self._law(q, v, ref, self._source, self._work, self._net, self._node_factor, dt,
                          1.0 - dt * self.leakage)
 
     def diagnostics(self) -> dict[str, Any]:
