@@ -126,11 +126,9 @@ class Plant:
         self._work = np.zeros((kernels.ROWS, nv))
         self._work[kernels.FV], self._work[kernels.FC] = self._fv, self._fc
         self._work[kernels.HAS] = self._has_coulomb
-        self._zero = np.zeros(nv)
-        self._zero.setflags(write=False)
         self._zeros3 = np.zeros((3, nv))  # τd of an undisturbed step
-        self._v_shape = (nv,)
         self._zeros3.setflags(write=False)
+        self._v_shape = (nv,)
         w = self._work
         self._stage_inputs = ((w[kernels.Q2], w[kernels.V2], w[kernels.UM]),
                               (w[kernels.Q3], w[kernels.V3], w[kernels.UM]),
@@ -157,46 +155,35 @@ class Plant:
             return tau
         return np.minimum(np.maximum(tau, -limit), limit)  # np.clip without its Python wrapper
 
-    def _tau_d(self, t: float) -> np.ndarray:
-        """τd(t) (nv,) [N·m], a read-only copy."""
-        if not self._disturbed:
-            return self._zero
-        value = np.array(self.disturbance(t), dtype=float)
-        value.setflags(write=False)
-        return value
-
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Instant:
         """True q̈, joint friction and disturbance at (t, q, v) under applied torque ``tau``.
 
         Sliding joints feel ``fv v + fc sgn(v)``; a joint at rest (v = 0) sticks while its load
         stays within ``fc`` (the box problem of the step, at the acceleration level), so a stuck
-        joint has q̈ = 0 and its friction is whatever holds it.
+        joint has q̈ = 0 and its friction is whatever holds it. One instant of
+        :meth:`accelerations`.
 
         Returns:
             ``Instant(a, friction, disturbance)``: q̈ (nv,) [rad/s²], the friction torque f and
-            τd(t) (nv,) [N·m], with ``M a + C v + G + f + τd = tau``.
+            τd(t) (nv,, read-only) [N·m], with ``M a + C v + G + f + τd = tau``.
 
         """
-        fc = self._fc
-        friction = self._fv * v + fc * np.sign(v)
-        disturbance = self._tau_d(t)
-        a = pin.aba(self.model, self.dynamics.data, q, v, tau - friction - disturbance)
-        if self._coulomb and not v.all():  # some joint at rest: it may stick
-            at_rest = (v == 0.0) & self._has_coulomb
-            minv = self.dynamics.mass_matrix_inverse(q)
-            lam, a, _ = solve_coulomb_box(minv, a, np.where(at_rest, fc, 0.0), at_rest)
-            friction = friction + lam
-        return Instant(a, friction, disturbance)
+        a, friction, disturbance = self.accelerations(
+            np.array([t], dtype=float), np.asarray(q, dtype=float)[None],
+            np.asarray(v, dtype=float)[None], np.asarray(tau, dtype=float)[None])
+        disturbance = disturbance[0]
+        disturbance.setflags(write=False)
+        return Instant(a[0], friction[0], disturbance)
 
     def accelerations(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       threads: int = ACCELERATION_THREADS) -> Instant:
-        """:meth:`acceleration` at N instants at once (a whole log): row i of each array equals
-        ``acceleration(t[i], q[i], v[i], tau[i])`` to round-off.
+        """:meth:`acceleration` at N instants at once (a whole log; row i is what the plant
+        feels at ``(t[i], q[i], v[i], tau[i])``, independently of the other rows).
 
         One ``pin.abaInParallel`` over the batch (a ``pin.ModelPool`` of the model, made on
         the first call, with ``threads`` threads), τd from one ``disturbance.at_times(t)``;
         then, for the rows where a joint with Coulomb friction is at rest (v = 0 exactly), the
-        sticking box problem of that row as in :meth:`acceleration`.
+        sticking box problem of that row (``a = M⁻¹``).
 
         Args:
             t: Instants (N,) [s].

@@ -185,12 +185,15 @@ class FTC(Controller):
     def _compiled_step(self, q: np.ndarray, v: np.ndarray, ref: Reference, source: int,
                        work: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: float,
                        keep: float) -> np.ndarray:
+        """:meth:`_law` on inputs taken as they are (e = qa − qb: subtracted in the kernel
+        where nq = nv, else ``configuration_error`` and 0).
+        """
         dyn, model = self.dynamics, self._model
         M0, h0 = dyn.mass_matrix(q), dyn.nonlinear_effects(q, v)
         if self._vector_space:
             qa, qb = q, ref.q
         else:
-            qa, qb = pin.difference(model, ref.q, q), self._zeros
+            qa, qb = self.configuration_error(q, ref.q), self._zeros
         if source == REFERENCE:
             xq, xv = ref.q, ref.v
         elif source == STATE:
