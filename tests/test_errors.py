@@ -293,6 +293,8 @@ def _kwargs_functions(two_link):
     """Every public function or method taking **kwargs, with the arguments it needs."""
     from ftnn import Scenario, bench, disturbances, paper, trajectories
     from ftnn.controllers import make_controller
+    from ftnn.disturbances import DISTURBANCES
+    from ftnn.registry import BuildContext
 
     return {
         "ftnn.controllers.make_controller": lambda **kw: make_controller("nnftc", two_link.model,
@@ -308,6 +310,11 @@ def _kwargs_functions(two_link):
             "two_link_planar", "nnftc", 0.1, **kw),
         "ftnn.bench.suite.bench_settings": lambda **kw: bench.suite.bench_settings(True, **kw),
         "ftnn.paper.experiment.sensing_study": lambda **kw: paper.sensing_study(("nnftc",), **kw),
+        "ftnn.registry.BuildContext.of_robot": lambda **kw: BuildContext.of_robot(two_link, **kw),
+        "ftnn.registry.BuildContext.of_joints": lambda **kw: BuildContext.of_joints([0.0], **kw),
+        "ftnn.registry.BuildContext.with_": lambda **kw: BuildContext().with_(**kw),
+        "ftnn.registry.Registry.make": lambda **kw: DISTURBANCES.make("sine", BuildContext(nv=2),
+                                                                      **kw),
     }
 
 

@@ -9,7 +9,7 @@ from ftnn.disturbances import SinusoidalDisturbance
 from ftnn.errors import DimensionError, ParameterError
 from ftnn.friction import Friction
 from ftnn.metrics import chattering
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_nominal_urdf, load_robot
 from ftnn.simulation import Reference, simulate
 from ftnn.trajectories import Sinusoid
@@ -135,7 +135,7 @@ def paper_run(arm, control_dt, duration=2.0):
     """The paper's simulation (Section 5.1): actual arm with friction and disturbance, estimated
     arm (and its friction) as nominal, qd = sin(2πt), q(0) = [0.2, 0.2], the paper's gains."""
     nominal = load_nominal_urdf(arm, "two_link_planar_estimated")
-    plant = Plant(arm.model, friction=Friction.create(2, FV, FC),
+    plant = PinocchioPlant(arm.model, friction=Friction.create(2, FV, FC),
                   disturbance=SinusoidalDisturbance(amplitude=[0.2, 0.1], omega=10.0))
     ctrl = make_controller("fidc", nominal, friction=Friction.from_model(nominal), **PAPER)
     reference = Sinusoid(amplitude=[1.0, 1.0], omega=2 * np.pi)
@@ -185,7 +185,7 @@ def test_paper_setup_is_unstable_at_1ms(arm):
 
 
 def test_closed_loop_exact_nominal_at_1ms(arm):
-    plant = Plant(arm.model, friction=Friction.create(2, FV, FC),
+    plant = PinocchioPlant(arm.model, friction=Friction.create(2, FV, FC),
                   disturbance=SinusoidalDisturbance(amplitude=[0.2, 0.1], omega=10.0))
     ctrl = make_controller("fidc", arm.model, friction=Friction.create(2, FV, FC), **PAPER)
     reference = Sinusoid(amplitude=[1.0, 1.0], omega=2 * np.pi)

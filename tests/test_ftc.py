@@ -11,7 +11,7 @@ from ftnn.controllers.ftc import FTC, FTCParams
 from ftnn.errors import DimensionError, ParameterError
 from ftnn.friction import Friction
 from ftnn.metrics import chattering, settling_time
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.simulation import Reference, simulate
 from ftnn.trajectories import Sinusoid
 
@@ -86,7 +86,7 @@ def test_commanded_acceleration_is_the_nominal_inverse_of_tau(two_link):
 
 
 def test_w_logged_by_the_simulation_is_qdd_minus_a_cmd(two_link):
-    plant = Plant(two_link.model, friction=Friction.create(2, viscous=0.1, coulomb=0.05))
+    plant = PinocchioPlant(two_link.model, friction=Friction.create(2, viscous=0.1, coulomb=0.05))
     ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
     res = simulate(plant, FTC(two_link.model), ref, 0.2)
     d = res.diagnostics
@@ -164,7 +164,7 @@ TOL_Z = 3e-3
 def paper_loop(model, controller, duration=2.0):
     """Paper reference qd = sin(2πt) on both joints from q(0) = [0.2, 0.2], q̇(0) = 0."""
     ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
-    res = simulate(Plant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
+    res = simulate(PinocchioPlant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
     e0 = np.array([0.2, 0.2])
     de0 = -np.array([2 * np.pi, 2 * np.pi])
     c = controller

@@ -139,9 +139,10 @@ def test_the_law_kernel_refuses_arrays_of_different_lengths(two_link):
 def test_plant_step_and_box_refuse_wrong_shapes(two_link):
     from ftnn.errors import DimensionError
     from ftnn.friction import Friction
-    from ftnn.plant import Plant, solve_coulomb_box
+    from ftnn.plants import PinocchioPlant
+    from ftnn.plants.pinocchio import solve_coulomb_box
 
-    plant = Plant(two_link.model, friction=Friction.create(2, viscous=0.1, coulomb=0.2))
+    plant = PinocchioPlant(two_link.model, friction=Friction.create(2, viscous=0.1, coulomb=0.2))
     q, v = np.array([0.1, 0.2]), np.zeros(2)
     with pytest.raises(DimensionError, match=r"tau must have shape \(2,\), got \(1,\)"):
         plant.step(0.0, q, v, np.zeros(1), 1e-3)
@@ -157,7 +158,7 @@ def test_plant_step_and_box_refuse_wrong_shapes(two_link):
 def test_simulate_takes_a_list_torque_and_names_a_controller_with_the_wrong_shape(two_link):
     from ftnn.controllers import Controller
     from ftnn.errors import DimensionError
-    from ftnn.plant import Plant
+    from ftnn.plants import PinocchioPlant
     from ftnn.simulation import simulate
 
     class Hold(Controller):
@@ -169,11 +170,11 @@ def test_simulate_takes_a_list_torque_and_names_a_controller_with_the_wrong_shap
             return [0.0] * self.size
 
     traj = Sinusoid(amplitude=np.full(2, 0.1))
-    r = simulate(Plant(two_link.model), Hold(two_link.model), traj, 0.01)
+    r = simulate(PinocchioPlant(two_link.model), Hold(two_link.model), traj, 0.01)
     assert r.status == "ok" and r.tau.shape == (11, 2) and not r.tau.any()
     Hold.size = 3
     with pytest.raises(DimensionError, match=r"the torque hold returned must have shape \(2,\)"):
-        simulate(Plant(two_link.model), Hold(two_link.model), traj, 0.01)
+        simulate(PinocchioPlant(two_link.model), Hold(two_link.model), traj, 0.01)
 
 
 def test_theta_is_the_weights_the_step_uses_and_can_be_set(two_link):

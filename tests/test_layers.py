@@ -1,8 +1,8 @@
 """Every import follows the data flow: a module imports only stages below its own.
 
 The stages, lowest first (siblings on one level must not import each other):
-errors → validation/io/frozen | kernels (numba) → robot | progress → models → references → plant |
-controllers → simulation → scenario | metrics | viz → plotting (a figure may show a metric) →
+errors → validation/io/frozen | kernels (numba) → robot | progress | registry → models, joint
+space → references → disturbances, sensors | controllers → plants → simulation → scenario | metrics | viz → plotting (a figure may show a metric) →
 paper | bench | report (a run's files) → sweep (timed against the bench's bare loop) → the public
 API (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
@@ -25,10 +25,11 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
         ("validation io frozen", "kernels"),
-        ("robot", "progress"),
-        ("dynamics uncertainty friction rbf",),
+        ("robot", "progress", "registry"),
+        ("dynamics uncertainty friction rbf joint_space",),
         ("trajectories",),
-        ("plant disturbances sensors effort", "controllers"),
+        ("disturbances sensors effort", "controllers"),
+        ("plants",),
         ("simulation",),
         ("scenario", "metrics", "viz"),
         ("plotting",),
@@ -125,8 +126,8 @@ def test_imports_follow_the_data_flow(path):
 @pytest.mark.parametrize(("module", "source", "expected"), [
     ("controllers/base.py", "from ..simulation import simulate",
      "controllers/base.py:1 imports ftnn.simulation, which is above it in the data flow"),
-    ("plant.py", "from .controllers import Controller",
-     "plant.py:1 imports ftnn.controllers, which is beside it in the data flow"),
+    ("sensors.py", "from .controllers import Controller",
+     "sensors.py:1 imports ftnn.controllers, which is beside it in the data flow"),
     ("metrics.py", "import ftnn.cli",
      "metrics.py:1 imports ftnn.cli, which is above it in the data flow"),
     ("simulation.py", "from . import paper",

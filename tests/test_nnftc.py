@@ -11,7 +11,7 @@ from ftnn.controllers.nnftc import NNFTC, NNFTCParams
 from ftnn.disturbances import StepDisturbance
 from ftnn.errors import DimensionError, ParameterError
 from ftnn.metrics import chattering, rms_error, settling_time
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_nominal_urdf
 from ftnn.scenario import Scenario, run
 from ftnn.simulation import Reference, simulate
@@ -184,7 +184,7 @@ def test_w_sign_convention_eq45(two_link):
     """ŵ estimates w = q̈ − M0⁻¹(τ − C0q̇ − G0) = −M0⁻¹(ρ + τd), eq. (45)."""
     nominal = load_nominal_urdf(two_link, "robots/two_link_planar_estimated.urdf")
     tau_d = np.array([0.3, -0.2])
-    plant = Plant(two_link.model, disturbance=StepDisturbance(amplitude=tau_d, t_start=0.0))
+    plant = PinocchioPlant(two_link.model, disturbance=StepDisturbance(amplitude=tau_d, t_start=0.0))
     c = NNFTC(nominal)
     tau = c.compute(0.0, Q, V, REF)
     a_true = plant.acceleration(0.0, Q, V, tau).a
@@ -250,7 +250,7 @@ PAPER = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0, boundary="paper"
 
 def paper_loop(model, controller, duration=2.0):
     ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
-    res = simulate(Plant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
+    res = simulate(PinocchioPlant(model), controller, ref, duration, q0=np.array([0.2, 0.2]))
     e0, de0 = np.array([0.2, 0.2]), -np.array([2 * np.pi] * 2)
     c = controller
     bound = settling_time_bound(e0, de0 + c.k1 * np.abs(e0) ** c.alpha, c.k1, c.k2, c.alpha)
@@ -328,7 +328,7 @@ def test_closed_loop_where_remark7_holds_x1_and_z_settle_before_bound(two_link):
     the eq. (23) bound (measured: e 0.066 s, z 0.053 s, bound 0.160 s)."""
     c = NNFTC(two_link.model, **{**PAPER, "k3": 50.0})
     ref = Sinusoid(amplitude=np.ones(2), omega=2 * np.pi)
-    res = simulate(Plant(two_link.model), c, ref, 1.0, control_dt=1e-4, q0=np.array([0.2, 0.2]))
+    res = simulate(PinocchioPlant(two_link.model), c, ref, 1.0, control_dt=1e-4, q0=np.array([0.2, 0.2]))
     z = res.diagnostics["z"]
     assert np.linalg.norm(res.diagnostics["w_hat"], axis=1).max() < 50.0  # Remark 7
     bound = settling_time_bound(res.error[0], z[0], 50.0, 50.0, 0.8)

@@ -5,8 +5,9 @@ from ftnn.disturbances import SinusoidalDisturbance, StepDisturbance
 from ftnn.dynamics import Dynamics
 from ftnn.errors import ParameterError
 from ftnn.friction import Friction
-from ftnn.plant import Plant, check_steps
+from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_robot
+from ftnn.validation import check_steps
 
 
 def energy(dyn, q, v):
@@ -16,7 +17,7 @@ def energy(dyn, q, v):
 def test_passive_plant_conserves_energy_over_5s(panda):
     """No friction, no disturbance, zero torque: RK4 at 1 ms keeps the total energy within
     1e-5 of the peak kinetic energy over 5 s (the Panda falling and swinging under gravity)."""
-    plant = Plant(panda.model)
+    plant = PinocchioPlant(panda.model)
     dyn = Dynamics(panda.model)
     q = panda.configuration(panda.home() + 0.3)
     v = np.zeros(7)
@@ -34,7 +35,7 @@ def test_passive_plant_conserves_energy_over_5s(panda):
 
 def test_continuous_joint_energy_and_wrapping(pendulum_continuous):
     r = pendulum_continuous
-    plant, dyn = Plant(r.model), Dynamics(r.model)
+    plant, dyn = PinocchioPlant(r.model), Dynamics(r.model)
     q, v = r.configuration(np.array([3.0, 0.0])), np.array([4.0, 0.0])
     e0 = energy(dyn, q, v)
     for k in range(3000):
@@ -47,7 +48,7 @@ def test_viscous_friction_dissipates_at_the_rate_fv_v2(panda):
     """Passive arm with viscous friction: the energy only decreases, and the loss equals
     ∫ fv v² dt (trapezoid over the steps) up to the first-order error of the implicit friction
     step: 10x shorter step, ~10x smaller mismatch."""
-    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.5))
+    plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.5))
     dyn = Dynamics(panda.model)
 
     def mismatch(h, duration=0.5):
@@ -72,7 +73,7 @@ def test_stiff_urdf_damping_stays_stable_at_1ms():
     """xarm7's URDF gives its wrist fv = 2 N·m·s/rad on a link of 1.4e-4 kg·m² (fv/M ≈ 1.5e4 /s):
     explicit RK4 at 1 ms would blow up; the implicit friction step decays like the exact motion."""
     r = load_robot("xarm7")
-    plant = Plant(r.model, friction=Friction.from_model(r.model))
+    plant = PinocchioPlant(r.model, friction=Friction.from_model(r.model))
     dyn = Dynamics(r.model)
     q, v = r.configuration(r.home()), np.full(r.nv, 0.5)
     e_prev = energy(dyn, q, v)
@@ -91,7 +92,7 @@ def _single_joint():
 
 def test_coulomb_sticks_without_chatter_or_creep():
     r = _single_joint()
-    plant = Plant(r.model, friction=Friction.create(1, coulomb=2.0))
+    plant = PinocchioPlant(r.model, friction=Friction.create(1, coulomb=2.0))
     q, v = r.configuration(np.array([0.1])), np.zeros(1)
     q0 = q.copy()
     for k in range(5000):  # 5 s of a 1.5 N·m push under 2 N·m of Coulomb friction
@@ -103,7 +104,7 @@ def test_coulomb_sticks_without_chatter_or_creep():
 def test_coulomb_slides_with_net_torque_and_stops():
     r = _single_joint()
     dyn = Dynamics(r.model)
-    plant = Plant(r.model, friction=Friction.create(1, coulomb=2.0))
+    plant = PinocchioPlant(r.model, friction=Friction.create(1, coulomb=2.0))
     q, v = r.configuration(np.array([0.0])), np.zeros(1)
     m = dyn.mass_matrix(q)[0, 0]
     for k in range(1000):  # 1 s at 3 N·m: accelerates at (3 − 2)/m
@@ -124,7 +125,7 @@ def test_coulomb_holds_panda_against_gravity_when_strong_enough(panda):
     dyn = Dynamics(panda.model)
     q = panda.configuration(panda.home() + 0.2)
     g = np.abs(dyn.gravity(q))
-    plant = Plant(panda.model, friction=Friction.create(7, coulomb=g + 1.0))
+    plant = PinocchioPlant(panda.model, friction=Friction.create(7, coulomb=g + 1.0))
     v = np.zeros(7)
     q_start = q.copy()
     for k in range(2000):
@@ -137,7 +138,7 @@ def test_disturbance_sign_of_eq_40(panda):
     """τd enters as M q̈ + C q̇ + G + τd = τ: applying τ = G + τd gives q̈ = 0."""
     dyn = Dynamics(panda.model)
     d = StepDisturbance(amplitude=np.arange(1.0, 8.0), t_start=0.0)
-    plant = Plant(panda.model, disturbance=d)
+    plant = PinocchioPlant(panda.model, disturbance=d)
     q, v = panda.configuration(panda.home()), np.zeros(7)
     a = plant.acceleration(0.0, q, v, dyn.gravity(q) + d(0.0)).a
     np.testing.assert_allclose(a, 0.0, atol=1e-9)
@@ -152,10 +153,10 @@ def test_sinusoidal_disturbance_values():
 
 
 def test_saturation_clips_at_effort_limits(panda):
-    plant = Plant(panda.model, effort_limit=panda.effort_limit)
+    plant = PinocchioPlant(panda.model, effort_limit=panda.effort_limit)
     tau = np.array([100.0, -100, 10, 10, 20, -20, 5])
     np.testing.assert_array_equal(plant.saturate(tau), [87, -87, 10, 10, 12, -12, 5])
-    assert Plant(panda.model).saturate(tau) is tau
+    assert PinocchioPlant(panda.model).saturate(tau) is tau
 
 
 def test_control_period_must_be_multiple_of_physics_step():
@@ -168,7 +169,7 @@ def test_control_period_must_be_multiple_of_physics_step():
 
 def test_rk4_convergence_order(two_link):
     """Halving the step divides the error of a smooth free motion by ~16 (fourth order)."""
-    plant = Plant(two_link.model)
+    plant = PinocchioPlant(two_link.model)
 
     def run(h, T=0.5):
         q, v = np.array([0.2, 0.4]), np.array([3.0, -2.0])
@@ -189,7 +190,7 @@ def test_sample_equation_of_motion_holds_while_joints_stick(panda):
     from ftnn.trajectories import Quintic
 
     dyn = Dynamics(panda.model)
-    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=3.0))
+    plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=3.0))
     ctrl = make_controller("pd-gravity", panda.model, bandwidth=5.0)
     home = panda.home()
     ref = Quintic(start=home, goal=home + 0.2, duration=0.5, t0=0.2)
@@ -208,13 +209,14 @@ def test_sample_equation_of_motion_holds_while_joints_stick(panda):
 def test_vector_space_shortcut_is_pinocchios_arithmetic(panda, pendulum_continuous):
     """Where every joint is revolute/prismatic the step adds with NumPy instead of calling
     pin.integrate/difference: the same numbers bit for bit, with friction and a disturbance."""
-    assert Plant(panda.model).vector_space and not Plant(pendulum_continuous.model).vector_space
+    assert PinocchioPlant(panda.model).vector_space
+    assert not PinocchioPlant(pendulum_continuous.model).vector_space
     def make():
-        return Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3),
+        return PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3),
                      disturbance=SinusoidalDisturbance(np.full(7, 0.5), 10.0))
 
     fast, slow = make(), make()
-    slow.vector_space = False  # the general path: pin.integrate / pin.difference
+    slow._vector_space = False  # the general path: pin.integrate / pin.difference
     q, v, tau = panda.configuration(panda.home() + 0.2), np.linspace(-1, 1, 7), np.full(7, 2.0)
     qf, vf, qs, vs = q, v, q, v
     for k in range(200):
@@ -236,7 +238,7 @@ def test_disturbance_is_evaluated_once_per_instant_and_read_only(panda):
             return super().__call__(t)
 
     d = Counted(np.full(7, 0.5), 10.0)
-    plant = Plant(panda.model, disturbance=d)
+    plant = PinocchioPlant(panda.model, disturbance=d)
     q, v, tau = panda.configuration(panda.home()), np.zeros(7), np.zeros(7)
     plant.step(0.0, q, v, tau, 1e-3)
     assert calls == [0.0, 0.5e-3, 1e-3]
@@ -253,7 +255,7 @@ def test_a_zero_effort_limit_is_no_limit(two_link):
     anti-windup does not pause it (both as ftnn.effort's report reads it)."""
     from ftnn.controllers import make_controller
 
-    plant = Plant(two_link.model, effort_limit=[0.0, 5.0])
+    plant = PinocchioPlant(two_link.model, effort_limit=[0.0, 5.0])
     np.testing.assert_array_equal(plant.saturate(np.array([100.0, -100.0])), [100.0, -5.0])
     c = make_controller("nnftc", two_link.model, effort_limit=[0.0, 5.0])
     np.testing.assert_array_equal(c.unsaturated(np.array([100.0, 6.0])), [True, False])

@@ -15,7 +15,8 @@ from ftnn.disturbances import SinusoidalDisturbance, make_disturbance
 from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError
 from ftnn.friction import Friction
-from ftnn.plant import Plant, rk4, solve_coulomb_box
+from ftnn.plants import PinocchioPlant
+from ftnn.plants.pinocchio import rk4, solve_coulomb_box
 from ftnn.simulation import simulate
 
 # ----------------------------------------------------------------- the NumPy reference (8efd142)
@@ -53,7 +54,7 @@ def reference_box(a, b, fc, has):
     return lam, b_plus, stuck
 
 
-class ReferencePlant(Plant):
+class ReferencePlant(PinocchioPlant):
     """Plant.step as NumPy code (RK4, backward-Euler friction, the box), before the kernels."""
 
     def step(self, t, q, v, tau, h):
@@ -124,7 +125,7 @@ def test_single_steps_agree_with_the_numpy_step(robot, panda, pendulum_continuou
     nv = r.nv
     kw = {"friction": Friction.create(nv, viscous=0.2, coulomb=1.0),
           "disturbance": SinusoidalDisturbance(np.full(nv, 0.5), 10.0)}
-    new, old = Plant(r.model, **kw), ReferencePlant(r.model, **kw)
+    new, old = PinocchioPlant(r.model, **kw), ReferencePlant(r.model, **kw)
     assert new.vector_space == (robot == "panda")
     stuck = 0
     for k in range(200):
@@ -142,7 +143,7 @@ def test_single_steps_agree_with_the_numpy_step(robot, panda, pendulum_continuou
 def test_frictionless_rk4_is_numpys_arithmetic_bit_for_bit(panda, rng):
     """Without friction the compiled step is rk4() with q + dq, the same numbers bit for bit."""
     d = SinusoidalDisturbance(np.full(7, 0.5), 10.0)
-    plant, old = Plant(panda.model, disturbance=d), ReferencePlant(panda.model, disturbance=d)
+    plant, old = PinocchioPlant(panda.model, disturbance=d), ReferencePlant(panda.model, disturbance=d)
     q, v = panda.configuration(panda.home()), np.zeros(7)
     qo, vo = q, v
     for k in range(300):
@@ -154,7 +155,7 @@ def test_frictionless_rk4_is_numpys_arithmetic_bit_for_bit(panda, rng):
 
 
 def test_the_step_returns_fresh_arrays(panda):
-    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3))
+    plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3))
     q0, v0 = panda.configuration(panda.home()), np.ones(7)
     q1, v1 = plant.step(0.0, q0, v0, np.zeros(7), 1e-3)
     q1_before, v1_before = q1.copy(), v1.copy()
@@ -244,7 +245,7 @@ def test_accelerations_equal_acceleration_row_by_row(panda, disturbed):
 
     d = SinusoidalDisturbance(np.full(7, 0.5), 10.0) if disturbed else None
     coulomb = [3.0, 3.0, 3.0, 0.0, 0.0, 0.0, 0.0]  # joints 4-7 keep moving, 1-3 stick and slip
-    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=coulomb),
+    plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=coulomb),
                   disturbance=d, effort_limit=panda.effort_limit)
     ctrl = make_controller("pd-gravity", panda.model, bandwidth=5.0)
     home = panda.home()
@@ -265,7 +266,7 @@ def test_accelerations_equal_acceleration_row_by_row(panda, disturbed):
 
 def test_accelerations_of_continuous_joints_and_threads(pendulum_continuous, rng):
     r = pendulum_continuous
-    plant = Plant(r.model, friction=Friction.create(2, viscous=0.1, coulomb=0.5),
+    plant = PinocchioPlant(r.model, friction=Friction.create(2, viscous=0.1, coulomb=0.5),
                   disturbance=make_disturbance("noise", 2, seed=3, std=0.2))
     n = 50
     t = np.arange(n) * 1e-3
@@ -292,7 +293,7 @@ def test_accelerations_of_a_one_joint_arm():
     robot = load_robot(Path(__file__).parent / "fixtures" / "mimic_gripper.urdf",
                        lock=["joint2", "joint3"])
     assert robot.nv == 1
-    plant = Plant(robot.model, friction=Friction.create(1, viscous=0.1, coulomb=0.2))
+    plant = PinocchioPlant(robot.model, friction=Friction.create(1, viscous=0.1, coulomb=0.2))
     n = 40
     t = np.arange(n) * 1e-3
     q = np.linspace(-0.2, 0.3, n)[:, None]

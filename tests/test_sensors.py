@@ -14,7 +14,7 @@ from ftnn.controllers import make_controller
 from ftnn.effort import excess
 from ftnn.errors import EffortLimitWarning, ParameterError, ScenarioError, SimulationDiverged
 from ftnn.friction import Friction
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.scenario import build, run
 from ftnn.scenario.record import Scenario
 from ftnn.sensors import SensorModel
@@ -28,7 +28,7 @@ DT = 1e-3
 def sensed_run(robot, sensors, controller="pd-gravity", duration=0.5, ref=None, q0=None):
     ref = ref or Sinusoid(amplitude=np.full(robot.nv, 0.5), omega=2.0, offset=np.zeros(robot.nv))
     ctrl = make_controller(controller, robot.model, control_dt=DT)
-    res = simulate(Plant(robot.model), ctrl, ref, duration, control_dt=DT, sensors=sensors, q0=q0)
+    res = simulate(PinocchioPlant(robot.model), ctrl, ref, duration, control_dt=DT, sensors=sensors, q0=q0)
     return res, ctrl, ref
 
 
@@ -273,7 +273,7 @@ def test_anti_windup_keeps_slotine_li_on_track_with_a_weak_motor(two_link):
     q0 = two_link.configuration(ref.evaluate(0.0)[0] + 0.5)
     late_rms = {}
     for protect in (True, False):
-        plant = Plant(two_link.model, friction=Friction.from_model(two_link.model),
+        plant = PinocchioPlant(two_link.model, friction=Friction.from_model(two_link.model),
                       effort_limit=limit)
         ctrl = make_controller("slotine-li", nominal, effort_limit=limit, gamma=0.5,
                                anti_windup=protect)

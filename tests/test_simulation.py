@@ -7,7 +7,7 @@ from ftnn.controllers import make_controller
 from ftnn.disturbances import BandLimitedNoise
 from ftnn.errors import ParameterError, SimulationDiverged
 from ftnn.friction import Friction
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.simulation import ARRAYS, simulate
 from ftnn.trajectories import Sinusoid, default_reference
 from ftnn.uncertainty import perturb
@@ -15,7 +15,7 @@ from ftnn.uncertainty import perturb
 
 def panda_run(panda, seed=0, **kw):
     nominal = perturb(panda.model, 0.2, seed=seed)
-    plant = Plant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3),
+    plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=0.3),
                   disturbance=BandLimitedNoise(std=np.full(7, 0.5), seed=seed))
     ctrl = make_controller("computed-torque", nominal)
     ref = default_reference(panda.home(), panda.joint_range())
@@ -45,7 +45,7 @@ def test_same_seed_bit_identical(panda):
 def test_zero_order_hold_between_control_instants(two_link):
     """With a 5 ms control period over 1 ms physics steps, the plant sees a held torque: the
     result equals stepping the plant by hand with the recorded torques."""
-    plant = Plant(two_link.model)
+    plant = PinocchioPlant(two_link.model)
     ctrl = make_controller("computed-torque", two_link.model)
     ref = Sinusoid(amplitude=[1.0, 1.0])
     r = simulate(plant, ctrl, ref, 0.1, control_dt=5e-3, physics_dt=1e-3,
@@ -60,7 +60,7 @@ def test_zero_order_hold_between_control_instants(two_link):
 def test_exact_model_computed_torque_error_is_the_hold_error(two_link):
     """With the exact model, computed torque leaves only the zero-order-hold error, which is
     first order in the control period: 10x shorter period, ~10x smaller steady error."""
-    plant = Plant(two_link.model)
+    plant = PinocchioPlant(two_link.model)
     ctrl = make_controller("computed-torque", two_link.model)
 
     def steady_error(dt):
@@ -87,7 +87,7 @@ def test_divergence_stops_with_time_joint_and_partial_result(two_link, tmp_path)
             return {}
 
     with pytest.raises(SimulationDiverged) as info:
-        simulate(Plant(two_link.model), Exploding(), Sinusoid(amplitude=[1.0, 1.0]), 2.0)
+        simulate(PinocchioPlant(two_link.model), Exploding(), Sinusoid(amplitude=[1.0, 1.0]), 2.0)
     exc = info.value
     assert exc.joint == "joint2" and exc.quantity == "tau" and exc.time == pytest.approx(0.25)
     assert "joint 'joint2'" in str(exc) and f"t = {exc.time:.4f} s" in str(exc)
@@ -100,7 +100,7 @@ def test_divergence_stops_with_time_joint_and_partial_result(two_link, tmp_path)
 
 
 def test_bad_time_steps(two_link):
-    plant, ctrl = Plant(two_link.model), make_controller("computed-torque", two_link.model)
+    plant, ctrl = PinocchioPlant(two_link.model), make_controller("computed-torque", two_link.model)
     ref = Sinusoid(amplitude=[1.0, 1.0])
     with pytest.raises(ParameterError, match="integer multiple"):
         simulate(plant, ctrl, ref, 1.0, control_dt=1e-3, physics_dt=3e-4)
@@ -119,7 +119,7 @@ def test_save_writes_every_array_atomically(panda, tmp_path):
 
 def test_continuous_joint_robot_tracks(pendulum_continuous):
     r = pendulum_continuous
-    plant = Plant(r.model)
+    plant = PinocchioPlant(r.model)
     ctrl = make_controller("computed-torque", r.model)
     ref = Sinusoid(amplitude=[2.0, 1.0], omega=1.0, offset=[3.0, 0.0])  # crosses ±π
     res = simulate(plant, ctrl, ref, 3.0, q0=r.configuration(np.array([2.9, 0.1])))
@@ -141,7 +141,7 @@ def test_state_blow_up_names_the_joint(two_link):
             return {}
 
     with pytest.raises(SimulationDiverged, match="v of joint") as info:
-        simulate(Plant(two_link.model), Pushing(), Sinusoid(amplitude=[1.0, 1.0]), 10.0)
+        simulate(PinocchioPlant(two_link.model), Pushing(), Sinusoid(amplitude=[1.0, 1.0]), 10.0)
     assert info.value.quantity == "v" and np.isfinite(info.value.result.v).all()
 
 
@@ -220,7 +220,7 @@ def test_repr_is_short_and_says_what_the_run_is(two_link):
 
 
 def test_simulate_names_the_robot_in_the_result(two_link):
-    plant = Plant(two_link.model)
+    plant = PinocchioPlant(two_link.model)
     ctrl = make_controller("pd-gravity", two_link.model)
     ref = default_reference(two_link.home(), two_link.joint_range())
     assert simulate(plant, ctrl, ref, 0.01).robot == "two_link_planar"
@@ -232,7 +232,7 @@ def test_a_log_that_cannot_fit_is_refused_before_the_run(two_link, monkeypatch):
     from ftnn.errors import LogTooLargeError
 
     monkeypatch.setattr(simulation, "available_memory", lambda: 10**6)
-    plant = Plant(two_link.model)
+    plant = PinocchioPlant(two_link.model)
     ctrl = make_controller("pd-gravity", two_link.model)
     ref = default_reference(two_link.home(), two_link.joint_range())
     simulate(plant, ctrl, ref, 1.0)  # 1001 samples × 25 values × 8 B = 0.2 MB: fits

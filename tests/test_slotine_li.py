@@ -9,7 +9,7 @@ from ftnn.controllers.slotine_li import SlotineLi, parameter_scales
 from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError, ParameterError
 from ftnn.friction import Friction
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_robot
 from ftnn.simulation import Reference, simulate
 from ftnn.trajectories import default_reference
@@ -223,7 +223,7 @@ def test_explicit_kd_matrix_is_constant(panda):
 
 def panda_setup(panda):
     nominal = perturb(panda.model, 0.3, seed=0)
-    plant = Plant(panda.model)  # no friction, no disturbance
+    plant = PinocchioPlant(panda.model)  # no friction, no disturbance
     reference = default_reference(panda.home(), panda.joint_range())
     q0 = panda.configuration(reference.evaluate(0.0)[0] + 0.1)
     return nominal, plant, reference, q0

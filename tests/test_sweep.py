@@ -15,11 +15,14 @@ import pytest
 
 from ftnn import paper
 from ftnn.cli import main
+from ftnn.controllers import CONTROLLERS
 from ftnn.errors import EngineUnavailableError, ParameterError, SimulationDiverged
+from ftnn.kernels import plant as plant_kernels
+from ftnn.plants import PinocchioBatch
 from ftnn.scenario import Scenario, build, simulate_setup
-from ftnn.simulation import DivergenceLimits, simulate
-from ftnn.sweep import METRICS, batched, jobs, map_jobs, plan, run_job, summarize, with_amplitude
-from ftnn.sweep.runs import Job, run_single, trace_metrics
+from ftnn.simulation import DivergenceLimits, simulate, simulate_batch
+from ftnn.sweep import METRICS, jobs, map_jobs, plan, run_job, summarize, with_amplitude
+from ftnn.sweep.runs import Job, lockstep_obstacle, run_single, trace_metrics
 
 #: Relative agreement of a batched run's metrics with the same run alone, and of its error [rad].
 METRIC_RTOL, ERROR_ATOL = 1e-9, 1e-12
@@ -89,15 +92,27 @@ def test_dask_missing_names_the_extra(monkeypatch):
         map_jobs(abs, [1], "threads")
 
 
-def _compare(scenarios):
+def _batch(setups, limits=None):
+    s0 = setups[0].scenario
+    return simulate_batch([s.plant for s in setups], [s.controller for s in setups],
+                          setups[0].reference, s0.duration, control_dt=s0.control_dt,
+                          physics_dt=s0.physics_dt, q0=np.stack([s.q0 for s in setups]),
+                          v0=np.stack([s.v0 for s in setups]),
+                          **({} if limits is None else {"limits": limits}))
+
+
+def _compare(scenarios, vectorised=True):
     setups = [build(s) for s in scenarios]
-    assert batched.unbatchable(setups) is None
-    outcomes = batched.simulate_batch(setups)
-    for s, out in zip(scenarios, outcomes):
+    assert lockstep_obstacle(setups) is None
+    controller_type = type(setups[0].controller)
+    form = type(controller_type.batch([s.controller for s in setups]))
+    assert (form is controller_type.vectorised) == vectorised, form
+    traces = _batch(setups)
+    for s, out in zip(scenarios, traces):
         single = simulate_setup(build(s))
-        assert out.trace is not None
-        np.testing.assert_allclose(out.trace.error, single.error, rtol=0, atol=ERROR_ATOL)
-        got, want = trace_metrics(out.trace), trace_metrics(single)
+        assert out.status == "ok"
+        np.testing.assert_allclose(out.error, single.error, rtol=0, atol=ERROR_ATOL)
+        got, want = trace_metrics(out), trace_metrics(single)
         for name in METRICS:
             assert got[name] == pytest.approx(want[name], rel=METRIC_RTOL), name
 
@@ -106,15 +121,20 @@ def _compare(scenarios):
 def test_batched_runs_equal_single_runs_on_the_paper_arm(label, monkeypatch):
     """The paper's scenario (Coulomb friction, sine disturbance, 10 kHz) through a velocity
     reversal at t = 0.25 s, where joints stick: the per-run box solve is exercised too."""
-    calls = []
-    solve = batched.solve_coulomb_box
-    monkeypatch.setattr(batched, "solve_coulomb_box",
-                        lambda *a: calls.append(1) or solve(*a))
+    stuck = []
+    rows = plant_kernels.friction_rows
+
+    def counting(*args):
+        out = rows(*args)
+        stuck.append(bool((out[:, 1] == 0.0).any()))  # a joint held at exactly v = 0
+        return out
+
+    monkeypatch.setattr(plant_kernels, "friction_rows", counting)
     scenarios = [paper.scenario(label, duration=0.3, perturb=level, seed=seed,
                                 disturbance={"type": "sine", "amplitude": amp, "omega": 10.0})
                  for level, seed, amp in ((0.0, 0, 0.2), (0.3, 1, 0.5), (0.3, 2, 0.0))]
     _compare(scenarios)
-    assert calls, "no run stuck: the sticking branch was not compared"
+    assert any(stuck), "no run stuck: the sticking branch was not compared"
 
 
 @pytest.mark.parametrize("controller, friction", [
@@ -147,25 +167,37 @@ def test_batched_runs_of_a_one_joint_arm():
 def test_batched_divergence_at_the_same_time_as_single_runs(monkeypatch):
     limits = DivergenceLimits(velocity=3.0)  # the reference reaches 2π rad/s at t = 0
     scenarios = [paper.scenario("fidc", duration=0.2, perturb=0.2, seed=s) for s in range(2)]
-    outcomes = batched.simulate_batch([build(s) for s in scenarios], limits)
+    outcomes = _batch([build(s) for s in scenarios], limits)
     for s, out in zip(scenarios, outcomes):
         setup = build(s)
         with pytest.raises(SimulationDiverged) as exc:
             simulate(setup.plant, setup.controller, setup.reference, s.duration,
                      control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
                      limits=limits)
-        assert out.trace is None and out.diverged_at == pytest.approx(exc.value.time, abs=1e-12)
+        assert out.status == "diverged"
+        assert out.diverged_at == pytest.approx(exc.value.time, abs=1e-12)
         assert f"{exc.value.quantity} of joint {exc.value.joint!r}" in out.message
 
 
-def test_controllers_without_a_batched_law_run_alone_and_say_why():
-    base = Scenario(robot="two_link_planar", controller="pd-gravity", duration=0.05)
-    specs = plan({"pd-gravity": base}, seeds=2, levels=[0.1])
+@pytest.mark.parametrize("controller", sorted(CONTROLLERS))
+def test_every_controller_runs_in_lockstep_equal_to_single_runs(controller):
+    """All six controllers batch: their vectorised form where they have one, else stacked
+    (each computing its own run) over the lockstep plant; rows equal single runs to round-off."""
+    base = Scenario(robot="two_link_planar", controller=controller, duration=0.05,
+                    friction="explicit", viscous=0.1, coulomb=0.2,
+                    disturbance={"type": "sine", "amplitude": 0.3})
+    specs = plan({controller: base}, seeds=2, levels=[0.1])
     rows = run_job(Job(specs=tuple(specs)))
-    assert [r["mode"] for r in rows] == ["single", "single"]
-    assert "no batched law" in rows[0]["single_because"]
-    alone = run_single(specs[0])
-    assert {k: rows[0][k] for k in METRICS} == {k: alone[k] for k in METRICS}
+    assert [r["mode"] for r in rows] == ["batched", "batched"]
+    for r, spec in zip(rows, specs):
+        alone = run_single(spec)
+        for k in METRICS:
+            assert r[k] == pytest.approx(alone[k], rel=METRIC_RTOL), (controller, k)
+
+
+def test_the_pinocchio_plant_batches_with_abas_over_the_batch():
+    setups = [build(Scenario(robot="two_link_planar", perturb=0.1, seed=s)) for s in range(2)]
+    assert isinstance(type(setups[0].plant).batch([s.plant for s in setups]), PinocchioBatch)
 
 
 def test_summary_mean_spread_and_worst_by_hand():
@@ -282,4 +314,4 @@ def test_sensors_are_not_batched():
     base = Scenario(robot="two_link_planar", controller="nnftc", duration=0.05,
                     sensors={"encoder_resolution": 1e-3, "velocity": "difference"})
     setups = [build(base.replace(perturb=0.2, seed=s)) for s in range(2)]
-    assert "sensors" in batched.unbatchable(setups)
+    assert "sensors" in lockstep_obstacle(setups)

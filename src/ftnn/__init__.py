@@ -10,7 +10,13 @@ Equation numbers in the docstrings (``eq. (46)``) are the paper's (Liu & Zhang 2
 __version__ = "0.1.0"
 
 from .controllers import CONTROLLERS, Controller, make_controller
-from .disturbances import BandLimitedNoise, NoDisturbance, SinusoidalDisturbance, StepDisturbance
+from .disturbances import (
+    DISTURBANCES,
+    BandLimitedNoise,
+    NoDisturbance,
+    SinusoidalDisturbance,
+    StepDisturbance,
+)
 from .dynamics import Dynamics
 from .errors import (
     DimensionError,
@@ -25,18 +31,23 @@ from .errors import (
     UrdfRepairWarning,
 )
 from .friction import Friction
-from .plant import Plant
+from .joint_space import JointSpace
+from .plants import PLANTS, PinocchioPlant, Plant
+from .registry import BuildContext, Registry
 from .robot import Robot, available_robots, load_nominal_urdf, load_robot
 from .scenario import Scenario, build, run
-from .simulation import SimulationResult, simulate
-from .trajectories import MultiSine, Quintic, Reference, Sinusoid
+from .simulation import SimulationResult, simulate, simulate_batch
+from .trajectories import REFERENCES, MultiSine, Quintic, Reference, Sinusoid
 from .uncertainty import perturb
 
 __all__ = [
-    "CONTROLLERS", "BandLimitedNoise", "Controller", "DimensionError", "Dynamics", "Friction",
-    "FtnnError", "MultiSine", "NoDisturbance", "ParameterError", "Plant", "Quintic", "Reference",
+    "CONTROLLERS", "DISTURBANCES", "PLANTS", "REFERENCES", "BandLimitedNoise", "BuildContext",
+    "Controller", "DimensionError", "Dynamics", "Friction", "FtnnError", "JointSpace",
+    "MultiSine", "NoDisturbance", "ParameterError", "PinocchioPlant", "Plant", "Quintic",
+    "Reference", "Registry",
     "Robot", "RobotNotFoundError", "Scenario", "ScenarioError", "SimulationDiverged",
     "SimulationResult", "SinusoidalDisturbance", "Sinusoid", "StepDisturbance", "UnknownNameError",
     "UnknownRobotError", "UrdfError", "UrdfRepairWarning", "__version__", "available_robots", "build",
     "load_nominal_urdf", "load_robot", "make_controller", "perturb", "run", "simulate",
+    "simulate_batch",
 ]

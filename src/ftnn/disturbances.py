@@ -8,7 +8,7 @@ row by row, bit for bit.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -16,7 +16,8 @@ import numpy as np
 
 from .errors import ParameterError
 from .kernels.plant import sine_sum_values, sine_values
-from .validation import check_keys, check_name, keyword_names, per_joint, positive, strict_keywords
+from .registry import BuildContext, Registry
+from .validation import per_joint, positive, strict_keywords
 
 
 class Disturbance:
@@ -40,13 +41,32 @@ class Disturbance:
         rows = [np.asarray(self(x), dtype=float) for x in np.asarray(t, dtype=float).tolist()]
         return np.array(rows, dtype=float).reshape(len(rows), self.nv)
 
+    @classmethod
+    def stacked(cls, disturbances: Sequence[Disturbance]) -> Callable[[float], np.ndarray]:
+        """τd(t) of B runs at once, ``t -> (B, nv)`` [N·m], for disturbances of this type (a
+        batch of lockstep runs; :func:`stack`). Here each is called; a type may do better.
+        """
+        return lambda t: np.stack([np.asarray(d(t), dtype=float) for d in disturbances])
+
     def __init_subclass__(cls, **kwargs: Any) -> None:
-        """A subclass that redefines ``__call__`` but not ``at_times`` gets the base class's
-        ``at_times`` (which calls it), never an inherited one computing another τd.
+        """A subclass that redefines ``__call__`` but not ``at_times`` (or ``stacked``) gets the
+        base class's (which call it), never an inherited one computing another τd.
         """
         super().__init_subclass__(**kwargs)
-        if "__call__" in vars(cls) and "at_times" not in vars(cls):
-            cls.at_times = Disturbance.at_times  # type: ignore[method-assign]
+        if "__call__" in vars(cls):
+            if "at_times" not in vars(cls):
+                cls.at_times = Disturbance.at_times  # type: ignore[method-assign]
+            if "stacked" not in vars(cls):
+                cls.stacked = Disturbance.stacked  # type: ignore[method-assign]
+
+
+def stack(disturbances: Sequence[Disturbance]) -> Callable[[float], np.ndarray]:
+    """τd(t) of B runs, ``t -> (B, nv)``: the type's :meth:`Disturbance.stacked` where every run
+    has the same type, else each called in turn.
+    """
+    kinds = {type(d) for d in disturbances}
+    kind = kinds.pop() if len(kinds) == 1 else Disturbance
+    return kind.stacked(disturbances)
 
 
 @strict_keywords
@@ -78,6 +98,13 @@ class NoDisturbance(Disturbance):
     def at_times(self, t: np.ndarray) -> np.ndarray:
         """τd at each instant of ``t`` (m,) [s]: zeros (m, nv) [N·m]."""
         return np.zeros((len(t), self.nv))
+
+    @classmethod
+    def stacked(cls, disturbances: Sequence[Disturbance]) -> Callable[[float], np.ndarray]:
+        """Zeros (B, nv), one read-only array."""
+        zero = np.zeros((len(disturbances), disturbances[0].nv))
+        zero.setflags(write=False)
+        return lambda t: zero
 
 
 @strict_keywords
@@ -117,6 +144,18 @@ class SinusoidalDisturbance(Disturbance):
         return sine_values(self.amplitude, float(self.omega), cast(np.ndarray, self.phase),
                            np.asarray(t, dtype=float))
 
+    @classmethod
+    def stacked(cls, disturbances: Sequence[Disturbance]) -> Callable[[float], np.ndarray]:
+        """One compiled call for B runs of one ω (the values of each run's own, bit for bit)."""
+        ds = cast("Sequence[SinusoidalDisturbance]", disturbances)
+        omegas = {float(d.omega) for d in ds}
+        if len(omegas) != 1:
+            return Disturbance.stacked(disturbances)
+        omega, shape = omegas.pop(), (len(ds), ds[0].nv)
+        amp = np.concatenate([d.amplitude for d in ds])
+        phase = np.concatenate([cast(np.ndarray, d.phase) for d in ds])
+        return lambda t: sine_values(amp, omega, phase, np.array([t], dtype=float)).reshape(shape)
+
 
 @strict_keywords
 @dataclass(frozen=True)
@@ -144,6 +183,14 @@ class StepDisturbance(Disturbance):
         """τd at each instant of ``t`` (m,) [s]: (m, nv) [N·m]."""
         on = np.asarray(t, dtype=float)[:, None] >= self.t_start
         return np.where(on, self.amplitude, 0.0)
+
+    @classmethod
+    def stacked(cls, disturbances: Sequence[Disturbance]) -> Callable[[float], np.ndarray]:
+        """B runs' steps, vectorised: (B, nv)."""
+        ds = cast("Sequence[StepDisturbance]", disturbances)
+        amp = np.stack([d.amplitude for d in ds])
+        start = np.array([[d.t_start] for d in ds])
+        return lambda t: np.where(t >= start, amp, 0.0)
 
 
 @strict_keywords
@@ -196,41 +243,42 @@ class BandLimitedNoise(Disturbance):
 
 
 # --------------------------------------------------------------------------- registry
-# A scenario's ``disturbance = {"type": name, key = value, ...}`` is built by DISTURBANCES[name]:
-# a factory ``(nv, seed, **keys)`` whose keyword-only parameters are that type's keys and defaults.
+# A scenario's ``disturbance = {"type": name, key = value, ...}`` is built by
+# ``DISTURBANCES.make(name, ctx, **keys)``: a factory ``(ctx, **keys)`` whose keyword-only
+# parameters are that type's keys and defaults (``ctx.nv`` joints, ``ctx.seed`` for noise).
 # Per-joint keys take a scalar (every joint) or one value per joint.
 
+#: Registry: disturbance type → factory ``(ctx, **keys)``; its keys are amplitude and std [N·m],
+#: omega [rad/s], phase [rad], t_start [s], cutoff_hz [Hz].
+DISTURBANCES: Registry[Disturbance] = Registry("disturbance type")
 
-def _none(nv: int, seed: int) -> Disturbance:
-    return NoDisturbance(nv)
+
+@DISTURBANCES.register("none")
+def _none(ctx: BuildContext) -> Disturbance:
+    """No external torque."""
+    return NoDisturbance(ctx.nv)
 
 
-def _sine(nv: int, seed: int, *, amplitude: Any = 0.1, omega: float = SinusoidalDisturbance.omega,
+@DISTURBANCES.register("sine")
+def _sine(ctx: BuildContext, *, amplitude: Any = 0.1, omega: float = SinusoidalDisturbance.omega,
           phase: Any = SinusoidalDisturbance.phase) -> Disturbance:
-    return SinusoidalDisturbance(per_joint("disturbance amplitude", amplitude, nv), omega, phase)
+    """τd = amplitude · sin(omega t + phase), per joint."""
+    return SinusoidalDisturbance(per_joint("disturbance amplitude", amplitude, ctx.nv), omega, phase)
 
 
-def _step(nv: int, seed: int, *, amplitude: Any = 0.1,
+@DISTURBANCES.register("step")
+def _step(ctx: BuildContext, *, amplitude: Any = 0.1,
           t_start: float = StepDisturbance.t_start) -> Disturbance:
-    return StepDisturbance(per_joint("disturbance amplitude", amplitude, nv), t_start)
+    """τd = amplitude from t_start on."""
+    return StepDisturbance(per_joint("disturbance amplitude", amplitude, ctx.nv), t_start)
 
 
-def _noise(nv: int, seed: int, *, std: Any = 0.1, cutoff_hz: float = BandLimitedNoise.cutoff_hz,
+@DISTURBANCES.register("noise")
+def _noise(ctx: BuildContext, *, std: Any = 0.1, cutoff_hz: float = BandLimitedNoise.cutoff_hz,
            n_components: int = BandLimitedNoise.n_components) -> Disturbance:
-    return BandLimitedNoise(per_joint("noise std", std, nv, minimum=0.0), cutoff_hz, seed,
+    """Band-limited noise of standard deviation std, seeded by the run's seed."""
+    return BandLimitedNoise(per_joint("noise std", std, ctx.nv, minimum=0.0), cutoff_hz, ctx.seed,
                             n_components)
-
-
-#: Registry: disturbance type → factory ``(nv, seed, **keys)``; its keyword-only parameters are
-#: the type's keys (amplitude and std [N·m], omega [rad/s], phase [rad], t_start [s], cutoff_hz [Hz]).
-DISTURBANCES: dict[str, Callable[..., Disturbance]] = {
-    "none": _none, "sine": _sine, "step": _step, "noise": _noise,
-}
-
-
-def disturbance_keys(kind: str) -> tuple[str, ...]:
-    """The keys a disturbance of type ``kind`` accepts (unknown types list the valid ones)."""
-    return keyword_names(DISTURBANCES[check_name("disturbance type", kind, DISTURBANCES)])
 
 
 def make_disturbance(kind: str, nv: int, seed: int = 0, **params: Any) -> Disturbance:
@@ -238,5 +286,4 @@ def make_disturbance(kind: str, nv: int, seed: int = 0, **params: Any) -> Distur
 
     ``seed`` seeds the noise. Unknown types and keys raise errors that list the valid ones.
     """
-    check_keys(f"disturbance {kind!r}", params, disturbance_keys(kind))
-    return DISTURBANCES[kind](nv, seed, **params)
+    return DISTURBANCES.make(kind, BuildContext(nv=nv, seed=seed), **params)

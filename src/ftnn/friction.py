@@ -1,7 +1,7 @@
 """Joint friction: viscous plus Coulomb, ``f(v) = fv v + fc sgn(v)`` per joint (eq. 51's f_i).
 
 The plant does not integrate ``sgn(v)`` explicitly (it would chatter around v = 0); it treats the
-Coulomb part as an implicit impulse (see :mod:`ftnn.plant`). :meth:`Friction.torque` is the
+Coulomb part as an implicit impulse (see :mod:`ftnn.plants.pinocchio`). :meth:`Friction.torque` is the
 model a controller may use as its nominal friction F0 (FIDC, eq. 52).
 """
 

@@ -30,9 +30,9 @@ from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
-import pinocchio as pin
 
 from .errors import ParameterError
+from .joint_space import JointSpace
 from .validation import positive, strict_keywords
 
 if TYPE_CHECKING:
@@ -110,25 +110,23 @@ class Sensing:
 
     Args:
         sensors: The measurement model.
-        model: The plant's Pinocchio model (for the configuration space only).
+        space: The plant's joint space (configurations ↔ joint coordinates).
         control_dt: The control period dt [s].
         samples: Samples of the run (the log's length).
 
     """
 
-    def __init__(self, sensors: SensorModel, model: pin.Model, control_dt: float,
+    def __init__(self, sensors: SensorModel, space: JointSpace, control_dt: float,
                  samples: int) -> None:
         self.sensors = sensors
-        self._model = model
-        self._neutral = pin.neutral(model)
-        self._vector_space = model.nq == model.nv
+        self._space = space
         self._dt = control_dt
         self._beta = 1.0 - math.exp(-2.0 * math.pi * sensors.velocity_cutoff * control_dt)
         self._delay = int(sensors.delay_steps)
         #: Measured configuration of each sample (samples, nq), before any delay.
-        self.q_measured = np.zeros((samples, model.nq))
+        self.q_measured = np.zeros((samples, space.nq))
         #: Measured velocity of each sample (samples, nv), before any delay.
-        self.v_measured = np.zeros((samples, model.nv))
+        self.v_measured = np.zeros((samples, space.nv))
         self._rng = np.random.default_rng(sensors.seed)
         self._k = 0
         self._queue: deque[np.ndarray] = deque()
@@ -136,20 +134,20 @@ class Sensing:
     def measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q_m (nq,), v_m (nv,)) of the next sample from the true (q, q̇); logs them."""
         s, k = self.sensors, self._k
-        coords = q if self._vector_space else pin.difference(self._model, self._neutral, q)
+        space = self._space
+        coords = space.coordinates(q)
         if s.position_noise:
             coords = coords + self._rng.normal(0.0, s.position_noise, coords.shape)
         if s.encoder_resolution:
             coords = s.encoder_resolution * np.round(coords / s.encoder_resolution)
-        qm = coords if self._vector_space else pin.integrate(self._model, self._neutral, coords)
+        qm = space.configuration(coords)
         if s.velocity == "exact":
             vm = v
         elif k == 0:
-            vm = np.zeros(self._model.nv)
+            vm = np.zeros(space.nv)
         else:
             prev = self.q_measured[k - 1]
-            step = (qm - prev if self._vector_space
-                    else pin.difference(self._model, prev, qm))
+            step = space.difference(prev, qm)
             vm = step / self._dt
             if s.velocity == "filtered":
                 last = self.v_measured[k - 1]

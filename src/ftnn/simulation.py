@@ -5,7 +5,11 @@ its own nominal model; the plant sees only the applied torque. Samples are taken
 instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1). The last sample
 (t = duration) carries the torque the controller would command there (not applied). The true
 q̈, the friction and τd of every sample are computed from the log once the loop ends
-(:meth:`ftnn.plant.Plant.accelerations`, one batched ABA): nothing in the loop needs them.
+(:meth:`ftnn.plants.Plant.accelerations`, one batched ABA): nothing in the loop needs them.
+
+One loop, :func:`closed_loop`, runs every simulation over a leading batch axis: a single run
+(:func:`simulate`) is a batch of one, a sweep's group of runs (:func:`simulate_batch`) a batch
+of B stepped in lockstep.
 """
 
 from __future__ import annotations
@@ -18,20 +22,19 @@ from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, get_args
+from typing import Any, Literal, Protocol, get_args
 
 import numpy as np
-import pinocchio as pin
 
 from .controllers import Controller
 from .effort import excess, warn_excess
 from .errors import LogTooLargeError, ParameterError, ResultFileError, SimulationDiverged
 from .io import atomic_write
 from .kernels.checks import within
-from .plant import Plant, check_steps
+from .plants import Plant
 from .sensors import Sensing, SensorModel
 from .trajectories import Reference, Trajectory
-from .validation import positive, signal, strict_keywords
+from .validation import check_steps, positive, signal, strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
 Status = Literal["ok", "diverged"]
@@ -260,9 +263,13 @@ def simulate(
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
+    The loop is :func:`closed_loop` over a batch of one run (:func:`simulate_batch` runs many
+    in lockstep through the same loop).
+
     Args:
-        plant: The true plant.
-        controller: A :class:`ftnn.controllers.Controller` (reset here before the run).
+        plant: The true plant (any :class:`ftnn.plants.Plant`).
+        controller: A :class:`ftnn.controllers.Controller` (planned on ``reference`` and reset
+            here before the run).
         reference: Joint-space trajectory with ``nv`` joints.
         duration: Simulated time [s] (> 0).
         control_dt: Control period [s]; the torque is held between control instants.
@@ -280,107 +287,47 @@ def simulate(
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
 
     Raises:
-        SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial result.
+        SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial
+            result (whose ``status`` is ``"diverged"``).
         LogTooLargeError: the log of the run would not fit in the available memory (checked
             before the run starts).
 
     """
-    positive("duration", duration)
-    physics_dt = control_dt if physics_dt is None else physics_dt
-    substeps = check_steps(control_dt, physics_dt)
-    n_steps = int(round(duration / control_dt))
-    if n_steps < 1 or abs(n_steps * control_dt - duration) > 1e-9 * duration:
-        raise ParameterError(f"duration ({duration:g} s) must be a whole number (≥ 1) of "
-                             f"control periods ({control_dt:g} s)")
-    model, nq, nv = plant.model, plant.nq, plant.nv
+    space = plant.joint_space
+    n, substeps, h = _samples(duration, control_dt, physics_dt)
+    nq, nv = plant.nq, plant.nv
     if reference.nv != nv:
         raise ParameterError(f"reference has {reference.nv} joints, the robot has {nv}")
-    neutral = pin.neutral(model)
-    names = plant.joint_names
-    # revolute/prismatic joints only (nq = nv) with q_neutral = 0: q = coordinates, e = q − q_d
-    flat = plant.vector_space and not neutral.any()
-
-    def configuration(coords: np.ndarray) -> np.ndarray:
-        return coords if flat else pin.integrate(model, neutral, coords)
-
-    qd0, _, _ = reference.evaluate(0.0)
-    q = configuration(qd0) if q0 is None else np.array(q0, dtype=float)
+    q = space.configuration(reference.evaluate(0.0)[0]) if q0 is None else np.array(q0, float)
     v = np.zeros(nv) if v0 is None else np.array(v0, dtype=float)
     if q.shape != (nq,) or v.shape != (nv,):
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
-
-    n = n_steps + 1
     check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
-    if robot_name is None:
-        robot_name = model.name
-    rec: dict[str, np.ndarray]
-    rec = {name: np.zeros((n, nq if name in ("q", "q_ref") else nv)) for name in ARRAYS[1:]}
-    rec["t"] = np.arange(n) * control_dt
-    diags: dict[str, np.ndarray] = {}
-    if hasattr(controller, "plan"):
+    if hasattr(controller, "plan"):  # a duck-typed controller may have none
         controller.plan(reference, duration)
     controller.reset()
-    sensing = None if sensors is None or sensors.exact else Sensing(sensors, model, control_dt, n)
-    h = physics_dt
-    fault = None
-    recorded = 0  # samples recorded so far (all finite)
-    # the log's rows, bound once (the loop body is the hot path)
-    log_q, log_v, log_a, log_tau, log_applied = rec["q"], rec["v"], rec["a"], rec["tau"], rec["tau_applied"]
-    log_qd, log_vd, log_ad, log_error = rec["q_ref"], rec["v_ref"], rec["a_ref"], rec["error"]
-    log_friction, log_disturbance = rec["tau_friction"], rec["tau_disturbance"]
-    coordinates = partial(pin.difference, model, neutral)
-    v_shape = (nv,)
-    start = _time.perf_counter()
-    for k in range(n):
-        t = k * control_dt
-        qd_c, vd, ad = reference.evaluate(t)
-        qd = configuration(qd_c)
-        ref = Reference(qd, vd, ad)
-        tau = (controller.compute(t, q, v, ref) if sensing is None  # exact sensing
-               else sensing.compute(controller, t, q, v, ref))
-        if not (type(tau) is np.ndarray and tau.shape == v_shape):
-            tau = signal(f"the torque {getattr(controller, 'name', 'the controller')} returned",
-                         tau, nv)
-        fault = _check(t, tau, "tau", limits.torque, names)
-        if fault:
-            break
-        tau_app = plant.saturate(tau)
-        log_q[k], log_v[k], log_qd[k], log_vd[k], log_ad[k] = q, v, qd, vd, ad
-        if not flat:  # else e and ė are taken over the whole log after the loop
-            log_error[k] = pin.difference(model, qd, q)
-        log_tau[k], log_applied[k] = tau, tau_app
-        for key, val in controller.diagnostics().items():
-            logged = diags.get(key)
-            if logged is None:
-                logged = diags[key] = np.zeros((n, *np.shape(val)))
-            logged[k] = val
-        recorded = k + 1
-        if progress is not None and k % PROGRESS_EVERY == 0:
-            progress(k, n - 1)
-        if k == n - 1:  # final sample: nothing more to apply
-            break
-        for s in range(substeps):
-            q, v = plant.step(t + s * h, q, v, tau_app, h)
-        t_next = t + control_dt
-        fault = (_check(t_next, v, "v", limits.velocity, names)
-                 or _check(t_next, q, "q", limits.position, names, coordinates))
-        if fault:
-            break
+    sensing = None if sensors is None or sensors.exact else Sensing(sensors, space, control_dt, n)
+    run = _OneRun(plant, controller, sensing)
+    log = closed_loop(run, run, reference, n, control_dt, substeps, h, q[None], v[None], limits,
+                      plant.joint_names, ARRAYS[1:], diagnostics=True, progress=progress)
+    rec = {name: arr[:, 0] for name, arr in log.arrays.items()}
+    rec["t"] = log.t
+    diags = {name: arr[:, 0] for name, arr in log.diagnostics.items()}
+    recorded = log.recorded[0]
     # q̈, friction and τd of every sample, from the log (one batched ABA, Plant.accelerations)
-    log_a[:recorded], log_friction[:recorded], log_disturbance[:recorded] = plant.accelerations(
-        rec["t"][:recorded], log_q[:recorded], log_v[:recorded], log_applied[:recorded])
-    np.subtract(rec["v"], rec["v_ref"], out=rec["error_rate"])
-    if flat:
-        np.subtract(rec["q"], rec["q_ref"], out=rec["error"])
-    if "a_cmd" in diags:  # eq. (45): w = q̈ − M0⁻¹(τ − C0 q̇ − G0), from the plant's q̈
+    rec["a"][:recorded], rec["tau_friction"][:recorded], rec["tau_disturbance"][:recorded] = (
+        plant.accelerations(log.t[:recorded], rec["q"][:recorded], rec["v"][:recorded],
+                            rec["tau_applied"][:recorded]))
+    if "a_cmd" in diags:  # eq. (45): w = q̈ − a_cmd, from the plant's q̈
         diags["w"] = rec["a"] - diags["a_cmd"]
-    wall = _time.perf_counter() - start
     if sensing is not None:
         rec["q_measured"], rec["v_measured"] = sensing.q_measured, sensing.v_measured
     if effort_limit is None:
         effort_limit = plant.effort_limit
-    result = _freeze(rec, diags, recorded, plant, controller, control_dt, physics_dt, robot_name, wall,
-                     fault, effort_limit, "exact sensing" if sensors is None else sensors.describe())
+    fault = log.faults.get(0)
+    result = _freeze(rec, diags, recorded, plant, controller, control_dt, h,
+                     model_name(plant) if robot_name is None else robot_name, log.wall, fault,
+                     effort_limit, "exact sensing" if sensors is None else sensors.describe())
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller)
     if fault:
@@ -391,6 +338,295 @@ def simulate(
         raise SimulationDiverged(msg, time=time, joint=joint, quantity=quantity, value=value,
                                  result=result)
     return result
+
+
+@strict_keywords
+@dataclass(frozen=True, eq=False)
+class RunTrace:
+    """What :func:`simulate_batch` keeps of one run (a :class:`ftnn.metrics.Trace`): ``t``
+    (N+1,) [s]; ``error``, ``tau``, ``tau_applied`` (N+1, nv); ``status`` ``"ok"`` or
+    ``"diverged"`` (then ``message`` says where and ``diverged_at`` when [s], and the arrays
+    stop there).
+    """
+
+    t: np.ndarray
+    error: np.ndarray
+    tau: np.ndarray
+    tau_applied: np.ndarray
+    control_dt: float
+    status: Status = "ok"
+    message: str = ""
+    diverged_at: float | None = None
+
+    @property
+    def steps(self) -> int:
+        """Control steps taken (samples − 1)."""
+        return len(self.t) - 1
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+
+def simulate_batch(
+    plants: Sequence[Plant],
+    controllers: Sequence[Controller],
+    reference: Trajectory,
+    duration: float,
+    *,
+    control_dt: float = 1e-3,
+    physics_dt: float | None = None,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    limits: DivergenceLimits = DivergenceLimits(),
+    progress: Callable[[int, int], None] | None = None,
+) -> list[RunTrace]:
+    """B runs of one robot and one reference in lockstep: :func:`simulate`'s loop over a
+    leading batch axis, keeping each run's error and torques (what a sweep's metrics read).
+
+    Run i is ``plants[i]`` driven by ``controllers[i]`` from ``q0[i]``, ``v0[i]`` ((B, nq),
+    (B, nv); default the reference at t = 0, at rest). The plants step together through their
+    :meth:`~ftnn.plants.Plant.batch` form and the controllers through theirs
+    (:meth:`ftnn.controllers.Controller.batch`), which agree with the runs alone to round-off.
+    A run that diverges stops there (its trace ends at its last good sample) while the others
+    go on; nothing is raised.
+    """
+    if len(plants) != len(controllers) or not plants:
+        raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
+                             f"plants and {len(controllers)} controllers")
+    n, substeps, h = _samples(duration, control_dt, physics_dt)
+    space = plants[0].joint_space
+    batch = len(plants)
+    q = (np.repeat(space.configuration(reference.evaluate(0.0)[0])[None], batch, axis=0)
+         if q0 is None else np.array(q0, dtype=float))
+    v = np.zeros((batch, space.nv)) if v0 is None else np.array(v0, dtype=float)
+    if q.shape != (batch, space.nq) or v.shape != (batch, space.nv):
+        raise ParameterError(f"q0 must have shape ({batch}, {space.nq}) and v0 ({batch}, "
+                             f"{space.nv}), got {q.shape}, {v.shape}")
+    for c in controllers:
+        c.plan(reference, duration)
+        c.reset()
+    plant = type(plants[0]).batch(plants)
+    law = type(controllers[0]).batch(controllers)
+    log = closed_loop(plant, law, reference, n, control_dt, substeps, h, q, v, limits,
+                      plants[0].joint_names, ("error", "tau", "tau_applied"), progress=progress)
+    out = []
+    for i in range(batch):
+        k = log.recorded[i]
+        error, tau, applied = (_read_only(log.arrays[name][:k, i])
+                               for name in ("error", "tau", "tau_applied"))
+        fault = log.faults.get(i)
+        out.append(RunTrace(t=_read_only(log.t[:k]), error=error, tau=tau, tau_applied=applied,
+                            control_dt=control_dt, status="ok" if fault is None else "diverged",
+                            message="" if fault is None else _fault_message(fault),
+                            diverged_at=None if fault is None else fault[0]))
+    return out
+
+
+class Stepper(Protocol):
+    """What :func:`closed_loop` steps: a plant over a batch axis (a
+    :class:`ftnn.plants.BatchPlant`), states (B, nq), (B, nv).
+    """
+
+    def saturate(self, tau: np.ndarray) -> np.ndarray:
+        """Each run's applied torque (B, nv)."""
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Each run's state after one physics step."""
+
+
+class Law(Protocol):
+    """What :func:`closed_loop` asks for torques: a controller over a batch axis (a
+    :class:`ftnn.controllers.BatchController`).
+    """
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """Each run's torque (B, nv)."""
+
+    def diagnostics(self) -> dict[str, Any]:
+        """Signals of the last compute, each with a leading batch axis."""
+
+
+@strict_keywords
+@dataclass
+class LoopLog:
+    """The arrays :func:`closed_loop` logged: ``t`` (N+1,), ``arrays`` name → (N+1, B, …),
+    ``diagnostics`` name → (N+1, B, …); run i's samples are the first ``recorded[i]``;
+    ``faults`` run → (time, joint, quantity, value); ``wall`` the loop's wall time [s].
+    """
+
+    t: np.ndarray
+    arrays: dict[str, np.ndarray]
+    diagnostics: dict[str, np.ndarray]
+    recorded: list[int]
+    faults: dict[int, Fault]
+    wall: float
+
+
+def closed_loop(plant: Stepper, law: Law, reference: Trajectory, n: int, control_dt: float,
+                substeps: int, h: float, q: np.ndarray, v: np.ndarray, limits: DivergenceLimits,
+                names: Sequence[str], record: Sequence[str], *, diagnostics: bool = False,
+                progress: Callable[[int, int], None] | None = None) -> LoopLog:
+    """The closed loop of B runs over a leading batch axis, ``n`` samples.
+
+    At each control instant ``t_k = k·control_dt`` the reference is evaluated once (shared by
+    every run), the law computes τ (B, nv), the plant saturates it and advances ``substeps``
+    physics steps of ``h`` holding it (zero-order hold); the last sample only computes τ.
+    ``record`` names the arrays to log of :data:`ARRAYS` (``error`` is ``q ⊖ q_ref``, taken
+    over the log after the loop); ``diagnostics`` logs the law's. A run whose τ, v or q is not
+    finite or leaves ``limits`` is recorded as a fault and held at its last good state; the loop
+    ends when no run is left.
+    """
+    space = plant.joint_space  # type: ignore[attr-defined]
+    batch, nq, nv = v.shape[0], q.shape[1], v.shape[1]
+    need = set(record) | ({"q", "q_ref"} if "error" in record else set())
+    arrays = {name: np.zeros((n, batch, nq if name in ("q", "q_ref") else nv))
+              for name in ARRAYS[1:] if name in need}
+    diags: dict[str, np.ndarray] = {}
+    t_log = np.arange(n) * control_dt
+    recorded = [0] * batch
+    faults: dict[int, Fault] = {}
+    alive = np.ones(batch, dtype=bool)
+    safe_q, safe_v = q.copy(), v.copy()
+    log_q, log_v, log_qd = arrays.get("q"), arrays.get("v"), arrays.get("q_ref")
+    log_vd, log_ad = arrays.get("v_ref"), arrays.get("a_ref")
+    log_tau, log_applied = arrays.get("tau"), arrays.get("tau_applied")
+    configuration, coordinates = space.configuration, space.coordinates
+    compute, saturate, step = law.compute, plant.saturate, plant.step
+    v_shape = (batch, nv)
+    start = _time.perf_counter()
+    for k in range(n):
+        t = k * control_dt
+        qd_c, vd, ad = reference.evaluate(t)
+        qd = configuration(qd_c)
+        tau = compute(t, q, v, Reference(qd, vd, ad))
+        if not (type(tau) is np.ndarray and tau.shape == v_shape):
+            tau = signal("the torque the controller returned", tau, nv).reshape(v_shape)
+        dead = _faults(t, tau, "tau", limits.torque, names, alive, faults)
+        if dead and not alive.any():
+            break
+        tau_app = saturate(tau)
+        if log_q is not None:
+            log_q[k] = q
+        if log_v is not None:
+            log_v[k] = v
+        if log_qd is not None:
+            log_qd[k] = qd
+        if log_vd is not None:
+            log_vd[k] = vd
+        if log_ad is not None:
+            log_ad[k] = ad
+        if log_tau is not None:
+            log_tau[k] = tau
+        if log_applied is not None:
+            log_applied[k] = tau_app
+        if diagnostics:
+            for key, val in law.diagnostics().items():
+                logged = diags.get(key)
+                if logged is None:
+                    logged = diags[key] = np.zeros((n, *np.shape(val)))
+                logged[k] = val
+        for i in np.flatnonzero(alive):
+            recorded[i] = k + 1
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k, n - 1)
+        if k == n - 1:  # final sample: nothing more to apply
+            break
+        for s in range(substeps):
+            q, v = step(t + s * h, q, v, tau_app, h)
+        t_next = t + control_dt
+        dead = (_faults(t_next, v, "v", limits.velocity, names, alive, faults)
+                | _faults(t_next, q, "q", limits.position, names, alive, faults, coordinates))
+        if dead:
+            if not alive.any():
+                break
+            keep = alive[:, None]  # a diverged run is held at its last good state, ignored
+            q, v = np.where(keep, q, safe_q), np.where(keep, v, safe_v)
+        if batch > 1:
+            safe_q, safe_v = q, v
+    wall = _time.perf_counter() - start
+    if "v" in arrays and "v_ref" in arrays:
+        arrays["error_rate"] = arrays["v"] - arrays["v_ref"]
+    if "error" in record:
+        arrays["error"] = space.difference(arrays["q_ref"].reshape(n * batch, nq),
+                                           arrays["q"].reshape(n * batch, nq)).reshape(n, batch, nv)
+    return LoopLog(t_log, {k: a for k, a in arrays.items() if k in record}, diags, recorded,
+                   faults, wall)
+
+
+def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
+            alive: np.ndarray, faults: dict[int, Fault],
+            to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
+    """Record a fault for each live run whose row of ``x`` (B, …) fails :func:`_check`; True
+    if any did.
+    """
+    if within(x.reshape(-1), bound):  # one compiled test of the whole batch on the hot path
+        return False
+    found = False
+    for i in np.flatnonzero(alive):
+        fault = _check(t, x[i], quantity, bound, names, to_joints)
+        if fault is not None:
+            faults[int(i)] = fault
+            alive[i] = False
+            found = True
+    return found
+
+
+def _fault_message(fault: Fault) -> str:
+    time, joint, quantity, value = fault
+    return f"simulation diverged at t = {time:.4f} s: {quantity} of joint {joint!r} is {value:.6g}"
+
+
+def _samples(duration: float, control_dt: float, physics_dt: float | None,
+             ) -> tuple[int, int, float]:
+    """(samples N+1, physics steps per control period, physics step [s]), checked."""
+    positive("duration", duration)
+    h = control_dt if physics_dt is None else physics_dt
+    substeps = check_steps(control_dt, h)
+    n_steps = int(round(duration / control_dt))
+    if n_steps < 1 or abs(n_steps * control_dt - duration) > 1e-9 * duration:
+        raise ParameterError(f"duration ({duration:g} s) must be a whole number (≥ 1) of "
+                             f"control periods ({control_dt:g} s)")
+    return n_steps + 1, substeps, h
+
+
+def model_name(plant: Plant) -> str:
+    """The robot's name as its plant knows it (the URDF's robot name), or ``"robot"``."""
+    model = getattr(plant, "model", None)
+    return str(model.name) if model is not None else "robot"
+
+
+class _OneRun:
+    """One run's plant and controller (and sensors) seen by :func:`closed_loop` as a batch of
+    one: states (1, nq), (1, nv).
+    """
+
+    def __init__(self, plant: Plant, controller: Controller, sensing: Sensing | None) -> None:
+        self.joint_space = plant.joint_space
+        self._plant, self._controller = plant, controller
+        self._compute = (controller.compute if sensing is None
+                         else partial(sensing.compute, controller))
+        self._name = getattr(controller, "name", "the controller")
+        self._nv = plant.nv
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        tau = self._compute(t, q[0], v[0], ref)
+        if not (type(tau) is np.ndarray and tau.shape == (self._nv,)):
+            tau = signal(f"the torque {self._name} returned", tau, self._nv)
+        return tau[None]
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {k: np.asarray(x)[None] for k, x in self._controller.diagnostics().items()}
+
+    def saturate(self, tau: np.ndarray) -> np.ndarray:
+        return self._plant.saturate(tau)
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
+             ) -> tuple[np.ndarray, np.ndarray]:
+        q1, v1 = self._plant.step(t, q[0], v[0], tau[0], h)
+        return q1[None], v1[None]
 
 
 #: A detected fault: (time [s], joint name, quantity, offending value).

@@ -7,7 +7,6 @@ matters for continuous joints (nq = 2 per joint). All derivatives are analytic.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -15,7 +14,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import DimensionError
-from .validation import check_keys, check_name, keyword_names, per_joint, positive, strict_keywords
+from .registry import BuildContext, Registry
+from .validation import per_joint, positive, strict_keywords
 
 
 @strict_keywords
@@ -211,45 +211,42 @@ def default_reference(home: np.ndarray, joint_range: np.ndarray) -> Sinusoid:
 
 
 # --------------------------------------------------------------------------- registry
-# A scenario's ``reference = {"type": name, key = value, ...}`` is built by REFERENCES[name]: a
-# factory ``(home, joint_range, **keys)`` whose keyword-only parameters are that type's keys.
-# ``home`` (nv,) [rad] is the robot's home position, ``joint_range`` (nv,) [rad] its joint ranges
-# (inf where unlimited); keys left out default to values relative to them.
+# A scenario's ``reference = {"type": name, key = value, ...}`` is built by
+# ``REFERENCES.make(name, ctx, **keys)``: a factory ``(ctx, **keys)`` whose keyword-only
+# parameters are that type's keys. ``ctx.home`` (nv,) [rad] is the robot's home position,
+# ``ctx.joint_range`` (nv,) [rad] its joint ranges (inf where unlimited); keys left out default
+# to values relative to them.
+
+#: Registry: reference type → factory ``(ctx, **keys)``; its keys are positions [rad], omega
+#: [rad/s], times [s]. ``default`` is :func:`default_reference`; a sinusoid's offset and a
+#: quintic's start default to ``home``, its goal to ``home + 0.3``.
+REFERENCES: Registry[Trajectory] = Registry("reference type")
 
 
-def _default(home: np.ndarray, joint_range: np.ndarray) -> Trajectory:
-    return default_reference(home, joint_range)
+@REFERENCES.register("default")
+def _default(ctx: BuildContext) -> Trajectory:
+    """A sinusoid about home any arm can follow (:func:`default_reference`)."""
+    return default_reference(ctx.home, ctx.joint_range)
 
 
-def _sinusoid(home: np.ndarray, joint_range: np.ndarray, *, amplitude: Any = 0.2,
-              omega: Any = Sinusoid.omega, offset: Any = None, phase: Any = Sinusoid.phase,
-              ) -> Trajectory:
+@REFERENCES.register("sinusoid")
+def _sinusoid(ctx: BuildContext, *, amplitude: Any = 0.2, omega: Any = Sinusoid.omega,
+              offset: Any = None, phase: Any = Sinusoid.phase) -> Trajectory:
+    """Offset + amplitude · sin(omega t + phase), per joint (offset: home)."""
+    home = ctx.home
     return Sinusoid(amplitude=per_joint("sinusoid amplitude", amplitude, home.size), omega=omega,
                     offset=home if offset is None else offset, phase=phase)
 
 
-def _quintic(home: np.ndarray, joint_range: np.ndarray, *, start: Any = None, goal: Any = None,
-             duration: float = 2.0, t0: float = Quintic.t0) -> Trajectory:
+@REFERENCES.register("quintic")
+def _quintic(ctx: BuildContext, *, start: Any = None, goal: Any = None, duration: float = 2.0,
+             t0: float = Quintic.t0) -> Trajectory:
+    """A quintic rest-to-rest move from start (home) to goal (home + 0.3) over duration."""
+    home = ctx.home
     return Quintic(start=home if start is None else start,
                    goal=home + 0.3 if goal is None else goal, duration=duration, t0=t0)
 
 
-#: Registry: reference type → factory ``(home, joint_range, **keys)``; its keyword-only parameters
-#: are the type's keys (positions [rad], omega [rad/s], times [s]). ``default`` is
-#: :func:`default_reference`; a sinusoid's offset and a quintic's start default to ``home``,
-#: its goal to ``home + 0.3``.
-REFERENCES: dict[str, Callable[..., Trajectory]] = {
-    "default": _default, "sinusoid": _sinusoid, "quintic": _quintic,
-}
-
-
-def reference_keys(kind: str) -> tuple[str, ...]:
-    """The keys a reference of type ``kind`` accepts (unknown types list the valid ones)."""
-    return keyword_names(REFERENCES[check_name("reference type", kind, REFERENCES)])
-
-
 def make_reference(kind: str, home: np.ndarray, joint_range: np.ndarray, **params: Any) -> Trajectory:
     """The reference of type ``kind`` (a :data:`REFERENCES` name) about ``home`` (nv,) [rad]."""
-    check_keys(f"reference {kind!r}", params, reference_keys(kind))
-    home = np.asarray(home, dtype=float)
-    return REFERENCES[kind](home, np.asarray(joint_range, dtype=float), **params)
+    return REFERENCES.make(kind, BuildContext.of_joints(home, joint_range), **params)

@@ -167,3 +167,17 @@ def no_zero_limits(limit: np.ndarray) -> np.ndarray:
     out = np.where(limit > 0, limit, np.inf)
     out.setflags(write=False)
     return out
+
+
+def check_steps(control_dt: float, physics_dt: float) -> int:
+    """Number of physics steps per control period; error unless it is a whole number ≥ 1."""
+    positive("control_dt", control_dt)
+    positive("physics_dt", physics_dt)
+    ratio = control_dt / physics_dt
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise ParameterError(
+            f"control_dt ({control_dt:g} s) must be an integer multiple of physics_dt "
+            f"({physics_dt:g} s); the ratio is {ratio:g}"
+        )
+    return n

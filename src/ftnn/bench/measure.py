@@ -68,7 +68,7 @@ def bare_loop(setup: Setup) -> tuple[np.ndarray, float]:
     be a computed-torque scenario (its controller's gains are used).
     """
     s = setup.scenario
-    model, ref = setup.plant.model, setup.reference
+    model, ref = setup.robot.model, setup.reference
     data = model.createData()
     mass = Dynamics(setup.nominal_model).mass_matrix
     nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
@@ -76,7 +76,7 @@ def bare_loop(setup: Setup) -> tuple[np.ndarray, float]:
     kp, kd = np.asarray(gains["kp"]), np.asarray(gains["kd"])
     h, n = s.control_dt, int(round(s.duration / s.control_dt))
     neutral = pin.neutral(model)
-    vector_space = setup.plant.vector_space and not neutral.any()
+    vector_space = setup.plant.joint_space.flat
 
     def integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return q + dq if vector_space else pin.integrate(model, q, dq)

@@ -187,7 +187,8 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepT
     the states of ``result`` (a run of ``setup``), next to single Pinocchio and NumPy calls.
     """
     plant, c, traj = setup.plant, setup.controller, setup.reference
-    model, data = plant.model, plant.model.createData()
+    model = setup.robot.model
+    data = model.createData()
     nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
     t, q, v, tau, h = result.t, result.q, result.v, result.tau_applied, CONTROL_DT
     block = min(BLOCK, max(1, result.steps // 2))

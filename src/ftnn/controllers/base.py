@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -17,6 +18,7 @@ import pinocchio as pin
 from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
+from ..joint_space import JointSpace
 from ..trajectories import Reference
 from ..validation import no_zero_limits, per_joint, positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
@@ -44,14 +46,17 @@ class Controller(abc.ABC):
 
     name: ClassVar[str]
     Params: ClassVar[type]
+    #: The law over a batch axis in one call (None: the runs are computed each in turn).
+    vectorised: ClassVar[type[BatchController] | None] = None
 
     def __init__(self, model: pin.Model, params: Any = None, *, friction: Friction | None = None,
                  control_dt: float = DEFAULT_CONTROL_DT, bandwidth: float | None = None,
                  effort_limit: Any = None, **overrides: Any) -> None:
         self.dynamics = Dynamics(model)
         self.nv = model.nv
-        # nq == nv: every joint is a 1-DoF (or vector-space) joint, where q1 ⊖ q0 = q1 − q0
-        self._vector_space = model.nq == model.nv
+        #: The nominal model's configuration space (q ⊖ q_ref, coordinates).
+        self.joint_space = JointSpace(model)
+        self._vector_space = self.joint_space.vector_space  # q1 ⊖ q0 = q1 − q0 (the hot path)
         self.friction = friction
         self.control_dt = positive("control_dt", control_dt)
         self.bandwidth = (default_bandwidth(self.control_dt) if bandwidth is None
@@ -100,7 +105,7 @@ class Controller(abc.ABC):
 
     def configuration_error(self, q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
         """``q ⊖ q_ref`` (nv,): ``pin.difference``, or plain subtraction where nq = nv."""
-        return q - q_ref if self._vector_space else pin.difference(self.dynamics.model, q_ref, q)
+        return q - q_ref if self._vector_space else self.joint_space.difference(q_ref, q)
 
     def unsaturated(self, tau: np.ndarray) -> np.ndarray | None:
         """Mask (nv,) of the joints whose command ``tau`` is within the effort limit, i.e. will be
@@ -111,6 +116,88 @@ class Controller(abc.ABC):
     def nominal_friction(self, v: np.ndarray) -> np.ndarray:
         """F0(v) (nv,), zero if the controller was given no friction model."""
         return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
+
+    @classmethod
+    def batch(cls, controllers: Sequence[Controller]) -> BatchController:
+        """These controllers (one per run, planned and reset) over a leading batch axis, for
+        :func:`ftnn.simulate_batch`: the law's :attr:`vectorised` form where every controller
+        is of this class on a vector-space model and the form applies, else
+        :class:`StackedControllers` (each computes its own run).
+        """
+        form = cls.vectorised
+        if (form is not None and all(type(c) is cls and c._vector_space for c in controllers)
+                and form.applies(controllers)):
+            return form(controllers)
+        return StackedControllers(controllers)
+
+
+class BatchController(abc.ABC):
+    """B controllers of lockstep runs: ``compute(t, q (B, nq), v (B, nv), ref) -> τ (B, nv)``,
+    with one reference shared by every run.
+    """
+
+    controllers: tuple[Controller, ...]
+
+    def __init__(self, controllers: Sequence[Controller]) -> None:
+        self.controllers = tuple(controllers)
+
+    @classmethod
+    def applies(cls, controllers: Sequence[Controller]) -> bool:
+        """Whether this form can run these controllers together (default: yes)."""
+        return True
+
+    @abc.abstractmethod
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """Each run's torque (B, nv) [N·m]."""
+
+    def diagnostics(self) -> dict[str, Any]:
+        """None are logged over a batch (a sweep reads the runs' errors and torques)."""
+        return {}
+
+
+@strict_keywords
+class StackedControllers(BatchController):
+    """Any controllers over a batch axis, each computing its own run (the generic batch)."""
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """Each run's :meth:`Controller.compute`, stacked."""
+        return np.stack([c.compute(t, qi, vi, ref) for c, qi, vi in zip(self.controllers, q, v)])
+
+
+@strict_keywords
+class InverseDynamicsBatch(BatchController):
+    """Laws ``τ = M0 a + C0 q̇ + G0 (+ F0(q̇))`` over a batch of vector-space runs: the commanded
+    acceleration ``a = acceleration(t, q, v, ref)`` (B, nv) from the subclass, elementwise over
+    the batch, and the torque one RNEA per run on its own nominal model (a ``ModelPool`` cannot
+    do this: its ``rneaInParallel`` uses the model of the thread, not of the batch item).
+    """
+
+    def __init__(self, controllers: Sequence[Controller], friction: bool = True) -> None:
+        super().__init__(controllers)
+        self._nominal = [(c.dynamics.model, c.dynamics.model.createData()) for c in controllers]
+        fr = [c.friction for c in controllers] if friction else [None]
+        self._friction = None if fr[0] is None else Friction(
+            viscous=stack([f.viscous for f in fr]),  # type: ignore[union-attr]
+            coulomb=stack([f.coulomb for f in fr]))  # type: ignore[union-attr]
+
+    def nominal_torque(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``M0 a + C0 q̇ + G0`` of every run's own nominal model (one RNEA each), (B, nv)."""
+        rnea = pin.rnea
+        return np.array([rnea(m, d, qi, vi, ai) for (m, d), qi, vi, ai in zip(self._nominal, q, v, a)])
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """The commanded acceleration of every run (B, nv) [rad/s²] (a subclass's law)."""
+        raise NotImplementedError
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """``M0 a + C0 q̇ + G0 + F0(q̇)`` of every run (B, nv)."""
+        tau = self.nominal_torque(q, v, self.acceleration(t, q, v, ref))
+        return tau if self._friction is None else tau + self._friction.torque(v)
+
+
+def stack(values: Sequence[Any]) -> np.ndarray:
+    """Per-run values (each a scalar or (nv,)) as one float array with a leading batch axis."""
+    return np.stack([np.asarray(x, dtype=float) for x in values])
 
 
 @strict_keywords

@@ -10,13 +10,14 @@ Kd = 200 /s). The gains are in acceleration units, so ``M0`` already scales them
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..trajectories import Reference
 from ..validation import per_joint, strict_keywords
-from .base import Controller
+from .base import Controller, InverseDynamicsBatch, stack
 from .tuning import linear_gains
 
 
@@ -64,3 +65,20 @@ class ComputedTorque(Controller):
         dyn = self.dynamics
         a_cmd = commanded_acceleration(ref.a, e, de, self.kp, self.kd)
         return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)
+
+
+@strict_keywords
+class ComputedTorqueBatch(InverseDynamicsBatch):
+    """Computed torque over a batch: ``q̈d − Kp e − Kd ė`` on stacked gains, RNEA per run."""
+
+    def __init__(self, controllers: Sequence[Controller]) -> None:
+        super().__init__(controllers)
+        self.kp = stack([c.kp for c in controllers])  # type: ignore[attr-defined]
+        self.kd = stack([c.kd for c in controllers])  # type: ignore[attr-defined]
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """``q̈d − Kp (q − q_d) − Kd (v − v_d)`` (B, nv)."""
+        return commanded_acceleration(ref.a, q - ref.q, v - ref.v, self.kp, self.kd)
+
+
+ComputedTorque.vectorised = ComputedTorqueBatch

@@ -32,13 +32,14 @@ The paper's presets (:mod:`ftnn.paper`) pass the paper's Kp = 1000, Kd = 500 exp
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..trajectories import Reference
 from ..validation import per_joint, positive, strict_keywords
-from .base import Controller
+from .base import Controller, InverseDynamicsBatch, stack
 from .finite_time import check_exponent, sig
 from .tuning import ERROR_SCALE, finite_time_gain, linear_gains
 
@@ -69,7 +70,8 @@ class FIDCParams:
 
 
 def commanded_acceleration(a_ref: np.ndarray, e: np.ndarray, de: np.ndarray, kp: np.ndarray,
-                           kd: np.ndarray, alpha1: float, alpha2: float) -> np.ndarray:
+                           kd: np.ndarray, alpha1: float | np.ndarray,
+                           alpha2: float | np.ndarray) -> np.ndarray:
     """``q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2`` of eq. (52) [rad/s²], elementwise: shapes (nv,) or
     with leading batch axes.
     """
@@ -105,3 +107,24 @@ class FIDC(Controller):
         dyn = self.dynamics
         a_cmd = commanded_acceleration(ref.a, e, de, self.kp, self.kd, self.alpha1, self.alpha2)
         return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)
+
+
+@strict_keywords
+class FIDCBatch(InverseDynamicsBatch):
+    """Eq. (52) over a batch: the exponents' signed powers on stacked gains, RNEA per run."""
+
+    def __init__(self, controllers: Sequence[Controller]) -> None:
+        super().__init__(controllers)
+        cs: list[FIDC] = [c for c in controllers if isinstance(c, FIDC)]
+        self.kp, self.kd = stack([c.kp for c in cs]), stack([c.kd for c in cs])
+        same = all((c.alpha1, c.alpha2) == (cs[0].alpha1, cs[0].alpha2) for c in cs)
+        self.alpha1: float | np.ndarray = cs[0].alpha1 if same else stack([[c.alpha1] for c in cs])
+        self.alpha2: float | np.ndarray = cs[0].alpha2 if same else stack([[c.alpha2] for c in cs])
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """``q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2`` (B, nv)."""
+        return commanded_acceleration(ref.a, q - ref.q, v - ref.v, self.kp, self.kd, self.alpha1,
+                                      self.alpha2)
+
+
+FIDC.vectorised = FIDCBatch

@@ -58,7 +58,7 @@ def check_alpha(alpha: Any) -> float:
     return check_exponent("alpha", alpha, " (eq. 7; Remark 2 advises 0.7 < alpha < 0.9)")
 
 
-def sig(x: np.ndarray, alpha: float) -> np.ndarray:
+def sig(x: np.ndarray, alpha: float | np.ndarray) -> np.ndarray:
     """``Sig(x)^α = |x|^α sgn(x)`` elementwise, eq. (7), with ``sgn(0) = 0`` (eq. 8).
 
     ``copysign(|x|^α, x)`` gives ``±0`` at ``x = ±0``, i.e. 0, as eq. (8) requires.

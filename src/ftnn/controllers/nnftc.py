@@ -44,6 +44,7 @@ directly) the joint limits and velocity limits.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -55,7 +56,7 @@ from ..errors import DimensionError, ParameterError
 from ..kernels import law
 from ..rbf import JointwiseRBF, RBFNetwork
 from ..validation import per_joint, positive, strict_keywords
-from .base import AdaptationClock
+from .base import AdaptationClock, Controller, InverseDynamicsBatch, stack
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
 
@@ -350,3 +351,56 @@ class NNFTC(FTC):
         diag["w_hat"], diag["tau1"] = out[law.W_HAT], out[law.TAU1]
         diag["theta_norm"] = self._theta_norm
         return diag
+
+
+@strict_keywords
+class NNFTCBatch(InverseDynamicsBatch):
+    """Eqs. (46)–(47) of B runs in one compiled call (:func:`ftnn.kernels.law.law_batch`, the
+    law of :meth:`NNFTC.compute` over a batch axis) on each run's own packed gains, network and
+    θ̂, with the torque from each run's nominal model (RNEA).
+    """
+
+    def __init__(self, controllers: Sequence[Controller]) -> None:
+        super().__init__(controllers, friction=False)
+        cs: list[NNFTC] = [c for c in controllers if isinstance(c, NNFTC)]
+        self._cs = cs
+        self._work = stack([c._work for c in cs])  # θ̂, φ, Γ z of every run (B, 2m + 1, nv)
+        self._gains, self._consts = stack([c._gains for c in cs]), stack([c._consts for c in cs])
+        self._net, self._node_factor = stack([c._net for c in cs]), stack([c._node_factor for c in cs])
+        self._leakage = stack([c.leakage for c in cs])
+        self._freeze_after = stack([c.freeze_after for c in cs])
+        self._reference_input = cs[0].input == "reference"
+        self._t_prev: float | None = None
+
+    @classmethod
+    def applies(cls, controllers: Sequence[Controller]) -> bool:
+        """The runs share the network's input, layout, centres and widths, the boundary layer
+        and the exponent α (their gains and weights may differ).
+        """
+        cs = [c for c in controllers if isinstance(c, NNFTC)]
+        c0 = cs[0]
+        for c in cs[1:]:
+            if (c.input, c.layout, c.boundary, c.alpha) != (c0.input, c0.layout, c0.boundary,
+                                                            c0.alpha):
+                return False
+            if c.network is not None and c0.network is not None and not (
+                    np.array_equal(c.network.centers, c0.network.centers)
+                    and np.array_equal(c.network.widths, c0.network.widths)):
+                return False
+        return True
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+        """Each run's τ (B, nv) after its θ̂ update (eq. 47), anti-windup as a single run's."""
+        prev, self._t_prev = self._t_prev, t
+        dt = np.where(t <= self._freeze_after, 0.0 if prev is None else t - prev, 0.0)
+        batch = q.shape[0]
+        rqd, rvd, rad = (np.repeat(x[None], batch, axis=0) for x in (ref.q, ref.v, ref.a))
+        xq, xv = (rqd, rvd) if self._reference_input else (q, v)
+        out = law.law_batch(q, rqd, v, rvd, rad, xq, xv, self._work, self._gains, self._consts,
+                            self._net, self._node_factor, dt, 1.0 - dt * self._leakage)
+        tau = self.nominal_torque(q, v, np.ascontiguousarray(out[:, law.A_CMD]))
+        law.windup_batch(self._work, self._gains, self._consts, out, tau)
+        return tau
+
+
+NNFTC.vectorised = NNFTCBatch

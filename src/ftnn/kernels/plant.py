@@ -1,7 +1,7 @@
-"""Compiled arithmetic of :class:`ftnn.plant.Plant`: the RK4 stage combinations, the implicit
+"""Compiled arithmetic of :class:`ftnn.plants.PinocchioPlant`: the RK4 stage combinations, the implicit
 friction step (backward Euler, the Coulomb box problem) and the position correction.
 
-The algorithm is the one of :mod:`ftnn.plant` (its module docstring); these kernels only do its
+The algorithm is the one of :mod:`ftnn.plants.pinocchio` (its module docstring); these kernels only do its
 NumPy arithmetic in a few compiled calls between Pinocchio's ``aba`` and ``computeMinverse``.
 The RK4 combinations are the same floating-point operations in the same order as the NumPy
 formulas (bit for bit); matrix-vector products and the stuck joints' solve (a Cholesky
@@ -322,4 +322,19 @@ def sine_sum_values(scale: np.ndarray, omega: np.ndarray, phase: np.ndarray, tim
             for c in range(1, c_n):
                 s += np.sin(omega[c, j] * t + phase[c, j])
             out[k, j] = scale[j] * s
+    return out
+
+
+@kernel
+def friction_rows(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray, moved: np.ndarray,
+                  fv: np.ndarray, fc: np.ndarray, has: np.ndarray, h: float, coulomb: bool,
+                  ) -> np.ndarray:
+    """:func:`friction_correction` of B runs in one call: ``k_inv`` (B, nv, nv), the others
+    (B, nv) (``has`` boolean); a fresh (B, 2, nv) array of (dq, v⁺) per run.
+    """
+    b, n = v.shape
+    out = np.empty((b, 2, n))
+    for i in range(b):
+        out[i] = friction_correction(k_inv[i], v[i], v_star[i], moved[i], fv[i], fc[i], has[i],
+                                     h, coulomb)
     return out

@@ -12,14 +12,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..controllers import Controller, make_controller
-from ..disturbances import make_disturbance
+from ..controllers import CONTROLLERS, Controller
+from ..disturbances import DISTURBANCES
 from ..errors import SimulationDiverged
 from ..friction import Friction
-from ..plant import Plant
+from ..plants import DEFAULT_PLANT, PLANTS, Plant
+from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
-from ..trajectories import Trajectory, make_reference
+from ..trajectories import REFERENCES, Trajectory
 from ..uncertainty import perturb
 from ..validation import per_joint, strict_keywords
 from .record import Scenario, spec_type
@@ -65,23 +66,19 @@ def build(scenario: Scenario) -> Setup:
         if s.perturb:
             nominal = perturb(nominal, s.perturb, s.seed)
     friction = plant_friction(s, robot)
-    dist = {k: v for k, v in s.disturbance.items() if k != "type"}
-    plant = Plant(
-        robot.model,
-        friction=friction,
-        disturbance=make_disturbance(spec_type("disturbance", s.disturbance), nv, s.seed, **dist),
-        effort_limit=robot.effort_limit if s.saturate else None,
-        joint_names=robot.joint_names,
-    )
+    limit = robot.effort_limit if s.saturate else None
+    ctx = BuildContext.of_robot(robot, seed=s.seed, control_dt=s.control_dt,
+                                physics_dt=s.physics_dt, duration=s.duration)
+    reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
+    disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
+                                    **_keys(s.disturbance))
+    ctx = ctx.with_(plant_friction=friction, disturbance=disturbance, effort_limit=limit)
+    plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
-    controller = make_controller(s.controller, nominal, friction=nominal_friction,
-                                 control_dt=s.control_dt, bandwidth=s.bandwidth,
-                                 effort_limit=robot.effort_limit if s.saturate else None,
-                                 **dict(s.controller_params))
-    ref = {k: v for k, v in s.reference.items() if k != "type"}
-    reference = make_reference(spec_type("reference", s.reference), robot.home(),
-                               robot.joint_range(), **ref)
+    ctx = ctx.with_(nominal_model=nominal, nominal_friction=nominal_friction,
+                    bandwidth=s.bandwidth)
+    controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = np.broadcast_to(np.asarray(s.initial_offset, float), (nv,))
     q0 = robot.configuration(qd0 + offset)
@@ -90,6 +87,11 @@ def build(scenario: Scenario) -> Setup:
     else:
         v0 = per_joint("initial_velocity", s.initial_velocity, nv).copy()
     return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
+
+
+def _keys(spec: Any) -> dict[str, Any]:
+    """A registry table's keys (all but its ``type``)."""
+    return {k: v for k, v in spec.items() if k != "type"}
 
 
 def run(scenario: Scenario) -> SimulationResult:
@@ -110,9 +112,11 @@ def provenance(setup: Setup) -> dict[str, Any]:
              f"disturbance {spec_type('disturbance', s.disturbance)}"]
     if spec_type("reference", s.reference) != "default":
         parts.append(f"reference {spec_type('reference', s.reference)}")
+    if s.plant != DEFAULT_PLANT:
+        parts.append(f"plant {s.plant}")
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
-            "controller": s.controller, "scenario": ", ".join(parts)}
+            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts)}
 
 
 def simulate_setup(setup: Setup,

@@ -18,13 +18,13 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from ..controllers import CONTROLLERS
-from ..disturbances import disturbance_keys
+from ..disturbances import DISTURBANCES
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
-from ..plant import check_steps
+from ..plants import DEFAULT_PLANT, PLANTS
 from ..sensors import SENSOR_KEYS, SensorModel
-from ..trajectories import reference_keys
-from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
+from ..trajectories import REFERENCES
+from ..validation import check_keys, check_steps, did_you_mean, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -85,6 +85,8 @@ class Scenario:
             ``position_noise`` [rad], ``velocity`` (``"exact"``, ``"difference"``,
             ``"filtered"``), ``velocity_cutoff`` [Hz], ``delay_steps``; the noise is seeded by
             ``seed``. Default (empty): the true q, q̇ at once.
+        plant: The true plant's name in :data:`ftnn.plants.PLANTS` (default ``"pinocchio"``,
+            ftnn's own).
 
     """
 
@@ -111,14 +113,16 @@ class Scenario:
     initial_velocity: float | tuple[float, ...] | str = 0.0
     saturate: bool = False
     sensors: Mapping[str, Any] = field(default_factory=FrozenMap)
+    plant: str = DEFAULT_PLANT
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
             object.__setattr__(self, f.name, freeze(getattr(self, f.name)))
         if isinstance(self.lock, str) or not all(isinstance(n, str) for n in self.lock):
             raise ParameterError(f"lock must be a list of joint names, got {self.lock!r}")
-        check_name("controller", self.controller, CONTROLLERS)
-        params = [f.name for f in dataclasses.fields(CONTROLLERS[self.controller].Params)]
+        CONTROLLERS.check(self.controller)
+        PLANTS.check(self.plant)
+        params = list(CONTROLLERS.keys_of(self.controller))
         unknown = sorted(set(self.controller_params) - set(params))
         if unknown:  # the wording of the controllers' own check, raised before anything is built
             raise ParameterError(f"unknown parameter(s) {unknown} for controller "
@@ -147,10 +151,10 @@ class Scenario:
             raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
         check_keys("sensors", self.sensors, SENSOR_KEYS)
         self.sensor_model()  # validates the values
-        for name, spec, keys in (("disturbance", self.disturbance, disturbance_keys),
-                                 ("reference", self.reference, reference_keys)):
+        for name, spec, registry in (("disturbance", self.disturbance, DISTURBANCES),
+                                     ("reference", self.reference, REFERENCES)):
             kind = spec_type(name, spec)
-            check_keys(f"{name} {kind!r}", [k for k in spec if k != "type"], keys(kind))
+            check_keys(f"{name} {kind!r}", [k for k in spec if k != "type"], registry.keys_of(kind))
             for key, value in spec.items():  # every key of either registry is numeric (None: its
                 # default)
                 if key != "type" and value is not None and not _numbers(value):

@@ -3,8 +3,8 @@ amplitudes and controllers, on a process pool or a Dask cluster, batched inside 
 
 - :mod:`.plan` — the runs (:class:`RunSpec`, :func:`plan`), each seeded from its own parameters;
 - :mod:`.engines` — :func:`map_jobs` on ``"process"`` or ``"dask"``;
-- :mod:`.runs` — a worker's job: build, simulate (batched or alone), reduce to a metrics row;
-- :mod:`.batched` — lockstep runs with Pinocchio's batched ABA and numpy over the batch axis;
+- :mod:`.runs` — a worker's job: build, simulate (in lockstep with :func:`ftnn.simulate_batch`
+  or alone), reduce to a metrics row;
 - :mod:`.summary`, :mod:`.figure` — the tables and the robustness figure;
 - :mod:`.bare` — the bare Pinocchio computed-torque loop the wall times are compared with.
 

@@ -18,7 +18,8 @@ import numpy as np
 
 from .. import metrics
 from ..errors import SimulationDiverged
-from ..scenario import build, simulate_setup
+from ..scenario import Setup, build, simulate_setup
+from ..simulation import simulate_batch
 from ..validation import strict_keywords
 from .engines import report, reporting
 from .plan import RunSpec
@@ -141,22 +142,46 @@ class Job:
     save_dir: str | None = None
 
 
-def run_job(job: Job) -> list[dict[str, Any]]:
-    """The rows of a job's runs (the engines' worker function)."""
-    from .batched import simulate_batch, unbatchable
+def lockstep_obstacle(setups: Sequence[Setup]) -> str | None:
+    """Why these runs cannot step together in one :func:`ftnn.simulate_batch`, or None.
 
+    Lockstep runs share the robot, the reference, the time steps and the controller's name;
+    they may differ in the nominal model (perturbation, seed) and the disturbance. Runs that
+    model sensors run alone (the batch feeds each law the true state).
+    """
+    s0 = setups[0].scenario
+    if not s0.sensor_model().exact:
+        return "the runs model sensors (encoder, noise, velocity estimate or delay)"
+    common = s0.replace(perturb=0.0, seed=0)
+    for s in setups[1:]:
+        if s.scenario.replace(perturb=0.0, seed=0, disturbance=s0.disturbance) != common:
+            return "the runs differ in more than the nominal model and the disturbance"
+    return None
+
+
+def run_job(job: Job) -> list[dict[str, Any]]:
+    """The rows of a job's runs (the engines' worker function): one lockstep batch
+    (:func:`ftnn.simulate_batch`) where the runs allow it, else each run alone.
+    """
     why = ("not asked" if not job.batch else "--save-runs writes each run's full result"
            if job.save_dir is not None else "one run" if len(job.specs) < 2 else None)
     if why is None:
         clock = Clock()
         setups = [build(s.scenario) for s in job.specs]
-        why = unbatchable(setups)
+        why = lockstep_obstacle(setups)
         if why is None:
+            s0 = setups[0].scenario
             progress = _Progress(len(setups))
-            outcomes = simulate_batch(setups, progress=progress.callback())
+            traces = simulate_batch(
+                [s.plant for s in setups], [s.controller for s in setups], setups[0].reference,
+                s0.duration, control_dt=s0.control_dt, physics_dt=s0.physics_dt,
+                q0=np.stack([s.q0 for s in setups]), v0=np.stack([s.v0 for s in setups]),
+                progress=progress.callback())
             progress.finish(steps(job.specs[0]))
             times = clock.split(len(job.specs))
-            return [row(s, o, "batched", times) for s, o in zip(job.specs, outcomes)]
+            return [row(s, Outcome(t) if t.status == "ok" else Outcome(None, t.diverged_at,
+                                                                        t.message), "batched", times)
+                    for s, t in zip(job.specs, traces)]
     return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
 
 

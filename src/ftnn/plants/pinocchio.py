@@ -31,22 +31,23 @@ compiled friction step. :func:`solve_coulomb_box` is the compiled box solver.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import partial
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from .disturbances import Disturbance, NoDisturbance
-from .dynamics import Dynamics
-from .errors import DimensionError, ParameterError
-from .friction import Friction
-from .kernels import plant as kernels
-from .kernels.plant import solve_coulomb_box
-from .validation import no_zero_limits, per_joint, positive, signal, strict_keywords
+from ..disturbances import Disturbance, NoDisturbance, stack
+from ..dynamics import Dynamics
+from ..errors import DimensionError
+from ..friction import Friction
+from ..joint_space import JointSpace
+from ..kernels import plant as kernels
+from ..kernels.plant import solve_coulomb_box
+from ..validation import no_zero_limits, per_joint, signal, strict_keywords
+from .base import BatchPlant, Instant, Plant
 
-__all__ = ["Instant", "Plant", "aba_in_parallel", "check_steps", "rk4", "solve_coulomb_box"]
+__all__ = ["PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4", "solve_coulomb_box"]
 
 #: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
 #: ~1.4x faster (3.2 against 4.4 µs per Panda state) when one process runs it, but ~1.6x slower
@@ -55,17 +56,8 @@ ACCELERATION_THREADS = 1
 
 
 @strict_keywords
-class Instant(NamedTuple):
-    """What acts on the plant at one instant, each (nv,): q̈ [rad/s²], friction and τd [N·m]."""
-
-    a: np.ndarray
-    friction: np.ndarray
-    disturbance: np.ndarray
-
-
-@strict_keywords
-class Plant:
-    """True plant of a robot, advanced by fixed steps.
+class PinocchioPlant(Plant):
+    """ftnn's own true plant of a robot on Pinocchio's algorithms, advanced by fixed steps.
 
     Args:
         model: The exact Pinocchio model (never shown to the controller).
@@ -77,10 +69,12 @@ class Plant:
 
     Friction and disturbance are fixed at construction (the step keeps values derived from
     them, and a scratch array: a plant steps one state at a time, like its ``pin.Data``).
-    ``vector_space`` says whether every joint is revolute or prismatic (then configurations are
-    advanced with ``q + dq``, in compiled code).
+    Where the joint space is a vector space (every joint revolute or prismatic) configurations
+    are advanced with ``q + dq``, in compiled code.
 
     """
+
+    name = "pinocchio"
 
     def __init__(
         self,
@@ -92,6 +86,8 @@ class Plant:
     ) -> None:
         self.dynamics = Dynamics(model)
         self.model = model
+        self.joint_space = JointSpace(model)
+        self._vector_space = self.joint_space.vector_space  # the compiled step's case
         nv = model.nv
         self.friction = friction if friction is not None else Friction.create(nv)
         self.disturbance = disturbance if disturbance is not None else NoDisturbance(nv)
@@ -113,12 +109,6 @@ class Plant:
         self._damped: tuple[float, pin.Model, pin.Data] | None = None  # h, armature + h fv
         self._pool: tuple[int, pin.ModelPool] | None = None  # accelerations(): threads, pool
         self._disturbed = not isinstance(self.disturbance, NoDisturbance)
-        #: True where every joint is a vector space (revolute, prismatic: nq = nv): q ⊕ dq = q + dq
-        #: and q1 ⊖ q0 = q1 − q0 exactly (checked once), so the step does NumPy's arithmetic.
-        q, dq = np.linspace(0.3, 0.9, model.nq), np.linspace(-0.7, 0.4, nv)
-        self.vector_space = model.nq == nv and bool(
-            np.array_equal(pin.integrate(model, q, dq), q + dq)
-            and np.array_equal(pin.difference(model, q, dq), dq - q))
         # RK4's forward dynamics (pin.aba returns a fresh array)
         self._aba = partial(pin.aba, model, self.dynamics.data)
         # The vector-space step's stages, one row each (ftnn.kernels.plant; no state is kept
@@ -138,47 +128,13 @@ class Plant:
         self._tau_d_at = self.disturbance.at_times  # τd at the step's three instants …
         self._times = np.empty(3)  # … t, t + h/2, t + h (a scratch array)
 
-    @property
-    def nq(self) -> int:
-        """Configuration dimension."""
-        return self.model.nq
-
-    @property
-    def nv(self) -> int:
-        """Velocity dimension."""
-        return self.model.nv
-
-    def saturate(self, tau: np.ndarray) -> np.ndarray:
-        """Applied torque: ``tau`` clipped to the effort limits (unchanged without saturation)."""
-        limit = self.effort_limit
-        if limit is None:
-            return tau
-        return np.minimum(np.maximum(tau, -limit), limit)  # np.clip without its Python wrapper
-
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Instant:
-        """True q̈, joint friction and disturbance at (t, q, v) under applied torque ``tau``.
-
-        Sliding joints feel ``fv v + fc sgn(v)``; a joint at rest (v = 0) sticks while its load
-        stays within ``fc`` (the box problem of the step, at the acceleration level), so a stuck
-        joint has q̈ = 0 and its friction is whatever holds it. One instant of
-        :meth:`accelerations`.
-
-        Returns:
-            ``Instant(a, friction, disturbance)``: q̈ (nv,) [rad/s²], the friction torque f and
-            τd(t) (nv,, read-only) [N·m], with ``M a + C v + G + f + τd = tau``.
-
-        """
-        a, friction, disturbance = self.accelerations(
-            np.array([t], dtype=float), np.asarray(q, dtype=float)[None],
-            np.asarray(v, dtype=float)[None], np.asarray(tau, dtype=float)[None])
-        disturbance = disturbance[0]
-        disturbance.setflags(write=False)
-        return Instant(a[0], friction[0], disturbance)
-
     def accelerations(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       threads: int = ACCELERATION_THREADS) -> Instant:
-        """:meth:`acceleration` at N instants at once (a whole log; row i is what the plant
-        feels at ``(t[i], q[i], v[i], tau[i])``, independently of the other rows).
+        """What the plant feels at N instants at once (a whole log; row i at ``(t[i], q[i],
+        v[i], tau[i])``, independently of the other rows). Sliding joints feel ``fv v + fc
+        sgn(v)``; a joint at rest (v = 0) sticks while its load stays within ``fc`` (the box
+        problem of the step, at the acceleration level), so a stuck joint has q̈ = 0 and its
+        friction is whatever holds it.
 
         One ``pin.abaInParallel`` over the batch (a ``pin.ModelPool`` of the model, made on
         the first call, with ``threads`` threads), τd from one ``disturbance.at_times(t)``;
@@ -239,7 +195,7 @@ class Plant:
             d = self._tau_d_at(times)
         else:
             d = self._zeros3
-        if not self.vector_space:
+        if not self._vector_space:
             return self._step_manifold(q, v, tau - d[0], tau - d[1], tau - d[2], h)
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
@@ -290,6 +246,91 @@ class Plant:
         self._damped = (h, damped, damped.createData())
         return self._damped
 
+    @classmethod
+    def batch(cls, plants: Sequence[Plant]) -> BatchPlant:
+        """:class:`PinocchioBatch` where the runs share one vector-space model (else stacked)."""
+        first = plants[0]
+        if (first.vector_space and all(isinstance(p, PinocchioPlant) for p in plants)
+                and all(p.model == first.model for p in plants)):  # type: ignore[attr-defined]
+            return PinocchioBatch(plants)  # type: ignore[arg-type]
+        return super().batch(plants)
+
+
+@strict_keywords
+class PinocchioBatch(BatchPlant):
+    """B runs of one robot's :class:`PinocchioPlant` (one vector-space model; friction,
+    disturbance and limits may differ per run), states (B, nv).
+
+    Each RK4 stage is one ``abaInParallel`` over the batch (a ``ModelPool`` of the model, one
+    thread); K = M + h Fv per run from ABA of the damped model on unit torques; the friction
+    step is the plant's own compiled one, per run (:func:`ftnn.kernels.plant.friction_rows`).
+    Agrees with each run's :meth:`PinocchioPlant.step` to round-off (ABA's columns against
+    ``computeMinverse`` sum in another order).
+    """
+
+    def __init__(self, plants: Sequence[PinocchioPlant]) -> None:
+        self.plants = tuple(plants)
+        model = plants[0].model
+        self._model = model
+        self._pool = pin.ModelPool(model, 1)
+        self._fv = np.stack([p._fv for p in plants])
+        self._fc = np.stack([p._fc for p in plants])
+        self._has = self._fc > 0
+        self._coulomb = bool(self._has.any())
+        self._friction = any(p._friction for p in plants)
+        self._damped: tuple[float, pin.ModelPool] | None = None  # h, the pool of K
+        limits = [p.effort_limit for p in plants]
+        self._limit = None if any(x is None for x in limits) else np.stack(limits)  # type: ignore
+        self._mixed_limits = self._limit is None and any(x is not None for x in limits)
+        self._disturbance = stack([p.disturbance for p in plants])
+        self._units: tuple[np.ndarray, list[np.ndarray]] | None = None  # v = 0, unit torques
+
+    def saturate(self, tau: np.ndarray) -> np.ndarray:
+        """Each run's torque clipped to its limits (one NumPy call where every run has some)."""
+        if self._mixed_limits:
+            return super().saturate(tau)
+        limit = self._limit
+        return tau if limit is None else np.minimum(np.maximum(tau, -limit), limit)
+
+    def _aba(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return aba_in_parallel(1, self._pool, q, v, u)
+
+    @staticmethod
+    def _integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return q + dq  # a vector-space model
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`PinocchioPlant.step` of every run: (B, nv), (B, nv)."""
+        d = self._disturbance
+        q_new, v_new = rk4(self._aba, self._integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
+                           tau - d(t + h), h)
+        if not self._friction:
+            return q_new, v_new
+        out = kernels.friction_rows(self._k_inv(q_new, h), v, v_new, q_new - q, self._fv,
+                                    self._fc, self._has, h, self._coulomb)
+        return q + out[:, 0], out[:, 1]
+
+    def _k_inv(self, q: np.ndarray, h: float) -> np.ndarray:
+        """(M(q) + h Fv)⁻¹ of every run, (B, nv, nv): ABA of the damped model on unit torques."""
+        if self._damped is None or self._damped[0] != h:
+            if not all(np.array_equal(self._fv[0], fv) for fv in self._fv):
+                raise DimensionError("PinocchioBatch: the runs' viscous friction differs")
+            damped = pin.Model(self._model)  # K = M + h Fv as armature, no gravity: aba → K⁻¹ τ
+            damped.armature = np.array(self._model.armature) + h * self._fv[0]
+            damped.gravity = pin.Motion.Zero()
+            self._damped = (h, pin.ModelPool(damped, 1))
+        pool = self._damped[1]
+        batch, nv = q.shape
+        if self._units is None or self._units[0].shape[0] != batch:
+            zero = np.zeros((batch, nv))
+            self._units = (zero, [np.repeat(np.eye(nv)[i:i + 1], batch, axis=0) for i in range(nv)])
+        zero, units = self._units
+        out = np.empty((batch, nv, nv))
+        for i, unit in enumerate(units):
+            out[:, :, i] = aba_in_parallel(1, pool, q, zero, unit)
+        return out
+
 
 def aba_in_parallel(threads: int, pool: pin.ModelPool, q: np.ndarray, v: np.ndarray,
                     u: np.ndarray) -> np.ndarray:
@@ -322,17 +363,3 @@ def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
     a4 = forward(integrate(q, h * v3), v4, u1)
     return (integrate(q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)),
             v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4))
-
-
-def check_steps(control_dt: float, physics_dt: float) -> int:
-    """Number of physics steps per control period; error unless it is a whole number ≥ 1."""
-    positive("control_dt", control_dt)
-    positive("physics_dt", physics_dt)
-    ratio = control_dt / physics_dt
-    n = round(ratio)
-    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
-        raise ParameterError(
-            f"control_dt ({control_dt:g} s) must be an integer multiple of physics_dt "
-            f"({physics_dt:g} s); the ratio is {ratio:g}"
-        )
-    return n

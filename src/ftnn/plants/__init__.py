@@ -1,0 +1,34 @@
+"""True plants behind one interface (:class:`Plant`), looked up by name in :data:`PLANTS`.
+
+- :mod:`.base`: the interface, its batch form and :class:`Instant`;
+- :mod:`.joint_space`: configurations and joint coordinates (:class:`JointSpace`);
+- :mod:`.pinocchio`: ftnn's own plant on Pinocchio (``plant = "pinocchio"``, the default).
+
+A scenario's ``plant = "name"`` is built by ``PLANTS.make(name, ctx)`` from the build context
+(the robot, the plant's friction and disturbance, the effort limits where it saturates).
+"""
+
+from __future__ import annotations
+
+from ..joint_space import JointSpace
+from ..registry import BuildContext, Registry
+from .base import BatchPlant, Instant, Plant, StackedPlants
+from .pinocchio import PinocchioBatch, PinocchioPlant
+
+#: Registry: plant name → factory ``(ctx, **keys)``.
+PLANTS: Registry[Plant] = Registry("plant")
+
+
+@PLANTS.register("pinocchio", target=PinocchioPlant)
+def _pinocchio(ctx: BuildContext) -> Plant:
+    """Ftnn's own plant: the exact model, friction and τd, RK4 with implicit friction."""
+    robot = ctx.require_robot("the pinocchio plant")
+    return PinocchioPlant(robot.model, friction=ctx.plant_friction, disturbance=ctx.disturbance,
+                          effort_limit=ctx.effort_limit, joint_names=robot.joint_names)
+
+
+#: The plant a scenario gets unless it names one.
+DEFAULT_PLANT = "pinocchio"
+
+__all__ = ["DEFAULT_PLANT", "PLANTS", "BatchPlant", "Instant", "JointSpace", "PinocchioBatch",
+           "PinocchioPlant", "Plant", "StackedPlants"]
