@@ -15,43 +15,13 @@ from ftnn.disturbances import SinusoidalDisturbance, make_disturbance
 from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError
 from ftnn.friction import Friction
+from ftnn.kernels.reference import solve_coulomb_box as reference_box
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.pinocchio import rk4, solve_coulomb_box
 from ftnn.simulation import simulate
 
-# ----------------------------------------------------------------- the NumPy reference (8efd142)
-
-
-def reference_box(a, b, fc, has):
-    """solve_coulomb_box as NumPy code, before it was compiled."""
-    sign = np.sign(b)
-    stuck = np.abs(b) <= fc * a.diagonal()
-    stuck &= has
-    if not stuck.any():
-        lam = fc * sign
-        b_plus = b - a @ lam
-        kept = b_plus * sign > 0
-        if kept.all() or (kept | ~has).all():
-            return lam, b_plus, stuck
-    safe_fc = np.where(has, fc, 1.0)
-    for _ in range(4 * len(b) + 1):
-        slide = has & ~stuck
-        lam = np.where(slide, fc * sign, 0.0)
-        if stuck.any():
-            rhs = b[stuck] - a[np.ix_(stuck, slide)] @ lam[slide]
-            lam[stuck] = np.linalg.solve(a[np.ix_(stuck, stuck)], rhs)
-        b_plus = b - a @ lam
-        ratio = np.where(stuck, np.abs(lam) / safe_fc, 0.0)
-        reverse = slide & (b_plus * sign < 0)
-        if ratio.max(initial=0.0) > 1.0 + 1e-12:
-            i = int(np.argmax(ratio))
-            stuck[i], sign[i] = False, np.sign(lam[i])
-        elif reverse.any():
-            stuck |= reverse
-        else:
-            break
-    b_plus[stuck] = 0.0
-    return lam, b_plus, stuck
+# ----------------------------------------------------------------- the whole step in NumPy
+# (RK4 of pin.aba and the friction step, with the package's NumPy box solver as reference)
 
 
 class ReferencePlant(PinocchioPlant):
