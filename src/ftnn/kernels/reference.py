@@ -199,8 +199,8 @@ def friction_rows(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray, moved: n
                   fv: np.ndarray, fc: np.ndarray, has: np.ndarray, h: float, coulomb: bool,
                   ) -> np.ndarray:
     """:func:`ftnn.kernels.plant.friction_rows`: :func:`friction_correction` of B runs."""
-    return np.array([friction_correction(*row, h, coulomb)
-                     for row in zip(k_inv, v, v_star, moved, fv, fc, has)])
+    return np.array([friction_correction(k_inv[i], v[i], v_star[i], moved[i], fv[i], fc[i],
+                                         has[i], h, coulomb) for i in range(v.shape[0])])
 
 
 def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,
