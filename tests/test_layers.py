@@ -146,3 +146,67 @@ def test_every_allowed_exception_is_still_needed():
     used = {(top_level(p), target) for p in SRC.rglob("*.py") for _, target in imports(p)}
     stale = sorted(set(ALLOWED) - used)
     assert not stale, f"remove these from ALLOWED, the imports are gone: {stale}"
+
+
+# ----------------------------------------------------------------- inside a package
+
+
+def submodule_imports(path: Path) -> set[str]:
+    """The modules of ``path``'s own package (by file stem) it imports at run time."""
+    tree = ast.parse(path.read_text())
+    parents = {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
+    package = path.parent
+    found = set()
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ImportFrom) or node.level != 1 or _type_checking_only(
+                node, parents):
+            continue
+        names = [node.module.split(".")[0]] if node.module else [a.name for a in node.names]
+        found |= {n for n in names if (package / f"{n}.py").is_file() or (package / n).is_dir()}
+    return found - {path.stem}
+
+
+def package_cycle(package: Path) -> list[str] | None:
+    """A cycle of imports among the modules of ``package`` (``__init__`` counts: a submodule
+    that imports its package's ``__init__``, which imports it back, is a circle), or None.
+    """
+    graph = {p.stem: submodule_imports(p) for p in package.glob("*.py")}
+    state: dict[str, int] = {}  # 1: on the path, 2: done
+
+    def visit(node: str, path: list[str]) -> list[str] | None:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                return path[path.index(nxt):] + [node, nxt] if nxt in path else [node, nxt]
+            if nxt not in state:
+                found = visit(nxt, path + [node])
+                if found:
+                    return found
+        state[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state:
+            found = visit(start, [])
+            if found:
+                return found
+    return None
+
+
+PACKAGES = sorted({p.parent for p in SRC.rglob("*.py")}, key=str)
+
+
+@pytest.mark.parametrize("package", PACKAGES, ids=lambda p: str(p.relative_to(SRC.parent)))
+def test_no_import_circle_inside_a_package(package):
+    cycle = package_cycle(package)
+    assert cycle is None, f"{package.relative_to(SRC.parent)}: {' → '.join(cycle)}"
+
+
+def test_the_circle_check_finds_a_circle(tmp_path):
+    (tmp_path / "__init__.py").write_text("from .a import x\n")
+    (tmp_path / "a.py").write_text("from .b import y\nx = 1\n")
+    (tmp_path / "b.py").write_text("from .a import x\ny = 2\n")
+    (tmp_path / "c.py").write_text("from . import a\n")
+    assert package_cycle(tmp_path) in (["a", "b", "a"], ["b", "a", "b"])
+    (tmp_path / "b.py").write_text("y = 2\n")
+    assert package_cycle(tmp_path) is None
