@@ -48,10 +48,13 @@ def run_one(job: tuple[str, str, float | None, float, float]) -> dict:
     from ftnn.scenario import Scenario, build, simulate_setup
 
     try:
-        from ftnn.cli import controller_gains
-    except ImportError:  # an ftnn from before issue 14
-        def controller_gains(controller):
-            return {}
+        from ftnn.tables import controller_gains
+    except ImportError:
+        try:  # an ftnn from before the CLI package
+            from ftnn.cli import controller_gains
+        except ImportError:  # an ftnn from before issue 14
+            def controller_gains(controller):
+                return {}
 
     robot, controller, bandwidth, duration, control_dt = job
     extra = {} if bandwidth is None else {"bandwidth": bandwidth}

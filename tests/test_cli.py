@@ -92,9 +92,10 @@ SCENARIO_FILES = (
 
 
 def cli_scenario(argv, controller=None, controllers=()):
-    from ftnn import cli
+    from ftnn.cli.main import parser
+    from ftnn.cli.parsing import scenario
 
-    return cli._scenario(cli._parser().parse_args(argv), controller, controllers)
+    return scenario(parser().parse_args(argv), controller, controllers)
 
 
 def test_scenario_keys_win_over_the_flags_defaults(tmp_path):

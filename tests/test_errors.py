@@ -370,7 +370,7 @@ def test_every_scenario_section_rejects_an_unknown_key(data):
 
 
 def _commands():
-    from ftnn.cli import _parser
+    from ftnn.cli.main import parser as _parser
 
     parser = _parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")

@@ -3,8 +3,9 @@
 The stages, lowest first (siblings on one level must not import each other):
 errors → validation/io/frozen | kernels (numba) → robot | progress | registry → models, joint
 space → references → disturbances, sensors | controllers → plants → simulation → scenario |
-metrics | viz → plotting (a figure may show a metric) → paper | bench | report (a run's files)
-→ sweep (timed against the bench's bare loop) → the public API (``ftnn``) → cli → __main__.
+metrics | viz → plotting (a figure may show a metric) → paper | bench | report/tables/comparison
+(a run's files, the printed tables, comparisons) → sweep (timed against the bench's bare loop)
+→ the public API (``ftnn``) → cli (the package) → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 
@@ -33,11 +34,10 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("simulation",),
         ("scenario", "metrics", "viz"),
         ("plotting",),
-        ("paper", "bench", "report"),
+        ("paper", "bench", "report tables comparison"),
         ("sweep",),
         ("__init__",),
-        ("sensor_flags",),
-        ("cli cli_sweep",),
+        ("cli",),
         ("__main__",),
     )
 )

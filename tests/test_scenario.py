@@ -71,7 +71,7 @@ def test_scenario_is_deeply_frozen_and_hashable():
 
 
 def test_cli_choices_come_from_the_registries():
-    from ftnn.cli import _parser
+    from ftnn.cli.main import parser as _parser
     from ftnn.disturbances import DISTURBANCES
     from ftnn.scenario import FRICTIONS
 

@@ -242,7 +242,7 @@ def test_run_json_has_the_gains(capsys):
 
 
 def test_format_gain():
-    from ftnn.cli import format_gain
+    from ftnn.tables import format_gain
 
     assert format_gain(2.0) == "2"
     assert format_gain(np.array([3.0, 3.0])) == "3"

@@ -21,7 +21,7 @@ from ftnn.scenario import Scenario, build, simulate_setup
 from ftnn.simulation import SimulationResult
 from ftnn.viz import camera
 from ftnn.viz import server as viz_server
-from ftnn.viz.command import load_run
+from ftnn.viz.playback import load_run
 
 umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
 

@@ -5,9 +5,9 @@ The visual geometry is built from the URDF even when some mesh files are missing
 (:mod:`.meshes`). The viewer shows the *full* robot (fingers included, at their locked
 positions); a run's configurations of the reduced arm are mapped onto it by joint name
 (:mod:`.configuration`). :mod:`.scene` holds the meshcat scene, :func:`export_html` and
-:func:`replay`, framed by :mod:`.camera`, served on 127.0.0.1 by :mod:`.server`; :mod:`.command`
-is ``ftnn replay`` and the viewer options of ``ftnn run``. meshcat is imported only when a
-viewer is needed.
+:func:`replay`, framed by :mod:`.camera`, served on 127.0.0.1 by :mod:`.server`; :mod:`.playback`
+shows a saved run again (``ftnn replay``, ``ftnn run --html/--meshcat``). meshcat is imported
+only when a viewer is needed.
 """
 
 from ..errors import ViewerUnavailableError

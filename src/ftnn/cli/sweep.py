@@ -1,20 +1,20 @@
-"""``ftnn sweep``: the command-line face of :mod:`ftnn.sweep` (registered by :mod:`ftnn.cli`).
+"""``ftnn sweep``: the command-line face of :mod:`ftnn.sweep`.
 
 The base scenario of each controller is what ``ftnn run`` would build from the same flags
-(``cli._scenario``), or the paper's Section 5.1 setting with ``--paper``; the sweep then sets the
-perturbation level, the seed and the disturbance amplitude of every run.
+(:func:`.parsing.scenario`), or the paper's Section 5.1 setting with ``--paper``; the sweep then
+sets the perturbation level, the seed and the disturbance amplitude of every run.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .errors import ParameterError
-from .scenario import Scenario
+from ..errors import ParameterError
+from ..scenario import Scenario
+from .parsing import bars, comma_list, comma_type, controller_names, json_text, scenario, scenario_flags
 
 #: Defaults of the swept values.
 DEFAULT_LEVELS = "0,0.1,0.2,0.3"
@@ -22,13 +22,10 @@ DEFAULT_SEEDS = 10
 DEFAULT_CONTROLLERS = "nnftc,fidc"
 
 
-def add_parser(sub: Any, common: argparse.ArgumentParser,
-               scenario_flags: Callable[[argparse.ArgumentParser], None]) -> None:
+def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     """Register ``sweep`` on the subcommands ``sub``: the scenario flags of ``run`` (with
     ``--perturb`` and ``--disturbance-amplitude`` taking lists) and the sweep's own.
     """
-    from .cli import comma_type
-
     p = sub.add_parser("sweep", help="Monte Carlo over perturbation seeds and levels, disturbance "
                        "amplitudes and controllers (process pool or Dask)", parents=[common],
                        conflict_handler="resolve")
@@ -67,15 +64,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser,
                    help="do not time the bare Pinocchio loop the wall time is compared with")
 
 
-def bases(args: argparse.Namespace,
-          scenario: Callable[..., Scenario]) -> dict[str, Scenario]:
-    """Controller label → base scenario, from the flags (``scenario`` is ``cli._scenario``)."""
-    from .cli import _names
-
+def bases(args: argparse.Namespace) -> dict[str, Scenario]:
+    """Controller label → base scenario, from the flags."""
     if args.seed is not None:
         raise ParameterError("ftnn sweep seeds its runs 0..N-1 itself: use --seeds N, not --seed")
     if args.paper:
-        from . import paper
+        from .. import paper
 
         given = [flag for flag in ("scenario", "robot", "nominal", "control_dt", "physics_dt",
                                    "friction", "viscous", "coulomb", "bandwidth", "disturbance")
@@ -83,45 +77,22 @@ def bases(args: argparse.Namespace,
         if given:
             raise ParameterError(f"--paper fixes the scenario; it cannot be combined with "
                                  f"{', '.join('--' + g.replace('_', '-') for g in given)}")
-        labels = _names(args.controllers, extra=tuple(paper.VARIANTS))
+        labels = controller_names(args.controllers, extra=tuple(paper.VARIANTS))
         changes = {} if args.duration is None else {"duration": args.duration}
         return {label: paper.scenario(label, **changes) for label in labels}
-    names = _names(args.controllers)
+    names = controller_names(args.controllers)
     one = argparse.Namespace(**{**vars(args), "perturb": None, "disturbance_amplitude": None})
     return {name: scenario(one, controller=name, controllers=names) for name in names}
 
 
-def timing(wall: float, cpu: float, simulated: float, before: tuple[float, float] | None,
-           after: tuple[float, float] | None) -> dict[str, float | None]:
-    """A sweep's time per simulated second per run, and its ratios to the bare loop.
-
-    Args:
-        wall: The sweep's wall time [s]; ``cpu``: its runs' CPU time, summed [s].
-        simulated: The simulated time of all runs [s].
-        before, after: (wall, CPU) per simulated second of the bare loop, timed just before and
-            after the sweep (their mean is the yardstick), or None.
-
-    """
-    out: dict[str, float | None] = {"wall_per_run_s": wall / simulated,
-                                    "cpu_per_run_s": cpu / simulated}
-    if before is None or after is None:
-        return {**out, **dict.fromkeys(("bare_wall_s", "bare_cpu_s", "bare_wall_before_s",
-                                        "bare_wall_after_s", "ratio_wall", "ratio_cpu"))}
-    bare_wall, bare_cpu = 0.5 * (before[0] + after[0]), 0.5 * (before[1] + after[1])
-    return {**out, "bare_wall_s": bare_wall, "bare_cpu_s": bare_cpu,
-            "bare_wall_before_s": before[0], "bare_wall_after_s": after[0],
-            "ratio_wall": wall / simulated / bare_wall, "ratio_cpu": cpu / simulated / bare_cpu}
-
-
-def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> int:
+def command(args: argparse.Namespace) -> int:
     """Run the sweep, write its tables and figure, print the summary (or JSON)."""
-    from .cli import comma_list
-    from .io import check_writable
-    from .progress import Bars, wanted
-    from .sweep import robustness_figure, run_sweep, summary_markdown, write_tables
-    from .sweep.bare import bare_loop
+    from ..io import check_writable
+    from ..sweep import robustness_figure, run_sweep, summary_markdown, write_tables
+    from ..sweep.bare import bare_loop
+    from ..sweep.timing import timing
 
-    base = bases(args, scenario)
+    base = bases(args)
     levels = args.perturb or comma_list("--perturb", DEFAULT_LEVELS, float)
     engine = "dask" if args.dask else args.engine
     out = Path(args.out)
@@ -134,11 +105,11 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
     first = next(iter(base.values()))
     before = None if args.no_bare else bare_loop(first)
-    with Bars(wanted(args.json)) as bars:
+    with bars(args) as progress:
         result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
                            workers=args.workers, address=args.dask, batch=not args.no_batch,
                            max_batch=args.max_batch, save_dir=save_dir,
-                           progress=bars.task("sweep", unit="step"))
+                           progress=progress.task("sweep", unit="step"))
     after = None if args.no_bare else bare_loop(first)
     n = len(result.rows)
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
@@ -157,10 +128,8 @@ def cmd_sweep(args: argparse.Namespace, scenario: Callable[..., Scenario]) -> in
         title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
               "band ±1 std, dashed worst")
     if args.json:
-        from .cli import _json
-
-        print(_json({**meta, "summary": result.summary,
-                     "files": {k: str(v) for k, v in files.items()}}))
+        print(json_text({**meta, "summary": result.summary,
+                         "files": {k: str(v) for k, v in files.items()}}))
         return 0
     amplitudes = (f"{len(args.disturbance_amplitude)} disturbance amplitudes"
                   if args.disturbance_amplitude else "the scenario's disturbance")

@@ -1,0 +1,96 @@
+"""``ftnn compare``: several controllers on the same scenario; the per-controller table with the
+effective gains, or one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..comparison import COMPARE_DEFAULT
+from ..errors import ParameterError, SimulationDiverged
+from ..simulation import SimulationResult
+from .parsing import (
+    bars,
+    controller_names,
+    json_text,
+    scenario,
+    scenario_flags,
+    write_network_plot,
+    write_report,
+)
+
+
+def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
+    """Register ``compare`` on the subcommands ``sub``."""
+    p = sub.add_parser("compare", help="run several controllers on the same scenario",
+                       parents=[common])
+    p.add_argument("--controllers", default=",".join(COMPARE_DEFAULT),
+                   help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
+    p.add_argument("--settle", type=float, default=1.0,
+                   help="RMS error window starts here [s] (default 1)")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the summary with the effective gains (summary.md), the "
+                        "per-joint table (table.md, table.csv) and the figures (error, "
+                        "torque, nnftc's network) into DIR; a FILE.md writes the summary "
+                        "only")
+    p.add_argument("--network-plot", metavar="FILE.png",
+                   help="write nnftc's estimate ŵ against the true w per joint and ‖θ̂‖ "
+                        "(PNG; needs nnftc among the controllers)")
+    scenario_flags(p)
+
+
+def command(args: argparse.Namespace) -> int:
+    """Run each controller; print the table (or JSON); exit 3 if one diverged."""
+    from .. import metrics
+    from ..io import check_writable, write_text
+    from ..scenario import build, simulate_setup
+    from ..tables import compare_table, controller_gains
+
+    names = controller_names(args.controllers)
+    scenarios = [scenario(args, controller=name, controllers=names) for name in names]
+    if args.network_plot and "nnftc" not in names:
+        raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")
+    if args.network_plot:
+        check_writable(args.network_plot)  # before the runs, not after them
+    summary_only = bool(args.out) and args.out.endswith(".md")
+    if args.out:
+        check_writable(args.out, folder=not summary_only)
+    rows: list[dict[str, Any]] = []
+    results: dict[str, SimulationResult] = {}
+    status = 0
+    progress = bars(args)
+    for name, s in zip(names, scenarios):
+        setup = build(s)
+        try:
+            with progress:
+                res, state = simulate_setup(setup, progress=progress.task(name)), "ok"
+        except SimulationDiverged as exc:
+            res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
+        results[name] = res
+        settle = metrics.settle_window(res.duration, args.settle) if res.steps else 0.0
+        m = metrics.summary(res, settle=settle) if res.steps else {}
+        if name == "nnftc" and args.network_plot and res.steps:
+            write_network_plot(res, args.network_plot)
+        rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
+                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
+                     "bandwidth": setup.controller.bandwidth,
+                     "gains": controller_gains(setup.controller), "metrics": m})
+    if args.json:
+        print(json_text({"robot": s.robot,
+                         "warnings": list(args.urdf_warnings), "controllers": rows}))
+        return status
+    text = compare_table(
+        f"robot {s.robot}, perturb {s.perturb}, friction {s.friction}, disturbance "
+        f"{dict(s.disturbance)}, {s.duration} s, {s.sensor_model().describe()}; sums over joints",
+        rows, args.settle)
+    print(text)
+    if summary_only:
+        write_text(args.out, text + "\n")
+        print(f"wrote: {args.out}")
+    elif args.out:
+        write_text(Path(args.out) / "summary.md", text + "\n")
+        print(f"wrote: {Path(args.out) / 'summary.md'}")
+        write_report(args.out, results, setup.robot, args.settle)
+    return status

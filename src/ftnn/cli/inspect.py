@@ -1,0 +1,47 @@
+"""``ftnn inspect ROBOT``: the load report of one robot (joints kept and locked, repairs,
+masses, limits, friction, meshes), as text or one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .parsing import json_flag, json_text, lock_flags
+
+
+def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
+    """Register ``inspect`` on the subcommands ``sub``."""
+    p = sub.add_parser("inspect", help="print the load report of one robot: joints kept "
+                       "and locked, repairs, masses, limits, friction, meshes",
+                       parents=[common])
+    p.add_argument("robot", help="bundled or example-robot-data name, or URDF")
+    lock_flags(p)
+    p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                   help="a directory holding ROS packages, for package:// meshes "
+                        "(repeatable)")
+    json_flag(p)
+
+
+def command(args: argparse.Namespace) -> int:
+    """Load the robot and print its report."""
+    from ..robot import load_robot
+    from ..viz.meshes import package_roots, resolve_mesh
+
+    robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
+                       strict=args.strict_urdf)
+    report = robot.report
+    roots = package_roots(robot, args.package_dir)
+    urdf_dir = Path(robot.urdf_path).resolve().parent
+    found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
+    if args.json:
+        out = {"robot": robot.name, **report.as_dict()}
+        out["meshes"] = [{"link": link, "filename": f,
+                          "found": None if found[f] is None else str(found[f])}
+                         for link, f in report.meshes]
+        print(json_text(out))
+    else:
+        print(f"robot: {robot.name}")
+        print(report.format(found))
+    return 0

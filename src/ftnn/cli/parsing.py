@@ -1,0 +1,361 @@
+"""What every ``ftnn`` command shares: the argument parser whose errors are one line, the
+scenario flags (and the sensor, lock and viewer flags among them) turned into a
+:class:`~ftnn.scenario.Scenario`, comma-separated lists, JSON output, progress bars, ftnn's
+warnings as one stderr line each, and the error → exit code rule (2: bad input; a command
+returns 3 itself for a diverged run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import sys
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, NoReturn, TypeVar
+
+from ..controllers import CONTROLLERS
+from ..disturbances import DISTURBANCES
+from ..errors import FtnnError, FtnnWarning, ParameterError
+from ..scenario.record import FRICTIONS, Scenario, spec_type
+from ..sensors import VELOCITIES
+from ..simulation import SimulationResult
+from ..validation import check_name, did_you_mean
+from ..viz.playback import DEFAULT_HOLD
+from ..viz.scene import MAX_FPS
+
+
+class UsageError(Exception):
+    """A command-line error found by argparse (reported as one line by :func:`guarded`)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but errors are raised (one line, exit 2 from :func:`guarded`) instead of exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        """Raise :class:`UsageError` with argparse's ``message`` and where to get help."""
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def make_parser(prog: str | None = None, description: str | None = None,
+                epilog: str | None = None, *, add_help: bool = True,
+                raw_text: bool = False) -> argparse.ArgumentParser:
+    """An :class:`argparse.ArgumentParser` whose errors raise :class:`UsageError` instead of
+    exiting; ``raw_text`` keeps the line breaks of ``description`` and ``epilog``.
+    """
+    return _Parser(prog=prog, description=description, epilog=epilog, add_help=add_help,
+                   formatter_class=(argparse.RawDescriptionHelpFormatter if raw_text
+                                    else argparse.HelpFormatter))
+
+
+# ----------------------------------------------------------------------------------- flags
+
+def scenario_flags(p: argparse.ArgumentParser) -> None:
+    """The options shared by ``run`` and ``compare``; each given overrides the --scenario file's key."""
+    p.add_argument("--robot", default=None,
+                   help="bundled or example-robot-data name, or URDF (default panda)")
+    lock_flags(p)
+    p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
+    p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
+    p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
+    p.add_argument("--bandwidth", type=float, metavar="OMEGA",
+                   help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
+                        "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
+    p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
+    p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
+    p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
+    p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],
+                   help="plant friction (default urdf; --viscous or --coulomb make it explicit)")
+    p.add_argument("--viscous", type=float,
+                   help="viscous friction on every joint [N·m·s/rad] (Coulomb stays the URDF's)")
+    p.add_argument("--coulomb", type=float,
+                   help="Coulomb friction on every joint [N·m] (viscous stays the URDF's)")
+    p.add_argument("--disturbance", choices=list(DISTURBANCES),
+                   help="external torque disturbance τd(t) (default none)")
+    p.add_argument("--disturbance-amplitude", type=float, default=None,
+                   help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
+    p.add_argument("--saturate", action="store_true", default=None,
+                   help="clip torques at the URDF effort limits")
+    sensor_flags(p)
+    p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
+                   help="controller parameter, e.g. --param kp=50, or for one controller only "
+                        "--param nnftc.leakage=0.01 (repeatable; JSON values)")
+    json_flag(p)
+
+
+def json_flag(p: argparse.ArgumentParser) -> None:
+    """``--json``: the command prints one JSON object on stdout instead of its text."""
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def lock_flags(p: argparse.ArgumentParser) -> None:
+    """The options of every command that loads a robot: what to lock, how strictly to load."""
+    p.add_argument("--keep-grippers", action="store_true",
+                   help="do not lock finger/gripper/jaw joints (e.g. for a robot hand)")
+    p.add_argument("--lock", action="append", default=[], metavar="JOINT",
+                   help="lock this joint too (repeatable; adds to the scenario's lock)")
+    p.add_argument("--strict-urdf", action="store_true",
+                   help="refuse the small URDF defects that are repaired by default "
+                        "(docs/urdf.md)")
+
+
+#: The measurement model's flags (:mod:`ftnn.sensors`), one per part, each setting the key of
+#: the same name in the scenario's ``sensors`` table: (flag, dest = key, type, metavar, help).
+_SENSOR_FLAGS: tuple[tuple[str, str, Any, str | None, str], ...] = (
+    ("--encoder-resolution", "encoder_resolution", float, "RAD",
+     "encoder step the controller's positions are quantised to [rad] (default 0: exact)"),
+    ("--position-noise", "position_noise", float, "STD",
+     "standard deviation of Gaussian noise on the measured positions [rad] (seeded by --seed)"),
+    ("--velocity", "velocity", str, None,
+     "velocity the controller gets: the true one, the backward difference of the measured "
+     "positions, or that difference low-passed at --velocity-cutoff (default exact)"),
+    ("--velocity-cutoff", "velocity_cutoff", float, "HZ",
+     "cutoff of the first-order velocity filter of --velocity filtered [Hz] (default 100)"),
+    ("--delay-steps", "delay_steps", int, "N",
+     "computation delay: the torque is applied N control periods after its measurement "
+     "(default 0)"),
+)
+
+
+def sensor_flags(p: argparse.ArgumentParser) -> None:
+    """Add the measurement-model flags to a command's parser."""
+    for flag, dest, kind, metavar, text in _SENSOR_FLAGS:
+        if dest == "velocity":
+            p.add_argument(flag, dest=dest, choices=list(VELOCITIES), help=text)
+        else:
+            p.add_argument(flag, dest=dest, type=kind, metavar=metavar, help=text)
+
+
+def sensor_changes(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``sensors`` keys the flags give explicitly (a flag not given leaves the file's)."""
+    return {dest: getattr(args, dest) for _, dest, *_ in _SENSOR_FLAGS
+            if getattr(args, dest, None) is not None}
+
+
+def view_flags(p: argparse.ArgumentParser) -> None:
+    """The viewer options (``ftnn replay``; ``ftnn run`` takes them with ``--html``/``--meshcat``)."""
+    p.add_argument("--fps", type=float, default=30.0,
+                   help=f"display rate of the animation [frames/s], at most {MAX_FPS:g} "
+                        "(default 30)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="live replay: playback speed (2 = twice real time; default 1)")
+    p.add_argument("--keep-open", action="store_true",
+                   help="live replay: keep the viewer up after playing, until Ctrl-C")
+    p.add_argument("--hold", type=float, default=DEFAULT_HOLD, metavar="SECONDS",
+                   help=f"live replay: seconds the viewer stays up after playing (default "
+                        f"{DEFAULT_HOLD:g})")
+    p.add_argument("--open", action="store_true",
+                   help="live replay: open the viewer in a web browser (and wait for it)")
+
+
+def view_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keywords of :func:`ftnn.viz.playback.show` given by :func:`view_flags`."""
+    return {"fps": args.fps, "speed": args.speed, "open_browser": args.open,
+            "hold": None if args.keep_open else args.hold}
+
+
+# -------------------------------------------------------------------------------- scenario
+
+#: Scenario keys set by a flag of the same meaning: (argparse dest, Scenario field).
+_FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "control_dt"),
+              ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
+              ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
+              ("bandwidth", "bandwidth"))
+
+
+def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:
+    """The ``--param`` values for ``controller``: unscoped ones, and those scoped to it.
+
+    ``names`` are the controllers of the command; a scope must be one of them.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ParameterError(f"--param expects [CONTROLLER.]KEY=VALUE, got {item!r}")
+        scope, dot, key = key.rpartition(".")
+        if dot:
+            if scope not in names:
+                raise ParameterError(f"--param {item!r}: {scope!r} is not a controller of this "
+                                     f"command; they are {list(names)}{did_you_mean(scope, names)}")
+            if scope != controller:
+                continue
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+    return out
+
+
+def scenario(args: argparse.Namespace, controller: str | None = None,
+             controllers: Sequence[str] = ()) -> Scenario:
+    """The scenario of ``--scenario`` (or the defaults) with the flags given explicitly applied.
+
+    ``controller`` overrides ``--controller`` (compare); ``controllers`` are the command's
+    controllers, the valid scopes of ``--param``.
+    """
+    base = Scenario.from_toml(args.scenario) if args.scenario else Scenario()
+    changes: dict[str, Any] = {}
+    controller = controller or getattr(args, "controller", None)
+    if controller is not None:
+        changes["controller"] = controller
+    for flag, key in _FLAG_KEYS:
+        if getattr(args, flag) is not None:
+            changes[key] = getattr(args, flag)
+    if args.keep_grippers:
+        changes["lock_grippers"] = False
+    if args.lock:
+        changes["lock"] = (*base.lock, *args.lock)
+    if args.strict_urdf:
+        changes["strict_urdf"] = True
+    if args.viscous is not None or args.coulomb is not None:
+        # The part not given stays as the file has it if explicit there, else the URDF's (None).
+        keep = base.friction == "explicit"
+        changes["friction"] = "explicit"
+        for part in ("viscous", "coulomb"):
+            given = getattr(args, part)
+            changes[part] = given if given is not None else getattr(base, part) if keep else None
+    kind = args.disturbance or spec_type("disturbance", base.disturbance)
+    if kind != spec_type("disturbance", base.disturbance):  # the same type keeps the file's keys
+        changes["disturbance"] = {"type": kind}
+    if args.disturbance_amplitude is not None:
+        if kind == "none":
+            raise ParameterError("--disturbance-amplitude needs --disturbance sine, step or noise "
+                                 "(or a disturbance in the scenario)")
+        spec = dict(changes.get("disturbance", base.disturbance))
+        spec["std" if kind == "noise" else "amplitude"] = args.disturbance_amplitude
+        changes["disturbance"] = spec
+    name = changes.get("controller", base.controller)
+    # The file's controller_params are its controller's; another controller starts from none.
+    own = base.controller_params if name == base.controller else {}
+    given = params(args.param, name, controllers or [name])
+    if given or own is not base.controller_params:
+        changes["controller_params"] = {**own, **given}
+    sensors = sensor_changes(args)
+    if sensors:
+        changes["sensors"] = {**base.sensors, **sensors}
+    return base.replace(**changes)
+
+
+# ---------------------------------------------------------------------------------- lists
+
+T = TypeVar("T", str, int, float)
+
+#: How the error of a comma-separated flag of numbers reads: item type -> (verb, noun).
+_LIST_WORDS: dict[type, tuple[str, str]] = {int: ("takes", "integers"),
+                                            float: ("expects", "numbers")}
+
+
+def comma_list(flag: str, text: str, kind: type[T], *, empty: str | None = None) -> list[T]:
+    """The items of the comma-separated value ``text`` of ``flag`` (``--robots a,b``,
+    ``--nodes 3,5``, ``--perturb 0,0.1``), each stripped and read as ``kind`` (str, int or
+    float); empty items are skipped.
+
+    Raises :class:`ParameterError` naming the flag and the value: an item that is not a
+    ``kind``, or no item at all when ``empty`` is given (the noun of the message, e.g.
+    ``"--controllers names no controller: ''"``); without ``empty`` an empty list is returned.
+    """
+    try:
+        items = [kind(x.strip()) for x in text.split(",") if x.strip()]
+    except ValueError:
+        verb, noun = _LIST_WORDS[kind]
+        raise ParameterError(f"{flag} {verb} comma-separated {noun}, got {text!r}") from None
+    if not items and empty is not None:
+        raise ParameterError(f"{flag} names no {empty}: {text!r}")
+    return items
+
+
+def comma_type(flag: str, kind: type[T], *, empty: str | None = None) -> Callable[[str], list[T]]:
+    """:func:`comma_list` as an argparse ``type=``: its error becomes argparse's usage error."""
+    def parse(text: str) -> list[T]:
+        try:
+            return comma_list(flag, text, kind, empty=empty)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return parse
+
+
+def controller_names(text: str, extra: Sequence[str] = ()) -> list[str]:
+    """Controller names (or ``extra`` labels) from a comma-separated ``--controllers``, each checked."""
+    valid = {**CONTROLLERS, **dict.fromkeys(extra)}
+    return [check_name("controller", c, valid)
+            for c in comma_list("--controllers", text, str, empty="controller")]
+
+
+# --------------------------------------------------------------------------------- output
+
+def json_text(obj: Any) -> str:
+    """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
+    from ..io import json_ready
+
+    return json.dumps(json_ready(obj), indent=2, allow_nan=False)
+
+
+def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
+                 settle: float) -> None:
+    """``--out DIR`` of run and compare: the per-joint tables and figures, named on stderr."""
+    from ..report import write_report
+
+    files = write_report(out, results, robot.model.effortLimit, settle, title=robot.name)
+    print("ftnn: wrote " + ", ".join(str(p) for p in files.values()), file=sys.stderr)
+
+
+def write_network_plot(result: SimulationResult, path: str) -> None:
+    """``--network-plot FILE.png``: nnftc's estimate against the true w, named on stderr."""
+    from ..plotting import plot_network
+
+    print(f"ftnn: wrote {plot_network(result, path)}", file=sys.stderr)
+
+
+def bars(args: argparse.Namespace) -> Any:
+    """Progress bars on stderr, unless ``--json`` or stderr is not a terminal."""
+    from ..progress import Bars, wanted
+
+    return Bars(wanted(getattr(args, "json", False)))
+
+
+@contextlib.contextmanager
+def warnings_to_stderr() -> Iterator[list[str]]:
+    """Show ftnn's warnings (URDF repairs) as one ``ftnn: warning: ...`` line each on stderr, once.
+
+    Yields the list of the messages shown so far (the JSON outputs carry it).
+    """
+    shown: list[str] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", FtnnWarning)
+        default = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                 file: Any = None, line: str | None = None) -> None:
+            if not issubclass(category, FtnnWarning):
+                default(message, category, filename, lineno, file, line)
+            elif str(message) not in shown:
+                shown.append(str(message))
+                print(f"ftnn: warning: {message}", file=sys.stderr)
+
+        warnings.showwarning = show
+        yield shown
+
+
+def guarded(body: Callable[[], int], *, traceback: bool) -> int:
+    """Run a command's ``body`` and turn what it raises into the exit status.
+
+    An :class:`~ftnn.errors.FtnnError` or a usage error is one ``ftnn: error: ...`` line on
+    stderr and exit 2 (re-raised with ``traceback``). A reader that went away (``ftnn robots | head``) is
+    exit 1, without a traceback.
+    """
+    try:
+        return body()
+    except (FtnnError, UsageError) as exc:
+        if traceback:
+            raise
+        print(f"ftnn: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        # Not an error of ours. Point stdout at devnull so that the interpreter's final flush
+        # does not raise a second time.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1

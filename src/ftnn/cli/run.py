@@ -1,0 +1,134 @@
+"""``ftnn run``: simulate one controller on one robot; the per-joint table, or one JSON object."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from ..controllers import CONTROLLERS
+from ..errors import ParameterError, SimulationDiverged
+from ..scenario.record import Scenario
+from .parsing import (
+    bars,
+    json_text,
+    scenario,
+    scenario_flags,
+    view_flags,
+    view_options,
+    write_network_plot,
+    write_report,
+)
+
+
+def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
+    """Register ``run`` on the subcommands ``sub``."""
+    p = sub.add_parser("run", help="simulate one controller on one robot", parents=[common])
+    p.add_argument("--controller", metavar="NAME",  # checked by Scenario, with "did you mean"
+                   help=f"one of {', '.join(sorted(CONTROLLERS))} (default: the scenario's, "
+                        f"else {Scenario.controller})")
+    scenario_flags(p)
+    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
+    p.add_argument("--html", metavar="FILE.html",
+                   help="write a standalone meshcat animation of the run (shareable; open it "
+                        "as FILE.html#t=SECONDS for one instant)")
+    p.add_argument("--meshcat", action="store_true",
+                   help="replay the run live in meshcat (on 127.0.0.1; prints the URL, plays, "
+                        "then ends)")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the per-joint table (Markdown, CSV) and the figures (error, "
+                        "torque, nnftc's network) into DIR")
+    view_flags(p)
+    p.add_argument("--network-plot", metavar="FILE.png",
+                   help="nnftc: write the network's estimate ŵ against the true w per joint "
+                        "and ‖θ̂‖ (PNG)")
+
+
+def command(args: argparse.Namespace) -> int:
+    """Run the scenario; print the table (or JSON); exit 3 if it diverged."""
+    from .. import metrics
+    from ..controllers.ftc import FTC
+    from ..io import check_writable
+    from ..scenario import build, simulate_setup
+    from ..tables import controller_gains, residual_line, run_table, settling_line
+
+    s = scenario(args)
+    if args.network_plot and s.controller != "nnftc":
+        raise ParameterError(f"--network-plot needs --controller nnftc (the network's estimate), "
+                             f"got {s.controller!r}")
+    for path in (args.save, args.html, args.network_plot):
+        if path:
+            check_writable(path)  # before the run, not after it
+    if args.out:
+        check_writable(args.out, folder=True)
+    if args.html or args.meshcat:
+        from ..viz.playback import check_view_options
+
+        check_view_options(args.fps, args.speed, args.hold)
+    setup = build(s)
+    status = 0
+    progress = bars(args)
+    try:
+        with progress:
+            result = simulate_setup(setup, progress=progress.task(s.controller))
+    except SimulationDiverged as exc:
+        result = exc.result
+        print(f"ftnn: {exc}", file=sys.stderr)
+        status = 3
+    if args.save and result is not None:
+        print(f"ftnn: wrote {result.save(args.save)}", file=sys.stderr)
+    if (args.html or args.meshcat) and result is not None and result.steps >= 1:
+        from ..viz.playback import show
+
+        with progress:
+            show(result, setup.robot, html=args.html, live=args.meshcat, **view_options(args),
+                 progress=progress.task("viewer", unit="frame"))
+    if result is None or result.steps < 1:
+        return status or 1
+    if args.network_plot:
+        write_network_plot(result, args.network_plot)
+    settle = metrics.settle_window(result.duration)
+    if args.out:
+        write_report(args.out, {s.controller: result}, setup.robot, settle)
+    m = metrics.summary(result, settle=settle)
+    finite_time = None
+    if isinstance(setup.controller, FTC) and "z" in result.diagnostics:
+        c = setup.controller
+        finite_time = metrics.settling_report(result, c.k1, c.k2, c.alpha)
+    if args.json:
+        out = {
+            "robot": setup.robot.name,
+            "controller": s.controller,
+            "joints": list(result.joint_names),
+            "locked_joints": dict(setup.robot.locked_joints),
+            "warnings": list(args.urdf_warnings),
+            "load_report": setup.robot.report.as_dict(),
+            "duration": result.duration,
+            "control_dt": result.control_dt,
+            "physics_dt": result.physics_dt,
+            "perturb": s.perturb,
+            "seed": s.seed,
+            "status": result.status,
+            "steps": result.steps,
+            "sim_wall_s": result.wall_time,
+            "metrics": m,
+            "settle_window_s": settle,
+            "bandwidth": setup.controller.bandwidth,
+            "gains": controller_gains(setup.controller),
+        }
+        if finite_time is not None:
+            out["finite_time"] = finite_time
+        print(json_text(out))
+    else:
+        print(setup.robot.summary())
+        print(f"{s.controller}: {result.steps} steps in {result.wall_time:.3f} s wall "
+              f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
+              f"{result.status}")
+        if result.sensors != "exact sensing":
+            print(f"sensors: {result.sensors}")
+        print(run_table(result, m, settle))
+        if "residual_ratio_all" in m:
+            print(residual_line(m))
+        if finite_time is not None:
+            print(settling_line(finite_time))
+    return status
