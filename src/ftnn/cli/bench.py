@@ -42,5 +42,5 @@ def command(args: argparse.Namespace) -> int:
     with bars(args) as progress:
         result = run_bench(**bench_settings(args.quick, **given),
                            progress=progress.task("bench", unit="robot"))
-    print(json_text(result.as_dict()) if args.json else format_bench(result))
+    print(json_text({"status": "ok", **result.as_dict()}) if args.json else format_bench(result))
     return 0

@@ -14,6 +14,7 @@ from ..simulation import SimulationResult
 from .parsing import (
     bars,
     controller_names,
+    failure,
     json_text,
     scenario,
     scenario_flags,
@@ -63,22 +64,28 @@ def command(args: argparse.Namespace) -> int:
     progress = bars(args)
     for name, s in zip(names, scenarios):
         setup = build(s)
+        fault: dict[str, Any] | None = None
         try:
             with progress:
                 res, state = simulate_setup(setup, progress=progress.task(name)), "ok"
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
-        results[name] = res
-        settle = metrics.settle_window(res.duration, args.settle) if res.steps else 0.0
-        m = metrics.summary(res, settle=settle) if res.steps else {}
-        if name == "nnftc" and args.network_plot and res.steps:
+            fault = failure(exc)
+        steps = res.steps if res is not None else 0
+        if res is not None:
+            results[name] = res
+        settle = metrics.settle_window(res.duration, args.settle) if steps > 0 else 0.0
+        m = metrics.summary(res, settle=settle) if steps > 0 else {}
+        if name == "nnftc" and args.network_plot and steps > 0:
             write_network_plot(res, args.network_plot)
-        rows.append({"controller": name, "status": state, "wall_s": res.wall_time,
-                     "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
+        wall = res.wall_time if res is not None else 0.0
+        rows.append({"controller": name, "status": state, "wall_s": wall,
+                     "us_per_step": 1e6 * wall / max(steps, 1),
                      "bandwidth": setup.controller.bandwidth,
-                     "gains": controller_gains(setup.controller), "metrics": m})
+                     "gains": controller_gains(setup.controller), "metrics": m,
+                     **({"failure": fault} if fault else {})})
     if args.json:
-        print(json_text({"robot": s.robot,
+        print(json_text({"status": "diverged" if status else "ok", "robot": s.robot,
                          "warnings": list(args.urdf_warnings), "controllers": rows}))
         return status
     text = compare_table(

@@ -36,7 +36,7 @@ def command(args: argparse.Namespace) -> int:
     urdf_dir = Path(robot.urdf_path).resolve().parent
     found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
     if args.json:
-        out = {"robot": robot.name, **report.as_dict()}
+        out = {"status": "ok", "robot": robot.name, **report.as_dict()}
         out["meshes"] = [{"link": link, "filename": f,
                           "found": None if found[f] is None else str(found[f])}
                          for link, f in report.meshes]

@@ -65,6 +65,16 @@ def _unknown_options(parser: argparse.ArgumentParser, command: str | None, extra
             f"{' '.join(valid)}{did_you_mean(flag, valid)}")
 
 
+def _takes_json(p: argparse.ArgumentParser, words: Sequence[str]) -> bool:
+    """Whether ``words`` name a command that takes ``--json``, and give it (read before, or
+    without, a successful parse).
+    """
+    sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
+    command = next((w for w in words if w in sub.choices), None)
+    return (command is not None and "--json" in words
+            and any("--json" in a.option_strings for a in sub.choices[command]._actions))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftnn`` command; returns the exit status."""
     p = parser()
@@ -77,7 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings_to_stderr() as args.urdf_warnings:
             return int(COMMANDS[args.command].command(args))
 
-    return guarded(body, traceback="--traceback" in words)
+    return guarded(body, traceback="--traceback" in words,
+                   json_output=lambda: _takes_json(p, words))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,7 +18,7 @@ from typing import Any, NoReturn, TypeVar
 
 from ..controllers import CONTROLLERS
 from ..disturbances import DISTURBANCES
-from ..errors import FtnnError, FtnnWarning, ParameterError
+from ..errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..sensors import VELOCITIES
 from ..simulation import SimulationResult
@@ -294,6 +294,16 @@ def json_text(obj: Any) -> str:
     return json.dumps(json_ready(obj), indent=2, allow_nan=False)
 
 
+def failure(exc: BaseException) -> dict[str, Any]:
+    """The ``failure`` of a command's JSON object: for a divergence its message, time [s],
+    joint, signal (``quantity``) and value; for any other error its class and message.
+    """
+    if isinstance(exc, SimulationDiverged):
+        return {"error": type(exc).__name__, "message": str(exc), "time": exc.time,
+                "joint": exc.joint, "quantity": exc.quantity, "value": exc.value}
+    return {"error": type(exc).__name__, "message": str(exc)}
+
+
 def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
                  settle: float) -> None:
     """``--out DIR`` of run and compare: the per-joint tables and figures, named on stderr."""
@@ -340,11 +350,13 @@ def warnings_to_stderr() -> Iterator[list[str]]:
         yield shown
 
 
-def guarded(body: Callable[[], int], *, traceback: bool) -> int:
+def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[], bool]) -> int:
     """Run a command's ``body`` and turn what it raises into the exit status.
 
     An :class:`~ftnn.errors.FtnnError` or a usage error is one ``ftnn: error: ...`` line on
-    stderr and exit 2 (re-raised with ``traceback``). A reader that went away (``ftnn robots | head``) is
+    stderr and exit 2 (re-raised with ``traceback``); when ``json_output()`` (the command takes
+    ``--json`` and was given it) stdout also gets one JSON object, ``{"status": "error",
+    "failure": ...}`` (:func:`failure`). A reader that went away (``ftnn robots | head``) is
     exit 1, without a traceback.
     """
     try:
@@ -353,6 +365,8 @@ def guarded(body: Callable[[], int], *, traceback: bool) -> int:
         if traceback:
             raise
         print(f"ftnn: error: {exc}", file=sys.stderr)
+        if json_output():
+            print(json_text({"status": "error", "failure": failure(exc)}))
         return 2
     except BrokenPipeError:
         # Not an error of ours. Point stdout at devnull so that the interpreter's final flush

@@ -11,6 +11,7 @@ from ..errors import ParameterError, SimulationDiverged
 from ..scenario.record import Scenario
 from .parsing import (
     bars,
+    failure,
     json_text,
     scenario,
     scenario_flags,
@@ -67,12 +68,13 @@ def command(args: argparse.Namespace) -> int:
         check_view_options(args.fps, args.speed, args.hold)
     setup = build(s)
     status = 0
+    diverged: SimulationDiverged | None = None
     progress = bars(args)
     try:
         with progress:
             result = simulate_setup(setup, progress=progress.task(s.controller))
     except SimulationDiverged as exc:
-        result = exc.result
+        result, diverged = exc.result, exc
         print(f"ftnn: {exc}", file=sys.stderr)
         status = 3
     if args.save and result is not None:
@@ -84,6 +86,13 @@ def command(args: argparse.Namespace) -> int:
             show(result, setup.robot, html=args.html, live=args.meshcat, **view_options(args),
                  progress=progress.task("viewer", unit="frame"))
     if result is None or result.steps < 1:
+        if args.json:
+            print(json_text({"robot": setup.robot.name, "controller": s.controller,
+                             "joints": list(setup.robot.joint_names),
+                             "warnings": list(args.urdf_warnings),
+                             "status": "diverged" if diverged else "empty",
+                             "steps": 0 if result is None else max(result.steps, 0),
+                             **({"failure": failure(diverged)} if diverged else {})}))
         return status or 1
     if args.network_plot:
         write_network_plot(result, args.network_plot)
@@ -116,6 +125,8 @@ def command(args: argparse.Namespace) -> int:
             "bandwidth": setup.controller.bandwidth,
             "gains": controller_gains(setup.controller),
         }
+        if diverged is not None:
+            out["failure"] = failure(diverged)
         if finite_time is not None:
             out["finite_time"] = finite_time
         print(json_text(out))

@@ -128,7 +128,7 @@ def command(args: argparse.Namespace) -> int:
         title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
               "band ±1 std, dashed worst")
     if args.json:
-        print(json_text({**meta, "summary": result.summary,
+        print(json_text({"status": "ok", **meta, "summary": result.summary,
                          "files": {k: str(v) for k, v in files.items()}}))
         return 0
     amplitudes = (f"{len(args.disturbance_amplitude)} disturbance amplitudes"
