@@ -1,6 +1,157 @@
-"""Comparisons of controllers on one robot: the controllers compared by default."""
+"""Comparisons of controllers on one robot: the controllers compared by default, and the
+comparison of saved runs (``ftnn compare a.npz b.npz ...``): the same table and figures as a
+comparison of live runs, each run labelled by its provenance (controller, plant, scenario).
+"""
 
 from __future__ import annotations
 
+import os
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import metrics
+from .errors import ParameterError, ResultFileError
+from .simulation import SimulationResult
+from .validation import strict_keywords
+
 #: Controllers compared by ``ftnn compare`` by default (and by ``examples/panda_compare.py``).
 COMPARE_DEFAULT = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class RunComparison:
+    """Saved runs of one robot, side by side (:func:`compare_runs`).
+
+    ``runs`` maps each run's label to its result, ``files`` each label to the file it was read
+    from (both in the order given); ``settle`` [s] starts the RMS/max error window (at most
+    half of each run).
+    """
+
+    robot: str
+    runs: Mapping[str, SimulationResult]
+    files: Mapping[str, str]
+    settle: float = 1.0
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One row per run, as :func:`ftnn.tables.compare_table` and ``--json`` take them:
+        ``controller`` (the label), ``status`` ("ok", or how far a diverged run was saved),
+        ``metrics`` (:func:`ftnn.metrics.summary`; empty unless ok), ``us_per_step``,
+        ``wall_s``, and the provenance: ``file``, ``run_controller``, ``plant`` (None if not
+        recorded), ``scenario``, ``duration_s``, ``message``.
+        """
+        rows = []
+        for label, res in self.runs.items():
+            ok = res.status == "ok" and res.steps >= 1
+            status = "ok" if ok else f"diverged (saved up to t = {res.duration:.3f} s)"
+            window = metrics.settle_window(res.duration, self.settle)
+            rows.append({"controller": label, "status": status,
+                         "metrics": metrics.summary(res, settle=window) if ok else {},
+                         "us_per_step": 1e6 * res.wall_time / max(res.steps, 1),
+                         "wall_s": res.wall_time, "file": self.files[label],
+                         "run_controller": res.controller, "plant": res.provenance.get("plant"),
+                         "scenario": res.provenance.get("scenario"),
+                         "duration_s": res.duration, "message": res.message})
+        return rows
+
+    def text(self, rows: Sequence[Mapping[str, Any]] | None = None) -> str:
+        """The printed comparison: the per-run table of sums over joints
+        (:func:`ftnn.tables.compare_table`, the gains are not saved with a run), then which
+        file and provenance each label stands for.
+        """
+        from .tables import compare_table
+
+        rows = self.rows() if rows is None else rows
+        table = compare_table(f"saved runs of robot {self.robot}: {len(rows)} runs; sums over "
+                              "joints", rows, self.settle)
+        legend = ["", "runs:"]
+        for r in rows:
+            origin = [r["run_controller"], *([f"plant {r['plant']}"] if r["plant"] else []),
+                      *([r["scenario"]] if r["scenario"] else []), f"{r['duration_s']:g} s"]
+            legend.append(f"  {r['controller']}: {r['file']} ({'; '.join(origin)})")
+        return table + "\n" + "\n".join(legend)
+
+    def write(self, out_dir: str | Path, text: str | None = None) -> dict[str, Path]:
+        """Write ``summary.md`` (:meth:`text`) and :func:`ftnn.report.write_report`'s tables and
+        figures (error, torque with the first run's effort limits, each network) into
+        ``out_dir``; returns name → path of every file written.
+        """
+        from .io import write_text
+        from .report import write_report
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        files = {"summary.md": write_text(out / "summary.md",
+                                          (self.text() if text is None else text) + "\n")}
+        first = next(iter(self.runs.values()))
+        return {**files, **write_report(out, self.runs, first.effort_limit, self.settle,
+                                        title=f"{self.robot}, saved runs")}
+
+
+def run_labels(results: Sequence[SimulationResult], paths: Sequence[str]) -> list[str]:
+    """A unique label per run: its controller; where runs share one, the controller with what
+    tells them apart: the parts of their plant and scenario summary (from the provenance) that
+    differ, else the file name, else a number ``#k``.
+    """
+    def origin(res: SimulationResult) -> list[str]:
+        plant = res.provenance.get("plant")
+        scenario = str(res.provenance.get("scenario") or "")
+        return [*([f"plant {plant}"] if plant else []), *(p for p in scenario.split(", ") if p)]
+
+    count = Counter(r.controller for r in results)
+    labels = []
+    for res, path in zip(results, paths):
+        if count[res.controller] == 1:
+            labels.append(res.controller)
+            continue
+        group = [origin(r) for r in results if r.controller == res.controller]
+        shared = set.intersection(*(set(g) for g in group))
+        differ = [", ".join(p for p in g if p not in shared) for g in group]
+        mine = ", ".join(p for p in origin(res) if p not in shared)
+        if all(differ) and len(set(differ)) == len(differ):
+            labels.append(f"{res.controller} ({mine})")
+        else:
+            labels.append(f"{res.controller} ({Path(path).name})")
+    seen: Counter[str] = Counter()
+    unique = []
+    for label in labels:
+        seen[label] += 1
+        unique.append(label if labels.count(label) == 1 else f"{label} #{seen[label]}")
+    return unique
+
+
+def _robot_of(res: SimulationResult) -> str:
+    """What identifies a run's robot: its source (name or URDF path) if recorded, else its name."""
+    return str(res.provenance.get("robot_source", res.robot))
+
+
+def compare_runs(paths: Sequence[str | os.PathLike], settle: float = 1.0) -> RunComparison:
+    """Read two or more runs saved by ``ftnn run --save`` (:meth:`SimulationResult.load`) and
+    put them side by side, labelled by :func:`run_labels`.
+
+    Raises:
+        ParameterError: fewer than two files.
+        ResultFileError: a file that is not a saved run, or runs that cannot be compared (another
+            robot, other joints), naming the two files and what differs.
+
+    """
+    if len(paths) < 2:
+        raise ParameterError(f"a comparison of saved runs needs two or more RUN.npz files, got "
+                             f"{[str(p) for p in paths]}")
+    names = [str(p) for p in paths]
+    results = [SimulationResult.load(p) for p in paths]
+    first, where = results[0], names[0]
+    for res, path in zip(results[1:], names[1:]):
+        if _robot_of(res) != _robot_of(first):
+            raise ResultFileError(f"{path}: a run of robot {_robot_of(res)!r}, but {where} is of "
+                                  f"{_robot_of(first)!r}: only runs of one robot can be compared")
+        if tuple(res.joint_names) != tuple(first.joint_names):
+            raise ResultFileError(f"{path}: joints {list(res.joint_names)}, but {where} has "
+                                  f"{list(first.joint_names)}: only runs of the same joints can "
+                                  "be compared")
+    labels = run_labels(results, names)
+    return RunComparison(robot=first.robot, runs=dict(zip(labels, results)),
+                         files=dict(zip(labels, names)), settle=settle)

@@ -115,8 +115,11 @@ def _draw_limit(ax: Any, limit: float, ylabel: str) -> None:
                                    "pad": 1.0})
 
 
-def plot_network(result: SimulationResult, path: str | Path, title: str | None = None) -> Path:
+def plot_network(result: SimulationResult, path: str | Path, title: str | None = None, *,
+                 label: str | None = None) -> Path:
     """What NNFTC's network did: ŵ against the true w per joint, and ‖θ̂‖_F.
+
+    The default ``title`` names the robot and the run's ``label`` (default its controller).
 
     One panel per joint (w and ŵ [rad/s²], eq. 45 and eq. 26), then ‖θ̂‖ over time. The y axes
     fit the data after the first tenth of the run, so the initial transient does not flatten
@@ -157,7 +160,7 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
              if not np.isfinite(residual[1])
              else f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3g} ({window})")
     # title 0.1 in below the top edge, the legend 0.4 in below it, the panels from 0.9 in
-    fig.suptitle(title or f"{result.robot} {result.controller}: network estimate{ratio}",
+    fig.suptitle(title or f"{result.robot} {label or result.controller}: network estimate{ratio}",
                  fontsize=10, y=1.0 - 0.1 / height, va="top")
     fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=8,
                bbox_to_anchor=(0.5, 1.0 - 0.4 / height))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -63,15 +64,17 @@ def table_csv(rows: list[dict[str, Any]]) -> str:
 
 
 def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
-                 effort_limits: np.ndarray, settle: float = 1.0,
+                 effort_limits: np.ndarray | None, settle: float = 1.0,
                  title: str = "") -> dict[str, Path]:
     """Write ``table.md``, ``table.csv``, ``error.png``, ``torque.png`` and, for each result with
-    a network estimate (nnftc), ``network_<label>.png`` into ``out_dir`` (created).
+    a network estimate (nnftc), ``network_<label>.png`` into ``out_dir`` (created; a label's
+    characters other than letters, digits, ``.``, ``-`` and ``_`` become ``_`` in the name).
 
     Args:
         out_dir: The folder.
         results: Label → result, all on one robot (a diverged run's partial result is fine).
-        effort_limits: The robot's effort limits (nv,) [N·m], drawn on the torque figure.
+        effort_limits: The robot's effort limits (nv,) [N·m], drawn on the torque figure
+            (None: not drawn).
         settle: Start of the RMS/max error window [s] (at most half of each run).
         title: Prefix of the figure titles (robot, scenario).
 
@@ -101,9 +104,11 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
     files["torque.png"] = plot_joint_signals(
         shown, "tau_applied", "τ [N·m]", f"{prefix}applied torque (dashed: effort limits)",
         out / "torque.png", ylim_after=early, transient=early,
-        limits=np.asarray(effort_limits, dtype=float))
+        limits=None if effort_limits is None else np.asarray(effort_limits, dtype=float))
     for label, res in shown.items():
         if "w" in res.diagnostics and "w_hat" in res.diagnostics:
-            name = f"network_{label}.png"
-            files[name] = plot_network(res, out / name)
+            name = f"network_{re.sub(r'[^A-Za-z0-9._-]+', '_', label).strip('_')}.png"
+            if name in files:  # two labels that differ only in such characters
+                name = name.replace(".png", f"_{len(files)}.png")
+            files[name] = plot_network(res, out / name, label=label)
     return files

@@ -1,10 +1,12 @@
-"""``ftnn compare``: several controllers on the same scenario; the per-controller table with the
-effective gains, or one JSON object.
+"""``ftnn compare``: several controllers on the same scenario, or saved runs
+(``ftnn compare a.npz b.npz ...``, :func:`ftnn.comparison.compare_runs`); the per-controller
+table (with the effective gains of live runs), or one JSON object.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +17,7 @@ from .parsing import (
     bars,
     controller_names,
     failure,
+    flag_dests,
     json_text,
     scenario,
     scenario_flags,
@@ -25,9 +28,12 @@ from .parsing import (
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     """Register ``compare`` on the subcommands ``sub``."""
-    p = sub.add_parser("compare", help="run several controllers on the same scenario",
-                       parents=[common])
-    p.add_argument("--controllers", default=",".join(COMPARE_DEFAULT),
+    p = sub.add_parser("compare", help="run several controllers on the same scenario, or "
+                       "compare saved runs", parents=[common])
+    p.add_argument("runs", nargs="*", metavar="RUN.npz",
+                   help="runs saved by 'ftnn run --save', of one robot: compare these instead "
+                        "of running controllers (with --out, --settle, --json only)")
+    p.add_argument("--controllers", default=None,
                    help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
     p.add_argument("--settle", type=float, default=1.0,
                    help="RMS error window starts here [s] (default 1)")
@@ -42,14 +48,53 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     scenario_flags(p)
 
 
+#: The flags of a comparison of live runs (argparse dests), refused with saved runs.
+_LIVE_ONLY = ("controllers", "network_plot", *(d for d in flag_dests(scenario_flags) if d != "json"))
+
+
 def command(args: argparse.Namespace) -> int:
-    """Run each controller; print the table (or JSON); exit 3 if one diverged."""
+    """Run each controller (or read the saved runs); print the table (or JSON); exit 3 if one
+    diverged.
+    """
+    if args.runs:
+        return _saved(args)
+    return _live(args)
+
+
+def _saved(args: argparse.Namespace) -> int:
+    """``ftnn compare RUN.npz RUN.npz ...``: the saved runs side by side."""
+    from ..comparison import compare_runs
+    from ..io import check_writable, write_text
+
+    given = [d for d in _LIVE_ONLY if getattr(args, d) not in (None, False, [])]
+    if given:
+        raise ParameterError("a comparison of saved runs takes --out, --settle and --json only, "
+                             f"not {', '.join('--' + g.replace('_', '-') for g in given)}")
+    if args.out:
+        check_writable(args.out, folder=not args.out.endswith(".md"))
+    comparison = compare_runs(args.runs, settle=args.settle)
+    rows = comparison.rows()
+    text = comparison.text(rows)
+    if args.json:  # a run saved after diverging is a row like any other: status ok, exit 0
+        print(json_text({"status": "ok", "robot": comparison.robot,
+                         "warnings": list(args.urdf_warnings), "runs": rows}))
+    else:
+        print(text)
+    if args.out:  # named on stderr: stdout is the table (or the JSON object)
+        files = ([write_text(args.out, text + "\n")] if args.out.endswith(".md")
+                 else list(comparison.write(args.out, text).values()))
+        print("ftnn: wrote " + ", ".join(str(p) for p in files), file=sys.stderr)
+    return 0
+
+
+def _live(args: argparse.Namespace) -> int:
+    """The controllers run on the scenario of the flags."""
     from .. import metrics
     from ..io import check_writable, write_text
     from ..scenario import build, simulate_setup
     from ..tables import compare_table, controller_gains
 
-    names = controller_names(args.controllers)
+    names = controller_names(args.controllers or ",".join(COMPARE_DEFAULT))
     scenarios = [scenario(args, controller=name, controllers=names) for name in names]
     if args.network_plot and "nnftc" not in names:
         raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")

@@ -27,6 +27,7 @@ examples:
   ftnn run --robot ur5 --controller nnftc --perturb 0.3 --disturbance sine
   ftnn run --scenario s.toml --duration 10    a TOML scenario; flags given override its keys
   ftnn compare --robot panda --perturb 0.3 --param nnftc.leakage=0.01
+  ftnn compare a.npz b.npz --out DIR          saved runs (run --save) of one robot, overlaid
   ftnn sweep --paper --seeds 25 --perturb 0,0.1,0.2,0.3   Monte Carlo on a process pool
   ftnn robots | ftnn controllers              what can be loaded, and the controllers
   ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs

@@ -91,6 +91,13 @@ def json_flag(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def flag_dests(add: Callable[[argparse.ArgumentParser], None]) -> tuple[str, ...]:
+    """The argparse dests of the options that ``add`` (e.g. :func:`scenario_flags`) defines."""
+    p = argparse.ArgumentParser(add_help=False)
+    add(p)
+    return tuple(a.dest for a in p._actions)
+
+
 def lock_flags(p: argparse.ArgumentParser) -> None:
     """The options of every command that loads a robot: what to lock, how strictly to load."""
     p.add_argument("--keep-grippers", action="store_true",

@@ -1,0 +1,173 @@
+"""``ftnn compare RUN.npz RUN.npz ...``: saved runs of one robot side by side (the table and the
+figures of ``ftnn compare``), labelled by their provenance; refused, in one line, when the runs
+cannot be compared."""
+
+import csv
+import io
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftnn import metrics
+from ftnn.cli import main
+from ftnn.comparison import compare_runs, run_labels
+from ftnn.errors import ParameterError, ResultFileError
+from ftnn.report import table_markdown, table_rows
+from ftnn.simulation import SimulationResult
+
+FIXTURES = Path(__file__).parent / "fixtures"
+#: The three runs: file stem → flags of ``ftnn run`` (two-link arm, 0.3 s).
+RUNS = {
+    "a": ["--controller", "nnftc", "--perturb", "0.3"],
+    "b": ["--controller", "fidc", "--perturb", "0.3"],
+    "c": ["--controller", "nnftc", "--perturb", "0.1", "--disturbance", "sine"],
+}
+LABELS = {"a": "nnftc (perturb 0.3, disturbance none)", "b": "fidc",
+          "c": "nnftc (perturb 0.1, disturbance sine)"}
+
+
+def save_run(path, *flags, robot="two_link_planar", duration="0.3"):
+    assert main(["run", "--robot", robot, "--duration", duration, *flags, "--save",
+                 str(path)]) in (0, 3)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("runs")
+    return {stem: save_run(folder / f"{stem}.npz", *flags) for stem, flags in RUNS.items()}
+
+
+def row_of(text, label):
+    line = next(x for x in text.splitlines() if x.startswith(f"| {label} |"))
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
+def test_labels_are_unique_and_say_what_differs(runs):
+    comparison = compare_runs(list(runs.values()))
+    assert list(comparison.runs) == [LABELS[s] for s in runs]
+    assert comparison.files == {LABELS[s]: p for s, p in runs.items()}
+    assert comparison.robot == "two_link_planar"
+
+
+def test_the_table_holds_each_runs_sums(runs, capsys):
+    assert main(["compare", *runs.values()]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("saved runs of robot two_link_planar: 3 runs; sums over joints\n")
+    for stem, path in runs.items():
+        res = SimulationResult.load(path)
+        m = metrics.summary(res, settle=metrics.settle_window(res.duration, 1.0))
+        cells = row_of(out, LABELS[stem])
+        assert cells[1] == "ok"
+        assert cells[2] == f"{sum(m['iae']):.4g}" and cells[4] == f"{sum(m['isv']):.4g}"
+        assert cells[7] == f"{max(m['max_torque']):.4g}"
+        assert f"  {LABELS[stem]}: {path} ({res.controller}; " in out  # the legend of files
+    assert "Effective gains" not in out  # not saved with a run
+    assert out.count("network: RMS(w − ŵ)/RMS(w)") == 2  # the two nnftc runs
+
+
+def test_out_writes_the_tables_and_figures_of_every_run(runs, tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", *runs.values(), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["error.png", "network_nnftc_perturb_0.1_disturbance_sine.png",
+                     "network_nnftc_perturb_0.3_disturbance_none.png", "summary.md",
+                     "table.csv", "table.md", "torque.png"]
+    assert (out / "summary.md").read_text() == text
+    results = {LABELS[s]: SimulationResult.load(p) for s, p in runs.items()}
+    assert (out / "table.md").read_text() == table_markdown(table_rows(results, 1.0))
+    table = list(csv.DictReader(io.StringIO((out / "table.csv").read_text())))
+    assert [(r["controller"], r["joint"]) for r in table] == [
+        (label, j) for label in results for j in ("joint1", "joint2")]
+    for png in out.glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def test_json_is_one_object_with_each_runs_provenance(runs, capsys):
+    assert main(["compare", *runs.values(), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "ok" and out["robot"] == "two_link_planar"
+    by_label = {r["controller"]: r for r in out["runs"]}
+    assert set(by_label) == set(LABELS.values())
+    first = by_label[LABELS["a"]]
+    assert first["file"] == runs["a"] and first["run_controller"] == "nnftc"
+    assert first["scenario"] == "perturb 0.3, friction urdf, disturbance none"
+    res = SimulationResult.load(runs["a"])
+    assert first["metrics"]["iae"] == pytest.approx(metrics.summary(res, settle=0.15)["iae"],
+                                                    rel=1e-12)
+
+
+def test_runs_sharing_controller_and_scenario_are_told_apart_by_file(runs, tmp_path):
+    again = save_run(tmp_path / "again.npz", *RUNS["a"], "--seed", "4")
+    labels = run_labels([SimulationResult.load(p) for p in (runs["a"], again)],
+                        [runs["a"], again])
+    assert labels == ["nnftc (a.npz)", "nnftc (again.npz)"]
+    same = [SimulationResult.load(runs["a"])] * 2
+    assert run_labels(same, [runs["a"]] * 2) == ["nnftc (a.npz) #1", "nnftc (a.npz) #2"]
+
+
+def test_a_run_saved_after_diverging_is_a_row(runs, tmp_path, capsys):
+    bad = save_run(tmp_path / "bad.npz", "--nominal", "two_link_planar_estimated",
+                   "--controller", "fidc", "--control-dt", "0.002", "--param", "kp=1000",
+                   "--param", "kd=500", duration="1")
+    assert main(["compare", runs["a"], bad]) == 0
+    cells = row_of(capsys.readouterr().out, "fidc")
+    t = SimulationResult.load(bad).duration
+    assert 0 < t < 1 and cells[1] == f"diverged (saved up to t = {t:.3f} s)"
+    assert set(cells[2:]) == {"–"}
+
+
+def one_line_error(capsys, argv):
+    capsys.readouterr()  # what saving the runs printed
+    assert main(argv) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.startswith("ftnn: error: ") and cap.err.count("\n") == 1
+    return cap.err
+
+
+def test_another_robot_is_refused(runs, tmp_path, capsys):
+    other = save_run(tmp_path / "chain.npz", "--controller", "pd-gravity",
+                     robot=str(FIXTURES / "light_chain5.urdf"), duration="0.05")
+    err = one_line_error(capsys, ["compare", runs["a"], other])
+    assert f"{other}: a run of robot " in err and "light_chain5.urdf" in err
+    assert f"but {runs['a']} is of 'two_link_planar'" in err
+    with pytest.raises(ResultFileError, match="only runs of one robot"):
+        compare_runs([runs["a"], other])
+
+
+def test_other_joints_are_refused(runs, tmp_path, capsys):
+    locked = save_run(tmp_path / "locked.npz", "--controller", "pd-gravity", "--lock", "joint2")
+    err = one_line_error(capsys, ["compare", runs["a"], runs["b"], locked])
+    assert f"{locked}: joints ['joint1'], but {runs['a']} has ['joint1', 'joint2']" in err
+
+
+def test_a_file_that_is_not_a_saved_run_is_refused(runs, tmp_path, capsys):
+    text = tmp_path / "notes.npz"
+    text.write_text("not an archive\n")
+    other = tmp_path / "arrays.npz"
+    np.savez(other, x=np.zeros(3))
+    assert str(text) in one_line_error(capsys, ["compare", runs["a"], str(text)])
+    err = one_line_error(capsys, ["compare", str(other), runs["a"]])
+    assert re.search(rf"{re.escape(str(other))}: not a saved result: missing \[", err)
+    assert "result file not found" in one_line_error(capsys, ["compare", runs["a"], "nope.npz"])
+
+
+def test_one_run_or_live_flags_are_refused(runs, capsys):
+    assert "two or more RUN.npz" in one_line_error(capsys, ["compare", runs["a"]])
+    with pytest.raises(ParameterError, match="two or more"):
+        compare_runs([runs["a"]])
+    err = one_line_error(capsys, ["compare", runs["a"], runs["b"], "--robot", "panda",
+                                  "--controllers", "ftc", "--lock", "joint1"])
+    assert "takes --out, --settle and --json only, not --controllers, --robot, --lock" in err
+
+
+def test_refusal_with_json_is_one_object(runs, tmp_path, capsys):
+    locked = save_run(tmp_path / "locked.npz", "--controller", "pd-gravity", "--lock", "joint2")
+    capsys.readouterr()
+    assert main(["compare", runs["a"], locked, "--json"]) == 2
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "error" and out["failure"]["error"] == "ResultFileError"
