@@ -68,10 +68,10 @@ class RunComparison:
         table = compare_table(f"saved runs of robot {self.robot}: {len(rows)} runs; sums over "
                               "joints", rows, self.settle)
         legend = ["", "runs:"]
-        for r in rows:
-            origin = [r["run_controller"], *([f"plant {r['plant']}"] if r["plant"] else []),
-                      *([r["scenario"]] if r["scenario"] else []), f"{r['duration_s']:g} s"]
-            legend.append(f"  {r['controller']}: {r['file']} ({'; '.join(origin)})")
+        for r, res in zip(rows, self.runs.values()):
+            origin = [r["run_controller"], ", ".join(provenance_parts(res)),
+                      f"{r['duration_s']:g} s"]
+            legend.append(f"  {r['controller']}: {r['file']} ({'; '.join(p for p in origin if p)})")
         return table + "\n" + "\n".join(legend)
 
     def write(self, out_dir: str | Path, text: str | None = None) -> dict[str, Path]:
@@ -96,11 +96,7 @@ def run_labels(results: Sequence[SimulationResult], paths: Sequence[str]) -> lis
     tells them apart: the parts of their plant and scenario summary (from the provenance) that
     differ, else the file name, else a number ``#k``.
     """
-    def origin(res: SimulationResult) -> list[str]:
-        plant = res.provenance.get("plant")
-        scenario = str(res.provenance.get("scenario") or "")
-        return [*([f"plant {plant}"] if plant else []), *(p for p in scenario.split(", ") if p)]
-
+    origin = provenance_parts
     count = Counter(r.controller for r in results)
     labels = []
     for res, path in zip(results, paths):
@@ -121,6 +117,16 @@ def run_labels(results: Sequence[SimulationResult], paths: Sequence[str]) -> lis
         seen[label] += 1
         unique.append(label if labels.count(label) == 1 else f"{label} #{seen[label]}")
     return unique
+
+
+def provenance_parts(res: SimulationResult) -> list[str]:
+    """What a run's provenance says of its setting, part by part: ``plant NAME`` (if recorded),
+    then the scenario summary's parts (``perturb 0.3``, ``friction urdf``, ...), each once.
+    """
+    plant = res.provenance.get("plant")
+    scenario = str(res.provenance.get("scenario") or "")
+    parts = [*([f"plant {plant}"] if plant else []), *(p for p in scenario.split(", ") if p)]
+    return list(dict.fromkeys(parts))
 
 
 def _robot_of(res: SimulationResult) -> str:
