@@ -30,6 +30,7 @@ from .controllers import Controller
 from .effort import excess, warn_excess
 from .errors import LogTooLargeError, ParameterError, ResultFileError, SimulationDiverged
 from .io import atomic_write
+from .joint_space import JointSpace
 from .kernels.checks import within
 from .plants import Plant
 from .sensors import Sensing, SensorModel
@@ -307,13 +308,12 @@ def simulate(
         controller.plan(reference, duration)
     controller.reset()
     sensing = None if sensors is None or sensors.exact else Sensing(sensors, space, control_dt, n)
-    run = _OneRun(plant, controller, sensing)
-    log = closed_loop(run, run, reference, n, control_dt, substeps, h, q[None], v[None], limits,
-                      plant.joint_names, ARRAYS[1:], diagnostics=True, progress=progress)
-    rec = {name: arr[:, 0] for name, arr in log.arrays.items()}
+    compute = controller.compute if sensing is None else partial(sensing.compute, controller)
+    log = closed_loop(plant, compute, reference, n, control_dt, substeps, h, q, v, limits, space,
+                      plant.joint_names, ARRAYS[1:], diagnostics=controller.diagnostics,
+                      progress=progress, who=getattr(controller, "name", "the controller"))
+    rec, diags, recorded = log.arrays, log.diagnostics, log.recorded[0]
     rec["t"] = log.t
-    diags = {name: arr[:, 0] for name, arr in log.diagnostics.items()}
-    recorded = log.recorded[0]
     # q̈, friction and τd of every sample, from the log (one batched ABA, Plant.accelerations)
     rec["a"][:recorded], rec["tau_friction"][:recorded], rec["tau_disturbance"][:recorded] = (
         plant.accelerations(log.t[:recorded], rec["q"][:recorded], rec["v"][:recorded],
@@ -409,8 +409,9 @@ def simulate_batch(
         c.reset()
     plant = type(plants[0]).batch(plants)
     law = type(controllers[0]).batch(controllers)
-    log = closed_loop(plant, law, reference, n, control_dt, substeps, h, q, v, limits,
-                      plants[0].joint_names, ("error", "tau", "tau_applied"), progress=progress)
+    log = closed_loop(plant, law.compute, reference, n, control_dt, substeps, h, q, v, limits,
+                      space, plants[0].joint_names, ("error", "tau", "tau_applied"),
+                      progress=progress)
     out = []
     for i in range(batch):
         k = log.recorded[i]
@@ -425,36 +426,25 @@ def simulate_batch(
 
 
 class Stepper(Protocol):
-    """What :func:`closed_loop` steps: a plant over a batch axis (a
-    :class:`ftnn.plants.BatchPlant`), states (B, nq), (B, nv).
+    """What :func:`closed_loop` steps: a :class:`ftnn.plants.Plant` (one run) or a
+    :class:`ftnn.plants.BatchPlant` (B runs, states with a leading batch axis).
     """
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
-        """Each run's applied torque (B, nv)."""
+        """The applied torque."""
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
              ) -> tuple[np.ndarray, np.ndarray]:
-        """Each run's state after one physics step."""
-
-
-class Law(Protocol):
-    """What :func:`closed_loop` asks for torques: a controller over a batch axis (a
-    :class:`ftnn.controllers.BatchController`).
-    """
-
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
-        """Each run's torque (B, nv)."""
-
-    def diagnostics(self) -> dict[str, Any]:
-        """Signals of the last compute, each with a leading batch axis."""
+        """The state after one physics step."""
 
 
 @strict_keywords
 @dataclass
 class LoopLog:
-    """The arrays :func:`closed_loop` logged: ``t`` (N+1,), ``arrays`` name → (N+1, B, …),
-    ``diagnostics`` name → (N+1, B, …); run i's samples are the first ``recorded[i]``;
-    ``faults`` run → (time, joint, quantity, value); ``wall`` the loop's wall time [s].
+    """The arrays :func:`closed_loop` logged: ``t`` (N+1,), ``arrays`` name → (N+1, …) with
+    the state's shape ((B, …) for a batch), ``diagnostics`` name → (N+1, …); run i's samples
+    are the first ``recorded[i]``; ``faults`` run → (time, joint, quantity, value); ``wall``
+    the loop's wall time [s].
     """
 
     t: np.ndarray
@@ -465,37 +455,47 @@ class LoopLog:
     wall: float
 
 
-def closed_loop(plant: Stepper, law: Law, reference: Trajectory, n: int, control_dt: float,
-                substeps: int, h: float, q: np.ndarray, v: np.ndarray, limits: DivergenceLimits,
-                names: Sequence[str], record: Sequence[str], *, diagnostics: bool = False,
-                progress: Callable[[int, int], None] | None = None) -> LoopLog:
-    """The closed loop of B runs over a leading batch axis, ``n`` samples.
+def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray, Reference],
+                                                  np.ndarray],
+                reference: Trajectory, n: int, control_dt: float, substeps: int, h: float,
+                q: np.ndarray, v: np.ndarray, limits: DivergenceLimits, space: JointSpace,
+                names: Sequence[str], record: Sequence[str], *,
+                diagnostics: Callable[[], dict[str, Any]] | None = None,
+                progress: Callable[[int, int], None] | None = None,
+                who: str = "the controller") -> LoopLog:
+    """The closed loop of one run (q (nq,), v (nv,)) or of B runs in lockstep (q (B, nq),
+    v (B, nv)), ``n`` samples.
 
     At each control instant ``t_k = k·control_dt`` the reference is evaluated once (shared by
-    every run), the law computes τ (B, nv), the plant saturates it and advances ``substeps``
-    physics steps of ``h`` holding it (zero-order hold); the last sample only computes τ.
-    ``record`` names the arrays to log of :data:`ARRAYS` (``error`` is ``q ⊖ q_ref``, taken
-    over the log after the loop); ``diagnostics`` logs the law's. A run whose τ, v or q is not
-    finite or leaves ``limits`` is recorded as a fault and held at its last good state; the loop
-    ends when no run is left.
+    every run), ``compute(t, q, v, reference)`` gives τ (the state's shape), the plant saturates
+    it and advances ``substeps`` physics steps of ``h`` holding it (zero-order hold); the last
+    sample only computes τ. ``record`` names the arrays of :data:`ARRAYS` to log (``error`` is
+    ``q ⊖ q_ref``, ``error_rate`` ``v − v_ref``, both taken over the log after the loop);
+    ``diagnostics()`` is logged after each ``compute``. A run whose τ, v or q is not finite or
+    leaves ``limits`` is a fault: a single run stops there; in a batch it is held at its last
+    good state and ignored, and the loop ends when no run is left. ``who`` names the source of
+    τ in messages.
     """
-    space = plant.joint_space  # type: ignore[attr-defined]
-    batch, nq, nv = v.shape[0], q.shape[1], v.shape[1]
-    need = set(record) | ({"q", "q_ref"} if "error" in record else set())
-    arrays = {name: np.zeros((n, batch, nq if name in ("q", "q_ref") else nv))
+    single = q.ndim == 1
+    batch, lead = (1, ()) if single else (q.shape[0], (q.shape[0],))
+    nq, nv = q.shape[-1], v.shape[-1]
+    need = set(record) | ({"q", "q_ref"} if "error" in record else set()) | (
+        {"v", "v_ref"} if "error_rate" in record else set())
+    arrays = {name: np.zeros((n, *lead, nq if name in ("q", "q_ref") else nv))
               for name in ARRAYS[1:] if name in need}
     diags: dict[str, np.ndarray] = {}
-    t_log = np.arange(n) * control_dt
-    recorded = [0] * batch
+    recorded = [n] * batch
     faults: dict[int, Fault] = {}
     alive = np.ones(batch, dtype=bool)
-    safe_q, safe_v = q.copy(), v.copy()
+    safe_q, safe_v = q, v
     log_q, log_v, log_qd = arrays.get("q"), arrays.get("v"), arrays.get("q_ref")
     log_vd, log_ad = arrays.get("v_ref"), arrays.get("a_ref")
     log_tau, log_applied = arrays.get("tau"), arrays.get("tau_applied")
     configuration, coordinates = space.configuration, space.coordinates
-    compute, saturate, step = law.compute, plant.saturate, plant.step
-    v_shape = (batch, nv)
+    saturate, step = plant.saturate, plant.step
+    v_shape = v.shape
+    last = n  # samples logged
+    held: np.ndarray | None = None  # (B, 1): the runs still alive, once one has diverged
     start = _time.perf_counter()
     for k in range(n):
         t = k * control_dt
@@ -503,10 +503,17 @@ def closed_loop(plant: Stepper, law: Law, reference: Trajectory, n: int, control
         qd = configuration(qd_c)
         tau = compute(t, q, v, Reference(qd, vd, ad))
         if not (type(tau) is np.ndarray and tau.shape == v_shape):
-            tau = signal("the torque the controller returned", tau, nv).reshape(v_shape)
-        dead = _faults(t, tau, "tau", limits.torque, names, alive, faults)
-        if dead and not alive.any():
-            break
+            tau = signal(f"the torque {who} returned", tau, nv)
+            tau = tau if single else tau.reshape(v_shape)
+        if held is not None:  # runs that diverged get no torque
+            tau = np.where(held, tau, 0.0)
+        if not within(tau, limits.torque) and _faults(
+                t, tau, "tau", limits.torque, names, alive, faults, recorded, k):
+            if not alive.any():
+                last = k
+                break
+            held = alive[:, None]
+            tau = np.where(held, tau, 0.0)
         tau_app = saturate(tau)
         if log_q is not None:
             log_q[k] = q
@@ -522,14 +529,12 @@ def closed_loop(plant: Stepper, law: Law, reference: Trajectory, n: int, control
             log_tau[k] = tau
         if log_applied is not None:
             log_applied[k] = tau_app
-        if diagnostics:
-            for key, val in law.diagnostics().items():
+        if diagnostics is not None:
+            for key, val in diagnostics().items():
                 logged = diags.get(key)
                 if logged is None:
                     logged = diags[key] = np.zeros((n, *np.shape(val)))
                 logged[k] = val
-        for i in np.flatnonzero(alive):
-            recorded[i] = k + 1
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k, n - 1)
         if k == n - 1:  # final sample: nothing more to apply
@@ -537,39 +542,41 @@ def closed_loop(plant: Stepper, law: Law, reference: Trajectory, n: int, control
         for s in range(substeps):
             q, v = step(t + s * h, q, v, tau_app, h)
         t_next = t + control_dt
-        dead = (_faults(t_next, v, "v", limits.velocity, names, alive, faults)
-                | _faults(t_next, q, "q", limits.position, names, alive, faults, coordinates))
-        if dead:
+        if not (within(v, limits.velocity) and within(q, limits.position)) and (
+                _faults(t_next, v, "v", limits.velocity, names, alive, faults, recorded, k + 1)
+                | _faults(t_next, q, "q", limits.position, names, alive, faults, recorded, k + 1,
+                          coordinates)):
             if not alive.any():
+                last = k + 1
                 break
-            keep = alive[:, None]  # a diverged run is held at its last good state, ignored
-            q, v = np.where(keep, q, safe_q), np.where(keep, v, safe_v)
-        if batch > 1:
-            safe_q, safe_v = q, v
+            held = alive[:, None]
+        if held is not None:  # a diverged run is held at its last good state, ignored
+            q, v = np.where(held, q, safe_q), np.where(held, v, safe_v)
+        safe_q, safe_v = q, v
     wall = _time.perf_counter() - start
-    if "v" in arrays and "v_ref" in arrays:
+    for i in range(batch):
+        recorded[i] = min(recorded[i], last)
+    if "error_rate" in record:
         arrays["error_rate"] = arrays["v"] - arrays["v_ref"]
     if "error" in record:
-        arrays["error"] = space.difference(arrays["q_ref"].reshape(n * batch, nq),
-                                           arrays["q"].reshape(n * batch, nq)).reshape(n, batch, nv)
-    return LoopLog(t_log, {k: a for k, a in arrays.items() if k in record}, diags, recorded,
-                   faults, wall)
+        qs, qds = arrays["q"].reshape(-1, nq), arrays["q_ref"].reshape(-1, nq)
+        arrays["error"] = space.difference(qds, qs).reshape(n, *lead, nv)
+    return LoopLog(np.arange(n) * control_dt, {k: a for k, a in arrays.items() if k in record},
+                   diags, recorded, faults, wall)
 
 
 def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
-            alive: np.ndarray, faults: dict[int, Fault],
+            alive: np.ndarray, faults: dict[int, Fault], recorded: list[int], samples: int,
             to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
-    """Record a fault for each live run whose row of ``x`` (B, …) fails :func:`_check`; True
-    if any did.
+    """Record a fault (and ``samples`` kept) for each live run whose row of ``x`` fails
+    :func:`_check` (``x`` one run's (…,) or a batch's (B, …)); True if any did.
     """
-    if within(x.reshape(-1), bound):  # one compiled test of the whole batch on the hot path
-        return False
+    rows = [(0, x)] if x.ndim == 1 else [(int(i), x[i]) for i in np.flatnonzero(alive)]
     found = False
-    for i in np.flatnonzero(alive):
-        fault = _check(t, x[i], quantity, bound, names, to_joints)
+    for i, row in rows:
+        fault = _check(t, row, quantity, bound, names, to_joints)
         if fault is not None:
-            faults[int(i)] = fault
-            alive[i] = False
+            faults[i], recorded[i], alive[i] = fault, samples, False
             found = True
     return found
 
@@ -596,37 +603,6 @@ def model_name(plant: Plant) -> str:
     """The robot's name as its plant knows it (the URDF's robot name), or ``"robot"``."""
     model = getattr(plant, "model", None)
     return str(model.name) if model is not None else "robot"
-
-
-class _OneRun:
-    """One run's plant and controller (and sensors) seen by :func:`closed_loop` as a batch of
-    one: states (1, nq), (1, nv).
-    """
-
-    def __init__(self, plant: Plant, controller: Controller, sensing: Sensing | None) -> None:
-        self.joint_space = plant.joint_space
-        self._plant, self._controller = plant, controller
-        self._compute = (controller.compute if sensing is None
-                         else partial(sensing.compute, controller))
-        self._name = getattr(controller, "name", "the controller")
-        self._nv = plant.nv
-
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
-        tau = self._compute(t, q[0], v[0], ref)
-        if not (type(tau) is np.ndarray and tau.shape == (self._nv,)):
-            tau = signal(f"the torque {self._name} returned", tau, self._nv)
-        return tau[None]
-
-    def diagnostics(self) -> dict[str, Any]:
-        return {k: np.asarray(x)[None] for k, x in self._controller.diagnostics().items()}
-
-    def saturate(self, tau: np.ndarray) -> np.ndarray:
-        return self._plant.saturate(tau)
-
-    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
-             ) -> tuple[np.ndarray, np.ndarray]:
-        q1, v1 = self._plant.step(t, q[0], v[0], tau[0], h)
-        return q1[None], v1[None]
 
 
 #: A detected fault: (time [s], joint name, quantity, offending value).

@@ -9,8 +9,10 @@ from . import kernel
 
 @kernel
 def within(x: np.ndarray, bound: float) -> bool:
-    """True if every entry of ``x`` (1-D) is finite and ``|x_i| ≤ bound`` (NaN: False)."""
-    for i in range(x.shape[0]):
-        if not abs(x[i]) <= bound:  # False for NaN too
+    """True if every entry of ``x`` (one run's (n,) or a batch's (B, n)) is finite and
+    ``|x_i| ≤ bound`` (NaN: False).
+    """
+    for value in x.flat:
+        if not abs(value) <= bound:  # False for NaN too
             return False
     return True
