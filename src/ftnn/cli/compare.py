@@ -53,8 +53,8 @@ _LIVE_ONLY = ("controllers", "network_plot", *(d for d in flag_dests(scenario_fl
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run each controller (or read the saved runs); print the table (or JSON); exit 3 if one
-    diverged.
+    """Run each controller, or read the saved runs; print the table (or JSON). Exit 3 if a
+    controller run now diverged; a saved run that had diverged is a row like any other (exit 0).
     """
     if args.runs:
         return _saved(args)

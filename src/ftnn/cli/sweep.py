@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import ParameterError
 from ..scenario import Scenario
+from ..sweep.engines import ENGINES
 from .parsing import bars, comma_list, comma_type, controller_names, json_text, scenario, scenario_flags
 
 #: Defaults of the swept values.
@@ -45,7 +46,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    type=comma_type("--disturbance-amplitude", float, empty="value"),
                    help="disturbance amplitudes (noise: std) [N·m] (default: the scenario's)")
     p.add_argument("--seed", type=int, help=argparse.SUPPRESS)
-    p.add_argument("--engine", default="process", choices=["process", "dask"],
+    p.add_argument("--engine", default="process", choices=list(ENGINES),
                    help="process: a local process pool (default); dask: dask.distributed "
                         "(pip install 'ftnn[dask]')")
     p.add_argument("--dask", metavar="ADDRESS",
