@@ -69,6 +69,11 @@ class LogTooLargeError(FtnnError, MemoryError):
     """A run whose log would not fit in the available memory (refused before it starts)."""
 
 
+class SweepTooLargeError(FtnnError, MemoryError):
+    """A sweep whose rows would not fit on disk or in memory, or whose time exceeds the bound
+    asked for (refused before it starts, with the estimate)."""
+
+
 class ResultFileError(FtnnError, ValueError):
     """A saved result that is missing or is not a result file (names the file and what lacks)."""
 

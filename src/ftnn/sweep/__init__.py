@@ -2,7 +2,9 @@
 amplitudes and controllers, on a process pool or a Dask cluster, batched inside each worker.
 
 - :mod:`.plan` — the runs (:class:`RunSpec`, :func:`plan`), each seeded from its own parameters;
-- :mod:`.engines` — :func:`map_jobs` on ``"process"`` or ``"dask"``;
+- :mod:`.engines` — :func:`run_jobs` / :func:`map_jobs` on ``"process"`` or ``"dask"``,
+  surviving dead workers; :func:`stop_on_signals`;
+- :mod:`.store` — rows on disk as they finish (``--resume``), the size check;
 - :mod:`.runs` — a worker's job: build, simulate (in lockstep with :func:`ftnn.simulate_batch`
   or alone), reduce to a metrics row;
 - :mod:`.summary`, :mod:`.figure` — the tables and the robustness figure;
@@ -13,6 +15,8 @@ amplitudes and controllers, on a process pool or a Dask cluster, batched inside 
 
 from __future__ import annotations
 
+import math
+import signal
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -20,19 +24,25 @@ from typing import Any
 
 from ..scenario import Scenario
 from ..validation import strict_keywords
-from .engines import ENGINES, Engine, default_workers, map_jobs
+from .engines import (ENGINES, Engine, Interrupted, WorkerLostError, default_workers, map_jobs,
+                      run_jobs, stop_on_signals)
 from .figure import robustness_figure
-from .plan import RunSpec, plan, with_amplitude
-from .runs import METRICS, Job, jobs, run_job, steps
+from .plan import Plan, RunSpec, plan, with_amplitude
+from .runs import METRICS, Job, Outcome, jobs, row, run_job, steps
+from .store import RunStore, check_sweep_fits
 from .summary import summarize, summary_markdown, write_tables
 
 
 @strict_keywords
 @dataclass(frozen=True, eq=False)
 class SweepResult:
-    """A finished sweep: one row per run (in plan order), the summary, and how it ran.
+    """A sweep, finished or interrupted: one row per finished run (in plan order), the summary,
+    and how it ran.
 
-    ``wall_s`` is the sweep's wall time [s]; ``simulated_s`` the simulated time of all runs [s].
+    ``wall_s`` is this session's wall time [s]; ``simulated_s`` the simulated time of the runs
+    this session ran [s]; ``planned`` the runs of the whole plan; ``interrupted`` the signal
+    that stopped the sweep (None: it ran to the end); ``kept`` the rows an earlier session of
+    a resumed sweep had written.
     """
 
     rows: list[dict[str, Any]]
@@ -42,46 +52,92 @@ class SweepResult:
     wall_s: float
     simulated_s: float
     modes: dict[str, int] = field(default_factory=dict)
+    planned: int = 0
+    interrupted: int | None = None
+    kept: int = 0
+
+    @property
+    def missing(self) -> int:
+        """Runs of the plan without a row (an interrupted sweep's)."""
+        return self.planned - len(self.rows)
+
+
+def failed_row(spec: RunSpec, reason: str) -> dict[str, Any]:
+    """The row of a run lost with its worker twice: status ``failed``, the reason, no metrics."""
+    out = row(spec, Outcome(None, message=f"failed: {reason}"), "failed", (math.nan, math.nan))
+    return {**out, "status": "failed", "wall_s": None, "cpu_s": None}
 
 
 def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float],
               amplitudes: Sequence[float] | None = None, *, engine: str = "process",
               workers: int | None = None, address: str | None = None, batch: bool = True,
               max_batch: int = 128, save_dir: str | None = None,
-              progress: Callable[[int, int], None] | None = None) -> SweepResult:
+              progress: Callable[[int, int], None] | None = None,
+              store: RunStore | None = None) -> SweepResult:
     """Plan, run on ``engine`` and summarise a sweep (arguments of :func:`plan`, :func:`map_jobs`
     and :func:`jobs`; ``save_dir`` writes each run's arrays and runs them alone).
+
+    The plan is read lazily, a job at a time. With a ``store`` each job's rows are on disk as
+    soon as it finishes, and the runs the store kept from an earlier session are not run
+    again. A job whose worker dies twice gives ``failed`` rows (see :func:`run_jobs`). An
+    interrupt (Ctrl-C, or SIGTERM inside :func:`stop_on_signals`) stops the workers and
+    returns what finished, with ``interrupted`` set.
 
     ``progress(control steps done, in all)``, summed over the runs, is called as they advance
     (e.g. a progress bar's callback, :class:`ftnn.progress.Bars`).
     """
     specs = plan(bases, seeds, levels, amplitudes)
     n = workers or default_workers()
-    work = jobs(specs, n, batch, max_batch, save_dir)
+    rows: dict[int, dict[str, Any]] = dict(store.kept) if store is not None else {}
+    kept = len(rows)
+    work = (Job(specs=tuple(specs[i] for i in chunk), batch=batch, save_dir=save_dir)
+            for chunk in specs.chunks(n, max_batch, skip=rows))
+    simulated = 0.0
+
+    def done(job: Job, out: list[dict[str, Any]]) -> None:
+        nonlocal simulated
+        if store is not None:
+            store.append(out)
+        rows.update((r["index"], r) for r in out)
+        simulated += sum(s.scenario.duration for s in job.specs)
+
+    def failed(job: Job, reason: str) -> None:
+        done(job, [failed_row(s, reason) for s in job.specs])
+
     tally = None
     if progress is not None:
-        total, done = sum(steps(s) for s in specs), 0
+        total, count = 0, 0
+        for label in specs.labels:
+            span = specs.label_range(label)
+            total += steps(specs[span.start]) * sum(i not in rows for i in span)
 
         def tally(units: int) -> None:
-            nonlocal done
-            done += units
-            progress(done, total)
+            nonlocal count
+            count += units
+            progress(count, total)
 
         progress(0, total)
     start = time.perf_counter()
-    parts = map_jobs(run_job, work, engine, workers=workers, address=address, progress=tally,
-                     units=lambda job: sum(steps(s) for s in job.specs))
+    interrupted = None
+    try:
+        run_jobs(run_job, work, engine, done=done, failed=failed, workers=workers,
+                 address=address, progress=tally,
+                 units=lambda job: sum(steps(s) for s in job.specs))
+    except KeyboardInterrupt as exc:
+        interrupted = getattr(exc, "signum", signal.SIGINT)
     wall = time.perf_counter() - start
-    rows = sorted((r for part in parts for r in part), key=lambda r: r["index"])
+    ordered = [rows[i] for i in sorted(rows)]
     modes: dict[str, int] = {}
-    for r in rows:
+    for r in ordered:
         modes[r["mode"]] = modes.get(r["mode"], 0) + 1
-    return SweepResult(rows=rows, summary=summarize(rows), engine=engine, workers=n, wall_s=wall,
-                       simulated_s=sum(s.scenario.duration for s in specs), modes=modes)
+    return SweepResult(rows=ordered, summary=summarize(ordered), engine=engine, workers=n,
+                       wall_s=wall, simulated_s=simulated, modes=modes, planned=len(specs),
+                       interrupted=interrupted, kept=kept)
 
 
 __all__ = [
-    "ENGINES", "METRICS", "Engine", "Job", "RunSpec", "SweepResult", "jobs", "map_jobs", "plan",
-    "robustness_figure", "run_job", "run_sweep", "summarize", "summary_markdown", "with_amplitude",
-    "write_tables",
+    "ENGINES", "METRICS", "Engine", "Interrupted", "Job", "Plan", "RunSpec", "RunStore",
+    "SweepResult", "WorkerLostError", "check_sweep_fits", "failed_row", "jobs", "map_jobs",
+    "plan", "robustness_figure", "run_job", "run_jobs", "run_sweep", "stop_on_signals",
+    "summarize", "summary_markdown", "with_amplitude", "write_tables",
 ]

@@ -11,12 +11,15 @@ queue the pool's workers are started with; on dask a job counts when it complete
 from __future__ import annotations
 
 import os
+import signal
 import threading
-from collections.abc import Callable, Sequence
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from queue import Empty
 from typing import Any, Literal, TypeVar, get_args
 
-from ..errors import EngineUnavailableError, ParameterError
+from ..errors import EngineUnavailableError, FtnnError, ParameterError
 from ..validation import integer
 
 #: The engines of :func:`map_jobs`.
@@ -55,11 +58,100 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM reached the parent of a sweep (``signum``): stop, keep what finished."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """In the main thread: SIGINT and SIGTERM raise :class:`Interrupted` once; any further one
+    is ignored until the block ends (the cleanup is not interrupted, and a second Ctrl-C prints
+    no traceback). Elsewhere: does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def stop(signum: int, frame: Any) -> None:
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    for s in previous:
+        signal.signal(s, stop)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], engine: str = "process", *,
+             done: Callable[[J, R], None], failed: Callable[[J, str], None] | None = None,
+             workers: int | None = None, address: str | None = None,
+             progress: Callable[[int], None] | None = None,
+             units: Callable[[J], int] | None = None) -> None:
+    """Compute ``fn(job)`` for each job on ``engine``, calling ``done(job, result)`` in this
+    process as each finishes (in the order they finish).
+
+    ``jobs`` is read lazily: about one job per worker is in flight, so a long iterator of jobs
+    costs no memory. A job whose worker process dies (SIGKILL, out of memory) is run again
+    once, alone on the process pool (which is recreated: the other jobs that were in flight
+    are run again too); if it dies again, ``failed(job, reason)`` is called (None: raise
+    :class:`WorkerLostError`). On Dask the scheduler reruns it once (``allowed-failures`` 1
+    on a local cluster; a running scheduler's own setting otherwise) before ``failed``.
+    An exception raised by ``fn`` itself propagates. On an interrupt (KeyboardInterrupt,
+    :class:`Interrupted`) every worker is stopped before it propagates.
+
+    Other arguments as :func:`map_jobs`.
+    """
+    _check(engine, workers, address)
+    _run(fn, jobs, engine, lambda _, job, result: done(job, result), failed,
+         workers or default_workers(), address, progress, units)
+
+
+class WorkerLostError(FtnnError, RuntimeError):
+    """A job's worker process died twice (the message says how)."""
+
+
+def _check(engine: str, workers: int | None, address: str | None) -> None:
+    if engine not in ENGINES:
+        raise ParameterError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    if workers is not None:
+        integer("workers", workers)
+    if address is not None and engine != "dask":
+        raise ParameterError(f"a scheduler address ({address!r}) needs engine 'dask', "
+                             f"got {engine!r}")
+
+
+def _run(fn: Callable[[J], R], jobs: Iterable[J], engine: str,
+         done: Callable[[int, J, R], None], failed: Callable[[J, str], None] | None, n: int,
+         address: str | None, progress: Callable[[int], None] | None,
+         units: Callable[[J], int] | None) -> None:
+    def lost(job: J, reason: str) -> None:
+        if failed is None:
+            raise WorkerLostError(reason)
+        failed(job, reason)
+
+    numbered = enumerate(jobs)
+    if engine == "process":
+        _pool_run(fn, numbered, n, progress, done, lost)
+    else:
+        finish = None if progress is None else (
+            lambda job: progress(1 if units is None else units(job)))
+        _dask_run(fn, numbered, n, address, done, lost, finish)
+
+
 def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *,
              workers: int | None = None, address: str | None = None,
              progress: Callable[[int], None] | None = None,
              units: Callable[[J], int] | None = None) -> list[R]:
-    """``[fn(job) for job in jobs]``, computed on ``engine``.
+    """``[fn(job) for job in jobs]``, computed on ``engine`` (see :func:`run_jobs`).
 
     Args:
         fn: A module-level (picklable) function.
@@ -75,37 +167,60 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
     Raises:
         ParameterError: an unknown engine, a bad worker count, or an address without dask.
         EngineUnavailableError: dask.distributed is not installed (install ``ftnn[dask]``).
+        WorkerLostError: a job's worker died twice.
 
     """
-    if engine not in ENGINES:
-        raise ParameterError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
-    if workers is not None:
-        integer("workers", workers)
-    if address is not None and engine != "dask":
-        raise ParameterError(f"a scheduler address ({address!r}) needs engine 'dask', "
-                             f"got {engine!r}")
+    _check(engine, workers, address)
     if not jobs:
         return []
-    n = min(workers or default_workers(), len(jobs))
-    if engine == "process":
-        return _pool_map(fn, jobs, n, progress)
-    done = None if progress is None else (lambda job: progress(1 if units is None else units(job)))
-    return _dask_map(fn, jobs, n, address, done)
+    out: dict[int, R] = {}
+    _run(fn, jobs, engine, lambda i, _, result: out.__setitem__(i, result), None,
+         min(workers or default_workers(), len(jobs)), address, progress, units)
+    return [out[i] for i in range(len(jobs))]
 
 
-def _pool_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int,
-              progress: Callable[[int], None] | None) -> list[R]:
-    import multiprocessing
+def _start_pool_worker(queue: Any) -> None:
+    """A pool worker: Ctrl-C (sent to the whole foreground group) is the parent's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _start_worker(queue)
+
+
+def _new_pool(workers: int, queue: Any) -> Any:
     from concurrent.futures import ProcessPoolExecutor
 
-    if progress is None:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            return list(pool.map(fn, jobs))
-    queue = multiprocessing.get_context().Queue()
+    return ProcessPoolExecutor(max_workers=workers, initializer=_start_pool_worker,
+                               initargs=(queue,))
+
+
+def _stop_pool(pool: Any) -> None:
+    """Stop ``pool`` now: terminate its workers (SIGTERM, then SIGKILL after 5 s), drop queued
+    jobs. (``ProcessPoolExecutor`` has no public way to stop running workers before 3.14.)
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+        if p.is_alive():
+            p.kill()
+            p.join(timeout=5)
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _pool_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
+              progress: Callable[[int], None] | None, done: Callable[[int, J, R], None],
+              lost: Callable[[J, str], None]) -> None:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    queue = multiprocessing.get_context().Queue() if progress is not None else None
     finished = threading.Event()
     failures: list[BaseException] = []
 
     def drain() -> None:  # until the pool is done and every report is read
+        assert queue is not None and progress is not None
         while not (finished.is_set() and queue.empty()):
             try:
                 units = queue.get(timeout=0.1)
@@ -118,41 +233,100 @@ def _pool_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int,
                 failures.append(exc)
 
     listener = threading.Thread(target=drain, daemon=True)
-    listener.start()
+    if queue is not None:
+        listener.start()
+    pool = _new_pool(workers, queue)
+    in_flight: dict[Any, tuple[int, J, int]] = {}  # future → (position, job, deaths seen)
+    suspects: deque[tuple[int, J, int]] = deque()  # jobs in flight when a worker died
     try:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
-                                 initargs=(queue,)) as pool:
-            out = list(pool.map(fn, jobs))
-    finally:  # the workers have exited (their reports are in the queue) or the pool broke
+        while True:
+            if suspects:  # alone, so that a second death is the job's own
+                if not in_flight:
+                    item = suspects.popleft()
+                    in_flight[pool.submit(fn, item[1])] = item
+            else:
+                while len(in_flight) < workers:
+                    nxt = next(jobs, None)
+                    if nxt is None:
+                        break
+                    in_flight[pool.submit(fn, nxt[1])] = (*nxt, 0)
+            if not in_flight:
+                break
+            ready, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            broken = False
+            for future in ready:
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    broken = True
+                    continue
+                position, job, _ = in_flight.pop(future)
+                done(position, job, result)
+            if broken:  # every job in flight is lost with the pool: run each again, alone
+                for future in [f for f in in_flight if f.done() and not f.exception()]:
+                    position, job, _ = in_flight.pop(future)
+                    done(position, job, future.result())
+                alone = len(in_flight) == 1
+                for position, job, deaths in in_flight.values():
+                    if deaths >= 1 and alone:
+                        lost(job, "its worker process died twice (killed, or out of memory)")
+                    else:
+                        suspects.append((position, job, deaths + 1))
+                in_flight.clear()
+                _stop_pool(pool)
+                pool = _new_pool(workers, queue)
+    finally:  # the workers have exited (their reports are in the queue) or are stopped
+        _stop_pool(pool)
         finished.set()
-        listener.join(timeout=10)
+        if queue is not None:
+            listener.join(timeout=10)
     if failures:
         raise failures[0]
-    return out
 
 
-def _dask_map(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None,
-              done: Callable[[J], None] | None = None) -> list[R]:
+def _dask_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
+              address: str | None, done: Callable[[int, J, R], None],
+              lost: Callable[[J, str], None], finish: Callable[[J], None] | None) -> None:
     try:
-        from dask.distributed import Client, LocalCluster
+        import dask
+        from dask.distributed import Client, LocalCluster, as_completed
+        from distributed.scheduler import KilledWorker
     except ImportError as exc:
         raise EngineUnavailableError(
             "engine 'dask' needs the optional extra ftnn[dask] (dask.distributed): "
             f"pip install 'ftnn[dask]' ({exc})") from exc
     cluster: Any = None
     if address is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
     try:
         with Client(cluster if cluster is not None else address) as client:
-            futures = client.map(fn, list(jobs), pure=False)
-            if done is not None:
-                from dask.distributed import as_completed
+            window = 2 * max(workers, len(client.scheduler_info().get("workers", ())))
+            of: dict[str, tuple[int, J]] = {}
+            pending = as_completed()
 
-                job_of = {f.key: job for f, job in zip(futures, jobs)}
-                for future in as_completed(futures):
-                    done(job_of[future.key])
-            return list(client.gather(futures))
+            def submit() -> None:
+                nxt = next(jobs, None)
+                if nxt is not None:
+                    future = client.submit(fn, nxt[1], pure=False)
+                    of[future.key] = nxt
+                    pending.add(future)
+
+            for _ in range(window):
+                submit()
+            for future in pending:
+                position, job = of.pop(future.key)
+                try:
+                    result = future.result()
+                except KilledWorker as exc:
+                    lost(job, f"its worker process died twice ({exc})")
+                else:
+                    done(position, job, result)
+                    if finish is not None:
+                        finish(job)
+                future.release()
+                submit()
     finally:
         if cluster is not None:
             cluster.close()

@@ -10,12 +10,17 @@ sampling noise of the models).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import dataclasses
+import json
+from collections.abc import Container, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, overload
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..frozen import thaw
+from ..io import json_ready
 from ..scenario import Scenario
 from ..scenario.record import spec_type
 from ..validation import integer, strict_keywords
@@ -60,9 +65,97 @@ def with_amplitude(scenario: Scenario, amplitude: float) -> Scenario:
     return scenario.replace(disturbance=spec)
 
 
+class Plan(Sequence[RunSpec]):
+    """Every (label, level, amplitude, seed) run of a sweep, in that nesting order, built on
+    demand: run ``i`` is computed from ``i`` alone, so a plan of a billion runs takes the memory
+    of one (see :func:`plan`).
+    """
+
+    def __init__(self, bases: Mapping[str, Scenario], seeds: int,
+                 levels: Sequence[float], amplitudes: Sequence[float] | None = None) -> None:
+        self.bases = dict(bases)
+        self.labels = list(self.bases)
+        self.seeds = int(seeds)
+        self.levels = [float(x) for x in levels]
+        self.amplitudes: list[float] | None = (None if not amplitudes
+                                               else [float(a) for a in amplitudes])
+        self._scaled = {(label, a): base if a is None else with_amplitude(base, a)
+                        for label, base in self.bases.items()
+                        for a in (self.amplitudes or [None])}
+
+    @property
+    def per_label(self) -> int:
+        """The runs of one controller label (levels × amplitudes × seeds)."""
+        return len(self.levels) * len(self.amplitudes or [None]) * self.seeds
+
+    def __len__(self) -> int:
+        return len(self.labels) * self.per_label
+
+    @overload
+    def __getitem__(self, i: int) -> RunSpec: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[RunSpec]: ...
+
+    def __getitem__(self, i: int | slice) -> RunSpec | list[RunSpec]:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        n = len(self)
+        index = int(i) + n if i < 0 else int(i)
+        if not 0 <= index < n:
+            raise IndexError(f"run {i} of a sweep of {n} runs")
+        rest, seed = divmod(index, self.seeds)
+        rest, a = divmod(rest, len(self.amplitudes or [None]))
+        label_i, level_i = divmod(rest, len(self.levels))
+        label, level = self.labels[label_i], self.levels[level_i]
+        amplitude = None if self.amplitudes is None else self.amplitudes[a]
+        s = self._scaled[label, amplitude].replace(perturb=level, seed=seed)
+        return RunSpec(index=index, label=label, perturb=level, amplitude=amplitude, seed=seed,
+                       scenario=s)
+
+    def __iter__(self) -> Iterator[RunSpec]:
+        return (self[i] for i in range(len(self)))
+
+    def label_range(self, label: str) -> range:
+        """The indices of ``label``'s runs (contiguous)."""
+        start = self.labels.index(label) * self.per_label
+        return range(start, start + self.per_label)
+
+    def chunks(self, workers: int, max_batch: int = 128,
+               skip: Container[int] = ()) -> Iterator[list[int]]:
+        """The indices of each job, lazily: runs of one label together, at most ``max_batch``
+        per job and at least ``workers`` jobs in all (the split of :func:`ftnn.sweep.jobs`); a
+        resumed sweep leaves out the runs in ``skip`` and keeps the job size of the whole plan.
+        """
+        per_label = -(-workers // max(len(self.labels), 1))
+        g = self.per_label
+        n_jobs = max(min(per_label, g), -(-g // max_batch))
+        size = -(-g // n_jobs)
+        for label in self.labels:
+            chunk: list[int] = []
+            for i in self.label_range(label):
+                if i in skip:
+                    continue
+                chunk.append(i)
+                if len(chunk) == size:
+                    yield chunk
+                    chunk = []
+            if chunk:
+                yield chunk
+
+    def key(self) -> dict[str, Any]:
+        """What defines the sweep's runs, as plain JSON values (a resumed sweep must match)."""
+        return json.loads(json.dumps(json_ready(thaw({
+            "runs": len(self), "seeds": self.seeds, "levels": self.levels,
+            "amplitudes": self.amplitudes,
+            "scenarios": {label: {f.name: getattr(s, f.name) for f in dataclasses.fields(s)}
+                          for label, s in self.bases.items()}}))))
+
+
 def plan(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float],
-         amplitudes: Sequence[float] | None = None) -> list[RunSpec]:
-    """Every (label, level, amplitude, seed) run, in that nesting order.
+         amplitudes: Sequence[float] | None = None) -> Plan:
+    """Every (label, level, amplitude, seed) run, in that nesting order, as a lazy
+    :class:`Plan` (a sequence of :class:`RunSpec` built when read).
 
     Args:
         bases: Controller label → its base scenario (perturb, seed and amplitude are set here).
@@ -82,13 +175,4 @@ def plan(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float],
     for a in amplitudes or ():
         if not np.isfinite(a) or a < 0:
             raise ParameterError(f"disturbance amplitude must be finite and ≥ 0, got {a!r}")
-    runs: list[RunSpec] = []
-    for label, base in bases.items():
-        for level in levels:
-            for amplitude in amplitudes if amplitudes else (None,):
-                scaled = base if amplitude is None else with_amplitude(base, amplitude)
-                for seed in range(int(seeds)):
-                    s = scaled.replace(perturb=float(level), seed=seed)
-                    runs.append(RunSpec(index=len(runs), label=label, perturb=float(level),
-                                        amplitude=amplitude, seed=seed, scenario=s))
-    return runs
+    return Plan(bases, seeds, levels, amplitudes)

@@ -7,7 +7,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -25,9 +24,10 @@ COLUMNS = ("index", "controller", "perturb", "amplitude", "seed", "status", "div
 def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One entry per (controller, perturb, amplitude), in the order first met.
 
-    Each has ``runs``, ``diverged`` (count) and per metric ``<m>_mean``, ``<m>_std``
-    (population standard deviation over the runs that did not diverge) and ``<m>_worst`` (the
-    largest: every metric is better smaller); NaN where every run diverged.
+    Each has ``runs`` (finished rows), ``diverged`` and ``failed`` (lost with their worker)
+    counts and per metric ``<m>_mean``, ``<m>_std`` (population standard deviation over the
+    runs that did not diverge) and ``<m>_worst`` (the largest: every metric is better
+    smaller); None, never NaN, where no run of the group is ok.
     """
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
@@ -37,14 +37,27 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
         ok = [r for r in members if r["status"] == "ok"]
         entry: dict[str, Any] = {"controller": controller, "perturb": perturb,
                                  "amplitude": amplitude, "runs": len(members),
-                                 "diverged": len(members) - len(ok)}
+                                 "diverged": sum(r["status"] == "diverged" for r in members),
+                                 "failed": sum(r["status"] == "failed" for r in members)}
         for m in METRICS:
             x = np.array([r[m] for r in ok], dtype=float)
-            entry[f"{m}_mean"] = float(x.mean()) if x.size else math.nan
-            entry[f"{m}_std"] = float(x.std()) if x.size else math.nan
-            entry[f"{m}_worst"] = float(x.max()) if x.size else math.nan
+            entry[f"{m}_mean"] = float(x.mean()) if x.size else None
+            entry[f"{m}_std"] = float(x.std()) if x.size else None
+            entry[f"{m}_worst"] = float(x.max()) if x.size else None
         out.append(entry)
     return out
+
+
+def diverged_note(summary: Sequence[dict[str, Any]]) -> str:
+    """One line on the runs left out of the statistics ('' if none): how many diverged and
+    how many were lost with their worker, of how many.
+    """
+    runs = sum(e["runs"] for e in summary)
+    diverged, failed = (sum(e[k] for e in summary) for k in ("diverged", "failed"))
+    parts = [f"{diverged} diverged"] * bool(diverged) + [
+        f"{failed} failed (their worker died twice)"] * bool(failed)
+    return (f"{' and '.join(parts)} of {runs} runs: left out of the statistics"
+            if parts else "")
 
 
 def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
@@ -82,8 +95,10 @@ def summary_markdown(summary: Sequence[dict[str, Any]],
     lines = [head, "|" + "---|" * (5 + len(metrics))]
     for e in summary:
         amp = "scenario's" if e["amplitude"] is None else f"{e['amplitude']:g}"
-        cells = [f"{e[m + '_mean']:.4g} ± {e[m + '_std']:.2g} ({e[m + '_worst']:.4g})"
+        cells = ["no run ok" if e[m + "_mean"] is None else
+                 f"{e[m + '_mean']:.4g} ± {e[m + '_std']:.2g} ({e[m + '_worst']:.4g})"
                  for m in metrics]
+        diverged = f"{e['diverged']}" + (f" (+{e['failed']} failed)" if e["failed"] else "")
         lines.append(f"| {e['controller']} | {e['perturb']:g} | {amp} | {e['runs']} | "
-                     f"{e['diverged']} | " + " | ".join(cells) + " |")
+                     f"{diverged} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
