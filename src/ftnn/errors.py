@@ -71,7 +71,8 @@ class LogTooLargeError(FtnnError, MemoryError):
 
 class SweepTooLargeError(FtnnError, MemoryError):
     """A sweep whose rows would not fit on disk or in memory, or whose time exceeds the bound
-    asked for (refused before it starts, with the estimate)."""
+    asked for (refused before it starts, with the estimate).
+    """
 
 
 class ResultFileError(FtnnError, ValueError):

@@ -24,8 +24,16 @@ from typing import Any
 
 from ..scenario import Scenario
 from ..validation import strict_keywords
-from .engines import (ENGINES, Engine, Interrupted, WorkerLostError, default_workers, map_jobs,
-                      run_jobs, stop_on_signals)
+from .engines import (
+    ENGINES,
+    Engine,
+    Interrupted,
+    WorkerLostError,
+    default_workers,
+    map_jobs,
+    run_jobs,
+    stop_on_signals,
+)
 from .figure import robustness_figure
 from .plan import Plan, RunSpec, plan, with_amplitude
 from .runs import METRICS, Job, Outcome, jobs, row, run_job, steps

@@ -67,19 +67,22 @@ class Interrupted(KeyboardInterrupt):
 
 
 @contextmanager
-def stop_on_signals() -> Iterator[None]:
+def stop_on_signals(ignore_after: bool = False) -> Iterator[None]:
     """In the main thread: SIGINT and SIGTERM raise :class:`Interrupted` once; any further one
     is ignored until the block ends (the cleanup is not interrupted, and a second Ctrl-C prints
-    no traceback). Elsewhere: does nothing.
+    no traceback), and after it if ``ignore_after`` and one came (a command that is about to
+    exit). Elsewhere: does nothing.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    came: list[int] = []
 
     def stop(signum: int, frame: Any) -> None:
         for s in previous:
             signal.signal(s, signal.SIG_IGN)
+        came.append(signum)
         raise Interrupted(signum)
 
     for s in previous:
@@ -87,8 +90,20 @@ def stop_on_signals() -> Iterator[None]:
     try:
         yield
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        if not (came and ignore_after):
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait (blocked, not lost) until the block ends."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], engine: str = "process", *,
@@ -136,15 +151,20 @@ def _run(fn: Callable[[J], R], jobs: Iterable[J], engine: str,
     def lost(job: J, reason: str) -> None:
         if failed is None:
             raise WorkerLostError(reason)
-        failed(job, reason)
+        with _signals_held():
+            failed(job, reason)
+
+    def finished(position: int, job: J, result: R) -> None:
+        with _signals_held():  # a row is kept whole: on disk and in the tables, or in neither
+            done(position, job, result)
 
     numbered = enumerate(jobs)
     if engine == "process":
-        _pool_run(fn, numbered, n, progress, done, lost)
+        _pool_run(fn, numbered, n, progress, finished, lost)
     else:
         finish = None if progress is None else (
             lambda job: progress(1 if units is None else units(job)))
-        _dask_run(fn, numbered, n, address, done, lost, finish)
+        _dask_run(fn, numbered, n, address, finished, lost, finish)
 
 
 def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *,
@@ -180,8 +200,11 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
 
 
 def _start_pool_worker(queue: Any) -> None:
-    """A pool worker: Ctrl-C (sent to the whole foreground group) is the parent's to handle."""
+    """A pool worker: Ctrl-C (sent to the whole foreground group) is the parent's to handle,
+    and SIGTERM (the parent stopping it) ends it at once.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _start_worker(queue)
 
 
@@ -194,7 +217,7 @@ def _new_pool(workers: int, queue: Any) -> Any:
 
 def _stop_pool(pool: Any) -> None:
     """Stop ``pool`` now: terminate its workers (SIGTERM, then SIGKILL after 5 s), drop queued
-    jobs. (``ProcessPoolExecutor`` has no public way to stop running workers before 3.14.)
+    jobs (``ProcessPoolExecutor`` has no public way to stop running workers before 3.14).
     """
     procs = list((getattr(pool, "_processes", None) or {}).values())
     for p in procs:
@@ -275,7 +298,8 @@ def _pool_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
                 in_flight.clear()
                 _stop_pool(pool)
                 pool = _new_pool(workers, queue)
-    finally:  # the workers have exited (their reports are in the queue) or are stopped
+        pool.shutdown(wait=True)  # the workers exit, their reports in the queue
+    finally:  # or, on an error or an interrupt, they are stopped
         _stop_pool(pool)
         finished.set()
         if queue is not None:

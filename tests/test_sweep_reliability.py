@@ -1,0 +1,247 @@
+"""A sweep keeps what it computed: rows on disk as they finish, SIGINT/SIGTERM stop it with what
+finished written and no process left, a dead worker costs at most its own job (process pool and
+Dask), ``--resume`` ends with the files of an uninterrupted sweep, and a plan of a billion runs is
+refused up front in flat memory (issue 23, items 1 and 2).
+"""
+
+import json
+import math
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import psutil
+import pytest
+
+from ftnn.cli import main
+from ftnn.errors import OutputError, ParameterError, SweepTooLargeError
+from ftnn.scenario import Scenario
+from ftnn.sweep import RunStore, check_sweep_fits, plan, run_jobs, summarize, summary_markdown
+from ftnn.sweep.store import ROWS_FILE, encode, read_rows
+
+#: A small but not tiny sweep of the two-link arm: 80 runs of 0.2 s in jobs of 2 (~5 s on two
+#: cores), long enough to be signalled after its first rows and before its end.
+SWEEP = ["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque,fidc",
+         "--seeds", "20", "--perturb", "0,0.1", "--duration", "0.2", "--control-dt", "0.001",
+         "--workers", "2", "--max-batch", "2", "--no-bare"]
+PLANNED = 80
+
+
+def start(out, *extra):
+    """``ftnn sweep`` in its own session (a process group, as a terminal's foreground job)."""
+    return subprocess.Popen([sys.executable, "-m", "ftnn", *SWEEP, "--out", str(out), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+
+
+def wait_for_rows(proc, out, timeout=90.0):
+    """Wait until the sweep has written a row; returns its worker processes (psutil)."""
+    rows = Path(out) / ROWS_FILE
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if rows.exists() and rows.read_bytes().count(b"\n") >= 1:
+            return psutil.Process(proc.pid).children(recursive=True)
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    raise AssertionError("no row written in time")
+
+
+def gone(procs):
+    """Whether every process of ``procs`` has exited (a zombie counts as exited)."""
+    for p in procs:
+        try:
+            if p.status() != psutil.STATUS_ZOMBIE:
+                return False
+        except psutil.NoSuchProcess:
+            continue
+    return True
+
+
+def csv_rows(path):
+    return Path(path).read_text().splitlines()
+
+
+def metric_columns(path):
+    """runs.csv without its wall and CPU time columns (they differ between sessions by
+    nature)."""
+    lines = [line.split(",") for line in csv_rows(path)]
+    drop = {lines[0].index("wall_s"), lines[0].index("cpu_s")}
+    return [[c for i, c in enumerate(line) if i not in drop] for line in lines]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, tmp_path):
+    out = tmp_path / "sw"
+    proc = start(out)
+    workers = wait_for_rows(proc, out)
+    assert workers  # the pool's processes
+    t0 = time.monotonic()
+    if signum == signal.SIGINT:  # Ctrl-C: the terminal signals the whole group, twice here
+        os.killpg(proc.pid, signal.SIGINT)
+        time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=30)
+    stopped = time.monotonic() - t0
+    assert proc.returncode == 128 + signum, stderr
+    assert "Traceback" not in stderr and "Traceback" not in stdout
+    assert stopped < 15, stopped  # seconds, not the rest of the sweep
+    assert gone(workers)
+    rows, _ = read_rows(out / ROWS_FILE)
+    saved = json.loads((out / "sweep.json").read_text())
+    assert 1 <= len(rows) < PLANNED
+    assert len(saved["runs"]) == len(rows) and saved["missing"] == PLANNED - len(rows)
+    assert saved["interrupted"] == signal.Signals(signum).name
+    assert len(csv_rows(out / "runs.csv")) == 1 + len(rows)
+    assert f"{len(rows)} of {PLANNED} runs finished, {PLANNED - len(rows)} missing" in stderr
+    if signum != signal.SIGINT:
+        return
+    # --resume runs only the missing runs and ends with the files of an uninterrupted sweep
+    assert main([*SWEEP, "--out", str(out), "--resume"]) == 0
+    whole = tmp_path / "whole"
+    assert main([*SWEEP, "--out", str(whole)]) == 0
+    resumed = json.loads((out / "sweep.json").read_text())
+    assert resumed["resumed_from"] == len(rows) and resumed["missing"] == 0
+    for name in ("summary.csv", "robustness.png", "plan.json"):
+        assert (out / name).read_bytes() == (whole / name).read_bytes(), name
+    assert metric_columns(out / "runs.csv") == metric_columns(whole / "runs.csv")
+    again, _ = read_rows(out / ROWS_FILE)
+    assert sorted(again) == list(range(PLANNED))
+    assert {i: again[i]["rms_error"] for i in rows} == {i: r["rms_error"] for i, r in rows.items()}
+
+
+def test_a_killed_pool_worker_costs_nothing_but_a_rerun(tmp_path):
+    out = tmp_path / "sw"
+    proc = start(out)
+    workers = wait_for_rows(proc, out)
+    parent = psutil.Process(proc.pid).cmdline()
+    pool = [p for p in workers if p.cmdline() == parent]  # forked workers, not helpers
+    assert pool
+    pool[0].kill()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    assert "Traceback" not in stderr
+    rows, _ = read_rows(out / ROWS_FILE)
+    assert sorted(rows) == list(range(PLANNED))
+    assert all(r["status"] == "ok" for r in rows.values())
+
+
+def _die_on_three(job):
+    """A job function whose job 3 kills its own worker process, every time; each attempt leaves
+    a file, so that the attempts can be counted."""
+    index, folder = job
+    Path(folder, f"attempt-{index}-{time.monotonic_ns()}").touch()
+    if index == 3:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return index * 10
+
+
+@pytest.mark.parametrize("engine", ["process", "dask"])
+def test_a_job_that_kills_its_worker_is_retried_once_then_recorded(engine, tmp_path):
+    if engine == "dask":  # the worker processes are spawned: send this function by value
+        cloudpickle = pytest.importorskip("cloudpickle")
+        cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    done, failed = {}, {}
+    run_jobs(_die_on_three, ((i, str(tmp_path)) for i in range(8)), engine, workers=2,
+             done=lambda job, r: done.__setitem__(job[0], r),
+             failed=lambda job, why: failed.__setitem__(job[0], why))
+    assert done == {i: 10 * i for i in range(8) if i != 3}
+    assert list(failed) == [3] and "died twice" in failed[3]
+    attempts = len(list(tmp_path.glob("attempt-3-*")))
+    assert attempts == 2  # once, and once again
+
+
+def test_rows_file_ignores_a_torn_last_line_and_resume_cuts_it(tmp_path):
+    base = Scenario(robot="two_link_planar", duration=0.05, control_dt=1e-3)
+    specs = plan({"computed-torque": base}, seeds=3, levels=[0.0])
+    key = specs.key()
+    store = RunStore(tmp_path, key, resume=False)
+    rows = [{"index": i, "controller": "computed-torque", "perturb": 0.0, "amplitude": None,
+             "seed": i, "status": "ok" if i else "diverged", "rms_error": math.nan if not i
+             else 0.1 * i} for i in range(2)]
+    store.append(rows)
+    store.close()
+    path = tmp_path / ROWS_FILE
+    with open(path, "ab") as f:
+        f.write(encode([{**rows[1], "index": 2}])[:-7])  # killed mid-write
+    got, good = read_rows(path)
+    assert sorted(got) == [0, 1] and math.isnan(got[0]["rms_error"])
+    assert good == len(encode(rows))
+    with pytest.raises(ParameterError, match=r"unfinished sweep \(2 of 3 runs\).*--resume"):
+        RunStore(tmp_path, key, resume=False)
+    other = plan({"computed-torque": base.replace(duration=0.1)}, seeds=4, levels=[0.0]).key()
+    with pytest.raises(ParameterError, match=r"different sweep; differing: runs: 3 there, 4 now; "
+                                             r"scenarios: .*; seeds: 3 there, 4 now"):
+        RunStore(tmp_path, other, resume=True)
+    again = RunStore(tmp_path, key, resume=True)
+    again.close()
+    assert path.read_bytes() == encode(rows) and sorted(again.kept) == [0, 1]
+    path.write_bytes(b"not a row\n" + encode(rows))
+    with pytest.raises(OutputError, match="line 1 is not a sweep row"):
+        read_rows(path)
+
+
+def test_a_billion_run_plan_is_lazy():
+    base = Scenario(robot="two_link_planar", duration=0.05, control_dt=1e-3)
+    tracemalloc.start()
+    specs = plan({"computed-torque": base, "fidc": base.replace(controller="fidc")},
+                 seeds=10**9, levels=[0.0, 0.1])
+    last = specs[-1]
+    first_job = next(specs.chunks(workers=2, max_batch=128))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert len(specs) == 4 * 10**9 and peak < 2e6, peak
+    assert (last.index, last.label, last.perturb, last.seed) == (4 * 10**9 - 1, "fidc", 0.1,
+                                                                 10**9 - 1)
+    assert last.scenario.seed == 10**9 - 1 and last.scenario.controller == "fidc"
+    assert first_job == list(range(128))
+    assert [s.index for s in specs[5:8]] == [5, 6, 7]
+
+
+def test_the_billion_seed_sweep_is_refused_up_front_with_its_size(tmp_path):
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "ftnn", "sweep", "--robot", "two_link_planar",
+                           "--controllers", "computed-torque", "--seeds", "1000000000",
+                           "--perturb", "0", "--duration", "0.05", "--no-bare", "--out",
+                           str(tmp_path / "sw")], capture_output=True, text=True, timeout=60)
+    took = time.monotonic() - t0
+    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "a sweep of 1000000000 runs" in proc.stderr and "GB" in proc.stderr
+    assert took < 30 and peak_kb < 600_000, (took, peak_kb)
+    assert not (tmp_path / "sw" / ROWS_FILE).exists()
+
+
+def test_the_size_check_names_disk_memory_and_time():
+    with pytest.raises(SweepTooLargeError, match=r"needs about 1.5e\+03 GB"):
+        check_sweep_fits(10**9, "/", run_seconds=1.0)
+    with pytest.raises(SweepTooLargeError, match=r"holds about 3 GB of rows .* 1 GB of memory"):
+        check_sweep_fits(10**6, "/", run_seconds=1.0, free_memory=10**9)
+    with pytest.raises(SweepTooLargeError, match=r"takes at least 2.78 h on 2 workers.*"
+                                                 r"--max-hours 1.*--max-hours 0"):
+        check_sweep_fits(10, "/", run_seconds=10**4, cost=2.0, workers=2, max_hours=1)
+    check_sweep_fits(10, "/", run_seconds=10**4, cost=2.0, workers=2, max_hours=0)
+
+
+def test_diverged_runs_are_counted_never_a_nan_statistic(tmp_path, capsys):
+    status = main(["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque",
+                   "--seeds", "2", "--perturb", "0", "--duration", "0.1", "--control-dt", "0.001",
+                   "--disturbance", "sine", "--disturbance-amplitude", "0.1,1e7", "--workers",
+                   "1", "--no-bare", "--out", str(tmp_path)])
+    text = capsys.readouterr().out
+    assert status == 0
+    assert "nan" not in text.lower()
+    assert "no run ok" in text and "2 diverged of 4 runs: left out of the statistics" in text
+    assert "nan" not in (tmp_path / "summary.csv").read_text().lower()
+    rows = [{"controller": "c", "perturb": 0.0, "amplitude": None, "status": "failed",
+             **dict.fromkeys(("rms_error", "max_error", "iae", "itae", "isv", "chattering",
+                              "max_torque"), math.nan)}]
+    (entry,) = summarize(rows)
+    assert entry["failed"] == 1 and entry["rms_error_mean"] is None
+    assert "nan" not in summary_markdown([entry]) and "(+1 failed)" in summary_markdown([entry])
