@@ -83,6 +83,9 @@ def stop_on_signals(ignore_after: bool = False) -> Iterator[None]:
         for s in previous:
             signal.signal(s, signal.SIG_IGN)
         came.append(signum)
+        if getattr(_HOLDING, "on", False):  # a row being kept: raise when it is
+            _HELD.append(signum)
+            return
         raise Interrupted(signum)
 
     for s in previous:
@@ -95,15 +98,24 @@ def stop_on_signals(ignore_after: bool = False) -> Iterator[None]:
                 signal.signal(s, handler)
 
 
+#: Signals that came while :func:`_signals_held` held them (raised when the hold ends).
+_HELD: list[int] = []
+_HOLDING = threading.local()
+
+
 @contextmanager
 def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait (blocked, not lost) until the block ends."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    """An interrupt of :func:`stop_on_signals` that comes in this block is raised at its end."""
+    if getattr(_HOLDING, "on", False):
+        yield
+        return
+    _HOLDING.on = True
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _HOLDING.on = False
+    if _HELD:
+        raise Interrupted(_HELD.pop())
 
 
 def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], engine: str = "process", *,
@@ -261,20 +273,38 @@ def _pool_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
     pool = _new_pool(workers, queue)
     in_flight: dict[Any, tuple[int, J, int]] = {}  # future → (position, job, deaths seen)
     suspects: deque[tuple[int, J, int]] = deque()  # jobs in flight when a worker died
+    unsent: deque[tuple[int, J, int]] = deque()  # refused by a pool found broken: never ran
+
+    def submit(item: tuple[int, J, int]) -> bool:
+        try:
+            in_flight[pool.submit(fn, item[1])] = item
+        except BrokenProcessPool:
+            unsent.append(item)
+            return False
+        return True
+
     try:
         while True:
             if suspects:  # alone, so that a second death is the job's own
                 if not in_flight:
-                    item = suspects.popleft()
-                    in_flight[pool.submit(fn, item[1])] = item
+                    submit(suspects.popleft())
             else:
                 while len(in_flight) < workers:
-                    nxt = next(jobs, None)
-                    if nxt is None:
+                    if unsent:
+                        item = unsent.popleft()
+                    else:
+                        fresh = next(jobs, None)
+                        if fresh is None:
+                            break
+                        item = (*fresh, 0)
+                    if not submit(item):
                         break
-                    in_flight[pool.submit(fn, nxt[1])] = (*nxt, 0)
             if not in_flight:
-                break
+                if not unsent:
+                    break
+                _stop_pool(pool)  # broken with nothing in flight: a new pool for the rest
+                pool = _new_pool(workers, queue)
+                continue
             ready, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             broken = False
             for future in ready:
@@ -321,7 +351,10 @@ def _dask_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
             f"pip install 'ftnn[dask]' ({exc})") from exc
     cluster: Any = None
     if address is None:
-        with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        # a task is rerun once after its worker died; one task per worker thread at a time,
+        # so that a death is counted against the task that ran, not against queued ones
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                              "distributed.scheduler.worker-saturation": 1.0}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None)
     try:

@@ -79,14 +79,17 @@ class Plan(Sequence[RunSpec]):
         self.levels = [float(x) for x in levels]
         self.amplitudes: list[float] | None = (None if not amplitudes
                                                else [float(a) for a in amplitudes])
-        self._scaled = {(label, a): base if a is None else with_amplitude(base, a)
-                        for label, base in self.bases.items()
-                        for a in (self.amplitudes or [None])}
+        self._scaled: dict[tuple[str, float | None], Scenario] = {
+            (label, a): base if a is None else with_amplitude(base, a)
+            for label, base in self.bases.items() for a in self._amplitudes()}
+
+    def _amplitudes(self) -> list[float | None]:
+        return list(self.amplitudes) if self.amplitudes is not None else [None]
 
     @property
     def per_label(self) -> int:
         """The runs of one controller label (levels × amplitudes × seeds)."""
-        return len(self.levels) * len(self.amplitudes or [None]) * self.seeds
+        return len(self.levels) * len(self._amplitudes()) * self.seeds
 
     def __len__(self) -> int:
         return len(self.labels) * self.per_label
@@ -105,7 +108,7 @@ class Plan(Sequence[RunSpec]):
         if not 0 <= index < n:
             raise IndexError(f"run {i} of a sweep of {n} runs")
         rest, seed = divmod(index, self.seeds)
-        rest, a = divmod(rest, len(self.amplitudes or [None]))
+        rest, a = divmod(rest, len(self._amplitudes()))
         label_i, level_i = divmod(rest, len(self.levels))
         label, level = self.labels[label_i], self.levels[level_i]
         amplitude = None if self.amplitudes is None else self.amplitudes[a]
