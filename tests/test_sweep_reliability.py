@@ -103,7 +103,8 @@ def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, tmp_path
     if signum != signal.SIGINT:
         return
     # --resume runs only the missing runs and ends with the files of an uninterrupted sweep
-    assert main([*SWEEP, "--out", str(out), "--resume"]) == 0
+    assert main([*SWEEP, "--workers", "1", "--out", str(out), "--resume"]) == 0  # the jobs of
+    # the first session (2 workers), whatever the number of workers now
     whole = tmp_path / "whole"
     assert main([*SWEEP, "--out", str(whole)]) == 0
     resumed = json.loads((out / "sweep.json").read_text())

@@ -86,10 +86,11 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     and :func:`jobs`; ``save_dir`` writes each run's arrays and runs them alone).
 
     The plan is read lazily, a job at a time. With a ``store`` each job's rows are on disk as
-    soon as it finishes, and the runs the store kept from an earlier session are not run
-    again. A job whose worker dies twice gives ``failed`` rows (see :func:`run_jobs`). An
-    interrupt (Ctrl-C, or SIGTERM inside :func:`stop_on_signals`) stops the workers and
-    returns what finished, with ``interrupted`` set.
+    soon as it finishes, the runs the store kept from an earlier session are not run again,
+    and the rest are split into jobs as the store's ``layout`` says. A job whose worker dies
+    twice gives ``failed`` rows (see :func:`run_jobs`). An interrupt (Ctrl-C, or SIGTERM
+    inside :func:`stop_on_signals`) stops the workers and returns what finished, with
+    ``interrupted`` set.
 
     ``progress(control steps done, in all)``, summed over the runs, is called as they advance
     (e.g. a progress bar's callback, :class:`ftnn.progress.Bars`).
@@ -98,8 +99,11 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     n = workers or default_workers()
     rows: dict[int, dict[str, Any]] = dict(store.kept) if store is not None else {}
     kept = len(rows)
+    layout = store.layout if store is not None else {}
+    chunks = specs.chunks(layout.get("workers", n), layout.get("max_batch", max_batch),
+                          skip=rows)
     work = (Job(specs=tuple(specs[i] for i in chunk), batch=batch, save_dir=save_dir)
-            for chunk in specs.chunks(n, max_batch, skip=rows))
+            for chunk in chunks)
     simulated = 0.0
 
     def done(job: Job, out: list[dict[str, Any]]) -> None:

@@ -28,6 +28,10 @@ from .runs import METRICS
 
 #: Files of a sweep folder kept between sessions.
 PLAN_FILE, ROWS_FILE = "plan.json", "rows.jsonl"
+#: The key of plan.json that is not compared on resume but reused: how the runs were split into
+#: jobs (``workers``, ``max_batch``), so that a resumed sweep's jobs are the same as an
+#: uninterrupted one's (a run left alone in a job would run unbatched).
+LAYOUT = "layout"
 #: Statuses of a finished run (a ``failed`` run, whose worker died twice, is run again on resume).
 FINISHED = ("ok", "diverged")
 
@@ -76,6 +80,8 @@ class RunStore:
     Args:
         out: The sweep's folder.
         key: What defines the sweep (JSON values); written to ``plan.json``.
+        layout: How the runs are split into jobs (``workers``, ``max_batch``); on resume, the
+            earlier session's (:attr:`layout`).
         resume: Continue the sweep in ``out`` (its ``plan.json`` must equal ``key``); otherwise
             start afresh, refusing a folder that holds an unfinished sweep's rows.
 
@@ -85,11 +91,14 @@ class RunStore:
 
     """
 
-    def __init__(self, out: str | os.PathLike, key: Mapping[str, Any], resume: bool) -> None:
+    def __init__(self, out: str | os.PathLike, key: Mapping[str, Any], resume: bool,
+                 layout: Mapping[str, int] | None = None) -> None:
         self.out = Path(out)
         self.key = dict(key)
+        self.layout = dict(layout or {})
         plan_path, self.path = self.out / PLAN_FILE, self.out / ROWS_FILE
         old = self._read_plan(plan_path)
+        old_layout = None if old is None else old.pop(LAYOUT, None)
         self.kept: dict[int, dict[str, Any]] = {}
         if resume:
             if old is None:
@@ -101,6 +110,7 @@ class RunStore:
                     f"--resume: {self.out} holds a different sweep; differing: "
                     + "; ".join(f"{k}: {_short(old.get(k))} there, {_short(self.key.get(k))} "
                                 f"now" for k in differ))
+            self.layout = old_layout or self.layout
             rows, good = read_rows(self.path)
             self.kept = {i: r for i, r in rows.items() if r["status"] in FINISHED}
             with open(self.path, "r+b") as f:  # cut off a torn last line before appending
@@ -112,7 +122,7 @@ class RunStore:
                     raise ParameterError(
                         f"{self.out} holds an unfinished sweep ({done} of {old.get('runs')} "
                         "runs): continue it with --resume, or choose another --out")
-            write_text(plan_path, json.dumps(self.key, indent=1) + "\n")
+            write_text(plan_path, json.dumps({**self.key, LAYOUT: self.layout}, indent=1) + "\n")
             write_text(self.path, "")
         self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
 
