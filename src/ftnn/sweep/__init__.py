@@ -121,7 +121,7 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
         total, count = 0, 0
         for label in specs.labels:
             span = specs.label_range(label)
-            total += steps(specs[span.start]) * sum(i not in rows for i in span)
+            total += steps(specs[span.start]) * (len(span) - sum(i in span for i in rows))
 
         def tally(units: int) -> None:
             nonlocal count

@@ -156,9 +156,10 @@ def _short(value: Any, width: int = 120) -> str:
     return text if len(text) <= width else text[:width - 1] + "…"
 
 
-#: Bytes of a full-precision row as a JSONL line, a CSV line and its entry in sweep.json, and
-#: the memory a row takes in the parent until the tables are written (measured: a row dict of
-#: 20 entries with its floats and strings, ~2.4 kB in CPython 3.11).
+#: Bytes of a full-precision row on disk (measured on the two-link arm: 442 in rows.jsonl, 212 in
+#: runs.csv, ~500 in sweep.json), and the memory a row takes in the parent until the tables are
+#: written (measured: 1.9 kB a row dict in CPython 3.11, plus its text in the tables being
+#: written).
 _ROW_DISK, _ROW_MEMORY = 1500, 3000
 
 
