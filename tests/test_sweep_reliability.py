@@ -74,10 +74,12 @@ def metric_columns(path):
     return [[c for i, c in enumerate(line) if i not in drop] for line in lines]
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, tmp_path):
+@pytest.mark.parametrize("signum, engine", [(signal.SIGINT, "process"),
+                                            (signal.SIGTERM, "process"),
+                                            (signal.SIGINT, "dask")])
+def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, engine, tmp_path):
     out = tmp_path / "sw"
-    proc = start(out)
+    proc = start(out, "--engine", engine)
     workers = wait_for_rows(proc, out)
     assert workers  # the pool's processes
     t0 = time.monotonic()
@@ -100,7 +102,7 @@ def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, tmp_path
     assert saved["interrupted"] == signal.Signals(signum).name
     assert len(csv_rows(out / "runs.csv")) == 1 + len(rows)
     assert f"{len(rows)} of {PLANNED} runs finished, {PLANNED - len(rows)} missing" in stderr
-    if signum != signal.SIGINT:
+    if signum != signal.SIGINT or engine != "process":
         return
     # --resume runs only the missing runs and ends with the files of an uninterrupted sweep
     assert main([*SWEEP, "--workers", "1", "--out", str(out), "--resume"]) == 0  # the jobs of

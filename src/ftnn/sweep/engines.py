@@ -338,6 +338,24 @@ def _pool_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
         raise failures[0]
 
 
+def _ignore_sigint(*_: Any) -> None:
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _quiet_plugin() -> Any:
+    """A Dask worker plugin: the local cluster's workers (started again after a death too)
+    leave Ctrl-C, sent to the whole terminal group, to the parent, which closes the cluster.
+    """
+    from distributed import WorkerPlugin
+
+    class SigintIgnored(WorkerPlugin):  # type: ignore[misc]
+        def setup(self, worker: Any) -> None:
+            _ignore_sigint()
+
+    return SigintIgnored()
+
+
 def _dask_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
               address: str | None, done: Callable[[int, J, R], None],
               lost: Callable[[J, str], None], finish: Callable[[J], None] | None) -> None:
@@ -359,6 +377,8 @@ def _dask_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
                                    dashboard_address=None)
     try:
         with Client(cluster if cluster is not None else address) as client:
+            if cluster is not None:
+                client.register_plugin(_quiet_plugin(), name="ftnn-sigint-ignored")
             window = 2 * max(workers, len(client.scheduler_info().get("workers", ())))
             of: dict[str, tuple[int, J]] = {}
             pending = as_completed()
