@@ -48,12 +48,20 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
                     x = np.array([r[metric] for r in ok if r["perturb"] == level])
                     stats.append((x.mean(), x.std(), x.max()) if x.size else (np.nan,) * 3)
                 mean, std, worst = (np.array(s) for s in zip(*stats))
-                diverged = len(runs) - len(ok)
+                lost = {k: sum(r["status"] == k for r in runs) for k in ("diverged", "failed")}
+                said = ", ".join(f"{v} {k}" for k, v in lost.items() if v)
                 ax.plot(levels, mean, "-o", color=color, ms=4,
-                        label=f"{name} mean" + (f" ({diverged} diverged)" if diverged else ""))
+                        label=f"{name} mean" + (f" ({said})" if said else ""))
                 low = np.maximum(mean - std, 0.5 * mean if log else 0.0)
                 ax.fill_between(levels, low, mean + std, color=color, alpha=0.15)
                 ax.plot(levels, worst, "--", color=color, lw=1, label=f"{name} worst")
+            out = [r for r in rows if r["amplitude"] == amp and r["status"] != "ok"]
+            if out:  # the runs left out of the panel's statistics, said where they would be
+                counts = {name: sum(r["controller"] == name for r in out) for name in controllers}
+                ax.text(0.02, 0.97, ("no run ok" if not values else "left out") + " (diverged "
+                        "or failed): " + ", ".join(f"{name} {k}" for name, k in counts.items()
+                                                   if k),
+                    transform=ax.transAxes, va="top", fontsize=8, color="0.3")
             ax.set_xlabel("perturbation level of the nominal inertias")
             ax.set_ylabel(LABELS.get(metric, METRICS[metric]), fontsize=9)
             if len(amplitudes) > 1 or amp is not None:
