@@ -51,15 +51,18 @@ def wait_for_rows(proc, out, timeout=90.0):
     raise AssertionError("no row written in time")
 
 
-def gone(procs):
-    """Whether every process of ``procs`` has exited (a zombie counts as exited)."""
-    for p in procs:
+def survivors(procs, grace=10.0):
+    """The processes of ``procs`` still running ``grace`` seconds after the parent exited (a
+    helper such as multiprocessing's resource tracker exits once the parent's pipe closes)."""
+    _, alive = psutil.wait_procs(procs, timeout=grace)
+    out = []
+    for p in alive:
         try:
             if p.status() != psutil.STATUS_ZOMBIE:
-                return False
+                out.append((p.pid, p.cmdline()))
         except psutil.NoSuchProcess:
             continue
-    return True
+    return out
 
 
 def csv_rows(path):
@@ -94,7 +97,7 @@ def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, engine, 
     assert proc.returncode == 128 + signum, stderr
     assert "Traceback" not in stderr and "Traceback" not in stdout
     assert stopped < 15, stopped  # seconds, not the rest of the sweep
-    assert gone(workers)
+    assert survivors(workers) == []
     rows, _ = read_rows(out / ROWS_FILE)
     saved = json.loads((out / "sweep.json").read_text())
     assert 1 <= len(rows) < PLANNED
@@ -104,19 +107,33 @@ def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, engine, 
     assert f"{len(rows)} of {PLANNED} runs finished, {PLANNED - len(rows)} missing" in stderr
     if signum != signal.SIGINT or engine != "process":
         return
-    # --resume runs only the missing runs and ends with the files of an uninterrupted sweep
-    assert main([*SWEEP, "--workers", "1", "--out", str(out), "--resume"]) == 0  # the jobs of
-    # the first session (2 workers), whatever the number of workers now
-    whole = tmp_path / "whole"
-    assert main([*SWEEP, "--out", str(whole)]) == 0
+    # --resume runs only the missing runs (on one worker now: the jobs stay the first session's)
+    assert main([*SWEEP, "--workers", "1", "--out", str(out), "--resume"]) == 0
     resumed = json.loads((out / "sweep.json").read_text())
     assert resumed["resumed_from"] == len(rows) and resumed["missing"] == 0
-    for name in ("summary.csv", "robustness.png", "plan.json"):
-        assert (out / name).read_bytes() == (whole / name).read_bytes(), name
-    assert metric_columns(out / "runs.csv") == metric_columns(whole / "runs.csv")
     again, _ = read_rows(out / ROWS_FILE)
     assert sorted(again) == list(range(PLANNED))
     assert {i: again[i]["rms_error"] for i in rows} == {i: r["rms_error"] for i, r in rows.items()}
+
+
+def test_a_resumed_sweep_ends_with_the_files_of_an_uninterrupted_one(tmp_path):
+    """What an interrupted sweep leaves (its plan, the rows of the jobs that finished, a torn
+    line), resumed with another number of workers, ends with the files of a whole sweep."""
+    small = [*SWEEP[:SWEEP.index("--seeds") + 1], "4", *SWEEP[SWEEP.index("--seeds") + 2:]]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert main([*small, "--out", str(whole)]) == 0
+    cut.mkdir()
+    (cut / "plan.json").write_bytes((whole / "plan.json").read_bytes())
+    lines = (whole / ROWS_FILE).read_bytes().splitlines(keepends=True)
+    finished = sorted(lines, key=lambda line: json.loads(line)["index"])[:6]  # 3 jobs of 2
+    (cut / ROWS_FILE).write_bytes(b"".join(finished) + lines[-1][:40])
+    assert main([*small, "--workers", "1", "--out", str(cut), "--resume"]) == 0
+    assert json.loads((cut / "sweep.json").read_text())["resumed_from"] == 6
+    for name in ("summary.csv", "robustness.png", "plan.json"):
+        assert (cut / name).read_bytes() == (whole / name).read_bytes(), name
+    assert metric_columns(cut / "runs.csv") == metric_columns(whole / "runs.csv")
+    rows, good = read_rows(cut / ROWS_FILE)
+    assert sorted(rows) == list(range(16)) and good == (cut / ROWS_FILE).stat().st_size
 
 
 def test_a_killed_pool_worker_costs_nothing_but_a_rerun(tmp_path):
