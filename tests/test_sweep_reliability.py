@@ -265,3 +265,14 @@ def test_diverged_runs_are_counted_never_a_nan_statistic(tmp_path, capsys):
     (entry,) = summarize(rows)
     assert entry["failed"] == 1 and entry["rms_error_mean"] is None
     assert "nan" not in summary_markdown([entry]) and "(+1 failed)" in summary_markdown([entry])
+
+
+def test_a_sweep_longer_than_max_hours_is_refused_after_the_bare_loop(tmp_path, capsys):
+    status = main(["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque",
+                   "--seeds", "3", "--perturb", "0", "--duration", "0.05", "--max-hours", "1e-9",
+                   "--out", str(tmp_path / "sw")])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1, err
+    assert "a sweep of 3 runs (0.15 simulated s) takes at least" in err
+    assert "more than --max-hours 1e-09" in err and "--max-hours 0 for no bound" in err
+    assert not (tmp_path / "sw" / ROWS_FILE).exists()
