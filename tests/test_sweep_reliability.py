@@ -13,13 +13,14 @@ import subprocess
 import sys
 import time
 import tracemalloc
+import warnings
 from pathlib import Path
 
 import psutil
 import pytest
 
 from ftnn.cli import main
-from ftnn.errors import OutputError, ParameterError, SweepTooLargeError
+from ftnn.errors import OutputError, ParameterError, SweepTooLargeError, WorkerDiedWarning
 from ftnn.scenario import Scenario
 from ftnn.sweep import RunStore, check_sweep_fits, plan, run_jobs, summarize, summary_markdown
 from ftnn.sweep.store import ROWS_FILE, encode, read_rows
@@ -147,6 +148,7 @@ def test_a_killed_pool_worker_costs_nothing_but_a_rerun(tmp_path):
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert "Traceback" not in stderr
+    assert "warning: a worker process of the sweep died" in stderr
     rows, _ = read_rows(out / ROWS_FILE)
     assert sorted(rows) == list(range(PLANNED))
     assert all(r["status"] == "ok" for r in rows.values())
@@ -168,9 +170,11 @@ def test_a_job_that_kills_its_worker_is_retried_once_then_recorded(engine, tmp_p
         cloudpickle = pytest.importorskip("cloudpickle")
         cloudpickle.register_pickle_by_value(sys.modules[__name__])
     done, failed = {}, {}
-    run_jobs(_die_on_three, ((i, str(tmp_path)) for i in range(8)), engine, workers=2,
-             done=lambda job, r: done.__setitem__(job[0], r),
-             failed=lambda job, why: failed.__setitem__(job[0], why))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WorkerDiedWarning)
+        run_jobs(_die_on_three, ((i, str(tmp_path)) for i in range(8)), engine, workers=2,
+                 done=lambda job, r: done.__setitem__(job[0], r),
+                 failed=lambda job, why: failed.__setitem__(job[0], why))
     assert done == {i: 10 * i for i in range(8) if i != 3}
     assert list(failed) == [3] and "died twice" in failed[3]
     attempts = len(list(tmp_path.glob("attempt-3-*")))

@@ -131,3 +131,9 @@ class EffortLimitWarning(FtnnWarning):
     """A run whose commanded torque passed a joint's URDF effort limit without ``saturate``
     (one per joint: the joint, its limit, the peak and the time spent beyond it).
     """
+
+
+class WorkerDiedWarning(FtnnWarning):
+    """A sweep's worker process died (killed, out of memory): the jobs it took with it run
+    again (one line: how many).
+    """

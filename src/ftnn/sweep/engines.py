@@ -13,13 +13,14 @@ from __future__ import annotations
 import os
 import signal
 import threading
+import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from queue import Empty
 from typing import Any, Literal, TypeVar, get_args
 
-from ..errors import EngineUnavailableError, FtnnError, ParameterError
+from ..errors import EngineUnavailableError, FtnnError, ParameterError, WorkerDiedWarning
 from ..validation import integer
 
 #: The engines of :func:`map_jobs`.
@@ -320,6 +321,11 @@ def _pool_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
                     position, job, _ = in_flight.pop(future)
                     done(position, job, future.result())
                 alone = len(in_flight) == 1
+                rerun = sum(not (deaths >= 1 and alone) for _, _, deaths in in_flight.values())
+                if rerun:
+                    warnings.warn(f"a worker process of the sweep died (killed, or out of "
+                                  f"memory): {rerun} job(s) in flight run again, each alone",
+                                  WorkerDiedWarning, stacklevel=2)
                 for position, job, deaths in in_flight.values():
                     if deaths >= 1 and alone:
                         lost(job, "its worker process died twice (killed, or out of memory)")
