@@ -69,6 +69,12 @@ class LogTooLargeError(FtnnError, MemoryError):
     """A run whose log would not fit in the available memory (refused before it starts)."""
 
 
+class SweepTooLargeError(FtnnError, MemoryError):
+    """A sweep whose rows would not fit on disk or in memory, or whose time exceeds the bound
+    asked for (refused before it starts, with the estimate).
+    """
+
+
 class ResultFileError(FtnnError, ValueError):
     """A saved result that is missing or is not a result file (names the file and what lacks)."""
 
@@ -124,4 +130,10 @@ class UrdfRepairWarning(FtnnWarning):
 class EffortLimitWarning(FtnnWarning):
     """A run whose commanded torque passed a joint's URDF effort limit without ``saturate``
     (one per joint: the joint, its limit, the peak and the time spent beyond it).
+    """
+
+
+class WorkerDiedWarning(FtnnWarning):
+    """A sweep's worker process died (killed, out of memory): the jobs it took with it run
+    again (one line: how many).
     """
