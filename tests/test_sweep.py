@@ -88,7 +88,7 @@ def test_dask_missing_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)
     with pytest.raises(EngineUnavailableError, match=r"ftnn\[dask\]"):
         map_jobs(abs, [1, 2], "dask")
-    with pytest.raises(ParameterError, match="engine must be one of"):
+    with pytest.raises(ParameterError, match=r"unknown sweep engine .threads.; valid: \[.dask., .process.\]"):
         map_jobs(abs, [1], "threads")
 
 

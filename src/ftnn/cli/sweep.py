@@ -90,7 +90,7 @@ def command(args: argparse.Namespace) -> int:
     """Run the sweep, write its tables and figure, print the summary (or JSON)."""
     from ..io import check_writable
     from ..sweep import robustness_figure, run_sweep, summary_markdown, write_tables
-    from ..sweep.bare import bare_loop
+    from ..sweep.bare import bare_rate
     from ..sweep.timing import timing
 
     base = bases(args)
@@ -105,13 +105,13 @@ def command(args: argparse.Namespace) -> int:
     if args.max_batch < 1:
         raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
     first = next(iter(base.values()))
-    before = None if args.no_bare else bare_loop(first)
+    before = None if args.no_bare else bare_rate(first)
     with bars(args) as progress:
         result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
                            workers=args.workers, address=args.dask, batch=not args.no_batch,
                            max_batch=args.max_batch, save_dir=save_dir,
                            progress=progress.task("sweep", unit="step"))
-    after = None if args.no_bare else bare_loop(first)
+    after = None if args.no_bare else bare_rate(first)
     n = len(result.rows)
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
     meta: dict[str, Any] = {

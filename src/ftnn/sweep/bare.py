@@ -11,15 +11,15 @@ from __future__ import annotations
 
 import time
 
-from ..bench import bare_loop as _bare_loop
+from ..bench import bare_loop
 from ..bench import bare_scenario
 from ..scenario import Scenario, build
 
 
-def bare_loop(scenario: Scenario) -> tuple[float, float]:
+def bare_rate(scenario: Scenario) -> tuple[float, float]:
     """(wall, CPU) seconds per simulated second of the bare loop of ``scenario``."""
     setup = build(bare_scenario(scenario))
     cpu = time.process_time()
-    _, wall = _bare_loop(setup)
+    _, wall = bare_loop(setup)
     duration = scenario.duration
     return wall / duration, (time.process_time() - cpu) / duration

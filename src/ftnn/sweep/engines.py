@@ -18,14 +18,11 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from queue import Empty
-from typing import Any, Literal, TypeVar, get_args
+from typing import Any, Protocol, TypeVar
 
 from ..errors import EngineUnavailableError, FtnnError, ParameterError, WorkerDiedWarning
+from ..registry import BuildContext, Registry
 from ..validation import integer
-
-#: The engines of :func:`map_jobs`.
-Engine = Literal["process", "dask"]
-ENGINES: tuple[str, ...] = get_args(Engine)
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -148,11 +145,10 @@ class WorkerLostError(FtnnError, RuntimeError):
 
 
 def _check(engine: str, workers: int | None, address: str | None) -> None:
-    if engine not in ENGINES:
-        raise ParameterError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    ENGINES.check(engine)
     if workers is not None:
         integer("workers", workers)
-    if address is not None and engine != "dask":
+    if address is not None and "address" not in ENGINES.keys_of(engine):
         raise ParameterError(f"a scheduler address ({address!r}) needs engine 'dask', "
                              f"got {engine!r}")
 
@@ -171,13 +167,11 @@ def _run(fn: Callable[[J], R], jobs: Iterable[J], engine: str,
         with _signals_held():  # a row is kept whole: on disk and in the tables, or in neither
             done(position, job, result)
 
-    numbered = enumerate(jobs)
-    if engine == "process":
-        _pool_run(fn, numbered, n, progress, finished, lost)
-    else:
-        finish = None if progress is None else (
-            lambda job: progress(1 if units is None else units(job)))
-        _dask_run(fn, numbered, n, address, finished, lost, finish)
+    keys: dict[str, Any] = {"workers": n}
+    if address is not None:
+        keys["address"] = address
+    run = ENGINES.make(engine, BuildContext(), **keys)
+    run(fn, enumerate(jobs), progress, finished, lost, units)
 
 
 def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *,
@@ -413,3 +407,42 @@ def _dask_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
     finally:
         if cluster is not None:
             cluster.close()
+
+
+class Engine(Protocol):
+    """How a sweep engine runs jobs: ``run(fn, numbered jobs, progress, finished, lost,
+    units)``, calling ``finished(position, job, result)`` as each job ends and ``lost(job,
+    reason)`` for a job whose worker died twice (see :func:`run_jobs`).
+    """
+
+    def __call__(self, fn: Callable[[Any], Any], jobs: Iterator[tuple[int, Any]],
+                 progress: Callable[[int], None] | None,
+                 finished: Callable[[int, Any, Any], None], lost: Callable[[Any, str], None],
+                 units: Callable[[Any], int] | None) -> None:
+        """Run every job."""
+
+
+#: Registry: sweep engine name → factory ``(ctx, *, workers, ...)`` of an :class:`Engine`.
+ENGINES: Registry[Engine] = Registry("sweep engine")
+
+
+@ENGINES.register("process")
+def _process_engine(ctx: BuildContext, *, workers: int) -> Engine:
+    """A local process pool (the standard library's), one worker per core by default."""
+    def run(fn: Callable[[Any], Any], jobs: Iterator[tuple[int, Any]],
+            progress: Callable[[int], None] | None, finished: Callable[[int, Any, Any], None],
+            lost: Callable[[Any, str], None], units: Callable[[Any], int] | None) -> None:
+        _pool_run(fn, jobs, workers, progress, finished, lost)
+    return run
+
+
+@ENGINES.register("dask")
+def _dask_engine(ctx: BuildContext, *, workers: int, address: str | None = None) -> Engine:
+    """dask.distributed: a running scheduler at ``address``, else a LocalCluster."""
+    def run(fn: Callable[[Any], Any], jobs: Iterator[tuple[int, Any]],
+            progress: Callable[[int], None] | None, finished: Callable[[int, Any, Any], None],
+            lost: Callable[[Any, str], None], units: Callable[[Any], int] | None) -> None:
+        finish = None if progress is None else (
+            lambda job: progress(1 if units is None else units(job)))
+        _dask_run(fn, jobs, workers, address, finished, lost, finish)
+    return run
