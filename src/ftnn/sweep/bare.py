@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import time
 
-from ..bench import bare_loop
-from ..bench import bare_scenario
+from ..bench import bare_loop, bare_scenario
 from ..scenario import Scenario, build
 
 
