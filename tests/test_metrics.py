@@ -44,3 +44,31 @@ def test_rms_max_settling_chattering():
     np.testing.assert_allclose(metrics.chattering(r), [2.0 * (n - 1) / 3.0, 0.0])
     s = metrics.summary(r, settle=1.0)
     assert set(s) >= {"iae", "itae", "isv", "rms_error", "max_error", "settling_time", "chattering"}
+
+
+def test_summary_is_a_typed_record_and_the_mapping_of_its_json():
+    import json
+    from collections.abc import Mapping
+
+    from ftnn.io import json_ready
+
+    dt, n = 1e-2, 201
+    t = np.arange(n) * dt
+    e = np.stack([0.2 * np.exp(-5 * t), np.full(n, 0.01)], axis=1)
+    r = synthetic(e, np.ones((n, 2)), dt)
+    s = metrics.summary(r, settle=1.0)
+    assert isinstance(s, Mapping) and isinstance(s, metrics.Summary)
+    np.testing.assert_allclose(s.iae, metrics.iae(r))  # attributes are the indices
+    assert s["rms_error"] is s.rms_error
+    # Not NNFTC: the network's keys are absent (the JSON has always omitted them)
+    assert s.residual_ratio is None and "residual_ratio" not in s
+    assert list(s) == [*list(metrics.SUMMARY_UNITS)[:-1], "sensors", "effort_excess"]
+    assert "joints" not in s and s.joints == ("a", "b")  # a label for the repr, not an index
+    as_json = json.loads(json.dumps(json_ready(s)))
+    assert as_json == json.loads(json.dumps(json_ready(dict(s))))
+    assert as_json["settling_time"][1] is None  # never settles: inf, written as null
+    text = repr(s)
+    assert "iae [rad·s]" in text and "settling_time [s]" in text
+    head = text.splitlines()[1].split()
+    assert head[-2:] == ["a", "b"]  # one column per joint, by name
+    assert f"{s.iae[0]:.4g}" in text

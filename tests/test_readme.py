@@ -12,7 +12,7 @@ def test_readme_python_example_runs(capsys):
     for code in blocks:
         exec(compile(code, str(README), "exec"), {})
     out = capsys.readouterr().out
-    assert "'iae'" in out and "'rms_error'" in out
+    assert "iae [rad·s]" in out and "rms_error [rad]" in out  # metrics.Summary's table
 
 
 def test_readme_starts_with_the_two_commands():
@@ -71,3 +71,37 @@ def test_the_repository_stands_alone():
     assert citing == STILL_CITING_OUTSIDE, (
         f"cite docs/equations.md instead in: {sorted(citing - STILL_CITING_OUTSIDE)}; "
         f"fixed, remove from STILL_CITING_OUTSIDE: {sorted(STILL_CITING_OUTSIDE - citing)}")
+
+
+def _resolve(dotted: str) -> object:
+    """``ftnn.a.b``: attributes from the package, importing submodules where needed."""
+    import importlib
+
+    import ftnn
+
+    obj: object = ftnn
+    parts = dotted.split(".")[1:]
+    for k, part in enumerate(parts):
+        if not hasattr(obj, part):
+            importlib.import_module(".".join(["ftnn", *parts[: k + 1]]))
+        obj = getattr(obj, part)
+    return obj
+
+
+def test_every_ftnn_name_the_readme_uses_exists():
+    """Each ``ftnn.X[.Y]`` of the README resolves, and each registry it names (`NAME` registry)
+    is exported from ``ftnn`` (a user reads the README, then types ``ftnn.NAME``)."""
+    import ftnn
+
+    text = README.read_text()
+    dotted = set(re.findall(r"\bftnn(?:\.[A-Za-z_]\w*)+", text))
+    assert {"ftnn.load_robot", "ftnn.simulate"} <= dotted  # the pattern finds the example's names
+    for name in sorted(dotted):
+        try:
+            _resolve(name)
+        except (AttributeError, ImportError) as exc:
+            raise AssertionError(f"README names {name}, which does not exist: {exc}") from exc
+    registries = set(re.findall(r"`([A-Z][A-Z_]+)` registry", text))
+    assert registries, "the README names no registry: update this test"
+    missing = sorted(r for r in registries if r not in ftnn.__all__)
+    assert not missing, f"README names registries that ftnn does not export: {missing}"

@@ -114,6 +114,17 @@ def test_home_within_limits(panda):
     assert np.all(home >= panda.model.lowerPositionLimit) and np.all(home <= panda.model.upperPositionLimit)
 
 
+def test_joint_limits_are_the_urdf_bounds_and_joint_range_their_widths(panda, pendulum_continuous):
+    lower, upper = panda.joint_limits()
+    np.testing.assert_array_equal(lower, panda.model.lowerPositionLimit)
+    np.testing.assert_array_equal(upper, panda.model.upperPositionLimit)
+    np.testing.assert_array_equal(panda.joint_range(), upper - lower)
+    assert np.all(panda.joint_range() > 0)
+    lower, upper = pendulum_continuous.joint_limits()  # continuous joints: unbounded
+    assert lower.shape == upper.shape == (2,)
+    assert np.all(np.isneginf(lower)) and np.all(np.isposinf(upper))
+
+
 def test_hand_with_only_finger_joints_says_how_to_keep_them(capsys):
     with pytest.raises(UrdfError, match="no actuated joint left.*lock_grippers=False"):
         load_robot("finger_edu")

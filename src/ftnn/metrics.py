@@ -13,7 +13,8 @@ Per joint (arrays of shape (nv,)):
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Protocol
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar, overload
 
 import numpy as np
 
@@ -185,14 +186,98 @@ NO_UNCERTAINTY = 1e-6
 NO_UNCERTAINTY_FLOOR = 1e-9
 
 
-def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:
-    """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
-    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque;
-    for NNFTC also ``residual_ratio`` per joint, ``residual_ratio_all`` and its window
-    ``residual_window_s`` (floats), see :func:`network_residual`. Always ``sensors`` (the
-    measurement model, one line) and ``effort_excess``: the joints whose commanded torque passed
-    the run's ``effort_limit``, each ``{joint, limit, peak, time_beyond_s}`` [N·m, s]
-    (:func:`ftnn.effort.excess`).
+T = TypeVar("T")
+
+#: The per-joint fields of a :class:`Summary`, in order, with their units (for its repr).
+SUMMARY_UNITS: dict[str, str] = {
+    "iae": "rad·s", "itae": "rad·s²", "isv": "N²m²s", "iae_sum": "rad", "itae_sum": "rad·s",
+    "isv_sum": "N²m²", "rms_error": "rad", "max_error": "rad", "settling_time": "s",
+    "chattering": "N·m/s", "max_torque": "N·m", "residual_ratio": "1",
+}
+
+
+class _Index(Generic[T]):
+    """A key of a :class:`Summary` read as a typed attribute (``s.iae`` is ``s["iae"]``)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> _Index[T]: ...
+    @overload
+    def __get__(self, obj: Summary, owner: type | None = None) -> T: ...
+    def __get__(self, obj: Summary | None, owner: type | None = None) -> T | _Index[T]:
+        return self if obj is None else obj.get(self.name)  # type: ignore[return-value]
+
+
+class Summary(dict[str, Any]):
+    """Every index of one run (what :func:`summary` returns): a dict of lists (JSON-ready:
+    ``--json``'s ``metrics``, ``s["iae"]``, ``dict(s)``) whose keys are also typed attributes,
+    printed as a table (one row per index, one column per joint).
+
+    Per joint, lists of ``nv`` floats: ``iae`` [rad·s] (eq. 48), ``itae`` [rad·s²] (eq. 49),
+    ``isv`` [N²·m²·s] (eq. 50), their sample sums ``iae_sum`` [rad], ``itae_sum`` [rad·s],
+    ``isv_sum`` [N²·m²] (:func:`sample_sums`), ``rms_error`` and ``max_error`` [rad] after the
+    settling window, ``settling_time`` [s] (inf if never), ``chattering`` [N·m/s],
+    ``max_torque`` [N·m] (applied). For NNFTC only (not keys otherwise; the attributes are then
+    None): ``residual_ratio`` per joint, ``residual_ratio_all`` and ``residual_window_s`` [s]
+    (:func:`network_residual`). Always ``sensors`` (the measurement model, one line) and
+    ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints (not a key).
+    """
+
+    iae: _Index[list[float]] = _Index()
+    itae: _Index[list[float]] = _Index()
+    isv: _Index[list[float]] = _Index()
+    iae_sum: _Index[list[float]] = _Index()
+    itae_sum: _Index[list[float]] = _Index()
+    isv_sum: _Index[list[float]] = _Index()
+    rms_error: _Index[list[float]] = _Index()
+    max_error: _Index[list[float]] = _Index()
+    settling_time: _Index[list[float]] = _Index()
+    chattering: _Index[list[float]] = _Index()
+    max_torque: _Index[list[float]] = _Index()
+    residual_ratio: _Index[list[float] | None] = _Index()
+    residual_ratio_all: _Index[float | None] = _Index()
+    residual_window_s: _Index[float | None] = _Index()
+    sensors: _Index[str] = _Index()
+    effort_excess: _Index[list[dict[str, Any]]] = _Index()
+
+    def __init__(self, indices: Mapping[str, Any], joints: Sequence[str] = ()) -> None:
+        super().__init__(indices)
+        self.joints = tuple(joints)
+
+    def __repr__(self) -> str:
+        """A table: one row per index, one column per joint (4 significant digits)."""
+        joints = self.joints or tuple(f"joint{i + 1}" for i in range(len(self.get("iae", ()))))
+        width = max(11, *(len(j) + 2 for j in joints))
+        lines = [f"Summary ({self.get('sensors', '')}):",
+                 f"  {'index [unit]':24s}" + "".join(f"{j:>{width}s}" for j in joints)]
+        for key, unit in SUMMARY_UNITS.items():
+            if key in self:
+                lines.append(f"  {f'{key} [{unit}]':24s}" + "".join(f"{v:>{width}.4g}" for v in self[key]))
+        if "residual_ratio_all" in self:
+            lines.append(f"  residual_ratio_all {self['residual_ratio_all']:.4g} over the last "
+                         f"{self['residual_window_s']:g} s")
+        lines.extend(f"  effort limit passed: {e}" for e in self.get("effort_excess", ()))
+        return "\n".join(lines)
+
+
+def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> Summary:
+    """Every index of a run, per joint: a :class:`Summary` (also a JSON-ready mapping).
+
+    Args:
+        result: The run.
+        settle: Start of the window of ``rms_error`` and ``max_error`` [s].
+        tol: Band of ``settling_time`` [rad].
+
+    Returns:
+        :class:`Summary`: iae, itae, isv (+ sample sums), rms_error, max_error, settling_time,
+        chattering, max_torque; for NNFTC also ``residual_ratio`` per joint,
+        ``residual_ratio_all`` and its window ``residual_window_s``, see
+        :func:`network_residual`; always ``sensors`` and ``effort_excess``: the joints whose
+        commanded torque passed the run's ``effort_limit``, each
+        ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`).
+
     """
     out = {
         "iae": iae(result),
@@ -213,7 +298,7 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         lists["residual_window_s"] = residual_window(result)
     lists["sensors"] = result.sensors
     lists["effort_excess"] = result.effort_excess
-    return lists
+    return Summary(lists, joints=result.joint_names)
 
 
 def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,

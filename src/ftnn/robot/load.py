@@ -104,8 +104,19 @@ class Robot:
         bounded = np.isfinite(lo) & np.isfinite(hi)
         return 0.5 * (np.where(bounded, lo, 0.0) + np.where(bounded, hi, 0.0))
 
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position limits ``(lower, upper)`` in joint coordinates, each (nv,) [rad or m].
+
+        ``-inf``/``inf`` where a joint is unbounded (continuous joints, missing limits). For the
+        widths ``upper - lower`` see :meth:`joint_range`.
+        """
+        return joint_limits(self.model)
+
     def joint_range(self) -> np.ndarray:
-        """Width of each joint's range in joint coordinates, shape (nv,); inf where unbounded."""
+        """Width ``upper - lower`` of each joint's range, shape (nv,) [rad or m]; inf where unbounded.
+
+        One array, not a pair: for the limits themselves use :meth:`joint_limits`.
+        """
         lo, hi = joint_limits(self.model)
         return hi - lo
 
