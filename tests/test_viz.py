@@ -196,6 +196,24 @@ def test_export_html_with_reference_and_fps(tmp_path, two_link, short_run, no_le
     assert all(len(c["tracks"][0]["keys"]) == 4 for c in clips.values())
 
 
+def test_show_embeds_the_export_page_inline(tmp_path, two_link, short_run, no_leftover_server):
+    import html
+
+    view = viz.show(short_run, two_link, fps=10, height=300)
+    exported = viz.export_html(short_run, two_link, tmp_path / "run.html", fps=10,
+                               show_reference=True)
+    assert view.export.frames == exported.frames == 4
+    inline = view._repr_html_()
+    assert inline.startswith('<iframe class="ftnn-scene" srcdoc="') and "height: 300px" in inline
+    page = html.unescape(inline.split('srcdoc="', 1)[1].split('" style=', 1)[0])
+    assert page == view.page  # the attribute round-trips to the page itself
+    assert _animation(_commands(page)) == _animation(_commands(exported.path.read_text()))
+    assert view.save(tmp_path / "again.html").read_text() == view.page
+    assert "4 frames at 10 fps" in repr(view)
+    with pytest.raises(ParameterError, match="height"):
+        viz.show(short_run, two_link, height=0)
+
+
 def test_export_rejects_mismatched_robot(tmp_path, panda, short_run, no_leftover_server):
     with pytest.raises(DimensionError):
         viz.export_html(short_run, panda, tmp_path / "x.html")

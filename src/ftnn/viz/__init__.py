@@ -6,16 +6,19 @@ The visual geometry is built from the URDF even when some mesh files are missing
 positions); a run's configurations of the reduced arm are mapped onto it by joint name
 (:mod:`.configuration`). :mod:`.scene` holds the meshcat scene, :func:`export_html` and
 :func:`replay`, framed by :mod:`.camera`, served on 127.0.0.1 by :mod:`.server`; :mod:`.command`
-is ``ftnn replay`` and the viewer options of ``ftnn run``. meshcat is imported only when a
+is ``ftnn replay`` and the viewer options of ``ftnn run``; :func:`show` (:mod:`.notebook`)
+renders a run inline in Jupyter. meshcat is imported only when a
 viewer is needed.
 """
 
 from ..errors import ViewerUnavailableError
 from .configuration import frames, full_configuration
 from .meshes import package_roots, resolve_mesh, visual_model
-from .scene import REFERENCE_COLOR, Export, export_html, replay
+from .notebook import SceneView, show
+from .scene import REFERENCE_COLOR, Export, export_html, replay, scene_page
 
 __all__ = [
-    "REFERENCE_COLOR", "Export", "ViewerUnavailableError", "export_html", "frames",
-    "full_configuration", "package_roots", "replay", "resolve_mesh", "visual_model",
+    "REFERENCE_COLOR", "Export", "SceneView", "ViewerUnavailableError", "export_html", "frames",
+    "full_configuration", "package_roots", "replay", "resolve_mesh", "scene_page", "show",
+    "visual_model",
 ]

@@ -9,6 +9,7 @@ before returning.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import html as _html
 import io
 import json
@@ -314,8 +315,26 @@ def export_html(
         :class:`Export` with the path and the meshes that were skipped (also logged).
 
     """
+    page, export = scene_page(result, robot, fps, show_reference, package_dirs=package_dirs,
+                              title=title, progress=progress)
+    write_text(Path(path), page)
+    return dataclasses.replace(export, path=Path(path))
+
+
+def scene_page(
+    result: SimulationResult,
+    robot: Robot,
+    fps: float = 30,
+    show_reference: bool = False,
+    *,
+    package_dirs: list[str | os.PathLike] | None = None,
+    title: str | None = None,
+    progress: Progress | None = None,
+) -> tuple[str, Export]:
+    """The standalone page of :func:`export_html` as text, with its :class:`Export` record
+    (``path`` empty: nothing is written). Arguments as :func:`export_html`'s.
+    """
     fps = display_rate(fps)
-    path = Path(path)
     geom, skipped = visual_model(robot, package_dirs)
     _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
     with _Scene(robot, geom, show_reference=show_reference) as scene:
@@ -324,8 +343,7 @@ def export_html(
         anim, count = scene.animation(layers, fps, progress)
         scene.vis.set_animation(anim, play=True, repetitions=math.inf)
         page = _page(scene.vis.static_html(), result, title or caption(result), show_reference)
-    write_text(path, page)
-    return Export(path=path, skipped=tuple(skipped), frames=count, fps=fps)
+    return page, Export(path=Path(), skipped=tuple(skipped), frames=count, fps=fps)
 
 
 def replay(
