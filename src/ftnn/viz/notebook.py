@@ -30,10 +30,13 @@ class SceneView:
     height: int = 480
 
     def _repr_html_(self) -> str:
-        """The page in an iframe (``srcdoc``: the notebook stays one self-contained file)."""
+        """The page in an iframe (``srcdoc``: the notebook stays one self-contained file).
+
+        Not sandboxed: meshcat's viewer builds its meshes from blobs of the page's own origin,
+        which a sandboxed (opaque-origin) frame refuses: it would show an empty grid.
+        """
         return (f'<iframe class="ftnn-scene" srcdoc="{_html.escape(self.page, quote=True)}" '
-                f'style="width: 100%; height: {self.height}px; border: 0" '
-                'sandbox="allow-scripts"></iframe>')
+                f'style="width: 100%; height: {self.height}px; border: 0"></iframe>')
 
     def __repr__(self) -> str:
         skipped = f", {len(self.export.skipped)} meshes skipped" if self.export.skipped else ""
