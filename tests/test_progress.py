@@ -2,9 +2,16 @@
 
 import io
 
+import pytest
+
 from ftnn import progress
 from ftnn.scenario import Scenario, build, simulate_setup
 from ftnn.simulation import PROGRESS_EVERY
+
+# The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
+# limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
+# itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
+pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 
 class _Terminal(io.StringIO):

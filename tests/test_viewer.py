@@ -23,6 +23,11 @@ from ftnn.viz import camera
 from ftnn.viz import server as viz_server
 from ftnn.viz.command import load_run
 
+# The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
+# limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
+# itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
+pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,6 +14,11 @@ from ftnn.errors import DimensionError, ParameterError
 from ftnn.robot import bundled_robots, load_robot
 from ftnn.scenario import Scenario, run
 
+# The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
+# limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
+# itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
+pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
 
 COMMAND = re.compile(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)")
