@@ -1,4 +1,5 @@
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,3 +109,16 @@ def test_sensitivity_progress_names_the_variation_and_run():
     assert [r["variation"] for r in rows] == ["short"]
     assert labels == ["short: fidc", "short: nnftc"]
     assert calls and all(total == 100 for _, total in calls)  # 0.01 s at 0.1 ms
+
+
+def test_table_says_why_its_magnitudes_differ_and_where_that_is_documented():
+    row = {"controller": "nnftc", "joint": 1, "status": "ok", "iae": 0.052, "itae": 0.1,
+           "isv": 60.0, "iae_sum": 52.0, "itae_sum": 119.0, "isv_sum": 6e4, "paper_iae": 4.3674,
+           "paper_itae": 0.9415, "paper_isv_1e4": 1.958}
+    text = paper.table1_markdown([row])
+    table, note = text.rstrip("\n").split("\n\n")
+    assert len(table.splitlines()) == 3 and "\n" not in note  # the table, then one line
+    assert "eqs. (48)–(50)" in note and "docs/reproduction.md" in note
+    section = note.split('"')[1]
+    reproduction = (Path(__file__).resolve().parents[1] / "docs" / "reproduction.md").read_text()
+    assert f"**{section}.**" in reproduction  # the section it names is there

@@ -142,7 +142,7 @@ def machine() -> dict[str, Any]:
             "platform": platform.platform(), "python": platform.python_version(),
             "numpy": np.__version__, "pinocchio": pin.__version__,
             "ftnn": importlib.metadata.version("ftnn"),
-            "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")}
+            "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M")}
 
 
 def _nodes(c: Controller) -> int:

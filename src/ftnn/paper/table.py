@@ -58,8 +58,17 @@ TABLE_HEADER = ("| controller | joint | status | IAE [rad·s] | ITAE [rad·s²] 
                 "| Σ t\\|e\\| [rad·s] | Σ τ² [N²m²] | paper IAE | paper ITAE | paper ISV [10⁴ V²] |")
 
 
+#: The line under Table 1: why our values and the paper's differ in magnitude, and where it is said.
+MAGNITUDE_NOTE = ("Magnitudes differ by construction: ours are the integrals of eqs. (48)–(50) "
+                  "(and 1 ms sample sums); the paper's values match neither (FIDC's lie between "
+                  "the two) and its ISV is of the motor command [10⁴ V²]: compare the orderings, "
+                  "not the values (docs/reproduction.md, \"Magnitudes cannot be matched\").")
+
+
 def table1_markdown(rows: list[dict[str, Any]]) -> str:
-    """Table 1 as Markdown (integrals as eqs. 48–50, then sample sums, then the paper's values)."""
+    """Table 1 as Markdown (integrals as eqs. 48–50, then sample sums, then the paper's values),
+    followed by :data:`MAGNITUDE_NOTE`.
+    """
     lines = [TABLE_HEADER, "|" + "---|" * 12]
     for r in rows:
         lines.append(
@@ -67,7 +76,7 @@ def table1_markdown(rows: list[dict[str, Any]]) -> str:
             f"{r['isv']:.4g} | {r['iae_sum']:.4g} | {r['itae_sum']:.4g} | {r['isv_sum']:.4g} | "
             f"{r['paper_iae']:g} | {r['paper_itae']:g} | {r['paper_isv_1e4']:g} |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n\n" + MAGNITUDE_NOTE + "\n"
 
 
 def table1_csv(rows: list[dict[str, Any]]) -> str:
