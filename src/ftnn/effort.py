@@ -19,7 +19,7 @@ from .errors import EffortLimitWarning
 
 def excess(tau: np.ndarray, limit: np.ndarray, control_dt: float,
            names: Sequence[str]) -> list[dict[str, Any]]:
-    """The joints whose |τ| passed their limit, each ``{joint, limit, peak, time_beyond_s}``.
+    """The joints whose ``|τ|`` passed their limit, each ``{joint, limit, peak, time_beyond_s}``.
 
     Args:
         tau: Commanded torque per sample (N+1, nv) [N·m].

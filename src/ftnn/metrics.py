@@ -7,7 +7,7 @@ Per joint (arrays of shape (nv,)):
   (``Σ_k τ_k² Δt`` over the N held intervals);
 - ``*_sum`` variants: plain sums over the samples (the convention Table 1's magnitudes suggest,
   about 1/Δt times the integral);
-- RMS and max |e| after a settling window; settling time; chattering index
+- RMS and max ``|e|`` after a settling window; settling time; chattering index
   (total variation of τ per second of run, N·m/s).
 """
 
@@ -56,12 +56,12 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def iae(result: Trace) -> np.ndarray:
-    """∫ |e(t)| dt per joint [rad·s], eq. (48)."""
+    """``∫ |e(t)| dt`` per joint [rad·s], eq. (48)."""
     return _trapz(np.abs(result.error), result.t)
 
 
 def itae(result: Trace) -> np.ndarray:
-    """∫ t |e(t)| dt per joint [rad·s²], eq. (49)."""
+    """``∫ t |e(t)| dt`` per joint [rad·s²], eq. (49)."""
     return _trapz(result.t[:, None] * np.abs(result.error), result.t)
 
 
@@ -110,12 +110,12 @@ def rms_error(result: Trace, settle: float = 1.0) -> np.ndarray:
 
 
 def max_error(result: Trace, settle: float = 1.0) -> np.ndarray:
-    """Max |e| after ``settle`` seconds, per joint [rad]."""
+    """Max ``|e|`` after ``settle`` seconds, per joint [rad]."""
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
 
 def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
-    """First time after which |signal| stays ≤ tol, per column; ``inf`` if it never settles.
+    """First time after which ``|signal|`` stays ≤ tol, per column; ``inf`` if it never settles.
 
     Args:
         signal: shape (N, nv).

@@ -53,9 +53,9 @@ class DivergenceLimits:
     """Bounds beyond which a run is declared diverged (besides NaN/inf).
 
     Attributes:
-        position: max |joint coordinate| [rad or m].
-        velocity: max |v| [rad/s].
-        torque: max |τ| commanded [N·m].
+        position: max ``|joint coordinate|`` [rad or m].
+        velocity: max ``|v|`` [rad/s].
+        torque: max ``|τ|`` commanded [N·m].
 
     """
 

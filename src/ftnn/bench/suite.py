@@ -81,7 +81,7 @@ class LoopTiming:
 
     ``bare`` is :func:`ftnn.bench.measure.bare_loop`; ``loops`` maps a loop's name to its median
     [s/s]; ``ratios`` each loop's median over the repeats of (its time / the bare loop's time in
-    the same repeat); ``final_error`` max |e(T)| of each loop [rad] (the bare loop's included).
+    the same repeat); ``final_error`` max ``|e(T)|`` of each loop [rad] (the bare loop's included).
     """
 
     robot: str

@@ -31,7 +31,7 @@ def sensing_study(controllers: tuple[str, ...], **changes: Any) -> dict[tuple[fl
 
 def sensing_markdown(study: Mapping[tuple[float, str], PaperRun], after: float = 0.2,
                      settle: float = 1.0) -> str:
-    """One row per (period, sensing, controller): status, max |e| after ``after`` s and the RMS
+    """One row per (period, sensing, controller): status, max ``|e|`` after ``after`` s and the RMS
     error after ``settle`` s per joint [rad], chattering (torque variation per second) [N·m/s].
     """
     lines = ["Section 5.2 with the stated sensing (" + describe(EXPERIMENT_SENSORS) + ") and exactly",

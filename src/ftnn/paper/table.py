@@ -108,7 +108,7 @@ def ordering(rows: list[dict[str, Any]], a: str = "nnftc", b: str = "fidc") -> d
 
 
 def experiment_summary(results: Mapping[str, SimulationResult], after: float = 0.2) -> str:
-    """Section 5.2: max |e| per joint after ``after`` seconds (paper: below 0.005 rad)."""
+    """Section 5.2: max ``|e|`` per joint after ``after`` seconds (paper: below 0.005 rad)."""
     lines = [f"max |e| after {after:g} s [rad] (paper, on hardware: < 0.005)"]
     for name, res in results.items():
         if res.status != "ok":
