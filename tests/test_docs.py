@@ -15,7 +15,7 @@ pytest.importorskip("sphinx")
 pytest.importorskip("myst_parser")
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-REGISTRIES = {"CONTROLLERS", "DISTURBANCES", "REFERENCES"}  # dicts: named in prose, not paged
+REGISTRIES = {"CONTROLLERS", "DISTURBANCES", "PLANTS", "REFERENCES"}  # named in prose, not paged
 
 
 @pytest.fixture(scope="module")
