@@ -20,6 +20,7 @@ import numpy as np
 
 from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
+from .validation import strict_keywords
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
     from .simulation import SimulationResult
@@ -210,6 +211,7 @@ class _Index(Generic[T]):
         return self if obj is None else obj.get(self.name)  # type: ignore[return-value]
 
 
+@strict_keywords
 class Summary(dict[str, Any]):
     """Every index of one run (what :func:`summary` returns): a dict of lists (JSON-ready:
     ``--json``'s ``metrics``, ``s["iae"]``, ``dict(s)``) whose keys are also typed attributes,

@@ -13,10 +13,11 @@ from pathlib import Path
 from ..io import write_text
 from ..robot import Robot
 from ..simulation import SimulationResult
-from ..validation import positive
+from ..validation import positive, strict_keywords
 from .scene import Export, scene_page
 
 
+@strict_keywords
 @dataclass(frozen=True, repr=False)
 class SceneView:
     """A run's meshcat animation, shown inline by Jupyter (``_repr_html_``).
