@@ -81,7 +81,7 @@ class LoopTiming:
 
     ``bare`` is :func:`ftnn.bench.measure.bare_loop`; ``loops`` maps a loop's name to its median
     [s/s]; ``ratios`` each loop's median over the repeats of (its time / the bare loop's time in
-    the same repeat); ``final_error`` max |e(T)| of each loop [rad] (the bare loop's included).
+    the same repeat); ``final_error`` max ``|e(T)|`` of each loop [rad] (the bare loop's included).
     """
 
     robot: str
@@ -142,7 +142,7 @@ def machine() -> dict[str, Any]:
             "platform": platform.platform(), "python": platform.python_version(),
             "numpy": np.__version__, "pinocchio": pin.__version__,
             "ftnn": importlib.metadata.version("ftnn"),
-            "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")}
+            "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M")}
 
 
 def _nodes(c: Controller) -> int:
