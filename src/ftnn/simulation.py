@@ -28,7 +28,7 @@ import numpy as np
 
 from .controllers import Controller
 from .effort import excess, warn_excess
-from .errors import LogTooLargeError, ParameterError, ResultFileError, SimulationDiverged
+from .errors import LogTooLargeError, ParameterError, SimulationDiverged
 from .io import atomic_write
 from .kernels.checks import within
 from .plants import Plant
@@ -162,34 +162,16 @@ class SimulationResult:
         """Read a result written by :meth:`save` (arrays read-only, as :func:`simulate` makes them).
 
         Raises:
-            ResultFileError: the file is missing, not an ``.npz``, or lacks a result's arrays.
+            ResultFileError: the file is missing, not an ``.npz``, too large, or its arrays are
+                not a consistent result (:mod:`ftnn.result_file`); one line, the path first.
 
         """
-        path = Path(path)
-        if not path.is_file():
-            raise ResultFileError(f"result file not found: {path}")
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                data = {name: npz[name] for name in npz.files}
-        except (OSError, ValueError) as exc:
-            raise ResultFileError(f"{path}: not a saved result (.npz): {exc}") from exc
-        needed = [*ARRAYS, "joint_names", *(f"meta_{k}" for k in _META)]
-        missing = [k for k in needed if k not in data]
-        if missing:
-            raise ResultFileError(f"{path}: not a saved result: missing {missing}")
-        for arr in data.values():
-            arr.setflags(write=False)
-        meta = {k: data[f"meta_{k}"].item() for k in _META}
-        meta.update({k: data[f"meta_{k}"].item() for k in _OPTIONAL_META if f"meta_{k}" in data})
-        if meta["status"] not in get_args(Status):
-            raise ResultFileError(f"{path}: status must be one of {list(get_args(Status))}, "
-                                  f"got {meta['status']!r}")
-        diagnostics = {k[len("diag_"):]: v for k, v in data.items() if k.startswith("diag_")}
-        provenance = json.loads(str(data["meta_provenance"])) if "meta_provenance" in data else {}
-        return cls(joint_names=tuple(str(n) for n in data["joint_names"]),
-                   diagnostics=MappingProxyType(diagnostics), provenance=provenance,
-                   **{name: data[name] for name in (*ARRAYS, *OPTIONAL_ARRAYS) if name in data},
-                   **meta)
+        from .result_file import read_result
+
+        fields = read_result(path, arrays=ARRAYS, optional=OPTIONAL_ARRAYS, meta=_META,
+                             optional_meta=_OPTIONAL_META, status=get_args(Status))
+        fields["diagnostics"] = MappingProxyType(fields["diagnostics"])
+        return cls(**fields)
 
 
 #: The scalar fields :meth:`SimulationResult.save` stores as ``meta_<name>``.
