@@ -196,18 +196,12 @@ def test_theta_is_the_weights_the_step_uses_and_can_be_set(two_link):
 
 
 def test_kernels_compile_uncached_where_numba_cannot_cache(monkeypatch):
-    import numba
-
     from ftnn import kernels
 
-    real = numba.njit
+    def no_locator(py_func):
+        raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
 
-    def no_locator(**options):
-        if options.get("cache"):
-            raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
-        return real(**options)
-
-    monkeypatch.setattr(numba, "njit", no_locator)
+    monkeypatch.setattr(kernels, "CheckedCache", no_locator)
     monkeypatch.setattr(kernels, "_NO_CACHE", [])
 
     def double(x):

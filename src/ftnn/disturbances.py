@@ -17,7 +17,7 @@ import numpy as np
 from .errors import ParameterError
 from .kernels.plant import sine_sum_values, sine_values
 from .registry import BuildContext, Registry
-from .validation import per_joint, positive, strict_keywords
+from .validation import integer, per_joint, positive, strict_keywords
 
 
 class Disturbance:
@@ -221,7 +221,7 @@ class BandLimitedNoise(Disturbance):
         positive("noise cutoff_hz", self.cutoff_hz)
         if int(self.n_components) < 1:
             raise ParameterError(f"noise n_components must be ≥ 1, got {self.n_components}")
-        rng = np.random.default_rng(self.seed)
+        rng = np.random.default_rng(integer("noise seed", self.seed, minimum=0))
         shape = (self.n_components, std.size)
         object.__setattr__(self, "_omega", 2 * np.pi * self.cutoff_hz * rng.uniform(0.0, 1.0, shape))
         object.__setattr__(self, "_phase", rng.uniform(0.0, 2 * np.pi, shape))

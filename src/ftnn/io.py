@@ -5,11 +5,15 @@ ready for strict JSON.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
 import tempfile
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from types import FrameType
 from typing import Any, BinaryIO
 
 from .errors import OutputError
@@ -18,8 +22,9 @@ from .errors import OutputError
 def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> Path:
     """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place.
 
-    A reader never sees a half-written file; on any error the temporary file is removed and
-    ``path`` is left as it was. Missing parent directories are created. Returns ``path``.
+    A reader never sees a half-written file; on any error, Ctrl-C or SIGTERM the temporary file
+    is removed and ``path`` is left as it was. Missing parent directories are created. Returns
+    ``path``.
 
     Raises:
         OutputError: the folder cannot be created or written (names the path and the reason).
@@ -32,7 +37,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -
     except OSError as exc:
         raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from exc
     try:
-        with os.fdopen(fd, "wb") as f:
+        with _removed_on_sigterm(tmp), os.fdopen(fd, "wb") as f:
             write(f)
         umask = os.umask(0)
         os.umask(umask)
@@ -44,6 +49,30 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -
             raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from exc
         raise
     return path
+
+
+@contextlib.contextmanager
+def _removed_on_sigterm(tmp: str) -> Iterator[None]:
+    """While the block runs, a SIGTERM removes ``tmp`` and then ends the process as SIGTERM
+    would have (exit by the signal). Only where SIGTERM has its default action and in the main
+    thread (Python runs handlers there only); a program's own handler is left alone.
+    """
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
+        yield
+        return
+
+    def terminate(signum: int, frame: FrameType | None) -> None:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

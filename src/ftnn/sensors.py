@@ -33,7 +33,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .joint_space import JointSpace
-from .validation import positive, strict_keywords
+from .validation import integer, positive, strict_keywords
 
 if TYPE_CHECKING:
     from .controllers import Controller
@@ -70,6 +70,7 @@ class SensorModel:
         positive("encoder_resolution", self.encoder_resolution, allow_zero=True)
         positive("position_noise", self.position_noise, allow_zero=True)
         positive("velocity_cutoff", self.velocity_cutoff)
+        integer("seed", self.seed, minimum=0)
         if self.velocity not in VELOCITIES:
             raise ParameterError(f"velocity must be one of {list(VELOCITIES)}, got "
                                  f"{self.velocity!r}")

@@ -21,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ParameterError
+from .validation import integer
 
 
 def _rotation(rng: np.random.Generator, angle_scale: float) -> np.ndarray:
@@ -64,7 +65,8 @@ def perturb(model: pin.Model, level: float, seed: int | np.random.Generator = 0)
     """
     if not np.isfinite(level) or not 0.0 <= level < 1.0:
         raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}")
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(
+        integer("seed", seed, minimum=0))
     nominal = pin.Model(model)
     for i in range(1, model.njoints):
         nominal.inertias[i] = perturb_inertia(model.inertias[i], float(level), rng)

@@ -17,6 +17,8 @@ from typing import Any, TypeVar
 
 import numba
 
+from .cache import CheckedCache
+
 F = TypeVar("F", bound=Callable[..., Any])
 
 
@@ -29,14 +31,16 @@ def kernel(fn: F) -> F:
 
     Where numba finds no writable place for its cache (a read-only install and no writable
     home, e.g. some containers), the kernels are compiled in every process instead, with one
-    warning that says how to keep them (``NUMBA_CACHE_DIR``).
+    warning that says how to keep them (``NUMBA_CACHE_DIR``). A damaged cache file is rebuilt
+    with a warning, and a cache that cannot be written is skipped with one (:mod:`.cache`).
     """
+    compiled = numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
     if not _NO_CACHE:
-        try:
-            return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+        try:  # numba's cache=True, with files checked before they are trusted (.cache)
+            compiled._cache = CheckedCache(compiled.py_func)  # type: ignore[attr-defined]
         except RuntimeError as exc:  # numba: "cannot cache function …: no locator available"
             _NO_CACHE.append(str(exc))
             warnings.warn(f"ftnn: numba cannot cache the compiled kernels ({exc}); they are "
                           "compiled again in every process (a few seconds): set NUMBA_CACHE_DIR "
                           "to a writable directory to keep them", RuntimeWarning, stacklevel=2)
-    return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)  # type: ignore[return-value]
+    return compiled  # type: ignore[return-value]

@@ -24,7 +24,7 @@ from ..frozen import FrozenMap, freeze
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..sensors import SENSOR_KEYS, SensorModel
 from ..trajectories import REFERENCES
-from ..validation import check_keys, check_steps, did_you_mean, positive, strict_keywords
+from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -129,6 +129,7 @@ class Scenario:
                                  f"{self.controller!r}; valid: {params}"
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
+        integer("seed", self.seed, minimum=0)
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
