@@ -27,12 +27,14 @@ Policies adopted so that real robots (example-robot-data) pass:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
-from xml.parsers.expat import ErrorString
+from xml.parsers.expat import ErrorString, ExpatError, ParserCreate
 
 import numpy as np
 
@@ -123,6 +125,10 @@ class UrdfInfo:
     meshes: tuple[tuple[str, str], ...] = ()
     repairs: tuple[Repair, ...] = ()
 
+    @functools.cached_property
+    def _parent_joint(self) -> dict[str, JointInfo]:
+        return {j.child: j for j in self.joints}
+
     @property
     def moving_joints(self) -> tuple[JointInfo, ...]:
         """Independent (actuated) degrees of freedom: moving joints without ``<mimic>``."""
@@ -135,14 +141,15 @@ class UrdfInfo:
 
     def joint(self, name: str) -> JointInfo:
         """Return the joint called ``name`` (``KeyError`` if absent)."""
-        for j in self.joints:
-            if j.name == name:
-                return j
-        raise KeyError(name)
+        return self._by_name[name]
+
+    @functools.cached_property
+    def _by_name(self) -> dict[str, JointInfo]:
+        return {j.name: j for j in self.joints}
 
     def carrier(self, link: str) -> str | None:
         """The moving joint whose body carries ``link`` (through fixed joints), None for the world."""
-        parent_joint = {j.child: j for j in self.joints}
+        parent_joint = self._parent_joint
         while link in parent_joint:
             j = parent_joint[link]
             if j.is_moving:
@@ -161,20 +168,51 @@ def _check_origin(origin: ET.Element | None, where: str, defects: list[str]) -> 
         except _Defect as d:
             defects.append(str(d))
 
+#: A number as the URDF parser (urdfdom: a classic-locale stream read that must reach the end of
+#: the text) reads it, restricted to forms Python's ``float`` reads to the same double: ASCII
+#: digits, one optional point, an optional exponent. Python's ``float`` alone also takes
+#: surrounding spaces, ``_`` separators, non-ASCII digits, ``inf``/``nan``: urdfdom refuses
+#: those and drops the element.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+
+
+def _number(piece: str) -> float | None:
+    """``piece`` read as urdfdom reads one number (leading spaces skipped), or None."""
+    piece = piece.lstrip(" ")
+    return float(piece) if _NUMBER.fullmatch(piece) else None
+
+
+def _python_reads(piece: str) -> bool:
+    """True if Python's ``float`` reads ``piece`` as a finite number."""
+    try:
+        return math.isfinite(float(piece))
+    except ValueError:
+        return False
+
+
 def _floats(text: str | None, n: int, where: str, attr: str) -> tuple[float, ...] | None:
-    """Parse ``n`` finite floats from ``text`` (``None`` -> ``None``), else raise ``_Defect``."""
+    """Parse ``n`` finite floats from ``text`` (``None`` -> ``None``), else raise ``_Defect``.
+
+    A scalar (``n == 1``) is one number; a vector is split on spaces only, empty pieces skipped,
+    as urdfdom splits it. Each number must be read identically by urdfdom and by Python
+    (:data:`_NUMBER`), else it is refused here rather than dropped by the model's parser.
+    """
     if text is None:
         return None
-    try:
-        vals = tuple(float(p) for p in text.split())
-    except ValueError:
-        vals = ()
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
-        raise _Defect(
-            f"{where}: {attr}={text!r} must be "
-            + ("a finite number" if n == 1 else f"{n} finite numbers")
-        )
-    return vals
+    pieces = [text] if n == 1 else [p for p in text.split(" ") if p]
+    read = [_number(p) for p in pieces]
+    vals = tuple(v for v in read if v is not None)
+    if len(vals) == n and len(read) == n and all(math.isfinite(v) for v in vals):
+        return vals
+    odd = [p for p, v in zip(pieces, read, strict=True) if v is None and _python_reads(p)]
+    why = ""
+    if odd:  # the dangerous case: a number to Python, not to the model's parser
+        why = (f" (the URDF parser does not read {odd[0]!r} as a number: use ASCII digits, "
+               "an optional '.', an optional exponent, no other characters)")
+    raise _Defect(
+        f"{where}: {attr}={text!r} must be "
+        + ("a finite number" if n == 1 else f"{n} finite numbers separated by spaces") + why
+    )
 
 
 def _float(text: str | None, where: str, attr: str) -> float | None:
@@ -189,12 +227,67 @@ def _refuse(path: Path, defects: list[str]) -> UrdfError:
                      [f"{path}: {d}" for d in defects])
 
 
+#: Encodings the URDF parser (TinyXML2, which reads UTF-8 only) and ``xml.etree`` read alike.
+_ENCODINGS = ("utf-8", "utf8", "us-ascii", "ascii")
+_DECLARED_ENCODING = re.compile(rb"""\A\s*<\?xml[^>]*?encoding\s*=\s*["']([^"']*)["']""")
+_COMMENT = re.compile(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>", re.DOTALL)
+#: An attribute value holding a raw tab or line break: XML parsers like ``xml.etree`` turn
+#: them into spaces, TinyXML2 keeps them (and urdfdom then refuses the number).
+_RAW_SPACE = re.compile(r"""=\s*(?:"[^"<]*[\t\r\n][^"<]*"|'[^'<]*[\t\r\n][^'<]*')""")
+
+
+class _Doctype(Exception):
+    pass
+
+
+def _refuse_doctype(*_: object) -> None:
+    raise _Doctype
+
+
+def _same_text(path: Path, data: bytes) -> None:
+    """Refuse what ``xml.etree`` and the URDF parser would read differently: an encoding other
+    than UTF-8, a DTD (its entities are expanded by one and not by the other), raw tabs or line
+    breaks inside attribute values.
+    """
+    if data.startswith((b"\xff\xfe", b"\xfe\xff", b"\x00\x00\xfe\xff")):
+        raise UrdfError(f"{path}: the file is UTF-16 or UTF-32; the URDF parser reads UTF-8 only")
+    declared = _DECLARED_ENCODING.match(data)
+    if declared and declared.group(1).decode("ascii", "replace").lower() not in _ENCODINGS:
+        raise UrdfError(f"{path}: encoding {declared.group(1).decode('ascii', 'replace')!r} "
+                        "declared; the URDF parser reads UTF-8 only: convert the file to UTF-8")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise UrdfError(f"{path}: not valid UTF-8 at line {line} (byte {exc.start}); the URDF "
+                        "parser reads UTF-8 only") from None
+    expat = ParserCreate()
+    expat.StartDoctypeDeclHandler = _refuse_doctype
+    expat.EntityDeclHandler = _refuse_doctype
+    try:
+        expat.Parse(data, True)
+    except _Doctype:
+        raise UrdfError(f"{path}: the file has a <!DOCTYPE> (DTD); DTDs and their entities are "
+                        "not supported (the URDF parser does not expand them): remove it") from None
+    except ExpatError:
+        return  # malformed: ET says where, below
+    bare = _COMMENT.sub(lambda m: "\n" * m.group().count("\n"), text)
+    raw = _RAW_SPACE.search(bare)
+    if raw:
+        line = bare[:raw.start()].count("\n") + 1
+        raise UrdfError(f"{path}: line {line}: an attribute value holds a tab or line break "
+                        f"({raw.group()[:60]!r}); the URDF parser reads it differently: use "
+                        "single spaces")
+
+
 def parse_urdf(path: str | Path) -> ET.Element:
-    """Read a URDF file's XML root, refusing non-files, malformed XML, non-URDF and xacro.
+    """Read a URDF file's XML root, refusing non-files, malformed XML, non-URDF and xacro, and
+    any text the URDF parser would read differently (:func:`_same_text`).
 
     Raises:
         RobotNotFoundError: ``path`` does not exist or is not a file.
-        UrdfError: malformed XML (line and column), root not ``<robot>``, unprocessed xacro.
+        UrdfError: malformed XML (line and column), root not ``<robot>``, unprocessed xacro,
+            not UTF-8, a DTD, raw tabs or line breaks in attribute values.
 
     """
     path = Path(path)
@@ -203,7 +296,12 @@ def parse_urdf(path: str | Path) -> ET.Element:
     if not path.is_file():
         raise RobotNotFoundError(f"{path}: is a directory, not a URDF file")
     try:
-        root = ET.parse(path).getroot()
+        data = path.read_bytes()
+    except OSError as exc:
+        raise UrdfError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    _same_text(path, data)
+    try:
+        root = ET.fromstring(data)
     except ET.ParseError as e:
         line, col = e.position
         raise UrdfError(
@@ -320,8 +418,13 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
         text = "1 0 0" if ax is None else ax.get("xyz", "1 0 0")
         try:
             axis = cast("tuple[float, float, float]", _floats(text, 3, f"{where}: <axis>", "xyz"))
+            square = sum(c * c for c in axis)  # what the model's builder divides by
             if math.hypot(*axis) < 1e-12:
                 defects.append(f"{where}: zero axis xyz={text!r}; a {jtype} joint needs a direction")
+            elif not math.isfinite(square) or square < 1e-300:
+                defects.append(f"{where}: <axis> xyz={text!r} cannot be normalised (its squared "
+                               f"length {'overflows' if square > 1 else 'underflows'}); give a "
+                               "unit vector")
         except _Defect as d:
             defects.append(str(d))
 
@@ -350,6 +453,14 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
             lower, upper = values["lower"], values["upper"]
             if lower is not None and upper is not None and lower > upper:
                 defects.append(f"{where}: lower limit {lower} > upper limit {upper}")
+
+    dyn = el.find("dynamics")
+    if dyn is not None and moving:
+        for attr in ("damping", "friction"):
+            try:
+                _float(dyn.get(attr), f"{where}: <dynamics>", attr)
+            except _Defect as d:
+                defects.append(str(d))
 
     mim = el.find("mimic")
     mimic = None
@@ -398,13 +509,15 @@ def _check_tree(links: list[str], joints: list[JointInfo], defects: list[str]) -
     if not roots:
         defects.append("no root link: every link is the child of a joint (the joints form a cycle)")
         return
+    children: dict[str, list[str]] = {}
+    for j in joints:
+        children.setdefault(j.parent, []).append(j.child)
     reached, frontier = {roots[0]}, [roots[0]]
-    while frontier:
-        cur = frontier.pop()
-        for j in joints:
-            if j.parent == cur and j.child not in reached:
-                reached.add(j.child)
-                frontier.append(j.child)
+    while frontier:  # linear in the number of joints
+        for child in children.get(frontier.pop(), ()):
+            if child not in reached:
+                reached.add(child)
+                frontier.append(child)
     loose = [lk for lk in links if lk not in reached]
     if loose:
         defects.append(

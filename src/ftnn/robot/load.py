@@ -9,9 +9,14 @@ what was done is recorded on ``Robot.report`` (:mod:`.report`).
 
 from __future__ import annotations
 
+import contextlib
+import math
 import os
+import re
+import sys
+import tempfile
 import warnings
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -128,18 +133,74 @@ class Robot:
         )
 
 
+@contextlib.contextmanager
+def _parser_messages() -> Iterator[list[str]]:
+    """Collect what C++ code writes on file descriptor 2 (urdfdom's complaints) in the block,
+    one line each, instead of leaving it on the terminal.
+    """
+    lines: list[str] = []
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as sink:
+        saved = os.dup(2)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            lines.extend(" ".join(line.split()) for line in text.splitlines()
+                         if line.strip() and not _SOURCE_LINE.match(line.strip()))
+
+
+#: urdfdom's second line of each message ("at line 380 in /project/urdfdom/...").
+_SOURCE_LINE = re.compile(r"at line \d+ in ")
+
+
 def build_model(info: UrdfInfo) -> pin.Model:
     """Pinocchio model of a checked URDF, with ``info.repairs`` applied to the XML first.
 
     The repair happens before Pinocchio merges fixed links into their parent body, so a dropped
-    or projected tensor never reaches the parent. Without repairs the file is built as is.
+    or projected tensor never reaches the parent. Without repairs the file is built as is. Any
+    complaint of the URDF parser is an error (it drops what it cannot read and goes on), and
+    the built model must carry the joints and masses the XML says (:func:`_check_built`).
     """
-    try:
-        if not info.repairs:
-            return pin.buildModelFromUrdf(str(info.path))
-        return pin.buildModelFromXML(repaired_xml(parse_urdf(info.path), info.repairs))
-    except (RuntimeError, ValueError) as exc:  # inspect_urdf caught the common causes already
-        raise UrdfError(f"{info.path}: Pinocchio could not build a model: {exc}") from exc
+    with _parser_messages() as complaints:
+        try:
+            if not info.repairs:
+                model = pin.buildModelFromUrdf(str(info.path))
+            else:
+                model = pin.buildModelFromXML(repaired_xml(parse_urdf(info.path), info.repairs))
+        except (RuntimeError, ValueError) as exc:  # inspect_urdf caught the common causes
+            model, failure = None, str(exc)
+    said = "; ".join(complaints)
+    if model is None:
+        raise UrdfError(f"{info.path}: Pinocchio could not build a model: "
+                        f"{' '.join(failure.split())}{f' ({said})' if said else ''}")
+    if said:
+        raise UrdfError(f"{info.path}: the URDF parser refused part of the file: {said}")
+    _check_built(model, info)
+    return model
+
+
+def _check_built(model: pin.Model, info: UrdfInfo) -> None:
+    """Refuse a model whose joints or body masses differ from the checked XML's (a reading the
+    checks did not foresee: the model would be silently other than the file).
+    """
+    moving = sorted(j.name for j in info.joints if j.is_moving)
+    built = sorted(list(model.names)[1:])
+    if built != moving:
+        raise UrdfError(f"{info.path}: the model's joints {built} differ from the file's moving "
+                        f"joints {moving}")
+    expected = dict.fromkeys(["universe", *built], 0.0)
+    for link, mass in info.masses:
+        expected[info.carrier(link) or "universe"] += mass
+    for name, mass in expected.items():
+        got = float(model.inertias[model.getJointId(name) if name != "universe" else 0].mass)
+        if not math.isclose(got, mass, rel_tol=1e-9, abs_tol=1e-12):
+            raise UrdfError(f"{info.path}: the model's body of {name!r} has a mass of {got:g} kg "
+                            f"where the file's links give {mass:g} kg")
 
 
 def _joint_reports(model: pin.Model, info: UrdfInfo) -> tuple[JointReport, ...]:

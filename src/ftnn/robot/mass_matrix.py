@@ -17,7 +17,32 @@ import numpy as np
 from ..errors import UrdfError
 from .limits import joint_limits
 
-__all__ = ["check_mass_matrix"]
+__all__ = ["MAX_DATA_BYTES", "check_mass_matrix", "check_model_size"]
+
+#: Bytes of one Pinocchio ``Data`` per nv³, as measured (its second-order derivative tensors,
+#: nv × nv × nv each, dominate beyond a few dozen joints: 1.1 GB at nv = 256).
+DATA_BYTES_PER_NV3 = 64
+
+#: Largest ``Data`` a model may need [bytes] (a run makes one per model, plant and controller).
+MAX_DATA_BYTES = 2 * 2**30
+
+
+def check_model_size(nv: int, path: str | Path) -> None:
+    """Refuse a model whose Pinocchio ``Data`` would not fit, before any is made.
+
+    Raises:
+        UrdfError: naming the degrees of freedom, the size and the limit.
+
+    """
+    from ..simulation import available_memory
+
+    need = DATA_BYTES_PER_NV3 * nv**3
+    free = available_memory()
+    cap = MAX_DATA_BYTES if free is None else min(MAX_DATA_BYTES, free // 4)
+    if need > cap:
+        raise UrdfError(f"{path}: the model is too large: with {nv} degrees of freedom one "
+                        f"Pinocchio Data takes about {need / 1e9:.3g} GB (it grows as nv³), more "
+                        f"than the {cap / 1e9:.3g} GB allowed")
 
 
 def _sample_configurations(model: Any, samples: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -69,6 +94,7 @@ def check_mass_matrix(
         raise ValueError(f"joint_names has {len(joint_names)} entries, model.nv is {model.nv}")
     if model.nv == 0:
         raise UrdfError(f"{path}: the model has no moving joints")
+    check_model_size(model.nv, path)
     data = model.createData()
     rng = np.random.default_rng(seed)
     for q in _sample_configurations(model, samples, rng):
