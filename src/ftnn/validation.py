@@ -73,7 +73,7 @@ def integer(name: str, value: Any, minimum: int = 1) -> int:
     """A whole number ≥ ``minimum`` (not a bool), as int; else a ParameterError naming it."""
     try:
         ok = not isinstance(value, bool) and int(value) == value and value >= minimum
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: int(inf)
         ok = False
     if not ok:
         raise ParameterError(f"{name} must be an integer ≥ {minimum}, got {value!r}")

@@ -190,6 +190,16 @@ def _python_reads(piece: str) -> bool:
         return False
 
 
+def _check_single(el: ET.Element, tags: tuple[str, ...], where: str, defects: list[str]) -> None:
+    """A defect for each of ``tags`` given more than once in ``el`` (the URDF parser reads the
+    first and ignores the others: the file would say two things).
+    """
+    for tag in tags:
+        n = len(el.findall(tag))
+        if n > 1:
+            defects.append(f"{where}: {n} <{tag}> elements; give one")
+
+
 def _floats(text: str | None, n: int, where: str, attr: str) -> tuple[float, ...] | None:
     """Parse ``n`` finite floats from ``text`` (``None`` -> ``None``), else raise ``_Defect``.
 
@@ -348,6 +358,10 @@ def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
             defects.append(f"duplicate link name '{name}'")
             continue
         links.append(name)
+        _check_single(link, ("inertial",), f"link '{name}'", defects)
+        for inertial in link.findall("inertial"):
+            _check_single(inertial, ("origin", "mass", "inertia"), f"link '{name}': <inertial>",
+                          defects)
         mass, planned = _check_inertial(path, link, f"link '{name}'", strict, defects)
         if mass is not None:
             masses.append((name, mass))
@@ -391,6 +405,8 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
         defects.append("a <joint> has no name attribute")
         return None
     where = f"joint '{name}'"
+    _check_single(el, ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic"), where,
+                  defects)
     jtype = el.get("type")
     if jtype not in VALID_JOINT_TYPES:
         defects.append(
@@ -458,7 +474,10 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
     if dyn is not None and moving:
         for attr in ("damping", "friction"):
             try:
-                _float(dyn.get(attr), f"{where}: <dynamics>", attr)
+                value = _float(dyn.get(attr), f"{where}: <dynamics>", attr)
+                if value is not None and value < 0:
+                    defects.append(f"{where}: <dynamics> {attr}={value:g} must be ≥ 0 (friction "
+                                   "takes energy out; it never adds any)")
             except _Defect as d:
                 defects.append(str(d))
 

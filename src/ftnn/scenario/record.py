@@ -130,6 +130,9 @@ class Scenario:
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
         integer("seed", self.seed, minimum=0)
+        for flag in ("lock_grippers", "strict_urdf", "saturate"):
+            if not isinstance(getattr(self, flag), (bool, np.bool_)):
+                raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
@@ -191,9 +194,13 @@ class Scenario:
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {path}")
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}); TOML is UTF-8") from exc
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
         except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
+            raise ScenarioError(f"{path}: invalid TOML: {' '.join(str(exc).split())}") from exc
         return cls.from_dict(data, source=str(path))
 
 
