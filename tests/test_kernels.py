@@ -198,10 +198,10 @@ def test_theta_is_the_weights_the_step_uses_and_can_be_set(two_link):
 def test_kernels_compile_uncached_where_numba_cannot_cache(monkeypatch):
     from ftnn import kernels
 
-    def no_locator(py_func):
+    def no_locator(dispatcher):
         raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
 
-    monkeypatch.setattr(kernels, "CheckedCache", no_locator)
+    monkeypatch.setattr(kernels, "enable_checked_cache", no_locator)
     monkeypatch.setattr(kernels, "_NO_CACHE", [])
 
     def double(x):

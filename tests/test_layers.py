@@ -24,7 +24,7 @@ SRC = Path(ftnn.__file__).parent
 LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
-        ("validation io frozen", "kernels"),
+        ("validation io frozen result_file", "kernels"),
         ("robot", "progress", "registry"),
         ("dynamics uncertainty friction rbf joint_space",),
         ("trajectories",),

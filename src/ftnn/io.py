@@ -1,6 +1,6 @@
 """File output shared by every writer (results, figures, tables, HTML): atomic writes, a check
 that an output path can be written, made before a long run rather than after it, and values made
-ready for strict JSON.
+ready for strict JSON; the memory available to this process.
 """
 
 from __future__ import annotations
@@ -102,6 +102,21 @@ def check_writable(path: str | os.PathLike, *, folder: bool = False) -> Path:
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise OutputError(f"cannot write {path}: permission denied in {ancestor}")
     return path
+
+
+def available_memory() -> int | None:
+    """Memory available to this process [bytes] (Linux ``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
 
 
 def json_ready(x: Any) -> Any:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ResultFileError
+from .io import available_memory
 
 #: Largest total of declared (uncompressed) member sizes read from one file [bytes].
 MAX_BYTES = 4 * 2**30
@@ -95,8 +96,6 @@ def read_arrays(path: Path, *, limit: int | None = None) -> dict[str, np.ndarray
         ResultFileError: not a readable zip of ``.npy`` members, too large, or corrupt.
 
     """
-    from .simulation import available_memory
-
     if limit is None:
         free = available_memory()
         limit = MAX_BYTES if free is None else min(MAX_BYTES, free)

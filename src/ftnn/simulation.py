@@ -29,7 +29,7 @@ import numpy as np
 from .controllers import Controller
 from .effort import excess, warn_excess
 from .errors import LogTooLargeError, ParameterError, SimulationDiverged
-from .io import atomic_write
+from .io import atomic_write, available_memory
 from .kernels.checks import within
 from .plants import Plant
 from .sensors import Sensing, SensorModel
@@ -192,21 +192,6 @@ def log_size(samples: int, nq: int, nv: int, measured: bool = False) -> int:
     """
     values = 1 + 2 * nq + (len(ARRAYS) - 3) * nv + (nq + nv if measured else 0)
     return samples * values * _VALUE_BYTES
-
-
-def available_memory() -> int | None:
-    """Memory available to this process [bytes] (Linux ``MemAvailable``), or None if unknown."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
 
 
 def check_log_fits(samples: int, nq: int, nv: int, control_dt: float,

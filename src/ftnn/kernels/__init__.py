@@ -17,7 +17,7 @@ from typing import Any, TypeVar
 
 import numba
 
-from .cache import CheckedCache
+from .cache import enable_checked_cache
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -37,7 +37,7 @@ def kernel(fn: F) -> F:
     compiled = numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
     if not _NO_CACHE:
         try:  # numba's cache=True, with files checked before they are trusted (.cache)
-            compiled._cache = CheckedCache(compiled.py_func)  # type: ignore[attr-defined]
+            enable_checked_cache(compiled)
         except RuntimeError as exc:  # numba: "cannot cache function …: no locator available"
             _NO_CACHE.append(str(exc))
             warnings.warn(f"ftnn: numba cannot cache the compiled kernels ({exc}); they are "

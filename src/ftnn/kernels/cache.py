@@ -106,7 +106,7 @@ class _CheckedFile(IndexDataCacheFile):  # type: ignore[misc]  # numba is untype
             pass
 
 
-class CheckedCache(FunctionCache):  # type: ignore[misc]
+class _CheckedCache(FunctionCache):  # type: ignore[misc]
     """numba's per-function cache with checksummed files; damage is rebuilt, never raised."""
 
     def __init__(self, py_func: Any) -> None:
@@ -135,3 +135,13 @@ class CheckedCache(FunctionCache):  # type: ignore[misc]
             self._checked.drop_index()
             _warn(f"the compiled kernels could not be cached in {self._cache_path} "
                   f"({type(exc).__name__}: {exc}); they are compiled again in each process")
+
+
+def enable_checked_cache(dispatcher: Any) -> None:
+    """Give a numba dispatcher (``njit(cache=False)``) the checked on-disk cache.
+
+    Raises:
+        RuntimeError: numba finds no writable place for the cache ("no locator available").
+
+    """
+    dispatcher._cache = _CheckedCache(dispatcher.py_func)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UrdfError
+from ..io import available_memory
 from .limits import joint_limits
 
 __all__ = ["MAX_DATA_BYTES", "check_mass_matrix", "check_model_size"]
@@ -34,8 +35,6 @@ def check_model_size(nv: int, path: str | Path) -> None:
         UrdfError: naming the degrees of freedom, the size and the limit.
 
     """
-    from ..simulation import available_memory
-
     need = DATA_BYTES_PER_NV3 * nv**3
     free = available_memory()
     cap = MAX_DATA_BYTES if free is None else min(MAX_DATA_BYTES, free // 4)
