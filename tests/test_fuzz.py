@@ -285,6 +285,7 @@ def test_fuzz_urdf(tmp_path, capfd):
                 result, _ = outcome(lambda p=path: run(Scenario(
                     robot=str(p), controller="computed-torque", duration=0.02)), path)
                 result = "ran" if result == "ok" else f"run-{result}"
+                capfd.readouterr()  # a run may warn (effort limits): not a parser complaint
         tally[kind][result] += 1
     report(tally, "URDF")
     loaded = sum(c["ok"] + c["ran"] for c in tally.values())
