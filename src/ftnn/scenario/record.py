@@ -24,7 +24,7 @@ from ..frozen import FrozenMap, freeze
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..sensors import SENSOR_KEYS, SensorModel
 from ..trajectories import REFERENCES
-from ..validation import check_keys, check_steps, did_you_mean, positive, strict_keywords
+from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -129,6 +129,10 @@ class Scenario:
                                  f"{self.controller!r}; valid: {params}"
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
+        integer("seed", self.seed, minimum=0)
+        for flag in ("lock_grippers", "strict_urdf", "saturate"):
+            if not isinstance(getattr(self, flag), (bool, np.bool_)):
+                raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
@@ -190,9 +194,13 @@ class Scenario:
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {path}")
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}); TOML is UTF-8") from exc
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
         except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{path}: invalid TOML: {exc}") from exc
+            raise ScenarioError(f"{path}: invalid TOML: {' '.join(str(exc).split())}") from exc
         return cls.from_dict(data, source=str(path))
 
 
