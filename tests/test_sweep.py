@@ -180,8 +180,10 @@ def test_batched_divergence_at_the_same_time_as_single_runs(monkeypatch):
                      control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0, v0=setup.v0,
                      limits=limits)
         assert out.status == "diverged"
-        assert out.diverged_at == pytest.approx(exc.value.time, abs=1e-12)
-        assert f"{exc.value.quantity} of joint {exc.value.joint!r}" in out.message
+        assert out.divergence.time == pytest.approx(exc.value.time, abs=1e-12)
+        mine, alone = out.divergence, exc.value.divergence  # the same record, to round-off
+        assert (mine.joint, mine.quantity) == (alone.joint, alone.quantity)
+        assert mine.value == pytest.approx(alone.value, rel=METRIC_RTOL)
 
 
 @pytest.mark.parametrize("controller", sorted(CONTROLLERS))

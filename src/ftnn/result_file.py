@@ -37,8 +37,9 @@ MAX_BYTES = 4 * 2**30
 _DT_RTOL = 1e-6
 
 #: Scalar metadata that must be strings, and those that must be floats.
-_TEXT_META = ("robot", "controller", "status", "message", "sensors")
-_FLOAT_META = ("control_dt", "physics_dt", "wall_time")
+_TEXT_META = ("robot", "controller", "status", "message", "sensors", "diverged_joint",
+              "diverged_quantity")
+_FLOAT_META = ("control_dt", "physics_dt", "wall_time", "diverged_at", "diverged_value")
 
 
 def _fail(path: Path, what: str) -> ResultFileError:
@@ -149,9 +150,12 @@ def _scalar(path: Path, data: Mapping[str, np.ndarray], key: str) -> Any:
         raise _fail(path, f"metadata {key!r} must be a real float, got {arr.item()!r} "
                           f"(dtype {arr.dtype})")
     value = float(arr.item())
-    if not math.isfinite(value) or value < 0 or (value == 0 and key != "wall_time"):
+    if key == "diverged_value":  # the offending value itself: NaN, inf or out of bounds
+        return value
+    may_be_zero = key in ("wall_time", "diverged_at")
+    if not math.isfinite(value) or value < 0 or (value == 0 and not may_be_zero):
         raise _fail(path, f"metadata {key!r} must be finite and "
-                          f"{'≥' if key == 'wall_time' else '>'} 0, got {value!r}")
+                          f"{'≥' if may_be_zero else '>'} 0, got {value!r}")
     return value
 
 

@@ -28,7 +28,13 @@ import numpy as np
 
 from .controllers import Controller
 from .effort import excess, warn_excess
-from .errors import LogTooLargeError, ParameterError, SimulationDiverged
+from .errors import (
+    Divergence,
+    LogTooLargeError,
+    ParameterError,
+    ResultFileError,
+    SimulationDiverged,
+)
 from .io import atomic_write, available_memory
 from .joint_space import JointSpace
 from .kernels.checks import within
@@ -79,8 +85,9 @@ class SimulationResult:
     instant, before any delay (:mod:`ftnn.sensors`; with exact sensing, ``q`` and ``v`` themselves).
     ``effort_limit`` (nv,) [N·m]: the limits the commanded torque was checked against (None: not
     checked); ``sensors`` describes the measurement model. ``diagnostics`` maps names to arrays
-    with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why).
-    ``provenance`` (JSON values) says how to rebuild the run's robot and scene (robot source,
+    with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why
+    and ``divergence`` where: the :class:`ftnn.errors.Divergence`, None in files written before
+    it was saved). ``provenance`` (JSON values) says how to rebuild the run's robot and scene (robot source,
     locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown.
     """
 
@@ -111,8 +118,12 @@ class SimulationResult:
     effort_limit: np.ndarray | None = None
     sensors: str = "exact sensing"
     provenance: Mapping[str, Any] = field(default_factory=dict)
+    divergence: Divergence | None = None
 
     def __post_init__(self) -> None:
+        if self.divergence is not None and self.status != "diverged":
+            raise ParameterError(f"a result with a divergence ({self.divergence.describe()}) "
+                                 f"must have status 'diverged', got {self.status!r}")
         if self.q_measured is None:
             object.__setattr__(self, "q_measured", self.q)
         if self.v_measured is None:
@@ -156,6 +167,9 @@ class SimulationResult:
         arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in (*_META, *_OPTIONAL_META)})
         if self.provenance:
             arrays["meta_provenance"] = np.array(json.dumps(dict(self.provenance)))
+        if self.divergence is not None:
+            arrays.update({f"meta_{k}": np.array(x)
+                           for k, x in zip(_DIVERGENCE_META, self.divergence)})
         return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
     @classmethod
@@ -170,8 +184,15 @@ class SimulationResult:
         from .result_file import read_result
 
         fields = read_result(path, arrays=ARRAYS, optional=OPTIONAL_ARRAYS, meta=_META,
-                             optional_meta=_OPTIONAL_META, status=get_args(Status))
+                             optional_meta=(*_OPTIONAL_META, *_DIVERGENCE_META),
+                             status=get_args(Status))
         fields["diagnostics"] = MappingProxyType(fields["diagnostics"])
+        parts = [fields.pop(k, None) for k in _DIVERGENCE_META]
+        if all(x is not None for x in parts):
+            fields["divergence"] = Divergence(*parts)  # type: ignore[arg-type]
+        if fields.get("divergence") is not None and fields["status"] != "diverged":
+            raise ResultFileError(f"{path}: a divergence is recorded but status is "
+                                  f"{fields['status']!r}")
         return cls(**fields)
 
 
@@ -179,6 +200,8 @@ class SimulationResult:
 _META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
 #: Metadata saved too but optional at load (files written before it existed).
 _OPTIONAL_META = ("sensors",)
+#: The :class:`ftnn.errors.Divergence` of a diverged run, one ``meta_<name>`` per field.
+_DIVERGENCE_META = ("diverged_at", "diverged_joint", "diverged_quantity", "diverged_value")
 
 #: Control steps between two calls of :func:`simulate`'s ``progress`` callback.
 PROGRESS_EVERY = 256
@@ -298,12 +321,9 @@ def simulate(
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller)
     if fault:
-        time, joint, quantity, value = fault
-        msg = (f"simulation diverged at t = {time:.4f} s: {quantity} of joint {joint!r} is "
-               f"{value:.6g}; the result up to t = {result.duration:.4f} s is kept "
+        msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")
-        raise SimulationDiverged(msg, time=time, joint=joint, quantity=quantity, value=value,
-                                 result=result)
+        raise SimulationDiverged(msg, divergence=fault, result=result)
     return result
 
 
@@ -311,9 +331,8 @@ def simulate(
 @dataclass(frozen=True, eq=False)
 class RunTrace:
     """What :func:`simulate_batch` keeps of one run (a :class:`ftnn.metrics.Trace`): ``t``
-    (N+1,) [s]; ``error``, ``tau``, ``tau_applied`` (N+1, nv); ``status`` ``"ok"`` or
-    ``"diverged"`` (then ``message`` says where and ``diverged_at`` when [s], and the arrays
-    stop there).
+    (N+1,) [s]; ``error``, ``tau``, ``tau_applied`` (N+1, nv); ``divergence`` (None: the run
+    went to the end; else where it diverged, and the arrays stop at its last good sample).
     """
 
     t: np.ndarray
@@ -321,9 +340,12 @@ class RunTrace:
     tau: np.ndarray
     tau_applied: np.ndarray
     control_dt: float
-    status: Status = "ok"
-    message: str = ""
-    diverged_at: float | None = None
+    divergence: Divergence | None = None
+
+    @property
+    def status(self) -> Status:
+        """``"ok"`` or ``"diverged"``, as a :class:`SimulationResult`'s."""
+        return "ok" if self.divergence is None else "diverged"
 
     @property
     def steps(self) -> int:
@@ -386,9 +408,7 @@ def simulate_batch(
                                for name in ("error", "tau", "tau_applied"))
         fault = log.faults.get(i)
         out.append(RunTrace(t=_read_only(log.t[:k]), error=error, tau=tau, tau_applied=applied,
-                            control_dt=control_dt, status="ok" if fault is None else "diverged",
-                            message="" if fault is None else _fault_message(fault),
-                            diverged_at=None if fault is None else fault[0]))
+                            control_dt=control_dt, divergence=fault))
     return out
 
 
@@ -418,7 +438,7 @@ class LoopLog:
     arrays: dict[str, np.ndarray]
     diagnostics: dict[str, np.ndarray]
     recorded: list[int]
-    faults: dict[int, Fault]
+    faults: dict[int, Divergence]
     wall: float
 
 
@@ -452,7 +472,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
               for name in ARRAYS[1:] if name in need}
     diags: dict[str, np.ndarray] = {}
     recorded = [n] * batch
-    faults: dict[int, Fault] = {}
+    faults: dict[int, Divergence] = {}
     alive = np.ones(batch, dtype=bool)
     safe_q, safe_v = q, v
     log_q, log_v, log_qd = arrays.get("q"), arrays.get("v"), arrays.get("q_ref")
@@ -533,7 +553,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
 
 
 def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
-            alive: np.ndarray, faults: dict[int, Fault], recorded: list[int], samples: int,
+            alive: np.ndarray, faults: dict[int, Divergence], recorded: list[int], samples: int,
             to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> bool:
     """Record a fault (and ``samples`` kept) for each live run whose row of ``x`` fails
     :func:`_check` (``x`` one run's (…,) or a batch's (B, …)); True if any did.
@@ -546,11 +566,6 @@ def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequenc
             faults[i], recorded[i], alive[i] = fault, samples, False
             found = True
     return found
-
-
-def _fault_message(fault: Fault) -> str:
-    time, joint, quantity, value = fault
-    return f"simulation diverged at t = {time:.4f} s: {quantity} of joint {joint!r} is {value:.6g}"
 
 
 def _samples(duration: float, control_dt: float, physics_dt: float | None,
@@ -572,13 +587,10 @@ def model_name(plant: Plant) -> str:
     return str(model.name) if model is not None else "robot"
 
 
-#: A detected fault: (time [s], joint name, quantity, offending value).
-Fault = tuple[float, str, str, float]
-
-
 def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
-           to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> Fault | None:
-    """None if ``x`` is finite and within ``bound``; else (t, joint, quantity, value).
+           to_joints: Callable[[np.ndarray], np.ndarray] | None = None) -> Divergence | None:
+    """None if ``x`` is finite and within ``bound``; else the :class:`Divergence` (t, joint,
+    quantity, value).
 
     ``to_joints`` maps ``x`` to per-joint values for the message (configurations: nq ≠ nv).
     """
@@ -590,12 +602,12 @@ def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence
     if ok.all():  # a configuration entry out of bound but every joint coordinate fine
         return None
     i = int(np.flatnonzero(~ok)[0])
-    return (t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
+    return Divergence(t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
 
 
 def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
             controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
-            wall: float, fault: Fault | None, effort_limit: np.ndarray | None,
+            wall: float, fault: Divergence | None, effort_limit: np.ndarray | None,
             sensors: str) -> SimulationResult:
     arrays: dict[str, Any] = {name: _read_only(arr[:recorded]) for name, arr in rec.items()}
     frozen = {name: _read_only(arr[:recorded]) for name, arr in diags.items()}
@@ -608,7 +620,8 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
         diagnostics=MappingProxyType(frozen),
         wall_time=wall,
         status="diverged" if fault else "ok",
-        message="" if not fault else f"diverged at t = {fault[0]:.4f} s, joint {fault[1]!r}",
+        message="" if not fault else f"diverged at t = {fault.time:.4f} s, joint {fault.joint!r}",
+        divergence=fault,
         effort_limit=None if effort_limit is None else _read_only(np.array(effort_limit)),
         sensors=sensors,
         **arrays,

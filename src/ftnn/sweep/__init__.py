@@ -36,7 +36,7 @@ from .engines import (
 )
 from .figure import robustness_figure
 from .plan import Plan, RunSpec, plan, with_amplitude
-from .runs import METRICS, Job, Outcome, jobs, row, run_job, steps
+from .runs import METRICS, Job, jobs, row, run_job, steps
 from .store import RunStore, check_sweep_fits
 from .summary import summarize, summary_markdown, write_tables
 
@@ -72,7 +72,7 @@ class SweepResult:
 
 def failed_row(spec: RunSpec, reason: str) -> dict[str, Any]:
     """The row of a run lost with its worker twice: status ``failed``, the reason, no metrics."""
-    out = row(spec, Outcome(None, message=f"failed: {reason}"), "failed", (math.nan, math.nan))
+    out = row(spec, None, "failed", (math.nan, math.nan), message=f"failed: {reason}")
     return {**out, "status": "failed", "wall_s": None, "cpu_s": None}
 
 

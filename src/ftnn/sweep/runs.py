@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..errors import SimulationDiverged
+from ..errors import Divergence, SimulationDiverged
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import simulate_batch
 from ..validation import strict_keywords
@@ -52,16 +52,6 @@ def trace_metrics(trace: metrics.Trace) -> dict[str, float]:
 
 
 @strict_keywords
-@dataclass(frozen=True)
-class Outcome:
-    """How one run ended: its trace (None if it diverged), the time it diverged, the message."""
-
-    trace: metrics.Trace | None
-    diverged_at: float | None = None
-    message: str = ""
-
-
-@strict_keywords
 class Clock:
     """Wall and CPU time of this process since it was made [s] (``time.process_time``: the
     time the run had a core, which a loaded machine does not inflate as it does wall time).
@@ -75,19 +65,21 @@ class Clock:
         return ((time.perf_counter() - self.wall) / runs, (time.process_time() - self.cpu) / runs)
 
 
-def row(spec: RunSpec, outcome: Outcome, mode: str, times: tuple[float, float],
-        ) -> dict[str, Any]:
-    """The table row of a run: its parameters, status, metrics (NaN if diverged), wall and CPU
-    time (for a batched run: its share of the batch's).
+def row(spec: RunSpec, trace: metrics.Trace | None, mode: str, times: tuple[float, float], *,
+        divergence: Divergence | None = None, message: str = "") -> dict[str, Any]:
+    """The table row of a run: its parameters, status, metrics (NaN unless the run went to its
+    end: ``trace`` given without a ``divergence``), wall and CPU time (for a batched run: its
+    share of the batch's); ``message`` defaults to the divergence's.
     """
-    ok = outcome.trace is not None
-    values = trace_metrics(outcome.trace) if outcome.trace is not None else dict.fromkeys(
+    ok = trace is not None and divergence is None
+    values = trace_metrics(trace) if ok and trace is not None else dict.fromkeys(
         METRICS, float("nan"))
     return {"index": spec.index, "controller": spec.label, "perturb": spec.perturb,
             "amplitude": spec.amplitude, "seed": spec.seed,
-            "status": "ok" if ok else "diverged", "diverged_at": outcome.diverged_at,
-            "message": outcome.message, **values, "mode": mode, "wall_s": times[0],
-            "cpu_s": times[1]}
+            "status": "ok" if ok else "diverged",
+            "diverged_at": None if divergence is None else divergence.time,
+            "message": message or ("" if divergence is None else divergence.describe()),
+            **values, "mode": mode, "wall_s": times[0], "cpu_s": times[1]}
 
 
 def steps(spec: RunSpec) -> int:
@@ -120,16 +112,15 @@ def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
     clock = Clock()
     setup = build(spec.scenario)
     progress = _Progress(1)
+    divergence = None
     try:
         result = simulate_setup(setup, progress=progress.callback())
-        outcome = Outcome(result)
     except SimulationDiverged as exc:
-        result = exc.result
-        outcome = Outcome(None, exc.time, str(exc))
+        result, divergence = exc.result, exc.divergence
     progress.finish(steps(spec))
     if save_dir is not None and result is not None:
         result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
-    return row(spec, outcome, "single", clock.split())
+    return row(spec, result, "single", clock.split(), divergence=divergence)
 
 
 @strict_keywords
@@ -179,8 +170,7 @@ def run_job(job: Job) -> list[dict[str, Any]]:
                 progress=progress.callback())
             progress.finish(steps(job.specs[0]))
             times = clock.split(len(job.specs))
-            return [row(s, Outcome(t) if t.status == "ok" else Outcome(None, t.diverged_at,
-                                                                        t.message), "batched", times)
+            return [row(s, t, "batched", times, divergence=t.divergence)
                     for s, t in zip(job.specs, traces)]
     return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
 
