@@ -4,7 +4,8 @@ Every mutant must give either one ftnn error (an ``FtnnError`` with a one-line m
 clean load (and, for some, a short run) of a physical model whose joints and masses are those
 the mutated XML says, read here independently; never another exception, a complaint left on
 stderr, or a mutant slower than :data:`BOUND_S`. The mutants are drawn from a fixed seed, so a
-failure names a reproducible mutant (kind and index); ``FTNN_FUZZ=N`` runs N per kind instead.
+failure names a reproducible mutant (kind and index); ``FTNN_FUZZ=N`` runs N per kind instead,
+``FTNN_FUZZ_SEED`` draws another sequence.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ SOURCES = [HERE.parent / "robots" / "two_link_planar.urdf",
            *(HERE / "fixtures" / f"{n}.urdf" for n in ("light_chain5", "heavy_chain3",
                                                        "scara_friction", "massless_flange",
                                                        "mimic_gripper", "all_repairs"))]
-SEED = 23
+SEED = int(os.environ.get("FTNN_FUZZ_SEED", "23"))
 PER_KIND = int(os.environ.get("FTNN_FUZZ", "12"))
 BOUND_S = 30  # per mutant (a shared CI machine compiling numba kernels is slow)
 

@@ -70,7 +70,7 @@ class SensorModel:
         positive("encoder_resolution", self.encoder_resolution, allow_zero=True)
         positive("position_noise", self.position_noise, allow_zero=True)
         positive("velocity_cutoff", self.velocity_cutoff)
-        integer("seed", self.seed, minimum=0)
+        object.__setattr__(self, "seed", integer("seed", self.seed, minimum=0))
         if self.velocity not in VELOCITIES:
             raise ParameterError(f"velocity must be one of {list(VELOCITIES)}, got "
                                  f"{self.velocity!r}")

@@ -63,6 +63,10 @@ def perturb(model: pin.Model, level: float, seed: int | np.random.Generator = 0)
         A new ``pin.Model`` with the same kinematics, joint limits and friction fields.
 
     """
+    try:
+        level = float(level)
+    except (TypeError, ValueError):
+        raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}") from None
     if not np.isfinite(level) or not 0.0 <= level < 1.0:
         raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(

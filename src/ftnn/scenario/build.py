@@ -80,7 +80,7 @@ def build(scenario: Scenario) -> Setup:
                     bandwidth=s.bandwidth)
     controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
     qd0, vd0, _ = reference.evaluate(0.0)
-    offset = np.broadcast_to(np.asarray(s.initial_offset, float), (nv,))
+    offset = per_joint("initial_offset", s.initial_offset, nv)
     q0 = robot.configuration(qd0 + offset)
     if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
         v0 = np.array(vd0, dtype=float)

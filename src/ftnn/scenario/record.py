@@ -129,7 +129,13 @@ class Scenario:
                                  f"{self.controller!r}; valid: {params}"
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
-        integer("seed", self.seed, minimum=0)
+        object.__setattr__(self, "seed", integer("seed", self.seed, minimum=0))
+        for key in ("robot", "nominal_urdf"):
+            value = getattr(self, key)
+            if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):
+                raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
+        if positive("perturb", self.perturb, allow_zero=True) >= 1.0:
+            raise ParameterError(f"perturb must lie in [0, 1), got {self.perturb!r}")
         for flag in ("lock_grippers", "strict_urdf", "saturate"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
