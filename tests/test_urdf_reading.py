@@ -42,6 +42,7 @@ NUMBER_FORMS = [" 0.6", "0.6 ", " 0.6 ", "0_6", "０.６", "٠.٦", "६", "+0.6
                 "1e-310", "0.6&#9;", "&#x660;.6", "0.6\t", "0.6\n"]
 
 
+@pytest.mark.filterwarnings("ignore::ftnn.errors.UrdfRepairWarning")  # 1e-400: mass 0
 @pytest.mark.parametrize("form", NUMBER_FORMS)
 def test_each_number_form_is_refused_or_read_identically(tmp_path, capfd, form):
     path = variant(tmp_path, MASS, f'<mass value="{form}"/>')

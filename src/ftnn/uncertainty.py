@@ -17,6 +17,8 @@ set of physical rigid bodies:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -51,6 +53,17 @@ def perturb_inertia(inertia: pin.Inertia, level: float, rng: np.random.Generator
     return pin.Inertia(m_new, c_new, 0.5 * (ic_new + ic_new.T))
 
 
+def perturbation_level(level: float) -> float:
+    """``level`` as a float in [0, 1), else a ParameterError naming it and the value."""
+    try:
+        x = float(level)
+    except (TypeError, ValueError):
+        x = math.nan
+    if isinstance(level, bool) or not 0.0 <= x < 1.0:  # NaN fails the comparison too
+        raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}")
+    return x
+
+
 def perturb(model: pin.Model, level: float, seed: int | np.random.Generator = 0) -> pin.Model:
     """Copy of ``model`` whose moving links' inertial parameters are perturbed by ``level``.
 
@@ -63,12 +76,7 @@ def perturb(model: pin.Model, level: float, seed: int | np.random.Generator = 0)
         A new ``pin.Model`` with the same kinematics, joint limits and friction fields.
 
     """
-    try:
-        level = float(level)
-    except (TypeError, ValueError):
-        raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}") from None
-    if not np.isfinite(level) or not 0.0 <= level < 1.0:
-        raise ParameterError(f"perturbation level must lie in [0, 1), got {level!r}")
+    level = perturbation_level(level)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(
         integer("seed", seed, minimum=0))
     nominal = pin.Model(model)

@@ -24,6 +24,7 @@ from ..frozen import FrozenMap, freeze
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..sensors import SENSOR_KEYS, SensorModel
 from ..trajectories import REFERENCES
+from ..uncertainty import perturbation_level
 from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
@@ -134,8 +135,7 @@ class Scenario:
             value = getattr(self, key)
             if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):
                 raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
-        if positive("perturb", self.perturb, allow_zero=True) >= 1.0:
-            raise ParameterError(f"perturb must lie in [0, 1), got {self.perturb!r}")
+        perturbation_level(self.perturb)
         for flag in ("lock_grippers", "strict_urdf", "saturate"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
