@@ -8,6 +8,7 @@ sets the perturbation level, the seed and the disturbance amplitude of every run
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ from .parsing import bars, comma_list, comma_type, controller_names, json_text, 
 DEFAULT_LEVELS = "0,0.1,0.2,0.3"
 DEFAULT_SEEDS = 10
 DEFAULT_CONTROLLERS = "nnftc,fidc"
+DEFAULT_MAX_HOURS = 72.0
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -61,6 +63,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out/sweep",
                    help="output folder: runs.csv, summary.csv, sweep.json, robustness.png "
                         "(default out/sweep)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the interrupted sweep in --out: run only the runs it lacks "
+                        "(the flags must define the same sweep)")
+    p.add_argument("--max-hours", type=float, default=DEFAULT_MAX_HOURS,
+                   help="refuse a sweep estimated (from the bare loop) to take longer [h] "
+                        f"(default {DEFAULT_MAX_HOURS:g}; 0: no bound)")
     p.add_argument("--no-bare", action="store_true",
                    help="do not time the bare Pinocchio loop the wall time is compared with")
 
@@ -87,10 +95,36 @@ def bases(args: argparse.Namespace) -> dict[str, Scenario]:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the sweep, write its tables and figure, print the summary (or JSON)."""
+    """Run the sweep (rows on disk as they finish), write its tables and figure, print the
+    summary (or JSON). SIGINT and SIGTERM stop it, keeping what finished: exit 128 + signal.
+    """
+    from ..sweep import Interrupted, stop_on_signals
+
+    with stop_on_signals(ignore_after=True):
+        try:
+            return _sweep(args)
+        except Interrupted as exc:  # before or after the runs: nothing of theirs to keep
+            if args.json:
+                print(json_text({"status": "interrupted", "signal": exc.signum}))
+            print(f"ftnn: sweep {exc}", file=sys.stderr)
+            return 128 + exc.signum
+
+
+def _sweep(args: argparse.Namespace) -> int:
     from ..io import check_writable
-    from ..sweep import robustness_figure, run_sweep, summary_markdown, write_tables
+    from ..simulation import available_memory
+    from ..sweep import (
+        RunStore,
+        check_sweep_fits,
+        plan,
+        robustness_figure,
+        run_sweep,
+        summary_markdown,
+        write_tables,
+    )
     from ..sweep.bare import bare_rate
+    from ..sweep.engines import default_workers
+    from ..sweep.summary import diverged_note
     from ..sweep.timing import timing
 
     base = bases(args)
@@ -98,52 +132,86 @@ def command(args: argparse.Namespace) -> int:
     engine = "dask" if args.dask else args.engine
     out = Path(args.out)
     check_writable(out, folder=True)
+    if args.max_batch < 1:
+        raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
+    if args.max_hours < 0:
+        raise ParameterError(f"--max-hours must be ≥ 0, got {args.max_hours:g}")
+    specs = plan(base, args.seeds, levels, args.disturbance_amplitude)
+    run_seconds = sum(s.duration for s in base.values()) * specs.per_label
+    check_sweep_fits(len(specs), out, run_seconds=run_seconds, free_memory=available_memory())
+    first = next(iter(base.values()))
+    before = None if args.no_bare else bare_rate(first)
+    check_sweep_fits(len(specs), out, run_seconds=run_seconds,
+                     cost=None if before is None else before[1],
+                     workers=args.workers or default_workers(), max_hours=args.max_hours)
     save_dir = None
     if args.save_runs:
         save_dir = str(out / "runs")
         Path(save_dir).mkdir(parents=True, exist_ok=True)
-    if args.max_batch < 1:
-        raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
-    first = next(iter(base.values()))
-    before = None if args.no_bare else bare_rate(first)
-    with bars(args) as progress:
-        result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude, engine=engine,
-                           workers=args.workers, address=args.dask, batch=not args.no_batch,
-                           max_batch=args.max_batch, save_dir=save_dir,
-                           progress=progress.task("sweep", unit="step"))
-    after = None if args.no_bare else bare_rate(first)
+    store = RunStore(out, {**specs.key(), "batch": not args.no_batch,
+                           "save_runs": bool(args.save_runs)}, args.resume,
+                     layout={"workers": args.workers or default_workers(),
+                             "max_batch": args.max_batch})
+    try:
+        with bars(args) as progress:
+            result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude,
+                               engine=engine, workers=args.workers, address=args.dask,
+                               batch=not args.no_batch, max_batch=args.max_batch,
+                               save_dir=save_dir, progress=progress.task("sweep", unit="step"),
+                               store=store)
+    finally:
+        store.close()
+    after = None if args.no_bare or result.interrupted else bare_rate(first)
     n = len(result.rows)
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
+    cpu = sum(r["cpu_s"] or 0.0 for r in result.rows if r["index"] not in store.kept)
     meta: dict[str, Any] = {
         "robot": first.robot, "controllers": list(base), "levels": levels,
         "amplitudes": args.disturbance_amplitude, "seeds": args.seeds, "runs": n,
+        "planned": result.planned, "missing": result.missing,
+        "interrupted": None if result.interrupted is None else
+        signal.Signals(result.interrupted).name, "resumed_from": result.kept,
         "duration_s": first.duration, "control_dt": first.control_dt,
         "physics_dt": first.physics_dt or first.control_dt, "engine": result.engine,
         "workers": result.workers, "modes": result.modes, "single_because": singles,
-        "wall_s": result.wall_s, **timing(result.wall_s, sum(r["cpu_s"] for r in result.rows),
-                                          result.simulated_s, before, after),
+        "wall_s": result.wall_s, **timing(result.wall_s, cpu, result.simulated_s, before, after),
     }
     files = write_tables(result.rows, result.summary, out, meta)
-    files["figure"] = robustness_figure(
-        result.rows, out / "robustness.png",
-        title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
-              "band ±1 std, dashed worst")
+    if result.rows:
+        files["figure"] = robustness_figure(
+            result.rows, out / "robustness.png",
+            title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
+                  "band ±1 std, dashed worst")
+    note = diverged_note(result.summary)
+    status = 0 if result.interrupted is None else 128 + result.interrupted
+    stopped = "" if result.interrupted is None else (
+        f"interrupted by {signal.Signals(result.interrupted).name}: {n} of {result.planned} "
+        f"runs finished, {result.missing} missing; continue with the same command and --resume")
     if args.json:
-        print(json_text({"status": "ok", **meta, "summary": result.summary,
+        print(json_text({"status": "ok" if not stopped else "interrupted", **meta,
+                         "summary": result.summary,
                          "files": {k: str(v) for k, v in files.items()}}))
-        return 0
+        if stopped:
+            print(f"ftnn: {stopped}", file=sys.stderr)
+        return status
     amplitudes = (f"{len(args.disturbance_amplitude)} disturbance amplitudes"
                   if args.disturbance_amplitude else "the scenario's disturbance")
-    print(f"sweep of {first.robot}: {n} runs ({len(base)} controllers × {len(levels)} levels × "
-          f"{amplitudes} × {args.seeds} seeds), {first.duration:g} s each, engine "
-          f"{result.engine} with {result.workers} workers")
-    how = {"batched": "stepped together in lockstep batches", "single": "run one at a time"}
-    print("runs: " + ", ".join(f"{v} {how.get(k, k)}" for k, v in result.modes.items())
-          + "".join(f"; one at a time because {why}" for why in singles))
-    print(summary_markdown(result.summary))
-    print(f"wall time {result.wall_s:.1f} s for {result.simulated_s:g} simulated s: "
-          f"{meta['wall_per_run_s']:.4g} s per simulated second per run (CPU "
-          f"{meta['cpu_per_run_s']:.4g} s)")
+    print(f"sweep of {first.robot}: {result.planned} runs ({len(base)} controllers × "
+          f"{len(levels)} levels × {amplitudes} × {args.seeds} seeds), {first.duration:g} s "
+          f"each, engine {result.engine} with {result.workers} workers"
+          + (f"; {result.kept} kept from the earlier session" if result.kept else ""))
+    how = {"batched": "stepped together in lockstep batches", "single": "run one at a time",
+           "failed": "lost with their worker twice"}
+    if result.rows:
+        print("runs: " + ", ".join(f"{v} {how.get(k, k)}" for k, v in result.modes.items())
+              + "".join(f"; one at a time because {why}" for why in singles))
+        print(summary_markdown(result.summary))
+    if note:
+        print(note)
+    if meta["wall_per_run_s"] is not None:
+        print(f"wall time {result.wall_s:.1f} s for {result.simulated_s:g} simulated s: "
+              f"{meta['wall_per_run_s']:.4g} s per simulated second per run (CPU "
+              f"{meta['cpu_per_run_s']:.4g} s)")
     if meta["bare_wall_s"] is not None:
         print(f"bare Pinocchio loop ({first.robot}, computed torque, RK4 at "
               f"{first.control_dt:g} s, no friction; timed before and after in this process): "
@@ -152,4 +220,6 @@ def command(args: argparse.Namespace) -> int:
               f"{meta['ratio_cpu']:.3g}")
     print("wrote: " + ", ".join(str(p) for p in files.values())
           + (f", {save_dir}/run*.npz" if save_dir else ""), file=sys.stderr)
-    return 0
+    if stopped:
+        print(f"ftnn: {stopped}", file=sys.stderr)
+    return status

@@ -14,6 +14,10 @@ def timing(wall: float, cpu: float, simulated: float, before: tuple[float, float
             after the sweep (their mean is the yardstick), or None.
 
     """
+    if simulated <= 0:  # nothing ran in this session (interrupted at once, or all resumed)
+        return dict.fromkeys(("wall_per_run_s", "cpu_per_run_s", "bare_wall_s", "bare_cpu_s",
+                              "bare_wall_before_s", "bare_wall_after_s", "ratio_wall",
+                              "ratio_cpu"))
     out: dict[str, float | None] = {"wall_per_run_s": wall / simulated,
                                     "cpu_per_run_s": cpu / simulated}
     if before is None or after is None:
