@@ -65,6 +65,7 @@ def with_amplitude(scenario: Scenario, amplitude: float) -> Scenario:
     return scenario.replace(disturbance=spec)
 
 
+@strict_keywords
 class Plan(Sequence[RunSpec]):
     """Every (label, level, amplitude, seed) run of a sweep, in that nesting order, built on
     demand: run ``i`` is computed from ``i`` alone, so a plan of a billion runs takes the memory

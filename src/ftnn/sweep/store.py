@@ -24,6 +24,7 @@ from typing import Any
 
 from ..errors import OutputError, ParameterError, SweepTooLargeError
 from ..io import json_ready, write_text
+from ..validation import strict_keywords
 from .runs import METRICS
 
 #: Files of a sweep folder kept between sessions.
@@ -74,6 +75,7 @@ def read_rows(path: str | os.PathLike) -> tuple[dict[int, dict[str, Any]], int]:
     return rows, good
 
 
+@strict_keywords
 class RunStore:
     """The rows of a sweep folder: those kept from earlier sessions, and new ones appended.
 
