@@ -31,6 +31,9 @@ SWEEP = ["sweep", "--robot", "two_link_planar", "--controllers", "computed-torqu
          "--seeds", "20", "--perturb", "0,0.1", "--duration", "0.2", "--control-dt", "0.001",
          "--workers", "2", "--max-batch", "2", "--no-bare"]
 PLANNED = 80
+#: Runs of the signalled sweeps lengthened so that, on an idle machine too, the signal comes
+#: after the first rows and well before the end (the lockstep batches take ~20 ms a job at 0.2 s).
+LONGER = ["--duration", "2.0"]
 
 
 def start(out, *extra):
@@ -83,7 +86,7 @@ def metric_columns(path):
                                             (signal.SIGINT, "dask")])
 def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, engine, tmp_path):
     out = tmp_path / "sw"
-    proc = start(out, "--engine", engine)
+    proc = start(out, "--engine", engine, *LONGER)
     workers = wait_for_rows(proc, out)
     assert workers  # the pool's processes
     t0 = time.monotonic()
@@ -109,7 +112,7 @@ def test_a_signalled_sweep_keeps_its_rows_and_leaves_no_process(signum, engine, 
     if signum != signal.SIGINT or engine != "process":
         return
     # --resume runs only the missing runs (on one worker now: the jobs stay the first session's)
-    assert main([*SWEEP, "--workers", "1", "--out", str(out), "--resume"]) == 0
+    assert main([*SWEEP, *LONGER, "--workers", "1", "--out", str(out), "--resume"]) == 0
     resumed = json.loads((out / "sweep.json").read_text())
     assert resumed["resumed_from"] == len(rows) and resumed["missing"] == 0
     again, _ = read_rows(out / ROWS_FILE)
