@@ -1,0 +1,11 @@
+"""References a user writes down: joint-space waypoints and files, blended starts, and task-space
+paths of any frame resolved into joint space by inverse kinematics (docs/tasks.md).
+"""
+
+from .blend import Blend
+from .from_file import ReferenceFileError, from_file
+from .spline import PiecewiseQuintic, knot_derivatives
+from .waypoints import waypoints
+
+__all__ = ["Blend", "PiecewiseQuintic", "ReferenceFileError", "from_file", "knot_derivatives",
+           "waypoints"]

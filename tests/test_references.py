@@ -1,0 +1,108 @@
+"""User references: waypoints, files, blended starts (joint space)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftnn.references.blend import Blend
+from ftnn.references.from_file import ReferenceFileError, from_file
+from ftnn.references.waypoints import waypoints
+from ftnn.trajectories import Sinusoid
+
+TIMES = [0.0, 0.7, 1.5, 2.0, 3.2]
+POS = [[0.0, 1.0], [0.4, 0.2], [-0.3, 0.5], [0.1, 0.1], [0.5, -0.4]]
+
+
+def _jumps(ref: object, knots: np.ndarray, eps: float = 1e-7) -> tuple[float, float]:
+    """Largest change of v and a across each knot over ±eps (0 for a C² path, up to O(eps))."""
+    qm, vm, am = ref.sample(knots - eps)  # type: ignore[attr-defined]
+    qp, vp, ap = ref.sample(knots + eps)  # type: ignore[attr-defined]
+    return float(np.abs(vp - vm).max()), float(np.abs(ap - am).max())
+
+
+def test_waypoints_pass_through_every_waypoint_with_continuous_v_and_a() -> None:
+    ref = waypoints(TIMES, POS)
+    q, v, a = ref.sample(TIMES)
+    assert np.abs(q - np.array(POS)).max() <= 1e-15  # exact at the knots
+    assert np.abs(v[[0, -1]]).max() == 0 and np.abs(a[[0, -1]]).max() == 0  # from and to rest
+    dv, da = _jumps(ref, np.array(TIMES[1:-1]))
+    assert dv < 1e-5 and da < 1e-4
+    # the velocity is the derivative of the position, the acceleration that of the velocity
+    t = np.linspace(0.01, 3.19, 200)
+    h = 1e-6
+    qp, vp, _ = ref.sample(t + h)
+    qm, vm, _ = ref.sample(t - h)
+    _, v, a = ref.sample(t)
+    assert np.abs((qp - qm) / (2 * h) - v).max() < 1e-6
+    assert np.abs((vp - vm) / (2 * h) - a).max() < 1e-5
+
+
+def test_waypoint_holds_stop_and_shift_the_later_times() -> None:
+    ref = waypoints(TIMES, POS, holds=[0, 0.5, 0, 0, 0])
+    q, v, a = ref.sample([0.7, 0.9, 1.2, 2.0])
+    assert np.all(q[:3] == np.array(POS[1])) and np.all(v[:3] == 0) and np.all(a[:3] == 0)
+    assert np.abs(q[3] - POS[2]).max() <= 1e-15  # 1.5 s + the 0.5 s hold
+
+
+def test_waypoints_refuse_bad_input_in_one_line() -> None:
+    for times, pos, word in (([0, 1, 1], POS[:3], "increase"), (TIMES, POS[:4], "shape"),
+                             (TIMES, [*POS[:4], [np.nan, 0]], "finite")):
+        with pytest.raises(ValueError, match=word) as exc:
+            waypoints(times, pos)
+        assert "\n" not in str(exc.value)
+
+
+JOINTS = ("j1", "j2")
+
+
+def _csv(path: Path, header: str, rows: np.ndarray) -> Path:
+    path.write_text(header + "\n" + "\n".join(",".join(repr(float(x)) for x in r) for r in rows) + "\n")
+    return path
+
+
+def test_file_reference_reproduces_its_samples(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.05, 0.2, 30))
+    q = rng.normal(size=(30, 2))
+    v = rng.normal(size=(30, 2))
+    # columns in another order than the robot's joints
+    ref = from_file(_csv(tmp_path / "r.csv", "j2,t,j1", np.c_[q[:, 1], t, q[:, 0]]), JOINTS)
+    qs, _, _ = ref.sample(t)
+    assert np.array_equal(qs, q)
+    ref = from_file(_csv(tmp_path / "rv.csv", "t,j1,j2,v:j2,v:j1", np.c_[t, q, v[:, 1], v[:, 0]]),
+                    JOINTS)
+    qs, vs, _ = ref.sample(t)
+    assert np.array_equal(qs, q) and np.array_equal(vs, v)
+    np.savez(tmp_path / "r.npz", t=t, q=q[:, ::-1], joints=np.array(["j2", "j1"]))
+    qs, _, _ = from_file(tmp_path / "r.npz", JOINTS).sample(t)
+    assert np.array_equal(qs, q)
+
+
+@pytest.mark.parametrize(("header", "rows", "word"), [
+    ("t,j1,j2", [[0, 0, 0], [0.2, 1, 1], [0.1, 0, 0]], "increase strictly"),
+    ("t,j1,jx", [[0, 0, 0], [1, 1, 1]], "unknown joint column 'jx'"),
+    ("t,j1", [[0, 0], [1, 1]], r"missing joint column\(s\) \['j2'\]"),
+    ("t,j1,j2", [[0, 0, 0], [1, float("nan"), 1]], "j1 is nan at t = 1 s"),
+    ("t,j1,j2,v:j1", [[0, 0, 0, 0], [1, 1, 1, 1]], "v: columns for some joints only"),
+])
+def test_bad_reference_files_are_refused_in_one_line(tmp_path: Path, header: str,
+                                                     rows: list[list[float]], word: str) -> None:
+    with pytest.raises(ReferenceFileError, match=word) as exc:
+        from_file(_csv(tmp_path / "bad.csv", header, np.array(rows, float)), JOINTS)
+    assert "\n" not in str(exc.value) and "bad.csv" in str(exc.value)
+
+
+def test_blended_start_has_zero_error_and_rate_at_t0_and_joins_the_path() -> None:
+    path = Sinusoid(amplitude=[0.3, 0.2], omega=3.0, offset=[0.1, -0.2])
+    q0, v0 = np.array([0.25, 0.05]), np.zeros(2)
+    ref = Blend(path=path, q0=q0, v0=v0, duration=0.5)
+    q, v, _ = ref.evaluate(0.0)
+    assert np.array_equal(q, q0) and np.array_equal(v, v0)
+    t = np.linspace(0.5, 2.0, 7)
+    for mine, theirs in zip(ref.sample(t), path.sample(t)):
+        assert np.abs(mine - theirs).max() < 1e-15
+    dv, da = _jumps(ref, np.array([0.5]))
+    assert dv < 1e-5 and da < 1e-4
