@@ -132,6 +132,37 @@ def _right_inverse(J: np.ndarray, y: np.ndarray) -> np.ndarray:
     return J.T @ np.linalg.solve(J @ J.T, y)
 
 
+def _check_singular(where: str, J: np.ndarray, singular: float, t: float, p: np.ndarray) -> None:
+    sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
+    if sigma < singular:
+        raise TaskSpaceError(f"{where} passes through a singularity at t = {t:.3f} s (smallest "
+                             f"singular value of its Jacobian {sigma:.2g} < {singular:g}), at "
+                             f"{np.round(p, 4).tolist()} m")
+
+
+def _reach(model: pin.Model, fid: int, q: np.ndarray) -> tuple[np.ndarray, float]:
+    """The first joint's origin (3,) [m] and an upper bound of the frame's distance from it [m]:
+    the lengths between the successive joint origins of the chain and the frame (rigid links),
+    plus the travel of any prismatic joint.
+    """
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    chain = []
+    j = model.frames[fid].parentJoint
+    while j > 0:
+        chain.append(j)
+        j = model.parents[j]
+    chain.reverse()
+    points = [data.oMi[i].translation for i in chain] + [data.oMf[fid].translation]
+    reach = sum(float(np.linalg.norm(b - a)) for a, b in zip(points[:-1], points[1:]))
+    lo, hi = joint_limits(model)
+    for i in chain:
+        if model.joints[i].shortname().startswith("JointModelP"):
+            sl = slice(model.joints[i].idx_v, model.joints[i].idx_v + model.joints[i].nv)
+            reach += float(np.sum(np.where(np.isfinite(hi[sl] - lo[sl]), hi[sl] - lo[sl], 1e9)))
+    return points[0], reach
+
+
 def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray, horizon: float,
             *, kind: str, step: float = 1e-3, damping: float = 1e-6, tol: float = 1e-11,
             max_iterations: int = 50, singular: float = 1e-3, joint_names: tuple[str, ...] = (),
@@ -154,6 +185,13 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     xd = np.concatenate([x.v, x.w], axis=1)[:, kin.rows]
     xdd = np.concatenate([x.a, x.dw], axis=1)[:, kin.rows]
     where = f"task reference {kind!r}: frame {frame!r}"
+    origin, reach = _reach(model, fid, np.asarray(q_start, float))
+    beyond = np.linalg.norm(x.p - origin, axis=1) - reach
+    if beyond.max() > 0:
+        k = int(np.argmax(beyond > 0))
+        raise TaskSpaceError(f"{where} cannot reach the target at t = {times[k]:.3f} s: "
+                             f"{beyond[k]:.3g} m beyond its reach of {reach:.3g} m from the "
+                             f"first joint (out of reach), target {np.round(x.p[k], 4).tolist()} m")
     q = np.array(q_start, dtype=float)
     coords = pin.difference(model, pin.neutral(model), q)
     Q = np.empty((n + 1, model.nv))
@@ -179,15 +217,12 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
             p, R = kin.pose(qk)
             e = _error(p, R, x.p[k], Rd)
             if np.linalg.norm(e) > 1e3 * tol:
+                _check_singular(where, kin.jacobian(qk), 10 * singular, t, x.p[k])
                 raise TaskSpaceError(f"{where} cannot reach the target at t = {t:.3f} s: "
                                      f"{np.linalg.norm(e[:3]):.3g} m away (out of reach), target "
                                      f"{np.round(x.p[k], 4).tolist()} m")
         J = kin.jacobian(qk)
-        sigma = np.linalg.svd(J, compute_uv=False)
-        if sigma[-1] < singular:
-            raise TaskSpaceError(f"{where} passes through a singularity at t = {t:.3f} s "
-                                 f"(smallest singular value of its Jacobian {sigma[-1]:.2g} < "
-                                 f"{singular:g}), at {np.round(x.p[k], 4).tolist()} m")
+        _check_singular(where, J, singular, t, x.p[k])
         vk = _right_inverse(J, xd[k])
         ak = _right_inverse(J, xdd[k] - kin.drift(qk, vk))
         if k:

@@ -17,6 +17,8 @@ from ..disturbances import DISTURBANCES
 from ..errors import SimulationDiverged
 from ..friction import Friction
 from ..plants import DEFAULT_PLANT, PLANTS, Plant
+from ..references.blend import Blend
+from ..references.task_metrics import with_task_trace
 from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
@@ -80,12 +82,15 @@ def build(scenario: Scenario) -> Setup:
                     bandwidth=s.bandwidth)
     controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
     qd0, vd0, _ = reference.evaluate(0.0)
-    offset = per_joint("initial_offset", s.initial_offset, nv)
-    q0 = robot.configuration(qd0 + offset)
+    offset = per_joint("initial_offset", s.start_offset(), nv)
+    start = qd0 + offset
+    q0 = robot.configuration(start)
     if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
         v0 = np.array(vd0, dtype=float)
     else:
         v0 = per_joint("initial_velocity", s.initial_velocity, nv).copy()
+    if s.blend_time() > 0 and (np.any(offset != 0) or np.any(v0 != vd0)):
+        reference = Blend(path=reference, q0=start, v0=v0, duration=s.blend_time())
     return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
 
 
@@ -137,4 +142,4 @@ def simulate_setup(setup: Setup,
         if exc.result is not None:
             exc.result = replace(exc.result, provenance=origin)
         raise
-    return replace(result, provenance=origin)
+    return with_task_trace(replace(result, provenance=origin), setup.reference, setup.robot.model)

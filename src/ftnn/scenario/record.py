@@ -22,6 +22,7 @@ from ..disturbances import DISTURBANCES
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
 from ..plants import DEFAULT_PLANT, PLANTS
+from ..references.types import USER_TYPES
 from ..sensors import SENSOR_KEYS, SensorModel
 from ..trajectories import REFERENCES
 from ..uncertainty import perturbation_level
@@ -75,9 +76,18 @@ class Scenario:
             plant's) or ``"nominal_urdf"`` (the nominal URDF's ``<dynamics>`` values).
         disturbance: ``{"type": name, ...}`` with a name of ``ftnn.disturbances.DISTURBANCES``
             (amplitude [N·m], omega [rad/s], t_start [s], std [N·m], cutoff_hz [Hz]).
-        reference: ``{"type": name, ...}`` with a name of ``ftnn.trajectories.REFERENCES``, in
-            joint coordinates [rad].
-        initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint.
+        reference: ``{"type": name, ...}`` with a name of ``ftnn.trajectories.REFERENCES``: the
+            demonstration references in joint coordinates [rad], and the user ones of
+            :mod:`ftnn.references` (``waypoints``, ``file``, and the task-space ``pose``,
+            ``line``, ``circle``, ``poses``; docs/tasks.md).
+        initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint; None
+            (default): 0.1 rad for the demonstration references (``default``, ``sinusoid``,
+            ``quintic``: a convergence study), 0 for the user references (a task starts on its
+            path).
+        blend: Seconds over which the reference blends from the initial state into its path
+            (no step in position or velocity at t = 0, :class:`ftnn.references.Blend`); 0: none.
+            None (default): 0 for the demonstration references, 0.5 s for the user ones (where
+            the initial state is the path's, nothing is blended).
         initial_velocity: q̇(0) [rad/s], scalar or per joint, or ``"reference"`` for
             q̇(0) = q̇_d(0). Default 0 (the arm starts at rest).
         saturate: Clip torques at the URDF effort limits (the controller is told them, so that
@@ -110,7 +120,8 @@ class Scenario:
     nominal_friction: NominalFriction = "none"
     disturbance: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "none"}))
     reference: Mapping[str, Any] = field(default_factory=lambda: FrozenMap({"type": "default"}))
-    initial_offset: float | tuple[float, ...] = 0.1
+    initial_offset: float | tuple[float, ...] | None = None
+    blend: float | None = None
     initial_velocity: float | tuple[float, ...] | str = 0.0
     saturate: bool = False
     sensors: Mapping[str, Any] = field(default_factory=FrozenMap)
@@ -161,15 +172,35 @@ class Scenario:
             raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
         check_keys("sensors", self.sensors, SENSOR_KEYS)
         self.sensor_model()  # validates the values
+        if self.blend is not None and not self.blend >= 0:
+            raise ParameterError(f"blend must be ≥ 0 s, got {self.blend!r}")
         for name, spec, registry in (("disturbance", self.disturbance, DISTURBANCES),
                                      ("reference", self.reference, REFERENCES)):
             kind = spec_type(name, spec)
             check_keys(f"{name} {kind!r}", [k for k in spec if k != "type"], registry.keys_of(kind))
+            if name == "reference" and kind in USER_TYPES:
+                continue  # paths, frame names, lists of lists: checked when built on the robot
             for key, value in spec.items():  # every key of either registry is numeric (None: its
                 # default)
                 if key != "type" and value is not None and not _numbers(value):
                     raise ParameterError(f"{name} {kind!r}: {key} must be a finite number or one "
                                          f"per joint, got {value!r}")
+
+    def user_reference(self) -> bool:
+        """Whether the reference is a user one (waypoints, file, task space), not a demonstration."""
+        return spec_type("reference", self.reference) in USER_TYPES
+
+    def start_offset(self) -> float | tuple[float, ...]:
+        """``initial_offset``, or its default: 0.1 rad for a demonstration reference, else 0."""
+        if self.initial_offset is not None:
+            return self.initial_offset
+        return 0.0 if self.user_reference() else 0.1
+
+    def blend_time(self) -> float:
+        """``blend`` [s], or its default: 0.5 s for a user reference, else 0 (no blend)."""
+        if self.blend is not None:
+            return float(self.blend)
+        return 0.5 if self.user_reference() else 0.0
 
     def sensor_model(self) -> SensorModel:
         """The :class:`ftnn.sensors.SensorModel` of ``sensors``, seeded by ``seed``."""

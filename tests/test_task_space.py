@@ -1,0 +1,116 @@
+"""Task-space references: IK resolution (velocity and acceleration identities), refusals, metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import ftnn
+from ftnn.errors import UnknownNameError
+from ftnn.references.task_metrics import task_summary
+from ftnn.references.task_space import TaskSpaceError, _Kinematics, frame_id, task_reference
+from ftnn.scenario import Scenario, build, run
+
+#: A UR5 posture away from its singularities (home, all zeros, is the stretched-out arm).
+UR5_START = [0.0, -1.3, 1.6, -1.87, -1.57, 0.0]
+
+
+@pytest.fixture(scope="module")
+def panda() -> ftnn.Robot:
+    return ftnn.load_robot("panda")
+
+
+@pytest.fixture(scope="module")
+def ur5() -> ftnn.Robot:
+    return ftnn.load_robot("ur5")
+
+
+def _identities(robot: ftnn.Robot, ref: object) -> tuple[float, float, float]:
+    """Largest |x(q) − x_d|, |J q̇ − ẋ|, |J q̈ + J̇ q̇ − ẍ| over the reference's samples."""
+    kin = _Kinematics(robot.model, frame_id(robot.model, ref.frame), slice(0, 6))  # type: ignore[attr-defined]
+    knots = ref.joint.times[::25]  # type: ignore[attr-defined]
+    q, v, a = ref.sample(knots)  # type: ignore[attr-defined]
+    x = ref.target.sample(knots)  # type: ignore[attr-defined]
+    ep = ev = ea = 0.0
+    for k in range(knots.size):
+        qc = robot.configuration(q[k])
+        p, R = kin.pose(qc)
+        J = kin.jacobian(qc)
+        ep = max(ep, float(np.abs(p - x.p[k]).max()), float(np.linalg.norm(pin.log3(x.R[k].T @ R))))
+        ev = max(ev, float(np.abs(J @ v[k] - np.r_[x.v[k], x.w[k]]).max()))
+        ea = max(ea, float(np.abs(J @ a[k] + kin.drift(qc, v[k]) - np.r_[x.a[k], x.dw[k]]).max()))
+    return ep, ev, ea
+
+
+@pytest.mark.parametrize(("kind", "keys"), [
+    ("circle", {"radius": 0.05, "period": 2.0}),
+    ("pose", {"duration": 1.5}),
+])
+@pytest.mark.parametrize("arm", ["panda", "ur5"])
+def test_ik_references_satisfy_the_velocity_and_acceleration_identities(
+        arm: str, kind: str, keys: dict, request: pytest.FixtureRequest) -> None:
+    robot = request.getfixturevalue(arm)
+    start = np.asarray(UR5_START if arm == "ur5" else robot.home())
+    keys = dict(keys)
+    if kind == "pose":  # 10 cm away from where the frame starts, turned
+        data = robot.model.createData()
+        from ftnn.references.task_space import default_frame
+        fid = frame_id(robot.model, default_frame(robot.model))
+        pin.framesForwardKinematics(robot.model, data, robot.configuration(start))
+        keys["position"] = data.oMf[fid].translation + [0.04, -0.03, 0.05]
+        turned = data.oMf[fid].rotation @ pin.rpy.rpyToMatrix(0.1, -0.05, 0.15)
+        keys["rpy"] = pin.rpy.matrixToRpy(turned)
+    ref = task_reference(kind, robot.model, start, 1.6, robot.joint_names, **keys)
+    ep, ev, ea = _identities(robot, ref)
+    assert ep < 1e-10 and ev < 1e-10 and ea < 1e-9, (ep, ev, ea)
+
+
+def _one_line(exc: pytest.ExceptionInfo, *words: str) -> None:
+    msg = str(exc.value)
+    assert "\n" not in msg
+    for w in words:
+        assert w in msg, msg
+
+
+def test_refusals_each_give_one_line(panda: ftnn.Robot, ur5: ftnn.Robot) -> None:
+    with pytest.raises(UnknownNameError) as exc:
+        task_reference("circle", panda.model, panda.home(), 1.0, frame="panda_hnd")
+    _one_line(exc, "did you mean 'panda_hand'", "panda_hand_tcp", "valid")
+    with pytest.raises(TaskSpaceError) as exc:  # 3 m away: out of reach
+        task_reference("pose", panda.model, panda.home(), 1.0, position=[3.0, 0.0, 0.5])
+    _one_line(exc, "out of reach", "panda_hand_tcp", "t = ", " m beyond its reach")
+    with pytest.raises(TaskSpaceError) as exc:  # the stretched-out UR5
+        task_reference("circle", ur5.model, ur5.home(), 1.0, radius=0.05)
+    _one_line(exc, "singularity", "tool0", "t = 0.000 s")
+    with pytest.raises(TaskSpaceError) as exc:  # a fast circle: beyond a velocity limit
+        task_reference("circle", panda.model, panda.home(), 0.5, radius=0.1, period=0.3,
+                       ramp=0.0, step=1e-2)
+    _one_line(exc, "beyond its velocity limit", "joint 'panda_joint")
+
+
+def test_a_path_beyond_a_joint_limit_is_refused_naming_the_joint(panda: ftnn.Robot) -> None:
+    model = pin.Model(panda.model)  # a copy whose limits leave each joint ±0.01 rad from home
+    model.lowerPositionLimit[:] = panda.home() - 0.01
+    model.upperPositionLimit[:] = panda.home() + 0.01
+    with pytest.raises(TaskSpaceError) as exc:
+        task_reference("circle", model, panda.home(), 1.0, panda.joint_names, radius=0.05)
+    _one_line(exc, "beyond its limits", "joint 'panda_joint", "t = ")
+
+
+def test_task_run_starts_on_its_path_and_reports_task_errors() -> None:
+    s = Scenario(robot="panda", controller="computed-torque", duration=1.2,
+                 reference={"type": "line", "end": [0.55, 0.05, 0.5], "duration": 1.0})
+    setup = build(s)
+    assert np.array_equal(setup.robot.coordinates(setup.q0), setup.reference.evaluate(0.0)[0])
+    result = run(s)
+    assert result.error[0].max() == 0 and result.error_rate[0].max() == 0
+    task = task_summary(result, settle=0.5)
+    assert task is not None and task["frame"] == "panda_hand_tcp"
+    # the logged error is the distance between the frame and the target
+    d = result.diagnostics
+    assert np.allclose(np.linalg.norm(d["task_position"] - d["task_target"], axis=1),
+                       d["task_position_error"])
+    assert np.allclose(d["task_target"][-1], [0.55, 0.05, 0.5])
+    assert 0 <= task["position_error_rms"] <= task["position_error_max"] < 1e-2
+    assert task["orientation_error_max"] is not None
