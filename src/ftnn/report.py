@@ -69,6 +69,7 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
     """Write ``table.md``, ``table.csv``, ``error.png``, ``torque.png`` and, for each result with
     a network estimate (nnftc), ``network_<label>.png`` into ``out_dir`` (created; a label's
     characters other than letters, digits, ``.``, ``-`` and ``_`` become ``_`` in the name).
+    For task-space runs also ``task.md``, ``task.csv`` and ``task.png`` (:mod:`ftnn.task_report`).
 
     Args:
         out_dir: The folder.
@@ -83,6 +84,7 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
 
     """
     from .plotting import plot_joint_signals, plot_network
+    from .references.task_report import write_task_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -105,6 +107,7 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
         shown, "tau_applied", "τ [N·m]", f"{prefix}applied torque (dashed: effort limits)",
         out / "torque.png", ylim_after=early, transient=early,
         limits=None if effort_limits is None else np.asarray(effort_limits, dtype=float))
+    files.update(write_task_report(out, shown, settle, prefix.rstrip(": ")))
     for label, res in shown.items():
         if "w" in res.diagnostics and "w_hat" in res.diagnostics:
             name = f"network_{re.sub(r'[^A-Za-z0-9._-]+', '_', label).strip('_')}.png"

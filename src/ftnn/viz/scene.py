@@ -35,6 +35,7 @@ from . import server as _server
 from .camera import View, frame_view
 from .configuration import Shown, frames, full_configuration
 from .meshes import visual_model
+from .task_path import draw_task_paths
 
 #: Colour (RGBA) of the translucent reference robot, the same for every mesh format (meshes'
 #: own materials are replaced).
@@ -339,6 +340,7 @@ def scene_page(
     _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
     with _Scene(robot, geom, show_reference=show_reference) as scene:
         scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
+        draw_task_paths(scene.vis, result)
         scene.show({which: qs[0] for which, qs in layers.items()})  # before the animation runs
         anim, count = scene.animation(layers, fps, progress)
         scene.vis.set_animation(anim, play=True, repetitions=math.inf)
@@ -399,6 +401,7 @@ def replay(
               f"{'stays open until Ctrl-C' if hold is None else f'closes after {hold:g} s'})",
               file=stream, flush=True)
         scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
+        draw_task_paths(scene.vis, result)
         if open_browser:
             scene.vis.open()
         try:
