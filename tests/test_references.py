@@ -106,3 +106,42 @@ def test_blended_start_has_zero_error_and_rate_at_t0_and_joins_the_path() -> Non
         assert np.abs(mine - theirs).max() < 1e-15
     dv, da = _jumps(ref, np.array([0.5]))
     assert dv < 1e-5 and da < 1e-4
+
+
+def test_scenario_waypoints_and_file_from_toml_start_on_their_path(tmp_path: Path) -> None:
+    from ftnn.scenario import Scenario, build
+
+    robot_nv = 2
+    (tmp_path / "ref.csv").write_text("t,joint2,joint1\n0,0,0\n0.5,0.2,0.1\n1.0,0.3,-0.2\n")
+    toml = tmp_path / "s.toml"
+    cases = (('type = "waypoints"\ntimes = [0, 0.5, 1.0]\npositions = [[0, 0], [0.1, 0.2], '
+              '[-0.2, 0.3]]\nholds = [0, 0.2, 0]', [0.0, 0.5, 0.7, 1.2]),
+             (f'type = "file"\npath = "{tmp_path / "ref.csv"}"', [0.0, 0.5, 0.5, 1.0]))
+    for table, times in cases:
+        toml.write_text(f'robot = "{TWO_LINK}"\nduration = 1.5\n[reference]\n{table}\n')
+        setup = build(Scenario.from_toml(toml))
+        assert setup.reference.nv == robot_nv
+        q, v, _ = setup.reference.sample(times)
+        assert np.abs(q - [[0, 0], [0.1, 0.2], [0.1, 0.2], [-0.2, 0.3]]).max() < 1e-15
+        # the user references start on their path at rest: no offset, no blend
+        assert np.array_equal(setup.robot.coordinates(setup.q0), q[0])
+        assert np.array_equal(setup.v0, v[0])
+
+
+def test_demonstration_references_keep_the_convergence_offset_and_a_blend_removes_the_step() -> None:
+    from ftnn.scenario import Scenario, build
+
+    s = Scenario(robot=TWO_LINK, controller="pd-gravity", duration=1.0)
+    setup = build(s)
+    q_ref0 = setup.reference.evaluate(0.0)[0]
+    assert np.allclose(setup.robot.coordinates(setup.q0) - q_ref0, 0.1)  # as before
+    setup = build(s.replace(blend=0.3))  # the same start, the reference now meets it
+    q, v, _ = setup.reference.evaluate(0.0)
+    assert np.allclose(setup.robot.coordinates(setup.q0), q, atol=1e-15)
+    assert np.array_equal(v, setup.v0)
+    from ftnn.scenario import simulate_setup
+    result = simulate_setup(setup)
+    assert np.abs(result.error[0]).max() < 1e-15 and np.abs(result.error_rate[0]).max() == 0
+
+
+TWO_LINK = str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar.urdf")

@@ -114,3 +114,52 @@ def test_task_run_starts_on_its_path_and_reports_task_errors() -> None:
     assert np.allclose(d["task_target"][-1], [0.55, 0.05, 0.5])
     assert 0 <= task["position_error_rms"] <= task["position_error_max"] < 1e-2
     assert task["orientation_error_max"] is not None
+
+
+def test_panda_nnftc_draws_the_10_cm_circle_within_a_millimetre() -> None:
+    """The acceptance scenario, 2 s of it (examples/task_circle.py runs 5 s on two arms)."""
+    s = Scenario(robot="panda", controller="nnftc", perturb=0.25, friction="urdf",
+                 disturbance={"type": "sine"}, duration=2.0,
+                 reference={"type": "circle", "radius": 0.05, "period": 4.0})
+    result = run(s)
+    task = task_summary(result, settle=1.0)
+    assert task is not None and task["position_error_rms"] < 1e-3
+    # the frame really went round: the target moved a quarter circle and more
+    d = result.diagnostics
+    assert np.linalg.norm(d["task_target"][-1] - d["task_target"][0]) > 0.05
+
+
+def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
+    from pathlib import Path
+
+    from ftnn.report import write_report
+    from ftnn.viz.task_path import draw_task_paths
+
+    s = Scenario(robot="ur5", controller="computed-torque", duration=0.4,
+                 reference={"type": "circle", "radius": 0.05, "period": 2.0, "start": UR5_START})
+    result = run(s)
+    files = write_report(Path(str(tmp_path)), {"ct": result}, np.full(6, 100.0), settle=0.2)
+    assert {"task.md", "task.csv", "task.png"} <= set(files)
+    md = files["task.md"].read_text()
+    assert "tool0" in md and "[mm]" in md
+    row = files["task.csv"].read_text().splitlines()[1].split(",")
+    d = result.diagnostics
+    rms = np.sqrt(np.mean(d["task_position_error"][result.t >= 0.2 - 1e-12] ** 2)) * 1e3
+    assert float(row[3]) == pytest.approx(rms)
+
+    drawn: dict[str, object] = {}
+
+    class Node:  # records what meshcat would be sent
+        def __init__(self, path: str) -> None:
+            self.path = path
+
+        def __getitem__(self, name: str) -> Node:
+            return Node(f"{self.path}/{name}")
+
+        def set_object(self, obj: object) -> None:
+            drawn[self.path] = obj
+
+    assert draw_task_paths(Node(""), result)
+    assert set(drawn) == {"/task/target", "/task/trace"}
+    target = drawn["/task/target"].geometry.position  # type: ignore[attr-defined]
+    assert np.allclose(target.T, d["task_target"], atol=1e-6)  # float32 in meshcat
