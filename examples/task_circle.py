@@ -51,7 +51,7 @@ def main() -> None:
         print(f"\n{robot}: 10 cm circle, 4 s period; perturb 0.25, URDF friction, sine "
               f"disturbance; errors after the first second\n")
         print(task_markdown(task_rows(results, settle=1.0)))
-        path = plot_task(results, out / f"circle_{robot}.png",
+        path = plot_task(results, out / f"tasks_circle_{robot}.png",
                          f"{robot}, 10 cm circle in 4 s", settle=1.0)
         print(f"wrote {path}")
 

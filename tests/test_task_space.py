@@ -9,7 +9,13 @@ import pytest
 import ftnn
 from ftnn.errors import UnknownNameError
 from ftnn.references.task_metrics import task_summary
-from ftnn.references.task_space import TaskSpaceError, _Kinematics, frame_id, task_reference
+from ftnn.references.task_space import (
+    TaskSpaceError,
+    _Kinematics,
+    default_frame,
+    frame_id,
+    task_reference,
+)
 from ftnn.scenario import Scenario, build, run
 
 #: A UR5 posture away from its singularities (home, all zeros, is the stretched-out arm).
@@ -46,6 +52,7 @@ def _identities(robot: ftnn.Robot, ref: object) -> tuple[float, float, float]:
 @pytest.mark.parametrize(("kind", "keys"), [
     ("circle", {"radius": 0.05, "period": 2.0}),
     ("pose", {"duration": 1.5}),
+    ("poses", {"times": [0.8, 1.5]}),
 ])
 @pytest.mark.parametrize("arm", ["panda", "ur5"])
 def test_ik_references_satisfy_the_velocity_and_acceleration_identities(
@@ -53,14 +60,16 @@ def test_ik_references_satisfy_the_velocity_and_acceleration_identities(
     robot = request.getfixturevalue(arm)
     start = np.asarray(UR5_START if arm == "ur5" else robot.home())
     keys = dict(keys)
-    if kind == "pose":  # 10 cm away from where the frame starts, turned
-        data = robot.model.createData()
-        from ftnn.references.task_space import default_frame
-        fid = frame_id(robot.model, default_frame(robot.model))
-        pin.framesForwardKinematics(robot.model, data, robot.configuration(start))
-        keys["position"] = data.oMf[fid].translation + [0.04, -0.03, 0.05]
-        turned = data.oMf[fid].rotation @ pin.rpy.rpyToMatrix(0.1, -0.05, 0.15)
-        keys["rpy"] = pin.rpy.matrixToRpy(turned)
+    data = robot.model.createData()
+    fid = frame_id(robot.model, default_frame(robot.model))
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(start))
+    p0, R0 = data.oMf[fid].translation, data.oMf[fid].rotation
+    if kind == "pose":  # 7 cm away from where the frame starts, turned
+        keys["position"] = p0 + [0.04, -0.03, 0.05]
+        keys["rpy"] = pin.rpy.matrixToRpy(R0 @ pin.rpy.rpyToMatrix(0.1, -0.05, 0.15))
+    if kind == "poses":  # two timed poses, the second turned
+        keys["positions"] = [p0 + [0.03, 0.0, 0.03], p0 + [0.0, 0.04, 0.0]]
+        keys["rpy"] = [pin.rpy.matrixToRpy(R0), pin.rpy.matrixToRpy(R0 @ pin.rpy.rpyToMatrix(0, 0, 0.2))]
     ref = task_reference(kind, robot.model, start, 1.6, robot.joint_names, **keys)
     ep, ev, ea = _identities(robot, ref)
     assert ep < 1e-10 and ev < 1e-10 and ea < 1e-9, (ep, ev, ea)

@@ -188,10 +188,11 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     origin, reach = _reach(model, fid, np.asarray(q_start, float))
     beyond = np.linalg.norm(x.p - origin, axis=1) - reach
     if beyond.max() > 0:
-        k = int(np.argmax(beyond > 0))
-        raise TaskSpaceError(f"{where} cannot reach the target at t = {times[k]:.3f} s: "
-                             f"{beyond[k]:.3g} m beyond its reach of {reach:.3g} m from the "
-                             f"first joint (out of reach), target {np.round(x.p[k], 4).tolist()} m")
+        k, w = int(np.argmax(beyond > 0)), int(np.argmax(beyond))
+        raise TaskSpaceError(f"{where} cannot reach the target from t = {times[k]:.3f} s on (out "
+                             f"of reach): up to {beyond[w]:.3g} m beyond its reach of "
+                             f"{reach:.3g} m from the first joint, at t = {times[w]:.3f} s, "
+                             f"target {np.round(x.p[w], 4).tolist()} m")
     q = np.array(q_start, dtype=float)
     coords = pin.difference(model, pin.neutral(model), q)
     Q = np.empty((n + 1, model.nv))
