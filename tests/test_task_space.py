@@ -171,4 +171,4 @@ def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     assert draw_task_paths(Node(""), result)
     assert set(drawn) == {"/task/target", "/task/trace"}
     target = drawn["/task/target"].geometry.position  # type: ignore[attr-defined]
-    assert np.allclose(target.T, d["task_target"], atol=1e-6)  # float32 in meshcat
+    assert np.allclose(target.T, d["task_target"][::3], atol=1e-6)  # 401 samples: 150 dots

@@ -35,7 +35,7 @@ from . import server as _server
 from .camera import View, frame_view
 from .configuration import Shown, frames, full_configuration
 from .meshes import visual_model
-from .task_path import draw_task_paths
+from .task_path import draw_task_paths, task_legend
 
 #: Colour (RGBA) of the translucent reference robot, the same for every mesh format (meshes'
 #: own materials are replaced).
@@ -263,7 +263,7 @@ def _page(html: str, result: SimulationResult, title: str, show_reference: bool)
     t0 = float(result.t[0])
     info = json.dumps({"t0": t0, "duration": result.duration})
     legend = ("solid: the robot · translucent green: the reference q<sub>d</sub>(t)"
-              if show_reference else "the robot")
+              if show_reference else "the robot") + task_legend(result)
     script = _PAGE_SCRIPT.format(title=_html.escape(title), t0=t0, duration=result.duration,
                                  info=info, legend=legend)
     head, sep, tail = html.rpartition("</body>")

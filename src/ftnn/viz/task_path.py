@@ -1,5 +1,5 @@
-"""The task of a task-space run in the meshcat scene: the target path (green) and the trace of
-the frame (orange), as lines in the world frame, from the run's task diagnostics
+"""The task of a task-space run in the meshcat scene: the target path (green dots) and the trace
+of the frame (an orange line), in the world frame, from the run's task diagnostics
 (:mod:`ftnn.references.task_metrics`). Other runs draw nothing.
 """
 
@@ -12,13 +12,15 @@ import numpy as np
 if TYPE_CHECKING:
     from ..simulation import SimulationResult
 
-__all__ = ["TARGET_COLOR", "TRACE_COLOR", "draw_task_paths"]
+__all__ = ["TARGET_COLOR", "TRACE_COLOR", "draw_task_paths", "task_legend"]
 
 #: Colours (0xRRGGBB) of the target path and of the frame's trace.
 TARGET_COLOR = 0x22AA44
 TRACE_COLOR = 0xFF8800
 #: At most this many points per line (the paths are smooth; a 60 s run at 1 kHz has 60 001).
 MAX_POINTS = 2000
+#: Dots of the target path (a dotted line the trace runs through).
+TARGET_DOTS = 150
 
 
 def draw_task_paths(vis: Any, result: SimulationResult) -> bool:
@@ -31,9 +33,24 @@ def draw_task_paths(vis: Any, result: SimulationResult) -> bool:
     import meshcat.geometry as g
 
     every = max(1, int(np.ceil(len(result.t) / MAX_POINTS)))
-    for name, points, color, width in (("target", d["task_target"], TARGET_COLOR, 4),
-                                       ("trace", d["task_position"], TRACE_COLOR, 2)):
-        pts = np.asarray(points, dtype=np.float32)[::every].T  # (3, K)
-        vis["task"][name].set_object(g.Line(g.PointsGeometry(pts),
-                                            g.LineBasicMaterial(color=color, linewidth=width)))
+    # the target as TARGET_DOTS dots, the trace as a line over them: where the frame follows
+    # well the line runs through the dots (WebGL draws every line 1 px wide)
+    dots = max(1, int(np.ceil(len(result.t) / TARGET_DOTS)))
+    target = np.asarray(d["task_target"], dtype=np.float32)[::dots].T  # (3, K)
+    rgb = np.array([(TARGET_COLOR >> 16) & 255, (TARGET_COLOR >> 8) & 255, TARGET_COLOR & 255],
+                   dtype=np.float32) / 255  # meshcat's points take their colour per vertex
+    colors = np.repeat(rgb[:, None], target.shape[1], axis=1)
+    vis["task"]["target"].set_object(g.Points(g.PointsGeometry(target, color=colors),
+                                              g.PointsMaterial(size=0.004)))
+    trace = np.asarray(d["task_position"], dtype=np.float32)[::every].T
+    vis["task"]["trace"].set_object(g.Line(g.PointsGeometry(trace),
+                                           g.LineBasicMaterial(color=TRACE_COLOR)))
     return True
+
+
+def task_legend(result: SimulationResult) -> str:
+    """The caption's words for the lines :func:`draw_task_paths` draws (empty without them)."""
+    if "task_target" not in result.diagnostics:
+        return ""
+    frame = result.provenance.get("task_frame", "the frame")
+    return f" · green dots: the target path · orange line: the trace of {frame}"
