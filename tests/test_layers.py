@@ -2,10 +2,11 @@
 
 The stages, lowest first (siblings on one level must not import each other):
 errors → validation/io/frozen | kernels (numba) → robot | progress | registry → models, joint
-space → references → disturbances, sensors | controllers → plants → simulation → scenario |
-metrics | viz → plotting (a figure may show a metric) → paper | bench | report/tables/comparison
+space → references → user references (``references``: waypoints, files, task space) →
+disturbances, sensors | controllers → plants → simulation → scenario | metrics | viz →
+plotting, task_report (a figure may show a metric) → paper | bench | report/tables/comparison
 (a run's files, the printed tables, comparisons) → sweep (timed against the bench's bare loop)
-→ the public API (``ftnn``) → cli (the package) → __main__.
+→ the public API (``ftnn``) → reference_flags → cli (the package) → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 
@@ -29,14 +30,16 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("robot", "progress", "registry"),
         ("dynamics uncertainty friction rbf joint_space",),
         ("trajectories",),
+        ("references",),
         ("disturbances sensors effort", "controllers"),
         ("plants",),
         ("simulation",),
         ("scenario", "metrics", "viz"),
-        ("plotting",),
+        ("plotting task_report",),
         ("paper", "bench", "report tables comparison"),
         ("sweep",),
         ("__init__",),
+        ("reference_flags",),
         ("cli",),
         ("__main__",),
     )

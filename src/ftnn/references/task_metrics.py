@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from ..metrics import _after
+from ..errors import ParameterError
 from .blend import Blend
 from .task_space import TaskReference, frame_id
 
@@ -72,7 +72,11 @@ def task_summary(result: SimulationResult, settle: float = 1.0) -> dict[str, Any
     d = result.diagnostics
     if "task_position_error" not in d:
         return None
-    after = _after(result, settle)
+    if settle < 0:
+        raise ParameterError(f"settle window must be ≥ 0 s, got {settle}")
+    after = result.t >= result.t[0] + settle - 1e-12
+    if not after.any():
+        raise ParameterError(f"settle window {settle} s is longer than the run ({result.duration} s)")
     e = d["task_position_error"][after]
     rot = d.get("task_orientation_error")
     return {"frame": result.provenance.get("task_frame", ""),

@@ -9,8 +9,8 @@ import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ..errors import ParameterError
-from ..scenario.record import spec_type
+from .errors import ParameterError
+from .scenario.record import spec_type
 
 __all__ = ["parse_value", "reference_spec", "task_line", "task_table"]
 
@@ -55,7 +55,9 @@ def _mm(value: float | None) -> str:
 
 
 def task_line(task: Mapping[str, Any]) -> str:
-    """One line of a run's task indices (:func:`.task_metrics.task_summary`), in mm and mrad."""
+    """One line of a run's task indices (:func:`ftnn.references.task_metrics.task_summary`), in
+    mm and mrad.
+    """
     rot = task["orientation_error_max"]
     return (f"task (frame {task['frame']}, after {task['settle_s']:g} s): position error RMS "
             f"{_mm(task['position_error_rms'])} mm, max {_mm(task['position_error_max'])} mm; "

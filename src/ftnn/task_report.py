@@ -12,12 +12,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io import atomic_write
-from ..metrics import settle_window
-from .task_metrics import task_summary
+from .io import atomic_write
+from .metrics import settle_window
+from .references.task_metrics import task_summary
 
 if TYPE_CHECKING:
-    from ..simulation import SimulationResult
+    from .simulation import SimulationResult
 
 __all__ = ["plot_task", "task_csv", "task_markdown", "task_rows", "write_task_report"]
 
@@ -93,7 +93,7 @@ def plot_task(results: Mapping[str, SimulationResult], path: str | Path, title: 
     deviation magnified by a power of ten (said in the title) when it would not show; right:
     the position error |x − x_d| [mm] against time (log scale), the settle window shaded.
     """
-    from ..plotting import _plt
+    from .plotting import _plt
 
     plt = _plt()
     shown = {k: r for k, r in results.items() if "task_target" in r.diagnostics and r.steps >= 1}
@@ -139,7 +139,7 @@ def write_task_report(out: Path, results: Mapping[str, SimulationResult], settle
     """``task.md``, ``task.csv`` and ``task.png`` in ``out`` for the task runs of ``results``
     (nothing when there is none).
     """
-    from ..io import write_text
+    from .io import write_text
 
     rows = task_rows(results, settle)
     if not rows:
