@@ -5,14 +5,51 @@ results as text (the terminal line of ``ftnn run``, the table of ``ftnn compare`
 
 from __future__ import annotations
 
+import argparse
 import json
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import ParameterError
 from .scenario.record import spec_type
 
-__all__ = ["parse_value", "reference_spec", "task_line", "task_table"]
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = ["parse_value", "reference_changes", "reference_flags", "reference_spec", "task_line",
+           "task_table"]
+
+
+def reference_flags(p: argparse.ArgumentParser) -> None:
+    """``--reference TYPE``, ``--reference-param KEY=VALUE`` (repeatable), ``--blend S`` and
+    ``--initial-offset RAD``: each given overrides the scenario file's.
+    """
+    from .trajectories import REFERENCES
+
+    p.add_argument("--reference", choices=list(REFERENCES), metavar="TYPE",
+                   help=f"the reference: {', '.join(REFERENCES)} (docs/tasks.md; default: a "
+                        "sinusoid about home)")
+    p.add_argument("--reference-param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a key of the reference, e.g. radius=0.05 or end=[0.5,0,0.4] (repeatable; "
+                        "TOML values, bare words are strings)")
+    p.add_argument("--blend", type=float, metavar="SECONDS",
+                   help="blend the reference from the initial state into its path over SECONDS "
+                        "(default 0.5 for waypoints, file and task space; 0 for the others)")
+    p.add_argument("--initial-offset", type=float, metavar="RAD",
+                   help="start every joint RAD off the reference (default 0.1 for the "
+                        "demonstration references, 0 for waypoints, file and task space)")
+
+
+def reference_changes(args: argparse.Namespace, base: Scenario) -> dict[str, Any]:
+    """The scenario changes of :func:`reference_flags`' options (those given)."""
+    changes: dict[str, Any] = {}
+    spec = reference_spec(base.reference, args.reference, args.reference_param)
+    if spec is not None:
+        changes["reference"] = spec
+    for flag in ("blend", "initial_offset"):
+        if getattr(args, flag) is not None:
+            changes[flag] = getattr(args, flag)
+    return changes
 
 
 def parse_value(text: str) -> Any:
