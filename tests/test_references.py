@@ -27,6 +27,11 @@ def test_waypoints_pass_through_every_waypoint_with_continuous_v_and_a() -> None
     ref = waypoints(TIMES, POS)
     q, v, a = ref.sample(TIMES)
     assert np.abs(q - np.array(POS)).max() <= 1e-15  # exact at the knots
+    for t, p in zip(TIMES, POS):  # and so is the control loop's one-instant call
+        assert np.array_equal(ref.evaluate(t)[0], p)
+    t = np.linspace(-0.5, 3.7, 101)  # the one-instant call is the same path (before, after too)
+    for mine, each in zip(ref.sample(t), zip(*(ref.evaluate(x) for x in t))):
+        assert np.abs(mine - np.array(each)).max() < 1e-12
     assert np.abs(v[[0, -1]]).max() == 0 and np.abs(a[[0, -1]]).max() == 0  # from and to rest
     dv, da = _jumps(ref, np.array(TIMES[1:-1]))
     assert dv < 1e-5 and da < 1e-4

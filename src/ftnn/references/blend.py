@@ -36,6 +36,8 @@ class Blend(Trajectory):
         nv = self.path.nv
         object.__setattr__(self, "q0", _vec("blend q0", self.q0, nv))
         object.__setattr__(self, "v0", _vec("blend v0", self.v0, nv))
+        p0, pv0, _ = self.path.evaluate(0.0)
+        object.__setattr__(self, "_mismatch", (self.q0 - p0, self.v0 - pv0))
 
     @property
     def nv(self) -> int:
@@ -44,15 +46,25 @@ class Blend(Trajectory):
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at ``t`` [s], each (nv,)."""
-        q, v, a = self.sample(np.array([t]))
-        return q[0], v[0], a[0]
+        t = float(t)
+        q, v, a = self.path.evaluate(t)
+        if t >= self.duration:
+            return q, v, a
+        if t <= 0:
+            return self.q0.copy(), self.v0.copy(), np.array(a, dtype=float)
+        d0, d1 = self._mismatch  # type: ignore[attr-defined]
+        s = t / self.duration
+        w = 1 - s**3 * (10 - 15 * s + 6 * s * s)
+        dw = -30 * s * s * (1 - s) ** 2 / self.duration
+        ddw = -60 * s * (1 - s) * (1 - 2 * s) / self.duration**2
+        delta = d0 + d1 * t
+        return q + w * delta, v + dw * delta + w * d1, a + ddw * delta + 2 * dw * d1
 
     def sample(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at each of ``times`` (T,) [s], each (T, nv)."""
         t = np.asarray(times, dtype=float).ravel()
         q, v, a = (np.array(x, dtype=float) for x in self.path.sample(t))
-        p0, pv0, _ = self.path.evaluate(0.0)
-        d0, d1 = self.q0 - p0, self.v0 - pv0
+        d0, d1 = self._mismatch  # type: ignore[attr-defined]
         T = self.duration
         s = np.clip(t / T, 0.0, 1.0)[:, None]
         inside = ((t >= 0) & (t < T))[:, None]

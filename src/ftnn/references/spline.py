@@ -16,6 +16,7 @@ the cubic has) and add the free end and stop accelerations.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -154,6 +155,7 @@ class PiecewiseQuintic(Trajectory):
                          (-15 * dp + 7 * dv - da) / h**4,
                          (6 * dp - 3 * dv + 0.5 * da) / h**5], axis=1)
         object.__setattr__(self, "_coef", coef)
+        object.__setattr__(self, "_knots", t.tolist())  # bisect on floats: the scalar path
 
     @property
     def nv(self) -> int:
@@ -161,9 +163,27 @@ class PiecewiseQuintic(Trajectory):
         return self.positions.shape[1]
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity, acceleration at ``t`` [s], each (nv,)."""
-        q, v, a = self.sample(np.array([t]))
-        return q[0], v[0], a[0]
+        """Position, velocity, acceleration at ``t`` [s], each (nv,) (the control loop's call:
+        one bisection and one (3, 6) × (6, nv) product).
+        """
+        t = float(t)
+        knots = self._knots  # type: ignore[attr-defined]
+        if not knots[0] <= t < knots[-1]:
+            k = 0 if t < knots[0] else -1
+            zero = np.zeros(self.nv)
+            if t == knots[-1]:
+                return (self.positions[-1].copy(), self.velocities[-1].copy(),
+                        self.accelerations[-1].copy())
+            return self.positions[k].copy(), zero, zero.copy()
+        k = bisect_right(knots, t) - 1
+        x = t - knots[k]
+        x2 = x * x
+        x3 = x2 * x
+        powers = np.array([[1.0, x, x2, x3, x3 * x, x3 * x2],
+                           [0.0, 1.0, 2 * x, 3 * x2, 4 * x3, 5 * x3 * x],
+                           [0.0, 0.0, 2.0, 6 * x, 12 * x2, 20 * x3]])
+        q, v, a = powers @ self._coef[k]
+        return q, v, a
 
     def sample(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration at each of ``times`` (T,) [s], each (T, nv)."""
