@@ -172,3 +172,27 @@ def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     assert set(drawn) == {"/task/target", "/task/trace"}
     target = drawn["/task/target"].geometry.position  # type: ignore[attr-defined]
     assert np.allclose(target.T, d["task_target"][::3], atol=1e-6)  # 401 samples: 150 dots
+
+
+def test_a_planar_arm_draws_in_its_plane_and_is_refused_out_of_it() -> None:
+    from pathlib import Path
+
+    arm = ftnn.load_robot(str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar.urdf"))
+    start = np.array([0.3, 1.2])  # the elbow bent (home is the stretched-out arm)
+    with pytest.raises(TaskSpaceError) as exc:
+        task_reference("circle", arm.model, start, 1.0, radius=0.03)
+    _one_line(exc, "takes 6 joints", "orientation = 'free'")
+    with pytest.raises(TaskSpaceError) as exc:  # a vertical circle: out of the arm's plane
+        task_reference("circle", arm.model, start, 1.0, radius=0.03, orientation="free",
+                       normal=[1, 0, 0])
+    _one_line(exc, "leaves the directions the frame can move in", "t = ")
+    ref = task_reference("circle", arm.model, start, 1.0, radius=0.03, orientation="free")
+    kin = _Kinematics(arm.model, frame_id(arm.model, ref.frame), slice(0, 3))
+    q, v, a = ref.sample(ref.joint.times[::50])
+    x = ref.target.sample(ref.joint.times[::50])
+    for k in range(len(q)):
+        qc = arm.configuration(q[k])
+        J = kin.jacobian(qc)
+        assert np.abs(kin.pose(qc)[0] - x.p[k]).max() < 1e-10
+        assert np.abs(J @ v[k] - x.v[k]).max() < 1e-10
+        assert np.abs(J @ a[k] + kin.drift(qc, v[k]) - x.a[k]).max() < 1e-9

@@ -128,8 +128,12 @@ def _error(p: np.ndarray, R: np.ndarray, pd: np.ndarray, Rd: np.ndarray | None) 
 
 
 def _right_inverse(J: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Minimum-norm x with J x = y (J full row rank)."""
-    return J.T @ np.linalg.solve(J @ J.T, y)
+    """Minimum-norm x with J x = y: J⁺ y (x is exact where y is in the range of J, which
+    :func:`resolve` checks).
+    """
+    if J.shape[0] <= J.shape[1]:  # full row rank (checked): the fast normal equations
+        return J.T @ np.linalg.solve(J @ J.T, y)
+    return np.linalg.lstsq(J, y, rcond=None)[0]
 
 
 def _check_singular(where: str, J: np.ndarray, singular: float, t: float, p: np.ndarray) -> None:
@@ -175,6 +179,10 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     positive("task step", step)
     positive("task horizon", horizon)
     fid = frame_id(model, frame)
+    if not orientation_free and model.nv < 6:
+        raise TaskSpaceError(f"task reference {kind!r}: frame {frame!r}: holding a position and "
+                             f"an orientation takes 6 joints, this arm has {model.nv}; use "
+                             f"orientation = 'free' (position only)")
     kin = _Kinematics(model, fid, slice(0, 3) if orientation_free else slice(0, 6))
     names = joint_names or tuple(model.names[1:])
     lo, hi = joint_limits(model)
@@ -226,6 +234,11 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
         _check_singular(where, J, singular, t, x.p[k])
         vk = _right_inverse(J, xd[k])
         ak = _right_inverse(J, xdd[k] - kin.drift(qk, vk))
+        miss = max(float(np.abs(J @ vk - xd[k]).max()), 0.0)
+        if miss > 1e-9 * (1 + float(np.abs(xd[k]).max())):
+            raise TaskSpaceError(f"{where} cannot move along the path at t = {t:.3f} s: the "
+                                 f"joints miss its velocity by {miss:.3g} (m/s or rad/s); the "
+                                 f"path leaves the directions the frame can move in")
         if k:
             coords = coords + pin.difference(model, q_prev, qk)  # continuous through ±π
         q_prev = qk
