@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ftnn.cli import main
-from ftnn.reference_flags import parse_value, reference_spec
+from ftnn.cli.references import parse_value, reference_spec
 
 LINE = ["--robot", "panda", "--duration", "1.2", "--reference", "line",
         "--reference-param", "end=[0.55, 0.05, 0.5]", "--reference-param", "duration=1.0"]
@@ -49,7 +49,8 @@ def test_compare_puts_the_task_table_beside_the_joint_one(capsys: pytest.Capture
 @pytest.mark.parametrize(("argv", "words"), [
     (["--reference", "circle", "--reference-param", "frame=panda_hnd"], ["did you mean 'panda_hand'"]),
     (["--reference", "circle", "--reference-param", "radius"], ["KEY=VALUE"]),
-    (["--reference", "pose", "--reference-param", "position=[3, 0, 0.5]"], ["out of reach"]),
+    (["--reference", "pose", "--reference-param", "position=[3, 0, 0.5]", "--duration", "2.5"],
+     ["out of reach"]),
     (["--reference", "file", "--reference-param", "path=missing.csv"], ["not found: missing.csv"]),
 ])
 def test_bad_task_references_exit_2_with_one_line(capsys: pytest.CaptureFixture[str],

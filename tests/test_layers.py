@@ -6,7 +6,7 @@ space → references → user references (``references``: waypoints, files, task
 disturbances, sensors | controllers → plants → simulation → scenario | metrics | viz →
 plotting, task_report (a figure may show a metric) → paper | bench | report/tables/comparison
 (a run's files, the printed tables, comparisons) → sweep (timed against the bench's bare loop)
-→ the public API (``ftnn``) → reference_flags → cli (the package) → __main__.
+→ the public API (``ftnn``) → cli (the package) → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 
@@ -39,7 +39,6 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("paper", "bench", "report tables comparison"),
         ("sweep",),
         ("__init__",),
-        ("reference_flags",),
         ("cli",),
         ("__main__",),
     )

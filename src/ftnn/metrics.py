@@ -20,6 +20,7 @@ import numpy as np
 
 from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
+from .references.task_metrics import task_summary
 from .validation import strict_keywords
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
@@ -187,6 +188,16 @@ NO_UNCERTAINTY = 1e-6
 NO_UNCERTAINTY_FLOOR = 1e-9
 
 
+def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:
+    """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
+    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque;
+    for NNFTC also ``residual_ratio`` per joint, ``residual_ratio_all`` and its window
+    ``residual_window_s`` (floats), see :func:`network_residual`. Always ``sensors`` (the
+    measurement model, one line) and ``effort_excess``: the joints whose commanded torque passed
+    the run's ``effort_limit``, each ``{joint, limit, peak, time_beyond_s}`` [N·m, s]
+    (:func:`ftnn.effort.excess`). For a task-space reference also ``task``: the frame's
+    ``position_error_rms``, ``position_error_max`` [m] and ``orientation_error_max`` [rad]
+    after ``settle`` s (:func:`ftnn.references.task_metrics.task_summary`).
 T = TypeVar("T")
 
 #: The per-joint fields of a :class:`Summary`, in order, with their units (for its repr).
@@ -300,6 +311,10 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         lists["residual_window_s"] = residual_window(result)
     lists["sensors"] = result.sensors
     lists["effort_excess"] = result.effort_excess
+    task = task_summary(result, settle)
+    if task is not None:
+        lists["task"] = task
+    return lists
     return Summary(lists, joints=result.joint_names)
 
 

@@ -84,7 +84,7 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
 
     """
     from .plotting import plot_joint_signals, plot_network
-    from .references.task_report import write_task_report
+    from .task_report import write_task_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,7 @@ from .parsing import (
     write_network_plot,
     write_report,
 )
+from .references import task_table
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -137,6 +138,8 @@ def _live(args: argparse.Namespace) -> int:
         f"robot {s.robot}, perturb {s.perturb}, friction {s.friction}, disturbance "
         f"{dict(s.disturbance)}, {s.duration} s, {s.sensor_model().describe()}; sums over joints",
         rows, args.settle)
+    text = "\n".join([text, *task_table([(r["controller"], r["metrics"].get("task"))
+                                          for r in rows])])
     print(text)
     if summary_only:
         write_text(args.out, text + "\n")

@@ -25,6 +25,7 @@ from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
+from .references import reference_changes, reference_flags
 
 
 class UsageError(Exception):
@@ -80,6 +81,7 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits")
     sensor_flags(p)
+    reference_flags(p)
     p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
                    help="controller parameter, e.g. --param kp=50, or for one controller only "
                         "--param nnftc.leakage=0.01 (repeatable; JSON values)")
@@ -244,6 +246,7 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
     sensors = sensor_changes(args)
     if sensors:
         changes["sensors"] = {**base.sensors, **sensors}
+    changes.update(reference_changes(args, base))
     return base.replace(**changes)
 
 

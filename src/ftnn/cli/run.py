@@ -20,6 +20,7 @@ from .parsing import (
     write_network_plot,
     write_report,
 )
+from .references import task_line
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -142,4 +143,6 @@ def command(args: argparse.Namespace) -> int:
             print(residual_line(m))
         if finite_time is not None:
             print(settling_line(finite_time))
+        if "task" in m:
+            print(task_line(m["task"]))
     return status

@@ -10,11 +10,11 @@ import json
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
-from .errors import ParameterError
-from .scenario.record import spec_type
+from ..errors import ParameterError
+from ..scenario.record import spec_type
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from ..scenario import Scenario
 
 __all__ = ["parse_value", "reference_changes", "reference_flags", "reference_spec", "task_line",
            "task_table"]
@@ -24,7 +24,7 @@ def reference_flags(p: argparse.ArgumentParser) -> None:
     """``--reference TYPE``, ``--reference-param KEY=VALUE`` (repeatable), ``--blend S`` and
     ``--initial-offset RAD``: each given overrides the scenario file's.
     """
-    from .trajectories import REFERENCES
+    from ..trajectories import REFERENCES
 
     p.add_argument("--reference", choices=list(REFERENCES), metavar="TYPE",
                    help=f"the reference: {', '.join(REFERENCES)} (docs/tasks.md; default: a "
