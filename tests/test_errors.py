@@ -96,7 +96,7 @@ CLI_CASES = {
                             "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],
                          "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
-                         "'ftnn run': --bandwidth --control-dt --controller"),
+                         "'ftnn run': --bandwidth --blend --control-dt --controller"),
     "scope of --param": (["--param", "ftc.k3=2"], "--param 'ftc.k3=2': 'ftc' is not a "
                          "controller of this command; they are ['computed-torque']"),
     "option value": (["--seed", "x"], "argument --seed: invalid int value: 'x'"),
@@ -299,6 +299,7 @@ def _kwargs_functions(two_link):
     from ftnn import Scenario, bench, disturbances, paper, trajectories
     from ftnn.controllers import make_controller
     from ftnn.disturbances import DISTURBANCES
+    from ftnn.references.task_space import task_reference
     from ftnn.registry import BuildContext
 
     return {
@@ -320,6 +321,8 @@ def _kwargs_functions(two_link):
         "ftnn.registry.BuildContext.with_": lambda **kw: BuildContext().with_(**kw),
         "ftnn.registry.Registry.make": lambda **kw: DISTURBANCES.make("sine", BuildContext(nv=2),
                                                                       **kw),
+        "ftnn.references.task_space.task_reference": lambda **kw: task_reference(
+            "circle", two_link.model, np.array([0.3, 1.2]), 0.1, orientation="free", **kw),
     }
 
 

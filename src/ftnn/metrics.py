@@ -188,16 +188,6 @@ NO_UNCERTAINTY = 1e-6
 NO_UNCERTAINTY_FLOOR = 1e-9
 
 
-def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> dict[str, Any]:
-    """Every index per joint, as lists (JSON-ready): iae, itae, isv (+ sample sums), rms_error,
-    max_error (after ``settle`` s), settling_time (band ``tol`` rad), chattering, max_torque;
-    for NNFTC also ``residual_ratio`` per joint, ``residual_ratio_all`` and its window
-    ``residual_window_s`` (floats), see :func:`network_residual`. Always ``sensors`` (the
-    measurement model, one line) and ``effort_excess``: the joints whose commanded torque passed
-    the run's ``effort_limit``, each ``{joint, limit, peak, time_beyond_s}`` [N·m, s]
-    (:func:`ftnn.effort.excess`). For a task-space reference also ``task``: the frame's
-    ``position_error_rms``, ``position_error_max`` [m] and ``orientation_error_max`` [rad]
-    after ``settle`` s (:func:`ftnn.references.task_metrics.task_summary`).
 T = TypeVar("T")
 
 #: The per-joint fields of a :class:`Summary`, in order, with their units (for its repr).
@@ -254,6 +244,7 @@ class Summary(dict[str, Any]):
     residual_window_s: _Index[float | None] = _Index()
     sensors: _Index[str] = _Index()
     effort_excess: _Index[list[dict[str, Any]]] = _Index()
+    task: _Index[dict[str, Any] | None] = _Index()
 
     def __init__(self, indices: Mapping[str, Any], joints: Sequence[str] = ()) -> None:
         super().__init__(indices)
@@ -289,7 +280,10 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         ``residual_ratio_all`` and its window ``residual_window_s``, see
         :func:`network_residual`; always ``sensors`` and ``effort_excess``: the joints whose
         commanded torque passed the run's ``effort_limit``, each
-        ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`).
+        ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`); for a
+        task-space reference ``task``: the frame's ``position_error_rms``,
+        ``position_error_max`` [m] and ``orientation_error_max`` [rad] after ``settle`` s
+        (:func:`ftnn.references.task_metrics.task_summary`).
 
     """
     out = {
@@ -314,7 +308,6 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     task = task_summary(result, settle)
     if task is not None:
         lists["task"] = task
-    return lists
     return Summary(lists, joints=result.joint_names)
 
 

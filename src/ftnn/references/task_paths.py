@@ -14,11 +14,13 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
+from ..validation import strict_keywords
 from .spline import PiecewiseQuintic, check_times, knot_derivatives
 
 __all__ = ["Circle", "Segments", "TaskPath", "TaskSample", "rpy_matrix"]
 
 
+@strict_keywords
 class TaskSample(NamedTuple):
     """A path at T instants: ``p``, ``v``, ``a`` (T, 3) [m, m/s, m/s²]; ``R`` (T, 3, 3) or None
     (orientation free); ``w``, ``dw`` (T, 3) [rad/s, rad/s²] world-frame angular velocity and
@@ -65,6 +67,7 @@ def smoothstep(t: np.ndarray, t0: float, duration: float) -> tuple[np.ndarray, .
     return s, ds, dds
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Segments(TaskPath):
     """Timed poses: positions through a C² spline (:mod:`.spline`), rotations by segment.
@@ -108,6 +111,7 @@ class Segments(TaskPath):
         return TaskSample(p, v, a, R, w, dw)
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class Circle(TaskPath):
     """A circle of ``radius`` [m] about ``center`` in the plane of unit ``normal``, starting at

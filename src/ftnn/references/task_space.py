@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 from ..errors import ParameterError, UnknownNameError
 from ..robot.limits import joint_limits
 from ..trajectories import Trajectory
-from ..validation import did_you_mean, positive, strict_keywords
+from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
 from .spline import PiecewiseQuintic
 from .task_paths import Circle, Segments, TaskPath, TaskSample, _vec3, rpy_matrix
 
@@ -343,6 +343,8 @@ def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float
     resolved over [0, ``horizon``] s. The frame starts at rest at the joint coordinates
     ``start`` (default ``home`` (nv,) [rad]).
     """
+    check_name("task reference type", kind, TASK_KEYS)
+    check_keys(f"task reference {kind!r}", keys, (*TASK_KEYS[kind], *COMMON_KEYS))
     keys = dict(keys)
     frame = keys.pop("frame", None) or default_frame(model)
     fid = frame_id(model, frame)
@@ -360,8 +362,6 @@ def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float
         target = _path(kind, p0, R0, free, keys)
     except KeyError as exc:
         raise ParameterError(f"task reference {kind!r} needs {exc.args[0]!r}") from None
-    if keys:
-        raise ParameterError(f"task reference {kind!r}: unknown key(s) {sorted(keys)}")
     return resolve(model, frame, target, q0, horizon, kind=kind, step=step,
                    joint_names=joint_names, orientation_free=free)
 
