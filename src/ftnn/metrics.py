@@ -20,6 +20,7 @@ import numpy as np
 
 from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
+from .references.task_metrics import task_summary
 from .validation import strict_keywords
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
@@ -243,6 +244,7 @@ class Summary(dict[str, Any]):
     residual_window_s: _Index[float | None] = _Index()
     sensors: _Index[str] = _Index()
     effort_excess: _Index[list[dict[str, Any]]] = _Index()
+    task: _Index[dict[str, Any] | None] = _Index()
 
     def __init__(self, indices: Mapping[str, Any], joints: Sequence[str] = ()) -> None:
         super().__init__(indices)
@@ -278,7 +280,10 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         ``residual_ratio_all`` and its window ``residual_window_s``, see
         :func:`network_residual`; always ``sensors`` and ``effort_excess``: the joints whose
         commanded torque passed the run's ``effort_limit``, each
-        ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`).
+        ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`); for a
+        task-space reference ``task``: the frame's ``position_error_rms``,
+        ``position_error_max`` [m] and ``orientation_error_max`` [rad] after ``settle`` s
+        (:func:`ftnn.references.task_metrics.task_summary`).
 
     """
     out = {
@@ -300,6 +305,9 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         lists["residual_window_s"] = residual_window(result)
     lists["sensors"] = result.sensors
     lists["effort_excess"] = result.effort_excess
+    task = task_summary(result, settle)
+    if task is not None:
+        lists["task"] = task
     return Summary(lists, joints=result.joint_names)
 
 
