@@ -11,7 +11,7 @@ from ftnn.friction import Friction
 from ftnn.metrics import chattering
 from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_nominal_urdf, load_robot
-from ftnn.simulation import Reference, simulate
+from ftnn.simulation import TrajectoryPoint, simulate
 from ftnn.trajectories import Sinusoid
 
 # The paper's FIDC gains (Section 5.1); the generic defaults follow the tuning rule instead.
@@ -31,7 +31,7 @@ def hand_state():
     """q2 = 0, so cos q2 = 1, sin q2 = 0: M = [[p1+p2+2p3, p2+p3], [p2+p3, p2]], b = p4."""
     q = np.array([0.3, 0.0])
     v = np.array([0.5, -0.2])
-    ref = Reference(q=np.array([0.26, 0.01]), v=np.array([0.41, -0.11]), a=np.array([1.0, -2.0]))
+    ref = TrajectoryPoint(q=np.array([0.26, 0.01]), v=np.array([0.41, -0.11]), a=np.array([1.0, -2.0]))
     return q, v, ref  # e = [0.04, -0.01], ė = [0.09, -0.09]
 
 
@@ -85,7 +85,7 @@ def test_zero_error_gives_feedforward(arm):
     # e = ė = 0: Sig(0) = 0, τ = M0 q̈d + C0 q̇ (+ G0 = 0 on the horizontal arm).
     ctrl = make_controller("fidc", arm.model)
     q, v = np.array([0.3, 0.0]), np.array([0.5, -0.2])
-    tau = ctrl.compute(0.0, q, v, Reference(q.copy(), v.copy(), np.array([1.0, -2.0])))
+    tau = ctrl.compute(0.0, q, v, TrajectoryPoint(q.copy(), v.copy(), np.array([1.0, -2.0])))
     np.testing.assert_allclose(tau, hand_torque([0, 0], [0, 0]), atol=1e-12)
 
 
@@ -94,7 +94,7 @@ def test_gravity_included_on_panda():
     ctrl = make_controller("fidc", panda.model)
     q = panda.configuration(panda.home())
     zero = np.zeros(panda.nv)
-    tau = ctrl.compute(0.0, q, zero, Reference(q.copy(), zero, zero))
+    tau = ctrl.compute(0.0, q, zero, TrajectoryPoint(q.copy(), zero, zero))
     np.testing.assert_allclose(tau, ctrl.dynamics.gravity(q), atol=1e-12)
     assert np.abs(tau).max() > 1.0
 

@@ -12,7 +12,7 @@ from ftnn.errors import DimensionError, ParameterError
 from ftnn.friction import Friction
 from ftnn.metrics import chattering, settling_time
 from ftnn.plants import PinocchioPlant
-from ftnn.simulation import Reference, simulate
+from ftnn.simulation import TrajectoryPoint, simulate
 from ftnn.trajectories import Sinusoid
 
 # A fixed state of the two-link arm with q2 = 0, so that eq. (51) is easy by hand:
@@ -20,7 +20,7 @@ from ftnn.trajectories import Sinusoid
 # b = p3 sin 0 + p4 cos 0 = 0.0081, no gravity (horizontal plane).
 Q = np.array([0.25, 0.0])
 V = np.array([1.5, -0.5])
-REF = Reference(np.array([0.21, -0.09]), np.array([1.0, 0.5]), np.array([2.0, -1.0]))
+REF = TrajectoryPoint(np.array([0.21, -0.09]), np.array([1.0, 0.5]), np.array([2.0, -1.0]))
 M0 = np.array([[0.0394, 0.0011], [0.0011, 0.0026]])
 B = 0.0081
 # C0 q̇ of eq. (51): [−2b q̇2 q̇1 − b q̇2², b q̇1²] = [0.01215 − 0.002025, 0.018225]

@@ -12,7 +12,7 @@ import pytest
 
 from ftnn.controllers import make_controller
 from ftnn.kernels.checks import within
-from ftnn.simulation import Reference
+from ftnn.simulation import TrajectoryPoint
 from ftnn.trajectories import Sinusoid
 from ftnn.uncertainty import perturb
 
@@ -85,7 +85,7 @@ def test_compiled_law_equals_the_numpy_formulas(robot, name, params, request):
         v = vd + 0.3 * rng.standard_normal(nv)
         if k == 5:
             q, v = qd.copy(), vd.copy()  # e = ė = 0: the guards of eqs. (24) and (39)
-        ref = Reference(qd, vd, ad)
+        ref = TrajectoryPoint(qd, vd, ad)
         dt = 1e-3 if (k > 0 and t <= getattr(c, "freeze_after", np.inf)) else 0.0
         want_tau, want = reference_step(c, q, v, ref, state, dt)
         got_tau = c.compute(t, q, v, ref)
@@ -117,12 +117,12 @@ def test_compute_takes_lists_and_scalar_references_and_names_a_wrong_shape(two_l
     for name in ("ftc", "nnftc"):
         c = make_controller(name, two_link.model)
         qd = np.array([0.1, 0.2])
-        arrays = c.compute(0.0, qd + 0.01, np.zeros(2), Reference(qd, np.zeros(2), np.zeros(2)))
+        arrays = c.compute(0.0, qd + 0.01, np.zeros(2), TrajectoryPoint(qd, np.zeros(2), np.zeros(2)))
         c.reset()
-        plain = c.compute(0.0, list(qd + 0.01), [0, 0], Reference([0.1, 0.2], 0.0, 0))
+        plain = c.compute(0.0, list(qd + 0.01), [0, 0], TrajectoryPoint([0.1, 0.2], 0.0, 0))
         np.testing.assert_array_equal(arrays, plain)  # lists, ints and scalars: the same step
         with pytest.raises(DimensionError, match=r"ref.v must have shape \(2,\), got \(3,\)"):
-            c.compute(0.001, qd, np.zeros(2), Reference(qd, np.zeros(3), np.zeros(2)))
+            c.compute(0.001, qd, np.zeros(2), TrajectoryPoint(qd, np.zeros(3), np.zeros(2)))
 
 
 def test_the_law_kernel_refuses_arrays_of_different_lengths(two_link):
@@ -182,7 +182,7 @@ def test_theta_is_the_weights_the_step_uses_and_can_be_set(two_link):
 
     c = make_controller("nnftc", two_link.model, network="paper")
     qd = np.array([0.1, 0.2])
-    ref = Reference(qd, np.zeros(2), np.zeros(2))
+    ref = TrajectoryPoint(qd, np.zeros(2), np.zeros(2))
     cold = c.compute(0.0, qd + 0.01, np.zeros(2), ref)
     c.reset()
     c.theta = np.ones((c.m, 2))  # a warm start reaches the law: ŵ = Σφ per joint

@@ -14,7 +14,7 @@ from ftnn.metrics import chattering, rms_error, settling_time
 from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_nominal_urdf
 from ftnn.scenario import Scenario, run
-from ftnn.simulation import Reference, simulate
+from ftnn.simulation import TrajectoryPoint, simulate
 from ftnn.trajectories import Sinusoid
 
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
@@ -25,7 +25,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.e
 # Same fixed two-link state as tests/test_ftc.py (q2 = 0: eq. 51 by hand).
 Q = np.array([0.25, 0.0])
 V = np.array([1.5, -0.5])
-REF = Reference(np.array([0.21, -0.09]), np.array([1.0, 0.5]), np.array([2.0, -1.0]))
+REF = TrajectoryPoint(np.array([0.21, -0.09]), np.array([1.0, 0.5]), np.array([2.0, -1.0]))
 M0 = np.array([[0.0394, 0.0011], [0.0011, 0.0026]])
 H0 = np.array([0.010125, 0.018225])
 Z = np.array([0.9, 0.2])  # z = ė + K1 Sig(e)^½ = [0.5 + 2·0.2, −1 + 4·0.3]

@@ -19,7 +19,7 @@ from ftnn.scenario import build, run
 from ftnn.scenario.record import Scenario
 from ftnn.sensors import SensorModel
 from ftnn.simulation import SimulationResult, simulate
-from ftnn.trajectories import Reference, Sinusoid, default_reference
+from ftnn.trajectories import Sinusoid, TrajectoryPoint, default_reference
 from ftnn.uncertainty import perturb
 
 DT = 1e-3
@@ -84,12 +84,12 @@ def test_with_delay_n_the_torque_of_sample_k_is_the_law_on_the_measurement_of_k_
         j = max(k - delay, 0)
         qd, vd, ad = ref.evaluate(res.t[j])
         expected = law.compute(res.t[j], res.q_measured[j], res.v_measured[j],
-                               Reference(qd, vd, ad))
+                               TrajectoryPoint(qd, vd, ad))
         np.testing.assert_allclose(res.tau[k], expected, rtol=1e-12, atol=1e-12)
     # and the delay is real: the undelayed law differs at some sample
     qd, vd, ad = ref.evaluate(res.t[50])
     assert not np.allclose(res.tau[50], law.compute(res.t[50], res.q_measured[50],
-                                                     res.v_measured[50], Reference(qd, vd, ad)))
+                                                     res.v_measured[50], TrajectoryPoint(qd, vd, ad)))
 
 
 def test_continuous_joints_measure_in_the_tangent_space(pendulum_continuous):

@@ -11,7 +11,7 @@ from ftnn.errors import DimensionError, ParameterError
 from ftnn.friction import Friction
 from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_robot
-from ftnn.simulation import Reference, simulate
+from ftnn.simulation import TrajectoryPoint, simulate
 from ftnn.trajectories import default_reference
 from ftnn.uncertainty import perturb
 
@@ -89,7 +89,7 @@ def test_one_step_torque_by_hand(panda):
     vd, ad, de = rng.normal(size=(3, 7))
     q, qd = panda.configuration(coords_d + e), panda.configuration(coords_d)
     v = vd + de
-    tau = ctrl.compute(0.0, q, v, Reference(qd, vd, ad))
+    tau = ctrl.compute(0.0, q, v, TrajectoryPoint(qd, vd, ad))
     lam = np.array([5.0, 6, 7, 8, 9, 10, 11])
     s = de + lam * e
     vr, ar = vd - lam * e, ad - lam * de
@@ -109,7 +109,7 @@ def test_adaptation_step_sign_by_hand(panda):
     np.testing.assert_allclose(ctrl.adaptation_gain, gain, rtol=1e-14)
     rng = np.random.default_rng(5)
     q0 = panda.configuration(panda.home())
-    ref = Reference(q0, np.zeros(7), np.zeros(7))
+    ref = TrajectoryPoint(q0, np.zeros(7), np.zeros(7))
     # Every joint lags (e = −0.05) and moves backwards (ė = −0.3): s = ė + Λe = −0.8.
     q = panda.configuration(panda.home() - 0.05)
     v = -0.3 * np.ones(7)
@@ -144,7 +144,7 @@ def test_mass_projection(panda):
     # At rest on the reference (e = 0, q̇ = 0) with q̇d = −s and q̈d = Λ s: q̇r = −s, q̈r = 0, so
     # Y = Y_g. With s along body 3's mass column, the step lowers that mass: −dt Γ |Y_g,m3|² < 0.
     s = y_g[:, 30] / np.linalg.norm(y_g[:, 30])
-    ref = Reference(q.copy(), -s, 10.0 * s)
+    ref = TrajectoryPoint(q.copy(), -s, 10.0 * s)
     ctrl.compute(0.0, q, zero, ref)
     np.testing.assert_allclose(ctrl.diagnostics()["s"], s, atol=1e-14)
     raw = ctrl.pi0 - 1e-3 * ctrl.adaptation_gain * (y_g.T @ s)
@@ -205,7 +205,7 @@ def test_default_damping_is_the_inertia_at_q(panda):
     e = rng.uniform(-0.01, 0.01, 7)
     qd = panda.configuration(coords - e)
     vd, ad = v - 0.1, rng.normal(size=7)
-    tau = ctrl.compute(0.0, q, v, Reference(qd, vd, ad))
+    tau = ctrl.compute(0.0, q, v, TrajectoryPoint(qd, vd, ad))
     s = 0.1 + 100.0 * e
     nom = ctrl.dynamics
     vr, ar = vd - 100.0 * e, ad - 100.0 * 0.1
@@ -267,7 +267,7 @@ def test_lyapunov_function_decreases(panda):
     for k in range(1500):
         t = k * dt
         qd_c, vd, ad = reference.evaluate(t)
-        tau = ctrl.compute(t, q, v, Reference(panda.configuration(qd_c), vd, ad))
+        tau = ctrl.compute(t, q, v, TrajectoryPoint(panda.configuration(qd_c), vd, ad))
         s = ctrl.diagnostics()["s"]
         pt = ctrl.pi_hat - pi_true
         values.append(0.5 * s @ true.mass_matrix(q) @ s

@@ -12,7 +12,7 @@ from ftnn.controllers import CONTROLLERS, make_controller, tuning
 from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError, ParameterError
 from ftnn.robot import load_robot
-from ftnn.simulation import Reference
+from ftnn.simulation import TrajectoryPoint
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "tests" / "fixtures"
@@ -99,7 +99,7 @@ def test_pd_gravity_gains_and_torque_by_hand(panda):
     coords = panda.home() + rng.uniform(-1, 1, 7)
     e, de = rng.uniform(-0.05, 0.05, 7), rng.normal(size=7)
     q, v = panda.configuration(coords), rng.normal(size=7)
-    ref = Reference(panda.configuration(coords - e), v - de, rng.normal(size=7))
+    ref = TrajectoryPoint(panda.configuration(coords - e), v - de, rng.normal(size=7))
     tau = ctrl.compute(0.0, q, v, ref)
     by_hand = -1e4 * m_mid @ e - 200.0 * dyn.mass_matrix(q) @ de + dyn.gravity(q)
     np.testing.assert_allclose(tau, by_hand, rtol=1e-9, atol=1e-9)
@@ -113,7 +113,7 @@ def test_pd_gravity_explicit_gains_are_constant(panda):
     q = panda.configuration(panda.home())
     e = np.full(7, 0.01)
     v = np.full(7, 0.1)
-    tau = ctrl.compute(0.0, q, v, Reference(panda.configuration(panda.home() - e), np.zeros(7),
+    tau = ctrl.compute(0.0, q, v, TrajectoryPoint(panda.configuration(panda.home() - e), np.zeros(7),
                                             np.zeros(7)))
     np.testing.assert_allclose(tau, -0.5 - 0.1 * np.arange(1, 8) + ctrl.dynamics.gravity(q),
                                rtol=1e-12)

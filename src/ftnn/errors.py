@@ -8,7 +8,7 @@ values, ``FileNotFoundError`` for missing files, ``RuntimeError`` for faults dur
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import Any
 
 
 class FtnnError(Exception):
@@ -83,44 +83,20 @@ class OutputError(FtnnError, OSError):
     """An output file or folder that cannot be written (names the path and the reason)."""
 
 
-class Divergence(NamedTuple):
-    """Where and how a run diverged: the one record of it, carried by the run's
-    :class:`~ftnn.simulation.SimulationResult` (``divergence``), a lockstep run's
-    :class:`~ftnn.simulation.RunTrace`, a sweep's row and :class:`SimulationDiverged`.
-
-    Attributes:
-        time: Simulation time at which the fault was detected [s].
-        joint: Name of the first offending joint.
-        quantity: Which signal failed (``"q"``, ``"v"`` or ``"tau"``).
-        value: The offending value.
-
-    """
-
-    time: float
-    joint: str
-    quantity: str
-    value: float
-
-    def describe(self) -> str:
-        """One line: ``simulation diverged at t = … s: <quantity> of joint '<joint>' is …``."""
-        return (f"simulation diverged at t = {self.time:.4f} s: {self.quantity} of joint "
-                f"{self.joint!r} is {self.value:.6g}")
-
-
 class SimulationDiverged(FtnnError, RuntimeError):
     """A closed-loop run whose state or torque became NaN, infinite or unphysically large:
     :func:`ftnn.simulate` raises it with the run's partial result, whose ``status`` is
     ``"diverged"`` and whose ``divergence`` is this error's.
 
     Attributes:
-        divergence: The :class:`Divergence` (``time``, ``joint``, ``quantity``, ``value`` are
-            its fields, also readable here).
+        divergence: The :class:`ftnn.simulation.Divergence` (``time``, ``joint``, ``quantity``,
+            ``value`` are its fields, also readable here).
         result: The partial :class:`ftnn.simulation.SimulationResult` up to the last finite sample,
             or ``None`` if nothing was recorded.
 
     """
 
-    def __init__(self, message: str, *, divergence: Divergence, result: Any = None) -> None:
+    def __init__(self, message: str, *, divergence: Any, result: Any = None) -> None:
         super().__init__(message)
         self.divergence = divergence
         self.result = result

@@ -37,7 +37,7 @@ from .validation import integer, positive, strict_keywords
 
 if TYPE_CHECKING:
     from .controllers import Controller
-    from .trajectories import Reference
+    from .trajectories import TrajectoryPoint
 
 #: The velocity the controller gets.
 Velocity = Literal["exact", "difference", "filtered"]
@@ -158,7 +158,7 @@ class Sensing:
         return self.q_measured[k], self.v_measured[k]
 
     def compute(self, controller: Controller, t: float, q: np.ndarray, v: np.ndarray,
-                ref: Reference) -> np.ndarray:
+                ref: TrajectoryPoint) -> np.ndarray:
         """The torque (nv,) [N·m] to hold over this control period, from the true (q, q̇).
 
         The law runs now on this sample's measurement; with a delay N its output is applied N

@@ -22,14 +22,13 @@ from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, Protocol, get_args
+from typing import Any, Literal, NamedTuple, Protocol, get_args
 
 import numpy as np
 
 from .controllers import Controller
 from .effort import excess, warn_excess
 from .errors import (
-    Divergence,
     LogTooLargeError,
     ParameterError,
     ResultFileError,
@@ -40,7 +39,7 @@ from .joint_space import JointSpace
 from .kernels.checks import within
 from .plants import Plant
 from .sensors import Sensing, SensorModel
-from .trajectories import Reference, Trajectory
+from .trajectories import Trajectory, TrajectoryPoint
 from .validation import check_steps, positive, signal, strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
@@ -52,6 +51,31 @@ ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", 
 
 #: Arrays saved when present; a file without them (written before they existed) still loads.
 OPTIONAL_ARRAYS = ("q_measured", "v_measured", "effort_limit")
+
+
+@strict_keywords
+class Divergence(NamedTuple):
+    """Where and how a run diverged: the one record of it, carried by the run's
+    :class:`~ftnn.simulation.SimulationResult` (``divergence``), a lockstep run's
+    :class:`~ftnn.simulation.RunTrace`, a sweep's row and :class:`ftnn.errors.SimulationDiverged`.
+
+    Attributes:
+        time: Simulation time at which the fault was detected [s].
+        joint: Name of the first offending joint.
+        quantity: Which signal failed (``"q"``, ``"v"`` or ``"tau"``).
+        value: The offending value.
+
+    """
+
+    time: float
+    joint: str
+    quantity: str
+    value: float
+
+    def describe(self) -> str:
+        """One line: ``simulation diverged at t = … s: <quantity> of joint '<joint>' is …``."""
+        return (f"simulation diverged at t = {self.time:.4f} s: {self.quantity} of joint "
+                f"{self.joint!r} is {self.value:.6g}")
 
 
 @strict_keywords
@@ -86,7 +110,7 @@ class SimulationResult:
     ``effort_limit`` (nv,) [N·m]: the limits the commanded torque was checked against (None: not
     checked); ``sensors`` describes the measurement model. ``diagnostics`` maps names to arrays
     with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why
-    and ``divergence`` where: the :class:`ftnn.errors.Divergence`, None in files written before
+    and ``divergence`` where: the :class:`Divergence`, None in files written before
     it was saved). ``provenance`` (JSON values) says how to rebuild the run's robot and scene (robot source,
     locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown.
     """
@@ -200,7 +224,7 @@ class SimulationResult:
 _META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
 #: Metadata saved too but optional at load (files written before it existed).
 _OPTIONAL_META = ("sensors",)
-#: The :class:`ftnn.errors.Divergence` of a diverged run, one ``meta_<name>`` per field.
+#: The :class:`Divergence` of a diverged run, one ``meta_<name>`` per field.
 _DIVERGENCE_META = ("diverged_at", "diverged_joint", "diverged_quantity", "diverged_value")
 
 #: Control steps between two calls of :func:`simulate`'s ``progress`` callback.
@@ -442,7 +466,7 @@ class LoopLog:
     wall: float
 
 
-def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray, Reference],
+def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray, TrajectoryPoint],
                                                   np.ndarray],
                 reference: Trajectory, n: int, control_dt: float, substeps: int, h: float,
                 q: np.ndarray, v: np.ndarray, limits: DivergenceLimits, space: JointSpace,
@@ -488,7 +512,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         t = k * control_dt
         qd_c, vd, ad = reference.evaluate(t)
         qd = configuration(qd_c)
-        tau = compute(t, q, v, Reference(qd, vd, ad))
+        tau = compute(t, q, v, TrajectoryPoint(qd, vd, ad))
         if not (type(tau) is np.ndarray and tau.shape == v_shape):
             tau = signal(f"the torque {who} returned", tau, nv)
             tau = tau if single else tau.reshape(v_shape)

@@ -91,7 +91,7 @@ def plot_task(results: Mapping[str, SimulationResult], path: str | Path, title: 
               settle: float = 1.0) -> Path:
     """Left: the frame's path against the target [mm], in the target's best-fit plane, its
     deviation magnified by a power of ten (said in the title) when it would not show; right:
-    the position error |x − x_d| [mm] against time (log scale), the settle window shaded.
+    the position error ``|x − x_d|`` [mm] against time (log scale), the settle window shaded.
     """
     from .plotting import _plt
 

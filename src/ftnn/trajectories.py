@@ -19,9 +19,12 @@ from .validation import per_joint, positive, strict_keywords
 
 
 @strict_keywords
-class Reference(NamedTuple):
-    """Reference at one instant, as a controller receives it: ``q`` (nq,) configuration,
-    ``v`` (nv,) [rad/s], ``a`` (nv,) [rad/s²].
+class TrajectoryPoint(NamedTuple):
+    """A :class:`Trajectory` at one instant, as a controller receives it.
+
+    ``q`` (nq,) configuration, ``v`` (nv,) [rad/s], ``a`` (nv,) [rad/s²]. (A reference, in a
+    scenario and on the command line, is the whole trajectory: a :data:`REFERENCES` type makes
+    one.)
     """
 
     q: np.ndarray

@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from ..dynamics import Dynamics
 from ..scenario import Scenario, Setup
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 
 #: The bench scenario's plant and nominal model (what the issue's figures were taken on):
 #: 20 % inertial perturbation (seed 0), viscous 0.1 N·m·s/rad and Coulomb 0.3 N·m friction on
@@ -106,7 +106,7 @@ def bare_loop(setup: Setup) -> tuple[np.ndarray, float]:
 
 
 def step_inputs(setup: Setup, n: int, seed: int = 0,
-                ) -> tuple[list[np.ndarray], list[np.ndarray], list[Reference]]:
+                ) -> tuple[list[np.ndarray], list[np.ndarray], list[TrajectoryPoint]]:
     """``n`` states near the reference at 1 ms spacing: (q, v, reference) lists.
 
     q = q_d + 0.01 rad, v = q̇_d + 0.05 rad/s of Gaussian noise (seeded): what a controller
@@ -117,7 +117,7 @@ def step_inputs(setup: Setup, n: int, seed: int = 0,
     qs, vs, refs = [], [], []
     for k in range(n):
         qd, vd, ad = traj.evaluate(k * CONTROL_DT)
-        refs.append(Reference(robot.configuration(qd), vd, ad))
+        refs.append(TrajectoryPoint(robot.configuration(qd), vd, ad))
         qs.append(robot.configuration(qd + 0.01 * rng.standard_normal(nv)))
         vs.append(vd + 0.05 * rng.standard_normal(nv))
     return qs, vs, refs

@@ -21,7 +21,7 @@ from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import EffortLimitWarning
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import SimulationResult
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import check_keywords, integer, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
 
@@ -192,7 +192,7 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepT
     nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
     t, q, v, tau, h = result.t, result.q, result.v, result.tau_applied, CONTROL_DT
     block = min(BLOCK, max(1, result.steps // 2))
-    refs = [Reference(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
+    refs = [TrajectoryPoint(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
     c.reset()
     parts: dict[str, Callable[[int], object]] = {
         "reference.evaluate": lambda k: traj.evaluate(k * h),

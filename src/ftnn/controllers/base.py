@@ -19,7 +19,7 @@ from ..dynamics import Dynamics
 from ..errors import ParameterError
 from ..friction import Friction
 from ..joint_space import JointSpace
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import no_zero_limits, per_joint, positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
@@ -75,7 +75,7 @@ class Controller(abc.ABC):
         """Forget all internal state (adaptive estimates, previous time) before a new run."""
 
     @abc.abstractmethod
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """Joint torque τ (nv,) [N·m] at time ``t`` from the measured state and the reference."""
 
     def plan(self, reference: Trajectory, duration: float) -> None:  # noqa: B027 - optional hook
@@ -98,7 +98,7 @@ class Controller(abc.ABC):
         """
         return {}
 
-    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: Reference,
+    def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint,
                        ) -> tuple[np.ndarray, np.ndarray]:
         """(e, ė) = (q ⊖ q_d, v − v_d), each (nv,) (eq. 44)."""
         return self.configuration_error(q, ref.q), v - ref.v
@@ -147,7 +147,7 @@ class BatchController(abc.ABC):
         return True
 
     @abc.abstractmethod
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """Each run's torque (B, nv) [N·m]."""
 
     def diagnostics(self) -> dict[str, Any]:
@@ -159,7 +159,7 @@ class BatchController(abc.ABC):
 class StackedControllers(BatchController):
     """Any controllers over a batch axis, each computing its own run (the generic batch)."""
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """Each run's :meth:`Controller.compute`, stacked."""
         return np.stack([c.compute(t, qi, vi, ref) for c, qi, vi in zip(self.controllers, q, v)])
 
@@ -185,11 +185,11 @@ class InverseDynamicsBatch(BatchController):
         rnea = pin.rnea
         return np.array([rnea(m, d, qi, vi, ai) for (m, d), qi, vi, ai in zip(self._nominal, q, v, a)])
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """The commanded acceleration of every run (B, nv) [rad/s²] (a subclass's law)."""
         raise NotImplementedError
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """``M0 a + C0 q̇ + G0 + F0(q̇)`` of every run (B, nv)."""
         tau = self.nominal_torque(q, v, self.acceleration(t, q, v, ref))
         return tau if self._friction is None else tau + self._friction.torque(v)

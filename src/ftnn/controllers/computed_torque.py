@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import per_joint, strict_keywords
 from .base import Controller, InverseDynamicsBatch, stack
 from .tuning import linear_gains
@@ -59,7 +59,7 @@ class ComputedTorque(Controller):
         """The effective gains: ``kp`` [1/s²] and ``kd`` [1/s], each (nv,)."""
         return {"kp": self.kp, "kd": self.kd}
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇), shape (nv,)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
@@ -76,7 +76,7 @@ class ComputedTorqueBatch(InverseDynamicsBatch):
         self.kp = stack([c.kp for c in controllers])  # type: ignore[attr-defined]
         self.kd = stack([c.kd for c in controllers])  # type: ignore[attr-defined]
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """``q̈d − Kp (q − q_d) − Kd (v − v_d)`` (B, nv)."""
         return commanded_acceleration(ref.a, q - ref.q, v - ref.v, self.kp, self.kd)
 

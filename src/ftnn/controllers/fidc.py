@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, strict_keywords
 from .base import Controller, InverseDynamicsBatch, stack
 from .finite_time import check_exponent, sig
@@ -101,7 +101,7 @@ class FIDC(Controller):
         """The effective gains: ``kp``, ``kd`` (each (nv,)), ``alpha1``, ``alpha2``."""
         return {"kp": self.kp, "kd": self.kd, "alpha1": self.alpha1, "alpha2": self.alpha2}
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ (nv,) of eq. (52): M0 [q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2] + C0 q̇ + G0 + F0(q̇)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
@@ -121,7 +121,7 @@ class FIDCBatch(InverseDynamicsBatch):
         self.alpha1: float | np.ndarray = cs[0].alpha1 if same else stack([[c.alpha1] for c in cs])
         self.alpha2: float | np.ndarray = cs[0].alpha2 if same else stack([[c.alpha2] for c in cs])
 
-    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """``q̈d − Kp Sig(e)^α1 − Kd Sig(ė)^α2`` (B, nv)."""
         return commanded_acceleration(ref.a, q - ref.q, v - ref.v, self.kp, self.kd, self.alpha1,
                                       self.alpha2)

@@ -24,7 +24,7 @@ import pinocchio as pin
 from numba.core.errors import NumbaError
 
 from ..kernels import law
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
 from .base import Controller
 from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate
@@ -157,15 +157,16 @@ class FTC(Controller):
         self._gains, self._consts = gains, consts
         self._zeros = np.zeros(nv)
 
-    def _signals(self, q: Any, v: Any, ref: Reference) -> tuple[np.ndarray, np.ndarray, Reference]:
+    def _signals(self, q: Any, v: Any, ref: TrajectoryPoint,
+                 ) -> tuple[np.ndarray, np.ndarray, TrajectoryPoint]:
         """``compute()``'s inputs as float arrays: q, ref.q (nq,) and v, ref.v, ref.a (nv,), a
         scalar broadcast; a wrong shape is a DimensionError naming the argument.
         """
         nq, nv = self._model.nq, self.nv
-        return signal("q", q, nq), signal("v", v, nv), Reference(
+        return signal("q", q, nq), signal("v", v, nv), TrajectoryPoint(
             signal("ref.q", ref.q, nq), signal("ref.v", ref.v, nv), signal("ref.a", ref.a, nv))
 
-    def _law(self, q: np.ndarray, v: np.ndarray, ref: Reference, source: int, work: np.ndarray,
+    def _law(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint, source: int, work: np.ndarray,
              net: np.ndarray, node_factor: np.ndarray, dt: float, keep: float) -> np.ndarray:
         """τ of eqs. (20)/(46) (nv,), by :func:`ftnn.kernels.law.law` after Pinocchio's two calls
         (``M0 = crba``, symmetrised; ``C0 q̇ + G0 = nonLinearEffects``); keeps the step's rows.
@@ -182,7 +183,7 @@ class FTC(Controller):
             q, v, ref = self._signals(q, v, ref)
             return self._compiled_step(q, v, ref, source, work, net, node_factor, dt, keep)
 
-    def _compiled_step(self, q: np.ndarray, v: np.ndarray, ref: Reference, source: int,
+    def _compiled_step(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint, source: int,
                        work: np.ndarray, net: np.ndarray, node_factor: np.ndarray, dt: float,
                        keep: float) -> np.ndarray:
         """:meth:`_law` on inputs taken as they are (e = qa − qb: subtracted in the kernel
@@ -207,7 +208,7 @@ class FTC(Controller):
         self._out = out
         return out[law.TAU]
 
-    def finite_time_terms(self, q: np.ndarray, v: np.ndarray, ref: Reference,
+    def finite_time_terms(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint,
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The finite-time part of eqs. (20)/(46) at one instant, in NumPy (what the compiled step
         computes, for checks and plots; the controller itself does not call it).
@@ -245,7 +246,7 @@ class FTC(Controller):
 
     # -- FTC ---------------------------------------------------------------------------------------
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0, shape (nv,)."""
         return self._law(q, v, ref, NO_INPUT, self._no_work, self._no_net, self._zeros, 0.0, 1.0)
 

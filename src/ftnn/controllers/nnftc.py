@@ -61,7 +61,7 @@ from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
 
 if TYPE_CHECKING:
-    from ..trajectories import Reference, Trajectory
+    from ..trajectories import Trajectory, TrajectoryPoint
 
 Input = Literal["reference", "state", "error"]
 Layout = Literal["per-joint", "diagonal", "grid"]
@@ -296,7 +296,7 @@ class NNFTC(FTC):
         self._work[:self.m] = theta
 
     def network_input(self, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-                      ref: Reference | None = None) -> np.ndarray:
+                      ref: TrajectoryPoint | None = None) -> np.ndarray:
         """Normalised network input ``x̄`` (2 nv,): ``(x − x_mid)/span``.
 
         x is [q_d coordinates; q̇_d], [q coordinates; q̇] or [e; ė] by ``input``.
@@ -329,7 +329,7 @@ class NNFTC(FTC):
         """
         return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47).
 
         One compiled step (:func:`ftnn.kernels.law.law`): ``θ̂_k = θ̂_{k−1}(1 − dt·leakage) +
@@ -389,7 +389,7 @@ class NNFTCBatch(InverseDynamicsBatch):
                 return False
         return True
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """Each run's τ (B, nv) after its θ̂ update (eq. 47), anti-windup as a single run's."""
         prev, self._t_prev = self._t_prev, t
         dt = np.where(t <= self._freeze_after, 0.0 if prev is None else t - prev, 0.0)

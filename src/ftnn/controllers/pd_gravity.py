@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import strict_keywords
 from .base import Controller
 from .tuning import gain_matrix, inertia_gain, linear_gains
@@ -73,7 +73,7 @@ class PDGravity(Controller):
             out["damping_rate"] = self.damping_rate
         return out
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ = −Kp e − Kd ė + G0(q), shape (nv,)."""
         e, de = self.tracking_error(q, v, ref)
         if self.damping_rate is None:

@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
-from ..trajectories import Reference
+from ..trajectories import TrajectoryPoint
 from ..validation import per_joint, strict_keywords
 from .base import AdaptationClock, Controller
 from .tuning import adaptation_gain, gain_matrix, inertia_gain
@@ -194,7 +194,7 @@ class SlotineLi(Controller):
             pi[idx] = np.maximum(pi[idx], self._mass_floor)
         return pi
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: Reference) -> np.ndarray:
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇), shape (nv,); advances π̂ from the last call."""
         dt = self._clock.step(t)
         if dt > 0:

@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..errors import Divergence, SimulationDiverged
+from ..errors import SimulationDiverged
 from ..scenario import Setup, build, simulate_setup
-from ..simulation import simulate_batch
+from ..simulation import Divergence, simulate_batch
 from ..validation import strict_keywords
 from .engines import report, reporting
 from .plan import RunSpec
