@@ -42,6 +42,9 @@ NUMBER_FORMS = [" 0.6", "0.6 ", " 0.6 ", "0_6", "０.６", "٠.٦", "६", "+0.6
                 "1e-310", "0.6&#9;", "&#x660;.6", "0.6\t", "0.6\n"]
 
 
+# "1e-400" reads as mass 0: a massless link with an inertia, repaired with its warning (the
+# repair is tested in tests/test_robot.py; here only that the file loads).
+@pytest.mark.filterwarnings("ignore:.*mass 0 with a non-zero rotational:ftnn.errors.UrdfRepairWarning")
 @pytest.mark.parametrize("form", NUMBER_FORMS)
 def test_each_number_form_is_refused_or_read_identically(tmp_path, capfd, form):
     path = variant(tmp_path, MASS, f'<mass value="{form}"/>')
