@@ -1,4 +1,5 @@
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from ftnn.disturbances import SinusoidalDisturbance, StepDisturbance
@@ -46,8 +47,9 @@ def test_continuous_joint_energy_and_wrapping(pendulum_continuous):
 
 def test_viscous_friction_dissipates_at_the_rate_fv_v2(panda):
     """Passive arm with viscous friction: the energy only decreases, and the loss equals
-    ∫ fv v² dt (trapezoid over the steps) up to the first-order error of the implicit friction
-    step: 10x shorter step, ~10x smaller mismatch."""
+    ∫ fv v² dt up to the error of the trapezoid quadrature of that integral (the step itself
+    is fourth order: the friction is in the RK4 stages): 10x shorter step, ~100x smaller
+    mismatch (a first-order friction step would give ~10x)."""
     plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.5))
     dyn = Dynamics(panda.model)
 
@@ -65,8 +67,61 @@ def test_viscous_friction_dissipates_at_the_rate_fv_v2(panda):
         return abs((e0 - e_prev) / dissipated - 1.0)
 
     coarse, fine = mismatch(1e-3), mismatch(1e-4)
-    assert fine < 1e-3
-    assert 5 < coarse / fine < 20
+    assert fine < 1e-5
+    assert 50 < coarse / fine < 200
+
+
+def _tracking_run(plant, robot, h, duration=2.0):
+    """q (2001, nq) every 1 ms of 2 s under τ = G(q) + 2 sin(3t + j), computed each 1 ms and
+    held over it (so every step length sees the same input), from home + 0.2 at rest."""
+    dyn = Dynamics(robot.model)
+    n = int(round(1e-3 / h))
+    q, v = robot.configuration(robot.home() + 0.2), np.zeros(robot.nv)
+    out = [q]
+    for k in range(int(round(duration / 1e-3))):
+        tau = dyn.gravity(q) + 2.0 * np.sin(3.0 * k * 1e-3 + np.arange(robot.nv))
+        for i in range(n):
+            q, v = plant.step(k * 1e-3 + i * h, q, v, tau, h)
+        out.append(q)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", ["two_link", "panda"])
+def test_viscous_friction_is_integrated_to_fourth_order(name, two_link, panda):
+    """Viscous friction 0.5 at 1 ms: the trajectory stays within 1e-6 rad of a 1e-4 s run over
+    2 s (issue 22: within 1e-6 of 1e-5 s; RK4's own error at 1e-4 s is 1e4 times smaller than
+    at 1 ms, so the 1e-4 s run is as good a reference), and halving the step divides the error
+    by ~16 (a backward-Euler friction step: by 2, with an error of 2e-4 rad here)."""
+    robot = {"two_link": two_link, "panda": panda}[name]
+    plant = PinocchioPlant(robot.model, friction=Friction.create(robot.nv, viscous=0.5))
+    explicit, implicit = plant.viscous_split(1e-3)
+    np.testing.assert_array_equal(explicit, 0.5)  # not stiff: in the RK4 stages
+    np.testing.assert_array_equal(implicit, 0.0)
+    reference = _tracking_run(plant, robot, 1e-4)
+    e1 = np.abs(_tracking_run(plant, robot, 1e-3) - reference).max()
+    e2 = np.abs(_tracking_run(plant, robot, 5e-4) - reference).max()
+    assert e1 < 1e-6
+    assert 10 < e1 / e2 < 24
+
+
+def test_stiff_joints_only_are_implicit():
+    """xarm7's URDF damping at 1 ms: the stiff wrist (h fv (M⁻¹)_jj > STIFF) goes to the
+    implicit step, the shoulder pitch (joint 2) stays in the RK4 stages; at 0.1 ms fewer joints are stiff."""
+    from ftnn.plants.pinocchio import STIFF
+
+    r = load_robot("xarm7")
+    friction = Friction.from_model(r.model)
+    plant = PinocchioPlant(r.model, friction=friction)
+    m_inv = np.diagonal(Dynamics(r.model).mass_matrix_inverse(pin.neutral(r.model)))
+    fv = np.array(friction.viscous)
+    for h in (1e-3, 1e-4):
+        explicit, implicit = plant.viscous_split(h)
+        stiff = h * fv * m_inv > STIFF
+        np.testing.assert_array_equal(implicit, np.where(stiff, fv, 0.0))
+        np.testing.assert_array_equal(explicit + implicit, fv)
+    assert plant.viscous_split(1e-3)[1][-1] > 0 and plant.viscous_split(1e-3)[0][1] > 0
+    assert np.count_nonzero(plant.viscous_split(1e-4)[1]) < np.count_nonzero(
+        plant.viscous_split(1e-3)[1])
 
 
 def test_stiff_urdf_damping_stays_stable_at_1ms():

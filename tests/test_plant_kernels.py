@@ -17,18 +17,27 @@ from ftnn.errors import DimensionError
 from ftnn.friction import Friction
 from ftnn.kernels.reference import solve_coulomb_box as reference_box
 from ftnn.plants import PinocchioPlant
-from ftnn.plants.pinocchio import rk4, solve_coulomb_box
+from ftnn.plants.pinocchio import STIFF, rk4, solve_coulomb_box
 from ftnn.simulation import simulate
 
 # ----------------------------------------------------------------- the whole step in NumPy
 # (RK4 of pin.aba and the friction step, with the package's NumPy box solver as reference)
 
 
+def reference_split(model, fv, h):
+    """The viscous coefficients (explicit, implicit) of the plant's STIFF rule, in NumPy."""
+    m_inv = Dynamics(model).mass_matrix_inverse(pin.neutral(model))
+    stiff = h * fv * np.diagonal(m_inv) > STIFF
+    return np.where(stiff, 0.0, fv), np.where(stiff, fv, 0.0)
+
+
 class ReferencePlant(PinocchioPlant):
-    """Plant.step as NumPy code (RK4, backward-Euler friction, the box), before the kernels."""
+    """Plant.step as NumPy code (RK4 with the non-stiff viscous friction in its stages,
+    backward-Euler friction of the rest, the box), before the kernels."""
 
     def step(self, t, q, v, tau, h):
-        model, fv, fc = self.model, np.array(self.friction.viscous), np.array(self.friction.coulomb)
+        model, fc = self.model, np.array(self.friction.coulomb)
+        fe, fv = reference_split(model, np.array(self.friction.viscous), h)
         if self.vector_space:
             def integrate(q, dq):
                 return q + dq
@@ -38,7 +47,11 @@ class ReferencePlant(PinocchioPlant):
         else:
             integrate, difference = partial(pin.integrate, model), partial(pin.difference, model)
         d = self.disturbance
-        aba = partial(pin.aba, model, model.createData())
+        data = model.createData()
+
+        def aba(q, v, u):
+            return pin.aba(model, data, q, v, u - fe * v)
+
         q_new, v_new = rk4(aba, integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
                            tau - d(t + h), h)
         if not (fc > 0).any() and not (fv > 0).any():
@@ -87,16 +100,21 @@ def test_closed_loop_on_the_bench_scenario_agrees_with_the_numpy_step():
         assert _relative(new.v[k], old.v[k]) < 1e-9
 
 
+@pytest.mark.parametrize("viscous", [0.2, 30.0])
 @pytest.mark.parametrize("robot", ["panda", "pendulum_continuous"])
-def test_single_steps_agree_with_the_numpy_step(robot, panda, pendulum_continuous, rng):
+def test_single_steps_agree_with_the_numpy_step(robot, viscous, panda, pendulum_continuous, rng):
     """Random states, one step each, with friction (several joints at rest, some of them
-    sticking) and a disturbance: vector space (Panda) and pin.integrate (continuous joints)."""
+    sticking) and a disturbance: vector space (Panda) and pin.integrate (continuous joints);
+    viscous 0.2 is in the RK4 stages everywhere, 30 makes some joints stiff (implicit)."""
     r = {"panda": panda, "pendulum_continuous": pendulum_continuous}[robot]
     nv = r.nv
-    kw = {"friction": Friction.create(nv, viscous=0.2, coulomb=1.0),
+    kw = {"friction": Friction.create(nv, viscous=viscous, coulomb=1.0),
           "disturbance": SinusoidalDisturbance(np.full(nv, 0.5), 10.0)}
     new, old = PinocchioPlant(r.model, **kw), ReferencePlant(r.model, **kw)
     assert new.vector_space == (robot == "panda")
+    explicit, implicit = new.viscous_split(1e-3)
+    assert (implicit > 0).any() == (viscous == 30.0)
+    assert (explicit > 0).any() == (viscous < 30 or robot == "panda")
     stuck = 0
     for k in range(200):
         q = r.configuration(r.home() + 0.5 * rng.standard_normal(nv))

@@ -1,5 +1,6 @@
-"""Compiled arithmetic of :class:`ftnn.plants.PinocchioPlant`: the RK4 stage combinations, the implicit
-friction step (backward Euler, the Coulomb box problem) and the position correction.
+"""Compiled arithmetic of :class:`ftnn.plants.PinocchioPlant`: the RK4 stage combinations (with
+the non-stiff viscous friction in each stage), the implicit friction step (backward Euler of the
+stiff viscous friction and the Coulomb box problem) and the position correction.
 
 The algorithm is the one of :mod:`ftnn.plants.pinocchio` (its module docstring); these kernels only do its
 NumPy arithmetic in a few compiled calls between Pinocchio's ``aba`` and ``computeMinverse``.
@@ -10,7 +11,7 @@ friction step agrees with a NumPy version to round-off.
 
 An RK4 step keeps its stages in a work array ``w`` of shape (ROWS, nv), one row per vector
 (the row constants below), so that each kernel call passes one array instead of many; its last
-three rows hold the friction coefficients, set once per plant.
+four rows hold the friction coefficients, set once per plant and step length.
 """
 
 from __future__ import annotations
@@ -21,18 +22,21 @@ from ..errors import DimensionError
 from . import kernel
 
 #: Rows of the RK4 work array: q, v (start of the step), the stage states (q2, v2), (q3, v3),
-#: (q4, v4), the inputs τ − τd(t), τ − τd(t + h/2), τ − τd(t + h), the accelerations a1…a3,
-#: the step's q_new (known once v4 is); then the constants fv [N·m·s/rad], fc [N·m] and 1.0
-#: where fc > 0 (else 0.0).
-Q, V, Q2, V2, Q3, V3, Q4, V4, U0, UM, U1, A1, A2, A3, QN, FV, FC, HAS = range(18)
-ROWS = 18
+#: (q4, v4), the inputs τ − τd(t), τ − τd(t + h/2), τ − τd(t + h), the stage inputs u2, u3, u4
+#: (the stage's input less its explicit viscous friction FE·v; the first stage's is U0), the
+#: accelerations a1…a3, the step's q_new (known once v4 is); then the constants: the implicit
+#: viscous coefficients fv [N·m·s/rad], fc [N·m], 1.0 where fc > 0 (else 0.0) and the explicit
+#: viscous coefficients FE [N·m·s/rad] (each joint's fv is in FV or in FE, the other is 0).
+Q, V, Q2, V2, Q3, V3, Q4, V4, U0, UM, U1, U2, U3, U4, A1, A2, A3, QN, FV, FC, HAS, FE = range(22)
+ROWS = 22
 
 
 @kernel
 def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np.ndarray,
              ) -> None:
     """Start an RK4 step: rows Q, V of ``w`` (ROWS, nv) ← q, v (nv,) and U0, UM, U1 ←
-    ``tau − d[i]``, where ``d`` (3, nv) [N·m] holds τd at t, t + h/2 and t + h.
+    ``tau − d[i]``, where ``d`` (3, nv) [N·m] holds τd at t, t + h/2 and t + h; the first
+    stage's input U0 less the explicit viscous friction ``FE v``.
     """
     n = w.shape[1]
     if not (q.shape[0] == v.shape[0] == tau.shape[0] == d.shape[1] == n and d.shape[0] == 3):
@@ -41,7 +45,7 @@ def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np
     for j in range(n):
         w[Q, j] = q[j]
         w[V, j] = v[j]
-        w[U0, j] = tau[j] - d[0, j]
+        w[U0, j] = (tau[j] - d[0, j]) - w[FE, j] * v[j]
         w[UM, j] = tau[j] - d[1, j]
         w[U1, j] = tau[j] - d[2, j]
 
@@ -49,19 +53,24 @@ def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np
 @kernel
 def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
     """After the ABA of RK4 stage ``stage`` (1, 2 or 3), whose acceleration is ``a`` (nv,):
-    keep it and write the next stage's state into ``w`` (ROWS, nv); ``h`` [s].
+    keep it and write the next stage's state and input into ``w`` (ROWS, nv); ``h`` [s].
 
     Stage 1: (q2, v2) = (q + ½h v, v + ½h a1); stage 2: (q + ½h v2, v + ½h a2);
     stage 3: (q + h v3, v + h a3) and the step's q_new = q + h/6 (v + 2 (v2 + v3) + v4).
+    The next stage's input: u2 = UM − FE v2, u3 = UM − FE v3, u4 = U1 − FE v4.
     """
     c = 0.5 * h if stage < 3 else h
     row_a = A1 + stage - 1
     row_q = Q2 + 2 * (stage - 1)
     row_v = row_q - 1  # the velocity that moves q: v, v2, v3
+    row_u = U2 + stage - 1
+    row_in = U1 if stage == 3 else UM
     for j in range(a.shape[0]):
         w[row_a, j] = a[j]
         w[row_q, j] = w[Q, j] + c * w[row_v, j]
-        w[row_q + 1, j] = w[V, j] + c * a[j]
+        v_next = w[V, j] + c * a[j]
+        w[row_q + 1, j] = v_next
+        w[row_u, j] = w[row_in, j] - w[FE, j] * v_next
     if stage == 3:
         c = h / 6.0
         for j in range(a.shape[0]):
@@ -75,10 +84,11 @@ def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, fricti
     ``a4`` (nv,): a fresh (2, nv) array (q⁺, v⁺).
 
     RK4 gives q_new (row QN) and v* = v + h/6 (a1 + 2 (a2 + a3) + a4); without ``friction``
-    that is the result. Else the implicit friction step (coefficients in rows FV, FC, HAS):
-    ``k_inv`` = (M(q_new) + h Fv)⁻¹ (nv, nv), only its upper triangle read; v⁺ from the
-    backward-Euler step and the box problem (if ``coulomb``: any fc > 0); sliding joints
-    q⁺ = q + ((q_new − q) + ½ h (v⁺ − v*)), stuck joints q⁺ = q + ½ h v. h [s].
+    that is the result. Else the implicit friction step (coefficients in rows FV: the stiff
+    joints' viscous friction, FC, HAS): ``k_inv`` = (M(q_new) + h Fv)⁻¹ (nv, nv), only its
+    upper triangle read; v⁺ from the backward-Euler step and the box problem (if
+    ``coulomb``: any fc > 0); sliding joints q⁺ = q + ((q_new − q) + ½ h (v⁺ − v*)), stuck
+    joints q⁺ = q + ½ h v. h [s].
     """
     n = a4.shape[0]
     out = np.empty((2, n))

@@ -53,7 +53,8 @@ from .law import (
     WINDUP_LIMIT,
     Z,
 )
-from .plant import A1, A2, A3, FC, FV, HAS, Q2, QN, U0, U1, UM, V2, V3, V4, Q, V
+from .plant import A1, A2, A3, FC, FE, FV, HAS, Q2, QN, U0, U1, UM, V2, V3, V4, Q, V
+from .plant import U2 as STAGE2_INPUT
 
 # ----------------------------------------------------------------- the laws (eqs. 10, 20–27, 39, 46–47)
 
@@ -147,16 +148,21 @@ def windup_batch(work: np.ndarray, gains: np.ndarray, consts: np.ndarray, out: n
 
 def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np.ndarray,
              ) -> None:
-    """:func:`ftnn.kernels.plant.rk4_load`: q, v and τ − τd at the step's three instants."""
-    w[Q], w[V], w[U0], w[UM], w[U1] = q, v, tau - d[0], tau - d[1], tau - d[2]
+    """:func:`ftnn.kernels.plant.rk4_load`: q, v and τ − τd at the step's three instants (the
+    first stage's less the explicit viscous friction FE v).
+    """
+    w[Q], w[V], w[U0], w[UM], w[U1] = q, v, (tau - d[0]) - w[FE] * v, tau - d[1], tau - d[2]
 
 
 def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
-    """:func:`ftnn.kernels.plant.rk4_stage`: keep a_stage, write the next stage's state."""
+    """:func:`ftnn.kernels.plant.rk4_stage`: keep a_stage, write the next stage's state and
+    input (less the explicit viscous friction FE v of that stage).
+    """
     c = 0.5 * h if stage < 3 else h
     row_q = Q2 + 2 * (stage - 1)
     w[A1 + stage - 1] = a
     w[row_q], w[row_q + 1] = w[Q] + c * w[row_q - 1], w[V] + c * a
+    w[STAGE2_INPUT + stage - 1] = w[U1 if stage == 3 else UM] - w[FE] * w[row_q + 1]
     if stage == 3:
         w[QN] = w[Q] + (h / 6.0) * (w[V] + 2.0 * (w[V2] + w[V3]) + w[V4])
 

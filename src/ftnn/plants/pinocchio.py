@@ -3,22 +3,32 @@
 Equation of motion (eq. 40 with friction): ``M(q) q̈ + C(q, q̇) q̇ + G(q) + f(q̇) + τd(t) = sat(τ)``,
 ``f(q̇) = fv q̇ + fc sgn(q̇)``.
 
-Integration, one physics step of length h (a Lie splitting of the frictionless motion and the
-friction):
+Integration, one physics step of length h (a Lie splitting of the non-stiff and the stiff parts):
 
-1. Classic RK4 of the frictionless dynamics (ABA with ``sat(τ) − τd(t)``), with configurations
-   propagated by ``pin.integrate`` (continuous joints, nq ≠ nv), giving ``v*``.
-2. Friction, implicitly (backward Euler, as in Moreau/Stewart–Trinkle time stepping):
-   ``M (v⁺ − v*) = −h (Fv v⁺ + λ)`` with ``|λ_i| ≤ fc_i`` and ``λ_i = fc_i sgn(v⁺_i)`` wherever
-   ``v⁺_i ≠ 0``. With ``K = M + h Fv`` this is the box problem ``v⁺ = K⁻¹M v* − h K⁻¹ λ`` of
-   :func:`solve_coulomb_box`, solved exactly by an active-set method. A joint whose load stays
-   under its Coulomb level ends the step at exactly ``v = 0`` (it sticks: no chatter, no creep);
-   a sliding joint feels ``fv v + fc sgn(v)``. Implicit viscous damping stays stable however
-   stiff the URDF's damping is against a light link (xarm7's wrist: ``fv/M ≈ 1.5e4 /s``, which
-   explicit RK4 at 1 ms cannot integrate); the price is first order in h for the friction part.
+1. Classic RK4 of the dynamics with the *non-stiff* viscous friction (ABA with
+   ``sat(τ) − τd(t) − Fe v`` at each stage), configurations propagated by ``pin.integrate``
+   (continuous joints, nq ≠ nv), giving ``v*``. A joint's viscous friction is non-stiff, and
+   integrated here to RK4's fourth order, where ``h fv_j (M⁻¹)_jj ≤ STIFF`` (0.5) at the
+   model's neutral configuration: RK4 is stable to 2.8 on the negative real axis, so the
+   decision keeps a margin of 5 for the variation of M⁻¹ with q (decided once per step length).
+2. The stiff viscous friction ``Fi`` (the other joints: xarm7's wrist, ``fv/M ≈ 1.5e4 /s``,
+   which explicit RK4 at 1 ms cannot integrate) and Coulomb friction, implicitly (backward
+   Euler, as in Moreau/Stewart–Trinkle time stepping): ``M (v⁺ − v*) = −h (Fi v⁺ + λ)`` with
+   ``|λ_i| ≤ fc_i`` and ``λ_i = fc_i sgn(v⁺_i)`` wherever ``v⁺_i ≠ 0``. With ``K = M + h Fi``
+   this is the box problem ``v⁺ = K⁻¹M v* − h K⁻¹ λ`` of :func:`solve_coulomb_box`, solved
+   exactly by an active-set method. A joint whose load stays under its Coulomb level ends the
+   step at exactly ``v = 0`` (it sticks: no chatter, no creep); a sliding joint feels
+   ``fv v + fc sgn(v)``. Implicit damping stays stable however stiff the URDF's damping is;
+   its price is first order in h, paid only by the stiff joints and by Coulomb friction.
    A sliding joint's position gets the matching correction ``½ h Δv`` (exact for a force
    constant over the step); a stuck joint moves by ``½ h v`` (its velocity ramps to 0), so at
-   rest it stays put.
+   rest it stays put. Without stiff joints and Coulomb friction there is no step 2.
+
+Measured (1 ms against a 1e-5 s reference, fv = 0.5, closed-loop NNFTC over 2 s): the largest
+joint error fell from 2.8e-4 rad (two-link arm) and 2.0e-4 rad (Panda) with every joint's
+viscous friction in step 2 to 5.7e-8 and 4.0e-9 rad with it in the RK4 stages (README,
+"Modelling choices"). A Strang splitting (half friction steps around RK4) would be second order with
+the same stability; the stage form is fourth order at no extra Pinocchio call.
 
 This avoids the classic failures of ``sgn(v)`` (chatter at 1 ms), of a narrow ``tanh`` (stiff,
 and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
@@ -33,6 +43,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -47,12 +58,29 @@ from ..kernels.plant import solve_coulomb_box
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import BatchPlant, Instant, Plant
 
-__all__ = ["PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4", "solve_coulomb_box"]
+__all__ = ["STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
+           "solve_coulomb_box"]
+
+#: A joint's viscous friction is integrated explicitly (in the RK4 stages) where
+#: ``h fv_j (M⁻¹)_jj`` at the neutral configuration is at most this, else implicitly.
+STIFF = 0.5
 
 #: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
 #: ~1.4x faster (3.2 against 4.4 µs per Panda state) when one process runs it, but ~1.6x slower
 #: (7.5 against 4.5 µs) when two processes run it at once, as sweep workers do.
 ACCELERATION_THREADS = 1
+
+
+class _Split(NamedTuple):
+    """The friction treatment at one step length h [s] (:meth:`PinocchioPlant.viscous_split`)."""
+
+    h: float
+    explicit: np.ndarray  # fv of the non-stiff joints (RK4 stages), else 0 (nv,)
+    implicit: np.ndarray  # fv of the stiff joints (backward Euler), else 0 (nv,)
+    damped: pin.Model  # K = M + h Fi: the armature raised by h · implicit
+    data: pin.Data
+    step: bool  # an implicit step is taken (stiff joints or Coulomb friction)
+    forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]  # RK4's q̈(q, v, u)
 
 
 @strict_keywords
@@ -105,8 +133,7 @@ class PinocchioPlant(Plant):
         self._fc = np.array(self.friction.coulomb)
         self._coulomb = self.friction.has_coulomb
         self._has_coulomb = self._fc > 0
-        self._friction = self._coulomb or bool(np.any(self._fv > 0))
-        self._damped: tuple[float, pin.Model, pin.Data] | None = None  # h, armature + h fv
+        self._split: _Split | None = None  # the friction treatment at the last step length
         self._pool: tuple[int, pin.ModelPool] | None = None  # accelerations(): threads, pool
         self._disturbed = not isinstance(self.disturbance, NoDisturbance)
         # RK4's forward dynamics (pin.aba returns a fresh array)
@@ -114,15 +141,14 @@ class PinocchioPlant(Plant):
         # The vector-space step's stages, one row each (ftnn.kernels.plant; no state is kept
         # there from one step to the next), and views of the rows that go to pin.aba.
         self._work = np.zeros((kernels.ROWS, nv))
-        self._work[kernels.FV], self._work[kernels.FC] = self._fv, self._fc
-        self._work[kernels.HAS] = self._has_coulomb
+        self._work[kernels.FC], self._work[kernels.HAS] = self._fc, self._has_coulomb
         self._zeros3 = np.zeros((3, nv))  # τd of an undisturbed step
         self._zeros3.setflags(write=False)
         self._v_shape = (nv,)
         w = self._work
-        self._stage_inputs = ((w[kernels.Q2], w[kernels.V2], w[kernels.UM]),
-                              (w[kernels.Q3], w[kernels.V3], w[kernels.UM]),
-                              (w[kernels.Q4], w[kernels.V4], w[kernels.U1]))
+        self._stage_inputs = ((w[kernels.Q2], w[kernels.V2], w[kernels.U2]),
+                              (w[kernels.Q3], w[kernels.V3], w[kernels.U3]),
+                              (w[kernels.Q4], w[kernels.V4], w[kernels.U4]))
         self._u0, self._q_new = w[kernels.U0], w[kernels.QN]
         self._data = self.dynamics.data
         self._tau_d_at = self.disturbance.at_times  # τd at the step's three instants …
@@ -189,6 +215,9 @@ class PinocchioPlant(Plant):
         """
         if not (type(tau) is np.ndarray and tau.shape == self._v_shape):
             tau = signal("tau", tau, self.nv)
+        split = self._split
+        if split is None or split.h != h:
+            split = self._split_at(h)
         if self._disturbed:  # τd at the three distinct RK4 times (both midpoint stages share one)
             times = self._times
             times[0], times[1], times[2] = t, t + 0.5 * h, t + h
@@ -196,7 +225,7 @@ class PinocchioPlant(Plant):
         else:
             d = self._zeros3
         if not self._vector_space:
-            return self._step_manifold(q, v, tau - d[0], tau - d[1], tau - d[2], h)
+            return self._step_manifold(split, q, v, tau - d[0], tau - d[1], tau - d[2])
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
         w, model, data, aba, stage = self._work, self.model, self._data, pin.aba, kernels.rk4_stage
@@ -206,45 +235,62 @@ class PinocchioPlant(Plant):
         stage(w, aba(model, data, q2, v2, u2), 2, h)
         stage(w, aba(model, data, q3, v3, u3), 3, h)  # also q_new (row QN)
         a4 = aba(model, data, q4, v4, u4)
-        if self._friction:
-            damped = self._damped
-            if damped is None or damped[0] != h:
-                damped = self._damp(h)
-            k_inv = pin.computeMinverse(damped[1], damped[2], self._q_new)
+        if split.step:
+            k_inv = pin.computeMinverse(split.damped, split.data, self._q_new)
             x = kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb)
         else:
             x = kernels.rk4_final(w, a4, w, h, False, False)
         return x[0], x[1]
 
-    def _step_manifold(self, q: np.ndarray, v: np.ndarray, u0: np.ndarray, u_mid: np.ndarray,
-                       u1: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _step_manifold(self, split: _Split, q: np.ndarray, v: np.ndarray, u0: np.ndarray,
+                       u_mid: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` of any model (continuous joints, free flyers: nq ≠ nv), ``u = τ − τd``
         at t, t + h/2 and t + h: :func:`rk4` with ``pin.integrate``, then the friction step.
         """
-        model = self.model
+        model, h = self.model, split.h
         integrate = partial(pin.integrate, model)
-        q_new, v_new = rk4(self._aba, integrate, q, v, u0, u_mid, u1, h)
-        if not self._friction:
+        q_new, v_new = rk4(split.forward, integrate, q, v, u0, u_mid, u1, h)
+        if not split.step:
             return q_new, v_new
-        damped = self._damped
-        if damped is None or damped[0] != h:
-            damped = self._damp(h)
         # Sliding joints: RK4 displacement + ½ h Δv. Stuck joints: velocity ramps from v to 0
         # over the step, so they move by exactly ½ h v (zero for a joint already at rest).
         dq, v_plus = kernels.friction_correction(
-            pin.computeMinverse(damped[1], damped[2], q_new), v, v_new,
-            pin.difference(model, q, q_new), self._fv, self._fc, self._has_coulomb, h,
+            pin.computeMinverse(split.damped, split.data, q_new), v, v_new,
+            pin.difference(model, q, q_new), split.implicit, self._fc, self._has_coulomb, h,
             self._coulomb)
         return integrate(q, dq), v_plus
 
-    def _damp(self, h: float) -> tuple[float, pin.Model, pin.Data]:
-        """(h, the model whose mass matrix is ``K = M + h Fv``, its data): the rotor armature
-        raised by ``h fv`` (armature adds to the diagonal of M), so ``computeMinverse`` gives K⁻¹.
+    def viscous_split(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """The viscous coefficients (nv,) [N·m·s/rad] integrated explicitly (in the RK4 stages)
+        and implicitly (backward Euler) at step length ``h`` [s]: each joint's fv is in one of
+        them (the other is 0), implicit where ``h fv_j (M⁻¹)_jj > STIFF`` at the neutral
+        configuration (module docstring). Fresh arrays.
         """
-        damped = pin.Model(self.model)
-        damped.armature = np.array(self.model.armature) + h * self._fv
-        self._damped = (h, damped, damped.createData())
-        return self._damped
+        split = self._split if self._split is not None and self._split.h == h else self._split_at(h)
+        return split.explicit.copy(), split.implicit.copy()
+
+    def _split_at(self, h: float) -> _Split:
+        """The friction treatment at step length ``h`` (kept until the step length changes)."""
+        fv = self._fv
+        if np.any(fv > 0):
+            m_inv = self.dynamics.mass_matrix_inverse(pin.neutral(self.model))
+            stiff = h * fv * np.diagonal(m_inv) > STIFF
+        else:
+            stiff = np.zeros(fv.shape, dtype=bool)
+        implicit, explicit = np.where(stiff, fv, 0.0), np.where(stiff, 0.0, fv)
+        damped = pin.Model(self.model)  # armature adds to M's diagonal: computeMinverse → K⁻¹
+        damped.armature = np.array(self.model.armature) + h * implicit
+        self._work[kernels.FV], self._work[kernels.FE] = implicit, explicit
+        aba = self._aba
+
+        def damped_aba(q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+            return aba(q, v, u - explicit * v)
+
+        forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = (
+            damped_aba if np.any(explicit > 0) else aba)
+        self._split = _Split(h, explicit, implicit, damped, damped.createData(),
+                             self._coulomb or bool(stiff.any()), forward)
+        return self._split
 
     @classmethod
     def batch(cls, plants: Sequence[Plant]) -> BatchPlant:
@@ -262,7 +308,8 @@ class PinocchioBatch(BatchPlant):
     disturbance and limits may differ per run), states (B, nv).
 
     Each RK4 stage is one ``abaInParallel`` over the batch (a ``ModelPool`` of the model, one
-    thread); K = M + h Fv per run from ABA of the damped model on unit torques; the friction
+    thread), with the non-stiff viscous friction in its stages; K = M + h Fi (the stiff joints)
+    per run from ABA of the damped model on unit torques; the friction
     step is the plant's own compiled one, per run (:func:`ftnn.kernels.plant.friction_rows`).
     Agrees with each run's :meth:`PinocchioPlant.step` to round-off (ABA's columns against
     ``computeMinverse`` sum in another order).
@@ -273,11 +320,12 @@ class PinocchioBatch(BatchPlant):
         model = plants[0].model
         self._model = model
         self._pool = pin.ModelPool(model, 1)
-        self._fv = np.stack([p._fv for p in plants])
         self._fc = np.stack([p._fc for p in plants])
         self._has = self._fc > 0
         self._coulomb = bool(self._has.any())
-        self._friction = any(p._friction for p in plants)
+        self._h: float | None = None  # the step length of the split below
+        self._fe = self._fv = np.zeros((len(plants), model.nv))  # explicit, implicit viscous
+        self._friction = False  # an implicit step is taken (stiff joints or Coulomb friction)
         self._damped: tuple[float, pin.ModelPool] | None = None  # h, the pool of K
         limits = [p.effort_limit for p in plants]
         self._limit = None if any(x is None for x in limits) else np.stack(limits)  # type: ignore
@@ -293,7 +341,16 @@ class PinocchioBatch(BatchPlant):
         return tau if limit is None else np.minimum(np.maximum(tau, -limit), limit)
 
     def _aba(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return aba_in_parallel(1, self._pool, q, v, u)
+        return aba_in_parallel(1, self._pool, q, v, u - self._fe * v)
+
+    def _split_at(self, h: float) -> None:
+        """Each run's viscous split at ``h`` (:meth:`PinocchioPlant.viscous_split`)."""
+        splits = [p._split if p._split is not None and p._split.h == h else p._split_at(h)
+                  for p in self.plants]
+        self._fe = np.stack([x.explicit for x in splits])
+        self._fv = np.stack([x.implicit for x in splits])
+        self._friction = any(x.step for x in splits)
+        self._h = h
 
     @staticmethod
     def _integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -302,6 +359,8 @@ class PinocchioBatch(BatchPlant):
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
              ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`PinocchioPlant.step` of every run: (B, nv), (B, nv)."""
+        if self._h != h:
+            self._split_at(h)
         d = self._disturbance
         q_new, v_new = rk4(self._aba, self._integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
                            tau - d(t + h), h)
