@@ -65,6 +65,10 @@ class EngineUnavailableError(FtnnError, ImportError):
     """A sweep engine whose optional dependency is missing (names the extra to install)."""
 
 
+class PlantUnavailableError(FtnnError, ImportError):
+    """A plant whose optional dependency is missing (names the extra to install)."""
+
+
 class LogTooLargeError(FtnnError, MemoryError):
     """A run whose log would not fit in the available memory (refused before it starts)."""
 

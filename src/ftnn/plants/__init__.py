@@ -2,7 +2,8 @@
 
 - :mod:`.base`: the interface, its batch form and :class:`Instant`;
 - :mod:`.joint_space`: configurations and joint coordinates (:class:`JointSpace`);
-- :mod:`.pinocchio`: ftnn's own plant on Pinocchio (``plant = "pinocchio"``, the default).
+- :mod:`.pinocchio`: ftnn's own plant on Pinocchio (``plant = "pinocchio"``, the default);
+- :mod:`.mujoco`: MuJoCo as the plant (``plant = "mujoco"``, the optional extra ``ftnn[mujoco]``).
 
 A scenario's ``plant = "name"`` is built by ``PLANTS.make(name, ctx)`` from the build context
 (the robot, the plant's friction and disturbance, the effort limits where it saturates).
@@ -13,6 +14,7 @@ from __future__ import annotations
 from ..joint_space import JointSpace
 from ..registry import BuildContext, Registry
 from .base import BatchPlant, Instant, Plant, StackedPlants
+from .mujoco import MujocoPlant
 from .pinocchio import PinocchioBatch, PinocchioPlant
 
 #: Registry: plant name → factory ``(ctx, **keys)``.
@@ -27,8 +29,17 @@ def _pinocchio(ctx: BuildContext) -> Plant:
                           effort_limit=ctx.effort_limit, joint_names=robot.joint_names)
 
 
+@PLANTS.register("mujoco", target=MujocoPlant)
+def _mujoco(ctx: BuildContext) -> Plant:
+    """MuJoCo (ftnn[mujoco]): a model built from the loaded robot, RK4 at the physics step."""
+    robot = ctx.require_robot("the mujoco plant")
+    return MujocoPlant(robot.model, friction=ctx.plant_friction, disturbance=ctx.disturbance,
+                       effort_limit=ctx.effort_limit, joint_names=robot.joint_names,
+                       h=ctx.physics_dt or ctx.control_dt)
+
+
 #: The plant a scenario gets unless it names one.
 DEFAULT_PLANT = "pinocchio"
 
-__all__ = ["DEFAULT_PLANT", "PLANTS", "BatchPlant", "Instant", "JointSpace", "PinocchioBatch",
-           "PinocchioPlant", "Plant", "StackedPlants"]
+__all__ = ["DEFAULT_PLANT", "PLANTS", "BatchPlant", "Instant", "JointSpace", "MujocoPlant",
+           "PinocchioBatch", "PinocchioPlant", "Plant", "StackedPlants"]

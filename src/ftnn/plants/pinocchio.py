@@ -317,6 +317,7 @@ class PinocchioBatch(BatchPlant):
 
     def __init__(self, plants: Sequence[PinocchioPlant]) -> None:
         self.plants = tuple(plants)
+        self._runs = tuple(plants)  # typed as what they are
         model = plants[0].model
         self._model = model
         self._pool = pin.ModelPool(model, 1)
@@ -346,7 +347,7 @@ class PinocchioBatch(BatchPlant):
     def _split_at(self, h: float) -> None:
         """Each run's viscous split at ``h`` (:meth:`PinocchioPlant.viscous_split`)."""
         splits = [p._split if p._split is not None and p._split.h == h else p._split_at(h)
-                  for p in self.plants]
+                  for p in self._runs]
         self._fe = np.stack([x.explicit for x in splits])
         self._fv = np.stack([x.implicit for x in splits])
         self._friction = any(x.step for x in splits)
