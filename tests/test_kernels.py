@@ -115,7 +115,8 @@ def test_compute_takes_lists_and_scalar_references_and_names_a_wrong_shape(two_l
     from ftnn.errors import DimensionError
 
     for name in ("ftc", "nnftc"):
-        c = make_controller(name, two_link.model)
+        c = make_controller(name, two_link.model, span=(0.5, 5.0)) if name == "nnftc" else \
+            make_controller(name, two_link.model)
         qd = np.array([0.1, 0.2])
         arrays = c.compute(0.0, qd + 0.01, np.zeros(2), Reference(qd, np.zeros(2), np.zeros(2)))
         c.reset()

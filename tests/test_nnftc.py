@@ -191,6 +191,7 @@ def test_w_sign_convention_eq45(two_link):
     tau_d = np.array([0.3, -0.2])
     plant = PinocchioPlant(two_link.model, disturbance=StepDisturbance(amplitude=tau_d, t_start=0.0))
     c = NNFTC(nominal)
+    c.plan(Sinusoid(amplitude=np.ones(2)), 1.0)  # the network on the paper's reference
     tau = c.compute(0.0, Q, V, REF)
     a_true = plant.acceleration(0.0, Q, V, tau).a
     w = a_true - c.diagnostics()["a_cmd"]  # what the simulation logs as w
@@ -238,6 +239,9 @@ def test_state_input_and_grid_layout(two_link):
     np.testing.assert_allclose(c.input_span, [3.14159, 3.14159, 20.0, 20.0])
     np.testing.assert_allclose(c.network_input(Q, V, Q - REF.q, V - REF.v),
                                [0.25 / 3.14159, 0.0, 1.5 / 20.0, -0.5 / 20.0])
+    with pytest.raises(ParameterError, match=r"call plan\(reference, duration\)"):
+        c.compute(0.0, Q, V, REF)  # never silently on that joint-limit box
+    c.plan(Sinusoid(amplitude=np.ones(2)), 1.0)
     assert np.all(np.isfinite(c.compute(0.0, Q, V, REF)))
 
 

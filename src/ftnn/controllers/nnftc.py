@@ -187,6 +187,9 @@ class NNFTC(FTC):
             self.network = RBFNetwork.grid(-np.ones(dim), np.ones(dim), spec["nodes"],
                                            width=spec["widths"])
         self._set_box(*self._default_box())
+        #: True until plan() places the network (its box depends on the reference): compute()
+        #: refuses to run on the joint-limit box of _default_box (docs/external_loop.md)
+        self._needs_plan = self.input != "error" and self._span_spec is None
         net = self.jointwise if self.jointwise is not None else self.network
         assert net is not None
         self.m = net.m  # nodes per joint (per-joint layout) or in all (one shared network)
@@ -271,6 +274,7 @@ class NNFTC(FTC):
         half_q = np.maximum(SPAN_PAD * 0.5 * (hi - lo), MIN_SPAN_Q)
         half_v = np.maximum(SPAN_PAD * np.abs(v).max(axis=0), MIN_SPAN_V)
         self._set_box(0.5 * (lo + hi), half_q, half_v)
+        self._needs_plan = False
 
     # -- the law -----------------------------------------------------------------------------------
 
@@ -336,6 +340,11 @@ class NNFTC(FTC):
         dt Γ φ(x_{k−1}) z_{k−1}ᵀ`` (none on the first step, after ``freeze_after`` or on a joint
         whose last command was clipped), then the torque on ``θ̂_k``.
         """
+        if self._needs_plan:
+            raise ParameterError(
+                f"{self.name}: call plan(reference, duration) before the first compute() (the "
+                "network is placed on the range the reference sweeps), or give span=(position, "
+                "velocity) half-widths, or use input='error'; ftnn.external.ExternalLoop does it")
         dt = self._clock.step(t)
         if not (dt > 0 and t <= self.freeze_after):
             dt = 0.0

@@ -82,13 +82,13 @@ def _fmt(x: np.ndarray | Sequence[float]) -> str:
     return " ".join(repr(float(v)) for v in np.ravel(x))
 
 
-def mjcf(model: pin.Model, friction: Friction, h: float, *, limits: bool = False,
-         coulomb: CoulombSetting = "stiff") -> str:
+def mjcf(model: pin.Model, friction: Friction | None = None, h: float = 1e-3, *,
+         limits: bool = False, coulomb: CoulombSetting = "stiff") -> str:
     """The MJCF text of ``model`` (a serial or branched chain of 1-DoF joints) for MuJoCo.
 
     Args:
         model: The Pinocchio model (after ftnn's locks and reduction).
-        friction: Joint friction: fv → ``damping``, fc → ``frictionloss``.
+        friction: Joint friction: fv → ``damping``, fc → ``frictionloss``; default none.
         h: Timestep [s].
         limits: Enforce the finite joint limits (``range``); default off, as ftnn's plant.
         coulomb: The frictionloss constraint's settings (module docstring).
@@ -97,6 +97,7 @@ def mjcf(model: pin.Model, friction: Friction, h: float, *, limits: bool = False
     if coulomb not in ("stiff", "default"):
         raise ParameterError(f"coulomb must be 'stiff' or 'default', got {coulomb!r}")
     lower, upper = joint_limits(model)
+    friction = friction if friction is not None else Friction.create(model.nv)
     fv, fc = np.asarray(friction.viscous, float), np.asarray(friction.coulomb, float)
     children: dict[int, list[int]] = {}
     for i in range(1, model.njoints):
