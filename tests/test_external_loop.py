@@ -7,7 +7,7 @@ import pytest
 from ftnn.controllers import make_controller
 from ftnn.errors import ParameterError
 from ftnn.external import ExternalLoop
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant as Plant
 from ftnn.simulation import simulate
 from ftnn.trajectories import Sinusoid
 from ftnn.uncertainty import perturb

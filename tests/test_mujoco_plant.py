@@ -10,7 +10,7 @@ from ftnn import scenario
 from ftnn.dynamics import Dynamics
 from ftnn.errors import PlantUnavailableError
 from ftnn.friction import Friction
-from ftnn.plant import Plant
+from ftnn.plants import PinocchioPlant as Plant
 from ftnn.scenario import Scenario
 
 mujoco = pytest.importorskip("mujoco", reason="the optional extra ftnn[mujoco] is not installed")
