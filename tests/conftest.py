@@ -1,5 +1,9 @@
 import os
 
+# The tests compare the compiled kernels with their NumPy references: compile them even where
+# numba's cache is cold (ftnn.kernels would otherwise run the references in a cold process).
+os.environ["FTNN_KERNELS"] = "compile"
+
 import numpy as np
 import pytest
 from hypothesis import settings
