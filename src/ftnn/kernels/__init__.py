@@ -7,6 +7,13 @@ Pinocchio's. Each kernel is a plain function of arrays and floats, compiled once
 (cached on disk by numba), with NumPy's floating-point rules (``error_model="numpy"``: a division
 by zero gives inf/NaN, never an exception) and no fast-math, so results agree with the NumPy
 formulas they replace to round-off.
+
+The first process after an install does not compile: a kernel whose cache index is missing
+runs its NumPy reference (:mod:`ftnn.kernels.reference`) in that process, and one detached
+background process (:mod:`ftnn.kernels.warm`, started under an O_EXCL lock file next to the
+cache, so processes starting together start one) compiles every kernel into the cache. Numba
+writes cache files under a temporary name and renames them (atomic), so concurrent readers see
+a whole entry or none. ``FTNN_KERNELS=compile`` compiles on first use instead.
 """
 
 from __future__ import annotations
