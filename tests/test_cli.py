@@ -86,7 +86,7 @@ SCENARIO_FILES = (
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
     'nominal_friction = "nominal_urdf"\ninitial_velocity = "reference"\nlock = ["joint2"]\n'
-    'strict_urdf = true\n'
+    'strict_urdf = true\nplant = "mujoco"\n'
     '[sensors]\nencoder_resolution = 1e-4\nvelocity = "filtered"\ndelay_steps = 1\n',
 )
 

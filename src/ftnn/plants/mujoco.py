@@ -40,7 +40,7 @@ from ..errors import DimensionError, ParameterError, PlantUnavailableError
 from ..friction import Friction
 from ..joint_space import JointSpace
 from ..robot.limits import joint_limits
-from ..validation import no_zero_limits, per_joint, signal
+from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import Instant, Plant
 
 __all__ = ["MujocoPlant", "import_mujoco", "mjcf"]
@@ -146,6 +146,7 @@ def mjcf(model: pin.Model, friction: Friction | None = None, h: float = 1e-3, *,
     ])
 
 
+@strict_keywords
 class MujocoPlant(Plant):
     """The true plant simulated by MuJoCo (:class:`ftnn.plants.Plant`).
 
