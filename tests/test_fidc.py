@@ -176,9 +176,16 @@ def test_paper_setup_is_unstable_at_1ms(arm):
     """A finding, pinned: with the estimated arm as nominal, FIDC's paper gains are unstable under
     a 1 ms zero-order hold (the estimated M0 overestimates the inertia, λmax(M⁻¹M0) ≈ 6–14 along
     the reference, so the velocity loop gain λmax·Kd·dt ≈ 3–7 > 2; see
-    test_sampled_velocity_loop_gain). The error grows to radians and the torque to kN·m, bounded
-    only by the plant's friction; at 0.1 ms the same law tracks (test above)."""
-    res = paper_run(arm, 1e-3)
+    test_sampled_velocity_loop_gain). The error grows to radians and the torque to kN·m (with
+    the viscous friction in a backward-Euler step the run stayed bounded; with it in the RK4
+    stages it grows until the divergence check stops the run); at 0.1 ms the same law tracks
+    (test above)."""
+    from ftnn.errors import SimulationDiverged
+
+    try:
+        res = paper_run(arm, 1e-3)
+    except SimulationDiverged as exc:
+        res = exc.result
     assert np.abs(res.error).max() > 1.0  # rad
     assert np.abs(res.tau).max() > 1e3  # N·m
     assert np.all(chattering(res) > 1e5)  # N·m/s
