@@ -12,6 +12,8 @@ from typing import Any
 
 from ..comparison import COMPARE_DEFAULT
 from ..errors import ParameterError, SimulationDiverged
+from ..plants import DEFAULT_PLANT
+from ..scenario import Scenario
 from ..simulation import SimulationResult
 from .parsing import (
     bars,
@@ -132,14 +134,18 @@ def _live(args: argparse.Namespace) -> int:
                      **({"failure": fault} if fault else {})})
     if args.json:
         print(json_text({"status": "diverged" if status else "ok", "robot": s.robot,
-                         "warnings": list(args.urdf_warnings), "controllers": rows}))
+                         "plant": s.plant, "warnings": list(args.urdf_warnings),
+                         "controllers": rows}))
         return status
     text = compare_table(
-        f"robot {s.robot}, perturb {s.perturb}, friction {s.friction}, disturbance "
+        f"robot {s.robot}, {setup.plant.describe()}, perturb {s.perturb}, friction "
+        f"{s.friction}, disturbance "
         f"{dict(s.disturbance)}, {s.duration} s, {s.sensor_model().describe()}; sums over joints",
         rows, args.settle)
     text = "\n".join([text, *task_table([(r["controller"], r["metrics"].get("task"))
                                           for r in rows])])
+    if s.plant != DEFAULT_PLANT:
+        text += "\n\n" + _plant_note(scenarios, rows, args.settle)
     print(text)
     if summary_only:
         write_text(args.out, text + "\n")
@@ -149,3 +155,30 @@ def _live(args: argparse.Namespace) -> int:
         print(f"wrote: {Path(args.out) / 'summary.md'}")
         write_report(args.out, results, setup.robot, args.settle)
     return status
+
+
+def _plant_note(scenarios: list[Scenario], rows: list[dict[str, Any]], settle: float) -> str:
+    """The closing note of a compare on another plant: each controller's RMS error there
+    against the same scenario on ftnn's own plant (run here, without a progress bar).
+    """
+    import numpy as np
+
+    from .. import metrics
+    from ..scenario import run
+
+    parts = []
+    for s, row in zip(scenarios, rows):
+        if row["status"] != "ok":
+            continue
+        try:
+            native = run(s.replace(plant=DEFAULT_PLANT))
+        except SimulationDiverged:
+            parts.append(f"{row['controller']} diverged there")
+            continue
+        window = metrics.settle_window(native.duration, settle)
+        ours = float(np.sqrt(np.mean(np.square(metrics.rms_error(native, window)))))
+        theirs = float(np.sqrt(np.mean(np.square(row["metrics"]["rms_error"]))))
+        parts.append(f"{row['controller']} {ours:.3g} ({theirs / ours:.3f}x here)")
+    return (f"On ftnn's own plant ({DEFAULT_PLANT}) the same scenarios give RMS e after "
+            f"{settle:g} s [rad]: " + ", ".join(parts) + " (docs/external_loop.md lists where "
+            "the plants differ)")

@@ -19,6 +19,7 @@ from typing import Any, NoReturn, TypeVar
 from ..controllers import CONTROLLERS
 from ..disturbances import DISTURBANCES
 from ..errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
+from ..plants import PLANTS
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..sensors import VELOCITIES
 from ..simulation import SimulationResult
@@ -80,6 +81,9 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits")
+    p.add_argument("--plant", choices=list(PLANTS),
+                   help="the true plant: ftnn's own (pinocchio, default) or MuJoCo "
+                        "(needs ftnn[mujoco]; docs/external_loop.md)")
     sensor_flags(p)
     reference_flags(p)
     p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
@@ -172,7 +176,7 @@ def view_options(args: argparse.Namespace) -> dict[str, Any]:
 _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "control_dt"),
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
               ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
-              ("bandwidth", "bandwidth"))
+              ("bandwidth", "bandwidth"), ("plant", "plant"))
 
 
 def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:

@@ -109,6 +109,7 @@ def command(args: argparse.Namespace) -> int:
         out = {
             "robot": setup.robot.name,
             "controller": s.controller,
+            "plant": s.plant,
             "joints": list(result.joint_names),
             "locked_joints": dict(setup.robot.locked_joints),
             "warnings": list(args.urdf_warnings),
@@ -133,7 +134,8 @@ def command(args: argparse.Namespace) -> int:
         print(json_text(out))
     else:
         print(setup.robot.summary())
-        print(f"{s.controller}: {result.steps} steps in {result.wall_time:.3f} s wall "
+        print(f"{s.controller} on the {setup.plant.describe()}: {result.steps} steps in "
+              f"{result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
               f"{result.status}")
         if result.sensors != "exact sensing":
