@@ -1,5 +1,5 @@
 """The first run after an install: uncached kernels run their NumPy references while one
-background process compiles them (ftnn.kernels.kernel, ftnn.kernels.warm)."""
+background process compiles them (ftnn.kernels.kernel, ftnn.warm)."""
 
 import json
 import os

@@ -1,7 +1,7 @@
-"""Compile every kernel into numba's cache: ``python -m ftnn.kernels.warm [LOCK]``.
+"""Compile every kernel into numba's cache: ``python -m ftnn.warm [LOCK]``.
 
 Started in the background by the first process that finds a kernel uncached
-(:func:`ftnn.kernels.warm_in_background`, with ``FTNN_KERNELS=compile``); it runs short closed
+(:func:`ftnn.warm_in_background`, with ``FTNN_KERNELS=compile``); it runs short closed
 loops that call every kernel with the argument types real runs pass (FTC and NNFTC, with and
 without anti-windup; friction with Coulomb, continuous joints, sine and band-limited
 disturbances, a lockstep batch), then removes ``LOCK``. Numba writes each cache file to a
@@ -21,8 +21,8 @@ import numpy as np
 
 def warm() -> None:
     """Run the workloads that compile every kernel (a few tenths of a second once compiled)."""
-    from ..scenario import Scenario, build, run
-    from ..simulation import simulate_batch
+    from .scenario import Scenario, build, run
+    from .simulation import simulate_batch
 
     warnings.simplefilter("ignore")
     friction: dict[str, Any] = {"friction": "explicit", "viscous": 0.5, "coulomb": 0.5}
