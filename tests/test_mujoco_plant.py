@@ -10,10 +10,16 @@ from ftnn import scenario
 from ftnn.dynamics import Dynamics
 from ftnn.errors import PlantUnavailableError
 from ftnn.friction import Friction
-from ftnn.plants import PinocchioPlant as Plant
+from ftnn.plants import PinocchioPlant
 from ftnn.scenario import Scenario
 
 mujoco = pytest.importorskip("mujoco", reason="the optional extra ftnn[mujoco] is not installed")
+
+# The Panda's closed loops run default gains from an offset start, which pass its URDF effort
+# limits in the first milliseconds on both plants alike; the report itself is tested in
+# tests/test_sensors.py. Any other ftnn warning fails (pyproject).
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 from ftnn.plants.mujoco import MujocoPlant  # noqa: E402
 
@@ -33,7 +39,7 @@ def test_frictionless_open_loop_matches_ftnns_plant(name, two_link, panda, pendu
     unchanged on MuJoCo): every sample within 1e-8 rad; the continuous pendulum's (cos, sin)
     coordinates too, so the angle mapping is right."""
     robot = {"two_link": two_link, "panda": panda, "pendulum_continuous": pendulum_continuous}[name]
-    native, dyn = Plant(robot.model), Dynamics(robot.model)
+    native, dyn = PinocchioPlant(robot.model), Dynamics(robot.model)
     q0 = robot.configuration(robot.home() + 0.3)
     q, v, taus = q0, np.zeros(robot.nv), []
     for k in range(2000):
@@ -131,14 +137,14 @@ def test_accelerations_satisfy_the_equation_of_motion(panda, rng):
         np.testing.assert_allclose(lhs, tau[i], atol=1e-8)
         np.testing.assert_allclose(f[i], 0.3 * v[i], atol=1e-10)
     free = MujocoPlant(panda.model).accelerations(t, q, v, tau).a
-    np.testing.assert_allclose(free, Plant(panda.model).accelerations(t, q, v, tau).a, atol=1e-8)
+    np.testing.assert_allclose(free, PinocchioPlant(panda.model).accelerations(t, q, v, tau).a, atol=1e-8)
 
 
 def test_saturation_clips_as_ftnns_plant(panda):
     limit = panda.effort_limit
     tau = np.array([100.0, -100, 10, 10, 20, -20, 5])
     np.testing.assert_array_equal(MujocoPlant(panda.model, effort_limit=limit).saturate(tau),
-                                  Plant(panda.model, effort_limit=limit).saturate(tau))
+                                  PinocchioPlant(panda.model, effort_limit=limit).saturate(tau))
 
 
 def test_missing_mujoco_names_the_extra(panda, monkeypatch):
