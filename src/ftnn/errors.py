@@ -93,8 +93,9 @@ class SimulationDiverged(FtnnError, RuntimeError):
     ``"diverged"`` and whose ``divergence`` is this error's.
 
     Attributes:
-        divergence: The :class:`ftnn.simulation.Divergence` (``time``, ``joint``, ``quantity``,
-            ``value`` are its fields, also readable here).
+        divergence: The :class:`ftnn.simulation.Divergence`.
+        time, joint, quantity, value: Its fields: when [s], which joint, which signal (``"q"``,
+            ``"v"`` or ``"tau"``), the offending value.
         result: The partial :class:`ftnn.simulation.SimulationResult` up to the last finite sample,
             or ``None`` if nothing was recorded.
 
@@ -103,27 +104,8 @@ class SimulationDiverged(FtnnError, RuntimeError):
     def __init__(self, message: str, *, divergence: Any, result: Any = None) -> None:
         super().__init__(message)
         self.divergence = divergence
+        self.time, self.joint, self.quantity, self.value = divergence
         self.result = result
-
-    @property
-    def time(self) -> float:
-        """Simulation time at which the fault was detected [s]."""
-        return self.divergence.time
-
-    @property
-    def joint(self) -> str:
-        """Name of the first offending joint."""
-        return self.divergence.joint
-
-    @property
-    def quantity(self) -> str:
-        """Which signal failed (``"q"``, ``"v"`` or ``"tau"``)."""
-        return self.divergence.quantity
-
-    @property
-    def value(self) -> float:
-        """The offending value."""
-        return self.divergence.value
 
 
 class FtnnWarning(UserWarning):

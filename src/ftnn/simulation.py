@@ -95,9 +95,25 @@ class DivergenceLimits:
     torque: float = 1e7
 
 
+class _Samples:
+    """``steps`` and ``duration`` of a record whose ``t`` (N+1,) [s] holds its sample instants."""
+
+    t: np.ndarray
+
+    @property
+    def steps(self) -> int:
+        """Control steps taken (samples − 1)."""
+        return len(self.t) - 1
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+
 @strict_keywords
 @dataclass(frozen=True, eq=False)
-class SimulationResult:
+class SimulationResult(_Samples):
     """Immutable record of a closed-loop run; every array is read-only, first axis = sample.
 
     Arrays (N+1 samples at the control instants): ``t`` (N+1,) [s]; ``q`` (N+1, nq);
@@ -166,16 +182,6 @@ class SimulationResult:
                 f"status={self.status!r}, samples={len(self.t)}, duration={self.duration:g} s, "
                 f"control_dt={self.control_dt:g} s, physics_dt={self.physics_dt:g} s, "
                 f"nq={nq}, nv={len(self.joint_names)}, diagnostics={list(self.diagnostics)})")
-
-    @property
-    def steps(self) -> int:
-        """Control steps taken (samples − 1)."""
-        return len(self.t) - 1
-
-    @property
-    def duration(self) -> float:
-        """Simulated time covered [s]."""
-        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write every array, the diagnostics (``diag_<name>``) and the metadata (``meta_<name>``)
@@ -353,7 +359,7 @@ def simulate(
 
 @strict_keywords
 @dataclass(frozen=True, eq=False)
-class RunTrace:
+class RunTrace(_Samples):
     """What :func:`simulate_batch` keeps of one run (a :class:`ftnn.metrics.Trace`): ``t``
     (N+1,) [s]; ``error``, ``tau``, ``tau_applied`` (N+1, nv); ``divergence`` (None: the run
     went to the end; else where it diverged, and the arrays stop at its last good sample).
@@ -370,16 +376,6 @@ class RunTrace:
     def status(self) -> Status:
         """``"ok"`` or ``"diverged"``, as a :class:`SimulationResult`'s."""
         return "ok" if self.divergence is None else "diverged"
-
-    @property
-    def steps(self) -> int:
-        """Control steps taken (samples − 1)."""
-        return len(self.t) - 1
-
-    @property
-    def duration(self) -> float:
-        """Simulated time covered [s]."""
-        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
 
 
 def simulate_batch(
@@ -499,9 +495,8 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     faults: dict[int, Divergence] = {}
     alive = np.ones(batch, dtype=bool)
     safe_q, safe_v = q, v
-    log_q, log_v, log_qd = arrays.get("q"), arrays.get("v"), arrays.get("q_ref")
-    log_vd, log_ad = arrays.get("v_ref"), arrays.get("a_ref")
-    log_tau, log_applied = arrays.get("tau"), arrays.get("tau_applied")
+    # the logged rows of each sample, in the order the loop has them (None: not recorded)
+    logs = [arrays.get(name) for name in ("q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_applied")]
     configuration, coordinates = space.configuration, space.coordinates
     saturate, step = plant.saturate, plant.step
     v_shape = v.shape
@@ -526,20 +521,9 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
             held = alive[:, None]
             tau = np.where(held, tau, 0.0)
         tau_app = saturate(tau)
-        if log_q is not None:
-            log_q[k] = q
-        if log_v is not None:
-            log_v[k] = v
-        if log_qd is not None:
-            log_qd[k] = qd
-        if log_vd is not None:
-            log_vd[k] = vd
-        if log_ad is not None:
-            log_ad[k] = ad
-        if log_tau is not None:
-            log_tau[k] = tau
-        if log_applied is not None:
-            log_applied[k] = tau_app
+        for log, value in zip(logs, (q, v, qd, vd, ad, tau, tau_app)):
+            if log is not None:
+                log[k] = value
         if diagnostics is not None:
             for key, val in diagnostics().items():
                 logged = diags.get(key)
