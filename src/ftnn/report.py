@@ -1,6 +1,7 @@
 """Files for a run or a comparison (``ftnn run/compare --out DIR``): the per-joint table
-(Markdown and CSV, units in the headers) and the figures (tracking error, torque with the
-effort limits, and NNFTC's estimate ŵ against the true w).
+(Markdown and CSV, units in the headers; a task-space run's end-effector errors in their own
+rows) and the figures (tracking error, torque with the effort limits, and NNFTC's estimate ŵ
+against the true w).
 """
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,13 @@ import numpy as np
 from . import metrics
 from .io import write_text
 from .simulation import SimulationResult
+from .task_report import (
+    TASK_COLUMNS,
+    task_csv_cells,
+    task_rows,
+    task_section,
+    write_task_report,
+)
 
 #: Table columns: (header with unit, metrics.summary key); no "|" in a header (it would split a
 #: Markdown cell).
@@ -42,33 +50,45 @@ def table_rows(results: Mapping[str, SimulationResult], settle: float) -> list[d
     return rows
 
 
-def table_markdown(rows: list[dict[str, Any]]) -> str:
-    """The rows as a Markdown table (4 significant digits)."""
+def table_markdown(rows: list[dict[str, Any]],
+                   task: Sequence[Mapping[str, Any]] = ()) -> str:
+    """The rows as a Markdown table (4 significant digits), then the ``task`` rows
+    (:func:`ftnn.task_report.task_rows`) in their own section when there are any.
+    """
     head = ["controller", "joint", *(h for h, _ in COLUMNS)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["label"], r["joint"], *(f"{r[key]:.4g}" for _, key in COLUMNS)]
         lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, *task_section(task)]) + "\n"
 
 
-def table_csv(rows: list[dict[str, Any]]) -> str:
-    """The rows as CSV (full precision), with the error window ``settle [s]``."""
+def table_csv(rows: list[dict[str, Any]], task: Sequence[Mapping[str, Any]] = ()) -> str:
+    """The rows as CSV (full precision), with the error window ``settle [s]``. With ``task`` rows
+    (:func:`ftnn.task_report.task_rows`) the header gains the task columns (mm, mrad), empty in
+    the joint rows, and each task row follows the joint rows with ``task: FRAME`` as its joint
+    and empty joint columns.
+    """
+    extra = [h for h, _, _ in TASK_COLUMNS] if task else []
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["controller", "joint", "settle [s]", *(h for h, _ in COLUMNS)])
+    writer.writerow(["controller", "joint", "settle [s]", *(h for h, _ in COLUMNS), *extra])
     for r in rows:
         writer.writerow([r["label"], r["joint"], repr(r["settle_s"]),
-                         *(repr(float(r[key])) for _, key in COLUMNS)])
+                         *(repr(float(r[key])) for _, key in COLUMNS), *([""] * len(extra))])
+    for t in task:
+        writer.writerow([t["label"], f"task: {t['frame']}", repr(t["settle_s"]),
+                         *([""] * len(COLUMNS)), *task_csv_cells(t)])
     return buf.getvalue()
 
 
 def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
                  effort_limits: np.ndarray | None, settle: float = 1.0,
                  title: str = "") -> dict[str, Path]:
-    """Write ``table.md``, ``table.csv``, ``error.png``, ``torque.png`` and, for each result with
-    a network estimate (nnftc), ``network_<label>.png`` into ``out_dir`` (created; a label's
-    characters other than letters, digits, ``.``, ``-`` and ``_`` become ``_`` in the name).
+    """Write ``table.md``, ``table.csv`` (with the task rows of task-space runs), ``error.png``,
+    ``torque.png`` and, for each result with a network estimate (nnftc), ``network_<label>.png``
+    into ``out_dir`` (created; a label's characters other than letters, digits, ``.``, ``-`` and
+    ``_`` become ``_`` in the name).
     For task-space runs also ``task.md``, ``task.csv`` and ``task.png`` (:mod:`ftnn.task_report`).
 
     Args:
@@ -84,14 +104,14 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
 
     """
     from .plotting import plot_joint_signals, plot_network
-    from .task_report import write_task_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     shown = {k: r for k, r in results.items() if r.steps >= 1}
-    rows = table_rows(shown, settle)
+    rows, task = table_rows(shown, settle), task_rows(shown, settle)
     files: dict[str, Path] = {}
-    for name, text in (("table.md", table_markdown(rows)), ("table.csv", table_csv(rows))):
+    for name, text in (("table.md", table_markdown(rows, task)),
+                       ("table.csv", table_csv(rows, task))):
         files[name] = write_text(out / name, text)
     if not shown:
         return files

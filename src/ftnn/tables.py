@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .simulation import SimulationResult
+from .task_report import task_section
 
 
 def controller_gains(controller: Any) -> dict[str, Any]:
@@ -78,8 +79,9 @@ def settling_line(finite_time: Mapping[str, Any]) -> str:
 
 def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float) -> str:
     """``ftnn compare``'s text: the ``heading`` line, one row per controller of sums over the
-    joints (a failed run shows its status and dashes), the network lines, then the effective
-    gains when the rows have them.
+    joints (a failed run shows its status and dashes), the network lines, the task-space
+    section of the rows with ``metrics["task"]`` (:func:`ftnn.task_report.task_section`), then
+    the effective gains when the rows have them.
 
     Each row: ``controller`` (label), ``status`` ("ok" or why not), ``metrics``
     (:func:`ftnn.metrics.summary`, empty if failed), ``us_per_step``, and optionally
@@ -101,6 +103,8 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
                      f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
     lines += [f"{r['controller']} {residual_line(r['metrics'])}" for r in rows
               if "residual_ratio_all" in r["metrics"]]
+    lines += task_section([{"label": r["controller"], **r["metrics"]["task"]} for r in rows
+                           if r["status"] == "ok" and r["metrics"].get("task")])
     if any("bandwidth" in r for r in rows):
         lines += ["", "Effective gains (docs/tuning.md; M: a matrix in torque units, its "
                       "diagonal shown, in full with --json):", "",

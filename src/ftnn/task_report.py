@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,7 +19,8 @@ from .references.task_metrics import task_summary
 if TYPE_CHECKING:
     from .simulation import SimulationResult
 
-__all__ = ["plot_task", "task_csv", "task_markdown", "task_rows", "write_task_report"]
+__all__ = ["TASK_COLUMNS", "plot_task", "task_csv", "task_csv_cells", "task_markdown", "task_rows",
+           "task_section", "write_task_report"]
 
 #: (header with unit, task_summary key, scale to the unit)
 TASK_COLUMNS = (("RMS position error after settle [mm]", "position_error_rms", 1e3),
@@ -43,7 +44,7 @@ def _cell(value: float | None, scale: float) -> str:
     return "free" if value is None else f"{value * scale:.4g}"
 
 
-def task_markdown(rows: list[dict[str, Any]]) -> str:
+def task_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The task rows as a Markdown table (errors in mm and mrad, 4 significant digits)."""
     head = ["controller", "frame", *(h for h, _, _ in TASK_COLUMNS)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -53,15 +54,34 @@ def task_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def task_csv(rows: list[dict[str, Any]]) -> str:
-    """The task rows as CSV (full precision, in mm and mrad; empty where orientation is free)."""
+def task_csv_cells(row: Mapping[str, Any]) -> list[str]:
+    """A task row's :data:`TASK_COLUMNS` cells for a CSV: full precision, in mm and mrad, empty
+    where the orientation is free.
+    """
+    return ["" if row[k] is None else repr(row[k] * s) for _, k, s in TASK_COLUMNS]
+
+
+def task_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The task rows as CSV (:func:`task_csv_cells`)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["controller", "frame", "settle [s]", *(h for h, _, _ in TASK_COLUMNS)])
     for r in rows:
-        writer.writerow([r["label"], r["frame"], repr(r["settle_s"]),
-                         *("" if r[k] is None else repr(r[k] * s) for _, k, s in TASK_COLUMNS)])
+        writer.writerow([r["label"], r["frame"], repr(r["settle_s"]), *task_csv_cells(r)])
     return buf.getvalue()
+
+
+def task_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The task rows as a section to follow a joint table (the terminal's, ``table.md``): a blank
+    line, a heading naming the frame(s) and the settle window(s), a blank line, the
+    :func:`task_markdown` lines; none when there is no row.
+    """
+    if not rows:
+        return []
+    frames = ", ".join(dict.fromkeys(str(r["frame"]) for r in rows))
+    settles = ", ".join(dict.fromkeys(f"{r['settle_s']:g}" for r in rows))
+    return ["", f"Task space, frame {frames}, after {settles} s:", "",
+            *task_markdown(rows).splitlines()]
 
 
 def _plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,6 @@ from .parsing import (
     write_network_plot,
     write_report,
 )
-from .references import task_table
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -142,8 +141,6 @@ def _live(args: argparse.Namespace) -> int:
         f"{s.friction}, disturbance "
         f"{dict(s.disturbance)}, {s.duration} s, {s.sensor_model().describe()}; sums over joints",
         rows, args.settle)
-    text = "\n".join([text, *task_table([(r["controller"], r["metrics"].get("task"))
-                                          for r in rows])])
     if s.plant != DEFAULT_PLANT:
         text += "\n\n" + _plant_note(scenarios, rows, args.settle)
     print(text)

@@ -1,6 +1,6 @@
 """What the command line needs of the user references: ``--reference TYPE`` with repeatable
-``--reference-param KEY=VALUE`` turned into a scenario's ``reference`` table, and the task-space
-results as text (the terminal line of ``ftnn run``, the table of ``ftnn compare``).
+``--reference-param KEY=VALUE`` turned into a scenario's ``reference`` table (the task-space
+results as text are :func:`ftnn.task_report.task_section`).
 """
 
 from __future__ import annotations
@@ -16,8 +16,7 @@ from ..scenario.record import spec_type
 if TYPE_CHECKING:
     from ..scenario import Scenario
 
-__all__ = ["parse_value", "reference_changes", "reference_flags", "reference_spec", "task_line",
-           "task_table"]
+__all__ = ["parse_value", "reference_changes", "reference_flags", "reference_spec"]
 
 
 def reference_flags(p: argparse.ArgumentParser) -> None:
@@ -85,31 +84,3 @@ def reference_spec(base: Mapping[str, Any], kind: str | None,
             raise ParameterError(f"--reference-param expects KEY=VALUE, got {item!r}")
         spec[key.strip()] = parse_value(value.strip())
     return spec
-
-
-def _mm(value: float | None) -> str:
-    return "free" if value is None else f"{1e3 * value:.4g}"
-
-
-def task_line(task: Mapping[str, Any]) -> str:
-    """One line of a run's task indices (:func:`ftnn.references.task_metrics.task_summary`), in
-    mm and mrad.
-    """
-    rot = task["orientation_error_max"]
-    return (f"task (frame {task['frame']}, after {task['settle_s']:g} s): position error RMS "
-            f"{_mm(task['position_error_rms'])} mm, max {_mm(task['position_error_max'])} mm; "
-            f"orientation error max {'free' if rot is None else _mm(rot) + ' mrad'}")
-
-
-def task_table(rows: Sequence[tuple[str, Mapping[str, Any] | None]]) -> list[str]:
-    """Markdown lines of (controller, task indices) rows; none when no row has task indices."""
-    shown = [(name, t) for name, t in rows if t is not None]
-    if not shown:
-        return []
-    lines = ["", f"Task space, frame {shown[0][1]['frame']}, after {shown[0][1]['settle_s']:g} s:",
-             "", "| controller | RMS position error [mm] | max position error [mm] | "
-             "max orientation error [mrad] |", "|---|---|---|---|"]
-    for name, t in shown:
-        lines.append(f"| {name} | {_mm(t['position_error_rms'])} | {_mm(t['position_error_max'])} "
-                     f"| {_mm(t['orientation_error_max'])} |")
-    return lines

@@ -20,7 +20,6 @@ from .parsing import (
     write_network_plot,
     write_report,
 )
-from .references import task_line
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -53,6 +52,7 @@ def command(args: argparse.Namespace) -> int:
     from ..io import check_writable
     from ..scenario import build, simulate_setup
     from ..tables import controller_gains, residual_line, run_table, settling_line
+    from ..task_report import task_section
 
     s = scenario(args)
     if args.network_plot and s.controller != "nnftc":
@@ -145,6 +145,6 @@ def command(args: argparse.Namespace) -> int:
             print(residual_line(m))
         if finite_time is not None:
             print(settling_line(finite_time))
-        if "task" in m:
-            print(task_line(m["task"]))
+        if m.get("task"):
+            print("\n".join(task_section([{"label": s.controller, **m["task"]}])))
     return status
