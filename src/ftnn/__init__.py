@@ -13,6 +13,7 @@ from .controllers import CONTROLLERS, Controller, make_controller
 from .disturbances import (
     DISTURBANCES,
     BandLimitedNoise,
+    Disturbance,
     NoDisturbance,
     SinusoidalDisturbance,
     StepDisturbance,
@@ -37,14 +38,14 @@ from .registry import BuildContext, Registry
 from .robot import Robot, available_robots, load_nominal_urdf, load_robot
 from .scenario import Scenario, build, run
 from .simulation import SimulationResult, simulate, simulate_batch
-from .trajectories import REFERENCES, MultiSine, Quintic, Sinusoid, TrajectoryPoint
+from .trajectories import REFERENCES, MultiSine, Quintic, Sinusoid, Trajectory, TrajectoryPoint
 from .uncertainty import perturb
 
 __all__ = [
     "CONTROLLERS", "DISTURBANCES", "PLANTS", "REFERENCES", "BandLimitedNoise", "BuildContext",
-    "Controller", "DimensionError", "Dynamics", "Friction", "FtnnError", "JointSpace",
+    "Controller", "DimensionError", "Disturbance", "Dynamics", "Friction", "FtnnError", "JointSpace",
     "MultiSine", "NoDisturbance", "ParameterError", "PinocchioPlant", "Plant", "Quintic",
-    "TrajectoryPoint", "Registry",
+    "Trajectory", "TrajectoryPoint", "Registry",
     "Robot", "RobotNotFoundError", "Scenario", "ScenarioError", "SimulationDiverged",
     "SimulationResult", "SinusoidalDisturbance", "Sinusoid", "StepDisturbance", "UnknownNameError",
     "UnknownRobotError", "UrdfError", "UrdfRepairWarning", "__version__", "available_robots", "build",
