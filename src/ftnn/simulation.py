@@ -111,8 +111,10 @@ class SimulationResult:
     checked); ``sensors`` describes the measurement model. ``diagnostics`` maps names to arrays
     with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why
     and ``divergence`` where: the :class:`Divergence`, None in files written before
-    it was saved). ``provenance`` (JSON values) says how to rebuild the run's robot and scene (robot source,
-    locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown.
+    it was saved). ``provenance`` (JSON values) says which plant ran (``plant``, its registry
+    name, set by :func:`simulate`) and how to rebuild the run's robot and scene (robot source,
+    locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown (a file saved
+    before either).
     """
 
     robot: str
@@ -648,6 +650,7 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
         divergence=fault,
         effort_limit=None if effort_limit is None else _read_only(np.array(effort_limit)),
         sensors=sensors,
+        provenance={"plant": getattr(plant, "name", type(plant).__name__)},
         **arrays,
     )
 

@@ -19,7 +19,7 @@ from typing import Any, NoReturn, TypeVar
 from ..controllers import CONTROLLERS
 from ..disturbances import DISTURBANCES
 from ..errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
-from ..plants import PLANTS
+from ..plants import DEFAULT_PLANT, PLANTS
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..sensors import VELOCITIES
 from ..simulation import SimulationResult
@@ -320,10 +320,14 @@ def failure(exc: BaseException) -> dict[str, Any]:
 
 def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
                  settle: float) -> None:
-    """``--out DIR`` of run and compare: the per-joint tables and figures, named on stderr."""
+    """``--out DIR`` of run and compare: the per-joint tables and figures (titled with the robot,
+    and the plant that ran unless it is the default), named on stderr.
+    """
     from ..report import write_report
 
-    files = write_report(out, results, robot.model.effortLimit, settle, title=robot.name)
+    plants = {str(r.provenance.get("plant", DEFAULT_PLANT)) for r in results.values()}
+    title = ", ".join([robot.name, *(f"{p} plant" for p in sorted(plants - {DEFAULT_PLANT}))])
+    files = write_report(out, results, robot.model.effortLimit, settle, title=title)
     print("ftnn: wrote " + ", ".join(str(p) for p in files.values()), file=sys.stderr)
 
 

@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from ..errors import ParameterError, ViewerUnavailableError
 from ..io import write_text
+from ..plants import DEFAULT_PLANT
 from ..robot import Robot
 from ..simulation import SimulationResult
 from ..validation import positive, strict_keywords
@@ -89,11 +90,18 @@ class Export:
 
 
 def caption(result: SimulationResult) -> str:
-    """One line naming the run: robot, controller, scenario (from ``result.provenance``)."""
+    """One line naming the run: robot, controller, the plant that ran unless it is the default
+    (``pinocchio``), scenario (from ``result.provenance``).
+    """
     parts = [f"robot {result.robot}", f"controller {result.controller}"]
-    scenario = result.provenance.get("scenario")
+    plant = result.provenance.get("plant")
+    named = f"plant {plant}" if plant and plant != DEFAULT_PLANT else ""
+    if named:
+        parts.append(named)
+    scenario = [p for p in str(result.provenance.get("scenario") or "").split(", ")
+                if p and p != named]  # the scenario summary names a plant too: once is enough
     if scenario:
-        parts.append(f"scenario {scenario}")
+        parts.append(f"scenario {', '.join(scenario)}")
     return " · ".join(parts)
 
 
