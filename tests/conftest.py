@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 from hypothesis import settings
 
+from ftnn import kernels
 from ftnn.robot import load_robot
+
+# ... and where ftnn was imported before this file (pytest resolves the warning classes of
+# pyproject's filterwarnings first), its uncached kernels forward to the compiled code.
+kernels.compile_now()
 
 # CI runs the property tests on a fixed sequence of examples (a landing must not depend on luck);
 # locally each run draws new ones.

@@ -58,3 +58,25 @@ def test_a_cold_cache_runs_the_references_and_starts_one_compiler(tmp_path):
     compiled = _probe(tmp_path / "other", mode="compile")
     assert not compiled["cold"] and compiled["pid"] is None
     assert max(abs(a - b) for a, b in zip(first["q"], compiled["q"])) < 1e-15
+
+
+def test_compile_now_makes_a_cold_process_run_the_compiled_kernels(tmp_path):
+    """A sweep, the paper and the tests call compile_now(): from then on even an uncached
+    kernel runs compiled (compiled on first use), never its reference, and child processes
+    inherit the mode."""
+    probe = (
+        "import json, os, numpy as np\n"
+        "from ftnn import kernels\n"
+        "from ftnn.kernels import checks\n"
+        "cold = type(checks.within).__name__ == '_Cold'\n"
+        "kernels.compile_now()\n"
+        "ok = bool(checks.within(np.array([0.5]), 1.0))\n"
+        "print(json.dumps({'cold': cold, 'ok': ok, 'compiled': len(checks.within.dispatcher.signatures),"
+        " 'mode': os.environ['FTNN_KERNELS'], 'pid': kernels._WARMING[0] if kernels._WARMING else None}))\n")
+    env = {k: x for k, x in os.environ.items() if k != "FTNN_KERNELS"}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
+                         check=True, timeout=600)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["cold"] and got["ok"] and got["compiled"] >= 1 and got["mode"] == "compile"
+    assert got["pid"] is None  # no reference ran, so no background compiler was started

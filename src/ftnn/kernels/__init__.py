@@ -47,6 +47,22 @@ MODE_VARIABLE = "FTNN_KERNELS"
 #: The kernels that run their NumPy reference in this process (cold cache), by name.
 COLD: list[str] = []
 
+#: Set by :func:`compile_now`: every kernel of this process runs compiled from then on.
+_COMPILE_NOW: list[bool] = []
+
+
+def compile_now() -> None:
+    """From now on, in this process and the processes it starts, every kernel runs compiled
+    (compiled on first use where the cache is cold), never its NumPy reference.
+
+    For computations whose numbers must not depend on the state of the cache (a sweep, whose
+    workers may start before or after the background compiler is done; the paper's
+    reproduction; the test suite): a cold first run computes with the references, which agree
+    with the kernels to round-off, not bit for bit.
+    """
+    os.environ[MODE_VARIABLE] = "compile"
+    _COMPILE_NOW.append(True)
+
 
 class _Cold:
     """A kernel whose compiled code is not cached yet: calls go to its NumPy reference
@@ -61,6 +77,8 @@ class _Cold:
         self._reference: Callable[..., Any] | None = None
 
     def __call__(self, *args: Any) -> Any:
+        if _COMPILE_NOW:
+            return self.dispatcher(*args)
         fn = self._reference
         if fn is None:
             reference = importlib.import_module(f"{__name__}.reference")
@@ -115,8 +133,8 @@ def kernel(fn: F) -> F:
 
     A kernel not in the cache yet (the first run after an install) is not compiled in the
     process that needs it: calls run its NumPy reference while one background process compiles
-    every kernel into the cache for the next runs (``FTNN_KERNELS=compile`` restores numba's
-    compile-on-first-use).
+    every kernel into the cache for the next runs (``FTNN_KERNELS=compile`` or
+    :func:`compile_now` restore numba's compile-on-first-use).
     """
     compiled = numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
     if not _NO_CACHE:

@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .. import kernels
 from ..errors import SimulationDiverged
 from ..scenario import build, simulate_setup
 from ..simulation import SimulationResult
@@ -44,8 +45,10 @@ def run_paper(controllers: tuple[str, ...] = ("nnftc", "nnftc-state", "fidc"), *
 
     A run that diverges does not stop the others: its partial result is kept and the reason
     recorded in :attr:`PaperRun.diverged`. ``progress(label)`` gives each run's progress
-    callback (see :func:`ftnn.simulation.simulate`), or None.
+    callback (see :func:`ftnn.simulation.simulate`), or None. The kernels run compiled
+    (:func:`ftnn.kernels.compile_now`): the reproduction never depends on numba's cache.
     """
+    kernels.compile_now()
     results, wall, diverged = {}, {}, {}
     for name in controllers:
         start = time.perf_counter()

@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from .. import kernels
 from ..scenario import Scenario
 from ..validation import strict_keywords
 from .engines import (
@@ -93,8 +94,10 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     ``interrupted`` set.
 
     ``progress(control steps done, in all)``, summed over the runs, is called as they advance
-    (e.g. a progress bar's callback, :class:`ftnn.progress.Bars`).
+    (e.g. a progress bar's callback, :class:`ftnn.progress.Bars`). The kernels run compiled
+    (:func:`ftnn.kernels.compile_now`): a row never depends on the state of numba's cache.
     """
+    kernels.compile_now()
     specs = plan(bases, seeds, levels, amplitudes)
     n = workers or default_workers()
     rows: dict[int, dict[str, Any]] = dict(store.kept) if store is not None else {}
