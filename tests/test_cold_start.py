@@ -68,10 +68,16 @@ def test_compile_now_makes_a_cold_process_run_the_compiled_kernels(tmp_path):
         "import json, os, numpy as np\n"
         "from ftnn import kernels\n"
         "from ftnn.kernels import checks\n"
-        "cold = type(checks.within).__name__ == '_Cold'\n"
+        "wrapper = checks.within\n"
+        "cold = type(wrapper).__name__ == '_Cold'\n"
         "kernels.compile_now()\n"
-        "ok = bool(checks.within(np.array([0.5]), 1.0))\n"
-        "print(json.dumps({'cold': cold, 'ok': ok, 'compiled': len(checks.within.dispatcher.signatures),"
+        "ok = bool(wrapper(np.array([0.5]), 1.0))\n"
+        "from ftnn.kernels import plant\n"  # a kernel that calls kernels (_box), compiled
+        "lam, b, stuck = plant.solve_coulomb_box(np.eye(2), np.array([1.0, 0.1]), np.full(2, 0.5),"
+        " np.ones(2, dtype=bool))\n"
+        "ok = ok and bool(stuck[1]) and not bool(stuck[0])\n"
+        "print(json.dumps({'cold': cold, 'ok': ok, 'compiled': len(wrapper.dispatcher.signatures),"
+        " 'replaced': checks.within is wrapper.dispatcher,"
         " 'mode': os.environ['FTNN_KERNELS'], 'pid': kernels._WARMING[0] if kernels._WARMING else None}))\n")
     env = {k: x for k, x in os.environ.items() if k != "FTNN_KERNELS"}
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
@@ -79,4 +85,5 @@ def test_compile_now_makes_a_cold_process_run_the_compiled_kernels(tmp_path):
                          check=True, timeout=600)
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got["cold"] and got["ok"] and got["compiled"] >= 1 and got["mode"] == "compile"
+    assert got["replaced"]  # kernels calling kernels see the dispatchers in their modules
     assert got["pid"] is None  # no reference ran, so no background compiler was started

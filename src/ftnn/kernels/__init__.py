@@ -62,6 +62,14 @@ def compile_now() -> None:
     """
     os.environ[MODE_VARIABLE] = "compile"
     _COMPILE_NOW.append(True)
+    # a kernel calling another resolves it in its module's globals when numba compiles it:
+    # there the compiled dispatcher must stand, not the wrapper (names imported elsewhere keep
+    # the wrapper, whose calls now forward to the dispatcher)
+    for name, module in list(sys.modules.items()):
+        if name.startswith(f"{__name__}.") and module is not None:
+            for attr, value in list(vars(module).items()):
+                if isinstance(value, _Cold):
+                    setattr(module, attr, value.dispatcher)
 
 
 class _Cold:
