@@ -7,7 +7,6 @@ refused up front in flat memory (issue 23, items 1 and 2).
 import json
 import math
 import os
-import resource
 import signal
 import subprocess
 import sys
@@ -232,13 +231,20 @@ def test_a_billion_run_plan_is_lazy():
 
 
 def test_the_billion_seed_sweep_is_refused_up_front_with_its_size(tmp_path):
+    # the command's own peak memory (RUSAGE_CHILDREN would be the largest child the test
+    # session ever waited for, e.g. a notebook kernel), written by a wrapper on its way out
+    rss = tmp_path / "peak_kb"
+    wrapper = ("import resource, sys\nfrom ftnn.cli import main\ntry:\n    code = main(sys.argv[2:])\n"
+               "finally:\n    open(sys.argv[1], 'w').write(str(resource.getrusage("
+               "resource.RUSAGE_SELF).ru_maxrss))\nsys.exit(code)\n")
     t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "ftnn", "sweep", "--robot", "two_link_planar",
-                           "--controllers", "computed-torque", "--seeds", "1000000000",
-                           "--perturb", "0", "--duration", "0.05", "--no-bare", "--out",
-                           str(tmp_path / "sw")], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-c", wrapper, str(rss), "sweep", "--robot",
+                           "two_link_planar", "--controllers", "computed-torque", "--seeds",
+                           "1000000000", "--perturb", "0", "--duration", "0.05", "--no-bare",
+                           "--out", str(tmp_path / "sw")], capture_output=True, text=True,
+                          timeout=60)
     took = time.monotonic() - t0
-    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    peak_kb = int(rss.read_text())
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "a sweep of 1000000000 runs" in proc.stderr and "GB" in proc.stderr
     assert took < 30 and peak_kb < 600_000, (took, peak_kb)
