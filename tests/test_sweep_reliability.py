@@ -247,7 +247,9 @@ def test_the_billion_seed_sweep_is_refused_up_front_with_its_size(tmp_path):
     peak_kb = int(rss.read_text())
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "a sweep of 1000000000 runs" in proc.stderr and "GB" in proc.stderr
-    assert took < 30 and peak_kb < 600_000, (took, peak_kb)
+    # flat: ~190 MB with a warm kernel cache, ~690 MB in a fresh install (CI), far from the
+    # ~480 GB a plan built up front would need
+    assert took < 30 and peak_kb < 1_500_000, (took, peak_kb)
     assert not (tmp_path / "sw" / ROWS_FILE).exists()
 
 

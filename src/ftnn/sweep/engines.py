@@ -345,13 +345,20 @@ def _ignore_sigint(*_: Any) -> None:
 
 def _quiet_plugin() -> Any:
     """A Dask worker plugin: the local cluster's workers (started again after a death too)
-    leave Ctrl-C, sent to the whole terminal group, to the parent, which closes the cluster.
+    leave Ctrl-C, sent to the whole terminal group, to the parent, which closes the cluster;
+    and they log nothing below CRITICAL on the terminal they share with the command (a worker
+    whose heartbeat meets the closing scheduler logs a traceback; a job's own failure reaches
+    the parent as the task's error).
     """
+    import logging
+
     from distributed import WorkerPlugin
 
     class SigintIgnored(WorkerPlugin):  # type: ignore[misc]
         def setup(self, worker: Any) -> None:
             _ignore_sigint()
+            for name in ("distributed", "tornado"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
 
     return SigintIgnored()
 
