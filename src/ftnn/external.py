@@ -22,7 +22,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from .controllers import Controller
 from .errors import ParameterError
@@ -55,8 +54,7 @@ class ExternalLoop:
         if reference.nv != self.nv:
             raise ParameterError(f"the reference has {reference.nv} joints, the controller's "
                                  f"model {self.nv}")
-        self._neutral = pin.neutral(self.model)
-        self._flat = self.model.nq == self.nv and not self._neutral.any()
+        self.joint_space = controller.joint_space
         controller.plan(reference, duration)
         self.reset()
 
@@ -67,7 +65,7 @@ class ExternalLoop:
 
     def configuration(self, angles: np.ndarray) -> np.ndarray:
         """Pinocchio's configuration (nq,) of joint angles (nv,)."""
-        return angles if self._flat else pin.integrate(self.model, self._neutral, angles)
+        return self.joint_space.configuration(angles)
 
     def torque(self, t: float, angles: np.ndarray, rates: np.ndarray) -> np.ndarray:
         """The torque (nv,) [N·m] to apply from time ``t`` [s] until the next call, given the

@@ -491,7 +491,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     need = set(record) | ({"q", "q_ref"} if "error" in record else set()) | (
         {"v", "v_ref"} if "error_rate" in record else set())
     arrays = {name: np.zeros((n, *lead, nq if name in ("q", "q_ref") else nv))
-              for name in ARRAYS[1:] if name in need}
+              for name in ARRAYS[1:] if name in need and name not in _DERIVED}
     diags: dict[str, np.ndarray] = {}
     recorded = [n] * batch
     faults: dict[int, Divergence] = {}
@@ -513,14 +513,13 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         if not (type(tau) is np.ndarray and tau.shape == v_shape):
             tau = signal(f"the torque {who} returned", tau, nv)
             tau = tau if single else tau.reshape(v_shape)
-        if held is not None:  # runs that diverged get no torque
-            tau = np.where(held, tau, 0.0)
         if not within(tau, limits.torque) and _faults(
                 t, tau, "tau", limits.torque, names, alive, faults, recorded, k):
             if not alive.any():
                 last = k
                 break
             held = alive[:, None]
+        if held is not None:  # runs that diverged get no torque
             tau = np.where(held, tau, 0.0)
         tau_app = saturate(tau)
         for log, value in zip(logs, (q, v, qd, vd, ad, tau, tau_app)):
@@ -560,6 +559,10 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         arrays["error"] = space.difference(qds, qs).reshape(n, *lead, nv)
     return LoopLog(np.arange(n) * control_dt, {k: a for k, a in arrays.items() if k in record},
                    diags, recorded, faults, wall)
+
+
+#: Arrays :func:`closed_loop` takes from the others after the loop (never logged in it).
+_DERIVED = ("error", "error_rate")
 
 
 def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],

@@ -180,6 +180,11 @@ class InverseDynamicsBatch(BatchController):
             viscous=stack([f.viscous for f in fr]),  # type: ignore[union-attr]
             coulomb=stack([f.coulomb for f in fr]))  # type: ignore[union-attr]
 
+    @classmethod
+    def applies(cls, controllers: Sequence[Controller]) -> bool:
+        """The runs compensate friction all or none (their F0 is stacked)."""
+        return len({c.friction is None for c in controllers}) == 1
+
     def nominal_torque(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``M0 a + C0 q̇ + G0`` of every run's own nominal model (one RNEA each), (B, nv)."""
         rnea = pin.rnea
