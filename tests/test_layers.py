@@ -28,7 +28,7 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("errors",),
         ("validation io frozen result_file", "kernels"),
         ("robot", "progress", "registry"),
-        ("dynamics uncertainty friction rbf joint_space",),
+        ("dynamics uncertainty friction rbf joint_space units",),
         ("trajectories",),
         ("references",),
         ("disturbances sensors effort", "controllers"),

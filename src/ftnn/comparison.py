@@ -15,6 +15,7 @@ from typing import Any
 from . import metrics
 from .errors import ParameterError, ResultFileError
 from .simulation import SimulationResult
+from .units import JointUnits
 from .validation import strict_keywords
 
 #: Controllers compared by ``ftnn compare`` by default (and by ``examples/panda_compare.py``).
@@ -57,16 +58,21 @@ class RunComparison:
                          "duration_s": res.duration, "message": res.message})
         return rows
 
+    @property
+    def units(self) -> JointUnits:
+        """The units of the runs' joints (the first run's provenance, :mod:`ftnn.units`)."""
+        return JointUnits.of_result(next(iter(self.runs.values())))
+
     def text(self, rows: Sequence[Mapping[str, Any]] | None = None) -> str:
         """The printed comparison: the per-run table of sums over joints
         (:func:`ftnn.tables.compare_table`, the gains are not saved with a run), then which
         file and provenance each label stands for.
         """
-        from .tables import compare_table
+        from .tables import compare_table, sums_heading
 
         rows = self.rows() if rows is None else rows
-        table = compare_table(f"saved runs of robot {self.robot}: {len(rows)} runs; sums over "
-                              "joints", rows, self.settle)
+        table = compare_table(f"saved runs of robot {self.robot}: {len(rows)} runs; "
+                              + sums_heading(self.units), rows, self.settle, self.units)
         legend = ["", "runs:"]
         for r, res in zip(rows, self.runs.values()):
             origin = [r["run_controller"], ", ".join(provenance_parts(res)),

@@ -9,6 +9,9 @@ Per joint (arrays of shape (nv,)):
   about 1/Δt times the integral);
 - RMS and max ``|e|`` after a settling window; settling time; chattering index
   (total variation of τ per second of run, N·m/s).
+
+Units are given for a revolute joint (rad, N·m); a prismatic joint's indices are in m and N
+instead (m·s, N²·s, ...: :mod:`ftnn.units`). No function here adds two joints together.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
 from .references.task_metrics import task_summary
+from .units import METRIC_UNITS, JointUnits, compact
 from .validation import strict_keywords
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
@@ -190,7 +194,8 @@ NO_UNCERTAINTY_FLOOR = 1e-9
 
 T = TypeVar("T")
 
-#: The per-joint fields of a :class:`Summary`, in order, with their units (for its repr).
+#: The per-joint fields of a :class:`Summary`, in order, with their units on a revolute joint
+#: (a prismatic joint's are in m and N: :attr:`Summary.units`, :mod:`ftnn.units`).
 SUMMARY_UNITS: dict[str, str] = {
     "iae": "rad·s", "itae": "rad·s²", "isv": "N²m²s", "iae_sum": "rad", "itae_sum": "rad·s",
     "isv_sum": "N²m²", "rms_error": "rad", "max_error": "rad", "settling_time": "s",
@@ -222,10 +227,12 @@ class Summary(dict[str, Any]):
     ``isv`` [N²·m²·s] (eq. 50), their sample sums ``iae_sum`` [rad], ``itae_sum`` [rad·s],
     ``isv_sum`` [N²·m²] (:func:`sample_sums`), ``rms_error`` and ``max_error`` [rad] after the
     settling window, ``settling_time`` [s] (inf if never), ``chattering`` [N·m/s],
-    ``max_torque`` [N·m] (applied). For NNFTC only (not keys otherwise; the attributes are then
+    ``max_torque`` [N·m] (applied); these are the units of a revolute joint, a prismatic
+    joint's are in m and N (``units``: the :class:`~ftnn.units.JointUnits`,
+    :meth:`unit_lists`). For NNFTC only (not keys otherwise; the attributes are then
     None): ``residual_ratio`` per joint, ``residual_ratio_all`` and ``residual_window_s`` [s]
     (:func:`network_residual`). Always ``sensors`` (the measurement model, one line) and
-    ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints (not a key).
+    ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints and ``units`` gives their units (neither is a key).
     """
 
     iae: _Index[list[float]] = _Index()
@@ -246,18 +253,32 @@ class Summary(dict[str, Any]):
     effort_excess: _Index[list[dict[str, Any]]] = _Index()
     task: _Index[dict[str, Any] | None] = _Index()
 
-    def __init__(self, indices: Mapping[str, Any], joints: Sequence[str] = ()) -> None:
+    def __init__(self, indices: Mapping[str, Any], joints: Sequence[str] = (),
+                 units: JointUnits | None = None) -> None:
         super().__init__(indices)
         self.joints = tuple(joints)
+        nv = len(self.get("iae", ()))
+        self.units = JointUnits(position=("rad",) * nv) if units is None else units
+
+    def unit_lists(self) -> dict[str, list[str]]:
+        """Each per-joint index of this summary → its joints' units (``--json``'s ``units``)."""
+        return self.units.metrics(k for k in self if self[k] is not None)
 
     def __repr__(self) -> str:
         """A table: one row per index, one column per joint (4 significant digits)."""
         joints = self.joints or tuple(f"joint{i + 1}" for i in range(len(self.get("iae", ()))))
-        width = max(11, *(len(j) + 2 for j in joints))
+        mixed = not self.units.uniform  # then each value carries its unit
+        width = max(11 + 8 * mixed, *(len(j) + 2 for j in joints))
         lines = [f"Summary ({self.get('sensors', '')}):",
                  f"  {'index [unit]':24s}" + "".join(f"{j:>{width}s}" for j in joints)]
         for key, unit in SUMMARY_UNITS.items():
-            if key in self:
+            if key in self and self[key] is not None:
+                if mixed:
+                    cells = (f"{v:.4g} {compact(u)}" for v, u in zip(self[key], self.units.of(key)))
+                    lines.append(f"  {key:24s}" + "".join(f"{c:>{width}s}" for c in cells))
+                    continue
+                if self.units.position and key in METRIC_UNITS["rad"]:
+                    unit = compact(self.units.of(key)[0])
                 lines.append(f"  {f'{key} [{unit}]':24s}" + "".join(f"{v:>{width}.4g}" for v in self[key]))
         if "residual_ratio_all" in self:
             lines.append(f"  residual_ratio_all {self['residual_ratio_all']:.4g} over the last "
@@ -308,7 +329,7 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     task = task_summary(result, settle)
     if task is not None:
         lists["task"] = task
-    return Summary(lists, joints=result.joint_names)
+    return Summary(lists, joints=result.joint_names, units=JointUnits.of_result(result))
 
 
 def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,

@@ -14,6 +14,7 @@ import numpy as np
 
 from .simulation import SimulationResult
 from .task_report import task_section
+from .units import KIND, METRIC_UNITS, JointUnits, compact
 
 
 def controller_gains(controller: Any) -> dict[str, Any]:
@@ -49,19 +50,30 @@ def residual_line(m: Mapping[str, Any]) -> str:
             "exactly, 1: ŵ no better than 0, above 1: worse)")
 
 
-def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float) -> str:
+def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float,
+              units: JointUnits | None = None) -> str:
     """``ftnn run``'s table: per joint IAE, ITAE, ISV, RMS and max |e| after ``settle`` [s],
-    from the summary ``m`` (:func:`ftnn.metrics.summary`), units in a second header line.
+    from the summary ``m`` (:func:`ftnn.metrics.summary`), units in a second header line; on a
+    robot mixing units (``units``, default the result's :meth:`JointUnits.of_result`) the
+    joints are listed per unit, each group under its own unit line.
     """
-    width = max(len(n) for n in result.joint_names)
+    units = JointUnits.of_result(result) if units is None else units
+    groups = units.groups()
+    labels = {u: f"({KIND[u]})" for u in groups} if len(groups) > 1 else {u: "" for u in groups}
+    width = max(*(len(n) for n in result.joint_names), *(len(v) for v in labels.values()))
     lines = [f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
-             f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}",
-             f"{'':<{width}}  {'[rad·s]':>10} {'[rad·s²]':>10} {'[N²m²s]':>10} {'[rad]':>10} "
-             f"{'[rad]':>10}"]
-    for i, name in enumerate(result.joint_names):
-        lines.append(f"{name:<{width}}  {m['iae'][i]:10.4g} {m['itae'][i]:10.4g} "
-                     f"{m['isv'][i]:10.4g} {m['rms_error'][i]:10.4g} {m['max_error'][i]:10.4g}")
+             f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}"]
+    for unit, joints in groups.items():
+        heads = (f"[{compact(METRIC_UNITS[unit][k])}]" for k in _RUN_KEYS)
+        lines.append(f"{labels[unit]:<{width}}  " + " ".join(f"{h:>10}" for h in heads))
+        for i in joints:
+            lines.append(f"{result.joint_names[i]:<{width}}  "
+                         + " ".join(f"{m[k][i]:10.4g}" for k in _RUN_KEYS))
     return "\n".join(lines)
+
+
+#: The indices of :func:`run_table`, in its column order.
+_RUN_KEYS = ("iae", "itae", "isv", "rms_error", "max_error")
 
 
 def settling_line(finite_time: Mapping[str, Any]) -> str:
@@ -77,7 +89,8 @@ def settling_line(finite_time: Mapping[str, Any]) -> str:
             f"{finite_time['tol_z']:g} after {when(finite_time['settling_z_s'])}")
 
 
-def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float) -> str:
+def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float,
+                  units: JointUnits | None = None) -> str:
     """``ftnn compare``'s text: the ``heading`` line, one row per controller of sums over the
     joints (a failed run shows its status and dashes), the network lines, the task-space
     section of the rows with ``metrics["task"]`` (:func:`ftnn.task_report.task_section`), then
@@ -86,21 +99,44 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
     Each row: ``controller`` (label), ``status`` ("ok" or why not), ``metrics``
     (:func:`ftnn.metrics.summary`, empty if failed), ``us_per_step``, and optionally
     ``bandwidth`` [rad/s] and ``gains`` (:func:`controller_gains`). ``settle`` [s] starts the
-    RMS error window.
+    RMS error window. ``units`` (default: every joint revolute) gives the headers' units; on a
+    robot mixing units, nothing of two units is summed: each controller has a row per unit
+    (:func:`sums_by_unit`), its cells with their units.
     """
-    lines = [heading,
-             f"| controller | status | IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after "
-             f"{settle:g} s [rad] | chattering [N·m/s] | max abs τ [N·m] | µs/step |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    nv = next((len(r["metrics"]["iae"]) for r in rows if r["status"] == "ok"), 0)
+    units = JointUnits(position=("rad",) * nv) if units is None else units
+    if units.uniform:
+        unit = METRIC_UNITS[units.position[0] if units.position else "rad"]
+        lines = [heading,
+                 f"| controller | status | IAE [{unit['iae']}] | ITAE [{unit['itae']}] | ISV "
+                 f"[{compact(unit['isv'])}] | RMS e after {settle:g} s [{unit['rms_error']}] | "
+                 f"chattering [{unit['chattering']}] | max abs τ [{unit['max_torque']}] | "
+                 "µs/step |",
+                 "|---|---|---|---|---|---|---|---|---|"]
+    else:
+        lines = [heading,
+                 f"| controller | status | joints | IAE | ITAE | ISV | RMS e after {settle:g} s | "
+                 "chattering | max abs τ | µs/step |", "|---|---|---|---|---|---|---|---|---|---|"]
+    names = next((getattr(r["metrics"], "joints", None) for r in rows if r["status"] == "ok"),
+                 None)
     for r in rows:
         m = r["metrics"]
         if r["status"] != "ok":
-            lines.append(f"| {r['controller']} | {r['status']} |" + " – |" * 7)
+            lines.append(f"| {r['controller']} | {r['status']} |"
+                         + " – |" * (7 if units.uniform else 8))
             continue
-        rms = float(np.sqrt(np.mean(np.square(m["rms_error"]))))
-        lines.append(f"| {r['controller']} | ok | {sum(m['iae']):.4g} | {sum(m['itae']):.4g} | "
-                     f"{sum(m['isv']):.4g} | {rms:.3g} | {sum(m['chattering']):.4g} | "
-                     f"{max(m['max_torque']):.4g} | {r['us_per_step']:.0f} |")
+        for unit, sums in sums_by_unit(m, units).items():
+            cells = [f"{sums['iae']:.4g}", f"{sums['itae']:.4g}", f"{sums['isv']:.4g}",
+                     f"{sums['rms_error']:.3g}", f"{sums['chattering']:.4g}",
+                     f"{sums['max_torque']:.4g}"]
+            if units.uniform:
+                lines.append(f"| {r['controller']} | ok | " + " | ".join(cells)
+                             + f" | {r['us_per_step']:.0f} |")
+                continue
+            said = [f"{c} {compact(METRIC_UNITS[unit][k])}" for c, k in zip(cells, _SUM_KEYS)]
+            joints = _joint_list(names, units.groups()[unit])
+            lines.append(f"| {r['controller']} | ok | {KIND[unit]}{joints} | "
+                         + " | ".join(said) + f" | {r['us_per_step']:.0f} |")
     lines += [f"{r['controller']} {residual_line(r['metrics'])}" for r in rows
               if "residual_ratio_all" in r["metrics"]]
     lines += task_section([{"label": r["controller"], **r["metrics"]["task"]} for r in rows
@@ -113,6 +149,85 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
             gains = "; ".join(f"{k} = {format_gain(v)}" for k, v in r["gains"].items()) or "–"
             lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
     return "\n".join(lines)
+
+
+def sums_heading(units: JointUnits) -> str:
+    """What :func:`compare_table`'s numbers are: sums over the joints, per unit if mixed."""
+    if units.uniform:
+        return "sums over joints"
+    return ("sums over the joints of each unit (" + " and ".join(
+        f"{KIND[u]} in {u}" for u in units.groups()) + "), never across units")
+
+
+#: The indices :func:`sums_by_unit` reduces, in :func:`compare_table`'s column order.
+_SUM_KEYS = ("iae", "itae", "isv", "rms_error", "chattering", "max_torque")
+
+
+def sums_by_unit(m: Mapping[str, Any], units: JointUnits) -> dict[str, dict[str, float]]:
+    """A summary's indices reduced over the joints of each unit (position unit → key → value):
+    IAE, ITAE, ISV and chattering summed, the RMS error as the RMS over the joints, the
+    largest |τ|; one entry on a robot whose joints share one unit.
+    """
+    out = {}
+    for unit, idx in units.groups().items():
+        def pick(key: str) -> list[float]:
+            return [float(m[key][i]) for i in idx]
+
+        out[unit] = {"iae": sum(pick("iae")), "itae": sum(pick("itae")), "isv": sum(pick("isv")),
+                     "rms_error": float(np.sqrt(np.mean(np.square(pick("rms_error"))))),
+                     "chattering": sum(pick("chattering")), "max_torque": max(pick("max_torque"))}
+    return out
+
+
+def _joint_list(names: Sequence[str] | None, idx: Sequence[int]) -> str:
+    """`` (a, b)``: the names of the joints ``idx`` (empty if the names are not known)."""
+    return f" ({', '.join(names[i] for i in idx)})" if names else ""
+
+
+#: The unit of each disturbance parameter, by kind: ``effort`` is the joint's (N·m or N).
+_PARAMETER_UNITS = {"amplitude": "effort", "std": "effort", "omega": "rad/s", "phase": "rad",
+                    "t_start": "s", "cutoff_hz": "Hz"}
+
+
+def scenario_words(scenario: Any, units: JointUnits | None = None) -> str:
+    """A scenario in words, for the run and compare headers, e.g. ``perturb 0.3 (seed 0),
+    friction urdf, disturbance sine (amplitude 0.5 N·m, omega 10 rad/s), 5 s``.
+
+    Only what the scenario sets is said (a disturbance's defaults are not repeated); an
+    effort parameter is in N·m, N, or both per joint type (``units``, default revolute).
+    """
+    from .scenario.record import spec_type
+
+    s = scenario
+    units = JointUnits(position=("rad",)) if units is None else units
+    efforts = list(dict.fromkeys(units.of("effort")))
+    effort = efforts[0] if len(efforts) == 1 else " or ".join(efforts) + " by joint type"
+    parts = [f"perturb {s.perturb:g}" + (f" (seed {s.seed})" if s.perturb else ""),
+             f"friction {s.friction}"]
+    kind = spec_type("disturbance", s.disturbance)
+    if kind == "none":
+        parts.append("no disturbance")
+    else:
+        said = []
+        for key, value in s.disturbance.items():
+            if key == "type":
+                continue
+            unit = _PARAMETER_UNITS.get(key, "")
+            unit = effort if unit == "effort" else unit
+            said.append(f"{key} {_value_words(value)}" + (f" {unit}" if unit else ""))
+        parts.append(f"disturbance {kind}" + (f" ({', '.join(said)})" if said else ""))
+    if spec_type("reference", s.reference) != "default":
+        parts.append(f"reference {spec_type('reference', s.reference)}")
+    parts.append(f"{s.duration:g} s")
+    return ", ".join(parts)
+
+
+def _value_words(value: Any) -> str:
+    """A parameter's value, short: ``0.5``, ``[0.2, 0.1]``."""
+    arr = np.asarray(value)
+    if arr.dtype.kind in "biuf":
+        return f"{float(arr):g}" if arr.ndim == 0 else f"[{', '.join(f'{x:g}' for x in arr.ravel())}]"
+    return str(value)
 
 
 def robots_listing(entries: Iterable[Any]) -> str:

@@ -67,6 +67,7 @@ def _saved(args: argparse.Namespace) -> int:
     """``ftnn compare RUN.npz RUN.npz ...``: the saved runs side by side."""
     from ..comparison import compare_runs
     from ..io import check_writable, write_text
+    from ..metrics import SUMMARY_UNITS
 
     given = [d for d in _LIVE_ONLY if getattr(args, d) not in (None, False, [])]
     if given:
@@ -79,7 +80,8 @@ def _saved(args: argparse.Namespace) -> int:
     text = comparison.text(rows)
     if args.json:  # a run saved after diverging is a row like any other: status ok, exit 0
         print(json_text({"status": "ok", "robot": comparison.robot,
-                         "warnings": list(args.urdf_warnings), "runs": rows}))
+                         "warnings": list(args.urdf_warnings), "runs": rows,
+                         "units": comparison.units.metrics(SUMMARY_UNITS)}))
     else:
         print(text)
     if args.out:  # named on stderr: stdout is the table (or the JSON object)
@@ -94,7 +96,8 @@ def _live(args: argparse.Namespace) -> int:
     from .. import metrics
     from ..io import check_writable, write_text
     from ..scenario import build, simulate_setup
-    from ..tables import compare_table, controller_gains
+    from ..tables import compare_table, controller_gains, scenario_words, sums_heading
+    from ..units import JointUnits
 
     names = controller_names(args.controllers or ",".join(COMPARE_DEFAULT))
     scenarios = [scenario(args, controller=name, controllers=names) for name in names]
@@ -134,13 +137,14 @@ def _live(args: argparse.Namespace) -> int:
     if args.json:
         print(json_text({"status": "diverged" if status else "ok", "robot": s.robot,
                          "plant": s.plant, "warnings": list(args.urdf_warnings),
-                         "controllers": rows}))
+                         "controllers": rows,
+                         "units": JointUnits.of_model(setup.robot.model).metrics(
+                             metrics.SUMMARY_UNITS)}))
         return status
+    units = JointUnits.of_model(setup.robot.model)
     text = compare_table(
-        f"robot {s.robot}, {setup.plant.describe()}, perturb {s.perturb}, friction "
-        f"{s.friction}, disturbance "
-        f"{dict(s.disturbance)}, {s.duration} s, {s.sensor_model().describe()}; sums over joints",
-        rows, args.settle)
+        f"robot {s.robot}, {setup.plant.describe()}, {scenario_words(s, units)}, "
+        f"{s.sensor_model().describe()}; " + sums_heading(units), rows, args.settle, units)
     if s.plant != DEFAULT_PLANT:
         text += "\n\n" + _plant_note(scenarios, rows, args.settle)
     print(text)

@@ -51,7 +51,13 @@ def command(args: argparse.Namespace) -> int:
     from ..controllers.ftc import FTC
     from ..io import check_writable
     from ..scenario import build, simulate_setup
-    from ..tables import controller_gains, residual_line, run_table, settling_line
+    from ..tables import (
+        controller_gains,
+        residual_line,
+        run_table,
+        scenario_words,
+        settling_line,
+    )
     from ..task_report import task_section
 
     s = scenario(args)
@@ -126,6 +132,7 @@ def command(args: argparse.Namespace) -> int:
             "settle_window_s": settle,
             "bandwidth": setup.controller.bandwidth,
             "gains": controller_gains(setup.controller),
+            "units": m.unit_lists(),
         }
         if diverged is not None:
             out["failure"] = failure(diverged)
@@ -134,6 +141,7 @@ def command(args: argparse.Namespace) -> int:
         print(json_text(out))
     else:
         print(setup.robot.summary())
+        print(f"scenario: {scenario_words(s, m.units)}")
         print(f"{s.controller} on the {setup.plant.describe()}: {result.steps} steps in "
               f"{result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "

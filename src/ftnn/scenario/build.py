@@ -24,6 +24,7 @@ from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
 from ..trajectories import REFERENCES, Trajectory
 from ..uncertainty import perturb
+from ..units import coordinate_units
 from ..validation import per_joint, strict_keywords
 from .record import Scenario, spec_type
 
@@ -109,7 +110,8 @@ def provenance(setup: Setup) -> dict[str, Any]:
 
     ``robot_source`` (the name, or the URDF's absolute path), ``lock``, ``lock_grippers``,
     ``strict_urdf`` (as :func:`ftnn.robot.load_robot` takes them), ``locked_joints``
-    (name → position), ``controller``, and ``scenario``: a one-line summary for captions.
+    (name → position), ``controller``, ``scenario``: a one-line summary for captions, and
+    ``joint_units``: each joint coordinate's unit, rad or m (:func:`ftnn.units.coordinate_units`).
     """
     s = setup.scenario
     source = str(Path(s.robot).resolve()) if Path(s.robot).suffix == ".urdf" else s.robot
@@ -121,7 +123,8 @@ def provenance(setup: Setup) -> dict[str, Any]:
         parts.append(f"plant {s.plant}")
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
-            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts)}
+            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts),
+            "joint_units": list(coordinate_units(setup.robot.model))}
 
 
 def simulate_setup(setup: Setup,
