@@ -6,7 +6,7 @@ machine without a display.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +14,7 @@ import numpy as np
 
 from .io import atomic_write
 from .simulation import SimulationResult
+from .units import JointUnits
 
 
 def _plt() -> Any:
@@ -27,8 +28,8 @@ def _plt() -> Any:
     return plt
 
 
-def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, ylabel: str,
-                       title: str, path: str | Path, ylim_after: float | None = None, *,
+def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str,
+                       ylabel: str | Sequence[str], title: str, path: str | Path, ylim_after: float | None = None, *,
                        limits: np.ndarray | None = None, transient: float | None = None) -> Path:
     """One panel per joint with ``signal`` (a result array name) of every labelled result.
 
@@ -37,7 +38,8 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
     Args:
         results: Label → result; all on the same robot.
         signal: ``"error"``, ``"tau"``, ``"tau_applied"``, ...
-        ylabel: Axis label with unit, e.g. ``"e [rad]"``.
+        ylabel: Axis label with unit, e.g. ``"e [rad]"``, or one per joint (a robot whose
+            joints differ in unit: ``["e [m]", "e [rad]"]``, :mod:`ftnn.units`).
         title: Figure title.
         path: PNG file to write (atomically).
         ylim_after: If given, the y axes fit the data from this time on [s] (an initial peak is
@@ -72,13 +74,16 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str, yla
                 hi = max(v.max() for v in vals)
                 pad = 0.1 * (hi - lo) or 1e-9
                 main[i].set_ylim(lo - pad, hi + pad)
+    ylabels = [ylabel] * nv if isinstance(ylabel, str) else list(ylabel)
+    if len(ylabels) != nv:
+        raise ValueError(f"{len(ylabels)} axis labels for {nv} joints")
     for i, name in enumerate(first.joint_names):
         ax = axes[i, 0]
-        ax.set_ylabel(f"{name}\n{ylabel}")
+        ax.set_ylabel(f"{name}\n{ylabels[i]}")
         for a in axes[i]:
             a.grid(True, alpha=0.3)
         if limits is not None:
-            _draw_limit(main[i], float(limits[i]), ylabel)
+            _draw_limit(main[i], float(limits[i]), ylabels[i])
     if transient is not None:
         axes[0, 0].set_title(f"first {transient:g} s (whole range)", fontsize=9)
         axes[0, 1].set_title("whole run" + (f" (axis from t ≥ {ylim_after:g} s)"
@@ -121,7 +126,7 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
 
     The default ``title`` names the robot and the run's ``label`` (default its controller).
 
-    One panel per joint (w and ŵ [rad/s²], eq. 45 and eq. 26), then ‖θ̂‖ over time. The y axes
+    One panel per joint (w and ŵ [rad/s²], or [m/s²] for a prismatic joint, eq. 45 and eq. 26), then ‖θ̂‖ over time. The y axes
     fit the data after the first tenth of the run, so the initial transient does not flatten
     the learned part (it is drawn, and may leave the axis).
     """
@@ -134,6 +139,7 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
     height = 1.9 * (nv + 1) + 0.9  # [in]: the panels, then 0.9 in for the title and legend
     fig, axes = plt.subplots(nv + 1, 1, figsize=(7, height), sharex=True, squeeze=False)
     late = result.t >= result.t[0] + 0.1 * result.duration
+    acceleration = JointUnits.of_result(result).of("acceleration")
     for i, name in enumerate(result.joint_names):
         ax = axes[i, 0]
         ax.plot(result.t, d["w"][:, i], color="0.55", linewidth=1.6, label="w (true, eq. 45)")
@@ -144,7 +150,7 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
             lo, hi = float(vals.min()), float(vals.max())
             pad = 0.1 * (hi - lo) or 1e-9
             ax.set_ylim(lo - pad, hi + pad)
-        ax.set_ylabel(f"{name}\n[rad/s²]")
+        ax.set_ylabel(f"{name}\n[{acceleration[i]}]")
         ax.grid(True, alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     ax = axes[nv, 0]

@@ -18,6 +18,7 @@ import numpy as np
 from . import metrics
 from .io import write_text
 from .simulation import SimulationResult
+from .units import METRIC_UNITS, JointUnits
 from .task_report import (
     TASK_COLUMNS,
     task_csv_cells,
@@ -26,15 +27,35 @@ from .task_report import (
     write_task_report,
 )
 
-#: Table columns: (header with unit, metrics.summary key); no "|" in a header (it would split a
-#: Markdown cell).
-COLUMNS = (("IAE [rad·s]", "iae"), ("ITAE [rad·s²]", "itae"), ("ISV [N²·m²·s]", "isv"),
-           ("RMS e after settle [rad]", "rms_error"), ("max abs e after settle [rad]", "max_error"),
-           ("chattering [N·m/s]", "chattering"), ("max abs τ [N·m]", "max_torque"))
+#: Table columns: (name, metrics.summary key); no "|" in a name (it would split a Markdown
+#: cell). The unit follows the name in the header (:func:`columns`).
+NAMES = (("IAE", "iae"), ("ITAE", "itae"), ("ISV", "isv"), ("RMS e after settle", "rms_error"),
+         ("max abs e after settle", "max_error"), ("chattering", "chattering"),
+         ("max abs τ", "max_torque"))
+
+
+def columns(unit: str | None) -> tuple[tuple[str, str], ...]:
+    """(header, key) of each column: the name with the unit of joints in ``unit`` (``"rad"``
+    or ``"m"``); the bare name for ``None`` (a table of joints in both: each value then says
+    its unit).
+    """
+    return tuple((name if unit is None else f"{name} [{METRIC_UNITS[unit][key]}]", key)
+                 for name, key in NAMES)
+
+
+#: The columns of a table of revolute joints: (header with unit, metrics.summary key).
+COLUMNS = columns("rad")
+
+
+def _unit_of(rows: Sequence[Mapping[str, Any]]) -> str | None:
+    """The position unit every row shares (rad if there are none), or None if they differ."""
+    found = {r.get("position_unit", "rad") for r in rows}
+    return found.pop() if len(found) == 1 else None if found else "rad"
 
 
 def table_rows(results: Mapping[str, SimulationResult], settle: float) -> list[dict[str, Any]]:
-    """One row per (label, joint): ``label``, ``joint``, ``settle_s`` and each :data:`COLUMNS` key.
+    """One row per (label, joint): ``label``, ``joint``, ``settle_s``, each :data:`NAMES` key and
+    ``position_unit`` (the joint's, ``"rad"`` or ``"m"``: :mod:`ftnn.units`).
 
     ``settle`` [s] is the start of the RMS/max error window (at most half of each run).
     """
@@ -46,25 +67,32 @@ def table_rows(results: Mapping[str, SimulationResult], settle: float) -> list[d
         m = metrics.summary(res, settle=window)
         for i, joint in enumerate(res.joint_names):
             rows.append({"label": label, "joint": joint, "settle_s": window,
-                         **{key: m[key][i] for _, key in COLUMNS}})
+                         **{key: m[key][i] for _, key in NAMES},
+                         "position_unit": m.units.position[i]})
     return rows
 
 
 def table_markdown(rows: list[dict[str, Any]],
                    task: Sequence[Mapping[str, Any]] = ()) -> str:
-    """The rows as a Markdown table (4 significant digits), then the ``task`` rows
+    """The rows as a Markdown table (4 significant digits), units in the headers (in each cell
+    where the joints' units differ), then the ``task`` rows
     (:func:`ftnn.task_report.task_rows`) in their own section when there are any.
     """
-    head = ["controller", "joint", *(h for h, _ in COLUMNS)]
+    unit = _unit_of(rows)
+    head = ["controller", "joint", *(h for h, _ in columns(unit))]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["label"], r["joint"], *(f"{r[key]:.4g}" for _, key in COLUMNS)]
+        own = METRIC_UNITS[r.get("position_unit", "rad")]
+        cells = [r["label"], r["joint"], *(f"{r[key]:.4g}" + ("" if unit else f" {own[key]}")
+                                           for _, key in NAMES)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join([*lines, *task_section(task)]) + "\n"
 
 
 def table_csv(rows: list[dict[str, Any]], task: Sequence[Mapping[str, Any]] = ()) -> str:
-    """The rows as CSV (full precision), with the error window ``settle [s]``. With ``task`` rows
+    """The rows as CSV (full precision), with the error window ``settle [s]``; units in the
+    headers, or, where the joints' units differ, in a ``<name> unit`` column after each value.
+    With ``task`` rows
     (:func:`ftnn.task_report.task_rows`) the header gains the task columns (mm, mrad), empty in
     the joint rows, and each task row follows the joint rows with ``task: FRAME`` as its joint
     and empty joint columns.
@@ -72,13 +100,20 @@ def table_csv(rows: list[dict[str, Any]], task: Sequence[Mapping[str, Any]] = ()
     extra = [h for h, _, _ in TASK_COLUMNS] if task else []
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["controller", "joint", "settle [s]", *(h for h, _ in COLUMNS), *extra])
+    unit = _unit_of(rows)
+    heads = [h for h, _ in columns(unit)]
+    if unit is None:
+        heads = [c for h in heads for c in (h, f"{h} unit")]
+    writer.writerow(["controller", "joint", "settle [s]", *heads, *extra])
     for r in rows:
-        writer.writerow([r["label"], r["joint"], repr(r["settle_s"]),
-                         *(repr(float(r[key])) for _, key in COLUMNS), *([""] * len(extra))])
+        own = METRIC_UNITS[r.get("position_unit", "rad")]
+        values = [c for _, key in NAMES
+                  for c in (repr(float(r[key])), *([own[key]] if unit is None else []))]
+        writer.writerow([r["label"], r["joint"], repr(r["settle_s"]), *values,
+                         *([""] * len(extra))])
     for t in task:
         writer.writerow([t["label"], f"task: {t['frame']}", repr(t["settle_s"]),
-                         *([""] * len(COLUMNS)), *task_csv_cells(t)])
+                         *([""] * len(heads)), *task_csv_cells(t)])
     return buf.getvalue()
 
 
@@ -89,12 +124,13 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
     ``torque.png`` and, for each result with a network estimate (nnftc), ``network_<label>.png``
     into ``out_dir`` (created; a label's characters other than letters, digits, ``.``, ``-`` and
     ``_`` become ``_`` in the name).
+    Units follow each joint's type (the first result's :meth:`JointUnits.of_result`).
     For task-space runs also ``task.md``, ``task.csv`` and ``task.png`` (:mod:`ftnn.task_report`).
 
     Args:
         out_dir: The folder.
         results: Label → result, all on one robot (a diverged run's partial result is fine).
-        effort_limits: The robot's effort limits (nv,) [N·m], drawn on the torque figure
+        effort_limits: The robot's effort limits (nv,) [N·m or N], drawn on the torque figure
             (None: not drawn).
         settle: Start of the RMS/max error window [s] (at most half of each run).
         title: Prefix of the figure titles (robot, scenario).
@@ -120,11 +156,16 @@ def write_report(out_dir: str | Path, results: Mapping[str, SimulationResult],
     # rest of the run on axes fitted after it, as in Fig. 4 of ftnn paper
     duration = max(r.duration for r in shown.values())
     early = min(0.05, 0.1 * duration) if duration > 0 else None
-    files["error.png"] = plot_joint_signals(shown, "error", "e [rad]",
+    units = JointUnits.of_result(next(iter(shown.values())))
+    files["error.png"] = plot_joint_signals(shown, "error",
+                                            [f"e [{u}]" for u in units.of("position")],
                                             f"{prefix}tracking error e = q − q_d",
                                             out / "error.png", ylim_after=early, transient=early)
+    effort = {"rad": "torque", "m": "force"}
     files["torque.png"] = plot_joint_signals(
-        shown, "tau_applied", "τ [N·m]", f"{prefix}applied torque (dashed: effort limits)",
+        shown, "tau_applied", [f"τ [{u}]" for u in units.of("effort")],
+        f"{prefix}applied {' and '.join(effort[u] for u in units.groups())} (dashed: effort "
+        "limits)",
         out / "torque.png", ylim_after=early, transient=early,
         limits=None if effort_limits is None else np.asarray(effort_limits, dtype=float))
     files.update(write_task_report(out, shown, settle, prefix.rstrip(": ")))
