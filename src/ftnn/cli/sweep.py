@@ -110,6 +110,17 @@ def command(args: argparse.Namespace) -> int:
             return 128 + exc.signum
 
 
+def _metric_units(base: Scenario) -> dict[str, str]:
+    """Each metric column of the sweep's rows → its unit, from the robot's joint types."""
+    from ..robot import load_robot
+    from ..sweep.runs import metric_units
+    from ..units import JointUnits
+
+    robot = load_robot(base.robot, lock=base.lock, lock_grippers=base.lock_grippers,
+                       strict=base.strict_urdf)
+    return metric_units(JointUnits.of_model(robot.model))
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from ..io import check_writable
     from ..simulation import available_memory
@@ -176,10 +187,12 @@ def _sweep(args: argparse.Namespace) -> int:
         "workers": result.workers, "modes": result.modes, "single_because": singles,
         "wall_s": result.wall_s, **timing(result.wall_s, cpu, result.simulated_s, before, after),
     }
+    units = _metric_units(first)
+    meta["units"] = units
     files = write_tables(result.rows, result.summary, out, meta)
     if result.rows:
         files["figure"] = robustness_figure(
-            result.rows, out / "robustness.png",
+            result.rows, out / "robustness.png", units=units,
             title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
                   "band ±1 std, dashed worst")
     note = diverged_note(result.summary)
@@ -205,7 +218,12 @@ def _sweep(args: argparse.Namespace) -> int:
     if result.rows:
         print("runs: " + ", ".join(f"{v} {how.get(k, k)}" for k, v in result.modes.items())
               + "".join(f"; one at a time because {why}" for why in singles))
-        print(summary_markdown(result.summary))
+        print(summary_markdown(result.summary, units=units))
+        same = sum(bool(e.get("identical")) for e in result.summary)
+        if same:
+            print(f"{same} of {len(result.summary)} groups: every seed gave the same run "
+                  "(nothing random differs there, e.g. perturbation 0 without noise): one "
+                  "value, not a sample")
     if note:
         print(note)
     if meta["wall_per_run_s"] is not None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,20 +11,36 @@ import numpy as np
 from ..io import atomic_write
 from ..plotting import _plt
 from .runs import METRICS
+from .summary import metric_names
 
-#: Axis labels of the metrics the figure shows by default.
-LABELS = {"rms_error": "RMS error after the settling window [rad]",
-          "iae": "IAE, summed over joints [rad·s]"}
+#: Axis labels of the metrics the figure shows by default (the unit follows).
+LABELS = {"rms_error": "RMS error after the settling window",
+          "iae": "IAE, summed over joints"}
+
+
+def axis_label(column: str, units: Mapping[str, str] | None = None) -> str:
+    """A metric column's axis label: its meaning, which joints (per unit), and its unit."""
+    base, _, kind = column.rpartition("_")
+    metric, joints = (base, f", {kind} joints") if base in METRICS else (column, "")
+    unit = (units or {}).get(column)
+    return LABELS.get(metric, METRICS[metric]) + joints + (f" [{unit}]" if unit else "")
 
 
 def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
-                      metrics: Sequence[str] = ("rms_error", "iae"), title: str = "") -> Path:
-    """Each of ``metrics`` (columns) against the perturbation level, one row of panels per
-    disturbance amplitude: each run a dot (spread sideways per controller), the mean a line,
-    ±1 std a band, the worst case a dashed line; one colour per controller; log scale when a
-    panel's values span more than a decade. Written atomically as a PNG.
+                      metrics: Sequence[str] = ("rms_error", "iae"), title: str = "",
+                      units: Mapping[str, str] | None = None) -> Path:
+    """Each of ``metrics`` (columns; a robot mixing units has one per unit of each, e.g.
+    ``iae_revolute`` and ``iae_prismatic``) against the perturbation level, one row of panels
+    per disturbance amplitude: each run a dot (spread sideways per controller), the mean a
+    line, ±1 std a band, the worst case a dashed line; one colour per controller; log scale
+    when a panel's values span more than a decade. Where a level's runs are identical (every
+    seed gives the same value) it is one value, drawn as an open square; the band has no
+    width there (its std is 0: no error bar pretends to a spread).
+    ``units`` (column → unit) labels the axes. Written atomically as a PNG.
     """
     plt = _plt()
+    names = metric_names(rows)
+    metrics = [c for m in metrics for c in names if c == m or c.rpartition("_")[0] == m]
     amplitudes = list(dict.fromkeys(r["amplitude"] for r in rows))
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     levels_all = sorted({r["perturb"] for r in rows})
@@ -43,15 +59,20 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
                 shift = 0.12 * step * (i - 0.5 * (len(controllers) - 1))
                 ax.plot([r["perturb"] + shift for r in ok], [r[metric] for r in ok], ".",
                         color=color, alpha=0.3, ms=3)
-                stats = []
+                stats, same = [], []
                 for level in levels:
                     x = np.array([r[metric] for r in ok if r["perturb"] == level])
                     stats.append((x.mean(), x.std(), x.max()) if x.size else (np.nan,) * 3)
+                    same.append(x.size > 1 and bool(np.all(x == x[0])))
                 mean, std, worst = (np.array(s) for s in zip(*stats))
+                alike = np.array(same, dtype=bool)
                 lost = {k: sum(r["status"] == k for r in runs) for k in ("diverged", "failed")}
                 said = ", ".join(f"{v} {k}" for k, v in lost.items() if v)
                 ax.plot(levels, mean, "-o", color=color, ms=4,
                         label=f"{name} mean" + (f" ({said})" if said else ""))
+                if alike.any():
+                    ax.plot(np.array(levels)[alike], mean[alike], "s", color=color, ms=6,
+                            mfc="white", label=f"{name}: identical runs")
                 low = np.maximum(mean - std, 0.5 * mean if log else 0.0)
                 ax.fill_between(levels, low, mean + std, color=color, alpha=0.15)
                 ax.plot(levels, worst, "--", color=color, lw=1, label=f"{name} worst")
@@ -63,7 +84,7 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
                                                    if k),
                     transform=ax.transAxes, va="top", fontsize=8, color="0.3")
             ax.set_xlabel("perturbation level of the nominal inertias")
-            ax.set_ylabel(LABELS.get(metric, METRICS[metric]), fontsize=9)
+            ax.set_ylabel(axis_label(metric, units), fontsize=9)
             if len(amplitudes) > 1 or amp is not None:
                 ax.set_title(f"disturbance amplitude {amp:g} N·m" if amp is not None else
                              "the scenario's disturbance", fontsize=9)

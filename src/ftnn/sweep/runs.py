@@ -20,35 +20,63 @@ from .. import metrics
 from ..errors import SimulationDiverged
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import Divergence, simulate_batch
+from ..units import KIND, METRIC_UNITS, JointUnits
 from ..validation import strict_keywords
 from .engines import report, reporting
 from .plan import RunSpec
 
-#: The metrics of a run's row: name → meaning and unit (joint values reduced as stated).
+#: The metrics of a run's row: name → meaning (joint values reduced as stated; the unit is
+#: the joints', :func:`metric_units`). On a robot mixing units each is given per unit, as
+#: ``<name>_revolute`` and ``<name>_prismatic`` (:func:`metric_columns`): nothing adds m to rad.
 METRICS: dict[str, str] = {
-    "rms_error": "RMS tracking error over every joint after the settling window [rad]",
-    "max_error": "largest |e| of any joint after the settling window [rad]",
-    "iae": "IAE, eq. (48), summed over joints [rad·s]",
-    "itae": "ITAE, eq. (49), summed over joints [rad·s²]",
-    "isv": "ISV, eq. (50), summed over joints [N²·m²·s]",
-    "chattering": "total variation of τ per second, summed over joints [N·m/s]",
-    "max_torque": "largest |τ| applied to any joint [N·m]",
+    "rms_error": "RMS tracking error over every joint after the settling window",
+    "max_error": "largest |e| of any joint after the settling window",
+    "iae": "IAE, eq. (48), summed over joints",
+    "itae": "ITAE, eq. (49), summed over joints",
+    "isv": "ISV, eq. (50), summed over joints",
+    "chattering": "total variation of τ per second, summed over joints",
+    "max_torque": "largest |τ| applied to any joint",
 }
 
 
-def trace_metrics(trace: metrics.Trace) -> dict[str, float]:
-    """The :data:`METRICS` of one run, from :mod:`ftnn.metrics`."""
+def metric_columns(units: JointUnits | None = None) -> dict[str, tuple[str, str, list[int] | None]]:
+    """A row's metric columns for joints in ``units`` (default: one unit): column → (metric,
+    position unit, the joints it reduces over; None: all). One column per metric where the
+    joints share a unit, else one per metric and unit, named ``<metric>_<joint kind>``.
+    """
+    if units is None or units.uniform:
+        unit = units.position[0] if units is not None and units.position else "rad"
+        return {m: (m, unit, None) for m in METRICS}
+    return {f"{m}_{KIND[u]}": (m, u, idx) for m in METRICS for u, idx in units.groups().items()}
+
+
+def metric_units(units: JointUnits | None = None) -> dict[str, str]:
+    """Each metric column of :func:`metric_columns` → its unit (``rms_error`` → ``rad``...)."""
+    return {col: METRIC_UNITS[unit][m] for col, (m, unit, _) in metric_columns(units).items()}
+
+
+def is_metric(column: str) -> bool:
+    """True for a metric column of any robot (``iae``, ``iae_prismatic``, ...)."""
+    base, _, kind = column.rpartition("_")
+    return column in METRICS or (base in METRICS and kind in KIND.values())
+
+
+def trace_metrics(trace: metrics.Trace, units: JointUnits | None = None) -> dict[str, float]:
+    """The :data:`METRICS` of one run, from :mod:`ftnn.metrics`, per unit of ``units``
+    (:func:`metric_columns`).
+    """
     settle = metrics.settle_window(trace.duration)
-    rms = metrics.rms_error(trace, settle)
-    return {
-        "rms_error": float(np.sqrt(np.mean(rms**2))),
-        "max_error": float(metrics.max_error(trace, settle).max()),
-        "iae": float(metrics.iae(trace).sum()),
-        "itae": float(metrics.itae(trace).sum()),
-        "isv": float(metrics.isv(trace).sum()),
-        "chattering": float(metrics.chattering(trace).sum()),
-        "max_torque": float(np.abs(trace.tau_applied).max()),
-    }
+    per_joint = {"rms_error": metrics.rms_error(trace, settle),
+                 "max_error": metrics.max_error(trace, settle), "iae": metrics.iae(trace),
+                 "itae": metrics.itae(trace), "isv": metrics.isv(trace),
+                 "chattering": metrics.chattering(trace),
+                 "max_torque": np.abs(trace.tau_applied).max(axis=0)}
+    out = {}
+    for col, (m, _, idx) in metric_columns(units).items():
+        x = per_joint[m] if idx is None else per_joint[m][idx]
+        out[col] = float(np.sqrt(np.mean(x**2)) if m == "rms_error" else
+                         x.max() if m.startswith("max") else x.sum())
+    return out
 
 
 @strict_keywords
@@ -66,14 +94,16 @@ class Clock:
 
 
 def row(spec: RunSpec, trace: metrics.Trace | None, mode: str, times: tuple[float, float], *,
-        divergence: Divergence | None = None, message: str = "") -> dict[str, Any]:
-    """The table row of a run: its parameters, status, metrics (NaN unless the run went to its
-    end: ``trace`` given without a ``divergence``), wall and CPU time (for a batched run: its
-    share of the batch's); ``message`` defaults to the divergence's.
+        divergence: Divergence | None = None, message: str = "",
+        units: JointUnits | None = None) -> dict[str, Any]:
+    """The table row of a run: its parameters, status, metrics per unit of ``units`` (NaN
+    unless the run went to its end: ``trace`` given without a ``divergence``), wall and CPU
+    time (for a batched run: its share of the batch's); ``message`` defaults to the
+    divergence's.
     """
     ok = trace is not None and divergence is None
-    values = trace_metrics(trace) if ok and trace is not None else dict.fromkeys(
-        METRICS, float("nan"))
+    values = trace_metrics(trace, units) if ok and trace is not None else dict.fromkeys(
+        metric_columns(units), float("nan"))
     return {"index": spec.index, "controller": spec.label, "perturb": spec.perturb,
             "amplitude": spec.amplitude, "seed": spec.seed,
             "status": "ok" if ok else "diverged",
@@ -120,7 +150,8 @@ def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
     progress.finish(steps(spec))
     if save_dir is not None and result is not None:
         result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
-    return row(spec, result, "single", clock.split(), divergence=divergence)
+    return row(spec, result, "single", clock.split(), divergence=divergence,
+               units=JointUnits.of_model(setup.robot.model))
 
 
 @strict_keywords
@@ -170,7 +201,8 @@ def run_job(job: Job) -> list[dict[str, Any]]:
                 progress=progress.callback())
             progress.finish(steps(job.specs[0]))
             times = clock.split(len(job.specs))
-            return [row(s, t, "batched", times, divergence=t.divergence)
+            units = JointUnits.of_model(setups[0].robot.model)
+            return [row(s, t, "batched", times, divergence=t.divergence, units=units)
                     for s, t in zip(job.specs, traces)]
     return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
 

@@ -25,7 +25,7 @@ from typing import Any
 from ..errors import OutputError, ParameterError, SweepTooLargeError
 from ..io import json_ready, write_text
 from ..validation import strict_keywords
-from .runs import METRICS
+from .runs import METRICS, is_metric
 
 #: Files of a sweep folder kept between sessions.
 PLAN_FILE, ROWS_FILE = "plan.json", "rows.jsonl"
@@ -45,7 +45,7 @@ def encode(rows: Iterable[Mapping[str, Any]]) -> bytes:
 
 def _decode(line: bytes) -> dict[str, Any]:
     r: dict[str, Any] = json.loads(line)
-    for m in METRICS:  # a diverged or failed run's metrics were NaN
+    for m in [k for k in r if is_metric(k)] or METRICS:  # a diverged or failed run's were NaN
         if r.get(m) is None:
             r[m] = math.nan
     return r

@@ -7,18 +7,33 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..io import json_ready, write_text
-from .runs import METRICS
+from .runs import METRICS, is_metric
 
-#: The columns of the per-run table, in order.
+#: The columns of the per-run table, in order (on a robot whose joints share one unit; a mixed
+#: robot's metrics are per unit: :func:`run_columns`).
 COLUMNS = ("index", "controller", "perturb", "amplitude", "seed", "status", "diverged_at",
            *METRICS, "mode", "wall_s", "cpu_s")
+
+
+def metric_names(rows: Iterable[dict[str, Any]]) -> list[str]:
+    """The metric columns of ``rows`` (:func:`ftnn.sweep.runs.metric_columns`), in the order
+    first met, those of finished runs first (a failed run's row has the plain names).
+    """
+    rows = list(rows)
+    ok = [k for r in rows if r["status"] == "ok" for k in r if is_metric(k)]
+    return list(dict.fromkeys(ok or [k for r in rows for k in r if is_metric(k)] or METRICS))
+
+
+def run_columns(rows: Sequence[dict[str, Any]]) -> tuple[str, ...]:
+    """The columns of the per-run table of ``rows``: :data:`COLUMNS` with their metrics."""
+    return (*COLUMNS[:7], *metric_names(rows), *COLUMNS[-3:])
 
 
 def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -27,8 +42,13 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     Each has ``runs`` (finished rows), ``diverged`` and ``failed`` (lost with their worker)
     counts and per metric ``<m>_mean``, ``<m>_std`` (population standard deviation over the
     runs that did not diverge) and ``<m>_worst`` (the largest: every metric is better
-    smaller); None, never NaN, where no run of the group is ok.
+    smaller); None, never NaN, where no run of the group is ok. ``identical`` is True where
+    two or more runs are ok and every metric of theirs is the same (a level at which nothing
+    random differs between the seeds, e.g. perturbation 0 without noise): one value, not a
+    sample.
     """
+    rows = list(rows)
+    names = metric_names(rows)
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault((r["controller"], r["perturb"], r["amplitude"]), []).append(r)
@@ -39,11 +59,14 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
                                  "amplitude": amplitude, "runs": len(members),
                                  "diverged": sum(r["status"] == "diverged" for r in members),
                                  "failed": sum(r["status"] == "failed" for r in members)}
-        for m in METRICS:
-            x = np.array([r[m] for r in ok], dtype=float)
+        same = len(ok) > 1
+        for m in names:
+            x = np.array([r.get(m, np.nan) for r in ok], dtype=float)
             entry[f"{m}_mean"] = float(x.mean()) if x.size else None
             entry[f"{m}_std"] = float(x.std()) if x.size else None
             entry[f"{m}_worst"] = float(x.max()) if x.size else None
+            same = same and bool(np.all(x == x[0]))
+        entry["identical"] = same
         out.append(entry)
     return out
 
@@ -77,9 +100,10 @@ def write_tables(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any
     out.mkdir(parents=True, exist_ok=True)
     summary_cols = list(summary[0]) if summary else []
     files = {"runs": out / "runs.csv", "summary": out / "summary.csv", "json": out / "sweep.json"}
-    texts = {"runs": _csv(rows, COLUMNS), "summary": _csv(summary, summary_cols),
+    columns = run_columns(rows)
+    texts = {"runs": _csv(rows, columns), "summary": _csv(summary, summary_cols),
              "json": json.dumps(json_ready({**meta, "summary": list(summary),
-                                            "runs": [{k: r[k] for k in (*COLUMNS, "message")}
+                                            "runs": [{k: r.get(k) for k in (*columns, "message")}
                                                      for r in rows]}),
                                 indent=1, allow_nan=False) + "\n"}
     for key, path in files.items():
@@ -88,16 +112,29 @@ def write_tables(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any
 
 
 def summary_markdown(summary: Sequence[dict[str, Any]],
-                     metrics: Sequence[str] = ("rms_error", "max_error", "iae", "isv")) -> str:
-    """The summary as a Markdown table: mean ± std (worst) of each of ``metrics``."""
-    head = "| controller | perturb | amplitude [N·m] | runs | diverged | " + " | ".join(
-        f"{m} mean ± std (worst)" for m in metrics) + " |"
-    lines = [head, "|" + "---|" * (5 + len(metrics))]
+                     metrics: Sequence[str] = ("rms_error", "max_error", "iae", "isv"),
+                     units: Mapping[str, str] | None = None) -> str:
+    """The summary as a Markdown table: mean ± std (worst) of each of ``metrics`` (each as
+    many columns as the summary has units of it: ``iae_revolute``, ``iae_prismatic``), with
+    its unit from ``units`` (column → unit, :func:`ftnn.sweep.runs.metric_units`; default
+    none said). A group of identical runs (``identical``) shows its one value, "(identical)".
+    The amplitude is in the joints' effort units (N·m, N).
+    """
+    units = units or {}
+    present = [k[:-5] for k in (summary[0] if summary else {}) if k.endswith("_mean")]
+    shown = [c for m in metrics for c in present if c == m or c.rpartition("_")[0] == m] or [
+        m for m in metrics if not present]
+    efforts = [units[c] for c in units if c.partition("_")[0] == "max" and "torque" in c]
+    effort = " or ".join(dict.fromkeys(efforts)) or "N·m"
+    head = f"| controller | perturb | amplitude [{effort}] | runs | diverged | " + " | ".join(
+        f"{m}{f' [{units[m]}]' if m in units else ''} mean ± std (worst)" for m in shown) + " |"
+    lines = [head, "|" + "---|" * (5 + len(shown))]
     for e in summary:
         amp = "scenario's" if e["amplitude"] is None else f"{e['amplitude']:g}"
-        cells = ["no run ok" if e[m + "_mean"] is None else
+        cells = ["no run ok" if e.get(m + "_mean") is None else
+                 f"{e[m + '_mean']:.4g} (identical)" if e.get("identical") else
                  f"{e[m + '_mean']:.4g} ± {e[m + '_std']:.2g} ({e[m + '_worst']:.4g})"
-                 for m in metrics]
+                 for m in shown]
         diverged = f"{e['diverged']}" + (f" (+{e['failed']} failed)" if e["failed"] else "")
         lines.append(f"| {e['controller']} | {e['perturb']:g} | {amp} | {e['runs']} | "
                      f"{diverged} | " + " | ".join(cells) + " |")
