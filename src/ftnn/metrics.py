@@ -232,7 +232,8 @@ class Summary(dict[str, Any]):
     :meth:`unit_lists`). For NNFTC only (not keys otherwise; the attributes are then
     None): ``residual_ratio`` per joint, ``residual_ratio_all`` and ``residual_window_s`` [s]
     (:func:`network_residual`). Always ``sensors`` (the measurement model, one line) and
-    ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints and ``units`` gives their units (neither is a key).
+    ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints and ``units``
+    gives their units (neither is a key).
     """
 
     iae: _Index[list[float]] = _Index()

@@ -29,7 +29,8 @@ def _plt() -> Any:
 
 
 def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str,
-                       ylabel: str | Sequence[str], title: str, path: str | Path, ylim_after: float | None = None, *,
+                       ylabel: str | Sequence[str], title: str, path: str | Path,
+                       ylim_after: float | None = None, *,
                        limits: np.ndarray | None = None, transient: float | None = None) -> Path:
     """One panel per joint with ``signal`` (a result array name) of every labelled result.
 
@@ -126,9 +127,9 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
 
     The default ``title`` names the robot and the run's ``label`` (default its controller).
 
-    One panel per joint (w and ŵ [rad/s²], or [m/s²] for a prismatic joint, eq. 45 and eq. 26), then ‖θ̂‖ over time. The y axes
-    fit the data after the first tenth of the run, so the initial transient does not flatten
-    the learned part (it is drawn, and may leave the axis).
+    One panel per joint (w and ŵ [rad/s²], or [m/s²] for a prismatic joint, eq. 45 and eq. 26),
+    then ‖θ̂‖ over time. The y axes fit the data after the first tenth of the run, so the
+    initial transient does not flatten the learned part (it is drawn, and may leave the axis).
     """
     d = result.diagnostics
     if "w" not in d or "w_hat" not in d:

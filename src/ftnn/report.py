@@ -18,7 +18,6 @@ import numpy as np
 from . import metrics
 from .io import write_text
 from .simulation import SimulationResult
-from .units import METRIC_UNITS, JointUnits
 from .task_report import (
     TASK_COLUMNS,
     task_csv_cells,
@@ -26,6 +25,7 @@ from .task_report import (
     task_section,
     write_task_report,
 )
+from .units import METRIC_UNITS, JointUnits
 
 #: Table columns: (name, metrics.summary key); no "|" in a name (it would split a Markdown
 #: cell). The unit follows the name in the header (:func:`columns`).

@@ -106,11 +106,11 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
     nv = next((len(r["metrics"]["iae"]) for r in rows if r["status"] == "ok"), 0)
     units = JointUnits(position=("rad",) * nv) if units is None else units
     if units.uniform:
-        unit = METRIC_UNITS[units.position[0] if units.position else "rad"]
+        one = METRIC_UNITS[units.position[0] if units.position else "rad"]
         lines = [heading,
-                 f"| controller | status | IAE [{unit['iae']}] | ITAE [{unit['itae']}] | ISV "
-                 f"[{compact(unit['isv'])}] | RMS e after {settle:g} s [{unit['rms_error']}] | "
-                 f"chattering [{unit['chattering']}] | max abs τ [{unit['max_torque']}] | "
+                 f"| controller | status | IAE [{one['iae']}] | ITAE [{one['itae']}] | ISV "
+                 f"[{compact(one['isv'])}] | RMS e after {settle:g} s [{one['rms_error']}] | "
+                 f"chattering [{one['chattering']}] | max abs τ [{one['max_torque']}] | "
                  "µs/step |",
                  "|---|---|---|---|---|---|---|---|---|"]
     else:
@@ -170,7 +170,7 @@ def sums_by_unit(m: Mapping[str, Any], units: JointUnits) -> dict[str, dict[str,
     """
     out = {}
     for unit, idx in units.groups().items():
-        def pick(key: str) -> list[float]:
+        def pick(key: str, idx: list[int] = idx) -> list[float]:
             return [float(m[key][i]) for i in idx]
 
         out[unit] = {"iae": sum(pick("iae")), "itae": sum(pick("itae")), "isv": sum(pick("isv")),

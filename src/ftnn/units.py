@@ -20,6 +20,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pinocchio as pin
 
 from .errors import ParameterError
@@ -126,7 +127,7 @@ class JointUnits:
         """
         return {k: self.of(k) for k in keys if k in METRIC_UNITS["rad"]}
 
-    def by_group(self, values: Sequence[float]) -> dict[str, list[float]]:
+    def by_group(self, values: Sequence[float] | np.ndarray) -> dict[str, list[float]]:
         """Per-joint ``values`` split by :meth:`groups`: position unit → its joints' values."""
         return {u: [float(values[i]) for i in idx] for u, idx in self.groups().items()}
 

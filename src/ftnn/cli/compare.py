@@ -160,14 +160,17 @@ def _live(args: argparse.Namespace) -> int:
 
 def _plant_note(scenarios: list[Scenario], rows: list[dict[str, Any]], settle: float) -> str:
     """The closing note of a compare on another plant: each controller's RMS error there
-    against the same scenario on ftnn's own plant (run here, without a progress bar).
+    against the same scenario on ftnn's own plant (run here, without a progress bar); per unit
+    on a robot mixing units.
     """
     import numpy as np
 
     from .. import metrics
     from ..scenario import run
+    from ..units import JointUnits
 
     parts = []
+    units = JointUnits(position=("rad",))
     for s, row in zip(scenarios, rows):
         if row["status"] != "ok":
             continue
@@ -177,9 +180,16 @@ def _plant_note(scenarios: list[Scenario], rows: list[dict[str, Any]], settle: f
             parts.append(f"{row['controller']} diverged there")
             continue
         window = metrics.settle_window(native.duration, settle)
-        ours = float(np.sqrt(np.mean(np.square(metrics.rms_error(native, window)))))
-        theirs = float(np.sqrt(np.mean(np.square(row["metrics"]["rms_error"]))))
-        parts.append(f"{row['controller']} {ours:.3g} ({theirs / ours:.3f}x here)")
+        units = JointUnits.of_result(native)
+        ours = units.by_group(metrics.rms_error(native, window))
+        theirs = units.by_group(row["metrics"]["rms_error"])
+        said = []
+        for u in ours:
+            mine, other = (float(np.sqrt(np.mean(np.square(x[u])))) for x in (ours, theirs))
+            said.append(f"{mine:.3g}" + ("" if units.uniform else f" {u}")
+                        + f" ({other / mine:.3f}x here)")
+        parts.append(f"{row['controller']} {', '.join(said)}")
+    unit = "" if not parts or not units.uniform else f" [{units.position[0]}]"
     return (f"On ftnn's own plant ({DEFAULT_PLANT}) the same scenarios give RMS e after "
-            f"{settle:g} s [rad]: " + ", ".join(parts) + " (docs/external_loop.md lists where "
+            f"{settle:g} s{unit}: " + ", ".join(parts) + " (docs/external_loop.md lists where "
             "the plants differ)")
