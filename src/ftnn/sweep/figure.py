@@ -13,17 +13,20 @@ from ..plotting import _plt
 from .runs import METRICS
 from .summary import metric_names
 
-#: Axis labels of the metrics the figure shows by default (the unit follows).
-LABELS = {"rms_error": "RMS error after the settling window",
-          "iae": "IAE, summed over joints"}
+#: Axis labels of the metrics the figure shows by default (``{joints}``: which joints; the
+#: unit follows).
+LABELS = {"rms_error": "RMS error of {joints} after the settling window",
+          "iae": "IAE, summed over {joints}"}
 
 
 def axis_label(column: str, units: Mapping[str, str] | None = None) -> str:
     """A metric column's axis label: its meaning, which joints (per unit), and its unit."""
     base, _, kind = column.rpartition("_")
-    metric, joints = (base, f", {kind} joints") if base in METRICS else (column, "")
+    metric, joints = (base, f"the {kind} joints") if base in METRICS else (column, "")
     unit = (units or {}).get(column)
-    return LABELS.get(metric, METRICS[metric]) + joints + (f" [{unit}]" if unit else "")
+    label = (LABELS[metric].format(joints=joints or "joints") if metric in LABELS
+             else METRICS[metric] + (f" ({joints})" if joints else ""))
+    return label + (f" [{unit}]" if unit else "")
 
 
 def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
