@@ -11,7 +11,7 @@ import numpy as np
 from ..io import atomic_write
 from ..plotting import _plt
 from .runs import METRICS
-from .summary import metric_names
+from .summary import identical, metric_names
 
 #: Axis labels of the metrics the figure shows by default (``{joints}``: which joints; the
 #: unit follows).
@@ -66,7 +66,7 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
                 for level in levels:
                     x = np.array([r[metric] for r in ok if r["perturb"] == level])
                     stats.append((x.mean(), x.std(), x.max()) if x.size else (np.nan,) * 3)
-                    same.append(x.size > 1 and bool(np.all(x == x[0])))
+                    same.append(identical(x))
                 mean, std, worst = (np.array(s) for s in zip(*stats))
                 alike = np.array(same, dtype=bool)
                 lost = {k: sum(r["status"] == k for r in runs) for k in ("diverged", "failed")}

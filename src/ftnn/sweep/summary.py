@@ -22,6 +22,13 @@ COLUMNS = ("index", "controller", "perturb", "amplitude", "seed", "status", "div
            *METRICS, "mode", "wall_s", "cpu_s")
 
 
+def identical(x: np.ndarray) -> bool:
+    """True for two or more values that are one value (equal to 1e-12 relative: the round-off
+    of a mean, never a spread a seed could make).
+    """
+    return x.size > 1 and bool(np.ptp(x) <= 1e-12 * np.max(np.abs(x)))
+
+
 def metric_names(rows: Iterable[dict[str, Any]]) -> list[str]:
     """The metric columns of ``rows`` (:func:`ftnn.sweep.runs.metric_columns`), in the order
     first met, those of finished runs first (a failed run's row has the plain names).
@@ -43,7 +50,8 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     counts and per metric ``<m>_mean``, ``<m>_std`` (population standard deviation over the
     runs that did not diverge) and ``<m>_worst`` (the largest: every metric is better
     smaller); None, never NaN, where no run of the group is ok. ``identical`` is True where
-    two or more runs are ok and every metric of theirs is the same (a level at which nothing
+    two or more runs are ok and every metric of theirs is the same (:func:`identical`; a level
+    at which nothing
     random differs between the seeds, e.g. perturbation 0 without noise): one value, not a
     sample.
     """
@@ -65,7 +73,7 @@ def summarize(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
             entry[f"{m}_mean"] = float(x.mean()) if x.size else None
             entry[f"{m}_std"] = float(x.std()) if x.size else None
             entry[f"{m}_worst"] = float(x.max()) if x.size else None
-            same = same and bool(np.all(x == x[0]))
+            same = same and identical(x)
         entry["identical"] = same
         out.append(entry)
     return out
