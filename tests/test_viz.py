@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from ftnn import viz
-from ftnn.errors import DimensionError, ParameterError
+from ftnn.errors import DimensionError, MissingMeshWarning, ParameterError
 from ftnn.robot import bundled_robots, load_robot
 from ftnn.scenario import Scenario, run
 
@@ -89,14 +89,33 @@ def test_missing_meshes_are_skipped_and_reported(tmp_path, panda):
     }
     robot = load_robot(_panda_copy(tmp_path, panda, broken))  # dynamics never need meshes
     assert robot.joint_names == panda.joint_names
-    geom, skipped = viz.visual_model(robot)
-    assert sorted(skipped) == sorted(
-        f"link '{link}': mesh '{name}' not found" for link, name in broken.items()
-    )
+    with pytest.warns(MissingMeshWarning) as caught:
+        drawn = viz.scene_geometry(robot)
+    lines = [f"link '{link}': mesh '{name}' not found" for link, name in broken.items()]
+    assert sorted(drawn.skipped) == sorted(lines)
+    # one warning per missing mesh, each saying how its kind of path is looked up
+    assert sorted(str(w.message).split(" (")[0] for w in caught) == sorted(
+        f"panda_broken.urdf: {line}" for line in lines)
+    hints = {str(w.message).split(" not found ")[1] for w in caught}
+    assert len(hints) == 2  # package:// (the search path) and the two file paths
+    assert any("--package-dir DIR or ROS_PACKAGE_PATH" in h for h in hints)
+    assert any(f"the URDF's folder {tmp_path}" in h for h in hints)
+    geom = drawn.model
     names = {o.name for o in geom.geometryObjects}
-    assert geom.ngeoms == 11 - 3
+    meshes = [o for o in geom.geometryObjects if o.meshPath.endswith(".dae")]
+    assert len(meshes) == 11 - 3
     assert "panda_link3_0" not in names and "panda_link4_0" in names  # found via ERD package root
     assert "panda_rightfinger_0" in names
+    # The links that lost their mesh, and only they, are drawn otherwise: the finger by its four
+    # collision boxes, the others (mesh collisions) from the kinematic tree.
+    assert drawn.from_collision == ("panda_leftfinger",)
+    assert sorted(drawn.from_tree) == ["panda_hand", "panda_link3"]
+    boxes = [o for o in geom.geometryObjects if o.name.startswith("panda_leftfinger_")]
+    assert len(boxes) == 4 and all(type(o.geometry).__name__ == "Box" for o in boxes)
+    tree = {o.name.split("_tree_")[0] for o in geom.geometryObjects if "_tree_" in o.name}
+    assert tree == {"panda_hand", "panda_link3"}
+    assert drawn.note() == (f"drawn from the kinematic tree: 3 of {drawn.links} links had no "
+                            "mesh (1 of them by its collision shapes)")
 
 
 def _ascii_stl(path):
@@ -118,10 +137,13 @@ def test_relative_and_file_uri_meshes_resolve(tmp_path):
         ET.SubElement(ET.SubElement(visual, "geometry"), "mesh", filename=filename)
     path = tmp_path / "arm.urdf"
     tree.write(path)
-    geom, skipped = viz.visual_model(load_robot(path))
+    with pytest.warns(MissingMeshWarning, match="no_such_pkg") as caught:
+        geom, skipped = viz.visual_model(load_robot(path))
+    assert len(caught) == 1
     assert skipped == ["link 'base_link': mesh 'package://no_such_pkg/meshes/base.stl' not found"]
     meshes = [o for o in geom.geometryObjects if o.meshPath.endswith(".stl")]
-    assert len(meshes) == 2 and geom.ngeoms == 4 + 2  # the primitives are kept
+    # the primitives are kept; base_link keeps its cylinder, so nothing is drawn in its place
+    assert len(meshes) == 2 and geom.ngeoms == 4 + 2
 
 
 # --------------------------------------------------------------------------- configurations

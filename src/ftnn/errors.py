@@ -127,6 +127,19 @@ class EffortLimitWarning(FtnnWarning):
     """
 
 
+class MissingMeshWarning(FtnnWarning):
+    """A ``<visual>`` mesh of a URDF that cannot be found: the viewer draws that link from the
+    kinematic tree instead (one warning per mesh, saying where ``package://`` paths are looked up
+    and how to add a folder).
+    """
+
+
+class SavedUrdfWarning(FtnnWarning):
+    """A saved run replayed from the URDF text it carries, because its robot's file moved,
+    changed or was deleted since the run.
+    """
+
+
 class WorkerDiedWarning(FtnnWarning):
     """A sweep's worker process died (killed, out of memory): the jobs it took with it run
     again (one line: how many).

@@ -243,7 +243,41 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
             diagnostics[key[5:]] = arr
     out["diagnostics"] = diagnostics
     out["provenance"] = _provenance(path, data.get("meta_provenance"))
+    for key in SAVED_URDF_KEYS:
+        if key in out["provenance"]:
+            check_saved_urdf(path, key, out["provenance"][key], names)
     return out
+
+
+#: The provenance keys that hold a URDF's text (written by :func:`ftnn.scenario.build.saved_urdfs`).
+SAVED_URDF_KEYS = ("urdf_text", "nominal_urdf_text")
+
+
+def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection[str]) -> None:
+    """Check that provenance ``key`` of the file at ``path`` is a URDF's text (XML whose root is
+    ``<robot>``) that has a moving joint named as each of ``joint_names``.
+
+    Raises:
+        ResultFileError: naming the file, the key and what is wrong.
+
+    """
+    import xml.etree.ElementTree as ET
+
+    where = f"provenance {key!r}"
+    if not isinstance(text, str):
+        raise _fail(path, f"{where} must be a URDF's text, got {type(text).__name__}")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise _fail(path, f"{where} is not a URDF: not XML ({exc})") from exc
+    if root.tag != "robot":
+        raise _fail(path, f"{where} is not a URDF: its root element is <{root.tag}>, not <robot>")
+    moving = {str(j.get("name")) for j in root.iter("joint")
+              if j.get("type") not in ("fixed", None)}
+    absent = [n for n in joint_names if n not in moving]
+    if absent:
+        raise _fail(path, f"{where} (robot {root.get('name')!r}) has no moving joint "
+                          f"{absent}, which the run has; its moving joints: {sorted(moving)}")
 
 
 def _provenance(path: Path, arr: np.ndarray | None) -> dict[str, Any]:

@@ -162,12 +162,16 @@ def view_flags(p: argparse.ArgumentParser) -> None:
                         f"{DEFAULT_HOLD:g})")
     p.add_argument("--open", action="store_true",
                    help="live replay: open the viewer in a web browser (and wait for it)")
+    p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
+                   help="a folder of ROS packages where package:// meshes are looked up "
+                        "(repeatable; also ROS_PACKAGE_PATH)")
 
 
 def view_options(args: argparse.Namespace) -> dict[str, Any]:
     """The keywords of :func:`ftnn.viz.playback.show` given by :func:`view_flags`."""
     return {"fps": args.fps, "speed": args.speed, "open_browser": args.open,
-            "hold": None if args.keep_open else args.hold}
+            "hold": None if args.keep_open else args.hold,
+            "package_dirs": list(getattr(args, "package_dir", []))}
 
 
 # -------------------------------------------------------------------------------- scenario

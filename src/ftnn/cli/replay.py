@@ -18,11 +18,16 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--html", metavar="FILE.html",
                    help="write a standalone animation instead of replaying live "
                         "(open it as FILE.html#t=SECONDS to show one instant)")
+    p.add_argument("--robot", metavar="PATH",
+                   help="draw this robot (a URDF path or a robot name) instead of the one saved "
+                        "in the run; its moving joints must be the run's")
     view_flags(p)
 
 
 def command(args: argparse.Namespace) -> int:
-    """``ftnn replay RUN.npz [--html FILE]``: the saved run live, or as an HTML file."""
+    """``ftnn replay RUN.npz [--html FILE] [--robot PATH]``: the saved run live, or as an HTML
+    file; its robot from the URDF text the run saved unless ``--robot`` names another.
+    """
     from ..errors import ResultFileError
     from ..io import check_writable
     from ..viz.playback import check_view_options, load_run, show
@@ -30,7 +35,7 @@ def command(args: argparse.Namespace) -> int:
     if args.html:
         check_writable(args.html)
     check_view_options(args.fps, args.speed, args.hold)
-    result, robot = load_run(args.run)
+    result, robot = load_run(args.run, robot=args.robot)
     if result.steps < 1:
         raise ResultFileError(f"{args.run}: the run has no step to show")
     with bars(args) as progress:

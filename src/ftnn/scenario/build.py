@@ -121,7 +121,29 @@ def provenance(setup: Setup) -> dict[str, Any]:
         parts.append(f"plant {s.plant}")
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
-            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts)}
+            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts),
+            **saved_urdfs(setup)}
+
+
+def saved_urdfs(setup: Setup) -> dict[str, Any]:
+    """The URDF texts a saved run carries, so that it replays after its files moved:
+    ``urdf_text`` (the robot's), ``nominal_urdf_text`` (the second URDF's, when the nominal model
+    came from one), and how the nominal was perturbed (``perturb``, ``seed``). A file that can no
+    longer be read is left out (the run then replays from its ``robot_source``, as before).
+    """
+    from ..robot.sources import resolve
+
+    s = setup.scenario
+    out: dict[str, Any] = {"perturb": s.perturb, "seed": s.seed}
+    paths = {"urdf_text": setup.robot.urdf_path}
+    if s.nominal_urdf is not None:
+        paths["nominal_urdf_text"] = resolve(s.nominal_urdf)[1]
+    for key, path in paths.items():
+        try:
+            out[key] = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            pass
+    return out
 
 
 def simulate_setup(setup: Setup,

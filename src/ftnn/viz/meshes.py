@@ -4,18 +4,19 @@ the ``<visual>`` elements whose meshes are missing dropped and reported; primiti
 
 from __future__ import annotations
 
-import logging
 import os
 import urllib.parse
+import warnings
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
-from ..errors import UrdfError
+from ..errors import MissingMeshWarning, UrdfError
 from ..robot import Robot
-
-log = logging.getLogger(__name__)
+from ..validation import strict_keywords
 
 
 def _erd_lookup(pkg: str, rest: str) -> Path | None:
@@ -82,18 +83,146 @@ def resolve_mesh(filename: str, urdf_dir: Path, roots: list[Path]) -> Path | Non
     return None
 
 
-def visual_model(
+def _search_hint(filename: str, urdf_dir: Path) -> str:
+    """How a mesh ``filename`` of a URDF in ``urdf_dir`` is looked up, and how to add a folder."""
+    if filename.startswith("package://"):
+        return ("package:// paths are looked up in each --package-dir DIR (package_dirs= in "
+                "Python), ROS_PACKAGE_PATH, AMENT_PREFIX_PATH/share, the URDF's parent folders, "
+                "then example-robot-data: add a folder with --package-dir DIR or "
+                "ROS_PACKAGE_PATH")
+    if "://" in filename and not filename.startswith("file://"):
+        return "only package://, file:// and file paths are read"
+    return f"a relative path is taken from the URDF's folder {urdf_dir}"
+
+
+#: Colours (RGBA) of a link drawn from the kinematic tree: its segments, and its joint spheres.
+TREE_COLOR = (0.85, 0.5, 0.15, 1.0)
+JOINT_COLOR = (0.25, 0.27, 0.32, 1.0)
+
+#: The URDF primitives a link's ``<collision>`` may hold to be drawn in place of its visual.
+_PRIMITIVES = ("box", "cylinder", "sphere")
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class VisualGeometry:
+    """What the viewer draws of a robot (:func:`scene_geometry`).
+
+    ``model``: the geometry; ``skipped``: one line per ``<visual>`` dropped for a missing mesh;
+    ``from_collision``: links drawn by their primitive ``<collision>`` shapes instead;
+    ``from_tree``: links drawn from the kinematic tree (a sphere at the link's origin, a capsule to
+    each child joint, or to the centre of mass of a last link); ``links``: the URDF's link count.
+    """
+
+    model: pin.GeometryModel
+    skipped: tuple[str, ...] = ()
+    from_collision: tuple[str, ...] = ()
+    from_tree: tuple[str, ...] = ()
+    links: int = 0
+
+    def note(self) -> str:
+        """One line for a caption: how many links had no mesh and how they are drawn ('' if none)."""
+        n = len(self.from_collision) + len(self.from_tree)
+        if n == 0:
+            return ""
+        k = len(self.from_collision)
+        by = f" ({k} of them by {'its' if k == 1 else 'their'} collision shapes)" if k else ""
+        return (f"drawn from the kinematic tree: {n} of {self.links} link{'s' * (self.links != 1)} "
+                f"had no mesh{by}")
+
+
+def _vec(text: str | None) -> np.ndarray:
+    """A URDF ``xyz`` attribute as a vector (zeros if absent or unreadable)."""
+    try:
+        v = np.array([float(x) for x in (text or "").split()])
+    except ValueError:
+        return np.zeros(3)
+    return v if v.shape == (3,) and np.isfinite(v).all() else np.zeros(3)
+
+
+def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[pin.GeometryObject]:
+    """Spheres and capsules drawing ``links`` from the kinematic tree of ``model`` (the full model
+    the URDF ``root`` built): each in its link's parent-joint frame.
+    """
+    import coal  # type: ignore[import-untyped]
+
+    children: dict[str, list[str]] = {}
+    for element in root.iter("joint"):
+        up, down = element.find("parent"), element.find("child")
+        if up is not None and down is not None:
+            children.setdefault(up.get("link", ""), []).append(down.get("link", ""))
+    coms = {link.get("name"): _vec(link.find("inertial/origin").get("xyz"))  # type: ignore[union-attr]
+            for link in root.iter("link") if link.find("inertial/origin") is not None}
+    segments: list[tuple[str, int, int, np.ndarray, np.ndarray | None]] = []  # None: sphere
+    for name in links:
+        if not model.existBodyName(name):
+            continue
+        fid = model.getBodyId(name)
+        frame = model.frames[fid]
+        start = frame.placement.translation
+        points = [_origin_in(model, frame.parentJoint, c) for c in children.get(name, [])
+                  if model.existBodyName(c)]
+        if not points and name in coms:  # a last link: towards its centre of mass
+            points = [frame.placement.act(coms[name])]
+        segments += [(name, frame.parentJoint, fid, start, end) for end in points]
+        segments.append((name, frame.parentJoint, fid, start, None))  # its joint sphere
+    lengths = [0.0 if b is None else float(np.linalg.norm(b - a)) for *_, a, b in segments]
+    real = [x for x in lengths if x > 1e-6]
+    radius = float(np.clip(0.06 * np.median(real), 0.004, 0.04)) if real else 0.02
+    out: list[pin.GeometryObject] = []
+    for k, ((name, parent, fid, a, b), length) in enumerate(zip(segments, lengths, strict=True)):
+        if b is None:
+            shape, place, color = coal.Sphere(1.5 * radius), pin.SE3(np.eye(3), a), JOINT_COLOR
+        elif length > 1e-6:
+            rot = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), (b - a) / length)
+            shape, color = coal.Capsule(radius, length), TREE_COLOR
+            place = pin.SE3(rot.matrix(), (a + b) / 2)
+        else:
+            continue
+        obj = pin.GeometryObject(f"{name}_tree_{k}", parent, fid, place, shape)
+        obj.meshColor = np.array(color)
+        out.append(obj)
+    return out
+
+
+def _origin_in(model: pin.Model, joint: int, link: str) -> np.ndarray:
+    """The origin of ``link`` in the frame of ``joint``, its parent link's joint: its body frame's
+    placement when a fixed joint attaches it, else its own joint's placement.
+    """
+    frame = model.frames[model.getBodyId(link)]
+    if frame.parentJoint == joint:
+        return np.array(frame.placement.translation)
+    return np.array(model.jointPlacements[frame.parentJoint].translation)
+
+
+def _collision_as_visual(link: ET.Element) -> bool:
+    """Give ``link`` (no ``<visual>`` left) its ``<collision>`` shapes as visuals, if they are all
+    primitives; returns whether it did.
+    """
+    shapes = link.findall("collision")
+    if not shapes or not all(c.find("geometry") is not None and len(c.find("geometry")) == 1  # type: ignore[arg-type]
+                             and c.find("geometry")[0].tag in _PRIMITIVES  # type: ignore[index]
+                             for c in shapes):
+        return False
+    for c in shapes:
+        visual = ET.SubElement(link, "visual")
+        visual.extend(list(c))
+    return True
+
+
+def scene_geometry(
     robot: Robot, package_dirs: list[str | os.PathLike] | None = None
-) -> tuple[pin.GeometryModel, list[str]]:
-    """Visual geometry of ``robot.full_model``, minus the ``<visual>`` elements with missing meshes.
+) -> VisualGeometry:
+    """What the viewer draws of ``robot.full_model``: the URDF's ``<visual>`` geometry minus the
+    meshes that cannot be found (one :class:`~ftnn.errors.MissingMeshWarning` each, saying how
+    ``package://`` paths are looked up); a link left without a visual is drawn by its primitive
+    ``<collision>`` shapes, else from the kinematic tree. The links drawn so are those that lost
+    their meshes, or every link when the URDF has no visual at all (a link a URDF leaves
+    invisible, like a tool frame, stays so).
 
     Args:
         robot: A loaded robot (its ``urdf_path`` is parsed again).
         package_dirs: Extra directories containing ROS packages (see :func:`package_roots`).
-
-    Returns:
-        ``(geometry_model, skipped)``: ``skipped`` has one line per dropped visual,
-        ``"link 'X': mesh 'filename' not found"``. Primitives (box, cylinder, sphere) are kept.
 
     Raises:
         UrdfError: the URDF is not readable XML, or Pinocchio cannot build the geometry.
@@ -107,7 +236,10 @@ def visual_model(
     roots = package_roots(robot, package_dirs)
     urdf_dir = path.resolve().parent
     skipped: list[str] = []
-    for link in tree.getroot().iter("link"):
+    lost: set[str] = set()
+    all_links = list(tree.getroot().iter("link"))
+    bare = not any(link.find("visual") is not None for link in all_links)
+    for link in all_links:
         for visual in list(link.findall("visual")):
             mesh = visual.find("geometry/mesh")
             if mesh is None:
@@ -116,9 +248,17 @@ def visual_model(
             found = resolve_mesh(filename, urdf_dir, roots) if filename else None
             if found is None:
                 link.remove(visual)
-                skipped.append(f"link '{link.get('name')}': mesh '{filename}' not found")
+                line = f"link '{link.get('name')}': mesh '{filename}' not found"
+                skipped.append(line)
+                lost.add(str(link.get("name")))
+                warnings.warn(f"{path.name}: {line} ({_search_hint(filename, urdf_dir)})",
+                              MissingMeshWarning, stacklevel=3)
             else:
                 mesh.set("filename", str(found))
+    undrawn = [str(link.get("name")) for link in all_links
+               if link.find("visual") is None and (bare or link.get("name") in lost)]
+    by_name = {str(link.get("name")): link for link in all_links}
+    from_collision = [name for name in undrawn if _collision_as_visual(by_name[name])]
     xml = ET.tostring(tree.getroot(), encoding="unicode")
     try:
         geom = pin.buildGeomFromUrdfString(
@@ -126,6 +266,18 @@ def visual_model(
         )
     except (RuntimeError, ValueError) as exc:
         raise UrdfError(f"{path}: Pinocchio could not build the visual geometry: {exc}") from exc
-    for line in skipped:
-        log.warning("%s: %s", path.name, line)
-    return geom, skipped
+    from_tree = [n for n in undrawn if n not in from_collision]
+    for obj in _tree_objects(robot.full_model, tree.getroot(), from_tree):
+        geom.addGeometryObject(obj)
+    return VisualGeometry(model=geom, skipped=tuple(skipped), from_collision=tuple(from_collision),
+                          from_tree=tuple(from_tree), links=len(all_links))
+
+
+def visual_model(
+    robot: Robot, package_dirs: list[str | os.PathLike] | None = None
+) -> tuple[pin.GeometryModel, list[str]]:
+    """:func:`scene_geometry`'s ``(model, skipped)``: ``skipped`` has one line per dropped visual,
+    ``"link 'X': mesh 'filename' not found"``.
+    """
+    g = scene_geometry(robot, package_dirs)
+    return g.model, list(g.skipped)

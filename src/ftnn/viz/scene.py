@@ -35,7 +35,7 @@ from ..validation import positive, strict_keywords
 from . import server as _server
 from .camera import View, frame_view
 from .configuration import Shown, frames, full_configuration
-from .meshes import visual_model
+from .meshes import scene_geometry
 from .task_path import draw_task_paths, task_legend
 
 #: Colour (RGBA) of the translucent reference robot, the same for every mesh format (meshes'
@@ -75,7 +75,9 @@ def display_rate(fps: float) -> float:
 @strict_keywords
 @dataclass(frozen=True)
 class Export:
-    """What :func:`export_html` wrote: ``path``, the ``skipped`` meshes, the frame count and rate.
+    """What :func:`export_html` wrote: ``path``, the ``skipped`` meshes, the frame count and rate,
+    and the caption's ``note`` on links drawn without a mesh ('' if none:
+    :meth:`~ftnn.viz.meshes.VisualGeometry.note`).
 
     Usable wherever a path is (``os.fspath(export)``).
     """
@@ -84,6 +86,7 @@ class Export:
     skipped: tuple[str, ...]
     frames: int
     fps: float
+    note: str = ""
 
     def __fspath__(self) -> str:
         return os.fspath(self.path)
@@ -230,7 +233,7 @@ _PAGE_SCRIPT = """
  font:14px/1.35 sans-serif;color:#111;background:rgba(255,255,255,0.82);border-radius:4px;
  pointer-events:none">
  <b>{title}</b><br>
- <span style="color:#555">{legend}</span><br>
+ <span style="color:#555">{legend}</span><br>{note}
  <span id="ftnn-clock">t = {t0:.2f} s of {duration:.2f} s</span></div>
 <script>
 (function() {{
@@ -266,14 +269,19 @@ _PAGE_SCRIPT = """
 """
 
 
-def _page(html: str, result: SimulationResult, title: str, show_reference: bool) -> str:
-    """The static meshcat page with the caption and the instant/clock script before ``</body>``."""
+def _page(html: str, result: SimulationResult, title: str, show_reference: bool,
+          note: str = "") -> str:
+    """The static meshcat page with the caption (and its ``note`` line, if any) and the
+    instant/clock script before ``</body>``.
+    """
     t0 = float(result.t[0])
     info = json.dumps({"t0": t0, "duration": result.duration})
     legend = ("solid: the robot · translucent green: the reference q<sub>d</sub>(t)"
               if show_reference else "the robot") + task_legend(result)
     script = _PAGE_SCRIPT.format(title=_html.escape(title), t0=t0, duration=result.duration,
-                                 info=info, legend=legend)
+                                 info=info, legend=legend,
+                                 note=f'<span id="ftnn-note" style="color:#555">'
+                                      f'{_html.escape(note)}</span><br>' if note else "")
     head, sep, tail = html.rpartition("</body>")
     if not sep:
         raise ViewerUnavailableError("meshcat's static page has no </body>: unsupported meshcat")
@@ -281,7 +289,8 @@ def _page(html: str, result: SimulationResult, title: str, show_reference: bool)
            f"{script}{sep}{tail}"
 
 
-def _live_page(result: SimulationResult, title: str, show_reference: bool) -> str:
+def _live_page(result: SimulationResult, title: str, show_reference: bool,
+               note: str = "") -> str:
     """The viewer page of meshcat (it connects to the server) with the caption and clock."""
     meshcat, _ = _meshcat()
     index = Path(meshcat.__file__).parent / "viewer" / "dist" / "index.html"
@@ -289,7 +298,7 @@ def _live_page(result: SimulationResult, title: str, show_reference: bool) -> st
         html = index.read_text(encoding="utf-8")
     except OSError as exc:
         raise ViewerUnavailableError(f"meshcat's viewer page {index} cannot be read: {exc}") from exc
-    return _page(html, result, title, show_reference)
+    return _page(html, result, title, show_reference, note)
 
 
 def export_html(
@@ -321,7 +330,8 @@ def export_html(
         progress: Called as ``progress(done, total)`` while keyframes are computed.
 
     Returns:
-        :class:`Export` with the path and the meshes that were skipped (also logged).
+        :class:`Export` with the path, the meshes that were skipped (each also a
+        :class:`~ftnn.errors.MissingMeshWarning`) and the caption's note on links drawn without one.
 
     """
     page, export = scene_page(result, robot, fps, show_reference, package_dirs=package_dirs,
@@ -344,16 +354,18 @@ def scene_page(
     (``path`` empty: nothing is written). Arguments as :func:`export_html`'s.
     """
     fps = display_rate(fps)
-    geom, skipped = visual_model(robot, package_dirs)
+    drawn = scene_geometry(robot, package_dirs)
     _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
-    with _Scene(robot, geom, show_reference=show_reference) as scene:
+    with _Scene(robot, drawn.model, show_reference=show_reference) as scene:
         scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
         draw_task_paths(scene.vis, result)
         scene.show({which: qs[0] for which, qs in layers.items()})  # before the animation runs
         anim, count = scene.animation(layers, fps, progress)
         scene.vis.set_animation(anim, play=True, repetitions=math.inf)
-        page = _page(scene.vis.static_html(), result, title or caption(result), show_reference)
-    return page, Export(path=Path(), skipped=tuple(skipped), frames=count, fps=fps)
+        page = _page(scene.vis.static_html(), result, title or caption(result), show_reference,
+                     drawn.note())
+    return page, Export(path=Path(), skipped=drawn.skipped, frames=count, fps=fps,
+                        note=drawn.note())
 
 
 def replay(
@@ -388,7 +400,8 @@ def replay(
         wait: Block until a browser is connected before playing (default: ``open_browser``).
             Never set this headless: it would wait forever.
         hold: Seconds to keep the viewer up after playback (None: until Ctrl-C).
-        stream: Where the URL (and skipped meshes) are printed (default stdout).
+        stream: Where the URL (and the note on links drawn without a mesh) are printed
+            (default stdout); each missing mesh is a :class:`~ftnn.errors.MissingMeshWarning`.
         title: The caption's first line.
 
     """
@@ -396,18 +409,18 @@ def replay(
     fps = display_rate(fps)
     if hold is not None:
         hold = positive("hold", hold, allow_zero=True)
-    geom, skipped = visual_model(robot, package_dirs)
+    drawn = scene_geometry(robot, package_dirs)
     stream = sys.stdout if stream is None else stream
-    for line in skipped:
-        print(f"skipped: {line}", file=stream)
     times, layers = _layers(result, robot, fps, show_reference)
     page = (None if zmq_url is not None
-            else _live_page(result, title or caption(result), show_reference))
-    with _Scene(robot, geom, zmq_url=zmq_url, show_reference=show_reference, page=page) as scene:
+            else _live_page(result, title or caption(result), show_reference, drawn.note()))
+    with _Scene(robot, drawn.model, zmq_url=zmq_url, show_reference=show_reference,
+                page=page) as scene:
         url = scene.url
+        note = f"; {drawn.note()}" if drawn.note() else ""
         print(f"meshcat viewer: {url} (plays {result.duration:g} s, then "
-              f"{'stays open until Ctrl-C' if hold is None else f'closes after {hold:g} s'})",
-              file=stream, flush=True)
+              f"{'stays open until Ctrl-C' if hold is None else f'closes after {hold:g} s'}"
+              f"{note})", file=stream, flush=True)
         scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
         draw_task_paths(scene.vis, result)
         if open_browser:
