@@ -188,3 +188,40 @@ def test_replay_of_a_bad_file_is_one_line_and_writes_nothing(saved, tmp_path, ca
     assert main(["replay", str(cut), "--html", str(html)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cut.npz" in err and not html.exists()
+
+
+def _with_provenance(saved, tmp_path, **keys):
+    """A copy of the saved run whose provenance has ``keys`` set (``None``: removed)."""
+    import json
+
+    _, arrays = saved
+    origin = json.loads(str(arrays["meta_provenance"]))
+    for key, value in keys.items():
+        if value is None:
+            origin.pop(key, None)
+        else:
+            origin[key] = value
+    return rewrite(saved, tmp_path, meta_provenance=np.array(json.dumps(origin)))
+
+
+def test_the_saved_run_carries_its_urdf(saved):
+    from ftnn.robot import bundled_robots
+
+    origin = SimulationResult.load(saved[0]).provenance
+    assert origin["urdf_text"] == bundled_robots()["two_link_planar"].read_text()
+    assert "nominal_urdf_text" not in origin  # a perturbed copy: its perturbation is recorded
+    assert (origin["perturb"], origin["seed"]) == (0.0, 0)
+
+
+@pytest.mark.parametrize(("text", "words"), [
+    ("<robot name='x'", ["provenance 'urdf_text'", "not a URDF", "not XML"]),
+    ("<sdf><model/></sdf>", ["provenance 'urdf_text'", "root element is <sdf>"]),
+    ("<robot name='other'><link name='a'/><link name='b'/><joint name='joint1' type='revolute'>"
+     "<parent link='a'/><child link='b'/></joint></robot>",
+     ["provenance 'urdf_text'", "robot 'other'", "no moving joint ['joint2']", "['joint1']"]),
+    (42, ["provenance 'urdf_text' must be a URDF's text", "int"]),
+])
+def test_a_saved_urdf_that_is_not_the_runs_is_refused(saved, tmp_path, text, words):
+    refused(_with_provenance(saved, tmp_path, urdf_text=text), *words)
+    refused(_with_provenance(saved, tmp_path, nominal_urdf_text=text),
+            *[w.replace("'urdf_text'", "'nominal_urdf_text'") for w in words])

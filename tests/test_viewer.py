@@ -4,6 +4,7 @@
 """
 
 import base64
+import json
 import os
 import re
 import shutil
@@ -236,7 +237,133 @@ def test_exports_in_a_real_browser(tmp_path, two_link_run, panda_exports):
         assert (_ghost_pixels(full) & ~robot_px).sum() > 0, name
 
 
+def _tree_pixels(img: np.ndarray) -> np.ndarray:
+    """Pixels of the kinematic tree's orange (viz.meshes.TREE_COLOR, lit) over meshcat's blue."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (r > b + 60) & (r > g + 20)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
+def test_a_mesh_less_robot_is_drawn_in_a_real_browser(tmp_path):
+    setup = build(Scenario(robot=str(BARE), duration=0.2, controller="pd-gravity",
+                           initial_offset=0.4))
+    result = simulate_setup(setup)
+    html = viz.export_html(result, setup.robot, tmp_path / "bare.html").path
+    img = ROOT / "docs" / "img" if os.environ.get(UPDATE_IMAGES) else tmp_path
+    img.mkdir(parents=True, exist_ok=True)
+    shot = _screenshot(html, "t=0&controls=0", img / "viewer_kinematic_tree.png", tmp_path)
+    share = _tree_pixels(shot).mean()
+    assert 0.01 < share < 0.5, share  # the links are there, framed: neither a speck nor all
+    # the same scene without the robot (hidden by the page's own switch) has no such pixel
+    hidden = _screenshot(html, "t=0&controls=0&only=reference", tmp_path / "hidden.png", tmp_path)
+    assert _tree_pixels(hidden).mean() < 0.001
+
+
 # --------------------------------------------------------------------------- commands
+
+
+BARE = ROOT / "tests" / "fixtures" / "saved_bare_arm.urdf"
+MISSING = ROOT / "tests" / "fixtures" / "saved_missing_mesh.urdf"
+
+
+def _set_objects(html: Path) -> set[str]:
+    """The meshcat nodes an HTML export creates (its base64 msgpack commands decoded)."""
+    found = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html.read_text())
+    cmds = [umsgpack.unpackb(base64.b64decode(m)) for m in found]
+    return {c["path"] for c in cmds if c["type"] == "set_object"}
+
+
+def _saved_run(tmp_path: Path, urdf: Path) -> tuple[Path, Path]:
+    """A run of a copy of ``urdf`` saved with ``ftnn run --save``: (the run, the copy)."""
+    copy, npz = tmp_path / "arm" / "my_arm.urdf", tmp_path / "run.npz"
+    copy.parent.mkdir()
+    shutil.copy(urdf, copy)
+    assert main(["run", "--robot", str(copy), "--duration", "0.1", "--controller", "pd-gravity",
+                 "--save", str(npz)]) == 0
+    return npz, copy
+
+
+def test_a_saved_run_replays_after_its_urdf_is_deleted(tmp_path, capsys):
+    npz, copy = _saved_run(tmp_path, BARE)
+    capsys.readouterr()
+    copy.unlink()
+    html = tmp_path / "replay.html"
+    assert main(["replay", str(npz), "--html", str(html)]) == 0
+    err = capsys.readouterr().err
+    assert f"ftnn: warning: {npz}: URDF file not found: {copy}; the URDF saved in the run" in err
+    assert "drawn from the kinematic tree: 4 of 4 links had no mesh" in err
+    nodes = _set_objects(html)
+    for node in ("base_link_0", "link1_tree_0", "link2_tree_2", "link3_tree_4"):
+        assert f"/meshcat/robot/visuals/{node}" in nodes  # the robot is in the scene
+    assert "robot my_arm · controller pd-gravity" in html.read_text()  # named as before
+    # A file changed since the run: the run's own text is drawn (the changed file has other
+    # joints, which the run could not be replayed on).
+    copy.write_text(BARE.read_text().replace('"joint3"', '"elbow"'))
+    assert main(["replay", str(npz), "--html", str(html)]) == 0
+    assert f"{copy} has changed since the run" in capsys.readouterr().err
+    # A run saved before the text was (the key removed): its robot_source, as before.
+    old = tmp_path / "old.npz"
+    with np.load(npz) as data:
+        arrays = {k: data[k] for k in data.files}
+    origin = json.loads(str(arrays["meta_provenance"]))
+    del origin["urdf_text"]
+    np.savez(old, **{**arrays, "meta_provenance": np.array(json.dumps(origin))})
+    assert main(["replay", str(old), "--html", str(html)]) == 2
+    assert "'elbow'" in capsys.readouterr().err  # loads the file as it is now: other joints
+    copy.write_text(BARE.read_text())
+    assert main(["replay", str(old), "--html", str(html)]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_replay_robot_overrides_the_saved_urdf(tmp_path, capsys):
+    npz, copy = _saved_run(tmp_path, BARE)
+    longer = tmp_path / "longer.urdf"  # the same joints, another second link
+    longer.write_text(BARE.read_text().replace('<origin xyz="0.3 0 0"', '<origin xyz="0.5 0 0"'))
+    copy.unlink()
+    capsys.readouterr()
+    html = tmp_path / "replay.html"
+    assert main(["replay", str(npz), "--robot", str(longer), "--html", str(html)]) == 0
+    assert "warning" not in capsys.readouterr().err  # the saved text is not needed
+    result, robot = load_run(npz, robot=longer)
+    assert robot.urdf_path == longer.resolve()
+    assert robot.full_model.jointPlacements[3].translation[0] == pytest.approx(0.5)
+    assert main(["replay", str(npz), "--robot", "two_link_planar", "--html", str(html)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert (f"{npz}: robot 'two_link_planar' (--robot) loads the joints ['joint1', 'joint2'], "
+            "the run has ['joint1', 'joint2', 'joint3']") in err
+    assert main(["replay", str(npz), "--robot", str(tmp_path / "nope.urdf")]) == 2
+    assert "URDF file not found" in capsys.readouterr().err
+
+
+def test_one_warning_per_missing_mesh_naming_the_package_search(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    html = tmp_path / "run.html"
+    argv = ["run", "--robot", str(MISSING), "--duration", "0.1", "--controller", "pd-gravity",
+            "--html", str(html)]
+    assert main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    mesh = "package://saved_nowhere_description/meshes/link2.stl"
+    (line,) = [e for e in err if mesh in e]  # once, from one place
+    assert line.startswith(f"ftnn: warning: saved_missing_mesh.urdf: link 'link2': mesh '{mesh}' "
+                           "not found (package:// paths are looked up in each --package-dir DIR")
+    assert "ROS_PACKAGE_PATH" in line and "example-robot-data" in line
+    assert any("drawn from the kinematic tree: 1 of 3 links had no mesh" in e for e in err)
+    # a folder given by --package-dir, or by ROS_PACKAGE_PATH, finds it: no warning, no tree
+    stl = tmp_path / "pkgs" / "saved_nowhere_description" / "meshes" / "link2.stl"
+    stl.parent.mkdir(parents=True)
+    stl.write_text("solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\n"
+                   "vertex 0 0.1 0\nendloop\nendfacet\nendsolid t\n")
+    for extra, env in ((["--package-dir", str(tmp_path / "pkgs")], None),
+                       ([], str(tmp_path / "pkgs"))):
+        if env:
+            monkeypatch.setenv("ROS_PACKAGE_PATH", env)
+        assert main(argv + extra) == 0
+        err = capsys.readouterr().err
+        assert mesh not in err and "kinematic tree" not in err
+        assert "/meshcat/robot/visuals/link2_0" in _set_objects(html)
+
+
 
 
 def test_replay_command_and_out_folder(tmp_path, capsys):

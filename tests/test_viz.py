@@ -146,6 +146,72 @@ def test_relative_and_file_uri_meshes_resolve(tmp_path):
     assert len(meshes) == 2 and geom.ngeoms == 4 + 2
 
 
+BARE = Path(__file__).parent / "fixtures" / "saved_bare_arm.urdf"
+
+
+def _capsule_ends(geom, gdata):
+    """World end points of each capsule, and centres of each sphere, of a placed geometry."""
+    ends, centres = [], []
+    for gid, obj in enumerate(geom.geometryObjects):
+        pose, kind = gdata.oMg[gid], type(obj.geometry).__name__
+        if kind == "Capsule":
+            half = np.array([0.0, 0.0, obj.geometry.halfLength])
+            ends.append({tuple(np.round(pose.act(s * half), 9)) for s in (1, -1)})
+        elif kind == "Sphere":
+            centres.append(tuple(np.round(pose.translation, 9)))
+    return ends, centres
+
+
+def test_a_robot_without_meshes_is_drawn_from_its_kinematic_tree(rng):
+    robot = load_robot(BARE)
+    drawn = viz.scene_geometry(robot)  # no mesh is missing: no warning
+    assert drawn.skipped == () and drawn.links == 4
+    assert drawn.from_collision == ("base_link",)  # its <collision> box, in its place
+    assert drawn.from_tree == ("link1", "link2", "link3")
+    assert drawn.note() == ("drawn from the kinematic tree: 4 of 4 links had no mesh (1 of them "
+                            "by its collision shapes)")
+    (box,) = [o for o in drawn.model.geometryObjects if not o.name.count("_tree_")]
+    assert box.geometry.halfSide == pytest.approx([0.08, 0.08, 0.05])
+    # At any configuration each link is a capsule from its origin to its child's (the last one to
+    # its centre of mass, 0.12 m along its x) and a sphere at its origin: checked against the
+    # frames' forward kinematics, not the code that placed them.
+    model, data = robot.full_model, robot.full_model.createData()
+    geom = drawn.model
+    gdata = geom.createData()
+    q = pin.randomConfiguration(model)
+    pin.framesForwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, geom, gdata)
+    at = {n: data.oMf[model.getBodyId(n)] for n in ("link1", "link2", "link3")}
+    com = at["link3"].act(np.array([0.12, 0.0, 0.0]))
+    expected = [{tuple(np.round(a, 9)), tuple(np.round(b, 9))} for a, b in (
+        (at["link1"].translation, at["link2"].translation),
+        (at["link2"].translation, at["link3"].translation), (at["link3"].translation, com))]
+    ends, centres = _capsule_ends(geom, gdata)
+    assert sorted(map(sorted, ends)) == sorted(map(sorted, expected))
+    assert sorted(centres) == sorted(tuple(np.round(f.translation, 9)) for f in at.values())
+    radii = {round(o.geometry.radius, 9) for o in geom.geometryObjects
+             if type(o.geometry).__name__ == "Capsule"}
+    assert len(radii) == 1 and 0.004 <= radii.pop() <= 0.04  # one size, scaled to the links
+
+
+def test_a_mesh_less_robot_is_exported_with_its_tree_and_said(tmp_path, two_link, short_run,
+                                                              no_leftover_server):
+    result = run(Scenario(robot=str(BARE), duration=0.1, controller="pd-gravity"))
+    robot = load_robot(BARE)
+    out = viz.export_html(result, robot, tmp_path / "bare.html", show_reference=True)
+    assert out.note.startswith("drawn from the kinematic tree: 4 of 4 links had no mesh")
+    html = out.path.read_text()
+    assert f'<span id="ftnn-note" style="color:#555">{out.note}</span>' in html
+    objects = {c["path"] for c in _commands(html) if c["type"] == "set_object"}
+    for layer in ("robot", "reference"):
+        drawn = {p.rsplit("/", 1)[-1] for p in objects if p.startswith(f"/meshcat/{layer}/")}
+        assert {"base_link_0", "link1_tree_0", "link3_tree_4"} <= drawn, drawn
+        assert len(drawn) == 1 + 3 + 3  # the box, three capsules, three spheres
+    # a robot drawn by its own visuals has no such line
+    plain = viz.export_html(short_run, two_link, tmp_path / "two.html")
+    assert plain.note == "" and "ftnn-note" not in plain.path.read_text()
+
+
 # --------------------------------------------------------------------------- configurations
 
 
