@@ -96,10 +96,11 @@ def test_missing_meshes_are_skipped_and_reported(tmp_path, panda):
     # one warning per missing mesh, each saying how its kind of path is looked up
     assert sorted(str(w.message).split(" (")[0] for w in caught) == sorted(
         f"panda_broken.urdf: {line}" for line in lines)
-    hints = {str(w.message).split(" not found ")[1] for w in caught}
-    assert len(hints) == 2  # package:// (the search path) and the two file paths
-    assert any("--package-dir DIR or ROS_PACKAGE_PATH" in h for h in hints)
-    assert any(f"the URDF's folder {tmp_path}" in h for h in hints)
+    hints = {str(w.message).split(" not found (")[0].split("'")[1]:
+             str(w.message).split(" not found (")[1] for w in caught}
+    assert "--package-dir DIR or ROS_PACKAGE_PATH" in hints["panda_link3"]  # the search path
+    assert hints["panda_leftfinger"] == f"a relative path is taken from the URDF's folder {tmp_path})"
+    assert hints["panda_hand"] == "no such file)"
     geom = drawn.model
     names = {o.name for o in geom.geometryObjects}
     meshes = [o for o in geom.geometryObjects if o.meshPath.endswith(".dae")]

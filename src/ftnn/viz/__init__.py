@@ -3,13 +3,13 @@
 The visual geometry is built from the URDF even when some mesh files are missing: every
 ``<visual>`` whose mesh cannot be found is dropped (one warning each), primitives are always kept,
 and a link left without a visual (or every link of a URDF without any) is drawn by its primitive
-collision shapes or from the kinematic tree (:mod:`.meshes`). The viewer shows the *full* robot (fingers included, at their locked
-positions); a run's configurations of the reduced arm are mapped onto it by joint name
-(:mod:`.configuration`). :mod:`.scene` holds the meshcat scene, :func:`export_html` and
-:func:`replay`, framed by :mod:`.camera`, served on 127.0.0.1 by :mod:`.server`; :mod:`.playback`
-shows a saved run again (``ftnn replay``, ``ftnn run --html/--meshcat``); :func:`show`
-(:mod:`.notebook`) renders a run inline in Jupyter. meshcat is imported only when a viewer is
-needed.
+collision shapes or from the kinematic tree (:mod:`.meshes`). The viewer shows the *full* robot
+(fingers included, at their locked positions); a run's configurations of the reduced arm are
+mapped onto it by joint name (:mod:`.configuration`). :mod:`.scene` holds the meshcat scene,
+:func:`export_html` and :func:`replay`, framed by :mod:`.camera`, served on 127.0.0.1 by
+:mod:`.server`; :mod:`.playback` shows a saved run again (``ftnn replay``, ``ftnn run
+--html/--meshcat``); :func:`show` (:mod:`.notebook`) renders a run inline in Jupyter. meshcat is
+imported only when a viewer is needed.
 """
 
 from ..errors import ViewerUnavailableError

@@ -92,6 +92,8 @@ def _search_hint(filename: str, urdf_dir: Path) -> str:
                 "ROS_PACKAGE_PATH")
     if "://" in filename and not filename.startswith("file://"):
         return "only package://, file:// and file paths are read"
+    if Path(urllib.parse.urlparse(filename).path if "://" in filename else filename).is_absolute():
+        return "no such file"
     return f"a relative path is taken from the URDF's folder {urdf_dir}"
 
 
