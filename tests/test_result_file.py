@@ -225,3 +225,15 @@ def test_a_saved_urdf_that_is_not_the_runs_is_refused(saved, tmp_path, text, wor
     refused(_with_provenance(saved, tmp_path, urdf_text=text), *words)
     refused(_with_provenance(saved, tmp_path, nominal_urdf_text=text),
             *[w.replace("'urdf_text'", "'nominal_urdf_text'") for w in words])
+
+
+def test_a_second_urdf_for_the_nominal_is_carried_too():
+    from ftnn.robot import bundled_robots
+    from ftnn.scenario import Scenario, run
+
+    origin = run(Scenario(robot="two_link_planar", nominal_urdf="two_link_planar_estimated",
+                          duration=0.01, controller="pd-gravity", initial_offset=0)).provenance
+    urdfs = bundled_robots()
+    assert origin["urdf_text"] == urdfs["two_link_planar"].read_text()
+    assert origin["nominal_urdf_text"] == urdfs["two_link_planar_estimated"].read_text()
+    assert origin["urdf_text"] != origin["nominal_urdf_text"]

@@ -296,6 +296,9 @@ def test_a_saved_run_replays_after_its_urdf_is_deleted(tmp_path, capsys):
     for node in ("base_link_0", "link1_tree_0", "link2_tree_2", "link3_tree_4"):
         assert f"/meshcat/robot/visuals/{node}" in nodes  # the robot is in the scene
     assert "robot my_arm · controller pd-gravity" in html.read_text()  # named as before
+    assert main(["replay", str(npz), "--hold", "0", "--speed", "50"]) == 0  # live: said too
+    live = [e for e in capsys.readouterr().err.splitlines() if "meshcat viewer: http" in e]
+    assert len(live) == 1 and "drawn from the kinematic tree: 4 of 4 links had no mesh" in live[0]
     # A file changed since the run: the run's own text is drawn (the changed file has other
     # joints, which the run could not be replayed on).
     copy.write_text(BARE.read_text().replace('"joint3"', '"elbow"'))
