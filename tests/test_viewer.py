@@ -318,6 +318,29 @@ def test_a_saved_run_replays_after_its_urdf_is_deleted(tmp_path, capsys):
     assert "warning" not in capsys.readouterr().err
 
 
+def test_relative_meshes_of_a_deleted_urdf_are_found_beside_it(tmp_path):
+    from ftnn.errors import SavedUrdfWarning
+
+    arm = tmp_path / "arm"
+    (arm / "meshes").mkdir(parents=True)
+    (arm / "meshes" / "tri.stl").write_text(
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\n"
+        "vertex 0 0.1 0\nendloop\nendfacet\nendsolid t\n")
+    urdf = arm / "mesh_arm.urdf"
+    urdf.write_text(MISSING.read_text().replace(
+        "package://saved_nowhere_description/meshes/link2.stl", "meshes/tri.stl"))
+    setup = build(Scenario(robot=str(urdf), duration=0.05, controller="pd-gravity"))
+    npz = simulate_setup(setup).save(tmp_path / "run.npz")
+    urdf.unlink()
+    with pytest.warns(SavedUrdfWarning, match="URDF file not found"):
+        _, robot = load_run(npz)
+    assert robot.urdf_path != urdf and robot.name == "mesh_arm"
+    drawn = viz.scene_geometry(robot)  # no MissingMeshWarning (they are errors here)
+    assert drawn.skipped == () and drawn.note() == ""
+    (mesh,) = [o for o in drawn.model.geometryObjects if o.meshPath.endswith(".stl")]
+    assert Path(mesh.meshPath) == (arm / "meshes" / "tri.stl").resolve()
+
+
 def test_replay_robot_overrides_the_saved_urdf(tmp_path, capsys):
     npz, copy = _saved_run(tmp_path, BARE)
     longer = tmp_path / "longer.urdf"  # the same joints, another second link
