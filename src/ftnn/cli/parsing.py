@@ -163,7 +163,7 @@ def view_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--open", action="store_true",
                    help="live replay: open the viewer in a web browser (and wait for it)")
     p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
-                   help="a folder of ROS packages where package:// meshes are looked up "
+                   help="viewer: a folder of ROS packages where package:// meshes are looked up "
                         "(repeatable; also ROS_PACKAGE_PATH)")
 
 
