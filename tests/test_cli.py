@@ -78,6 +78,7 @@ def test_compare_table_all_controllers(capsys):
 #: (perturb and nominal_urdf exclude each other).
 SCENARIO_FILES = (
     'robot = "two_link_planar"\nlock_grippers = false\ncontroller = "nnftc"\nduration = 0.5\n'
+    'repair_inertia = true\n'
     'control_dt = 0.002\nphysics_dt = 0.001\nperturb = 0.1\nseed = 3\nfriction = "explicit"\n'
     'viscous = 0.2\ncoulomb = [0.1, 0.2]\nnominal_friction = "true"\ninitial_offset = 0.05\nblend = 0.2\n'
     'saturate = true\ninitial_velocity = [0.1, -0.1]\nbandwidth = 40.0\n[controller_params]\n'

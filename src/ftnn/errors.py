@@ -131,3 +131,10 @@ class WorkerDiedWarning(FtnnWarning):
     """A sweep's worker process died (killed, out of memory): the jobs it took with it run
     again (one line: how many).
     """
+
+
+class FixedBaseWarning(FtnnWarning):
+    """A robot that looks made to move (wheels, legs, or a free-flyer base in
+    example-robot-data) loaded with its root link fixed to the world, as every robot ftnn loads
+    (one line: the file, what makes it look mobile, the root link, the wheels to lock).
+    """

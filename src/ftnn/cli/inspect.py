@@ -30,7 +30,7 @@ def command(args: argparse.Namespace) -> int:
     from ..viz.meshes import package_roots, resolve_mesh
 
     robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
-                       strict=args.strict_urdf)
+                       strict=args.strict_urdf, repair_inertia=args.repair_inertia)
     report = robot.report
     roots = package_roots(robot, args.package_dir)
     urdf_dir = Path(robot.urdf_path).resolve().parent

@@ -113,6 +113,10 @@ def lock_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict-urdf", action="store_true",
                    help="refuse the small URDF defects that are repaired by default "
                         "(docs/urdf.md)")
+    p.add_argument("--repair-inertia", action="store_true",
+                   help="replace any non-physical inertia tensor by the nearest physical one "
+                        "(with a warning giving the change), not only those within 1 %% "
+                        "(docs/urdf.md)")
 
 
 #: The measurement model's flags (:mod:`ftnn.sensors`), one per part, each setting the key of
@@ -224,6 +228,8 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
         changes["lock"] = (*base.lock, *args.lock)
     if args.strict_urdf:
         changes["strict_urdf"] = True
+    if args.repair_inertia:
+        changes["repair_inertia"] = True
     if args.viscous is not None or args.coulomb is not None:
         # The part not given stays as the file has it if explicit there, else the URDF's (None).
         keep = base.friction == "explicit"

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FtnnError, UrdfRepairWarning
+from ..errors import FixedBaseWarning, FtnnError, UrdfRepairWarning
 from ..validation import strict_keywords
 from .load import Robot, load_robot
 from .sources import bundled_robots, erd_loaders, resolve
@@ -25,8 +25,9 @@ class RobotStatus:
         source: ``"bundled"`` or ``"example-robot-data"``.
         joints: Controlled joints after the arm reduction (0 when not controllable).
         controllable: Whether ``load_robot(name)`` gives an arm ftnn can control.
-        why: Why not (floating base, or the refused defect); for an arm, its locked joints and
-            repairs, or "".
+        why: Why not (the refused defect); for a robot it can control, its locked joints and
+            repairs, and "base held fixed" when the robot looks mobile (wheels, legs, or a
+            floating base in example-robot-data), or "".
 
     """
 
@@ -43,6 +44,7 @@ def _status(name: str, source: str) -> RobotStatus:
         path = str(resolve(name)[1])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UrdfRepairWarning)
+            warnings.simplefilter("ignore", FixedBaseWarning)
             robot = load_robot(name)
     except FtnnError as exc:
         defects = getattr(exc, "defects", (str(exc),))
@@ -56,21 +58,22 @@ def _status(name: str, source: str) -> RobotStatus:
         notes.append(f"{len(robot.locked_joints)} locked")
     if robot.report.repairs:
         notes.append(f"{len(robot.report.repairs)} repaired")
+    base = robot.report.base
+    if base is not None and base.looks_mobile:
+        kinds = [k for k, on in (("wheels", base.wheels), ("legs", base.legs),
+                                 ("floating in example-robot-data", base.free_flyer)) if on]
+        notes.append(f"base held fixed: {', '.join(kinds)}")
     return RobotStatus(name, source, robot.nv, True, ", ".join(notes))
 
 
 def catalogue() -> list[RobotStatus]:
     """Every bundled and example-robot-data name, loaded to tell whether it is a controllable arm.
 
-    Floating-base robots are reported without loading them. Takes a few seconds (each arm is
-    built and its M(q) checked).
+    Robots that example-robot-data gives a floating base are loaded as ftnn loads them, with
+    the base fixed (and say so). Takes a few seconds (each robot is built and its M(q) checked).
     """
     out = [_status(n, "bundled") for n in sorted(bundled_robots())]
-    for name, loader in sorted(erd_loaders().items()):
-        if loader.free_flyer:
-            out.append(RobotStatus(name, "example-robot-data", 0, False, "floating base"))
-        else:
-            out.append(_status(name, "example-robot-data"))
+    out += [_status(name, "example-robot-data") for name in sorted(erd_loaders())]
     return out
 
 
@@ -99,6 +102,7 @@ def distinct_arms(serial: bool = False) -> dict[str, list[str]]:
     names: dict[str, list[str]] = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UrdfRepairWarning)
+        warnings.simplefilter("ignore", FixedBaseWarning)
         for name, loader in sorted(erd_loaders().items()):
             if loader.free_flyer:
                 continue

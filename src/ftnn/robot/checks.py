@@ -39,7 +39,7 @@ from xml.parsers.expat import ErrorString, ExpatError, ParserCreate
 import numpy as np
 
 from ..errors import RobotNotFoundError, UrdfError
-from ..validation import strict_keywords
+from ..validation import did_you_mean, strict_keywords
 from .repair import (
     INERTIA_REPAIR_RTOL,
     INERTIA_RTOL,
@@ -55,14 +55,33 @@ __all__ = [
     "INERTIA_RTOL",
     "JointInfo",
     "MOVING_JOINT_TYPES",
+    "REFUSED_JOINT_TYPES",
     "UrdfInfo",
     "VALID_JOINT_TYPES",
     "inspect_urdf",
     "parse_urdf",
 ]
 
-VALID_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: The joint types ftnn takes (a URDF's ``floating`` and ``planar`` joints are refused).
+VALID_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
+#: URDF joint types that ftnn refuses: a joint that floats or slides in a plane has no single
+#: actuator (the robot's root is always fixed to the world, :mod:`ftnn.robot.base`).
+REFUSED_JOINT_TYPES = ("floating", "planar")
 MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
+#: The attributes of the joint elements whose values ftnn reads (a close miss of a missing one
+#: is a typo: ``uper`` for ``upper``).
+_JOINT_ATTRIBUTES = {
+    "limit": ("lower", "upper", "effort", "velocity"),
+    "dynamics": ("damping", "friction"),
+    "mimic": ("joint", "multiplier", "offset"),
+    "axis": ("xyz",),
+    "origin": ("xyz", "rpy"),
+    "parent": ("link",),
+    "child": ("link",),
+}
+#: The child elements of ``<joint>`` in the URDF spec.
+_JOINT_TAGS = ("origin", "parent", "child", "axis", "calibration", "dynamics", "limit", "mimic",
+               "safety_controller")
 _XACRO_NS = "{http://www.ros.org/wiki/xacro}"
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
@@ -326,13 +345,16 @@ def parse_urdf(path: str | Path) -> ET.Element:
     return root
 
 
-def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
+def inspect_urdf(path: str | Path, *, strict: bool = False,
+                 repair_inertia: bool = False) -> UrdfInfo:
     """Parse and validate a URDF file, returning its :class:`UrdfInfo` (with planned repairs).
 
     Args:
         path: The URDF file.
         strict: Refuse the defects the default policy repairs (mass 0 with inertia, small
             inertia violations) instead of planning their repair.
+        repair_inertia: Plan the repair of *every* non-physical rotational inertia (nearest
+            physical tensor), not only those within :data:`INERTIA_REPAIR_RTOL`.
 
     Raises:
         RobotNotFoundError: ``path`` does not exist or is not a file.
@@ -362,7 +384,8 @@ def inspect_urdf(path: str | Path, *, strict: bool = False) -> UrdfInfo:
         for inertial in link.findall("inertial"):
             _check_single(inertial, ("origin", "mass", "inertia"), f"link '{name}': <inertial>",
                           defects)
-        mass, planned = _check_inertial(path, link, f"link '{name}'", strict, defects)
+        mass, planned = _check_inertial(path, link, f"link '{name}'", strict, defects,
+                                        repair_inertia)
         if mass is not None:
             masses.append((name, mass))
         if planned is not None:
@@ -408,15 +431,20 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
     _check_single(el, ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic"), where,
                   defects)
     jtype = el.get("type")
-    if jtype not in VALID_JOINT_TYPES:
+    if jtype in REFUSED_JOINT_TYPES:
         defects.append(
-            f"{where}: unknown joint type {jtype!r}; valid types: {', '.join(VALID_JOINT_TYPES)}"
+            f"{where} is {jtype}: a floating base is not supported (ftnn controls robots whose "
+            "root link is fixed to the world; it has no actuator for a floating or planar "
+            f"joint): to control the robot with that joint held still, make {where} type='fixed'"
         )
-    elif jtype in ("floating", "planar"):
+    elif jtype not in VALID_JOINT_TYPES:
         defects.append(
-            f"floating base not supported: ftnn controls fixed-base manipulators; "
-            f"{where} is {jtype}"
+            f"{where}: unknown joint type {jtype!r}; ftnn takes {', '.join(VALID_JOINT_TYPES)} "
+            f"(URDF's {' and '.join(REFUSED_JOINT_TYPES)} are refused)"
+            f"{did_you_mean(jtype, VALID_JOINT_TYPES)}"
         )
+    typos = _joint_typos(el, where)
+    defects.extend(typos)
     ends: dict[str, str] = {}
     for tag in ("parent", "child"):
         sub = el.find(tag)
@@ -452,7 +480,7 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
                 values[attr] = _float(lim.get(attr), f"{where}: <limit>", attr)
             except _Defect as d:
                 defects.append(str(d))
-    if jtype in ("revolute", "prismatic"):
+    if jtype in ("revolute", "prismatic") and not typos:  # a typo is the cause: say only it
         hint = (
             "; use type='continuous' for an unlimited revolute joint" if jtype == "revolute" else ""
         )
@@ -496,6 +524,33 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
         return None
     return JointInfo(name, str(jtype), ends["parent"], ends["child"], mimic or None, axis,
                      values["lower"], values["upper"], values["effort"], values["velocity"])
+
+
+def _typos(el: ET.Element, known: tuple[str, ...], where: str) -> list[str]:
+    """A defect for each unknown attribute of ``el`` close to one of ``known`` that is missing
+    (``<limit uper=...>`` without ``upper``): a typo the URDF parser would ignore, taking a default.
+    Other unknown attributes are ignored, as the URDF spec says.
+    """
+    missing = [a for a in known if a not in el.attrib]
+    out = []
+    for attr in el.attrib:
+        near = did_you_mean(attr, missing) if attr not in known and missing else ""
+        if near:
+            out.append(f"unknown attribute {attr!r} of <{el.tag}> of {where}{near}")
+    return out
+
+
+def _joint_typos(el: ET.Element, where: str) -> list[str]:
+    """:func:`_typos` of a joint's elements, and its misspelt child elements (``<limits>``)."""
+    out = []
+    for child in el:
+        if child.tag in _JOINT_ATTRIBUTES:
+            out += _typos(child, _JOINT_ATTRIBUTES[child.tag], where)
+        elif child.tag not in _JOINT_TAGS:
+            near = did_you_mean(child.tag, [t for t in _JOINT_TAGS if el.find(t) is None])
+            if near:
+                out.append(f"unknown element <{child.tag}> of {where}{near}")
+    return out
 
 
 def _check_tree(links: list[str], joints: list[JointInfo], defects: list[str]) -> None:
@@ -549,7 +604,8 @@ def _triple(x: np.ndarray) -> tuple[float, float, float]:
 
 
 def _check_inertial(
-    path: Path, link: ET.Element, where: str, strict: bool, defects: list[str]
+    path: Path, link: ET.Element, where: str, strict: bool, defects: list[str],
+    repair_inertia: bool = False,
 ) -> tuple[float | None, Repair | None]:
     """Check one link's ``<inertial>``: returns (mass [kg] or None, planned repair or None)."""
     inertial = link.find("inertial")
@@ -559,8 +615,11 @@ def _check_inertial(
     _check_origin(inertial.find("origin"), f"{where}: <inertial><origin>", defects)
     mass_el = inertial.find("mass")
     mass = None
+    typos = [] if mass_el is None else _typos(mass_el, ("value",), where)
+    defects.extend(typos)
     if mass_el is None or mass_el.get("value") is None:
-        defects.append(f"{where}: <inertial> without <mass value='...'>")
+        if not typos:  # a misspelt value= is said above
+            defects.append(f"{where}: <inertial> without <mass value='...'>")
     else:
         try:
             mass = _float(mass_el.get("value"), f"{where}: <mass>", "value")
@@ -571,9 +630,12 @@ def _check_inertial(
     if inertia is None:
         defects.append(f"{where}: <inertial> without <inertia>")
     else:
+        typos = _typos(inertia, _INERTIA_KEYS, where)
+        defects.extend(typos)
         for k in _INERTIA_KEYS:
             if inertia.get(k) is None:
-                defects.append(f"{where}: <inertia> is missing attribute {k}")
+                if not any(t.endswith(f"did you mean {k!r}?") for t in typos):
+                    defects.append(f"{where}: <inertia> is missing attribute {k}")
                 continue
             try:
                 vals[k] = cast(float, _float(inertia.get(k), f"{where}: <inertia>", k))
@@ -618,9 +680,12 @@ def _check_inertial(
         what = (f"violates the triangle inequality (principal moments {pm}: "
                 f"{a:.6g} + {b:.6g} < {c:.6g})")
         problem = f"violates the triangle inequality by {pct} ({a:.6g} + {b:.6g} < {c:.6g})"
-    if violation > INERTIA_REPAIR_RTOL:
+    beyond = violation > INERTIA_REPAIR_RTOL
+    if beyond and not repair_inertia:
         defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment, "
-                       f"beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load")
+                       f"beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load (pass "
+                       "--repair-inertia, or repair_inertia=True, to use the nearest physical "
+                       "tensor)")
         return mass, None
     if strict:
         defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment; "
@@ -628,7 +693,8 @@ def _check_inertial(
         return mass, None
     fixed = nearest_physical_inertia(tensor)
     return mass, Repair(
-        path=path, link=link.get("name", ""), kind="inertia", problem=problem,
+        path=path, link=link.get("name", ""), kind="inertia-beyond" if beyond else "inertia",
+        problem=problem,
         before=_triple(moments), after=_triple(project_moments(moments)),
         inertia=cast("tuple[tuple[float, float, float], ...]", tuple(_triple(r) for r in fixed)),
         carrier=None,

@@ -23,15 +23,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import UrdfError, UrdfRepairWarning
+from ..errors import FixedBaseWarning, ParameterError, UrdfError, UrdfRepairWarning
 from ..validation import strict_keywords
+from .base import base_report
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
 from .limits import joint_limits
 from .lock import plan_locks
 from .mass_matrix import check_mass_matrix
 from .repair import repaired_xml
 from .report import JointReport, LoadReport
-from .sources import resolve
+from .sources import erd_free_flyer_urdfs, resolve
 
 __all__ = ["Robot", "load_nominal_urdf", "load_robot"]
 
@@ -228,6 +229,25 @@ def _joint_reports(model: pin.Model, info: UrdfInfo) -> tuple[JointReport, ...]:
     return tuple(out)
 
 
+def _no_joint_left(path: Path, info: UrdfInfo, plan_reasons: dict[str, str],
+                   lock_grippers: bool) -> UrdfError:
+    """The refusal of a robot with nothing left to control, with the hint that fits the cause."""
+    if not info.moving_joints and not info.mimic_joints:
+        fixed = sum(1 for j in info.joints if j.type == "fixed")
+        return UrdfError(f"{path}: no movable joint: the file's {fixed} joint"
+                         f"{'s are' if fixed != 1 else ' is'} fixed, so there is nothing to "
+                         "control (a controlled joint is revolute, continuous or prismatic)")
+    gripper = [n for n, why in plan_reasons.items() if "gripper" in why]
+    requested = [n for n, why in plan_reasons.items() if why == "requested"]
+    hint = ""
+    if lock_grippers and gripper:
+        hint = (f" (joints named finger/gripper/jaw are locked by default: pass "
+                f"lock_grippers=False, or --keep-grippers, to keep {', '.join(gripper)})")
+    elif requested:
+        hint = f" (locked on request: {', '.join(requested)}; lock fewer joints)"
+    return UrdfError(f"{path}: no actuated joint left after locking {list(plan_reasons)}{hint}")
+
+
 def load_robot(
     spec: str | os.PathLike[str],
     *,
@@ -235,6 +255,7 @@ def load_robot(
     lock_grippers: bool = True,
     locked_positions: dict[str, float] | None = None,
     strict: bool = False,
+    repair_inertia: bool = False,
 ) -> Robot:
     """Load a manipulator and reduce it to its actuated arm.
 
@@ -246,16 +267,40 @@ def load_robot(
             gripper mimic group (default True).
         locked_positions: Position [rad or m] for locked joints; default: neutral, clipped to limits.
         strict: Refuse the small defects the default repairs (docs/urdf.md has the policy).
+        repair_inertia: Replace *any* non-physical rotational inertia by the nearest physical
+            tensor (Frobenius norm), not only those within 1 % (with a warning giving the
+            relative change). Contradicts ``strict`` (a ParameterError names both).
 
-    Mimic joints are always locked (their driver too when the group is a gripper): simulating
+    Every robot is loaded with its root link fixed to the world (``robot.report.base`` names
+    it); a robot that looks mobile or legged is warned about once
+    (:class:`~ftnn.errors.FixedBaseWarning`, :mod:`ftnn.robot.base`). Mimic joints are always locked (their driver too when the group is a gripper): simulating
     them as independent joints would be wrong. Each repair is issued as a
     :class:`~ftnn.errors.UrdfRepairWarning` and listed on ``robot.report.warnings``. Raises
-    :class:`UrdfError` for a floating base or an unusable URDF (every refused item of the file at
-    once), :class:`RobotNotFoundError` / :class:`UnknownRobotError` for a bad spec.
+    :class:`UrdfError` for a floating or planar joint or an unusable URDF (every refused item of
+    the file at once), :class:`RobotNotFoundError` / :class:`UnknownRobotError` for a bad spec.
 
     """
+    return _load(spec, lock=lock, lock_grippers=lock_grippers, locked_positions=locked_positions,
+                 strict=strict, repair_inertia=repair_inertia, warn_base=True)
+
+
+def _load(
+    spec: str | os.PathLike[str],
+    *,
+    lock: Iterable[str] | None,
+    lock_grippers: bool,
+    locked_positions: dict[str, float] | None,
+    strict: bool,
+    repair_inertia: bool,
+    warn_base: bool,
+) -> Robot:
+    """:func:`load_robot`; ``warn_base=False`` leaves the base warning out (a nominal model)."""
+    if strict and repair_inertia:
+        raise ParameterError("strict (--strict-urdf, strict_urdf) refuses every repair and "
+                             "repair_inertia (--repair-inertia) asks for more of them: give one "
+                             "of the two")
     name, path = resolve(spec)
-    info = inspect_urdf(path, strict=strict)
+    info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia)
     full = build_model(info)
     names = list(full.names)[1:]
     plan = plan_locks(info, names, lock or (), lock_grippers)
@@ -269,11 +314,14 @@ def load_robot(
             raise UrdfError(f"{path}: joint {jname!r} has nq={joint.nq}; give a 1-dof joint")
         q_full[joint.idx_q] = value
     locked_ids = [full.getJointId(n) for n in to_lock]
-    model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids else pin.Model(full)
+    try:
+        model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids else pin.Model(full)
+    except (RuntimeError, ValueError) as exc:  # e.g. a joint and a link of the same name
+        raise UrdfError(f"{path}: Pinocchio could not lock {to_lock}: "
+                        f"{' '.join(str(exc).split())}") from None
     if model.nv == 0:
-        hint = (" (joints named finger/gripper/jaw are locked by default: pass "
-                "lock_grippers=False, or --keep-grippers, to keep them)") if lock_grippers else ""
-        raise UrdfError(f"{path}: no actuated joint left after locking {to_lock}{hint}")
+        raise _no_joint_left(path, info, dict(zip(plan.joints, plan.reasons, strict=True)),
+                             lock_grippers)
     joint_names = tuple(list(model.names)[1:])
     check_mass_matrix(model, path)
     positions = [float(q_full[full.joints[full.getJointId(n)].idx_q]) for n in to_lock]
@@ -287,9 +335,14 @@ def load_robot(
         total_mass=float(sum(m for _, m in info.masses)),
         moving_mass=float(sum(full.inertias[i].mass for i in range(1, full.njoints))),
         meshes=info.meshes,
+        base=base_report(info, parse_urdf(path), free_flyer=path.resolve() in erd_free_flyer_urdfs()),
+        repair_inertia=repair_inertia,
     )
     for line in report.warnings:
-        warnings.warn(line, UrdfRepairWarning, stacklevel=2)
+        warnings.warn(line, UrdfRepairWarning, stacklevel=3)
+    said = report.base.warning(path) if warn_base and report.base is not None else None
+    if said:
+        warnings.warn(said, FixedBaseWarning, stacklevel=3)
     return Robot(
         name=name,
         urdf_path=path,
@@ -302,20 +355,24 @@ def load_robot(
 
 
 def load_nominal_urdf(
-    robot: Robot, spec: str | os.PathLike[str], *, strict: bool | None = None
+    robot: Robot, spec: str | os.PathLike[str], *, strict: bool | None = None,
+    repair_inertia: bool | None = None,
 ) -> pin.Model:
     """Nominal model from a second URDF (e.g. the paper's estimated arm), reduced like ``robot``.
 
     The second URDF must have the same moving joints (names and types) as ``robot``'s model;
     its kinematics (placements, axes) are its own, so a mismatch there is the user's model error.
-    ``strict`` defaults to the robot's own (``robot.report.strict``).
+    ``strict`` and ``repair_inertia`` default to the robot's own (``robot.report.strict``,
+    ``robot.report.repair_inertia``). The robot's base warning is not repeated for its nominal model.
     """
-    nominal = load_robot(
+    nominal = _load(
         spec,
         lock=[n for n, _ in robot.locked_joints],
         lock_grippers=False,
         locked_positions=dict(robot.locked_joints),
         strict=robot.report.strict if strict is None else strict,
+        repair_inertia=robot.report.repair_inertia if repair_inertia is None else repair_inertia,
+        warn_base=False,
     )
 
     def kinds(r: Robot) -> list[str]:

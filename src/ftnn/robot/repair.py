@@ -126,7 +126,9 @@ class Repair:
     Attributes:
         path: The URDF file.
         link: The link's name.
-        kind: ``"massless"`` (mass 0: inertia dropped) or ``"inertia"`` (nearest physical tensor).
+        kind: ``"massless"`` (mass 0: inertia dropped), ``"inertia"`` (nearest physical tensor,
+            within the 1 % tolerance) or ``"inertia-beyond"`` (the same, beyond the tolerance,
+            asked for with ``repair_inertia``).
         problem: What was wrong, in words (e.g. "violates the triangle inequality by 0.74 %").
         before: Principal moments in the file [kg·m²], ascending, shape (3,).
         after: Principal moments used [kg·m²] (same principal axes), shape (3,).
@@ -146,6 +148,17 @@ class Repair:
     carrier: str | None
 
     @property
+    def change(self) -> float:
+        """Relative size of the change, ``‖J − I‖_F / ‖I‖_F`` (file's tensor I, used J).
+
+        Both share the principal axes, so this is ``‖after − before‖ / ‖before‖``; 1 for a
+        massless repair (the whole tensor dropped), 0 for none.
+        """
+        before, after = np.asarray(self.before), np.asarray(self.after)
+        norm = float(np.linalg.norm(before))
+        return float(np.linalg.norm(after - before)) / norm if norm > 0 else 0.0
+
+    @property
     def message(self) -> str:
         """The one-line warning: file, link, what was wrong, what was changed."""
         moments = f"principal moments {_moments(self.before)} → {_moments(self.after)} kg·m²"
@@ -159,10 +172,14 @@ class Repair:
                 f"{self.path}: link '{self.link}': {self.problem}; treated as massless, inertia "
                 f"dropped: {moments} ({where})"
             )
-        return (
+        text = (
             f"{self.path}: link '{self.link}': rotational inertia {self.problem}; replaced by the "
             f"nearest physical tensor (same principal axes): {moments}"
         )
+        if self.kind == "inertia-beyond":
+            text += (f", a change of {percent(self.change)} of the tensor (Frobenius norm), "
+                     "beyond the 1 % repaired by default (--repair-inertia)")
+        return text
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready record (lists instead of tuples, path as text)."""
@@ -173,6 +190,7 @@ class Repair:
             "moments_before": list(self.before),
             "moments_after": list(self.after),
             "carrier_joint": self.carrier,
+            "change": self.change,
             "message": self.message,
         }
 

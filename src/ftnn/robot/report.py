@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..validation import strict_keywords
+from .base import BaseReport
 from .lock import MimicGroup
 from .repair import Repair
 
@@ -59,6 +60,10 @@ class LoadReport:
         total_mass: Sum of all link masses in the file [kg] (repairs never change a mass).
         moving_mass: Mass carried by the kept joints [kg] (links fixed to the world excluded).
         meshes: ``(link, filename)`` of each ``<visual>`` mesh, as written in the file.
+        base: The root link fixed to the world, and the wheels/legs that make the robot look
+            mobile (:class:`~ftnn.robot.base.BaseReport`); None only for reports built by hand.
+        repair_inertia: Whether any non-physical inertia was to be repaired (``repair_inertia``,
+            ``--repair-inertia``), not only those within the 1 % tolerance.
 
     """
 
@@ -71,6 +76,21 @@ class LoadReport:
     total_mass: float
     moving_mass: float
     meshes: tuple[tuple[str, str], ...]
+    base: BaseReport | None = None
+    repair_inertia: bool = False
+
+    def describe_base(self) -> str:
+        """One sentence for a report or run header: the root link fixed to the world (named),
+        and the wheels or legs of a robot that looks mobile but is held fixed.
+        """
+        if self.base is None:
+            return "root link fixed to the world"
+        return self.base.describe()
+
+    @property
+    def no_effort_limit(self) -> tuple[str, ...]:
+        """The controlled joints whose URDF gives no effort limit (``<limit effort>`` absent or 0)."""
+        return tuple(j.name for j in self.joints if not j.effort > 0)
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -93,11 +113,16 @@ class LoadReport:
             "total_mass": self.total_mass,
             "moving_mass": self.moving_mass,
             "meshes": [{"link": lk, "filename": f} for lk, f in self.meshes],
+            "base": None if self.base is None else self.base.as_dict(),
+            "no_effort_limit": list(self.no_effort_limit),
+            "repair_inertia": self.repair_inertia,
         }
 
     def format(self, mesh_paths: Mapping[str, Path | None] | None = None) -> str:
         """Multi-line text for ``ftnn inspect``; ``mesh_paths`` maps a mesh filename to its file."""
-        lines = [f"urdf: {self.path}" + (" (strict)" if self.strict else "")]
+        lines = [f"urdf: {self.path}" + (" (strict)" if self.strict else "")
+                 + (" (--repair-inertia)" if self.repair_inertia else "")]
+        lines.append(f"base: {self.describe_base()}")
         lines.append(f"controlled joints: {len(self.joints)}")
         width = max((len(j.name) for j in self.joints), default=5)
         lines.append(f"  {'joint':<{width}}  {'type':<10} {'lower':>9} {'upper':>9} "
@@ -105,6 +130,9 @@ class LoadReport:
         for j in self.joints:
             lines.append(f"  {j.name:<{width}}  {j.type:<10} {j.lower:9.4g} {j.upper:9.4g} "
                          f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}")
+        if self.no_effort_limit:
+            lines.append(f"no effort limit in the URDF (effort 0 or absent): "
+                         f"{', '.join(self.no_effort_limit)}")
         lines.append(f"locked joints: {len(self.locked)}")
         for n, v, why in self.locked:
             lines.append(f"  {n} = {v:g} ({why})")

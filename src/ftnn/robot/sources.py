@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import RobotNotFoundError, UnknownRobotError, UrdfError
+from ..errors import RobotNotFoundError, UnknownRobotError
 from ..validation import did_you_mean
 
 
@@ -36,11 +37,6 @@ def example_robot_data_urdf(name: str) -> Path:
     from example_robot_data.utils import getModelPath
 
     loader = erd_loaders()[name]
-    if loader.free_flyer:
-        raise UrdfError(
-            f"robot {name!r} has a floating base: ftnn controls fixed-base manipulators "
-            "(pick an arm such as 'panda', 'ur5' or 'kinova')"
-        )
     sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     try:
         root = getModelPath(sub)
@@ -49,9 +45,26 @@ def example_robot_data_urdf(name: str) -> Path:
     return Path(root) / sub
 
 
+@functools.cache
+def erd_free_flyer_urdfs() -> frozenset[Path]:
+    """The URDF files example-robot-data loads with a free-flyer base (resolved paths), so that
+    the file given by path is told the same as by name.
+    """
+    out = set()
+    for name, loader in erd_loaders().items():
+        if loader.free_flyer:
+            try:
+                out.add(example_robot_data_urdf(name).resolve())
+            except RobotNotFoundError:
+                continue
+    return frozenset(out)
+
+
 def available_robots() -> dict[str, list[str]]:
-    """Names that :func:`load_robot` accepts, by source (``bundled`` and ``example-robot-data``)."""
-    erd = sorted(n for n, loader in erd_loaders().items() if not loader.free_flyer)
+    """Names that :func:`load_robot` accepts, by source (``bundled`` and ``example-robot-data``;
+    the robots example-robot-data gives a floating base load with it fixed).
+    """
+    erd = sorted(erd_loaders())
     return {"bundled": sorted(bundled_robots()), "example-robot-data": erd}
 
 
@@ -74,6 +87,6 @@ def resolve(spec: str | os.PathLike[str]) -> tuple[str, Path]:
     names = available_robots()
     raise UnknownRobotError(
         f"unknown robot {text!r}: not a file, and not one of the bundled robots "
-        f"{names['bundled']} or example-robot-data arms {names['example-robot-data']}"
+        f"{names['bundled']} or example-robot-data robots {names['example-robot-data']}"
         f"{did_you_mean(text, [n for group in names.values() for n in group])}"
     )

@@ -59,7 +59,7 @@ def build(scenario: Scenario) -> Setup:
     """Load the robot and make the nominal model, plant, controller and reference."""
     s = scenario
     robot = load_robot(s.robot, lock=s.lock, lock_grippers=s.lock_grippers,
-                       strict=s.strict_urdf)
+                       strict=s.strict_urdf, repair_inertia=s.repair_inertia)
     nv = robot.nv
     if s.nominal_urdf is None:
         nominal = perturb(robot.model, s.perturb, s.seed)
@@ -108,7 +108,7 @@ def provenance(setup: Setup) -> dict[str, Any]:
     """What a saved run needs to rebuild its robot and scene (JSON values).
 
     ``robot_source`` (the name, or the URDF's absolute path), ``lock``, ``lock_grippers``,
-    ``strict_urdf`` (as :func:`ftnn.robot.load_robot` takes them), ``locked_joints``
+    ``strict_urdf``, ``repair_inertia`` (as :func:`ftnn.robot.load_robot` takes them), ``locked_joints``
     (name → position), ``controller``, and ``scenario``: a one-line summary for captions.
     """
     s = setup.scenario
@@ -121,7 +121,8 @@ def provenance(setup: Setup) -> dict[str, Any]:
         parts.append(f"plant {s.plant}")
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
-            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts)}
+            "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts),
+            "repair_inertia": s.repair_inertia}
 
 
 def simulate_setup(setup: Setup,

@@ -56,6 +56,8 @@ class Scenario:
             mimic joints always).
         lock: More joints to lock, by name (``--lock JOINT``).
         strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
+        repair_inertia: Replace any non-physical inertia tensor by the nearest physical one,
+            not only those within 1 % (docs/urdf.md); contradicts ``strict_urdf``.
         controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
         controller_params: Keyword parameters of the controller.
         bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
@@ -126,6 +128,7 @@ class Scenario:
     saturate: bool = False
     sensors: Mapping[str, Any] = field(default_factory=FrozenMap)
     plant: str = DEFAULT_PLANT
+    repair_inertia: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -147,9 +150,12 @@ class Scenario:
             if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):
                 raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
         perturbation_level(self.perturb)
-        for flag in ("lock_grippers", "strict_urdf", "saturate"):
+        for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
+        if self.strict_urdf and self.repair_inertia:
+            raise ParameterError("strict_urdf = true refuses every repair and repair_inertia = "
+                                 "true asks for more of them: set one of the two")
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")

@@ -35,7 +35,8 @@ def load_run(path: str | os.PathLike) -> tuple[SimulationResult, Robot]:
                               "ftnn.viz.replay(SimulationResult.load(path), robot)")
     robot = load_robot(origin["robot_source"], lock=origin.get("lock", ()),
                        lock_grippers=bool(origin.get("lock_grippers", True)),
-                       strict=bool(origin.get("strict_urdf", False)))
+                       strict=bool(origin.get("strict_urdf", False)),
+                       repair_inertia=bool(origin.get("repair_inertia", False)))
     if tuple(robot.joint_names) != tuple(result.joint_names):
         raise ResultFileError(f"{path}: robot {origin['robot_source']!r} now loads the joints "
                               f"{list(robot.joint_names)}, the run has {list(result.joint_names)}")
