@@ -291,7 +291,8 @@ def test_robots_lists_joint_counts_and_why_not(capsys):
     lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
     assert re.search(r"panda\s+7 joints\s+arm \(2 locked\)", lines["panda"])
     assert re.search(r"two_link_planar\s+2 joints\s+arm$", lines["two_link_planar"])
-    assert re.search(r"solo12\s+-\s+not an arm: floating base", lines["solo12"])
+    assert re.search(r"solo12\s+12 joints\s+arm \(base held fixed: legs, floating in "
+                     r"example-robot-data\)$", lines["solo12"])
     assert "not an arm: refused: no actuated joint left" in lines["finger_edu"]
 
 

@@ -36,7 +36,7 @@ URDF_CASES = {
     "two roots": (robot(link("a"), link("b"), link("c"), joint("j", "a", "c")), "root"),
     "duplicate link": (robot(link("a"), link("a")), "duplicate link name 'a'"),
     "unknown joint type": (arm(jtype="hinge"),
-                           "joint 'j2': unknown joint type 'hinge'; valid types: revolute"),
+                           "joint 'j2': unknown joint type 'hinge'; ftnn takes revolute"),
     "revolute without limit": (arm(limit=None), "type='continuous'"),
     "NaN mass": (one_link('value="1.0"', 'value="nan"'), "link 'l1': <mass>: value='nan'"),
     "non-numeric inertia": (one_link('ixx="0.01"', 'ixx="abc"'), "ixx='abc'"),
@@ -73,7 +73,9 @@ CLI_CASES = {
     "missing file": (["--robot", "/nope/arm.urdf"], "URDF file not found: /nope/arm.urdf"),
     "directory": (["--robot", "/tmp/"], "is a directory"),
     "unknown robot": (["--robot", "pandaa"], "unknown robot 'pandaa'"),
-    "floating-base robot": (["--robot", "solo12"], "floating base"),
+    "strict and repair": (["--strict-urdf", "--repair-inertia"],
+                          "(--strict-urdf) refuses every repair and repair_inertia "
+                          "(--repair-inertia) asks for more of them"),
     "unknown controller": (["--controller", "lqr"], "unknown controller 'lqr'; valid: ["),
     "gain shape": (["--controller", "nnftc", "--param", "k1=[1, 2, 3]"], "k1 must be a scalar or "
                    "have shape (7,), got (3,)"),

@@ -8,7 +8,13 @@ import pinocchio as pin
 import pytest
 
 import ftnn
-from ftnn.errors import RobotNotFoundError, UnknownRobotError, UrdfError, UrdfRepairWarning
+from ftnn.errors import (
+    FixedBaseWarning,
+    RobotNotFoundError,
+    UnknownRobotError,
+    UrdfError,
+    UrdfRepairWarning,
+)
 from ftnn.robot import (
     MimicGroup,
     RobotStatus,
@@ -63,9 +69,10 @@ def test_missing_path_and_directory(tmp_path):
         load_robot(str(tmp_path) + "/")
 
 
-def test_floating_base_refused():
-    with pytest.raises(UrdfError, match="floating base"):
-        load_robot("solo12")
+def test_floating_base_of_example_robot_data_held_fixed_with_a_warning():
+    with pytest.warns(FixedBaseWarning, match="example-robot-data gives it a floating base"):
+        robot = load_robot("solo12")
+    assert robot.nv == 12 and robot.report.base.root_link == "base_link"
 
 
 def test_continuous_joints_nq_differs_from_nv(pendulum_continuous):
@@ -94,7 +101,7 @@ def test_dynamics_load_when_meshes_are_missing(tmp_path, panda):
 def test_available_robots_lists_both_sources():
     names = available_robots()
     assert "two_link_planar" in names["bundled"]
-    assert "panda" in names["example-robot-data"] and "solo12" not in names["example-robot-data"]
+    assert {"panda", "solo12"} <= set(names["example-robot-data"])  # solo12: base held fixed
 
 
 def test_explicit_lock_and_unknown_lock(panda):
@@ -180,7 +187,7 @@ REFUSED_MANY = [
     "link 'link1': mass -3.0 must be > 0 (or 0 for a massless link)",
     "link 'link2': rotational inertia violates the triangle inequality (principal moments 0.01, "
     "0.01, 0.05: 0.01 + 0.01 < 0.05), off by 60 % of the largest moment, beyond the 1 % repaired "
-    "at load",
+    "at load (pass --repair-inertia, or repair_inertia=True, to use the nearest physical tensor)",
     "link 'link3': <inertia>: izz='nan' must be a finite number",
     "joint 'joint4': zero axis xyz='0 0 0'; a revolute joint needs a direction",
     "joint 'joint4': lower limit 2.5 > upper limit -2.5",
@@ -376,8 +383,8 @@ def test_catalogue_tells_arms_from_the_rest():
 
     status = {s.name: s for s in catalogue()}
     assert (status["panda"].joints, status["panda"].controllable) == (7, True)
-    assert status["solo12"] == RobotStatus("solo12", "example-robot-data", 0, False,
-                                           "floating base")
+    assert status["solo12"] == RobotStatus("solo12", "example-robot-data", 12, True,
+                                           "base held fixed: legs, floating in example-robot-data")
     assert status["finger_edu"].why.startswith("refused: no actuated joint left after locking")
     assert status["two_link_planar"].source == "bundled"
 

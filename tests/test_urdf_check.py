@@ -177,8 +177,8 @@ def test_unknown_joint_type(write):
     p = write(arm(jtype="hinge"))
     with raises(
         p,
-        "joint 'j2': unknown joint type 'hinge'; valid types: "
-        "revolute, continuous, prismatic, fixed, floating, planar",
+        "joint 'j2': unknown joint type 'hinge'; ftnn takes revolute, continuous, prismatic, "
+        r"fixed \(URDF's floating and planar are refused\)$",
     ):
         inspect_urdf(p)
 
@@ -230,8 +230,8 @@ def test_floating_base_rejected(write, jtype):
     p = write(arm(jtype=jtype, limit=None))
     with raises(
         p,
-        "floating base not supported: ftnn controls fixed-base manipulators; "
-        f"joint 'j2' is {jtype}",
+        f"joint 'j2' is {jtype}: a floating base is not supported .*make joint 'j2' "
+        "type='fixed'",
     ):
         inspect_urdf(p)
 

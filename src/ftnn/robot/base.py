@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,18 +89,21 @@ class BaseReport:
             text += f", although {self._why()}"
         return text
 
-    def warning(self, path: Path) -> str | None:
+    def warning(self, path: Path, locked: Iterable[str] = ()) -> str | None:
         """The one-line :class:`~ftnn.errors.FixedBaseWarning` for a robot that looks mobile, or
-        None for one that does not.
+        None for one that does not; ``locked``: the locked joints (wheels not to offer to lock).
         """
         if not self.looks_mobile:
             return None
         text = (f"{path}: {self._why()}, but ftnn controls fixed-base robots: root link "
                 f"'{self.root_link}' is held fixed to the world (no floating base, no ground "
                 "contact) and the joints are controlled as those of an arm")
-        if self.wheels:
-            flags = " ".join(f"--lock {w}" for w in self.wheels)
+        free = [w for w in self.wheels if w not in set(locked)]
+        if free:
+            flags = " ".join(f"--lock {w}" for w in free)
             text += f"; the wheels spin in the air (to hold them still: {flags})"
+        elif self.wheels:
+            text += "; the wheels are locked"
         return text
 
     def as_dict(self) -> dict[str, object]:

@@ -96,7 +96,8 @@ def distinct_arms(serial: bool = False) -> dict[str, list[str]]:
     same dynamics (example-robot-data ships variants: ``_limited`` with other joint limits,
     ``_collision``, ...). With
     ``serial=True`` only robots whose reduced model is one serial chain (not hands, torsos or
-    dual arms). Loads every name: a few seconds.
+    dual arms). Robots that look mobile (wheels, legs: :mod:`ftnn.robot.base`) or that
+    example-robot-data gives a floating base are left out. Loads every name: a few seconds.
     """
     first: dict[bytes, str] = {}
     names: dict[str, list[str]] = {}
@@ -110,6 +111,8 @@ def distinct_arms(serial: bool = False) -> dict[str, list[str]]:
                 robot = load_robot(name)
             except FtnnError:
                 continue
+            if robot.report.base is not None and robot.report.base.looks_mobile:
+                continue  # wheels or legs held fixed: not an arm
             model = robot.model
             if serial and any(model.parents[j] != j - 1 for j in range(1, model.njoints)):
                 continue

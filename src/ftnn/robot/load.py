@@ -296,9 +296,8 @@ def _load(
 ) -> Robot:
     """:func:`load_robot`; ``warn_base=False`` leaves the base warning out (a nominal model)."""
     if strict and repair_inertia:
-        raise ParameterError("strict (--strict-urdf, strict_urdf) refuses every repair and "
-                             "repair_inertia (--repair-inertia) asks for more of them: give one "
-                             "of the two")
+        raise ParameterError("strict (--strict-urdf) refuses every repair and repair_inertia "
+                             "(--repair-inertia) asks for more of them: give one of the two")
     name, path = resolve(spec)
     info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia)
     full = build_model(info)
@@ -340,7 +339,7 @@ def _load(
     )
     for line in report.warnings:
         warnings.warn(line, UrdfRepairWarning, stacklevel=3)
-    said = report.base.warning(path) if warn_base and report.base is not None else None
+    said = report.base.warning(path, to_lock) if warn_base and report.base is not None else None
     if said:
         warnings.warn(said, FixedBaseWarning, stacklevel=3)
     return Robot(

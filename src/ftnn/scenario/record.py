@@ -154,8 +154,9 @@ class Scenario:
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
         if self.strict_urdf and self.repair_inertia:
-            raise ParameterError("strict_urdf = true refuses every repair and repair_inertia = "
-                                 "true asks for more of them: set one of the two")
+            raise ParameterError("strict_urdf (--strict-urdf) refuses every repair and "
+                                 "repair_inertia (--repair-inertia) asks for more of them: set "
+                                 "one of the two")
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
