@@ -151,7 +151,8 @@ def test_inspect_prints_and_stores_the_base_and_unlimited_joints(capsys):
     assert out["base"]["wheels"] == ["wheel_left_joint", "drive_r", "front_roller_joint"]
     assert out["base"]["root_link"] == "base_link" and out["base"]["fixed_to_world"] is True
     assert out["no_effort_limit"] == ["arm_joint2"]
-    assert any("it has 3 wheels" in w for w in out["warnings"]) or "it has 3 wheels" in str(out)
+    assert [w for w in out["warnings"] if "it has 3 wheels" in w] == [
+        captured.err.strip().removeprefix("ftnn: warning: ")]
 
 
 # ----------------------------------------------------------------------------- repair_inertia

@@ -37,6 +37,7 @@ def command(args: argparse.Namespace) -> int:
     found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
     if args.json:
         out = {"status": "ok", "robot": robot.name, **report.as_dict()}
+        out["warnings"] = list(getattr(args, "urdf_warnings", report.warnings))  # with the base's
         out["meshes"] = [{"link": link, "filename": f,
                           "found": None if found[f] is None else str(found[f])}
                          for link, f in report.meshes]

@@ -1,17 +1,20 @@
 """The robot stage: a URDF (bundled, example-robot-data or a path) to a checked, reduced arm.
 
 One job per module: :mod:`.sources` (where a name's URDF is), :mod:`.checks` (the XML checks,
-every refused item at once), :mod:`.repair` (small inertial defects: nearest physical tensor),
+every refused item at once), :mod:`.repair` (inertial defects: nearest physical tensor),
+:mod:`.base` (the root link fixed to the world; wheels and legs named),
 :mod:`.lock` (the arm reduction: grippers, mimic groups, user locks), :mod:`.mass_matrix` (M(q)
 of the built model), :mod:`.limits` (joint limits in joint coordinates), :mod:`.report` (what
 loading did), :mod:`.load` (the pipeline and :class:`Robot`), :mod:`.catalogue` (which names are
 controllable arms). docs/urdf.md has the loading policy.
 """
 
+from .base import BaseReport, base_report
 from .catalogue import RobotStatus, catalogue
 from .checks import (
     INERTIA_REPAIR_RTOL,
     INERTIA_RTOL,
+    REFUSED_JOINT_TYPES,
     VALID_JOINT_TYPES,
     JointInfo,
     UrdfInfo,
@@ -34,7 +37,9 @@ __all__ = [
     "GRIPPER_PATTERN",
     "INERTIA_REPAIR_RTOL",
     "INERTIA_RTOL",
+    "REFUSED_JOINT_TYPES",
     "VALID_JOINT_TYPES",
+    "BaseReport",
     "JointInfo",
     "JointReport",
     "LoadReport",
@@ -45,6 +50,7 @@ __all__ = [
     "RobotStatus",
     "UrdfInfo",
     "available_robots",
+    "base_report",
     "build_model",
     "bundled_robots",
     "bundled_robots_dir",

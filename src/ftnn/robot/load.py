@@ -273,8 +273,9 @@ def load_robot(
 
     Every robot is loaded with its root link fixed to the world (``robot.report.base`` names
     it); a robot that looks mobile or legged is warned about once
-    (:class:`~ftnn.errors.FixedBaseWarning`, :mod:`ftnn.robot.base`). Mimic joints are always locked (their driver too when the group is a gripper): simulating
-    them as independent joints would be wrong. Each repair is issued as a
+    (:class:`~ftnn.errors.FixedBaseWarning`, :mod:`ftnn.robot.base`). Mimic joints are always
+    locked (their driver too when the group is a gripper): simulating them as independent joints
+    would be wrong. Each repair is issued as a
     :class:`~ftnn.errors.UrdfRepairWarning` and listed on ``robot.report.warnings``. Raises
     :class:`UrdfError` for a floating or planar joint or an unusable URDF (every refused item of
     the file at once), :class:`RobotNotFoundError` / :class:`UnknownRobotError` for a bad spec.
@@ -334,13 +335,14 @@ def _load(
         total_mass=float(sum(m for _, m in info.masses)),
         moving_mass=float(sum(full.inertias[i].mass for i in range(1, full.njoints))),
         meshes=info.meshes,
-        base=base_report(info, parse_urdf(path), free_flyer=path.resolve() in erd_free_flyer_urdfs()),
+        base=base_report(info, parse_urdf(path),
+                         free_flyer=path.resolve() in erd_free_flyer_urdfs()),
         repair_inertia=repair_inertia,
     )
     for line in report.warnings:
         warnings.warn(line, UrdfRepairWarning, stacklevel=3)
-    said = report.base.warning(path, to_lock) if warn_base and report.base is not None else None
-    if said:
+    said = report.base.warning(path, to_lock) if report.base is not None else None
+    if said and warn_base:
         warnings.warn(said, FixedBaseWarning, stacklevel=3)
     return Robot(
         name=name,
