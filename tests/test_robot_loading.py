@@ -305,9 +305,10 @@ def test_joint_types_listed_are_those_taken(tmp_path):
     ("limit", '<limit lower="-1" upper="1" efort="1" velocity="1"/>', "effort"),
     ("dynamics", '<limit lower="-1" upper="1" effort="1" velocity="1"/><dynamics dampin="1"/>',
      "damping"),
+    ("axis", '<limit lower="-1" upper="1" effort="1" velocity="1"/><axis xzy="0 1 0"/>', "xyz"),
 ])
 def test_misspelt_joint_attribute_named_with_the_right_one(tmp_path, where, bad, good):
-    said = refusal(tmp_path, arm(limit=bad))
+    said = refusal(tmp_path, arm(limit=bad, axis=None if where == "axis" else "0 0 1"))
     wrong = ET.fromstring(bad if where == "limit" else bad.split("/>", 1)[1]).attrib
     typo = next(a for a in wrong if a != good and a not in ("lower", "upper", "effort",
                                                              "velocity"))
@@ -323,6 +324,25 @@ def test_misspelt_elements_and_inertia_attributes(tmp_path):
     text = arm().replace('<mass value="1.0"/>', '<mass valeu="1.0"/>', 1)
     assert refusal(tmp_path, text) == ("unknown attribute 'valeu' of <mass> of link 'base'; "
                                        "did you mean 'value'?")
+
+
+def test_misspelt_names_said_once_without_the_default_they_lead_to(tmp_path):
+    text = arm().replace('<joint name="j2" type="revolute"', '<joint name="j2" tpye="revolute"')
+    assert refusal(tmp_path, text) == ("unknown attribute 'tpye' of <joint> of joint 'j2'; did "
+                                       "you mean 'type'?")
+    text = arm().replace('<parent link="l1"/>', '<parent lnk="l1"/>')
+    assert refusal(tmp_path, text) == ("unknown attribute 'lnk' of <parent> of joint 'j2'; did "
+                                       "you mean 'link'?")
+    text = arm().replace('<mass value="1.0"/>', '<mas value="1.0"/>', 1)
+    assert refusal(tmp_path, text) == ("unknown element <mas> of link 'base'; did you mean "
+                                       "'mass'?")
+    text = arm().replace('<inertial>', '<intertial>', 1).replace('</inertial>', '</intertial>', 1)
+    assert refusal(tmp_path, text).startswith("unknown element <intertial> of link 'base'; did "
+                                              "you mean 'inertial'?")
+    text = arm().replace('<origin xyz="0 0 0.1" rpy="0 0 0"/><mass', '<origin xzy="0 0 0.1" '
+                         'rpy="0 0 0"/><mass', 1)
+    assert refusal(tmp_path, text) == ("unknown attribute 'xzy' of <origin> of link 'base'; did "
+                                       "you mean 'xyz'?")
 
 
 def test_unknown_attributes_that_are_no_typo_are_ignored(tmp_path):

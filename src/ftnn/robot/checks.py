@@ -79,6 +79,8 @@ _JOINT_ATTRIBUTES = {
     "parent": ("link",),
     "child": ("link",),
 }
+#: The child elements of ``<link>`` in the URDF spec.
+_LINK_TAGS = ("inertial", "visual", "collision")
 #: The child elements of ``<joint>`` in the URDF spec.
 _JOINT_TAGS = ("origin", "parent", "child", "axis", "calibration", "dynamics", "limit", "mimic",
                "safety_controller")
@@ -381,6 +383,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
             continue
         links.append(name)
         _check_single(link, ("inertial",), f"link '{name}'", defects)
+        defects += _element_typos(link, _LINK_TAGS, f"link '{name}'")
         for inertial in link.findall("inertial"):
             _check_single(inertial, ("origin", "mass", "inertia"), f"link '{name}': <inertial>",
                           defects)
@@ -431,28 +434,29 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
     _check_single(el, ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic"), where,
                   defects)
     jtype = el.get("type")
+    typos = _typos(el, ("name", "type"), where) + _joint_typos(el, where)
+    defects.extend(typos)
+    said = " ".join(typos)
     if jtype in REFUSED_JOINT_TYPES:
         defects.append(
             f"{where} is {jtype}: a floating base is not supported (ftnn controls robots whose "
             "root link is fixed to the world; it has no actuator for a floating or planar "
             f"joint): to control the robot with that joint held still, make {where} type='fixed'"
         )
-    elif jtype not in VALID_JOINT_TYPES:
+    elif jtype not in VALID_JOINT_TYPES and not (jtype is None and "of <joint>" in said):
         defects.append(
             f"{where}: unknown joint type {jtype!r}; ftnn takes {', '.join(VALID_JOINT_TYPES)} "
             f"(URDF's {' and '.join(REFUSED_JOINT_TYPES)} are refused)"
             f"{did_you_mean(jtype, VALID_JOINT_TYPES)}"
         )
-    typos = _joint_typos(el, where)
-    defects.extend(typos)
     ends: dict[str, str] = {}
     for tag in ("parent", "child"):
         sub = el.find(tag)
         link = None if sub is None else sub.get("link")
-        if not link:
-            defects.append(f"{where}: missing <{tag} link='...'>")
-        else:
+        if link:
             ends[tag] = link
+        elif f"of <{tag}> of" not in said:  # (a misspelt link= is said)
+            defects.append(f"{where}: missing <{tag} link='...'>")
     _check_origin(el.find("origin"), f"{where}: <origin>", defects)
 
     moving = jtype in MOVING_JOINT_TYPES
@@ -480,7 +484,8 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
                 values[attr] = _float(lim.get(attr), f"{where}: <limit>", attr)
             except _Defect as d:
                 defects.append(str(d))
-    if jtype in ("revolute", "prismatic") and not typos:  # a typo is the cause: say only it
+    limit_typo = "of <limit> of" in said or "did you mean 'limit'?" in said
+    if jtype in ("revolute", "prismatic") and not limit_typo:  # a typo is the cause: say it only
         hint = (
             "; use type='continuous' for an unlimited revolute joint" if jtype == "revolute" else ""
         )
@@ -513,7 +518,7 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
     mimic = None
     if mim is not None:
         mimic = mim.get("joint")
-        if not mimic:
+        if not mimic and "of <mimic> of" not in said:
             defects.append(f"{where}: <mimic> without joint attribute")
         for attr in ("multiplier", "offset"):
             try:
@@ -540,16 +545,25 @@ def _typos(el: ET.Element, known: tuple[str, ...], where: str) -> list[str]:
     return out
 
 
+def _element_typos(el: ET.Element, known: tuple[str, ...], where: str) -> list[str]:
+    """A defect for each child element of ``el`` close to one of ``known`` that is missing
+    (``<limits>`` in a joint without ``<limit>``, ``<intertial>``); others are ignored.
+    """
+    missing = [t for t in known if el.find(t) is None]
+    out = []
+    for child in el:
+        near = did_you_mean(child.tag, missing) if child.tag not in known and missing else ""
+        if near:
+            out.append(f"unknown element <{child.tag}> of {where}{near}")
+    return out
+
+
 def _joint_typos(el: ET.Element, where: str) -> list[str]:
     """:func:`_typos` of a joint's elements, and its misspelt child elements (``<limits>``)."""
-    out = []
+    out = _element_typos(el, _JOINT_TAGS, where)
     for child in el:
         if child.tag in _JOINT_ATTRIBUTES:
             out += _typos(child, _JOINT_ATTRIBUTES[child.tag], where)
-        elif child.tag not in _JOINT_TAGS:
-            near = did_you_mean(child.tag, [t for t in _JOINT_TAGS if el.find(t) is None])
-            if near:
-                out.append(f"unknown element <{child.tag}> of {where}{near}")
     return out
 
 
@@ -613,12 +627,16 @@ def _check_inertial(
         return None, None
     n_before = len(defects)
     _check_origin(inertial.find("origin"), f"{where}: <inertial><origin>", defects)
+    typos = _element_typos(inertial, ("origin", "mass", "inertia"), where)
+    for el in inertial:
+        known = {"origin": ("xyz", "rpy"), "mass": ("value",), "inertia": _INERTIA_KEYS}
+        typos += _typos(el, known.get(el.tag, ()), where)
+    defects.extend(typos)
+    said = " ".join(typos)
     mass_el = inertial.find("mass")
     mass = None
-    typos = [] if mass_el is None else _typos(mass_el, ("value",), where)
-    defects.extend(typos)
     if mass_el is None or mass_el.get("value") is None:
-        if not typos:  # a misspelt value= is said above
+        if "'mass'?" not in said and "of <mass> of" not in said:  # (a misspelt one is said)
             defects.append(f"{where}: <inertial> without <mass value='...'>")
     else:
         try:
@@ -628,13 +646,12 @@ def _check_inertial(
     inertia = inertial.find("inertia")
     vals: dict[str, float] = {}
     if inertia is None:
-        defects.append(f"{where}: <inertial> without <inertia>")
+        if "'inertia'?" not in said:
+            defects.append(f"{where}: <inertial> without <inertia>")
     else:
-        typos = _typos(inertia, _INERTIA_KEYS, where)
-        defects.extend(typos)
         for k in _INERTIA_KEYS:
             if inertia.get(k) is None:
-                if not any(t.endswith(f"did you mean {k!r}?") for t in typos):
+                if f"of <inertia> of {where}; did you mean {k!r}?" not in said:
                     defects.append(f"{where}: <inertia> is missing attribute {k}")
                 continue
             try:
