@@ -57,6 +57,7 @@ def test_every_report_names_the_root_link_fixed_to_the_world():
     sentence = robot.report.describe_base()
     assert sentence == "root link 'link_0' fixed to the world (with 4 kg that never moves)"
     assert f"base: {sentence}" in robot.report.format().splitlines()
+    assert robot.summary().endswith(f"; {sentence}")  # the run header's line
     record = robot.report.as_dict()["base"]
     assert (record["root_link"], record["fixed_to_world"], record["wheels"]) == ("link_0", True, [])
 

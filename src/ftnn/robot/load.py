@@ -135,13 +135,15 @@ class Robot:
         return pin.difference(self.model, pin.neutral(self.model), np.asarray(q, float))
 
     def summary(self) -> str:
-        """One line: name, DoF, locked joints, number of repairs."""
+        """One line: name, DoF, locked joints, number of repairs, the base
+        (:meth:`LoadReport.describe_base`).
+        """
         locked = ", ".join(f"{n}={v:g}" for n, v in self.locked_joints) or "none"
         repairs = len(self.report.repairs)
         tail = f"; {repairs} inertial repair{'s' if repairs != 1 else ''}" if repairs else ""
         return (
             f"{self.name}: {self.nv} actuated joints ({', '.join(self.joint_names)}); "
-            f"locked: {locked}{tail}"
+            f"locked: {locked}{tail}; {self.report.describe_base()}"
         )
 
 
