@@ -362,3 +362,16 @@ def test_every_typo_of_one_file_in_one_message(tmp_path):
     assert said.startswith("2 defects:")
     assert all(part in said for part in ("'uper'", "'iyx'"))
     assert "continuous" not in said
+
+
+def test_saved_run_reloads_with_its_repair_inertia(tmp_path):
+    from ftnn.viz.playback import load_run
+
+    saved = tmp_path / "run.npz"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UrdfRepairWarning)
+        assert main(["run", "--robot", str(BREACH), "--repair-inertia", "--duration", "0.01",
+                     "--save", str(saved)]) == 0
+        result, robot = load_run(saved)
+    assert result.provenance["repair_inertia"] is True
+    assert robot.report.repair_inertia and len(robot.report.repairs) == 1
