@@ -138,10 +138,10 @@ def _spins_on_axis(link: ET.Element, axis: np.ndarray) -> bool:
             if geometry is None:
                 continue
             origin = el.find("origin")
-            xyz = np.array(_vector(None if origin is None else origin.get("xyz"), "0 0 0"))
-            off_axis = float(np.linalg.norm(xyz - (xyz @ axis) * axis))
             cylinder, sphere = geometry.find("cylinder"), geometry.find("sphere")
             try:
+                xyz = np.array(_vector(None if origin is None else origin.get("xyz"), "0 0 0"))
+                off_axis = float(np.linalg.norm(xyz - (xyz @ axis) * axis))
                 if cylinder is not None:
                     radius = float(cylinder.get("radius", "0"))
                     length = float(cylinder.get("length", "0"))
