@@ -79,8 +79,9 @@ _JOINT_ATTRIBUTES = {
     "parent": ("link",),
     "child": ("link",),
 }
-#: The child elements of ``<link>`` in the URDF spec.
-_LINK_TAGS = ("inertial", "visual", "collision")
+#: The child element of ``<link>`` whose misspelling changes the dynamics (a link without
+#: ``<inertial>`` is massless); a misspelt ``<visual>`` or ``<collision>`` only changes a drawing.
+_LINK_TAGS = ("inertial",)
 #: The child elements of ``<joint>`` in the URDF spec.
 _JOINT_TAGS = ("origin", "parent", "child", "axis", "calibration", "dynamics", "limit", "mimic",
                "safety_controller")
