@@ -78,6 +78,7 @@ def test_compare_table_all_controllers(capsys):
 #: (perturb and nominal_urdf exclude each other).
 SCENARIO_FILES = (
     'robot = "two_link_planar"\nlock_grippers = false\ncontroller = "nnftc"\nduration = 0.5\n'
+    'repair_inertia = true\n'
     'control_dt = 0.002\nphysics_dt = 0.001\nperturb = 0.1\nseed = 3\nfriction = "explicit"\n'
     'viscous = 0.2\ncoulomb = [0.1, 0.2]\nnominal_friction = "true"\ninitial_offset = 0.05\nblend = 0.2\n'
     'saturate = true\ninitial_velocity = [0.1, -0.1]\nbandwidth = 40.0\n[controller_params]\n'
@@ -290,7 +291,8 @@ def test_robots_lists_joint_counts_and_why_not(capsys):
     lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
     assert re.search(r"panda\s+7 joints\s+arm \(2 locked\)", lines["panda"])
     assert re.search(r"two_link_planar\s+2 joints\s+arm$", lines["two_link_planar"])
-    assert re.search(r"solo12\s+-\s+not an arm: floating base", lines["solo12"])
+    assert re.search(r"solo12\s+12 joints\s+arm \(base held fixed: legs, floating in "
+                     r"example-robot-data\)$", lines["solo12"])
     assert "not an arm: refused: no actuated joint left" in lines["finger_edu"]
 
 

@@ -30,13 +30,14 @@ def command(args: argparse.Namespace) -> int:
     from ..viz.meshes import package_roots, resolve_mesh
 
     robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
-                       strict=args.strict_urdf)
+                       strict=args.strict_urdf, repair_inertia=args.repair_inertia)
     report = robot.report
     roots = package_roots(robot, args.package_dir)
     urdf_dir = Path(robot.urdf_path).resolve().parent
     found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
     if args.json:
         out = {"status": "ok", "robot": robot.name, **report.as_dict()}
+        out["warnings"] = list(getattr(args, "urdf_warnings", report.warnings))  # with the base's
         out["meshes"] = [{"link": link, "filename": f,
                           "found": None if found[f] is None else str(found[f])}
                          for link, f in report.meshes]

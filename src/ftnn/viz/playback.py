@@ -49,7 +49,8 @@ def load_run(path: str | os.PathLike,
                               "ftnn.viz.replay(SimulationResult.load(path), robot)")
     options = {"lock": origin.get("lock", ()),
                "lock_grippers": bool(origin.get("lock_grippers", True)),
-               "strict": bool(origin.get("strict_urdf", False))}
+               "strict": bool(origin.get("strict_urdf", False)),
+               "repair_inertia": bool(origin.get("repair_inertia", False))}
     if robot is not None:
         source, what = robot, f"robot {os.fspath(robot)!r} (--robot)"
     else:
