@@ -27,7 +27,7 @@ from typing import Any, Literal, NamedTuple, Protocol, get_args
 import numpy as np
 
 from .controllers import Controller
-from .effort import excess, warn_excess
+from .effort import effort_units, excess, model_limits, warn_excess
 from .errors import (
     LogTooLargeError,
     ParameterError,
@@ -96,9 +96,15 @@ class DivergenceLimits:
 
 
 class _Samples:
-    """``steps`` and ``duration`` of a record whose ``t`` (N+1,) [s] holds its sample instants."""
+    """``steps``, ``duration`` and ``effort_excess`` of a record whose ``t`` (N+1,) [s] holds
+    its sample instants (and ``tau`` the commanded torque, checked against ``effort_limit``).
+    """
 
     t: np.ndarray
+    tau: np.ndarray
+    control_dt: float
+    joint_names: tuple[str, ...]
+    effort_limit: np.ndarray | None
 
     @property
     def steps(self) -> int:
@@ -109,6 +115,13 @@ class _Samples:
     def duration(self) -> float:
         """Simulated time covered [s]."""
         return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    @property
+    def effort_excess(self) -> list[dict[str, Any]]:
+        """Joints whose commanded torque passed ``effort_limit`` (:func:`ftnn.effort.excess`)."""
+        if self.effort_limit is None:
+            return []
+        return excess(self.tau, self.effort_limit, self.control_dt, self.joint_names)
 
 
 @strict_keywords
@@ -170,13 +183,6 @@ class SimulationResult(_Samples):
             object.__setattr__(self, "q_measured", self.q)
         if self.v_measured is None:
             object.__setattr__(self, "v_measured", self.v)
-
-    @property
-    def effort_excess(self) -> list[dict[str, Any]]:
-        """Joints whose commanded torque passed ``effort_limit`` (:func:`ftnn.effort.excess`)."""
-        if self.effort_limit is None:
-            return []
-        return excess(self.tau, self.effort_limit, self.control_dt, self.joint_names)
 
     def __repr__(self) -> str:
         nq = self.q.shape[1] if self.q.ndim == 2 else 0
@@ -303,9 +309,11 @@ def simulate(
         limits: Divergence bounds.
         sensors: What the controller sees (:class:`ftnn.sensors.SensorModel`); None = the true
             (q, q̇) at once.
-        effort_limit: Per-joint limits (nv,) [N·m] the commanded torque is checked against
-            (default the plant's saturation limits, if any); without saturation, each joint
-            commanded beyond its limit gets one :class:`ftnn.errors.EffortLimitWarning`.
+        effort_limit: Per-joint limits (nv,) [N·m, N on a prismatic joint] the commanded
+            torque is checked against; default the URDF's, the plant model's ``effortLimit``
+            (else the plant's clipping limits: :func:`ftnn.effort.model_limits`; 0 or ∞: none). Stored as ``result.effort_limit``. Without saturation, a run that
+            commands beyond a limit gets one :class:`ftnn.errors.EffortLimitWarning` listing
+            the joints (the same line the command line prints).
         progress: Called as ``progress(steps done, steps in all)`` every
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
 
@@ -345,13 +353,14 @@ def simulate(
     if sensing is not None:
         rec["q_measured"], rec["v_measured"] = sensing.q_measured, sensing.v_measured
     if effort_limit is None:
-        effort_limit = plant.effort_limit
+        effort_limit = model_limits(plant)
     fault = log.faults.get(0)
     result = _freeze(rec, diags, recorded, plant, controller, control_dt, h,
                      model_name(plant) if robot_name is None else robot_name, log.wall, fault,
                      effort_limit, "exact sensing" if sensors is None else sensors.describe())
     if plant.effort_limit is None:
-        warn_excess(result.effort_excess, result.controller)
+        warn_excess(result.effort_excess, result.controller,
+                    effort_units(getattr(plant, "model", None), nv), result.joint_names)
     if fault:
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")
@@ -364,7 +373,8 @@ def simulate(
 class RunTrace(_Samples):
     """What :func:`simulate_batch` keeps of one run (a :class:`ftnn.metrics.Trace`): ``t``
     (N+1,) [s]; ``error``, ``tau``, ``tau_applied`` (N+1, nv); ``divergence`` (None: the run
-    went to the end; else where it diverged, and the arrays stop at its last good sample).
+    went to the end; else where it diverged, and the arrays stop at its last good sample);
+    ``effort_limit`` (nv,) and ``joint_names``: as a :class:`SimulationResult`'s.
     """
 
     t: np.ndarray
@@ -373,6 +383,8 @@ class RunTrace(_Samples):
     tau_applied: np.ndarray
     control_dt: float
     divergence: Divergence | None = None
+    effort_limit: np.ndarray | None = None
+    joint_names: tuple[str, ...] = ()
 
     @property
     def status(self) -> Status:
@@ -391,6 +403,7 @@ def simulate_batch(
     q0: np.ndarray | None = None,
     v0: np.ndarray | None = None,
     limits: DivergenceLimits = DivergenceLimits(),
+    effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[RunTrace]:
     """B runs of one robot and one reference in lockstep: :func:`simulate`'s loop over a
@@ -401,7 +414,9 @@ def simulate_batch(
     :meth:`~ftnn.plants.Plant.batch` form and the controllers through theirs
     (:meth:`ftnn.controllers.Controller.batch`), which agree with the runs alone to round-off.
     A run that diverges stops there (its trace ends at its last good sample) while the others
-    go on; nothing is raised.
+    go on; nothing is raised. ``effort_limit`` is :func:`simulate`'s (default each plant's
+    model's URDF limits), and each run beyond it on a plant that does not clip gets its one
+    :class:`ftnn.errors.EffortLimitWarning`, as :func:`simulate`.
     """
     if len(plants) != len(controllers) or not plants:
         raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
@@ -429,8 +444,16 @@ def simulate_batch(
         error, tau, applied = (_read_only(log.arrays[name][:k, i])
                                for name in ("error", "tau", "tau_applied"))
         fault = log.faults.get(i)
-        out.append(RunTrace(t=_read_only(log.t[:k]), error=error, tau=tau, tau_applied=applied,
-                            control_dt=control_dt, divergence=fault))
+        run = plants[i]
+        limit = model_limits(run) if effort_limit is None else np.asarray(effort_limit, float)
+        trace = RunTrace(t=_read_only(log.t[:k]), error=error, tau=tau, tau_applied=applied,
+                         control_dt=control_dt, divergence=fault,
+                         effort_limit=None if limit is None else _read_only(limit),
+                         joint_names=tuple(run.joint_names))
+        if run.effort_limit is None:
+            warn_excess(trace.effort_excess, getattr(controllers[i], "name", "the controller"),
+                        effort_units(getattr(run, "model", None), space.nv), trace.joint_names)
+        out.append(trace)
     return out
 
 

@@ -80,7 +80,8 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--disturbance-amplitude", type=float, default=None,
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
-                   help="clip torques at the URDF effort limits")
+                   help="clip torques at the URDF effort limits (a joint whose URDF effort is 0 "
+                        "or absent is not clipped, and named in a warning)")
     p.add_argument("--plant", choices=list(PLANTS),
                    help="the true plant: ftnn's own (pinocchio, default) or MuJoCo "
                         "(needs ftnn[mujoco]; docs/external_loop.md)")

@@ -14,6 +14,7 @@ import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller
 from ..disturbances import DISTURBANCES
+from ..effort import warn_unclipped
 from ..errors import SimulationDiverged
 from ..friction import Friction
 from ..plants import DEFAULT_PLANT, PLANTS, Plant
@@ -69,6 +70,8 @@ def build(scenario: Scenario) -> Setup:
             nominal = perturb(nominal, s.perturb, s.seed)
     friction = plant_friction(s, robot)
     limit = robot.effort_limit if s.saturate else None
+    if s.saturate:  # a joint the URDF gives no effort limit is not clipped: said once, here
+        warn_unclipped(robot.effort_limit, robot.joint_names)
     ctx = BuildContext.of_robot(robot, seed=s.seed, control_dt=s.control_dt,
                                 physics_dt=s.physics_dt, duration=s.duration)
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
@@ -137,7 +140,7 @@ def simulate_setup(setup: Setup,
         result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
                           control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
                           v0=setup.v0, robot_name=setup.robot.name, sensors=s.sensor_model(),
-                          effort_limit=setup.robot.effort_limit, progress=progress)
+                          progress=progress)  # effort limits: the plant model's URDF ones
     except SimulationDiverged as exc:
         if exc.result is not None:
             exc.result = replace(exc.result, provenance=origin)
