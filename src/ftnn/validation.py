@@ -92,9 +92,43 @@ def positive(name: str, value: float, *, allow_zero: bool = False) -> float:
     return x
 
 
+#: ftnn's keys and what other tools (or habit) call them: consulted before spelling, which
+#: would answer ``start_time`` with ``start`` where the key is ``t0``. A synonym may stand for
+#: several keys (the first one valid where it is used is suggested).
+SYNONYMS: dict[str, tuple[str, ...]] = {
+    "t0": ("start_time", "t_start", "tstart", "t_begin", "begin", "begin_time", "delay",
+           "time_offset", "t_0"),
+    "t_start": ("start_time", "t0", "tstart", "t_begin", "begin", "begin_time", "delay", "onset"),
+    "duration": ("end_time", "stop_time", "t_end", "tend", "tf", "t_final", "final_time", "T",
+                 "time", "length", "sim_time", "run_time", "move_time", "total_time", "horizon"),
+    "goal": ("target", "end", "final", "stop", "q_goal", "q_final", "q_end", "q_target"),
+    "start": ("q_start", "initial", "origin", "begin_position"),
+    "control_dt": ("dt", "timestep", "time_step", "period", "control_period", "sample_time"),
+    "physics_dt": ("physics_step", "sim_dt", "integration_dt", "substep", "integrator_dt"),
+    "robot": ("urdf", "model", "urdf_path", "robot_urdf"),
+    "nominal_urdf": ("nominal_model", "estimated_urdf"),
+    "perturb": ("perturbation", "uncertainty", "model_error", "mismatch"),
+    "seed": ("random_seed", "rng_seed"),
+    "saturate": ("saturation", "clip", "clip_torque", "torque_limits", "effort_limits"),
+    "amplitude": ("amp", "magnitude"),
+    "omega": ("freq", "frequency", "angular_frequency", "w"),
+    "controller_params": ("params", "gains", "controller_parameters"),
+}
+
+#: Synonym → the keys it may stand for (the inverse of :data:`SYNONYMS`).
+_MEANS: dict[str, tuple[str, ...]] = {}
+for _key, _words in SYNONYMS.items():
+    for _word in _words:
+        _MEANS[_word.lower()] = (*_MEANS.get(_word.lower(), ()), _key)
+
+
 def did_you_mean(name: object, valid: Iterable[str]) -> str:
-    """``"; did you mean 'x'?"`` for the closest valid name (difflib), or ``""`` if none is close."""
-    close = difflib.get_close_matches(str(name), list(valid), n=1)
+    """``"; did you mean 'x'?"`` for the valid key ``name`` is a known synonym of
+    (:data:`SYNONYMS`), else the closest valid name (difflib), or ``""`` if none is close.
+    """
+    valid = list(valid)
+    meant = [k for k in _MEANS.get(str(name).lower(), ()) if k in valid]
+    close = meant or difflib.get_close_matches(str(name), valid, n=1)
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
