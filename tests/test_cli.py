@@ -86,7 +86,7 @@ SCENARIO_FILES = (
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
     'nominal_friction = "nominal_urdf"\ninitial_velocity = "reference"\nlock = ["joint2"]\n'
-    'strict_urdf = true\nplant = "mujoco"\n'
+    'strict_urdf = true\nplant = "mujoco"\ncontroller = "fidc"\n'
     '[sensors]\nencoder_resolution = 1e-4\nvelocity = "filtered"\ndelay_steps = 1\n',
 )
 
@@ -202,10 +202,10 @@ def test_default_nnftc_runs_on_every_loadable_fixture(name, capsys):
     warned = [line.removeprefix("ftnn: warning: ") for line in captured.err.splitlines()
               if line.startswith("ftnn: warning: ")]
     assert warned == out["warnings"]
-    repairs = [w for w in warned if "URDF effort limit" not in w]  # effort: one per joint beyond
+    repairs = [w for w in warned if "URDF effort limit" not in w]  # effort: one line per run
     assert repairs == out["load_report"]["warnings"]
     assert len(repairs) == {"all_repairs": 4, "mimic_gripper": 0, "missing_meshes": 0}.get(name, 1)
-    assert len(warned) - len(repairs) == len(out["metrics"]["effort_excess"])
+    assert len(warned) - len(repairs) == (1 if out["metrics"]["effort_excess"] else 0)
 
 
 def test_repair_warnings_once_on_stderr_and_in_compare_json(capsys):

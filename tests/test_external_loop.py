@@ -12,6 +12,10 @@ from ftnn.simulation import simulate
 from ftnn.trajectories import Sinusoid
 from ftnn.uncertainty import perturb
 
+# closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
+# in test_effort.py); the warning is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 
 def _hand_loop(robot, controller, reference, steps, h=1e-3):
     """The loop a user writes: angles and rates in, torque out, one plant step per period."""

@@ -14,6 +14,10 @@ from ftnn.robot import load_nominal_urdf, load_robot
 from ftnn.simulation import TrajectoryPoint, simulate
 from ftnn.trajectories import Sinusoid
 
+# closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
+# in test_effort.py); the warning is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 # The paper's FIDC gains (Section 5.1); the generic defaults follow the tuning rule instead.
 PAPER = {"kp": 1000.0, "kd": 500.0}
 

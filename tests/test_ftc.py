@@ -15,6 +15,10 @@ from ftnn.plants import PinocchioPlant
 from ftnn.simulation import TrajectoryPoint, simulate
 from ftnn.trajectories import Sinusoid
 
+# closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
+# in test_effort.py); the warning is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 # A fixed state of the two-link arm with q2 = 0, so that eq. (51) is easy by hand:
 # m11 = p1 + p2 + 2 p3 = 0.0398 + 0.0026 − 0.0030 = 0.0394, m12 = p2 + p3 = 0.0011, m22 = 0.0026,
 # b = p3 sin 0 + p4 cos 0 = 0.0081, no gravity (horizontal plane).

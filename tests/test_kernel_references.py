@@ -27,6 +27,10 @@ from ftnn.simulation import simulate, simulate_batch
 from ftnn.trajectories import Sinusoid
 from ftnn.uncertainty import perturb
 
+# closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
+# in test_effort.py); the warning is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 RTOL = 1e-11  # relative to the largest entry of each compared array
 
 #: Controllers of the law cases: (robot fixture, controller, parameters).

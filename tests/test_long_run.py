@@ -16,7 +16,7 @@ from ftnn.scenario import Scenario, run
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
 # itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
-pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 #: The paper's gains with 7 Gaussians on the diagonal of [e; ė] normalised by (0.5 rad, 5 rad/s).
 DIAGONAL = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0, boundary="paper",

@@ -19,7 +19,7 @@ mujoco = pytest.importorskip("mujoco", reason="the optional extra ftnn[mujoco] i
 # limits in the first milliseconds on both plants alike; the report itself is tested in
 # tests/test_sensors.py. Any other ftnn warning fails (pyproject).
 pytestmark = pytest.mark.filterwarnings(
-    "ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+    "ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 from ftnn.plants.mujoco import MujocoPlant  # noqa: E402
 

@@ -20,7 +20,7 @@ from ftnn.trajectories import Sinusoid
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
 # itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
-pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 # Same fixed two-link state as tests/test_ftc.py (q2 = 0: eq. 51 by hand).
 Q = np.array([0.25, 0.0])

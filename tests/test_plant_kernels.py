@@ -20,6 +20,10 @@ from ftnn.plants import PinocchioPlant
 from ftnn.plants.pinocchio import STIFF, rk4, solve_coulomb_box
 from ftnn.simulation import simulate
 
+# closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
+# in test_effort.py); the warning is not what these tests are about
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 # ----------------------------------------------------------------- the whole step in NumPy
 # (RK4 of pin.aba and the friction step, with the package's NumPy box solver as reference)
 

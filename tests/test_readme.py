@@ -3,16 +3,24 @@
 import re
 from pathlib import Path
 
+import pytest
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def test_readme_python_example_runs(capsys):
+    from ftnn.errors import EffortLimitWarning
+
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
     assert blocks, "README has no Python example"
-    for code in blocks:
-        exec(compile(code, str(README), "exec"), {})
+    with pytest.warns(EffortLimitWarning) as caught:  # the README says it warns
+        for code in blocks:
+            exec(compile(code, str(README), "exec"), {})
     out = capsys.readouterr().out
     assert "iae [rad·s]" in out and "rms_error [rad]" in out  # metrics.Summary's table
+    assert len(caught) == 1
+    said = re.search(r"panda_joint1 ([\d.]+) N·m \(limit 87", README.read_text())
+    assert said and f"panda_joint1 {said[1]} N·m (limit 87" in str(caught[0].message)
 
 
 def test_readme_starts_with_the_two_commands():

@@ -168,7 +168,8 @@ def test_excess_by_hand():
     assert rep == [{"joint": "a", "limit": 87.0, "peak": 120.0, "time_beyond_s": 0.02}]
 
 
-def test_a_command_beyond_the_urdf_limit_warns_once_per_joint_and_the_json_says_so(capsys):
+def test_a_command_beyond_the_urdf_limit_warns_once_listing_the_joints_and_the_json_says_so(
+        capsys):
     args = ["run", "--robot", "panda", "--controller", "computed-torque", "--perturb", "0.1",
             "--duration", "0.1", "--json"]
     assert main(args) == 0
@@ -177,9 +178,11 @@ def test_a_command_beyond_the_urdf_limit_warns_once_per_joint_and_the_json_says_
     rep = out["metrics"]["effort_excess"]
     assert rep and all(r["peak"] > r["limit"] > 0 and r["time_beyond_s"] > 0 for r in rep)
     lines = [x for x in cap.err.splitlines() if "URDF effort limit" in x]
-    assert len(lines) == len(rep) == len({r["joint"] for r in rep})  # once per joint
-    j1 = next(r for r in rep if r["joint"] == "panda_joint1")
-    assert f"{j1['peak']:.4g} N·m at joint 'panda_joint1'" in lines[0]
+    assert len(lines) == 1 and len(rep) > 1  # one line for the run, listing every joint
+    assert f"at {len(rep)} joints: " in lines[0]
+    for r in rep:
+        assert (f"{r['joint']} {r['peak']:.4g} N·m (limit {r['limit']:.4g}, "
+                f"{r['time_beyond_s']:.4g} s)") in lines[0]
     assert all(line in out["warnings"] for line in (x.removeprefix("ftnn: warning: ")
                                                      for x in lines))
     # The same run clipped: no warning, and the applied torque stays within the limits.

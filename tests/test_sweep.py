@@ -27,7 +27,7 @@ from ftnn.sweep.runs import Job, lockstep_obstacle, run_single, trace_metrics
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
 # itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
-pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 #: Relative agreement of a batched run's metrics with the same run alone, and of its error [rad].
 METRIC_RTOL, ERROR_ATOL = 1e-9, 1e-12

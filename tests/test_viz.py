@@ -17,7 +17,7 @@ from ftnn.scenario import Scenario, run
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
 # itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
-pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 umsgpack = pytest.importorskip("umsgpack")  # shipped with meshcat
 

@@ -66,7 +66,10 @@ class Trajectory:
 
 
 def _vec(name: str, value: ArrayLike, nv: int | None = None) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    """``value`` per joint (nv,): a scalar for all (when ``nv`` is given) or one per joint."""
+    arr = np.asarray(value, dtype=float)
+    if nv is None:
+        arr = np.atleast_1d(arr)
     return per_joint(name, arr, arr.size if nv is None else nv)
 
 

@@ -26,7 +26,7 @@ from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
-from .references import reference_changes, reference_flags
+from .references import mark_reference_params, reference_changes, reference_flags
 
 
 class UsageError(Exception):
@@ -252,7 +252,7 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
     if sensors:
         changes["sensors"] = {**base.sensors, **sensors}
     changes.update(reference_changes(args, base))
-    return base.replace(**changes)
+    return mark_reference_params(base.replace(**changes), args)
 
 
 # ---------------------------------------------------------------------------------- lists

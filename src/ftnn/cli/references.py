@@ -16,7 +16,8 @@ from ..scenario.record import spec_type
 if TYPE_CHECKING:
     from ..scenario import Scenario
 
-__all__ = ["parse_value", "reference_changes", "reference_flags", "reference_spec"]
+__all__ = ["mark_reference_params", "parse_value", "reference_changes", "reference_flags",
+           "reference_spec"]
 
 
 def reference_flags(p: argparse.ArgumentParser) -> None:
@@ -49,6 +50,14 @@ def reference_changes(args: argparse.Namespace, base: Scenario) -> dict[str, Any
         if getattr(args, flag) is not None:
             changes[flag] = getattr(args, flag)
     return changes
+
+
+def mark_reference_params(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """``scenario`` with each key given by ``--reference-param KEY=VALUE`` marked as given there
+    (:meth:`ftnn.Scenario.origin`: messages then name the option, not the scenario file).
+    """
+    keys = [f"reference.{item.partition('=')[0].strip()}" for item in args.reference_param]
+    return scenario.with_origin("--reference-param", keys) if keys else scenario
 
 
 def parse_value(text: str) -> Any:

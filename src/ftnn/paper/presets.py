@@ -103,6 +103,7 @@ def scenario(controller: str, *, experiment: bool = False, **changes: Any) -> Sc
     base = Scenario(
         robot="two_link_planar",
         nominal_urdf="two_link_planar_estimated",
+        perturb=0.0,  # the paper's nominal model is the estimated URDF itself
         controller=name,
         controller_params=params,
         duration=5.0,

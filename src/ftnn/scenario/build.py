@@ -15,7 +15,7 @@ import pinocchio as pin
 from ..controllers import CONTROLLERS, Controller
 from ..disturbances import DISTURBANCES
 from ..effort import warn_unclipped
-from ..errors import SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged
 from ..friction import Friction
 from ..plants import DEFAULT_PLANT, PLANTS, Plant
 from ..references.blend import Blend
@@ -74,6 +74,7 @@ def build(scenario: Scenario) -> Setup:
         warn_unclipped(robot.effort_limit, robot.joint_names)
     ctx = BuildContext.of_robot(robot, seed=s.seed, control_dt=s.control_dt,
                                 physics_dt=s.physics_dt, duration=s.duration)
+    check_joint_counts(s, robot)
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
     disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
                                     **_keys(s.disturbance))
@@ -95,6 +96,31 @@ def build(scenario: Scenario) -> Setup:
     if s.blend_time() > 0 and (np.any(offset != 0) or np.any(v0 != vd0)):
         reference = Blend(path=reference, q0=start, v0=v0, duration=s.blend_time())
     return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
+
+
+def check_joint_counts(scenario: Scenario, robot: Robot) -> None:
+    """Refuse a list-valued key of the demonstration reference or the disturbance whose length
+    is not the robot's joint count, naming where it was given, the key and the joints (e.g.
+    ``s.toml: reference.goal has 3 values; panda has 7 joints (panda_joint1..panda_joint7)``).
+    The user references (waypoints, file, task space) check their own keys.
+    """
+    names = robot.joint_names
+    joints = f"{names[0]}..{names[-1]}" if len(names) > 2 else ", ".join(names)
+    specs = [("disturbance", scenario.disturbance)]
+    if not scenario.user_reference():
+        specs.append(("reference", scenario.reference))
+    for table, spec in specs:
+        for key, value in spec.items():
+            count = np.shape(value)[0] if np.ndim(value) == 1 else robot.nv
+            if count != robot.nv:
+                path = f"{table}.{key}"
+                origin = scenario.origin(path)
+                where = (f"{path} ({origin})" if origin.startswith("--")
+                         else f"{origin}: {path}" if origin else path)
+                raise ParameterError(
+                    f"{where} has {count} value{'s' if count != 1 else ''}; {robot.name} has "
+                    f"{robot.nv} joint{'s' if robot.nv != 1 else ''} ({joints}): give one value "
+                    f"per joint, or one number for all")
 
 
 def _keys(spec: Any) -> dict[str, Any]:

@@ -8,6 +8,7 @@ unknown keys are errors, never ignored. Building the objects is :mod:`ftnn.scena
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 from collections.abc import Mapping
@@ -56,7 +57,8 @@ class Scenario:
             mimic joints always).
         lock: More joints to lock, by name (``--lock JOINT``).
         strict_urdf: Refuse the small URDF defects the default repairs (docs/urdf.md).
-        controller: Controller name (see ``ftnn.controllers.CONTROLLERS``).
+        controller: Controller name (see ``ftnn.controllers.CONTROLLERS``); default
+            ``"nnftc"``, the library's subject.
         controller_params: Keyword parameters of the controller.
         bandwidth: Closed-loop bandwidth ω [rad/s] from which every controller's default gains
             follow (:mod:`ftnn.controllers.tuning`, docs/tuning.md); None = 0.1/control_dt
@@ -65,7 +67,9 @@ class Scenario:
         control_dt: Control period [s].
         physics_dt: Physics step [s]; must divide ``control_dt``; None = ``control_dt``.
         perturb: Relative perturbation of the nominal inertial parameters, in [0, 1): of the
-            robot's own, or of ``nominal_urdf``'s when one is given.
+            robot's own, or of ``nominal_urdf``'s when one is given. Default 0.2: the
+            controller's model is 20 % off (what NNFTC's network is there to learn); 0 gives the
+            controller the exact model.
         seed: Seed of the perturbation (and of noise disturbances).
         nominal_urdf: A second URDF for the nominal model (``perturb`` > 0 perturbs it further).
         friction: ``"urdf"`` (the URDF's damping/friction), ``"none"`` or ``"explicit"``.
@@ -105,13 +109,13 @@ class Scenario:
     lock_grippers: bool = True
     lock: tuple[str, ...] = ()
     strict_urdf: bool = False
-    controller: str = "computed-torque"
+    controller: str = "nnftc"
     controller_params: Mapping[str, Any] = field(default_factory=FrozenMap)
     bandwidth: float | None = None
     duration: float = 5.0
     control_dt: float = 1e-3
     physics_dt: float | None = None
-    perturb: float = 0.0
+    perturb: float = 0.2
     seed: int = 0
     nominal_urdf: str | None = None
     friction: FrictionSource = "urdf"
@@ -207,8 +211,27 @@ class Scenario:
         return SensorModel(**self.sensors, seed=self.seed)
 
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
+        """A copy with some fields changed (validated again); the :meth:`origin` of each key
+        left unchanged is kept.
+        """
+        new = dataclasses.replace(self, **changes)
+        kept = {k: o for k, o in _origins(self).items() if _at(new, k) == _at(self, k)}
+        object.__setattr__(new, "_origins", kept)
+        return new
+
+    def origin(self, key: str) -> str:
+        """Where ``key`` (``"duration"``, ``"reference.goal"``) was given: the scenario file's
+        path, a command-line option, or ``""`` (Python, or unknown), for messages.
+        """
+        return _origins(self).get(key, "")
+
+    def with_origin(self, origin: str, keys: Any) -> Scenario:
+        """The same scenario with ``keys`` (paths as :meth:`origin` takes them) marked as given
+        by ``origin`` (a file's path, ``"--reference-param"``).
+        """
+        new = copy.copy(self)
+        object.__setattr__(new, "_origins", {**_origins(self), **dict.fromkeys(keys, origin)})
+        return new
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "scenario") -> Scenario:
@@ -216,9 +239,12 @@ class Scenario:
         valid = [f.name for f in dataclasses.fields(cls)]
         check_keys(source, data, valid, ScenarioError)
         try:
-            return cls(**data)
+            made = cls(**data)
         except ParameterError as exc:
             raise ScenarioError(f"{source}: {exc}") from exc
+        paths = [f"{k}.{sub}" if sub else k for k, v in data.items()
+                 for sub in (list(v) if isinstance(v, Mapping) else [""])]
+        return made.with_origin(source, paths) if source != "scenario" else made
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike) -> Scenario:
@@ -239,6 +265,18 @@ class Scenario:
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path}: invalid TOML: {' '.join(str(exc).split())}") from exc
         return cls.from_dict(data, source=str(path))
+
+
+def _origins(scenario: Scenario) -> dict[str, str]:
+    """Key path → where it was given (not a field: equal scenarios stay equal and hash alike)."""
+    return getattr(scenario, "_origins", {})
+
+
+def _at(scenario: Scenario, key: str) -> Any:
+    """The value at a key path (``"reference.goal"``), or None."""
+    top, _, sub = key.partition(".")
+    value = getattr(scenario, top, None)
+    return value.get(sub) if sub and isinstance(value, Mapping) else value
 
 
 def _numbers(value: Any) -> bool:
