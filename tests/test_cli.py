@@ -25,8 +25,9 @@ def test_run_json_on_panda(capsys, tmp_path):
 
 
 def test_run_table_and_params(capsys):
-    assert main(["run", "--robot", "two_link_planar", "--duration", "0.2", "--param", "kp=50",
-                 "--coulomb", "0.1", "--disturbance", "sine"]) == 0
+    assert main(["run", "--robot", "two_link_planar", "--duration", "0.2", "--controller",
+                 "computed-torque", "--param", "kp=50", "--coulomb", "0.1", "--disturbance",
+                 "sine"]) == 0
     out = capsys.readouterr().out
     assert "joint1" in out and "IAE" in out
 
@@ -179,7 +180,7 @@ def test_help_is_for_users(capsys):
         main(["run", "--help"])
     out = " ".join(capsys.readouterr().out.split()).replace("- ", "-")  # undo hyphen wraps
     assert "--controller NAME one of " + ", ".join(sorted(CONTROLLERS)) in out
-    assert "(default: the scenario's, else computed-torque)" in out
+    assert "(default: the scenario's, else nnftc)" in out
 
 
 # ------------------------------------------------------------------ URDF loading from the CLI

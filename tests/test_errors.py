@@ -88,16 +88,18 @@ CLI_CASES = {
     "amplitude without disturbance": (["--disturbance-amplitude", "0.3"],
                                       "--disturbance-amplitude needs --disturbance"),
     "duration not whole periods": (["--duration", "0.0105"], "whole number (≥ 1) of control"),
-    "gain not a number": (["--param", "kp=5O"],
+    "gain not a number": (["--controller", "computed-torque", "--param", "kp=5O"],
                           "kp must be a number or one number per joint, got '5O'"),
     "near-miss controller": (["--controller", "nnftcc"], "; did you mean 'nnftc'?"),
     "near-miss robot": (["--robot", "pandaa"], "; did you mean 'panda'?"),
-    "near-miss parameter": (["--param", "kpp=1"], "unknown parameter(s) ['kpp'] for controller "
+    "near-miss parameter": (["--controller", "computed-torque", "--param", "kpp=1"],
+                            "unknown parameter(s) ['kpp'] for controller "
                             "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],
                          "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
                          "'ftnn run': --bandwidth --blend --control-dt --controller"),
-    "scope of --param": (["--param", "ftc.k3=2"], "--param 'ftc.k3=2': 'ftc' is not a "
+    "scope of --param": (["--controller", "computed-torque", "--param", "ftc.k3=2"],
+                         "--param 'ftc.k3=2': 'ftc' is not a "
                          "controller of this command; they are ['computed-torque']"),
     "option value": (["--seed", "x"], "argument --seed: invalid int value: 'x'"),
 }

@@ -89,7 +89,7 @@ def test_exact_model_reports_nothing_to_learn(capsys):
     from ftnn.cli import main
 
     assert main(["run", "--robot", "ur5", "--controller", "nnftc", "--duration", "0.4",
-                 "--friction", "none"]) == 0
+                 "--friction", "none", "--perturb", "0"]) == 0
     assert "network: no uncertainty to learn" in capsys.readouterr().out
 
 

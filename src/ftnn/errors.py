@@ -123,7 +123,8 @@ class UrdfRepairWarning(FtnnWarning):
 
 class EffortLimitWarning(FtnnWarning):
     """A run whose commanded torque passed a joint's URDF effort limit without ``saturate``
-    (one per joint: the joint, its limit, the peak and the time spent beyond it).
+    (one per run, one line listing each joint, its peak, limit and time spent beyond it); also
+    the joints ``saturate`` cannot clip (no effort limit in the URDF), named once at build.
     """
 
 

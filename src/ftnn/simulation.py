@@ -311,9 +311,10 @@ def simulate(
             (q, q̇) at once.
         effort_limit: Per-joint limits (nv,) [N·m, N on a prismatic joint] the commanded
             torque is checked against; default the URDF's, the plant model's ``effortLimit``
-            (else the plant's clipping limits: :func:`ftnn.effort.model_limits`; 0 or ∞: none). Stored as ``result.effort_limit``. Without saturation, a run that
-            commands beyond a limit gets one :class:`ftnn.errors.EffortLimitWarning` listing
-            the joints (the same line the command line prints).
+            (else the plant's clipping limits: :func:`ftnn.effort.model_limits`; 0 or ∞:
+            none). Stored as ``result.effort_limit``. Without saturation, a run that commands
+            beyond a limit gets one :class:`ftnn.errors.EffortLimitWarning` listing the joints
+            (the line the command line prints), whoever built the plant.
         progress: Called as ``progress(steps done, steps in all)`` every
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
 

@@ -66,7 +66,8 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bandwidth", type=float, metavar="OMEGA",
                    help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
                         "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
-    p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
+    p.add_argument("--perturb", type=float,
+                   help="relative error of the nominal inertias (default 0.2; 0: the exact model)")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
     p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],

@@ -98,18 +98,23 @@ def build(scenario: Scenario) -> Setup:
     return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
 
 
+#: ftnn's own types whose every list-valued key has one value per joint.
+_PER_JOINT_LISTS = {"reference": ("default", "sinusoid", "quintic"),
+                    "disturbance": ("sine", "step", "noise")}
+
+
 def check_joint_counts(scenario: Scenario, robot: Robot) -> None:
     """Refuse a list-valued key of the demonstration reference or the disturbance whose length
     is not the robot's joint count, naming where it was given, the key and the joints (e.g.
     ``s.toml: reference.goal has 3 values; panda has 7 joints (panda_joint1..panda_joint7)``).
-    The user references (waypoints, file, task space) check their own keys.
+    The user references (waypoints, file, task space) and types registered by a user check
+    their own keys.
     """
     names = robot.joint_names
     joints = f"{names[0]}..{names[-1]}" if len(names) > 2 else ", ".join(names)
-    specs = [("disturbance", scenario.disturbance)]
-    if not scenario.user_reference():
-        specs.append(("reference", scenario.reference))
-    for table, spec in specs:
+    for table, spec in (("disturbance", scenario.disturbance), ("reference", scenario.reference)):
+        if spec_type(table, spec) not in _PER_JOINT_LISTS[table]:
+            continue  # a type registered by a user checks its own keys
         for key, value in spec.items():
             count = np.shape(value)[0] if np.ndim(value) == 1 else robot.nv
             if count != robot.nv:
