@@ -137,19 +137,29 @@ def test_compare_prints_one_effort_line_per_controller_listing_its_joints(capsys
         assert set(_parts(line)) == {r["joint"] for r in run["metrics"]["effort_excess"]}
 
 
-def test_simulate_batch_checks_each_run_as_simulate_does():
+def test_simulate_batch_checks_each_run_and_says_so_in_one_line_for_the_batch():
     setups = [build(Scenario(robot=SCARA, controller="computed-torque", perturb=p, seed=1,
-                             duration=0.2)) for p in (0.0, 0.1)]
+                             duration=0.2)) for p in (0.0, 0.1, 0.2)]
     with pytest.warns(EffortLimitWarning) as caught:
         traces = simulate_batch([s.plant for s in setups], [s.controller for s in setups],
                                 setups[0].reference, 0.2, q0=np.stack([s.q0 for s in setups]),
                                 v0=np.stack([s.v0 for s in setups]))
-    assert len(caught) == len(traces) == 2
-    for trace, w, setup in zip(traces, caught, setups):
+    assert len(caught) == 1 and len(traces) == 3
+    line = str(caught[0].message)
+    assert line.startswith("computed-torque (in 3 of 3 lockstep runs; the worst of them per joint)")
+    for trace, setup in zip(traces, setups):
         np.testing.assert_array_equal(trace.effort_limit, setup.robot.effort_limit)
         assert trace.effort_excess == excess(trace.tau, setup.robot.effort_limit, 1e-3,
                                              setup.robot.joint_names)
-        assert set(_parts(str(w.message))) == {r["joint"] for r in trace.effort_excess}
+    parts = _parts(line)
+    assert set(parts) == {r["joint"] for t in traces for r in t.effort_excess}
+    for joint, (peak, unit, _, seconds) in parts.items():  # each joint's worst run
+        assert peak == pytest.approx(max(r["peak"] for t in traces for r in t.effort_excess
+                                         if r["joint"] == joint), rel=1e-3)
+        assert seconds == pytest.approx(max(r["time_beyond_s"] for t in traces
+                                            for r in t.effort_excess if r["joint"] == joint),
+                                        rel=1e-3)
+        assert unit == ("N" if joint == "quill" else "N·m")
 
 
 def test_saturate_names_a_joint_without_an_effort_limit_once(capsys):

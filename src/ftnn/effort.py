@@ -88,6 +88,19 @@ def describe_excess(report: list[dict[str, Any]], controller: str,
             f"limits; in Python, the plant's effort_limit)")
 
 
+def merge_runs(reports: Sequence[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The :func:`excess` reports of several runs as one: per joint beyond in any run, the
+    largest peak and time beyond (joints in the order they first appear).
+    """
+    merged: dict[str, dict[str, Any]] = {}
+    for report in reports:
+        for r in report:
+            m = merged.setdefault(r["joint"], dict(r))
+            m["peak"] = max(m["peak"], r["peak"])
+            m["time_beyond_s"] = max(m["time_beyond_s"], r["time_beyond_s"])
+    return list(merged.values())
+
+
 def warn_excess(report: list[dict[str, Any]], controller: str,
                 units: Sequence[str] | None = None,
                 names: Sequence[str] | None = None) -> None:

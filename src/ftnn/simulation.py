@@ -27,7 +27,7 @@ from typing import Any, Literal, NamedTuple, Protocol, get_args
 import numpy as np
 
 from .controllers import Controller
-from .effort import effort_units, excess, model_limits, warn_excess
+from .effort import effort_units, excess, merge_runs, model_limits, warn_excess
 from .errors import (
     LogTooLargeError,
     ParameterError,
@@ -416,8 +416,9 @@ def simulate_batch(
     (:meth:`ftnn.controllers.Controller.batch`), which agree with the runs alone to round-off.
     A run that diverges stops there (its trace ends at its last good sample) while the others
     go on; nothing is raised. ``effort_limit`` is :func:`simulate`'s (default each plant's
-    model's URDF limits), and each run beyond it on a plant that does not clip gets its one
-    :class:`ftnn.errors.EffortLimitWarning`, as :func:`simulate`.
+    model's URDF limits); the runs beyond it on plants that do not clip get one
+    :class:`ftnn.errors.EffortLimitWarning` for the batch (:func:`simulate`'s line, each
+    joint's worst run, and how many runs passed a limit).
     """
     if len(plants) != len(controllers) or not plants:
         raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
@@ -451,10 +452,15 @@ def simulate_batch(
                          control_dt=control_dt, divergence=fault,
                          effort_limit=None if limit is None else _read_only(limit),
                          joint_names=tuple(run.joint_names))
-        if run.effort_limit is None:
-            warn_excess(trace.effort_excess, getattr(controllers[i], "name", "the controller"),
-                        effort_units(getattr(run, "model", None), space.nv), trace.joint_names)
         out.append(trace)
+    beyond = [t.effort_excess for t, p in zip(out, plants) if p.effort_limit is None]
+    if any(beyond):  # one line for the batch: each joint's worst run
+        runs = sum(1 for r in beyond if r)
+        who = getattr(controllers[0], "name", "the controller")
+        warn_excess(merge_runs(beyond), who if batch == 1 else f"{who} (in {runs} of {batch} "
+                    f"lockstep runs; the worst of them per joint)",
+                    effort_units(getattr(plants[0], "model", None), space.nv),
+                    out[0].joint_names)
     return out
 
 
