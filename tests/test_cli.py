@@ -25,8 +25,9 @@ def test_run_json_on_panda(capsys, tmp_path):
 
 
 def test_run_table_and_params(capsys):
-    assert main(["run", "--robot", "two_link_planar", "--duration", "0.2", "--param", "kp=50",
-                 "--coulomb", "0.1", "--disturbance", "sine"]) == 0
+    assert main(["run", "--robot", "two_link_planar", "--duration", "0.2", "--controller",
+                 "computed-torque", "--param", "kp=50", "--coulomb", "0.1", "--disturbance",
+                 "sine"]) == 0
     out = capsys.readouterr().out
     assert "joint1" in out and "IAE" in out
 
@@ -87,7 +88,7 @@ SCENARIO_FILES = (
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
     'nominal_friction = "nominal_urdf"\ninitial_velocity = "reference"\nlock = ["joint2"]\n'
-    'strict_urdf = true\nplant = "mujoco"\n'
+    'strict_urdf = true\nplant = "mujoco"\ncontroller = "fidc"\n'
     '[sensors]\nencoder_resolution = 1e-4\nvelocity = "filtered"\ndelay_steps = 1\n',
 )
 
@@ -180,7 +181,7 @@ def test_help_is_for_users(capsys):
         main(["run", "--help"])
     out = " ".join(capsys.readouterr().out.split()).replace("- ", "-")  # undo hyphen wraps
     assert "--controller NAME one of " + ", ".join(sorted(CONTROLLERS)) in out
-    assert "(default: the scenario's, else computed-torque)" in out
+    assert "(default: the scenario's, else nnftc)" in out
 
 
 # ------------------------------------------------------------------ URDF loading from the CLI
@@ -203,10 +204,10 @@ def test_default_nnftc_runs_on_every_loadable_fixture(name, capsys):
     warned = [line.removeprefix("ftnn: warning: ") for line in captured.err.splitlines()
               if line.startswith("ftnn: warning: ")]
     assert warned == out["warnings"]
-    repairs = [w for w in warned if "URDF effort limit" not in w]  # effort: one per joint beyond
+    repairs = [w for w in warned if "URDF effort limit" not in w]  # effort: one line per run
     assert repairs == out["load_report"]["warnings"]
     assert len(repairs) == {"all_repairs": 4, "mimic_gripper": 0, "missing_meshes": 0}.get(name, 1)
-    assert len(warned) - len(repairs) == len(out["metrics"]["effort_excess"])
+    assert len(warned) - len(repairs) == (1 if out["metrics"]["effort_excess"] else 0)
 
 
 def test_repair_warnings_once_on_stderr_and_in_compare_json(capsys):

@@ -19,7 +19,7 @@ from ftnn.scenario import Scenario, run
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
 # itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
-pytestmark = pytest.mark.filterwarnings("ignore:.*whose URDF effort limit:ftnn.errors.EffortLimitWarning")
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
 FIXTURES = Path(__file__).parent / "fixtures"
 SCENARIO = dict(perturb=0.25, seed=3, friction="urdf", disturbance={"type": "sine"})
@@ -89,7 +89,7 @@ def test_exact_model_reports_nothing_to_learn(capsys):
     from ftnn.cli import main
 
     assert main(["run", "--robot", "ur5", "--controller", "nnftc", "--duration", "0.4",
-                 "--friction", "none"]) == 0
+                 "--friction", "none", "--perturb", "0"]) == 0
     assert "network: no uncertainty to learn" in capsys.readouterr().out
 
 

@@ -26,7 +26,7 @@ from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
-from .references import reference_changes, reference_flags
+from .references import mark_reference_params, reference_changes, reference_flags
 
 
 class UsageError(Exception):
@@ -66,7 +66,8 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--bandwidth", type=float, metavar="OMEGA",
                    help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
                         "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
-    p.add_argument("--perturb", type=float, help="relative error of the nominal inertias")
+    p.add_argument("--perturb", type=float,
+                   help="relative error of the nominal inertias (default 0.2; 0: the exact model)")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
     p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],
@@ -80,7 +81,8 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--disturbance-amplitude", type=float, default=None,
                    help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
-                   help="clip torques at the URDF effort limits")
+                   help="clip torques at the URDF effort limits (a joint whose URDF effort is 0 "
+                        "or absent is not clipped, and named in a warning)")
     p.add_argument("--plant", choices=list(PLANTS),
                    help="the true plant: ftnn's own (pinocchio, default) or MuJoCo "
                         "(needs ftnn[mujoco]; docs/external_loop.md)")
@@ -261,7 +263,7 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
     if sensors:
         changes["sensors"] = {**base.sensors, **sensors}
     changes.update(reference_changes(args, base))
-    return base.replace(**changes)
+    return mark_reference_params(base.replace(**changes), args)
 
 
 # ---------------------------------------------------------------------------------- lists

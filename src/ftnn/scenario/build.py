@@ -14,7 +14,8 @@ import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller
 from ..disturbances import DISTURBANCES
-from ..errors import SimulationDiverged
+from ..effort import warn_unclipped
+from ..errors import ParameterError, SimulationDiverged
 from ..friction import Friction
 from ..plants import DEFAULT_PLANT, PLANTS, Plant
 from ..references.blend import Blend
@@ -70,8 +71,11 @@ def build(scenario: Scenario) -> Setup:
             nominal = perturb(nominal, s.perturb, s.seed)
     friction = plant_friction(s, robot)
     limit = robot.effort_limit if s.saturate else None
+    if s.saturate:  # a joint the URDF gives no effort limit is not clipped: said once, here
+        warn_unclipped(robot.effort_limit, robot.joint_names)
     ctx = BuildContext.of_robot(robot, seed=s.seed, control_dt=s.control_dt,
                                 physics_dt=s.physics_dt, duration=s.duration)
+    check_joint_counts(s, robot)
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
     disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
                                     **_keys(s.disturbance))
@@ -93,6 +97,36 @@ def build(scenario: Scenario) -> Setup:
     if s.blend_time() > 0 and (np.any(offset != 0) or np.any(v0 != vd0)):
         reference = Blend(path=reference, q0=start, v0=v0, duration=s.blend_time())
     return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
+
+
+#: ftnn's own types whose every list-valued key has one value per joint.
+_PER_JOINT_LISTS = {"reference": ("default", "sinusoid", "quintic"),
+                    "disturbance": ("sine", "step", "noise")}
+
+
+def check_joint_counts(scenario: Scenario, robot: Robot) -> None:
+    """Refuse a list-valued key of the demonstration reference or the disturbance whose length
+    is not the robot's joint count, naming where it was given, the key and the joints (e.g.
+    ``s.toml: reference.goal has 3 values; panda has 7 joints (panda_joint1..panda_joint7)``).
+    The user references (waypoints, file, task space) and types registered by a user check
+    their own keys.
+    """
+    names = robot.joint_names
+    joints = f"{names[0]}..{names[-1]}" if len(names) > 2 else ", ".join(names)
+    for table, spec in (("disturbance", scenario.disturbance), ("reference", scenario.reference)):
+        if spec_type(table, spec) not in _PER_JOINT_LISTS[table]:
+            continue  # a type registered by a user checks its own keys
+        for key, value in spec.items():
+            count = np.shape(value)[0] if np.ndim(value) == 1 else robot.nv
+            if count != robot.nv:
+                path = f"{table}.{key}"
+                origin = scenario.origin(path)
+                where = (f"{path} ({origin})" if origin.startswith("--")
+                         else f"{origin}: {path}" if origin else path)
+                raise ParameterError(
+                    f"{where} has {count} value{'s' if count != 1 else ''}; {robot.name} has "
+                    f"{robot.nv} joint{'s' if robot.nv != 1 else ''} ({joints}): give one value "
+                    f"per joint, or one number for all")
 
 
 def _keys(spec: Any) -> dict[str, Any]:
@@ -163,7 +197,7 @@ def simulate_setup(setup: Setup,
         result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
                           control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
                           v0=setup.v0, robot_name=setup.robot.name, sensors=s.sensor_model(),
-                          effort_limit=setup.robot.effort_limit, progress=progress)
+                          progress=progress)  # effort limits: the plant model's URDF ones
     except SimulationDiverged as exc:
         if exc.result is not None:
             exc.result = replace(exc.result, provenance=origin)
