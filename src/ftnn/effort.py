@@ -18,9 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import EffortLimitWarning
-
-#: Pinocchio joint models whose effort is a force [N] (every other joint's is a torque [N·m]).
-PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+from .units import METRIC_UNITS, coordinate_units
 
 
 def excess(tau: np.ndarray, limit: np.ndarray, control_dt: float,
@@ -48,14 +46,12 @@ def excess(tau: np.ndarray, limit: np.ndarray, control_dt: float,
 
 def effort_units(model: Any, nv: int) -> tuple[str, ...]:
     """The unit of each joint's effort (nv,): ``"N"`` on a prismatic joint, ``"N·m"`` otherwise
-    (also every joint when ``model``, a ``pin.Model``, is None).
+    (also every joint when ``model``, a ``pin.Model``, is None), from :mod:`ftnn.units`.
     """
-    if model is None:
+    units = coordinate_units(model) if model is not None else ()
+    if len(units) != nv:
         return ("N·m",) * nv
-    units: list[str] = []
-    for joint in list(model.joints)[1:]:
-        units += ["N" if joint.shortname() in PRISMATIC else "N·m"] * joint.nv
-    return tuple(units) if len(units) == nv else ("N·m",) * nv
+    return tuple(METRIC_UNITS[u]["effort"] for u in units)
 
 
 def model_limits(plant: Any) -> np.ndarray | None:

@@ -40,6 +40,7 @@ from .kernels.checks import within
 from .plants import Plant
 from .sensors import Sensing, SensorModel
 from .trajectories import Trajectory, TrajectoryPoint
+from .units import coordinate_units
 from .validation import check_steps, positive, signal, strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
@@ -667,9 +668,22 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
         divergence=fault,
         effort_limit=None if effort_limit is None else _read_only(np.array(effort_limit)),
         sensors=sensors,
-        provenance={"plant": getattr(plant, "name", type(plant).__name__)},
+        provenance=_provenance(plant),
         **arrays,
     )
+
+
+def _provenance(plant: Any) -> dict[str, Any]:
+    """What a run records of its plant: ``plant`` (its name) and, where the plant has a
+    Pinocchio ``model``, ``joint_units`` (each joint coordinate's unit, :mod:`ftnn.units`).
+    """
+    out: dict[str, Any] = {"plant": getattr(plant, "name", type(plant).__name__)}
+    model = getattr(plant, "model", None)
+    if model is not None:
+        units = coordinate_units(model)
+        if len(units) == len(plant.joint_names):
+            out["joint_units"] = list(units)
+    return out
 
 
 def _read_only(x: np.ndarray) -> np.ndarray:
