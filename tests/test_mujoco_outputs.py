@@ -95,4 +95,5 @@ def test_simulate_from_python_records_the_plant(plant):
     """Without a scenario's provenance, :func:`ftnn.simulate` still says which plant ran."""
     setup = scenario.build(Scenario(robot=ROBOT, controller="nnftc", duration=0.05, plant=plant))
     result = simulate(setup.plant, setup.controller, setup.reference, 0.05)
-    assert dict(result.provenance) == {"plant": plant}
+    assert dict(result.provenance) == {"plant": plant,
+                                       "joint_units": ["rad"] * setup.robot.nv}

@@ -12,6 +12,7 @@ import pytest
 from ftnn.cli import main
 from ftnn.errors import ResultFileError
 from ftnn.result_file import read_arrays
+from ftnn.scenario import Scenario
 from ftnn.simulation import SimulationResult
 
 
@@ -210,7 +211,7 @@ def test_the_saved_run_carries_its_urdf(saved):
     origin = SimulationResult.load(saved[0]).provenance
     assert origin["urdf_text"] == bundled_robots()["two_link_planar"].read_text()
     assert "nominal_urdf_text" not in origin  # a perturbed copy: its perturbation is recorded
-    assert (origin["perturb"], origin["seed"]) == (0.0, 0)
+    assert (origin["perturb"], origin["seed"]) == (Scenario.perturb, Scenario.seed)
 
 
 @pytest.mark.parametrize(("text", "words"), [

@@ -232,8 +232,10 @@ def test_scenario_words():
                  disturbance={"type": "sine", "amplitude": [0.2, 0.1], "omega": 10}, duration=2)
     assert scenario_words(s, units) == ("perturb 0.3 (seed 4), friction none, disturbance sine "
                                         "(amplitude [0.2, 0.1] N·m, omega 10 rad/s), 2 s")
-    assert scenario_words(Scenario(robot="two_link_planar"), units) == (
+    assert scenario_words(Scenario(robot="two_link_planar", perturb=0), units) == (
         "perturb 0, friction urdf, no disturbance, 5 s")
+    assert scenario_words(Scenario(robot="two_link_planar"), units).startswith(
+        "perturb 0.2 (seed 0), ")  # the default: a nominal model 20 % off
     noise = Scenario(robot="two_link_planar", disturbance={"type": "noise", "std": 0.1})
     assert "disturbance noise (std 0.1 N or N·m by joint type)" in scenario_words(
         noise, JointUnits(position=("m", "rad")))
