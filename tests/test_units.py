@@ -295,3 +295,14 @@ def test_sweep_of_a_mixed_robot_is_per_unit(tmp_path, capsys, axis_labels):
     labels = axis_labels["robustness.png"]
     assert "RMS error of the prismatic joints after the settling window [m]" in labels
     assert "IAE, summed over the revolute joints [rad·s]" in labels
+
+
+def test_settling_line_gives_its_bands_in_the_joints_units():
+    from ftnn.tables import settling_line
+
+    report = {"bound_s": 0.3, "tol_e": 1e-3, "tol_z": 3e-3, "settling_e_s": [0.1, float("inf")],
+              "settling_z_s": [0.2, 0.4]}
+    mixed = settling_line(report, JointUnits(position=("m", "rad")))
+    assert "e within 0.001 m or rad after 0.1 s, never" in mixed
+    assert "z within 0.003 m/s or rad/s after 0.2 s, 0.4 s" in mixed
+    assert "e within 0.001 rad after" in settling_line(report)

@@ -76,17 +76,24 @@ def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float,
 _RUN_KEYS = ("iae", "itae", "isv", "rms_error", "max_error")
 
 
-def settling_line(finite_time: Mapping[str, Any]) -> str:
+def settling_line(finite_time: Mapping[str, Any], units: JointUnits | None = None) -> str:
     """The eq. (23) settling bound beside the measured settling times
-    (:func:`ftnn.metrics.settling_report`); ``inf`` reads "never" (not within the band).
+    (:func:`ftnn.metrics.settling_report`); ``inf`` reads "never" (not within the band). The
+    bands are in each joint's units (``units``; default every joint revolute): e in rad or m,
+    z = ė + K1 Sig(e)^α in rad/s or m/s.
     """
     def when(times: Sequence[float]) -> str:
         return ", ".join(f"{x:.3g} s" if np.isfinite(x) else "never" for x in times)
 
+    def band(tol: float, quantity: str) -> str:
+        kinds = sorted({u for u in units.position}) if units is not None else ["rad"]
+        return f"{tol:g} " + " or ".join(METRIC_UNITS[k][quantity] for k in kinds)
+
     return (f"eq. (23) settling bound {finite_time['bound_s']:.4g} s (holds for an exact "
             "nominal model without disturbance); measured: e within "
-            f"{finite_time['tol_e']:g} after {when(finite_time['settling_e_s'])}, z within "
-            f"{finite_time['tol_z']:g} after {when(finite_time['settling_z_s'])}")
+            f"{band(finite_time['tol_e'], 'position')} after {when(finite_time['settling_e_s'])}, "
+            f"z within {band(finite_time['tol_z'], 'velocity')} after "
+            f"{when(finite_time['settling_z_s'])}")
 
 
 def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float,

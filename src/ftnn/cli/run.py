@@ -152,7 +152,7 @@ def command(args: argparse.Namespace) -> int:
         if "residual_ratio_all" in m:
             print(residual_line(m))
         if finite_time is not None:
-            print(settling_line(finite_time))
+            print(settling_line(finite_time, m.units))
         if m.get("task"):
             print("\n".join(task_section([{"label": s.controller, **m["task"]}])))
     return status
