@@ -306,3 +306,11 @@ def test_settling_line_gives_its_bands_in_the_joints_units():
     assert "e within 0.001 m or rad after 0.1 s, never" in mixed
     assert "z within 0.003 m/s or rad/s after 0.2 s, 0.4 s" in mixed
     assert "e within 0.001 rad after" in settling_line(report)
+
+
+def test_sensor_description_gives_the_joints_units():
+    from ftnn.sensors import SensorModel
+
+    sensors = SensorModel(encoder_resolution=1e-5, position_noise=1e-4)
+    assert sensors.describe().startswith("encoder 1e-05 rad, noise σ 0.0001 rad")
+    assert sensors.describe(("m", "rad", "m")).startswith("encoder 1e-05 m or rad, noise σ 0.0001 m or rad")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Literal, get_args
 
@@ -85,14 +86,19 @@ class SensorModel:
         return (self.encoder_resolution == 0 and self.position_noise == 0
                 and self.velocity == "exact" and self.delay_steps == 0)
 
-    def describe(self) -> str:
-        """One line for reports, e.g. ``encoder 1e-05 rad, difference velocity, delay 1 period``."""
+    def describe(self, position_units: Sequence[str] = ()) -> str:
+        """One line for reports, e.g. ``encoder 1e-05 rad, difference velocity, delay 1 period``.
+
+        ``position_units``: each joint coordinate's unit (:func:`ftnn.units.coordinate_units`);
+        the resolution and the noise are in those (``"m or rad"`` on a robot mixing them).
+        """
         if self.exact:
             return "exact sensing"
-        parts = [f"encoder {self.encoder_resolution:g} rad" if self.encoder_resolution
+        unit = " or ".join(sorted(set(position_units))) or "rad"
+        parts = [f"encoder {self.encoder_resolution:g} {unit}" if self.encoder_resolution
                  else "exact encoder"]
         if self.position_noise:
-            parts.append(f"noise σ {self.position_noise:g} rad")
+            parts.append(f"noise σ {self.position_noise:g} {unit}")
         parts.append({"exact": "exact velocity", "difference": "difference velocity",
                       "filtered": f"difference velocity low-passed at {self.velocity_cutoff:g} Hz"}
                      [self.velocity])

@@ -359,7 +359,8 @@ def simulate(
     fault = log.faults.get(0)
     result = _freeze(rec, diags, recorded, plant, controller, control_dt, h,
                      model_name(plant) if robot_name is None else robot_name, log.wall, fault,
-                     effort_limit, "exact sensing" if sensors is None else sensors.describe())
+                     effort_limit, "exact sensing" if sensors is None else sensors.describe(
+                         _provenance(plant).get("joint_units", ())))
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller,
                     effort_units(getattr(plant, "model", None), nv), result.joint_names)

@@ -144,7 +144,8 @@ def _live(args: argparse.Namespace) -> int:
     units = JointUnits.of_model(setup.robot.model)
     text = compare_table(
         f"robot {s.robot}, {setup.plant.describe()}, {scenario_words(s, units)}, "
-        f"{s.sensor_model().describe()}; " + sums_heading(units), rows, args.settle, units)
+        f"{s.sensor_model().describe(units.position)}; " + sums_heading(units),
+        rows, args.settle, units)
     if s.plant != DEFAULT_PLANT:
         text += "\n\n" + _plant_note(scenarios, rows, args.settle)
     print(text)
