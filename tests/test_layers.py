@@ -31,7 +31,7 @@ LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
         ("dynamics uncertainty friction rbf joint_space",),
         ("trajectories",),
         ("references",),
-        ("disturbances sensors effort", "controllers"),
+        ("disturbances sensors effort limits_check", "controllers"),
         ("plants",),
         ("simulation", "external"),
         ("scenario", "metrics", "viz"),

@@ -57,6 +57,13 @@ class ScenarioError(ParameterError):
     """A scenario file with unknown keys or invalid values."""
 
 
+class ReferenceLimitError(ParameterError):
+    """A reference that leaves a joint's URDF position range or exceeds its velocity limit
+    (refused before the run; names the joint, the value, the limit, the first time and the
+    opt-out ``beyond_limits``: :mod:`ftnn.limits_check`).
+    """
+
+
 class ViewerUnavailableError(FtnnError, ImportError):
     """The optional viewer dependency (meshcat) cannot be imported; the message says what to install."""
 
@@ -130,4 +137,17 @@ class EffortLimitWarning(FtnnWarning):
 class WorkerDiedWarning(FtnnWarning):
     """A sweep's worker process died (killed, out of memory): the jobs it took with it run
     again (one line: how many).
+    """
+
+
+class BeyondLimitsWarning(FtnnWarning):
+    """A reference beyond a joint limit run anyway, as asked (``beyond_limits``): the line the
+    refusal would have been (:mod:`ftnn.limits_check`).
+    """
+
+
+class PositionLimitWarning(FtnnWarning):
+    """A run in which a simulated joint passed its URDF position limit on a plant that does not
+    stop it (``position_limits = "warn"``): one line listing the joints, each with the amount
+    beyond and the first time (:func:`ftnn.limits_check.warn_passes`).
     """

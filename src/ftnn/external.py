@@ -25,6 +25,7 @@ import numpy as np
 
 from .controllers import Controller
 from .errors import ParameterError
+from .limits_check import Bounds, check_reference
 from .trajectories import Trajectory, TrajectoryPoint
 from .validation import positive, signal, strict_keywords
 
@@ -41,11 +42,14 @@ class ExternalLoop:
         reference: The desired motion in joint angles (nv,) [rad or m].
         duration: How long the loop will run [s] (the range NNFTC's network is placed on).
         period_tolerance: Allowed relative deviation of a call's period from ``control_dt``.
+        beyond_limits: Accept a reference that leaves the joint limits of the controller's
+            model (with a :class:`ftnn.errors.BeyondLimitsWarning`); default: refused
+            (:class:`ftnn.errors.ReferenceLimitError`), as :func:`ftnn.simulate` refuses it.
 
     """
 
     def __init__(self, controller: Controller, reference: Trajectory, duration: float, *,
-                 period_tolerance: float = 1e-3) -> None:
+                 period_tolerance: float = 1e-3, beyond_limits: bool = False) -> None:
         self.controller, self.reference = controller, reference
         self.duration = positive("duration", duration)
         self.period_tolerance = positive("period_tolerance", period_tolerance)
@@ -55,6 +59,9 @@ class ExternalLoop:
             raise ParameterError(f"the reference has {reference.nv} joints, the controller's "
                                  f"model {self.nv}")
         self.joint_space = controller.joint_space
+        period = controller.control_dt
+        check_reference(reference, int(np.floor(self.duration / period + 1e-9)) + 1, period,
+                        Bounds.of_model(self.model), beyond_limits=beyond_limits)
         controller.plan(reference, duration)
         self.reset()
 

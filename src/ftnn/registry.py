@@ -61,6 +61,8 @@ class BuildContext:
         effort_limit: Torque limits (nv,) [N·m] the actuators clip at (None: no clipping).
         home_override, joint_range_override: :attr:`home` and :attr:`joint_range` where there
             is no robot (:meth:`of_joints`).
+        position_limits: What the plant does at a joint's position limit (``"warn"``,
+            ``"stop"`` or ``"off"``: :mod:`ftnn.limits_check`).
 
     """
 
@@ -78,6 +80,7 @@ class BuildContext:
     effort_limit: np.ndarray | None = None
     home_override: np.ndarray | None = None
     joint_range_override: np.ndarray | None = None
+    position_limits: str = "warn"
 
     @classmethod
     def of_robot(cls, robot: Robot, **fields: Any) -> BuildContext:

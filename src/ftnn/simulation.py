@@ -37,6 +37,7 @@ from .errors import (
 from .io import atomic_write, available_memory
 from .joint_space import JointSpace
 from .kernels.checks import within
+from .limits_check import check_reference, plant_bounds, warn_plant_passes
 from .plants import Plant
 from .sensors import Sensing, SensorModel
 from .trajectories import Trajectory, TrajectoryPoint
@@ -283,6 +284,7 @@ def simulate(
     sensors: SensorModel | None = None,
     effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
+    beyond_limits: bool = False,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -308,8 +310,16 @@ def simulate(
             commanded beyond its limit gets one :class:`ftnn.errors.EffortLimitWarning`.
         progress: Called as ``progress(steps done, steps in all)`` every
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
+        beyond_limits: Run a reference that leaves the joint limits anyway, with a
+            :class:`ftnn.errors.BeyondLimitsWarning` (default: refused, below).
+
+    A plant whose ``position_limits`` is ``"warn"`` (the default) gets one
+    :class:`ftnn.errors.PositionLimitWarning` listing the joints that passed a position limit.
 
     Raises:
+        ReferenceLimitError: the reference, sampled at every control instant, leaves a joint's
+            position range or exceeds its velocity limit (:mod:`ftnn.limits_check`; checked
+            before the run starts, unless ``beyond_limits``).
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial
             result (whose ``status`` is ``"diverged"``).
         LogTooLargeError: the log of the run would not fit in the available memory (checked
@@ -326,6 +336,7 @@ def simulate(
     if q.shape != (nq,) or v.shape != (nv,):
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
     check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
+    check_reference(reference, n, control_dt, plant_bounds(plant), beyond_limits=beyond_limits)
     if hasattr(controller, "plan"):  # a duck-typed controller may have none
         controller.plan(reference, duration)
     controller.reset()
@@ -352,6 +363,7 @@ def simulate(
                      effort_limit, "exact sensing" if sensors is None else sensors.describe())
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller)
+    warn_plant_passes(plant, result.t, result.q)
     if fault:
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")
@@ -392,6 +404,7 @@ def simulate_batch(
     v0: np.ndarray | None = None,
     limits: DivergenceLimits = DivergenceLimits(),
     progress: Callable[[int, int], None] | None = None,
+    beyond_limits: bool = False,
 ) -> list[RunTrace]:
     """B runs of one robot and one reference in lockstep: :func:`simulate`'s loop over a
     leading batch axis, keeping each run's error and torques (what a sweep's metrics read).
@@ -401,7 +414,8 @@ def simulate_batch(
     :meth:`~ftnn.plants.Plant.batch` form and the controllers through theirs
     (:meth:`ftnn.controllers.Controller.batch`), which agree with the runs alone to round-off.
     A run that diverges stops there (its trace ends at its last good sample) while the others
-    go on; nothing is raised.
+    go on; nothing is raised. The reference is checked against the joint limits as by
+    :func:`simulate` (``beyond_limits``); passes of a ``"warn"`` plant are not reported here.
     """
     if len(plants) != len(controllers) or not plants:
         raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
@@ -415,6 +429,7 @@ def simulate_batch(
     if q.shape != (batch, space.nq) or v.shape != (batch, space.nv):
         raise ParameterError(f"q0 must have shape ({batch}, {space.nq}) and v0 ({batch}, "
                              f"{space.nv}), got {q.shape}, {v.shape}")
+    check_reference(reference, n, control_dt, plant_bounds(plants[0]), beyond_limits=beyond_limits)
     for c in controllers:
         c.plan(reference, duration)
         c.reset()

@@ -207,10 +207,19 @@ class Quintic(Trajectory):
         return self.start + d * p, d * dp, d * ddp
 
 
-def default_reference(home: np.ndarray, joint_range: np.ndarray) -> Sinusoid:
-    """A sinusoid about ``home`` any arm can follow: amplitude min(0.5 rad, range/5), 0.5 Hz."""
+def default_reference(home: np.ndarray, joint_range: np.ndarray,
+                      velocity_limit: np.ndarray | None = None) -> Sinusoid:
+    """A sinusoid about ``home`` any arm can follow: amplitude min(0.5 rad, range/5), 0.5 Hz;
+    where ``velocity_limit`` (nv,) [rad/s or m/s] gives one (> 0, finite), the amplitude is
+    also at most what keeps the peak velocity at 80 % of it.
+    """
+    omega = np.pi
     amplitude = np.minimum(0.5, np.where(np.isfinite(joint_range), joint_range / 5.0, 0.5))
-    return Sinusoid(amplitude=amplitude, omega=np.pi, offset=home)
+    if velocity_limit is not None:
+        vmax = np.asarray(velocity_limit, dtype=float)
+        amplitude = np.where((vmax > 0) & np.isfinite(vmax),
+                             np.minimum(amplitude, 0.8 * vmax / omega), amplitude)
+    return Sinusoid(amplitude=amplitude, omega=omega, offset=home)
 
 
 # --------------------------------------------------------------------------- registry
@@ -229,7 +238,8 @@ REFERENCES: Registry[Trajectory] = Registry("reference type")
 @REFERENCES.register("default")
 def _default(ctx: BuildContext) -> Trajectory:
     """A sinusoid about home any arm can follow (:func:`default_reference`)."""
-    return default_reference(ctx.home, ctx.joint_range)
+    return default_reference(ctx.home, ctx.joint_range,
+                             None if ctx.robot is None else ctx.robot.model.velocityLimit)
 
 
 @REFERENCES.register("sinusoid")

@@ -19,6 +19,7 @@ from typing import Any, NoReturn, TypeVar
 from ..controllers import CONTROLLERS
 from ..disturbances import DISTURBANCES
 from ..errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
+from ..limits_check import POSITION_LIMITS
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..sensors import VELOCITIES
@@ -86,6 +87,13 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
                         "(needs ftnn[mujoco]; docs/external_loop.md)")
     sensor_flags(p)
     reference_flags(p)
+    p.add_argument("--beyond-limits", action="store_true", default=None,
+                   help="run a reference that leaves a joint's URDF position range or exceeds "
+                        "its velocity limit anyway, with a warning (default: refused)")
+    p.add_argument("--position-limits", choices=list(POSITION_LIMITS),
+                   help="what the plant does at a joint's position limit: warn (default: a "
+                        "warning lists the joints that passed one), stop (a hard stop: the "
+                        "joint stays on the limit, its velocity into it zero) or off")
     p.add_argument("--param", action="append", default=[], metavar="[CONTROLLER.]KEY=VALUE",
                    help="controller parameter, e.g. --param kp=50, or for one controller only "
                         "--param nnftc.leakage=0.01 (repeatable; JSON values)")
@@ -176,7 +184,8 @@ def view_options(args: argparse.Namespace) -> dict[str, Any]:
 _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "control_dt"),
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
               ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
-              ("bandwidth", "bandwidth"), ("plant", "plant"))
+              ("bandwidth", "bandwidth"), ("plant", "plant"), ("beyond_limits", "beyond_limits"),
+              ("position_limits", "position_limits"))
 
 
 def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:

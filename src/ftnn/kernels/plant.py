@@ -302,6 +302,35 @@ def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,
 
 
 @kernel
+def hard_stop(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
+              lower: np.ndarray, upper: np.ndarray) -> None:
+    """The inelastic hard stop after a physics step, in place on q (nq,) and v (nv,): each
+    bounded joint i (coordinate ``q[index_q[i]]``, velocity ``v[index_v[i]]``) beyond
+    ``[lower[i], upper[i]]`` [rad or m] is put back on the limit, and its velocity into the
+    limit is set to 0 (a velocity away from it is kept). :mod:`ftnn.plants.pinocchio`.
+    """
+    for i in range(index_q.shape[0]):
+        iq, iv = index_q[i], index_v[i]
+        x = q[iq]
+        if x > upper[i]:
+            q[iq] = upper[i]
+            if v[iv] > 0.0:
+                v[iv] = 0.0
+        elif x < lower[i]:
+            q[iq] = lower[i]
+            if v[iv] < 0.0:
+                v[iv] = 0.0
+
+
+@kernel
+def hard_stop_rows(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
+                   lower: np.ndarray, upper: np.ndarray) -> None:
+    """:func:`hard_stop` of B runs of one model in place, q (B, nq) and v (B, nv)."""
+    for r in range(q.shape[0]):
+        hard_stop(q[r], v[r], index_q, index_v, lower, upper)
+
+
+@kernel
 def sine_values(amplitude: np.ndarray, omega: float, phase: np.ndarray, times: np.ndarray,
                 ) -> np.ndarray:
     """``A_j sin(ω t_k + φ_j)`` (m, nv) at the instants ``times`` (m,) [s]: amplitude A and phase

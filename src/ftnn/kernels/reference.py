@@ -244,6 +244,24 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
     return lam, b_plus, stuck
 
 
+def hard_stop(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
+              lower: np.ndarray, upper: np.ndarray) -> None:
+    """:func:`ftnn.kernels.plant.hard_stop`: a joint beyond a limit back on it, its velocity
+    into the limit 0 (in place).
+    """
+    x, w = q[index_q], v[index_v]
+    above, below = x > upper, x < lower
+    q[index_q] = np.where(above, upper, np.where(below, lower, x))
+    v[index_v] = np.where((above & (w > 0.0)) | (below & (w < 0.0)), 0.0, w)
+
+
+def hard_stop_rows(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
+                   lower: np.ndarray, upper: np.ndarray) -> None:
+    """:func:`ftnn.kernels.plant.hard_stop_rows`: :func:`hard_stop` of B runs (in place)."""
+    for r in range(q.shape[0]):
+        hard_stop(q[r], v[r], index_q, index_v, lower, upper)
+
+
 def sine_values(amplitude: np.ndarray, omega: float, phase: np.ndarray, times: np.ndarray,
                 ) -> np.ndarray:
     """:func:`ftnn.kernels.plant.sine_values`: ``A sin(ω t + φ)`` (m, nv)."""
@@ -270,7 +288,7 @@ REFERENCES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
     for module, names in ((_law, ("law", "law_batch", "windup_batch")),
                           (_plant, ("rk4_load", "rk4_stage", "rk4_final", "friction_correction",
                                     "friction_rows", "solve_coulomb_box", "sine_values",
-                                    "sine_sum_values")),
+                                    "sine_sum_values", "hard_stop", "hard_stop_rows")),
                           (_checks, ("within",)))
     for name in names
 }

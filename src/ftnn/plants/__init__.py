@@ -12,6 +12,7 @@ A scenario's ``plant = "name"`` is built by ``PLANTS.make(name, ctx)`` from the 
 from __future__ import annotations
 
 from ..joint_space import JointSpace
+from ..limits_check import check_position_limits
 from ..registry import BuildContext, Registry
 from .base import BatchPlant, Instant, Plant, StackedPlants
 from .mujoco import MujocoPlant
@@ -26,7 +27,8 @@ def _pinocchio(ctx: BuildContext) -> Plant:
     """Ftnn's own plant: the exact model, friction and τd, RK4 with implicit friction."""
     robot = ctx.require_robot("the pinocchio plant")
     return PinocchioPlant(robot.model, friction=ctx.plant_friction, disturbance=ctx.disturbance,
-                          effort_limit=ctx.effort_limit, joint_names=robot.joint_names)
+                          effort_limit=ctx.effort_limit, joint_names=robot.joint_names,
+                          position_limits=check_position_limits(ctx.position_limits))
 
 
 @PLANTS.register("mujoco", target=MujocoPlant)
@@ -35,7 +37,8 @@ def _mujoco(ctx: BuildContext) -> Plant:
     robot = ctx.require_robot("the mujoco plant")
     return MujocoPlant(robot.model, friction=ctx.plant_friction, disturbance=ctx.disturbance,
                        effort_limit=ctx.effort_limit, joint_names=robot.joint_names,
-                       h=ctx.physics_dt or ctx.control_dt)
+                       h=ctx.physics_dt or ctx.control_dt,
+                       position_limits=check_position_limits(ctx.position_limits))
 
 
 #: The plant a scenario gets unless it names one.

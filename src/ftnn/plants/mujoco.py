@@ -10,8 +10,12 @@ turns effort into an actuator range and loads meshes; none of that is wanted her
 What the two plants share, and where they differ (docs/external_loop.md lists it too):
 
 - Integrator: MuJoCo's RK4 with timestep = the physics step (changed if a step asks for another).
-- Contacts: off (no geometry is built). Joint limits: off unless ``limits=True`` (then each
-  bounded joint gets MuJoCo's soft limit constraint with default solver settings).
+- Contacts: off (no geometry is built). Joint limits: ``position_limits`` as ftnn's plant
+  names it: ``"warn"`` (default: not enforced, :func:`ftnn.simulate` warns of the joints that
+  passed a limit), ``"off"`` (not enforced, no warning) or ``"stop"``: each bounded joint gets
+  MuJoCo's soft limit constraint with default solver settings (a stiff spring-damper that lets
+  the joint a few mrad past the limit and brings it back, where ftnn's plant stops it exactly
+  on the limit). ``limits=True`` / ``False`` (the older form) mean ``"stop"`` / ``"off"``.
 - Viscous friction: joint ``damping`` (MuJoCo's RK4 includes it in every stage, like ftnn's
   plant for non-stiff joints; MuJoCo has no implicit treatment under RK4, so a stiffly damped
   joint (``h fv / M`` ≳ 2.8) diverges here where ftnn's plant stays stable).
@@ -39,6 +43,7 @@ from ..disturbances import Disturbance, NoDisturbance
 from ..errors import DimensionError, ParameterError, PlantUnavailableError
 from ..friction import Friction
 from ..joint_space import JointSpace
+from ..limits_check import PositionLimits, check_position_limits
 from ..robot.limits import joint_limits
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import Instant, Plant
@@ -75,6 +80,17 @@ def _joint(model: pin.Model, i: int) -> tuple[str, tuple[float, float, float], b
             return mj_type, _AXES["R" + kind[len(prefix):]], continuous
     raise ParameterError(f"plant 'mujoco': joint {model.names[i]!r} is a {kind} joint; only "
                          "revolute, continuous and prismatic joints are mapped")
+
+
+def _setting(limits: bool | None, position_limits: PositionLimits | None) -> PositionLimits:
+    """The ``position_limits`` of :class:`MujocoPlant` from it and the older ``limits``."""
+    if limits is None:
+        return check_position_limits("warn" if position_limits is None else position_limits)
+    implied: PositionLimits = "stop" if limits else "off"
+    if position_limits is not None and check_position_limits(position_limits) != implied:
+        raise ParameterError(f"plant 'mujoco': limits={limits!r} means position_limits="
+                             f"{implied!r}, but position_limits={position_limits!r} was given")
+    return implied
 
 
 def _fmt(x: np.ndarray | Sequence[float]) -> str:
@@ -157,7 +173,9 @@ class MujocoPlant(Plant):
         effort_limit: Torques are clipped to ±effort_limit by :meth:`saturate` [N·m]; 0 or None:
             no limit (as ftnn's plant).
         joint_names: Names for messages; default the model's joint names.
-        limits: Enforce the joint limits (MuJoCo's soft limit constraint); default off.
+        limits: The older form of ``position_limits``: True = ``"stop"``, False = ``"off"``.
+        position_limits: ``"warn"`` (default), ``"stop"`` (MuJoCo's soft limit constraint) or
+            ``"off"`` (module docstring); given with ``limits``, the two must agree.
         coulomb: ``"stiff"`` or ``"default"`` frictionloss settings (module docstring).
         h: The initial timestep [s] (a step of another length changes it).
 
@@ -171,8 +189,9 @@ class MujocoPlant(Plant):
     def __init__(self, model: pin.Model, friction: Friction | None = None,
                  disturbance: Disturbance | None = None,
                  effort_limit: np.ndarray | float | None = None,
-                 joint_names: tuple[str, ...] | None = None, *, limits: bool = False,
-                 coulomb: CoulombSetting = "stiff", h: float = 1e-3) -> None:
+                 joint_names: tuple[str, ...] | None = None, *, limits: bool | None = None,
+                 coulomb: CoulombSetting = "stiff", h: float = 1e-3,
+                 position_limits: PositionLimits | None = None) -> None:
         self._mj = mujoco = import_mujoco()
         self.model = model
         self.joint_space = JointSpace(model)
@@ -185,7 +204,9 @@ class MujocoPlant(Plant):
             None if effort_limit is None
             else no_zero_limits(per_joint("effort_limit", effort_limit, nv, minimum=0.0)))
         self.joint_names = joint_names or tuple(list(model.names)[1:])
-        self.limits, self.coulomb = limits, coulomb
+        self.position_limits = _setting(limits, position_limits)
+        self.limits, self.coulomb = self.position_limits == "stop", coulomb
+        limits = self.limits
         self.xml = mjcf(model, self.friction, h, limits=limits, coulomb=coulomb)
         self.mj_model = mujoco.MjModel.from_xml_string(self.xml)
         self.mj_data = mujoco.MjData(self.mj_model)
@@ -222,7 +243,7 @@ class MujocoPlant(Plant):
 
     def describe(self) -> str:
         """One line for headers and captions: which plant ran, and its settings."""
-        return (f"mujoco plant (RK4, contacts off, limits {'on' if self.limits else 'off'}, "
+        return (f"mujoco plant (RK4, contacts off, position limits {self.position_limits}, "
                 f"frictionloss {self.coulomb})")
 
     def _load(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> None:

@@ -55,10 +55,11 @@ from ..friction import Friction
 from ..joint_space import JointSpace
 from ..kernels import plant as kernels
 from ..kernels.plant import solve_coulomb_box
+from ..limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import BatchPlant, Instant, Plant
 
-__all__ = ["STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
+__all__ = ["POSITION_LIMITS", "STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
            "solve_coulomb_box"]
 
 #: A joint's viscous friction is integrated explicitly (in the RK4 stages) where
@@ -94,6 +95,23 @@ class PinocchioPlant(Plant):
         effort_limit: If given, torques are clipped to ±effort_limit (shape (nv,) or scalar) [N·m];
             0 means no limit (a URDF's effort 0: not given).
         joint_names: Names for messages; default the model's joint names.
+        position_limits: What a joint at its URDF position limit meets (:data:`POSITION_LIMITS`):
+            ``"warn"`` (default) nothing, and :func:`ftnn.simulate` warns after the run with
+            the joints that passed a limit; ``"stop"`` the hard stop below; ``"off"`` nothing,
+            no warning.
+
+    **The hard stop** (``position_limits="stop"``): after each physics step, a bounded joint
+    beyond its range is put back on the limit and its velocity into the limit is set to zero;
+    a velocity away from the limit is kept (an inelastic, i.e. perfectly plastic, stop: no
+    bounce). The joint stays on the limit while the dynamics push it outwards and leaves as
+    soon as its acceleration points back inside (nothing holds it there but the next step's
+    projection). Only the stopped joint's velocity changes, not the others' through the mass
+    matrix (it is a kinematic stop, not a contact impulse): the kinetic energy changes by
+    ``−v_j (M v)_j + ½ M_jj v_j²``, a loss for a joint that is not strongly coupled (always for
+    one joint alone, ½ M_jj v_j²), and the power the actuator puts into a joint held on its
+    limit is absorbed by the stop. The stop's reaction is not in the log's friction or q̈
+    (:meth:`accelerations` gives the free acceleration of a joint held on a limit).
+    Continuous joints are unbounded.
 
     Friction and disturbance are fixed at construction (the step keeps values derived from
     them, and a scratch array: a plant steps one state at a time, like its ``pin.Data``).
@@ -111,6 +129,7 @@ class PinocchioPlant(Plant):
         disturbance: Disturbance | None = None,
         effort_limit: np.ndarray | float | None = None,
         joint_names: tuple[str, ...] | None = None,
+        position_limits: PositionLimits = "warn",
     ) -> None:
         self.dynamics = Dynamics(model)
         self.model = model
@@ -153,6 +172,8 @@ class PinocchioPlant(Plant):
         self._data = self.dynamics.data
         self._tau_d_at = self.disturbance.at_times  # τd at the step's three instants …
         self._times = np.empty(3)  # … t, t + h/2, t + h (a scratch array)
+        self.position_limits = check_position_limits(position_limits)
+        self._stop = _stops(model) if position_limits == "stop" else None
 
     def accelerations(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       threads: int = ACCELERATION_THREADS) -> Instant:
@@ -225,7 +246,10 @@ class PinocchioPlant(Plant):
         else:
             d = self._zeros3
         if not self._vector_space:
-            return self._step_manifold(split, q, v, tau - d[0], tau - d[1], tau - d[2])
+            q_new, v_new = self._step_manifold(split, q, v, tau - d[0], tau - d[1], tau - d[2])
+            if self._stop is not None:
+                kernels.hard_stop(q_new, v_new, *self._stop)
+            return q_new, v_new
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
         w, model, data, aba, stage = self._work, self.model, self._data, pin.aba, kernels.rk4_stage
@@ -240,6 +264,8 @@ class PinocchioPlant(Plant):
             x = kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb)
         else:
             x = kernels.rk4_final(w, a4, w, h, False, False)
+        if self._stop is not None:
+            kernels.hard_stop(x[0], x[1], *self._stop)
         return x[0], x[1]
 
     def _step_manifold(self, split: _Split, q: np.ndarray, v: np.ndarray, u0: np.ndarray,
@@ -297,7 +323,8 @@ class PinocchioPlant(Plant):
         """:class:`PinocchioBatch` where the runs share one vector-space model (else stacked)."""
         first = plants[0]
         if (first.vector_space and all(isinstance(p, PinocchioPlant) for p in plants)
-                and all(p.model == first.model for p in plants)):  # type: ignore[attr-defined]
+                and all(p.model == first.model for p in plants)  # type: ignore[attr-defined]
+                and len({p.position_limits for p in plants}) == 1):  # type: ignore[attr-defined]
             return PinocchioBatch(plants)  # type: ignore[arg-type]
         return super().batch(plants)
 
@@ -333,6 +360,8 @@ class PinocchioBatch(BatchPlant):
         self._mixed_limits = self._limit is None and any(x is not None for x in limits)
         self._disturbance = stack([p.disturbance for p in plants])
         self._units: tuple[np.ndarray, list[np.ndarray]] | None = None  # v = 0, unit torques
+        self.position_limits = plants[0].position_limits  # one setting (PinocchioPlant.batch)
+        self._stop = plants[0]._stop
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Each run's torque clipped to its limits (one NumPy call where every run has some)."""
@@ -365,11 +394,13 @@ class PinocchioBatch(BatchPlant):
         d = self._disturbance
         q_new, v_new = rk4(self._aba, self._integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
                            tau - d(t + h), h)
-        if not self._friction:
-            return q_new, v_new
-        out = kernels.friction_rows(self._k_inv(q_new, h), v, v_new, q_new - q, self._fv,
-                                    self._fc, self._has, h, self._coulomb)
-        return q + out[:, 0], out[:, 1]
+        if self._friction:
+            out = kernels.friction_rows(self._k_inv(q_new, h), v, v_new, q_new - q, self._fv,
+                                        self._fc, self._has, h, self._coulomb)
+            q_new, v_new = q + out[:, 0], out[:, 1]
+        if self._stop is not None:  # fresh arrays: stopped in place
+            kernels.hard_stop_rows(q_new, v_new, *self._stop)
+        return q_new, v_new
 
     def _k_inv(self, q: np.ndarray, h: float) -> np.ndarray:
         """(M(q) + h Fv)⁻¹ of every run, (B, nv, nv): ABA of the damped model on unit torques."""
@@ -390,6 +421,24 @@ class PinocchioBatch(BatchPlant):
         for i, unit in enumerate(units):
             out[:, :, i] = aba_in_parallel(1, pool, q, zero, unit)
         return out
+
+
+def _stops(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The hard stop's arguments (:func:`ftnn.kernels.plant.hard_stop`): the configuration and
+    velocity indices (int64) and the lower and upper limits of the bounded joints
+    (:class:`ftnn.limits_check.Bounds`); None if none.
+    """
+    bounds = Bounds.of_model(model)
+    lower, upper = bounds.lower, bounds.upper
+    bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
+    if not bounded.size:
+        return None
+    index_q = np.empty(model.nv, dtype=np.int64)
+    for joint in model.joints[1:]:  # bounded joints have nq = nv (joint_limits)
+        for k in range(joint.nv):
+            index_q[joint.idx_v + k] = joint.idx_q + k
+    return (np.ascontiguousarray(index_q[bounded]), bounded.astype(np.int64),
+            np.ascontiguousarray(lower[bounded]), np.ascontiguousarray(upper[bounded]))
 
 
 def aba_in_parallel(threads: int, pool: pin.ModelPool, q: np.ndarray, v: np.ndarray,

@@ -74,7 +74,8 @@ def build(scenario: Scenario) -> Setup:
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
     disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
                                     **_keys(s.disturbance))
-    ctx = ctx.with_(plant_friction=friction, disturbance=disturbance, effort_limit=limit)
+    ctx = ctx.with_(plant_friction=friction, disturbance=disturbance, effort_limit=limit,
+                    position_limits=s.position_limits)
     plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
@@ -137,7 +138,8 @@ def simulate_setup(setup: Setup,
         result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
                           control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
                           v0=setup.v0, robot_name=setup.robot.name, sensors=s.sensor_model(),
-                          effort_limit=setup.robot.effort_limit, progress=progress)
+                          effort_limit=setup.robot.effort_limit, progress=progress,
+                          beyond_limits=s.beyond_limits)
     except SimulationDiverged as exc:
         if exc.result is not None:
             exc.result = replace(exc.result, provenance=origin)

@@ -21,6 +21,7 @@ from ..controllers import CONTROLLERS
 from ..disturbances import DISTURBANCES
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
+from ..limits_check import PositionLimits, check_position_limits
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..references.types import USER_TYPES
 from ..sensors import SENSOR_KEYS, SensorModel
@@ -98,6 +99,12 @@ class Scenario:
             ``seed``. Default (empty): the true q, q̇ at once.
         plant: The true plant's name in :data:`ftnn.plants.PLANTS` (default ``"pinocchio"``,
             ftnn's own).
+        beyond_limits: Run a reference that leaves a joint's URDF position range or exceeds
+            its velocity limit anyway, with a warning (default False: refused before the run,
+            :mod:`ftnn.limits_check`).
+        position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
+            nothing, a warning after the run lists the joints that passed one), ``"stop"``
+            (a hard stop: docs/plant.md) or ``"off"``.
 
     """
 
@@ -126,6 +133,8 @@ class Scenario:
     saturate: bool = False
     sensors: Mapping[str, Any] = field(default_factory=FrozenMap)
     plant: str = DEFAULT_PLANT
+    beyond_limits: bool = False
+    position_limits: PositionLimits = "warn"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -147,7 +156,8 @@ class Scenario:
             if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):
                 raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
         perturbation_level(self.perturb)
-        for flag in ("lock_grippers", "strict_urdf", "saturate"):
+        check_position_limits(self.position_limits)
+        for flag in ("lock_grippers", "strict_urdf", "saturate", "beyond_limits"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":

@@ -167,7 +167,7 @@ def run_job(job: Job) -> list[dict[str, Any]]:
                 [s.plant for s in setups], [s.controller for s in setups], setups[0].reference,
                 s0.duration, control_dt=s0.control_dt, physics_dt=s0.physics_dt,
                 q0=np.stack([s.q0 for s in setups]), v0=np.stack([s.v0 for s in setups]),
-                progress=progress.callback())
+                progress=progress.callback(), beyond_limits=s0.beyond_limits)
             progress.finish(steps(job.specs[0]))
             times = clock.split(len(job.specs))
             return [row(s, t, "batched", times, divergence=t.divergence)

@@ -1,0 +1,235 @@
+"""Joint limits respected: a reference that leaves them is refused before the run, and a run
+whose joints pass them says so.
+
+Two checks, both against the robot description's limits (:class:`Bounds`: the URDF position
+range of each bounded joint, from :func:`ftnn.robot.limits.joint_limits`, continuous joints
+unbounded; the URDF velocity limit, ``model.velocityLimit``, 0 or ∞ meaning none):
+
+- :func:`check_reference`, before a run: the reference is sampled where the run will follow
+  it (every control instant ``k·control_dt`` of the whole duration, blends included), and the
+  first joint to leave its range or exceed its velocity limit is named in one
+  :class:`ftnn.errors.ReferenceLimitError` line (joint, value, limit, first time). The opt-out
+  (``beyond_limits=True``, ``--beyond-limits``, the scenario key ``beyond_limits``) runs it
+  anyway with one :class:`ftnn.errors.BeyondLimitsWarning`.
+- :func:`passes` and :func:`warn_passes`, after a run: the joints whose simulated position
+  went past a limit (at the control instants), one :class:`ftnn.errors.PositionLimitWarning`
+  line listing each joint with how far and when first. The plant's ``position_limits``
+  setting (:data:`POSITION_LIMITS`) says what a plant does at a limit: ``"warn"`` (default:
+  nothing physical, this warning), ``"stop"`` (a hard stop, :mod:`ftnn.plants.pinocchio`),
+  ``"off"`` (nothing, no warning).
+
+Units per joint type: m and m/s for prismatic joints, rad and rad/s otherwise.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal, get_args
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import BeyondLimitsWarning, ParameterError, PositionLimitWarning, ReferenceLimitError
+from .robot.limits import joint_limits
+
+if TYPE_CHECKING:
+    from .trajectories import Trajectory
+
+__all__ = ["POSITION_LIMITS", "Bounds", "PositionLimits", "check_position_limits",
+           "check_reference", "passes", "warn_passes"]
+
+#: What a plant does when a joint reaches a position limit (docs/plant.md).
+PositionLimits = Literal["warn", "stop", "off"]
+POSITION_LIMITS: tuple[str, ...] = get_args(PositionLimits)
+
+#: Relative slack of the checks (a reference that ends exactly on a limit is within it).
+SLACK = 1e-9
+
+#: The opt-out, as the message names it.
+OPT_OUT = "pass --beyond-limits / beyond_limits=True to run it anyway"
+
+
+def check_position_limits(value: Any) -> PositionLimits:
+    """``value`` if it is one of :data:`POSITION_LIMITS`, else a one-line ParameterError."""
+    if value not in POSITION_LIMITS:
+        raise ParameterError(f"position_limits must be one of {list(POSITION_LIMITS)}, got "
+                             f"{value!r}")
+    return value  # type: ignore[no-any-return]
+
+
+@dataclass(frozen=True, eq=False)
+class Bounds:
+    """A robot's joint limits in joint coordinates, each (nv,): ``lower``, ``upper`` [rad or m]
+    (±∞: unbounded), ``velocity`` [rad/s or m/s] (∞: none); ``names`` and the position
+    ``units`` per joint (``"m"`` for prismatic joints, else ``"rad"``).
+
+    A range of zero width (lower = upper, what a URDF that leaves both out is read as) is no
+    range: such a joint is unbounded here.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+
+    @classmethod
+    def of_model(cls, model: pin.Model, names: Sequence[str] | None = None) -> Bounds:
+        """The limits of a Pinocchio model (names default to the model's joint names)."""
+        lower, upper = joint_limits(model)
+        empty = lower == upper  # a URDF's lower and upper left out (both read as 0): no range
+        lower, upper = np.where(empty, -np.inf, lower), np.where(empty, np.inf, upper)
+        vel = np.array(model.velocityLimit, dtype=float).reshape(-1)
+        if vel.shape != (model.nv,):
+            vel = np.full(model.nv, np.inf)
+        vel = np.where((vel > 0) & (vel < 1e10), vel, np.inf)
+        units = []
+        for joint in model.joints[1:]:
+            unit = "m" if joint.shortname().removeprefix("JointModel").startswith("P") else "rad"
+            units += [unit] * joint.nv
+        names = tuple(names) if names is not None else tuple(list(model.names)[1:])
+        return cls(lower, upper, vel, names, tuple(units))
+
+    @property
+    def any_position(self) -> bool:
+        """Whether any joint has a finite position limit."""
+        return bool(np.isfinite(self.lower).any() or np.isfinite(self.upper).any())
+
+
+def plant_bounds(plant: Any) -> Bounds | None:
+    """The :class:`Bounds` of a plant's model (``plant.model``, a Pinocchio model), or None
+    where the plant has none (a user plant without one is not checked).
+    """
+    model = getattr(plant, "model", None)
+    if not isinstance(model, pin.Model):
+        return None
+    names = getattr(plant, "joint_names", None)
+    return Bounds.of_model(model, names if names and len(names) == model.nv else None)
+
+
+def _first(beyond: np.ndarray) -> tuple[int, int] | None:
+    """(sample, joint) of the earliest True in ``beyond`` (T, nv) (lowest joint on a tie)."""
+    rows = beyond.any(axis=1)
+    if not rows.any():
+        return None
+    k = int(np.argmax(rows))
+    return k, int(np.argmax(beyond[k]))
+
+
+def reference_violation(reference: Trajectory, samples: int, control_dt: float,
+                        bounds: Bounds) -> str | None:
+    """The refusal line of a reference that leaves ``bounds`` over ``samples`` control instants
+    ``k·control_dt`` [s] (k = 0..samples−1), or None if it stays within them.
+
+    Position first (the earliest sample and joint leaving its range), then velocity; the value
+    named is the worst the joint reaches on that side, the time the first instant beyond.
+    """
+    t = np.arange(samples) * control_dt
+    q, v, _ = reference.sample(t)
+    q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+    lo, hi, vmax = bounds.lower, bounds.upper, bounds.velocity
+    slack_q = SLACK * np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(lo), lo, 0.0)),
+                                                 np.abs(np.where(np.isfinite(hi), hi, 0.0))))
+    above, below = q > hi + slack_q, q < lo - slack_q
+    first = _first(above | below)
+    if first is not None:
+        k, j = first
+        unit = bounds.units[j]
+        if above[k, j]:
+            value, rel, limit = float(q[:, j].max()), ">", f"upper limit {hi[j]:.6g} {unit}"
+        else:
+            value, rel, limit = float(q[:, j].min()), "<", f"lower limit {lo[j]:.6g} {unit}"
+        return (f"reference leaves joint {bounds.names[j]!r} range: {value:.6g} {unit} {rel} "
+                f"{limit} first at t = {t[k]:.4g} s{_others(above | below, j, bounds)} "
+                f"({OPT_OUT})")
+    fast = np.abs(v) > vmax * (1.0 + SLACK)
+    first = _first(fast)
+    if first is not None:
+        k, j = first
+        unit = f"{bounds.units[j]}/s"
+        return (f"reference exceeds joint {bounds.names[j]!r} velocity limit: "
+                f"{float(np.abs(v[:, j]).max()):.6g} {unit} > {vmax[j]:.6g} {unit} first at "
+                f"t = {t[k]:.4g} s{_others(fast, j, bounds)} ({OPT_OUT})")
+    return None
+
+
+def _others(beyond: np.ndarray, j: int, bounds: Bounds) -> str:
+    """``"; also joints 'a', 'b'"`` for the other joints ever beyond, else ``""``."""
+    others = [bounds.names[i] for i in np.flatnonzero(beyond.any(axis=0)) if i != j]
+    return f"; also joint{'s' if len(others) > 1 else ''} {', '.join(map(repr, others))}" if (
+        others) else ""
+
+
+def check_reference(reference: Trajectory, samples: int, control_dt: float,
+                    bounds: Bounds | None, *, beyond_limits: bool = False) -> None:
+    """Refuse a reference that leaves the joint limits over the run's ``samples`` control
+    instants (:func:`reference_violation`); with ``beyond_limits`` warn instead.
+
+    Raises:
+        ReferenceLimitError: one line naming the joint, the value, the limit and the first
+            time, and the opt-out.
+
+    """
+    if bounds is None:
+        return
+    problem = reference_violation(reference, samples, control_dt, bounds)
+    if problem is None:
+        return
+    if not beyond_limits:
+        raise ReferenceLimitError(problem)
+    warnings.warn(problem.replace(f" ({OPT_OUT})", "") + " (run anyway: beyond_limits)",
+                  BeyondLimitsWarning, stacklevel=3)
+
+
+def passes(t: np.ndarray, coordinates: np.ndarray, bounds: Bounds) -> list[dict[str, Any]]:
+    """The joints whose position went past a limit in a run, each ``{joint, side, limit,
+    amount, unit, time}``: the largest amount beyond [rad or m] and the first time [s] it was.
+
+    Args:
+        t: Sample instants (N,) [s].
+        coordinates: Joint coordinates per sample (N, nv) [rad or m].
+        bounds: The limits.
+
+    """
+    q = np.asarray(coordinates, dtype=float)
+    if not len(q) or not bounds.any_position:
+        return []
+    out = []
+    for side, over in (("upper", q - bounds.upper), ("lower", bounds.lower - q)):
+        limit = bounds.upper if side == "upper" else bounds.lower
+        slack = SLACK * np.maximum(1.0, np.abs(np.where(np.isfinite(limit), limit, 0.0)))
+        beyond = over > slack
+        for j in map(int, np.flatnonzero(beyond.any(axis=0))):
+            out.append({"joint": bounds.names[j], "side": side, "limit": float(limit[j]),
+                        "amount": float(over[:, j].max()), "unit": bounds.units[j],
+                        "time": float(t[int(np.argmax(beyond[:, j]))])})
+    return sorted(out, key=lambda r: r["time"])
+
+
+def warn_passes(report: list[dict[str, Any]], what: str = "the plant") -> None:
+    """One :class:`ftnn.errors.PositionLimitWarning` line for a :func:`passes` report: every
+    joint that passed a limit with the amount and the first time (nothing if none did).
+    """
+    if not report:
+        return
+    joints = ", ".join(f"{r['joint']!r} {r['amount']:.3g} {r['unit']} beyond its {r['side']} "
+                       f"limit {r['limit']:.4g} {r['unit']} (first at t = {r['time']:.4g} s)"
+                       for r in report)
+    warnings.warn(f"joint position limits passed in {what}, which does not stop joints: "
+                  f"{joints} (position_limits = 'stop' / --position-limits stop enforces them)",
+                  PositionLimitWarning, stacklevel=3)
+
+
+def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray, what: str = "the plant") -> None:
+    """After a run on ``plant``: :func:`warn_passes` of its logged configurations ``q``
+    (N, nq) at the instants ``t`` (N,) [s] where the plant's ``position_limits`` is
+    ``"warn"`` (a plant without the setting counts as ``"warn"``); nothing otherwise.
+    """
+    if getattr(plant, "position_limits", "warn") != "warn":
+        return
+    bounds = plant_bounds(plant)
+    if bounds is None or not bounds.any_position or not len(q):
+        return
+    warn_passes(passes(t, plant.joint_space.coordinates(np.asarray(q)), bounds), what)
