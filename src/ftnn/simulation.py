@@ -363,7 +363,8 @@ def simulate(
                      effort_limit, "exact sensing" if sensors is None else sensors.describe())
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller)
-    warn_plant_passes(plant, result.t, result.q)
+    if not fault:  # a diverged run's passes are its divergence's
+        warn_plant_passes(plant, result.t, result.q)
     if fault:
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")

@@ -1,0 +1,269 @@
+"""Joint limits respected (ftnn.limits_check, the plants' position_limits): a reference beyond a
+position or velocity limit refused before the run and run with the opt-out; a joint driven into
+its limit under each plant setting, on ftnn's plant (single and batch) and on MuJoCo.
+
+Fixture: tests/fixtures/limits_arm.urdf, a swing (revolute, ±1 rad, 2 rad/s), a slide
+(prismatic, 0 to 0.2 m, 0.5 m/s) and a tilt (revolute, ±0.5 rad, 3 rad/s), axes vertical.
+"""
+
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftnn.cli import main
+from ftnn.controllers import make_controller
+from ftnn.errors import (
+    BeyondLimitsWarning,
+    ParameterError,
+    PositionLimitWarning,
+    ReferenceLimitError,
+    ScenarioError,
+)
+from ftnn.external import ExternalLoop
+from ftnn.limits_check import Bounds
+from ftnn.plants import PinocchioPlant
+from ftnn.robot import load_robot
+from ftnn.scenario import Scenario, run
+from ftnn.simulation import simulate
+from ftnn.trajectories import Quintic, Sinusoid
+
+ARM = Path(__file__).parent / "fixtures" / "limits_arm.urdf"
+DT = 1e-3
+SWING, SLIDE, TILT = 0, 1, 2
+UPPER = (1.0, 0.2, 0.5)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_robot(str(ARM))
+
+
+class Push:
+    """A duck-typed controller: a constant torque (nv,), whatever the state."""
+
+    name = "push"
+
+    def __init__(self, tau):
+        self.tau = np.asarray(tau, dtype=float)
+
+    def reset(self):
+        pass
+
+    def compute(self, t, q, v, ref):
+        return self.tau.copy()
+
+    def diagnostics(self):
+        return {}
+
+
+def _first_beyond(reference, duration, test):
+    """The first control instant [s] at which ``test(q, v)`` holds, by evaluate() one at a time."""
+    for k in range(int(round(duration / DT)) + 1):
+        q, v, _ = reference.evaluate(k * DT)
+        if test(q, v):
+            return k * DT
+    raise AssertionError("never beyond")
+
+
+def _controller(arm):
+    return make_controller("computed-torque", arm.model)
+
+
+# ------------------------------------------------------------------- the reference, before the run
+
+
+def test_bounds_of_the_fixture_in_their_units(arm):
+    b = Bounds.of_model(arm.model, arm.joint_names)
+    np.testing.assert_array_equal(b.upper, UPPER)
+    np.testing.assert_array_equal(b.velocity, (2.0, 0.5, 3.0))
+    assert b.units == ("rad", "m", "rad") and b.names == ("swing", "slide", "tilt")
+
+
+def test_a_reference_beyond_a_position_limit_is_refused_in_one_line(arm):
+    goal = np.array([0.0, 0.35, 0.0])  # the slide's upper limit is 0.2 m
+    ref = Quintic(start=np.array([0.0, 0.1, 0.0]), goal=goal, duration=0.6)
+    plant = PinocchioPlant(arm.model)
+    with pytest.raises(ReferenceLimitError) as info:
+        simulate(plant, _controller(arm), ref, 1.0)
+    msg = str(info.value)
+    first = _first_beyond(ref, 1.0, lambda q, v: q[SLIDE] > 0.2)
+    assert "\n" not in msg
+    assert msg.startswith("reference leaves joint 'slide' range: 0.35 m > upper limit 0.2 m ")
+    assert f"first at t = {first:.4g} s" in msg and "--beyond-limits" in msg
+    assert "beyond_limits=True" in msg and "swing" not in msg and "rad" not in msg
+
+
+def test_the_opt_out_runs_it_with_a_warning_and_the_plant_warns_of_the_pass(arm):
+    ref = Quintic(start=np.array([0.0, 0.1, 0.0]), goal=np.array([0.0, 0.35, 0.0]), duration=0.6)
+    plant = PinocchioPlant(arm.model)  # position_limits "warn": nothing stops the slide
+    with pytest.warns(BeyondLimitsWarning, match=r"^reference leaves joint 'slide' range: 0\.35 m "
+                      r"> upper limit 0\.2 m first at t = [0-9.]+ s \(run anyway: beyond_limits\)$"):
+        with pytest.warns(PositionLimitWarning, match="'slide'"):
+            result = simulate(plant, _controller(arm), ref, 1.0, beyond_limits=True)
+    assert result.status == "ok" and result.q[:, SLIDE].max() > 0.3  # it did follow it
+
+
+def test_a_reference_beyond_a_velocity_limit_is_refused(arm):
+    # the swing at 0.3 rad · 8 rad/s = 2.4 rad/s peak, its limit 2 rad/s; within its range
+    ref = Sinusoid(amplitude=np.array([0.3, 0.0, 0.0]), omega=8.0, offset=np.array([0, 0.1, 0]))
+    with pytest.raises(ReferenceLimitError) as info:
+        simulate(PinocchioPlant(arm.model), _controller(arm), ref, 0.5)
+    first = _first_beyond(ref, 0.5, lambda q, v: abs(v[SWING]) > 2.0)
+    assert str(info.value).startswith(
+        f"reference exceeds joint 'swing' velocity limit: 2.4 rad/s > 2 rad/s first at "
+        f"t = {first:.4g} s ")
+    # the slide's in m/s, found after the swing's slower one would be (0.05 m · 20 rad/s = 1 m/s)
+    ref = Sinusoid(amplitude=np.array([0.0, 0.05, 0.0]), omega=20.0, offset=np.array([0, 0.1, 0]))
+    with pytest.raises(ReferenceLimitError, match=r"joint 'slide' velocity limit: 1 m/s > 0\.5 m/s"):
+        simulate(PinocchioPlant(arm.model), _controller(arm), ref, 0.5)
+
+
+def test_a_reference_within_the_limits_runs_without_a_word(arm):
+    ref = Sinusoid(amplitude=np.array([0.5, 0.05, 0.2]), omega=3.0, offset=np.array([0, 0.1, 0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert simulate(PinocchioPlant(arm.model), _controller(arm), ref, 1.0).status == "ok"
+
+
+def test_the_scenario_key_and_the_cli_flag(arm, tmp_path, capsys):
+    beyond = {"type": "quintic", "goal": [0.0, 0.1, 0.8], "duration": 0.5}  # tilt ≤ 0.5 rad
+    s = Scenario(robot=str(ARM), duration=1.0, reference=beyond, initial_offset=0.0)
+    with pytest.raises(ReferenceLimitError, match="joint 'tilt' range: 0.8 rad > upper limit 0.5 rad"):
+        run(s)
+    with pytest.warns(BeyondLimitsWarning), pytest.warns(PositionLimitWarning, match="'tilt'"):
+        assert run(s.replace(beyond_limits=True)).status == "ok"
+    with pytest.raises(ScenarioError, match="beyond_limits must be true or false"):
+        Scenario.from_dict({"beyond_limits": "yes"})
+    args = ["run", "--robot", str(ARM), "--duration", "1", "--reference", "quintic",
+            "--reference-param", "goal=[0.0, 0.1, 0.8]", "--reference-param", "duration=0.5",
+            "--initial-offset", "0"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("ftnn: error: reference leaves joint 'tilt'")
+    assert main([*args, "--beyond-limits", "--position-limits", "stop"]) == 0
+    err = capsys.readouterr().err
+    assert "ftnn: warning: reference leaves joint 'tilt'" in err
+    assert "position limits passed" not in err  # the stop held it: nothing passed
+
+
+def test_external_loop_checks_the_reference_too(arm):
+    ref = Quintic(start=np.zeros(3), goal=np.array([1.5, 0.1, 0.0]), duration=1.0)
+    controller = make_controller("pd-gravity", arm.model)
+    with pytest.raises(ReferenceLimitError, match="joint 'swing' range: 1.5 rad > upper limit 1 rad"):
+        ExternalLoop(controller, ref, 2.0)
+    with pytest.warns(BeyondLimitsWarning):
+        ExternalLoop(controller, ref, 2.0, beyond_limits=True)
+
+
+# ------------------------------------------------------------------- the plant at a limit
+
+
+def _push_slide(plant, steps=600, force=20.0):
+    """Step the plant from the slide at 0.15 m with ``force`` [N] outwards: (q, v) per step."""
+    q, v = np.array([0.0, 0.15, 0.0]), np.zeros(3)
+    qs, vs = [], []
+    for k in range(steps):
+        q, v = plant.step(k * DT, q, v, np.array([0.0, force, 0.0]), DT)
+        qs.append(q.copy())
+        vs.append(v.copy())
+    return np.array(qs), np.array(vs)
+
+
+def test_warn_lets_the_joint_through_and_names_joint_amount_and_time(arm):
+    plant = PinocchioPlant(arm.model)
+    assert plant.position_limits == "warn"
+    ref = Sinusoid(amplitude=np.zeros(3), omega=1.0, offset=np.array([0.0, 0.15, 0.0]))
+    with pytest.warns(PositionLimitWarning) as record:
+        result = simulate(plant, Push([0.0, 20.0, 0.0]), ref, 0.5)
+    assert len(record) == 1
+    msg = str(record[0].message)
+    over = result.q[:, SLIDE] - 0.2
+    first = result.t[np.flatnonzero(over > 0)[0]]
+    assert over.max() > 0.5  # it went through: 20 N on ~2.2 kg for 0.5 s
+    assert (f"'slide' {over.max():.3g} m beyond its upper limit 0.2 m (first at t = {first:.4g} s)"
+            in msg), msg
+    assert "swing" not in msg and "tilt" not in msg and "\n" not in msg
+
+
+def test_stop_holds_the_joint_on_its_limit_with_no_velocity_into_it(arm):
+    plant = PinocchioPlant(arm.model, position_limits="stop")
+    q, v = _push_slide(plant)
+    assert q[:, SLIDE].max() <= 0.2 + 1e-15
+    held = q[:, SLIDE] == 0.2
+    assert held.sum() > 400  # it reached the stop early and stays on it
+    assert np.all(v[held, SLIDE] <= 0.0) and np.all(v[held, SLIDE] == 0.0)
+    # the other joints move on (the slide's reaction is not theirs to stop)
+    assert np.all(np.isfinite(q)) and np.abs(q[-1, [SWING, TILT]]).max() < 1.0
+    # released: pulled back inwards, it leaves the limit at once
+    qb, vb = plant.step(0.0, q[-1], v[-1], np.array([0.0, -20.0, 0.0]), DT)
+    assert qb[SLIDE] < 0.2 and vb[SLIDE] < 0.0
+
+
+def test_stop_from_a_scenario_and_the_simulated_run(arm):
+    s = Scenario(robot=str(ARM), duration=0.5, position_limits="stop", initial_offset=0.0,
+                 reference={"type": "quintic", "goal": [0.0, 0.1, 0.8], "duration": 0.3},
+                 beyond_limits=True)
+    with pytest.warns(BeyondLimitsWarning):
+        result = run(s)  # no PositionLimitWarning: pytest would raise it
+    assert result.q[:, TILT].max() <= 0.5 + 1e-15 and (result.q[:, TILT] == 0.5).sum() > 100
+    with pytest.raises(ScenarioError, match="position_limits must be one of"):
+        Scenario.from_dict({"position_limits": "clamp"})
+
+
+def test_off_neither_stops_nor_warns(arm):
+    plant = PinocchioPlant(arm.model, position_limits="off")
+    ref = Sinusoid(amplitude=np.zeros(3), omega=1.0, offset=np.array([0.0, 0.15, 0.0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = simulate(plant, Push([0.0, 20.0, 0.0]), ref, 0.5)
+    assert result.q[:, SLIDE].max() > 0.5
+    with pytest.raises(ParameterError, match="position_limits must be one of"):
+        PinocchioPlant(arm.model, position_limits="hard")
+
+
+def test_the_batch_agrees_with_single_runs_under_stop(arm):
+    forces = (20.0, -15.0, 5.0)  # into the upper limit, into the lower one, slowly
+    plants = [PinocchioPlant(arm.model, position_limits="stop") for _ in forces]
+    batch = PinocchioPlant.batch(plants)
+    assert type(batch).__name__ == "PinocchioBatch"
+    q = np.tile([0.0, 0.15, 0.0], (3, 1))
+    v = np.zeros((3, 3))
+    tau = np.array([[0.3, f, -0.2] for f in forces])
+    singles = [(q[i].copy(), v[i].copy()) for i in range(3)]
+    hit = np.zeros(3, dtype=bool)
+    for k in range(800):
+        q, v = batch.step(k * DT, q, v, tau, DT)
+        for i, p in enumerate(plants):
+            singles[i] = p.step(k * DT, *singles[i], tau[i], DT)
+            np.testing.assert_allclose(singles[i][0], q[i], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(singles[i][1], v[i], rtol=0, atol=1e-10)
+        hit |= (q[:, SLIDE] == 0.2) | (q[:, SLIDE] == 0.0)
+    assert hit.all()  # every run met a stop
+    assert np.all(q[:, SLIDE] >= 0.0) and np.all(q[:, SLIDE] <= 0.2)
+    mixed = [PinocchioPlant(arm.model, position_limits="stop"), PinocchioPlant(arm.model)]
+    assert type(PinocchioPlant.batch(mixed)).__name__ != "PinocchioBatch"
+
+
+# ------------------------------------------------------------------- MuJoCo: the same option
+
+
+def test_mujoco_takes_the_same_option(arm):
+    mujoco_plant = pytest.importorskip("ftnn.plants.mujoco")
+    pytest.importorskip("mujoco")
+    stop = mujoco_plant.MujocoPlant(arm.model, position_limits="stop")
+    assert stop.limits and "position limits stop" in stop.describe()
+    q, _ = _push_slide(stop)
+    # a soft stop: past the limit by ~1 cm on the way in, then held within 1 mm of it
+    assert q[:, SLIDE].max() < 0.2 + 0.015 and abs(q[-1, SLIDE] - 0.2) < 1e-3
+    plant = mujoco_plant.MujocoPlant(arm.model)
+    assert plant.position_limits == "warn" and not plant.limits
+    ref = Sinusoid(amplitude=np.zeros(3), omega=1.0, offset=np.array([0.0, 0.15, 0.0]))
+    with pytest.warns(PositionLimitWarning, match=r"'slide' [0-9.]+ m beyond its upper limit"):
+        result = simulate(plant, Push([0.0, 20.0, 0.0]), ref, 0.5)
+    assert result.q[:, SLIDE].max() > 0.5
+    assert mujoco_plant.MujocoPlant(arm.model, limits=True).position_limits == "stop"
+    with pytest.raises(ParameterError, match=re.escape("limits=True means position_limits='stop'")):
+        mujoco_plant.MujocoPlant(arm.model, limits=True, position_limits="off")
