@@ -136,6 +136,22 @@ def _generated(kernel, rng):
     if kernel == "sine_sum_values":
         return [(rng.random(n), rng.random((c, n)) * 50, rng.random((c, n)) * 6,
                  np.linspace(0, 1, 11)) for n, c in ((1, 1), (3, 5), (7, 24))]
+    if kernel in ("hard_stop", "hard_stop_rows"):  # joints beyond, on and within limits
+        out = []
+        for n, rows in ((1, 2), (3, 4), (7, 5)):
+            lower, upper = -rng.random(n), rng.random(n)
+            index = np.arange(n, dtype=np.int64)
+            for _ in range(4):
+                q, v = rng.standard_normal((rows, n)), rng.standard_normal((rows, n))
+                q[0, :1] = upper[:1]  # exactly on a limit: left alone
+                case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
+                out.append((*case, index, index.copy(), lower, upper))
+            # a subset of the joints bounded (a continuous joint's nq = 2 shifts q's index)
+            sub = np.array([0, n - 1], dtype=np.int64)[: min(n, 2)]
+            q, v = rng.standard_normal((rows, n + 1)), rng.standard_normal((rows, n))
+            case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
+            out.append((*case, sub + 1, sub, lower[sub], upper[sub]))
+        return out
     if kernel == "within":
         return [(np.array([1.0, -2.0]), 2.0), (np.array([1.0, -2.5]), 2.0),
                 (np.array([np.nan, 0.0]), 2.0), (np.array([0.0, np.inf]), 1e300),

@@ -33,6 +33,7 @@ import pinocchio as pin
 
 from .errors import BeyondLimitsWarning, ParameterError, PositionLimitWarning, ReferenceLimitError
 from .robot.limits import joint_limits
+from .validation import strict_keywords
 
 if TYPE_CHECKING:
     from .trajectories import Trajectory
@@ -59,6 +60,7 @@ def check_position_limits(value: Any) -> PositionLimits:
     return value  # type: ignore[no-any-return]
 
 
+@strict_keywords
 @dataclass(frozen=True, eq=False)
 class Bounds:
     """A robot's joint limits in joint coordinates, each (nv,): ``lower``, ``upper`` [rad or m]
