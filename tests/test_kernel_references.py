@@ -81,7 +81,7 @@ def _law_calls(request, monkeypatch, robot, name, params):
     c = make_controller(name, perturb(robot.model, 0.2, seed=1), effort_limit=limit, **params)
     nv = robot.nv
     traj = Sinusoid(amplitude=np.full(nv, 0.4), omega=np.linspace(1.0, 3.0, nv),
-                    offset=np.linspace(-0.3, 0.3, nv))
+                    offset=robot.home() + np.linspace(-0.3, 0.3, nv))  # within the limits
     plant = PinocchioPlant(robot.model, friction=Friction.create(nv, viscous=0.1, coulomb=0.2))
     calls = []
     _record(monkeypatch, law_module, "law", calls)

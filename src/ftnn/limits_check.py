@@ -15,8 +15,8 @@ unbounded; the URDF velocity limit, ``model.velocityLimit``, 0 or ∞ meaning no
   went past a limit (at the control instants), one :class:`ftnn.errors.PositionLimitWarning`
   line listing each joint with how far and when first. The plant's ``position_limits``
   setting (:data:`POSITION_LIMITS`) says what a plant does at a limit: ``"warn"`` (default:
-  nothing physical, this warning), ``"stop"`` (a hard stop, :mod:`ftnn.plants.pinocchio`),
-  ``"off"`` (nothing, no warning).
+  nothing physical, this warning), ``"stop"`` (a hard stop,
+  :class:`ftnn.plants.PinocchioPlant`; docs/limits.md), ``"off"`` (nothing, no warning).
 
 Units per joint type: m and m/s for prismatic joints, rad and rad/s otherwise.
 """
@@ -39,9 +39,10 @@ if TYPE_CHECKING:
     from .trajectories import Trajectory
 
 __all__ = ["POSITION_LIMITS", "Bounds", "PositionLimits", "check_position_limits",
-           "check_reference", "passes", "warn_passes"]
+           "check_reference", "passes", "plant_bounds", "reference_violation",
+           "warn_passes", "warn_plant_passes"]
 
-#: What a plant does when a joint reaches a position limit (docs/plant.md).
+#: What a plant does when a joint reaches a position limit (docs/limits.md).
 PositionLimits = Literal["warn", "stop", "off"]
 POSITION_LIMITS: tuple[str, ...] = get_args(PositionLimits)
 

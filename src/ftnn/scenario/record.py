@@ -104,7 +104,7 @@ class Scenario:
             :mod:`ftnn.limits_check`).
         position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
             nothing, a warning after the run lists the joints that passed one), ``"stop"``
-            (a hard stop: docs/plant.md) or ``"off"``.
+            (a hard stop: docs/limits.md) or ``"off"``.
 
     """
 
