@@ -140,17 +140,17 @@ def _generated(kernel, rng):
         out = []
         for n, rows in ((1, 2), (3, 4), (7, 5)):
             lower, upper = -rng.random(n), rng.random(n)
-            index = np.arange(n, dtype=np.int64)
+            index = np.arange(n, dtype=float)
             for _ in range(4):
                 q, v = rng.standard_normal((rows, n)), rng.standard_normal((rows, n))
                 q[0, :1] = upper[:1]  # exactly on a limit: left alone
                 case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
-                out.append((*case, index, index.copy(), lower, upper))
+                out.append((*case, np.stack([index, index, lower, upper])))
             # a subset of the joints bounded (a continuous joint's nq = 2 shifts q's index)
-            sub = np.array([0, n - 1], dtype=np.int64)[: min(n, 2)]
+            sub = np.array([0, n - 1])[: min(n, 2)]
             q, v = rng.standard_normal((rows, n + 1)), rng.standard_normal((rows, n))
             case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
-            out.append((*case, sub + 1, sub, lower[sub], upper[sub]))
+            out.append((*case, np.stack([sub + 1.0, sub * 1.0, lower[sub], upper[sub]])))
         return out
     if kernel == "within":
         return [(np.array([1.0, -2.0]), 2.0), (np.array([1.0, -2.5]), 2.0),

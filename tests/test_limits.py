@@ -202,6 +202,21 @@ def test_stop_holds_the_joint_on_its_limit_with_no_velocity_into_it(arm):
     assert qb[SLIDE] < 0.2 and vb[SLIDE] < 0.0
 
 
+def test_stop_on_a_model_with_a_continuous_joint():
+    """The manifold step (nq ≠ nv): the slide is q[2] and v[1]; the continuous swing is free."""
+    spin = load_robot(str(ARM.with_name("limits_spin.urdf")))
+    assert (spin.nq, spin.nv) == (4, 3)
+    plant = PinocchioPlant(spin.model, position_limits="stop")
+    q, v = spin.configuration(np.array([0.0, 0.15, 0.0])), np.zeros(3)
+    tau = np.array([2.0, 20.0, 0.0])  # the swing turns on past ±1 rad: it has no range
+    on = 0
+    for k in range(800):
+        q, v = plant.step(k * DT, q, v, tau, DT)
+        assert q[2] <= 0.2 and (q[2] < 0.2 or v[1] == 0.0)
+        on += q[2] == 0.2
+    assert on > 500 and abs(np.arctan2(q[1], q[0])) > 0.0 and np.abs(v[0]) > 1.0
+
+
 def test_stop_from_a_scenario_and_the_simulated_run(arm):
     s = Scenario(robot=str(ARM), duration=0.5, position_limits="stop", initial_offset=0.0,
                  reference={"type": "quintic", "goal": [0.0, 0.1, 0.8], "duration": 0.3},

@@ -302,32 +302,32 @@ def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,
 
 
 @kernel
-def hard_stop(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
-              lower: np.ndarray, upper: np.ndarray) -> None:
-    """The inelastic hard stop after a physics step, in place on q (nq,) and v (nv,): each
-    bounded joint i (coordinate ``q[index_q[i]]``, velocity ``v[index_v[i]]``) beyond
-    ``[lower[i], upper[i]]`` [rad or m] is put back on the limit, and its velocity into the
-    limit is set to 0 (a velocity away from it is kept). :mod:`ftnn.plants.pinocchio`.
+def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
+    """The inelastic hard stop after a physics step, in place on q (nq,) and v (nv,). ``stop``
+    (4, m) describes the m bounded joints, one column each: the coordinate's index in q and
+    the velocity's in v (integers stored as floats), the lower and the upper limit [rad or m].
+    A joint beyond its range is put back on the limit and its velocity into the limit is set
+    to 0 (a velocity away from it is kept). :class:`ftnn.plants.PinocchioPlant`.
+    (One packed argument: each array argument costs a kernel call ~0.4 µs of dispatch.)
     """
-    for i in range(index_q.shape[0]):
-        iq, iv = index_q[i], index_v[i]
+    for i in range(stop.shape[1]):
+        iq, iv = int(stop[0, i]), int(stop[1, i])
         x = q[iq]
-        if x > upper[i]:
-            q[iq] = upper[i]
+        if x > stop[3, i]:
+            q[iq] = stop[3, i]
             if v[iv] > 0.0:
                 v[iv] = 0.0
-        elif x < lower[i]:
-            q[iq] = lower[i]
+        elif x < stop[2, i]:
+            q[iq] = stop[2, i]
             if v[iv] < 0.0:
                 v[iv] = 0.0
 
 
 @kernel
-def hard_stop_rows(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
-                   lower: np.ndarray, upper: np.ndarray) -> None:
+def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
     """:func:`hard_stop` of B runs of one model in place, q (B, nq) and v (B, nv)."""
     for r in range(q.shape[0]):
-        hard_stop(q[r], v[r], index_q, index_v, lower, upper)
+        hard_stop(q[r], v[r], stop)
 
 
 @kernel

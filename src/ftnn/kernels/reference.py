@@ -244,22 +244,22 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
     return lam, b_plus, stuck
 
 
-def hard_stop(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
-              lower: np.ndarray, upper: np.ndarray) -> None:
+def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
     """:func:`ftnn.kernels.plant.hard_stop`: a joint beyond a limit back on it, its velocity
-    into the limit 0 (in place).
+    into the limit 0 (in place; ``stop`` (4, m): q index, v index, lower, upper).
     """
+    index_q, index_v = stop[0].astype(np.int64), stop[1].astype(np.int64)
+    lower, upper = stop[2], stop[3]
     x, w = q[index_q], v[index_v]
     above, below = x > upper, x < lower
     q[index_q] = np.where(above, upper, np.where(below, lower, x))
     v[index_v] = np.where((above & (w > 0.0)) | (below & (w < 0.0)), 0.0, w)
 
 
-def hard_stop_rows(q: np.ndarray, v: np.ndarray, index_q: np.ndarray, index_v: np.ndarray,
-                   lower: np.ndarray, upper: np.ndarray) -> None:
+def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
     """:func:`ftnn.kernels.plant.hard_stop_rows`: :func:`hard_stop` of B runs (in place)."""
     for r in range(q.shape[0]):
-        hard_stop(q[r], v[r], index_q, index_v, lower, upper)
+        hard_stop(q[r], v[r], stop)
 
 
 def sine_values(amplitude: np.ndarray, omega: float, phase: np.ndarray, times: np.ndarray,

@@ -248,7 +248,7 @@ class PinocchioPlant(Plant):
         if not self._vector_space:
             q_new, v_new = self._step_manifold(split, q, v, tau - d[0], tau - d[1], tau - d[2])
             if self._stop is not None:
-                kernels.hard_stop(q_new, v_new, *self._stop)
+                kernels.hard_stop(q_new, v_new, self._stop)
             return q_new, v_new
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
@@ -264,9 +264,10 @@ class PinocchioPlant(Plant):
             x = kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb)
         else:
             x = kernels.rk4_final(w, a4, w, h, False, False)
+        q_new, v_new = x[0], x[1]
         if self._stop is not None:
-            kernels.hard_stop(x[0], x[1], *self._stop)
-        return x[0], x[1]
+            kernels.hard_stop(q_new, v_new, self._stop)
+        return q_new, v_new
 
     def _step_manifold(self, split: _Split, q: np.ndarray, v: np.ndarray, u0: np.ndarray,
                        u_mid: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -399,7 +400,7 @@ class PinocchioBatch(BatchPlant):
                                         self._fc, self._has, h, self._coulomb)
             q_new, v_new = q + out[:, 0], out[:, 1]
         if self._stop is not None:  # fresh arrays: stopped in place
-            kernels.hard_stop_rows(q_new, v_new, *self._stop)
+            kernels.hard_stop_rows(q_new, v_new, self._stop)
         return q_new, v_new
 
     def _k_inv(self, q: np.ndarray, h: float) -> np.ndarray:
@@ -423,22 +424,21 @@ class PinocchioBatch(BatchPlant):
         return out
 
 
-def _stops(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """The hard stop's arguments (:func:`ftnn.kernels.plant.hard_stop`): the configuration and
-    velocity indices (int64) and the lower and upper limits of the bounded joints
-    (:class:`ftnn.limits_check.Bounds`); None if none.
+def _stops(model: pin.Model) -> np.ndarray | None:
+    """The hard stop's table (:func:`ftnn.kernels.plant.hard_stop`), (4, m) over the m bounded
+    joints (:class:`ftnn.limits_check.Bounds`): configuration index, velocity index, lower and
+    upper limit; None if no joint is bounded.
     """
     bounds = Bounds.of_model(model)
-    lower, upper = bounds.lower, bounds.upper
-    bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
+    bounded = np.flatnonzero(np.isfinite(bounds.lower) | np.isfinite(bounds.upper))
     if not bounded.size:
         return None
-    index_q = np.empty(model.nv, dtype=np.int64)
+    index_q = np.empty(model.nv)
     for joint in model.joints[1:]:  # bounded joints have nq = nv (joint_limits)
         for k in range(joint.nv):
             index_q[joint.idx_v + k] = joint.idx_q + k
-    return (np.ascontiguousarray(index_q[bounded]), bounded.astype(np.int64),
-            np.ascontiguousarray(lower[bounded]), np.ascontiguousarray(upper[bounded]))
+    return np.ascontiguousarray(np.stack([index_q[bounded], bounded.astype(float),
+                                          bounds.lower[bounded], bounds.upper[bounded]]))
 
 
 def aba_in_parallel(threads: int, pool: pin.ModelPool, q: np.ndarray, v: np.ndarray,
