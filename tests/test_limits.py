@@ -26,7 +26,7 @@ from ftnn.external import ExternalLoop
 from ftnn.limits_check import Bounds
 from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_robot
-from ftnn.scenario import Scenario, run
+from ftnn.scenario import Scenario, build, run, simulate_setup
 from ftnn.simulation import simulate
 from ftnn.trajectories import Quintic, Sinusoid
 
@@ -126,6 +126,19 @@ def test_a_reference_within_the_limits_runs_without_a_word(arm):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert simulate(PinocchioPlant(arm.model), _controller(arm), ref, 1.0).status == "ok"
+
+
+def test_the_default_run_starts_and_stays_within_the_limits(arm):
+    """The default reference and initial offset (0.1, at most a quarter of a range) on the
+    fixture: q(0) within every range, and no limit passed, so not a word."""
+    setup = build(Scenario(robot=str(ARM), duration=1.0))
+    b = Bounds.of_model(arm.model)
+    start = arm.joint_space.coordinates(setup.q0)
+    np.testing.assert_allclose(start - setup.reference.evaluate(0.0)[0], [0.1, 0.05, 0.1])
+    assert np.all(start > b.lower) and np.all(start < b.upper)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert simulate_setup(setup).status == "ok"
 
 
 def test_the_scenario_key_and_the_cli_flag(arm, tmp_path, capsys):

@@ -12,7 +12,13 @@ from ftnn import metrics
 from ftnn.cli import main
 from ftnn.controllers import make_controller
 from ftnn.effort import excess
-from ftnn.errors import EffortLimitWarning, ParameterError, ScenarioError, SimulationDiverged
+from ftnn.errors import (
+    EffortLimitWarning,
+    ParameterError,
+    PositionLimitWarning,
+    ScenarioError,
+    SimulationDiverged,
+)
 from ftnn.friction import Friction
 from ftnn.plants import PinocchioPlant
 from ftnn.scenario import build, run
@@ -217,6 +223,7 @@ def test_panda_nnftc_with_encoder_difference_velocity_and_one_period_delay_track
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::ftnn.errors.PositionLimitWarning")  # lost, as meant
 def test_anti_windup_keeps_saturated_nnftc_on_track_where_the_unprotected_law_winds_up():
     """With --saturate on the Panda (87/12 N·m), the unprotected law keeps integrating z into
     θ̂ while the torque is clipped and loses the arm; pausing the clipped joints' adaptation
@@ -246,6 +253,7 @@ def test_section_5_2_runs_with_the_stated_sensing_and_exactly_at_2_and_1_ms(tmp_
     assert paper.scenario("nnftc").sensor_model().exact  # Section 5.1: exact, as before
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EffortLimitWarning)
+        warnings.simplefilter("ignore", PositionLimitWarning)  # stated sensing at 2 ms: lost
         study = paper.sensing_study(("fidc",), duration=0.3)
     assert list(study) == [(2e-3, "stated"), (2e-3, "exact"), (1e-3, "stated"), (1e-3, "exact")]
     for (dt, label), case in study.items():
@@ -262,6 +270,7 @@ def test_section_5_2_runs_with_the_stated_sensing_and_exactly_at_2_and_1_ms(tmp_
 
 
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::ftnn.errors.PositionLimitWarning")  # lost, as meant
 def test_anti_windup_keeps_slotine_li_on_track_with_a_weak_motor(two_link):
     """Slotine–Li, γ = 0.5, on the two-link arm whose joint-1 motor gives 2.6 N·m (1.5× what the
     reference needs once tracking), from a 0.5 rad offset: while the start is clipped, the

@@ -1,6 +1,6 @@
 """A controller in a loop the user runs: their own simulator or hardware (docs/external_loop.md).
 
-:func:`ftnn.simulate` does four things for a controller that a hand-written loop must do too;
+:func:`ftnn.simulate` does five things for a controller that a hand-written loop must do too;
 :class:`ExternalLoop` does them once, so the loop is ``tau = loop.torque(t, angles, rates)``:
 
 1. **The plan.** NNFTC places its network on the range the reference sweeps
@@ -17,6 +17,9 @@
 4. **Effort limits**, given once, to the controller (``effort_limit=`` at its construction: its
    anti-windup knows them); the torque returned here is clipped to them as ftnn's plant does
    with ``--saturate``.
+5. **Joint limits.** A reference that leaves the position range or velocity limit of the
+   controller model's joints over ``[0, duration]`` is refused at construction, as by
+   :func:`ftnn.simulate` (:mod:`ftnn.limits_check`; ``beyond_limits=True`` to run it anyway).
 """
 
 from __future__ import annotations

@@ -83,8 +83,9 @@ class Scenario:
             ``line``, ``circle``, ``poses``; docs/tasks.md).
         initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint; None
             (default): 0.1 rad for the demonstration references (``default``, ``sinusoid``,
-            ``quintic``: a convergence study), 0 for the user references (a task starts on its
-            path).
+            ``quintic``: a convergence study), at most a quarter of a joint's range (so that
+            q(0) stays within a short range, e.g. a prismatic joint's), 0 for the user
+            references (a task starts on its path).
         blend: Seconds over which the reference blends from the initial state into its path
             (no step in position or velocity at t = 0, :class:`ftnn.references.Blend`); 0: none.
             None (default): 0 for the demonstration references, 0.5 s for the user ones (where
