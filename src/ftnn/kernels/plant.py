@@ -307,8 +307,8 @@ def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
     (4, m) describes the m bounded joints, one column each: the coordinate's index in q and
     the velocity's in v (integers stored as floats), the lower and the upper limit [rad or m].
     A joint beyond its range is put back on the limit and its velocity into the limit is set
-    to 0 (a velocity away from it is kept). :class:`ftnn.plants.PinocchioPlant`.
-    (One packed argument: each array argument costs a kernel call ~0.4 µs of dispatch.)
+    to 0 (a velocity away from it is kept). :class:`ftnn.plants.PinocchioPlant`. One packed
+    argument, not four arrays: each array argument costs a kernel call ~0.4 µs of dispatch.
     """
     for i in range(stop.shape[1]):
         iq, iv = int(stop[0, i]), int(stop[1, i])
