@@ -17,6 +17,7 @@ from ftnn.cli import main
 from ftnn.controllers import make_controller
 from ftnn.errors import (
     BeyondLimitsWarning,
+    EffortLimitWarning,
     ParameterError,
     PositionLimitWarning,
     ReferenceLimitError,
@@ -133,11 +134,12 @@ def test_the_default_run_starts_and_stays_within_the_limits(arm):
     fixture: q(0) within every range, and no limit passed, so not a word."""
     setup = build(Scenario(robot=str(ARM), duration=1.0))
     b = Bounds.of_model(arm.model)
-    start = arm.joint_space.coordinates(setup.q0)
+    start = setup.plant.joint_space.coordinates(setup.q0)
     np.testing.assert_allclose(start - setup.reference.evaluate(0.0)[0], [0.1, 0.05, 0.1])
     assert np.all(start > b.lower) and np.all(start < b.upper)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.simplefilter("ignore", EffortLimitWarning)  # the 0.1 rad step asks for more
         assert simulate_setup(setup).status == "ok"
 
 
@@ -159,7 +161,7 @@ def test_the_scenario_key_and_the_cli_flag(arm, tmp_path, capsys):
     assert main([*args, "--beyond-limits", "--position-limits", "stop"]) == 0
     err = capsys.readouterr().err
     assert "ftnn: warning: reference leaves joint 'tilt'" in err
-    assert "position limits passed" not in err  # the stop held it: nothing passed
+    assert "passed their position limits" not in err  # the stop held it: nothing passed
 
 
 def test_external_loop_checks_the_reference_too(arm):
@@ -198,6 +200,7 @@ def test_warn_lets_the_joint_through_and_names_joint_amount_and_time(arm):
     assert over.max() > 0.5  # it went through: 20 N on ~2.2 kg for 0.5 s
     assert (f"'slide' {over.max():.3g} m beyond its upper limit 0.2 m (first at t = {first:.4g} s)"
             in msg), msg
+    assert msg.startswith("under push, joints passed their position limits")
     assert "swing" not in msg and "tilt" not in msg and "\n" not in msg
 
 

@@ -211,22 +211,25 @@ def passes(t: np.ndarray, coordinates: np.ndarray, bounds: Bounds) -> list[dict[
     return sorted(out, key=lambda r: r["time"])
 
 
-def warn_passes(report: list[dict[str, Any]], what: str = "the plant") -> None:
-    """One :class:`ftnn.errors.PositionLimitWarning` line for a :func:`passes` report: every
-    joint that passed a limit with the amount and the first time (nothing if none did).
+def warn_passes(report: list[dict[str, Any]], controller: str = "the controller") -> None:
+    """One :class:`ftnn.errors.PositionLimitWarning` line for a :func:`passes` report of a run
+    of ``controller``: every joint that passed a limit with the amount and the first time
+    (nothing if none did).
     """
     if not report:
         return
     joints = ", ".join(f"{r['joint']!r} {r['amount']:.3g} {r['unit']} beyond its {r['side']} "
                        f"limit {r['limit']:.4g} {r['unit']} (first at t = {r['time']:.4g} s)"
                        for r in report)
-    warnings.warn(f"joint position limits passed in {what}, which does not stop joints: "
-                  f"{joints} (position_limits = 'stop' / --position-limits stop enforces them)",
-                  PositionLimitWarning, stacklevel=3)
+    warnings.warn(f"under {controller}, joints passed their position limits (the plant does not "
+                  f"stop them): {joints}; position_limits = 'stop' (--position-limits stop) "
+                  "enforces them", PositionLimitWarning, stacklevel=3)
 
 
-def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray, what: str = "the plant") -> None:
-    """After a run on ``plant``: :func:`warn_passes` of its logged configurations ``q``
+def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray,
+                      controller: str = "the controller") -> None:
+    """After a run of ``controller`` on ``plant``: :func:`warn_passes` of its logged
+    configurations ``q``
     (N, nq) at the instants ``t`` (N,) [s] where the plant's ``position_limits`` is
     ``"warn"`` (a plant without the setting counts as ``"warn"``); nothing otherwise.
     """
@@ -235,4 +238,4 @@ def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray, what: str = "the
     bounds = plant_bounds(plant)
     if bounds is None or not bounds.any_position or not len(q):
         return
-    warn_passes(passes(t, plant.joint_space.coordinates(np.asarray(q)), bounds), what)
+    warn_passes(passes(t, plant.joint_space.coordinates(np.asarray(q)), bounds), controller)

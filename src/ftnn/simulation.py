@@ -364,7 +364,7 @@ def simulate(
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller)
     if not fault:  # a diverged run's passes are its divergence's
-        warn_plant_passes(plant, result.t, result.q)
+        warn_plant_passes(plant, result.t, result.q, result.controller)
     if fault:
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")
