@@ -28,7 +28,7 @@ from ftnn.limits_check import Bounds
 from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_robot
 from ftnn.scenario import Scenario, build, run, simulate_setup
-from ftnn.simulation import simulate
+from ftnn.simulation import simulate, simulate_batch
 from ftnn.trajectories import Quintic, Sinusoid
 
 ARM = Path(__file__).parent / "fixtures" / "limits_arm.urdf"
@@ -162,6 +162,19 @@ def test_the_scenario_key_and_the_cli_flag(arm, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "ftnn: warning: reference leaves joint 'tilt'" in err
     assert "passed their position limits" not in err  # the stop held it: nothing passed
+
+
+def test_simulate_batch_checks_the_reference_once(arm):
+    ref = Quintic(start=np.array([0.0, 0.1, 0.0]), goal=np.array([0.0, -0.1, 0.0]), duration=0.3)
+    plants = [PinocchioPlant(arm.model, position_limits="stop") for _ in range(2)]
+    controllers = [_controller(arm) for _ in range(2)]
+    with pytest.raises(ReferenceLimitError, match="joint 'slide' range: -0.1 m < lower limit 0 m"):
+        simulate_batch(plants, controllers, ref, 0.5)
+    with pytest.warns(BeyondLimitsWarning) as record:
+        traces = simulate_batch(plants, controllers, ref, 0.5, beyond_limits=True)
+    assert len(record) == 1 and all(t.status == "ok" for t in traces)
+    # the stop held both runs at 0 m while the reference went on to -0.1 m
+    assert all(np.isclose(t.error[-1, SLIDE], 0.1, atol=1e-9) for t in traces)
 
 
 def test_external_loop_checks_the_reference_too(arm):
