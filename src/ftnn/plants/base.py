@@ -44,7 +44,10 @@ class Plant(abc.ABC):
     Attributes a plant sets: ``joint_space`` (:class:`JointSpace`), ``joint_names`` (nv names),
     ``friction`` (:class:`ftnn.friction.Friction`), ``disturbance``
     (:class:`ftnn.disturbances.Disturbance`), ``effort_limit`` ((nv,) [N·m] where the actuators
-    clip, 0 on a joint without a limit; None: no clipping).
+    clip, 0 on a joint without a limit; None: no clipping). Optional: ``position_limits``
+    (``"warn"``, ``"stop"`` or ``"off"``: :mod:`ftnn.limits_check`; a plant without it counts as
+    ``"warn"``: :func:`ftnn.simulate` warns of joints that passed a limit) and ``model`` (a
+    Pinocchio model: the limits a reference is checked against).
     """
 
     #: Registry name (``plant = "..."``); also what results say ran.
