@@ -85,7 +85,8 @@ def build(scenario: Scenario) -> Setup:
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
     if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
-        offset = np.minimum(offset, robot.joint_range() / 4.0)
+        width = robot.joint_range()
+        offset = np.where(width > 0, np.minimum(offset, width / 4.0), offset)
     start = qd0 + offset
     q0 = robot.configuration(start)
     if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
