@@ -123,6 +123,10 @@ def provenance(setup: Setup) -> dict[str, Any]:
         parts.append(f"reference {spec_type('reference', s.reference)}")
     if s.plant != DEFAULT_PLANT:
         parts.append(f"plant {s.plant}")
+    if s.position_limits != "warn":
+        parts.append(f"position limits {s.position_limits}")
+    if s.beyond_limits:
+        parts.append("reference beyond the joint limits")
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
             "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts)}
