@@ -15,6 +15,7 @@ import pytest
 
 from ftnn.cli import main
 from ftnn.controllers import make_controller
+from ftnn.controllers.base import StackedControllers
 from ftnn.errors import (
     BeyondLimitsWarning,
     EffortLimitWarning,
@@ -52,6 +53,13 @@ class Push:
 
     def reset(self):
         pass
+
+    def plan(self, reference, duration):
+        pass
+
+    @classmethod
+    def batch(cls, controllers):
+        return StackedControllers(controllers)
 
     def compute(self, t, q, v, ref):
         return self.tau.copy()
@@ -175,6 +183,28 @@ def test_simulate_batch_checks_the_reference_once(arm):
     assert len(record) == 1 and all(t.status == "ok" for t in traces)
     # the stop held both runs at 0 m while the reference went on to -0.1 m
     assert all(np.isclose(t.error[-1, SLIDE], 0.1, atol=1e-9) for t in traces)
+
+
+def test_lockstep_runs_that_pass_a_limit_are_listed_in_one_line(arm):
+    """simulate_batch logs no positions: the warning reads them as reference + error."""
+    ref = Sinusoid(amplitude=np.zeros(3), omega=1.0, offset=np.array([0.0, 0.15, 0.0]))
+    plants = [PinocchioPlant(arm.model) for _ in range(3)]
+    pushes = [Push([0.0, f, 0.0]) for f in (20.0, 0.0, 10.0)]  # the middle run stays put
+    with pytest.warns(PositionLimitWarning) as record:
+        traces = simulate_batch(plants, pushes, ref, 0.5)
+    assert len(record) == 1
+    singles = []
+    for p, c in zip(plants, pushes):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PositionLimitWarning)
+            singles.append(simulate(p, c, ref, 0.5))
+    over = [r.q[:, SLIDE] - 0.2 for r in singles]
+    first = min(r.t[np.flatnonzero(o > 0)[0]] for r, o in zip(singles, over) if (o > 0).any())
+    np.testing.assert_allclose(traces[0].error[:, SLIDE], singles[0].error[:, SLIDE], atol=1e-12)
+    assert str(record[0].message).startswith(
+        f"under push, 2 of 3 lockstep runs passed joint position limits (the plant does not stop "
+        f"them): 'slide' up to {max(o.max() for o in over):.3g} m beyond its upper limit 0.2 m "
+        f"(first at t = {first:.4g} s, in 2 runs);")
 
 
 def test_external_loop_checks_the_reference_too(arm):

@@ -40,7 +40,7 @@ if TYPE_CHECKING:
 
 __all__ = ["POSITION_LIMITS", "Bounds", "PositionLimits", "check_position_limits",
            "check_reference", "passes", "plant_bounds", "reference_violation",
-           "warn_passes", "warn_plant_passes"]
+           "warn_batch_passes", "warn_passes", "warn_plant_passes"]
 
 #: What a plant does when a joint reaches a position limit (docs/limits.md).
 PositionLimits = Literal["warn", "stop", "off"]
@@ -239,3 +239,39 @@ def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray,
     if bounds is None or not bounds.any_position or not len(q):
         return
     warn_passes(passes(t, plant.joint_space.coordinates(np.asarray(q)), bounds), controller)
+
+
+def warn_batch_passes(plant: Any, t: np.ndarray, reference: Trajectory,
+                      errors: Sequence[np.ndarray], controller: str = "the controller") -> None:
+    """After lockstep runs on ``plant`` (:func:`ftnn.simulate_batch`), which log no positions:
+    one :class:`ftnn.errors.PositionLimitWarning` line for the runs whose joints passed a
+    limit, where ``position_limits`` is ``"warn"``. A bounded joint's coordinate is the
+    reference's (sampled at the instants ``t`` (N,) [s]) plus the run's error (``errors``: each
+    run's (n_i, nv), n_i ≤ N, diverged runs left out). Per joint and side: the largest amount
+    over the runs, the earliest time and how many runs.
+    """
+    if getattr(plant, "position_limits", "warn") != "warn" or not errors:
+        return
+    bounds = plant_bounds(plant)
+    if bounds is None or not bounds.any_position:
+        return
+    reference_q = np.asarray(reference.sample(t)[0], dtype=float)
+    merged: dict[tuple[str, str], dict[str, Any]] = {}
+    runs = 0
+    for e in errors:
+        report = passes(t[:len(e)], reference_q[:len(e)] + e, bounds)
+        runs += bool(report)
+        for r in report:
+            m = merged.setdefault((r["joint"], r["side"]), {**r, "runs": 0})
+            m["amount"], m["time"] = max(m["amount"], r["amount"]), min(m["time"], r["time"])
+            m["runs"] += 1
+    if not runs:
+        return
+    joints = ", ".join(f"{r['joint']!r} up to {r['amount']:.3g} {r['unit']} beyond its "
+                       f"{r['side']} limit {r['limit']:.4g} {r['unit']} (first at t = "
+                       f"{r['time']:.4g} s, in {r['runs']} run{'s' if r['runs'] > 1 else ''})"
+                       for r in sorted(merged.values(), key=lambda r: r["time"]))
+    warnings.warn(f"under {controller}, {runs} of {len(errors)} lockstep runs passed joint "
+                  f"position limits (the plant does not stop them): {joints}; position_limits "
+                  "= 'stop' (--position-limits stop) enforces them", PositionLimitWarning,
+                  stacklevel=3)

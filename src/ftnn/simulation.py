@@ -37,7 +37,7 @@ from .errors import (
 from .io import atomic_write, available_memory
 from .joint_space import JointSpace
 from .kernels.checks import within
-from .limits_check import check_reference, plant_bounds, warn_plant_passes
+from .limits_check import check_reference, plant_bounds, warn_batch_passes, warn_plant_passes
 from .plants import Plant
 from .sensors import Sensing, SensorModel
 from .trajectories import Trajectory, TrajectoryPoint
@@ -416,7 +416,8 @@ def simulate_batch(
     (:meth:`ftnn.controllers.Controller.batch`), which agree with the runs alone to round-off.
     A run that diverges stops there (its trace ends at its last good sample) while the others
     go on; nothing is raised. The reference is checked against the joint limits as by
-    :func:`simulate` (``beyond_limits``); passes of a ``"warn"`` plant are not reported here.
+    :func:`simulate` (``beyond_limits``); on a ``"warn"`` plant, the runs whose joints passed a
+    position limit get one :class:`ftnn.errors.PositionLimitWarning` line.
     """
     if len(plants) != len(controllers) or not plants:
         raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
@@ -447,6 +448,9 @@ def simulate_batch(
         fault = log.faults.get(i)
         out.append(RunTrace(t=_read_only(log.t[:k]), error=error, tau=tau, tau_applied=applied,
                             control_dt=control_dt, divergence=fault))
+    warn_batch_passes(plants[0], log.t, reference,
+                      [r.error for r in out if r.divergence is None],
+                      getattr(controllers[0], "name", "the controller"))
     return out
 
 
