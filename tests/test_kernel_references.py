@@ -85,7 +85,7 @@ def _law_calls(request, monkeypatch, robot, name, params):
     c = make_controller(name, perturb(robot.model, 0.2, seed=1), effort_limit=limit, **params)
     nv = robot.nv
     traj = Sinusoid(amplitude=np.full(nv, 0.4), omega=np.linspace(1.0, 3.0, nv),
-                    offset=np.linspace(-0.3, 0.3, nv))
+                    offset=robot.home() + np.linspace(-0.3, 0.3, nv))  # within the limits
     plant = PinocchioPlant(robot.model, friction=Friction.create(nv, viscous=0.1, coulomb=0.2))
     calls = []
     _record(monkeypatch, law_module, "law", calls)
@@ -140,6 +140,22 @@ def _generated(kernel, rng):
     if kernel == "sine_sum_values":
         return [(rng.random(n), rng.random((c, n)) * 50, rng.random((c, n)) * 6,
                  np.linspace(0, 1, 11)) for n, c in ((1, 1), (3, 5), (7, 24))]
+    if kernel in ("hard_stop", "hard_stop_rows"):  # joints beyond, on and within limits
+        out = []
+        for n, rows in ((1, 2), (3, 4), (7, 5)):
+            lower, upper = -rng.random(n), rng.random(n)
+            index = np.arange(n, dtype=float)
+            for _ in range(4):
+                q, v = rng.standard_normal((rows, n)), rng.standard_normal((rows, n))
+                q[0, :1] = upper[:1]  # exactly on a limit: left alone
+                case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
+                out.append((*case, np.stack([index, index, lower, upper])))
+            # a subset of the joints bounded (a continuous joint's nq = 2 shifts q's index)
+            sub = np.array([0, n - 1])[: min(n, 2)]
+            q, v = rng.standard_normal((rows, n + 1)), rng.standard_normal((rows, n))
+            case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
+            out.append((*case, np.stack([sub + 1.0, sub * 1.0, lower[sub], upper[sub]])))
+        return out
     if kernel == "within":
         return [(np.array([1.0, -2.0]), 2.0), (np.array([1.0, -2.5]), 2.0),
                 (np.array([np.nan, 0.0]), 2.0), (np.array([0.0, np.inf]), 1e300),

@@ -37,6 +37,7 @@ from .errors import (
 from .io import atomic_write, available_memory
 from .joint_space import JointSpace
 from .kernels.checks import within
+from .limits_check import check_reference, plant_bounds, warn_batch_passes, warn_plant_passes
 from .plants import Plant
 from .sensors import Sensing, SensorModel
 from .trajectories import Trajectory, TrajectoryPoint
@@ -290,6 +291,7 @@ def simulate(
     sensors: SensorModel | None = None,
     effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
+    beyond_limits: bool = False,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -318,8 +320,16 @@ def simulate(
             (the line the command line prints), whoever built the plant.
         progress: Called as ``progress(steps done, steps in all)`` every
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
+        beyond_limits: Run a reference that leaves the joint limits anyway, with a
+            :class:`ftnn.errors.BeyondLimitsWarning` (default: refused, below).
+
+    A plant whose ``position_limits`` is ``"warn"`` (the default) gets one
+    :class:`ftnn.errors.PositionLimitWarning` listing the joints that passed a position limit.
 
     Raises:
+        ReferenceLimitError: the reference, sampled at every control instant, leaves a joint's
+            position range or exceeds its velocity limit (:mod:`ftnn.limits_check`; checked
+            before the run starts, unless ``beyond_limits``).
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial
             result (whose ``status`` is ``"diverged"``).
         LogTooLargeError: the log of the run would not fit in the available memory (checked
@@ -336,6 +346,7 @@ def simulate(
     if q.shape != (nq,) or v.shape != (nv,):
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
     check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
+    check_reference(reference, n, control_dt, plant_bounds(plant), beyond_limits=beyond_limits)
     if hasattr(controller, "plan"):  # a duck-typed controller may have none
         controller.plan(reference, duration)
     controller.reset()
@@ -364,6 +375,8 @@ def simulate(
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller,
                     effort_units(getattr(plant, "model", None), nv), result.joint_names)
+    if not fault:  # a diverged run's passes are its divergence's
+        warn_plant_passes(plant, result.t, result.q, result.controller)
     if fault:
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")
@@ -408,6 +421,7 @@ def simulate_batch(
     limits: DivergenceLimits = DivergenceLimits(),
     effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
+    beyond_limits: bool = False,
 ) -> list[RunTrace]:
     """B runs of one robot and one reference in lockstep: :func:`simulate`'s loop over a
     leading batch axis, keeping each run's error and torques (what a sweep's metrics read).
@@ -420,7 +434,9 @@ def simulate_batch(
     go on; nothing is raised. ``effort_limit`` is :func:`simulate`'s (default each plant's
     model's URDF limits); the runs beyond it on plants that do not clip get one
     :class:`ftnn.errors.EffortLimitWarning` for the batch (:func:`simulate`'s line, each
-    joint's worst run, and how many runs passed a limit).
+    joint's worst run, and how many runs passed a limit). The reference is checked against the
+    joint limits as by :func:`simulate` (``beyond_limits``); on a ``"warn"`` plant, the runs
+    whose joints passed a position limit get one :class:`ftnn.errors.PositionLimitWarning` line.
     """
     if len(plants) != len(controllers) or not plants:
         raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
@@ -434,6 +450,7 @@ def simulate_batch(
     if q.shape != (batch, space.nq) or v.shape != (batch, space.nv):
         raise ParameterError(f"q0 must have shape ({batch}, {space.nq}) and v0 ({batch}, "
                              f"{space.nv}), got {q.shape}, {v.shape}")
+    check_reference(reference, n, control_dt, plant_bounds(plants[0]), beyond_limits=beyond_limits)
     for c in controllers:
         c.plan(reference, duration)
         c.reset()
@@ -463,6 +480,9 @@ def simulate_batch(
                     f"lockstep runs; the worst of them per joint)",
                     effort_units(getattr(plants[0], "model", None), space.nv),
                     out[0].joint_names)
+    warn_batch_passes(plants[0], log.t, reference,
+                      [r.error for r in out if r.divergence is None],
+                      getattr(controllers[0], "name", "the controller"))
     return out
 
 

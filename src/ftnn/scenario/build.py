@@ -79,7 +79,8 @@ def build(scenario: Scenario) -> Setup:
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
     disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
                                     **_keys(s.disturbance))
-    ctx = ctx.with_(plant_friction=friction, disturbance=disturbance, effort_limit=limit)
+    ctx = ctx.with_(plant_friction=friction, disturbance=disturbance, effort_limit=limit,
+                    position_limits=s.position_limits)
     plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
@@ -88,6 +89,9 @@ def build(scenario: Scenario) -> Setup:
     controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
+    if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
+        width = robot.joint_range()
+        offset = np.where(width > 0, np.minimum(offset, width / 4.0), offset)
     start = qd0 + offset
     q0 = robot.configuration(start)
     if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
@@ -156,6 +160,10 @@ def provenance(setup: Setup) -> dict[str, Any]:
         parts.append(f"reference {spec_type('reference', s.reference)}")
     if s.plant != DEFAULT_PLANT:
         parts.append(f"plant {s.plant}")
+    if s.position_limits != "warn":
+        parts.append(f"position limits {s.position_limits}")
+    if s.beyond_limits:
+        parts.append("reference beyond the joint limits")
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
             "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts),
@@ -197,7 +205,8 @@ def simulate_setup(setup: Setup,
         result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
                           control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
                           v0=setup.v0, robot_name=setup.robot.name, sensors=s.sensor_model(),
-                          progress=progress)  # effort limits: the plant model's URDF ones
+                          progress=progress, beyond_limits=s.beyond_limits)  # effort limits:
+                          # the plant model's URDF ones
     except SimulationDiverged as exc:
         if exc.result is not None:
             exc.result = replace(exc.result, provenance=origin)

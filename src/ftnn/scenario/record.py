@@ -22,6 +22,7 @@ from ..controllers import CONTROLLERS
 from ..disturbances import DISTURBANCES
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
+from ..limits_check import PositionLimits, check_position_limits
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..references.types import USER_TYPES
 from ..sensors import SENSOR_KEYS, SensorModel
@@ -88,8 +89,9 @@ class Scenario:
             ``line``, ``circle``, ``poses``; docs/tasks.md).
         initial_offset: q(0) − q_d(0) in joint coordinates [rad], scalar or per joint; None
             (default): 0.1 rad for the demonstration references (``default``, ``sinusoid``,
-            ``quintic``: a convergence study), 0 for the user references (a task starts on its
-            path).
+            ``quintic``: a convergence study), at most a quarter of a joint's range (so that
+            q(0) stays within a short range, e.g. a prismatic joint's), 0 for the user
+            references (a task starts on its path).
         blend: Seconds over which the reference blends from the initial state into its path
             (no step in position or velocity at t = 0, :class:`ftnn.references.Blend`); 0: none.
             None (default): 0 for the demonstration references, 0.5 s for the user ones (where
@@ -104,6 +106,12 @@ class Scenario:
             ``seed``. Default (empty): the true q, q̇ at once.
         plant: The true plant's name in :data:`ftnn.plants.PLANTS` (default ``"pinocchio"``,
             ftnn's own).
+        beyond_limits: Run a reference that leaves a joint's URDF position range or exceeds
+            its velocity limit anyway, with a warning (default False: refused before the run,
+            :mod:`ftnn.limits_check`).
+        position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
+            nothing, a warning after the run lists the joints that passed one), ``"stop"``
+            (a hard stop: docs/limits.md) or ``"off"``.
 
     """
 
@@ -133,6 +141,8 @@ class Scenario:
     sensors: Mapping[str, Any] = field(default_factory=FrozenMap)
     plant: str = DEFAULT_PLANT
     repair_inertia: bool = False
+    beyond_limits: bool = False
+    position_limits: PositionLimits = "warn"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -154,7 +164,8 @@ class Scenario:
             if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):
                 raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
         perturbation_level(self.perturb)
-        for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia"):
+        check_position_limits(self.position_limits)
+        for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia", "beyond_limits"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")
         if self.strict_urdf and self.repair_inertia:
