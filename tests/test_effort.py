@@ -25,12 +25,13 @@ CARTPOLE = str(FIXTURES / "effort_cartpole.urdf")  # cart prismatic (30 N), pole
 
 
 def _scara_run(plant_of, **kw):
-    """A computed-torque run on the SCARA from 0.1 off its reference (far beyond its limits)."""
+    """A computed-torque run on the SCARA from 0.1 off its reference (0.02 m on the quill, whose
+    range is 0.15 m), far beyond its effort limits, within its position limits."""
     robot = ftnn.load_robot(SCARA)
     plant = plant_of(robot)
     controller = ftnn.make_controller("computed-torque", robot.model)
-    reference = ftnn.Sinusoid(amplitude=[0.3] * robot.nv, omega=3.0, offset=robot.home())
-    q0 = robot.configuration(robot.home() + 0.1)
+    reference = ftnn.Sinusoid(amplitude=[0.3, 0.3, 0.05, 0.3], omega=3.0, offset=robot.home())
+    q0 = robot.configuration(robot.home() + np.array([0.1, 0.1, 0.02, 0.1]))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = ftnn.simulate(plant, controller, reference, 0.2, q0=q0, **kw)

@@ -32,6 +32,10 @@ from ftnn.scenario import Scenario, build, run, simulate_setup
 from ftnn.simulation import simulate, simulate_batch
 from ftnn.trajectories import Quintic, Sinusoid
 
+# the arm's small effort limits are passed in the first milliseconds of most runs here: the effort
+# warning has its own tests (tests/test_effort.py)
+pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
+
 ARM = Path(__file__).parent / "fixtures" / "limits_arm.urdf"
 DT = 1e-3
 SWING, SLIDE, TILT = 0, 1, 2
@@ -134,6 +138,7 @@ def test_a_reference_within_the_limits_runs_without_a_word(arm):
     ref = Sinusoid(amplitude=np.array([0.5, 0.05, 0.2]), omega=3.0, offset=np.array([0, 0.1, 0]))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.simplefilter("ignore", EffortLimitWarning)  # not a limit's word: tests/test_effort.py
         assert simulate(PinocchioPlant(arm.model), _controller(arm), ref, 1.0).status == "ok"
 
 
@@ -180,7 +185,8 @@ def test_simulate_batch_checks_the_reference_once(arm):
         simulate_batch(plants, controllers, ref, 0.5)
     with pytest.warns(BeyondLimitsWarning) as record:
         traces = simulate_batch(plants, controllers, ref, 0.5, beyond_limits=True)
-    assert len(record) == 1 and all(t.status == "ok" for t in traces)
+    assert sum(issubclass(w.category, BeyondLimitsWarning) for w in record) == 1
+    assert all(t.status == "ok" for t in traces)
     # the stop held both runs at 0 m while the reference went on to -0.1 m
     assert all(np.isclose(t.error[-1, SLIDE], 0.1, atol=1e-9) for t in traces)
 

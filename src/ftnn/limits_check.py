@@ -33,6 +33,7 @@ import pinocchio as pin
 
 from .errors import BeyondLimitsWarning, ParameterError, PositionLimitWarning, ReferenceLimitError
 from .robot.limits import joint_limits
+from .units import coordinate_units
 from .validation import strict_keywords
 
 if TYPE_CHECKING:
@@ -69,7 +70,7 @@ class Bounds:
     ``units`` per joint (``"m"`` for prismatic joints, else ``"rad"``).
 
     A range of zero width (lower = upper, what a URDF that leaves both out is read as) is no
-    range: such a joint is unbounded here.
+    range: such a joint is unbounded (:func:`ftnn.robot.limits.joint_limits`).
     """
 
     lower: np.ndarray
@@ -81,19 +82,13 @@ class Bounds:
     @classmethod
     def of_model(cls, model: pin.Model, names: Sequence[str] | None = None) -> Bounds:
         """The limits of a Pinocchio model (names default to the model's joint names)."""
-        lower, upper = joint_limits(model)
-        empty = lower == upper  # a URDF's lower and upper left out (both read as 0): no range
-        lower, upper = np.where(empty, -np.inf, lower), np.where(empty, np.inf, upper)
+        lower, upper = joint_limits(model)  # a range of zero width is none there
         vel = np.array(model.velocityLimit, dtype=float).reshape(-1)
         if vel.shape != (model.nv,):
             vel = np.full(model.nv, np.inf)
         vel = np.where((vel > 0) & (vel < 1e10), vel, np.inf)
-        units = []
-        for joint in model.joints[1:]:
-            unit = "m" if joint.shortname().removeprefix("JointModel").startswith("P") else "rad"
-            units += [unit] * joint.nv
         names = tuple(names) if names is not None else tuple(list(model.names)[1:])
-        return cls(lower, upper, vel, names, tuple(units))
+        return cls(lower, upper, vel, names, coordinate_units(model))
 
     @property
     def any_position(self) -> bool:
