@@ -261,6 +261,8 @@ def test_inspect_prints_the_load_report(capsys):
     assert "total mass: 10.5 kg" in out
     assert "meshes: 4 (0 found, 4 not found)" in out
     assert ("link 'link1': package://acme_arm_description/meshes/link1.stl -> not found") in out
+    hints = [line for line in out.splitlines() if line.startswith("  not found: ")]
+    assert len(hints) == 1 and "--package-dir DIR" in hints[0] and "ROS_PACKAGE_PATH" in hints[0]
     # joints with limits, effort, velocity and <dynamics> friction
     assert re.search(r"joint1\s+revolute\s+-2.5\s+2.5\s+60\s+2.5\s+0.1\s+0.05", out), out
 
@@ -278,6 +280,7 @@ def test_inspect_json_repairs_and_found_meshes(capsys):
     assert "locked joints: 2" in out
     assert "panda_finger_joint2 = 0 (mimics 'panda_finger_joint1')" in out
     assert re.search(r"meshes: (\d+) \(\1 found, 0 not found\)", out)  # example-robot-data ships them
+    assert "not found: " not in out
 
 
 def test_inspect_refused_file_is_one_line(capsys):

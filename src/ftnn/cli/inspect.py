@@ -27,7 +27,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 def command(args: argparse.Namespace) -> int:
     """Load the robot and print its report."""
     from ..robot import load_robot
-    from ..viz.meshes import package_roots, resolve_mesh
+    from ..viz.meshes import package_roots, resolve_mesh, search_hint
 
     robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
                        strict=args.strict_urdf, repair_inertia=args.repair_inertia)
@@ -45,4 +45,7 @@ def command(args: argparse.Namespace) -> int:
     else:
         print(f"robot: {robot.name}")
         print(report.format(found))
+        for hint in dict.fromkeys(search_hint(f, urdf_dir) for f, path in found.items()
+                                  if f and path is None):  # how the missing ones were looked up
+            print(f"  not found: {hint}")
     return 0

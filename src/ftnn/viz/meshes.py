@@ -83,7 +83,7 @@ def resolve_mesh(filename: str, urdf_dir: Path, roots: list[Path]) -> Path | Non
     return None
 
 
-def _search_hint(filename: str, urdf_dir: Path) -> str:
+def search_hint(filename: str, urdf_dir: Path) -> str:
     """How a mesh ``filename`` of a URDF in ``urdf_dir`` is looked up, and how to add a folder."""
     if filename.startswith("package://"):
         return ("package:// paths are looked up in each --package-dir DIR (package_dirs= in "
@@ -253,7 +253,7 @@ def scene_geometry(
                 line = f"link '{link.get('name')}': mesh '{filename}' not found"
                 skipped.append(line)
                 lost.add(str(link.get("name")))
-                warnings.warn(f"{path.name}: {line} ({_search_hint(filename, urdf_dir)})",
+                warnings.warn(f"{path.name}: {line} ({search_hint(filename, urdf_dir)})",
                               MissingMeshWarning, stacklevel=3)
             else:
                 mesh.set("filename", str(found))
