@@ -19,9 +19,18 @@ Policies adopted so that real robots (example-robot-data) pass:
   moments (which implies positive semi-definiteness), up to :data:`INERTIA_RTOL` of the largest
   moment unchanged, up to :data:`INERTIA_REPAIR_RTOL` repaired. Point masses (all-zero tensor,
   e.g. Talos ``wrist_left_ft_link``) and thin rods (one zero moment) are legal rigid bodies.
+* A tensor beyond the repair tolerance on a link *fixed to the world* (joined to the root link
+  by fixed joints only: go1's ``base``, TIAGo's antenna links) is not refused: ftnn fixes the
+  root to the world, so the tensor never enters the dynamics. It is left as in the file and
+  listed as not checked (``UrdfInfo.unchecked``); ``strict`` refuses it as before. A link behind a
+  *locked* joint is still checked: locking is a choice of the run, the file's tensor stays wrong.
 * Axes and ``<limit>`` are only checked on moving joints; fixed joints often carry dummy
   ``axis="0 0 0"`` or limits (Kinova, Talos), which the URDF spec says are ignored.
-* ``lower == upper`` is accepted (the double pendulum ships ``lower="0" upper="0"``).
+* ``lower == upper`` is accepted (the double pendulum ships ``lower="0" upper="0"``), and so
+  is a ``<limit>`` without ``lower`` and ``upper`` (the URDF default is 0 for both): either is a
+  range of zero width, read as no range (:func:`ftnn.robot.limits.joint_limits`) and said in
+  the load report. A revolute or prismatic joint without ``<limit>`` is refused (the URDF
+  parser refuses it) with the element to add.
 """
 
 from __future__ import annotations
@@ -135,6 +144,10 @@ class UrdfInfo:
         masses: ``(link, mass [kg])`` for each link with an ``<inertial>``.
         meshes: ``(link, filename)`` for each ``<visual>`` mesh, as written in the file.
         repairs: What the default policy changes (empty under ``strict``).
+        unchecked: ``(link, what is wrong)`` for each link fixed to the world (joined to the
+            root link by fixed joints only) whose rotational inertia would be refused on a
+            moving link: its tensor never enters the dynamics, so it is left as in the file
+            and said, not refused (under ``strict`` it is refused; empty then).
 
     """
 
@@ -146,6 +159,7 @@ class UrdfInfo:
     masses: tuple[tuple[str, float], ...] = ()
     meshes: tuple[tuple[str, str], ...] = ()
     repairs: tuple[Repair, ...] = ()
+    unchecked: tuple[tuple[str, str], ...] = ()
 
     @functools.cached_property
     def _parent_joint(self) -> dict[str, JointInfo]:
@@ -374,6 +388,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
     masses: list[tuple[str, float]] = []
     meshes: list[tuple[str, str]] = []
     pending: list[Repair] = []  # their carrier joint is known once the tree is
+    deferred: list[tuple[str, str, str]] = []  # (link, defect, problem): refused unless fixed
     for link in root.findall("link"):
         name = link.get("name")
         if not name:
@@ -389,7 +404,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
             _check_single(inertial, ("origin", "mass", "inertia"), f"link '{name}': <inertial>",
                           defects)
         mass, planned = _check_inertial(path, link, f"link '{name}'", strict, defects,
-                                        repair_inertia)
+                                        repair_inertia, None if strict else deferred)
         if mass is not None:
             masses.append((name, mass))
         if planned is not None:
@@ -407,8 +422,17 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
             complete = False
         else:
             joints.append(j)
+    n_before_tree = len(defects)
     if complete and links:
         _check_tree(links, joints, defects)
+    tree = UrdfInfo(path, "", "", tuple(links), tuple(joints))
+    tree_ok = complete and bool(links) and len(defects) == n_before_tree  # carrier() terminates
+    unchecked = []
+    for link_name, defect, problem in deferred:
+        if tree_ok and tree.carrier(link_name) is None:
+            unchecked.append((link_name, problem))
+        else:
+            defects.append(defect)
     names = [j.name for j in joints]
     for j in joints:
         if j.mimic is not None and j.mimic not in names:
@@ -420,7 +444,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
     children = {j.child for j in joints}
     root_link = next(lk for lk in links if lk not in children)
     info = UrdfInfo(path, root.get("name", ""), root_link, tuple(links), tuple(joints),
-                    tuple(masses), tuple(meshes))
+                    tuple(masses), tuple(meshes), unchecked=tuple(unchecked))
     repairs = tuple(dataclasses.replace(p, carrier=info.carrier(p.link)) for p in pending)
     return dataclasses.replace(info, repairs=repairs)
 
@@ -487,14 +511,22 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
                 defects.append(str(d))
     limit_typo = "of <limit> of" in said or "did you mean 'limit'?" in said
     if jtype in ("revolute", "prismatic") and not limit_typo:  # a typo is the cause: say it only
-        hint = (
-            "; use type='continuous' for an unlimited revolute joint" if jtype == "revolute" else ""
-        )
+        continuous = ", type='continuous' for an unlimited revolute joint" if jtype == "revolute" \
+            else ""
+        given = [a for a in ("lower", "upper") if lim is not None and lim.get(a) is not None]
         if lim is None:
-            defects.append(f"{where}: {jtype} joint without <limit> (URDF requires lower/upper){hint}")
-        elif lim.get("lower") is None or lim.get("upper") is None:
-            defects.append(f"{where}: <limit> without lower/upper (would lock the joint at 0){hint}")
-        else:
+            defects.append(
+                f"{where}: {jtype} joint without <limit> (the URDF format requires one on "
+                "revolute and prismatic joints; its parser refuses the file): add <limit "
+                "lower='...' upper='...' effort='...' velocity='...'/> (without lower and upper "
+                f"the joint has no range){continuous}, or type='fixed' to hold it still (--lock "
+                "cannot: the file is checked before any joint is locked)")
+        elif len(given) == 1:  # the URDF default 0 for the other: a range nobody wrote
+            missing = "upper" if given == ["lower"] else "lower"
+            defects.append(f"{where}: <limit> gives {given[0]} but not {missing} (the URDF "
+                           f"default {missing}=0 would be a range nobody wrote): give both, or "
+                           "neither for no range")
+        elif given:
             for attr in ("lower", "upper"):
                 try:
                     values[attr] = _float(lim.get(attr), f"{where}: <limit>", attr)
@@ -620,9 +652,13 @@ def _triple(x: np.ndarray) -> tuple[float, float, float]:
 
 def _check_inertial(
     path: Path, link: ET.Element, where: str, strict: bool, defects: list[str],
-    repair_inertia: bool = False,
+    repair_inertia: bool = False, deferred: list[tuple[str, str, str]] | None = None,
 ) -> tuple[float | None, Repair | None]:
-    """Check one link's ``<inertial>``: returns (mass [kg] or None, planned repair or None)."""
+    """Check one link's ``<inertial>``: returns (mass [kg] or None, planned repair or None).
+
+    A tensor beyond the repair tolerance is a defect; with ``deferred`` given, it is appended
+    there instead as ``(link, defect, problem)``, to be refused only if the link moves.
+    """
     inertial = link.find("inertial")
     if inertial is None:
         return None, None
@@ -693,17 +729,24 @@ def _check_inertial(
     pct = percent(violation)
     if a < 0:
         what = f"is not positive definite (principal moments {pm})"
-        problem = f"has a negative principal moment {a:.6g} kg·m² ({pct} of the largest)"
+        largest = float(np.abs(moments).max())  # the scale of inertia_violation
+        problem = (f"has a negative principal moment {a:.6g} kg·m² ({percent(-a / largest)} of "
+                   f"the largest in size, {largest:.6g} kg·m²), breaking the triangle "
+                   f"inequality by {pct} of it")
     else:
         what = (f"violates the triangle inequality (principal moments {pm}: "
                 f"{a:.6g} + {b:.6g} < {c:.6g})")
         problem = f"violates the triangle inequality by {pct} ({a:.6g} + {b:.6g} < {c:.6g})"
     beyond = violation > INERTIA_REPAIR_RTOL
     if beyond and not repair_inertia:
-        defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment, "
-                       f"beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load (pass "
-                       "--repair-inertia, or repair_inertia=True, to use the nearest physical "
-                       "tensor)")
+        wrong = f"rotational inertia {what}, off by {pct} of the largest moment"
+        defect = (f"{where}: {wrong}, beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load "
+                  "(pass --repair-inertia, or repair_inertia=True, to use the nearest physical "
+                  "tensor)")
+        if deferred is None:
+            defects.append(defect)
+        else:
+            deferred.append((link.get("name", ""), defect, wrong))
         return mass, None
     if strict:
         defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment; "

@@ -135,15 +135,18 @@ class Robot:
         return pin.difference(self.model, pin.neutral(self.model), np.asarray(q, float))
 
     def summary(self) -> str:
-        """One line: name, DoF, locked joints, number of repairs, the base
+        """One line: name, DoF, the joints without a URDF effort limit
+        (:meth:`LoadReport.describe_effort`), locked joints, number of repairs, the base
         (:meth:`LoadReport.describe_base`).
         """
         locked = ", ".join(f"{n}={v:g}" for n, v in self.locked_joints) or "none"
         repairs = len(self.report.repairs)
         tail = f"; {repairs} inertial repair{'s' if repairs != 1 else ''}" if repairs else ""
+        effort = self.report.describe_effort()
         return (
-            f"{self.name}: {self.nv} actuated joints ({', '.join(self.joint_names)}); "
-            f"locked: {locked}{tail}; {self.report.describe_base()}"
+            f"{self.name}: {self.nv} actuated joints ({', '.join(self.joint_names)}"
+            f"{'; ' + effort if effort else ''}); locked: {locked}{tail}; "
+            f"{self.report.describe_base()}"
         )
 
 
@@ -340,6 +343,10 @@ def _load(
         base=base_report(info, parse_urdf(path),
                          free_flyer=path.resolve() in erd_free_flyer_urdfs()),
         repair_inertia=repair_inertia,
+        unchecked=info.unchecked,
+        zero_effort=tuple(n for n in joint_names if info.joint(n).effort == 0),
+        no_range=tuple(n for n in joint_names if info.joint(n).type in ("revolute", "prismatic")
+                       and info.joint(n).lower == info.joint(n).upper),
     )
     for line in report.warnings:
         warnings.warn(line, UrdfRepairWarning, stacklevel=3)

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..units import METRIC_UNITS
 from ..validation import strict_keywords
 from .base import BaseReport
 from .lock import MimicGroup
@@ -44,6 +45,15 @@ class JointReport:
     damping: float
     friction: float
 
+    @property
+    def units(self) -> dict[str, str]:
+        """The unit of each value: rad, N·m, rad/s, N·m·s/rad (m, N, m/s, N·s/m if prismatic)."""
+        unit = METRIC_UNITS["m" if self.type == "prismatic" else "rad"]
+        effort = unit["effort"]
+        return {"lower": unit["position"], "upper": unit["position"], "effort": effort,
+                "velocity": unit["velocity"], "damping": f"{effort}·s/{unit['position']}",
+                "friction": effort}
+
 
 @strict_keywords
 @dataclass(frozen=True)
@@ -64,6 +74,12 @@ class LoadReport:
             mobile (:class:`~ftnn.robot.base.BaseReport`); None only for reports built by hand.
         repair_inertia: Whether any non-physical inertia was to be repaired (``repair_inertia``,
             ``--repair-inertia``), not only those within the 1 % tolerance.
+        unchecked: ``(link, what is wrong)`` for each link fixed to the world whose non-physical
+            rotational inertia was not refused: it never enters the dynamics (left as in the file).
+        zero_effort: Controlled joints whose URDF writes ``effort="0"`` (perhaps unactuated, as a
+            cart-pole's pole; driven as any joint, not clipped under ``--saturate``).
+        no_range: Controlled revolute/prismatic joints whose URDF range has zero width (no
+            ``lower``/``upper``, or equal ones): read as no range.
 
     """
 
@@ -78,6 +94,9 @@ class LoadReport:
     meshes: tuple[tuple[str, str], ...]
     base: BaseReport | None = None
     repair_inertia: bool = False
+    unchecked: tuple[tuple[str, str], ...] = ()
+    zero_effort: tuple[str, ...] = ()
+    no_range: tuple[str, ...] = ()
 
     def describe_base(self) -> str:
         """One sentence for a report or run header: the root link fixed to the world (named),
@@ -92,6 +111,16 @@ class LoadReport:
         """The controlled joints whose URDF gives no effort limit (``<limit effort>`` absent or 0)."""
         return tuple(j.name for j in self.joints if not j.effort > 0)
 
+    def describe_effort(self) -> str:
+        """One clause naming the joints without a URDF effort limit ("" when every joint has one):
+        those with ``effort="0"`` are said to be perhaps unactuated.
+        """
+        if not self.no_effort_limit:
+            return ""
+        names = [f"{n} (effort 0: maybe unactuated)" if n in self.zero_effort else n
+                 for n in self.no_effort_limit]
+        return f"no effort limit in the URDF: {', '.join(names)}"
+
     @property
     def warnings(self) -> tuple[str, ...]:
         """One line per repair (file, link, what was wrong, what was changed)."""
@@ -103,6 +132,8 @@ class LoadReport:
             "urdf": str(self.path),
             "strict": self.strict,
             "joints": [vars(j).copy() for j in self.joints],
+            "units": {key: [j.units[key] for j in self.joints]
+                      for key in ("lower", "upper", "effort", "velocity", "damping", "friction")},
             "locked": [{"joint": n, "position": v, "reason": why} for n, v, why in self.locked],
             "mimic_groups": [
                 {"driver": g.driver, "followers": list(g.followers), "gripper": g.gripper}
@@ -115,7 +146,11 @@ class LoadReport:
             "meshes": [{"link": lk, "filename": f} for lk, f in self.meshes],
             "base": None if self.base is None else self.base.as_dict(),
             "no_effort_limit": list(self.no_effort_limit),
+            "zero_effort": list(self.zero_effort),
+            "no_range": list(self.no_range),
             "repair_inertia": self.repair_inertia,
+            "unchecked": [{"link": lk, "problem": why, "fixed_to_world": True}
+                          for lk, why in self.unchecked],
         }
 
     def format(self, mesh_paths: Mapping[str, Path | None] | None = None) -> str:
@@ -126,13 +161,19 @@ class LoadReport:
         lines.append(f"controlled joints: {len(self.joints)}")
         width = max((len(j.name) for j in self.joints), default=5)
         lines.append(f"  {'joint':<{width}}  {'type':<10} {'lower':>9} {'upper':>9} "
-                     f"{'effort':>9} {'velocity':>9} {'damping':>9} {'friction':>9}")
+                     f"{'effort':>9} {'velocity':>9} {'damping':>9} {'friction':>9}  "
+                     "units (lower/upper, effort/friction, velocity, damping)")
         for j in self.joints:
+            u = j.units
             lines.append(f"  {j.name:<{width}}  {j.type:<10} {j.lower:9.4g} {j.upper:9.4g} "
-                         f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}")
+                         f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}  "
+                         f"{u['lower']}, {u['effort']}, {u['velocity']}, {u['damping']}")
         if self.no_effort_limit:
-            lines.append(f"no effort limit in the URDF (effort 0 or absent): "
-                         f"{', '.join(self.no_effort_limit)}")
+            lines.append(f"{self.describe_effort()} (effort 0 or absent: driven, not clipped "
+                         "under --saturate)")
+        if self.no_range:
+            lines.append(f"no position range in the URDF (no lower/upper, or equal ones: read as "
+                         f"unbounded): {', '.join(self.no_range)}")
         lines.append(f"locked joints: {len(self.locked)}")
         for n, v, why in self.locked:
             lines.append(f"  {n} = {v:g} ({why})")
@@ -144,6 +185,8 @@ class LoadReport:
             lines.append(f"{kind}mimic group: {g.driver} drives {', '.join(g.followers)} ({state})")
         lines.append(f"repairs: {len(self.repairs)}" + ("" if self.repairs else " (none needed)"))
         lines += [f"  {r.message}" for r in self.repairs]
+        lines += [f"not checked: link '{lk}' is fixed to the world, so its tensor never enters the "
+                  f"dynamics ({why}; left as in the file)" for lk, why in self.unchecked]
         lines.append(f"total mass: {self.total_mass:.6g} kg ({self.moving_mass:.6g} kg moved by "
                      "the controlled and locked joints)")
         found = sum(1 for _, f in self.meshes if mesh_paths and mesh_paths.get(f) is not None)

@@ -42,7 +42,7 @@ def example_robot_data_urdf(name: str) -> Path:
         root = getModelPath(sub)
     except OSError as exc:
         raise RobotNotFoundError(f"example-robot-data has no file {sub} installed") from exc
-    return Path(root) / sub
+    return (Path(root) / sub).resolve()  # getModelPath's root holds "site-packages/../../.."
 
 
 @functools.cache
