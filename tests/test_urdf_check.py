@@ -185,19 +185,33 @@ def test_unknown_joint_type(write):
 
 def test_revolute_without_limit(write):
     p = write(arm(limit=None))
-    with raises(p, "joint 'j2': revolute joint without <limit>.*use type='continuous'"):
+    with raises(p, "joint 'j2': revolute joint without <limit>.*add <limit lower='...' "
+                   "upper='...' effort='...' velocity='...'/>.*type='continuous' for an "
+                   "unlimited revolute joint, or type='fixed' to hold it still"):
         inspect_urdf(p)
 
 
-def test_prismatic_without_limit(write):
+def test_prismatic_without_limit_says_how_to_go_on_and_that_lock_cannot(write):
     p = write(arm(jtype="prismatic", limit=None))
-    with raises(p, "joint 'j2': prismatic joint without <limit>"):
+    with raises(p, "joint 'j2': prismatic joint without <limit>.*add <limit .*or "
+                   r"type='fixed' to hold it still \(--lock cannot: the file is checked before"):
         inspect_urdf(p)
+    with pytest.raises(UrdfError) as e:
+        inspect_urdf(p)
+    assert "continuous" not in str(e.value)  # the revolute joint's hint only
 
 
-def test_limit_without_lower_upper(write):
+def test_limit_without_lower_upper_is_no_range(write):
     p = write(arm(limit='<limit effort="1" velocity="1"/>'))
-    with raises(p, "joint 'j2': <limit> without lower/upper"):
+    j2 = inspect_urdf(p).joint("j2")
+    assert (j2.lower, j2.upper, j2.effort) == (None, None, 1.0)
+
+
+@pytest.mark.parametrize("given, missing", [("lower", "upper"), ("upper", "lower")])
+def test_limit_with_one_end_only_refused(write, given, missing):
+    p = write(arm(limit=f'<limit {given}="0.5" effort="1" velocity="1"/>'))
+    with raises(p, f"joint 'j2': <limit> gives {given} but not {missing} .*give both, or "
+                   "neither for no range"):
         inspect_urdf(p)
 
 

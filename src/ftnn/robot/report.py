@@ -169,8 +169,8 @@ class LoadReport:
                          f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}  "
                          f"{u['lower']}, {u['effort']}, {u['velocity']}, {u['damping']}")
         if self.no_effort_limit:
-            lines.append(f"{self.describe_effort()} (effort 0 or absent: driven, not clipped "
-                         "under --saturate)")
+            lines.append(f"{self.describe_effort()}; driven without bound, not clipped under "
+                         "--saturate")
         if self.no_range:
             lines.append(f"no position range in the URDF (no lower/upper, or equal ones: read as "
                          f"unbounded): {', '.join(self.no_range)}")
