@@ -146,7 +146,8 @@ def test_inspect_prints_and_stores_the_base_and_unlimited_joints(capsys):
     assert captured.err.count("ftnn: warning:") == 1 and "it has 3 wheels" in captured.err
     lines = captured.out.splitlines()
     assert lines[2].startswith("base: root link 'base_link' fixed to the world (with 20 kg")
-    assert "no effort limit in the URDF (effort 0 or absent): arm_joint2" in lines
+    assert ("no effort limit in the URDF: arm_joint2 (effort 0: maybe unactuated); driven "
+            "without bound, not clipped under --saturate") in lines
     assert main(["inspect", str(WHEELED), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["base"]["wheels"] == ["wheel_left_joint", "drive_r", "front_roller_joint"]

@@ -388,7 +388,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
     masses: list[tuple[str, float]] = []
     meshes: list[tuple[str, str]] = []
     pending: list[Repair] = []  # their carrier joint is known once the tree is
-    deferred: list[tuple[str, str, str]] = []  # (link, defect, problem): refused unless fixed
+    deferred: list[tuple[str, int, str]] = []  # (link, index in defects, problem): unless fixed
     for link in root.findall("link"):
         name = link.get("name")
         if not name:
@@ -427,12 +427,10 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
         _check_tree(links, joints, defects)
     tree = UrdfInfo(path, "", "", tuple(links), tuple(joints))
     tree_ok = complete and bool(links) and len(defects) == n_before_tree  # carrier() terminates
-    unchecked = []
-    for link_name, defect, problem in deferred:
-        if tree_ok and tree.carrier(link_name) is None:
-            unchecked.append((link_name, problem))
-        else:
-            defects.append(defect)
+    world = [d for d in deferred if tree_ok and tree.carrier(d[0]) is None]
+    for _, index, _ in reversed(world):  # appended in order: the indices descend
+        del defects[index]  # fixed to the world: not a defect (said in the report)
+    unchecked = [(lk, problem) for lk, _, problem in world]
     names = [j.name for j in joints]
     for j in joints:
         if j.mimic is not None and j.mimic not in names:
@@ -652,12 +650,12 @@ def _triple(x: np.ndarray) -> tuple[float, float, float]:
 
 def _check_inertial(
     path: Path, link: ET.Element, where: str, strict: bool, defects: list[str],
-    repair_inertia: bool = False, deferred: list[tuple[str, str, str]] | None = None,
+    repair_inertia: bool = False, deferred: list[tuple[str, int, str]] | None = None,
 ) -> tuple[float | None, Repair | None]:
     """Check one link's ``<inertial>``: returns (mass [kg] or None, planned repair or None).
 
-    A tensor beyond the repair tolerance is a defect; with ``deferred`` given, it is appended
-    there instead as ``(link, defect, problem)``, to be refused only if the link moves.
+    A tensor beyond the repair tolerance is a defect; with ``deferred`` given, it is also noted
+    there as ``(link, index in defects, problem)``, to be dropped if the link is fixed to the world.
     """
     inertial = link.find("inertial")
     if inertial is None:
@@ -730,9 +728,10 @@ def _check_inertial(
     if a < 0:
         what = f"is not positive definite (principal moments {pm})"
         largest = float(np.abs(moments).max())  # the scale of inertia_violation
-        problem = (f"has a negative principal moment {a:.6g} kg·m² ({percent(-a / largest)} of "
-                   f"the largest in size, {largest:.6g} kg·m²), breaking the triangle "
-                   f"inequality by {pct} of it")
+        share = percent(-a / largest)
+        problem = (f"has a negative principal moment {a:.6g} kg·m² ({share} of the largest in "
+                   f"size, {largest:.6g} kg·m²)"
+                   + (f", breaking the triangle inequality by {pct} of it" if pct != share else ""))
     else:
         what = (f"violates the triangle inequality (principal moments {pm}: "
                 f"{a:.6g} + {b:.6g} < {c:.6g})")
@@ -743,10 +742,9 @@ def _check_inertial(
         defect = (f"{where}: {wrong}, beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load "
                   "(pass --repair-inertia, or repair_inertia=True, to use the nearest physical "
                   "tensor)")
-        if deferred is None:
-            defects.append(defect)
-        else:
-            deferred.append((link.get("name", ""), defect, wrong))
+        if deferred is not None:
+            deferred.append((link.get("name", ""), len(defects), wrong))
+        defects.append(defect)
         return mass, None
     if strict:
         defects.append(f"{where}: rotational inertia {what}, off by {pct} of the largest moment; "
