@@ -154,8 +154,8 @@ BREACH = ("link 'link2': rotational inertia violates the triangle inequality by 
           "0.0236 < 0.0267337); replaced by the nearest physical tensor (same principal axes): "
           "principal moments 0.003, 0.0236, 0.0267337 → 0.00304456, 0.0236446, 0.0266891 kg·m²")
 ROD = ("link '{}': rotational inertia has a negative principal moment -2e-06 kg·m² (0.05 % of the "
-       "largest in size, 0.004 kg·m²); replaced by the nearest physical tensor (same principal axes): principal moments "
-       "-2e-06, 0.004, 0.004 → 0, 0.004, 0.004 kg·m²")
+       "largest in size, 0.004 kg·m²); replaced by the nearest physical tensor (same principal "
+       "axes): principal moments -2e-06, 0.004, 0.004 → 0, 0.004, 0.004 kg·m²")
 #: fixture -> the warnings its load must give, exactly (without the leading "path: ").
 WARNINGS = {
     "massless_root": [MASSLESS_ROOT],
