@@ -7,11 +7,10 @@ lists the mesh filenames as written and formats the locations it is given.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..units import METRIC_UNITS
 from ..validation import strict_keywords
 from .base import BaseReport
 from .lock import MimicGroup
@@ -44,15 +43,6 @@ class JointReport:
     velocity: float
     damping: float
     friction: float
-
-    @property
-    def units(self) -> dict[str, str]:
-        """The unit of each value: rad, N·m, rad/s, N·m·s/rad (m, N, m/s, N·s/m if prismatic)."""
-        unit = METRIC_UNITS["m" if self.type == "prismatic" else "rad"]
-        effort = unit["effort"]
-        return {"lower": unit["position"], "upper": unit["position"], "effort": effort,
-                "velocity": unit["velocity"], "damping": f"{effort}·s/{unit['position']}",
-                "friction": effort}
 
 
 @strict_keywords
@@ -132,8 +122,6 @@ class LoadReport:
             "urdf": str(self.path),
             "strict": self.strict,
             "joints": [vars(j).copy() for j in self.joints],
-            "units": {key: [j.units[key] for j in self.joints]
-                      for key in ("lower", "upper", "effort", "velocity", "damping", "friction")},
             "locked": [{"joint": n, "position": v, "reason": why} for n, v, why in self.locked],
             "mimic_groups": [
                 {"driver": g.driver, "followers": list(g.followers), "gripper": g.gripper}
@@ -153,21 +141,27 @@ class LoadReport:
                           for lk, why in self.unchecked],
         }
 
-    def format(self, mesh_paths: Mapping[str, Path | None] | None = None) -> str:
-        """Multi-line text for ``ftnn inspect``; ``mesh_paths`` maps a mesh filename to its file."""
+    def format(self, mesh_paths: Mapping[str, Path | None] | None = None,
+               units: Sequence[Mapping[str, str]] | None = None) -> str:
+        """Multi-line text for ``ftnn inspect``; ``mesh_paths`` maps a mesh filename to its file;
+        ``units``, one per joint, the unit of each column (``lower``, ``effort``, ``velocity``,
+        ``damping``, ...), printed as a last column.
+        """
         lines = [f"urdf: {self.path}" + (" (strict)" if self.strict else "")
                  + (" (--repair-inertia)" if self.repair_inertia else "")]
         lines.append(f"base: {self.describe_base()}")
         lines.append(f"controlled joints: {len(self.joints)}")
         width = max((len(j.name) for j in self.joints), default=5)
         lines.append(f"  {'joint':<{width}}  {'type':<10} {'lower':>9} {'upper':>9} "
-                     f"{'effort':>9} {'velocity':>9} {'damping':>9} {'friction':>9}  "
-                     "units (lower/upper, effort/friction, velocity, damping)")
-        for j in self.joints:
-            u = j.units
+                     f"{'effort':>9} {'velocity':>9} {'damping':>9} {'friction':>9}"
+                     + ("  units (lower/upper, effort/friction, velocity, damping)" if units
+                        else ""))
+        for k, j in enumerate(self.joints):
+            u = (", ".join(units[k][c] for c in ("lower", "effort", "velocity", "damping"))
+                 if units else "")
             lines.append(f"  {j.name:<{width}}  {j.type:<10} {j.lower:9.4g} {j.upper:9.4g} "
-                         f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}  "
-                         f"{u['lower']}, {u['effort']}, {u['velocity']}, {u['damping']}")
+                         f"{j.effort:9.4g} {j.velocity:9.4g} {j.damping:9.4g} {j.friction:9.4g}"
+                         + (f"  {u}" if u else ""))
         if self.no_effort_limit:
             lines.append(f"{self.describe_effort()}; driven without bound, not clipped under "
                          "--saturate")
