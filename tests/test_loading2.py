@@ -118,8 +118,8 @@ def test_zero_effort_joint_said_in_the_summary_once():
     assert robot.report.zero_effort == ("pole_joint",)
     summary = robot.summary()
     assert ("4 actuated joints (slide, swing, spin, pole_joint; no effort limit in the URDF: "
-            "pole_joint (effort 0: maybe unactuated)); locked: none") in summary
-    assert summary.count("effort") == 2
+            "spin, pole_joint (effort 0: maybe unactuated)); locked: none") in summary
+    assert summary.count("effort") == 2  # spin has no <limit>: no effort limit, no guess
     plain = load_robot(WORLD).summary()
     assert "effort" not in plain and plain.startswith("loading2_world_tensor: 2 actuated joints "
                                                       "(j1, j2); locked: none")
@@ -154,6 +154,7 @@ def test_inspect_json_has_units_per_joint(capsys):
     assert units["velocity"] == ["m/s", "rad/s", "rad/s", "rad/s"]
     assert units["damping"] == ["N·s/m", "N·m·s/rad", "N·m·s/rad", "N·m·s/rad"]
     assert out["zero_effort"] == ["pole_joint"] and out["no_range"] == ["slide", "swing"]
+    assert out["no_effort_limit"] == ["spin", "pole_joint"]
 
 
 # ------------------------------------------------------------ item 18: resolved robot paths

@@ -7,6 +7,7 @@ lists the mesh filenames as written and formats the locations it is given.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,8 +29,8 @@ class JointReport:
         name: Joint name.
         type: ``revolute``, ``continuous`` or ``prismatic``.
         lower, upper: Position limits [rad or m] (±inf when unbounded).
-        effort: ``<limit effort>`` [N·m or N] (0 when the file gives none).
-        velocity: ``<limit velocity>`` [rad/s or m/s] (0 when the file gives none).
+        effort: ``<limit effort>`` [N·m or N] (inf when the joint has no ``<limit>``).
+        velocity: ``<limit velocity>`` [rad/s or m/s] (inf when the joint has no ``<limit>``).
         damping: ``<dynamics damping>``, viscous friction [N·m·s/rad or N·s/m].
         friction: ``<dynamics friction>``, Coulomb friction [N·m or N].
 
@@ -98,8 +99,8 @@ class LoadReport:
 
     @property
     def no_effort_limit(self) -> tuple[str, ...]:
-        """The controlled joints whose URDF gives no effort limit (``<limit effort>`` absent or 0)."""
-        return tuple(j.name for j in self.joints if not j.effort > 0)
+        """The controlled joints whose URDF gives no effort limit (no ``<limit>``, or effort 0)."""
+        return tuple(j.name for j in self.joints if not 0 < j.effort < math.inf)  # absent: inf
 
     def describe_effort(self) -> str:
         """One clause naming the joints without a URDF effort limit ("" when every joint has one):
