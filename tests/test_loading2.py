@@ -125,6 +125,14 @@ def test_zero_effort_joint_said_in_the_summary_once():
                                                       "(j1, j2); locked: none")
 
 
+def test_effort_zero_everywhere_is_no_guess_of_actuation():
+    robot = load_robot("double_pendulum")
+    assert robot.report.zero_effort == robot.joint_names
+    effort = robot.report.describe_effort()
+    assert effort == f"no effort limit in the URDF: {', '.join(robot.joint_names)}"
+    assert effort in robot.summary()
+
+
 def test_lock_does_not_pass_a_joint_without_limit_and_the_message_says_so(tmp_path):
     text = RANGES.read_text().replace('<limit effort="40" velocity="2"/>', "")
     path = tmp_path / "nolimit.urdf"

@@ -104,11 +104,13 @@ class LoadReport:
 
     def describe_effort(self) -> str:
         """One clause naming the joints without a URDF effort limit ("" when every joint has one):
-        those with ``effort="0"`` are said to be perhaps unactuated.
+        those with ``effort="0"`` are said to be perhaps unactuated when another joint has a
+        limit (a file that gives no joint one says nothing about actuation).
         """
         if not self.no_effort_limit:
             return ""
-        names = [f"{n} (effort 0: maybe unactuated)" if n in self.zero_effort else n
+        guess = len(self.no_effort_limit) < len(self.joints)
+        names = [f"{n} (effort 0: maybe unactuated)" if guess and n in self.zero_effort else n
                  for n in self.no_effort_limit]
         return f"no effort limit in the URDF: {', '.join(names)}"
 
