@@ -112,8 +112,9 @@ def check_joint_counts(scenario: Scenario, robot: Robot) -> None:
     """Refuse a list-valued key of the demonstration reference or the disturbance whose length
     is not the robot's joint count, naming where it was given, the key and the joints (e.g.
     ``s.toml: reference.goal has 3 values; panda has 7 joints (panda_joint1..panda_joint7)``).
-    The user references (waypoints, file, task space) and types registered by a user check
-    their own keys.
+    A waypoints reference's ``positions`` rows are checked the same way (``s.toml:
+    reference.positions row 1 of 2 has 3 values; ...``). The other user references (file, task
+    space) and types registered by a user check their own keys.
     """
     names = robot.joint_names
     joints = f"{names[0]}..{names[-1]}" if len(names) > 2 else ", ".join(names)
@@ -123,14 +124,30 @@ def check_joint_counts(scenario: Scenario, robot: Robot) -> None:
         for key, value in spec.items():
             count = np.shape(value)[0] if np.ndim(value) == 1 else robot.nv
             if count != robot.nv:
-                path = f"{table}.{key}"
-                origin = scenario.origin(path)
-                where = (f"{path} ({origin})" if origin.startswith("--")
-                         else f"{origin}: {path}" if origin else path)
                 raise ParameterError(
-                    f"{where} has {count} value{'s' if count != 1 else ''}; {robot.name} has "
-                    f"{robot.nv} joint{'s' if robot.nv != 1 else ''} ({joints}): give one value "
-                    f"per joint, or one number for all")
+                    f"{_where(scenario, f'{table}.{key}')} has {count} value"
+                    f"{'s' if count != 1 else ''}; {robot.name} has {robot.nv} joint"
+                    f"{'s' if robot.nv != 1 else ''} ({joints}): give one value per joint, or "
+                    "one number for all")
+    positions = scenario.reference.get("positions")
+    if spec_type("reference", scenario.reference) == "waypoints" and isinstance(
+            positions, (list, tuple)) and robot.nv > 1:  # one row of joint values per waypoint
+        for i, values in enumerate(positions, 1):
+            count = len(values) if isinstance(values, (list, tuple)) else 1
+            if count != robot.nv:
+                raise ParameterError(
+                    f"{_where(scenario, 'reference.positions')} row {i} of {len(positions)} "
+                    f"has {count} value{'s' if count != 1 else ''}; {robot.name} has "
+                    f"{robot.nv} joints ({joints}): give each waypoint one value per joint")
+
+
+def _where(scenario: Scenario, path: str) -> str:
+    """Where the scenario key ``path`` (``"reference.goal"``) was given, for a message:
+    ``"s.toml: reference.goal"``, ``"reference.goal (--goal)"``, or the path alone.
+    """
+    origin = scenario.origin(path)
+    return (f"{path} ({origin})" if origin.startswith("--")
+            else f"{origin}: {path}" if origin else path)
 
 
 def _keys(spec: Any) -> dict[str, Any]:
