@@ -28,7 +28,7 @@ import numpy as np
 
 from .controllers import Controller
 from .errors import ParameterError
-from .limits_check import Bounds, check_reference
+from .limits_check import Bounds, check_reference, check_start
 from .trajectories import Trajectory, TrajectoryPoint
 from .validation import positive, signal, strict_keywords
 
@@ -47,7 +47,8 @@ class ExternalLoop:
         period_tolerance: Allowed relative deviation of a call's period from ``control_dt``.
         beyond_limits: Accept a reference that leaves the joint limits of the controller's
             model (with a :class:`ftnn.errors.BeyondLimitsWarning`); default: refused
-            (:class:`ftnn.errors.ReferenceLimitError`), as :func:`ftnn.simulate` refuses it.
+            (:class:`ftnn.errors.ReferenceLimitError`), as :func:`ftnn.simulate` refuses it;
+            likewise the first call's measured angles and rates outside the limits (the start).
 
     """
 
@@ -65,6 +66,7 @@ class ExternalLoop:
         period = controller.control_dt
         check_reference(reference, int(np.floor(self.duration / period + 1e-9)) + 1, period,
                         Bounds.of_model(self.model), beyond_limits=beyond_limits)
+        self.beyond_limits = beyond_limits
         controller.plan(reference, duration)
         self.reset()
 
@@ -91,6 +93,9 @@ class ExternalLoop:
                     f"came {dt:g} s after the previous one (t = {t:g} s); call at the tuned "
                     "period, build the controller with control_dt = the loop's period, or "
                     "raise period_tolerance")
+        if self._t_prev is None:  # the first call of a run: its start, checked as simulate's
+            check_start(angles, rates, Bounds.of_model(self.model),
+                        beyond_limits=self.beyond_limits)
         self._t_prev = float(t)
         qd, vd, ad = self.reference.evaluate(t)
         ref = TrajectoryPoint(self.configuration(np.asarray(qd, dtype=float)), vd, ad)

@@ -10,7 +10,8 @@ unbounded; the URDF velocity limit, ``model.velocityLimit``, 0 or ∞ meaning no
   first joint to leave its range or exceed its velocity limit is named in one
   :class:`ftnn.errors.ReferenceLimitError` line (joint, value, limit, first time). The opt-out
   (``beyond_limits=True``, ``--beyond-limits``, the scenario key ``beyond_limits``) runs it
-  anyway with one :class:`ftnn.errors.BeyondLimitsWarning`.
+  anyway with one :class:`ftnn.errors.BeyondLimitsWarning`. :func:`check_start` refuses a
+  start (the initial coordinates and velocity) outside them the same way.
 - :func:`passes` and :func:`warn_passes`, after a run: the joints whose simulated position
   went past a limit (at the control instants), one :class:`ftnn.errors.PositionLimitWarning`
   line listing each joint with how far and when first. The plant's ``position_limits``
@@ -24,7 +25,7 @@ Units per joint type: m and m/s for prismatic joints, rad and rad/s otherwise.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
@@ -39,9 +40,10 @@ from .validation import strict_keywords
 if TYPE_CHECKING:
     from .trajectories import Trajectory
 
-__all__ = ["POSITION_LIMITS", "Bounds", "PositionLimits", "check_position_limits",
-           "check_reference", "passes", "plant_bounds", "reference_violation",
-           "warn_batch_passes", "warn_passes", "warn_plant_passes"]
+__all__ = ["POSITION_LIMITS", "Bounds", "PositionLimits", "batch_passes",
+           "check_position_limits", "check_reference", "check_start", "passes", "plant_bounds",
+           "plant_passes", "reference_violation", "warn_batch_passes", "warn_passes",
+           "warn_plant_passes", "warn_runs_passes"]
 
 #: What a plant does when a joint reaches a position limit (docs/limits.md).
 PositionLimits = Literal["warn", "stop", "off"]
@@ -126,7 +128,15 @@ def reference_violation(reference: Trajectory, samples: int, control_dt: float,
     """
     t = np.arange(samples) * control_dt
     q, v, _ = reference.sample(t)
-    q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+    return _violation("reference", np.asarray(q, dtype=float), np.asarray(v, dtype=float),
+                      bounds, lambda k: f"first at t = {t[k]:.4g} s")
+
+
+def _violation(subject: str, q: np.ndarray, v: np.ndarray, bounds: Bounds,
+               when: Callable[[int], str]) -> str | None:
+    """The refusal line of ``subject``'s coordinates ``q`` and velocities ``v`` (K, nv) against
+    ``bounds`` (``when(k)``: where row k is, e.g. its time), or None if within them.
+    """
     lo, hi, vmax = bounds.lower, bounds.upper, bounds.velocity
     slack_q = SLACK * np.maximum(1.0, np.maximum(np.abs(np.where(np.isfinite(lo), lo, 0.0)),
                                                  np.abs(np.where(np.isfinite(hi), hi, 0.0))))
@@ -139,17 +149,16 @@ def reference_violation(reference: Trajectory, samples: int, control_dt: float,
             value, rel, limit = float(q[:, j].max()), ">", f"upper limit {hi[j]:.6g} {unit}"
         else:
             value, rel, limit = float(q[:, j].min()), "<", f"lower limit {lo[j]:.6g} {unit}"
-        return (f"reference leaves joint {bounds.names[j]!r} range: {value:.6g} {unit} {rel} "
-                f"{limit} first at t = {t[k]:.4g} s{_others(above | below, j, bounds)} "
-                f"({OPT_OUT})")
+        return (f"{subject} leaves joint {bounds.names[j]!r} range: {value:.6g} {unit} {rel} "
+                f"{limit} {when(k)}{_others(above | below, j, bounds)} ({OPT_OUT})")
     fast = np.abs(v) > vmax * (1.0 + SLACK)
     first = _first(fast)
     if first is not None:
         k, j = first
         unit = f"{bounds.units[j]}/s"
-        return (f"reference exceeds joint {bounds.names[j]!r} velocity limit: "
-                f"{float(np.abs(v[:, j]).max()):.6g} {unit} > {vmax[j]:.6g} {unit} first at "
-                f"t = {t[k]:.4g} s{_others(fast, j, bounds)} ({OPT_OUT})")
+        return (f"{subject} exceeds joint {bounds.names[j]!r} velocity limit: "
+                f"{float(np.abs(v[:, j]).max()):.6g} {unit} > {vmax[j]:.6g} {unit} "
+                f"{when(k)}{_others(fast, j, bounds)} ({OPT_OUT})")
     return None
 
 
@@ -173,6 +182,33 @@ def check_reference(reference: Trajectory, samples: int, control_dt: float,
     if bounds is None:
         return
     problem = reference_violation(reference, samples, control_dt, bounds)
+    if problem is None:
+        return
+    if not beyond_limits:
+        raise ReferenceLimitError(problem)
+    warnings.warn(problem.replace(f" ({OPT_OUT})", "") + " (run anyway: beyond_limits)",
+                  BeyondLimitsWarning, stacklevel=3)
+
+
+def check_start(coordinates: np.ndarray, velocity: np.ndarray, bounds: Bounds | None, *,
+                beyond_limits: bool = False) -> None:
+    """Refuse a start outside the joint limits, as :func:`check_reference` refuses a reference:
+    the initial coordinates (nv,) or, for lockstep runs, (B, nv) [rad or m] outside a joint's
+    position range, or the initial velocity (same shape) [rad/s or m/s] beyond its limit; with
+    ``beyond_limits`` warn instead.
+
+    Raises:
+        ReferenceLimitError: one line naming the joint, the value, the limit, "at t = 0 (the
+            initial state)" (and the run, of several), and the opt-out.
+
+    """
+    if bounds is None:
+        return
+    q = np.atleast_2d(np.asarray(coordinates, dtype=float))
+    v = np.atleast_2d(np.asarray(velocity, dtype=float))
+    several = len(q) > 1
+    problem = _violation("the start", q, v, bounds, lambda k: "at t = 0 (the initial state"
+                         + (f" of run {k})" if several else ")"))
     if problem is None:
         return
     if not beyond_limits:
@@ -221,40 +257,65 @@ def warn_passes(report: list[dict[str, Any]], controller: str = "the controller"
                   "enforces them", PositionLimitWarning, stacklevel=3)
 
 
-def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray,
-                      controller: str = "the controller") -> None:
-    """After a run of ``controller`` on ``plant``: :func:`warn_passes` of its logged
-    configurations ``q``
-    (N, nq) at the instants ``t`` (N,) [s] where the plant's ``position_limits`` is
-    ``"warn"`` (a plant without the setting counts as ``"warn"``); nothing otherwise.
+def plant_passes(plant: Any, t: np.ndarray, q: np.ndarray) -> list[dict[str, Any]] | None:
+    """The :func:`passes` report of a run on ``plant`` from its logged configurations ``q``
+    (N, nq) at the instants ``t`` (N,) [s], where the plant's ``position_limits`` is ``"warn"``
+    (a plant without the setting counts as ``"warn"``); None where nothing is checked.
     """
     if getattr(plant, "position_limits", "warn") != "warn":
-        return
+        return None
     bounds = plant_bounds(plant)
     if bounds is None or not bounds.any_position or not len(q):
-        return
-    warn_passes(passes(t, plant.joint_space.coordinates(np.asarray(q)), bounds), controller)
+        return None
+    return passes(t, plant.joint_space.coordinates(np.asarray(q)), bounds)
+
+
+def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray,
+                      controller: str = "the controller") -> None:
+    """After a run of ``controller`` on ``plant``: :func:`warn_passes` of its
+    :func:`plant_passes` report (nothing where it is not checked).
+    """
+    report = plant_passes(plant, t, q)
+    if report:
+        warn_passes(report, controller)
+
+
+def batch_passes(plant: Any, t: np.ndarray, reference: Trajectory,
+                 errors: Sequence[np.ndarray]) -> list[list[dict[str, Any]]] | None:
+    """The :func:`passes` report of each of lockstep runs on ``plant`` (which log no
+    positions), where ``position_limits`` is ``"warn"``; None where nothing is checked. A
+    joint's coordinate is the reference's (sampled at the instants ``t`` (N,) [s]) plus the
+    run's error (``errors``: each run's (n_i, nv), n_i ≤ N).
+    """
+    if getattr(plant, "position_limits", "warn") != "warn" or not errors:
+        return None
+    bounds = plant_bounds(plant)
+    if bounds is None or not bounds.any_position:
+        return None
+    reference_q = np.asarray(reference.sample(t)[0], dtype=float)
+    return [passes(t[:len(e)], reference_q[:len(e)] + e, bounds) for e in errors]
 
 
 def warn_batch_passes(plant: Any, t: np.ndarray, reference: Trajectory,
                       errors: Sequence[np.ndarray], controller: str = "the controller") -> None:
-    """After lockstep runs on ``plant`` (:func:`ftnn.simulate_batch`), which log no positions:
-    one :class:`ftnn.errors.PositionLimitWarning` line for the runs whose joints passed a
-    limit, where ``position_limits`` is ``"warn"``. A bounded joint's coordinate is the
-    reference's (sampled at the instants ``t`` (N,) [s]) plus the run's error (``errors``: each
-    run's (n_i, nv), n_i ≤ N, diverged runs left out). Per joint and side: the largest amount
-    over the runs, the earliest time and how many runs.
+    """After lockstep runs on ``plant`` (:func:`ftnn.simulate_batch`): :func:`warn_runs_passes`
+    of their :func:`batch_passes` reports (``errors``: the runs that did not diverge).
     """
-    if getattr(plant, "position_limits", "warn") != "warn" or not errors:
-        return
-    bounds = plant_bounds(plant)
-    if bounds is None or not bounds.any_position:
-        return
-    reference_q = np.asarray(reference.sample(t)[0], dtype=float)
+    reports = batch_passes(plant, t, reference, errors)
+    if reports:
+        warn_runs_passes(reports, controller, stacklevel=4)
+
+
+def warn_runs_passes(reports: Sequence[list[dict[str, Any]]], controller: str = "the controller",
+                     runs_of: str = "lockstep runs", stacklevel: int = 3) -> None:
+    """One :class:`ftnn.errors.PositionLimitWarning` line for the :func:`passes` reports of
+    several runs (``runs_of``: what they are, e.g. ``"lockstep runs"``) that passed a limit:
+    per joint and side, the largest amount over the runs, the earliest time and how many runs
+    (``stacklevel`` as ``warnings.warn``'s, counted from the caller of this function's caller).
+    """
     merged: dict[tuple[str, str], dict[str, Any]] = {}
     runs = 0
-    for e in errors:
-        report = passes(t[:len(e)], reference_q[:len(e)] + e, bounds)
+    for report in reports:
         runs += bool(report)
         for r in report:
             m = merged.setdefault((r["joint"], r["side"]), {**r, "runs": 0})
@@ -266,7 +327,7 @@ def warn_batch_passes(plant: Any, t: np.ndarray, reference: Trajectory,
                        f"{r['side']} limit {r['limit']:.4g} {r['unit']} (first at t = "
                        f"{r['time']:.4g} s, in {r['runs']} run{'s' if r['runs'] > 1 else ''})"
                        for r in sorted(merged.values(), key=lambda r: r["time"]))
-    warnings.warn(f"under {controller}, {runs} of {len(errors)} lockstep runs passed joint "
+    warnings.warn(f"under {controller}, {runs} of {len(reports)} {runs_of} passed joint "
                   f"position limits (the plant does not stop them): {joints}; position_limits "
                   "= 'stop' (--position-limits stop) enforces them", PositionLimitWarning,
-                  stacklevel=3)
+                  stacklevel=stacklevel)

@@ -37,7 +37,13 @@ from .errors import (
 from .io import atomic_write, available_memory
 from .joint_space import JointSpace
 from .kernels.checks import within
-from .limits_check import check_reference, plant_bounds, warn_batch_passes, warn_plant_passes
+from .limits_check import (
+    check_reference,
+    check_start,
+    plant_bounds,
+    warn_batch_passes,
+    warn_plant_passes,
+)
 from .plants import Plant
 from .sensors import Sensing, SensorModel
 from .trajectories import Trajectory, TrajectoryPoint
@@ -328,8 +334,8 @@ def simulate(
 
     Raises:
         ReferenceLimitError: the reference, sampled at every control instant, leaves a joint's
-            position range or exceeds its velocity limit (:mod:`ftnn.limits_check`; checked
-            before the run starts, unless ``beyond_limits``).
+            position range or exceeds its velocity limit, or the start (``q0``, ``v0``) does
+            (:mod:`ftnn.limits_check`; checked before the run starts, unless ``beyond_limits``).
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial
             result (whose ``status`` is ``"diverged"``).
         LogTooLargeError: the log of the run would not fit in the available memory (checked
@@ -346,7 +352,9 @@ def simulate(
     if q.shape != (nq,) or v.shape != (nv,):
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
     check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
-    check_reference(reference, n, control_dt, plant_bounds(plant), beyond_limits=beyond_limits)
+    bounds = plant_bounds(plant)
+    check_reference(reference, n, control_dt, bounds, beyond_limits=beyond_limits)
+    check_start(space.coordinates(q), v, bounds, beyond_limits=beyond_limits)
     if hasattr(controller, "plan"):  # a duck-typed controller may have none
         controller.plan(reference, duration)
     controller.reset()
@@ -450,7 +458,9 @@ def simulate_batch(
     if q.shape != (batch, space.nq) or v.shape != (batch, space.nv):
         raise ParameterError(f"q0 must have shape ({batch}, {space.nq}) and v0 ({batch}, "
                              f"{space.nv}), got {q.shape}, {v.shape}")
-    check_reference(reference, n, control_dt, plant_bounds(plants[0]), beyond_limits=beyond_limits)
+    bounds = plant_bounds(plants[0])
+    check_reference(reference, n, control_dt, bounds, beyond_limits=beyond_limits)
+    check_start(space.coordinates(q), v, bounds, beyond_limits=beyond_limits)
     for c in controllers:
         c.plan(reference, duration)
         c.reset()

@@ -37,7 +37,7 @@ from .engines import (
 )
 from .figure import robustness_figure
 from .plan import Plan, RunSpec, plan, with_amplitude
-from .runs import METRICS, Job, jobs, row, run_job, steps
+from .runs import METRICS, Job, Said, job_rows, jobs, row, run_job, steps
 from .store import RunStore, check_sweep_fits
 from .summary import summarize, summary_markdown, write_tables
 
@@ -89,7 +89,9 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     The plan is read lazily, a job at a time. With a ``store`` each job's rows are on disk as
     soon as it finishes, the runs the store kept from an earlier session are not run again,
     and the rest are split into jobs as the store's ``layout`` says. A job whose worker dies
-    twice gives ``failed`` rows (see :func:`run_jobs`). An interrupt (Ctrl-C, or SIGTERM
+    twice gives ``failed`` rows (see :func:`run_jobs`). The warnings of the runs are said once
+    for the whole sweep, when it ends (each kind of run outcome in one line per controller,
+    counted over all its runs: :class:`Said`), not once per job or per worker. An interrupt (Ctrl-C, or SIGTERM
     inside :func:`stop_on_signals`) stops the workers and returns what finished, with
     ``interrupted`` set.
 
@@ -109,15 +111,18 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
             for chunk in chunks)
     simulated = 0.0
 
-    def done(job: Job, out: list[dict[str, Any]]) -> None:
+    said = Said()  # the jobs' warnings, said once for the sweep when it ends
+
+    def done(job: Job, out: tuple[list[dict[str, Any]], Said]) -> None:
         nonlocal simulated
         if store is not None:
-            store.append(out)
-        rows.update((r["index"], r) for r in out)
+            store.append(out[0])
+        rows.update((r["index"], r) for r in out[0])
+        said.merge(out[1])
         simulated += sum(s.scenario.duration for s in job.specs)
 
     def failed(job: Job, reason: str) -> None:
-        done(job, [failed_row(s, reason) for s in job.specs])
+        done(job, ([failed_row(s, reason) for s in job.specs], Said()))
 
     tally = None
     if progress is not None:
@@ -135,11 +140,12 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     start = time.perf_counter()
     interrupted = None
     try:
-        run_jobs(run_job, work, engine, done=done, failed=failed, workers=workers,
+        run_jobs(job_rows, work, engine, done=done, failed=failed, workers=workers,
                  address=address, progress=tally,
                  units=lambda job: sum(steps(s) for s in job.specs))
     except KeyboardInterrupt as exc:
         interrupted = getattr(exc, "signum", signal.SIGINT)
+    said.warn()
     wall = time.perf_counter() - start
     ordered = [rows[i] for i in sorted(rows)]
     modes: dict[str, int] = {}
@@ -151,8 +157,8 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
 
 
 __all__ = [
-    "ENGINES", "METRICS", "Engine", "Interrupted", "Job", "Plan", "RunSpec", "RunStore",
+    "ENGINES", "METRICS", "Engine", "Interrupted", "Job", "Plan", "RunSpec", "RunStore", "Said",
     "SweepResult", "WorkerLostError", "check_sweep_fits", "failed_row", "jobs", "map_jobs",
-    "plan", "robustness_figure", "run_job", "run_jobs", "run_sweep", "stop_on_signals",
+    "job_rows", "plan", "robustness_figure", "run_job", "run_jobs", "run_sweep", "stop_on_signals",
     "summarize", "summary_markdown", "with_amplitude", "write_tables",
 ]

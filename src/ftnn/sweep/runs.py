@@ -9,15 +9,19 @@ does not grow with the number of runs; a run's arrays are written only when aske
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .. import metrics
-from ..errors import SimulationDiverged
+from ..effort import effort_units, merge_runs, warn_excess
+from ..errors import EffortLimitWarning, PositionLimitWarning, SimulationDiverged
+from ..limits_check import batch_passes, plant_passes, warn_runs_passes
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import Divergence, simulate_batch
 from ..units import KIND, METRIC_UNITS, JointUnits
@@ -137,16 +141,84 @@ class _Progress:
         self.done = 0
 
 
-def run_single(spec: RunSpec, save_dir: str | None = None) -> dict[str, Any]:
-    """Build and simulate one run alone (``ftnn.scenario``), optionally saving its arrays."""
+@strict_keywords
+@dataclass(eq=False)
+class Said:
+    """What a job's runs warned, kept to be said once for a whole sweep: the warnings as they
+    were (``notes``: (category, message), each once), and, per controller label, each run's
+    effort excess (:func:`ftnn.effort.excess`, the runs on plants that do not clip, with the
+    effort ``units`` and joint ``names``) and position passes (:func:`ftnn.limits_check.passes`,
+    the runs checked), which :meth:`warn` merges into one line per kind and controller.
+    """
+
+    notes: dict[tuple[type[Warning], str], None] = field(default_factory=dict)
+    effort: dict[str, list[list[dict[str, Any]]]] = field(default_factory=dict)
+    effort_units: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = field(
+        default_factory=dict)
+    passes: dict[str, list[list[dict[str, Any]]]] = field(default_factory=dict)
+
+    def run(self, label: str, plant: Any, trace: Any, passed: list[dict[str, Any]] | None) -> None:
+        """One run of ``label`` on ``plant``: its trace (a result with ``effort_excess``) and
+        its passes report (None: not checked).
+        """
+        if plant.effort_limit is None:  # a plant that clips is not checked (as in simulate)
+            self.effort.setdefault(label, []).append(trace.effort_excess)
+            self.effort_units[label] = (effort_units(getattr(plant, "model", None), plant.nv),
+                                        tuple(trace.joint_names))
+        if passed is not None:
+            self.passes.setdefault(label, []).append(passed)
+
+    def merge(self, other: Said) -> None:
+        """Add what ``other`` (another job's) said."""
+        self.notes.update(other.notes)
+        self.effort_units.update(other.effort_units)
+        for mine, theirs in ((self.effort, other.effort), (self.passes, other.passes)):
+            for label, reports in theirs.items():
+                mine.setdefault(label, []).extend(reports)
+
+    def warn(self) -> None:
+        """Say it: each note once, then per controller one effort line and one position line
+        over all its runs (:func:`ftnn.effort.warn_excess`,
+        :func:`ftnn.limits_check.warn_runs_passes`).
+        """
+        for category, message in self.notes:
+            warnings.warn(message, category, stacklevel=2)
+        for label, reports in self.effort.items():
+            beyond = sum(1 for r in reports if r)
+            units, names = self.effort_units[label]
+            warn_excess(merge_runs(reports), label if len(reports) == 1 else
+                        f"{label} (in {beyond} of {len(reports)} runs; the worst of them per "
+                        "joint)", units, names)
+        for label, reports in self.passes.items():
+            warn_runs_passes(reports, label, "runs")
+
+
+@contextmanager
+def _unsaid() -> Iterator[None]:
+    """A run's effort and position warnings left to :class:`Said` (which measures them)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EffortLimitWarning)
+        warnings.simplefilter("ignore", PositionLimitWarning)
+        yield
+
+
+def run_single(spec: RunSpec, save_dir: str | None = None, said: Said | None = None,
+               ) -> dict[str, Any]:
+    """Build and simulate one run alone (``ftnn.scenario``), optionally saving its arrays;
+    with ``said``, its effort and position warnings are kept there instead of warned.
+    """
     clock = Clock()
     setup = build(spec.scenario)
     progress = _Progress(1)
     divergence = None
-    try:
-        result = simulate_setup(setup, progress=progress.callback())
-    except SimulationDiverged as exc:
-        result, divergence = exc.result, exc.divergence
+    with _unsaid() if said is not None else nullcontext():
+        try:
+            result = simulate_setup(setup, progress=progress.callback())
+        except SimulationDiverged as exc:
+            result, divergence = exc.result, exc.divergence
+    if said is not None and result is not None:
+        said.run(spec.label, setup.plant, result, None if divergence is not None else
+                 plant_passes(setup.plant, result.t, result.q))
     progress.finish(steps(spec))
     if save_dir is not None and result is not None:
         result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
@@ -182,9 +254,27 @@ def lockstep_obstacle(setups: Sequence[Setup]) -> str | None:
 
 
 def run_job(job: Job) -> list[dict[str, Any]]:
-    """The rows of a job's runs (the engines' worker function): one lockstep batch
-    (:func:`ftnn.simulate_batch`) where the runs allow it, else each run alone.
+    """The rows of a job's runs: :func:`job_rows`, its warnings said (:meth:`Said.warn`)."""
+    rows, said = job_rows(job)
+    said.warn()
+    return rows
+
+
+def job_rows(job: Job) -> tuple[list[dict[str, Any]], Said]:
+    """The rows of a job's runs (a sweep's worker function) and what they warned (:class:`Said`,
+    for the sweep to say once): one lockstep batch (:func:`ftnn.simulate_batch`) where the runs
+    allow it, else each run alone.
     """
+    said = Said()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rows = _job_rows(job, said)
+    for w in caught:
+        said.notes.setdefault((w.category, str(w.message)), None)
+    return rows, said
+
+
+def _job_rows(job: Job, said: Said) -> list[dict[str, Any]]:
     why = ("not asked" if not job.batch else "--save-runs writes each run's full result"
            if job.save_dir is not None else "one run" if len(job.specs) < 2 else None)
     if why is None:
@@ -194,17 +284,25 @@ def run_job(job: Job) -> list[dict[str, Any]]:
         if why is None:
             s0 = setups[0].scenario
             progress = _Progress(len(setups))
-            traces = simulate_batch(
-                [s.plant for s in setups], [s.controller for s in setups], setups[0].reference,
-                s0.duration, control_dt=s0.control_dt, physics_dt=s0.physics_dt,
-                q0=np.stack([s.q0 for s in setups]), v0=np.stack([s.v0 for s in setups]),
-                progress=progress.callback(), beyond_limits=s0.beyond_limits)
+            with _unsaid():
+                traces = simulate_batch(
+                    [s.plant for s in setups], [s.controller for s in setups],
+                    setups[0].reference, s0.duration, control_dt=s0.control_dt,
+                    physics_dt=s0.physics_dt, q0=np.stack([s.q0 for s in setups]),
+                    v0=np.stack([s.v0 for s in setups]), progress=progress.callback(),
+                    beyond_limits=s0.beyond_limits)
             progress.finish(steps(job.specs[0]))
+            whole = [t for t in traces if t.divergence is None]
+            reports = iter(batch_passes(setups[0].plant, whole[0].t, setups[0].reference,
+                                        [t.error for t in whole]) or () if whole else ())
+            for spec, setup, trace in zip(job.specs, setups, traces):
+                said.run(spec.label, setup.plant, trace,
+                         next(reports, None) if trace.divergence is None else None)
             times = clock.split(len(job.specs))
             units = JointUnits.of_model(setups[0].robot.model)
             return [row(s, t, "batched", times, divergence=t.divergence, units=units)
                     for s, t in zip(job.specs, traces)]
-    return [{**run_single(s, job.save_dir), "single_because": why} for s in job.specs]
+    return [{**run_single(s, job.save_dir, said), "single_because": why} for s in job.specs]
 
 
 def jobs(specs: Sequence[RunSpec], workers: int, batch: bool = True, max_batch: int = 128,
