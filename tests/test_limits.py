@@ -222,6 +222,79 @@ def test_external_loop_checks_the_reference_too(arm):
         ExternalLoop(controller, ref, 2.0, beyond_limits=True)
 
 
+# ------------------------------------------------------------------- the start, before the run
+
+
+def _within():
+    return Sinusoid(amplitude=np.zeros(3), omega=1.0, offset=np.array([0.0, 0.1, 0.0]))
+
+
+def test_a_start_beyond_a_position_limit_is_refused_like_a_reference(arm):
+    plant = PinocchioPlant(arm.model)
+    with pytest.raises(ReferenceLimitError) as info:
+        simulate(plant, _controller(arm), _within(), 0.2, q0=np.array([0.0, 0.25, 0.0]))
+    assert str(info.value) == (
+        "the start leaves joint 'slide' range: 0.25 m > upper limit 0.2 m at t = 0 (the initial "
+        "state) (pass --beyond-limits / beyond_limits=True to run it anyway)")
+    with pytest.raises(ReferenceLimitError, match=r"^the start leaves joint 'swing' range: 1\.2 "
+                       r"rad > upper limit 1 rad at t = 0 \(the initial state\); also joint "
+                       r"'tilt' \("):  # the first joint named, the others listed
+        simulate(plant, _controller(arm), _within(), 0.2, q0=np.array([1.2, 0.1, -0.7]))
+    with pytest.warns(BeyondLimitsWarning, match=r"^the start leaves joint 'slide' range: 0\.25 m "
+                      r"> upper limit 0\.2 m at t = 0 \(the initial state\) \(run anyway: "
+                      r"beyond_limits\)$"), pytest.warns(PositionLimitWarning, match="'slide'"):
+        result = simulate(plant, _controller(arm), _within(), 0.2, q0=np.array([0.0, 0.25, 0.0]),
+                          beyond_limits=True)
+    assert result.q[0, SLIDE] == 0.25  # it did start there
+
+
+def test_a_start_beyond_a_velocity_limit_is_refused(arm):
+    with pytest.raises(ReferenceLimitError, match=r"^the start exceeds joint 'slide' velocity "
+                       r"limit: 0\.8 m/s > 0\.5 m/s at t = 0 \(the initial state\) \(pass"):
+        simulate(PinocchioPlant(arm.model), _controller(arm), _within(), 0.2,
+                 v0=np.array([0.0, -0.8, 0.0]))
+
+
+def test_simulate_batch_names_the_run_that_starts_beyond(arm):
+    plants = [PinocchioPlant(arm.model) for _ in range(3)]
+    controllers = [_controller(arm) for _ in range(3)]
+    q0 = np.array([[0.0, 0.1, 0.0], [0.0, 0.1, 0.0], [0.0, 0.1, 0.6]])
+    with pytest.raises(ReferenceLimitError, match=r"^the start leaves joint 'tilt' range: 0\.6 rad "
+                       r"> upper limit 0\.5 rad at t = 0 \(the initial state of run 2\) \("):
+        simulate_batch(plants, controllers, _within(), 0.2, q0=q0)
+    with pytest.warns(BeyondLimitsWarning, match="of run 2"), pytest.warns(PositionLimitWarning):
+        traces = simulate_batch(plants, controllers, _within(), 0.2, q0=q0, beyond_limits=True)
+    assert len(traces) == 3
+
+
+def test_external_loop_checks_its_first_measured_state(arm):
+    controller = make_controller("pd-gravity", arm.model)
+    loop = ExternalLoop(controller, _within(), 1.0)
+    with pytest.raises(ReferenceLimitError, match=r"^the start leaves joint 'swing' range: 1\.3 rad "
+                       r"> upper limit 1 rad at t = 0 \(the initial state\)"):
+        loop.torque(0.0, np.array([1.3, 0.1, 0.0]), np.zeros(3))
+    loop.reset()
+    loop.torque(0.0, np.array([0.0, 0.1, 0.0]), np.zeros(3))  # within: no word
+    loop.torque(DT, np.array([1.3, 0.1, 0.0]), np.zeros(3))  # mid-run: the plant's to report
+    loop = ExternalLoop(controller, _within(), 1.0, beyond_limits=True)
+    with pytest.warns(BeyondLimitsWarning, match="'swing' range: 1.3 rad"):
+        loop.torque(0.0, np.array([1.3, 0.1, 0.0]), np.zeros(3))
+
+
+def test_the_cli_refuses_an_initial_offset_beyond_a_range(capsys):
+    args = ["run", "--robot", str(ARM), "--duration", "0.1", "--controller", "pd-gravity",
+            "--initial-offset", "0.5"]  # the slide (0..0.2 m) from its default 0.1 m to 0.6 m
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith("ftnn: error: the start leaves joint 'slide' range: 0.6 m > upper "
+                          "limit 0.2 m at t = 0 (the initial state)")
+    assert main([*args, "--beyond-limits"]) == 0
+    err = capsys.readouterr().err
+    assert "ftnn: warning: the start leaves joint 'slide' range: 0.6 m" in err
+    assert "(run anyway: beyond_limits)" in err
+
+
 # ------------------------------------------------------------------- the plant at a limit
 
 
