@@ -110,3 +110,28 @@ def test_the_paper_scenarios_keep_their_nominal_model():
     for controller in ("nnftc", "fidc", "ftc"):
         assert paper_scenario(controller).perturb == 0.0
     assert {f.name for f in dataclasses.fields(Scenario)} >= {"perturb", "controller"}
+
+
+def test_a_wrong_length_waypoint_names_the_file_the_key_and_the_row(tmp_path, capsys):
+    path = tmp_path / "wp.toml"
+    path.write_text('robot = "two_link_planar"\nduration = 0.1\n[reference]\ntype = "waypoints"\n'
+                    'times = [0.0, 1.0]\npositions = [[0.1, 0.2], [0.1, 0.2, 0.3]]\n')
+    said = (f"{path}: reference.positions row 2 of 2 has 3 values; two_link_planar has 2 joints "
+            "(")
+    with pytest.raises(ParameterError, match="^" + re.escape(said)):
+        build(Scenario.from_toml(path))
+    assert main(["run", "--scenario", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"ftnn: error: {said}") and err.count("\n") == 1, err
+    assert "give each waypoint one value per joint" in err
+    # given by the option, the option is named; from Python, the key alone
+    assert main(["run", "--scenario", str(path), "--reference-param",
+                 "positions=[[0.1], [0.2, 0.3]]"]) == 2
+    assert ("ftnn: error: reference.positions (--reference-param) row 1 of 2 has 1 value; "
+            "two_link_planar has 2 joints (") in capsys.readouterr().err
+    with pytest.raises(ParameterError, match=r"^reference\.positions row 1 of 2 has 3 values; "):
+        build(Scenario(robot="two_link_planar", reference={
+            "type": "waypoints", "times": [0.0, 1.0], "positions": [[0, 0, 0], [0, 0]]}))
+    setup = build(Scenario(robot="two_link_planar", reference={  # the right length builds
+        "type": "waypoints", "times": [0.0, 1.0], "positions": [[0.1, 0.2], [0.3, 0.4]]}))
+    np.testing.assert_allclose(setup.reference.evaluate(1.0)[0], [0.3, 0.4])
