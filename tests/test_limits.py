@@ -281,6 +281,16 @@ def test_external_loop_checks_its_first_measured_state(arm):
         loop.torque(0.0, np.array([1.3, 0.1, 0.0]), np.zeros(3))
 
 
+def test_a_blend_from_a_start_beyond_names_the_start_not_the_reference():
+    """A user reference is blended in from the start (0.5 s): the start is named, not the
+    blend that begins there."""
+    wp = {"type": "waypoints", "times": [0.0, 1.0], "positions": [[0.0, 0.1, 0.0], [0.2, 0.1, 0.0]]}
+    s = Scenario(robot=str(ARM), duration=0.1, reference=wp, initial_offset=0.5)
+    assert s.blend_time() > 0
+    with pytest.raises(ReferenceLimitError, match=r"^the start leaves joint 'slide' range: 0\.6 m"):
+        run(s)
+
+
 def test_the_cli_refuses_an_initial_offset_beyond_a_range(capsys):
     args = ["run", "--robot", str(ARM), "--duration", "0.1", "--controller", "pd-gravity",
             "--initial-offset", "0.5"]  # the slide (0..0.2 m) from its default 0.1 m to 0.6 m

@@ -353,8 +353,9 @@ def simulate(
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
     check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
     bounds = plant_bounds(plant)
-    check_reference(reference, n, control_dt, bounds, beyond_limits=beyond_limits)
+    # the start first: a blend from it (a scenario's) would otherwise be named as the reference
     check_start(space.coordinates(q), v, bounds, beyond_limits=beyond_limits)
+    check_reference(reference, n, control_dt, bounds, beyond_limits=beyond_limits)
     if hasattr(controller, "plan"):  # a duck-typed controller may have none
         controller.plan(reference, duration)
     controller.reset()
@@ -459,8 +460,9 @@ def simulate_batch(
         raise ParameterError(f"q0 must have shape ({batch}, {space.nq}) and v0 ({batch}, "
                              f"{space.nv}), got {q.shape}, {v.shape}")
     bounds = plant_bounds(plants[0])
-    check_reference(reference, n, control_dt, bounds, beyond_limits=beyond_limits)
+    # the start first: a blend from it (a scenario's) would otherwise be named as the reference
     check_start(space.coordinates(q), v, bounds, beyond_limits=beyond_limits)
+    check_reference(reference, n, control_dt, bounds, beyond_limits=beyond_limits)
     for c in controllers:
         c.plan(reference, duration)
         c.reset()

@@ -91,9 +91,9 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     and the rest are split into jobs as the store's ``layout`` says. A job whose worker dies
     twice gives ``failed`` rows (see :func:`run_jobs`). The warnings of the runs are said once
     for the whole sweep, when it ends (each kind of run outcome in one line per controller,
-    counted over all its runs: :class:`Said`), not once per job or per worker. An interrupt (Ctrl-C, or SIGTERM
-    inside :func:`stop_on_signals`) stops the workers and returns what finished, with
-    ``interrupted`` set.
+    counted over all its runs: :class:`Said`), not once per job or per worker. An interrupt
+    (Ctrl-C, or SIGTERM inside :func:`stop_on_signals`) stops the workers and returns what
+    finished, with ``interrupted`` set.
 
     ``progress(control steps done, in all)``, summed over the runs, is called as they advance
     (e.g. a progress bar's callback, :class:`ftnn.progress.Bars`). The kernels run compiled
