@@ -39,9 +39,12 @@ def _scara_run(plant_of, **kw):
 
 
 def _parts(line):
-    """{joint: (peak, unit, limit, seconds)} of an effort warning's line."""
-    return {m[0]: (float(m[1]), m[2], float(m[3]), float(m[4])) for m in re.findall(
-        r"(\w+) ([\d.e+]+) (N·m|N) \(limit ([\d.e+]+), ([\d.e+]+) s\)", line)}
+    """{joint: (peak, unit, limit, seconds)} of an effort warning's line; the limit is said
+    in the peak's unit."""
+    found = re.findall(r"(\w+) ([\d.e+]+) (N·m|N) \(limit ([\d.e+]+) (N·m|N), beyond it for "
+                       r"([\d.e+]+) s\)", line)
+    assert all(m[2] == m[4] for m in found), line
+    return {m[0]: (float(m[1]), m[2], float(m[3]), float(m[5])) for m in found}
 
 
 @pytest.mark.parametrize("plant_of", [

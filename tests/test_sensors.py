@@ -187,7 +187,7 @@ def test_a_command_beyond_the_urdf_limit_warns_once_listing_the_joints_and_the_j
     assert len(lines) == 1 and len(rep) > 1  # one line for the run, listing every joint
     assert f"at {len(rep)} joints: " in lines[0]
     for r in rep:
-        assert (f"{r['joint']} {r['peak']:.4g} N·m (limit {r['limit']:.4g}, "
+        assert (f"{r['joint']} {r['peak']:.4g} N·m (limit {r['limit']:.4g} N·m, beyond it for "
                 f"{r['time_beyond_s']:.4g} s)") in lines[0]
     assert all(line in out["warnings"] for line in (x.removeprefix("ftnn: warning: ")
                                                      for x in lines))

@@ -58,6 +58,10 @@ class RunComparison:
                          "duration_s": res.duration, "message": res.message})
         return rows
 
+    def windows(self) -> list[float]:
+        """Where each run's RMS error window starts [s]: ``settle``, at most half the run."""
+        return [metrics.settle_window(res.duration, self.settle) for res in self.runs.values()]
+
     @property
     def units(self) -> JointUnits:
         """The units of the runs' joints (the first run's provenance, :mod:`ftnn.units`)."""
@@ -72,7 +76,7 @@ class RunComparison:
 
         rows = self.rows() if rows is None else rows
         table = compare_table(f"saved runs of robot {self.robot}: {len(rows)} runs; "
-                              + sums_heading(self.units), rows, self.settle, self.units)
+                              + sums_heading(self.units), rows, self.windows(), self.units)
         legend = ["", "runs:"]
         for r, res in zip(rows, self.runs.values()):
             origin = [r["run_controller"], ", ".join(provenance_parts(res)),

@@ -71,13 +71,16 @@ def model_limits(plant: Any) -> np.ndarray | None:
 def describe_excess(report: list[dict[str, Any]], controller: str,
                     units: Sequence[str] | None = None,
                     names: Sequence[str] | None = None) -> str:
-    """One line for an :func:`excess` report: every joint beyond, its peak, limit and time.
+    """One line for an :func:`excess` report: every joint beyond, its peak and limit (in the
+    joint's unit) and how long it was beyond, e.g. ``x 142.6 N (limit 100 N, beyond it for
+    0.031 s)``.
 
     ``units`` (nv,) and ``names`` (nv,) give each joint's effort unit (default N·m).
     """
     unit = dict(zip(names or (), units or ()))
     parts = [f"{r['joint']} {r['peak']:.4g} {unit.get(r['joint'], 'N·m')} (limit "
-             f"{r['limit']:.4g}, {r['time_beyond_s']:.4g} s)" for r in report]
+             f"{r['limit']:.4g} {unit.get(r['joint'], 'N·m')}, beyond it for "
+             f"{r['time_beyond_s']:.4g} s)" for r in report]
     joints = "1 joint" if len(report) == 1 else f"{len(report)} joints"
     return (f"{controller} commanded beyond the URDF effort limit at {joints}: "
             f"{', '.join(parts)}; the plant applied it unclipped (add --saturate to clip at the "

@@ -24,7 +24,7 @@ import numpy as np
 from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
 from .references.task_metrics import task_summary
-from .units import METRIC_UNITS, JointUnits, compact
+from .units import KIND, METRIC_UNITS, JointUnits, compact
 from .validation import strict_keywords
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
@@ -159,31 +159,69 @@ def residual_window(result: SimulationResult, last: float = 2.0) -> float:
     return min(last, 0.5 * result.duration)
 
 
-def network_residual(result: SimulationResult, last: float = 2.0,
-                     ) -> tuple[np.ndarray, float] | None:
-    """How much of the lumped uncertainty the network leaves: ``RMS(w − ŵ)/RMS(w)``.
-
-    Over the last ``last`` seconds (at most the second half of the run); per joint (nv,) and
-    over all joints together (the RMS of the whole vectors). 0 is a perfect estimate, 1 is no
-    better than ŵ = 0, above 1 worse. NaN where there is no uncertainty to learn: RMS(w) at most
-    :data:`NO_UNCERTAINTY` times the RMS of the commanded acceleration, or at most
-    :data:`NO_UNCERTAINTY_FLOOR` (an exact nominal model without friction or disturbance leaves
-    only round-off in w, also while a set-point is held). None for a run without both
-    ``w`` and ``w_hat`` diagnostics (not NNFTC).
+def _residual_terms(result: SimulationResult, last: float,
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``w``, ``w − ŵ`` and the commanded acceleration over :func:`residual_window`
+    (each (K, nv)), or None for a run without the network's diagnostics.
     """
     d = result.diagnostics
     if "w" not in d or "w_hat" not in d or result.steps < 1:
         return None
     window = residual_window(result, last)
     k = result.t >= result.t[-1] - window - 1e-12
-    w, r = d["w"][k], d["w"][k] - d["w_hat"][k]
-    scale = float(np.sqrt(np.mean(d["a_cmd"][k] ** 2))) if "a_cmd" in d else 0.0
-    floor = max(NO_UNCERTAINTY * scale, NO_UNCERTAINTY_FLOOR) ** 2
-    w2, w2_all = np.mean(w**2, axis=0), float(np.mean(w**2))
+    a = d["a_cmd"][k] if "a_cmd" in d else np.zeros_like(d["w"][k])
+    return d["w"][k], d["w"][k] - d["w_hat"][k], a
+
+
+def _floor(a: np.ndarray) -> float:
+    """The mean square of w [(rad/s²)² or (m/s²)²] at most which there is nothing to learn."""
+    return max(NO_UNCERTAINTY * float(np.sqrt(np.mean(a**2))), NO_UNCERTAINTY_FLOOR) ** 2
+
+
+def _ratio(w: np.ndarray, r: np.ndarray, a: np.ndarray) -> float:
+    """``RMS(r)/RMS(w)`` over every sample and column together; NaN at most :func:`_floor`."""
+    w2 = float(np.mean(w**2))
+    return float(np.sqrt(np.mean(r**2) / w2)) if w2 > _floor(a) else float("nan")
+
+
+def network_residual(result: SimulationResult, last: float = 2.0,
+                     ) -> tuple[np.ndarray, float] | None:
+    """How much of the lumped uncertainty the network leaves: ``RMS(w − ŵ)/RMS(w)``.
+
+    Over the last ``last`` seconds (at most the second half of the run); per joint (nv,) and
+    over all joints together (the RMS of the whole vectors: a figure of one unit only on a
+    robot whose joints share one; per unit :func:`network_residual_by_unit`). 0 is a perfect
+    estimate, 1 is no better than ŵ = 0, above 1 worse. NaN where there is no uncertainty to
+    learn: RMS(w) at most :data:`NO_UNCERTAINTY` times the RMS of the commanded acceleration,
+    or at most :data:`NO_UNCERTAINTY_FLOOR` (an exact nominal model without friction or
+    disturbance leaves only round-off in w, also while a set-point is held). None for a run
+    without both ``w`` and ``w_hat`` diagnostics (not NNFTC).
+    """
+    terms = _residual_terms(result, last)
+    if terms is None:
+        return None
+    w, r, a = terms
+    floor = _floor(a)
+    w2 = np.mean(w**2, axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         per_joint = np.where(w2 > floor, np.sqrt(np.mean(r**2, axis=0) / w2), np.nan)
-        whole = float(np.sqrt(np.mean(r**2) / w2_all)) if w2_all > floor else float("nan")
-    return per_joint, whole
+    return per_joint, _ratio(w, r, a)
+
+
+def network_residual_by_unit(result: SimulationResult, units: JointUnits | None = None,
+                             last: float = 2.0) -> dict[str, float] | None:
+    """:func:`network_residual`'s ratio over all joints, per unit: position unit (``"m"``,
+    ``"rad"``) → ``RMS(w − ŵ)/RMS(w)`` over the joints of that unit (``units``, default the
+    result's :meth:`~ftnn.units.JointUnits.of_result`), so that no RMS mixes m/s² with rad/s²;
+    one entry, equal to the whole ratio, on a robot whose joints share one unit. None where
+    :func:`network_residual` is.
+    """
+    terms = _residual_terms(result, last)
+    if terms is None:
+        return None
+    w, r, a = terms
+    units = JointUnits.of_result(result) if units is None else units
+    return {u: _ratio(w[:, idx], r[:, idx], a[:, idx]) for u, idx in units.groups().items()}
 
 
 #: Relative size of w (to the commanded acceleration) below which a run has nothing to learn.
@@ -230,8 +268,9 @@ class Summary(dict[str, Any]):
     ``max_torque`` [N·m] (applied); these are the units of a revolute joint, a prismatic
     joint's are in m and N (``units``: the :class:`~ftnn.units.JointUnits`,
     :meth:`unit_lists`). For NNFTC only (not keys otherwise; the attributes are then
-    None): ``residual_ratio`` per joint, ``residual_ratio_all`` and ``residual_window_s`` [s]
-    (:func:`network_residual`). Always ``sensors`` (the measurement model, one line) and
+    None): ``residual_ratio`` per joint, ``residual_window_s`` [s] and, on a robot whose joints
+    share one unit, ``residual_ratio_all`` (:func:`network_residual`), on one mixing units
+    ``residual_ratio_by_unit`` instead (position unit → ratio, :func:`network_residual_by_unit`). Always ``sensors`` (the measurement model, one line) and
     ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints and ``units``
     gives their units (neither is a key).
     """
@@ -249,6 +288,7 @@ class Summary(dict[str, Any]):
     max_torque: _Index[list[float]] = _Index()
     residual_ratio: _Index[list[float] | None] = _Index()
     residual_ratio_all: _Index[float | None] = _Index()
+    residual_ratio_by_unit: _Index[dict[str, float] | None] = _Index()
     residual_window_s: _Index[float | None] = _Index()
     sensors: _Index[str] = _Index()
     effort_excess: _Index[list[dict[str, Any]]] = _Index()
@@ -284,6 +324,9 @@ class Summary(dict[str, Any]):
         if "residual_ratio_all" in self:
             lines.append(f"  residual_ratio_all {self['residual_ratio_all']:.4g} over the last "
                          f"{self['residual_window_s']:g} s")
+        for u, ratio in (self.get("residual_ratio_by_unit") or {}).items():
+            lines.append(f"  residual_ratio over the {KIND[u]} joints {ratio:.4g} over the last "
+                         f"{self['residual_window_s']:g} s")
         lines.extend(f"  effort limit passed: {e}" for e in self.get("effort_excess", ()))
         return "\n".join(lines)
 
@@ -299,8 +342,8 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     Returns:
         :class:`Summary`: iae, itae, isv (+ sample sums), rms_error, max_error, settling_time,
         chattering, max_torque; for NNFTC also ``residual_ratio`` per joint,
-        ``residual_ratio_all`` and its window ``residual_window_s``, see
-        :func:`network_residual`; always ``sensors`` and ``effort_excess``: the joints whose
+        ``residual_ratio_all`` (``residual_ratio_by_unit`` on a robot mixing units) and its
+        window ``residual_window_s``, see :func:`network_residual`; always ``sensors`` and ``effort_excess``: the joints whose
         commanded torque passed the run's ``effort_limit``, each
         ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`); for a
         task-space reference ``task``: the frame's ``position_error_rms``,
@@ -323,7 +366,11 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     residual = network_residual(result)
     if residual is not None:
         lists["residual_ratio"] = [float(x) for x in residual[0]]
-        lists["residual_ratio_all"] = residual[1]
+        units = JointUnits.of_result(result)
+        if units.uniform:
+            lists["residual_ratio_all"] = residual[1]
+        else:
+            lists["residual_ratio_by_unit"] = network_residual_by_unit(result, units)
         lists["residual_window_s"] = residual_window(result)
     lists["sensors"] = result.sensors
     lists["effort_excess"] = result.effort_excess

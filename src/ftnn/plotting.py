@@ -14,7 +14,7 @@ import numpy as np
 
 from .io import atomic_write
 from .simulation import SimulationResult
-from .units import JointUnits
+from .units import KIND, JointUnits
 
 
 def _plt() -> Any:
@@ -159,13 +159,17 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
     ax.set_ylabel("‖θ̂‖_F")
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("t [s]")
-    from .metrics import network_residual, residual_window
+    from .metrics import network_residual_by_unit, residual_window
 
-    residual = network_residual(result)
+    residual = network_residual_by_unit(result)
     window = f"last {residual_window(result):g} s" if residual else ""
     ratio = ("" if residual is None else f", nothing to learn ({window}: w is round-off)"
-             if not np.isfinite(residual[1])
-             else f", RMS(w − ŵ)/RMS(w) = {residual[1]:.3g} ({window})")
+             if not any(np.isfinite(r) for r in residual.values())
+             else f", RMS(w − ŵ)/RMS(w) = {next(iter(residual.values())):.3g} ({window})"
+             if len(residual) == 1
+             else ", RMS(w − ŵ)/RMS(w) = " + ", ".join(
+                 (f"{r:.3g}" if np.isfinite(r) else "nothing to learn") + f" {KIND[u]}"
+                 for u, r in residual.items()) + f" ({window})")
     # title 0.1 in below the top edge, the legend 0.4 in below it, the panels from 0.9 in
     fig.suptitle(title or f"{result.robot} {label or result.controller}: network estimate{ratio}",
                  fontsize=10, y=1.0 - 0.1 / height, va="top")

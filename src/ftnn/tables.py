@@ -40,14 +40,28 @@ def format_gain(value: Any) -> str:
 
 
 def residual_line(m: Mapping[str, Any]) -> str:
-    """What the network learned, from a summary's ``residual_ratio_all`` (nnftc runs)."""
+    """What the network learned, from a summary's ``residual_ratio_all``, or on a robot mixing
+    units its ``residual_ratio_by_unit`` (one ratio per kind of joint; nnftc runs).
+    """
+    window = m["residual_window_s"]
+    by_unit = m.get("residual_ratio_by_unit")
+    if by_unit:
+        said = [f"{_ratio_words(r)} over the {KIND[u]} joints" for u, r in by_unit.items()]
+        return (f"network: RMS(w − ŵ)/RMS(w) = {', '.join(said)}, over the last {window:g} s "
+                "(0: the lumped uncertainty w of eq. 45 estimated exactly, 1: ŵ no better "
+                "than 0, above 1: worse; never one RMS across units)")
     ratio = m["residual_ratio_all"]
     if ratio is None or not np.isfinite(ratio):
-        return (f"network: no uncertainty to learn over the last {m['residual_window_s']:g} s "
+        return (f"network: no uncertainty to learn over the last {window:g} s "
                 "(w of eq. 45 is round-off: the nominal model matches the plant)")
     return (f"network: RMS(w − ŵ)/RMS(w) = {ratio:.3g} over the last "
-            f"{m['residual_window_s']:g} s (0: the lumped uncertainty w of eq. 45 estimated "
+            f"{window:g} s (0: the lumped uncertainty w of eq. 45 estimated "
             "exactly, 1: ŵ no better than 0, above 1: worse)")
+
+
+def _ratio_words(ratio: float | None) -> str:
+    """One residual ratio: ``0.42``, or ``nothing to learn`` (NaN, or None from JSON)."""
+    return "nothing to learn" if ratio is None or not np.isfinite(ratio) else f"{ratio:.3g}"
 
 
 def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float,
@@ -96,8 +110,8 @@ def settling_line(finite_time: Mapping[str, Any], units: JointUnits | None = Non
             f"{when(finite_time['settling_z_s'])}")
 
 
-def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float,
-                  units: JointUnits | None = None) -> str:
+def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
+                  settle: float | Sequence[float], units: JointUnits | None = None) -> str:
     """``ftnn compare``'s text: the ``heading`` line, one row per controller of sums over the
     joints (a failed run shows its status and dashes), the network lines, the task-space
     section of the rows with ``metrics["task"]`` (:func:`ftnn.task_report.task_section`), then
@@ -105,24 +119,26 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
 
     Each row: ``controller`` (label), ``status`` ("ok" or why not), ``metrics``
     (:func:`ftnn.metrics.summary`, empty if failed), ``us_per_step``, and optionally
-    ``bandwidth`` [rad/s] and ``gains`` (:func:`controller_gains`). ``settle`` [s] starts the
-    RMS error window. ``units`` (default: every joint revolute) gives the headers' units; on a
+    ``bandwidth`` [rad/s] and ``gains`` (:func:`controller_gains`). ``settle`` [s] is where the
+    RMS error window actually started (:func:`ftnn.metrics.settle_window`: at most half a
+    run), one for all rows or one per row (saved runs of different lengths: their range). ``units`` (default: every joint revolute) gives the headers' units; on a
     robot mixing units, nothing of two units is summed: each controller has a row per unit
     (:func:`sums_by_unit`), its cells with their units.
     """
     nv = next((len(r["metrics"]["iae"]) for r in rows if r["status"] == "ok"), 0)
     units = JointUnits(position=("rad",) * nv) if units is None else units
+    after = _window_words(settle)
     if units.uniform:
         one = METRIC_UNITS[units.position[0] if units.position else "rad"]
         lines = [heading,
                  f"| controller | status | IAE [{one['iae']}] | ITAE [{one['itae']}] | ISV "
-                 f"[{compact(one['isv'])}] | RMS e after {settle:g} s [{one['rms_error']}] | "
+                 f"[{compact(one['isv'])}] | RMS e after {after} [{one['rms_error']}] | "
                  f"chattering [{one['chattering']}] | max abs τ [{one['max_torque']}] | "
                  "µs/step |",
                  "|---|---|---|---|---|---|---|---|---|"]
     else:
         lines = [heading,
-                 f"| controller | status | joints | IAE | ITAE | ISV | RMS e after {settle:g} s | "
+                 f"| controller | status | joints | IAE | ITAE | ISV | RMS e after {after} | "
                  "chattering | max abs τ | µs/step |", "|---|---|---|---|---|---|---|---|---|---|"]
     names = next((getattr(r["metrics"], "joints", None) for r in rows if r["status"] == "ok"),
                  None)
@@ -145,7 +161,7 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
             lines.append(f"| {r['controller']} | ok | {KIND[unit]}{joints} | "
                          + " | ".join(said) + f" | {r['us_per_step']:.0f} |")
     lines += [f"{r['controller']} {residual_line(r['metrics'])}" for r in rows
-              if "residual_ratio_all" in r["metrics"]]
+              if "residual_ratio" in r["metrics"]]
     lines += task_section([{"label": r["controller"], **r["metrics"]["task"]} for r in rows
                            if r["status"] == "ok" and r["metrics"].get("task")])
     if any("bandwidth" in r for r in rows):
@@ -156,6 +172,14 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
             gains = "; ".join(f"{k} = {format_gain(v)}" for k, v in r["gains"].items()) or "–"
             lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
     return "\n".join(lines)
+
+
+def _window_words(settle: float | Sequence[float]) -> str:
+    """Where the RMS error windows started: ``1 s``, or ``0.5–1 s`` for windows that differ."""
+    windows = sorted({float(w) for w in np.atleast_1d(np.asarray(settle, dtype=float))})
+    if len(windows) <= 1:
+        return f"{windows[0] if windows else 0.0:g} s"
+    return f"{windows[0]:g}–{windows[-1]:g} s"
 
 
 def sums_heading(units: JointUnits) -> str:

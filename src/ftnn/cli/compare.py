@@ -38,7 +38,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--controllers", default=None,
                    help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
     p.add_argument("--settle", type=float, default=1.0,
-                   help="RMS error window starts here [s] (default 1)")
+                   help="RMS error window starts here [s] (default 1; at most half the run)")
     p.add_argument("--out", metavar="DIR",
                    help="write the summary with the effective gains (summary.md), the "
                         "per-joint table (table.md, table.csv) and the figures (error, "
@@ -142,10 +142,11 @@ def _live(args: argparse.Namespace) -> int:
                              metrics.SUMMARY_UNITS)}))
         return status
     units = JointUnits.of_model(setup.robot.model)
+    window = metrics.settle_window(s.duration, args.settle)  # what the rows' RMS e started at
     text = compare_table(
         f"robot {s.robot}, {setup.plant.describe()}, {scenario_words(s, units)}, "
         f"{s.sensor_model().describe(units.position)}; " + sums_heading(units),
-        rows, args.settle, units)
+        rows, window, units)
     if s.plant != DEFAULT_PLANT:
         text += "\n\n" + _plant_note(scenarios, rows, args.settle)
     print(text)
@@ -172,6 +173,7 @@ def _plant_note(scenarios: list[Scenario], rows: list[dict[str, Any]], settle: f
 
     parts = []
     units = JointUnits(position=("rad",))
+    window = metrics.settle_window(scenarios[0].duration, settle)
     for s, row in zip(scenarios, rows):
         if row["status"] != "ok":
             continue
@@ -192,5 +194,5 @@ def _plant_note(scenarios: list[Scenario], rows: list[dict[str, Any]], settle: f
         parts.append(f"{row['controller']} {', '.join(said)}")
     unit = "" if not parts or not units.uniform else f" [{units.position[0]}]"
     return (f"On ftnn's own plant ({DEFAULT_PLANT}) the same scenarios give RMS e after "
-            f"{settle:g} s{unit}: " + ", ".join(parts) + " (docs/external_loop.md lists where "
+            f"{window:g} s{unit}: " + ", ".join(parts) + " (docs/external_loop.md lists where "
             "the plants differ)")

@@ -149,7 +149,7 @@ def command(args: argparse.Namespace) -> int:
         if result.sensors != "exact sensing":
             print(f"sensors: {result.sensors}")
         print(run_table(result, m, settle))
-        if "residual_ratio_all" in m:
+        if "residual_ratio" in m:
             print(residual_line(m))
         if finite_time is not None:
             print(settling_line(finite_time, m.units))
