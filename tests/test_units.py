@@ -70,9 +70,9 @@ def test_every_metric_unit_is_its_formula_of_position_and_effort():
     """Each index's unit from its definition (eqs. 48-50, ...), for both kinds of joint."""
     for p, f in (("rad", "N·m"), ("m", "N")):
         u = METRIC_UNITS[p]
-        sq = "N²·m²" if f == "N·m" else "N²"
+        sq = "N²m²" if f == "N·m" else "N²"
         expected = {"position": p, "velocity": f"{p}/s", "acceleration": f"{p}/s²", "effort": f,
-                    "iae": f"{p}·s", "itae": f"{p}·s²", "isv": f"{sq}·s", "iae_sum": p,
+                    "iae": f"{p}·s", "itae": f"{p}·s²", "isv": f"{sq}s", "iae_sum": p,
                     "itae_sum": f"{p}·s", "isv_sum": sq, "rms_error": p, "max_error": p,
                     "settling_time": "s", "chattering": f"{f}/s", "max_torque": f,
                     "residual_ratio": "1"}
@@ -95,12 +95,12 @@ def test_run_json_units_and_table_per_unit(capsys):
     assert sorted(out["units"]) == sorted(per_joint)
     assert out["units"]["rms_error"] == POSITION
     assert out["units"]["max_torque"] == ["N", "N·m", "N", "N·m"]
-    assert out["units"]["isv"] == ["N²·s", "N²·m²·s", "N²·s", "N²·m²·s"]
+    assert out["units"]["isv"] == ["N²s", "N²m²s", "N²s", "N²m²s"]
     assert main(["run", *SHORT, "--controller", "pd-gravity"]) == 0
     text = capsys.readouterr().out
     lines = text.splitlines()
     assert "scenario: perturb 0.2 (seed 0), friction urdf, disturbance sine (amplitude 0.5 " \
-           "N or N·m by joint type), 0.3 s" in lines
+           "N or N·m by joint type, omega 10 rad/s), 0.3 s" in lines
     assert "{" not in text
     head = next(i for i, line in enumerate(lines) if line.startswith("joint "))
     # each group's unit line, then its joints
@@ -124,7 +124,8 @@ def test_compare_sums_per_unit_never_across(capsys, tmp_path, axis_labels):
     assert main([*argv, "--out", str(tmp_path / "out")]) == 0
     text = capsys.readouterr().out
     heading, header, _, *rows = text.splitlines()[:7]
-    assert "disturbance sine (amplitude 0.5 N or N·m by joint type)" in heading and "{" not in heading
+    assert ("disturbance sine (amplitude 0.5 N or N·m by joint type, omega 10 rad/s)" in heading
+            and "{" not in heading)
     assert heading.endswith("sums over the joints of each unit (prismatic in m and revolute "
                             "in rad), never across units")
     assert "[" not in header  # no single unit heads a column of two kinds of joint
@@ -237,8 +238,34 @@ def test_scenario_words():
     assert scenario_words(Scenario(robot="two_link_planar"), units).startswith(
         "perturb 0.2 (seed 0), ")  # the default: a nominal model 20 % off
     noise = Scenario(robot="two_link_planar", disturbance={"type": "noise", "std": 0.1})
-    assert "disturbance noise (std 0.1 N or N·m by joint type)" in scenario_words(
+    assert "disturbance noise (std 0.1 N or N·m by joint type, cutoff_hz 5 Hz)" in scenario_words(
         noise, JointUnits(position=("m", "rad")))
+
+
+def test_scenario_words_say_every_setting_that_is_not_the_default():
+    """The reviewer's header: a step disturbance left at its defaults, explicit Coulomb
+    friction, saturation and a controller parameter are each said, in the joints' units."""
+    from ftnn.disturbances import StepDisturbance
+
+    mixed = JointUnits(position=("m", "rad"))
+    s = Scenario(robot="two_link_planar", friction="explicit", coulomb=0.5,
+                 disturbance={"type": "step"}, saturate=True, controller_params={"k3": 5},
+                 position_limits="stop", initial_offset=0.05, duration=1)
+    words = scenario_words(s, mixed)
+    assert words == ("perturb 0.2 (seed 0), friction explicit (viscous from the URDF, coulomb 0.5 "
+                     "N or N·m by joint type), disturbance step (amplitude 0.1 N or N·m by joint "
+                     f"type, t_start {StepDisturbance.t_start:g} s), controller k3 = 5, effort "
+                     "clipped at the URDF limits, initial offset 0.05 m or rad by joint type, "
+                     "position limits stop, 1 s")
+    viscous = scenario_words(s.replace(viscous=[0.1, 0.2], coulomb=None, saturate=False,
+                                       controller_params={}, position_limits="warn",
+                                       initial_offset=None, disturbance={"type": "none"}), mixed)
+    assert viscous == ("perturb 0.2 (seed 0), friction explicit (viscous [0.1, 0.2] N·s/m or "
+                       "N·m·s/rad by joint type, coulomb from the URDF), no disturbance, 1 s")
+    assert "N·m·s/rad" in scenario_words(s.replace(viscous=0.1), JointUnits(position=("rad",) * 2))
+    # the defaults say nothing more
+    plain = scenario_words(Scenario(robot="two_link_planar"), JointUnits(position=("rad",) * 2))
+    assert plain == "perturb 0.2 (seed 0), friction urdf, no disturbance, 5 s"
 
 
 def _rows(values):
@@ -288,7 +315,7 @@ def test_sweep_of_a_mixed_robot_is_per_unit(tmp_path, capsys, axis_labels):
     assert not re.search(r"\| iae \[", text) and "amplitude [N or N·m]" in text
     data = json.loads((out / "sweep.json").read_text())
     assert data["units"]["max_torque_prismatic"] == "N"
-    assert data["units"]["isv_revolute"] == "N²·m²·s"
+    assert data["units"]["isv_revolute"] == "N²m²s"
     assert "iae" not in data["runs"][0] and "iae_prismatic" in data["runs"][0]
     header = (out / "runs.csv").read_text().splitlines()[0].split(",")
     assert "rms_error_prismatic" in header and "rms_error" not in header

@@ -11,7 +11,7 @@ Per joint (arrays of shape (nv,)):
   (total variation of τ per second of run, N·m/s).
 
 Units are given for a revolute joint (rad, N·m); a prismatic joint's indices are in m and N
-instead (m·s, N²·s, ...: :mod:`ftnn.units`). No function here adds two joints together.
+instead (m·s, N²s, ...: :mod:`ftnn.units`). No function here adds two joints together.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 from .controllers.finite_time import settling_time_bound
 from .errors import ParameterError
 from .references.task_metrics import task_summary
-from .units import KIND, METRIC_UNITS, JointUnits, compact
+from .units import KIND, METRIC_UNITS, JointUnits
 from .validation import strict_keywords
 
 if TYPE_CHECKING:  # metrics are pure functions of a result: no run-time import of the loop
@@ -72,7 +72,7 @@ def itae(result: Trace) -> np.ndarray:
 
 
 def isv(result: Trace) -> np.ndarray:
-    """∫ u(t)² dt per joint [N²·m²·s], eq. (50), exact for the held torque."""
+    """∫ u(t)² dt per joint [N²m²s], eq. (50), exact for the held torque."""
     tau = result.tau_applied[:-1]
     return (tau**2).sum(axis=0) * result.control_dt
 
@@ -262,8 +262,8 @@ class Summary(dict[str, Any]):
     printed as a table (one row per index, one column per joint).
 
     Per joint, lists of ``nv`` floats: ``iae`` [rad·s] (eq. 48), ``itae`` [rad·s²] (eq. 49),
-    ``isv`` [N²·m²·s] (eq. 50), their sample sums ``iae_sum`` [rad], ``itae_sum`` [rad·s],
-    ``isv_sum`` [N²·m²] (:func:`sample_sums`), ``rms_error`` and ``max_error`` [rad] after the
+    ``isv`` [N²m²s] (eq. 50), their sample sums ``iae_sum`` [rad], ``itae_sum`` [rad·s],
+    ``isv_sum`` [N²m²] (:func:`sample_sums`), ``rms_error`` and ``max_error`` [rad] after the
     settling window, ``settling_time`` [s] (inf if never), ``chattering`` [N·m/s],
     ``max_torque`` [N·m] (applied); these are the units of a revolute joint, a prismatic
     joint's are in m and N (``units``: the :class:`~ftnn.units.JointUnits`,
@@ -315,11 +315,11 @@ class Summary(dict[str, Any]):
         for key, unit in SUMMARY_UNITS.items():
             if key in self and self[key] is not None:
                 if mixed:
-                    cells = (f"{v:.4g} {compact(u)}" for v, u in zip(self[key], self.units.of(key)))
+                    cells = (f"{v:.4g} {u}" for v, u in zip(self[key], self.units.of(key)))
                     lines.append(f"  {key:24s}" + "".join(f"{c:>{width}s}" for c in cells))
                     continue
                 if self.units.position and key in METRIC_UNITS["rad"]:
-                    unit = compact(self.units.of(key)[0])
+                    unit = self.units.of(key)[0]
                 lines.append(f"  {f'{key} [{unit}]':24s}" + "".join(f"{v:>{width}.4g}" for v in self[key]))
         if "residual_ratio_all" in self:
             lines.append(f"  residual_ratio_all {self['residual_ratio_all']:.4g} over the last "

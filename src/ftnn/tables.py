@@ -14,7 +14,7 @@ import numpy as np
 
 from .simulation import SimulationResult
 from .task_report import task_section
-from .units import KIND, METRIC_UNITS, JointUnits, compact
+from .units import KIND, METRIC_UNITS, JointUnits
 
 
 def controller_gains(controller: Any) -> dict[str, Any]:
@@ -78,7 +78,7 @@ def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float,
     lines = [f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
              f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}"]
     for unit, joints in groups.items():
-        heads = (f"[{compact(METRIC_UNITS[unit][k])}]" for k in _RUN_KEYS)
+        heads = (f"[{METRIC_UNITS[unit][k]}]" for k in _RUN_KEYS)
         lines.append(f"{labels[unit]:<{width}}  " + " ".join(f"{h:>10}" for h in heads))
         for i in joints:
             lines.append(f"{result.joint_names[i]:<{width}}  "
@@ -132,7 +132,7 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
         one = METRIC_UNITS[units.position[0] if units.position else "rad"]
         lines = [heading,
                  f"| controller | status | IAE [{one['iae']}] | ITAE [{one['itae']}] | ISV "
-                 f"[{compact(one['isv'])}] | RMS e after {after} [{one['rms_error']}] | "
+                 f"[{one['isv']}] | RMS e after {after} [{one['rms_error']}] | "
                  f"chattering [{one['chattering']}] | max abs τ [{one['max_torque']}] | "
                  "µs/step |",
                  "|---|---|---|---|---|---|---|---|---|"]
@@ -156,7 +156,7 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
                 lines.append(f"| {r['controller']} | ok | " + " | ".join(cells)
                              + f" | {r['us_per_step']:.0f} |")
                 continue
-            said = [f"{c} {compact(METRIC_UNITS[unit][k])}" for c, k in zip(cells, _SUM_KEYS)]
+            said = [f"{c} {METRIC_UNITS[unit][k]}" for c, k in zip(cells, _SUM_KEYS)]
             joints = _joint_list(names, units.groups()[unit])
             lines.append(f"| {r['controller']} | ok | {KIND[unit]}{joints} | "
                          + " | ".join(said) + f" | {r['us_per_step']:.0f} |")
@@ -218,39 +218,116 @@ def _joint_list(names: Sequence[str] | None, idx: Sequence[int]) -> str:
 #: The unit of each disturbance parameter, by kind: ``effort`` is the joint's (N·m or N).
 _PARAMETER_UNITS = {"amplitude": "effort", "std": "effort", "omega": "rad/s", "phase": "rad",
                     "t_start": "s", "cutoff_hz": "Hz"}
+#: The disturbance parameters said even when left at their defaults (what sizes and times it).
+_SAID_BY_DEFAULT = ("amplitude", "std", "omega", "t_start", "cutoff_hz")
+#: The unit of a joint's viscous friction coefficient, by position unit.
+_VISCOUS_UNITS = {"rad": "N·m·s/rad", "m": "N·s/m"}
 
 
 def scenario_words(scenario: Any, units: JointUnits | None = None) -> str:
     """A scenario in words, for the run and compare headers, e.g. ``perturb 0.3 (seed 0),
     friction urdf, disturbance sine (amplitude 0.5 N·m, omega 10 rad/s), 5 s``.
 
-    Only what the scenario sets is said (a disturbance's defaults are not repeated); an
-    effort parameter is in N·m, N, or both per joint type (``units``, default revolute).
+    Said: the perturbation, the friction (with explicit values), the disturbance with its
+    amplitude and timing (its defaults filled in), the reference type, then every other
+    setting that differs from its default (controller parameters, bandwidth, saturation, the
+    start, the nominal model, the periods, the position limits), then the duration. Sensors
+    and the plant are said beside it by the commands (they describe them). A quantity in
+    joint units is in N·m, N, or both per joint type (``units``, default revolute).
     """
     from .scenario.record import spec_type
 
     s = scenario
     units = JointUnits(position=("rad",)) if units is None else units
-    efforts = list(dict.fromkeys(units.of("effort")))
-    effort = efforts[0] if len(efforts) == 1 else " or ".join(efforts) + " by joint type"
     parts = [f"perturb {s.perturb:g}" + (f" (seed {s.seed})" if s.perturb else ""),
-             f"friction {s.friction}"]
+             _friction_words(s, units)]
     kind = spec_type("disturbance", s.disturbance)
     if kind == "none":
         parts.append("no disturbance")
     else:
         said = []
-        for key, value in s.disturbance.items():
-            if key == "type":
-                continue
+        for key, value in _disturbance_keys(kind, s.disturbance).items():
             unit = _PARAMETER_UNITS.get(key, "")
-            unit = effort if unit == "effort" else unit
+            unit = _unit_words(units, "effort") if unit == "effort" else unit
             said.append(f"{key} {_value_words(value)}" + (f" {unit}" if unit else ""))
         parts.append(f"disturbance {kind}" + (f" ({', '.join(said)})" if said else ""))
     if spec_type("reference", s.reference) != "default":
         parts.append(f"reference {spec_type('reference', s.reference)}")
+    parts += _setting_words(s, units)
     parts.append(f"{s.duration:g} s")
     return ", ".join(parts)
+
+
+def _unit_words(units: JointUnits, quantity: str) -> str:
+    """The unit of ``quantity`` on these joints: ``N·m``, or ``N or N·m by joint type``."""
+    said = list(dict.fromkeys(units.of(quantity)))
+    return said[0] if len(said) == 1 else " or ".join(said) + " by joint type"
+
+
+def _friction_words(s: Any, units: JointUnits) -> str:
+    """``friction urdf``, or explicit with its values: ``friction explicit (viscous 0.1
+    N·m·s/rad, coulomb from the URDF)``.
+    """
+    if s.friction != "explicit":
+        return f"friction {s.friction}"
+    viscous = list(dict.fromkeys(_VISCOUS_UNITS[u] for u in units.position))
+    unit = {"viscous": viscous[0] if len(viscous) == 1 else " or ".join(viscous)
+            + " by joint type", "coulomb": _unit_words(units, "effort")}
+    said = [f"{key} from the URDF" if value is None else f"{key} {_value_words(value)} {unit[key]}"
+            for key, value in (("viscous", s.viscous), ("coulomb", s.coulomb))]
+    return f"friction explicit ({', '.join(said)})"
+
+
+def _disturbance_keys(kind: str, spec: Mapping[str, Any]) -> dict[str, Any]:
+    """A disturbance's parameters as the run uses them: those given, and the defaults of
+    :data:`_SAID_BY_DEFAULT` (its size and timing) filled in from its factory.
+    """
+    import inspect
+
+    from .disturbances import DISTURBANCES
+
+    given = {k: v for k, v in spec.items() if k != "type"}
+    defaults = {name: p.default for name, p in inspect.signature(DISTURBANCES[kind]).parameters.items()
+                if p.kind is p.KEYWORD_ONLY and name in _SAID_BY_DEFAULT
+                and p.default is not p.empty}
+    return {**defaults, **given}
+
+
+def _setting_words(s: Any, units: JointUnits) -> list[str]:
+    """The scenario's other settings that differ from their defaults, each a few words."""
+    import dataclasses
+
+    default = {f.name: f.default for f in dataclasses.fields(s)}
+    out = []
+    if s.controller_params:
+        out.append("controller " + ", ".join(f"{k} = {_value_words(v)}"
+                                             for k, v in s.controller_params.items()))
+    if s.bandwidth is not None:
+        out.append(f"bandwidth {s.bandwidth:g} rad/s")
+    if s.saturate:
+        out.append("effort clipped at the URDF limits")
+    if s.initial_offset is not None:
+        out.append(f"initial offset {_value_words(s.initial_offset)} "
+                   f"{_unit_words(units, 'position')}")
+    if s.initial_velocity != default["initial_velocity"]:
+        out.append("initial velocity of the reference" if s.initial_velocity == "reference"
+                   else f"initial velocity {_value_words(s.initial_velocity)} "
+                        f"{_unit_words(units, 'velocity')}")
+    if s.blend is not None:
+        out.append(f"blend {s.blend:g} s")
+    if s.nominal_urdf is not None:
+        out.append(f"nominal model from {s.nominal_urdf}")
+    if s.nominal_friction != default["nominal_friction"]:
+        out.append(f"nominal friction {s.nominal_friction}")
+    if s.control_dt != default["control_dt"]:
+        out.append(f"control period {1e3 * s.control_dt:g} ms")
+    if s.physics_dt is not None:
+        out.append(f"physics step {1e3 * s.physics_dt:g} ms")
+    if s.position_limits != default["position_limits"]:
+        out.append(f"position limits {s.position_limits}")
+    if s.beyond_limits:
+        out.append("reference beyond the joint limits run anyway")
+    return out
 
 
 def _value_words(value: Any) -> str:

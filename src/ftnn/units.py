@@ -3,7 +3,8 @@
 A joint coordinate is an angle [rad] (revolute and continuous joints, and the rotations of
 spherical, planar or free joints) or a length [m] (prismatic joints, the translations of
 planar and free joints); its effort is then a torque [N·m] or a force [N], and every index of
-:mod:`ftnn.metrics` follows (IAE in rad·s or m·s, ISV in N²·m²·s or N²·s, ...).
+:mod:`ftnn.metrics` follows (IAE in rad·s or m·s, ISV in N²m²s or N²s, ...: a square is written without a dot after it, the form of the
+paper table and of every ftnn output).
 :class:`JointUnits` holds the position unit of each joint coordinate, decided once from the
 Pinocchio model, and derives the rest; nothing printed or stored adds quantities of two
 units: where a robot mixes them, :meth:`JointUnits.groups` splits the joints by unit and a sum
@@ -26,7 +27,7 @@ import pinocchio as pin
 from .errors import ParameterError
 from .validation import strict_keywords
 
-__all__ = ["KIND", "METRIC_UNITS", "JointUnits", "compact", "coordinate_units"]
+__all__ = ["KIND", "METRIC_UNITS", "JointUnits", "coordinate_units"]
 
 #: The kind of joint a position unit stands for (names of a group of joints).
 KIND = {"rad": "revolute", "m": "prismatic"}
@@ -35,12 +36,12 @@ KIND = {"rad": "revolute", "m": "prismatic"}
 #: acceleration, effort) and every per-joint index of :func:`ftnn.metrics.summary`.
 METRIC_UNITS: dict[str, dict[str, str]] = {
     "rad": {"position": "rad", "velocity": "rad/s", "acceleration": "rad/s²", "effort": "N·m",
-            "iae": "rad·s", "itae": "rad·s²", "isv": "N²·m²·s", "iae_sum": "rad",
-            "itae_sum": "rad·s", "isv_sum": "N²·m²", "rms_error": "rad", "max_error": "rad",
+            "iae": "rad·s", "itae": "rad·s²", "isv": "N²m²s", "iae_sum": "rad",
+            "itae_sum": "rad·s", "isv_sum": "N²m²", "rms_error": "rad", "max_error": "rad",
             "settling_time": "s", "chattering": "N·m/s", "max_torque": "N·m",
             "residual_ratio": "1"},
     "m": {"position": "m", "velocity": "m/s", "acceleration": "m/s²", "effort": "N",
-          "iae": "m·s", "itae": "m·s²", "isv": "N²·s", "iae_sum": "m", "itae_sum": "m·s",
+          "iae": "m·s", "itae": "m·s²", "isv": "N²s", "iae_sum": "m", "itae_sum": "m·s",
           "isv_sum": "N²", "rms_error": "m", "max_error": "m", "settling_time": "s",
           "chattering": "N/s", "max_torque": "N", "residual_ratio": "1"},
 }
@@ -65,11 +66,6 @@ def coordinate_units(model: pin.Model) -> tuple[str, ...]:
         lengths = joint.nv if name in _LINEAR else _MIXED.get(name, 0)
         units += ["m"] * lengths + ["rad"] * (joint.nv - lengths)
     return tuple(units)
-
-
-def compact(unit: str) -> str:
-    """A unit in the terminal tables' short form: no dot after a square (N²·m²·s → N²m²s)."""
-    return unit.replace("²·", "²")
 
 
 @strict_keywords

@@ -74,13 +74,16 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],
                    help="plant friction (default urdf; --viscous or --coulomb make it explicit)")
     p.add_argument("--viscous", type=float,
-                   help="viscous friction on every joint [N·m·s/rad] (Coulomb stays the URDF's)")
+                   help="viscous friction on every joint [N·m·s/rad; N·s/m on a prismatic joint] "
+                        "(Coulomb stays the URDF's)")
     p.add_argument("--coulomb", type=float,
-                   help="Coulomb friction on every joint [N·m] (viscous stays the URDF's)")
+                   help="Coulomb friction on every joint [N·m; N on a prismatic joint] (viscous "
+                        "stays the URDF's)")
     p.add_argument("--disturbance", choices=list(DISTURBANCES),
                    help="external torque disturbance τd(t) (default none)")
     p.add_argument("--disturbance-amplitude", type=float, default=None,
-                   help="amplitude (or noise std) of the disturbance [N·m] (default 0.1)")
+                   help="amplitude (or noise std) of the disturbance [N·m; N on a prismatic joint] "
+                        "(default 0.1)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits (a joint whose URDF effort is 0 "
                         "or absent is not clipped, and named in a warning)")
@@ -132,10 +135,12 @@ def lock_flags(p: argparse.ArgumentParser) -> None:
 #: The measurement model's flags (:mod:`ftnn.sensors`), one per part, each setting the key of
 #: the same name in the scenario's ``sensors`` table: (flag, dest = key, type, metavar, help).
 _SENSOR_FLAGS: tuple[tuple[str, str, Any, str | None, str], ...] = (
-    ("--encoder-resolution", "encoder_resolution", float, "RAD",
-     "encoder step the controller's positions are quantised to [rad] (default 0: exact)"),
+    ("--encoder-resolution", "encoder_resolution", float, "STEP",
+     "encoder step the controller's positions are quantised to [rad; m on a prismatic joint] "
+     "(default 0: exact)"),
     ("--position-noise", "position_noise", float, "STD",
-     "standard deviation of Gaussian noise on the measured positions [rad] (seeded by --seed)"),
+     "standard deviation of Gaussian noise on the measured positions [rad; m on a prismatic "
+     "joint] (seeded by --seed)"),
     ("--velocity", "velocity", str, None,
      "velocity the controller gets: the true one, the backward difference of the measured "
      "positions, or that difference low-passed at --velocity-cutoff (default exact)"),

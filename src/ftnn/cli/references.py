@@ -22,7 +22,7 @@ __all__ = ["mark_reference_params", "parse_value", "reference_changes", "referen
 
 def reference_flags(p: argparse.ArgumentParser) -> None:
     """``--reference TYPE``, ``--reference-param KEY=VALUE`` (repeatable), ``--blend S`` and
-    ``--initial-offset RAD``: each given overrides the scenario file's.
+    ``--initial-offset OFFSET``: each given overrides the scenario file's.
     """
     from ..trajectories import REFERENCES
 
@@ -35,9 +35,10 @@ def reference_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--blend", type=float, metavar="SECONDS",
                    help="blend the reference from the initial state into its path over SECONDS "
                         "(default 0.5 for waypoints, file and task space; 0 for the others)")
-    p.add_argument("--initial-offset", type=float, metavar="RAD",
-                   help="start every joint RAD off the reference (default 0.1 for the "
-                        "demonstration references, 0 for waypoints, file and task space)")
+    p.add_argument("--initial-offset", type=float, metavar="OFFSET",
+                   help="start every joint OFFSET off the reference [rad; m on a prismatic "
+                        "joint] (default 0.1 for the demonstration references, at most a "
+                        "quarter of a joint's range; 0 for waypoints, file and task space)")
 
 
 def reference_changes(args: argparse.Namespace, base: Scenario) -> dict[str, Any]:

@@ -46,7 +46,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    help=f"perturbation levels of the nominal inertias (default {DEFAULT_LEVELS})")
     p.add_argument("--disturbance-amplitude", default=None, metavar="A1,A2,...",
                    type=comma_type("--disturbance-amplitude", float, empty="value"),
-                   help="disturbance amplitudes (noise: std) [N·m] (default: the scenario's)")
+                   help="disturbance amplitudes (noise: std) [N·m; N on a prismatic joint] "
+                        "(default: the scenario's)")
     p.add_argument("--seed", type=int, help=argparse.SUPPRESS)
     p.add_argument("--engine", default="process", choices=list(ENGINES),
                    help="process: a local process pool (default); dask: dask.distributed "
