@@ -24,7 +24,10 @@ from ftnn.robot import load_robot
 from ftnn.scenario import Scenario
 from ftnn.sweep import summarize, summary_markdown
 from ftnn.tables import compare_table, scenario_words
+from ftnn.simulation import SimulationResult
 from ftnn.units import METRIC_UNITS, JointUnits, coordinate_units
+
+ftnn_load = SimulationResult.load
 
 pytestmark = pytest.mark.filterwarnings("ignore::ftnn.errors.EffortLimitWarning")
 
@@ -174,6 +177,82 @@ def test_network_figure_axes_in_each_joints_acceleration(capsys, tmp_path, axis_
     png = tmp_path / "net.png"
     assert main(["run", *SHORT, "--controller", "nnftc", "--network-plot", str(png)]) == 0
     assert axis_labels["net.png"][:4] == [f"{j}\n[{u}/s²]" for j, u in zip(JOINTS, POSITION)]
+
+
+def test_network_residual_is_given_per_unit_never_over_m_and_rad_together(
+        capsys, tmp_path, monkeypatch):
+    """RMS(w − ŵ)/RMS(w) over the joints of each unit (by hand from the saved run's w, ŵ), in
+    the JSON, the terminal line and the network figure's title; no ratio over all joints."""
+    run = tmp_path / "nn.npz"
+    titles = []
+    save = matplotlib.figure.Figure.savefig
+
+    def record(fig, *args, **kwargs):
+        titles.append(fig._suptitle.get_text())
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", record)
+    argv = ["run", *SHORT, "--controller", "nnftc", "--save", str(run)]
+    assert main([*argv, "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["metrics"]
+    assert "residual_ratio_all" not in m and sorted(m["residual_ratio_by_unit"]) == ["m", "rad"]
+    res = ftnn_load(run)
+    d, window = res.diagnostics, metrics.residual_window(res)
+    k = res.t >= res.t[-1] - window - 1e-12
+    r = d["w"][k] - d["w_hat"][k]
+    by_hand = {u: float(np.sqrt(np.mean(r[:, idx] ** 2) / np.mean(d["w"][k][:, idx] ** 2)))
+               for u, idx in (("m", LINEAR), ("rad", ANGULAR))}
+    for u in by_hand:
+        assert m["residual_ratio_by_unit"][u] == pytest.approx(by_hand[u], rel=1e-9)
+    # the units' ratios differ, so one over all joints would misstate at least one of them
+    assert abs(by_hand["m"] - by_hand["rad"]) > 0.1 * max(by_hand.values())
+    assert main([*argv, "--network-plot", str(tmp_path / "net.png")]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("network:"))
+    assert (f"= {by_hand['m']:.3g} over the prismatic joints, {by_hand['rad']:.3g} over the "
+            f"revolute joints, over the last {window:g} s") in line
+    assert titles[-1].endswith(f"RMS(w − ŵ)/RMS(w) = {by_hand['m']:.3g} prismatic, "
+                               f"{by_hand['rad']:.3g} revolute (last {window:g} s)")
+
+
+def test_network_residual_by_unit_by_hand():
+    """Per unit, the ratio over that unit's joints; one entry (the whole ratio) if uniform."""
+    class Result:
+        steps = 4
+        duration = 4.0
+        t = np.arange(5.0)
+        joint_names = ("x", "q", "z")
+        provenance = {"joint_units": ["m", "rad", "m"]}
+        diagnostics = {"w": np.array([[1.0, 2.0, 3.0]] * 5),
+                       "w_hat": np.array([[0.5, 2.0, 3.0]] * 5)}
+
+    by_unit = metrics.network_residual_by_unit(Result(), last=2.0)
+    assert by_unit == pytest.approx({"m": np.sqrt(0.25 / 10), "rad": 0.0})
+    _, whole = metrics.network_residual(Result(), last=2.0)
+    uniform = metrics.network_residual_by_unit(Result(), JointUnits(position=("rad",) * 3), 2.0)
+    assert uniform == {"rad": whole}
+
+
+def test_compare_heads_its_rms_column_with_the_window_used(capsys, tmp_path):
+    """--settle 1 on a 0.3 s run starts the window at 0.15 s (half the run): the header says so,
+    and the RMS in the row is that window's; saved runs of other lengths give the range."""
+    assert main(["compare", *SHORT, "--controllers", "pd-gravity", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["controllers"][0]["metrics"]
+    assert main(["compare", *SHORT, "--controllers", "pd-gravity"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "| RMS e after 0.15 s |" in lines[1] and "after 1 s" not in "\n".join(lines)
+    rms = float(_cells(lines[3])[6].split()[0])
+    assert rms == pytest.approx(np.sqrt(np.mean(np.square([m["rms_error"][i] for i in LINEAR]))),
+                                rel=5e-3)
+    assert main(["compare", *SHORT, "--controllers", "pd-gravity", "--settle", "0.1"]) == 0
+    assert "| RMS e after 0.1 s |" in capsys.readouterr().out.splitlines()[1]
+    files = []
+    for duration in ("0.3", "0.2"):
+        files.append(str(tmp_path / f"run{duration}.npz"))
+        assert main(["run", *SHORT, "--duration", duration, "--controller", "pd-gravity",
+                     "--save", files[-1], "--json"]) == 0
+    capsys.readouterr()
+    assert main(["compare", *files]) == 0
+    assert "| RMS e after 0.1–0.15 s |" in capsys.readouterr().out.splitlines()[1]
 
 
 def test_saved_runs_compare_per_unit(capsys, tmp_path):
