@@ -228,7 +228,8 @@ def test_cli_sweep_writes_tables_and_figure(tmp_path, capsys):
     assert meta["runs"] == 16 and len(meta["summary"]) == 8
     assert meta["modes"] == {"batched": 16}
     table = (out / "runs.csv").read_text().splitlines()
-    assert len(table) == 17 and table[0].startswith("index,controller,perturb,amplitude,seed")
+    assert len(table) == 17 and table[0].startswith("index,controller,perturb,amplitude [N·m],seed")
+    assert "rms_error [rad]" in table[0].split(",") and "isv [N²m²s]" in table[0].split(",")
     saved = json.loads((out / "sweep.json").read_text())
     assert [r["index"] for r in saved["runs"]] == list(range(16))
     assert (out / "robustness.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

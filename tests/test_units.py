@@ -255,6 +255,31 @@ def test_compare_heads_its_rms_column_with_the_window_used(capsys, tmp_path):
     assert "| RMS e after 0.1–0.15 s |" in capsys.readouterr().out.splitlines()[1]
 
 
+@pytest.mark.parametrize("command", ["run", "compare", "sweep"])
+def test_help_gives_the_prismatic_unit_beside_the_revolute_one(command):
+    """Every flag in joint units says both: N·m and N, rad and m, N·m·s/rad and N·s/m."""
+    import argparse
+
+    from ftnn.cli.main import parser
+
+    sub = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.option_strings[0]: a.help or "" for a in sub.choices[command]._actions
+             if a.option_strings}
+    pairs = {"--viscous": "[N·m·s/rad; N·s/m on a prismatic joint]",
+             "--coulomb": "[N·m; N on a prismatic joint]",
+             "--disturbance-amplitude": "[N·m; N on a prismatic joint]",
+             "--initial-offset": "[rad; m on a prismatic joint]",
+             "--encoder-resolution": "[rad; m on a prismatic joint]",
+             "--position-noise": "[rad; m on a prismatic joint]"}
+    shown = {flag: said for flag, said in pairs.items() if flag in helps}
+    assert "--disturbance-amplitude" in shown
+    for flag, said in shown.items():
+        assert said in helps[flag], flag
+    revolute_only = [f for f, h in helps.items()
+                     if re.search(r"\[(N·m|rad|N·m·s/rad)\]", h)]
+    assert not revolute_only
+
+
 def test_saved_runs_compare_per_unit(capsys, tmp_path):
     files = []
     for controller in ("pd-gravity", "computed-torque"):
@@ -375,7 +400,7 @@ def test_sweep_at_perturbation_0_identical_only_where_nothing_random_differs(tmp
     summary = json.loads((quiet / "sweep.json").read_text())["summary"]
     assert [e["identical"] for e in summary] == [True, False]
     runs = list(csv.DictReader((quiet / "runs.csv").open()))
-    assert runs[0]["iae"] == runs[1]["iae"] and runs[2]["iae"] != runs[3]["iae"]
+    assert runs[0]["iae [rad·s]"] == runs[1]["iae [rad·s]"] != runs[2]["iae [rad·s]"]
     text = capsys.readouterr().out
     assert "(identical)" in text and "1 of 2 groups: every seed gave the same run" in text
     # noise seeded by the run's seed: at perturbation 0 the runs differ, a real sample
@@ -397,7 +422,18 @@ def test_sweep_of_a_mixed_robot_is_per_unit(tmp_path, capsys, axis_labels):
     assert data["units"]["isv_revolute"] == "N²m²s"
     assert "iae" not in data["runs"][0] and "iae_prismatic" in data["runs"][0]
     header = (out / "runs.csv").read_text().splitlines()[0].split(",")
-    assert "rms_error_prismatic" in header and "rms_error" not in header
+    assert "rms_error_prismatic [m]" in header and "rms_error_revolute [rad]" in header
+    assert not any(h.startswith("rms_error ") for h in header)
+    assert "amplitude [N or N·m]" in header and "diverged_at [s]" in header
+    # every metric column and statistic carries its unit, as sweep.json's units say
+    summary = next(csv.reader((out / "summary.csv").open()))
+    for column, unit in data["units"].items():
+        assert f"{column} [{unit}]" in header
+        assert all(f"{column}_{stat} [{unit}]" in summary for stat in ("mean", "std", "worst"))
+    assert [h for h in summary if h.endswith("_mean") or h.endswith("_worst")] == []
+    values = list(csv.DictReader((out / "runs.csv").open()))
+    assert float(values[0]["rms_error_prismatic [m]"]) == pytest.approx(
+        data["runs"][0]["rms_error_prismatic"])
     labels = axis_labels["robustness.png"]
     assert "RMS error of the prismatic joints after the settling window [m]" in labels
     assert "IAE, summed over the revolute joints [rad·s]" in labels

@@ -91,11 +91,34 @@ def diverged_note(summary: Sequence[dict[str, Any]]) -> str:
             if parts else "")
 
 
-def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+def effort_words(units: Mapping[str, str]) -> str:
+    """The unit of a disturbance amplitude from the metric units (column → unit): the joints'
+    effort unit, ``N·m``, ``N`` or ``N or N·m``; N·m if ``units`` has no ``max_torque``.
+    """
+    efforts = [units[c] for c in units if c.partition("_")[0] == "max" and "torque" in c]
+    return " or ".join(dict.fromkeys(efforts)) or "N·m"
+
+
+def csv_headers(columns: Sequence[str], units: Mapping[str, str]) -> list[str]:
+    """Each column's CSV header: its name, then ``[unit]`` where it has one: a metric column
+    (``rms_error [rad]``) and its statistics (``iae_prismatic_mean [m·s]``) from ``units``
+    (column → unit, :func:`ftnn.sweep.runs.metric_units`), the amplitude in the effort unit,
+    ``diverged_at [s]``. Without ``units`` the names alone.
+    """
+    if not units:
+        return list(columns)
+    own = {"amplitude": effort_words(units), "diverged_at": "s"}
+    for column, unit in units.items():
+        own.update({column: unit, **{f"{column}_{stat}": unit for stat in ("mean", "std", "worst")}})
+    return [f"{c} [{own[c]}]" if c in own else c for c in columns]
+
+
+def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str],
+         units: Mapping[str, str] | None = None) -> str:
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore",
                             lineterminator="\n")
-    writer.writeheader()
+    writer.writerow(dict(zip(columns, csv_headers(columns, units or {}))))
     for r in rows:
         writer.writerow({k: "" if r.get(k) is None else r[k] for k in columns})
     return buf.getvalue()
@@ -103,13 +126,16 @@ def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
 
 def write_tables(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]],
                  out: str | Path, meta: dict[str, Any]) -> dict[str, Path]:
-    """Write ``runs.csv``, ``summary.csv`` and ``sweep.json`` (meta, summary, runs) to ``out``."""
+    """Write ``runs.csv``, ``summary.csv`` and ``sweep.json`` (meta, summary, runs) to ``out``;
+    the CSV headers carry the units of ``meta["units"]`` (column → unit, :func:`csv_headers`).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary_cols = list(summary[0]) if summary else []
     files = {"runs": out / "runs.csv", "summary": out / "summary.csv", "json": out / "sweep.json"}
     columns = run_columns(rows)
-    texts = {"runs": _csv(rows, columns), "summary": _csv(summary, summary_cols),
+    units = meta.get("units") or {}
+    texts = {"runs": _csv(rows, columns, units), "summary": _csv(summary, summary_cols, units),
              "json": json.dumps(json_ready({**meta, "summary": list(summary),
                                             "runs": [{k: r.get(k) for k in (*columns, "message")}
                                                      for r in rows]}),
@@ -132,9 +158,7 @@ def summary_markdown(summary: Sequence[dict[str, Any]],
     present = [k[:-5] for k in (summary[0] if summary else {}) if k.endswith("_mean")]
     shown = [c for m in metrics for c in present if c == m or c.rpartition("_")[0] == m] or [
         m for m in metrics if not present]
-    efforts = [units[c] for c in units if c.partition("_")[0] == "max" and "torque" in c]
-    effort = " or ".join(dict.fromkeys(efforts)) or "N·m"
-    head = f"| controller | perturb | amplitude [{effort}] | runs | diverged | " + " | ".join(
+    head = f"| controller | perturb | amplitude [{effort_words(units)}] | runs | diverged | " + " | ".join(
         f"{m}{f' [{units[m]}]' if m in units else ''} mean ± std (worst)" for m in shown) + " |"
     lines = [head, "|" + "---|" * (5 + len(shown))]
     for e in summary:
