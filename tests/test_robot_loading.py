@@ -73,7 +73,8 @@ def test_wheels_named_by_name_and_by_shape_with_one_warning():
                            "front_roller_joint), but ftnn controls fixed-base robots: root link "
                            "'base_link' is held fixed to the world")
     assert said.endswith("(to hold them still: --lock wheel_left_joint --lock drive_r "
-                         "--lock front_roller_joint)")
+                         "--lock front_roller_joint; in Python load_robot(..., lock=["
+                         "'wheel_left_joint', 'drive_r', 'front_roller_joint']))")
     assert robot.report.describe_base().endswith(
         "although it has 3 wheels (wheel_left_joint, drive_r, front_roller_joint)")
 

@@ -274,8 +274,10 @@ def test_cli_save_runs_writes_complete_results_run_alone(tmp_path, capsys):
                    "0.001", "--workers", "1", "--no-bare", "--save-runs", "--out", str(out)])
     assert status == 0
     text = capsys.readouterr().out
-    assert ("runs: 2 run one at a time; one at a time because --save-runs writes each run's "
-            "full result") in text
+    assert ("runs: 2 run one at a time (why: --save-runs writes each run's full result)"
+            in text)
+    assert "sweep of two_link_planar: 2 runs (1 controller × 1 level × the scenario's " \
+           "disturbance × 2 seeds), 0.02 s each, engine process with 1 worker" in text
     saved = sorted((out / "runs").glob("run*.npz"))
     assert [p.name for p in saved] == ["run00000.npz", "run00001.npz"]
     result = SimulationResult.load(saved[1])

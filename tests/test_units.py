@@ -22,12 +22,10 @@ from ftnn import metrics
 from ftnn.cli import main
 from ftnn.robot import load_robot
 from ftnn.scenario import Scenario
+from ftnn.simulation import SimulationResult
 from ftnn.sweep import summarize, summary_markdown
 from ftnn.tables import compare_table, scenario_words
-from ftnn.simulation import SimulationResult
 from ftnn.units import METRIC_UNITS, JointUnits, coordinate_units
-
-ftnn_load = SimulationResult.load
 
 pytestmark = pytest.mark.filterwarnings("ignore::ftnn.errors.EffortLimitWarning")
 
@@ -196,7 +194,7 @@ def test_network_residual_is_given_per_unit_never_over_m_and_rad_together(
     assert main([*argv, "--json"]) == 0
     m = json.loads(capsys.readouterr().out)["metrics"]
     assert "residual_ratio_all" not in m and sorted(m["residual_ratio_by_unit"]) == ["m", "rad"]
-    res = ftnn_load(run)
+    res = SimulationResult.load(run)
     d, window = res.diagnostics, metrics.residual_window(res)
     k = res.t >= res.t[-1] - window - 1e-12
     r = d["w"][k] - d["w_hat"][k]

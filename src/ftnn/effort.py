@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import EffortLimitWarning
+from .errors import EffortLimitWarning, user_stacklevel
 from .units import METRIC_UNITS, coordinate_units
 
 
@@ -108,7 +108,7 @@ def warn_excess(report: list[dict[str, Any]], controller: str,
     """
     if report:
         warnings.warn(describe_excess(report, controller, units, names), EffortLimitWarning,
-                      stacklevel=3)
+                      stacklevel=user_stacklevel())
 
 
 def unclipped(limit: np.ndarray, names: Sequence[str]) -> list[str]:
@@ -126,4 +126,4 @@ def warn_unclipped(limit: np.ndarray, names: Sequence[str]) -> None:
         warnings.warn(f"not clipped: joint{'' if one else 's'} {listed} {'has' if one else 'have'}"
                       f" no effort limit in the URDF (effort 0 or absent); saturation leaves "
                       f"{'its' if one else 'their'} effort unbounded", EffortLimitWarning,
-                      stacklevel=3)
+                      stacklevel=user_stacklevel())

@@ -7,7 +7,10 @@ values, ``FileNotFoundError`` for missing files, ``RuntimeError`` for faults dur
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Sequence
+from types import FrameType
 from typing import Any
 
 
@@ -117,6 +120,22 @@ class SimulationDiverged(FtnnError, RuntimeError):
 
 class FtnnWarning(UserWarning):
     """Base class of the warnings ftnn issues."""
+
+
+#: The folder of the ftnn package (frames in it are ftnn's own, not the user's).
+_PACKAGE = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` that points a warning at the first caller outside ftnn (the user's
+    line calling :func:`ftnn.simulate`, :func:`ftnn.simulate_batch`, ``scenario.run``...),
+    however deep in ftnn it is issued; call it in the function that calls ``warnings.warn``.
+    """
+    frame: FrameType | None = sys._getframe(1)  # the function that warns: stacklevel 1
+    level = 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 class UrdfRepairWarning(FtnnWarning):

@@ -31,7 +31,13 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import numpy as np
 import pinocchio as pin
 
-from .errors import BeyondLimitsWarning, ParameterError, PositionLimitWarning, ReferenceLimitError
+from .errors import (
+    BeyondLimitsWarning,
+    ParameterError,
+    PositionLimitWarning,
+    ReferenceLimitError,
+    user_stacklevel,
+)
 from .robot.limits import joint_limits
 from .units import coordinate_units
 from .validation import strict_keywords
@@ -178,7 +184,7 @@ def check_reference(reference: Trajectory, samples: int, control_dt: float,
     if not beyond_limits:
         raise ReferenceLimitError(problem)
     warnings.warn(problem.replace(f" ({OPT_OUT})", "") + " (run anyway: beyond_limits)",
-                  BeyondLimitsWarning, stacklevel=3)
+                  BeyondLimitsWarning, stacklevel=user_stacklevel())
 
 
 def passes(t: np.ndarray, coordinates: np.ndarray, bounds: Bounds) -> list[dict[str, Any]]:
@@ -218,7 +224,7 @@ def warn_passes(report: list[dict[str, Any]], controller: str = "the controller"
                        for r in report)
     warnings.warn(f"under {controller}, joints passed their position limits (the plant does not "
                   f"stop them): {joints}; position_limits = 'stop' (--position-limits stop) "
-                  "enforces them", PositionLimitWarning, stacklevel=3)
+                  "enforces them", PositionLimitWarning, stacklevel=user_stacklevel())
 
 
 def warn_plant_passes(plant: Any, t: np.ndarray, q: np.ndarray,
@@ -269,4 +275,4 @@ def warn_batch_passes(plant: Any, t: np.ndarray, reference: Trajectory,
     warnings.warn(f"under {controller}, {runs} of {len(errors)} lockstep runs passed joint "
                   f"position limits (the plant does not stop them): {joints}; position_limits "
                   "= 'stop' (--position-limits stop) enforces them", PositionLimitWarning,
-                  stacklevel=3)
+                  stacklevel=user_stacklevel())

@@ -270,7 +270,8 @@ class Summary(dict[str, Any]):
     :meth:`unit_lists`). For NNFTC only (not keys otherwise; the attributes are then
     None): ``residual_ratio`` per joint, ``residual_window_s`` [s] and, on a robot whose joints
     share one unit, ``residual_ratio_all`` (:func:`network_residual`), on one mixing units
-    ``residual_ratio_by_unit`` instead (position unit → ratio, :func:`network_residual_by_unit`). Always ``sensors`` (the measurement model, one line) and
+    ``residual_ratio_by_unit`` instead (position unit → ratio,
+    :func:`network_residual_by_unit`). Always ``sensors`` (the measurement model, one line) and
     ``effort_excess`` (:func:`ftnn.effort.excess`). ``joints`` names the joints and ``units``
     gives their units (neither is a key).
     """
@@ -343,7 +344,8 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         :class:`Summary`: iae, itae, isv (+ sample sums), rms_error, max_error, settling_time,
         chattering, max_torque; for NNFTC also ``residual_ratio`` per joint,
         ``residual_ratio_all`` (``residual_ratio_by_unit`` on a robot mixing units) and its
-        window ``residual_window_s``, see :func:`network_residual`; always ``sensors`` and ``effort_excess``: the joints whose
+        window ``residual_window_s``, see :func:`network_residual`; always ``sensors`` and
+        ``effort_excess``: the joints whose
         commanded torque passed the run's ``effort_limit``, each
         ``{joint, limit, peak, time_beyond_s}`` [N·m, s] (:func:`ftnn.effort.excess`); for a
         task-space reference ``task``: the frame's ``position_error_rms``,

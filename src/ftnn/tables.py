@@ -121,7 +121,8 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
     (:func:`ftnn.metrics.summary`, empty if failed), ``us_per_step``, and optionally
     ``bandwidth`` [rad/s] and ``gains`` (:func:`controller_gains`). ``settle`` [s] is where the
     RMS error window actually started (:func:`ftnn.metrics.settle_window`: at most half a
-    run), one for all rows or one per row (saved runs of different lengths: their range). ``units`` (default: every joint revolute) gives the headers' units; on a
+    run), one for all rows or one per row (saved runs of different lengths: their range).
+    ``units`` (default: every joint revolute) gives the headers' units; on a
     robot mixing units, nothing of two units is summed: each controller has a row per unit
     (:func:`sums_by_unit`), its cells with their units.
     """

@@ -3,8 +3,8 @@
 A joint coordinate is an angle [rad] (revolute and continuous joints, and the rotations of
 spherical, planar or free joints) or a length [m] (prismatic joints, the translations of
 planar and free joints); its effort is then a torque [N·m] or a force [N], and every index of
-:mod:`ftnn.metrics` follows (IAE in rad·s or m·s, ISV in N²m²s or N²s, ...: a square is written without a dot after it, the form of the
-paper table and of every ftnn output).
+:mod:`ftnn.metrics` follows (IAE in rad·s or m·s, ISV in N²m²s or N²s, ...: no dot after a
+square, the form of the paper table and of every ftnn output).
 :class:`JointUnits` holds the position unit of each joint coordinate, decided once from the
 Pinocchio model, and derives the rest; nothing printed or stored adds quantities of two
 units: where a robot mixes them, :meth:`JointUnits.groups` splits the joints by unit and a sum

@@ -152,10 +152,10 @@ def _live(args: argparse.Namespace) -> int:
     print(text)
     if summary_only:
         write_text(args.out, text + "\n")
-        print(f"wrote: {args.out}")
+        print(f"ftnn: wrote {args.out}", file=sys.stderr)
     elif args.out:
         write_text(Path(args.out) / "summary.md", text + "\n")
-        print(f"wrote: {Path(args.out) / 'summary.md'}")
+        print(f"ftnn: wrote {Path(args.out) / 'summary.md'}", file=sys.stderr)
         write_report(args.out, results, setup.robot, args.settle)
     return status
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from .parsing import bars, controller_names
@@ -64,5 +65,5 @@ def command(args: argparse.Namespace) -> int:
         print("Sensitivity (NNFTC / FIDC), Section 5.1:")
         print(table)
         files["sensitivity"] = path
-    print("wrote: " + ", ".join(str(p) for p in files.values()))
+    print("ftnn: wrote " + ", ".join(str(p) for p in files.values()), file=sys.stderr)
     return 0

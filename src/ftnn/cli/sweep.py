@@ -111,6 +111,11 @@ def command(args: argparse.Namespace) -> int:
             return 128 + exc.signum
 
 
+def _count(n: int, noun: str) -> str:
+    """``1 run``, ``2 runs``: a count with its noun in the right number."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def _metric_units(base: Scenario) -> dict[str, str]:
     """Each metric column of the sweep's rows → its unit, from the robot's joint types."""
     from ..robot import load_robot
@@ -208,17 +213,18 @@ def _sweep(args: argparse.Namespace) -> int:
         if stopped:
             print(f"ftnn: {stopped}", file=sys.stderr)
         return status
-    amplitudes = (f"{len(args.disturbance_amplitude)} disturbance amplitudes"
+    amplitudes = (_count(len(args.disturbance_amplitude), "disturbance amplitude")
                   if args.disturbance_amplitude else "the scenario's disturbance")
-    print(f"sweep of {first.robot}: {result.planned} runs ({len(base)} controllers × "
-          f"{len(levels)} levels × {amplitudes} × {args.seeds} seeds), {first.duration:g} s "
-          f"each, engine {result.engine} with {result.workers} workers"
+    print(f"sweep of {first.robot}: {_count(result.planned, 'run')} ({_count(len(base), 'controller')}"
+          f" × {_count(len(levels), 'level')} × {amplitudes} × {_count(args.seeds, 'seed')}), "
+          f"{first.duration:g} s each, engine {result.engine} with "
+          f"{_count(result.workers, 'worker')}"
           + (f"; {result.kept} kept from the earlier session" if result.kept else ""))
     how = {"batched": "stepped together in lockstep batches", "single": "run one at a time",
            "failed": "lost with their worker twice"}
     if result.rows:
         print("runs: " + ", ".join(f"{v} {how.get(k, k)}" for k, v in result.modes.items())
-              + "".join(f"; one at a time because {why}" for why in singles))
+              + (f" (why: {'; '.join(singles)})" if singles else ""))
         print(summary_markdown(result.summary, units=units))
         same = sum(bool(e.get("identical")) for e in result.summary)
         if same:
@@ -237,7 +243,7 @@ def _sweep(args: argparse.Namespace) -> int:
               f"{meta['bare_wall_s']:.4g} s wall, {meta['bare_cpu_s']:.4g} s CPU per simulated "
               f"second; ratio per run: wall {meta['ratio_wall']:.3g}, CPU "
               f"{meta['ratio_cpu']:.3g}")
-    print("wrote: " + ", ".join(str(p) for p in files.values())
+    print("ftnn: wrote " + ", ".join(str(p) for p in files.values())
           + (f", {save_dir}/run*.npz" if save_dir else ""), file=sys.stderr)
     if stopped:
         print(f"ftnn: {stopped}", file=sys.stderr)

@@ -101,7 +101,8 @@ class BaseReport:
         free = [w for w in self.wheels if w not in set(locked)]
         if free:
             flags = " ".join(f"--lock {w}" for w in free)
-            text += f"; the wheels spin in the air (to hold them still: {flags})"
+            text += (f"; the wheels spin in the air (to hold them still: {flags}; in Python "
+                     f"load_robot(..., lock={list(free)!r}))")
         elif self.wheels:
             text += "; the wheels are locked"
         return text

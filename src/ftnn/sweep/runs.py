@@ -186,7 +186,8 @@ def run_job(job: Job) -> list[dict[str, Any]]:
     (:func:`ftnn.simulate_batch`) where the runs allow it, else each run alone.
     """
     why = ("not asked" if not job.batch else "--save-runs writes each run's full result"
-           if job.save_dir is not None else "one run" if len(job.specs) < 2 else None)
+           if job.save_dir is not None else "a job of one run has nothing to step in lockstep with"
+           if len(job.specs) < 2 else None)
     if why is None:
         clock = Clock()
         setups = [build(s.scenario) for s in job.specs]
