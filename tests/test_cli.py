@@ -166,7 +166,7 @@ def test_tables_have_units(capsys):
     assert main(["compare", "--robot", "two_link_planar", "--duration", "0.05",
                  "--controllers", "pd-gravity"]) == 0
     out = capsys.readouterr().out
-    assert "| IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after 1 s [rad] |" in out
+    assert "| IAE [rad·s] | ITAE [rad·s²] | ISV [N²m²s] | RMS e after 0.025 s [rad] |" in out  # half the run
 
 
 def test_help_is_for_users(capsys):
