@@ -22,6 +22,7 @@ from ftnn import metrics
 from ftnn.cli import main
 from ftnn.robot import load_robot
 from ftnn.scenario import Scenario
+from ftnn.simulation import SimulationResult
 from ftnn.sweep import summarize, summary_markdown
 from ftnn.tables import compare_table, scenario_words
 from ftnn.units import METRIC_UNITS, JointUnits, coordinate_units
@@ -70,9 +71,9 @@ def test_every_metric_unit_is_its_formula_of_position_and_effort():
     """Each index's unit from its definition (eqs. 48-50, ...), for both kinds of joint."""
     for p, f in (("rad", "N·m"), ("m", "N")):
         u = METRIC_UNITS[p]
-        sq = "N²·m²" if f == "N·m" else "N²"
+        sq = "N²m²" if f == "N·m" else "N²"
         expected = {"position": p, "velocity": f"{p}/s", "acceleration": f"{p}/s²", "effort": f,
-                    "iae": f"{p}·s", "itae": f"{p}·s²", "isv": f"{sq}·s", "iae_sum": p,
+                    "iae": f"{p}·s", "itae": f"{p}·s²", "isv": f"{sq}s", "iae_sum": p,
                     "itae_sum": f"{p}·s", "isv_sum": sq, "rms_error": p, "max_error": p,
                     "settling_time": "s", "chattering": f"{f}/s", "max_torque": f,
                     "residual_ratio": "1"}
@@ -95,12 +96,12 @@ def test_run_json_units_and_table_per_unit(capsys):
     assert sorted(out["units"]) == sorted(per_joint)
     assert out["units"]["rms_error"] == POSITION
     assert out["units"]["max_torque"] == ["N", "N·m", "N", "N·m"]
-    assert out["units"]["isv"] == ["N²·s", "N²·m²·s", "N²·s", "N²·m²·s"]
+    assert out["units"]["isv"] == ["N²s", "N²m²s", "N²s", "N²m²s"]
     assert main(["run", *SHORT, "--controller", "pd-gravity"]) == 0
     text = capsys.readouterr().out
     lines = text.splitlines()
     assert "scenario: perturb 0.2 (seed 0), friction urdf, disturbance sine (amplitude 0.5 " \
-           "N or N·m by joint type), 0.3 s" in lines
+           "N or N·m by joint type, omega 10 rad/s), 0.3 s" in lines
     assert "{" not in text
     head = next(i for i, line in enumerate(lines) if line.startswith("joint "))
     # each group's unit line, then its joints
@@ -124,7 +125,8 @@ def test_compare_sums_per_unit_never_across(capsys, tmp_path, axis_labels):
     assert main([*argv, "--out", str(tmp_path / "out")]) == 0
     text = capsys.readouterr().out
     heading, header, _, *rows = text.splitlines()[:7]
-    assert "disturbance sine (amplitude 0.5 N or N·m by joint type)" in heading and "{" not in heading
+    assert ("disturbance sine (amplitude 0.5 N or N·m by joint type, omega 10 rad/s)" in heading
+            and "{" not in heading)
     assert heading.endswith("sums over the joints of each unit (prismatic in m and revolute "
                             "in rad), never across units")
     assert "[" not in header  # no single unit heads a column of two kinds of joint
@@ -173,6 +175,107 @@ def test_network_figure_axes_in_each_joints_acceleration(capsys, tmp_path, axis_
     png = tmp_path / "net.png"
     assert main(["run", *SHORT, "--controller", "nnftc", "--network-plot", str(png)]) == 0
     assert axis_labels["net.png"][:4] == [f"{j}\n[{u}/s²]" for j, u in zip(JOINTS, POSITION)]
+
+
+def test_network_residual_is_given_per_unit_never_over_m_and_rad_together(
+        capsys, tmp_path, monkeypatch):
+    """RMS(w − ŵ)/RMS(w) over the joints of each unit (by hand from the saved run's w, ŵ), in
+    the JSON, the terminal line and the network figure's title; no ratio over all joints."""
+    run = tmp_path / "nn.npz"
+    titles = []
+    save = matplotlib.figure.Figure.savefig
+
+    def record(fig, *args, **kwargs):
+        titles.append(fig._suptitle.get_text())
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", record)
+    argv = ["run", *SHORT, "--controller", "nnftc", "--save", str(run)]
+    assert main([*argv, "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["metrics"]
+    assert "residual_ratio_all" not in m and sorted(m["residual_ratio_by_unit"]) == ["m", "rad"]
+    res = SimulationResult.load(run)
+    d, window = res.diagnostics, metrics.residual_window(res)
+    k = res.t >= res.t[-1] - window - 1e-12
+    r = d["w"][k] - d["w_hat"][k]
+    by_hand = {u: float(np.sqrt(np.mean(r[:, idx] ** 2) / np.mean(d["w"][k][:, idx] ** 2)))
+               for u, idx in (("m", LINEAR), ("rad", ANGULAR))}
+    for u in by_hand:
+        assert m["residual_ratio_by_unit"][u] == pytest.approx(by_hand[u], rel=1e-9)
+    # the units' ratios differ, so one over all joints would misstate at least one of them
+    assert abs(by_hand["m"] - by_hand["rad"]) > 0.1 * max(by_hand.values())
+    assert main([*argv, "--network-plot", str(tmp_path / "net.png")]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("network:"))
+    assert (f"= {by_hand['m']:.3g} over the prismatic joints, {by_hand['rad']:.3g} over the "
+            f"revolute joints, over the last {window:g} s") in line
+    assert titles[-1].endswith(f"RMS(w − ŵ)/RMS(w) = {by_hand['m']:.3g} prismatic, "
+                               f"{by_hand['rad']:.3g} revolute (last {window:g} s)")
+
+
+def test_network_residual_by_unit_by_hand():
+    """Per unit, the ratio over that unit's joints; one entry (the whole ratio) if uniform."""
+    class Result:
+        steps = 4
+        duration = 4.0
+        t = np.arange(5.0)
+        joint_names = ("x", "q", "z")
+        provenance = {"joint_units": ["m", "rad", "m"]}
+        diagnostics = {"w": np.array([[1.0, 2.0, 3.0]] * 5),
+                       "w_hat": np.array([[0.5, 2.0, 3.0]] * 5)}
+
+    by_unit = metrics.network_residual_by_unit(Result(), last=2.0)
+    assert by_unit == pytest.approx({"m": np.sqrt(0.25 / 10), "rad": 0.0})
+    _, whole = metrics.network_residual(Result(), last=2.0)
+    uniform = metrics.network_residual_by_unit(Result(), JointUnits(position=("rad",) * 3), 2.0)
+    assert uniform == {"rad": whole}
+
+
+def test_compare_heads_its_rms_column_with_the_window_used(capsys, tmp_path):
+    """--settle 1 on a 0.3 s run starts the window at 0.15 s (half the run): the header says so,
+    and the RMS in the row is that window's; saved runs of other lengths give the range."""
+    assert main(["compare", *SHORT, "--controllers", "pd-gravity", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["controllers"][0]["metrics"]
+    assert main(["compare", *SHORT, "--controllers", "pd-gravity"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "| RMS e after 0.15 s |" in lines[1] and "after 1 s" not in "\n".join(lines)
+    rms = float(_cells(lines[3])[6].split()[0])
+    assert rms == pytest.approx(np.sqrt(np.mean(np.square([m["rms_error"][i] for i in LINEAR]))),
+                                rel=5e-3)
+    assert main(["compare", *SHORT, "--controllers", "pd-gravity", "--settle", "0.1"]) == 0
+    assert "| RMS e after 0.1 s |" in capsys.readouterr().out.splitlines()[1]
+    files = []
+    for duration in ("0.3", "0.2"):
+        files.append(str(tmp_path / f"run{duration}.npz"))
+        assert main(["run", *SHORT, "--duration", duration, "--controller", "pd-gravity",
+                     "--save", files[-1], "--json"]) == 0
+    capsys.readouterr()
+    assert main(["compare", *files]) == 0
+    assert "| RMS e after 0.1–0.15 s |" in capsys.readouterr().out.splitlines()[1]
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "sweep"])
+def test_help_gives_the_prismatic_unit_beside_the_revolute_one(command):
+    """Every flag in joint units says both: N·m and N, rad and m, N·m·s/rad and N·s/m."""
+    import argparse
+
+    from ftnn.cli.main import parser
+
+    sub = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.option_strings[0]: a.help or "" for a in sub.choices[command]._actions
+             if a.option_strings}
+    pairs = {"--viscous": "[N·m·s/rad; N·s/m on a prismatic joint]",
+             "--coulomb": "[N·m; N on a prismatic joint]",
+             "--disturbance-amplitude": "[N·m; N on a prismatic joint]",
+             "--initial-offset": "[rad; m on a prismatic joint]",
+             "--encoder-resolution": "[rad; m on a prismatic joint]",
+             "--position-noise": "[rad; m on a prismatic joint]"}
+    shown = {flag: said for flag, said in pairs.items() if flag in helps}
+    assert "--disturbance-amplitude" in shown
+    for flag, said in shown.items():
+        assert said in helps[flag], flag
+    revolute_only = [f for f, h in helps.items()
+                     if re.search(r"\[(N·m|rad|N·m·s/rad)\]", h)]
+    assert not revolute_only
 
 
 def test_saved_runs_compare_per_unit(capsys, tmp_path):
@@ -237,8 +340,34 @@ def test_scenario_words():
     assert scenario_words(Scenario(robot="two_link_planar"), units).startswith(
         "perturb 0.2 (seed 0), ")  # the default: a nominal model 20 % off
     noise = Scenario(robot="two_link_planar", disturbance={"type": "noise", "std": 0.1})
-    assert "disturbance noise (std 0.1 N or N·m by joint type)" in scenario_words(
+    assert "disturbance noise (std 0.1 N or N·m by joint type, cutoff_hz 5 Hz)" in scenario_words(
         noise, JointUnits(position=("m", "rad")))
+
+
+def test_scenario_words_say_every_setting_that_is_not_the_default():
+    """The reviewer's header: a step disturbance left at its defaults, explicit Coulomb
+    friction, saturation and a controller parameter are each said, in the joints' units."""
+    from ftnn.disturbances import StepDisturbance
+
+    mixed = JointUnits(position=("m", "rad"))
+    s = Scenario(robot="two_link_planar", friction="explicit", coulomb=0.5,
+                 disturbance={"type": "step"}, saturate=True, controller_params={"k3": 5},
+                 position_limits="stop", initial_offset=0.05, duration=1)
+    words = scenario_words(s, mixed)
+    assert words == ("perturb 0.2 (seed 0), friction explicit (viscous from the URDF, coulomb 0.5 "
+                     "N or N·m by joint type), disturbance step (amplitude 0.1 N or N·m by joint "
+                     f"type, t_start {StepDisturbance.t_start:g} s), controller k3 = 5, effort "
+                     "clipped at the URDF limits, initial offset 0.05 m or rad by joint type, "
+                     "position limits stop, 1 s")
+    viscous = scenario_words(s.replace(viscous=[0.1, 0.2], coulomb=None, saturate=False,
+                                       controller_params={}, position_limits="warn",
+                                       initial_offset=None, disturbance={"type": "none"}), mixed)
+    assert viscous == ("perturb 0.2 (seed 0), friction explicit (viscous [0.1, 0.2] N·s/m or "
+                       "N·m·s/rad by joint type, coulomb from the URDF), no disturbance, 1 s")
+    assert "N·m·s/rad" in scenario_words(s.replace(viscous=0.1), JointUnits(position=("rad",) * 2))
+    # the defaults say nothing more
+    plain = scenario_words(Scenario(robot="two_link_planar"), JointUnits(position=("rad",) * 2))
+    assert plain == "perturb 0.2 (seed 0), friction urdf, no disturbance, 5 s"
 
 
 def _rows(values):
@@ -269,7 +398,7 @@ def test_sweep_at_perturbation_0_identical_only_where_nothing_random_differs(tmp
     summary = json.loads((quiet / "sweep.json").read_text())["summary"]
     assert [e["identical"] for e in summary] == [True, False]
     runs = list(csv.DictReader((quiet / "runs.csv").open()))
-    assert runs[0]["iae"] == runs[1]["iae"] and runs[2]["iae"] != runs[3]["iae"]
+    assert runs[0]["iae [rad·s]"] == runs[1]["iae [rad·s]"] != runs[2]["iae [rad·s]"]
     text = capsys.readouterr().out
     assert "(identical)" in text and "1 of 2 groups: every seed gave the same run" in text
     # noise seeded by the run's seed: at perturbation 0 the runs differ, a real sample
@@ -288,10 +417,21 @@ def test_sweep_of_a_mixed_robot_is_per_unit(tmp_path, capsys, axis_labels):
     assert not re.search(r"\| iae \[", text) and "amplitude [N or N·m]" in text
     data = json.loads((out / "sweep.json").read_text())
     assert data["units"]["max_torque_prismatic"] == "N"
-    assert data["units"]["isv_revolute"] == "N²·m²·s"
+    assert data["units"]["isv_revolute"] == "N²m²s"
     assert "iae" not in data["runs"][0] and "iae_prismatic" in data["runs"][0]
     header = (out / "runs.csv").read_text().splitlines()[0].split(",")
-    assert "rms_error_prismatic" in header and "rms_error" not in header
+    assert "rms_error_prismatic [m]" in header and "rms_error_revolute [rad]" in header
+    assert not any(h.startswith("rms_error ") for h in header)
+    assert "amplitude [N or N·m]" in header and "diverged_at [s]" in header
+    # every metric column and statistic carries its unit, as sweep.json's units say
+    summary = next(csv.reader((out / "summary.csv").open()))
+    for column, unit in data["units"].items():
+        assert f"{column} [{unit}]" in header
+        assert all(f"{column}_{stat} [{unit}]" in summary for stat in ("mean", "std", "worst"))
+    assert [h for h in summary if h.endswith("_mean") or h.endswith("_worst")] == []
+    values = list(csv.DictReader((out / "runs.csv").open()))
+    assert float(values[0]["rms_error_prismatic [m]"]) == pytest.approx(
+        data["runs"][0]["rms_error_prismatic"])
     labels = axis_labels["robustness.png"]
     assert "RMS error of the prismatic joints after the settling window [m]" in labels
     assert "IAE, summed over the revolute joints [rad·s]" in labels

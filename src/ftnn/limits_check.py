@@ -32,7 +32,13 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import numpy as np
 import pinocchio as pin
 
-from .errors import BeyondLimitsWarning, ParameterError, PositionLimitWarning, ReferenceLimitError
+from .errors import (
+    BeyondLimitsWarning,
+    ParameterError,
+    PositionLimitWarning,
+    ReferenceLimitError,
+    user_stacklevel,
+)
 from .robot.limits import joint_limits
 from .units import coordinate_units
 from .validation import strict_keywords
@@ -187,7 +193,7 @@ def check_reference(reference: Trajectory, samples: int, control_dt: float,
     if not beyond_limits:
         raise ReferenceLimitError(problem)
     warnings.warn(problem.replace(f" ({OPT_OUT})", "") + " (run anyway: beyond_limits)",
-                  BeyondLimitsWarning, stacklevel=3)
+                  BeyondLimitsWarning, stacklevel=user_stacklevel())
 
 
 def check_start(coordinates: np.ndarray, velocity: np.ndarray, bounds: Bounds | None, *,
@@ -214,7 +220,7 @@ def check_start(coordinates: np.ndarray, velocity: np.ndarray, bounds: Bounds | 
     if not beyond_limits:
         raise ReferenceLimitError(problem)
     warnings.warn(problem.replace(f" ({OPT_OUT})", "") + " (run anyway: beyond_limits)",
-                  BeyondLimitsWarning, stacklevel=3)
+                  BeyondLimitsWarning, stacklevel=user_stacklevel())
 
 
 def passes(t: np.ndarray, coordinates: np.ndarray, bounds: Bounds) -> list[dict[str, Any]]:
@@ -254,7 +260,7 @@ def warn_passes(report: list[dict[str, Any]], controller: str = "the controller"
                        for r in report)
     warnings.warn(f"under {controller}, joints passed their position limits (the plant does not "
                   f"stop them): {joints}; position_limits = 'stop' (--position-limits stop) "
-                  "enforces them", PositionLimitWarning, stacklevel=3)
+                  "enforces them", PositionLimitWarning, stacklevel=user_stacklevel())
 
 
 def plant_passes(plant: Any, t: np.ndarray, q: np.ndarray) -> list[dict[str, Any]] | None:
@@ -303,15 +309,15 @@ def warn_batch_passes(plant: Any, t: np.ndarray, reference: Trajectory,
     """
     reports = batch_passes(plant, t, reference, errors)
     if reports:
-        warn_runs_passes(reports, controller, stacklevel=4)
+        warn_runs_passes(reports, controller)
 
 
 def warn_runs_passes(reports: Sequence[list[dict[str, Any]]], controller: str = "the controller",
-                     runs_of: str = "lockstep runs", stacklevel: int = 3) -> None:
+                     runs_of: str = "lockstep runs") -> None:
     """One :class:`ftnn.errors.PositionLimitWarning` line for the :func:`passes` reports of
     several runs (``runs_of``: what they are, e.g. ``"lockstep runs"``) that passed a limit:
     per joint and side, the largest amount over the runs, the earliest time and how many runs
-    (``stacklevel`` as ``warnings.warn``'s, counted from the caller of this function's caller).
+    (the warning points at the first caller outside ftnn).
     """
     merged: dict[tuple[str, str], dict[str, Any]] = {}
     runs = 0
@@ -330,4 +336,4 @@ def warn_runs_passes(reports: Sequence[list[dict[str, Any]]], controller: str = 
     warnings.warn(f"under {controller}, {runs} of {len(reports)} {runs_of} passed joint "
                   f"position limits (the plant does not stop them): {joints}; position_limits "
                   "= 'stop' (--position-limits stop) enforces them", PositionLimitWarning,
-                  stacklevel=stacklevel)
+                  stacklevel=user_stacklevel())

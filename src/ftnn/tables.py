@@ -14,7 +14,7 @@ import numpy as np
 
 from .simulation import SimulationResult
 from .task_report import task_section
-from .units import KIND, METRIC_UNITS, JointUnits, compact
+from .units import KIND, METRIC_UNITS, JointUnits
 
 
 def controller_gains(controller: Any) -> dict[str, Any]:
@@ -40,14 +40,28 @@ def format_gain(value: Any) -> str:
 
 
 def residual_line(m: Mapping[str, Any]) -> str:
-    """What the network learned, from a summary's ``residual_ratio_all`` (nnftc runs)."""
+    """What the network learned, from a summary's ``residual_ratio_all``, or on a robot mixing
+    units its ``residual_ratio_by_unit`` (one ratio per kind of joint; nnftc runs).
+    """
+    window = m["residual_window_s"]
+    by_unit = m.get("residual_ratio_by_unit")
+    if by_unit:
+        said = [f"{_ratio_words(r)} over the {KIND[u]} joints" for u, r in by_unit.items()]
+        return (f"network: RMS(w − ŵ)/RMS(w) = {', '.join(said)}, over the last {window:g} s "
+                "(0: the lumped uncertainty w of eq. 45 estimated exactly, 1: ŵ no better "
+                "than 0, above 1: worse; never one RMS across units)")
     ratio = m["residual_ratio_all"]
     if ratio is None or not np.isfinite(ratio):
-        return (f"network: no uncertainty to learn over the last {m['residual_window_s']:g} s "
+        return (f"network: no uncertainty to learn over the last {window:g} s "
                 "(w of eq. 45 is round-off: the nominal model matches the plant)")
     return (f"network: RMS(w − ŵ)/RMS(w) = {ratio:.3g} over the last "
-            f"{m['residual_window_s']:g} s (0: the lumped uncertainty w of eq. 45 estimated "
+            f"{window:g} s (0: the lumped uncertainty w of eq. 45 estimated "
             "exactly, 1: ŵ no better than 0, above 1: worse)")
+
+
+def _ratio_words(ratio: float | None) -> str:
+    """One residual ratio: ``0.42``, or ``nothing to learn`` (NaN, or None from JSON)."""
+    return "nothing to learn" if ratio is None or not np.isfinite(ratio) else f"{ratio:.3g}"
 
 
 def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float,
@@ -64,7 +78,7 @@ def run_table(result: SimulationResult, m: Mapping[str, Any], settle: float,
     lines = [f"{'joint':<{width}}  {'IAE':>10} {'ITAE':>10} {'ISV':>10} "
              f"{'RMS>' + format(settle, 'g') + 's':>10} {'max|e|':>10}"]
     for unit, joints in groups.items():
-        heads = (f"[{compact(METRIC_UNITS[unit][k])}]" for k in _RUN_KEYS)
+        heads = (f"[{METRIC_UNITS[unit][k]}]" for k in _RUN_KEYS)
         lines.append(f"{labels[unit]:<{width}}  " + " ".join(f"{h:>10}" for h in heads))
         for i in joints:
             lines.append(f"{result.joint_names[i]:<{width}}  "
@@ -96,8 +110,8 @@ def settling_line(finite_time: Mapping[str, Any], units: JointUnits | None = Non
             f"{when(finite_time['settling_z_s'])}")
 
 
-def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float,
-                  units: JointUnits | None = None) -> str:
+def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
+                  settle: float | Sequence[float], units: JointUnits | None = None) -> str:
     """``ftnn compare``'s text: the ``heading`` line, one row per controller of sums over the
     joints (a failed run shows its status and dashes), the network lines, the task-space
     section of the rows with ``metrics["task"]`` (:func:`ftnn.task_report.task_section`), then
@@ -105,24 +119,27 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
 
     Each row: ``controller`` (label), ``status`` ("ok" or why not), ``metrics``
     (:func:`ftnn.metrics.summary`, empty if failed), ``us_per_step``, and optionally
-    ``bandwidth`` [rad/s] and ``gains`` (:func:`controller_gains`). ``settle`` [s] starts the
-    RMS error window. ``units`` (default: every joint revolute) gives the headers' units; on a
+    ``bandwidth`` [rad/s] and ``gains`` (:func:`controller_gains`). ``settle`` [s] is where the
+    RMS error window actually started (:func:`ftnn.metrics.settle_window`: at most half a
+    run), one for all rows or one per row (saved runs of different lengths: their range).
+    ``units`` (default: every joint revolute) gives the headers' units; on a
     robot mixing units, nothing of two units is summed: each controller has a row per unit
     (:func:`sums_by_unit`), its cells with their units.
     """
     nv = next((len(r["metrics"]["iae"]) for r in rows if r["status"] == "ok"), 0)
     units = JointUnits(position=("rad",) * nv) if units is None else units
+    after = _window_words(settle)
     if units.uniform:
         one = METRIC_UNITS[units.position[0] if units.position else "rad"]
         lines = [heading,
                  f"| controller | status | IAE [{one['iae']}] | ITAE [{one['itae']}] | ISV "
-                 f"[{compact(one['isv'])}] | RMS e after {settle:g} s [{one['rms_error']}] | "
+                 f"[{one['isv']}] | RMS e after {after} [{one['rms_error']}] | "
                  f"chattering [{one['chattering']}] | max abs τ [{one['max_torque']}] | "
                  "µs/step |",
                  "|---|---|---|---|---|---|---|---|---|"]
     else:
         lines = [heading,
-                 f"| controller | status | joints | IAE | ITAE | ISV | RMS e after {settle:g} s | "
+                 f"| controller | status | joints | IAE | ITAE | ISV | RMS e after {after} | "
                  "chattering | max abs τ | µs/step |", "|---|---|---|---|---|---|---|---|---|---|"]
     names = next((getattr(r["metrics"], "joints", None) for r in rows if r["status"] == "ok"),
                  None)
@@ -140,12 +157,12 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
                 lines.append(f"| {r['controller']} | ok | " + " | ".join(cells)
                              + f" | {r['us_per_step']:.0f} |")
                 continue
-            said = [f"{c} {compact(METRIC_UNITS[unit][k])}" for c, k in zip(cells, _SUM_KEYS)]
+            said = [f"{c} {METRIC_UNITS[unit][k]}" for c, k in zip(cells, _SUM_KEYS)]
             joints = _joint_list(names, units.groups()[unit])
             lines.append(f"| {r['controller']} | ok | {KIND[unit]}{joints} | "
                          + " | ".join(said) + f" | {r['us_per_step']:.0f} |")
     lines += [f"{r['controller']} {residual_line(r['metrics'])}" for r in rows
-              if "residual_ratio_all" in r["metrics"]]
+              if "residual_ratio" in r["metrics"]]
     lines += task_section([{"label": r["controller"], **r["metrics"]["task"]} for r in rows
                            if r["status"] == "ok" and r["metrics"].get("task")])
     if any("bandwidth" in r for r in rows):
@@ -156,6 +173,14 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]], settle: float
             gains = "; ".join(f"{k} = {format_gain(v)}" for k, v in r["gains"].items()) or "–"
             lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
     return "\n".join(lines)
+
+
+def _window_words(settle: float | Sequence[float]) -> str:
+    """Where the RMS error windows started: ``1 s``, or ``0.5–1 s`` for windows that differ."""
+    windows = sorted({float(w) for w in np.atleast_1d(np.asarray(settle, dtype=float))})
+    if len(windows) <= 1:
+        return f"{windows[0] if windows else 0.0:g} s"
+    return f"{windows[0]:g}–{windows[-1]:g} s"
 
 
 def sums_heading(units: JointUnits) -> str:
@@ -194,39 +219,116 @@ def _joint_list(names: Sequence[str] | None, idx: Sequence[int]) -> str:
 #: The unit of each disturbance parameter, by kind: ``effort`` is the joint's (N·m or N).
 _PARAMETER_UNITS = {"amplitude": "effort", "std": "effort", "omega": "rad/s", "phase": "rad",
                     "t_start": "s", "cutoff_hz": "Hz"}
+#: The disturbance parameters said even when left at their defaults (what sizes and times it).
+_SAID_BY_DEFAULT = ("amplitude", "std", "omega", "t_start", "cutoff_hz")
+#: The unit of a joint's viscous friction coefficient, by position unit.
+_VISCOUS_UNITS = {"rad": "N·m·s/rad", "m": "N·s/m"}
 
 
 def scenario_words(scenario: Any, units: JointUnits | None = None) -> str:
     """A scenario in words, for the run and compare headers, e.g. ``perturb 0.3 (seed 0),
     friction urdf, disturbance sine (amplitude 0.5 N·m, omega 10 rad/s), 5 s``.
 
-    Only what the scenario sets is said (a disturbance's defaults are not repeated); an
-    effort parameter is in N·m, N, or both per joint type (``units``, default revolute).
+    Said: the perturbation, the friction (with explicit values), the disturbance with its
+    amplitude and timing (its defaults filled in), the reference type, then every other
+    setting that differs from its default (controller parameters, bandwidth, saturation, the
+    start, the nominal model, the periods, the position limits), then the duration. Sensors
+    and the plant are said beside it by the commands (they describe them). A quantity in
+    joint units is in N·m, N, or both per joint type (``units``, default revolute).
     """
     from .scenario.record import spec_type
 
     s = scenario
     units = JointUnits(position=("rad",)) if units is None else units
-    efforts = list(dict.fromkeys(units.of("effort")))
-    effort = efforts[0] if len(efforts) == 1 else " or ".join(efforts) + " by joint type"
     parts = [f"perturb {s.perturb:g}" + (f" (seed {s.seed})" if s.perturb else ""),
-             f"friction {s.friction}"]
+             _friction_words(s, units)]
     kind = spec_type("disturbance", s.disturbance)
     if kind == "none":
         parts.append("no disturbance")
     else:
         said = []
-        for key, value in s.disturbance.items():
-            if key == "type":
-                continue
+        for key, value in _disturbance_keys(kind, s.disturbance).items():
             unit = _PARAMETER_UNITS.get(key, "")
-            unit = effort if unit == "effort" else unit
+            unit = _unit_words(units, "effort") if unit == "effort" else unit
             said.append(f"{key} {_value_words(value)}" + (f" {unit}" if unit else ""))
         parts.append(f"disturbance {kind}" + (f" ({', '.join(said)})" if said else ""))
     if spec_type("reference", s.reference) != "default":
         parts.append(f"reference {spec_type('reference', s.reference)}")
+    parts += _setting_words(s, units)
     parts.append(f"{s.duration:g} s")
     return ", ".join(parts)
+
+
+def _unit_words(units: JointUnits, quantity: str) -> str:
+    """The unit of ``quantity`` on these joints: ``N·m``, or ``N or N·m by joint type``."""
+    said = list(dict.fromkeys(units.of(quantity)))
+    return said[0] if len(said) == 1 else " or ".join(said) + " by joint type"
+
+
+def _friction_words(s: Any, units: JointUnits) -> str:
+    """``friction urdf``, or explicit with its values: ``friction explicit (viscous 0.1
+    N·m·s/rad, coulomb from the URDF)``.
+    """
+    if s.friction != "explicit":
+        return f"friction {s.friction}"
+    viscous = list(dict.fromkeys(_VISCOUS_UNITS[u] for u in units.position))
+    unit = {"viscous": viscous[0] if len(viscous) == 1 else " or ".join(viscous)
+            + " by joint type", "coulomb": _unit_words(units, "effort")}
+    said = [f"{key} from the URDF" if value is None else f"{key} {_value_words(value)} {unit[key]}"
+            for key, value in (("viscous", s.viscous), ("coulomb", s.coulomb))]
+    return f"friction explicit ({', '.join(said)})"
+
+
+def _disturbance_keys(kind: str, spec: Mapping[str, Any]) -> dict[str, Any]:
+    """A disturbance's parameters as the run uses them: those given, and the defaults of
+    :data:`_SAID_BY_DEFAULT` (its size and timing) filled in from its factory.
+    """
+    import inspect
+
+    from .disturbances import DISTURBANCES
+
+    given = {k: v for k, v in spec.items() if k != "type"}
+    defaults = {name: p.default for name, p in inspect.signature(DISTURBANCES[kind]).parameters.items()
+                if p.kind is p.KEYWORD_ONLY and name in _SAID_BY_DEFAULT
+                and p.default is not p.empty}
+    return {**defaults, **given}
+
+
+def _setting_words(s: Any, units: JointUnits) -> list[str]:
+    """The scenario's other settings that differ from their defaults, each a few words."""
+    import dataclasses
+
+    default = {f.name: f.default for f in dataclasses.fields(s)}
+    out = []
+    if s.controller_params:
+        out.append("controller " + ", ".join(f"{k} = {_value_words(v)}"
+                                             for k, v in s.controller_params.items()))
+    if s.bandwidth is not None:
+        out.append(f"bandwidth {s.bandwidth:g} rad/s")
+    if s.saturate:
+        out.append("effort clipped at the URDF limits")
+    if s.initial_offset is not None:
+        out.append(f"initial offset {_value_words(s.initial_offset)} "
+                   f"{_unit_words(units, 'position')}")
+    if s.initial_velocity != default["initial_velocity"]:
+        out.append("initial velocity of the reference" if s.initial_velocity == "reference"
+                   else f"initial velocity {_value_words(s.initial_velocity)} "
+                        f"{_unit_words(units, 'velocity')}")
+    if s.blend is not None:
+        out.append(f"blend {s.blend:g} s")
+    if s.nominal_urdf is not None:
+        out.append(f"nominal model from {s.nominal_urdf}")
+    if s.nominal_friction != default["nominal_friction"]:
+        out.append(f"nominal friction {s.nominal_friction}")
+    if s.control_dt != default["control_dt"]:
+        out.append(f"control period {1e3 * s.control_dt:g} ms")
+    if s.physics_dt is not None:
+        out.append(f"physics step {1e3 * s.physics_dt:g} ms")
+    if s.position_limits != default["position_limits"]:
+        out.append(f"position limits {s.position_limits}")
+    if s.beyond_limits:
+        out.append("reference beyond the joint limits run anyway")
+    return out
 
 
 def _value_words(value: Any) -> str:

@@ -46,7 +46,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    help=f"perturbation levels of the nominal inertias (default {DEFAULT_LEVELS})")
     p.add_argument("--disturbance-amplitude", default=None, metavar="A1,A2,...",
                    type=comma_type("--disturbance-amplitude", float, empty="value"),
-                   help="disturbance amplitudes (noise: std) [N·m] (default: the scenario's)")
+                   help="disturbance amplitudes (noise: std) [N·m; N on a prismatic joint] "
+                        "(default: the scenario's)")
     p.add_argument("--seed", type=int, help=argparse.SUPPRESS)
     p.add_argument("--engine", default="process", choices=list(ENGINES),
                    help="process: a local process pool (default); dask: dask.distributed "
@@ -108,6 +109,11 @@ def command(args: argparse.Namespace) -> int:
                 print(json_text({"status": "interrupted", "signal": exc.signum}))
             print(f"ftnn: sweep {exc}", file=sys.stderr)
             return 128 + exc.signum
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 run``, ``2 runs``: a count with its noun in the right number."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _metric_units(base: Scenario) -> dict[str, str]:
@@ -207,17 +213,18 @@ def _sweep(args: argparse.Namespace) -> int:
         if stopped:
             print(f"ftnn: {stopped}", file=sys.stderr)
         return status
-    amplitudes = (f"{len(args.disturbance_amplitude)} disturbance amplitudes"
+    amplitudes = (_count(len(args.disturbance_amplitude), "disturbance amplitude")
                   if args.disturbance_amplitude else "the scenario's disturbance")
-    print(f"sweep of {first.robot}: {result.planned} runs ({len(base)} controllers × "
-          f"{len(levels)} levels × {amplitudes} × {args.seeds} seeds), {first.duration:g} s "
-          f"each, engine {result.engine} with {result.workers} workers"
+    print(f"sweep of {first.robot}: {_count(result.planned, 'run')} ({_count(len(base), 'controller')}"
+          f" × {_count(len(levels), 'level')} × {amplitudes} × {_count(args.seeds, 'seed')}), "
+          f"{first.duration:g} s each, engine {result.engine} with "
+          f"{_count(result.workers, 'worker')}"
           + (f"; {result.kept} kept from the earlier session" if result.kept else ""))
     how = {"batched": "stepped together in lockstep batches", "single": "run one at a time",
            "failed": "lost with their worker twice"}
     if result.rows:
         print("runs: " + ", ".join(f"{v} {how.get(k, k)}" for k, v in result.modes.items())
-              + "".join(f"; one at a time because {why}" for why in singles))
+              + (f" (why: {'; '.join(singles)})" if singles else ""))
         print(summary_markdown(result.summary, units=units))
         same = sum(bool(e.get("identical")) for e in result.summary)
         if same:
@@ -236,7 +243,7 @@ def _sweep(args: argparse.Namespace) -> int:
               f"{meta['bare_wall_s']:.4g} s wall, {meta['bare_cpu_s']:.4g} s CPU per simulated "
               f"second; ratio per run: wall {meta['ratio_wall']:.3g}, CPU "
               f"{meta['ratio_cpu']:.3g}")
-    print("wrote: " + ", ".join(str(p) for p in files.values())
+    print("ftnn: wrote " + ", ".join(str(p) for p in files.values())
           + (f", {save_dir}/run*.npz" if save_dir else ""), file=sys.stderr)
     if stopped:
         print(f"ftnn: {stopped}", file=sys.stderr)

@@ -276,7 +276,8 @@ def job_rows(job: Job) -> tuple[list[dict[str, Any]], Said]:
 
 def _job_rows(job: Job, said: Said) -> list[dict[str, Any]]:
     why = ("not asked" if not job.batch else "--save-runs writes each run's full result"
-           if job.save_dir is not None else "one run" if len(job.specs) < 2 else None)
+           if job.save_dir is not None else "a job of one run has nothing to step in lockstep with"
+           if len(job.specs) < 2 else None)
     if why is None:
         clock = Clock()
         setups = [build(s.scenario) for s in job.specs]
