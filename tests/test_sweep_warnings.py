@@ -69,8 +69,8 @@ def test_a_sweep_on_two_workers_says_each_warning_once_for_all_runs(tmp_path, mo
     assert len(rows) == SEEDS and {r["mode"] for r in rows} == {
         "single" if mode else "batched"}
     peak = float(re.search(r"slide ([0-9.]+) N", effort).group(1))
-    assert peak == pytest.approx(max(float(r["max_torque_prismatic"]) for r in rows), rel=1e-3)
-    assert len({r["max_torque_prismatic"] for r in rows}) == SEEDS  # the runs differ
+    assert peak == pytest.approx(max(float(r["max_torque_prismatic [N]"]) for r in rows), rel=1e-3)
+    assert len({r["max_torque_prismatic [N]"] for r in rows}) == SEEDS  # the runs differ
 
 
 def test_the_dask_engine_collects_them_too(tmp_path):
