@@ -82,24 +82,60 @@ def plane_normal(robot: Robot, q: np.ndarray) -> np.ndarray | None:
     return None
 
 
-def frame_view(robot: Robot, qs: np.ndarray) -> View:
-    """The view of a run whose reduced configurations are ``qs`` (F, nq).
+#: Most configurations of a run whose drawn geometry is placed to find its extent.
+EXTENT_FRAMES = 60
 
-    The target is the centre of the box of every frame origin over ``qs``; the radius is half its
-    diagonal, kept between 0.3 and 1 times the reach, plus 15 %; the distance fits a sphere of that
-    radius in meshcat's field of view. A planar arm is seen along its plane's normal (tilted by
-    :data:`TILT`), any other robot from :data:`OBLIQUE`.
+#: How far the target is raised above the middle of the drawn box, as a fraction of the framed
+#: radius: the robot then sits lower in the picture, clear of the caption at the top left.
+CAPTION_CLEARANCE = 0.15
+
+
+def _geometry_corners(model: pin.Model, data: pin.Data, geom: pin.GeometryModel,
+                      gdata: pin.GeometryData) -> list[np.ndarray]:
+    """The world corners (8, 3) of each drawn object's own bounding box (meshes as loaded, i.e.
+    scaled), at the configuration ``data`` holds (after forward kinematics) [m].
+    """
+    pin.updateGeometryPlacements(model, data, geom, gdata)
+    corners = []
+    for gid, obj in enumerate(geom.geometryObjects):
+        shape = obj.geometry
+        shape.computeLocalAABB()
+        lo, hi = np.asarray(shape.aabb_local.min_), np.asarray(shape.aabb_local.max_)
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            continue
+        box = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+        pose = gdata.oMg[gid]
+        corners.append(box @ pose.rotation.T + pose.translation)
+    return corners
+
+
+def frame_view(robot: Robot, qs: np.ndarray, geom: pin.GeometryModel | None = None) -> View:
+    """The view of a run whose reduced configurations are ``qs`` (F, nq), drawn as ``geom``.
+
+    The box framed holds every frame origin and, given ``geom``, every corner of each drawn
+    object's bounding box, over ``qs`` (at most :data:`EXTENT_FRAMES` of them, evenly spread):
+    the target is its centre, raised by :data:`CAPTION_CLEARANCE` of the radius; the radius is
+    half its diagonal, at least 0.3 times the robot's size (its reach, or half the drawn box's
+    diagonal if larger), plus 15 %; the distance fits a sphere of that radius in meshcat's field
+    of view. A planar arm is seen along its plane's normal (tilted by :data:`TILT`), any other
+    robot from :data:`OBLIQUE`.
     """
     full = robot.full_model
     data = full.createData()
+    gdata = geom.createData() if geom is not None else None
     points: list[np.ndarray] = []
-    for q in qs:
+    picked = qs[np.unique(np.linspace(0, len(qs) - 1, min(len(qs), EXTENT_FRAMES)).astype(int))]
+    for q in picked:
         pin.framesForwardKinematics(full, data, full_configuration(robot, q))
         points.extend(f.translation.copy() for f in data.oMf)
-    pts = np.asarray(points)
+        if geom is not None and gdata is not None:
+            points.extend(_geometry_corners(full, data, geom, gdata))
+    pts = np.vstack([np.atleast_2d(p) for p in points])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
+    half = 0.5 * float(np.linalg.norm(hi - lo))
     r_reach = reach(robot)
-    radius = 1.15 * float(np.clip(0.5 * np.linalg.norm(hi - lo), 0.3 * r_reach, r_reach))
+    size = max(r_reach, half if geom is not None else 0.0)
+    radius = 1.15 * float(np.clip(half, 0.3 * size, max(size, 1e-3)))
     normal = plane_normal(robot, qs[0])
     if normal is None:
         direction = OBLIQUE / np.linalg.norm(OBLIQUE)
@@ -109,5 +145,6 @@ def frame_view(robot: Robot, qs: np.ndarray) -> View:
             side = np.cross(normal, [0.0, 1.0, 0.0])
         direction = math.cos(TILT) * normal - math.sin(TILT) * side / np.linalg.norm(side)
     distance = radius / math.sin(math.radians(FOV_DEG / 2))
-    return View(target=0.5 * (lo + hi), direction=direction, distance=distance, radius=radius,
+    target = 0.5 * (lo + hi) + np.array([0.0, 0.0, CAPTION_CLEARANCE * radius])
+    return View(target=target, direction=direction, distance=distance, radius=radius,
                 reach=r_reach, planar=normal is not None)

@@ -4,6 +4,7 @@ the ``<visual>`` elements whose meshes are missing dropped and reported; primiti
 
 from __future__ import annotations
 
+import math
 import os
 import urllib.parse
 import warnings
@@ -100,6 +101,11 @@ def search_hint(filename: str, urdf_dir: Path) -> str:
 #: Colours (RGBA) of a link drawn from the kinematic tree: its segments, and its joint spheres.
 TREE_COLOR = (0.85, 0.5, 0.15, 1.0)
 JOINT_COLOR = (0.25, 0.27, 0.32, 1.0)
+#: Every other link drawn as a box or sphere (:func:`_tree_objects`) takes this darker orange, so
+#: that links stacked at one place (a gantry's carriages) can be told apart.
+BODY_COLOR = (0.7, 0.36, 0.08, 1.0)
+#: Opacity of a link drawn as a box or sphere: links, joints and capsules inside it stay visible.
+BODY_ALPHA = 0.6
 
 #: The URDF primitives a link's ``<collision>`` may hold to be drawn in place of its visual.
 _PRIMITIVES = ("box", "cylinder", "sphere")
@@ -142,9 +148,56 @@ def _vec(text: str | None) -> np.ndarray:
     return v if v.shape == (3,) and np.isfinite(v).all() else np.zeros(3)
 
 
+def _inertial(link: ET.Element) -> tuple[float, pin.SE3, np.ndarray]:
+    """A link's ``<inertial>``: mass [kg], the placement of its frame in the link frame, and its
+    rotational inertia (3, 3) [kg·m²] about the centre of mass (zeros where absent).
+    """
+    origin = link.find("inertial/origin")
+    xyz = _vec(origin.get("xyz") if origin is not None else None)
+    rpy = _vec(origin.get("rpy") if origin is not None else None)
+    mass_el, tensor = link.find("inertial/mass"), link.find("inertial/inertia")
+    try:
+        mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
+        c = {k: float(tensor.get(k, "0")) if tensor is not None else 0.0
+             for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+    except ValueError:
+        return 0.0, pin.SE3.Identity(), np.zeros((3, 3))
+    inertia = np.array([[c["ixx"], c["ixy"], c["ixz"]], [c["ixy"], c["iyy"], c["iyz"]],
+                        [c["ixz"], c["iyz"], c["izz"]]])
+    if not (math.isfinite(mass) and np.isfinite(inertia).all()):
+        return 0.0, pin.SE3.Identity(), np.zeros((3, 3))
+    return mass, pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz), inertia
+
+
+def inertia_box(mass: float, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The uniform box of ``mass`` [kg] whose rotational inertia about its centre is ``inertia``
+    (3, 3) [kg·m²]: its side lengths (3,) [m] along the columns of a rotation (3, 3), the tensor's
+    principal axes; None for no mass or no positive side.
+
+    A box of sides a, b, c has principal moments m(b² + c²)/12, ...; so
+    a² = 6 (I₂ + I₃ − I₁)/m, and likewise for b, c (a negative square, off the triangle
+    inequality, is read as 0).
+    """
+    if mass <= 0:
+        return None
+    moments, axes = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    sides = np.sqrt(np.clip(6.0 / mass * (moments.sum() - 2 * moments), 0.0, None))
+    if not np.isfinite(sides).all() or sides.max() <= 0:
+        return None
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] = -axes[:, 2]
+    return sides, axes
+
+
 def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[pin.GeometryObject]:
-    """Spheres and capsules drawing ``links`` from the kinematic tree of ``model`` (the full model
-    the URDF ``root`` built): each in its link's parent-joint frame.
+    """Spheres, capsules and boxes drawing ``links`` from the kinematic tree of ``model`` (the full
+    model the URDF ``root`` built): each in its link's parent-joint frame.
+
+    A link is a sphere at its origin and a capsule to each child link's origin (a last link: to its
+    centre of mass). A link all of whose capsules have zero length (its children's joints at its
+    own origin, as on a cart-pole or a gantry) is drawn instead by the box of its mass and inertia
+    (:func:`inertia_box`, no side thinner than a capsule) at its centre of mass, or a sphere there
+    twice a joint's if that box has no size (a massless link keeps its joint sphere only).
     """
     import coal  # type: ignore[import-untyped]
 
@@ -153,8 +206,7 @@ def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[
         up, down = element.find("parent"), element.find("child")
         if up is not None and down is not None:
             children.setdefault(up.get("link", ""), []).append(down.get("link", ""))
-    coms = {link.get("name"): _vec(link.find("inertial/origin").get("xyz"))  # type: ignore[union-attr]
-            for link in root.iter("link") if link.find("inertial/origin") is not None}
+    inertials = {str(link.get("name")): _inertial(link) for link in root.iter("link")}
     segments: list[tuple[str, int, int, np.ndarray, np.ndarray | None]] = []  # None: sphere
     for name in links:
         if not model.existBodyName(name):
@@ -164,14 +216,15 @@ def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[
         start = frame.placement.translation
         points = [_origin_in(model, frame.parentJoint, c) for c in children.get(name, [])
                   if model.existBodyName(c)]
-        if not points and name in coms:  # a last link: towards its centre of mass
-            points = [frame.placement.act(coms[name])]
+        if not points and name in inertials:  # a last link: towards its centre of mass
+            points = [frame.placement.act(inertials[name][1].translation)]
         segments += [(name, frame.parentJoint, fid, start, end) for end in points]
         segments.append((name, frame.parentJoint, fid, start, None))  # its joint sphere
     lengths = [0.0 if b is None else float(np.linalg.norm(b - a)) for *_, a, b in segments]
     real = [x for x in lengths if x > 1e-6]
     radius = float(np.clip(0.06 * np.median(real), 0.004, 0.04)) if real else 0.02
     out: list[pin.GeometryObject] = []
+    drawn: set[str] = set()  # links with a capsule of some length
     for k, ((name, parent, fid, a, b), length) in enumerate(zip(segments, lengths, strict=True)):
         if b is None:
             shape, place, color = coal.Sphere(1.5 * radius), pin.SE3(np.eye(3), a), JOINT_COLOR
@@ -179,10 +232,28 @@ def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[
             rot = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), (b - a) / length)
             shape, color = coal.Capsule(radius, length), TREE_COLOR
             place = pin.SE3(rot.matrix(), (a + b) / 2)
+            drawn.add(name)
         else:
             continue
         obj = pin.GeometryObject(f"{name}_tree_{k}", parent, fid, place, shape)
         obj.meshColor = np.array(color)
+        out.append(obj)
+    for k, name in enumerate(n for n in links if model.existBodyName(n) and n not in drawn):
+        fid = model.getBodyId(name)
+        frame = model.frames[fid]
+        mass, com, inertia = inertials.get(name, (0.0, pin.SE3.Identity(), np.zeros((3, 3))))
+        box = inertia_box(mass, inertia)
+        if mass <= 0:  # a frame: its joint sphere says where it is
+            continue
+        if box is None:
+            shape, rot = coal.Sphere(3 * radius), np.eye(3)
+        else:
+            sides, axes = box
+            shape, rot = coal.Box(*np.maximum(sides, 2 * radius)), axes
+        place = frame.placement * com * pin.SE3(rot, np.zeros(3))
+        obj = pin.GeometryObject(f"{name}_body", frame.parentJoint, fid, place, shape)
+        color = TREE_COLOR if k % 2 == 0 else BODY_COLOR
+        obj.meshColor = np.array([*color[:3], BODY_ALPHA])  # what it holds shows through
         out.append(obj)
     return out
 
@@ -218,9 +289,10 @@ def scene_geometry(
     """What the viewer draws of ``robot.full_model``: the URDF's ``<visual>`` geometry minus the
     meshes that cannot be found (one :class:`~ftnn.errors.MissingMeshWarning` each, saying how
     ``package://`` paths are looked up); a link left without a visual is drawn by its primitive
-    ``<collision>`` shapes, else from the kinematic tree. The links drawn so are those that lost
-    their meshes, or every link when the URDF has no visual at all (a link a URDF leaves
-    invisible, like a tool frame, stays so).
+    ``<collision>`` shapes, else from the kinematic tree. The links drawn so are every link when
+    no visual is left (the URDF has none, or all its meshes are missing), else those that lost
+    their meshes or have mass but no visual (a massless link a URDF leaves invisible, like a tool
+    frame, stays so).
 
     Args:
         robot: A loaded robot (its ``urdf_path`` is parsed again).
@@ -240,7 +312,6 @@ def scene_geometry(
     skipped: list[str] = []
     lost: set[str] = set()
     all_links = list(tree.getroot().iter("link"))
-    bare = not any(link.find("visual") is not None for link in all_links)
     for link in all_links:
         for visual in list(link.findall("visual")):
             mesh = visual.find("geometry/mesh")
@@ -257,8 +328,9 @@ def scene_geometry(
                               MissingMeshWarning, stacklevel=3)
             else:
                 mesh.set("filename", str(found))
-    undrawn = [str(link.get("name")) for link in all_links
-               if link.find("visual") is None and (bare or link.get("name") in lost)]
+    bare = not any(link.find("visual") is not None for link in all_links)  # what is left
+    undrawn = [str(link.get("name")) for link in all_links if link.find("visual") is None
+               and (bare or link.get("name") in lost or _inertial(link)[0] > 0)]
     by_name = {str(link.get("name")): link for link in all_links}
     from_collision = [name for name in undrawn if _collision_as_visual(by_name[name])]
     xml = ET.tostring(tree.getroot(), encoding="unicode")

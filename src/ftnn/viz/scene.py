@@ -357,7 +357,7 @@ def scene_page(
     drawn = scene_geometry(robot, package_dirs)
     _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
     with _Scene(robot, drawn.model, show_reference=show_reference) as scene:
-        scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
+        scene.frame(frame_view(robot, np.concatenate(list(layers.values())), drawn.model))
         draw_task_paths(scene.vis, result)
         scene.show({which: qs[0] for which, qs in layers.items()})  # before the animation runs
         anim, count = scene.animation(layers, fps, progress)
@@ -421,7 +421,7 @@ def replay(
         print(f"meshcat viewer: {url} (plays {result.duration:g} s, then "
               f"{'stays open until Ctrl-C' if hold is None else f'closes after {hold:g} s'}"
               f"{note})", file=stream, flush=True)
-        scene.frame(frame_view(robot, np.concatenate(list(layers.values()))))
+        scene.frame(frame_view(robot, np.concatenate(list(layers.values())), drawn.model))
         draw_task_paths(scene.vis, result)
         if open_browser:
             scene.vis.open()
