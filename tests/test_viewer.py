@@ -4,6 +4,7 @@
 """
 
 import base64
+import contextlib
 import json
 import os
 import re
@@ -17,7 +18,7 @@ import pytest
 
 from ftnn import viz
 from ftnn.cli import main
-from ftnn.errors import ParameterError, ResultFileError
+from ftnn.errors import MissingMeshWarning, ParameterError, ResultFileError
 from ftnn.scenario import Scenario, build, simulate_setup
 from ftnn.simulation import SimulationResult
 from ftnn.viz import camera
@@ -257,6 +258,31 @@ def test_a_mesh_less_robot_is_drawn_in_a_real_browser(tmp_path):
     # the same scene without the robot (hidden by the page's own switch) has no such pixel
     hidden = _screenshot(html, "t=0&controls=0&only=reference", tmp_path / "hidden.png", tmp_path)
     assert _tree_pixels(hidden).mean() < 0.001
+
+
+#: The caption's box at the top left of a 960×640 screenshot: rows and columns it covers (at most).
+CAPTION_ROWS, CAPTION_COLUMNS = 110, 620
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
+@pytest.mark.parametrize("name", ["viewer_cartpole", "viewer_gantry", "viewer_meshy"])
+def test_robots_whose_joint_frames_coincide_are_drawn_in_a_real_browser(tmp_path, name):
+    # Every joint origin of the cart-pole and the gantry is at the root (no capsule has a length);
+    # meshy's meshes are missing and its last link reaches above its last joint frame.
+    setup = build(Scenario(robot=str(ROOT / "tests" / "fixtures" / f"{name}.urdf"), duration=0.2,
+                           controller="pd-gravity"))
+    result = simulate_setup(setup)
+    with pytest.warns(MissingMeshWarning) if name == "viewer_meshy" else contextlib.nullcontext():
+        html = viz.export_html(result, setup.robot, tmp_path / f"{name}.html").path
+    full = _screenshot(html, "t=0&controls=0", tmp_path / f"{name}.png", tmp_path)
+    alone = _screenshot(html, "t=0&controls=0&only=reference", tmp_path / f"{name}_hidden.png",
+                        tmp_path)
+    robot_px = np.abs(full - alone).sum(axis=2) > 30  # where the robot hides something
+    assert 0.01 < robot_px.mean() < 0.5, robot_px.mean()  # there, framed: not a speck nor all
+    rows, cols = np.nonzero(robot_px)
+    assert rows.min() > 2 and rows.max() < robot_px.shape[0] - 3  # top and bottom in the picture
+    under_caption = robot_px[:CAPTION_ROWS, :CAPTION_COLUMNS].sum()
+    assert under_caption == 0, under_caption  # nothing of the robot behind the caption
 
 
 # --------------------------------------------------------------------------- commands

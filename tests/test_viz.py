@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from ftnn import viz
-from ftnn.errors import DimensionError, MissingMeshWarning, ParameterError
+from ftnn.errors import DimensionError, FixedBaseWarning, MissingMeshWarning, ParameterError
 from ftnn.robot import bundled_robots, load_robot
 from ftnn.scenario import Scenario, run
 
@@ -193,6 +193,142 @@ def test_a_robot_without_meshes_is_drawn_from_its_kinematic_tree(rng):
     radii = {round(o.geometry.radius, 9) for o in geom.geometryObjects
              if type(o.geometry).__name__ == "Capsule"}
     assert len(radii) == 1 and 0.004 <= radii.pop() <= 0.04  # one size, scaled to the links
+
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def test_inertia_box_is_the_uniform_box_of_that_inertia(rng):
+    # A box of sides (a, b, c) and mass m, turned by a random rotation: its tensor
+    # R diag(m(b²+c²)/12, ...) Rᵀ gives back the sides, along R's columns.
+    sides, mass = np.array([0.3, 0.12, 0.05]), 2.5
+    a2 = sides ** 2
+    moments = mass / 12 * (a2.sum() - a2)
+    rot = pin.Quaternion(*rng.normal(size=4)).normalized().matrix()
+    got = viz.meshes.inertia_box(mass, rot @ np.diag(moments) @ rot.T)
+    assert got is not None
+    found, axes = got
+    assert sorted(found) == pytest.approx(sorted(sides))
+    assert np.linalg.det(axes) == pytest.approx(1.0)
+    for side, axis in zip(found, axes.T, strict=True):  # each side along its own axis of the box
+        k = int(np.argmin(np.abs(sides - side)))
+        assert abs(axis @ rot[:, k]) == pytest.approx(1.0)
+    assert viz.meshes.inertia_box(0.0, np.eye(3)) is None  # no mass: no box
+
+
+def _placed(robot, geom, q):
+    """(model data, geometry data) of ``geom`` at the full configuration ``q``."""
+    data, gdata = robot.full_model.createData(), geom.createData()
+    pin.framesForwardKinematics(robot.full_model, data, q)
+    pin.updateGeometryPlacements(robot.full_model, data, geom, gdata)
+    return data, gdata
+
+
+@pytest.mark.parametrize("name", ["viewer_cartpole", "viewer_gantry"])
+def test_links_whose_joint_frames_coincide_are_drawn_by_their_inertia(name, rng):
+    # Every joint origin of these robots is at the root: no capsule has a length. Each link with
+    # mass is drawn anyway, as the uniform box of its inertia at its centre of mass.
+    urdf = FIXTURES / f"{name}.urdf"
+    robot = load_robot(urdf)
+    drawn = viz.scene_geometry(robot)
+    links = ET.parse(urdf).getroot().findall("link")
+    assert drawn.from_tree == tuple(link.get("name") for link in links)
+    assert drawn.note() == f"drawn from the kinematic tree: {len(links)} of {len(links)} links had no mesh"
+    q = pin.randomConfiguration(robot.full_model)
+    data, gdata = _placed(robot, drawn.model, q)
+    model = robot.full_model
+    for link in links:
+        mass = float(link.find("inertial/mass").get("value")) if link.find("inertial") else 0.0
+        objects = [(gid, o) for gid, o in enumerate(drawn.model.geometryObjects)
+                   if o.name.startswith(f"{link.get('name')}_")]
+        capsules = [o for _, o in objects if type(o.geometry).__name__ == "Capsule"]
+        if mass == 0 or capsules:
+            continue
+        (gid, box), = [(g, o) for g, o in objects if type(o.geometry).__name__ == "Box"]
+        # closed form: a cube-like tensor diag(I, I, I) of mass m is a cube of side √(6 I/m)
+        inertia = link.find("inertial/inertia")
+        moments = np.array([float(inertia.get(k)) for k in ("ixx", "iyy", "izz")])
+        expected = np.sqrt(6 / mass * (moments.sum() - 2 * moments))
+        assert sorted(2 * np.asarray(box.geometry.halfSide)) == pytest.approx(sorted(expected))
+        com = link.find("inertial/origin")
+        offset = np.array([float(x) for x in com.get("xyz").split()]) if com is not None else 0.0
+        at = data.oMf[model.getBodyId(link.get("name"))].act(np.zeros(3) + offset)
+        assert gdata.oMg[gid].translation == pytest.approx(at)  # at the centre of mass
+    assert {o.name.split("_tree_")[0].removesuffix("_body") for o in drawn.model.geometryObjects
+            if float(np.max(_extent(o))) > 0.01} >= {
+        link.get("name") for link in links if link.find("inertial") is not None}
+
+
+def _extent(obj):
+    """Size (3,) [m] of a geometry object's own bounding box."""
+    obj.geometry.computeLocalAABB()
+    return np.asarray(obj.geometry.aabb_local.max_) - np.asarray(obj.geometry.aabb_local.min_)
+
+
+def test_a_partly_meshed_robot_draws_its_massive_links_without_a_visual_and_says_so():
+    # The wheel has a cylinder; the chassis and both arm links have mass and no visual.
+    with pytest.warns(FixedBaseWarning):  # a wheel: said at load, not here
+        robot = load_robot(FIXTURES / "viewer_rover.urdf")
+    drawn = viz.scene_geometry(robot)
+    assert drawn.from_tree == ("chassis", "arm_link", "arm_link2")
+    assert drawn.note() == "drawn from the kinematic tree: 3 of 4 links had no mesh"
+    names = {o.name for o in drawn.model.geometryObjects}
+    assert "left_wheel_0" in names
+    assert {n.split("_tree_")[0] for n in names if "_tree_" in n} == set(drawn.from_tree)
+
+
+def test_missing_meshes_count_like_no_mesh(tmp_path):
+    # viewer_meshy's two links name meshes that do not exist; the same tree without any visual
+    # must be counted and drawn the same way.
+    meshy = FIXTURES / "viewer_meshy.urdf"
+    tree = ET.parse(meshy)
+    for link in tree.getroot().iter("link"):
+        for visual in link.findall("visual"):
+            link.remove(visual)
+    bare = tmp_path / "viewer_meshy.urdf"
+    tree.write(bare)
+    with pytest.warns(MissingMeshWarning):
+        missing = viz.scene_geometry(load_robot(meshy))
+    plain = viz.scene_geometry(load_robot(bare))
+    assert missing.note() == plain.note() == "drawn from the kinematic tree: 3 of 3 links had no mesh"
+    assert missing.from_tree == plain.from_tree
+    assert sorted(o.name for o in missing.model.geometryObjects) == sorted(
+        o.name for o in plain.model.geometryObjects)
+
+
+@pytest.mark.parametrize("name", ["viewer_meshy", "viewer_cartpole", "viewer_gantry"])
+def test_the_camera_frames_the_drawn_geometry(name):
+    # Invariant: at every configuration of a run, every corner of every drawn object is in front
+    # of the camera and inside meshcat's field of view, below the caption's band at the top
+    # (meshy's last link reaches 0.2 m above its last joint frame, which frame origins miss).
+    import warnings
+
+    robot = load_robot(FIXTURES / f"{name}.urdf")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MissingMeshWarning)
+        geom = viz.scene_geometry(robot).model
+    qs = np.array([pin.randomConfiguration(robot.model) for _ in range(12)])
+    view = viz.camera.frame_view(robot, qs, geom)
+    d = view.direction
+    up = np.array([0.0, 0.0, 1.0]) - d[2] * d
+    up /= np.linalg.norm(up)
+    right = np.cross(up, d)
+    tan = np.tan(np.radians(viz.camera.FOV_DEG / 2))
+    seen = 0
+    for q in qs:
+        data, gdata = _placed(robot, geom, viz.full_configuration(robot, q))
+        for gid, obj in enumerate(geom.geometryObjects):
+            obj.geometry.computeLocalAABB()
+            box = obj.geometry.aabb_local
+            corners = np.array(np.meshgrid(*zip(box.min_, box.max_, strict=True))).reshape(3, -1).T
+            for corner in corners:
+                rel = gdata.oMg[gid].act(corner) - view.position
+                depth = -rel @ d
+                assert depth > 0, obj.name
+                assert abs(rel @ right) / depth <= tan, obj.name
+                assert -tan <= rel @ up / depth <= tan * (1 - viz.camera.CAPTION_CLEARANCE), obj.name
+                seen += 1
+    assert seen >= 8 * len(qs) * 3
 
 
 def test_a_mesh_less_robot_is_exported_with_its_tree_and_said(tmp_path, two_link, short_run,

@@ -85,9 +85,12 @@ def plane_normal(robot: Robot, q: np.ndarray) -> np.ndarray | None:
 #: Most configurations of a run whose drawn geometry is placed to find its extent.
 EXTENT_FRAMES = 60
 
-#: How far the target is raised above the middle of the drawn box, as a fraction of the framed
-#: radius: the robot then sits lower in the picture, clear of the caption at the top left.
-CAPTION_CLEARANCE = 0.15
+#: Half the share of the picture's half-height kept free at its top for the caption (the robot is
+#: framed below it, by looking at a point above the drawn box's centre).
+CAPTION_CLEARANCE = 0.16
+
+#: Share of the field of view left as a margin around the drawn robot.
+MARGIN = 0.08
 
 
 def _geometry_corners(model: pin.Model, data: pin.Data, geom: pin.GeometryModel,
@@ -109,16 +112,30 @@ def _geometry_corners(model: pin.Model, data: pin.Data, geom: pin.GeometryModel,
     return corners
 
 
+def _screen_axes(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The camera's right and up axes (world, unit) for a view ``direction``: up is world z
+    projected across the view, as meshcat's camera keeps it; whether that up is well defined
+    (False for a view along z, then any pair across the view).
+    """
+    up = np.array([0.0, 0.0, 1.0]) - direction[2] * direction
+    upright = bool(np.linalg.norm(up) > 0.3)
+    if not upright:
+        up = np.cross(direction, [1.0, 0.0, 0.0])
+    up = up / np.linalg.norm(up)
+    return np.cross(up, direction), up, upright
+
+
 def frame_view(robot: Robot, qs: np.ndarray, geom: pin.GeometryModel | None = None) -> View:
     """The view of a run whose reduced configurations are ``qs`` (F, nq), drawn as ``geom``.
 
-    The box framed holds every frame origin and, given ``geom``, every corner of each drawn
-    object's bounding box, over ``qs`` (at most :data:`EXTENT_FRAMES` of them, evenly spread):
-    the target is its centre, raised by :data:`CAPTION_CLEARANCE` of the radius; the radius is
-    half its diagonal, at least 0.3 times the robot's size (its reach, or half the drawn box's
-    diagonal if larger), plus 15 %; the distance fits a sphere of that radius in meshcat's field
-    of view. A planar arm is seen along its plane's normal (tilted by :data:`TILT`), any other
-    robot from :data:`OBLIQUE`.
+    The points framed are every frame origin and, given ``geom``, every corner of each drawn
+    object's bounding box, over ``qs`` (at most :data:`EXTENT_FRAMES` of them, evenly spread).
+    The camera looks from ``direction`` (a planar arm along its plane's normal, tilted by
+    :data:`TILT`; any other robot from :data:`OBLIQUE`) at the centre of their box, raised so
+    that the top :data:`CAPTION_CLEARANCE` of the picture stays free, from the least distance
+    at which every point is inside meshcat's field of view less :data:`MARGIN` (a square
+    field: the window is assumed no taller than wide). ``radius`` is the sphere that distance
+    fits, at least 0.35 times the robot's size (its reach, or half the drawn box's diagonal).
     """
     full = robot.full_model
     data = full.createData()
@@ -132,10 +149,9 @@ def frame_view(robot: Robot, qs: np.ndarray, geom: pin.GeometryModel | None = No
             points.extend(_geometry_corners(full, data, geom, gdata))
     pts = np.vstack([np.atleast_2d(p) for p in points])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    half = 0.5 * float(np.linalg.norm(hi - lo))
+    centre = 0.5 * (lo + hi)
     r_reach = reach(robot)
-    size = max(r_reach, half if geom is not None else 0.0)
-    radius = 1.15 * float(np.clip(half, 0.3 * size, max(size, 1e-3)))
+    size = max(r_reach, 0.5 * float(np.linalg.norm(hi - lo)) if geom is not None else 0.0)
     normal = plane_normal(robot, qs[0])
     if normal is None:
         direction = OBLIQUE / np.linalg.norm(OBLIQUE)
@@ -144,7 +160,19 @@ def frame_view(robot: Robot, qs: np.ndarray, geom: pin.GeometryModel | None = No
         if np.linalg.norm(side) < 1e-6:
             side = np.cross(normal, [0.0, 1.0, 0.0])
         direction = math.cos(TILT) * normal - math.sin(TILT) * side / np.linalg.norm(side)
+    right, up, upright = _screen_axes(direction)
+    rel = pts - centre
+    s, x, y = rel @ direction, np.abs(rel @ right), rel @ up  # towards the camera, across
+    tan = math.tan(math.radians(FOV_DEG / 2)) * (1 - MARGIN)
+    # Screen heights y'/z allowed: [-tan, tan (1 - 2c)], by looking at centre + k·d·up with
+    # k = c·tan (z = d - s the depth, y' = y - k d); solved for the distance d, per point.
+    k = CAPTION_CLEARANCE * tan if upright else 0.0
+    top = tan * (1 - 2 * CAPTION_CLEARANCE)
+    needed = [s + x / tan, (y + top * s) / (top + k), (tan * s - y) / (tan - k)]
+    if not upright:  # no screen up to rely on: the caption's share off every side
+        needed.append(s + np.abs(y) / top)
+    fit = float(np.max(needed))
+    radius = max(fit * math.sin(math.radians(FOV_DEG / 2)), 0.35 * size, 1e-3)
     distance = radius / math.sin(math.radians(FOV_DEG / 2))
-    target = 0.5 * (lo + hi) + np.array([0.0, 0.0, CAPTION_CLEARANCE * radius])
-    return View(target=target, direction=direction, distance=distance, radius=radius,
-                reach=r_reach, planar=normal is not None)
+    return View(target=centre + k * distance * up, direction=direction, distance=distance,
+                radius=radius, reach=r_reach, planar=normal is not None)
