@@ -171,3 +171,64 @@ def test_refusal_with_json_is_one_object(runs, tmp_path, capsys):
     assert main(["compare", runs["a"], locked, "--json"]) == 2
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "error" and out["failure"]["error"] == "ResultFileError"
+
+
+GANTRY = FIXTURES / "viewer_gantry.urdf"
+
+
+def _gantry_run(path, urdf, controller):
+    return save_run(path, "--controller", controller, robot=str(urdf), duration="0.05")
+
+
+def _without_saved_text(path, out):
+    """A copy of the saved run ``path`` without its URDF text, as runs saved before it was."""
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    provenance = json.loads(str(arrays["meta_provenance"]))
+    provenance.pop("urdf_text")
+    arrays["meta_provenance"] = np.array(json.dumps(provenance))
+    np.savez(out, **arrays)
+    return str(out)
+
+
+def test_runs_of_a_moved_urdf_are_matched_by_their_saved_text(tmp_path, capsys):
+    # b was run from a byte copy of the gantry, deleted since: another path, the same robot.
+    a = _gantry_run(tmp_path / "a.npz", GANTRY, "pd-gravity")
+    copy = tmp_path / "moved" / "gtmp.urdf"
+    copy.parent.mkdir()
+    copy.write_text(GANTRY.read_text())
+    b = _gantry_run(tmp_path / "b.npz", copy, "nnftc")
+    copy.unlink()
+    comparison = compare_runs([a, b])
+    assert list(comparison.runs) == ["pd-gravity", "nnftc"]
+    capsys.readouterr()
+    assert main(["compare", a, b]) == 0
+    assert "saved runs of robot viewer_gantry: 2 runs" in capsys.readouterr().out
+    # runs saved before the text was: matched by their joints (names, units, effort limits)
+    old = _without_saved_text(b, tmp_path / "old.npz")
+    assert "urdf_text" not in SimulationResult.load(old).provenance
+    assert list(compare_runs([a, old]).runs) == ["pd-gravity", "nnftc"]
+
+
+def test_runs_of_another_urdf_text_are_refused_with_a_way_on(tmp_path, capsys):
+    a = _gantry_run(tmp_path / "a.npz", GANTRY, "pd-gravity")
+    heavier = tmp_path / "heavier.urdf"  # the same joints, another mass: another robot
+    heavier.write_text(GANTRY.read_text().replace('<mass value="5"/>', '<mass value="6"/>'))
+    b = _gantry_run(tmp_path / "b.npz", heavier, "nnftc")
+    err = one_line_error(capsys, ["compare", a, b])
+    assert f"{b}: a run of robot '{heavier}', but {a} is of '{GANTRY}'" in err
+    assert "their saved URDF texts differ (line 3: " in err
+    assert 'mass value="6"' in err and 'mass value="5"' in err
+    assert "save each run from one URDF (ftnn run --robot URDF --save RUN.npz)" in err
+    assert "ftnn compare --robot URDF --controllers A,B" in err
+    # without saved texts, the joints tell: here they are the same, so the runs are compared
+    old_a, old_b = (_without_saved_text(p, tmp_path / f"old_{n}.npz") for n, p in (("a", a),
+                                                                                   ("b", b)))
+    assert len(compare_runs([old_a, old_b]).runs) == 2
+    # and another arm without saved text is refused by its joints
+    other = _without_saved_text(save_run(tmp_path / "chain.npz", "--controller", "pd-gravity",
+                                         robot=str(FIXTURES / "light_chain5.urdf"),
+                                         duration="0.05"), tmp_path / "old_chain.npz")
+    with pytest.raises(ResultFileError, match=r"not both carry their URDF text, and their joints "
+                                              r"differ: .*x \[m, effort 500\]"):
+        compare_runs([old_a, other])

@@ -140,6 +140,47 @@ def _robot_of(res: SimulationResult) -> str:
     return str(res.provenance.get("robot_source", res.robot))
 
 
+def _first_difference(a: str, b: str) -> str:
+    """Where two URDF texts first differ: ``line N: 'this' vs 'that'`` (stripped lines)."""
+    lines_a, lines_b = a.splitlines(), b.splitlines()
+    for n, (x, y) in enumerate(zip(lines_a, lines_b, strict=False), start=1):
+        if x.strip() != y.strip():
+            return f"line {n}: {x.strip()[:60]!r} vs {y.strip()[:60]!r}"
+    n = min(len(lines_a), len(lines_b)) + 1
+    return f"line {n}: one text ends there"
+
+
+def same_robot(res: SimulationResult, first: SimulationResult) -> str | None:
+    """None if two saved runs are of one robot, else why not (a clause for a message).
+
+    One robot: the same source (robot name or URDF path) as recorded; else, the URDF moved or was
+    copied, the same URDF text saved in both runs (provenance ``urdf_text``, compared line by line
+    without surrounding blanks); else, when either run has no saved text (saved before it was),
+    the same joints: names, units (provenance ``joint_units``) and effort limits.
+    """
+    if _robot_of(res) == _robot_of(first):
+        return None
+    texts = [r.provenance.get("urdf_text") for r in (res, first)]
+    if all(isinstance(t, str) for t in texts):
+        a, b = (str(t) for t in texts)
+        if [x.strip() for x in a.splitlines()] == [x.strip() for x in b.splitlines()]:
+            return None
+        return f"their saved URDF texts differ ({_first_difference(a, b)})"
+    if _model_of(res) == _model_of(first):
+        return None
+    return (f"not both carry their URDF text, and their joints differ: {_model_of(res)} vs "
+            f"{_model_of(first)}")
+
+
+def _model_of(res: SimulationResult) -> str:
+    """A run's joints as its file records them: names, units and effort limits (one line)."""
+    units = res.provenance.get("joint_units") or ["?"] * len(res.joint_names)
+    limits = (["none"] * len(res.joint_names) if res.effort_limit is None
+              else [f"{x:g}" for x in res.effort_limit])
+    return ", ".join(f"{n} [{u}, effort {e}]"
+                     for n, u, e in zip(res.joint_names, units, limits, strict=False))
+
+
 def compare_runs(paths: Sequence[str | os.PathLike], settle: float = 1.0) -> RunComparison:
     """Read two or more runs saved by ``ftnn run --save`` (:meth:`SimulationResult.load`) and
     put them side by side, labelled by :func:`run_labels`.
@@ -147,7 +188,8 @@ def compare_runs(paths: Sequence[str | os.PathLike], settle: float = 1.0) -> Run
     Raises:
         ParameterError: fewer than two files.
         ResultFileError: a file that is not a saved run, or runs that cannot be compared (another
-            robot, other joints), naming the two files and what differs.
+            robot, by :func:`same_robot`, or other joints), naming the two files, what differs
+            and how to go on.
 
     """
     if len(paths) < 2:
@@ -157,9 +199,14 @@ def compare_runs(paths: Sequence[str | os.PathLike], settle: float = 1.0) -> Run
     results = [SimulationResult.load(p) for p in paths]
     first, where = results[0], names[0]
     for res, path in zip(results[1:], names[1:]):
-        if _robot_of(res) != _robot_of(first):
-            raise ResultFileError(f"{path}: a run of robot {_robot_of(res)!r}, but {where} is of "
-                                  f"{_robot_of(first)!r}: only runs of one robot can be compared")
+        why = same_robot(res, first)
+        if why is not None:
+            raise ResultFileError(
+                f"{path}: a run of robot {_robot_of(res)!r}, but {where} is of "
+                f"{_robot_of(first)!r}, and {why}: only runs of one robot can be compared; to "
+                "compare controllers on it, save each run from one URDF (ftnn run --robot URDF "
+                "--save RUN.npz), or compare them live (ftnn compare --robot URDF --controllers "
+                "A,B)")
         if tuple(res.joint_names) != tuple(first.joint_names):
             raise ResultFileError(f"{path}: joints {list(res.joint_names)}, but {where} has "
                                   f"{list(first.joint_names)}: only runs of the same joints can "
