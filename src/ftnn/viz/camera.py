@@ -93,23 +93,29 @@ CAPTION_CLEARANCE = 0.16
 MARGIN = 0.08
 
 
-def _geometry_corners(model: pin.Model, data: pin.Data, geom: pin.GeometryModel,
-                      gdata: pin.GeometryData) -> list[np.ndarray]:
-    """The world corners (8, 3) of each drawn object's own bounding box (meshes as loaded, i.e.
-    scaled), at the configuration ``data`` holds (after forward kinematics) [m].
+def _local_boxes(geom: pin.GeometryModel) -> list[tuple[int, np.ndarray]]:
+    """(object index, corners (8, 3) [m] of its own bounding box) of each drawn object (meshes as
+    loaded, i.e. scaled); computed once per run, as a mesh's box costs a pass over its vertices.
     """
-    pin.updateGeometryPlacements(model, data, geom, gdata)
-    corners = []
+    boxes = []
     for gid, obj in enumerate(geom.geometryObjects):
         shape = obj.geometry
         shape.computeLocalAABB()
         lo, hi = np.asarray(shape.aabb_local.min_), np.asarray(shape.aabb_local.max_)
-        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-            continue
-        box = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
-        pose = gdata.oMg[gid]
-        corners.append(box @ pose.rotation.T + pose.translation)
-    return corners
+        if np.isfinite(lo).all() and np.isfinite(hi).all():
+            boxes.append((gid, np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)]
+                                         for i in range(8)])))
+    return boxes
+
+
+def _geometry_corners(model: pin.Model, data: pin.Data, geom: pin.GeometryModel,
+                      gdata: pin.GeometryData,
+                      boxes: list[tuple[int, np.ndarray]]) -> list[np.ndarray]:
+    """The world corners (8, 3) of each box of :func:`_local_boxes`, at the configuration
+    ``data`` holds (after forward kinematics) [m].
+    """
+    pin.updateGeometryPlacements(model, data, geom, gdata)
+    return [box @ gdata.oMg[gid].rotation.T + gdata.oMg[gid].translation for gid, box in boxes]
 
 
 def _screen_axes(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -140,13 +146,14 @@ def frame_view(robot: Robot, qs: np.ndarray, geom: pin.GeometryModel | None = No
     full = robot.full_model
     data = full.createData()
     gdata = geom.createData() if geom is not None else None
+    boxes = _local_boxes(geom) if geom is not None else []
     points: list[np.ndarray] = []
     picked = qs[np.unique(np.linspace(0, len(qs) - 1, min(len(qs), EXTENT_FRAMES)).astype(int))]
     for q in picked:
         pin.framesForwardKinematics(full, data, full_configuration(robot, q))
         points.extend(f.translation.copy() for f in data.oMf)
         if geom is not None and gdata is not None:
-            points.extend(_geometry_corners(full, data, geom, gdata))
+            points.extend(_geometry_corners(full, data, geom, gdata, boxes))
     pts = np.vstack([np.atleast_2d(p) for p in points])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre = 0.5 * (lo + hi)
