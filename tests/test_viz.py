@@ -254,9 +254,9 @@ def test_links_whose_joint_frames_coincide_are_drawn_by_their_inertia(name, rng)
         offset = np.array([float(x) for x in com.get("xyz").split()]) if com is not None else 0.0
         at = data.oMf[model.getBodyId(link.get("name"))].act(np.zeros(3) + offset)
         assert gdata.oMg[gid].translation == pytest.approx(at)  # at the centre of mass
+    # every link, the massless base too, has something of at least 2 cm to see
     assert {o.name.split("_tree_")[0].removesuffix("_body") for o in drawn.model.geometryObjects
-            if float(np.max(_extent(o))) > 0.01} >= {
-        link.get("name") for link in links if link.find("inertial") is not None}
+            if float(np.max(_extent(o))) >= 0.02} == {link.get("name") for link in links}
 
 
 def _extent(obj):

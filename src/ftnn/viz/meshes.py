@@ -194,7 +194,8 @@ def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[
     model the URDF ``root`` built): each in its link's parent-joint frame.
 
     A link is a sphere at its origin and a capsule to each child link's origin (a last link: to its
-    centre of mass). A link all of whose capsules have zero length (its children's joints at its
+    centre of mass), one radius for all: 6 % of the median capsule (4 mm to 4 cm), at least 2 cm
+    when fewer than half the links have a capsule of some length. A link all of whose capsules have zero length (its children's joints at its
     own origin, as on a cart-pole or a gantry) is drawn instead by the box of its mass and inertia
     (:func:`inertia_box`, no side thinner than a capsule) at its centre of mass, or a sphere there
     twice a joint's if that box has no size (a massless link keeps its joint sphere only).
@@ -223,6 +224,8 @@ def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[
     lengths = [0.0 if b is None else float(np.linalg.norm(b - a)) for *_, a, b in segments]
     real = [x for x in lengths if x > 1e-6]
     radius = float(np.clip(0.06 * np.median(real), 0.004, 0.04)) if real else 0.02
+    if 2 * len(real) < len(links):  # mostly links without length (a gantry): their joints seen
+        radius = max(radius, 0.02)
     out: list[pin.GeometryObject] = []
     drawn: set[str] = set()  # links with a capsule of some length
     for k, ((name, parent, fid, a, b), length) in enumerate(zip(segments, lengths, strict=True)):
