@@ -195,10 +195,11 @@ def _tree_objects(model: pin.Model, root: ET.Element, links: list[str]) -> list[
 
     A link is a sphere at its origin and a capsule to each child link's origin (a last link: to its
     centre of mass), one radius for all: 6 % of the median capsule (4 mm to 4 cm), at least 2 cm
-    when fewer than half the links have a capsule of some length. A link all of whose capsules have zero length (its children's joints at its
-    own origin, as on a cart-pole or a gantry) is drawn instead by the box of its mass and inertia
-    (:func:`inertia_box`, no side thinner than a capsule) at its centre of mass, or a sphere there
-    twice a joint's if that box has no size (a massless link keeps its joint sphere only).
+    when fewer than half the links have a capsule of some length. A link all of whose capsules
+    have zero length (its children's joints at its own origin, as on a cart-pole or a gantry) is
+    drawn instead by the box of its mass and inertia (:func:`inertia_box`, no side thinner than a
+    capsule) at its centre of mass, or a sphere there twice a joint's if that box has no size (a
+    massless link keeps its joint sphere only).
     """
     import coal  # type: ignore[import-untyped]
 
