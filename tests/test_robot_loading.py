@@ -377,3 +377,11 @@ def test_saved_run_reloads_with_its_repair_inertia(tmp_path):
         result, robot = load_run(saved)
     assert result.provenance["repair_inertia"] is True
     assert robot.report.repair_inertia and len(robot.report.repairs) == 1
+
+
+def test_strict_refusal_of_a_breach_does_not_offer_the_repair_it_refuses():
+    with pytest.raises(UrdfError) as err:
+        load_robot(BREACH, strict=True)
+    assert "strict: fix the file" in str(err.value) and "--repair-inertia" not in str(err.value)
+    with pytest.raises(UrdfError, match="pass --repair-inertia"):
+        load_robot(BREACH)

@@ -740,8 +740,9 @@ def _check_inertial(
     if beyond and not repair_inertia:
         wrong = f"rotational inertia {what}, off by {pct} of the largest moment"
         defect = (f"{where}: {wrong}, beyond the {100 * INERTIA_REPAIR_RTOL:g} % repaired at load "
-                  "(pass --repair-inertia, or repair_inertia=True, to use the nearest physical "
-                  "tensor)")
+                  + ("(strict: fix the file)" if strict else
+                     "(pass --repair-inertia, or repair_inertia=True, to use the nearest physical "
+                     "tensor)"))
         if deferred is not None:
             deferred.append((link.get("name", ""), len(defects), wrong))
         defects.append(defect)
