@@ -188,6 +188,13 @@ def check_reference(reference: Trajectory, samples: int, control_dt: float,
     if bounds is None:
         return
     problem = reference_violation(reference, samples, control_dt, bounds)
+    _refuse(problem, beyond_limits)
+
+
+def _refuse(problem: str | None, beyond_limits: bool) -> None:
+    """Raise :class:`ReferenceLimitError` with ``problem`` (a violation's line, or None: nothing
+    to say), or, with ``beyond_limits``, warn it (:class:`ftnn.errors.BeyondLimitsWarning`).
+    """
     if problem is None:
         return
     if not beyond_limits:
@@ -215,12 +222,7 @@ def check_start(coordinates: np.ndarray, velocity: np.ndarray, bounds: Bounds | 
     several = len(q) > 1
     problem = _violation("the start", q, v, bounds, lambda k: "at t = 0 (the initial state"
                          + (f" of run {k})" if several else ")"))
-    if problem is None:
-        return
-    if not beyond_limits:
-        raise ReferenceLimitError(problem)
-    warnings.warn(problem.replace(f" ({OPT_OUT})", "") + " (run anyway: beyond_limits)",
-                  BeyondLimitsWarning, stacklevel=user_stacklevel())
+    _refuse(problem, beyond_limits)
 
 
 def passes(t: np.ndarray, coordinates: np.ndarray, bounds: Bounds) -> list[dict[str, Any]]:
