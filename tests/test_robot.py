@@ -321,7 +321,11 @@ def test_gross_defects_all_refused_in_one_message():
     for strict in (False, True):
         with pytest.raises(UrdfError) as e:
             load_robot(path, strict=strict)
-        assert str(e.value) == f"{path}: 5 defects: " + "; ".join(REFUSED_MANY)
+        expected = "; ".join(REFUSED_MANY)
+        if strict:  # strict refuses every repair: it does not offer --repair-inertia
+            expected = expected.replace("(pass --repair-inertia, or repair_inertia=True, to use "
+                                        "the nearest physical tensor)", "(strict: fix the file)")
+        assert str(e.value) == f"{path}: 5 defects: " + expected
         assert "\n" not in str(e.value)
 
 
