@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_limits import Push  # the constant-torque controller of the limit tests
 
 from ftnn.cli import main
-from ftnn.controllers.base import StackedControllers
 from ftnn.errors import EffortLimitWarning, PositionLimitWarning
 from ftnn.plants import PinocchioPlant
 from ftnn.robot import load_robot
@@ -21,31 +21,6 @@ from ftnn.simulation import simulate, simulate_batch
 from ftnn.trajectories import Sinusoid
 
 ARM = str(Path(__file__).parent / "fixtures" / "limits_arm.urdf")
-
-
-class Push:
-    """A duck-typed controller: a constant torque (nv,), whatever the state."""
-
-    name = "push"
-
-    def __init__(self, tau):
-        self.tau = np.asarray(tau, dtype=float)
-
-    def reset(self):
-        pass
-
-    def plan(self, reference, duration):
-        pass
-
-    @classmethod
-    def batch(cls, controllers):
-        return StackedControllers(controllers)
-
-    def compute(self, t, q, v, ref):
-        return self.tau.copy()
-
-    def diagnostics(self):
-        return {}
 
 
 def _ours(caught):
