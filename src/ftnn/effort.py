@@ -111,6 +111,19 @@ def warn_excess(report: list[dict[str, Any]], controller: str,
                       stacklevel=user_stacklevel())
 
 
+def warn_runs_excess(reports: Sequence[list[dict[str, Any]]], controller: str,
+                     units: Sequence[str] | None = None, names: Sequence[str] | None = None,
+                     runs_of: str = "runs") -> None:
+    """One :class:`EffortLimitWarning` for the :func:`excess` reports of several runs
+    (``runs_of``: what they are, e.g. ``"lockstep runs"``): each joint's worst run
+    (:func:`merge_runs`) and how many runs passed a limit; a single run's line as it is.
+    """
+    beyond = sum(1 for r in reports if r)
+    who = controller if len(reports) == 1 else (
+        f"{controller} (in {beyond} of {len(reports)} {runs_of}; the worst of them per joint)")
+    warn_excess(merge_runs(reports), who, units, names)
+
+
 def unclipped(limit: np.ndarray, names: Sequence[str]) -> list[str]:
     """The joints a plant clipping at ``limit`` (nv,) leaves unclipped: limit 0 or ∞ (none)."""
     limit = np.asarray(limit, dtype=float)

@@ -27,7 +27,7 @@ from typing import Any, Literal, NamedTuple, Protocol, get_args
 import numpy as np
 
 from .controllers import Controller
-from .effort import effort_units, excess, merge_runs, model_limits, warn_excess
+from .effort import effort_units, excess, model_limits, warn_excess, warn_runs_excess
 from .errors import (
     LogTooLargeError,
     ParameterError,
@@ -379,8 +379,7 @@ def simulate(
     fault = log.faults.get(0)
     result = _freeze(rec, diags, recorded, plant, controller, control_dt, h,
                      model_name(plant) if robot_name is None else robot_name, log.wall, fault,
-                     effort_limit, "exact sensing" if sensors is None else sensors.describe(
-                         _provenance(plant).get("joint_units", ())))
+                     effort_limit, sensors)
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller,
                     effort_units(getattr(plant, "model", None), nv), result.joint_names)
@@ -484,14 +483,11 @@ def simulate_batch(
                          effort_limit=None if limit is None else _read_only(limit),
                          joint_names=tuple(run.joint_names))
         out.append(trace)
-    beyond = [t.effort_excess for t, p in zip(out, plants) if p.effort_limit is None]
-    if any(beyond):  # one line for the batch: each joint's worst run
-        runs = sum(1 for r in beyond if r)
-        who = getattr(controllers[0], "name", "the controller")
-        warn_excess(merge_runs(beyond), who if batch == 1 else f"{who} (in {runs} of {batch} "
-                    f"lockstep runs; the worst of them per joint)",
-                    effort_units(getattr(plants[0], "model", None), space.nv),
-                    out[0].joint_names)
+    checked = [t.effort_excess for t, p in zip(out, plants) if p.effort_limit is None]
+    if any(checked):  # one line for the batch: each joint's worst run
+        warn_runs_excess(checked, getattr(controllers[0], "name", "the controller"),
+                         effort_units(getattr(plants[0], "model", None), space.nv),
+                         out[0].joint_names, "lockstep runs")
     warn_batch_passes(plants[0], log.t, reference,
                       [r.error for r in out if r.divergence is None],
                       getattr(controllers[0], "name", "the controller"))
@@ -685,8 +681,9 @@ def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence
 def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
             controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
             wall: float, fault: Divergence | None, effort_limit: np.ndarray | None,
-            sensors: str) -> SimulationResult:
+            sensors: SensorModel | None) -> SimulationResult:
     arrays: dict[str, Any] = {name: _read_only(arr[:recorded]) for name, arr in rec.items()}
+    origin = _provenance(plant)
     frozen = {name: _read_only(arr[:recorded]) for name, arr in diags.items()}
     return SimulationResult(
         robot=robot_name,
@@ -700,8 +697,9 @@ def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: 
         message="" if not fault else f"diverged at t = {fault.time:.4f} s, joint {fault.joint!r}",
         divergence=fault,
         effort_limit=None if effort_limit is None else _read_only(np.array(effort_limit)),
-        sensors=sensors,
-        provenance=_provenance(plant),
+        sensors="exact sensing" if sensors is None else sensors.describe(
+            origin.get("joint_units", ())),
+        provenance=origin,
         **arrays,
     )
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..effort import effort_units, merge_runs, warn_excess
+from ..effort import effort_units, warn_runs_excess
 from ..errors import EffortLimitWarning, PositionLimitWarning, SimulationDiverged
 from ..limits_check import batch_passes, plant_passes, warn_runs_passes
 from ..scenario import Setup, build, simulate_setup
@@ -178,17 +178,13 @@ class Said:
 
     def warn(self) -> None:
         """Say it: each note once, then per controller one effort line and one position line
-        over all its runs (:func:`ftnn.effort.warn_excess`,
+        over all its runs (:func:`ftnn.effort.warn_runs_excess`,
         :func:`ftnn.limits_check.warn_runs_passes`).
         """
         for category, message in self.notes:
             warnings.warn(message, category, stacklevel=2)
         for label, reports in self.effort.items():
-            beyond = sum(1 for r in reports if r)
-            units, names = self.effort_units[label]
-            warn_excess(merge_runs(reports), label if len(reports) == 1 else
-                        f"{label} (in {beyond} of {len(reports)} runs; the worst of them per "
-                        "joint)", units, names)
+            warn_runs_excess(reports, label, *self.effort_units[label])
         for label, reports in self.passes.items():
             warn_runs_passes(reports, label, "runs")
 
