@@ -43,12 +43,12 @@ def serial_arms() -> dict[str, list[str]]:
 
 def run_one(job: tuple[str, str, float | None, float, float]) -> dict:
     """One run: robot, controller, bandwidth (None = default), duration, control period."""
-    from ftnn import metrics
+    from ftnn.analysis import metrics
     from ftnn.errors import SimulationDiverged
     from ftnn.scenario import Scenario, build, simulate_setup
 
     try:
-        from ftnn.tables import controller_gains
+        from ftnn.analysis.tables import controller_gains
     except ImportError:
         try:  # an ftnn from before the CLI package
             from ftnn.cli import controller_gains

@@ -16,7 +16,7 @@ import argparse
 import json
 import time
 
-from ftnn import metrics
+from ftnn.analysis import metrics
 from ftnn.errors import SimulationDiverged
 from ftnn.robot.catalogue import distinct_arms
 from ftnn.scenario import Scenario, build, simulate_setup

@@ -4,11 +4,11 @@ import mujoco
 import numpy as np
 
 from ftnn.controllers import make_controller
-from ftnn.external import ExternalLoop
+from ftnn.model.uncertainty import perturb
 from ftnn.plants.mujoco import mjcf
+from ftnn.references.trajectories import Sinusoid
 from ftnn.robot import load_robot
-from ftnn.trajectories import Sinusoid
-from ftnn.uncertainty import perturb
+from ftnn.simulation.external import ExternalLoop
 
 robot = load_robot("panda")  # your MJCF would do; here the Panda as ftnn loads it
 model = mujoco.MjModel.from_xml_string(mjcf(robot.model, h=1e-3))  # RK4, 1 ms, no contacts

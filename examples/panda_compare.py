@@ -5,8 +5,8 @@ Run: python examples/panda_compare.py   (same as the `ftnn compare` command in t
 
 import numpy as np
 
-from ftnn import metrics
-from ftnn.comparison import COMPARE_DEFAULT
+from ftnn.analysis import metrics
+from ftnn.analysis.comparison import COMPARE_DEFAULT
 from ftnn.scenario import Scenario, run
 
 base = Scenario(robot="panda", duration=5.0, perturb=0.3, seed=0, friction="explicit",

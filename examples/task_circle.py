@@ -15,9 +15,9 @@ import argparse
 import time
 from pathlib import Path
 
+from ftnn.analysis.task_report import plot_task, task_markdown, task_rows
 from ftnn.scenario import Scenario, run
 from ftnn.simulation import SimulationResult
-from ftnn.task_report import plot_task, task_markdown, task_rows
 
 CONTROLLERS = ("nnftc", "ftc", "computed-torque")
 #: A UR5 posture away from its singularities (its mid-range home is the stretched-out arm).

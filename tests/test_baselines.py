@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftnn import metrics
+from ftnn.analysis import metrics
 from ftnn.robot import available_robots
 from ftnn.robot.catalogue import distinct_arms
 from ftnn.scenario import Scenario, build, simulate_setup

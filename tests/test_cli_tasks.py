@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ftnn.analysis.report import COLUMNS, table_csv, table_markdown, table_rows
+from ftnn.analysis.task_report import TASK_COLUMNS
 from ftnn.cli import main
 from ftnn.cli.references import parse_value, reference_spec
-from ftnn.report import COLUMNS, table_csv, table_markdown, table_rows
 from ftnn.simulation import SimulationResult
-from ftnn.task_report import TASK_COLUMNS
 
 LINE = ["--robot", "panda", "--duration", "1.2", "--reference", "line",
         "--reference-param", "end=[0.55, 0.05, 0.5]", "--reference-param", "duration=1.0"]

@@ -1,5 +1,5 @@
 """The first run after an install: uncached kernels run their NumPy references while one
-background process compiles them (ftnn.kernels.kernel, ftnn.warm)."""
+background process compiles them (ftnn.kernels.kernel, ftnn.scenario.warm)."""
 
 import json
 import os

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftnn import metrics
+from ftnn.analysis import metrics
+from ftnn.analysis.comparison import compare_runs, run_labels
+from ftnn.analysis.report import table_markdown, table_rows
 from ftnn.cli import main
-from ftnn.comparison import compare_runs, run_labels
 from ftnn.errors import ParameterError, ResultFileError
-from ftnn.report import table_markdown, table_rows
 from ftnn.simulation import SimulationResult
 
 FIXTURES = Path(__file__).parent / "fixtures"

@@ -4,7 +4,7 @@ formulas the compiled ones replaced."""
 import numpy as np
 import pytest
 
-from ftnn.disturbances import (
+from ftnn.plants.disturbances import (
     BandLimitedNoise,
     NoDisturbance,
     SinusoidalDisturbance,

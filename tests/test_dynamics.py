@@ -2,7 +2,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ftnn.dynamics import Dynamics
+from ftnn.model.dynamics import Dynamics
 
 
 @pytest.fixture(params=["panda", "ur5", "two_link_planar", "double_pendulum_continuous"])
@@ -62,7 +62,7 @@ def test_mdot_minus_2c_skew_symmetric(robot, rng):
 def test_returned_arrays_are_fresh_not_views_of_data(panda):
     """mass_matrix and nonlinear_effects return Pinocchio's result without copying it again:
     safe only because Pinocchio returns a fresh array; pinned here."""
-    from ftnn.dynamics import Dynamics
+    from ftnn.model.dynamics import Dynamics
 
     dyn = Dynamics(panda.model)
     q, v = panda.configuration(panda.home() + 0.1), np.full(panda.nv, 0.2)

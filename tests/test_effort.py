@@ -14,8 +14,8 @@ import pytest
 
 import ftnn
 from ftnn.cli.main import main
-from ftnn.effort import effort_units, excess, model_limits, unclipped
 from ftnn.errors import EffortLimitWarning
+from ftnn.plants.effort import effort_units, excess, model_limits, unclipped
 from ftnn.scenario import Scenario, build, simulate_setup
 from ftnn.simulation import simulate_batch
 

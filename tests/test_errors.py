@@ -154,7 +154,7 @@ def test_save_into_a_folder_that_cannot_be_made(tmp_path, capsys):
 
 
 def test_atomic_write_into_an_impossible_folder_is_an_output_error(tmp_path):
-    from ftnn.io import atomic_write
+    from ftnn.io.files import atomic_write
 
     blocker = tmp_path / "file"
     blocker.write_text("")
@@ -171,7 +171,7 @@ def test_paper_out_must_be_writable(tmp_path, capsys):
 
 
 def test_log_too_large_is_one_line(monkeypatch, capsys):
-    from ftnn import simulation
+    from ftnn.simulation import loop as simulation
 
     monkeypatch.setattr(simulation, "available_memory", lambda: 1000)
     assert main(["run", "--robot", "two_link_planar", "--duration", "1"]) == 2
@@ -301,18 +301,20 @@ def test_the_decorator_names_the_class_the_keyword_and_the_valid_ones():
 
 def _kwargs_functions(two_link):
     """Every public function or method taking **kwargs, with the arguments it needs."""
-    from ftnn import Scenario, bench, disturbances, paper, trajectories
+    from ftnn import Scenario, bench, paper
     from ftnn.controllers import make_controller
-    from ftnn.disturbances import DISTURBANCES
+    from ftnn.plants import disturbances
+    from ftnn.plants.disturbances import DISTURBANCES
+    from ftnn.references import trajectories
     from ftnn.references.task_space import task_reference
     from ftnn.registry import BuildContext
 
     return {
         "ftnn.controllers.make_controller": lambda **kw: make_controller("nnftc", two_link.model,
                                                                           **kw),
-        "ftnn.disturbances.make_disturbance": lambda **kw: disturbances.make_disturbance(
+        "ftnn.plants.disturbances.make_disturbance": lambda **kw: disturbances.make_disturbance(
             "sine", 2, **kw),
-        "ftnn.trajectories.make_reference": lambda **kw: trajectories.make_reference(
+        "ftnn.references.trajectories.make_reference": lambda **kw: trajectories.make_reference(
             "sinusoid", np.zeros(2), np.ones(2), **kw),
         "ftnn.scenario.record.Scenario.replace": lambda **kw: Scenario().replace(**kw),
         "ftnn.paper.presets.scenario": lambda **kw: paper.scenario("nnftc", **kw),
@@ -363,8 +365,8 @@ def test_every_kwargs_function_rejects_an_unknown_keyword(two_link):
 
 def _scenario_sections():
     from ftnn.controllers import CONTROLLERS
-    from ftnn.disturbances import DISTURBANCES
-    from ftnn.trajectories import REFERENCES
+    from ftnn.plants.disturbances import DISTURBANCES
+    from ftnn.references.trajectories import REFERENCES
 
     yield pytest.param({"bogus_key": 1}, id="top level")
     for kind in DISTURBANCES:

@@ -1,4 +1,4 @@
-"""A controller in a user's own loop (ftnn.external.ExternalLoop) against ftnn.simulate."""
+"""A controller in a user's own loop (ftnn.simulation.external.ExternalLoop) against ftnn.simulate."""
 
 import numpy as np
 import pinocchio as pin
@@ -6,11 +6,11 @@ import pytest
 
 from ftnn.controllers import make_controller
 from ftnn.errors import ParameterError
-from ftnn.external import ExternalLoop
+from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant as Plant
+from ftnn.references.trajectories import Sinusoid
 from ftnn.simulation import simulate
-from ftnn.trajectories import Sinusoid
-from ftnn.uncertainty import perturb
+from ftnn.simulation.external import ExternalLoop
 
 # closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
 # in test_effort.py); the warning is not what these tests are about

@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
+from ftnn.analysis.metrics import chattering
 from ftnn.controllers import CONTROLLERS, make_controller
 from ftnn.controllers.fidc import FIDC, FIDCParams
-from ftnn.disturbances import SinusoidalDisturbance
 from ftnn.errors import DimensionError, ParameterError
-from ftnn.friction import Friction
-from ftnn.metrics import chattering
+from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.disturbances import SinusoidalDisturbance
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
 from ftnn.robot import load_nominal_urdf, load_robot
-from ftnn.simulation import TrajectoryPoint, simulate
-from ftnn.trajectories import Sinusoid
+from ftnn.simulation import simulate
 
 # closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
 # in test_effort.py); the warning is not what these tests are about

@@ -5,15 +5,15 @@ import math
 import numpy as np
 import pytest
 
+from ftnn.analysis.metrics import chattering, settling_time
 from ftnn.controllers import CONTROLLERS, make_controller
 from ftnn.controllers.finite_time import settling_time_bound
 from ftnn.controllers.ftc import FTC, FTCParams
 from ftnn.errors import DimensionError, ParameterError
-from ftnn.friction import Friction
-from ftnn.metrics import chattering, settling_time
+from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
-from ftnn.simulation import TrajectoryPoint, simulate
-from ftnn.trajectories import Sinusoid
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
+from ftnn.simulation import simulate
 
 # closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
 # in test_effort.py); the warning is not what these tests are about

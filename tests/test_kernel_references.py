@@ -16,16 +16,16 @@ import pytest
 
 from ftnn import kernels
 from ftnn.controllers import make_controller
-from ftnn.disturbances import SinusoidalDisturbance
-from ftnn.friction import Friction
 from ftnn.kernels import law as law_module
 from ftnn.kernels import plant as plant_module
 from ftnn.kernels.reference import REFERENCES
+from ftnn.model.friction import Friction
+from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.disturbances import SinusoidalDisturbance
+from ftnn.references.trajectories import Sinusoid
 from ftnn.scenario import Scenario, build
 from ftnn.simulation import simulate, simulate_batch
-from ftnn.trajectories import Sinusoid
-from ftnn.uncertainty import perturb
 
 # closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
 # in test_effort.py); the warning is not what these tests are about

@@ -12,9 +12,8 @@ import pytest
 
 from ftnn.controllers import make_controller
 from ftnn.kernels.checks import within
-from ftnn.simulation import TrajectoryPoint
-from ftnn.trajectories import Sinusoid
-from ftnn.uncertainty import perturb
+from ftnn.model.uncertainty import perturb
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
 
 RTOL = 1e-11  # relative to the largest entry of each compared vector
 
@@ -139,7 +138,7 @@ def test_the_law_kernel_refuses_arrays_of_different_lengths(two_link):
 
 def test_plant_step_and_box_refuse_wrong_shapes(two_link):
     from ftnn.errors import DimensionError
-    from ftnn.friction import Friction
+    from ftnn.model.friction import Friction
     from ftnn.plants import PinocchioPlant
     from ftnn.plants.pinocchio import solve_coulomb_box
 

@@ -1,12 +1,12 @@
 """Every import follows the data flow: a module imports only stages below its own.
 
-The stages, lowest first (siblings on one level must not import each other):
-errors → validation/io/frozen | kernels (numba) → robot | progress | registry → models, joint
-space → references → user references (``references``: waypoints, files, task space) →
-disturbances, sensors | controllers → plants → simulation → scenario | metrics | viz →
-plotting, task_report (a figure may show a metric) → paper | bench | report/tables/comparison
-(a run's files, the printed tables, comparisons) → sweep (timed against the bench's bare loop)
-→ the public API (``ftnn``) → cli (the package) → __main__.
+The stages, lowest first (siblings on one level must not import each other); each is a package of
+ftnn (docs/architecture.md says what each owns):
+errors → validation/io/frozen | kernels (numba) → robot | progress | registry → model (dynamics,
+nominal models, friction, joint space, units) → references (joint and task space) → controllers →
+plants (with disturbances, sensors, effort and joint limits) → simulation → scenario | viz →
+analysis (metrics, tables, figures, reports, comparisons) → paper | bench → sweep (timed against
+the bench's bare loop) → the public API (``ftnn``) → cli → __main__.
 Imports under ``if TYPE_CHECKING:`` are for types only and not checked.
 """
 
@@ -26,17 +26,16 @@ SRC = Path(ftnn.__file__).parent
 LEVELS: tuple[tuple[frozenset[str], ...], ...] = tuple(
     tuple(frozenset(stage.split()) for stage in level) for level in (
         ("errors",),
-        ("validation io frozen result_file", "kernels"),
+        ("validation io frozen", "kernels"),
         ("robot", "progress", "registry"),
-        ("dynamics uncertainty friction rbf joint_space units",),
-        ("trajectories",),
+        ("model",),
         ("references",),
-        ("disturbances sensors effort limits_check", "controllers"),
+        ("controllers",),
         ("plants",),
-        ("simulation", "external"),
-        ("scenario", "metrics", "viz"),
-        ("plotting task_report",),
-        ("paper", "bench", "report tables comparison", "warm"),
+        ("simulation",),
+        ("scenario", "viz"),
+        ("analysis",),
+        ("paper", "bench"),
         ("sweep",),
         ("__init__",),
         ("cli",),
@@ -128,12 +127,12 @@ def test_imports_follow_the_data_flow(path):
 @pytest.mark.parametrize(("module", "source", "expected"), [
     ("controllers/base.py", "from ..simulation import simulate",
      "controllers/base.py:1 imports ftnn.simulation, which is above it in the data flow"),
-    ("sensors.py", "from .controllers import Controller",
-     "sensors.py:1 imports ftnn.controllers, which is beside it in the data flow"),
-    ("metrics.py", "import ftnn.cli",
-     "metrics.py:1 imports ftnn.cli, which is above it in the data flow"),
-    ("simulation.py", "from . import paper",
-     "simulation.py:1 imports ftnn.paper, which is above it in the data flow"),
+    ("scenario/record.py", "from ..viz import scene",
+     "scenario/record.py:1 imports ftnn.viz, which is beside it in the data flow"),
+    ("analysis/metrics.py", "import ftnn.cli",
+     "analysis/metrics.py:1 imports ftnn.cli, which is above it in the data flow"),
+    ("simulation/loop.py", "from .. import paper",
+     "simulation/loop.py:1 imports ftnn.paper, which is above it in the data flow"),
 ])
 def test_the_check_catches_upward_and_sideways_imports(module, source, expected):
     assert violations(SRC / module, source) == [expected]

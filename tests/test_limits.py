@@ -1,4 +1,4 @@
-"""Joint limits respected (ftnn.limits_check, the plants' position_limits): a reference beyond a
+"""Joint limits respected (ftnn.plants.limits_check, the plants' position_limits): a reference beyond a
 position or velocity limit refused before the run and run with the opt-out; a joint driven into
 its limit under each plant setting, on ftnn's plant (single and batch) and on MuJoCo.
 
@@ -24,13 +24,13 @@ from ftnn.errors import (
     ReferenceLimitError,
     ScenarioError,
 )
-from ftnn.external import ExternalLoop
-from ftnn.limits_check import Bounds
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.limits_check import Bounds
+from ftnn.references.trajectories import Quintic, Sinusoid
 from ftnn.robot import load_robot
 from ftnn.scenario import Scenario, build, run, simulate_setup
 from ftnn.simulation import simulate, simulate_batch
-from ftnn.trajectories import Quintic, Sinusoid
+from ftnn.simulation.external import ExternalLoop
 
 # the arm's small effort limits are passed in the first milliseconds of most runs here: the effort
 # warning has its own tests (tests/test_effort.py)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from ftnn import metrics
+from ftnn.analysis import metrics
 from ftnn.simulation import ARRAYS, SimulationResult
 
 
@@ -50,7 +50,7 @@ def test_summary_is_a_typed_record_and_the_mapping_of_its_json():
     import json
     from collections.abc import Mapping
 
-    from ftnn.io import json_ready
+    from ftnn.io.files import json_ready
 
     dt, n = 1e-2, 201
     t = np.arange(n) * dt

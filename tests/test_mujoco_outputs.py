@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from ftnn import report, scenario
+from ftnn import scenario
+from ftnn.analysis import report
 from ftnn.cli import main
 from ftnn.plants import DEFAULT_PLANT
 from ftnn.scenario import Scenario

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from ftnn import scenario
-from ftnn.dynamics import Dynamics
 from ftnn.errors import PlantUnavailableError
-from ftnn.friction import Friction
+from ftnn.model.dynamics import Dynamics
+from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
 from ftnn.scenario import Scenario
 
@@ -122,7 +122,7 @@ def test_stiff_coulomb_setting_holds_a_joint_almost_still():
 def test_accelerations_satisfy_the_equation_of_motion(panda, rng):
     """M a + C v + G + f + τd = τ at random states (f: everything MuJoCo adds), and the same
     q̈ as ftnn's plant without friction."""
-    from ftnn.disturbances import SinusoidalDisturbance
+    from ftnn.plants.disturbances import SinusoidalDisturbance
 
     d = SinusoidalDisturbance(np.full(7, 0.5), 10.0)
     plant = MujocoPlant(panda.model, friction=Friction.create(7, viscous=0.3), disturbance=d)

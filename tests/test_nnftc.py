@@ -5,17 +5,17 @@ import math
 import numpy as np
 import pytest
 
+from ftnn.analysis.metrics import chattering, rms_error, settling_time
 from ftnn.controllers import CONTROLLERS, make_controller
 from ftnn.controllers.finite_time import settling_time_bound
 from ftnn.controllers.nnftc import NNFTC, NNFTCParams
-from ftnn.disturbances import StepDisturbance
 from ftnn.errors import DimensionError, ParameterError
-from ftnn.metrics import chattering, rms_error, settling_time
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.disturbances import StepDisturbance
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
 from ftnn.robot import load_nominal_urdf
 from ftnn.scenario import Scenario, run
-from ftnn.simulation import TrajectoryPoint, simulate
-from ftnn.trajectories import Sinusoid
+from ftnn.simulation import simulate
 
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report

@@ -16,9 +16,9 @@ from test_limits import Push  # the constant-torque controller of the limit test
 from ftnn.cli import main
 from ftnn.errors import EffortLimitWarning, PositionLimitWarning
 from ftnn.plants import PinocchioPlant
+from ftnn.references.trajectories import Sinusoid
 from ftnn.robot import load_robot
 from ftnn.simulation import simulate, simulate_batch
-from ftnn.trajectories import Sinusoid
 
 ARM = str(Path(__file__).parent / "fixtures" / "limits_arm.urdf")
 

@@ -4,7 +4,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftnn import metrics, paper
+from ftnn import paper
+from ftnn.analysis import metrics
 from ftnn.cli import main
 
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort

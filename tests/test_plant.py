@@ -2,11 +2,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ftnn.disturbances import SinusoidalDisturbance, StepDisturbance
-from ftnn.dynamics import Dynamics
 from ftnn.errors import ParameterError
-from ftnn.friction import Friction
+from ftnn.model.dynamics import Dynamics
+from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.disturbances import SinusoidalDisturbance, StepDisturbance
 from ftnn.robot import load_robot
 from ftnn.validation import check_steps
 
@@ -241,8 +241,8 @@ def test_sample_equation_of_motion_holds_while_joints_stick(panda):
     """At every recorded sample, M a + C v + G + tau_friction + tau_disturbance = tau_applied, also
     when Coulomb friction holds a joint (then a = 0 there, not the unresisted load)."""
     from ftnn.controllers import make_controller
+    from ftnn.references.trajectories import Quintic
     from ftnn.simulation import simulate
-    from ftnn.trajectories import Quintic
 
     dyn = Dynamics(panda.model)
     plant = PinocchioPlant(panda.model, friction=Friction.create(7, viscous=0.1, coulomb=3.0))
@@ -307,7 +307,7 @@ def test_disturbance_is_evaluated_once_per_instant_and_read_only(panda):
 
 def test_a_zero_effort_limit_is_no_limit(two_link):
     """A URDF's effort 0 means "not given": the plant does not clip that joint, the controller's
-    anti-windup does not pause it (both as ftnn.effort's report reads it)."""
+    anti-windup does not pause it (both as ftnn.plants.effort's report reads it)."""
     from ftnn.controllers import make_controller
 
     plant = PinocchioPlant(two_link.model, effort_limit=[0.0, 5.0])

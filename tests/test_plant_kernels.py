@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 
 from ftnn import scenario
 from ftnn.bench.measure import bench_scenario
-from ftnn.disturbances import SinusoidalDisturbance, make_disturbance
-from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError
-from ftnn.friction import Friction
 from ftnn.kernels.reference import solve_coulomb_box as reference_box
+from ftnn.model.dynamics import Dynamics
+from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.disturbances import SinusoidalDisturbance, make_disturbance
 from ftnn.plants.pinocchio import STIFF, rk4, solve_coulomb_box
 from ftnn.simulation import simulate
 
@@ -233,7 +233,7 @@ def test_accelerations_equal_acceleration_row_by_row(panda, disturbed):
     """A logged run with Coulomb friction where joints stick (v = 0 exactly at many samples):
     every row of the batch equals acceleration() at that instant, the at-rest rows included."""
     from ftnn.controllers import make_controller
-    from ftnn.trajectories import Quintic
+    from ftnn.references.trajectories import Quintic
 
     d = SinusoidalDisturbance(np.full(7, 0.5), 10.0) if disturbed else None
     coulomb = [3.0, 3.0, 3.0, 0.0, 0.0, 0.0, 0.0]  # joints 4-7 keep moving, 1-3 stick and slip

@@ -7,9 +7,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from ftnn.controllers.finite_time import sat, sig, unit_vector_term
-from ftnn.rbf import RBFNetwork
+from ftnn.controllers.rbf import RBFNetwork
+from ftnn.model.uncertainty import is_physical, perturb
 from ftnn.robot import load_robot
-from ftnn.uncertainty import is_physical, perturb
 
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False)
 vectors = arrays(np.float64, st.integers(1, 8), elements=finite)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from ftnn.controllers.rbf import MAX_GRID_NODES, RBFNetwork
 from ftnn.errors import DimensionError, ParameterError
-from ftnn.rbf import MAX_GRID_NODES, RBFNetwork
 
 
 def test_features_by_hand():
@@ -89,7 +89,7 @@ def test_errors():
 
 
 def test_jointwise_features_by_hand_and_the_raw_hot_path():
-    from ftnn.rbf import JointwiseRBF
+    from ftnn.controllers.rbf import JointwiseRBF
 
     net = JointwiseRBF(3)  # grid −1, 0, 1 per axis, σ = 1
     phi = net.features(np.array([0.0, 1.0]), np.array([1.0, -1.0]))  # joint 0: (0, 1); 1: (1, −1)

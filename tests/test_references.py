@@ -9,8 +9,8 @@ import pytest
 
 from ftnn.references.blend import Blend
 from ftnn.references.from_file import ReferenceFileError, from_file
+from ftnn.references.trajectories import Sinusoid
 from ftnn.references.waypoints import waypoints
-from ftnn.trajectories import Sinusoid
 
 TIMES = [0.0, 0.7, 1.5, 2.0, 3.2]
 POS = [[0.0, 1.0], [0.4, 0.2], [-0.3, 0.5], [0.1, 0.1], [0.5, -0.4]]

@@ -11,7 +11,7 @@ import pytest
 
 from ftnn.cli import main
 from ftnn.errors import ResultFileError
-from ftnn.result_file import read_arrays
+from ftnn.io.result_file import read_arrays
 from ftnn.scenario import Scenario
 from ftnn.simulation import SimulationResult
 

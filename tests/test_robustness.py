@@ -12,9 +12,9 @@ import pytest
 
 from ftnn.cli import main
 from ftnn.errors import ParameterError
+from ftnn.model.uncertainty import perturb
+from ftnn.plants.sensors import SensorModel
 from ftnn.scenario import Scenario
-from ftnn.sensors import SensorModel
-from ftnn.uncertainty import perturb
 
 # --------------------------------------------------------------------------- negative seeds
 
@@ -131,7 +131,7 @@ def test_a_full_disk_costs_a_compile_and_one_warning(tmp_path):
 SLOW_SAVE = """
 import sys
 import numpy as np
-from ftnn.io import atomic_write
+from ftnn.io.files import atomic_write
 
 big = np.random.default_rng(0).random(4_000_000)  # random data: compressing it takes a while
 
@@ -166,7 +166,7 @@ def test_sigterm_during_a_save_leaves_no_temporary_file(tmp_path):
 
 
 def test_atomic_write_restores_the_default_sigterm_action(tmp_path):
-    from ftnn.io import write_text
+    from ftnn.io.files import write_text
 
     write_text(tmp_path / "a.txt", "x")
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

@@ -77,7 +77,7 @@ def test_scenario_is_deeply_frozen_and_hashable():
 
 def test_cli_choices_come_from_the_registries():
     from ftnn.cli.main import parser as _parser
-    from ftnn.disturbances import DISTURBANCES
+    from ftnn.plants.disturbances import DISTURBANCES
     from ftnn.scenario import FRICTIONS
 
     run = next(a for a in _parser()._actions if a.dest == "command").choices["run"]
@@ -87,9 +87,9 @@ def test_cli_choices_come_from_the_registries():
 
 
 def test_registries_build_by_name_with_per_joint_keys():
-    from ftnn.disturbances import SinusoidalDisturbance, make_disturbance
     from ftnn.errors import DimensionError, UnknownNameError
-    from ftnn.trajectories import Quintic, make_reference
+    from ftnn.plants.disturbances import SinusoidalDisturbance, make_disturbance
+    from ftnn.references.trajectories import Quintic, make_reference
 
     d = make_disturbance("sine", 2, amplitude=0.3)
     assert isinstance(d, SinusoidalDisturbance) and d.amplitude.tolist() == [0.3, 0.3]

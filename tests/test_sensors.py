@@ -8,10 +8,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ftnn import metrics
+from ftnn.analysis import metrics
 from ftnn.cli import main
 from ftnn.controllers import make_controller
-from ftnn.effort import excess
 from ftnn.errors import (
     EffortLimitWarning,
     ParameterError,
@@ -19,14 +18,15 @@ from ftnn.errors import (
     ScenarioError,
     SimulationDiverged,
 )
-from ftnn.friction import Friction
+from ftnn.model.friction import Friction
+from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.effort import excess
+from ftnn.plants.sensors import SensorModel
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint, default_reference
 from ftnn.scenario import build, run
 from ftnn.scenario.record import Scenario
-from ftnn.sensors import SensorModel
 from ftnn.simulation import SimulationResult, simulate
-from ftnn.trajectories import Sinusoid, TrajectoryPoint, default_reference
-from ftnn.uncertainty import perturb
 
 DT = 1e-3
 

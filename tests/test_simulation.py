@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from ftnn.controllers import make_controller
-from ftnn.disturbances import BandLimitedNoise
 from ftnn.errors import ParameterError, SimulationDiverged
-from ftnn.friction import Friction
+from ftnn.model.friction import Friction
+from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
+from ftnn.plants.disturbances import BandLimitedNoise
+from ftnn.references.trajectories import Sinusoid, default_reference
 from ftnn.simulation import ARRAYS, simulate
-from ftnn.trajectories import Sinusoid, default_reference
-from ftnn.uncertainty import perturb
 
 # The closed loops here run default (or the paper's) gains, which pass some arms' URDF effort
 # limits in the first milliseconds; the plant applies the torque unclipped and warns (the report
@@ -233,8 +233,8 @@ def test_simulate_names_the_robot_in_the_result(two_link):
 
 
 def test_a_log_that_cannot_fit_is_refused_before_the_run(two_link, monkeypatch):
-    from ftnn import simulation
     from ftnn.errors import LogTooLargeError
+    from ftnn.simulation import loop as simulation
 
     monkeypatch.setattr(simulation, "available_memory", lambda: 10**6)
     plant = PinocchioPlant(two_link.model)

@@ -6,14 +6,14 @@ import pytest
 
 from ftnn.controllers import CONTROLLERS, make_controller
 from ftnn.controllers.slotine_li import SlotineLi, parameter_scales
-from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError, ParameterError
-from ftnn.friction import Friction
+from ftnn.model.dynamics import Dynamics
+from ftnn.model.friction import Friction
+from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
+from ftnn.references.trajectories import TrajectoryPoint, default_reference
 from ftnn.robot import load_robot
-from ftnn.simulation import TrajectoryPoint, simulate
-from ftnn.trajectories import default_reference
-from ftnn.uncertainty import perturb
+from ftnn.simulation import simulate
 
 
 @pytest.fixture(scope="module")

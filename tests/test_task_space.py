@@ -141,7 +141,7 @@ def test_panda_nnftc_draws_the_10_cm_circle_within_a_millimetre() -> None:
 def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     from pathlib import Path
 
-    from ftnn.report import write_report
+    from ftnn.analysis.report import write_report
     from ftnn.viz.task_path import draw_task_paths
 
     s = Scenario(robot="ur5", controller="computed-torque", duration=0.4,

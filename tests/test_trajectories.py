@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from ftnn.errors import DimensionError, ParameterError
-from ftnn.trajectories import MultiSine, Quintic, Sinusoid, default_reference
+from ftnn.references.trajectories import MultiSine, Quintic, Sinusoid, default_reference
 
 TRAJECTORIES = [
     Sinusoid(amplitude=[1.0, 0.5], omega=2 * np.pi, offset=[0.1, -0.2], phase=[0.0, 0.3]),

@@ -9,10 +9,10 @@ import pinocchio as pin
 import pytest
 
 from ftnn.controllers import CONTROLLERS, make_controller, tuning
-from ftnn.dynamics import Dynamics
 from ftnn.errors import DimensionError, ParameterError
+from ftnn.model.dynamics import Dynamics
+from ftnn.references.trajectories import TrajectoryPoint
 from ftnn.robot import load_robot
-from ftnn.simulation import TrajectoryPoint
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "tests" / "fixtures"
@@ -242,7 +242,7 @@ def test_run_json_has_the_gains(capsys):
 
 
 def test_format_gain():
-    from ftnn.tables import format_gain
+    from ftnn.analysis.tables import format_gain
 
     assert format_gain(2.0) == "2"
     assert format_gain(np.array([3.0, 3.0])) == "3"

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from ftnn.dynamics import Dynamics
 from ftnn.errors import ParameterError
-from ftnn.uncertainty import is_physical, perturb
+from ftnn.model.dynamics import Dynamics
+from ftnn.model.uncertainty import is_physical, perturb
 
 
 def test_level_zero_reproduces_dynamics(panda, rng):

@@ -1,4 +1,4 @@
-"""Units per joint type (``ftnn.units``): a prismatic joint's quantities in m and N everywhere
+"""Units per joint type (``ftnn.model.units``): a prismatic joint's quantities in m and N everywhere
 (terminal tables, table.md/csv, JSON ``units``, figure axes, sweep summaries), no printed sum
 adding m to rad, and a revolute robot's compare table unchanged in form.
 
@@ -18,14 +18,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ftnn import metrics
+from ftnn.analysis import metrics
+from ftnn.analysis.tables import compare_table, scenario_words
 from ftnn.cli import main
+from ftnn.model.units import METRIC_UNITS, JointUnits, coordinate_units
 from ftnn.robot import load_robot
 from ftnn.scenario import Scenario
 from ftnn.simulation import SimulationResult
 from ftnn.sweep import summarize, summary_markdown
-from ftnn.tables import compare_table, scenario_words
-from ftnn.units import METRIC_UNITS, JointUnits, coordinate_units
 
 pytestmark = pytest.mark.filterwarnings("ignore::ftnn.errors.EffortLimitWarning")
 
@@ -347,7 +347,7 @@ def test_scenario_words():
 def test_scenario_words_say_every_setting_that_is_not_the_default():
     """The reviewer's header: a step disturbance left at its defaults, explicit Coulomb
     friction, saturation and a controller parameter are each said, in the joints' units."""
-    from ftnn.disturbances import StepDisturbance
+    from ftnn.plants.disturbances import StepDisturbance
 
     mixed = JointUnits(position=("m", "rad"))
     s = Scenario(robot="two_link_planar", friction="explicit", coulomb=0.5,
@@ -438,7 +438,7 @@ def test_sweep_of_a_mixed_robot_is_per_unit(tmp_path, capsys, axis_labels):
 
 
 def test_settling_line_gives_its_bands_in_the_joints_units():
-    from ftnn.tables import settling_line
+    from ftnn.analysis.tables import settling_line
 
     report = {"bound_s": 0.3, "tol_e": 1e-3, "tol_z": 3e-3, "settling_e_s": [0.1, float("inf")],
               "settling_z_s": [0.2, 0.4]}
@@ -449,7 +449,7 @@ def test_settling_line_gives_its_bands_in_the_joints_units():
 
 
 def test_sensor_description_gives_the_joints_units():
-    from ftnn.sensors import SensorModel
+    from ftnn.plants.sensors import SensorModel
 
     sensors = SensorModel(encoder_resolution=1e-5, position_noise=1e-4)
     assert sensors.describe().startswith("encoder 1e-05 rad, noise σ 0.0001 rad")

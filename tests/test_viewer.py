@@ -471,7 +471,7 @@ def test_compare_out_folder(tmp_path, capsys):
 def test_torque_figure_keeps_the_peaks_the_limits_and_a_clear_legend(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
 
-    from ftnn.plotting import plot_joint_signals
+    from ftnn.analysis.plotting import plot_joint_signals
 
     figures = []
     monkeypatch.setattr(plt, "close", figures.append)  # keep the figure to look at it

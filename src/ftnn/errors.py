@@ -63,7 +63,7 @@ class ScenarioError(ParameterError):
 class ReferenceLimitError(ParameterError):
     """A reference that leaves a joint's URDF position range or exceeds its velocity limit
     (refused before the run; names the joint, the value, the limit, the first time and the
-    opt-out ``beyond_limits``: :mod:`ftnn.limits_check`).
+    opt-out ``beyond_limits``: :mod:`ftnn.plants.limits_check`).
     """
 
 
@@ -182,12 +182,12 @@ class FixedBaseWarning(FtnnWarning):
 
 class BeyondLimitsWarning(FtnnWarning):
     """A reference beyond a joint limit run anyway, as asked (``beyond_limits``): the line the
-    refusal would have been (:mod:`ftnn.limits_check`).
+    refusal would have been (:mod:`ftnn.plants.limits_check`).
     """
 
 
 class PositionLimitWarning(FtnnWarning):
     """A run in which a simulated joint passed its URDF position limit on a plant that does not
     stop it (``position_limits = "warn"``): one line listing the joints, each with the amount
-    beyond and the first time (:func:`ftnn.limits_check.warn_passes`).
+    beyond and the first time (:func:`ftnn.plants.limits_check.warn_passes`).
     """

@@ -30,8 +30,8 @@ from .validation import check_keys, check_name, keyword_names, strict_keywords
 if TYPE_CHECKING:
     import pinocchio as pin
 
-    from .disturbances import Disturbance
-    from .friction import Friction
+    from .model.friction import Friction
+    from .plants.disturbances import Disturbance
     from .robot import Robot
 
 T = TypeVar("T")
@@ -62,7 +62,7 @@ class BuildContext:
         home_override, joint_range_override: :attr:`home` and :attr:`joint_range` where there
             is no robot (:meth:`of_joints`).
         position_limits: What the plant does at a joint's position limit (``"warn"``,
-            ``"stop"`` or ``"off"``: :mod:`ftnn.limits_check`).
+            ``"stop"`` or ``"off"``: :mod:`ftnn.plants.limits_check`).
 
     """
 

@@ -12,9 +12,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import Dynamics
+from ..model.dynamics import Dynamics
+from ..references.trajectories import TrajectoryPoint
 from ..scenario import Scenario, Setup
-from ..trajectories import TrajectoryPoint
 
 #: The bench scenario's plant and nominal model (what the issue's figures were taken on):
 #: 20 % inertial perturbation (seed 0), viscous 0.1 N·m·s/rad and Coulomb 0.3 N·m friction on

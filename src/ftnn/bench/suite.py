@@ -19,9 +19,9 @@ import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import EffortLimitWarning
+from ..references.trajectories import TrajectoryPoint
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import SimulationResult
-from ..trajectories import TrajectoryPoint
 from ..validation import check_keywords, integer, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
 

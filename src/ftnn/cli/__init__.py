@@ -2,7 +2,7 @@
 parser and dispatches to one module per command (:mod:`.run`, :mod:`.compare`, :mod:`.paper`,
 :mod:`.sweep`, :mod:`.robots`, :mod:`.inspect`, :mod:`.controllers`, :mod:`.bench`,
 :mod:`.replay`), which share :mod:`.parsing`. The library does the work and formats the tables
-(:mod:`ftnn.tables`, :mod:`ftnn.report`); a command parses and prints.
+(:mod:`ftnn.analysis.tables`, :mod:`ftnn.analysis.report`); a command parses and prints.
 """
 
 from .main import main

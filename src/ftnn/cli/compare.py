@@ -1,5 +1,5 @@
 """``ftnn compare``: several controllers on the same scenario, or saved runs
-(``ftnn compare a.npz b.npz ...``, :func:`ftnn.comparison.compare_runs`); the per-controller
+(``ftnn compare a.npz b.npz ...``, :func:`ftnn.analysis.comparison.compare_runs`); the per-controller
 table (with the effective gains of live runs), or one JSON object.
 """
 
@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..comparison import COMPARE_DEFAULT
+from ..analysis.comparison import COMPARE_DEFAULT
 from ..errors import ParameterError, SimulationDiverged
 from ..plants import DEFAULT_PLANT
 from ..scenario import Scenario
@@ -65,9 +65,9 @@ def command(args: argparse.Namespace) -> int:
 
 def _saved(args: argparse.Namespace) -> int:
     """``ftnn compare RUN.npz RUN.npz ...``: the saved runs side by side."""
-    from ..comparison import compare_runs
-    from ..io import check_writable, write_text
-    from ..metrics import SUMMARY_UNITS
+    from ..analysis.comparison import compare_runs
+    from ..analysis.metrics import SUMMARY_UNITS
+    from ..io.files import check_writable, write_text
 
     given = [d for d in _LIVE_ONLY if getattr(args, d) not in (None, False, [])]
     if given:
@@ -93,11 +93,11 @@ def _saved(args: argparse.Namespace) -> int:
 
 def _live(args: argparse.Namespace) -> int:
     """The controllers run on the scenario of the flags."""
-    from .. import metrics
-    from ..io import check_writable, write_text
+    from ..analysis import metrics
+    from ..analysis.tables import compare_table, controller_gains, scenario_words, sums_heading
+    from ..io.files import check_writable, write_text
+    from ..model.units import JointUnits
     from ..scenario import build, simulate_setup
-    from ..tables import compare_table, controller_gains, scenario_words, sums_heading
-    from ..units import JointUnits
 
     names = controller_names(args.controllers or ",".join(COMPARE_DEFAULT))
     scenarios = [scenario(args, controller=name, controllers=names) for name in names]
@@ -167,9 +167,9 @@ def _plant_note(scenarios: list[Scenario], rows: list[dict[str, Any]], settle: f
     """
     import numpy as np
 
-    from .. import metrics
+    from ..analysis import metrics
+    from ..model.units import JointUnits
     from ..scenario import run
-    from ..units import JointUnits
 
     parts = []
     units = JointUnits(position=("rad",))

@@ -13,8 +13,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Print the controllers."""
+    from ..analysis.tables import controllers_listing
     from ..controllers import CONTROLLERS
-    from ..tables import controllers_listing
 
     print(controllers_listing(CONTROLLERS))
     return 0

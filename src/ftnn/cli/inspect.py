@@ -26,7 +26,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def _units(position: str) -> dict[str, str]:
     """The unit of each column of a joint whose coordinate is in ``position`` (rad or m)."""
-    from ..units import METRIC_UNITS
+    from ..model.units import METRIC_UNITS
 
     unit = METRIC_UNITS[position]
     return {"lower": position, "upper": position, "effort": unit["effort"],
@@ -36,8 +36,8 @@ def _units(position: str) -> dict[str, str]:
 
 def command(args: argparse.Namespace) -> int:
     """Load the robot and print its report."""
+    from ..model.units import coordinate_units
     from ..robot import load_robot
-    from ..units import coordinate_units
     from ..viz.meshes import package_roots, resolve_mesh, search_hint
 
     robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,

@@ -28,7 +28,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 def command(args: argparse.Namespace) -> int:
     """Run the paper's setting, print its tables, write its files."""
     from .. import paper
-    from ..io import check_writable
+    from ..io.files import check_writable
 
     controllers = tuple(controller_names(args.controllers, extra=tuple(paper.VARIANTS)))
     check_writable(args.out, folder=True)
@@ -57,7 +57,7 @@ def command(args: argparse.Namespace) -> int:
     if args.sensitivity:
         from pathlib import Path
 
-        from ..io import write_text
+        from ..io.files import write_text
 
         with bars(args) as progress:
             table = paper.sensitivity_markdown(paper.sensitivity(progress=progress.task))

@@ -17,12 +17,12 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn, TypeVar
 
 from ..controllers import CONTROLLERS
-from ..disturbances import DISTURBANCES
 from ..errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
-from ..limits_check import POSITION_LIMITS
 from ..plants import DEFAULT_PLANT, PLANTS
+from ..plants.disturbances import DISTURBANCES
+from ..plants.limits_check import POSITION_LIMITS
+from ..plants.sensors import VELOCITIES
 from ..scenario.record import FRICTIONS, Scenario, spec_type
-from ..sensors import VELOCITIES
 from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean
 from ..viz.playback import DEFAULT_HOLD
@@ -132,7 +132,7 @@ def lock_flags(p: argparse.ArgumentParser) -> None:
                         "(docs/urdf.md)")
 
 
-#: The measurement model's flags (:mod:`ftnn.sensors`), one per part, each setting the key of
+#: The measurement model's flags (:mod:`ftnn.plants.sensors`), one per part, each setting the key of
 #: the same name in the scenario's ``sensors`` table: (flag, dest = key, type, metavar, help).
 _SENSOR_FLAGS: tuple[tuple[str, str, Any, str | None, str], ...] = (
     ("--encoder-resolution", "encoder_resolution", float, "STEP",
@@ -329,7 +329,7 @@ def controller_names(text: str, extra: Sequence[str] = ()) -> list[str]:
 
 def json_text(obj: Any) -> str:
     """JSON text with non-finite floats as null (strict JSON has no NaN or Infinity)."""
-    from ..io import json_ready
+    from ..io.files import json_ready
 
     return json.dumps(json_ready(obj), indent=2, allow_nan=False)
 
@@ -349,7 +349,7 @@ def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
     """``--out DIR`` of run and compare: the per-joint tables and figures (titled with the robot,
     and the plant that ran unless it is the default), named on stderr.
     """
-    from ..report import write_report
+    from ..analysis.report import write_report
 
     plants = {str(r.provenance.get("plant", DEFAULT_PLANT)) for r in results.values()}
     title = ", ".join([robot.name, *(f"{p} plant" for p in sorted(plants - {DEFAULT_PLANT}))])
@@ -359,7 +359,7 @@ def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
 
 def write_network_plot(result: SimulationResult, path: str) -> None:
     """``--network-plot FILE.png``: nnftc's estimate against the true w, named on stderr."""
-    from ..plotting import plot_network
+    from ..analysis.plotting import plot_network
 
     print(f"ftnn: wrote {plot_network(result, path)}", file=sys.stderr)
 

@@ -1,6 +1,6 @@
 """What the command line needs of the user references: ``--reference TYPE`` with repeatable
 ``--reference-param KEY=VALUE`` turned into a scenario's ``reference`` table (the task-space
-results as text are :func:`ftnn.task_report.task_section`).
+results as text are :func:`ftnn.analysis.task_report.task_section`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def reference_flags(p: argparse.ArgumentParser) -> None:
     """``--reference TYPE``, ``--reference-param KEY=VALUE`` (repeatable), ``--blend S`` and
     ``--initial-offset OFFSET``: each given overrides the scenario file's.
     """
-    from ..trajectories import REFERENCES
+    from ..references.trajectories import REFERENCES
 
     p.add_argument("--reference", choices=list(REFERENCES), metavar="TYPE",
                    help=f"the reference: {', '.join(REFERENCES)} (docs/tasks.md; default: a "

@@ -29,7 +29,7 @@ def command(args: argparse.Namespace) -> int:
     file; its robot from the URDF text the run saved unless ``--robot`` names another.
     """
     from ..errors import ResultFileError
-    from ..io import check_writable
+    from ..io.files import check_writable
     from ..viz.playback import check_view_options, load_run, show
 
     if args.html:

@@ -16,8 +16,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Print the catalogue."""
+    from ..analysis.tables import robots_listing
     from ..robot import catalogue
-    from ..tables import robots_listing
 
     print(robots_listing(catalogue()))
     return 0

@@ -47,18 +47,18 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """Run the scenario; print the table (or JSON); exit 3 if it diverged."""
-    from .. import metrics
-    from ..controllers.ftc import FTC
-    from ..io import check_writable
-    from ..scenario import build, simulate_setup
-    from ..tables import (
+    from ..analysis import metrics
+    from ..analysis.tables import (
         controller_gains,
         residual_line,
         run_table,
         scenario_words,
         settling_line,
     )
-    from ..task_report import task_section
+    from ..analysis.task_report import task_section
+    from ..controllers.ftc import FTC
+    from ..io.files import check_writable
+    from ..scenario import build, simulate_setup
 
     s = scenario(args)
     if args.network_plot and s.controller != "nnftc":

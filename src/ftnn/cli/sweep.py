@@ -118,9 +118,9 @@ def _count(n: int, noun: str) -> str:
 
 def _metric_units(base: Scenario) -> dict[str, str]:
     """Each metric column of the sweep's rows → its unit, from the robot's joint types."""
+    from ..model.units import JointUnits
     from ..robot import load_robot
     from ..sweep.runs import metric_units
-    from ..units import JointUnits
 
     robot = load_robot(base.robot, lock=base.lock, lock_grippers=base.lock_grippers,
                        strict=base.strict_urdf)
@@ -128,8 +128,7 @@ def _metric_units(base: Scenario) -> dict[str, str]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..io import check_writable
-    from ..simulation import available_memory
+    from ..io.files import available_memory, check_writable
     from ..sweep import (
         RunStore,
         check_sweep_fits,

@@ -9,7 +9,7 @@ from typing import Any
 import pinocchio as pin
 
 from ..errors import ParameterError
-from ..friction import Friction
+from ..model.friction import Friction
 from ..registry import BuildContext, Registry
 from .base import Controller
 from .computed_torque import ComputedTorque

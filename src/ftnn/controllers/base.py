@@ -1,6 +1,6 @@
 """The controller interface: ``reset()`` and ``compute(t, q, v, reference) -> tau``.
 
-A controller owns a :class:`ftnn.dynamics.Dynamics` of the *nominal* model (its own ``pin.Data``)
+A controller owns a :class:`ftnn.model.dynamics.Dynamics` of the *nominal* model (its own ``pin.Data``)
 and never sees the plant. Parameters live in a frozen dataclass per controller (``Params``);
 unknown parameter names are errors that list the valid ones.
 """
@@ -15,16 +15,16 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import Dynamics
 from ..errors import ParameterError
-from ..friction import Friction
-from ..joint_space import JointSpace
-from ..trajectories import TrajectoryPoint
+from ..model.dynamics import Dynamics
+from ..model.friction import Friction
+from ..model.joint_space import JointSpace
+from ..references.trajectories import TrajectoryPoint
 from ..validation import no_zero_limits, per_joint, positive, strict_keywords
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 if TYPE_CHECKING:
-    from ..trajectories import Trajectory
+    from ..references.trajectories import Trajectory
 
 
 class Controller(abc.ABC):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..trajectories import TrajectoryPoint
+from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, strict_keywords
 from .base import Controller, InverseDynamicsBatch, stack
 from .tuning import linear_gains

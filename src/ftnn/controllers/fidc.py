@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..trajectories import TrajectoryPoint
+from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, strict_keywords
 from .base import Controller, InverseDynamicsBatch, stack
 from .finite_time import check_exponent, sig

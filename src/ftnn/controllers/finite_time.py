@@ -11,7 +11,7 @@ in one call per step (:mod:`ftnn.kernels.law`, tested equal to these to round-of
 - :func:`unit_vector_term` — ``z/‖z‖`` of eqs. (30)/(46) with the boundary layer of Remark 6,
   eq. (39);
 - :func:`settling_time_bound` — the settling-time estimate of eq. (23) (a run's measured
-  settling next to it: :func:`ftnn.metrics.settling_report`).
+  settling next to it: :func:`ftnn.analysis.metrics.settling_report`).
 
 On eq. (23) and Lemma 2.3 (checked, not only transcribed): if ``V̇ ≤ −k V^μ`` with ``0 < μ < 1``,
 then ``d/dt V^(1−μ) = (1−μ) V^(−μ) V̇ ≤ −(1−μ) k``, so ``V`` reaches 0 no later than

@@ -24,7 +24,7 @@ import pinocchio as pin
 from numba.core.errors import NumbaError
 
 from ..kernels import law
-from ..trajectories import TrajectoryPoint
+from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
 from .base import Controller
 from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate

@@ -22,7 +22,7 @@ column i of θ̂ (joint i's output) adapts with ``Γ_i``.
 The network (``network`` chooses a preset; ``input``, ``layout``, ``nodes``, ``span`` and
 ``widths`` override its parts):
 
-- ``"ftnn"`` (default): per-joint networks (:class:`ftnn.rbf.JointwiseRBF`) on the reference's
+- ``"ftnn"`` (default): per-joint networks (:class:`ftnn.controllers.rbf.JointwiseRBF`) on the reference's
   own state, ``x_i = (q_d,i, q̇_d,i)``, a ``5 × 5`` grid of Gaussians tiling the range the
   reference sweeps on each joint (σ = the grid spacing): ``25 n`` nodes, linear in n. The lumped
   uncertainty along a tracked trajectory is mostly a function of where on the trajectory the arm
@@ -51,17 +51,17 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import joint_limits
 from ..errors import DimensionError, ParameterError
 from ..kernels import law
-from ..rbf import JointwiseRBF, RBFNetwork
+from ..model.dynamics import joint_limits
 from ..validation import per_joint, positive, strict_keywords
 from .base import AdaptationClock, Controller, InverseDynamicsBatch, stack
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
+from .rbf import JointwiseRBF, RBFNetwork
 
 if TYPE_CHECKING:
-    from ..trajectories import Trajectory, TrajectoryPoint
+    from ..references.trajectories import Trajectory, TrajectoryPoint
 
 Input = Literal["reference", "state", "error"]
 Layout = Literal["per-joint", "diagonal", "grid"]
@@ -344,7 +344,7 @@ class NNFTC(FTC):
             raise ParameterError(
                 f"{self.name}: call plan(reference, duration) before the first compute() (the "
                 "network is placed on the range the reference sweeps), or give span=(position, "
-                "velocity) half-widths, or use input='error'; ftnn.external.ExternalLoop does it")
+                "velocity) half-widths, or use input='error'; ftnn.simulation.external.ExternalLoop does it")
         dt = self._clock.step(t)
         if not (dt > 0 and t <= self.freeze_after):
             dt = 0.0

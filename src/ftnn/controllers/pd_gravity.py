@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..trajectories import TrajectoryPoint
+from ..references.trajectories import TrajectoryPoint
 from ..validation import strict_keywords
 from .base import Controller
 from .tuning import gain_matrix, inertia_gain, linear_gains

@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DimensionError, ParameterError
-from ..trajectories import TrajectoryPoint
+from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, strict_keywords
 from .base import AdaptationClock, Controller
 from .tuning import adaptation_gain, gain_matrix, inertia_gain

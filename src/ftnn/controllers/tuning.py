@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import Dynamics, joint_limits
+from ..model.dynamics import Dynamics, joint_limits
 from ..validation import positive
 
 #: Control period assumed when none is given [s].

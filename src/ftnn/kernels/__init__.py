@@ -10,7 +10,7 @@ formulas they replace to round-off.
 
 The first process after an install does not compile: a kernel whose cache index is missing
 runs its NumPy reference (:mod:`ftnn.kernels.reference`) in that process, and one detached
-background process (:mod:`ftnn.warm`, started under an O_EXCL lock file next to the
+background process (:mod:`ftnn.scenario.warm`, started under an O_EXCL lock file next to the
 cache, so processes starting together start one) compiles every kernel into the cache. Numba
 writes cache files under a temporary name and renames them (atomic), so concurrent readers see
 a whole entry or none. ``FTNN_KERNELS=compile`` compiles on first use instead.
@@ -109,7 +109,7 @@ _WARMING: list[int] = []  # the background process started by this process, if a
 def warm_in_background(dispatcher: Any) -> None:
     """Start, once per cache directory and at most once every 10 minutes (a lock file next to
     the cache index, made with O_EXCL, so processes starting together start one), a detached
-    ``python -m ftnn.warm`` that compiles every kernel into numba's cache.
+    ``python -m ftnn.scenario.warm`` that compiles every kernel into numba's cache.
     """
     if _WARMING:
         return
@@ -125,7 +125,7 @@ def warm_in_background(dispatcher: Any) -> None:
     except OSError:  # another process made the lock first, or nowhere to put it
         return
     env = {**os.environ, MODE_VARIABLE: "compile"}
-    proc = subprocess.Popen([sys.executable, "-m", "ftnn.warm", str(lock)], env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "ftnn.scenario.warm", str(lock)], env=env,
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     _WARMING[0] = proc.pid

@@ -15,7 +15,7 @@ Packed arrays (n joints, m nodes per joint or in all):
 - ``work`` (2m + 1, n), read and written: θ̂ (rows 0…m−1), φ of the last step (rows m…2m−1;
   column 0 only for one shared network), Γ z of the last step after anti-windup (row 2m).
 - ``net`` (network codes): per joint, ``(k + 1, 2n)``: the centres in raw input units (k rows)
-  and the factors ``−s²/(2σ²)`` (last row), see :meth:`ftnn.rbf.JointwiseRBF.raw_features`;
+  and the factors ``−s²/(2σ²)`` (last row), see :meth:`ftnn.controllers.rbf.JointwiseRBF.raw_features`;
   one shared network, ``(m + 2, 2n)``: the centres (m rows), the input offset and the inverse
   span (x̄ = (x − offset)·inv_span); ``node_factor`` (m,) its ``−1/(2σ_i²)``.
 

@@ -334,7 +334,7 @@ def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
 def sine_values(amplitude: np.ndarray, omega: float, phase: np.ndarray, times: np.ndarray,
                 ) -> np.ndarray:
     """``A_j sin(ω t_k + φ_j)`` (m, nv) at the instants ``times`` (m,) [s]: amplitude A and phase
-    φ (nv,), ω [rad/s] (:class:`ftnn.disturbances.SinusoidalDisturbance`).
+    φ (nv,), ω [rad/s] (:class:`ftnn.plants.disturbances.SinusoidalDisturbance`).
     """
     m, n = times.shape[0], amplitude.shape[0]
     out = np.empty((m, n))
@@ -350,7 +350,7 @@ def sine_sum_values(scale: np.ndarray, omega: np.ndarray, phase: np.ndarray, tim
                     ) -> np.ndarray:
     """``s_j Σ_c sin(ω_cj t_k + φ_cj)`` (m, nv) at the instants ``times`` (m,) [s], summed over
     the rows c of ω and φ (C, nv) in order: scale s (nv,)
-    (:class:`ftnn.disturbances.BandLimitedNoise`).
+    (:class:`ftnn.plants.disturbances.BandLimitedNoise`).
     """
     m, (c_n, n) = times.shape[0], omega.shape
     out = np.empty((m, n))

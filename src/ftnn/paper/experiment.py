@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from .. import metrics
-from ..sensors import SensorModel
+from ..analysis import metrics
+from ..plants.sensors import SensorModel
 from .presets import EXPERIMENT_SENSORS
 from .runner import PaperRun, run_paper
 

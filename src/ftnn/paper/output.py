@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..io import write_text
+from ..io.files import write_text
 from .runner import PaperRun
 from .table import table1, table1_csv, table1_markdown
 
 
 def write_outputs(paper: PaperRun, out_dir: str | Path) -> dict[str, Path]:
     """Write Fig. 3 and Fig. 4 (PNG), Table 1 (Markdown, CSV) and the results (npz)."""
-    from ..plotting import plot_joint_signals
+    from ..analysis.plotting import plot_joint_signals
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics
+from ..analysis import metrics
 from ..simulation import SimulationResult
 from .presets import PAPER_TABLE1, VARIANTS
 

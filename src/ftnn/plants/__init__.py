@@ -11,10 +11,10 @@ A scenario's ``plant = "name"`` is built by ``PLANTS.make(name, ctx)`` from the 
 
 from __future__ import annotations
 
-from ..joint_space import JointSpace
-from ..limits_check import check_position_limits
+from ..model.joint_space import JointSpace
 from ..registry import BuildContext, Registry
 from .base import BatchPlant, Instant, Plant, StackedPlants
+from .limits_check import check_position_limits
 from .mujoco import MujocoPlant
 from .pinocchio import PinocchioBatch, PinocchioPlant
 

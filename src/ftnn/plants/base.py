@@ -18,10 +18,10 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from ..disturbances import Disturbance
-from ..friction import Friction
-from ..joint_space import JointSpace
+from ..model.friction import Friction
+from ..model.joint_space import JointSpace
 from ..validation import strict_keywords
+from .disturbances import Disturbance
 
 __all__ = ["BatchPlant", "Instant", "Plant", "StackedPlants"]
 
@@ -42,10 +42,10 @@ class Plant(abc.ABC):
     by fixed steps.
 
     Attributes a plant sets: ``joint_space`` (:class:`JointSpace`), ``joint_names`` (nv names),
-    ``friction`` (:class:`ftnn.friction.Friction`), ``disturbance``
-    (:class:`ftnn.disturbances.Disturbance`), ``effort_limit`` ((nv,) [N·m] where the actuators
+    ``friction`` (:class:`ftnn.model.friction.Friction`), ``disturbance``
+    (:class:`ftnn.plants.disturbances.Disturbance`), ``effort_limit`` ((nv,) [N·m] where the actuators
     clip, 0 on a joint without a limit; None: no clipping). Optional: ``position_limits``
-    (``"warn"``, ``"stop"`` or ``"off"``: :mod:`ftnn.limits_check`; a plant without it counts as
+    (``"warn"``, ``"stop"`` or ``"off"``: :mod:`ftnn.plants.limits_check`; a plant without it counts as
     ``"warn"``: :func:`ftnn.simulate` warns of joints that passed a limit) and ``model`` (a
     Pinocchio model: the limits a reference is checked against).
     """

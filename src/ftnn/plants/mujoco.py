@@ -39,14 +39,14 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import pinocchio as pin
 
-from ..disturbances import Disturbance, NoDisturbance
 from ..errors import DimensionError, ParameterError, PlantUnavailableError
-from ..friction import Friction
-from ..joint_space import JointSpace
-from ..limits_check import PositionLimits, check_position_limits
+from ..model.friction import Friction
+from ..model.joint_space import JointSpace
 from ..robot.limits import joint_limits
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import Instant, Plant
+from .disturbances import Disturbance, NoDisturbance
+from .limits_check import PositionLimits, check_position_limits
 
 __all__ = ["MujocoPlant", "import_mujoco", "mjcf"]
 

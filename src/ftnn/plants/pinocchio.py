@@ -48,16 +48,16 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..disturbances import Disturbance, NoDisturbance, stack
-from ..dynamics import Dynamics
 from ..errors import DimensionError
-from ..friction import Friction
-from ..joint_space import JointSpace
 from ..kernels import plant as kernels
 from ..kernels.plant import solve_coulomb_box
-from ..limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
+from ..model.dynamics import Dynamics
+from ..model.friction import Friction
+from ..model.joint_space import JointSpace
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import BatchPlant, Instant, Plant
+from .disturbances import Disturbance, NoDisturbance, stack
+from .limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
 
 __all__ = ["POSITION_LIMITS", "STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
            "solve_coulomb_box"]
@@ -142,7 +142,7 @@ class PinocchioPlant(Plant):
             raise DimensionError(f"friction has {self.friction.nv} joints, the model has {nv}")
         if self.disturbance.nv != nv:
             raise DimensionError(f"disturbance has {self.disturbance.nv} joints, the model has {nv}")
-        # a limit of 0 is a URDF's "not given" (as ftnn.effort reads it): that joint is not clipped
+        # a limit of 0 is a URDF's "not given" (as ftnn.plants.effort reads it): that joint is not clipped
         self.effort_limit = (
             None if effort_limit is None
             else no_zero_limits(per_joint("effort_limit", effort_limit, nv, minimum=0.0))
@@ -426,7 +426,7 @@ class PinocchioBatch(BatchPlant):
 
 def _stops(model: pin.Model) -> np.ndarray | None:
     """The hard stop's table (:func:`ftnn.kernels.plant.hard_stop`), (4, m) over the m bounded
-    joints (:class:`ftnn.limits_check.Bounds`): configuration index, velocity index, lower and
+    joints (:class:`ftnn.plants.limits_check.Bounds`): configuration index, velocity index, lower and
     upper limit; None if no joint is bounded.
     """
     bounds = Bounds.of_model(model)

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..trajectories import Trajectory, _vec
 from ..validation import positive, strict_keywords
+from .trajectories import Trajectory, _vec
 
 __all__ = ["Blend"]
 

@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import DimensionError, ParameterError
-from ..trajectories import Trajectory
 from ..validation import strict_keywords
+from .trajectories import Trajectory
 
 __all__ = ["PiecewiseQuintic", "knot_derivatives"]
 

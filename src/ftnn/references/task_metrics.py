@@ -22,7 +22,7 @@ from .task_space import TaskReference, frame_id
 
 if TYPE_CHECKING:
     from ..simulation import SimulationResult
-    from ..trajectories import Trajectory
+    from .trajectories import Trajectory
 
 __all__ = ["task_of", "task_summary", "with_task_trace"]
 

@@ -30,10 +30,10 @@ from numpy.typing import ArrayLike
 
 from ..errors import ParameterError, UnknownNameError
 from ..robot.limits import joint_limits
-from ..trajectories import Trajectory
 from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
 from .spline import PiecewiseQuintic
 from .task_paths import Circle, Segments, TaskPath, TaskSample, _vec3, rpy_matrix
+from .trajectories import Trajectory
 
 __all__ = ["TaskReference", "TaskSpaceError", "default_frame", "frame_id", "resolve", "task_reference"]
 

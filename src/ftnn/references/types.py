@@ -1,4 +1,4 @@
-"""The user reference types, registered in :data:`ftnn.trajectories.REFERENCES` beside the
+"""The user reference types, registered in :data:`ftnn.references.trajectories.REFERENCES` beside the
 demonstration ones: ``waypoints``, ``file`` and the task-space ``pose``, ``line``, ``circle``,
 ``poses``. Each factory takes the run's :class:`ftnn.registry.BuildContext`: the robot (joint
 names, model), the duration (a task path is resolved over it) and the control period (the IK's
@@ -19,9 +19,9 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..registry import BuildContext
-from ..trajectories import REFERENCES, Trajectory
 from .from_file import from_file
 from .task_space import COMMON_KEYS, TASK_KEYS, task_reference
+from .trajectories import REFERENCES, Trajectory
 from .waypoints import waypoints
 
 __all__ = ["TASK_TYPES", "USER_TYPES", "is_task_type"]

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UrdfError
-from ..io import available_memory
+from ..io.files import available_memory
 from .limits import joint_limits
 
 __all__ = ["MAX_DATA_BYTES", "check_mass_matrix", "check_model_size"]

@@ -2,8 +2,8 @@
 its construction (:mod:`.build`: :func:`build` makes the objects, :func:`run` simulates them).
 
 Disturbances and references are built by name from the registries
-:data:`ftnn.disturbances.DISTURBANCES` and :data:`ftnn.trajectories.REFERENCES`; controllers from
-:data:`ftnn.controllers.CONTROLLERS`.
+:data:`ftnn.plants.disturbances.DISTURBANCES` and :data:`ftnn.references.trajectories.REFERENCES`;
+controllers from :data:`ftnn.controllers.CONTROLLERS`.
 """
 
 from .build import Setup, build, plant_friction, run, simulate_setup

@@ -13,19 +13,19 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller
-from ..disturbances import DISTURBANCES
-from ..effort import warn_unclipped
 from ..errors import ParameterError, SimulationDiverged
-from ..friction import Friction
+from ..model.friction import Friction
+from ..model.uncertainty import perturb
+from ..model.units import coordinate_units
 from ..plants import DEFAULT_PLANT, PLANTS, Plant
+from ..plants.disturbances import DISTURBANCES
+from ..plants.effort import warn_unclipped
 from ..references.blend import Blend
 from ..references.task_metrics import with_task_trace
+from ..references.trajectories import REFERENCES, Trajectory
 from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
-from ..trajectories import REFERENCES, Trajectory
-from ..uncertainty import perturb
-from ..units import coordinate_units
 from ..validation import per_joint, strict_keywords
 from .record import Scenario, spec_type
 
@@ -167,7 +167,7 @@ def provenance(setup: Setup) -> dict[str, Any]:
     ``strict_urdf``, ``repair_inertia`` (as :func:`ftnn.robot.load_robot` takes them),
     ``locked_joints``
     (name → position), ``controller``, ``scenario``: a one-line summary for captions, and
-    ``joint_units``: each joint coordinate's unit, rad or m (:func:`ftnn.units.coordinate_units`).
+    ``joint_units``: each joint coordinate's unit, rad or m (:func:`ftnn.model.units.coordinate_units`).
     """
     s = setup.scenario
     source = str(Path(s.robot).resolve()) if Path(s.robot).suffix == ".urdf" else s.robot

@@ -19,15 +19,15 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from ..controllers import CONTROLLERS
-from ..disturbances import DISTURBANCES
 from ..errors import ParameterError, ScenarioError
 from ..frozen import FrozenMap, freeze
-from ..limits_check import PositionLimits, check_position_limits
+from ..model.uncertainty import perturbation_level
 from ..plants import DEFAULT_PLANT, PLANTS
+from ..plants.disturbances import DISTURBANCES
+from ..plants.limits_check import PositionLimits, check_position_limits
+from ..plants.sensors import SENSOR_KEYS, SensorModel
+from ..references.trajectories import REFERENCES
 from ..references.types import USER_TYPES
-from ..sensors import SENSOR_KEYS, SensorModel
-from ..trajectories import REFERENCES
-from ..uncertainty import perturbation_level
 from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
@@ -81,9 +81,9 @@ class Scenario:
             error (it would be ignored).
         nominal_friction: Give the controller a friction model F0: ``"none"``, ``"true"`` (the
             plant's) or ``"nominal_urdf"`` (the nominal URDF's ``<dynamics>`` values).
-        disturbance: ``{"type": name, ...}`` with a name of ``ftnn.disturbances.DISTURBANCES``
+        disturbance: ``{"type": name, ...}`` with a name of ``ftnn.plants.disturbances.DISTURBANCES``
             (amplitude [N·m], omega [rad/s], t_start [s], std [N·m], cutoff_hz [Hz]).
-        reference: ``{"type": name, ...}`` with a name of ``ftnn.trajectories.REFERENCES``: the
+        reference: ``{"type": name, ...}`` with a name of ``ftnn.references.trajectories.REFERENCES``: the
             demonstration references in joint coordinates [rad], and the user ones of
             :mod:`ftnn.references` (``waypoints``, ``file``, and the task-space ``pose``,
             ``line``, ``circle``, ``poses``; docs/tasks.md).
@@ -100,7 +100,7 @@ class Scenario:
             q̇(0) = q̇_d(0). Default 0 (the arm starts at rest).
         saturate: Clip torques at the URDF effort limits (the controller is told them, so that
             the adaptive laws do not wind up); without it, a command beyond a limit warns.
-        sensors: What the controller sees (:mod:`ftnn.sensors`): ``encoder_resolution`` [rad],
+        sensors: What the controller sees (:mod:`ftnn.plants.sensors`): ``encoder_resolution`` [rad],
             ``position_noise`` [rad], ``velocity`` (``"exact"``, ``"difference"``,
             ``"filtered"``), ``velocity_cutoff`` [Hz], ``delay_steps``; the noise is seeded by
             ``seed``. Default (empty): the true q, q̇ at once.
@@ -108,7 +108,7 @@ class Scenario:
             ftnn's own).
         beyond_limits: Run a reference that leaves a joint's URDF position range or exceeds
             its velocity limit anyway, with a warning (default False: refused before the run,
-            :mod:`ftnn.limits_check`).
+            :mod:`ftnn.plants.limits_check`).
         position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
             nothing, a warning after the run lists the joints that passed one), ``"stop"``
             (a hard stop: docs/limits.md) or ``"off"``.
@@ -225,7 +225,7 @@ class Scenario:
         return 0.5 if self.user_reference() else 0.0
 
     def sensor_model(self) -> SensorModel:
-        """The :class:`ftnn.sensors.SensorModel` of ``sensors``, seeded by ``seed``."""
+        """The :class:`ftnn.plants.sensors.SensorModel` of ``sensors``, seeded by ``seed``."""
         return SensorModel(**self.sensors, seed=self.seed)
 
     def replace(self, **changes: Any) -> Scenario:

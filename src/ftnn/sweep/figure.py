@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..io import atomic_write
-from ..plotting import _plt
+from ..analysis.plotting import _plt
+from ..io.files import atomic_write
 from .runs import METRICS
 from .summary import identical, metric_names
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..frozen import thaw
-from ..io import json_ready
+from ..io.files import json_ready
 from ..scenario import Scenario
 from ..scenario.record import spec_type
 from ..validation import integer, strict_keywords

@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics
-from ..effort import effort_units, warn_runs_excess
+from ..analysis import metrics
 from ..errors import EffortLimitWarning, PositionLimitWarning, SimulationDiverged
-from ..limits_check import batch_passes, plant_passes, warn_runs_passes
+from ..model.units import KIND, METRIC_UNITS, JointUnits
+from ..plants.effort import effort_units, warn_runs_excess
+from ..plants.limits_check import batch_passes, plant_passes, warn_runs_passes
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import Divergence, simulate_batch
-from ..units import KIND, METRIC_UNITS, JointUnits
 from ..validation import strict_keywords
 from .engines import report, reporting
 from .plan import RunSpec
@@ -66,7 +66,7 @@ def is_metric(column: str) -> bool:
 
 
 def trace_metrics(trace: metrics.Trace, units: JointUnits | None = None) -> dict[str, float]:
-    """The :data:`METRICS` of one run, from :mod:`ftnn.metrics`, per unit of ``units``
+    """The :data:`METRICS` of one run, from :mod:`ftnn.analysis.metrics`, per unit of ``units``
     (:func:`metric_columns`).
     """
     settle = metrics.settle_window(trace.duration)
@@ -146,8 +146,8 @@ class _Progress:
 class Said:
     """What a job's runs warned, kept to be said once for a whole sweep: the warnings as they
     were (``notes``: (category, message), each once), and, per controller label, each run's
-    effort excess (:func:`ftnn.effort.excess`, the runs on plants that do not clip, with the
-    effort ``units`` and joint ``names``) and position passes (:func:`ftnn.limits_check.passes`,
+    effort excess (:func:`ftnn.plants.effort.excess`, the runs on plants that do not clip, with the
+    effort ``units`` and joint ``names``) and position passes (:func:`ftnn.plants.limits_check.passes`,
     the runs checked), which :meth:`warn` merges into one line per kind and controller.
     """
 
@@ -178,8 +178,8 @@ class Said:
 
     def warn(self) -> None:
         """Say it: each note once, then per controller one effort line and one position line
-        over all its runs (:func:`ftnn.effort.warn_runs_excess`,
-        :func:`ftnn.limits_check.warn_runs_passes`).
+        over all its runs (:func:`ftnn.plants.effort.warn_runs_excess`,
+        :func:`ftnn.plants.limits_check.warn_runs_passes`).
         """
         for category, message in self.notes:
             warnings.warn(message, category, stacklevel=2)

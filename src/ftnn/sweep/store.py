@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import OutputError, ParameterError, SweepTooLargeError
-from ..io import json_ready, write_text
+from ..io.files import json_ready, write_text
 from ..validation import strict_keywords
 from .runs import METRICS, is_metric
 

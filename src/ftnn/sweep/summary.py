@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..io import json_ready, write_text
+from ..io.files import json_ready, write_text
 from .runs import METRICS, is_metric
 
 #: The columns of the per-run table, in order (on a robot whose joints share one unit; a mixed

@@ -10,7 +10,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..io import write_text
+from ..io.files import write_text
 from ..robot import Robot
 from ..simulation import SimulationResult
 from ..validation import positive, strict_keywords

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError, ViewerUnavailableError
-from ..io import write_text
+from ..io.files import write_text
 from ..plants import DEFAULT_PLANT
 from ..robot import Robot
 from ..simulation import SimulationResult

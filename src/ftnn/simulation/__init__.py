@@ -1,0 +1,28 @@
+"""The closed loop and what it leaves: one loop over a batch axis (:mod:`.loop`: :func:`simulate`,
+:func:`simulate_batch`), the run records (:mod:`.result`: :class:`SimulationResult`,
+:class:`RunTrace`, :class:`Divergence`) and a controller in someone else's loop (:mod:`.external`).
+
+Owns: stepping a plant under a controller at a control period, divergence detection, the
+record of a run. May import: the plants, controllers, references, model, robot and below.
+"""
+
+from .external import ExternalLoop
+from .loop import (
+    PROGRESS_EVERY,
+    DivergenceLimits,
+    LoopLog,
+    Stepper,
+    check_log_fits,
+    closed_loop,
+    log_size,
+    model_name,
+    simulate,
+    simulate_batch,
+)
+from .result import ARRAYS, OPTIONAL_ARRAYS, Divergence, RunTrace, SimulationResult, Status
+
+__all__ = [
+    "ARRAYS", "OPTIONAL_ARRAYS", "PROGRESS_EVERY", "Divergence", "DivergenceLimits", "ExternalLoop",
+    "LoopLog", "RunTrace", "SimulationResult", "Status", "Stepper", "check_log_fits", "closed_loop",
+    "log_size", "model_name", "simulate", "simulate_batch",
+]
