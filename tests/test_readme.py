@@ -113,3 +113,45 @@ def test_every_ftnn_name_the_readme_uses_exists():
     assert registries, "the README names no registry: update this test"
     missing = sorted(r for r in registries if r not in ftnn.__all__)
     assert not missing, f"README names registries that ftnn does not export: {missing}"
+
+
+def _prose_paragraphs(text: str) -> list[str]:
+    """The README's prose: paragraphs and list items outside code fences, tables and headings."""
+    paragraphs: list[str] = []
+    current: list[str] = []
+    fence = False
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("```"):
+            fence = not fence
+            continue
+        starts_item = line.startswith(("- ", "> ")) and not fence
+        if fence or not line.strip() or line.startswith(("|", "#", "![")) or starts_item:
+            if current:
+                paragraphs.append(" ".join(current))
+            current = []
+        if not fence and line.strip() and not line.startswith(("|", "#", "![")):
+            current.append(line.lstrip("-> "))
+    return paragraphs
+
+
+def test_readme_is_short_enough_to_read_in_five_minutes():
+    text = README.read_text()
+    assert len(text.splitlines()) <= 150
+    paragraphs = _prose_paragraphs(text)
+    assert len(paragraphs) > 5  # the splitter found the prose
+    longest = max(paragraphs, key=lambda p: len(p.split()))
+    assert len(longest.split()) <= 80, f"a README paragraph of {len(longest.split())} words: {longest}"
+
+
+def test_the_paragraph_splitter_counts_items_apart():
+    text = "one two\nthree\n\n- four five\n- six\n\n```\nseven eight\n```\n| nine |\n"
+    assert _prose_paragraphs(text) == ["one two three", "four five", "six"]
+
+
+def test_every_readme_link_resolves():
+    """Each relative link and image of the README names a file of the checkout."""
+    links = re.findall(r"\]\(([^)\s]+)\)", README.read_text())
+    local = [link.split("#")[0] for link in links if "://" not in link]
+    assert len(local) >= 10  # the feature table's links at least
+    missing = sorted({link for link in local if not (README.parent / link).exists()})
+    assert not missing, f"README links to files that do not exist: {missing}"
