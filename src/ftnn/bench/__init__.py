@@ -2,6 +2,8 @@
 
 :mod:`.measure` (the timers, the bare loop, the bench scenario), :mod:`.suite` (:func:`run_bench`
 and its records), :mod:`.report` (:func:`format_bench`); docs/performance.md has the results.
+
+May import: analysis, scenario, simulation and below.
 """
 
 from .measure import bare_loop, bare_scenario, bench_scenario, interleaved

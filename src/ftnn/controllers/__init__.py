@@ -1,4 +1,8 @@
-"""Controllers, one per file, looked up by name in :data:`CONTROLLERS`."""
+"""Controllers, one per file, looked up by name in :data:`CONTROLLERS`.
+
+Owns: the control laws, their parameters, the gain rule (:mod:`.tuning`) and the RBF
+networks (:mod:`.rbf`). May import: references, model, robot, kernels and below; never a plant.
+"""
 
 from __future__ import annotations
 

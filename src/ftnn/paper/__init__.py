@@ -5,6 +5,8 @@ One job per module: :mod:`.presets` (the Section 5.1/5.2 scenarios, parameters, 
 :mod:`.runner` (:func:`run_paper`), :mod:`.table` (Table 1 rows and
 formatting), :mod:`.output` (:func:`write_outputs`), :mod:`.sensitivity` (the sensitivity study).
 Everything is re-exported here, so ``ftnn.paper.<name>`` works for each.
+
+May import: analysis, scenario, simulation and below.
 """
 
 from .experiment import PERIODS, SENSING, sensing_markdown, sensing_study

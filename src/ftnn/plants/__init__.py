@@ -1,12 +1,16 @@
 """True plants behind one interface (:class:`Plant`), looked up by name in :data:`PLANTS`.
 
 - :mod:`.base`: the interface, its batch form and :class:`Instant`;
-- :mod:`.joint_space`: configurations and joint coordinates (:class:`JointSpace`);
+- :class:`~ftnn.model.joint_space.JointSpace` (in :mod:`ftnn.model`): configurations and joint coordinates;
 - :mod:`.pinocchio`: ftnn's own plant on Pinocchio (``plant = "pinocchio"``, the default);
 - :mod:`.mujoco`: MuJoCo as the plant (``plant = "mujoco"``, the optional extra ``ftnn[mujoco]``).
 
 A scenario's ``plant = "name"`` is built by ``PLANTS.make(name, ctx)`` from the build context
 (the robot, the plant's friction and disturbance, the effort limits where it saturates).
+
+Also here, what acts on the plant or reads it: :mod:`.disturbances`, :mod:`.sensors`,
+:mod:`.effort` (limits said and clipped) and :mod:`.limits_check` (joint limits of references,
+starts and the plant). May import: controllers (for types), references, model and below.
 """
 
 from __future__ import annotations

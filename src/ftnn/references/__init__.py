@@ -1,5 +1,8 @@
 """References a user writes down: joint-space waypoints and files, blended starts, and task-space
 paths of any frame resolved into joint space by inverse kinematics (docs/tasks.md).
+
+Owns: what the robot should do, as a joint-space reference (:mod:`.trajectories`: the
+``REFERENCES`` registry). May import: model, robot, registry and below.
 """
 
 from .blend import Blend

@@ -7,6 +7,9 @@ every refused item at once), :mod:`.repair` (inertial defects: nearest physical 
 of the built model), :mod:`.limits` (joint limits in joint coordinates), :mod:`.report` (what
 loading did), :mod:`.load` (the pipeline and :class:`Robot`), :mod:`.catalogue` (which names are
 controllable arms). docs/urdf.md has the loading policy.
+
+May import: errors, validation, io and kernels only: the robot stage is the bottom of the
+data flow that knows about robots.
 """
 
 from .base import BaseReport, base_report

@@ -11,6 +11,8 @@ amplitudes and controllers, on a process pool or a Dask cluster, batched inside 
 - :mod:`.bare` — the bare Pinocchio computed-torque loop the wall times are compared with.
 
 ``docs/sweep.md`` shows a sweep of the paper's scenario.
+
+May import: paper, bench, analysis, scenario and below.
 """
 
 from __future__ import annotations

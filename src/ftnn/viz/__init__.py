@@ -10,6 +10,8 @@ mapped onto it by joint name (:mod:`.configuration`). :mod:`.scene` holds the me
 :mod:`.server`; :mod:`.playback` shows a saved run again (``ftnn replay``, ``ftnn run
 --html/--meshcat``); :func:`show` (:mod:`.notebook`) renders a run inline in Jupyter. meshcat is
 imported only when a viewer is needed.
+
+May import: simulation and below; never the analysis, the paper or the CLI.
 """
 
 from ..errors import ViewerUnavailableError
