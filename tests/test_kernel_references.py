@@ -156,6 +156,20 @@ def _generated(kernel, rng):
             case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
             out.append((*case, np.stack([sub + 1.0, sub * 1.0, lower[sub], upper[sub]])))
         return out
+    if kernel == "stop_impulse":  # joints on limits (some moving in, some out), coupled M⁻¹
+        out = []
+        for n in (1, 2, 3, 7):
+            for _ in range(6):
+                a = rng.standard_normal((n, n))
+                minv = a @ a.T + 0.1 * np.eye(n)
+                minv[np.tril_indices(n, -1)] = np.nan  # only the upper triangle is read
+                lower, upper = -rng.random(n), rng.random(n)
+                q, v = rng.uniform(lower, upper), rng.standard_normal(n)
+                on = rng.random(n) < 0.7
+                q = np.where(on, np.where(rng.random(n) < 0.5, upper, lower), q)
+                index = np.arange(n, dtype=float)
+                out.append((minv, q, v, np.stack([index, index, lower, upper])))
+        return out
     if kernel == "within":
         return [(np.array([1.0, -2.0]), 2.0), (np.array([1.0, -2.5]), 2.0),
                 (np.array([np.nan, 0.0]), 2.0), (np.array([0.0, np.inf]), 1e300),

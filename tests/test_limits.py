@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from ftnn.cli import main
@@ -24,6 +25,8 @@ from ftnn.errors import (
     ReferenceLimitError,
     ScenarioError,
 )
+from ftnn.kernels import plant as kernels
+from ftnn.model.dynamics import Dynamics
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.limits_check import Bounds
 from ftnn.references.trajectories import Quintic, Sinusoid
@@ -360,7 +363,7 @@ def test_stop_on_a_model_with_a_continuous_joint():
     on = 0
     for k in range(800):
         q, v = plant.step(k * DT, q, v, tau, DT)
-        assert q[2] <= 0.2 and (q[2] < 0.2 or v[1] == 0.0)
+        assert q[2] <= 0.2 and (q[2] < 0.2 or v[1] <= 0.0)  # on the limit: not into it
         on += q[2] == 0.2
     assert on > 500 and abs(np.arctan2(q[1], q[0])) > 0.0 and np.abs(v[0]) > 1.0
 
@@ -408,6 +411,118 @@ def test_the_batch_agrees_with_single_runs_under_stop(arm):
     assert np.all(q[:, SLIDE] >= 0.0) and np.all(q[:, SLIDE] <= 0.2)
     mixed = [PinocchioPlant(arm.model, position_limits="stop"), PinocchioPlant(arm.model)]
     assert type(PinocchioPlant.batch(mixed)).__name__ != "PinocchioBatch"
+
+
+# ------------------------------------------------------------------- the stop's impulse (energy)
+
+
+def _on_limits(plant, q):
+    """Velocity indices of the joints on a limit at q and their sides s (+1 upper, −1 lower)."""
+    iq, iv, lower, upper = plant._stop[0].astype(int), plant._stop[1].astype(int), *plant._stop[2:]
+    side = np.where(q[iq] >= upper, 1.0, np.where(q[iq] <= lower, -1.0, 0.0))
+    return iv[side != 0], side[side != 0]
+
+
+@pytest.mark.parametrize("name", [str(ARM), "panda", "ur5"])
+def test_the_stop_never_adds_energy_over_random_coupled_states(name):
+    """An impact with several joints at their limits at once: kinetic energy ½ vᵀMv does not
+    grow, no joint on a limit moves into it, and the velocity change is an impulse of the
+    limits' constraints, ``M Δv = −Jᵀλ``: the other joints' momenta are kept, λ ≥ 0, and λ > 0
+    only where the joint ends at rest. Zeroing the joints' velocities instead gains energy in
+    some of these states (the mass matrix couples the joints)."""
+    robot = load_robot(name)
+    plant, dynamics = PinocchioPlant(robot.model, position_limits="stop"), Dynamics(robot.model)
+    iq, lower, upper = plant._stop[0].astype(int), plant._stop[2], plant._stop[3]
+    rng = np.random.default_rng(30)
+    impacts = gains_if_zeroed = others_moved = 0
+    for _ in range(400):
+        q = pin.neutral(robot.model)
+        q[iq] = rng.uniform(lower, upper)
+        hit = rng.random(iq.size) < 2.0 / iq.size
+        beyond = 1e-3 * rng.random(iq.size)
+        q[iq] = np.where(hit, np.where(rng.random(iq.size) < 0.5, upper + beyond, lower - beyond), q[iq])
+        v = 2.0 * rng.standard_normal(robot.nv)
+        q_after, v_after = q.copy(), v.copy()
+        plant._hard_stop(q_after, v_after, plant._stop)
+        index, side = _on_limits(plant, q_after)
+        mass = dynamics.mass_matrix(q_after)
+        energy, energy_after = 0.5 * v @ mass @ v, 0.5 * v_after @ mass @ v_after
+        assert energy_after <= energy * (1 + 1e-12)
+        assert np.all(side * v_after[index] <= 0.0)
+        impulse = mass @ (v_after - v)  # −Jᵀλ
+        free = np.setdiff1d(np.arange(robot.nv), index)
+        scale = np.abs(mass @ v).max()
+        np.testing.assert_allclose(impulse[free], 0.0, atol=1e-10 * scale)
+        lam = -side * impulse[index]
+        assert np.all(lam >= -1e-10 * scale)
+        assert np.all(v_after[index][lam > 1e-10 * scale] == 0.0)
+        if np.any(side * v[index] > 0):
+            impacts += 1
+            zeroed = v.copy()
+            zeroed[index] = np.where(side * v[index] > 0, 0.0, v[index])
+            gains_if_zeroed += 0.5 * zeroed @ mass @ zeroed > energy
+            others_moved += np.abs(v_after - v)[free].max(initial=0.0) > 1e-3
+    assert impacts > 200 and gains_if_zeroed > 5 and others_moved > 100
+
+
+def test_the_stop_reduces_to_zeroing_the_joint_where_the_mass_matrix_is_diagonal(rng):
+    for n in (1, 3, 6):
+        lower, upper = -rng.random(n), rng.random(n)
+        index = np.arange(n, dtype=float)
+        stop = np.stack([index, index, lower, upper])
+        for _ in range(50):
+            q = rng.uniform(lower - 0.3, upper + 0.3)
+            v = rng.standard_normal(n)
+            minv = np.diag(rng.uniform(0.1, 10.0, n))
+            qs, vs = q.copy(), v.copy()
+            if kernels.hard_stop(qs, vs, stop):
+                kernels.stop_impulse(minv, qs, vs, stop)
+            into = ((q >= upper) & (v > 0)) | ((q <= lower) & (v < 0))
+            np.testing.assert_array_equal(qs, np.clip(q, lower, upper))
+            np.testing.assert_array_equal(vs, np.where(into, 0.0, v))
+
+
+def test_the_stop_of_a_two_link_arm_against_a_hand_computation(two_link):
+    """Joint 1 hits its upper limit: its impulse keeps joint 2's momentum ``M21 v1 + M22 v2``,
+    so ``v2⁺ = v2 + (M21 / M22) v1`` and the energy falls by ``½ v1² (M11 − M12² / M22)``.
+    With joint 2 on the limit that kick pushes it into, both stop: v⁺ = 0."""
+    plant = PinocchioPlant(two_link.model, position_limits="stop")
+    bounds = Bounds.of_model(two_link.model)
+    v = np.array([1.5, -0.4])
+    q, vs = np.array([bounds.upper[0] + 1e-4, 0.7]), v.copy()
+    plant._hard_stop(q, vs, plant._stop)
+    (m11, m12), (_, m22) = Dynamics(two_link.model).mass_matrix(q)
+    assert q[0] == bounds.upper[0] and q[1] == 0.7 and abs(m12) > 1e-4
+    assert vs[0] == 0.0 and vs[1] == pytest.approx(v[1] + m12 / m22 * v[0], rel=1e-12)
+    energy = 0.5 * vs @ Dynamics(two_link.model).mass_matrix(q) @ vs
+    energy0 = 0.5 * v @ Dynamics(two_link.model).mass_matrix(q) @ v
+    assert energy - energy0 == pytest.approx(-0.5 * v[0] ** 2 * (m11 - m12 ** 2 / m22), rel=1e-9)
+    for into in (True, False):  # joint 2 at rest on a limit: the kick pushes it in, or out
+        q = np.array([bounds.upper[0] + 1e-4, bounds.upper[1]])
+        m12 = Dynamics(two_link.model).mass_matrix(np.array([bounds.upper[0], q[1]]))[0, 1]
+        if (m12 * v[0] > 0) != into:
+            q[1] = bounds.lower[1]
+        m = Dynamics(two_link.model).mass_matrix(np.array([bounds.upper[0], q[1]]))
+        vs = np.array([v[0], 0.0])
+        plant._hard_stop(q, vs, plant._stop)
+        expected = [0.0, 0.0] if into else [0.0, m[0, 1] / m[1, 1] * v[0]]
+        np.testing.assert_allclose(vs, expected, rtol=1e-12, atol=0)
+
+
+def test_a_coasting_arm_loses_energy_at_each_impact_and_never_gains(arm):
+    """No torque, no friction, vertical axes (gravity does no work): between impacts RK4 keeps
+    the energy to ~1e-10 J; the stops only take it away."""
+    plant, bounds = PinocchioPlant(arm.model, position_limits="stop"), Bounds.of_model(arm.model)
+    dynamics = Dynamics(arm.model)
+    q, v = np.array([0.0, 0.1, 0.45]), np.array([-2.0, 0.3, 3.0])
+    energy = [0.5 * v @ dynamics.mass_matrix(q) @ v]
+    on = 0
+    for k in range(1500):
+        q, v = plant.step(k * DT, q, v, np.zeros(3), DT)
+        energy.append(0.5 * v @ dynamics.mass_matrix(q) @ v)
+        on += bool(np.any((q == bounds.upper) | (q == bounds.lower)))
+    steps = np.diff(energy)
+    assert steps.max() < 1e-9 and steps.min() < -1e-3 and on > 10
 
 
 # ------------------------------------------------------------------- MuJoCo: the same option

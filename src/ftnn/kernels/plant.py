@@ -302,32 +302,109 @@ def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,
 
 
 @kernel
-def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
-    """The inelastic hard stop after a physics step, in place on q (nq,) and v (nv,). ``stop``
-    (4, m) describes the m bounded joints, one column each: the coordinate's index in q and
-    the velocity's in v (integers stored as floats), the lower and the upper limit [rad or m].
-    A joint beyond its range is put back on the limit and its velocity into the limit is set
-    to 0 (a velocity away from it is kept). :class:`ftnn.plants.PinocchioPlant`. One packed
-    argument, not four arrays: each array argument costs a kernel call ~0.4 µs of dispatch.
+def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> bool:
+    """The hard stop's positions after a physics step, in place on q (nq,): a joint beyond its
+    range is put back on the limit. ``stop`` (4, m) describes the m bounded joints, one column
+    each: the coordinate's index in q and the velocity's in v (integers stored as floats), the
+    lower and the upper limit [rad or m]. One packed argument, not four arrays: each array
+    argument costs a kernel call ~0.4 µs of dispatch.
+
+    Returns True where a joint on a limit (put back there, or exactly on it) moves into it,
+    ``v`` (nv,) pointing out of the range: then the stop's impulse is due
+    (:func:`stop_impulse`); v itself is not changed here. :class:`ftnn.plants.PinocchioPlant`.
     """
+    into = False
     for i in range(stop.shape[1]):
         iq, iv = int(stop[0, i]), int(stop[1, i])
         x = q[iq]
-        if x > stop[3, i]:
+        if x >= stop[3, i]:
             q[iq] = stop[3, i]
-            if v[iv] > 0.0:
-                v[iv] = 0.0
-        elif x < stop[2, i]:
+            into = into or v[iv] > 0.0
+        elif x <= stop[2, i]:
             q[iq] = stop[2, i]
-            if v[iv] < 0.0:
-                v[iv] = 0.0
+            into = into or v[iv] < 0.0
+    return into
 
 
 @kernel
-def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
-    """:func:`hard_stop` of B runs of one model in place, q (B, nq) and v (B, nv)."""
+def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """:func:`hard_stop` of B runs of one model in place, q (B, nq) and v (B, nv): a fresh
+    boolean array (B,), True for the runs whose stop's impulse is due.
+    """
+    out = np.empty(q.shape[0], dtype=np.bool_)
     for r in range(q.shape[0]):
-        hard_stop(q[r], v[r], stop)
+        out[r] = hard_stop(q[r], v[r], stop)
+    return out
+
+
+@kernel
+def stop_impulse(minv: np.ndarray, q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
+    """The inelastic impact of the hard stop, in place on v (nv,): the joints on a limit
+    (after :func:`hard_stop`; ``stop`` as there) receive the impulses λ ≥ 0 of their
+    constraints through the mass matrix, ``Δv = −M⁻¹ Jᵀ λ``, with J (k, nv) the rows
+    ``s_c e_cᵀ`` of the k joints on a limit (s = +1 on an upper limit, −1 on a lower one).
+
+    λ solves the linear complementarity problem of a perfectly plastic impact: with
+    ``W = J M⁻¹ Jᵀ`` (symmetric positive definite) and the velocities into the limits
+    ``u = J v``, ``u⁺ = u − W λ ≤ 0``, ``λ ≥ 0``, ``λ_c u⁺_c = 0``: a joint pushed into its
+    limit ends with no velocity into it, a joint leaving it is not held. Solved exactly by
+    Murty's least-index principal pivoting (finite for a positive definite W). The kinetic
+    energy changes by ``−½ λᵀ W λ ≤ 0``; the stopped joints' velocity into the limit is set to
+    exactly 0 (it is 0 to round-off). With M diagonal this is the joint's velocity zeroed.
+
+    ``minv``: M(q)⁻¹ (nv, nv) [1/(kg·m²) or 1/kg], only its upper triangle read (Pinocchio's
+    ``computeMinverse``).
+    """
+    m = stop.shape[1]
+    index = np.empty(m, dtype=np.int64)
+    sign = np.empty(m)
+    k = 0
+    for i in range(m):
+        x = q[int(stop[0, i])]
+        if x >= stop[3, i] or x <= stop[2, i]:
+            index[k] = int(stop[1, i])
+            sign[k] = 1.0 if x >= stop[3, i] else -1.0
+            k += 1
+    if k == 0:
+        return
+    w = np.empty((k, k))
+    u = np.empty(k)
+    for a in range(k):
+        u[a] = sign[a] * v[index[a]]
+        for b in range(k):
+            i, j = min(index[a], index[b]), max(index[a], index[b])
+            w[a, b] = sign[a] * sign[b] * minv[i, j]
+    tol = 1e-12 * np.max(np.abs(u))
+    active = np.empty(k, dtype=np.bool_)
+    for a in range(k):
+        active[a] = u[a] > 0.0
+    lam, u_plus, chosen = np.zeros(k), np.empty(k), np.empty(k, dtype=np.int64)
+    for _ in range(4 * k + (1 << min(k, 20))):  # Murty: at most 2^k active sets
+        n_active = 0
+        for a in range(k):
+            lam[a] = 0.0
+            if active[a]:
+                chosen[n_active] = a
+                n_active += 1
+        if n_active:
+            _solve_stuck(w, u, lam, chosen[:n_active])  # W_AA λ_A = u_A
+        _residual(w, u, lam, u_plus)
+        flip = -1
+        for a in range(k):  # the least index that breaks λ ≥ 0 or u⁺ ≤ 0
+            if (active[a] and lam[a] * w[a, a] < -tol) or (not active[a] and u_plus[a] > tol):
+                flip = a
+                break
+        if flip < 0:
+            break
+        active[flip] = not active[flip]
+    for a in range(k):
+        if lam[a] != 0.0:
+            x = sign[a] * lam[a]
+            for j in range(v.shape[0]):
+                v[j] -= minv[min(j, index[a]), max(j, index[a])] * x
+    for a in range(k):
+        if active[a] or sign[a] * v[index[a]] > 0.0:
+            v[index[a]] = 0.0
 
 
 @kernel

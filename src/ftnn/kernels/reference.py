@@ -244,22 +244,53 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
     return lam, b_plus, stuck
 
 
-def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
-    """:func:`ftnn.kernels.plant.hard_stop`: a joint beyond a limit back on it, its velocity
-    into the limit 0 (in place; ``stop`` (4, m): q index, v index, lower, upper).
+def hard_stop(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> bool:
+    """:func:`ftnn.kernels.plant.hard_stop`: a joint beyond a limit back on it (in place on q;
+    ``stop`` (4, m): q index, v index, lower, upper); whether a joint on a limit moves into it.
     """
     index_q, index_v = stop[0].astype(np.int64), stop[1].astype(np.int64)
     lower, upper = stop[2], stop[3]
     x, w = q[index_q], v[index_v]
-    above, below = x > upper, x < lower
+    above = x >= upper
+    below = (x <= lower) & ~above
     q[index_q] = np.where(above, upper, np.where(below, lower, x))
-    v[index_v] = np.where((above & (w > 0.0)) | (below & (w < 0.0)), 0.0, w)
+    return bool(np.any((above & (w > 0.0)) | (below & (w < 0.0))))
 
 
-def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
+def hard_stop_rows(q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> np.ndarray:
     """:func:`ftnn.kernels.plant.hard_stop_rows`: :func:`hard_stop` of B runs (in place)."""
-    for r in range(q.shape[0]):
-        hard_stop(q[r], v[r], stop)
+    return np.array([hard_stop(q[r], v[r], stop) for r in range(q.shape[0])], dtype=bool)
+
+
+def stop_impulse(minv: np.ndarray, q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
+    """:func:`ftnn.kernels.plant.stop_impulse`: the plastic impact ``Δv = −M⁻¹ Jᵀ λ`` of the
+    joints on a limit, λ from the complementarity problem ``u⁺ = u − W λ ≤ 0``, ``λ ≥ 0``,
+    ``λ·u⁺ = 0`` (``W = J M⁻¹ Jᵀ``, ``u = J v``), here by trying every active set A of the k
+    joints on a limit (2^k solves of ``W_AA λ_A = u_A``; the solution is unique) and taking the
+    first that satisfies the conditions. In place on v.
+    """
+    full = np.triu(minv) + np.triu(minv, 1).T
+    index_q, index_v = stop[0].astype(np.int64), stop[1].astype(np.int64)
+    x = q[index_q]
+    on_upper, on_lower = x >= stop[3], x <= stop[2]
+    on = on_upper | on_lower
+    if not on.any():
+        return
+    index, sign = index_v[on], np.where(on_upper, 1.0, -1.0)[on]
+    w = np.outer(sign, sign) * full[np.ix_(index, index)]
+    u = sign * v[index]
+    tol = 1e-12 * np.max(np.abs(u))
+    k = index.size
+    for code in range(2 ** k):
+        active = np.array([(code >> a) & 1 == 1 for a in range(k)])
+        lam = np.zeros(k)
+        if active.any():
+            lam[active] = np.linalg.solve(w[np.ix_(active, active)], u[active])
+        u_plus = u - w @ lam
+        if np.all(lam[active] * np.diag(w)[active] >= -tol) and np.all(u_plus[~active] <= tol):
+            break
+    v -= full[:, index] @ (sign * lam)
+    v[index] = np.where(active | (sign * v[index] > 0.0), 0.0, v[index])
 
 
 def sine_values(amplitude: np.ndarray, omega: float, phase: np.ndarray, times: np.ndarray,
@@ -288,7 +319,8 @@ REFERENCES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
     for module, names in ((_law, ("law", "law_batch", "windup_batch")),
                           (_plant, ("rk4_load", "rk4_stage", "rk4_final", "friction_correction",
                                     "friction_rows", "solve_coulomb_box", "sine_values",
-                                    "sine_sum_values", "hard_stop", "hard_stop_rows")),
+                                    "sine_sum_values", "hard_stop", "hard_stop_rows",
+                                    "stop_impulse")),
                           (_checks, ("within",)))
     for name in names
 }

@@ -101,16 +101,18 @@ class PinocchioPlant(Plant):
             no warning.
 
     **The hard stop** (``position_limits="stop"``): after each physics step, a bounded joint
-    beyond its range is put back on the limit and its velocity into the limit is set to zero;
-    a velocity away from the limit is kept (an inelastic, i.e. perfectly plastic, stop: no
-    bounce). The joint stays on the limit while the dynamics push it outwards and leaves as
-    soon as its acceleration points back inside (nothing holds it there but the next step's
-    projection). Only the stopped joint's velocity changes, not the others' through the mass
-    matrix (it is a kinematic stop, not a contact impulse): the kinetic energy changes by
-    ``−v_j (M v)_j + ½ M_jj v_j²``, a loss for a joint that is not strongly coupled (always for
-    one joint alone, ½ M_jj v_j²), and the power the actuator puts into a joint held on its
-    limit is absorbed by the stop. The stop's reaction is not in the log's friction or q̈
-    (:meth:`accelerations` gives the free acceleration of a joint held on a limit).
+    beyond its range is put back on the limit; if a joint on a limit moves into it, the joints
+    on their limits receive the impulses of their constraints through the mass matrix,
+    ``Δv = −M(q)⁻¹ Jᵀ λ`` (J selects them, λ ≥ 0 from the small complementarity problem of a
+    perfectly plastic impact, :func:`ftnn.kernels.plant.stop_impulse`): each ends with no
+    velocity into its limit, a velocity away from it is kept (no bounce), and the other joints
+    respond as the stop's reaction makes them. The kinetic energy ``½ vᵀ M v`` changes by
+    ``−½ λᵀ J M⁻¹ Jᵀ λ ≤ 0``: the stop never adds energy. The joint stays on the limit while
+    the dynamics push it outwards and leaves as soon as its acceleration points back inside
+    (nothing holds it there but the next step's impulse), so the power the actuator puts into
+    a joint held on its limit is absorbed by the stop. The stop's reaction is not in the log's
+    friction or q̈ (:meth:`accelerations` gives the free acceleration of a joint held on a
+    limit). M⁻¹ (Pinocchio's ``computeMinverse``) is computed only at a step with an impact.
     Continuous joints are unbounded.
 
     Friction and disturbance are fixed at construction (the step keeps values derived from
@@ -248,7 +250,7 @@ class PinocchioPlant(Plant):
         if not self._vector_space:
             q_new, v_new = self._step_manifold(split, q, v, tau - d[0], tau - d[1], tau - d[2])
             if self._stop is not None:
-                kernels.hard_stop(q_new, v_new, self._stop)
+                self._hard_stop(q_new, v_new, self._stop)
             return q_new, v_new
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
@@ -266,8 +268,15 @@ class PinocchioPlant(Plant):
             x = kernels.rk4_final(w, a4, w, h, False, False)
         q_new, v_new = x[0], x[1]
         if self._stop is not None:
-            kernels.hard_stop(q_new, v_new, self._stop)
+            self._hard_stop(q_new, v_new, self._stop)
         return q_new, v_new
+
+    def _hard_stop(self, q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
+        """The hard stop on a step's end state, in place: joints back on their limits, then,
+        if one moves into its limit, the impulse through M(q)⁻¹ (class docstring).
+        """
+        if kernels.hard_stop(q, v, stop):
+            kernels.stop_impulse(pin.computeMinverse(self.model, self._data, q), q, v, stop)
 
     def _step_manifold(self, split: _Split, q: np.ndarray, v: np.ndarray, u0: np.ndarray,
                        u_mid: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -363,6 +372,7 @@ class PinocchioBatch(BatchPlant):
         self._units: tuple[np.ndarray, list[np.ndarray]] | None = None  # v = 0, unit torques
         self.position_limits = plants[0].position_limits  # one setting (PinocchioPlant.batch)
         self._stop = plants[0]._stop
+        self._stop_data = model.createData()  # M⁻¹ of a run whose stop's impulse is due
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Each run's torque clipped to its limits (one NumPy call where every run has some)."""
@@ -400,7 +410,10 @@ class PinocchioBatch(BatchPlant):
                                         self._fc, self._has, h, self._coulomb)
             q_new, v_new = q + out[:, 0], out[:, 1]
         if self._stop is not None:  # fresh arrays: stopped in place
-            kernels.hard_stop_rows(q_new, v_new, self._stop)
+            stop = self._stop
+            for r in np.flatnonzero(kernels.hard_stop_rows(q_new, v_new, stop)):
+                minv = pin.computeMinverse(self._model, self._stop_data, q_new[r])
+                kernels.stop_impulse(minv, q_new[r], v_new[r], stop)
         return q_new, v_new
 
     def _k_inv(self, q: np.ndarray, h: float) -> np.ndarray:
