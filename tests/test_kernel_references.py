@@ -10,6 +10,7 @@ must agree to round-off.
 """
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +24,8 @@ from ftnn.model.friction import Friction
 from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.disturbances import SinusoidalDisturbance
-from ftnn.references.trajectories import Sinusoid
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
+from ftnn.robot import load_robot
 from ftnn.scenario import Scenario, build
 from ftnn.simulation import simulate, simulate_batch
 
@@ -46,6 +48,32 @@ LAW_CASES = [
     ("pendulum_continuous", "nnftc", {}),
     ("pendulum_continuous", "ftc", {}),
 ]
+
+#: The robot mixing units (rail m, shoulder rad, quill m, wrist rad): the robust term's norms
+#: and boundary layers per unit group.
+GANTRY_CASES = [("nnftc", {}), ("nnftc", {"boundary": "paper", "k3": (20.0, 3.0, 50.0, 7.0)}),
+                ("nnftc", {"boundary": "none"}), ("ftc", {"k3": (20.0, 3.0, 50.0, 7.0)})]
+
+
+def _gantry_law_calls(monkeypatch, rng):
+    """law() as the controllers call it on the gantry, at states near a reference (both units'
+    z in and out of their boundary layers)."""
+    gantry = load_robot(str(Path(__file__).parent / "fixtures" / "units_gantry.urdf"))
+    traj = Sinusoid(amplitude=np.array([0.2, 0.5, 0.1, 0.5]), omega=1.0, offset=np.zeros(4))
+    calls = []
+    _record(monkeypatch, law_module, "law", calls)
+    for name, params in GANTRY_CASES:
+        c = make_controller(name, perturb(gantry.model, 0.2, seed=1), **params)
+        if hasattr(c, "plan"):
+            c.plan(traj, 1.0)
+        for k in range(6):
+            t = 1e-3 * k
+            scale = 10.0 ** -(k % 3 * 2)  # errors of 1, 1e-2 and 1e-4 (inside the layers)
+            ref = TrajectoryPoint(*traj.evaluate(t))
+            c.compute(t, ref.q + scale * 0.01 * rng.standard_normal(4),
+                      ref.v + scale * rng.standard_normal(4), ref)
+    monkeypatch.undo()
+    return calls
 
 
 def _same(got, want, what):
@@ -180,7 +208,8 @@ def _generated(kernel, rng):
 def _cases(name, request, monkeypatch, rng):
     kernel = name.split(".", 1)[1]
     if kernel == "law":
-        return [c for case in LAW_CASES for c in _law_calls(request, monkeypatch, *case)]
+        return [c for case in LAW_CASES for c in _law_calls(request, monkeypatch, *case)] + (
+            _gantry_law_calls(monkeypatch, rng))
     if kernel in ("law_batch", "windup_batch"):
         calls = _batch_calls(monkeypatch, [kernel])[kernel]
         return calls + _batch_calls(monkeypatch, [kernel], controller_params={

@@ -1,6 +1,7 @@
 """NNFTC (Theorem 4.1, eqs. 46–47): torque and adaptation by hand, errors, closed loops."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from ftnn.errors import DimensionError, ParameterError
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.disturbances import StepDisturbance
 from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
-from ftnn.robot import load_nominal_urdf
+from ftnn.robot import load_nominal_urdf, load_robot
 from ftnn.scenario import Scenario, run
 from ftnn.simulation import simulate
 
@@ -344,3 +345,66 @@ def test_closed_loop_where_remark7_holds_x1_and_z_settle_before_bound(two_link):
     assert bound == pytest.approx(0.1604, abs=1e-4)
     assert np.all(settling_time(res.error, res.t, TOL_E) < bound)
     assert np.all(settling_time(z, res.t, TOL_Z) < bound)
+
+
+# ------------------------------------------------------------------ units: the gantry fixture
+
+GANTRY = str(Path(__file__).parent / "fixtures" / "units_gantry.urdf")  # rail m, shoulder rad,
+PRISMATIC, REVOLUTE = [0, 2], [1, 3]  # quill m, wrist rad
+
+
+def _gantry_step(controller, e, de):
+    """One compute() at q = e, q̇ = ė on the reference at rest at 0: (z, u2 = M0⁻¹ τ2)."""
+    zero = np.zeros(4)
+    controller.compute(0.0, e, de, TrajectoryPoint(zero, zero, zero))
+    d = controller.diagnostics()
+    return d["z"], np.linalg.solve(controller.dynamics.mass_matrix(e), d["tau2"])
+
+
+def test_the_robust_term_norm_is_per_unit_on_a_mixed_robot_by_hand():
+    """−K3 z_i/‖z_g‖ with ‖z_g‖ over the joints of i's unit (m: rail, quill; rad: shoulder,
+    wrist), never over (m/s)² + (rad/s)²: the revolute joints' robust term does not move when
+    only a prismatic joint's z changes."""
+    gantry = load_robot(GANTRY)
+    gains = dict(k1=1.0, k2=1.0, k3=(2.0, 3.0, 5.0, 7.0), alpha=0.5, delta=0.01, lam=1e-3,
+                 Delta=1e-3, gamma=1.0, boundary="linear", input="error", span=(1.0, 1.0))
+    c = NNFTC(gantry.model, **gains)
+    assert c.unit_groups.tolist() == [0, 1, 0, 1]
+    e, de = np.array([0.04, 0.09, -0.01, 0.25]), np.array([0.5, -1.0, 0.2, 0.3])
+    z, u2 = _gantry_step(c, e, de)
+    z_hand = de + np.sign(e) * np.sqrt(np.abs(e))  # eq. (10), K1 = 1, α = ½
+    np.testing.assert_allclose(z, z_hand, rtol=1e-12)
+    norm_m, norm_rad = math.hypot(*z_hand[PRISMATIC]), math.hypot(*z_hand[REVOLUTE])
+    norm = np.array([norm_m, norm_rad, norm_m, norm_rad])
+    np.testing.assert_allclose(u2, -np.array([2.0, 3.0, 5.0, 7.0]) * z_hand / norm, rtol=1e-9)
+    # the paper's ‖z‖ over all four joints would give another term
+    assert not np.allclose(u2, -np.array([2.0, 3.0, 5.0, 7.0]) * z_hand / math.hypot(*z_hand))
+    # the rail's error alone changes: the revolute joints' robust term stays
+    _, u2_rail = _gantry_step(NNFTC(gantry.model, **gains), e + [0.3, 0, 0, 0], de)
+    np.testing.assert_allclose(u2_rail[REVOLUTE], u2[REVOLUTE], rtol=1e-9)
+    assert not np.allclose(u2_rail[PRISMATIC], u2[PRISMATIC])
+    # NumPy's robust_term says the same
+    np.testing.assert_allclose(c.robust_term(z), u2, rtol=1e-9)
+    # inside the layer of one unit only: the prismatic joints' z/δ, the revolute ones' z/‖z‖
+    small = np.array([1e-7, 0.09, -1e-7, 0.25])
+    z, u2 = _gantry_step(NNFTC(gantry.model, **gains), small, np.zeros(4))
+    np.testing.assert_allclose(u2[PRISMATIC], -np.array([2.0, 5.0]) * z[PRISMATIC] / 0.01,
+                               rtol=1e-9)
+    np.testing.assert_allclose(u2[REVOLUTE], -np.array([3.0, 7.0]) * z[REVOLUTE]
+                               / math.hypot(*z[REVOLUTE]), rtol=1e-9)
+
+
+def test_the_default_boundary_layer_is_per_unit_on_a_mixed_robot():
+    """δ = 4 dt max k3_i/(1 + fv_i dt/m_i) over the joints of one unit: k3 in m/s² is never
+    compared with k3 in rad/s²."""
+    gantry = load_robot(GANTRY)
+    for name in ("nnftc", "ftc"):
+        c = make_controller(name, gantry.model, k3=(20.0, 3.0, 50.0, 7.0))
+        ratio = c.k3 / (1.0 + c.viscous * c.control_dt / c.inertia)
+        for group in (PRISMATIC, REVOLUTE):
+            expected = 4.0 * c.control_dt * ratio[group].max()
+            np.testing.assert_allclose(c.delta[group], expected, rtol=1e-15)
+        np.testing.assert_allclose(c.delta, 4.0 * c.control_dt * np.array([50.0, 7.0, 50.0, 7.0]),
+                                   rtol=0.02)  # the gantry's URDF damping is small
+        assert isinstance(c.gains()["delta"], np.ndarray)
+    assert isinstance(make_controller("ftc", load_robot("ur5").model).gains()["delta"], float)

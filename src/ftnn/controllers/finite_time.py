@@ -107,15 +107,19 @@ BOUNDARIES: tuple[Boundary, ...] = ("paper", "linear", "none")
 
 
 def unit_vector_term(z: np.ndarray, delta: float | np.ndarray, boundary: Boundary = "paper",
-                     ) -> np.ndarray:
-    """The direction ``z/‖z‖`` of the robust term of eqs. (30)/(46), with a boundary layer.
+                     groups: np.ndarray | None = None) -> np.ndarray:
+    """The direction ``z/‖z‖`` of the robust term of eqs. (30)/(46), with a boundary layer, per
+    unit: the joints of one unit (``groups``) share a norm, so a robot mixing revolute and
+    prismatic joints never adds (rad/s)² to (m/s)² (docs/equations.md, "Units").
 
     The robust acceleration is ``−K3 · unit_vector_term(z)`` (then multiplied by ``M0``).
 
     Args:
         z: shape (n,), or (..., n): a batch of vectors, each along the last axis.
-        delta: δ > 0, boundary-layer thickness (of ``‖z‖``); for a batch also (..., 1).
-        boundary: Which law to use inside ``‖z‖ < δ``:
+        delta: δ > 0, boundary-layer thickness (of ``‖z_g‖``, in the unit of z), a scalar or
+            per joint (n,) (the same value on the joints of one group); for a batch also
+            (..., 1).
+        boundary: Which law to use inside ``‖z_g‖ < δ``:
 
             - ``"paper"`` (default): eq. (39) read as ``z / (‖z‖ + δ)``; outside, ``z/‖z‖``. The
               printed ``−g⁻¹ z/‖z‖ + δ K3`` is taken to mean ``−g⁻¹ K3 z/(‖z‖ + δ)``. It is
@@ -123,8 +127,20 @@ def unit_vector_term(z: np.ndarray, delta: float | np.ndarray, boundary: Boundar
               the magnitude jumps from ½ (inside) to 1 (outside).
             - ``"linear"``: ``z / max(‖z‖, δ)``, the vector analogue of eq. (25), continuous.
             - ``"none"``: eq. (46) as printed, ``z/‖z‖`` for ``z ≠ 0`` and 0 at ``z = 0``.
+        groups: The unit group of each joint (n,) (integers: joints of one position unit
+            share one); None = one group, the paper's ``‖z‖`` over every joint.
 
     """
+    if groups is not None and np.unique(groups).size > 1:
+        per_joint = np.ndim(delta) == 1
+        out = np.empty(np.shape(z))
+        for g in np.unique(groups):
+            mask = groups == g
+            out[..., mask] = unit_vector_term(z[..., mask], np.asarray(delta)[mask] if per_joint
+                                              else delta, boundary)
+        return out
+    if np.ndim(delta) == 1:  # per joint, one group here: its joints share one δ
+        delta = float(np.asarray(delta)[0])
     if z.ndim > 1:  # a batch of vectors along the last axis (lockstep runs, ftnn.sweep)
         return _unit_vector_terms(z, delta, boundary)
     # scaled: sqrt(z·z) loses precision once z·z is subnormal (|z| < 1e-154); Python floats

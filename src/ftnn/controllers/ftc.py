@@ -24,6 +24,7 @@ import pinocchio as pin
 from numba.core.errors import NumbaError
 
 from ..kernels import law
+from ..model.units import coordinate_units
 from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
 from .base import Controller
@@ -56,8 +57,10 @@ class FTCParams:
             larger — so a light wrist with 1 N·m of friction gets a robust *torque* of the order
             of its friction, not ``m_i · 1 rad/s²``.
         alpha: α in the open interval (0, 1); paper: 0.8 (Remark 2: 0.7 < α < 0.9).
-        delta: δ > 0, boundary-layer thickness [rad/s] of eq. (25) (FTC, per joint) and
-            eq. (39) (NNFTC, on ‖z‖); the paper's lost "= 0.01" symbol. Default
+        delta: δ > 0, boundary-layer thickness [rad/s or m/s: the same number in each joint's
+            unit] of eq. (25) (FTC, per joint) and eq. (39) (NNFTC, on ‖z_g‖ per unit group);
+            the paper's lost "= 0.01" symbol. Default, per unit (the max over the joints of
+            that unit only: k3 of a prismatic joint is in m/s², of a revolute one in rad/s²)
             ``4 dt max_i k3_i / (1 + fv_i dt / m_i)``: inside the layer the robust term is the
             linear gain ``K3/δ`` on z, and the sampled loop stays clear of boundary-layer chatter
             when ``(K3/δ)·dt ≤ 1/4`` per joint, divided by the joint's viscous damping over one
@@ -123,10 +126,21 @@ class FTC(Controller):
         self.k1 = per_joint("k1", k1, nv, minimum=0.0, strict=True)
         self.k2 = per_joint("k2", k2, nv, minimum=0.0, strict=True)
         self.k3 = per_joint("k3", k3, nv, minimum=0.0, strict=True)
-        if p.delta is None:
-            self.delta = 4.0 * dt * float(np.max(self.k3 / (1.0 + self.viscous * dt / self.inertia)))
+        #: The unit group of each joint (0, 1, … in the order the units are first met): the
+        #: robust term's norms and the boundary layer δ are per unit (docs/equations.md, "Units").
+        units = coordinate_units(self.dynamics.model)
+        self.unit_groups = np.array([list(dict.fromkeys(units)).index(u) for u in units], dtype=int)
+        if p.delta is None:  # per unit: the largest of its joints' values, never across units
+            ratio = self.k3 / (1.0 + self.viscous * dt / self.inertia)
+            self._delta_joint = np.empty(nv)
+            for g in np.unique(self.unit_groups):
+                group = self.unit_groups == g
+                self._delta_joint[group] = 4.0 * dt * float(np.max(ratio[group]))
         else:
-            self.delta = positive("delta", p.delta)
+            self._delta_joint = np.full(nv, positive("delta", p.delta))
+        #: δ [rad/s or m/s]: a float where the joints share one unit, else per joint (nv,)
+        self.delta: float | np.ndarray = (float(self._delta_joint[0]) if len(set(units)) <= 1
+                                          else self._delta_joint)
         self.lam = positive("lam", p.lam)
         self.Delta = per_joint("Delta", p.Delta, nv, minimum=0.0, strict=True)
         self._delta_is_lam = bool(np.all(self.Delta == self.lam))  # then eq. (24) is a clamp
@@ -150,8 +164,9 @@ class FTC(Controller):
         gains[law.K1], gains[law.K2], gains[law.NEG_ALPHA_K1] = self.k1, self.k2, self._neg_alpha_k1
         gains[law.DELTA_GUARD], gains[law.K3] = self.Delta, self.k3
         gains[law.GAMMA], gains[law.WINDUP_LIMIT] = 0.0, np.inf
+        gains[law.DELTA], gains[law.UNIT] = self._delta_joint, self.unit_groups
         consts = np.zeros(law.N_CONSTS)
-        consts[law.ALPHA], consts[law.LAM], consts[law.DELTA] = self.alpha, self.lam, self.delta
+        consts[law.ALPHA], consts[law.LAM] = self.alpha, self.lam
         consts[law.DELTA_IS_LAM] = float(self._delta_is_lam)
         consts[law.ROBUST], consts[law.NETWORK], consts[law.INPUT] = robust, network, source
         self._gains, self._consts = gains, consts
@@ -224,13 +239,15 @@ class FTC(Controller):
         return e, de, z, ref.a - e - self.k2 * sig(z, self.alpha) + dphi
 
     def gains(self) -> dict[str, np.ndarray | float]:
-        """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta``."""
+        """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta`` (a
+        float, or (nv,) on a robot mixing units: each joint's unit's value).
+        """
         return {"k1": self.k1, "k2": self.k2, "k3": self.k3, "alpha": self.alpha,
                 "delta": self.delta}
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
         """``−K3 sat(z/δ)`` of eqs. (20)/(25), per joint [rad/s²] (NumPy, as :meth:`finite_time_terms`)."""
-        return -self.k3 * sat(z, self.delta)
+        return -self.k3 * sat(z, self._delta_joint)
 
     def _diagnostics(self) -> dict[str, Any]:
         """z, tau0, tau2 and a_cmd of the last compute() (views of its rows).

@@ -4,7 +4,7 @@ On the nominal model (eq. 46), ``τ = τ0 + τ1 + τ2`` with::
 
     τ0 = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇(x1)) + C0 q̇ + G0      (shared with FTC, eq. 20)
     τ1 = −M0 ŵ,  ŵ = θ̂ᵀ φ(x)                                  (RBF estimate, eqs. 26–27)
-    τ2 = −M0 K3 z/‖z‖   with the boundary layer of eq. (39)
+    τ2 = −M0 K3 z/‖z‖   with the boundary layer of eq. (39), ‖·‖ per unit (rad, m)
     θ̂̇ = Γ φ(x) zᵀ                                             (eq. 47, Γ as in eq. 33)
 
 Sign convention (checked against eq. 45): substituting eq. (46) into
@@ -88,7 +88,8 @@ class NNFTCParams(FTCParams):
     """Parameters of NNFTC (eqs. 46–47); ``k1 … error_scale`` as in :class:`FTCParams`.
 
     The robust gain ``k3`` is applied as ``−M0 K3 z/‖z‖`` (norm-normalised, eq. 46), not per
-    joint as in FTC.
+    joint as in FTC; on a robot mixing revolute and prismatic joints the norm is per unit,
+    ``z_i/‖z_g‖`` over the joints g of joint i's unit (docs/equations.md, "Units").
 
     Attributes:
         gamma: Γ > 0 of eq. (47), scalar or (nv,) [1/s² per unit feature]; paper 100. Default
@@ -328,10 +329,10 @@ class NNFTC(FTC):
         return {**super().gains(), "gamma": self.gamma}
 
     def robust_term(self, z: np.ndarray) -> np.ndarray:
-        """``−K3 z/‖z‖`` of eq. (46) with the boundary layer of eq. (39) [rad/s²] (NumPy, as
-        :meth:`finite_time_terms`).
+        """``−K3 z/‖z_g‖`` of eq. (46) with the boundary layer of eq. (39), ‖z_g‖ over the
+        joints of each unit [rad/s² or m/s²] (NumPy, as :meth:`finite_time_terms`).
         """
-        return -self.k3 * unit_vector_term(z, self.delta, self.boundary)
+        return -self.k3 * unit_vector_term(z, self._delta_joint, self.boundary, self.unit_groups)
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
         """τ = τ0 + τ1 + τ2 of eq. (46), shape (nv,); first advances θ̂ by eq. (47).

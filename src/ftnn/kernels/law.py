@@ -10,8 +10,9 @@ the tests compare with).
 
 Packed arrays (n joints, m nodes per joint or in all):
 
-- ``gains`` (:data:`GAIN_ROWS`, n): k1, k2, −α k1, Δ, k3, Γ, the anti-windup limit (inf: none).
-- ``consts`` (:data:`N_CONSTS`,): α, λ, δ, and codes: Δ = λ (1/0), robust term, network, input.
+- ``gains`` (:data:`GAIN_ROWS`, n): k1, k2, −α k1, Δ, k3, Γ, the anti-windup limit (inf: none),
+  the boundary layer δ (the value of the joint's unit) and the joint's unit group (0, 1, …).
+- ``consts`` (:data:`N_CONSTS`,): α, λ, and codes: Δ = λ (1/0), robust term, network, input.
 - ``work`` (2m + 1, n), read and written: θ̂ (rows 0…m−1), φ of the last step (rows m…2m−1;
   column 0 only for one shared network), Γ z of the last step after anti-windup (row 2m).
 - ``net`` (network codes): per joint, ``(k + 1, 2n)``: the centres in raw input units (k rows)
@@ -19,9 +20,12 @@ Packed arrays (n joints, m nodes per joint or in all):
   one shared network, ``(m + 2, 2n)``: the centres (m rows), the input offset and the inverse
   span (x̄ = (x − offset)·inv_span); ``node_factor`` (m,) its ``−1/(2σ_i²)``.
 
-``‖z‖`` of the robust term is the scaled 2-norm ``s·sqrt(Σ(z_i/s)²)``, ``s = max|z_i|`` (no
-underflow); it can differ from the NumPy reference's ``math.hypot`` by one ulp, so exactly at
-``‖z‖ = δ`` the paper's boundary layer (which jumps from ½ to 1 there) may fall on either side.
+``‖z‖`` of the robust term is taken per unit group (the joints of one position unit: rad or
+m), ``‖z_g‖`` over the joints of group g, so that no norm adds (rad/s)² to (m/s)²; on a robot
+whose joints share one unit that is the paper's ``‖z‖`` over every joint, with the same
+arithmetic. Each is the scaled 2-norm ``s·sqrt(Σ(z_i/s)²)``, ``s = max|z_i|`` (no underflow);
+it can differ from the NumPy reference's ``math.hypot`` by one ulp, so exactly at
+``‖z_g‖ = δ`` the paper's boundary layer (which jumps from ½ to 1 there) may fall on either side.
 """
 
 from __future__ import annotations
@@ -34,12 +38,13 @@ from ..errors import DimensionError
 from . import kernel
 
 #: Rows of ``gains``.
-K1, K2, NEG_ALPHA_K1, DELTA_GUARD, K3, GAMMA, WINDUP_LIMIT = range(7)
-GAIN_ROWS = 7
+K1, K2, NEG_ALPHA_K1, DELTA_GUARD, K3, GAMMA, WINDUP_LIMIT, DELTA, UNIT = range(9)
+GAIN_ROWS = 9
 #: Entries of ``consts``.
-ALPHA, LAM, DELTA, DELTA_IS_LAM, ROBUST, NETWORK, INPUT = range(7)
-N_CONSTS = 7
-#: Robust terms: per-joint ``sat`` (FTC, eq. 25) or ``z/‖z‖`` with a boundary layer (eq. 39).
+ALPHA, LAM, DELTA_IS_LAM, ROBUST, NETWORK, INPUT = range(6)
+N_CONSTS = 6
+#: Robust terms: per-joint ``sat`` (FTC, eq. 25) or ``z/‖z_g‖`` per unit group with a boundary
+#: layer (eq. 39).
 SAT, PAPER, LINEAR, NONE = 0, 1, 2, 3
 #: Networks: none (FTC), per-joint grids, one shared network.
 NO_NETWORK, PER_JOINT, SHARED = 0, 1, 2
@@ -123,7 +128,7 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
                   node_factor: np.ndarray, dt: float, keep: float, out: np.ndarray) -> float:
     """Rows Z, A0, U2, A_CMD and W_HAT of ``out`` (adapting θ̂ first); returns ‖θ̂‖_F."""
     n = qa.shape[0]
-    alpha, lam, delta = consts[ALPHA], consts[LAM], consts[DELTA]
+    alpha, lam = consts[ALPHA], consts[LAM]
     delta_is_lam = consts[DELTA_IS_LAM] != 0.0
     robust, network, source = int(consts[ROBUST]), int(consts[NETWORK]), int(consts[INPUT])
     e, de, z = np.empty(n), np.empty(n), out[Z]
@@ -180,27 +185,35 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
                 th = work[a, i]
                 w_hat[i] += work[m + a, i if cols > 1 else 0] * th
                 theta_norm2 += th * th
-    # the robust term: −K3 sat(z/δ) per joint (eq. 25) or −K3 z/‖z‖ with a boundary (eq. 39)
+    # the robust term: −K3 sat(z/δ) per joint (eq. 25) or −K3 z/‖z_g‖ with a boundary (eq. 39),
+    # ‖z_g‖ over the joints of one unit group g (the module docstring)
     u2 = out[U2]
     if robust == SAT:
         for i in range(n):
-            u2[i] = -gains[K3, i] * min(max(z[i] / delta, -1.0), 1.0)
+            u2[i] = -gains[K3, i] * min(max(z[i] / gains[DELTA, i], -1.0), 1.0)
     else:
-        scale = 0.0
+        groups = 1
         for i in range(n):
-            scale = max(scale, abs(z[i]))
-        nz = 0.0
-        if scale > 0.0:  # ‖z‖ scaled, as math.hypot (no underflow of z·z)
-            for i in range(n):
-                nz += (z[i] / scale) ** 2
-            nz = scale * math.sqrt(nz)
-        if robust == PAPER:
-            den = nz if nz >= delta else nz + delta
-        elif robust == LINEAR:
-            den = max(nz, delta)
-        else:
-            den = nz if nz > 0.0 else math.inf
+            groups = max(groups, int(gains[UNIT, i]) + 1)
+        scale, nz = np.zeros(groups), np.zeros(groups)
         for i in range(n):
+            group = int(gains[UNIT, i])
+            scale[group] = max(scale[group], abs(z[i]))
+        for i in range(n):  # ‖z_g‖ scaled, as math.hypot (no underflow of z·z)
+            group = int(gains[UNIT, i])
+            if scale[group] > 0.0:
+                nz[group] += (z[i] / scale[group]) ** 2
+        for group in range(groups):
+            if scale[group] > 0.0:
+                nz[group] = scale[group] * math.sqrt(nz[group])
+        for i in range(n):
+            norm_g, delta = nz[int(gains[UNIT, i])], gains[DELTA, i]
+            if robust == PAPER:
+                den = norm_g if norm_g >= delta else norm_g + delta
+            elif robust == LINEAR:
+                den = max(norm_g, delta)
+            else:
+                den = norm_g if norm_g > 0.0 else math.inf
             u2[i] = -gains[K3, i] * (z[i] / den)
     for i in range(n):  # a_cmd = a0 − ŵ + u2
         out[A_CMD, i] = out[A0, i] - w_hat[i] + u2[i]

@@ -49,6 +49,7 @@ from .law import (
     TAU1,
     TAU2,
     U2,
+    UNIT,
     W_HAT,
     WINDUP_LIMIT,
     Z,
@@ -64,7 +65,7 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
                   gains: np.ndarray, consts: np.ndarray, net: np.ndarray,
                   node_factor: np.ndarray, dt: float, keep: float, out: np.ndarray) -> float:
     """Rows Z … A_CMD of ``out`` after the adaptation of θ̂ in ``work``; returns ‖θ̂‖_F."""
-    alpha, lam, delta = consts[ALPHA], consts[LAM], consts[DELTA]
+    alpha, lam, delta = consts[ALPHA], consts[LAM], gains[DELTA]
     robust, network = int(consts[ROBUST]), int(consts[NETWORK])
     e, de = qa - qb, v - vd
     # eq. (10): z = ė + K1 Sig(e)^α; eq. (24): φ̇ with the guard Δ below λ; eq. (20)'s a0
@@ -93,10 +94,13 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
         theta_norm = float(np.sqrt(np.sum(theta * theta)))
     if robust == SAT:  # eq. (25)
         u2 = -gains[K3] * np.clip(z / delta, -1.0, 1.0)
-    else:  # eq. (39): z/‖z‖ with a boundary layer
-        nz = math.hypot(*z)
-        den = {PAPER: nz if nz >= delta else nz + delta, LINEAR: max(nz, delta)}.get(
-            robust, nz if nz > 0.0 else math.inf)
+    else:  # eq. (39): z/‖z_g‖ with a boundary layer, per unit group g
+        den = np.empty_like(z)
+        for g in np.unique(gains[UNIT]):
+            mask = gains[UNIT] == g
+            nz, d = math.hypot(*z[mask]), delta[mask][0]
+            den[mask] = {PAPER: nz if nz >= d else nz + d, LINEAR: max(nz, d)}.get(
+                robust, nz if nz > 0.0 else math.inf)
         u2 = -gains[K3] * (z / den)
     out[Z], out[A0], out[U2], out[W_HAT] = z, a0, u2, w_hat
     out[A_CMD] = a0 - w_hat + u2
