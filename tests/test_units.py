@@ -21,9 +21,10 @@ import pytest
 from ftnn.analysis import metrics
 from ftnn.analysis.tables import compare_table, scenario_words
 from ftnn.cli import main
+from ftnn.errors import ParameterError
 from ftnn.model.units import METRIC_UNITS, JointUnits, coordinate_units
 from ftnn.robot import load_robot
-from ftnn.scenario import Scenario
+from ftnn.scenario import Scenario, build, run
 from ftnn.simulation import SimulationResult
 from ftnn.sweep import summarize, summary_markdown
 
@@ -443,9 +444,38 @@ def test_settling_line_gives_its_bands_in_the_joints_units():
     report = {"bound_s": 0.3, "tol_e": 1e-3, "tol_z": 3e-3, "settling_e_s": [0.1, float("inf")],
               "settling_z_s": [0.2, 0.4]}
     mixed = settling_line(report, JointUnits(position=("m", "rad")))
-    assert "e within 0.001 m or rad after 0.1 s, never" in mixed
-    assert "z within 0.003 m/s or rad/s after 0.2 s, 0.4 s" in mixed
+    assert "e within 0.001 m (prismatic joints), 0.001 rad (revolute joints) after 0.1 s, never" in mixed
+    assert "z within 0.003 m/s (prismatic joints), 0.003 rad/s (revolute joints) after 0.2 s, 0.4 s" in mixed
     assert "e within 0.001 rad after" in settling_line(report)
+    assert "e within 0.001 m after" in settling_line(report, JointUnits(position=("m", "m")))
+    by_unit = {**report, "tol_e_by_unit": {"rad": 2e-3, "m": 5e-4}, "tol_z_by_unit": {"rad": 1e-2, "m": 4e-3}}
+    line = settling_line(by_unit, JointUnits(position=("m", "rad")))
+    assert "e within 0.002 rad (revolute joints), 0.0005 m (prismatic joints) after" in line
+    assert "z within 0.01 rad/s (revolute joints), 0.004 m/s (prismatic joints) after" in line
+
+
+def test_settling_bands_are_per_unit_on_the_gantry():
+    """Each joint settles into its own unit's band: the rail and the quill in m, the shoulder
+    and the wrist in rad; a band for one unit only is refused, naming the joints left out."""
+    result = run(Scenario(robot=GANTRY, controller="nnftc", duration=0.4, initial_offset=0.02))
+    units = JointUnits.of_result(result)
+    np.testing.assert_array_equal(metrics.bands({"m": 1e-4, "rad": 1e-2}, units), [1e-4, 1e-2, 1e-4, 1e-2])
+    tight_rail = metrics.summary(result, settle=0.2, tol={"m": 1e-6, "rad": 1e-2})["settling_time"]
+    loose = metrics.summary(result, settle=0.2, tol={"m": 1e-2, "rad": 1e-2})["settling_time"]
+    for i, band in enumerate((1e-6, 1e-2, 1e-6, 1e-2)):  # by hand: the last sample outside
+        outside = np.flatnonzero(np.abs(result.error[:, i]) > band)
+        expected = result.t[0] if outside.size == 0 else (
+            np.inf if outside[-1] == len(result.t) - 1 else result.t[outside[-1] + 1])
+        assert tight_rail[i] == expected
+    assert tight_rail[1] == loose[1] and tight_rail[3] == loose[3]  # revolute: same band
+    assert tight_rail[0] > loose[0]  # the rail must come 1e4 times closer
+    c = build(Scenario(robot=GANTRY, controller="nnftc")).controller
+    report = metrics.settling_report(result, c.k1, c.k2, c.alpha)
+    assert report["tol_e_by_unit"] == {"m": 1e-3, "rad": 1e-3} and "tol_e" not in report
+    assert report["tol_z_by_unit"] == {"m": 3e-3, "rad": 3e-3}
+    with pytest.raises(ParameterError, match=re.escape(
+            "settling band: no value for the prismatic joints (unit m); got bands for ['rad']")):
+        metrics.summary(result, settle=0.2, tol={"rad": 1e-3})
 
 
 def test_sensor_description_gives_the_joints_units():

@@ -120,13 +120,23 @@ def max_error(result: Trace, settle: float = 1.0) -> np.ndarray:
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
 
-def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
+#: The settling band of the tracking error e per position unit (:func:`summary`,
+#: :func:`settling_report`): 1 mrad on a revolute joint, 1 mm on a prismatic one (comparable at
+#: the metre-scale lever of an arm: 1 mrad there is 1 mm at the tool). docs/equations.md, "Units".
+SETTLING_BAND: Mapping[str, float] = {"rad": 1e-3, "m": 1e-3}
+#: ... and of z = ė + K1 Sig(e)^α per unit (rad/s, m/s): z magnifies tiny errors (1e-6 rad
+#: of hold error already gives z ~ 1e-3).
+SETTLING_BAND_Z: Mapping[str, float] = {"rad": 3e-3, "m": 3e-3}
+
+
+def settling_time(signal: np.ndarray, t: np.ndarray, tol: float | np.ndarray) -> np.ndarray:
     """First time after which ``|signal|`` stays ≤ tol, per column; ``inf`` if it never settles.
 
     Args:
         signal: shape (N, nv).
         t: shape (N,) [s].
-        tol: Band half-width (same unit as ``signal``).
+        tol: Band half-width (same unit as ``signal``): a scalar, or per column (nv,) (each
+            joint's band in its own unit, :func:`bands`).
 
     """
     outside = np.abs(signal) > tol
@@ -332,13 +342,40 @@ class Summary(dict[str, Any]):
         return "\n".join(lines)
 
 
-def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> Summary:
+def bands(tol: float | Mapping[str, float], units: JointUnits) -> np.ndarray:
+    """A settling band per joint (nv,) in each joint's unit: ``tol`` by position unit
+    (``{"rad": …, "m": …}``, each in that unit: rad or m for e, rad/s or m/s for z), or a
+    number for every unit. A unit of the robot that ``tol`` leaves out is a ParameterError.
+    """
+    if not isinstance(tol, Mapping):
+        return np.full(len(units.position), float(tol))
+    missing = sorted(set(units.position) - set(tol))
+    if missing:
+        raise ParameterError(f"settling band: no value for the {', '.join(KIND[u] for u in missing)} "
+                             f"joints (unit {', '.join(missing)}); got bands for {sorted(tol)}")
+    return np.array([float(tol[u]) for u in units.position])
+
+
+def _band_entries(name: str, tol: float | Mapping[str, float], units: JointUnits,
+                  ) -> dict[str, Any]:
+    """How a report states a band: ``{name: value}`` on a robot whose joints share one unit,
+    ``{name_by_unit: {unit: value}}`` on one mixing units (never one number for two units).
+    """
+    values = bands(tol, units)
+    if units.uniform:
+        return {name: float(values[0])}
+    return {f"{name}_by_unit": {u: float(values[idx[0]]) for u, idx in units.groups().items()}}
+
+
+def summary(result: SimulationResult, settle: float = 1.0,
+            tol: float | Mapping[str, float] = SETTLING_BAND) -> Summary:
     """Every index of a run, per joint: a :class:`Summary` (also a JSON-ready mapping).
 
     Args:
         result: The run.
         settle: Start of the window of ``rms_error`` and ``max_error`` [s].
-        tol: Band of ``settling_time`` [rad].
+        tol: Band of ``settling_time`` per position unit (default :data:`SETTLING_BAND`:
+            1e-3 rad, 1e-3 m), or one number in each joint's unit (:func:`bands`).
 
     Returns:
         :class:`Summary`: iae, itae, isv (+ sample sums), rms_error, max_error, settling_time,
@@ -360,7 +397,8 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         **sample_sums(result),
         "rms_error": rms_error(result, settle),
         "max_error": max_error(result, settle),
-        "settling_time": settling_time(result.error, result.t, tol),
+        "settling_time": settling_time(result.error, result.t,
+                                       bands(tol, JointUnits.of_result(result))),
         "chattering": chattering(result),
         "max_torque": np.max(np.abs(result.tau_applied), axis=0),
     }
@@ -382,8 +420,9 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     return Summary(lists, joints=result.joint_names, units=JointUnits.of_result(result))
 
 
-def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,
-                    tol_z: float = 3e-3) -> dict[str, Any]:
+def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float,
+                    tol_e: float | Mapping[str, float] = SETTLING_BAND,
+                    tol_z: float | Mapping[str, float] = SETTLING_BAND_Z) -> dict[str, Any]:
     """The eq. (23) bound from a run's initial state next to the measured settling times.
 
     The bound applies to the ideal loop (exact nominal model, no disturbance, continuous time);
@@ -392,18 +431,23 @@ def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, to
     Args:
         result: A run of ``ftc`` or ``nnftc`` (its diagnostics carry ``z``).
         k1, k2, alpha: The controller's gains.
-        tol_e: Band for x1 = e [rad]. tol_z: Band for z [rad/s] (z = ė + K1 Sig(e)^α
-            magnifies tiny errors: 1e-6 rad of hold error already gives z ~ 1e-3).
+        tol_e: Band for x1 = e per position unit [rad, m] (default :data:`SETTLING_BAND`), or
+            one number in each joint's unit. tol_z: Band for z per unit [rad/s, m/s] (default
+            :data:`SETTLING_BAND_Z`).
 
     Returns:
-        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands.
+        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands:
+        ``tol_e`` and ``tol_z`` on a robot whose joints share one unit, else ``tol_e_by_unit``
+        and ``tol_z_by_unit`` (position unit → band).
 
     """
     z = result.diagnostics["z"]
+    units = JointUnits.of_result(result)
     return {
         "bound_s": settling_time_bound(result.error[0], z[0], k1, k2, alpha),
-        "settling_e_s": [float(x) for x in settling_time(result.error, result.t, tol_e)],
-        "settling_z_s": [float(x) for x in settling_time(z, result.t, tol_z)],
-        "tol_e": tol_e,
-        "tol_z": tol_z,
+        "settling_e_s": [float(x) for x in settling_time(result.error, result.t,
+                                                         bands(tol_e, units))],
+        "settling_z_s": [float(x) for x in settling_time(z, result.t, bands(tol_z, units))],
+        **_band_entries("tol_e", tol_e, units),
+        **_band_entries("tol_z", tol_z, units),
     }

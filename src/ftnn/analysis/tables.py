@@ -94,19 +94,27 @@ def settling_line(finite_time: Mapping[str, Any], units: JointUnits | None = Non
     """The eq. (23) settling bound beside the measured settling times
     (:func:`ftnn.analysis.metrics.settling_report`); ``inf`` reads "never" (not within the band). The
     bands are in each joint's units (``units``; default every joint revolute): e in rad or m,
-    z = ė + K1 Sig(e)^α in rad/s or m/s.
+    z = ė + K1 Sig(e)^α in rad/s or m/s, one band per unit on a robot mixing them
+    (``tol_e_by_unit``, ``tol_z_by_unit``).
     """
     def when(times: Sequence[float]) -> str:
         return ", ".join(f"{x:.3g} s" if np.isfinite(x) else "never" for x in times)
 
-    def band(tol: float, quantity: str) -> str:
-        kinds = sorted({u for u in units.position}) if units is not None else ["rad"]
-        return f"{tol:g} " + " or ".join(METRIC_UNITS[k][quantity] for k in kinds)
+    def band(key: str, quantity: str) -> str:
+        by_unit = finite_time.get(f"{key}_by_unit")
+        if by_unit is None:  # one number in each joint's unit
+            kinds = units.groups() if units is not None and units.position else {"rad": []}
+            by_unit = {u: finite_time[key] for u in kinds}
+        if len(by_unit) == 1:
+            (u, tol), = by_unit.items()
+            return f"{tol:g} {METRIC_UNITS[u][quantity]}"
+        return ", ".join(f"{tol:g} {METRIC_UNITS[u][quantity]} ({KIND[u]} joints)"
+                         for u, tol in by_unit.items())
 
     return (f"eq. (23) settling bound {finite_time['bound_s']:.4g} s (holds for an exact "
             "nominal model without disturbance); measured: e within "
-            f"{band(finite_time['tol_e'], 'position')} after {when(finite_time['settling_e_s'])}, "
-            f"z within {band(finite_time['tol_z'], 'velocity')} after "
+            f"{band('tol_e', 'position')} after {when(finite_time['settling_e_s'])}, "
+            f"z within {band('tol_z', 'velocity')} after "
             f"{when(finite_time['settling_z_s'])}")
 
 
