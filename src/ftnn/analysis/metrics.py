@@ -121,8 +121,9 @@ def max_error(result: Trace, settle: float = 1.0) -> np.ndarray:
 
 
 #: The settling band of the tracking error e per position unit (:func:`summary`,
-#: :func:`settling_report`): 1 mrad on a revolute joint, 1 mm on a prismatic one (comparable at
-#: the metre-scale lever of an arm: 1 mrad there is 1 mm at the tool). docs/equations.md, "Units".
+#: :func:`settling_report`): 1 mrad on a revolute joint, 1 mm on a prismatic one (comparable
+#: at the metre-scale lever of an arm: 1 mrad there is 1 mm at the tool; docs/equations.md,
+#: "Units inside the laws").
 SETTLING_BAND: Mapping[str, float] = {"rad": 1e-3, "m": 1e-3}
 #: ... and of z = ė + K1 Sig(e)^α per unit (rad/s, m/s): z magnifies tiny errors (1e-6 rad
 #: of hold error already gives z ~ 1e-3).

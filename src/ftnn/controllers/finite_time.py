@@ -110,7 +110,7 @@ def unit_vector_term(z: np.ndarray, delta: float | np.ndarray, boundary: Boundar
                      groups: np.ndarray | None = None) -> np.ndarray:
     """The direction ``z/‖z‖`` of the robust term of eqs. (30)/(46), with a boundary layer, per
     unit: the joints of one unit (``groups``) share a norm, so a robot mixing revolute and
-    prismatic joints never adds (rad/s)² to (m/s)² (docs/equations.md, "Units").
+    prismatic joints never adds (rad/s)² to (m/s)² (docs/equations.md, "Units inside the laws").
 
     The robust acceleration is ``−K3 · unit_vector_term(z)`` (then multiplied by ``M0``).
 

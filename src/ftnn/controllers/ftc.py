@@ -127,7 +127,8 @@ class FTC(Controller):
         self.k2 = per_joint("k2", k2, nv, minimum=0.0, strict=True)
         self.k3 = per_joint("k3", k3, nv, minimum=0.0, strict=True)
         #: The unit group of each joint (0, 1, … in the order the units are first met): the
-        #: robust term's norms and the boundary layer δ are per unit (docs/equations.md, "Units").
+        #: robust term's norms and the boundary layer δ are per unit (docs/equations.md,
+        #: "Units inside the laws").
         units = coordinate_units(self.dynamics.model)
         self.unit_groups = np.array([list(dict.fromkeys(units)).index(u) for u in units], dtype=int)
         if p.delta is None:  # per unit: the largest of its joints' values, never across units

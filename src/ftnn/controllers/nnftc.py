@@ -89,7 +89,7 @@ class NNFTCParams(FTCParams):
 
     The robust gain ``k3`` is applied as ``−M0 K3 z/‖z‖`` (norm-normalised, eq. 46), not per
     joint as in FTC; on a robot mixing revolute and prismatic joints the norm is per unit,
-    ``z_i/‖z_g‖`` over the joints g of joint i's unit (docs/equations.md, "Units").
+    ``z_i/‖z_g‖`` over the joints g of joint i's unit (docs/equations.md, "Units inside the laws").
 
     Attributes:
         gamma: Γ > 0 of eq. (47), scalar or (nv,) [1/s² per unit feature]; paper 100. Default
