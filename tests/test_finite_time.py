@@ -77,6 +77,24 @@ def test_boundary_layer_eq39_outside_and_inside():
         unit_vector_term(z, delta, "smooth")
 
 
+def test_boundary_layer_per_unit_group_by_hand():
+    """Groups (units) each get their own norm and δ: [0.3, ·, 0.4, ·] in m/s and
+    [·, 0.006, ·, 0.008] in rad/s (‖z_rad‖ = 0.01 < δ_rad = 0.02: z/δ there)."""
+    z, groups = np.array([0.3, 0.006, 0.4, 0.008]), np.array([0, 1, 0, 1])
+    delta = np.array([0.01, 0.02, 0.01, 0.02])
+    np.testing.assert_allclose(unit_vector_term(z, delta, "linear", groups),
+                               [0.6, 0.3, 0.8, 0.4], rtol=1e-15)
+    np.testing.assert_allclose(unit_vector_term(z, delta, "paper", groups),
+                               [0.6, 0.006 / 0.03, 0.8, 0.008 / 0.03], rtol=1e-15)
+    np.testing.assert_allclose(unit_vector_term(z, delta, "none", groups), [0.6, 0.6, 0.8, 0.8])
+    # a batch of two such vectors; one group (None, or every joint in group 0): the paper's ‖z‖
+    batch = unit_vector_term(np.stack([z, 2 * z]), 0.01, "linear", groups)
+    np.testing.assert_allclose(batch, [[0.6, 0.6, 0.8, 0.8]] * 2)
+    for one in (None, np.zeros(4, dtype=int)):
+        np.testing.assert_array_equal(unit_vector_term(z, 0.01, "linear", one),
+                                      unit_vector_term(z, 0.01, "linear"))
+
+
 def test_boundary_layer_paper_reading_jumps_by_half_at_delta():
     delta = 0.01
     just_in = unit_vector_term(np.array([0.00999999, 0.0]), delta, "paper")
