@@ -476,6 +476,9 @@ def test_settling_bands_are_per_unit_on_the_gantry():
     with pytest.raises(ParameterError, match=re.escape(
             "settling band: no value for the prismatic joints (unit m); got bands for ['rad']")):
         metrics.summary(result, settle=0.2, tol={"rad": 1e-3})
+    with pytest.raises(ParameterError, match=re.escape(
+            "settling band of the prismatic joints must be a number ≥ 0 [m], got -0.001")):
+        metrics.bands({"rad": 1e-3, "m": -1e-3}, units)
 
 
 def test_sensor_description_gives_the_joints_units():

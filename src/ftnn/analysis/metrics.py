@@ -17,6 +17,7 @@ instead (m·s, N²s, ...: :mod:`ftnn.model.units`). No function here adds two jo
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from numbers import Real
 from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar, overload
 
 import numpy as np
@@ -348,13 +349,18 @@ def bands(tol: float | Mapping[str, float], units: JointUnits) -> np.ndarray:
     (``{"rad": …, "m": …}``, each in that unit: rad or m for e, rad/s or m/s for z), or a
     number for every unit. A unit of the robot that ``tol`` leaves out is a ParameterError.
     """
-    if not isinstance(tol, Mapping):
-        return np.full(len(units.position), float(tol))
-    missing = sorted(set(units.position) - set(tol))
+    by_unit = tol if isinstance(tol, Mapping) else dict.fromkeys(units.position, tol)
+    missing = sorted(set(units.position) - set(by_unit))
     if missing:
         raise ParameterError(f"settling band: no value for the {', '.join(KIND[u] for u in missing)} "
-                             f"joints (unit {', '.join(missing)}); got bands for {sorted(tol)}")
-    return np.array([float(tol[u]) for u in units.position])
+                             f"joints (unit {', '.join(missing)}); got bands for {sorted(by_unit)}")
+    for u in dict.fromkeys(units.position):
+        value = by_unit[u]
+        if not (isinstance(value, Real) and not isinstance(value, bool) and np.isfinite(value)
+                and value >= 0):
+            raise ParameterError(f"settling band of the {KIND[u]} joints must be a number ≥ 0 "
+                                 f"[{u}], got {value!r}")
+    return np.array([float(by_unit[u]) for u in units.position])
 
 
 def _band_entries(name: str, tol: float | Mapping[str, float], units: JointUnits,
