@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError, ResultFileError
+from ..io.escape import markdown_text
 from ..model.units import JointUnits
 from ..simulation import SimulationResult
 from ..validation import strict_keywords
@@ -70,18 +71,20 @@ class RunComparison:
     def text(self, rows: Sequence[Mapping[str, Any]] | None = None) -> str:
         """The printed comparison: the per-run table of sums over joints
         (:func:`ftnn.analysis.tables.compare_table`, the gains are not saved with a run), then which
-        file and provenance each label stands for.
+        file and provenance each label stands for; Markdown (``summary.md``), every name and
+        provenance string of the files escaped (:func:`~ftnn.io.escape.markdown_text`).
         """
         from .tables import compare_table, sums_heading
 
         rows = self.rows() if rows is None else rows
-        table = compare_table(f"saved runs of robot {self.robot}: {len(rows)} runs; "
+        table = compare_table(f"saved runs of robot {markdown_text(self.robot)}: {len(rows)} runs; "
                               + sums_heading(self.units), rows, self.windows(), self.units)
         legend = ["", "runs:"]
         for r, res in zip(rows, self.runs.values()):
             origin = [r["run_controller"], ", ".join(provenance_parts(res)),
                       f"{r['duration_s']:g} s"]
-            legend.append(f"  {r['controller']}: {r['file']} ({'; '.join(p for p in origin if p)})")
+            said = markdown_text("; ".join(p for p in origin if p))
+            legend.append(f"  {markdown_text(r['controller'])}: {markdown_text(r['file'])} ({said})")
         return table + "\n" + "\n".join(legend)
 
     def write(self, out_dir: str | Path, text: str | None = None) -> dict[str, Path]:

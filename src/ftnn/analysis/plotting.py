@@ -1,7 +1,9 @@
 """Matplotlib figures of results (pure functions of :class:`~ftnn.simulation.SimulationResult`).
 
 matplotlib is imported lazily with the non-interactive Agg backend, so figures can be written on a
-machine without a display.
+machine without a display. Every text a figure shows (titles, labels, legend entries, joint names)
+is drawn as written: ``$`` never starts mathtext (:func:`~ftnn.io.escape.mpl_text`), since names
+come from URDFs and saved runs.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.escape import mpl_text
 from ..io.files import atomic_write
 from ..model.units import KIND, JointUnits
 from ..simulation import SimulationResult
@@ -62,7 +65,7 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str,
     for label, res in results.items():
         data = getattr(res, signal)
         for i in range(nv):
-            main[i].plot(res.t, data[:, i], label=label, linewidth=1.0)
+            main[i].plot(res.t, data[:, i], label=mpl_text(label), linewidth=1.0)
             if transient is not None:
                 early = res.t <= res.t[0] + transient
                 axes[i, 0].plot(res.t[early], data[early, i], linewidth=1.0)
@@ -80,7 +83,7 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str,
         raise ValueError(f"{len(ylabels)} axis labels for {nv} joints")
     for i, name in enumerate(first.joint_names):
         ax = axes[i, 0]
-        ax.set_ylabel(f"{name}\n{ylabels[i]}")
+        ax.set_ylabel(f"{mpl_text(name)}\n{mpl_text(ylabels[i])}")
         for a in axes[i]:
             a.grid(True, alpha=0.3)
         if limits is not None:
@@ -93,7 +96,7 @@ def plot_joint_signals(results: Mapping[str, SimulationResult], signal: str,
     main[-1].set_xlabel("t [s]")
     handles, labels = main[0].get_legend_handles_labels()
     top = 1.0 - 0.35 / height  # room for the legend (tight_layout leaves room for the title)
-    fig.suptitle(title, fontsize=11)
+    fig.suptitle(mpl_text(title), fontsize=11)
     fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
     above = max(ax.get_position().y1 for ax in fig.axes) + (0.25 if transient else 0.03) / height
     fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8,
@@ -151,7 +154,7 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
             lo, hi = float(vals.min()), float(vals.max())
             pad = 0.1 * (hi - lo) or 1e-9
             ax.set_ylim(lo - pad, hi + pad)
-        ax.set_ylabel(f"{name}\n[{acceleration[i]}]")
+        ax.set_ylabel(mpl_text(name) + f"\n[{acceleration[i]}]")
         ax.grid(True, alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     ax = axes[nv, 0]
@@ -171,7 +174,8 @@ def plot_network(result: SimulationResult, path: str | Path, title: str | None =
                  (f"{r:.3g}" if np.isfinite(r) else "nothing to learn") + f" {KIND[u]}"
                  for u, r in residual.items()) + f" ({window})")
     # title 0.1 in below the top edge, the legend 0.4 in below it, the panels from 0.9 in
-    fig.suptitle(title or f"{result.robot} {label or result.controller}: network estimate{ratio}",
+    fig.suptitle(mpl_text(title or f"{result.robot} {label or result.controller}: network "
+                          f"estimate{ratio}"),
                  fontsize=10, y=1.0 - 0.1 / height, va="top")
     fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=8,
                bbox_to_anchor=(0.5, 1.0 - 0.4 / height))

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.escape import csv_cell, markdown_text
 from ..io.files import write_text
 from ..model.units import METRIC_UNITS, JointUnits
 from ..simulation import SimulationResult
@@ -77,14 +78,15 @@ def table_markdown(rows: list[dict[str, Any]],
     """The rows as a Markdown table (4 significant digits), units in the headers (in each cell
     where the joints' units differ), then the ``task`` rows
     (:func:`ftnn.analysis.task_report.task_rows`) in their own section when there are any.
+    Labels and joint names are escaped (:func:`~ftnn.io.escape.markdown_text`).
     """
     unit = _unit_of(rows)
     head = ["controller", "joint", *(h for h, _ in columns(unit))]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         own = METRIC_UNITS[r.get("position_unit", "rad")]
-        cells = [r["label"], r["joint"], *(f"{r[key]:.4g}" + ("" if unit else f" {own[key]}")
-                                           for _, key in NAMES)]
+        cells = [markdown_text(r["label"]), markdown_text(r["joint"]),
+                 *(f"{r[key]:.4g}" + ("" if unit else f" {own[key]}") for _, key in NAMES)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join([*lines, *task_section(task)]) + "\n"
 
@@ -95,7 +97,8 @@ def table_csv(rows: list[dict[str, Any]], task: Sequence[Mapping[str, Any]] = ()
     With ``task`` rows
     (:func:`ftnn.analysis.task_report.task_rows`) the header gains the task columns (mm, mrad), empty in
     the joint rows, and each task row follows the joint rows with ``task: FRAME`` as its joint
-    and empty joint columns.
+    and empty joint columns. Labels, joint and frame names are text cells
+    (:func:`~ftnn.io.escape.csv_cell`).
     """
     extra = [h for h, _, _ in TASK_COLUMNS] if task else []
     buf = io.StringIO()
@@ -109,10 +112,11 @@ def table_csv(rows: list[dict[str, Any]], task: Sequence[Mapping[str, Any]] = ()
         own = METRIC_UNITS[r.get("position_unit", "rad")]
         values = [c for _, key in NAMES
                   for c in (repr(float(r[key])), *([own[key]] if unit is None else []))]
-        writer.writerow([r["label"], r["joint"], repr(r["settle_s"]), *values,
-                         *([""] * len(extra))])
+        writer.writerow([csv_cell(r["label"]), csv_cell(r["joint"]), repr(r["settle_s"]),
+                         *values, *([""] * len(extra))])
     for t in task:
-        writer.writerow([t["label"], f"task: {t['frame']}", repr(t["settle_s"]),
+        writer.writerow([csv_cell(t["label"]), csv_cell(f"task: {t['frame']}"),
+                         repr(t["settle_s"]),
                          *([""] * len(heads)), *task_csv_cells(t)])
     return buf.getvalue()
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.escape import markdown_text
 from ..model.units import KIND, METRIC_UNITS, JointUnits
 from ..simulation import SimulationResult
 from .task_report import task_section
@@ -124,7 +125,9 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
     run), one for all rows or one per row (saved runs of different lengths: their range).
     ``units`` (default: every joint revolute) gives the headers' units; on a
     robot mixing units, nothing of two units is summed: each controller has a row per unit
-    (:func:`sums_by_unit`), its cells with their units.
+    (:func:`sums_by_unit`), its cells with their units. The labels, statuses and joint names
+    are escaped for Markdown (:func:`~ftnn.io.escape.markdown_text`); ``heading`` is the
+    caller's to escape.
     """
     nv = next((len(r["metrics"]["iae"]) for r in rows if r["status"] == "ok"), 0)
     units = JointUnits(position=("rad",) * nv) if units is None else units
@@ -145,8 +148,9 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
                  None)
     for r in rows:
         m = r["metrics"]
+        label = markdown_text(r["controller"])
         if r["status"] != "ok":
-            lines.append(f"| {r['controller']} | {r['status']} |"
+            lines.append(f"| {label} | {markdown_text(r['status'])} |"
                          + " – |" * (7 if units.uniform else 8))
             continue
         for unit, sums in sums_by_unit(m, units).items():
@@ -154,14 +158,14 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
                      f"{sums['rms_error']:.3g}", f"{sums['chattering']:.4g}",
                      f"{sums['max_torque']:.4g}"]
             if units.uniform:
-                lines.append(f"| {r['controller']} | ok | " + " | ".join(cells)
+                lines.append(f"| {label} | ok | " + " | ".join(cells)
                              + f" | {r['us_per_step']:.0f} |")
                 continue
             said = [f"{c} {METRIC_UNITS[unit][k]}" for c, k in zip(cells, _SUM_KEYS)]
             joints = _joint_list(names, units.groups()[unit])
-            lines.append(f"| {r['controller']} | ok | {KIND[unit]}{joints} | "
+            lines.append(f"| {label} | ok | {KIND[unit]}{joints} | "
                          + " | ".join(said) + f" | {r['us_per_step']:.0f} |")
-    lines += [f"{r['controller']} {residual_line(r['metrics'])}" for r in rows
+    lines += [f"{markdown_text(r['controller'])} {residual_line(r['metrics'])}" for r in rows
               if "residual_ratio" in r["metrics"]]
     lines += task_section([{"label": r["controller"], **r["metrics"]["task"]} for r in rows
                            if r["status"] == "ok" and r["metrics"].get("task")])
@@ -171,7 +175,7 @@ def compare_table(heading: str, rows: Sequence[Mapping[str, Any]],
                   "| controller | bandwidth ω [rad/s] | gains |", "|---|---|---|"]
         for r in rows:
             gains = "; ".join(f"{k} = {format_gain(v)}" for k, v in r["gains"].items()) or "–"
-            lines.append(f"| {r['controller']} | {r['bandwidth']:.4g} | {gains} |")
+            lines.append(f"| {markdown_text(r['controller'])} | {r['bandwidth']:.4g} | {gains} |")
     return "\n".join(lines)
 
 
@@ -212,8 +216,10 @@ def sums_by_unit(m: Mapping[str, Any], units: JointUnits) -> dict[str, dict[str,
 
 
 def _joint_list(names: Sequence[str] | None, idx: Sequence[int]) -> str:
-    """`` (a, b)``: the names of the joints ``idx`` (empty if the names are not known)."""
-    return f" ({', '.join(names[i] for i in idx)})" if names else ""
+    """`` (a, b)``: the names of the joints ``idx``, escaped for Markdown (empty if the names
+    are not known).
+    """
+    return f" ({', '.join(markdown_text(names[i]) for i in idx)})" if names else ""
 
 
 #: The unit of each disturbance parameter, by kind: ``effort`` is the joint's (N·m or N).

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..io.escape import csv_cell, markdown_text, mpl_text
 from ..io.files import atomic_write
 from ..references.task_metrics import task_summary
 from .metrics import settle_window
@@ -45,11 +46,14 @@ def _cell(value: float | None, scale: float) -> str:
 
 
 def task_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The task rows as a Markdown table (errors in mm and mrad, 4 significant digits)."""
+    """The task rows as a Markdown table (errors in mm and mrad, 4 significant digits); the
+    labels and frames escaped (:func:`~ftnn.io.escape.markdown_text`).
+    """
     head = ["controller", "frame", *(h for h, _, _ in TASK_COLUMNS)]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["label"], r["frame"], *(_cell(r[k], s) for _, k, s in TASK_COLUMNS)]
+        cells = [markdown_text(r["label"]), markdown_text(r["frame"]),
+                 *(_cell(r[k], s) for _, k, s in TASK_COLUMNS)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -62,12 +66,15 @@ def task_csv_cells(row: Mapping[str, Any]) -> list[str]:
 
 
 def task_csv(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The task rows as CSV (:func:`task_csv_cells`)."""
+    """The task rows as CSV (:func:`task_csv_cells`); the labels and frames as text cells
+    (:func:`~ftnn.io.escape.csv_cell`).
+    """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["controller", "frame", "settle [s]", *(h for h, _, _ in TASK_COLUMNS)])
     for r in rows:
-        writer.writerow([r["label"], r["frame"], repr(r["settle_s"]), *task_csv_cells(r)])
+        writer.writerow([csv_cell(r["label"]), csv_cell(r["frame"]), repr(r["settle_s"]),
+                         *task_csv_cells(r)])
     return buf.getvalue()
 
 
@@ -78,7 +85,7 @@ def task_section(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """
     if not rows:
         return []
-    frames = ", ".join(dict.fromkeys(str(r["frame"]) for r in rows))
+    frames = ", ".join(dict.fromkeys(markdown_text(r["frame"]) for r in rows))
     settles = ", ".join(dict.fromkeys(f"{r['settle_s']:g}" for r in rows))
     return ["", f"Task space, frame {frames}, after {settles} s:", "",
             *task_markdown(rows).splitlines()]
@@ -128,9 +135,9 @@ def plot_task(results: Mapping[str, SimulationResult], path: str | Path, title: 
     for label, res in shown.items():
         p = (res.diagnostics["task_position"] - centre) @ axes.T * 1e3
         p = uv + gain * (p - uv)  # the deviation from the target magnified
-        ax_path.plot(p[:, 0], p[:, 1], linewidth=1.0, label=label)
+        ax_path.plot(p[:, 0], p[:, 1], linewidth=1.0, label=mpl_text(label))
         err = np.maximum(res.diagnostics["task_position_error"] * 1e3, 1e-6)
-        ax_err.semilogy(res.t, err, linewidth=1.0, label=label)
+        ax_err.semilogy(res.t, err, linewidth=1.0, label=mpl_text(label))
     ax_path.set_aspect("equal", adjustable="datalim")
     ax_path.set_xlabel("in-plane axis 1 [mm]")
     ax_path.set_ylabel("in-plane axis 2 [mm]")
@@ -147,7 +154,7 @@ def plot_task(results: Mapping[str, SimulationResult], path: str | Path, title: 
     ax_err.grid(True, which="both", alpha=0.3)
     ax_err.legend(loc="best", fontsize=8)
     frame = first.provenance.get("task_frame", "")
-    fig.suptitle(f"{title}{': ' if title else ''}frame {frame}")
+    fig.suptitle(mpl_text(f"{title}{': ' if title else ''}frame {frame}"))
     fig.tight_layout()
     out = atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))
     plt.close(fig)

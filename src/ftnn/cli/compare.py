@@ -95,6 +95,7 @@ def _live(args: argparse.Namespace) -> int:
     """The controllers run on the scenario of the flags."""
     from ..analysis import metrics
     from ..analysis.tables import compare_table, controller_gains, scenario_words, sums_heading
+    from ..io.escape import markdown_text
     from ..io.files import check_writable, write_text
     from ..model.units import JointUnits
     from ..scenario import build, simulate_setup
@@ -144,7 +145,7 @@ def _live(args: argparse.Namespace) -> int:
     units = JointUnits.of_model(setup.robot.model)
     window = metrics.settle_window(s.duration, args.settle)  # what the rows' RMS e started at
     text = compare_table(
-        f"robot {s.robot}, {setup.plant.describe()}, {scenario_words(s, units)}, "
+        f"robot {markdown_text(s.robot)}, {setup.plant.describe()}, {scenario_words(s, units)}, "
         f"{s.sensor_model().describe(units.position)}; " + sums_heading(units),
         rows, window, units)
     if s.plant != DEFAULT_PLANT:

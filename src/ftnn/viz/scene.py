@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import html as _html
 import io
 import json
 import math
@@ -27,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError, ViewerUnavailableError
+from ..io.escape import html_text
 from ..io.files import write_text
 from ..plants import DEFAULT_PLANT
 from ..robot import Robot
@@ -278,14 +278,14 @@ def _page(html: str, result: SimulationResult, title: str, show_reference: bool,
     info = json.dumps({"t0": t0, "duration": result.duration})
     legend = ("solid: the robot · translucent green: the reference q<sub>d</sub>(t)"
               if show_reference else "the robot") + task_legend(result)
-    script = _PAGE_SCRIPT.format(title=_html.escape(title), t0=t0, duration=result.duration,
+    script = _PAGE_SCRIPT.format(title=html_text(title), t0=t0, duration=result.duration,
                                  info=info, legend=legend,
                                  note=f'<span id="ftnn-note" style="color:#555">'
-                                      f'{_html.escape(note)}</span><br>' if note else "")
+                                      f'{html_text(note)}</span><br>' if note else "")
     head, sep, tail = html.rpartition("</body>")
     if not sep:
         raise ViewerUnavailableError("meshcat's static page has no </body>: unsupported meshcat")
-    return f"{head.replace('<title>MeshCat</title>', f'<title>{_html.escape(title)}</title>')}" \
+    return f"{head.replace('<title>MeshCat</title>', f'<title>{html_text(title)}</title>')}" \
            f"{script}{sep}{tail}"
 
 

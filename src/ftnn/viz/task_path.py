@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..io.escape import html_text
+
 if TYPE_CHECKING:
     from ..simulation import SimulationResult
 
@@ -49,8 +51,10 @@ def draw_task_paths(vis: Any, result: SimulationResult) -> bool:
 
 
 def task_legend(result: SimulationResult) -> str:
-    """The caption's words for the lines :func:`draw_task_paths` draws (empty without them)."""
+    """The caption's words, as HTML, for the lines :func:`draw_task_paths` draws (empty without
+    them); the frame's name (from the URDF or a saved run) escaped.
+    """
     if "task_target" not in result.diagnostics:
         return ""
-    frame = result.provenance.get("task_frame", "the frame")
+    frame = html_text(result.provenance.get("task_frame", "the frame"))
     return f" · green dots: the target path · orange line: the trace of {frame}"
