@@ -85,7 +85,7 @@ def test_missing_meshes_are_skipped_and_reported(tmp_path, panda):
     broken = {
         "panda_link3": "package://example-robot-data/robots/panda_description/meshes/nope3.dae",
         "panda_leftfinger": "meshes/missing_finger.stl",
-        "panda_hand": "file:///nonexistent/hand.dae",
+        "panda_hand": (tmp_path / "nonexistent" / "hand.dae").as_uri(),  # in the robot's folder
     }
     robot = load_robot(_panda_copy(tmp_path, panda, broken))  # dynamics never need meshes
     assert robot.joint_names == panda.joint_names

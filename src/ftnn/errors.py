@@ -161,6 +161,15 @@ class MissingMeshWarning(FtnnWarning):
     """
 
 
+class MeshRefusedWarning(MissingMeshWarning):
+    """A ``<visual>`` mesh the viewer will not read (docs/viewer.md, "Mesh files"): a path out
+    of the robot's folders and the package search path, a ``package://`` name that is not a
+    package's, a file that is not a mesh or that a mesh loader cannot read, a texture likewise,
+    or a file too large to embed. That link is drawn as for a missing mesh; one line each,
+    naming the file and why.
+    """
+
+
 class SavedUrdfWarning(FtnnWarning):
     """A saved run replayed from the URDF text it carries, because its robot's file moved,
     changed or was deleted since the run.

@@ -184,13 +184,18 @@ def view_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
                    help="viewer: a folder of ROS packages where package:// meshes are looked up "
                         "(repeatable; also ROS_PACKAGE_PATH)")
+    p.add_argument("--allow-mesh-path", action="append", default=[], metavar="DIR",
+                   help="viewer: also read meshes that the URDF names by an absolute path or "
+                        "file:// URI in DIR, outside the robot's folder (repeatable; "
+                        "docs/viewer.md)")
 
 
 def view_options(args: argparse.Namespace) -> dict[str, Any]:
     """The keywords of :func:`ftnn.viz.playback.show` given by :func:`view_flags`."""
     return {"fps": args.fps, "speed": args.speed, "open_browser": args.open,
             "hold": None if args.keep_open else args.hold,
-            "package_dirs": list(getattr(args, "package_dir", []))}
+            "package_dirs": list(getattr(args, "package_dir", [])),
+            "mesh_dirs": list(getattr(args, "allow_mesh_path", []))}
 
 
 # -------------------------------------------------------------------------------- scenario

@@ -6,44 +6,113 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import urllib.parse
 import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import MissingMeshWarning, UrdfError
+from ..errors import MeshRefusedWarning, MissingMeshWarning, UrdfError
 from ..robot import Robot
 from ..validation import strict_keywords
 
+#: Mesh formats the viewer reads, by the file's extension (any case): what meshcat shows from
+#: the file (Collada, OBJ, STL) and what Pinocchio's mesh loader turns into triangles.
+MESH_SUFFIXES = (".dae", ".stl", ".obj", ".ply", ".off", ".3ds", ".glb", ".gltf")
+#: Image formats a Collada mesh may name as textures (embedded in the page with it).
+TEXTURE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".gif", ".tga")
+#: The largest mesh (or texture) file the viewer reads [bytes]: 32 MiB (example-robot-data's
+#: largest mesh has 28 MB). A larger one is refused, its link drawn from the kinematic tree.
+MAX_MESH_BYTES = 32 * 2**20
+#: The most the viewer reads of the mesh and texture files of one robot [bytes]: 128 MiB
+#: (example-robot-data's heaviest robot has 88 MB); the meshes past it are refused.
+MAX_SCENE_BYTES = 128 * 2**20
+#: Folder names that hold a robot's URDF beside its ``meshes/``: the robot's folder is then the
+#: one above (``PKG/urdf/arm.urdf`` naming ``../meshes/base.stl``).
+DESCRIPTION_FOLDERS = ("urdf", "robots", "xacro")
+#: How far above the URDF's folder a ``package.xml`` makes that folder the robot's.
+PACKAGE_DEPTH = 3
+
+#: A ROS package name (``package://NAME/...``): letters, digits, ``_ . + -``, not starting
+#: with a dot or a dash, so never ``.`` or ``..``, never a separator.
+_PACKAGE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
+
+#: URDF copies ftnn wrote itself (a replay from the text a run saved) → the folder of the file
+#: the text came from: their relative meshes and the policy are taken from there.
+_ORIGINS: dict[Path, Path] = {}
+
+
+def register_copy(copy: Path, origin: Path) -> None:
+    """Say that the URDF ``copy`` (a file ftnn wrote) holds the text of a URDF that was in the
+    folder ``origin``: its meshes are looked up and confined as if it were there.
+    """
+    _ORIGINS[Path(copy).resolve()] = Path(origin)
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    """Whether ``path`` is ``folder`` or below it, compared as written (both absolute)."""
+    return path == folder or folder in path.parents
+
+
+def _lexical(path: Path) -> Path:
+    """``path`` made absolute with ``.`` and ``..`` removed as written (symlinks are not
+    followed: a link in your own tree is yours).
+    """
+    return Path(os.path.normpath(os.path.abspath(path)))
+
+
+def robot_folder(urdf_dir: Path) -> Path:
+    """The robot's folder tree for a URDF in ``urdf_dir``: the nearest folder at most
+    :data:`PACKAGE_DEPTH` levels up holding a ``package.xml`` (the ROS package the URDF is
+    in); else the folder above when ``urdf_dir`` is named as in :data:`DESCRIPTION_FOLDERS`;
+    else ``urdf_dir`` itself.
+    """
+    urdf_dir = _lexical(urdf_dir)
+    for folder in [urdf_dir, *urdf_dir.parents][:PACKAGE_DEPTH + 1]:
+        if (folder / "package.xml").is_file():
+            return folder
+    if urdf_dir.name.lower() in DESCRIPTION_FOLDERS and urdf_dir.parent != urdf_dir:
+        return urdf_dir.parent
+    return urdf_dir
+
+
+def _erd_dirs(sub: str) -> list[Path]:
+    """example-robot-data's folder that holds ``sub`` (its own lookup), if installed."""
+    try:
+        from example_robot_data.utils import getModelPath
+
+        return [_lexical(Path(getModelPath(sub)))]
+    except (ImportError, OSError):
+        return []
+
 
 def _erd_lookup(pkg: str, rest: str) -> Path | None:
-    """A ``package://pkg/rest`` file shipped by example-robot-data, found by its own lookup."""
+    """A ``package://pkg/rest`` file shipped by example-robot-data, found by its own lookup
+    (``pkg`` a package name and ``rest`` without ``..``: checked before).
+    """
     if pkg == "example-robot-data" and rest.startswith("robots/"):
         sub = rest[len("robots/"):]
     else:  # some URDFs name the robot's package directly (package://ur_description/...)
         sub = f"{pkg}/{rest}"
-    try:
-        from example_robot_data.utils import getModelPath
-
-        return (Path(getModelPath(sub)) / sub).resolve()
-    except (ImportError, OSError):
-        return None
+    found = _erd_dirs(sub)
+    return found[0] / sub if found else None
 
 
 def package_roots(robot: Robot, extra: list[str | os.PathLike] | None = None) -> list[Path]:
     """Candidate directories that contain ROS packages, for ``package://pkg/...`` URIs.
 
     In order: ``extra``, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``/share, the URDF's ancestor
-    directories (which covers example-robot-data's own URDFs). Only existing directories.
+    directories (which covers example-robot-data's own URDFs). Only existing directories. In an
+    ancestor directory only the package the URDF is in, or a folder with a ``package.xml``, is
+    a package (:func:`find_mesh`).
     """
-    candidates: list[Path] = [Path(p).expanduser() for p in extra or ()]
-    for var, suffix in (("ROS_PACKAGE_PATH", ""), ("AMENT_PREFIX_PATH", "share")):
-        candidates += [Path(p) / suffix for p in os.environ.get(var, "").split(os.pathsep) if p]
-    candidates += list(Path(robot.urdf_path).resolve().parents)
+    here = _urdf_dir(robot)
+    candidates: list[Path] = [*_search_path(extra), here, *here.parents]
     roots: list[Path] = []
     for c in candidates:
         if c.is_dir() and c not in roots:
@@ -51,37 +120,215 @@ def package_roots(robot: Robot, extra: list[str | os.PathLike] | None = None) ->
     return roots
 
 
-def resolve_mesh(filename: str, urdf_dir: Path, roots: list[Path]) -> Path | None:
-    """Absolute path of a URDF mesh ``filename``, or None if no such file exists.
+def _search_path(extra: list[str | os.PathLike] | None) -> list[Path]:
+    """The package search path: ``extra``, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``/share."""
+    found = [_lexical(Path(p).expanduser()) for p in extra or ()]
+    for var, suffix in (("ROS_PACKAGE_PATH", ""), ("AMENT_PREFIX_PATH", "share")):
+        found += [_lexical(Path(p) / suffix) for p in os.environ.get(var, "").split(os.pathsep)
+                  if p]
+    return found
 
-    ``package://pkg/rest`` is looked up as ``root/pkg/rest`` for each root (and as ``A/rest`` for
-    a root ``A`` named ``pkg``), then in example-robot-data (``getModelPath``); ``file://`` URIs
-    and plain paths are taken relative to the URDF.
+
+def _urdf_dir(robot: Robot) -> Path:
+    """The folder of the robot's URDF, or of the file its text came from (a replay's copy)."""
+    path = Path(robot.urdf_path).resolve()
+    return _ORIGINS.get(path, path.parent)
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class MeshPlaces:
+    """Where the viewer looks for a robot's mesh files and where it may read them
+    (:func:`mesh_places`; docs/viewer.md, "Mesh files").
+
+    ``urdf_dir``: relative paths are taken from here; ``robot``: the robot's folder tree
+    (:func:`robot_folder`), which relative paths may not leave; ``roots``: the package roots in
+    lookup order (:func:`package_roots`); ``allowed``: the folders an absolute path or a
+    ``file://`` URI may name: the robot's, the package search path, example-robot-data's and
+    those allowed explicitly.
     """
-    candidates: list[Path] = []
+
+    urdf_dir: Path
+    robot: Path
+    roots: tuple[Path, ...] = ()
+    search: tuple[Path, ...] = ()
+    allowed: tuple[Path, ...] = ()
+
+
+def mesh_places(robot: Robot, package_dirs: list[str | os.PathLike] | None = None,
+                mesh_dirs: list[str | os.PathLike] | None = None) -> MeshPlaces:
+    """The :class:`MeshPlaces` of ``robot``: ``package_dirs`` are extra package roots (``--package-dir``),
+    ``mesh_dirs`` extra folders meshes may be read from (``--allow-mesh-path``).
+    """
+    urdf_dir = _urdf_dir(robot)
+    home = robot_folder(urdf_dir)
+    search = tuple(_search_path(package_dirs))
+    extra = [_lexical(Path(p).expanduser()) for p in mesh_dirs or ()]
+    roots = [*search, urdf_dir, *urdf_dir.parents]
+    return MeshPlaces(urdf_dir=urdf_dir, robot=home,
+                      roots=tuple(dict.fromkeys(r for r in roots if r.is_dir())), search=search,
+                      allowed=tuple(dict.fromkeys([home, *search, *extra])))
+
+
+def _package_candidates(pkg: str, rest: str, places: MeshPlaces) -> list[tuple[Path, Path]]:
+    """(file, its package's folder) for ``package://pkg/rest`` in each root, then in
+    example-robot-data. An ancestor of the URDF is a root only for the package the URDF is in
+    or a folder with a ``package.xml`` beside it.
+    """
+    out: list[tuple[Path, Path]] = []
+    for root in places.roots:
+        given = root in places.search
+        for folder in (root / pkg, *([root] if root.name == pkg else [])):
+            if given or _inside(places.urdf_dir, folder) or (folder / "package.xml").is_file():
+                out.append((folder / rest, folder))
+    sub = rest[len("robots/"):] if pkg == "example-robot-data" and rest.startswith("robots/") \
+        else f"{pkg}/{rest}"
+    out += [(d / sub, d) for d in _erd_dirs(sub)]
+    return out
+
+
+def find_mesh(filename: str, places: MeshPlaces) -> tuple[Path | None, str]:
+    """Where the URDF mesh ``filename`` is, under the viewer's policy (docs/viewer.md):
+    ``(path, "")`` for a file the viewer may read, ``(None, "not found")``, or
+    ``(None, "refused: why")``.
+
+    ``package://pkg/rest``: ``pkg`` must be a package name and ``rest`` must stay inside it
+    (no ``..``); looked up as ``root/pkg/rest`` in each root (and ``A/rest`` for a root ``A``
+    named ``pkg``), then in example-robot-data. A relative path (also after ``file://``) is
+    taken from the URDF's folder and must stay in the robot's folder tree; an absolute one
+    must be in one of ``places.allowed``. The file must have a mesh extension
+    (:data:`MESH_SUFFIXES`) and at most :data:`MAX_MESH_BYTES`.
+    """
+    path, _, why = _locate(filename, places)
+    return path, why
+
+
+def _locate(filename: str, places: MeshPlaces) -> tuple[Path | None, Path | None, str]:
+    """:func:`find_mesh` with the folder the file was allowed in (its package, the robot's
+    folder, or the allowed folder it is in): ``(path, folder, why)``.
+    """
+    candidates: list[tuple[Path, Path]] = []
     if filename.startswith("package://"):
         pkg, _, rest = filename[len("package://"):].partition("/")
         rest = urllib.parse.unquote(rest)
-        for root in roots:
-            candidates.append(root / pkg / rest)
-            if root.name == pkg:
-                candidates.append(root / rest)
-        erd = _erd_lookup(pkg, rest)
-        if erd is not None:
-            candidates.append(erd)
-    elif filename.startswith("file://"):
-        path = Path(urllib.parse.unquote(urllib.parse.urlparse(filename).path or
-                                        filename[len("file://"):]))
-        candidates.append(path if path.is_absolute() else urdf_dir / path)
-    elif "://" in filename:  # http://, model://, ...: not supported
-        return None
+        if not _PACKAGE_NAME.fullmatch(pkg):
+            return None, None, f"refused: {pkg!r} is not a package name (package://NAME/PATH)"
+        if not rest or rest.startswith("/") or ".." in rest.split("/") or "\\" in rest \
+                or "\0" in rest:
+            return None, None, f"refused: the path {rest!r} leaves package {pkg!r} or is empty"
+        candidates = _package_candidates(pkg, rest, places)
+    elif "://" in filename and not filename.startswith("file://"):
+        return None, None, "not found"  # http://, model://, ...: not read
     else:
-        path = Path(filename).expanduser()
-        candidates.append(path if path.is_absolute() else urdf_dir / path)
-    for c in candidates:
-        if c.is_file():
-            return c.resolve()
-    return None
+        raw = (urllib.parse.unquote(filename[len("file://"):].removeprefix("localhost"))
+               if filename.startswith("file://") else filename)
+        if "\0" in raw or not raw:
+            return None, None, "refused: not a file name"
+        path = Path(raw).expanduser()
+        if path.is_absolute():
+            path = _lexical(path)
+            folder = next((d for d in places.allowed if _inside(path, d)), None)
+            if folder is None:
+                return None, None, (
+                    f"refused: {path} is outside the robot's folder {places.robot} and the "
+                    "package search path (allow its folder with --allow-mesh-path DIR, "
+                    "mesh_dirs= in Python)")
+        else:
+            path, folder = _lexical(places.urdf_dir / path), places.robot
+            if not _inside(path, folder):
+                return None, None, (f"refused: {path} is outside the robot's folder {folder} "
+                                    "(a relative path may not leave it)")
+        candidates = [(path, folder)]
+    for c, folder in candidates:
+        if not c.exists():
+            continue
+        why = _file_problem(c, MESH_SUFFIXES, "a mesh file")
+        return (None, None, f"refused: {why}") if why else (c.resolve(), folder, "")
+    return None, None, "not found"
+
+
+def _file_problem(path: Path, suffixes: tuple[str, ...], what: str) -> str:
+    """Why the viewer will not read ``path`` as ``what`` (a regular file with one of
+    ``suffixes``, at most :data:`MAX_MESH_BYTES`), or ''.
+    """
+    if not path.is_file():
+        return f"{path} is not a regular file"
+    if path.suffix.lower() not in suffixes:
+        return f"{path} is not {what} (the viewer reads {', '.join(suffixes)})"
+    size = path.stat().st_size
+    if size > MAX_MESH_BYTES:
+        return (f"{path} has {size / 2**20:.1f} MiB, more than the {MAX_MESH_BYTES / 2**20:g} "
+                "MiB a mesh or texture file may have")
+    return ""
+
+
+#: Collada 1.4's namespace, where Pinocchio's viewer looks for a mesh's textures.
+_COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"
+
+
+def _textures(dae: Path) -> list[Path]:
+    """The image files a Collada mesh names, as Pinocchio's viewer reads and embeds them
+    (``library_images``' ``init_from``, relative to the mesh's folder), unresolved.
+    """
+    try:
+        images = ET.parse(dae).find(f"{_COLLADA}library_images")
+    except (OSError, ET.ParseError):
+        return []  # the mesh loader says what is wrong with it
+    if images is None:
+        return []
+    return [Path(os.path.normpath(p if p.is_absolute() else dae.parent / p))
+            for e in images.iter() if "init_from" in e.tag and (e.text or "").strip()
+            for p in (Path(str(e.text).strip()),)]
+
+
+def _unreadable(path: Path, folder: Path, scale: np.ndarray, loader: Any) -> tuple[str, int]:
+    """Why the viewer cannot use the mesh ``path`` (found in ``folder``), in one line, or
+    ''; with the bytes it and its textures take in the page. The mesh is loaded with
+    ``loader`` (the scene's, which keeps it for the geometry: no file is read twice).
+    """
+    size = path.stat().st_size
+    if path.suffix.lower() == ".dae":
+        for texture in _textures(path):
+            if not _inside(texture, folder):
+                return f"its texture {texture} is outside {folder}", size
+            if not texture.exists():
+                return f"its texture {texture} is not found", size
+            why = _file_problem(texture, TEXTURE_SUFFIXES, "an image")
+            if why:
+                return f"its texture {why}", size
+            size += texture.stat().st_size
+    try:
+        loader.load(str(path), scale)
+    except (RuntimeError, ValueError) as exc:  # assimp: "message: Could not load ..." lines
+        said = [line.removeprefix("message: ") for line in str(exc).splitlines()
+                if line.strip() and not line.startswith(("From file", "in function", "at line",
+                                                          "Hint", "message: Could not load"))]
+        return f"a mesh loader cannot read it ({'; '.join(said) or 'no reason given'})", size
+    return "", size
+
+
+def _scale(mesh: ET.Element) -> np.ndarray:
+    """A ``<mesh>``'s ``scale`` (3,) as Pinocchio reads it (ones if absent or unreadable)."""
+    try:
+        v = np.array([float(x) for x in (mesh.get("scale") or "1 1 1").split()])
+    except ValueError:
+        return np.ones(3)
+    return v if v.shape == (3,) and np.isfinite(v).all() else np.ones(3)
+
+
+def resolve_mesh(filename: str, urdf_dir: Path, roots: list[Path]) -> Path | None:
+    """Absolute path of a URDF mesh ``filename`` the viewer may read, or None (missing or
+    refused: :func:`find_mesh`, with ``urdf_dir``'s robot folder and ``roots`` as the
+    package search path).
+    """
+    urdf_dir = _lexical(urdf_dir)
+    roots_t = tuple(_lexical(r) for r in roots)
+    home = robot_folder(urdf_dir)
+    ancestors = {urdf_dir, *urdf_dir.parents}
+    search = tuple(r for r in roots_t if r not in ancestors)
+    places = MeshPlaces(urdf_dir=urdf_dir, robot=home, roots=roots_t, search=search,
+                        allowed=(home, *search))
+    return find_mesh(filename, places)[0]
 
 
 def search_hint(filename: str, urdf_dir: Path) -> str:
@@ -288,19 +535,24 @@ def _collision_as_visual(link: ET.Element) -> bool:
 
 
 def scene_geometry(
-    robot: Robot, package_dirs: list[str | os.PathLike] | None = None
+    robot: Robot, package_dirs: list[str | os.PathLike] | None = None,
+    mesh_dirs: list[str | os.PathLike] | None = None,
 ) -> VisualGeometry:
     """What the viewer draws of ``robot.full_model``: the URDF's ``<visual>`` geometry minus the
     meshes that cannot be found (one :class:`~ftnn.errors.MissingMeshWarning` each, saying how
-    ``package://`` paths are looked up); a link left without a visual is drawn by its primitive
-    ``<collision>`` shapes, else from the kinematic tree. The links drawn so are every link when
-    no visual is left (the URDF has none, or all its meshes are missing), else those that lost
-    their meshes or have mass but no visual (a massless link a URDF leaves invisible, like a tool
-    frame, stays so).
+    ``package://`` paths are looked up) or that the mesh policy refuses (:func:`find_mesh`; a
+    mesh or texture no loader reads, or past :data:`MAX_SCENE_BYTES`: one
+    :class:`~ftnn.errors.MeshRefusedWarning` each, naming the file and why); a link left
+    without a visual is drawn by its primitive ``<collision>`` shapes, else from the kinematic
+    tree. The links drawn so are every link when no visual is left (the URDF has none, or all
+    its meshes are missing), else those that lost their meshes or have mass but no visual (a
+    massless link a URDF leaves invisible, like a tool frame, stays so).
 
     Args:
         robot: A loaded robot (its ``urdf_path`` is parsed again).
         package_dirs: Extra directories containing ROS packages (see :func:`package_roots`).
+        mesh_dirs: Extra folders whose meshes may be read wherever they are
+            (``--allow-mesh-path``; :func:`mesh_places`).
 
     Raises:
         UrdfError: the URDF is not readable XML, or Pinocchio cannot build the geometry.
@@ -311,10 +563,13 @@ def scene_geometry(
         tree = ET.parse(path)
     except (OSError, ET.ParseError) as exc:
         raise UrdfError(f"{path}: cannot read the URDF for its visual geometry: {exc}") from exc
-    roots = package_roots(robot, package_dirs)
-    urdf_dir = path.resolve().parent
+    import coal
+
+    places = mesh_places(robot, package_dirs, mesh_dirs)
+    loader = coal.CachedMeshLoader()
     skipped: list[str] = []
     lost: set[str] = set()
+    read: dict[Path, int] = {}  # bytes of each mesh (with its textures) the page embeds
     all_links = list(tree.getroot().iter("link"))
     for link in all_links:
         for visual in list(link.findall("visual")):
@@ -322,14 +577,27 @@ def scene_geometry(
             if mesh is None:
                 continue
             filename = mesh.get("filename", "")
-            found = resolve_mesh(filename, urdf_dir, roots) if filename else None
+            found, folder, why = _locate(filename, places) if filename else (None, None,
+                                                                              "not found")
+            if found is not None and folder is not None and found not in read:
+                problem, size = _unreadable(found, folder, _scale(mesh), loader)
+                if not problem and sum(read.values()) + size > MAX_SCENE_BYTES:
+                    problem = (f"the robot's meshes pass the {MAX_SCENE_BYTES / 2**20:g} MiB "
+                               "the viewer reads of one robot")
+                if problem:
+                    found, why = None, f"refused: {found}: {problem}"
+                else:
+                    read[found] = size
             if found is None:
                 link.remove(visual)
-                line = f"link '{link.get('name')}': mesh '{filename}' not found"
+                line = f"link '{link.get('name')}': mesh '{filename}' {why}"
                 skipped.append(line)
                 lost.add(str(link.get("name")))
-                warnings.warn(f"{path.name}: {line} ({search_hint(filename, urdf_dir)})",
-                              MissingMeshWarning, stacklevel=3)
+                if why == "not found":
+                    warnings.warn(f"{path.name}: {line} ({search_hint(filename, places.urdf_dir)})",
+                                  MissingMeshWarning, stacklevel=3)
+                else:
+                    warnings.warn(f"{path.name}: {line}", MeshRefusedWarning, stacklevel=3)
             else:
                 mesh.set("filename", str(found))
     bare = not any(link.find("visual") is not None for link in all_links)  # what is left
@@ -339,9 +607,9 @@ def scene_geometry(
     from_collision = [name for name in undrawn if _collision_as_visual(by_name[name])]
     xml = ET.tostring(tree.getroot(), encoding="unicode")
     try:
-        geom = pin.buildGeomFromUrdfString(
-            robot.full_model, xml, pin.GeometryType.VISUAL, package_dirs=[str(r) for r in roots]
-        )
+        geom = pin.buildGeomFromUrdfString(  # every mesh left is an absolute path, loaded
+            robot.full_model, xml, pin.GeometryType.VISUAL, package_dirs=[],
+            mesh_loader=loader)
     except (RuntimeError, ValueError) as exc:
         raise UrdfError(f"{path}: Pinocchio could not build the visual geometry: {exc}") from exc
     from_tree = [n for n in undrawn if n not in from_collision]
@@ -352,10 +620,11 @@ def scene_geometry(
 
 
 def visual_model(
-    robot: Robot, package_dirs: list[str | os.PathLike] | None = None
+    robot: Robot, package_dirs: list[str | os.PathLike] | None = None,
+    mesh_dirs: list[str | os.PathLike] | None = None,
 ) -> tuple[pin.GeometryModel, list[str]]:
     """:func:`scene_geometry`'s ``(model, skipped)``: ``skipped`` has one line per dropped visual,
     ``"link 'X': mesh 'filename' not found"``.
     """
-    g = scene_geometry(robot, package_dirs)
+    g = scene_geometry(robot, package_dirs, mesh_dirs)
     return g.model, list(g.skipped)

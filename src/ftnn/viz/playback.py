@@ -18,6 +18,7 @@ from ..robot import Robot, load_robot
 from ..robot.sources import resolve
 from ..simulation import SimulationResult
 from ..validation import positive
+from .meshes import register_copy
 from .scene import Progress, display_rate, export_html, replay
 
 #: Seconds the live viewer stays up after playing, unless kept open.
@@ -87,26 +88,11 @@ def _saved_source(path: str | os.PathLike, origin: Mapping[str, Any]) -> str | P
     folder = tempfile.TemporaryDirectory(prefix="ftnn-replay-")
     _COPIES.append(folder)
     copy = Path(folder.name) / f"{name}.urdf"
+    copy.write_text(text, encoding="utf-8")
     old = Path(source)
-    copy.write_text(_absolute_meshes(text, old.parent) if old.is_absolute() else text,
-                    encoding="utf-8")
+    if old.is_absolute():  # its meshes are looked up, and confined, as beside the old file
+        register_copy(copy, old.parent)
     return copy
-
-
-def _absolute_meshes(text: str, folder: Path) -> str:
-    """``text`` with each relative mesh path made absolute against ``folder`` (the folder of
-    the file the text came from); ``package://`` and other URIs are left as they are.
-    """
-    import xml.etree.ElementTree as ET
-
-    root = ET.fromstring(text)
-    changed = False
-    for mesh in root.iter("mesh"):
-        filename = mesh.get("filename", "")
-        if filename and "://" not in filename and not Path(filename).is_absolute():
-            mesh.set("filename", str(folder / filename))
-            changed = True
-    return ET.tostring(root, encoding="unicode") if changed else text
 
 
 def check_view_options(fps: float, speed: float, hold: float) -> None:
@@ -125,21 +111,24 @@ def check_view_options(fps: float, speed: float, hold: float) -> None:
 def show(result: SimulationResult, robot: Robot, *, html: str | None = None, live: bool = False,
          fps: float = 30.0, speed: float = 1.0, open_browser: bool = False,
          hold: float | None = DEFAULT_HOLD, progress: Progress | None = None,
-         package_dirs: list[str | os.PathLike] | None = None) -> None:
+         package_dirs: list[str | os.PathLike] | None = None,
+         mesh_dirs: list[str | os.PathLike] | None = None) -> None:
     """Export ``result`` to ``html`` and/or replay it ``live`` in meshcat.
 
     ``fps`` is the display rate [frames/s]; ``speed``, ``open_browser`` and ``hold`` (seconds
     the viewer stays up after playing, None: until Ctrl-C) are the live replay's;
-    ``package_dirs`` are extra folders of ROS packages for the meshes. Messages (URL, files
+    ``package_dirs`` are extra folders of ROS packages for the meshes, ``mesh_dirs`` folders
+    whose meshes may be read wherever they are (docs/viewer.md, "Mesh files"). Messages (URL, files
     written, links drawn without a mesh) go to stderr, so stdout stays the caller's; each missing
     mesh is one :class:`~ftnn.errors.MissingMeshWarning`.
     """
     if html:
         export = export_html(result, robot, html, fps=fps, show_reference=True,
-                             progress=progress, package_dirs=package_dirs)
+                             progress=progress, package_dirs=package_dirs, mesh_dirs=mesh_dirs)
         note = f"; {export.note}" if export.note else ""
         print(f"ftnn: wrote {export.path} ({export.frames} frames at {export.fps:g} fps; open "
               f"{Path(export.path).name}#t=SECONDS for one instant{note})", file=sys.stderr)
     if live:
         replay(result, robot, speed=speed, open_browser=open_browser, fps=fps,
-               show_reference=True, hold=hold, stream=sys.stderr, package_dirs=package_dirs)
+               show_reference=True, hold=hold, stream=sys.stderr, package_dirs=package_dirs,
+               mesh_dirs=mesh_dirs)

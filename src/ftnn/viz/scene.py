@@ -309,6 +309,7 @@ def export_html(
     show_reference: bool = False,
     *,
     package_dirs: list[str | os.PathLike] | None = None,
+    mesh_dirs: list[str | os.PathLike] | None = None,
     title: str | None = None,
     progress: Progress | None = None,
 ) -> Export:
@@ -326,6 +327,8 @@ def export_html(
             simulated time, whatever the control rate (the file grows by frames, not samples).
         show_reference: Also animate a translucent "reference" robot following ``result.q_ref``.
         package_dirs: Extra ROS package directories for the meshes.
+        mesh_dirs: Folders whose meshes may be read wherever they are (the policy:
+            :func:`~ftnn.viz.meshes.find_mesh`, docs/viewer.md).
         title: The caption's first line.
         progress: Called as ``progress(done, total)`` while keyframes are computed.
 
@@ -335,7 +338,7 @@ def export_html(
 
     """
     page, export = scene_page(result, robot, fps, show_reference, package_dirs=package_dirs,
-                              title=title, progress=progress)
+                              mesh_dirs=mesh_dirs, title=title, progress=progress)
     write_text(Path(path), page)
     return dataclasses.replace(export, path=Path(path))
 
@@ -347,6 +350,7 @@ def scene_page(
     show_reference: bool = False,
     *,
     package_dirs: list[str | os.PathLike] | None = None,
+    mesh_dirs: list[str | os.PathLike] | None = None,
     title: str | None = None,
     progress: Progress | None = None,
 ) -> tuple[str, Export]:
@@ -354,7 +358,7 @@ def scene_page(
     (``path`` empty: nothing is written). Arguments as :func:`export_html`'s.
     """
     fps = display_rate(fps)
-    drawn = scene_geometry(robot, package_dirs)
+    drawn = scene_geometry(robot, package_dirs, mesh_dirs)
     _, layers = _layers(result, robot, fps, show_reference)  # validate before starting a server
     with _Scene(robot, drawn.model, show_reference=show_reference) as scene:
         scene.frame(frame_view(robot, np.concatenate(list(layers.values())), drawn.model))
@@ -380,6 +384,7 @@ def replay(
     wait: bool | None = None,
     hold: float | None = 0.0,
     package_dirs: list[str | os.PathLike] | None = None,
+    mesh_dirs: list[str | os.PathLike] | None = None,
     stream: TextIO | None = None,
     title: str | None = None,
 ) -> str:
@@ -400,6 +405,8 @@ def replay(
         wait: Block until a browser is connected before playing (default: ``open_browser``).
             Never set this headless: it would wait forever.
         hold: Seconds to keep the viewer up after playback (None: until Ctrl-C).
+        package_dirs: Extra ROS package directories for the meshes.
+        mesh_dirs: Folders whose meshes may be read wherever they are.
         stream: Where the URL (and the note on links drawn without a mesh) are printed
             (default stdout); each missing mesh is a :class:`~ftnn.errors.MissingMeshWarning`.
         title: The caption's first line.
@@ -409,7 +416,7 @@ def replay(
     fps = display_rate(fps)
     if hold is not None:
         hold = positive("hold", hold, allow_zero=True)
-    drawn = scene_geometry(robot, package_dirs)
+    drawn = scene_geometry(robot, package_dirs, mesh_dirs)
     stream = sys.stdout if stream is None else stream
     times, layers = _layers(result, robot, fps, show_reference)
     page = (None if zmq_url is not None
