@@ -12,7 +12,7 @@ through the function of its format, and only such text (the output's own markup 
 
 Each keeps the text readable: a name ``<b>a|b</b>`` reads the same in the rendered page, table
 or figure; only its markup is inert. Control characters (a newline written ``&#10;`` in an XML
-attribute) become spaces in HTML, Markdown and figures, so a name stays on its line.
+attribute) become spaces in every format, so a name stays on its line.
 """
 
 from __future__ import annotations
@@ -59,12 +59,13 @@ def markdown_text(text: object) -> str:
 
 
 def csv_cell(text: object) -> str:
-    """``text`` for a CSV text cell: a leading ``'`` when it starts as a formula would
+    """``text`` for a CSV text cell: control characters as spaces (a lone carriage return
+    would break the row in readers), and a leading ``'`` when it starts as a formula would
     (:data:`CSV_FORMULA_STARTS`), so a spreadsheet shows it as text instead of evaluating it.
-    The CSV writer quotes commas, quotes and newlines; numbers are not passed here (``-0.5``
-    stays a number).
+    The CSV writer quotes commas and quotes; numbers are not passed here (``-0.5`` stays a
+    number).
     """
-    s = str(text)
+    s = _plain(text)
     return f"'{s}" if s.startswith(CSV_FORMULA_STARTS) else s
 
 

@@ -107,9 +107,8 @@ def package_roots(robot: Robot, extra: list[str | os.PathLike] | None = None) ->
     """Candidate directories that contain ROS packages, for ``package://pkg/...`` URIs.
 
     In order: ``extra``, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``/share, the URDF's ancestor
-    directories (which covers example-robot-data's own URDFs). Only existing directories. In an
-    ancestor directory only the package the URDF is in, or a folder with a ``package.xml``, is
-    a package (:func:`find_mesh`).
+    directories. Only existing directories. In an ancestor directory only the robot's folder
+    (:func:`robot_folder`) or a folder with a ``package.xml`` is a package (:func:`find_mesh`).
     """
     here = _urdf_dir(robot)
     candidates: list[Path] = [*_search_path(extra), here, *here.parents]
@@ -172,14 +171,14 @@ def mesh_places(robot: Robot, package_dirs: list[str | os.PathLike] | None = Non
 
 def _package_candidates(pkg: str, rest: str, places: MeshPlaces) -> list[tuple[Path, Path]]:
     """(file, its package's folder) for ``package://pkg/rest`` in each root, then in
-    example-robot-data. An ancestor of the URDF is a root only for the package the URDF is in
-    or a folder with a ``package.xml`` beside it.
+    example-robot-data. In a folder above the URDF, only the robot's folder and a folder with
+    a ``package.xml`` are packages (else ``package://home/...`` would read a home folder).
     """
     out: list[tuple[Path, Path]] = []
     for root in places.roots:
         given = root in places.search
         for folder in (root / pkg, *([root] if root.name == pkg else [])):
-            if given or _inside(places.urdf_dir, folder) or (folder / "package.xml").is_file():
+            if given or folder == places.robot or (folder / "package.xml").is_file():
                 out.append((folder / rest, folder))
     sub = rest[len("robots/"):] if pkg == "example-robot-data" and rest.startswith("robots/") \
         else f"{pkg}/{rest}"
