@@ -38,14 +38,15 @@ def command(args: argparse.Namespace) -> int:
     """Load the robot and print its report."""
     from ..model.units import coordinate_units
     from ..robot import load_robot
-    from ..viz.meshes import package_roots, resolve_mesh, search_hint
+    from ..viz.meshes import find_mesh, mesh_places, search_hint
 
     robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
                        strict=args.strict_urdf, repair_inertia=args.repair_inertia)
     report = robot.report
-    roots = package_roots(robot, args.package_dir)
+    places = mesh_places(robot, args.package_dir)  # the viewer's policy (docs/viewer.md)
     urdf_dir = Path(robot.urdf_path).resolve().parent
-    found = {f: resolve_mesh(f, urdf_dir, roots) if f else None for _, f in report.meshes}
+    looked = {f: find_mesh(f, places) if f else (None, "not found") for _, f in report.meshes}
+    found = {f: path for f, (path, _) in looked.items()}
     units = [_units(u) for u in coordinate_units(robot.model)]  # one per joint: all 1-dof
     if args.json:
         out = {"status": "ok", "robot": robot.name, **report.as_dict()}
@@ -58,7 +59,10 @@ def command(args: argparse.Namespace) -> int:
     else:
         print(f"robot: {robot.name}")
         print(report.format(found, units))
-        for hint in dict.fromkeys(search_hint(f, urdf_dir) for f, path in found.items()
-                                  if f and path is None):  # how the missing ones were looked up
+        for hint in dict.fromkeys(search_hint(f, urdf_dir) for f, (path, why) in looked.items()
+                                  if f and why == "not found"):  # how the missing ones were looked up
             print(f"  not found: {hint}")
+        for f, (_, why) in looked.items():  # the ones the viewer will not read, and why
+            if why.startswith("refused"):
+                print(f"  mesh '{f}' {why}")
     return 0
