@@ -351,6 +351,8 @@ def workspace(tmp_path):
         mesh.write_text(_STL)
     (pkg / "meshes" / "notes.txt").write_text("not a mesh\n")
     (pkg / "meshes" / "junk.stl").write_bytes(b"\x01" * 300)
+    (tmp_path / "outside" / "key.txt").write_text("a secret\n")
+    (pkg / "meshes" / "link.stl").symlink_to(tmp_path / "outside" / "key.txt")  # in a package
     return tmp_path
 
 
@@ -393,6 +395,9 @@ def _meshes_drawn(robot) -> list[str]:
      "reads .dae, .stl, .obj, .ply, .off, .3ds, .glb, .gltf)"),
     ("../meshes",
      "refused: {ws}/ws/src/arm_description/meshes is not a regular file"),
+    ("../meshes/link.stl",  # a symlink named as a mesh, to a file that is none
+     "refused: {ws}/ws/src/arm_description/meshes/link.stl is not a mesh file (the viewer "
+     "reads .dae, .stl, .obj, .ply, .off, .3ds, .glb, .gltf)"),
     ("package://plain/meshes/x.stl", "not found"),  # an ancestor's folder that is no package
 ])
 def test_a_mesh_path_out_of_the_policy_is_refused_in_one_line(workspace, filename, why):

@@ -1,5 +1,7 @@
-"""Visual geometry from the URDF: mesh files resolved (``package://``, ``file://``, relative paths),
-the ``<visual>`` elements whose meshes are missing dropped and reported; primitives always kept.
+"""Visual geometry from the URDF: mesh files resolved (``package://``, ``file://``, relative paths)
+under one policy (:func:`find_mesh`: the robot's folder, the package search path, folders allowed
+explicitly; mesh files of a bounded size only), the ``<visual>`` elements whose meshes are missing
+or refused dropped and reported; primitives always kept.
 """
 
 from __future__ import annotations
@@ -252,8 +254,8 @@ def _file_problem(path: Path, suffixes: tuple[str, ...], what: str) -> str:
     """
     if not path.is_file():
         return f"{path} is not a regular file"
-    if path.suffix.lower() not in suffixes:
-        return f"{path} is not {what} (the viewer reads {', '.join(suffixes)})"
+    if path.suffix.lower() not in suffixes or path.resolve().suffix.lower() not in suffixes:
+        return f"{path} is not {what} (the viewer reads {', '.join(suffixes)})"  # a link's too
     size = path.stat().st_size
     if size > MAX_MESH_BYTES:
         return (f"{path} has {size / 2**20:.1f} MiB, more than the {MAX_MESH_BYTES / 2**20:g} "
