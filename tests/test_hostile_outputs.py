@@ -568,3 +568,11 @@ def test_fuzzed_mesh_paths_never_leave_the_allowed_folders(workspace):
         assert any(path == a or a in path.parents for a in allowed), (seed, filename, path)
         assert path.suffix == ".stl" and path.name != "secret.stl", (seed, filename, path)
     assert min(outcomes.values()) >= 20, outcomes  # the fuzzer reaches each outcome
+
+
+def test_inspect_says_which_mesh_the_viewer_refuses(workspace, capsys):
+    urdf = _robot_with_mesh(workspace, "package://../outside/secret.stl")
+    assert main(["inspect", str(urdf)]) == 0
+    out = capsys.readouterr().out
+    assert ("  mesh 'package://../outside/secret.stl' refused: '..' is not a package name "
+            "(package://NAME/PATH)") in out.splitlines()
