@@ -35,6 +35,23 @@ def signal(name: str, value: ArrayLike, size: int) -> np.ndarray:
     return np.array(arr, dtype=float, order="C")
 
 
+def numeric(name: str, value: Any, what: str = "numbers") -> np.ndarray:
+    """``value`` as a float array (any shape) if it holds real numbers only: no bool (``true``
+    is not 1), no text (``"5"``), no None, not ragged; else a ParameterError naming ``name``,
+    saying ``what`` was expected and showing the value (cut short).
+    """
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError, RecursionError):
+        raw = np.asarray(None)
+    if raw.dtype.kind == "b":
+        raise ParameterError(f"{name} must be {what}, got {shown(value)} (true/false is not a "
+                             "number)")
+    if raw.dtype.kind not in "iuf":  # texts ("5"), None, ragged or nested lists
+        raise ParameterError(f"{name} must be {what}, got {shown(value)}")
+    return raw.astype(float)
+
+
 def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = None,
               strict: bool = False) -> np.ndarray:
     """A scalar or a shape-(nv,) sequence as a read-only float array of shape (nv,).
@@ -47,11 +64,7 @@ def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = N
         strict: Require entries strictly greater than ``minimum``.
 
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number or one number per joint, got {value!r}"
-                             ) from None
+    arr = numeric(name, value, "a number or one number per joint")
     if arr.ndim == 0:
         arr = np.full(nv, float(arr))
     elif arr.shape != (nv,):
@@ -59,7 +72,7 @@ def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = N
     else:
         arr = arr.copy()
     if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite, got {arr.tolist()}")
+        raise ParameterError(f"{name} must be finite, got {shown(arr.tolist())}")
     if minimum is not None:
         bad = arr <= minimum if strict else arr < minimum
         if np.any(bad):
@@ -69,26 +82,84 @@ def per_joint(name: str, value: ArrayLike, nv: int, *, minimum: float | None = N
     return arr
 
 
-def integer(name: str, value: Any, minimum: int = 1) -> int:
-    """A whole number ≥ ``minimum`` (not a bool), as int; else a ParameterError naming it."""
+def shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters (with the full length said),
+    so that a value of a megabyte or nested 20,000 deep still gives one short line.
+    """
     try:
-        ok = not isinstance(value, bool) and int(value) == value and value >= minimum
+        text = repr(value)
+    except RecursionError:
+        text = f"<a {type(value).__name__} nested too deeply to show>"
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}… ({len(text):,} characters)"
+
+
+def _not_a_number(name: str, value: Any) -> str | None:
+    """Why ``value`` is not a real number for ``name`` though ``float`` would take it (a bool, a
+    text), or None.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return f"{name} must be a number, got {value!r} (true/false is not a number)"
+    if isinstance(value, (str, bytes)):
+        return f"{name} must be a number, got the text {shown(value)} (write it without quotes)"
+    return None
+
+
+def _float(name: str, value: Any) -> float:
+    """``float(value)``, or the ParameterError of a value that is not a number (an int beyond
+    float's range is ±inf).
+    """
+    said = _not_a_number(name, value)
+    if said:
+        raise ParameterError(said)
+    try:
+        return float(value)
+    except OverflowError:
+        return float("inf") if value > 0 else float("-inf")
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {shown(value)}") from None
+
+
+def real(name: str, value: Any, *, minimum: float | None = None, maximum: float | None = None,
+         strict: bool = False, why: str = "") -> float:
+    """A finite real number (not a bool, not a text), as float, in [``minimum``, ``maximum``]
+    (``minimum`` excluded when ``strict``); else a ParameterError naming ``name`` and the value,
+    with ``why`` (e.g. ``" (the Nyquist rate)"``) after a bound it breaks.
+    """
+    x = _float(name, value)
+    if not np.isfinite(x):
+        raise ParameterError(f"{name} must be finite, got {shown(value)}")
+    if minimum is not None and (x < minimum or (strict and x == minimum)):
+        raise ParameterError(f"{name} must be {'>' if strict else '≥'} {minimum:g}{why}, "
+                             f"got {shown(value)}")
+    if maximum is not None and x > maximum:
+        raise ParameterError(f"{name} must be at most {maximum:g}{why}, got {shown(value)}")
+    return x
+
+
+def integer(name: str, value: Any, minimum: int = 1, maximum: int | None = None) -> int:
+    """A whole number in [``minimum``, ``maximum``] (not a bool), as int; else a ParameterError
+    naming it.
+    """
+    try:
+        ok = not isinstance(value, (bool, np.bool_)) and int(value) == value and value >= minimum
     except (TypeError, ValueError, OverflowError):  # OverflowError: int(inf)
         ok = False
     if not ok:
-        raise ParameterError(f"{name} must be an integer ≥ {minimum}, got {value!r}")
+        raise ParameterError(f"{name} must be an integer ≥ {minimum}, got {shown(value)}")
+    if maximum is not None and value > maximum:
+        raise ParameterError(f"{name} must be an integer from {minimum} to {maximum:,}, got "
+                             f"{shown(value)}")
     return int(value)
 
 
-def positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    """A finite positive scalar (or non-negative with ``allow_zero``)."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+def positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    """A finite positive scalar (or non-negative with ``allow_zero``); a bool or a text is not one."""
+    x = _float(name, value)
     if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         rel = "≥ 0" if allow_zero else "> 0"
-        raise ParameterError(f"{name} must be finite and {rel}, got {value!r}")
+        raise ParameterError(f"{name} must be finite and {rel}, got {shown(value)}")
     return x
 
 
@@ -203,11 +274,28 @@ def no_zero_limits(limit: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Most control periods one run may count (10⁹: 11.6 days at 1 kHz, a log of some 100 GB that no
+#: memory holds). Beyond it a duration is a typo (``1e9``, ``1e308``), never a run.
+MAX_STEPS = 10**9
+
+#: Most physics steps per control period: a smaller physics step (``1e-308``) would never end.
+MAX_SUBSTEPS = 10**6
+
+
 def check_steps(control_dt: float, physics_dt: float) -> int:
-    """Number of physics steps per control period; error unless it is a whole number ≥ 1."""
+    """Number of physics steps per control period; error unless it is a whole number from 1 to
+    :data:`MAX_SUBSTEPS`.
+    """
     positive("control_dt", control_dt)
     positive("physics_dt", physics_dt)
     ratio = control_dt / physics_dt
+    if not ratio <= MAX_SUBSTEPS + 0.5:  # inf (5e-324) too
+        raise ParameterError(
+            f"physics_dt ({physics_dt:g} s) gives "
+            f"{f'{ratio:.3g}' if ratio < np.inf else 'beyond 1e+308'} physics steps per control period "
+            f"({control_dt:g} s), more than the {MAX_SUBSTEPS:,} allowed: take physics_dt ≥ "
+            f"{control_dt / MAX_SUBSTEPS:g} s"
+        )
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
         raise ParameterError(
@@ -215,3 +303,26 @@ def check_steps(control_dt: float, physics_dt: float) -> int:
             f"({physics_dt:g} s); the ratio is {ratio:g}"
         )
     return n
+
+
+def control_steps(duration: float, control_dt: float) -> int:
+    """Number of control periods in ``duration`` [s]: a whole number from 1 to :data:`MAX_STEPS`.
+
+    Raises:
+        ParameterError: naming the duration, the period and the count.
+
+    """
+    positive("duration", duration)
+    positive("control_dt", control_dt)
+    ratio = duration / control_dt
+    if not ratio <= MAX_STEPS:  # inf (1e308 s, or a period of 1e-308 s) too
+        raise ParameterError(
+            f"duration ({duration:g} s) is {f'{ratio:.3g}' if ratio < np.inf else 'beyond 1e+308'} "
+            f"control periods of {control_dt:g} s, more than the {MAX_STEPS:.0e} a run may "
+            "count: shorten it or lengthen control_dt"
+        )
+    n_steps = int(round(ratio))
+    if n_steps < 1 or abs(n_steps * control_dt - duration) > 1e-9 * duration:
+        raise ParameterError(f"duration ({duration:g} s) must be a whole number (≥ 1) of "
+                             f"control periods ({control_dt:g} s)")
+    return n_steps

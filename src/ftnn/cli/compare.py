@@ -21,6 +21,7 @@ from .parsing import (
     failure,
     flag_dests,
     json_text,
+    number_type,
     scenario,
     scenario_flags,
     write_network_plot,
@@ -37,7 +38,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                         "of running controllers (with --out, --settle, --json only)")
     p.add_argument("--controllers", default=None,
                    help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
-    p.add_argument("--settle", type=float, default=1.0,
+    p.add_argument("--settle", type=number_type("--settle", minimum=0.0), default=1.0,
                    help="RMS error window starts here [s] (default 1; at most half the run)")
     p.add_argument("--out", metavar="DIR",
                    help="write the summary with the effective gains (summary.md), the "
@@ -99,7 +100,9 @@ def _live(args: argparse.Namespace) -> int:
     from ..model.units import JointUnits
     from ..scenario import build, simulate_setup
 
-    names = controller_names(args.controllers or ",".join(COMPARE_DEFAULT))
+    # '' names no controller (an error), unlike the flag not given
+    names = controller_names(",".join(COMPARE_DEFAULT) if args.controllers is None
+                             else args.controllers)
     scenarios = [scenario(args, controller=name, controllers=names) for name in names]
     if args.network_plot and "nnftc" not in names:
         raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")

@@ -27,6 +27,7 @@ from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
+from .flag_types import number_type
 from .references import mark_reference_params, reference_changes, reference_flags
 
 
@@ -61,29 +62,33 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="bundled or example-robot-data name, or URDF (default panda)")
     lock_flags(p)
     p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
-    p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
-    p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
-    p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
-    p.add_argument("--bandwidth", type=float, metavar="OMEGA",
+    p.add_argument("--duration", type=number_type("--duration"),
+                   help="simulated time [s] (default 5)")
+    p.add_argument("--control-dt", type=number_type("--control-dt"),
+                   help="control period [s] (default 0.001)")
+    p.add_argument("--physics-dt", type=number_type("--physics-dt"),
+                   help="physics step [s] (default: control period)")
+    p.add_argument("--bandwidth", type=number_type("--bandwidth"), metavar="OMEGA",
                    help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
                         "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
-    p.add_argument("--perturb", type=float,
+    p.add_argument("--perturb", type=number_type("--perturb"),
                    help="relative error of the nominal inertias (default 0.2; 0: the exact model)")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
     p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],
                    help="plant friction (default urdf; --viscous or --coulomb make it explicit)")
-    p.add_argument("--viscous", type=float,
+    p.add_argument("--viscous", type=number_type("--viscous"),
                    help="viscous friction on every joint [N·m·s/rad; N·s/m on a prismatic joint] "
                         "(Coulomb stays the URDF's)")
-    p.add_argument("--coulomb", type=float,
+    p.add_argument("--coulomb", type=number_type("--coulomb"),
                    help="Coulomb friction on every joint [N·m; N on a prismatic joint] (viscous "
                         "stays the URDF's)")
     p.add_argument("--disturbance", choices=list(DISTURBANCES),
                    help="external torque disturbance τd(t) (default none)")
-    p.add_argument("--disturbance-amplitude", type=float, default=None,
-                   help="amplitude (or noise std) of the disturbance [N·m; N on a prismatic joint] "
-                        "(default 0.1)")
+    p.add_argument("--disturbance-amplitude",
+                   type=number_type("--disturbance-amplitude", minimum=0.0), default=None,
+                   help="amplitude (or noise std) of the disturbance, ≥ 0 [N·m; N on a prismatic "
+                        "joint] (default 0.1; a signed one per joint goes in a --scenario file)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits (a joint whose URDF effort is 0 "
                         "or absent is not clipped, and named in a warning)")
@@ -158,7 +163,8 @@ def sensor_flags(p: argparse.ArgumentParser) -> None:
         if dest == "velocity":
             p.add_argument(flag, dest=dest, choices=list(VELOCITIES), help=text)
         else:
-            p.add_argument(flag, dest=dest, type=kind, metavar=metavar, help=text)
+            p.add_argument(flag, dest=dest, type=number_type(flag) if kind is float else kind,
+                           metavar=metavar, help=text)
 
 
 def sensor_changes(args: argparse.Namespace) -> dict[str, Any]:
@@ -167,16 +173,21 @@ def sensor_changes(args: argparse.Namespace) -> dict[str, Any]:
             if getattr(args, dest, None) is not None}
 
 
+#: Slowest display rate of ``--fps`` [frames/s]: a frame every 10 s (``1e-308`` showed one frame).
+MIN_FPS = 0.1
+
+
 def view_flags(p: argparse.ArgumentParser) -> None:
     """The viewer options (``ftnn replay``; ``ftnn run`` takes them with ``--html``/``--meshcat``)."""
-    p.add_argument("--fps", type=float, default=30.0,
-                   help=f"display rate of the animation [frames/s], at most {MAX_FPS:g} "
+    p.add_argument("--fps", type=number_type("--fps", minimum=MIN_FPS, maximum=MAX_FPS),
+                   default=30.0,
+                   help=f"display rate of the animation [frames/s], from {MIN_FPS:g} to {MAX_FPS:g} "
                         "(default 30)")
-    p.add_argument("--speed", type=float, default=1.0,
+    p.add_argument("--speed", type=number_type("--speed"), default=1.0,
                    help="live replay: playback speed (2 = twice real time; default 1)")
     p.add_argument("--keep-open", action="store_true",
                    help="live replay: keep the viewer up after playing, until Ctrl-C")
-    p.add_argument("--hold", type=float, default=DEFAULT_HOLD, metavar="SECONDS",
+    p.add_argument("--hold", type=number_type("--hold"), default=DEFAULT_HOLD, metavar="SECONDS",
                    help=f"live replay: seconds the viewer stays up after playing (default "
                         f"{DEFAULT_HOLD:g})")
     p.add_argument("--open", action="store_true",
@@ -224,6 +235,9 @@ def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str,
             out[key] = json.loads(value)
         except json.JSONDecodeError:
             out[key] = value
+        except RecursionError:
+            raise ParameterError(f"--param {key}: the value is nested too deeply to read "
+                                 f"({len(value):,} characters)") from None
     return out
 
 

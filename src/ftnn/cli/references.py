@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import ParameterError
 from ..scenario.record import spec_type
+from ..validation import shown
+from .flag_types import number_type
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -32,10 +34,10 @@ def reference_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-param", action="append", default=[], metavar="KEY=VALUE",
                    help="a key of the reference, e.g. radius=0.05 or end=[0.5,0,0.4] (repeatable; "
                         "TOML values, bare words are strings)")
-    p.add_argument("--blend", type=float, metavar="SECONDS",
+    p.add_argument("--blend", type=number_type("--blend"), metavar="SECONDS",
                    help="blend the reference from the initial state into its path over SECONDS "
                         "(default 0.5 for waypoints, file and task space; 0 for the others)")
-    p.add_argument("--initial-offset", type=float, metavar="OFFSET",
+    p.add_argument("--initial-offset", type=number_type("--initial-offset"), metavar="OFFSET",
                    help="start every joint OFFSET off the reference [rad; m on a prismatic "
                         "joint] (default 0.1 for the demonstration references, at most a "
                         "quarter of a joint's range; 0 for waypoints, file and task space)")
@@ -73,6 +75,8 @@ def parse_value(text: str) -> Any:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         pass
+    except RecursionError:
+        raise ParameterError(f"the value {shown(text)} is nested too deeply to read") from None
     try:
         return json.loads(text)
     except json.JSONDecodeError:
@@ -92,5 +96,8 @@ def reference_spec(base: Mapping[str, Any], kind: str | None,
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ParameterError(f"--reference-param expects KEY=VALUE, got {item!r}")
-        spec[key.strip()] = parse_value(value.strip())
+        try:
+            spec[key.strip()] = parse_value(value.strip())
+        except ParameterError as exc:
+            raise ParameterError(f"--reference-param {key.strip()}: {exc}") from None
     return spec

@@ -16,6 +16,7 @@ from typing import Any
 from ..errors import ParameterError
 from ..scenario import Scenario
 from ..sweep.engines import ENGINES
+from .flag_types import count_type, number_type
 from .parsing import bars, comma_list, comma_type, controller_names, json_text, scenario, scenario_flags
 
 #: Defaults of the swept values.
@@ -23,6 +24,10 @@ DEFAULT_LEVELS = "0,0.1,0.2,0.3"
 DEFAULT_SEEDS = 10
 DEFAULT_CONTROLLERS = "nnftc,fidc"
 DEFAULT_MAX_HOURS = 72.0
+
+#: Bounds of the count flags: ``--seeds`` and ``--max-batch`` (runs), ``--workers`` (processes).
+MAX_SEEDS = 10**6
+MAX_WORKERS = 1024
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -39,7 +44,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--paper", action="store_true",
                    help="sweep the paper's Section 5.1 scenario (two-link arm, the estimated "
                         "arm as nominal, its gains); --perturb then perturbs the estimated arm")
-    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+    p.add_argument("--seeds", type=count_type("--seeds", maximum=MAX_SEEDS),
+                   default=DEFAULT_SEEDS,
                    help=f"runs per combination, seeded 0..N-1 (default {DEFAULT_SEEDS})")
     p.add_argument("--perturb", type=comma_type("--perturb", float, empty="value"), default=None,
                    metavar="L1,L2,...",
@@ -55,10 +61,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--dask", metavar="ADDRESS",
                    help="a running dask scheduler, e.g. tcp://host:8786 (default: a local "
                         "cluster); implies --engine dask")
-    p.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    p.add_argument("--workers", type=count_type("--workers", maximum=MAX_WORKERS),
+                   help="worker processes (default: every core)")
     p.add_argument("--no-batch", action="store_true",
                    help="simulate every run alone (default: lockstep batches where possible)")
-    p.add_argument("--max-batch", type=int, default=128, help="runs per batch (default 128)")
+    p.add_argument("--max-batch", type=count_type("--max-batch", maximum=MAX_SEEDS), default=128,
+                   help="runs per batch (default 128)")
     p.add_argument("--save-runs", action="store_true",
                    help="also write every run's arrays (OUT/runs/runNNNNN.npz; runs unbatched)")
     p.add_argument("--out", default="out/sweep",
@@ -67,7 +75,8 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the interrupted sweep in --out: run only the runs it lacks "
                         "(the flags must define the same sweep)")
-    p.add_argument("--max-hours", type=float, default=DEFAULT_MAX_HOURS,
+    p.add_argument("--max-hours", type=number_type("--max-hours", minimum=0.0),
+                   default=DEFAULT_MAX_HOURS,
                    help="refuse a sweep estimated (from the bare loop) to take longer [h] "
                         f"(default {DEFAULT_MAX_HOURS:g}; 0: no bound)")
     p.add_argument("--no-bare", action="store_true",

@@ -126,9 +126,9 @@ def gain_matrix(name: str, value: Any, nv: int) -> np.ndarray:
     Slotine–Li need exactly that).
     """
     from ..errors import DimensionError, ParameterError
-    from ..validation import per_joint
+    from ..validation import numeric, per_joint
 
-    arr = np.asarray(value, dtype=float)
+    arr = numeric(name, value, f"a number, one per joint or a ({nv}, {nv}) matrix")
     if arr.ndim < 2:
         if arr.ndim == 1 and arr.shape != (nv,):
             raise DimensionError(f"{name} must be a scalar or have shape ({nv},) or ({nv}, {nv}), "

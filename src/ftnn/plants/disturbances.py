@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..kernels.plant import sine_sum_values, sine_values
 from ..registry import BuildContext, Registry
-from ..validation import integer, per_joint, positive, strict_keywords
+from ..validation import integer, numeric, per_joint, positive, strict_keywords
 
 
 class Disturbance:
@@ -124,7 +124,7 @@ class SinusoidalDisturbance(Disturbance):
     phase: np.ndarray | float = 0.0
 
     def __post_init__(self) -> None:
-        amp = np.asarray(self.amplitude, float)
+        amp = numeric("disturbance amplitude", self.amplitude)
         object.__setattr__(self, "amplitude", per_joint("disturbance amplitude", amp, amp.size))
         object.__setattr__(self, "phase", per_joint("disturbance phase", self.phase, amp.size))
         positive("disturbance omega", self.omega, allow_zero=True)
@@ -166,7 +166,7 @@ class StepDisturbance(Disturbance):
     t_start: float = 1.0
 
     def __post_init__(self) -> None:
-        amp = np.asarray(self.amplitude, float)
+        amp = numeric("disturbance amplitude", self.amplitude)
         object.__setattr__(self, "amplitude", per_joint("disturbance amplitude", amp, amp.size))
         positive("disturbance t_start", self.t_start, allow_zero=True)
 

@@ -34,11 +34,15 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model.joint_space import JointSpace
-from ..validation import integer, positive, strict_keywords
+from ..validation import integer, positive, real, strict_keywords
 
 if TYPE_CHECKING:
     from ..controllers import Controller
     from ..references.trajectories import TrajectoryPoint
+
+#: Largest encoder step [rad; m on a prismatic joint]: a step of a radian (57°) or a metre
+#: reads most joints' whole range as one value.
+MAX_ENCODER_STEP = 1.0
 
 #: The velocity the controller gets.
 Velocity = Literal["exact", "difference", "filtered"]
@@ -69,6 +73,8 @@ class SensorModel:
 
     def __post_init__(self) -> None:
         positive("encoder_resolution", self.encoder_resolution, allow_zero=True)
+        real("encoder_resolution", self.encoder_resolution, maximum=MAX_ENCODER_STEP,
+             why=" rad (m on a prismatic joint): a coarser encoder measures no motion")
         positive("position_noise", self.position_noise, allow_zero=True)
         positive("velocity_cutoff", self.velocity_cutoff)
         object.__setattr__(self, "seed", integer("seed", self.seed, minimum=0))

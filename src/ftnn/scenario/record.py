@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -28,7 +29,16 @@ from ..plants.limits_check import PositionLimits, check_position_limits
 from ..plants.sensors import SENSOR_KEYS, SensorModel
 from ..references.trajectories import REFERENCES
 from ..references.types import USER_TYPES
-from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
+from ..validation import (
+    check_keys,
+    check_steps,
+    control_steps,
+    did_you_mean,
+    integer,
+    positive,
+    real,
+    strict_keywords,
+)
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -175,9 +185,13 @@ class Scenario:
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
+        check_steps(self.control_dt, self.physics_dt or self.control_dt)
+        steps = control_steps(self.duration, self.control_dt)
         if self.bandwidth is not None:
             positive("bandwidth", self.bandwidth)
-        check_steps(self.control_dt, self.physics_dt or self.control_dt)
+            real("bandwidth", self.bandwidth, maximum=math.pi / self.control_dt,
+                 why=f" rad/s, π/control_dt (the Nyquist rate of the {self.control_dt:g} s "
+                     "control period)")
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
         if self.nominal_friction not in NOMINAL_FRICTIONS:
@@ -193,9 +207,15 @@ class Scenario:
         if self.nominal_friction == "nominal_urdf" and self.nominal_urdf is None:
             raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
         check_keys("sensors", self.sensors, SENSOR_KEYS)
-        self.sensor_model()  # validates the values
-        if self.blend is not None and not self.blend >= 0:
-            raise ParameterError(f"blend must be ≥ 0 s, got {self.blend!r}")
+        delay = self.sensor_model().delay_steps  # validates the values
+        if delay >= steps:
+            raise ParameterError(f"sensors: delay_steps ({delay}) must be fewer than the run's "
+                                 f"{steps} control periods (no torque would ever be applied)")
+        if self.blend is not None:
+            if real("blend", self.blend, minimum=0, why=" s") > self.duration:
+                raise ParameterError(f"blend ({self.blend:g} s) must be at most the duration "
+                                     f"({self.duration:g} s): the reference would never reach "
+                                     "its path")
         for name, spec, registry in (("disturbance", self.disturbance, DISTURBANCES),
                                      ("reference", self.reference, REFERENCES)):
             kind = spec_type(name, spec)
@@ -282,6 +302,9 @@ class Scenario:
             raise ScenarioError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path}: invalid TOML: {' '.join(str(exc).split())}") from exc
+        except RecursionError:
+            raise ScenarioError(f"{path}: arrays or tables nested too deeply to read (a scenario "
+                                "needs two levels)") from None
         return cls.from_dict(data, source=str(path))
 
 

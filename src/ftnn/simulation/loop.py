@@ -40,7 +40,7 @@ from ..plants.limits_check import (
 )
 from ..plants.sensors import Sensing, SensorModel
 from ..references.trajectories import Trajectory, TrajectoryPoint
-from ..validation import check_steps, positive, signal, strict_keywords
+from ..validation import check_steps, control_steps, positive, signal, strict_keywords
 from .result import ARRAYS, Divergence, RunTrace, SimulationResult, _read_only
 
 
@@ -434,11 +434,7 @@ def _samples(duration: float, control_dt: float, physics_dt: float | None,
     positive("duration", duration)
     h = control_dt if physics_dt is None else physics_dt
     substeps = check_steps(control_dt, h)
-    n_steps = int(round(duration / control_dt))
-    if n_steps < 1 or abs(n_steps * control_dt - duration) > 1e-9 * duration:
-        raise ParameterError(f"duration ({duration:g} s) must be a whole number (≥ 1) of "
-                             f"control periods ({control_dt:g} s)")
-    return n_steps + 1, substeps, h
+    return control_steps(duration, control_dt) + 1, substeps, h
 
 
 def model_name(plant: Plant) -> str:
