@@ -7,6 +7,8 @@ from __future__ import annotations
 import difflib
 import functools
 import inspect
+import os
+import stat
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
@@ -201,6 +203,26 @@ def did_you_mean(name: object, valid: Iterable[str]) -> str:
     meant = [k for k in _MEANS.get(str(name).lower(), ()) if k in valid]
     close = meant or difflib.get_close_matches(str(name), valid, n=1)
     return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def path_kind(path: str | os.PathLike[str]) -> str:
+    """What ``path`` is, for a message: ``"a file"``, ``"missing"``, ``"a directory"``,
+    ``"a character device"`` (``/dev/zero``), ``"a FIFO (named pipe)"``, ``"a socket"``,
+    ``"a block device"``, or ``"unreadable (<reason>)"`` (a name too long, a loop of links).
+    Only the file's status is read, never its content (a FIFO would block).
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "missing"
+    except OSError as exc:
+        return f"unreadable ({exc.strerror or exc})"
+    for test, kind in ((stat.S_ISREG, "a file"), (stat.S_ISDIR, "a directory"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISBLK, "a block device")):
+        if test(mode):
+            return kind
+    return "not a regular file"
 
 
 def check_name(what: str, name: object, valid: Iterable[str]) -> str:

@@ -408,6 +408,19 @@ def warnings_to_stderr() -> Iterator[list[str]]:
         yield shown
 
 
+#: Longest error line printed [characters]; the rest is cut, saying how long it was (a message
+#: quoting a file's content stays readable, whatever the file holds).
+MAX_ERROR_LINE = 2000
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line (line breaks as spaces), cut to :data:`MAX_ERROR_LINE` characters."""
+    flat = " ".join(message.split()) if "\n" in message or "\r" in message else message
+    if len(flat) <= MAX_ERROR_LINE:
+        return flat
+    return f"{flat[:MAX_ERROR_LINE]}… (cut: the message has {len(flat):,} characters)"
+
+
 def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[], bool]) -> int:
     """Run a command's ``body`` and turn what it raises into the exit status.
 
@@ -422,7 +435,7 @@ def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[
     except (FtnnError, UsageError) as exc:
         if traceback:
             raise
-        print(f"ftnn: error: {exc}", file=sys.stderr)
+        print(f"ftnn: error: {one_line(str(exc))}", file=sys.stderr)
         if json_output():
             print(json_text({"status": "error", "failure": failure(exc)}))
         return 2

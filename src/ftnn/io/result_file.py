@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ResultFileError
+from ..validation import path_kind, shown
 from .files import available_memory
 
 #: Largest total of declared (uncompressed) member sizes read from one file [bytes].
@@ -266,18 +267,47 @@ def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection
     where = f"provenance {key!r}"
     if not isinstance(text, str):
         raise _fail(path, f"{where} must be a URDF's text, got {type(text).__name__}")
+    _no_dtd(path, where, text)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise _fail(path, f"{where} is not a URDF: not XML ({exc})") from exc
     if root.tag != "robot":
-        raise _fail(path, f"{where} is not a URDF: its root element is <{root.tag}>, not <robot>")
+        raise _fail(path, f"{where} is not a URDF: its root element is <{root.tag[:60]}>, "
+                          "not <robot>")
     moving = {str(j.get("name")) for j in root.iter("joint")
               if j.get("type") not in ("fixed", None)}
     absent = [n for n in joint_names if n not in moving]
     if absent:
-        raise _fail(path, f"{where} (robot {root.get('name')!r}) has no moving joint "
-                          f"{absent}, which the run has; its moving joints: {sorted(moving)}")
+        raise _fail(path, f"{where} (robot {shown(root.get('name'))}) has no moving joint "
+                          f"{shown(absent)}, which the run has; its moving joints: "
+                          f"{shown(sorted(moving), 200)}")
+
+
+class _Doctype(Exception):
+    pass
+
+
+def _refuse_doctype(*_: object) -> None:
+    raise _Doctype
+
+
+def _no_dtd(path: Path, where: str, text: str) -> None:
+    """Refuse a saved URDF text with a ``<!DOCTYPE>``: ftnn never saves one, and its entities
+    would be expanded (a billion laughs: megabytes from a few lines) before anything is checked.
+    """
+    from xml.parsers.expat import ExpatError, ParserCreate
+
+    expat = ParserCreate()
+    expat.StartDoctypeDeclHandler = _refuse_doctype
+    expat.EntityDeclHandler = _refuse_doctype
+    try:
+        expat.Parse(text, True)
+    except _Doctype:
+        raise _fail(path, f"{where} has a <!DOCTYPE> (DTD): a URDF ftnn saved never has one, "
+                          "and its entities are not expanded") from None
+    except ExpatError:
+        return  # malformed: ET says where
 
 
 def _provenance(path: Path, arr: np.ndarray | None) -> dict[str, Any]:
@@ -306,8 +336,11 @@ def read_result(path: str | os.PathLike, *, arrays: Collection[str], optional: C
 
     """
     path = Path(path)
-    if not path.is_file():
+    kind = path_kind(path)
+    if kind == "missing":
         raise ResultFileError(f"result file not found: {path}")
+    if kind != "a file":  # never opened: a FIFO would block
+        raise ResultFileError(f"{path}: is {kind}, not a saved run (.npz)")
     data = read_arrays(path)
     for arr in data.values():
         arr.setflags(write=False)

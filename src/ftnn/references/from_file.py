@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, ResultFileError
+from ..io.result_file import read_arrays
 from ..validation import did_you_mean
 from .spline import PiecewiseQuintic, check_times, knot_derivatives
 
@@ -72,11 +73,11 @@ def _read_csv(path: Path, joints: Sequence[str]) -> dict[str, np.ndarray]:
 
 
 def _read_npz(path: Path, joints: Sequence[str]) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: np.asarray(z[k]) for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise ReferenceFileError(f"{path}: not a readable NPZ file ({exc})") from None
+    try:  # the declared sizes checked before anything is decompressed (10¹² rows: refused)
+        arrays = read_arrays(path)
+    except ResultFileError as exc:
+        raise ReferenceFileError(str(exc).replace("a saved result", "a reference (.npz)")
+                                 ) from None
     for key in ("t", "q"):
         if key not in arrays:
             raise ReferenceFileError(f"{path}: no {key!r} array (has {sorted(arrays)})")

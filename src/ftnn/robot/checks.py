@@ -48,7 +48,7 @@ from xml.parsers.expat import ErrorString, ExpatError, ParserCreate
 import numpy as np
 
 from ..errors import RobotNotFoundError, UrdfError
-from ..validation import did_you_mean, strict_keywords
+from ..validation import did_you_mean, path_kind, shown, strict_keywords
 from .repair import (
     INERTIA_REPAIR_RTOL,
     INERTIA_RTOL,
@@ -326,6 +326,10 @@ def _same_text(path: Path, data: bytes) -> None:
                         "single spaces")
 
 
+#: Largest URDF file read [bytes]: 20,000 links take some 5 MiB (and 7 s in Pinocchio's builder).
+MAX_URDF_BYTES = 64 * 2**20
+
+
 def parse_urdf(path: str | Path) -> ET.Element:
     """Read a URDF file's XML root, refusing non-files, malformed XML, non-URDF and xacro, and
     any text the URDF parser would read differently (:func:`_same_text`).
@@ -337,10 +341,15 @@ def parse_urdf(path: str | Path) -> ET.Element:
 
     """
     path = Path(path)
-    if not path.exists():
+    kind = path_kind(path)
+    if kind == "missing":
         raise RobotNotFoundError(f"{path}: URDF file not found")
-    if not path.is_file():
-        raise RobotNotFoundError(f"{path}: is a directory, not a URDF file")
+    if kind != "a file":
+        raise RobotNotFoundError(f"{path}: is {kind}, not a URDF file")
+    size = path.stat().st_size
+    if size > MAX_URDF_BYTES:
+        raise UrdfError(f"{path}: the file is {size / 2**20:,.0f} MiB, more than the "
+                        f"{MAX_URDF_BYTES // 2**20} MiB a URDF may be (docs/urdf.md)")
     try:
         data = path.read_bytes()
     except OSError as exc:
@@ -411,6 +420,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
             pending.append(planned)
         for mesh in link.findall("visual/geometry/mesh"):
             meshes.append((name, mesh.get("filename", "")))
+            defects += _mesh_name_defects(meshes[-1][1], f"link '{name}'")
     if not links and not defects:
         defects.append("no <link> elements")
 
@@ -437,6 +447,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
             defects.append(f"joint '{j.name}': <mimic joint='{j.mimic}'> refers to a missing joint")
         if j.mimic == j.name:
             defects.append(f"joint '{j.name}': mimics itself")
+    defects += _mimic_cycles(joints)
     if defects:
         raise _refuse(path, defects)
     children = {j.child for j in joints}
@@ -445,6 +456,46 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
                     tuple(masses), tuple(meshes), unchecked=tuple(unchecked))
     repairs = tuple(dataclasses.replace(p, carrier=info.carrier(p.link)) for p in pending)
     return dataclasses.replace(info, repairs=repairs)
+
+
+#: Longest file name (one path component) and path that file systems take [bytes]: Linux's
+#: NAME_MAX and PATH_MAX. A longer mesh name is no file anywhere (and the lookup fails with
+#: ENAMETOOLONG instead of "not found").
+NAME_MAX, PATH_MAX = 255, 4096
+
+
+def _mesh_name_defects(filename: str, where: str) -> list[str]:
+    """The defect of a mesh ``filename`` no file system can hold, or none."""
+    size = len(filename.encode("utf-8", "surrogatepass"))
+    longest = max((len(part.encode("utf-8", "surrogatepass")) for part in filename.split("/")),
+                  default=0)
+    if size <= PATH_MAX and longest <= NAME_MAX:
+        return []
+    what = (f"a path of {size:,} bytes (at most {PATH_MAX:,})" if size > PATH_MAX
+            else f"a file name of {longest:,} bytes (at most {NAME_MAX})")
+    return [f"{where}: <mesh filename={shown(filename, 40)}> gives {what}; no file system holds "
+            "it"]
+
+
+def _mimic_cycles(joints: list[JointInfo]) -> list[str]:
+    """One defect per cycle of ``<mimic>`` references longer than one joint (j1 → j3 → j1: no
+    joint of it is driven by anything); a joint mimicking itself is said apart.
+    """
+    follows = {j.name: j.mimic for j in joints if j.mimic is not None and j.mimic != j.name}
+    out, seen = [], set()
+    for start in follows:
+        path: list[str] = []
+        name: str | None = start
+        while name in follows and name not in seen and name not in path:
+            path.append(name)
+            name = follows[name]
+        if name in path:  # back to a joint of this walk: a cycle from there
+            cycle = path[path.index(name):]
+            out.append(f"joints {', '.join(repr(n) for n in cycle)} mimic each other in a cycle "
+                       f"({' → '.join([*cycle, cycle[0]])}): nothing drives them; make one of "
+                       "them a driver (no <mimic>)")
+        seen.update(path)
+    return out
 
 
 def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
@@ -631,17 +682,66 @@ def _check_tree(links: list[str], joints: list[JointInfo], defects: list[str]) -
     children: dict[str, list[str]] = {}
     for j in joints:
         children.setdefault(j.parent, []).append(j.child)
-    reached, frontier = {roots[0]}, [roots[0]]
+    depth = {roots[0]: 0}  # links reached, with their depth below the root
+    frontier = [roots[0]]
     while frontier:  # linear in the number of joints
-        for child in children.get(frontier.pop(), ()):
-            if child not in reached:
-                reached.add(child)
+        parent = frontier.pop()
+        for child in children.get(parent, ()):
+            if child not in depth:
+                depth[child] = depth[parent] + 1
                 frontier.append(child)
-    loose = [lk for lk in links if lk not in reached]
+    loose = [lk for lk in links if lk not in depth]
     if loose:
         defects.append(
             f"links not connected to root '{roots[0]}' (kinematic loop): {', '.join(loose)}"
         )
+        return
+    deepest, limit = max(depth.values()), depth_limit()
+    if deepest > limit:
+        stack = _stack_bytes()
+        defects.append(
+            f"the kinematic tree is {deepest:,} joints deep (root '{roots[0]}' to link "
+            f"'{max(depth, key=depth.__getitem__)}'), more than the {limit:,} allowed: the URDF "
+            f"parser recurses once per level and, on this thread's {stack / 2**20:g} MiB stack, "
+            f"crashes the process at about {stack // STACK_PER_LEVEL:,} (docs/urdf.md)"
+        )
+
+
+#: Stack one level of the kinematic tree takes in the URDF builder, which recurses down the tree
+#: (urdfdom, then Pinocchio) [bytes]: measured 2.2 KiB, a chain of 3,761 joints building and
+#: one of 3,774 crashing (SIGSEGV) on an 8 MiB stack, 800/1,000 on 2 MiB and 400/500 on 1 MiB,
+#: fixed or moving joints alike (tools/measure_urdf_depth.py).
+STACK_PER_LEVEL = 2300
+
+#: Deepest kinematic tree loaded whatever the stack [joints from the root] (real arms are under
+#: 100 deep); on a given stack the limit is half of what it holds (:func:`depth_limit`: 1,823
+#: on Linux's default 8 MiB, where the builder crashes at 3,774).
+MAX_DEPTH = 2000
+
+
+def _stack_bytes() -> int:
+    """The stack of this thread [bytes]: ``threading.stack_size()`` where set, else the
+    ``RLIMIT_STACK`` soft limit (what the main thread and glibc's threads get), else 8 MiB.
+    """
+    import threading
+
+    fallback = 8 * 2**20
+    size = threading.stack_size()
+    if size and threading.current_thread() is not threading.main_thread():
+        return size
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return fallback
+    soft = resource.getrlimit(resource.RLIMIT_STACK)[0]
+    return fallback if soft in (resource.RLIM_INFINITY, -1) or soft <= 0 else int(soft)
+
+
+def depth_limit() -> int:
+    """Deepest kinematic tree the URDF builder may be given in this thread [joints]:
+    :data:`MAX_DEPTH`, or less on a small stack (half of it at :data:`STACK_PER_LEVEL` per level).
+    """
+    return min(MAX_DEPTH, _stack_bytes() // (2 * STACK_PER_LEVEL))
 
 
 def _triple(x: np.ndarray) -> tuple[float, float, float]:
