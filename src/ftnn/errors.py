@@ -118,6 +118,23 @@ class SimulationDiverged(FtnnError, RuntimeError):
         self.result = result
 
 
+class SimulationInterrupted(KeyboardInterrupt):
+    """A run of :func:`ftnn.simulate` ended early on request (its ``stop()`` returned True:
+    ``ftnn run`` asks whether Ctrl-C or SIGTERM came): a ``KeyboardInterrupt``, so that it stops
+    a program as Ctrl-C does, carrying what was computed.
+
+    Attributes:
+        result: The partial :class:`ftnn.simulation.SimulationResult`, status
+            ``"interrupted"``: the samples computed before the request (it saves and loads as
+            any result).
+
+    """
+
+    def __init__(self, message: str, *, result: Any) -> None:
+        super().__init__(message)
+        self.result = result
+
+
 class FtnnWarning(UserWarning):
     """Base class of the warnings ftnn issues."""
 

@@ -11,19 +11,22 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis.comparison import COMPARE_DEFAULT
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
 from ..plants import DEFAULT_PLANT
 from ..scenario import Scenario
 from ..simulation import SimulationResult
 from .parsing import (
+    Stop,
     bars,
     controller_names,
     failure,
     flag_dests,
+    interrupted,
     json_text,
     number_type,
     scenario,
     scenario_flags,
+    stop_requests,
     write_network_plot,
     write_report,
 )
@@ -61,7 +64,13 @@ def command(args: argparse.Namespace) -> int:
     """
     if args.runs:
         return _saved(args)
-    return _live(args)
+    from ..sweep.engines import Interrupted
+
+    with stop_requests() as stop:
+        try:
+            return _live(args, stop)
+        except Interrupted as exc:  # while loading or building: no row to show
+            return interrupted(args, exc.signum, "compare", fields={"controllers": []})
 
 
 def _saved(args: argparse.Namespace) -> int:
@@ -92,8 +101,11 @@ def _saved(args: argparse.Namespace) -> int:
     return 0
 
 
-def _live(args: argparse.Namespace) -> int:
-    """The controllers run on the scenario of the flags."""
+def _live(args: argparse.Namespace, stop: Stop) -> int:
+    """The controllers run on the scenario of the flags; Ctrl-C or SIGTERM (noted on
+    ``stop``) ends the running one, keeping its steps, and skips the others: the rows so far
+    are printed (nothing is written), exit 130 or 143.
+    """
     from ..analysis import metrics
     from ..analysis.tables import compare_table, controller_gains, scenario_words, sums_heading
     from ..io.files import check_writable, write_text
@@ -119,11 +131,14 @@ def _live(args: argparse.Namespace) -> int:
         setup = build(s)
         fault: dict[str, Any] | None = None
         try:
-            with progress:
-                res, state = simulate_setup(setup, progress=progress.task(name)), "ok"
+            with progress, stop.asking():
+                res = simulate_setup(setup, progress=progress.task(name), stop=stop)
+                state = "ok"
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
             fault = failure(exc)
+        except SimulationInterrupted as exc:
+            res, state = exc.result, f"interrupted at t = {exc.result.duration:.3f} s"
         steps = res.steps if res is not None else 0
         if res is not None:
             results[name] = res
@@ -137,6 +152,18 @@ def _live(args: argparse.Namespace) -> int:
                      "bandwidth": setup.controller.bandwidth,
                      "gains": controller_gains(setup.controller), "metrics": m,
                      **({"failure": fault} if fault else {})})
+        if stop.signum is not None:
+            break
+    if stop.signum is not None:  # the rows so far; the controllers not run are named
+        left = names[len(rows):]
+        detail = f" during {rows[-1]['controller']}" + (f"; not run: {', '.join(left)}"
+                                                         if left else "")
+        if not args.json:
+            units = JointUnits.of_model(setup.robot.model)
+            print(compare_table(f"robot {s.robot} (interrupted); " + sums_heading(units), rows,
+                                metrics.settle_window(s.duration, args.settle), units))
+        return interrupted(args, stop.signum, "compare", detail, fields={
+            "robot": s.robot, "plant": s.plant, "controllers": rows, "not_run": left})
     if args.json:
         print(json_text({"status": "diverged" if status else "ok", "robot": s.robot,
                          "plant": s.plant, "warnings": list(args.urdf_warnings),

@@ -11,7 +11,9 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn, TypeVar
@@ -24,7 +26,7 @@ from ..plants.limits_check import POSITION_LIMITS
 from ..plants.sensors import VELOCITIES
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..simulation import SimulationResult
-from ..validation import check_name, did_you_mean
+from ..validation import check_name, did_you_mean, strict_keywords
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
 from .flag_types import number_type
@@ -358,6 +360,21 @@ def failure(exc: BaseException) -> dict[str, Any]:
     return {"error": type(exc).__name__, "message": str(exc)}
 
 
+def interrupted(args: argparse.Namespace, signum: int, what: str, detail: str = "",
+                fields: dict[str, Any] | None = None) -> int:
+    """A command stopped by ``signum``: one ``ftnn: <what> interrupted by SIG...<detail>`` line
+    on stderr, with ``--json`` one object ``{"status": "interrupted", "signal": ..., **fields}``
+    on stdout (``fields``: what the command had done); returns the exit status 128 + signum
+    (130 for Ctrl-C, 143 for SIGTERM).
+    """
+    name = signal.Signals(signum).name
+    if getattr(args, "json", False):
+        print(json_text({"status": "interrupted", "signal": name, **(fields or {}),
+                         "warnings": list(getattr(args, "urdf_warnings", []))}))
+    print(f"ftnn: {what} interrupted by {name}{detail}", file=sys.stderr)
+    return 128 + signum
+
+
 def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
                  settle: float) -> None:
     """``--out DIR`` of run and compare: the per-joint tables and figures (titled with the robot,
@@ -408,6 +425,68 @@ def warnings_to_stderr() -> Iterator[list[str]]:
         yield shown
 
 
+@strict_keywords
+class Stop:
+    """The first SIGINT (Ctrl-C) or SIGTERM a command got (:func:`stop_requests`): ``signum``
+    (None: none came). Called, it says whether one came: the ``stop`` of
+    :func:`ftnn.simulate`, which then ends the run keeping its steps.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.soft = False  # inside asking(): the signal only asks the run to stop
+
+    def __call__(self) -> bool:
+        """Whether a signal came."""
+        return self.signum is not None
+
+    @contextlib.contextmanager
+    def asking(self) -> Iterator[None]:
+        """In this block a signal is only noted (the run asks :meth:`__call__` and stops, keeping
+        its steps); outside it, it raises :class:`~ftnn.sweep.engines.Interrupted` at once.
+        """
+        self.soft = True
+        try:
+            yield
+        finally:
+            self.soft = False
+
+    def name(self) -> str:
+        """The signal's name (``SIGINT``, ``SIGTERM``)."""
+        return signal.Signals(self.signum).name if self.signum is not None else ""
+
+
+@contextlib.contextmanager
+def stop_requests() -> Iterator[Stop]:
+    """SIGINT and SIGTERM during a command (``run``, ``compare``), in the main thread: the first
+    is noted on the :class:`Stop` yielded, and raises :class:`~ftnn.sweep.engines.Interrupted`
+    unless a run is asking (:meth:`Stop.asking`); any further one is ignored until the block
+    ends, so that saving what was computed is not interrupted. The handlers are restored after.
+    """
+    from ..sweep.engines import Interrupted
+
+    stop = Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def handle(signum: int, frame: Any) -> None:
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        stop.signum = signum
+        if not stop.soft:
+            raise Interrupted(signum)
+
+    for s in previous:
+        signal.signal(s, handle)
+    try:
+        yield stop
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 #: Longest error line printed [characters]; the rest is cut, saying how long it was (a message
 #: quoting a file's content stays readable, whatever the file holds).
 MAX_ERROR_LINE = 2000
@@ -439,6 +518,12 @@ def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[
         if json_output():
             print(json_text({"status": "error", "failure": failure(exc)}))
         return 2
+    except KeyboardInterrupt as exc:  # Ctrl-C where a command does not handle it itself
+        if traceback:
+            raise
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"ftnn: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
     except BrokenPipeError:
         # Not an error of ours. Point stdout at devnull so that the interpreter's final flush
         # does not raise a second time.

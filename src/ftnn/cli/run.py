@@ -7,14 +7,17 @@ import sys
 from typing import Any
 
 from ..controllers import CONTROLLERS
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
 from ..scenario.record import Scenario
 from .parsing import (
+    Stop,
     bars,
     failure,
+    interrupted,
     json_text,
     scenario,
     scenario_flags,
+    stop_requests,
     view_flags,
     view_options,
     write_network_plot,
@@ -46,7 +49,21 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the scenario; print the table (or JSON); exit 3 if it diverged."""
+    """Run the scenario; print the table (or JSON); exit 3 if it diverged. Ctrl-C or SIGTERM
+    ends the run keeping its steps (saved with ``--save``, status ``interrupted``): exit 130 or
+    143.
+    """
+    from ..sweep.engines import Interrupted
+
+    with stop_requests() as stop:
+        try:
+            return _run(args, stop)
+        except Interrupted as exc:  # before the run (loading) or after it: nothing to keep
+            return interrupted(args, exc.signum, "run", fields={"steps": 0, "saved": None})
+
+
+def _run(args: argparse.Namespace, stop: Stop) -> int:
+    """:func:`command`, with the signals noted on ``stop``."""
     from ..analysis import metrics
     from ..analysis.tables import (
         controller_gains,
@@ -78,12 +95,25 @@ def command(args: argparse.Namespace) -> int:
     diverged: SimulationDiverged | None = None
     progress = bars(args)
     try:
-        with progress:
-            result = simulate_setup(setup, progress=progress.task(s.controller))
+        with progress, stop.asking():
+            result = simulate_setup(setup, progress=progress.task(s.controller), stop=stop)
     except SimulationDiverged as exc:
         result, diverged = exc.result, exc
         print(f"ftnn: {exc}", file=sys.stderr)
         status = 3
+    except SimulationInterrupted as exc:
+        result = exc.result
+    if stop.signum is not None:  # the steps computed are kept, nothing else is made
+        saved = str(result.save(args.save)) if args.save and result is not None else None
+        if saved:
+            print(f"ftnn: wrote {saved} (status {result.status})", file=sys.stderr)
+        reached = "" if result is None else (f" at t = {result.duration:g} s of {s.duration:g} s"
+                                             f" ({result.steps} control steps)")
+        return interrupted(args, stop.signum, "run", reached, fields={
+            "robot": setup.robot.name, "controller": s.controller,
+            "joints": list(setup.robot.joint_names),
+            "steps": 0 if result is None else result.steps,
+            "duration": 0.0 if result is None else result.duration, "saved": saved})
     if args.save and result is not None:
         print(f"ftnn: wrote {result.save(args.save)}", file=sys.stderr)
     if (args.html or args.meshcat) and result is not None and result.steps >= 1:

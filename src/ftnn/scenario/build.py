@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
 from ..model.friction import Friction
 from ..model.uncertainty import perturb
 from ..model.units import coordinate_units
@@ -209,12 +209,13 @@ def saved_urdfs(setup: Setup) -> dict[str, Any]:
     return out
 
 
-def simulate_setup(setup: Setup,
-                   progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+def simulate_setup(setup: Setup, progress: Callable[[int, int], None] | None = None,
+                   stop: Callable[[], bool] | None = None) -> SimulationResult:
     """Simulate an already built :class:`Setup`; the result carries its :func:`provenance`.
 
-    ``progress`` is passed to :func:`ftnn.simulation.simulate`. A diverged run's partial result
-    (``SimulationDiverged.result``) carries it too.
+    ``progress`` and ``stop`` are passed to :func:`ftnn.simulation.simulate`. A diverged or
+    interrupted run's partial result (``SimulationDiverged.result``,
+    ``SimulationInterrupted.result``) carries it too.
     """
     s = setup.scenario
     origin = provenance(setup)
@@ -222,9 +223,9 @@ def simulate_setup(setup: Setup,
         result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
                           control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
                           v0=setup.v0, robot_name=setup.robot.name, sensors=s.sensor_model(),
-                          progress=progress, beyond_limits=s.beyond_limits)  # effort limits:
-                          # the plant model's URDF ones
-    except SimulationDiverged as exc:
+                          progress=progress, beyond_limits=s.beyond_limits,
+                          stop=stop)  # effort limits: the plant model's URDF ones
+    except (SimulationDiverged, SimulationInterrupted) as exc:
         if exc.result is not None:
             exc.result = replace(exc.result, provenance=origin)
         raise

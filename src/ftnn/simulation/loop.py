@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time as _time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from types import MappingProxyType
 from typing import Any, Protocol
@@ -24,7 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..controllers import Controller
-from ..errors import LogTooLargeError, ParameterError, SimulationDiverged
+from ..errors import LogTooLargeError, ParameterError, SimulationDiverged, SimulationInterrupted
 from ..io.files import available_memory
 from ..kernels.checks import within
 from ..model.joint_space import JointSpace
@@ -109,6 +109,7 @@ def simulate(
     effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
     beyond_limits: bool = False,
+    stop: Callable[[], bool] | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -139,6 +140,8 @@ def simulate(
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
         beyond_limits: Run a reference that leaves the joint limits anyway, with a
             :class:`ftnn.errors.BeyondLimitsWarning` (default: refused, below).
+        stop: Asked every :data:`PROGRESS_EVERY` control steps (e.g. whether Ctrl-C came:
+            ``ftnn run``); True ends the run there, raising :class:`SimulationInterrupted`.
 
     A plant whose ``position_limits`` is ``"warn"`` (the default) gets one
     :class:`ftnn.errors.PositionLimitWarning` listing the joints that passed a position limit.
@@ -151,6 +154,8 @@ def simulate(
             result (whose ``status`` is ``"diverged"``).
         LogTooLargeError: the log of the run would not fit in the available memory (checked
             before the run starts).
+        SimulationInterrupted: ``stop()`` returned True; carries the partial result (status
+            ``"interrupted"``, the samples computed), which saves and loads as any result.
 
     """
     space = plant.joint_space
@@ -174,7 +179,8 @@ def simulate(
     compute = controller.compute if sensing is None else partial(sensing.compute, controller)
     log = closed_loop(plant, compute, reference, n, control_dt, substeps, h, q, v, limits, space,
                       plant.joint_names, ARRAYS[1:], diagnostics=controller.diagnostics,
-                      progress=progress, who=getattr(controller, "name", "the controller"))
+                      progress=progress, who=getattr(controller, "name", "the controller"),
+                      stop=stop)
     rec, diags, recorded = log.arrays, log.diagnostics, log.recorded[0]
     rec["t"] = log.t
     # q̈, friction and τd of every sample, from the log (one batched ABA, Plant.accelerations)
@@ -191,6 +197,11 @@ def simulate(
     result = _freeze(rec, diags, recorded, plant, controller, control_dt, h,
                      model_name(plant) if robot_name is None else robot_name, log.wall, fault,
                      effort_limit, sensors)
+    if log.stopped:
+        result = replace(result, status="interrupted",
+                         message=f"interrupted at t = {result.duration:.4f} s")
+        raise SimulationInterrupted(f"{result.controller} {result.message} ({result.steps} "
+                                    "control steps kept: exception.result)", result=result)
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller,
                     effort_units(getattr(plant, "model", None), nv), result.joint_names)
@@ -309,6 +320,7 @@ class LoopLog:
     recorded: list[int]
     faults: dict[int, Divergence]
     wall: float
+    stopped: bool = False  # ended by ``stop()``: the samples before are kept
 
 
 def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray, TrajectoryPoint],
@@ -318,7 +330,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
                 names: Sequence[str], record: Sequence[str], *,
                 diagnostics: Callable[[], dict[str, Any]] | None = None,
                 progress: Callable[[int, int], None] | None = None,
-                who: str = "the controller") -> LoopLog:
+                who: str = "the controller", stop: Callable[[], bool] | None = None) -> LoopLog:
     """The closed loop of one run (q (nq,), v (nv,)) or of B runs in lockstep (q (B, nq),
     v (B, nv)), ``n`` samples.
 
@@ -330,7 +342,8 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     ``diagnostics()`` is logged after each ``compute``. A run whose τ, v or q is not finite or
     leaves ``limits`` is a fault: a single run stops there; in a batch it is held at its last
     good state and ignored, and the loop ends when no run is left. ``who`` names the source of
-    τ in messages.
+    τ in messages. ``stop()``, asked every :data:`PROGRESS_EVERY` control steps, ends the loop
+    when it returns True (the samples logged so far are kept; the log says ``stopped``).
     """
     single = q.ndim == 1
     batch, lead = (1, ()) if single else (q.shape[0], (q.shape[0],))
@@ -351,6 +364,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     v_shape = v.shape
     last = n  # samples logged
     held: np.ndarray | None = None  # (B, 1): the runs still alive, once one has diverged
+    stopped = False
     start = _time.perf_counter()
     for k in range(n):
         t = k * control_dt
@@ -380,6 +394,9 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
                 logged[k] = val
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k, n - 1)
+        if stop is not None and k % PROGRESS_EVERY == 0 and k < n - 1 and stop():
+            last, stopped = k + 1, True  # sample k is complete
+            break
         if k == n - 1:  # final sample: nothing more to apply
             break
         for s in range(substeps):
@@ -405,7 +422,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         qs, qds = arrays["q"].reshape(-1, nq), arrays["q_ref"].reshape(-1, nq)
         arrays["error"] = space.difference(qds, qs).reshape(n, *lead, nv)
     return LoopLog(np.arange(n) * control_dt, {k: a for k, a in arrays.items() if k in record},
-                   diags, recorded, faults, wall)
+                   diags, recorded, faults, wall, stopped)
 
 
 #: Arrays :func:`closed_loop` takes from the others after the loop (never logged in it).

@@ -22,7 +22,7 @@ from ..plants.effort import excess
 from ..validation import strict_keywords
 
 #: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
-Status = Literal["ok", "diverged"]
+Status = Literal["ok", "diverged", "interrupted"]
 
 #: Names of the result arrays saved by :meth:`SimulationResult.save`.
 ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", "tau",
@@ -101,12 +101,13 @@ class SimulationResult(_Samples):
     instant, before any delay (:mod:`ftnn.plants.sensors`; with exact sensing, ``q`` and ``v`` themselves).
     ``effort_limit`` (nv,) [N·m]: the limits the commanded torque was checked against (None: not
     checked); ``sensors`` describes the measurement model. ``diagnostics`` maps names to arrays
-    with the same first axis. ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` says why
+    with the same first axis. ``status`` is ``"ok"``, ``"diverged"`` (then ``message`` says why
     and ``divergence`` where: the :class:`Divergence`, None in files written before
-    it was saved). ``provenance`` (JSON values) says which plant ran (``plant``, its registry
-    name, set by :func:`simulate`) and how to rebuild the run's robot and scene (robot source,
-    locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown (a file saved
-    before either).
+    it was saved) or ``"interrupted"`` (Ctrl-C or SIGTERM: the samples computed before it,
+    :class:`ftnn.errors.SimulationInterrupted`). ``provenance`` (JSON values) says which
+    plant ran (``plant``, its registry name, set by :func:`simulate`) and how to rebuild the
+    run's robot and scene (robot source, locks, scenario, set by
+    :func:`ftnn.scenario.simulate_setup`); empty if unknown (a file saved before either).
     """
 
     robot: str
