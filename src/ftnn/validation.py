@@ -51,6 +51,10 @@ def numeric(name: str, value: Any, what: str = "numbers") -> np.ndarray:
                              "number)")
     if raw.dtype.kind not in "iuf":  # texts ("5"), None, ragged or nested lists
         raise ParameterError(f"{name} must be {what}, got {shown(value)}")
+    if not isinstance(value, np.ndarray) and raw.ndim and any(
+            isinstance(x, (bool, np.bool_)) for x in np.asarray(value, dtype=object).ravel()):
+        raise ParameterError(f"{name} must be {what}, got {shown(value)} (true/false is not a "
+                             "number)")  # [1.0, True] would read as [1.0, 1.0]
     return raw.astype(float)
 
 

@@ -720,13 +720,15 @@ MAX_DEPTH = 2000
 
 
 def _stack_bytes() -> int:
-    """The stack of this thread [bytes]: ``threading.stack_size()`` where set, else the
-    ``RLIMIT_STACK`` soft limit (what the main thread and glibc's threads get), else 8 MiB.
+    """The stack of this thread [bytes]: outside the main thread the size threads are made
+    with (``threading.stack_size``) where one is set, else the ``RLIMIT_STACK`` soft limit
+    (what the main thread and glibc's threads get), else 8 MiB.
     """
     import threading
 
     fallback = 8 * 2**20
-    size = threading.stack_size()
+    size = threading.stack_size()  # it also sets the size to 0: put it back
+    threading.stack_size(size)
     if size and threading.current_thread() is not threading.main_thread():
         return size
     try:

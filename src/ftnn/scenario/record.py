@@ -35,6 +35,7 @@ from ..validation import (
     control_steps,
     did_you_mean,
     integer,
+    numeric,
     positive,
     real,
     strict_keywords,
@@ -323,8 +324,7 @@ def _at(scenario: Scenario, key: str) -> Any:
 def _numbers(value: Any) -> bool:
     """Whether ``value`` is a finite real number or a non-empty 1-D sequence of them (no bools)."""
     try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError):
+        arr = numeric("value", value)  # [1.0, true] is not two numbers
+    except ParameterError:
         return False
-    return (arr.dtype.kind in "iuf" and arr.ndim <= 1 and arr.size > 0
-            and bool(np.all(np.isfinite(arr))))
+    return arr.ndim <= 1 and arr.size > 0 and bool(np.all(np.isfinite(arr)))
