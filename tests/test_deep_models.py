@@ -104,6 +104,45 @@ def test_a_wide_tree_is_not_deep(tmp_path):
     assert len(inspect_urdf(path).moving_joints) == 2
 
 
+def test_fuzz_random_trees_are_refused_exactly_when_too_deep(tmp_path):
+    """Seeded random trees (each link hung on a random earlier one, some long runs of chain),
+    fixed and moving joints mixed: refused, naming their depth, exactly when the depth counted
+    here is over the limit; never anything else.
+    """
+    rng = random.Random(int(os.environ.get("FTNN_FUZZ_SEED", "29")))
+    limit = depth_limit()
+    verdicts = set()
+    for case in range(8):
+        n = rng.randint(limit // 2, 2 * limit)
+        chained = rng.choice([0.0, 0.5, 0.99, 0.999, 1.0])  # the chance a link hangs on the last
+        parent, depth = [0], [0]
+        lines = ['<robot name="tree">', '<link name="l0"/>']
+        for k in range(1, n + 1):
+            up = k - 1 if rng.random() < chained else rng.randrange(k)
+            parent.append(up)
+            depth.append(depth[up] + 1)
+            moving = rng.random() < 0.3
+            motion = ('type="revolute"><axis xyz="0 1 0"/><limit lower="-1" upper="1" '
+                      'effort="10" velocity="2"/>' if moving else 'type="fixed">')
+            lines += [f'<joint name="j{k}" {motion}<parent link="l{up}"/><child link="l{k}"/>'
+                      '</joint>', f'<link name="l{k}">{INERTIAL}</link>']
+        lines += ['<joint name="last" type="revolute"><parent link="l0"/><child link="end"/>'
+                  '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="2"/>'
+                  f'</joint><link name="end">{INERTIAL}</link>', "</robot>"]
+        path = tmp_path / f"tree{case}.urdf"
+        path.write_text("\n".join(lines))
+        deepest = max(depth)
+        try:
+            inspect_urdf(path)
+            verdicts.add("loaded")
+            assert deepest <= limit, (case, deepest)
+        except UrdfError as exc:
+            verdicts.add("refused")
+            assert deepest > limit, (case, deepest, str(exc))
+            assert f"the kinematic tree is {deepest:,} joints deep" in str(exc)
+    assert verdicts == {"loaded", "refused"}  # the seed draws both
+
+
 def test_the_limit_itself_builds_on_the_main_thread_and_on_a_small_stack(tmp_path):
     """The margin: a chain at the limit is built by Pinocchio without crashing, in a fresh
     process, on the main thread and on a thread with a 1 MiB stack (limit 227; the builder

@@ -326,7 +326,8 @@ def _same_text(path: Path, data: bytes) -> None:
                         "single spaces")
 
 
-#: Largest URDF file read [bytes]: 20,000 links take some 5 MiB (and 7 s in Pinocchio's builder).
+#: Largest URDF file read [bytes]: a file of 20,000 links takes about 0.6 MiB (and Pinocchio 7.4 s to
+#: build).
 MAX_URDF_BYTES = 64 * 2**20
 
 
@@ -703,14 +704,14 @@ def _check_tree(links: list[str], joints: list[JointInfo], defects: list[str]) -
             f"the kinematic tree is {deepest:,} joints deep (root '{roots[0]}' to link "
             f"'{max(depth, key=depth.__getitem__)}'), more than the {limit:,} allowed: the URDF "
             f"parser recurses once per level and, on this thread's {stack / 2**20:g} MiB stack, "
-            f"crashes the process at about {stack // STACK_PER_LEVEL:,} (docs/urdf.md)"
+            f"crashes the process at about {stack // STACK_PER_LEVEL:,} (docs/inputs.md)"
         )
 
 
 #: Stack one level of the kinematic tree takes in the URDF builder, which recurses down the tree
 #: (urdfdom, then Pinocchio) [bytes]: measured 2.2 KiB, a chain of 3,761 joints building and
 #: one of 3,774 crashing (SIGSEGV) on an 8 MiB stack, 800/1,000 on 2 MiB and 400/500 on 1 MiB,
-#: fixed or moving joints alike (tools/measure_urdf_depth.py).
+#: fixed or moving joints alike (tools/measure_urdf_depth.py, docs/inputs.md).
 STACK_PER_LEVEL = 2300
 
 #: Deepest kinematic tree loaded whatever the stack [joints from the root] (real arms are under
