@@ -68,7 +68,7 @@ CLI_CASES = {
     "blend 1e308": (["run", *SHORT, "--blend", "1e308"],
                     "blend (1e+308 s) must be at most the duration (0.05 s)"),
     "sweep seeds 23 digits": (["sweep", *SHORT, "--seeds", TWENTY_THREE],
-                              f"argument --seeds: must be an integer from 1 to 1,000,000, got "
+                              f"argument --seeds: must be an integer from 1 to 1,000,000,000, got "
                               f"{TWENTY_THREE}"),
     "sweep workers 23 digits": (["sweep", *SHORT, "--workers", TWENTY_THREE],
                                 "argument --workers: must be an integer from 1 to 1,024"),

@@ -26,7 +26,7 @@ DEFAULT_CONTROLLERS = "nnftc,fidc"
 DEFAULT_MAX_HOURS = 72.0
 
 #: Bounds of the count flags: ``--seeds`` and ``--max-batch`` (runs), ``--workers`` (processes).
-MAX_SEEDS = 10**6
+MAX_SEEDS = 10**9  # a sweep this large is refused by its size, with the size (SweepTooLargeError)
 MAX_WORKERS = 1024
 
 
