@@ -89,13 +89,14 @@ def test_refusals_each_give_one_line(panda: ftnn.Robot, ur5: ftnn.Robot) -> None
     with pytest.raises(TaskSpaceError) as exc:  # 3 m away: out of reach
         task_reference("pose", panda.model, panda.home(), 1.0, position=[3.0, 0.0, 0.5])
     _one_line(exc, "out of reach", "panda_hand_tcp", "t = ", " m beyond its reach")
-    with pytest.raises(TaskSpaceError) as exc:  # the stretched-out UR5
-        task_reference("circle", ur5.model, ur5.home(), 1.0, radius=0.05)
-    _one_line(exc, "singularity", "tool0", "t = 0.000 s")
+    with pytest.raises(TaskSpaceError) as exc:  # the stretched-out UR5, as a given start
+        task_reference("circle", ur5.model, ur5.home(), 1.0, radius=0.05, start=ur5.home())
+    _one_line(exc, "singularity", "tool0", "start=[")
     with pytest.raises(TaskSpaceError) as exc:  # a fast circle: beyond a velocity limit
         task_reference("circle", panda.model, panda.home(), 0.5, radius=0.1, period=0.3,
                        ramp=0.0, step=1e-2)
-    _one_line(exc, "beyond its velocity limit", "joint 'panda_joint")
+    _one_line(exc, "within the joint limits", "its velocity limit 2.",
+              "joint 'panda_joint", "t = ", "--beyond-limits")
 
 
 def test_a_path_beyond_a_joint_limit_is_refused_naming_the_joint(panda: ftnn.Robot) -> None:
@@ -104,7 +105,7 @@ def test_a_path_beyond_a_joint_limit_is_refused_naming_the_joint(panda: ftnn.Rob
     model.upperPositionLimit[:] = panda.home() + 0.01
     with pytest.raises(TaskSpaceError) as exc:
         task_reference("circle", model, panda.home(), 1.0, panda.joint_names, radius=0.05)
-    _one_line(exc, "beyond its limits", "joint 'panda_joint", "t = ")
+    _one_line(exc, "within the joint limits", "position limits [", "joint 'panda_joint", "t = ")
 
 
 def test_task_run_starts_on_its_path_and_reports_task_errors() -> None:

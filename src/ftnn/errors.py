@@ -186,6 +186,13 @@ class BeyondLimitsWarning(FtnnWarning):
     """
 
 
+class TaskStartWarning(FtnnWarning):
+    """A task reference started from a nearby posture instead of the robot's home, where the
+    home is singular for the task's frame: the line gives the posture used, as the exact
+    ``start = [...]`` to pass (:mod:`ftnn.references.start`).
+    """
+
+
 class PositionLimitWarning(FtnnWarning):
     """A run in which a simulated joint passed its URDF position limit on a plant that does not
     stop it (``position_limits = "warn"``): one line listing the joints, each with the amount

@@ -63,6 +63,8 @@ class BuildContext:
             is no robot (:meth:`of_joints`).
         position_limits: What the plant does at a joint's position limit (``"warn"``,
             ``"stop"`` or ``"off"``: :mod:`ftnn.plants.limits_check`).
+        beyond_limits: Whether a reference beyond the joint limits runs anyway, with a warning
+            (a task reference is then resolved without its limits where they leave no path).
 
     """
 
@@ -81,6 +83,7 @@ class BuildContext:
     home_override: np.ndarray | None = None
     joint_range_override: np.ndarray | None = None
     position_limits: str = "warn"
+    beyond_limits: bool = False
 
     @classmethod
     def of_robot(cls, robot: Robot, **fields: Any) -> BuildContext:

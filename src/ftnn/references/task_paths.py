@@ -17,7 +17,7 @@ from ..errors import ParameterError
 from ..validation import strict_keywords
 from .spline import PiecewiseQuintic, check_times, knot_derivatives
 
-__all__ = ["Circle", "Segments", "TaskPath", "TaskSample", "rpy_matrix"]
+__all__ = ["Circle", "Segments", "Sequence", "TaskPath", "TaskSample", "rpy_matrix"]
 
 
 @strict_keywords
@@ -111,13 +111,43 @@ class Segments(TaskPath):
         return TaskSample(p, v, a, R, w, dw)
 
 
+def _ramped_phase(t: np.ndarray, omega: float, ramp: float,
+                  end: float | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Phase θ, θ̇, θ̈ at ``t`` of a turn whose rate rises from 0 to ``omega`` [rad/s] over
+    ``ramp`` [s] by a quintic time scaling, stays there and, with ``end`` [s], falls back to 0
+    over the last ``ramp`` seconds (the mirror image), the phase then held.
+    """
+    if ramp <= 0:
+        t_end = np.inf if end is None else end
+        tc = np.minimum(t, t_end)
+        inside = t < t_end
+        return omega * tc, np.where(inside, omega, 0.0), np.zeros(t.shape)
+
+    def up(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x = np.clip(tt / ramp, 0.0, 1.0)
+        # θ̇ = ω s(t/ramp): θ = ω ramp ∫ s, ∫₀ˣ s = 2.5x⁴ − 3x⁵ + x⁶ (= 1/2 at x = 1)
+        theta = np.where(tt < ramp, omega * ramp * x**4 * (2.5 - 3 * x + x * x),
+                         omega * (0.5 * ramp + (tt - ramp)))
+        s, ds, _ = smoothstep(tt, 0.0, ramp)
+        return theta, omega * s, omega * ds
+
+    theta, dtheta, ddtheta = up(t)
+    if end is not None:
+        down = t > end - ramp
+        total = omega * (end - ramp)  # the phase at the end: ramp/2 + cruise + ramp/2
+        th, dth, ddth = up(np.maximum(end - t[down], 0.0))
+        theta[down], dtheta[down], ddtheta[down] = total - th, dth, -ddth
+    return theta, dtheta, ddtheta
+
+
 @strict_keywords
 @dataclass(frozen=True)
 class Circle(TaskPath):
     """A circle of ``radius`` [m] about ``center`` in the plane of unit ``normal``, starting at
     ``start`` (on the circle) at rest: the phase θ speeds up over ``ramp`` [s] by a quintic time
-    scaling of its rate, then turns at 2π/``period`` (counter-clockwise about ``normal``).
-    The rotation ``R`` is held (or free, None).
+    scaling of its rate, then turns at 2π/``period`` (counter-clockwise about ``normal``); with
+    ``turns``, it slows down over the last ``ramp`` seconds and stops after that many turns (at
+    t = turns · period + ramp), else it turns on. The rotation ``R`` is held (or free, None).
     """
 
     center: np.ndarray
@@ -126,6 +156,12 @@ class Circle(TaskPath):
     period: float
     ramp: float
     R: np.ndarray | None
+    turns: float | None = None
+
+    @property
+    def duration(self) -> float | None:
+        """When the circle stops [s] (None: it turns on)."""
+        return None if self.turns is None else self.turns * self.period + self.ramp
 
     def sample(self, times: ArrayLike) -> TaskSample:
         """The path at ``times`` (T,) [s]."""
@@ -135,16 +171,7 @@ class Circle(TaskPath):
         e1 = e1 / r
         e2 = np.cross(self.normal, e1)
         omega = 2 * np.pi / self.period
-        if self.ramp > 0:
-            x = np.clip(t / self.ramp, 0.0, 1.0)
-            during = t < self.ramp
-            # θ̇ = ω s(t/ramp): θ = ω ramp ∫ s, ∫₀ˣ s = 2.5x⁴ − 3x⁵ + x⁶ (= 1/2 at x = 1)
-            theta = np.where(during, omega * self.ramp * x**4 * (2.5 - 3 * x + x * x),
-                             omega * (0.5 * self.ramp + (t - self.ramp)))
-            s, ds, _ = smoothstep(t, 0.0, self.ramp)
-            dtheta, ddtheta = omega * s, omega * ds
-        else:
-            theta, dtheta, ddtheta = omega * t, np.full(t.shape, omega), np.zeros(t.shape)
+        theta, dtheta, ddtheta = _ramped_phase(t, omega, self.ramp, self.duration)
         c, s_ = np.cos(theta)[:, None], np.sin(theta)[:, None]
         radial = c * e1 + s_ * e2
         tangent = -s_ * e1 + c * e2
@@ -154,3 +181,44 @@ class Circle(TaskPath):
         zeros = np.zeros((t.size, 3))
         R = None if self.R is None else np.broadcast_to(self.R, (t.size, 3, 3)).copy()
         return TaskSample(p, v, a, R, zeros, zeros.copy())
+
+
+@strict_keywords
+@dataclass(frozen=True)
+class Sequence(TaskPath):
+    """Paths one after another: path k runs from ``starts[k]`` [s] (its own time 0 there), each
+    starting where and as the one before ended (at rest: every segment starts and ends at rest),
+    the last held after its end. ``durations`` (K,) [s] of the segments.
+    """
+
+    starts: np.ndarray
+    durations: np.ndarray
+    paths: tuple[TaskPath, ...]
+
+    @property
+    def duration(self) -> float:
+        """The end of the last segment [s]."""
+        return float(self.starts[-1] + self.durations[-1])
+
+    def segment_at(self, times: ArrayLike) -> np.ndarray:
+        """The index of the segment running at each of ``times`` (T,) [s]."""
+        t = np.asarray(times, dtype=float).ravel()
+        return np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.paths) - 1)
+
+    def sample(self, times: ArrayLike) -> TaskSample:
+        """The path at ``times`` (T,) [s]."""
+        t = np.asarray(times, dtype=float).ravel()
+        seg = self.segment_at(t)
+        out = [np.zeros((t.size, 3)) for _ in range(5)]
+        R: np.ndarray | None = np.empty((t.size, 3, 3))
+        for k in np.unique(seg):
+            idx = np.flatnonzero(seg == k)
+            x = self.paths[k].sample(t[idx] - self.starts[k])
+            for arr, part in zip(out, (x.p, x.v, x.a, x.w, x.dw)):
+                arr[idx] = part
+            if x.R is None or R is None:
+                R = None
+            else:
+                R[idx] = x.R
+        p, v, a, w, dw = out
+        return TaskSample(p, v, a, R, w, dw)

@@ -21,18 +21,22 @@ its inertial parameters, so the path would be the same.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..errors import ParameterError, UnknownNameError
+from ..errors import BeyondLimitsWarning, ParameterError, TaskStartWarning, UnknownNameError, user_stacklevel
 from ..robot.limits import joint_limits
 from ..validation import check_keys, check_name, did_you_mean, positive, strict_keywords
+from .ik import IKSettings, LimitsInfeasible, QPVelocity
+from .segments import SEGMENT_KEYS, segment_path, sequence_path
 from .spline import PiecewiseQuintic
-from .task_paths import Circle, Segments, TaskPath, TaskSample, _vec3, rpy_matrix
+from .start import SINGULAR_START, nearby_start, smallest_singular
+from .task_paths import TaskPath, TaskSample
 from .trajectories import Trajectory
 
 __all__ = ["TaskReference", "TaskSpaceError", "default_frame", "frame_id", "resolve", "task_reference"]
@@ -170,11 +174,15 @@ def _reach(model: pin.Model, fid: int, q: np.ndarray) -> tuple[np.ndarray, float
 def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray, horizon: float,
             *, kind: str, step: float = 1e-3, damping: float = 1e-6, tol: float = 1e-11,
             max_iterations: int = 50, singular: float = 1e-3, joint_names: tuple[str, ...] = (),
-            orientation_free: bool = False) -> TaskReference:
+            orientation_free: bool = False, ik: IKSettings | None = None,
+            beyond_limits: bool = False) -> TaskReference:
     """Resolve ``target`` for ``frame`` over [0, ``horizon``] s from ``q_start`` (nq,) (module doc).
 
     ``damping`` λ of the least squares; ``tol`` the IK residual [m, rad]; ``singular`` the
-    smallest singular value of J allowed [m or rad per rad].
+    smallest singular value of J allowed [m or rad per rad]; ``ik`` the differential IK's
+    posture and limits (:class:`ftnn.references.ik.IKSettings`; the posture is ``q_start``);
+    ``beyond_limits``: a path only the limits refuse is resolved without them, with a
+    :class:`ftnn.errors.BeyondLimitsWarning` saying what the refusal would have been.
     """
     positive("task step", step)
     positive("task horizon", horizon)
@@ -185,76 +193,165 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
                              f"orientation = 'free' (position only)")
     kin = _Kinematics(model, fid, slice(0, 3) if orientation_free else slice(0, 6))
     names = joint_names or tuple(model.names[1:])
-    lo, hi = joint_limits(model)
-    vmax = np.where(np.asarray(model.velocityLimit) > 0, np.asarray(model.velocityLimit), np.inf)
     n = int(np.ceil(horizon / step - 1e-9))
     times = np.minimum(np.arange(n + 1) * step, horizon)
     x = target.sample(times)
     xd = np.concatenate([x.v, x.w], axis=1)[:, kin.rows]
     xdd = np.concatenate([x.a, x.dw], axis=1)[:, kin.rows]
     where = f"task reference {kind!r}: frame {frame!r}"
-    origin, reach = _reach(model, fid, np.asarray(q_start, float))
-    beyond = np.linalg.norm(x.p - origin, axis=1) - reach
-    if beyond.max() > 0:
-        k, w = int(np.argmax(beyond > 0)), int(np.argmax(beyond))
-        raise TaskSpaceError(f"{where} cannot reach the target from t = {times[k]:.3f} s on (out "
-                             f"of reach): up to {beyond[w]:.3g} m beyond its reach of "
-                             f"{reach:.3g} m from the first joint, at t = {times[w]:.3f} s, "
-                             f"target {np.round(x.p[w], 4).tolist()} m")
+    _check_reach(model, fid, np.asarray(q_start, float), times, x.p, where)
+    ik = ik or IKSettings()
+    redundant = kin.rows.stop < model.nv
+    limited = Limited(where, names, beyond_limits)
+    solvers = [QPVelocity(model, fid, kin.rows, q_start, step, replace(ik, limits=lim))
+               for lim in ((ik.limits, False) if ik.limits else (False,))] if redundant else []
     q = np.array(q_start, dtype=float)
     coords = pin.difference(model, pin.neutral(model), q)
     Q = np.empty((n + 1, model.nv))
     V, A = np.empty_like(Q), np.empty_like(Q)
-    eye = damping**2 * np.eye(kin.rows.stop)
+    drift = np.empty((n + 1, kin.rows.stop))
+    jacobians = np.empty((n + 1, kin.rows.stop, model.nv))
     q_prev = q
     for k, t in enumerate(times):
-        if k:  # warm start: the previous sample advanced by its velocity and acceleration
-            h = t - times[k - 1]
-            guess = pin.integrate(model, q_prev, V[k - 1] * h + 0.5 * A[k - 1] * h * h)
-        else:
-            guess = q
-        Rd = None if x.R is None else x.R[k]
-        qk = guess
-        for _ in range(max_iterations):
-            p, R = kin.pose(qk)
-            e = _error(p, R, x.p[k], Rd)
-            if np.linalg.norm(e) < tol:
-                break
-            J = kin.jacobian(qk)
-            qk = pin.integrate(model, qk, J.T @ np.linalg.solve(J @ J.T + eye, e))
-        else:
-            p, R = kin.pose(qk)
-            e = _error(p, R, x.p[k], Rd)
-            if np.linalg.norm(e) > 1e3 * tol:
-                _check_singular(where, kin.jacobian(qk), 10 * singular, t, x.p[k])
-                raise TaskSpaceError(f"{where} cannot reach the target at t = {t:.3f} s: "
-                                     f"{np.linalg.norm(e[:3]):.3g} m away (out of reach), target "
-                                     f"{np.round(x.p[k], 4).tolist()} m")
+        guess = q if not k else pin.integrate(model, q_prev, V[k - 1] * (t - times[k - 1])
+                                              + 0.5 * A[k - 1] * (t - times[k - 1]) ** 2)
+        qk = _project(kin, guess, x.p[k], None if x.R is None else x.R[k], damping, tol,
+                      max_iterations, where, t, singular)
         J = kin.jacobian(qk)
         _check_singular(where, J, singular, t, x.p[k])
-        vk = _right_inverse(J, xd[k])
-        ak = _right_inverse(J, xdd[k] - kin.drift(qk, vk))
-        miss = max(float(np.abs(J @ vk - xd[k]).max()), 0.0)
+        if redundant:
+            vk = _qp_velocity(solvers, qk, J, xd[k], limited, t, x.p[k])
+        else:
+            vk = _right_inverse(J, xd[k])
+        miss = float(np.abs(J @ vk - xd[k]).max())
         if miss > 1e-9 * (1 + float(np.abs(xd[k]).max())):
             raise TaskSpaceError(f"{where} cannot move along the path at t = {t:.3f} s: the "
                                  f"joints miss its velocity by {miss:.3g} (m/s or rad/s); the "
                                  f"path leaves the directions the frame can move in")
+        drift[k], jacobians[k] = xdd[k] - kin.drift(qk, vk), J
+        rate = (vk - V[k - 1]) / (t - times[k - 1]) if k else np.zeros(model.nv)
+        A[k] = rate + _right_inverse(J, drift[k] - J @ rate)  # predictor: J a + J̇ v = ẍ
         if k:
             coords = coords + pin.difference(model, q_prev, qk)  # continuous through ±π
         q_prev = qk
-        Q[k], V[k], A[k] = coords, vk, ak
-        for j in np.flatnonzero((coords < lo) | (coords > hi)):
-            raise TaskSpaceError(f"{where} needs joint {names[j]!r} at {coords[j]:.4g} rad at "
-                                 f"t = {t:.3f} s, beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}]")
-        for j in np.flatnonzero(np.abs(vk) > vmax):
-            raise TaskSpaceError(f"{where} needs joint {names[j]!r} at {vk[j]:.4g} rad/s at "
-                                 f"t = {t:.3f} s, beyond its velocity limit {vmax[j]:.4g} rad/s")
+        Q[k], V[k] = coords, vk
+    A = _accelerations(times, V, jacobians, drift)
+    limited.check(model, times, Q, V)
     joint = PiecewiseQuintic(times=times, positions=Q, velocities=V, accelerations=A)
     return TaskReference(kind=kind, frame=frame, target=target, joint=joint,
                          orientation_free=orientation_free)
 
 
-# --------------------------------------------------------------------------- the four kinds
+def _check_reach(model: pin.Model, fid: int, q_start: np.ndarray, times: np.ndarray,
+                 p: np.ndarray, where: str) -> None:
+    """Refuse a target beyond the chain's reach (a bound from its link lengths), before solving."""
+    origin, reach = _reach(model, fid, q_start)
+    beyond = np.linalg.norm(p - origin, axis=1) - reach
+    if beyond.max() > 0:
+        k, w = int(np.argmax(beyond > 0)), int(np.argmax(beyond))
+        raise TaskSpaceError(f"{where} cannot reach the target from t = {times[k]:.3f} s on (out "
+                             f"of reach): up to {beyond[w]:.3g} m beyond its reach of "
+                             f"{reach:.3g} m from the first joint, at t = {times[w]:.3f} s, "
+                             f"target {np.round(p[w], 4).tolist()} m")
+
+
+def _project(kin: _Kinematics, guess: np.ndarray, pd: np.ndarray, Rd: np.ndarray | None,
+             damping: float, tol: float, max_iterations: int, where: str, t: float,
+             singular: float) -> np.ndarray:
+    """The configuration nearest ``guess`` on the target pose: damped least-squares Newton steps
+    (each in the row space of J, so the redundant joints keep the guess's) until ‖e‖ < ``tol``.
+    """
+    eye = damping**2 * np.eye(kin.rows.stop)
+    qk = guess
+    for _ in range(max_iterations):
+        p, R = kin.pose(qk)
+        e = _error(p, R, pd, Rd)
+        if np.linalg.norm(e) < tol:
+            return qk
+        J = kin.jacobian(qk)
+        qk = pin.integrate(kin.model, qk, J.T @ np.linalg.solve(J @ J.T + eye, e))
+    p, R = kin.pose(qk)
+    e = _error(p, R, pd, Rd)
+    if np.linalg.norm(e) > 1e3 * tol:
+        _check_singular(where, kin.jacobian(qk), 10 * singular, t, pd)
+        raise TaskSpaceError(f"{where} cannot reach the target at t = {t:.3f} s: "
+                             f"{np.linalg.norm(e[:3]):.3g} m away (out of reach), target "
+                             f"{np.round(pd, 4).tolist()} m")
+    return qk
+
+
+def _qp_velocity(solvers: list[QPVelocity], q: np.ndarray, J: np.ndarray, xd: np.ndarray,
+                 limited: Limited, t: float, p: np.ndarray) -> np.ndarray:
+    """The QP's joint velocity (:mod:`.ik`); where the limits leave none, the refusal (or, with
+    ``beyond_limits``, its warning and the limit-free QP's velocity).
+    """
+    try:
+        return solvers[0](q, J, xd)
+    except LimitsInfeasible as exc:
+        j = exc.joint
+        model = solvers[0].model
+        at = pin.difference(model, pin.neutral(model), q)[j]
+        lo, hi = joint_limits(model)
+        limited.refuse(f"cannot follow the path within the joint limits at t = {t:.3f} s, "
+                       f"target {np.round(p, 4).tolist()} m: it needs joint "
+                       f"{limited.names[j]!r} at {exc.value:.4g} rad/s, outside the "
+                       f"[{exc.bound[0]:.4g}, {exc.bound[1]:.4g}] rad/s its velocity limit "
+                       f"{model.velocityLimit[j]:.4g} rad/s and its position limits "
+                       f"[{lo[j]:.4g}, {hi[j]:.4g}] allow at {at:.4g} rad")
+        return solvers[-1](q, J, xd)
+
+
+def _accelerations(times: np.ndarray, V: np.ndarray, jacobians: np.ndarray,
+                   drift: np.ndarray) -> np.ndarray:
+    """q̈ at each sample: the rate of change of q̇ (central differences, one-sided at the ends),
+    corrected in the row space of J so that J q̈ + J̇ q̇ = ẍ holds exactly. Where J has no null
+    space this is J⁺ (ẍ − J̇ q̇), the only solution; where it has one, the null-space part of q̈
+    is the derivative of the null-space part of q̇ (the posture's and the limits' motion).
+    """
+    rate = np.gradient(V, times, axis=0) if times.size > 2 else np.zeros_like(V)
+    out = np.empty_like(V)
+    for k in range(times.size):
+        J = jacobians[k]
+        out[k] = rate[k] + _right_inverse(J, drift[k] - J @ rate[k])
+    return out
+
+
+class Limited:
+    """The joint-limit checks of one resolution: refuse, or with ``beyond_limits`` warn once."""
+
+    def __init__(self, where: str, names: tuple[str, ...], beyond_limits: bool) -> None:
+        self.where, self.names, self.beyond, self.warned = where, names, beyond_limits, False
+
+    def refuse(self, why: str) -> None:
+        """Raise :class:`TaskSpaceError` "``where`` ``why``", or warn it (once) with beyond_limits."""
+        line = f"{self.where} {why}"
+        if not self.beyond:
+            raise TaskSpaceError(f"{line} (pass --beyond-limits / beyond_limits=True to run it "
+                                 f"anyway)")
+        if not self.warned:
+            self.warned = True
+            warnings.warn(f"{line} (run anyway: beyond_limits)", BeyondLimitsWarning,
+                          stacklevel=user_stacklevel())
+
+    def check(self, model: pin.Model, times: np.ndarray, Q: np.ndarray, V: np.ndarray) -> None:
+        """Every sample within the position limits and the velocity limits (the first breach)."""
+        lo, hi = joint_limits(model)
+        vmax = np.where(np.asarray(model.velocityLimit) > 0, np.asarray(model.velocityLimit),
+                        np.inf)
+        tol = 1e-9
+        out = (Q < lo - tol) | (Q > hi + tol)
+        if out.any():
+            k, j = np.argwhere(out)[0]
+            self.refuse(f"needs joint {self.names[j]!r} at {Q[k, j]:.4g} rad at t = "
+                        f"{times[k]:.3f} s, beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}]")
+        fast = np.abs(V) > vmax * (1 + tol)
+        if fast.any():
+            k, j = np.argwhere(fast)[0]
+            self.refuse(f"needs joint {self.names[j]!r} at {V[k, j]:.4g} rad/s at t = "
+                        f"{times[k]:.3f} s, beyond its velocity limit {vmax[j]:.4g} rad/s")
+
+
+# --------------------------------------------------------------------------- the task types
 
 
 def _orientation(value: str) -> bool:
@@ -263,85 +360,26 @@ def _orientation(value: str) -> bool:
     return value == "free"
 
 
-def _path(kind: str, p0: np.ndarray, R0: np.ndarray, free: bool, keys: dict[str, Any]) -> TaskPath:
-    """The target path of ``kind`` from the frame's initial pose (p0, R0)."""
-    held = None if free else R0
-    if kind in ("pose", "line"):
-        if kind == "pose":
-            goal = _vec3("pose position", keys.pop("position"))
-            rpy = keys.pop("rpy", None)
-            R1 = held if rpy is None else rpy_matrix("pose rpy", rpy)
-            if rpy is not None and free:
-                raise ParameterError("pose: rpy given with orientation = 'free'")
-        else:
-            goal, R1 = _vec3("line end", keys.pop("end")), held
-        duration = positive(f"{kind} duration", float(keys.pop("duration", 2.0)))
-        rot = None if R1 is None else np.stack([R0, R1])
-        return Segments(times=np.array([0.0, duration]), positions=np.stack([p0, goal]),
-                        rotations=rot)
-    if kind == "poses":
-        times = np.asarray(keys.pop("times"), float).ravel()
-        pos = np.asarray(keys.pop("positions"), float)
-        if pos.ndim != 2 or pos.shape != (times.size, 3):
-            raise ParameterError(f"poses positions must be one [x, y, z] per time ({times.size}), "
-                                 f"got shape {pos.shape}")
-        rpy = keys.pop("rpy", None)
-        rots = None if free else np.broadcast_to(R0, (times.size, 3, 3))
-        if rpy is not None:
-            r = np.asarray(rpy, float)
-            if r.shape != (times.size, 3):
-                raise ParameterError(f"poses rpy must be one [roll, pitch, yaw] per time "
-                                     f"({times.size}), got shape {r.shape}")
-            rots = np.stack([rpy_matrix("poses rpy", x) for x in r])
-        if times.size and times[0] > 0:  # start where the frame is
-            times = np.r_[0.0, times]
-            pos = np.vstack([p0, pos])
-            rots = None if rots is None else np.vstack([R0[None], rots])
-        return Segments(times=times, positions=pos, rotations=rots)
-    if kind == "circle":
-        radius = positive("circle radius", float(keys.pop("radius", 0.05)))
-        period = positive("circle period", float(keys.pop("period", 4.0)))
-        ramp = float(keys.pop("ramp", 0.5))
-        if not ramp >= 0:
-            raise ParameterError(f"circle ramp must be ≥ 0 s, got {ramp}")
-        normal = _vec3("circle normal", keys.pop("normal", (0.0, 0.0, 1.0)))
-        if np.linalg.norm(normal) == 0:
-            raise ParameterError("circle normal must not be zero")
-        normal = normal / np.linalg.norm(normal)
-        center = keys.pop("center", None)
-        if center is None:  # through the initial position, centred along world x in the plane
-            axis = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
-            if np.linalg.norm(axis) < 1e-6:
-                axis = np.array([0.0, 1.0, 0.0]) - normal[1] * normal
-            c = p0 + radius * axis / np.linalg.norm(axis)
-            start = p0
-        else:  # the start: the point of the circle nearest the frame's initial position
-            c = _vec3("circle center", center)
-            d = (p0 - c) - np.dot(p0 - c, normal) * normal
-            if np.linalg.norm(d) < 1e-9:
-                d = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-            start = c + radius * d / np.linalg.norm(d)
-        return Circle(center=c, normal=normal, start=start, period=period, ramp=ramp, R=held)
-    raise ParameterError(f"unknown task reference type {kind!r}")
-
-
-#: The task-space reference types and the keys each takes beside ``frame``, ``orientation``,
-#: ``start`` (joint coordinates [rad] the frame starts from; default the robot's home) and
-#: ``step`` (the resolution's sample period [s]).
+#: The task-space reference types and the keys each takes beside :data:`COMMON_KEYS`: the segment
+#: types of :mod:`.segments` on their own, and ``sequence`` (a list of ``segments``).
 TASK_KEYS: dict[str, tuple[str, ...]] = {
-    "pose": ("position", "rpy", "duration"),
-    "line": ("end", "duration"),
-    "circle": ("radius", "period", "center", "normal", "ramp"),
-    "poses": ("times", "positions", "rpy"),
+    **{kind: keys for kind, keys in SEGMENT_KEYS.items() if kind != "hold"},
+    "sequence": ("segments",),
 }
+#: Keys of every task type: ``frame``, ``orientation``, ``start`` (joint coordinates [rad] the
+#: frame starts from; default the robot's home), ``step`` (the resolution's sample period [s]).
 COMMON_KEYS = ("frame", "orientation", "start", "step")
 
 
 def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float,
-                   joint_names: tuple[str, ...] = (), **keys: Any) -> TaskReference:
+                   joint_names: tuple[str, ...] = (), *, beyond_limits: bool = False,
+                   ik: IKSettings | None = None, **keys: Any) -> TaskReference:
     """The task reference ``kind`` for ``model`` (keys: :data:`TASK_KEYS`, :data:`COMMON_KEYS`),
     resolved over [0, ``horizon``] s. The frame starts at rest at the joint coordinates
-    ``start`` (default ``home`` (nv,) [rad]).
+    ``start`` (default ``home`` (nv,) [rad]); where that posture is singular for the frame
+    (:mod:`.start`), a default start is replaced by a nearby well-conditioned one, with a
+    :class:`ftnn.errors.TaskStartWarning` giving it, and a given ``start`` is refused with it.
+    ``beyond_limits`` and ``ik``: as :func:`resolve` takes them.
     """
     check_name("task reference type", kind, TASK_KEYS)
     check_keys(f"task reference {kind!r}", keys, (*TASK_KEYS[kind], *COMMON_KEYS))
@@ -349,21 +387,53 @@ def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float
     frame = keys.pop("frame", None) or default_frame(model)
     fid = frame_id(model, frame)
     free = _orientation(keys.pop("orientation", "hold"))
-    start = np.asarray(keys.pop("start", home), dtype=float)
+    given = keys.get("start") is not None
+    start = np.asarray(keys.pop("start", None) if given else home, dtype=float)
+    keys.pop("start", None)
     if start.shape != (model.nv,):
         raise ParameterError(f"task start must have one value per joint ({model.nv}), got "
                              f"{start.tolist()}")
+    start = _conditioned_start(model, fid, frame, kind, 3 if free else 6, start, given)
     step = float(keys.pop("step", 1e-3))
     q0 = pin.integrate(model, pin.neutral(model), start)
     data = model.createData()
     pin.framesForwardKinematics(model, data, q0)
     p0, R0 = data.oMf[fid].translation.copy(), data.oMf[fid].rotation.copy()
-    try:
-        target = _path(kind, p0, R0, free, keys)
-    except KeyError as exc:
-        raise ParameterError(f"task reference {kind!r} needs {exc.args[0]!r}") from None
+    held = None if free else R0
+    if kind == "sequence":
+        if "segments" not in keys:
+            raise ParameterError("task reference 'sequence' needs 'segments'")
+        target: TaskPath = sequence_path(keys.pop("segments"), p0, held)
+    else:
+        target = segment_path(kind, p0, held, keys)[0]
     return resolve(model, frame, target, q0, horizon, kind=kind, step=step,
-                   joint_names=joint_names, orientation_free=free)
+                   joint_names=joint_names, orientation_free=free, ik=ik,
+                   beyond_limits=beyond_limits)
+
+
+def _conditioned_start(model: pin.Model, fid: int, frame: str, kind: str, rows: int,
+                       start: np.ndarray, given: bool) -> np.ndarray:
+    """``start``, or where the frame's Jacobian is singular there, a nearby posture (module doc
+    of :mod:`.start`): used with a warning for the default start, suggested in the refusal of a
+    given one.
+    """
+    sigma = smallest_singular(model, fid, rows, start)
+    if sigma >= SINGULAR_START:
+        return start
+    better, s_new = nearby_start(model, fid, rows, start)
+    text = "start=[" + ", ".join(f"{x:g}" for x in better) + "]"
+    where = f"task reference {kind!r}: frame {frame!r}"
+    now = np.round(start, 4).tolist()
+    if given:
+        raise TaskSpaceError(f"{where} starts at a singularity at start = {now} (smallest "
+                             f"singular value of its Jacobian {sigma:.2g} < {SINGULAR_START:g}); "
+                             f"a nearby well-conditioned posture: {text} (smallest singular "
+                             f"value {s_new:.2g})")
+    warnings.warn(f"{where}: the robot's home {now} is singular for the frame (smallest singular "
+                  f"value of its Jacobian {sigma:.2g}); starting from the nearby posture {text} "
+                  f"instead (smallest singular value {s_new:.2g}); pass {text} or another start "
+                  f"to choose it", TaskStartWarning, stacklevel=user_stacklevel())
+    return better
 
 
 def target_sample(reference: TaskReference, times: ArrayLike) -> TaskSample:

@@ -1,6 +1,6 @@
 """The user reference types, registered in :data:`ftnn.references.trajectories.REFERENCES` beside the
 demonstration ones: ``waypoints``, ``file`` and the task-space ``pose``, ``line``, ``circle``,
-``poses``. Each factory takes the run's :class:`ftnn.registry.BuildContext`: the robot (joint
+``poses`` and ``sequence``. Each factory takes the run's :class:`ftnn.registry.BuildContext`: the robot (joint
 names, model), the duration (a task path is resolved over it) and the control period (the IK's
 sample period).
 
@@ -12,7 +12,7 @@ offset of a convergence study (:meth:`ftnn.scenario.Scenario.start_offset`).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -38,8 +38,14 @@ def is_task_type(kind: str) -> bool:
 
 
 def _plain(value: Any) -> Any:
-    """A frozen scenario value (tuples) as an array where numeric, else as it is."""
+    """A frozen scenario value (tuples) as an array where numeric, a table (a sequence's
+    segment) as a dict of plain values, else as it is.
+    """
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
     if isinstance(value, tuple):
+        if value and all(isinstance(v, Mapping) for v in value):
+            return [_plain(v) for v in value]
         try:
             return np.asarray(value, dtype=float)
         except (TypeError, ValueError):
@@ -68,7 +74,7 @@ def _task(kind: str) -> Callable[..., Trajectory]:
         given = {k: _plain(v) for k, v in keys.items() if v is not None}
         given.setdefault("step", ctx.control_dt)
         return task_reference(kind, robot.model, robot.home(), ctx.duration, robot.joint_names,
-                              **given)
+                              beyond_limits=ctx.beyond_limits, **given)
     make.__doc__ = f"The frame's {kind} in the world, resolved by inverse kinematics (docs/tasks.md)."
     return make
 
