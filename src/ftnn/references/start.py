@@ -20,9 +20,9 @@ __all__ = ["MAX_MOVES", "SINGULAR_START", "WELL_CONDITIONED", "nearby_start", "s
 
 #: A start whose smallest singular value of J is below this [m or rad per rad] is answered.
 SINGULAR_START = 1e-2
-#: The smallest singular value the search aims for (the Panda's home has 0.15, a UR5 with the
-#: elbow bent 0.23).
-WELL_CONDITIONED = 0.1
+#: The smallest singular value the search aims for (a UR5 with the elbow bent, [0, -1.3, 1.6,
+#: -1.87, -1.57, 0], has 0.23; the search may stop short of it where no move helps).
+WELL_CONDITIONED = 0.2
 #: At most this many joint moves.
 MAX_MOVES = 12
 STEPS = (0.2, -0.2, 0.4, -0.4)
