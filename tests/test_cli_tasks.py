@@ -126,3 +126,32 @@ def test_bad_task_references_exit_2_with_one_line(capsys: pytest.CaptureFixture[
     assert len(err) == 1, err
     for w in words:
         assert w in err[0], err[0]
+
+
+def test_inspect_prints_a_frames_pose_at_home_and_json_carries_it(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import pinocchio as pin
+
+    import ftnn
+
+    assert main(["inspect", "ur10", "--frame", "tool0"]) == 0
+    out = capsys.readouterr().out
+    robot = ftnn.load_robot("ur10")
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(robot.home()))
+    oMf = data.oMf[robot.model.getFrameId("tool0")]
+    p = ", ".join(f"{x:.4f}" for x in oMf.translation)
+    assert f"  position [m]: [{p}]" in out  # the UR10's stretched-out home: x ≈ 1.18 m
+    assert "rpy [rad]:" in out and "rotation:" in out
+    assert "singular here" in out and "start=[" in out  # the suggestion for its singular home
+    assert main(["inspect", "ur10", "--frame", "tool0", "--json"]) == 0
+    frame = json.loads(capsys.readouterr().out)["frame"]
+    assert np.allclose(frame["position"], oMf.translation, atol=1e-15)
+    assert np.allclose(frame["rotation"], oMf.rotation, atol=1e-15)
+    assert np.allclose(pin.rpy.rpyToMatrix(*frame["rpy"]), oMf.rotation, atol=1e-12)
+    assert frame["suggested_start"] is not None and frame["smallest_singular_value"] < 1e-12
+    assert main(["inspect", "panda", "--frame", "panda_hand_tcp", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frame"]["suggested_start"] is None
+    assert main(["inspect", "panda", "--frame", "panda_hnd"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did you mean 'panda_hand'" in err[0]

@@ -39,7 +39,8 @@ from .start import SINGULAR_START, nearby_start, smallest_singular
 from .task_paths import TaskPath, TaskSample
 from .trajectories import Trajectory
 
-__all__ = ["TaskReference", "TaskSpaceError", "default_frame", "frame_id", "resolve", "task_reference"]
+__all__ = ["TaskReference", "TaskSpaceError", "default_frame", "frame_id", "frame_pose", "resolve",
+           "task_reference"]
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -64,6 +65,29 @@ def frame_id(model: pin.Model, name: str) -> int:
         raise UnknownNameError(f"unknown frame {name!r}{did_you_mean(name, names)}; valid links: "
                                f"{bodies}")
     return int(model.getFrameId(name))
+
+
+def frame_pose(model: pin.Model, name: str, coords: np.ndarray) -> dict[str, Any]:
+    """Where frame ``name`` is at the joint coordinates ``coords`` (nv,) [rad or m], as JSON
+    values: ``frame``, ``start`` (coords), ``position`` [m] and ``rotation`` (3 × 3) in the world,
+    ``rpy`` [rad] (Pinocchio's convention, R = Rz(y) Ry(p) Rx(r)), ``smallest_singular_value``
+    of its Jacobian (6 rows, world-aligned), and where that is below
+    :data:`ftnn.references.start.SINGULAR_START`, ``suggested_start``: a nearby well-conditioned
+    posture (:func:`ftnn.references.start.nearby_start`), else None.
+    """
+    fid = frame_id(model, name)
+    coords = np.asarray(coords, dtype=float)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), coords))
+    oMf = data.oMf[fid]
+    rows = min(6, model.nv)
+    sigma = smallest_singular(model, fid, rows, coords)
+    suggested = nearby_start(model, fid, rows, coords)[0] if sigma < SINGULAR_START else None
+    return {"frame": name, "start": coords.tolist(), "position": oMf.translation.tolist(),
+            "rotation": oMf.rotation.tolist(),
+            "rpy": np.asarray(pin.rpy.matrixToRpy(oMf.rotation)).tolist(),
+            "smallest_singular_value": sigma,
+            "suggested_start": None if suggested is None else suggested.tolist()}
 
 
 @strict_keywords
