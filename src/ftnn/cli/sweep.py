@@ -119,12 +119,15 @@ def _count(n: int, noun: str) -> str:
 def _metric_units(base: Scenario) -> dict[str, str]:
     """Each metric column of the sweep's rows → its unit, from the robot's joint types."""
     from ..model.units import JointUnits
+    from ..references.types import is_task_type
     from ..robot import load_robot
-    from ..sweep.runs import metric_units
+    from ..scenario.record import spec_type
+    from ..sweep.runs import metric_units, task_units
 
     robot = load_robot(base.robot, lock=base.lock, lock_grippers=base.lock_grippers,
                        strict=base.strict_urdf)
-    return metric_units(JointUnits.of_model(robot.model))
+    task = task_units() if is_task_type(spec_type("reference", base.reference)) else {}
+    return {**metric_units(JointUnits.of_model(robot.model)), **task}
 
 
 def _sweep(args: argparse.Namespace) -> int:

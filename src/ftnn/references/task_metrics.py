@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from ..simulation import SimulationResult
     from .trajectories import Trajectory
 
-__all__ = ["task_of", "task_summary", "with_task_trace"]
+__all__ = ["frame_errors", "task_indices", "task_of", "task_summary", "with_task_trace"]
 
 
 def task_of(reference: Trajectory) -> TaskReference | None:
@@ -36,6 +36,26 @@ def task_of(reference: Trajectory) -> TaskReference | None:
     return None
 
 
+def frame_errors(task: TaskReference, model: pin.Model, t: np.ndarray, q: np.ndarray,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Where ``task``'s frame is at the configurations ``q`` (T, nq) at ``t`` (T,) [s], its
+    target there, the distance between them [m] and the angle of R_dᵀ R [rad] (None when the
+    orientation is free): (p (T, 3), p_d (T, 3), (T,), (T,) or None).
+    """
+    data = model.createData()
+    fid = frame_id(model, task.frame)
+    target = task.target.sample(t)
+    p = np.empty((t.size, 3))
+    angle = np.empty(t.size)
+    for k, qk in enumerate(q):
+        pin.framesForwardKinematics(model, data, qk)
+        oMf = data.oMf[fid]
+        p[k] = oMf.translation
+        if target.R is not None:
+            angle[k] = np.linalg.norm(pin.log3(target.R[k].T @ oMf.rotation))
+    return p, target.p, np.linalg.norm(p - target.p, axis=1), None if target.R is None else angle
+
+
 def with_task_trace(result: SimulationResult, reference: Trajectory,
                     model: pin.Model) -> SimulationResult:
     """``result`` with the task diagnostics (module docstring) when ``reference`` is a task path,
@@ -44,24 +64,31 @@ def with_task_trace(result: SimulationResult, reference: Trajectory,
     task = task_of(reference)
     if task is None or result.q.shape[0] == 0:
         return result
-    data = model.createData()
-    fid = frame_id(model, task.frame)
-    target = task.target.sample(result.t)
-    p = np.empty((result.t.size, 3))
-    angle = np.empty(result.t.size)
-    for k, q in enumerate(result.q):
-        pin.framesForwardKinematics(model, data, q)
-        oMf = data.oMf[fid]
-        p[k] = oMf.translation
-        if target.R is not None:
-            angle[k] = np.linalg.norm(pin.log3(target.R[k].T @ oMf.rotation))
-    extra = {"task_position": p, "task_target": target.p,
-             "task_position_error": np.linalg.norm(p - target.p, axis=1)}
-    if target.R is not None:
+    p, target, distance, angle = frame_errors(task, model, result.t, result.q)
+    extra = {"task_position": p, "task_target": target, "task_position_error": distance}
+    if angle is not None:
         extra["task_orientation_error"] = angle
     return replace(result, diagnostics=MappingProxyType({**result.diagnostics, **extra}),
                    provenance={**result.provenance, "task_frame": task.frame,
                                "task_type": task.kind})
+
+
+def task_indices(t: np.ndarray, position_error: np.ndarray, orientation_error: np.ndarray | None,
+                 settle: float) -> dict[str, float | None]:
+    """``position_error_rms``, ``position_error_max`` [m] and ``orientation_error_max`` [rad]
+    (None without an orientation error) of the samples at ``t`` (T,) [s] from ``settle`` s on.
+    """
+    if settle < 0:
+        raise ParameterError(f"settle window must be ≥ 0 s, got {settle}")
+    after = t >= t[0] + settle - 1e-12
+    if not after.any():
+        raise ParameterError(f"settle window {settle} s is longer than the run "
+                             f"({t[-1] - t[0]} s)")
+    e = position_error[after]
+    return {"position_error_rms": float(np.sqrt(np.mean(e**2))),
+            "position_error_max": float(e.max()),
+            "orientation_error_max": (None if orientation_error is None
+                                      else float(orientation_error[after].max()))}
 
 
 def task_summary(result: SimulationResult, settle: float = 1.0) -> dict[str, Any] | None:
@@ -74,13 +101,9 @@ def task_summary(result: SimulationResult, settle: float = 1.0) -> dict[str, Any
         return None
     if settle < 0:
         raise ParameterError(f"settle window must be ≥ 0 s, got {settle}")
-    after = result.t >= result.t[0] + settle - 1e-12
-    if not after.any():
+    if not (result.t >= result.t[0] + settle - 1e-12).any():
         raise ParameterError(f"settle window {settle} s is longer than the run ({result.duration} s)")
-    e = d["task_position_error"][after]
-    rot = d.get("task_orientation_error")
     return {"frame": result.provenance.get("task_frame", ""),
-            "position_error_rms": float(np.sqrt(np.mean(e**2))),
-            "position_error_max": float(e.max()),
-            "orientation_error_max": None if rot is None else float(rot[after].max()),
+            **task_indices(result.t, d["task_position_error"], d.get("task_orientation_error"),
+                           settle),
             "settle_s": settle}

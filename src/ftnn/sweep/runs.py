@@ -43,6 +43,45 @@ METRICS: dict[str, str] = {
 }
 
 
+#: The task columns of a run whose reference is a task path (docs/tasks.md): name → (unit,
+#: meaning), after the same settling window as :data:`METRICS`.
+TASK_METRICS: dict[str, tuple[str, str]] = {
+    "task_position_error_rms": ("m", "RMS distance of the frame from its target"),
+    "task_position_error_max": ("m", "largest distance of the frame from its target"),
+    "task_orientation_error_max": ("rad", "largest angle between the frame's orientation and "
+                                          "its target's (NaN when the orientation is free)"),
+}
+
+
+def task_units() -> dict[str, str]:
+    """Each task column of :data:`TASK_METRICS` → its unit (m, rad)."""
+    return {column: unit for column, (unit, _) in TASK_METRICS.items()}
+
+
+def task_values(setup: Setup, trace: Any) -> dict[str, float] | None:
+    """The :data:`TASK_METRICS` of a run of ``setup`` (None: its reference is no task path):
+    from the run's task diagnostics where it has them, else from the joint error of a batched
+    run's trace (q = q_ref + e, the frame placed by Pinocchio); NaN for a run that did not finish.
+    """
+    from ..references.task_metrics import frame_errors, task_indices, task_of
+
+    task = task_of(setup.reference)
+    if task is None:
+        return None
+    nan = dict.fromkeys(TASK_METRICS, float("nan"))
+    if trace is None or not len(trace.t):
+        return nan
+    d = getattr(trace, "diagnostics", {})
+    if "task_position_error" in d:
+        distance, angle = d["task_position_error"], d.get("task_orientation_error")
+    else:
+        coords = setup.reference.sample(trace.t)[0] + trace.error
+        q = np.stack([setup.robot.configuration(c) for c in coords])
+        _, _, distance, angle = frame_errors(task, setup.robot.model, trace.t, q)
+    found = task_indices(trace.t, distance, angle, metrics.settle_window(trace.duration))
+    return {f"task_{k}": float("nan") if v is None else v for k, v in found.items()}
+
+
 def metric_columns(units: JointUnits | None = None) -> dict[str, tuple[str, str, list[int] | None]]:
     """A row's metric columns for joints in ``units`` (default: one unit): column → (metric,
     position unit, the joints it reduces over; None: all). One column per metric where the
@@ -62,7 +101,8 @@ def metric_units(units: JointUnits | None = None) -> dict[str, str]:
 def is_metric(column: str) -> bool:
     """True for a metric column of any robot (``iae``, ``iae_prismatic``, ...)."""
     base, _, kind = column.rpartition("_")
-    return column in METRICS or (base in METRICS and kind in KIND.values())
+    return column in METRICS or column in TASK_METRICS or (base in METRICS
+                                                           and kind in KIND.values())
 
 
 def trace_metrics(trace: metrics.Trace, units: JointUnits | None = None) -> dict[str, float]:
@@ -99,15 +139,17 @@ class Clock:
 
 def row(spec: RunSpec, trace: metrics.Trace | None, mode: str, times: tuple[float, float], *,
         divergence: Divergence | None = None, message: str = "",
-        units: JointUnits | None = None) -> dict[str, Any]:
+        units: JointUnits | None = None, task: dict[str, float] | None = None) -> dict[str, Any]:
     """The table row of a run: its parameters, status, metrics per unit of ``units`` (NaN
-    unless the run went to its end: ``trace`` given without a ``divergence``), wall and CPU
-    time (for a batched run: its share of the batch's); ``message`` defaults to the
-    divergence's.
+    unless the run went to its end: ``trace`` given without a ``divergence``), for a task
+    reference the ``task`` columns (:func:`task_values`), wall and CPU time (for a batched run:
+    its share of the batch's); ``message`` defaults to the divergence's.
     """
     ok = trace is not None and divergence is None
     values = trace_metrics(trace, units) if ok and trace is not None else dict.fromkeys(
         metric_columns(units), float("nan"))
+    if task is not None:
+        values.update(task if ok else dict.fromkeys(TASK_METRICS, float("nan")))
     return {"index": spec.index, "controller": spec.label, "perturb": spec.perturb,
             "amplitude": spec.amplitude, "seed": spec.seed,
             "status": "ok" if ok else "diverged",
@@ -219,7 +261,8 @@ def run_single(spec: RunSpec, save_dir: str | None = None, said: Said | None = N
     if save_dir is not None and result is not None:
         result.save(Path(save_dir) / f"run{spec.index:05d}.npz")
     return row(spec, result, "single", clock.split(), divergence=divergence,
-               units=JointUnits.of_model(setup.robot.model))
+               units=JointUnits.of_model(setup.robot.model),
+               task=task_values(setup, result if divergence is None else None))
 
 
 @strict_keywords
@@ -297,8 +340,9 @@ def _job_rows(job: Job, said: Said) -> list[dict[str, Any]]:
                          next(reports, None) if trace.divergence is None else None)
             times = clock.split(len(job.specs))
             units = JointUnits.of_model(setups[0].robot.model)
-            return [row(s, t, "batched", times, divergence=t.divergence, units=units)
-                    for s, t in zip(job.specs, traces)]
+            return [row(s, t, "batched", times, divergence=t.divergence, units=units,
+                        task=task_values(setup, t if t.divergence is None else None))
+                    for s, setup, t in zip(job.specs, setups, traces)]
     return [{**run_single(s, job.save_dir, said), "single_because": why} for s in job.specs]
 
 
