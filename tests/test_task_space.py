@@ -143,7 +143,7 @@ def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     from pathlib import Path
 
     from ftnn.analysis.report import write_report
-    from ftnn.viz.task_path import draw_task_paths
+    from ftnn.viz.task_path import draw_task_paths, even_dots
 
     s = Scenario(robot="ur5", controller="computed-torque", duration=0.4,
                  reference={"type": "circle", "radius": 0.05, "period": 2.0, "start": UR5_START})
@@ -172,7 +172,28 @@ def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     assert draw_task_paths(Node(""), result)
     assert set(drawn) == {"/task/target", "/task/trace"}
     target = drawn["/task/target"].geometry.position  # type: ignore[attr-defined]
-    assert np.allclose(target.T, d["task_target"][::3], atol=1e-6)  # 401 samples: 150 dots
+    assert np.allclose(target.T, d["task_target"][even_dots(d["task_target"])], atol=1e-6)
+
+
+def test_the_viewer_spaces_a_sequences_dots_evenly_along_its_whole_path() -> None:
+    from ftnn.references.segments import sequence_path
+    from ftnn.viz.task_path import TARGET_DOTS, even_dots
+
+    seq = sequence_path([{"type": "line", "offset": [0.2, 0, 0], "duration": 0.5},
+                         {"type": "hold", "duration": 3.0},
+                         {"type": "circle", "radius": 0.05, "period": 1.0, "ramp": 0.2}],
+                        np.array([0.5, 0.0, 0.4]), np.eye(3))
+    t = np.linspace(0, seq.duration, 4701)
+    p = seq.sample(t).p
+    idx = even_dots(p)
+    assert idx[0] == 0 and idx[-1] == len(p) - 1 and len(idx) <= TARGET_DOTS + 1
+    gaps = np.linalg.norm(np.diff(p[idx], axis=0), axis=1)
+    length = 0.2 + 2 * np.pi * 0.05
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1).max()  # the samples' own spacing
+    assert gaps.max() <= length / (TARGET_DOTS - 1) + step + 1e-12
+    hold = (t[idx] > 0.5 + 1e-9) & (t[idx] < 3.5)
+    assert hold.sum() <= 1  # 3 s at rest: no pile of dots
+    assert ((t[idx] >= 3.5) & (t[idx] <= 4.7)).sum() > 0.5 * TARGET_DOTS  # the circle: most
 
 
 def test_a_planar_arm_draws_in_its_plane_and_is_refused_out_of_it() -> None:

@@ -12,7 +12,7 @@ import numpy as np
 if TYPE_CHECKING:
     from ..simulation import SimulationResult
 
-__all__ = ["TARGET_COLOR", "TRACE_COLOR", "draw_task_paths", "task_legend"]
+__all__ = ["TARGET_COLOR", "TRACE_COLOR", "draw_task_paths", "even_dots", "task_legend"]
 
 #: Colours (0xRRGGBB) of the target path and of the frame's trace.
 TARGET_COLOR = 0x22AA44
@@ -21,6 +21,21 @@ TRACE_COLOR = 0xFF8800
 MAX_POINTS = 2000
 #: Dots of the target path (a dotted line the trace runs through).
 TARGET_DOTS = 150
+
+
+def even_dots(path: np.ndarray, dots: int = TARGET_DOTS) -> np.ndarray:
+    """Indices of about ``dots`` samples of ``path`` (T, 3) [m] evenly spaced along its length,
+    the first and the last included: a sequence's whole path shows at one density, however fast
+    each segment goes (a hold is one dot, not a pile; a fast circle is not sparse).
+    """
+    p = np.asarray(path, dtype=float)
+    if len(p) < 2:
+        return np.arange(len(p))
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
+    if s[-1] <= 0:
+        return np.array([0])
+    marks = np.linspace(0.0, s[-1], dots)
+    return np.unique(np.r_[np.minimum(np.searchsorted(s, marks), len(p) - 1), len(p) - 1])
 
 
 def draw_task_paths(vis: Any, result: SimulationResult) -> bool:
@@ -35,8 +50,7 @@ def draw_task_paths(vis: Any, result: SimulationResult) -> bool:
     every = max(1, int(np.ceil(len(result.t) / MAX_POINTS)))
     # the target as TARGET_DOTS dots, the trace as a line over them: where the frame follows
     # well the line runs through the dots (WebGL draws every line 1 px wide)
-    dots = max(1, int(np.ceil(len(result.t) / TARGET_DOTS)))
-    target = np.asarray(d["task_target"], dtype=np.float32)[::dots].T  # (3, K)
+    target = np.asarray(d["task_target"], dtype=np.float32)[even_dots(d["task_target"])].T
     rgb = np.array([(TARGET_COLOR >> 16) & 255, (TARGET_COLOR >> 8) & 255, TARGET_COLOR & 255],
                    dtype=np.float32) / 255  # meshcat's points take their colour per vertex
     colors = np.repeat(rgb[:, None], target.shape[1], axis=1)
