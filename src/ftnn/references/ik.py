@@ -139,12 +139,11 @@ class QPVelocity:
             found = limit.compute_qp_inequalities(_AtQ(q), self.step)
             if found is None:
                 continue
-            for row, bound in zip(*found):  # each row ±e_j, bounds on Δq = h v
-                j = int(np.argmax(np.abs(row)))
-                if row[j] > 0:
-                    upper[j] = min(upper[j], bound / self.step)
-                else:
-                    lower[j] = max(lower[j], -bound / self.step)
+            G, h = found  # each row ±e_j: a bound on Δq = h v
+            j = np.argmax(np.abs(G), axis=1)
+            up = G[np.arange(len(j)), j] > 0
+            np.minimum.at(upper, j[up], h[up] / self.step)
+            np.maximum.at(lower, j[~up], -h[~up] / self.step)
         return lower, upper
 
     def solve(self, q: np.ndarray, xd: np.ndarray) -> np.ndarray:

@@ -333,11 +333,12 @@ def _accelerations(times: np.ndarray, V: np.ndarray, jacobians: np.ndarray,
     is the derivative of the null-space part of q̇ (the posture's and the limits' motion).
     """
     rate = np.gradient(V, times, axis=0) if times.size > 2 else np.zeros_like(V)
-    out = np.empty_like(V)
-    for k in range(times.size):
-        J = jacobians[k]
-        out[k] = rate[k] + _right_inverse(J, drift[k] - J @ rate[k])
-    return out
+    residual = drift - np.einsum("kij,kj->ki", jacobians, rate)
+    if jacobians.shape[1] <= jacobians.shape[2]:  # full row rank (checked): all samples at once
+        JJt = np.einsum("kij,klj->kil", jacobians, jacobians)
+        y = np.linalg.solve(JJt, residual[..., None])[..., 0]
+        return rate + np.einsum("kij,ki->kj", jacobians, y)
+    return rate + np.stack([_right_inverse(J, r) for J, r in zip(jacobians, residual)])
 
 
 class Limited:
