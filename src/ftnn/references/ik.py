@@ -33,11 +33,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError
-from ..validation import positive
+from ..validation import positive, strict_keywords
 
 __all__ = ["IKSettings", "LimitsInfeasible", "QPVelocity"]
 
 
+@strict_keywords
 @dataclass(frozen=True)
 class IKSettings:
     """The differential IK's tuning.
@@ -84,6 +85,7 @@ def _pink() -> Any:
     return pink
 
 
+@strict_keywords
 class QPVelocity:
     """The joint velocity of the module's QP at each sample of one model and frame.
 

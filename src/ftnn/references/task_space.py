@@ -226,7 +226,7 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     _check_reach(model, fid, np.asarray(q_start, float), times, x.p, where)
     ik = ik or IKSettings()
     redundant = kin.rows.stop < model.nv
-    limited = Limited(where, names, beyond_limits)
+    limited = _Limited(where, names, beyond_limits)
     solvers = [QPVelocity(model, fid, kin.rows, q_start, step, replace(ik, limits=lim))
                for lim in ((ik.limits, False) if ik.limits else (False,))] if redundant else []
     q = np.array(q_start, dtype=float)
@@ -305,7 +305,7 @@ def _project(kin: _Kinematics, guess: np.ndarray, pd: np.ndarray, Rd: np.ndarray
 
 
 def _qp_velocity(solvers: list[QPVelocity], q: np.ndarray, J: np.ndarray, xd: np.ndarray,
-                 limited: Limited, t: float, p: np.ndarray) -> np.ndarray:
+                 limited: _Limited, t: float, p: np.ndarray) -> np.ndarray:
     """The QP's joint velocity (:mod:`.ik`); where the limits leave none, the refusal (or, with
     ``beyond_limits``, its warning and the limit-free QP's velocity).
     """
@@ -341,7 +341,7 @@ def _accelerations(times: np.ndarray, V: np.ndarray, jacobians: np.ndarray,
     return rate + np.stack([_right_inverse(J, r) for J, r in zip(jacobians, residual)])
 
 
-class Limited:
+class _Limited:
     """The joint-limit checks of one resolution: refuse, or with ``beyond_limits`` warn once."""
 
     def __init__(self, where: str, names: tuple[str, ...], beyond_limits: bool) -> None:
