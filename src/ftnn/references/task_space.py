@@ -226,7 +226,7 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     _check_reach(model, fid, np.asarray(q_start, float), times, x.p, where)
     ik = ik or IKSettings()
     redundant = kin.rows.stop < model.nv
-    limited = _Limited(where, names, beyond_limits)
+    limited = _Limited(where, names, beyond_limits, model)
     solvers = [QPVelocity(model, fid, kin.rows, q_start, step, replace(ik, limits=lim))
                for lim in ((ik.limits, False) if ik.limits else (False,))] if redundant else []
     q = np.array(q_start, dtype=float)
@@ -259,8 +259,8 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
             coords = coords + pin.difference(model, q_prev, qk)  # continuous through ±π
         q_prev = qk
         Q[k], V[k] = coords, vk
+        limited.check(t, coords, vk)
     A = _accelerations(times, V, jacobians, drift)
-    limited.check(model, times, Q, V)
     joint = PiecewiseQuintic(times=times, positions=Q, velocities=V, accelerations=A)
     return TaskReference(kind=kind, frame=frame, target=target, joint=joint,
                          orientation_free=orientation_free)
@@ -344,8 +344,12 @@ def _accelerations(times: np.ndarray, V: np.ndarray, jacobians: np.ndarray,
 class _Limited:
     """The joint-limit checks of one resolution: refuse, or with ``beyond_limits`` warn once."""
 
-    def __init__(self, where: str, names: tuple[str, ...], beyond_limits: bool) -> None:
+    def __init__(self, where: str, names: tuple[str, ...], beyond_limits: bool,
+                 model: pin.Model) -> None:
         self.where, self.names, self.beyond, self.warned = where, names, beyond_limits, False
+        self.lo, self.hi = joint_limits(model)
+        limit = np.asarray(model.velocityLimit)
+        self.vmax = np.where(limit > 0, limit, np.inf)
 
     def refuse(self, why: str) -> None:
         """Raise :class:`TaskSpaceError` "``where`` ``why``", or warn it (once) with beyond_limits."""
@@ -358,22 +362,20 @@ class _Limited:
             warnings.warn(f"{line} (run anyway: beyond_limits)", BeyondLimitsWarning,
                           stacklevel=user_stacklevel())
 
-    def check(self, model: pin.Model, times: np.ndarray, Q: np.ndarray, V: np.ndarray) -> None:
-        """Every sample within the position limits and the velocity limits (the first breach)."""
-        lo, hi = joint_limits(model)
-        vmax = np.where(np.asarray(model.velocityLimit) > 0, np.asarray(model.velocityLimit),
-                        np.inf)
+    def check(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        """One sample's coordinates ``q`` and velocity ``v`` (nv,) within the position and the
+        velocity limits (to 1e-9), checked as the resolution goes: the first breach is said.
+        """
         tol = 1e-9
-        out = (Q < lo - tol) | (Q > hi + tol)
-        if out.any():
-            k, j = np.argwhere(out)[0]
-            self.refuse(f"needs joint {self.names[j]!r} at {Q[k, j]:.4g} rad at t = "
-                        f"{times[k]:.3f} s, beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}]")
-        fast = np.abs(V) > vmax * (1 + tol)
-        if fast.any():
-            k, j = np.argwhere(fast)[0]
-            self.refuse(f"needs joint {self.names[j]!r} at {V[k, j]:.4g} rad/s at t = "
-                        f"{times[k]:.3f} s, beyond its velocity limit {vmax[j]:.4g} rad/s")
+        lo, hi, vmax = self.lo, self.hi, self.vmax
+        for j in np.flatnonzero((q < lo - tol) | (q > hi + tol)):
+            self.refuse(f"needs joint {self.names[j]!r} at {q[j]:.4g} rad at t = {t:.3f} s, "
+                        f"beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}]")
+            return
+        for j in np.flatnonzero(np.abs(v) > vmax * (1 + tol)):
+            self.refuse(f"needs joint {self.names[j]!r} at {v[j]:.4g} rad/s at t = {t:.3f} s, "
+                        f"beyond its velocity limit {vmax[j]:.4g} rad/s")
+            return
 
 
 # --------------------------------------------------------------------------- the task types
