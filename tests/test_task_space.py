@@ -16,6 +16,7 @@ from ftnn.references.task_space import (
     frame_id,
     task_reference,
 )
+from ftnn.robot.limits import joint_limits
 from ftnn.scenario import Scenario, build, run
 
 #: A UR5 posture away from its singularities (home, all zeros, is the stretched-out arm).
@@ -73,6 +74,10 @@ def test_ik_references_satisfy_the_velocity_and_acceleration_identities(
     ref = task_reference(kind, robot.model, start, 1.6, robot.joint_names, **keys)
     ep, ev, ea = _identities(robot, ref)
     assert ep < 1e-10 and ev < 1e-10 and ea < 1e-9, (ep, ev, ea)
+    lo, hi = joint_limits(robot.model)  # no reference leaves a joint limit, between samples too
+    q, v, _ = ref.sample(np.linspace(0.0, 1.6, 6401))
+    assert np.all(q >= lo) and np.all(q <= hi)
+    assert np.all(np.abs(v) <= robot.model.velocityLimit)
 
 
 def _one_line(exc: pytest.ExceptionInfo, *words: str) -> None:

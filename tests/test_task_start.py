@@ -55,3 +55,17 @@ def test_a_well_conditioned_home_is_kept() -> None:
         ref = task_reference("line", panda.model, panda.home(), 1.0, offset=[0, 0, -0.02],
                              duration=0.5)
     assert np.array_equal(ref.evaluate(0.0)[0], panda.home())
+
+
+def test_a_planar_arms_stretched_home_is_answered_in_its_plane() -> None:
+    from pathlib import Path
+
+    arm = ftnn.load_robot(str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar.urdf"))
+    with pytest.warns(TaskStartWarning, match=r"start=\[") as got:
+        ref = task_reference("circle", arm.model, arm.home(), 0.5, radius=0.03,
+                             orientation="free")
+    assert "\n" not in str(got[0].message)
+    fid = frame_id(arm.model, ref.frame)
+    start = ref.evaluate(0.0)[0]
+    assert smallest_singular(arm.model, fid, 3, arm.home()) < SINGULAR_START
+    assert smallest_singular(arm.model, fid, 3, start) > SINGULAR_START  # the elbow bent

@@ -37,17 +37,19 @@ SEGMENT_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _axes(keys: dict[str, Any], R0: np.ndarray | None, what: str) -> np.ndarray:
-    """The rotation taking relative targets to world axes: I (``axes = "world"``) or R₀."""
+def _axes(keys: dict[str, Any], R0: np.ndarray | None, what: str) -> tuple[np.ndarray, bool]:
+    """The rotation taking relative targets to world axes, I (``axes = "world"``) or R₀
+    (``"frame"``), and whether it is the frame's.
+    """
     axes = keys.pop("axes", "world")
     if axes not in ("world", "frame"):
         raise ParameterError(f"{what}: axes must be 'world' or 'frame', got {axes!r}")
     if axes == "world":
-        return np.eye(3)
+        return np.eye(3), False
     if R0 is None:
         raise ParameterError(f"{what}: axes = 'frame' needs the frame's orientation held "
                              f"(orientation = 'hold'); with 'free' it is not known in advance")
-    return R0
+    return R0, True
 
 
 def _one_of(keys: dict[str, Any], absolute: str, relative: str, what: str) -> tuple[str, Any]:
@@ -60,9 +62,11 @@ def _one_of(keys: dict[str, Any], absolute: str, relative: str, what: str) -> tu
     return given[0], keys.pop(given[0])
 
 
-def _rotation(keys: dict[str, Any], R0: np.ndarray | None, axes: np.ndarray, free: bool,
+def _rotation(keys: dict[str, Any], R0: np.ndarray | None, in_frame: bool, free: bool,
               absolute: str, relative: str, what: str) -> np.ndarray | None:
-    """The target rotation of a pose: absolute ``rpy``, relative ``rpy_offset``, else held."""
+    """The target rotation of a pose: absolute ``rpy``, relative ``rpy_offset`` (about the
+    frame's axes when ``in_frame``, else the world's), else held.
+    """
     rpy, offset = keys.pop(absolute, None), keys.pop(relative, None)
     if rpy is None and offset is None:
         return R0
@@ -75,7 +79,7 @@ def _rotation(keys: dict[str, Any], R0: np.ndarray | None, axes: np.ndarray, fre
         return rpy_matrix(f"{what} {absolute}", rpy)
     turn = rpy_matrix(f"{what} {relative}", offset)
     assert R0 is not None  # not free
-    return R0 @ turn if axes is R0 else turn @ R0
+    return R0 @ turn if in_frame else turn @ R0
 
 
 def segment_path(kind: str, p0: np.ndarray, R0: np.ndarray | None, keys: Mapping[str, Any],
@@ -104,14 +108,14 @@ def _build(kind: str, p0: np.ndarray, R0: np.ndarray | None, free: bool, keys: d
         rot = None if R0 is None else np.stack([R0, R0])
         return Segments(times=np.array([0.0, duration]), positions=np.stack([p0, p0]),
                         rotations=rot), duration
-    axes = _axes(keys, R0, what)
+    axes, in_frame = _axes(keys, R0, what)
     if kind in ("pose", "line"):
         absolute = "position" if kind == "pose" else "end"
         key, value = _one_of(keys, absolute, "offset", what)
         goal = _vec3(f"{what} {key}", value)
         if key == "offset":
             goal = p0 + axes @ goal
-        R1 = (_rotation(keys, R0, axes, free, "rpy", "rpy_offset", what) if kind == "pose"
+        R1 = (_rotation(keys, R0, in_frame, free, "rpy", "rpy_offset", what) if kind == "pose"
               else R0)
         duration = positive(f"{what} duration", float(keys.pop("duration", 2.0)))
         rot = None if R1 is None or R0 is None else np.stack([R0, R1])
@@ -138,7 +142,8 @@ def _build(kind: str, p0: np.ndarray, R0: np.ndarray | None, free: bool, keys: d
                 raise ParameterError(f"{what} {name} must be one [roll, pitch, yaw] per time "
                                      f"({times.size}), got shape {r.shape}")
             one = "rpy" if name == "rpy" else "rpy_offset"
-            turned = [_rotation({one: x}, R0, axes, free, "rpy", "rpy_offset", what) for x in r]
+            turned = [_rotation({one: x}, R0, in_frame, free, "rpy", "rpy_offset", what)
+                      for x in r]
             rots = np.stack([R for R in turned if R is not None])
         if times.size and times[0] > 0:  # start where the frame is
             times = np.r_[0.0, times]

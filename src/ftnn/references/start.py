@@ -50,7 +50,6 @@ def nearby_start(model: pin.Model, fid: int, rows: int,
     span = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
     lo_in = np.where(np.isfinite(lo), lo + 0.05 * span, -np.inf)
     hi_in = np.where(np.isfinite(hi), hi - 0.05 * span, np.inf)
-    rows = min(rows, model.nv)
 
     def score(c: np.ndarray) -> float:
         s = _singular_values(model, data, fid, rows, c)

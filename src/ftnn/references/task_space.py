@@ -80,9 +80,8 @@ def frame_pose(model: pin.Model, name: str, coords: np.ndarray) -> dict[str, Any
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), coords))
     oMf = data.oMf[fid]
-    rows = min(6, model.nv)
-    sigma = smallest_singular(model, fid, rows, coords)
-    suggested = nearby_start(model, fid, rows, coords)[0] if sigma < SINGULAR_START else None
+    sigma = smallest_singular(model, fid, 6, coords)
+    suggested = nearby_start(model, fid, 6, coords)[0] if sigma < SINGULAR_START else None
     return {"frame": name, "start": coords.tolist(), "position": oMf.translation.tolist(),
             "rotation": oMf.rotation.tolist(),
             "rpy": np.asarray(pin.rpy.matrixToRpy(oMf.rotation)).tolist(),
@@ -211,10 +210,7 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     positive("task step", step)
     positive("task horizon", horizon)
     fid = frame_id(model, frame)
-    if not orientation_free and model.nv < 6:
-        raise TaskSpaceError(f"task reference {kind!r}: frame {frame!r}: holding a position and "
-                             f"an orientation takes 6 joints, this arm has {model.nv}; use "
-                             f"orientation = 'free' (position only)")
+    _check_orientation(model, orientation_free, kind, frame)
     kin = _Kinematics(model, fid, slice(0, 3) if orientation_free else slice(0, 6))
     names = joint_names or tuple(model.names[1:])
     n = int(np.ceil(horizon / step - 1e-9))
@@ -264,6 +260,14 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
     joint = PiecewiseQuintic(times=times, positions=Q, velocities=V, accelerations=A)
     return TaskReference(kind=kind, frame=frame, target=target, joint=joint,
                          orientation_free=orientation_free)
+
+
+def _check_orientation(model: pin.Model, free: bool, kind: str, frame: str) -> None:
+    """Refuse holding an orientation with fewer than 6 joints (it takes 6)."""
+    if not free and model.nv < 6:
+        raise TaskSpaceError(f"task reference {kind!r}: frame {frame!r}: holding a position and "
+                             f"an orientation takes 6 joints, this arm has {model.nv}; use "
+                             f"orientation = 'free' (position only)")
 
 
 def _check_reach(model: pin.Model, fid: int, q_start: np.ndarray, times: np.ndarray,
@@ -420,6 +424,7 @@ def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float
     if start.shape != (model.nv,):
         raise ParameterError(f"task start must have one value per joint ({model.nv}), got "
                              f"{start.tolist()}")
+    _check_orientation(model, free, kind, frame)
     start = _conditioned_start(model, fid, frame, kind, 3 if free else 6, start, given)
     step = float(keys.pop("step", 1e-3))
     q0 = pin.integrate(model, pin.neutral(model), start)
