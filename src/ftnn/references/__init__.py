@@ -1,5 +1,6 @@
 """References a user writes down: joint-space waypoints and files, blended starts, and task-space
-paths of any frame resolved into joint space by inverse kinematics (docs/tasks.md).
+paths of any frame (absolute or relative targets, sequences of segments) resolved into joint
+space by a differential IK with the joint limits as constraints (docs/tasks.md).
 """
 
 from .blend import Blend
