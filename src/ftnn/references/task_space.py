@@ -320,12 +320,18 @@ def _qp_velocity(solvers: list[QPVelocity], q: np.ndarray, J: np.ndarray, xd: np
         model = solvers[0].model
         at = pin.difference(model, pin.neutral(model), q)[j]
         lo, hi = joint_limits(model)
+        digits = 4  # enough digits to tell the velocity from the bound it passes
+        while digits < 8 and f"{exc.value:.{digits}g}" in (f"{exc.bound[0]:.{digits}g}",
+                                                          f"{exc.bound[1]:.{digits}g}"):
+            digits += 1
+        sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
         limited.refuse(f"cannot follow the path within the joint limits at t = {t:.3f} s, "
                        f"target {np.round(p, 4).tolist()} m: it needs joint "
-                       f"{limited.names[j]!r} at {exc.value:.4g} rad/s, outside the "
-                       f"[{exc.bound[0]:.4g}, {exc.bound[1]:.4g}] rad/s its velocity limit "
-                       f"{model.velocityLimit[j]:.4g} rad/s and its position limits "
-                       f"[{lo[j]:.4g}, {hi[j]:.4g}] allow at {at:.4g} rad")
+                       f"{limited.names[j]!r} at {exc.value:.{digits}g} rad/s, outside the "
+                       f"[{exc.bound[0]:.{digits}g}, {exc.bound[1]:.{digits}g}] rad/s its "
+                       f"velocity limit {model.velocityLimit[j]:.4g} rad/s and its position "
+                       f"limits [{lo[j]:.4g}, {hi[j]:.4g}] allow at {at:.4g} rad (smallest "
+                       f"singular value of the frame's Jacobian there {sigma:.2g})")
         return solvers[-1](q, J, xd)
 
 
