@@ -174,3 +174,27 @@ def test_bad_segments_are_refused_in_one_line(segments: list, words: list[str]) 
 def test_frame_axes_need_a_held_orientation() -> None:
     with pytest.raises(ParameterError, match="axes = 'frame' needs the frame's orientation held"):
         segment_path("line", np.zeros(3), None, {"offset": [0, 0, 0.1], "axes": "frame"})
+
+
+def test_without_stops_lines_pass_their_junctions_moving_and_circles_still_rest() -> None:
+    p0 = np.array([0.5, 0.0, 0.4])
+    segments = [{"type": "line", "offset": [0.1, 0, 0], "duration": 1.0},
+                {"type": "line", "offset": [0, 0.1, 0], "duration": 1.0},
+                {"type": "pose", "offset": [0, 0, -0.05], "duration": 1.0},
+                {"type": "circle", "radius": 0.02, "period": 1.0, "ramp": 0.2},
+                {"type": "hold", "duration": 0.5}]
+    stopping = sequence_path(segments, p0, np.eye(3))
+    moving = sequence_path(segments, p0, np.eye(3), stop=False)
+    assert np.allclose(moving.starts, [0.0, 3.0, 4.2]) and moving.duration == stopping.duration
+    t = np.array([1.0, 2.0, 3.0, 4.2])
+    a, b = stopping.sample(t), moving.sample(t)
+    assert np.allclose(a.p, b.p, atol=1e-15)  # the same junction points, at the same times
+    assert np.abs(a.v[:2]).max() < 1e-15  # stopping: at rest at the lines' junctions
+    assert np.linalg.norm(b.v[0]) > 0.05 and np.linalg.norm(b.v[1]) > 0.05  # passing through
+    assert np.abs(b.v[2:]).max() < 1e-15  # into the circle and the hold: at rest
+    fine = np.linspace(0.0, moving.duration, 20001)  # continuous velocity and acceleration
+    x = moving.sample(fine)
+    dt = fine[1] - fine[0]
+    assert np.abs(np.diff(x.v, axis=0)).max() < 50 * dt * np.abs(x.a).max()
+    with pytest.raises(ParameterError, match="stop must be true or false"):
+        sequence_path(segments, p0, np.eye(3), stop="no")  # type: ignore[arg-type]

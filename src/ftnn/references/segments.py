@@ -25,7 +25,7 @@ from ..errors import ParameterError
 from ..validation import check_keys, check_name, positive
 from .task_paths import Circle, Segments, Sequence, TaskPath, _vec3, rpy_matrix
 
-__all__ = ["SEGMENT_KEYS", "segment_path", "sequence_path"]
+__all__ = ["MOVING", "SEGMENT_KEYS", "segment_path", "sequence_path"]
 
 #: The keys of each segment type (in a sequence, or as a reference type of its own).
 SEGMENT_KEYS: dict[str, tuple[str, ...]] = {
@@ -196,14 +196,26 @@ def _build(kind: str, p0: np.ndarray, R0: np.ndarray | None, free: bool, keys: d
     return circle, circle.duration
 
 
-def sequence_path(segments: Any, p0: np.ndarray, R0: np.ndarray | None) -> Sequence:
+#: The segment types that may pass through a junction without stopping (``stop = false``).
+MOVING = ("line", "pose", "poses")
+
+
+def sequence_path(segments: Any, p0: np.ndarray, R0: np.ndarray | None,
+                  stop: bool = True) -> Sequence:
     """The :class:`Sequence` of ``segments`` (a list of tables, each with its ``type`` and the
     keys :data:`SEGMENT_KEYS` lists) from the pose (p0 [m], R0; None: orientation free).
+
+    ``stop`` (default): every segment starts and ends at rest. False: consecutive line, pose
+    and poses segments become one C² spline through their end points, so the frame passes each
+    of those junctions with a continuous, non-zero velocity (the rotation still turns about one
+    axis per segment, at rest at each pose); circles and holds start and end at rest.
     """
     if isinstance(segments, Mapping) or not hasattr(segments, "__len__") or not len(segments):
         raise ParameterError("sequence segments must be a non-empty list of tables, each with a "
                              "'type' (line, circle, pose, poses, hold)")
-    starts, durations, paths = [], [], []
+    if not isinstance(stop, (bool, np.bool_)):
+        raise ParameterError(f"sequence stop must be true or false, got {stop!r}")
+    starts, durations, paths, kinds = [], [], [], []
     t, p, R = 0.0, np.asarray(p0, float), R0
     for i, seg in enumerate(segments):
         if not isinstance(seg, Mapping) or "type" not in seg:
@@ -218,7 +230,40 @@ def sequence_path(segments: Any, p0: np.ndarray, R0: np.ndarray | None) -> Seque
         starts.append(t)
         durations.append(duration)
         paths.append(path)
+        kinds.append(seg["type"])
         end = path.sample([duration])
         t, p = t + duration, end.p[0]
         R = None if end.R is None else end.R[0]
+    if not stop:
+        starts, durations, paths = _without_stops(starts, durations, paths, kinds)
     return Sequence(starts=np.array(starts), durations=np.array(durations), paths=tuple(paths))
+
+
+def _without_stops(starts: list[float], durations: list[float], paths: list[TaskPath],
+                   kinds: list[str]) -> tuple[list[float], list[float], list[TaskPath]]:
+    """Each run of consecutive :data:`MOVING` segments merged into one :class:`Segments` through
+    all their knots (the junctions become interior knots of one spline).
+    """
+    out: tuple[list[float], list[float], list[TaskPath]] = ([], [], [])
+    i = 0
+    while i < len(paths):
+        j = i + 1
+        while kinds[i] in MOVING and j < len(paths) and kinds[j] in MOVING:
+            j += 1
+        if j - i == 1:
+            path = paths[i]
+        else:
+            parts = [x for x in paths[i:j] if isinstance(x, Segments)]  # lines, poses: all
+            assert len(parts) == j - i
+            times = np.concatenate([parts[0].times] + [x.times[1:] + starts[i + k + 1] - starts[i]
+                                                       for k, x in enumerate(parts[1:])])
+            positions = np.vstack([parts[0].positions] + [x.positions[1:] for x in parts[1:]])
+            held = [x.rotations for x in parts if x.rotations is not None]
+            rots = (None if len(held) < len(parts) else
+                    np.vstack([held[0]] + [r[1:] for r in held[1:]]))
+            path = Segments(times=times, positions=positions, rotations=rots)
+        out[0].append(starts[i])
+        out[1].append(starts[j - 1] + durations[j - 1] - starts[i])
+        out[2].append(path)
+        i = j
+    return out

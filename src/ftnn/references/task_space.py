@@ -401,7 +401,7 @@ def _orientation(value: str) -> bool:
 #: types of :mod:`.segments` on their own, and ``sequence`` (a list of ``segments``).
 TASK_KEYS: dict[str, tuple[str, ...]] = {
     **{kind: keys for kind, keys in SEGMENT_KEYS.items() if kind != "hold"},
-    "sequence": ("segments",),
+    "sequence": ("segments", "stop"),
 }
 #: Keys of every task type: ``frame``, ``orientation``, ``start`` (joint coordinates [rad] the
 #: frame starts from; default the robot's home), ``step`` (the resolution's sample period [s]).
@@ -441,7 +441,8 @@ def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float
     if kind == "sequence":
         if "segments" not in keys:
             raise ParameterError("task reference 'sequence' needs 'segments'")
-        target: TaskPath = sequence_path(keys.pop("segments"), p0, held)
+        target: TaskPath = sequence_path(keys.pop("segments"), p0, held,
+                                         stop=keys.pop("stop", True))
     else:
         target = segment_path(kind, p0, held, keys)[0]
     return resolve(model, frame, target, q0, horizon, kind=kind, step=step,
