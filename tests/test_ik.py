@@ -9,7 +9,7 @@ import pytest
 
 import ftnn
 from ftnn.errors import BeyondLimitsWarning
-from ftnn.references.ik import IKSettings, QPVelocity
+from ftnn.references.ik import IKSettings, QPVelocity, activity
 from ftnn.references.task_space import TaskSpaceError, _Kinematics, frame_id, task_reference
 from ftnn.robot.limits import joint_limits
 
@@ -38,11 +38,15 @@ def test_the_closed_form_is_the_qp_solution_where_no_limit_binds(panda: ftnn.Rob
     J = _Kinematics(model, fid, slice(0, 6)).jacobian(q)
     xd = np.array([0.05, -0.02, 0.03, 0.1, 0.0, -0.1])
     N = np.eye(7) - np.linalg.pinv(J) @ J
-    by_hand = np.linalg.pinv(J) @ xd + N @ (2.0 * (panda.home() - panda.coordinates(q)))
+    rho2 = (0.05**2 + 0.02**2 + 0.03**2) / 0.01**2 + (0.1**2 + 0.1**2) / 0.05**2
+    weight = rho2 / (1 + rho2)  # the pull's weight at this frame speed (module doc)
+    assert activity(xd) == pytest.approx(weight, rel=1e-15)
+    by_hand = np.linalg.pinv(J) @ xd + N @ (weight * 2.0 * (panda.home() - panda.coordinates(q)))
     assert np.abs(N @ (panda.home() - panda.coordinates(q))).max() > 1e-2  # the pull matters
     assert np.allclose(qp(q, J, xd), by_hand, atol=1e-12)
     assert np.allclose(qp.solve(q, xd), by_hand, atol=1e-7)  # pink's QP, the same optimum
     assert np.abs(J @ qp.solve(q, xd) - xd).max() < 1e-12  # the frame task: exact
+    assert np.array_equal(qp(q, J, np.zeros(6)), np.zeros(7))  # the frame at rest: joints too
 
 
 def test_a_binding_limit_is_held_by_the_qp_and_the_frame_task_still_met(panda: ftnn.Robot) -> None:
@@ -74,7 +78,7 @@ def test_a_binding_limit_is_held_by_the_qp_and_the_frame_task_still_met(panda: f
 def test_velocities_and_accelerations_are_the_rates_of_the_samples(panda: ftnn.Robot) -> None:
     """q̇ and q̈ at the samples are the time derivatives of q and q̇ (central differences agree
     to O(h²)), also in the null space, where the posture moves the redundant joint."""
-    start = panda.home() + np.array([0, 0, 0, 0, 0, 0, 0.4])  # the posture pulls joint 7 back
+    start = panda.home() + np.array([0, 0, 0, 0, 0, 0, 0.4])  # another posture than home
     ref = task_reference("circle", panda.model, start, 1.5, panda.joint_names, radius=0.05,
                          period=2.0, ik=IKSettings(posture_gain=1.0))
     j = ref.joint

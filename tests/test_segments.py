@@ -198,3 +198,34 @@ def test_without_stops_lines_pass_their_junctions_moving_and_circles_still_rest(
     assert np.abs(np.diff(x.v, axis=0)).max() < 50 * dt * np.abs(x.a).max()
     with pytest.raises(ParameterError, match="stop must be true or false"):
         sequence_path(segments, p0, np.eye(3), stop="no")  # type: ignore[arg-type]
+
+
+def test_a_redundant_arms_joints_rest_where_its_frame_rests() -> None:
+    """Panda: at the start, at each junction and through a hold the joints are still (the
+    posture's pull weighs nothing while the frame's path is at rest), yet the frame's path is
+    met, J q̇ = ẋ and J q̈ + J̇ q̇ = ẍ included."""
+    panda = ftnn.load_robot("panda")
+    segments = [{"type": "line", "offset": [0.0, 0.08, -0.05], "duration": 1.0},
+                {"type": "hold", "duration": 0.5},
+                {"type": "circle", "radius": 0.03, "period": 1.5, "ramp": 0.3}]
+    ref = task_reference("sequence", panda.model, panda.home(), 3.5, panda.joint_names,
+                         segments=segments)
+    times = ref.joint.times
+    for junction in (0.0, 1.0, 1.5, 3.3):
+        k = int(np.argmin(np.abs(times - junction)))
+        assert np.abs(ref.joint.velocities[k]).max() < 1e-12, junction
+    hold = (times > 1.0) & (times < 1.5)
+    assert np.abs(ref.joint.velocities[hold]).max() < 1e-12
+    assert np.ptp(ref.joint.positions[hold], axis=0).max() < 1e-12
+    moving = (times > 1.6) & (times < 3.0)
+    assert np.abs(ref.joint.velocities[moving]).max() > 0.05
+    kin = _Kinematics(panda.model, frame_id(panda.model, ref.frame), slice(0, 6))
+    knots = times[::25]
+    q, v, a = ref.sample(knots)
+    x = ref.target.sample(knots)
+    for k in range(knots.size):
+        qc = panda.configuration(q[k])
+        J = kin.jacobian(qc)
+        assert np.abs(kin.pose(qc)[0] - x.p[k]).max() < 1e-10
+        assert np.abs(J @ v[k] - np.r_[x.v[k], x.w[k]]).max() < 1e-10
+        assert np.abs(J @ a[k] + kin.drift(qc, v[k]) - np.r_[x.a[k], x.dw[k]]).max() < 1e-9

@@ -4,14 +4,19 @@ sample, built by pink (Pinocchio's QP inverse kinematics) and solved by daqp.
 At configuration q, for the frame velocity ẋ_d (rows of J: 3, or 6 with the orientation), the
 joint velocity v solves
 
-    minimise   w_p² ‖v − k_p (q* ⊖ q)‖² + ε ‖v‖²       (the posture task, low weight)
+    minimise   w_p² ‖v − α k_p (q* ⊖ q)‖² + ε ‖v‖²     (the posture task, low weight)
     subject to J(q) v = ẋ_d                             (the frame task, strictly above it)
                −v_max ≤ v ≤ v_max                       (velocity limits)
                r (q_min ⊖ q) ≤ v ≤ r (q_max ⊖ q)        (position limits, a velocity damper)
 
 so the frame follows its path exactly (J v = ẋ_d to round-off) and, of all the joint velocities
-that do, the redundant joints take the one nearest the posture's pull k_p (q* − q) (with
-uniform weights: v = J⁺ẋ_d + N k_p (q* − q), N the null-space projector, while no limit binds).
+that do, the redundant joints take the one nearest the posture's pull α k_p (q* − q) (with
+uniform weights: v = J⁺ẋ_d + N α k_p (q* − q), N the null-space projector, while no limit
+binds). The pull's weight α = ρ² / (1 + ρ²), ρ² = (‖ṗ_d‖ / 1 cm/s)² + (‖ω_d‖ / 0.05 rad/s)²,
+is 0 where the frame's path is at rest and near 1 as soon as it moves (0.5 at 1 cm/s): where
+the frame stops (the start, a hold, the junctions of a sequence) the joints stop too, and the
+redundant joints drift back to the posture only while the frame moves. α follows ẋ_d smoothly,
+so q̇ stays differentiable.
 The frame task is an equality constraint rather than a heavier cost so that the posture never
 trades frame accuracy: the priority is strict. A joint may approach a position limit at most at
 the rate r [1/s] (it cannot cross it), and no joint exceeds its velocity limit.
@@ -35,7 +40,7 @@ import pinocchio as pin
 from ..errors import ParameterError
 from ..validation import positive, strict_keywords
 
-__all__ = ["IKSettings", "LimitsInfeasible", "QPVelocity"]
+__all__ = ["IKSettings", "LimitsInfeasible", "QPVelocity", "activity"]
 
 
 @strict_keywords
@@ -119,11 +124,12 @@ class QPVelocity:
         (its rows), for the frame velocity ``xd`` [m/s, rad/s]; :class:`LimitsInfeasible` when
         the limits leave none.
 
-        While no limit binds, the QP's solution is the closed form v = J⁺ẋ_d + N k_p (q* ⊖ q)
+        While no limit binds, the QP's solution is the closed form v = J⁺ẋ_d + N α k_p (q* ⊖ q)
         (its equality-constrained optimum satisfies the inequalities, so it is the optimum):
         computed directly, the QP is built and solved only where a limit would be crossed.
         """
-        pull = self.gain * np.asarray(pin.difference(self.model, q, self.posture))
+        weight = activity(xd)
+        pull = weight * self.gain * np.asarray(pin.difference(self.model, q, self.posture))
         v = pull + _right_inverse(J, xd - J @ pull)
         lower, upper = self.bounds(q)
         if np.all(v <= upper) and np.all(v >= lower):
@@ -155,6 +161,7 @@ class QPVelocity:
 
         config = Configuration(self.model, self.data, q, copy_data=False)
         self._frame.displacement = np.asarray(xd, dtype=float) * self.step
+        self.tasks[0].gain = min(1.0, activity(xd) * self.gain * self.step)
         problem = build_ik(config, self.tasks, self.step, damping=1e-12, limits=self.limits,
                            constraints=[self._frame])
         h = self.step  # solved in v = Δq / h (the scale of the solver's tolerances)
@@ -178,6 +185,17 @@ class QPVelocity:
         excess = np.maximum(free - upper, lower - free)
         j = int(np.argmax(excess))
         return LimitsInfeasible(j, float(free[j]), (float(lower[j]), float(upper[j])))
+
+
+#: The frame speeds at which the posture's pull has half its weight (module doc).
+REST_SPEED, REST_TURN = 0.01, 0.05
+
+
+def activity(xd: np.ndarray) -> float:
+    """α of the frame velocity ``xd`` (3 or 6) [m/s, rad/s]: ρ² / (1 + ρ²) (module doc)."""
+    x = np.asarray(xd, dtype=float)
+    rho2 = float(x[:3] @ x[:3]) / REST_SPEED**2 + float(x[3:] @ x[3:]) / REST_TURN**2
+    return rho2 / (1.0 + rho2)
 
 
 class _AtQ:
