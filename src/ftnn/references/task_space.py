@@ -6,12 +6,18 @@ The resolution samples the target path every ``step`` seconds and, at each sampl
    (``dq = Jᵀ (J Jᵀ + λ² I)⁻¹ e``, Newton steps from the previous solution advanced by its own
    velocity and acceleration, until ‖e‖ < ``tol``: to round-off), with ``e`` the position error
    and, unless the orientation is free, the rotation error log(R_d Rᵀ), both in the world frame;
-2. takes q̇_k = J⁺ ẋ_d and q̈_k = J⁺ (ẍ_d − J̇ q̇_k) (J⁺ the minimum-norm right inverse, J̇ q̇ from
-   Pinocchio's classical frame acceleration at zero joint acceleration), so J q̇ = ẋ and
-   J q̈ + J̇ q̇ = ẍ hold to round-off at every sample;
-3. refuses, naming the frame and the time, a target the IK cannot reach (with the distance
+2. takes q̇_k from the differential IK of :mod:`.ik` where the arm is redundant for the task
+   (J v = ẋ_d exactly, the joint limits as constraints, a low-weight posture task for the
+   redundant joints), else q̇_k = J⁺ ẋ_d (J⁺ the minimum-norm right inverse, the one solution);
+3. takes q̈_k as the rate of change of q̇ between samples corrected in the row space of J, so
+   that J q̈ + J̇ q̇ = ẍ_d (J̇ q̇ from Pinocchio's classical frame acceleration at zero joint
+   acceleration): without redundancy q̈_k = J⁺ (ẍ_d − J̇ q̇_k). J q̇ = ẋ and J q̈ + J̇ q̇ = ẍ
+   hold to round-off at every sample;
+4. refuses, naming the frame and the time, a target the IK cannot reach (with the distance
    left), a Jacobian whose smallest singular value is below ``singular`` (a singularity on the
-   path), or a joint beyond its position or velocity limit (naming the joint).
+   path), a path the joint limits leave no velocity for (naming the joint and the bounds), or a
+   joint beyond its position or velocity limit (naming the joint); with ``beyond_limits`` the
+   limits' refusals are one warning instead.
 
 The joint-space reference is the C² quintic spline of :mod:`.spline` through the (q_k, q̇_k, q̈_k),
 exact at the samples (the control instants when ``step`` is the control period). It uses the
