@@ -49,6 +49,19 @@ def test_the_closed_form_is_the_qp_solution_where_no_limit_binds(panda: ftnn.Rob
     assert np.array_equal(qp(q, J, np.zeros(6)), np.zeros(7))  # the frame at rest: joints too
 
 
+def test_the_velocity_box_is_pinks_inequalities(panda: ftnn.Robot) -> None:
+    """The box the closed form is checked against is what pink's limits write, near a limit."""
+    model = _narrowed(panda, 2, 0.02)
+    qp = QPVelocity(model, frame_id(model, "panda_hand_tcp"), slice(0, 6),
+                    panda.configuration(panda.home()), 1e-3, IKSettings())
+    for offset in (0.0, 0.015, -0.019):
+        q = panda.configuration(panda.home() + np.r_[0.3, -0.2, offset, 0.1, 0.0, 0.2, -0.4])
+        fast, slow = qp.bounds(q), qp.pink_bounds(q)
+        assert np.allclose(fast[0], slow[0], rtol=1e-15, atol=0)
+        assert np.allclose(fast[1], slow[1], rtol=1e-15, atol=0)
+        assert fast[1][2] == pytest.approx(20.0 * (0.02 - offset), rel=1e-12)  # r (q_max − q)
+
+
 def test_a_binding_limit_is_held_by_the_qp_and_the_frame_task_still_met(panda: ftnn.Robot) -> None:
     """Joint 3 may move ±0.02 rad: the minimum-norm resolution leaves that range, the QP moves
     the redundancy elsewhere, and the frame's path is still met to round-off."""

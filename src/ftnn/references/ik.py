@@ -118,6 +118,11 @@ class QPVelocity:
             model, config_limit_gain=min(1.0, settings.limit_rate * step)),
             pink.limits.VelocityLimit(model)] if settings.limits else [])
         self._frame = _frame_velocity_task()(fid, rows)
+        self._config = self.limits[0] if self.limits else None
+        self._vmax = np.full(model.nv, np.inf)
+        if self.limits and len(self.limits[1].indices):
+            velocity = self.limits[1]
+            self._vmax[velocity.indices] = np.asarray(velocity.velocity_limit)[velocity.indices]
 
     def __call__(self, q: np.ndarray, J: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """The joint velocity v (nv,) [rad/s] at ``q`` (nq,), where the frame Jacobian is ``J``
@@ -137,17 +142,29 @@ class QPVelocity:
         return self.solve(q, xd)
 
     def bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The velocity box (lower, upper) (nv,) [rad/s] the limits allow at ``q``: the velocity
-        limits and the position limits' damper, as pink's ConfigurationLimit and VelocityLimit
-        write them (±inf without limits).
+        """The velocity box (lower, upper) (nv,) [rad/s] the limits allow at ``q``: what pink's
+        ConfigurationLimit (g (q_min ⊖ q) ≤ Δq ≤ g (q_max ⊖ q)) and VelocityLimit
+        (|Δq| ≤ h v_max) write as G Δq ≤ h, read from their own indices and gains, in v = Δq / h
+        (±inf without limits; :meth:`pink_bounds` is the same read from G and h).
         """
+        lower, upper = -self._vmax, self._vmax.copy()  # new arrays
+        if self._config is not None:
+            idx, gain = self._config.indices, self._config.config_limit_gain / self.step
+            hi = gain * np.asarray(pin.difference(self.model, q, self.model.upperPositionLimit))
+            lo = gain * np.asarray(pin.difference(self.model, q, self.model.lowerPositionLimit))
+            upper[idx] = np.minimum(upper[idx], hi[idx])
+            lower[idx] = np.maximum(lower[idx], lo[idx])
+        return lower, upper
+
+    def pink_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`bounds` from the rows of pink's inequalities G Δq ≤ h (each ±e_j)."""
         nv = self.model.nv
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
         for limit in self.limits:
             found = limit.compute_qp_inequalities(_AtQ(q), self.step)
             if found is None:
                 continue
-            G, h = found  # each row ±e_j: a bound on Δq = h v
+            G, h = found
             j = np.argmax(np.abs(G), axis=1)
             up = G[np.arange(len(j)), j] > 0
             np.minimum.at(upper, j[up], h[up] / self.step)
@@ -179,7 +196,7 @@ class QPVelocity:
 
         free = qpsolvers.solve_problem(qpsolvers.Problem(problem.P, problem.q, A=problem.A,
                                                          b=problem.b), solver="daqp").x
-        lower, upper = self.bounds(q)
+        lower, upper = self.pink_bounds(q)
         if free is None:  # pragma: no cover - the equality alone is feasible (checked rank)
             free = np.zeros(self.model.nv)
         excess = np.maximum(free - upper, lower - free)
