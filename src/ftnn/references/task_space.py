@@ -326,10 +326,7 @@ def _qp_velocity(solvers: list[QPVelocity], q: np.ndarray, J: np.ndarray, xd: np
         model = solvers[0].model
         at = pin.difference(model, pin.neutral(model), q)[j]
         lo, hi = joint_limits(model)
-        digits = 4  # enough digits to tell the velocity from the bound it passes
-        while digits < 8 and f"{exc.value:.{digits}g}" in (f"{exc.bound[0]:.{digits}g}",
-                                                          f"{exc.bound[1]:.{digits}g}"):
-            digits += 1
+        digits = _digits(exc.value, *exc.bound)
         sigma = float(np.linalg.svd(J, compute_uv=False)[-1])
         limited.refuse(f"cannot follow the path within the joint limits at t = {t:.3f} s, "
                        f"target {np.round(p, 4).tolist()} m: it needs joint "
@@ -339,6 +336,16 @@ def _qp_velocity(solvers: list[QPVelocity], q: np.ndarray, J: np.ndarray, xd: np
                        f"limits [{lo[j]:.4g}, {hi[j]:.4g}] allow at {at:.4g} rad (smallest "
                        f"singular value of the frame's Jacobian there {sigma:.2g})")
         return solvers[-1](q, J, xd)
+
+
+def _digits(value: float, *bounds: float) -> int:
+    """Significant digits (4 to 8) that print ``value`` unlike each of ``bounds`` (in absolute
+    value), so a velocity just past its limit does not read as equal to it.
+    """
+    digits = 4
+    while digits < 8 and f"{abs(value):.{digits}g}" in [f"{abs(b):.{digits}g}" for b in bounds]:
+        digits += 1
+    return digits
 
 
 def _accelerations(times: np.ndarray, V: np.ndarray, jacobians: np.ndarray,
@@ -385,12 +392,14 @@ class _Limited:
         tol = 1e-9
         lo, hi, vmax = self.lo, self.hi, self.vmax
         for j in np.flatnonzero((q < lo - tol) | (q > hi + tol)):
-            self.refuse(f"needs joint {self.names[j]!r} at {q[j]:.4g} rad at t = {t:.3f} s, "
-                        f"beyond its limits [{lo[j]:.4g}, {hi[j]:.4g}]")
+            d = _digits(q[j], lo[j], hi[j])
+            self.refuse(f"needs joint {self.names[j]!r} at {q[j]:.{d}g} rad at t = {t:.3f} s, "
+                        f"beyond its limits [{lo[j]:.{d}g}, {hi[j]:.{d}g}]")
             return
         for j in np.flatnonzero(np.abs(v) > vmax * (1 + tol)):
-            self.refuse(f"needs joint {self.names[j]!r} at {v[j]:.4g} rad/s at t = {t:.3f} s, "
-                        f"beyond its velocity limit {vmax[j]:.4g} rad/s")
+            d = _digits(v[j], vmax[j])
+            self.refuse(f"needs joint {self.names[j]!r} at {v[j]:.{d}g} rad/s at t = {t:.3f} s, "
+                        f"beyond its velocity limit {vmax[j]:.{d}g} rad/s")
             return
 
 
