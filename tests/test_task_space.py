@@ -16,6 +16,7 @@ from ftnn.references.task_space import (
     frame_id,
     task_reference,
 )
+from ftnn.robot.limits import joint_limits
 from ftnn.scenario import Scenario, build, run
 
 #: A UR5 posture away from its singularities (home, all zeros, is the stretched-out arm).
@@ -73,6 +74,10 @@ def test_ik_references_satisfy_the_velocity_and_acceleration_identities(
     ref = task_reference(kind, robot.model, start, 1.6, robot.joint_names, **keys)
     ep, ev, ea = _identities(robot, ref)
     assert ep < 1e-10 and ev < 1e-10 and ea < 1e-9, (ep, ev, ea)
+    lo, hi = joint_limits(robot.model)  # no reference leaves a joint limit, between samples too
+    q, v, _ = ref.sample(np.linspace(0.0, 1.6, 6401))
+    assert np.all(q >= lo) and np.all(q <= hi)
+    assert np.all(np.abs(v) <= robot.model.velocityLimit)
 
 
 def _one_line(exc: pytest.ExceptionInfo, *words: str) -> None:
@@ -89,13 +94,14 @@ def test_refusals_each_give_one_line(panda: ftnn.Robot, ur5: ftnn.Robot) -> None
     with pytest.raises(TaskSpaceError) as exc:  # 3 m away: out of reach
         task_reference("pose", panda.model, panda.home(), 1.0, position=[3.0, 0.0, 0.5])
     _one_line(exc, "out of reach", "panda_hand_tcp", "t = ", " m beyond its reach")
-    with pytest.raises(TaskSpaceError) as exc:  # the stretched-out UR5
-        task_reference("circle", ur5.model, ur5.home(), 1.0, radius=0.05)
-    _one_line(exc, "singularity", "tool0", "t = 0.000 s")
+    with pytest.raises(TaskSpaceError) as exc:  # the stretched-out UR5, as a given start
+        task_reference("circle", ur5.model, ur5.home(), 1.0, radius=0.05, start=ur5.home())
+    _one_line(exc, "singularity", "tool0", "start=[")
     with pytest.raises(TaskSpaceError) as exc:  # a fast circle: beyond a velocity limit
         task_reference("circle", panda.model, panda.home(), 0.5, radius=0.1, period=0.3,
                        ramp=0.0, step=1e-2)
-    _one_line(exc, "beyond its velocity limit", "joint 'panda_joint")
+    _one_line(exc, "within the joint limits", "its velocity limit 2.",
+              "joint 'panda_joint", "t = ", "--beyond-limits")
 
 
 def test_a_path_beyond_a_joint_limit_is_refused_naming_the_joint(panda: ftnn.Robot) -> None:
@@ -104,7 +110,7 @@ def test_a_path_beyond_a_joint_limit_is_refused_naming_the_joint(panda: ftnn.Rob
     model.upperPositionLimit[:] = panda.home() + 0.01
     with pytest.raises(TaskSpaceError) as exc:
         task_reference("circle", model, panda.home(), 1.0, panda.joint_names, radius=0.05)
-    _one_line(exc, "beyond its limits", "joint 'panda_joint", "t = ")
+    _one_line(exc, "within the joint limits", "position limits [", "joint 'panda_joint", "t = ")
 
 
 def test_task_run_starts_on_its_path_and_reports_task_errors() -> None:
@@ -142,7 +148,7 @@ def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     from pathlib import Path
 
     from ftnn.analysis.report import write_report
-    from ftnn.viz.task_path import draw_task_paths
+    from ftnn.viz.task_path import draw_task_paths, even_dots
 
     s = Scenario(robot="ur5", controller="computed-torque", duration=0.4,
                  reference={"type": "circle", "radius": 0.05, "period": 2.0, "start": UR5_START})
@@ -171,7 +177,28 @@ def test_the_report_and_the_viewer_draw_the_task(tmp_path: object) -> None:
     assert draw_task_paths(Node(""), result)
     assert set(drawn) == {"/task/target", "/task/trace"}
     target = drawn["/task/target"].geometry.position  # type: ignore[attr-defined]
-    assert np.allclose(target.T, d["task_target"][::3], atol=1e-6)  # 401 samples: 150 dots
+    assert np.allclose(target.T, d["task_target"][even_dots(d["task_target"])], atol=1e-6)
+
+
+def test_the_viewer_spaces_a_sequences_dots_evenly_along_its_whole_path() -> None:
+    from ftnn.references.segments import sequence_path
+    from ftnn.viz.task_path import TARGET_DOTS, even_dots
+
+    seq = sequence_path([{"type": "line", "offset": [0.2, 0, 0], "duration": 0.5},
+                         {"type": "hold", "duration": 3.0},
+                         {"type": "circle", "radius": 0.05, "period": 1.0, "ramp": 0.2}],
+                        np.array([0.5, 0.0, 0.4]), np.eye(3))
+    t = np.linspace(0, seq.duration, 4701)
+    p = seq.sample(t).p
+    idx = even_dots(p)
+    assert idx[0] == 0 and idx[-1] == len(p) - 1 and len(idx) <= TARGET_DOTS + 1
+    gaps = np.linalg.norm(np.diff(p[idx], axis=0), axis=1)
+    length = 0.2 + 2 * np.pi * 0.05
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1).max()  # the samples' own spacing
+    assert gaps.max() <= length / (TARGET_DOTS - 1) + step + 1e-12
+    hold = (t[idx] > 0.5 + 1e-9) & (t[idx] < 3.5)
+    assert hold.sum() <= 1  # 3 s at rest: no pile of dots
+    assert ((t[idx] >= 3.5) & (t[idx] <= 4.7)).sum() > 0.5 * TARGET_DOTS  # the circle: most
 
 
 def test_a_planar_arm_draws_in_its_plane_and_is_refused_out_of_it() -> None:
