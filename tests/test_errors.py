@@ -99,8 +99,8 @@ CLI_CASES = {
                             "'computed-torque'; valid: ['kp', 'kd']; did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],
                          "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
-                         "'ftnn run': --bandwidth --beyond-limits --blend --control-dt "
-                         "--controller"),
+                         "'ftnn run': --allow-mesh-path --bandwidth --beyond-limits --blend "
+                         "--control-dt --controller"),
     "scope of --param": (["--controller", "computed-torque", "--param", "ftc.k3=2"],
                          "--param 'ftc.k3=2': 'ftc' is not a "
                          "controller of this command; they are ['computed-torque']"),
