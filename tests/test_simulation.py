@@ -242,11 +242,14 @@ def test_a_log_that_cannot_fit_is_refused_before_the_run(two_link, monkeypatch):
     ref = default_reference(two_link.home(), two_link.joint_range())
     simulate(plant, ctrl, ref, 1.0)  # 1001 samples × 25 values × 8 B = 0.2 MB: fits
     msg = ("the run's log needs 0.002 GB (10001 samples, one per control period, × 25 values × "
-           "8 bytes), but 0.001 GB of memory is available: shorten the duration or lengthen "
-           "control_dt (now 0.001 s); the physics step can stay small")
+           "8 bytes), but 0.001 GB of memory is available: log every N-th control period "
+           "(--log-every N, log_every; now 1), stream the run to its file (--save FILE.npz), "
+           "shorten the duration or lengthen control_dt (now 0.001 s)")
     with pytest.raises(LogTooLargeError, match=f"^{re.escape(msg)}$"):
         simulate(plant, ctrl, ref, 10.0)
     assert isinstance(LogTooLargeError("x"), MemoryError)
+    # every 10th instant: 1001 rows × (25 + 9 indices × 2) values × 8 B = 0.34 MB fits
+    assert len(simulate(plant, ctrl, ref, 10.0, log_every=10).t) == 1001
 
 
 def test_log_size_counts_every_array():
@@ -256,3 +259,8 @@ def test_log_size_counts_every_array():
     assert log_size(11, nq=3, nv=2) == 11 * (1 + 2 * 3 + 10 * 2) * 8
     # with sensors, q_measured (nq) and v_measured (nv) as well
     assert log_size(11, nq=3, nv=2, measured=True) == 11 * (1 + 3 * 3 + 11 * 2) * 8
+    # every 5th instant: 3 rows, each with the 9 running indices (nv each); the sensors'
+    # arrays stay at every instant (the sensor model filters them instant by instant)
+    assert log_size(11, nq=3, nv=2, every=5) == 3 * (1 + 2 * 3 + 10 * 2 + 9 * 2) * 8
+    assert log_size(11, nq=3, nv=2, measured=True, every=5) == (
+        3 * (1 + 2 * 3 + 10 * 2 + 9 * 2) * 8 + 11 * (3 + 2) * 8)

@@ -10,6 +10,13 @@ Per joint (arrays of shape (nv,)):
 - RMS and max ``|e|`` after a settling window; settling time; chattering index
   (total variation of τ per second of run, N·m/s).
 
+A run logged every N-th control instant (``log_every`` > 1) carries running indices taken
+in the loop from every instant (:mod:`ftnn.simulation.recorder`): there IAE, ITAE, ISV, the
+sample sums, the RMS and max error after a window starting on a logged instant, the peak torque
+and the chattering are computed from them, the same (to round-off) as from every instant
+logged; the settling time and the network residual are taken from the logged rows (resolved to
+the logging period).
+
 Units are given for a revolute joint (rad, N·m); a prismatic joint's indices are in m and N
 instead (m·s, N²s, ...: :mod:`ftnn.model.units`). No function here adds two joints together.
 """
@@ -61,20 +68,47 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     return (0.5 * (y[1:] + y[:-1]) * dt).sum(axis=0)
 
 
+def _indices(result: Trace) -> Mapping[str, np.ndarray] | None:
+    """The running indices of a decimated run (None: every instant is logged, or none kept)."""
+    idx = getattr(result, "indices", None)
+    return idx if getattr(result, "log_every", 1) > 1 and idx and len(result.t) else None
+
+
 def iae(result: Trace) -> np.ndarray:
     """``∫ |e(t)| dt`` per joint [rad·s], eq. (48)."""
+    idx = _indices(result)
+    if idx is not None:  # the trapezoid over every instant: Δt (Σ|e_k| − (|e_0| + |e_N|)/2)
+        ends = 0.5 * (np.abs(result.error[0]) + np.abs(result.error[-1]))
+        return result.control_dt * (idx["sum_abs_error"].sum(axis=0) - ends)
     return _trapz(np.abs(result.error), result.t)
 
 
 def itae(result: Trace) -> np.ndarray:
     """``∫ t |e(t)| dt`` per joint [rad·s²], eq. (49)."""
+    idx = _indices(result)
+    if idx is not None:
+        t, e = result.t, np.abs(result.error)
+        ends = 0.5 * (t[0] * e[0] + t[-1] * e[-1])
+        return result.control_dt * (idx["sum_t_abs_error"].sum(axis=0) - ends)
     return _trapz(result.t[:, None] * np.abs(result.error), result.t)
 
 
 def isv(result: Trace) -> np.ndarray:
     """∫ u(t)² dt per joint [N²m²s], eq. (50), exact for the held torque."""
+    idx = _indices(result)
+    if idx is not None:  # the last instant's torque is not held
+        held = idx["sum_tau_applied_sq"].sum(axis=0) - result.tau_applied[-1] ** 2
+        return held * result.control_dt
     tau = result.tau_applied[:-1]
     return (tau**2).sum(axis=0) * result.control_dt
+
+
+def max_torque(result: Trace) -> np.ndarray:
+    """Max ``|applied τ|`` over the run, per joint [N·m]."""
+    idx = _indices(result)
+    if idx is not None:
+        return np.max(idx["max_abs_tau_applied"], axis=0)
+    return np.max(np.abs(result.tau_applied), axis=0)
 
 
 def sample_sums(result: SimulationResult, sample_dt: float | None = None) -> dict[str, np.ndarray]:
@@ -82,16 +116,25 @@ def sample_sums(result: SimulationResult, sample_dt: float | None = None) -> dic
 
     Args:
         result: The run.
-        sample_dt: Sampling period of the sums [s], a multiple of the control period (the
-            result is decimated); default every control sample.
+        sample_dt: Sampling period of the sums [s], a multiple of the logging period (the
+            result is decimated); default every control instant.
 
     """
     every = 1
+    idx = _indices(result)
+    if idx is not None and (sample_dt is None or abs(sample_dt - result.control_dt)
+                            <= 1e-9 * result.control_dt):
+        return {"iae_sum": idx["sum_abs_error"].sum(axis=0),
+                "itae_sum": idx["sum_t_abs_error"].sum(axis=0),
+                "isv_sum": idx["sum_tau_applied_sq"].sum(axis=0)}
     if sample_dt is not None:
-        every = int(round(sample_dt / result.control_dt))
-        if every < 1 or abs(every * result.control_dt - sample_dt) > 1e-9 * sample_dt:
-            raise ParameterError(f"sample_dt ({sample_dt:g} s) must be a multiple of the control "
-                                 f"period ({result.control_dt:g} s)")
+        log_every = getattr(result, "log_every", 1)
+        period = log_every * result.control_dt
+        every = int(round(sample_dt / period))
+        if every < 1 or abs(every * period - sample_dt) > 1e-9 * sample_dt:
+            raise ParameterError(f"sample_dt ({sample_dt:g} s) must be a multiple of the "
+                                 f"{'logging' if log_every > 1 else 'control'} period "
+                                 f"({period:g} s)")
     e = np.abs(result.error[::every])
     return {
         "iae_sum": e.sum(axis=0),
@@ -109,14 +152,33 @@ def _after(result: Trace, settle: float) -> np.ndarray:
     return mask
 
 
+def _first(result: Trace, settle: float) -> int:
+    """The first logged row at or after ``settle`` s."""
+    return int(np.argmax(_after(result, settle)))
+
+
 def rms_error(result: Trace, settle: float = 1.0) -> np.ndarray:
-    """RMS of e after ``settle`` seconds, per joint [rad]."""
+    """RMS of e after ``settle`` seconds, per joint [rad] (a decimated run: from the first
+    logged instant at or after it, over every control instant).
+    """
+    idx = _indices(result)
+    if idx is not None:
+        i = _first(result, settle)
+        count = (len(result.t) - 1 - i) * getattr(result, "log_every", 1) + 1
+        return np.sqrt((result.error[i] ** 2 + idx["sum_error_sq"][i + 1:].sum(axis=0)) / count)
     e = result.error[_after(result, settle)]
     return np.sqrt(np.mean(e**2, axis=0))
 
 
 def max_error(result: Trace, settle: float = 1.0) -> np.ndarray:
-    """Max ``|e|`` after ``settle`` seconds, per joint [rad]."""
+    """Max ``|e|`` after ``settle`` seconds, per joint [rad] (a decimated run: as
+    :func:`rms_error`).
+    """
+    idx = _indices(result)
+    if idx is not None:
+        i = _first(result, settle)
+        return np.max(np.vstack([np.abs(result.error[i])[None], idx["max_abs_error"][i + 1:]]),
+                      axis=0)
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
 
@@ -146,6 +208,9 @@ def chattering(result: Trace) -> np.ndarray:
     """Total variation of the commanded torque per second, per joint [N·m/s]."""
     if result.steps < 1:
         return np.zeros(result.tau.shape[1])
+    idx = _indices(result)
+    if idx is not None:
+        return idx["sum_tau_variation"].sum(axis=0) / result.duration
     return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
 
 
@@ -362,7 +427,7 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         "max_error": max_error(result, settle),
         "settling_time": settling_time(result.error, result.t, tol),
         "chattering": chattering(result),
-        "max_torque": np.max(np.abs(result.tau_applied), axis=0),
+        "max_torque": max_torque(result),
     }
     lists: dict[str, Any] = {k: [float(x) for x in v] for k, v in out.items()}
     residual = network_residual(result)

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import ResultFileError
 from .files import available_memory
+from .stream_file import read_stream, stream_dir
 
 #: Largest total of declared (uncompressed) member sizes read from one file [bytes].
 MAX_BYTES = 4 * 2**30
@@ -142,6 +143,11 @@ def _scalar(path: Path, data: Mapping[str, np.ndarray], key: str) -> Any:
     arr = data[f"meta_{key}"]
     if arr.shape != ():
         raise _fail(path, f"metadata {key!r} must be a single value, got shape {arr.shape}")
+    if key == "log_every":  # control periods per logged row
+        if arr.dtype.kind not in "iu" or int(arr.item()) < 1:
+            raise _fail(path, f"metadata 'log_every' must be an integer ≥ 1, got "
+                              f"{arr.item()!r} (dtype {arr.dtype})")
+        return int(arr.item())
     if key in _TEXT_META:
         if arr.dtype.kind != "U":
             raise _fail(path, f"metadata {key!r} must be text, got dtype {arr.dtype}")
@@ -206,7 +212,7 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
         raise _fail(path, f"not a saved result: missing {missing}")
     known = {*arrays, *optional, "joint_names", "meta_provenance",
              *(f"meta_{k}" for k in (*meta, *optional_meta))}
-    unknown = [k for k in data if k not in known and not k.startswith("diag_")]
+    unknown = [k for k in data if k not in known and not k.startswith(("diag_", "index_"))]
     if unknown:
         raise _fail(path, f"not a saved result: unknown arrays {unknown}")
     out: dict[str, Any] = {k: _scalar(path, data, k) for k in (*meta, *optional_meta)
@@ -218,7 +224,8 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
                           f"{out['control_dt']!r} s")
     names = out["joint_names"] = _joint_names(path, data["joint_names"])
     nv = len(names)
-    rows = _time(path, data["t"], out["control_dt"])
+    # t advances by the logging period: log_every control periods (1 in files before it)
+    rows = _time(path, data["t"], out["control_dt"] * out.get("log_every", 1))
     q = data["q"]
     nq = q.shape[1] if q.ndim == 2 else -1
     if not nv <= nq <= 2 * nv:
@@ -242,6 +249,11 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
                                   f"got dtype {arr.dtype} shape {arr.shape}")
             diagnostics[key[5:]] = arr
     out["diagnostics"] = diagnostics
+    indices = {}
+    for key, arr in data.items():
+        if key.startswith("index_"):  # the running indices of a decimated run: (rows, nv)
+            indices[key[6:]] = _real(path, key, arr, (rows, nv))
+    out["indices"] = indices
     out["provenance"] = _provenance(path, data.get("meta_provenance"))
     for key in SAVED_URDF_KEYS:
         if key in out["provenance"]:
@@ -306,10 +318,38 @@ def read_result(path: str | os.PathLike, *, arrays: Collection[str], optional: C
 
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.is_file() and stream_dir(path).is_dir():  # a streamed run that did not end
+        data = streamed_arrays(path)
+    elif not path.is_file():
         raise ResultFileError(f"result file not found: {path}")
-    data = read_arrays(path)
+    else:
+        data = read_arrays(path)
     for arr in data.values():
         arr.setflags(write=False)
     return check_result(path, data, arrays=arrays, optional=optional, meta=meta,
                         optional_meta=optional_meta, status=status)
+
+
+def streamed_arrays(path: Path) -> dict[str, np.ndarray]:
+    """The members a saved run would have, from what a streamed run left in its side folder
+    (:func:`ftnn.io.stream_file.read_stream`): its rows so far, ``status`` ``"interrupted"``.
+    """
+    meta, arrays = read_stream(path)
+    data: dict[str, np.ndarray] = dict(arrays)
+    t = data.get("t")
+    until = f"t = {float(t[-1]):.4f} s" if t is not None and len(t) else "its first sample"
+    meta = {**meta, "status": "interrupted", "wall_time": 0.0,
+            "message": f"interrupted: the samples streamed up to {until} were kept"}
+    for key, value in meta.items():
+        if key == "joint_names":
+            data["joint_names"] = np.array(value, dtype=str)
+        elif key == "provenance":
+            data["meta_provenance"] = np.array(json.dumps(value))
+        elif key == "effort_limit":
+            if value is not None:
+                data["effort_limit"] = np.array(value, dtype=float)
+        elif isinstance(value, (bool, int, float, str)):
+            data[f"meta_{key}"] = np.array(value)
+        else:
+            raise _fail(path, f"the streamed run's metadata {key!r} is not a single value")
+    return data

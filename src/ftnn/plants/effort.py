@@ -37,8 +37,14 @@ def excess(tau: np.ndarray, limit: np.ndarray, control_dt: float,
         return []
     checked = (limit > 0) & np.isfinite(limit)
     beyond = (applied > limit) & checked
-    count = beyond.sum(axis=0)
-    peak = applied.max(axis=0)
+    return excess_of(applied.max(axis=0), beyond.sum(axis=0), limit, control_dt, names)
+
+
+def excess_of(peak: np.ndarray, count: np.ndarray, limit: np.ndarray, control_dt: float,
+              names: Sequence[str]) -> list[dict[str, Any]]:
+    """:func:`excess` from each joint's peak ``|τ|`` (nv,) and count of held instants beyond its
+    limit (nv,) (what a run logged every N-th instant keeps of every instant).
+    """
     return [{"joint": names[i], "limit": float(limit[i]), "peak": float(peak[i]),
              "time_beyond_s": float(count[i] * control_dt)}
             for i in map(int, np.flatnonzero(count))]

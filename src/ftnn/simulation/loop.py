@@ -14,8 +14,9 @@ of B stepped in lockstep.
 
 from __future__ import annotations
 
+import os
 import time as _time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from types import MappingProxyType
@@ -26,6 +27,7 @@ import numpy as np
 from ..controllers import Controller
 from ..errors import LogTooLargeError, ParameterError, SimulationDiverged
 from ..io.files import available_memory
+from ..io.stream_file import StreamWriter
 from ..kernels.checks import within
 from ..model.joint_space import JointSpace
 from ..model.units import coordinate_units
@@ -40,7 +42,8 @@ from ..plants.limits_check import (
 )
 from ..plants.sensors import Sensing, SensorModel
 from ..references.trajectories import Trajectory, TrajectoryPoint
-from ..validation import check_steps, positive, signal, strict_keywords
+from ..validation import check_steps, integer, positive, signal, strict_keywords
+from .recorder import FIELDS, INDICES, MemorySink, Recorder
 from .result import ARRAYS, Divergence, RunTrace, SimulationResult, _read_only
 
 
@@ -67,29 +70,51 @@ PROGRESS_EVERY = 256
 _VALUE_BYTES = 8
 
 
-def log_size(samples: int, nq: int, nv: int, measured: bool = False) -> int:
-    """Bytes of the arrays :func:`simulate` logs for ``samples`` samples (diagnostics not counted);
-    ``measured``: the sensors' ``q_measured`` and ``v_measured`` are logged too.
+def logged_rows(samples: int, every: int = 1) -> int:
+    """Rows kept of ``samples`` control instants logged every ``every``-th (k = 0, every, …)."""
+    return -(-samples // every)
+
+
+def log_size(samples: int, nq: int, nv: int, measured: bool = False, every: int = 1) -> int:
+    """Bytes of the arrays :func:`simulate` keeps in memory for ``samples`` control instants
+    logged every ``every``-th (diagnostics not counted): the kept rows (:data:`ARRAYS`; with
+    ``every`` > 1 the running indices too, :data:`ftnn.simulation.recorder.INDICES`), and, with
+    ``measured``, the sensors' ``q_measured`` and ``v_measured`` of every instant.
+
+    The bound per simulated second is this with ``samples = 1/control_dt``: on the Panda at
+    1 kHz, 85 values × 8 bytes a kept row, 680 kB per second with every instant logged and
+    (85 + 63) × 8 × 10 = 11.8 kB with ``every = 100``, besides the controller's diagnostics and
+    the :data:`ftnn.simulation.recorder.CHUNK` instants buffered at full rate.
     """
-    values = 1 + 2 * nq + (len(ARRAYS) - 3) * nv + (nq + nv if measured else 0)
-    return samples * values * _VALUE_BYTES
+    values = 1 + 2 * nq + (len(ARRAYS) - 3) * nv + (len(INDICES) * nv if every > 1 else 0)
+    measured_bytes = samples * (nq + nv) * _VALUE_BYTES if measured else 0
+    return logged_rows(samples, every) * values * _VALUE_BYTES + measured_bytes
+
+
+def log_fits(samples: int, nq: int, nv: int, measured: bool = False, every: int = 1) -> bool:
+    """Whether :func:`log_size` fits in the memory available (True where that is unknown)."""
+    free = available_memory()
+    return free is None or log_size(samples, nq, nv, measured, every) <= free
 
 
 def check_log_fits(samples: int, nq: int, nv: int, control_dt: float,
-                   measured: bool = False) -> None:
+                   measured: bool = False, every: int = 1) -> None:
     """Refuse a run whose log cannot fit in the available memory, saying how big it is.
 
     Raises:
-        LogTooLargeError: with the size, the memory available and the way out.
+        LogTooLargeError: with the size, the memory available and the ways out.
 
     """
-    need, free = log_size(samples, nq, nv, measured), available_memory()
+    need, free = log_size(samples, nq, nv, measured, every), available_memory()
     if free is not None and need > free:
+        rows = logged_rows(samples, every)
+        period = "one per control period" if every == 1 else f"one every {every} control periods"
         raise LogTooLargeError(
-            f"the run's log needs {need / 1e9:.3g} GB ({samples} samples, one per control "
-            f"period, × {need // (samples * _VALUE_BYTES)} values × {_VALUE_BYTES} bytes), but "
-            f"{free / 1e9:.3g} GB of memory is available: shorten the duration or lengthen "
-            f"control_dt (now {control_dt:g} s); the physics step can stay small"
+            f"the run's log needs {need / 1e9:.3g} GB ({rows} samples, {period}, × "
+            f"{need // (rows * _VALUE_BYTES)} values × {_VALUE_BYTES} bytes), but "
+            f"{free / 1e9:.3g} GB of memory is available: log every N-th control period "
+            f"(--log-every N, log_every; now {every}), stream the run to its file (--save "
+            f"FILE.npz), shorten the duration or lengthen control_dt (now {control_dt:g} s)"
         )
 
 
@@ -109,6 +134,9 @@ def simulate(
     effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
     beyond_limits: bool = False,
+    log_every: int = 1,
+    stream: str | os.PathLike | None = None,
+    provenance: Mapping[str, Any] | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` tracking ``reference`` for ``duration`` seconds.
 
@@ -139,6 +167,19 @@ def simulate(
             :data:`PROGRESS_EVERY` control steps (e.g. a progress bar); None: nothing is called.
         beyond_limits: Run a reference that leaves the joint limits anyway, with a
             :class:`ftnn.errors.BeyondLimitsWarning` (default: refused, below).
+        log_every: Keep every ``log_every``-th control instant (k = 0, N, 2N, …; the duration
+            must be a whole number of them) of every logged signal and diagnostic. The
+            metrics still see every instant: the result carries running indices
+            (``result.indices``, :mod:`ftnn.simulation.recorder`) from which
+            :mod:`ftnn.analysis.metrics` takes IAE, ITAE, ISV, their sums, the RMS and max
+            error, the peak torque and the chattering, the same as with every instant logged.
+            Memory: :func:`log_size`.
+        stream: Save the run to this ``.npz`` as it goes (:mod:`ftnn.io.stream_file`): the kept
+            rows are appended to ``<stream>.partial/`` a chunk at a time, and the file is
+            written when the run ends (or diverges), so an interrupted run leaves what it
+            computed (:meth:`SimulationResult.load` reads it, ``status == "interrupted"``); the
+            result's arrays are then read-only memory maps, and no log is held in memory.
+        provenance: Stored in the result's ``provenance`` (and in a streamed file).
 
     A plant whose ``position_limits`` is ``"warn"`` (the default) gets one
     :class:`ftnn.errors.PositionLimitWarning` listing the joints that passed a position limit.
@@ -150,11 +191,11 @@ def simulate(
         SimulationDiverged: NaN/inf or a bound exceeded; carries time, joint and the partial
             result (whose ``status`` is ``"diverged"``).
         LogTooLargeError: the log of the run would not fit in the available memory (checked
-            before the run starts).
+            before the run starts; not for a streamed run).
 
     """
     space = plant.joint_space
-    n, substeps, h = _samples(duration, control_dt, physics_dt)
+    n, substeps, h = _samples(duration, control_dt, physics_dt, log_every)
     nq, nv = plant.nq, plant.nv
     if reference.nv != nv:
         raise ParameterError(f"reference has {reference.nv} joints, the robot has {nv}")
@@ -162,7 +203,9 @@ def simulate(
     v = np.zeros(nv) if v0 is None else np.array(v0, dtype=float)
     if q.shape != (nq,) or v.shape != (nv,):
         raise ParameterError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape}, {v.shape}")
-    check_log_fits(n, nq, nv, control_dt, measured=sensors is not None and not sensors.exact)
+    measured = sensors is not None and not sensors.exact
+    if stream is None:
+        check_log_fits(n, nq, nv, control_dt, measured, log_every)
     bounds = plant_bounds(plant)
     # the start first: a blend from it (a scenario's) would otherwise be named as the reference
     check_start(space.coordinates(q), v, bounds, beyond_limits=beyond_limits)
@@ -172,35 +215,75 @@ def simulate(
     controller.reset()
     sensing = None if sensors is None or sensors.exact else Sensing(sensors, space, control_dt, n)
     compute = controller.compute if sensing is None else partial(sensing.compute, controller)
-    log = closed_loop(plant, compute, reference, n, control_dt, substeps, h, q, v, limits, space,
-                      plant.joint_names, ARRAYS[1:], diagnostics=controller.diagnostics,
-                      progress=progress, who=getattr(controller, "name", "the controller"))
-    rec, diags, recorded = log.arrays, log.diagnostics, log.recorded[0]
-    rec["t"] = log.t
-    # q̈, friction and τd of every sample, from the log (one batched ABA, Plant.accelerations)
-    rec["a"][:recorded], rec["tau_friction"][:recorded], rec["tau_disturbance"][:recorded] = (
-        plant.accelerations(log.t[:recorded], rec["q"][:recorded], rec["v"][:recorded],
-                            rec["tau_applied"][:recorded]))
-    if "a_cmd" in diags:  # eq. (45): w = q̈ − a_cmd, from the plant's q̈
-        diags["w"] = rec["a"] - diags["a_cmd"]
-    if sensing is not None:
-        rec["q_measured"], rec["v_measured"] = sensing.q_measured, sensing.v_measured
     if effort_limit is None:
         effort_limit = model_limits(plant)
+    name = getattr(controller, "name", type(controller).__name__)
+    origin = {**_provenance(plant), **(provenance or {})}
+    describe = "exact sensing" if sensors is None else sensors.describe(
+        origin.get("joint_units", ()))
+    meta = {"robot": model_name(plant) if robot_name is None else robot_name, "controller": name,
+            "joint_names": list(plant.joint_names), "control_dt": control_dt, "physics_dt": h,
+            "log_every": log_every, "sensors": describe, "provenance": origin,
+            "effort_limit": None if effort_limit is None else np.asarray(effort_limit,
+                                                                         float).tolist()}
+    writer = None if stream is None else StreamWriter(stream, meta)
+    recorder = Recorder(n, log_every, control_dt, _shapes(nq, nv), (*FIELDS, *_ERRORS),
+                        space.difference,
+                        MemorySink(logged_rows(n, log_every)) if writer is None else writer,
+                        derive=partial(_plant_terms, plant), indices=log_every > 1,
+                        limit=None if effort_limit is None else np.asarray(effort_limit, float))
+    try:
+        log = closed_loop(plant, compute, reference, n, control_dt, substeps, h, q, v, limits,
+                          space, plant.joint_names, recorder, diagnostics=controller.diagnostics,
+                          progress=progress, who=name)
+        if sensing is not None:
+            extra = {"q_measured": sensing.q_measured, "v_measured": sensing.v_measured}
+            kept = {k: x[:recorder.recorded[0]:log_every] for k, x in extra.items()}
+            if writer is None:
+                log.arrays.update(kept)
+            else:
+                writer.append(kept)
+                log.arrays.update({k: writer.arrays()[k] for k in kept})
+    except BaseException:
+        if writer is not None:
+            writer.close()  # the folder stays: what the run computed, read as "interrupted"
+        raise
     fault = log.faults.get(0)
-    result = _freeze(rec, diags, recorded, plant, controller, control_dt, h,
-                     model_name(plant) if robot_name is None else robot_name, log.wall, fault,
-                     effort_limit, sensors)
+    result = _freeze(log, meta, fault)
     if plant.effort_limit is None:
         warn_excess(result.effort_excess, result.controller,
                     effort_units(getattr(plant, "model", None), nv), result.joint_names)
     if not fault:  # a diverged run's passes are its divergence's
         warn_plant_passes(plant, result.t, result.q, result.controller)
+    if writer is not None and stream is not None:
+        result.save(stream)
+        writer.remove()
     if fault:
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
                f"(exception.result)")
         raise SimulationDiverged(msg, divergence=fault, result=result)
     return result
+
+
+#: The arrays the loop's error gives the log (from q, q_ref and v, v_ref of each kept row).
+_ERRORS = ("error", "error_rate")
+
+
+def _shapes(nq: int, nv: int, lead: tuple[int, ...] = ()) -> dict[str, tuple[int, ...]]:
+    """The shape of one instant of each :data:`ftnn.simulation.recorder.FIELDS` entry."""
+    return {name: (*lead, nq if name in ("q", "q_ref") else nv) for name in FIELDS}
+
+
+def _plant_terms(plant: Plant, t: np.ndarray, kept: dict[str, np.ndarray],
+                 ) -> dict[str, np.ndarray]:
+    """q̈, friction and τd of kept rows (one batched ABA, :meth:`Plant.accelerations`), and
+    the network's true target ``w = q̈ − a_cmd`` (eq. 45) where the controller logs ``a_cmd``.
+    """
+    a, friction, disturbance = plant.accelerations(t, kept["q"], kept["v"], kept["tau_applied"])
+    out = {"a": a, "tau_friction": friction, "tau_disturbance": disturbance}
+    if "diag_a_cmd" in kept:
+        out["diag_w"] = a - kept["diag_a_cmd"]
+    return out
 
 
 def simulate_batch(
@@ -217,6 +300,7 @@ def simulate_batch(
     effort_limit: np.ndarray | None = None,
     progress: Callable[[int, int], None] | None = None,
     beyond_limits: bool = False,
+    log_every: int = 1,
 ) -> list[RunTrace]:
     """B runs of one robot and one reference in lockstep: :func:`simulate`'s loop over a
     leading batch axis, keeping each run's error and torques (what a sweep's metrics read).
@@ -232,11 +316,13 @@ def simulate_batch(
     joint's worst run, and how many runs passed a limit). The reference is checked against the
     joint limits as by :func:`simulate` (``beyond_limits``); on a ``"warn"`` plant, the runs
     whose joints passed a position limit get one :class:`ftnn.errors.PositionLimitWarning` line.
+    ``log_every`` is :func:`simulate`'s: every N-th instant is kept, and each trace carries
+    its running indices (``indices``), from which its metrics see every instant.
     """
     if len(plants) != len(controllers) or not plants:
         raise ParameterError(f"simulate_batch needs one controller per plant, got {len(plants)} "
                              f"plants and {len(controllers)} controllers")
-    n, substeps, h = _samples(duration, control_dt, physics_dt)
+    n, substeps, h = _samples(duration, control_dt, physics_dt, log_every)
     space = plants[0].joint_space
     batch = len(plants)
     q = (np.repeat(space.configuration(reference.evaluate(0.0)[0])[None], batch, axis=0)
@@ -254,21 +340,30 @@ def simulate_batch(
         c.reset()
     plant = type(plants[0]).batch(plants)
     law = type(controllers[0]).batch(controllers)
+    limits_of = [model_limits(run) if effort_limit is None else np.asarray(effort_limit, float)
+                 for run in plants]
+    limit = (None if any(x is None for x in limits_of)
+             else np.stack([np.asarray(x, float) for x in limits_of]))
+    recorder = Recorder(n, log_every, control_dt, _shapes(space.nq, space.nv, (batch,)),
+                        ("error", "tau", "tau_applied"), space.difference,
+                        MemorySink(logged_rows(n, log_every)), indices=log_every > 1,
+                        limit=limit, batch=batch)
     log = closed_loop(plant, law.compute, reference, n, control_dt, substeps, h, q, v, limits,
-                      space, plants[0].joint_names, ("error", "tau", "tau_applied"),
-                      progress=progress)
+                      space, plants[0].joint_names, recorder, progress=progress)
     out = []
     for i in range(batch):
-        k = log.recorded[i]
+        k = log.kept[i]
         error, tau, applied = (_read_only(log.arrays[name][:k, i])
                                for name in ("error", "tau", "tau_applied"))
+        indices = {name[6:]: _read_only(arr[:k, i]) for name, arr in log.arrays.items()
+                   if name.startswith("index_")}
         fault = log.faults.get(i)
-        run = plants[i]
-        limit = model_limits(run) if effort_limit is None else np.asarray(effort_limit, float)
+        run, run_limit = plants[i], limits_of[i]
         trace = RunTrace(t=_read_only(log.t[:k]), error=error, tau=tau, tau_applied=applied,
                          control_dt=control_dt, divergence=fault,
-                         effort_limit=None if limit is None else _read_only(limit),
-                         joint_names=tuple(run.joint_names))
+                         effort_limit=None if run_limit is None else _read_only(run_limit),
+                         joint_names=tuple(run.joint_names), log_every=log_every,
+                         indices=MappingProxyType(indices))
         out.append(trace)
     checked = [t.effort_excess for t, p in zip(out, plants) if p.effort_limit is None]
     if any(checked):  # one line for the batch: each joint's worst run
@@ -297,16 +392,16 @@ class Stepper(Protocol):
 @strict_keywords
 @dataclass
 class LoopLog:
-    """The arrays :func:`closed_loop` logged: ``t`` (N+1,), ``arrays`` name → (N+1, …) with
-    the state's shape ((B, …) for a batch), ``diagnostics`` name → (N+1, …); run i's samples
-    are the first ``recorded[i]``; ``faults`` run → (time, joint, quantity, value); ``wall``
-    the loop's wall time [s].
+    """The rows :func:`closed_loop` kept: ``t`` (K,) [s], ``arrays`` name → (K, …) with the
+    state's shape ((B, …) for a batch; diagnostics as ``diag_<name>``, running indices as
+    ``index_<name>``: :mod:`ftnn.simulation.recorder`); run i's rows are the first
+    ``kept[i]``; ``faults`` run → (time, joint, quantity, value); ``wall`` the loop's wall
+    time [s].
     """
 
     t: np.ndarray
     arrays: dict[str, np.ndarray]
-    diagnostics: dict[str, np.ndarray]
-    recorded: list[int]
+    kept: list[int]
     faults: dict[int, Divergence]
     wall: float
 
@@ -315,7 +410,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
                                                   np.ndarray],
                 reference: Trajectory, n: int, control_dt: float, substeps: int, h: float,
                 q: np.ndarray, v: np.ndarray, limits: DivergenceLimits, space: JointSpace,
-                names: Sequence[str], record: Sequence[str], *,
+                names: Sequence[str], recorder: Recorder, *,
                 diagnostics: Callable[[], dict[str, Any]] | None = None,
                 progress: Callable[[int, int], None] | None = None,
                 who: str = "the controller") -> LoopLog:
@@ -325,31 +420,25 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     At each control instant ``t_k = k·control_dt`` the reference is evaluated once (shared by
     every run), ``compute(t, q, v, reference)`` gives τ (the state's shape), the plant saturates
     it and advances ``substeps`` physics steps of ``h`` holding it (zero-order hold); the last
-    sample only computes τ. ``record`` names the arrays of :data:`ARRAYS` to log (``error`` is
-    ``q ⊖ q_ref``, ``error_rate`` ``v − v_ref``, both taken over the log after the loop);
-    ``diagnostics()`` is logged after each ``compute``. A run whose τ, v or q is not finite or
-    leaves ``limits`` is a fault: a single run stops there; in a batch it is held at its last
-    good state and ignored, and the loop ends when no run is left. ``who`` names the source of
-    τ in messages.
+    sample only computes τ. Each instant goes to ``recorder`` (:class:`Recorder`: the one place
+    samples are recorded; it keeps every ``recorder.every``-th, and the running indices of
+    all); ``diagnostics()`` is logged with each kept instant. A run whose τ, v or q is not
+    finite or leaves ``limits`` is a fault: a single run stops there; in a batch it is held at
+    its last good state and ignored, and the loop ends when no run is left. ``who`` names the
+    source of τ in messages.
     """
     single = q.ndim == 1
-    batch, lead = (1, ()) if single else (q.shape[0], (q.shape[0],))
-    nq, nv = q.shape[-1], v.shape[-1]
-    need = set(record) | ({"q", "q_ref"} if "error" in record else set()) | (
-        {"v", "v_ref"} if "error_rate" in record else set())
-    arrays = {name: np.zeros((n, *lead, nq if name in ("q", "q_ref") else nv))
-              for name in ARRAYS[1:] if name in need and name not in _DERIVED}
-    diags: dict[str, np.ndarray] = {}
-    recorded = [n] * batch
+    batch = 1 if single else q.shape[0]
+    nv = v.shape[-1]
+    recorded = recorder.recorded
     faults: dict[int, Divergence] = {}
     alive = np.ones(batch, dtype=bool)
     safe_q, safe_v = q, v
-    # the logged rows of each sample, in the order the loop has them (None: not recorded)
-    logs = [arrays.get(name) for name in ("q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_applied")]
     configuration, coordinates = space.configuration, space.coordinates
-    saturate, step = plant.saturate, plant.step
+    saturate, step, put = plant.saturate, plant.step, recorder.put
+    every = recorder.every
     v_shape = v.shape
-    last = n  # samples logged
+    last = n  # instants recorded
     held: np.ndarray | None = None  # (B, 1): the runs still alive, once one has diverged
     start = _time.perf_counter()
     for k in range(n):
@@ -369,15 +458,9 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         if held is not None:  # runs that diverged get no torque
             tau = np.where(held, tau, 0.0)
         tau_app = saturate(tau)
-        for log, value in zip(logs, (q, v, qd, vd, ad, tau, tau_app)):
-            if log is not None:
-                log[k] = value
-        if diagnostics is not None:
-            for key, val in diagnostics().items():
-                logged = diags.get(key)
-                if logged is None:
-                    logged = diags[key] = np.zeros((n, *np.shape(val)))
-                logged[k] = val
+        if diagnostics is not None and k % every == 0:  # before put: it may end a chunk
+            recorder.put_diagnostics(diagnostics())
+        put(k, (q, v, qd, vd, ad, tau, tau_app))
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k, n - 1)
         if k == n - 1:  # final sample: nothing more to apply
@@ -399,17 +482,10 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     wall = _time.perf_counter() - start
     for i in range(batch):
         recorded[i] = min(recorded[i], last)
-    if "error_rate" in record:
-        arrays["error_rate"] = arrays["v"] - arrays["v_ref"]
-    if "error" in record:
-        qs, qds = arrays["q"].reshape(-1, nq), arrays["q_ref"].reshape(-1, nq)
-        arrays["error"] = space.difference(qds, qs).reshape(n, *lead, nv)
-    return LoopLog(np.arange(n) * control_dt, {k: a for k, a in arrays.items() if k in record},
-                   diags, recorded, faults, wall)
-
-
-#: Arrays :func:`closed_loop` takes from the others after the loop (never logged in it).
-_DERIVED = ("error", "error_rate")
+    recorder.reduce(last)
+    arrays = recorder.sink.arrays()
+    kept = [-(-r // every) for r in recorded]  # the kept instants before each run's fault
+    return LoopLog(arrays.pop("t"), arrays, kept, faults, wall)
 
 
 def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],
@@ -428,9 +504,11 @@ def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequenc
     return found
 
 
-def _samples(duration: float, control_dt: float, physics_dt: float | None,
+def _samples(duration: float, control_dt: float, physics_dt: float | None, log_every: int = 1,
              ) -> tuple[int, int, float]:
-    """(samples N+1, physics steps per control period, physics step [s]), checked."""
+    """(samples N+1, physics steps per control period, physics step [s]), checked; N a
+    multiple of ``log_every`` (so that the last instant is logged).
+    """
     positive("duration", duration)
     h = control_dt if physics_dt is None else physics_dt
     substeps = check_steps(control_dt, h)
@@ -438,6 +516,11 @@ def _samples(duration: float, control_dt: float, physics_dt: float | None,
     if n_steps < 1 or abs(n_steps * control_dt - duration) > 1e-9 * duration:
         raise ParameterError(f"duration ({duration:g} s) must be a whole number (≥ 1) of "
                              f"control periods ({control_dt:g} s)")
+    every = integer("log_every", log_every, minimum=1)
+    if n_steps % every:
+        raise ParameterError(f"log_every = {every}: the duration ({duration:g} s, {n_steps} "
+                             f"control periods) must be a whole number of logging periods "
+                             f"({every} × {control_dt:g} s = {every * control_dt:g} s)")
     return n_steps + 1, substeps, h
 
 
@@ -465,28 +548,38 @@ def _check(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence
     return Divergence(t, names[i] if i < len(names) else str(i), quantity, float(x[i]))
 
 
-def _freeze(rec: dict[str, np.ndarray], diags: dict[str, np.ndarray], recorded: int, plant: Plant,
-            controller: Controller, control_dt: float, physics_dt: float, robot_name: str,
-            wall: float, fault: Divergence | None, effort_limit: np.ndarray | None,
-            sensors: SensorModel | None) -> SimulationResult:
-    arrays: dict[str, Any] = {name: _read_only(arr[:recorded]) for name, arr in rec.items()}
-    origin = _provenance(plant)
-    frozen = {name: _read_only(arr[:recorded]) for name, arr in diags.items()}
+def _freeze(log: LoopLog, meta: Mapping[str, Any], fault: Divergence | None) -> SimulationResult:
+    """The result of a single run's log (its first ``log.kept[0]`` rows) and metadata."""
+    k = log.kept[0]
+    arrays: dict[str, Any] = {}
+    diags: dict[str, np.ndarray] = {}
+    indices: dict[str, np.ndarray] = {}
+    for name, arr in log.arrays.items():
+        part = _read_only(arr[:k])
+        if name.startswith("diag_"):
+            diags[name[5:]] = part
+        elif name.startswith("index_"):
+            indices[name[6:]] = part
+        else:
+            arrays[name] = part
+    limit = meta["effort_limit"]
     return SimulationResult(
-        robot=robot_name,
-        controller=getattr(controller, "name", type(controller).__name__),
-        joint_names=tuple(plant.joint_names),
-        control_dt=control_dt,
-        physics_dt=physics_dt,
-        diagnostics=MappingProxyType(frozen),
-        wall_time=wall,
+        robot=meta["robot"],
+        controller=meta["controller"],
+        joint_names=tuple(meta["joint_names"]),
+        control_dt=meta["control_dt"],
+        physics_dt=meta["physics_dt"],
+        t=_read_only(log.t[:k]),
+        diagnostics=MappingProxyType(diags),
+        wall_time=log.wall,
         status="diverged" if fault else "ok",
         message="" if not fault else f"diverged at t = {fault.time:.4f} s, joint {fault.joint!r}",
         divergence=fault,
-        effort_limit=None if effort_limit is None else _read_only(np.array(effort_limit)),
-        sensors="exact sensing" if sensors is None else sensors.describe(
-            origin.get("joint_units", ())),
-        provenance=origin,
+        effort_limit=None if limit is None else _read_only(np.array(limit, dtype=float)),
+        sensors=meta["sensors"],
+        provenance=meta["provenance"],
+        log_every=meta["log_every"],
+        indices=MappingProxyType(indices),
         **arrays,
     )
 

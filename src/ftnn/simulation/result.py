@@ -18,11 +18,12 @@ import numpy as np
 
 from ..errors import ParameterError, ResultFileError
 from ..io.files import atomic_write
-from ..plants.effort import excess
+from ..plants.effort import excess, excess_of
 from ..validation import strict_keywords
 
-#: How a run ended: ``"ok"``, or ``"diverged"`` (then ``SimulationResult.message`` says why).
-Status = Literal["ok", "diverged"]
+#: How a run ended: ``"ok"``, ``"diverged"`` (then ``SimulationResult.message`` says why), or
+#: ``"interrupted"`` (a streamed run that did not end: what it had written, read back).
+Status = Literal["ok", "diverged", "interrupted"]
 
 #: Names of the result arrays saved by :meth:`SimulationResult.save`.
 ARRAYS = ("t", "q", "v", "a", "q_ref", "v_ref", "a_ref", "error", "error_rate", "tau",
@@ -59,8 +60,9 @@ class Divergence(NamedTuple):
 
 
 class _Samples:
-    """``steps``, ``duration`` and ``effort_excess`` of a record whose ``t`` (N+1,) [s] holds
-    its sample instants (and ``tau`` the commanded torque, checked against ``effort_limit``).
+    """``steps``, ``duration``, ``log_dt`` and ``effort_excess`` of a record whose ``t`` (K,)
+    [s] holds its logged instants, one every ``log_every`` control periods (and ``tau`` the
+    commanded torque, checked against ``effort_limit``).
     """
 
     t: np.ndarray
@@ -68,11 +70,18 @@ class _Samples:
     control_dt: float
     joint_names: tuple[str, ...]
     effort_limit: np.ndarray | None
+    log_every: int
+    indices: Mapping[str, np.ndarray]
 
     @property
     def steps(self) -> int:
-        """Control steps taken (samples − 1)."""
-        return len(self.t) - 1
+        """Control steps taken ((samples − 1) × ``log_every``)."""
+        return (len(self.t) - 1) * self.log_every
+
+    @property
+    def log_dt(self) -> float:
+        """The logging period [s]: ``log_every × control_dt``."""
+        return self.log_every * self.control_dt
 
     @property
     def duration(self) -> float:
@@ -84,6 +93,11 @@ class _Samples:
         """Joints whose commanded torque passed ``effort_limit`` (:func:`ftnn.plants.effort.excess`)."""
         if self.effort_limit is None:
             return []
+        if self.log_every > 1 and "max_abs_tau" in self.indices and len(self.t):
+            # every held instant, from the running indices of a decimated run
+            return excess_of(self.indices["max_abs_tau"].max(axis=0),
+                             self.indices["sum_beyond_limit"].sum(axis=0), self.effort_limit,
+                             self.control_dt, self.joint_names)
         return excess(self.tau, self.effort_limit, self.control_dt, self.joint_names)
 
 
@@ -95,7 +109,9 @@ class SimulationResult(_Samples):
     Arrays (N+1 samples at the control instants): ``t`` (N+1,) [s]; ``q`` (N+1, nq);
     ``v``, ``a`` (true acceleration, q̈), ``v_ref``, ``a_ref``, ``error`` (= q ⊖ q_ref), ``error_rate``
     (= v − v_ref), ``tau`` (commanded), ``tau_applied`` (after saturation), ``tau_friction``,
-    ``tau_disturbance``: (N+1, nv), with ``tau_friction`` the friction at the sample instant
+    ``tau_disturbance``: (N+1, nv) (with ``log_every`` > 1, one row every ``log_every``
+    control periods: K = N/log_every + 1 rows at ``t_i = i·log_dt``), with ``tau_friction``
+    the friction at the sample instant
     (``M a + C v + G + tau_friction + tau_disturbance = tau_applied``); ``q_ref`` (N+1, nq).
     ``q_measured`` (N+1, nq) and ``v_measured`` (N+1, nv): what the sensors read at each sample
     instant, before any delay (:mod:`ftnn.plants.sensors`; with exact sensing, ``q`` and ``v`` themselves).
@@ -106,7 +122,10 @@ class SimulationResult(_Samples):
     it was saved). ``provenance`` (JSON values) says which plant ran (``plant``, its registry
     name, set by :func:`simulate`) and how to rebuild the run's robot and scene (robot source,
     locks, scenario, set by :func:`ftnn.scenario.simulate_setup`); empty if unknown (a file saved
-    before either).
+    before either). ``log_every``: control periods per logged row (1: every instant);
+    ``indices``: with ``log_every`` > 1, the running indices of every control instant up to each
+    row (:data:`ftnn.simulation.recorder.INDICES`, (K, nv) each), from which
+    :mod:`ftnn.analysis.metrics` computes what it would from every instant.
     """
 
     robot: str
@@ -137,6 +156,8 @@ class SimulationResult(_Samples):
     sensors: str = "exact sensing"
     provenance: Mapping[str, Any] = field(default_factory=dict)
     divergence: Divergence | None = None
+    log_every: int = 1
+    indices: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.divergence is not None and self.status != "diverged":
@@ -152,6 +173,7 @@ class SimulationResult(_Samples):
         return (f"SimulationResult(robot={self.robot!r}, controller={self.controller!r}, "
                 f"status={self.status!r}, samples={len(self.t)}, duration={self.duration:g} s, "
                 f"control_dt={self.control_dt:g} s, physics_dt={self.physics_dt:g} s, "
+                f"{f'log_every={self.log_every}, ' if self.log_every > 1 else ''}"
                 f"nq={nq}, nv={len(self.joint_names)}, diagnostics={list(self.diagnostics)})")
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -164,6 +186,7 @@ class SimulationResult(_Samples):
         if self.effort_limit is not None:
             arrays["effort_limit"] = self.effort_limit
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
+        arrays.update({f"index_{k}": v for k, v in self.indices.items()})
         arrays["joint_names"] = np.array(self.joint_names, dtype=str)
         arrays.update({f"meta_{k}": np.array(getattr(self, k)) for k in (*_META, *_OPTIONAL_META)})
         if self.provenance:
@@ -177,6 +200,10 @@ class SimulationResult(_Samples):
     def load(cls, path: str | os.PathLike) -> SimulationResult:
         """Read a result written by :meth:`save` (arrays read-only, as :func:`simulate` makes them).
 
+        Where no file is at ``path`` but a run streamed to it left its side folder
+        (:mod:`ftnn.io.stream_file`: it was interrupted), that is read: every complete row,
+        with ``status == "interrupted"``.
+
         Raises:
             ResultFileError: the file is missing, not an ``.npz``, too large, or its arrays are
                 not a consistent result (:mod:`ftnn.io.result_file`); one line, the path first.
@@ -188,6 +215,7 @@ class SimulationResult(_Samples):
                              optional_meta=(*_OPTIONAL_META, *_DIVERGENCE_META),
                              status=get_args(Status))
         fields["diagnostics"] = MappingProxyType(fields["diagnostics"])
+        fields["indices"] = MappingProxyType(fields["indices"])
         parts = [fields.pop(k, None) for k in _DIVERGENCE_META]
         if all(x is not None for x in parts):
             fields["divergence"] = Divergence(*parts)  # type: ignore[arg-type]
@@ -200,7 +228,7 @@ class SimulationResult(_Samples):
 #: The scalar fields :meth:`SimulationResult.save` stores as ``meta_<name>``.
 _META = ("robot", "controller", "control_dt", "physics_dt", "wall_time", "status", "message")
 #: Metadata saved too but optional at load (files written before it existed).
-_OPTIONAL_META = ("sensors",)
+_OPTIONAL_META = ("sensors", "log_every")
 #: The :class:`Divergence` of a diverged run, one ``meta_<name>`` per field.
 _DIVERGENCE_META = ("diverged_at", "diverged_joint", "diverged_quantity", "diverged_value")
 
@@ -210,7 +238,8 @@ class RunTrace(_Samples):
     """What :func:`simulate_batch` keeps of one run (a :class:`ftnn.analysis.metrics.Trace`): ``t``
     (N+1,) [s]; ``error``, ``tau``, ``tau_applied`` (N+1, nv); ``divergence`` (None: the run
     went to the end; else where it diverged, and the arrays stop at its last good sample);
-    ``effort_limit`` (nv,) and ``joint_names``: as a :class:`SimulationResult`'s.
+    ``effort_limit`` (nv,), ``joint_names``, ``log_every`` and ``indices``: as a
+    :class:`SimulationResult`'s.
     """
 
     t: np.ndarray
@@ -221,6 +250,8 @@ class RunTrace(_Samples):
     divergence: Divergence | None = None
     effort_limit: np.ndarray | None = None
     joint_names: tuple[str, ...] = ()
+    log_every: int = 1
+    indices: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def status(self) -> Status:
