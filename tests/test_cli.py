@@ -83,7 +83,7 @@ SCENARIO_FILES = (
     'control_dt = 0.002\nphysics_dt = 0.001\nperturb = 0.1\nseed = 3\nfriction = "explicit"\n'
     'viscous = 0.2\ncoulomb = [0.1, 0.2]\nnominal_friction = "true"\ninitial_offset = 0.05\nblend = 0.2\n'
     'saturate = true\ninitial_velocity = [0.1, -0.1]\nbandwidth = 40.0\n'
-    'beyond_limits = true\nposition_limits = "stop"\n[controller_params]\n'
+    'beyond_limits = true\nposition_limits = "stop"\nlog_every = 5\n[controller_params]\n'
     'k3 = 2.0\n'
     '[disturbance]\ntype = "sine"\namplitude = 0.3\nomega = 5.0\n'
     '[reference]\ntype = "quintic"\nduration = 0.4\n',

@@ -232,3 +232,32 @@ def test_runs_of_another_urdf_text_are_refused_with_a_way_on(tmp_path, capsys):
     with pytest.raises(ResultFileError, match=r"not both carry their URDF text, and their joints "
                                               r"differ: .*x \[m, effort 500\]"):
         compare_runs([old_a, other])
+
+
+def test_runs_logged_at_other_periods_compare_on_every_instant(runs, tmp_path, capsys):
+    """A run saved with --log-every 10 says its logging period, and its row's metrics are
+    those of the same run logged every instant.
+    """
+    every = save_run(tmp_path / "a10.npz", *RUNS["a"], "--log-every", "10")
+    res = SimulationResult.load(every)
+    assert res.log_every == 10 and res.log_dt == pytest.approx(0.01) and len(res.t) == 31
+    capsys.readouterr()
+    assert main(["compare", runs["a"], every, "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["runs"]
+    assert [r["log_dt_s"] for r in rows] == [pytest.approx(0.001), pytest.approx(0.01)]
+    for key in ("iae", "itae", "isv", "rms_error", "max_error", "chattering", "max_torque"):
+        np.testing.assert_allclose(rows[1]["metrics"][key], rows[0]["metrics"][key], rtol=1e-12)
+    assert main(["compare", runs["a"], every]) == 0
+    assert "logged every 0.01 s" in capsys.readouterr().out
+
+
+def test_stream_writes_the_save_file_and_needs_it(tmp_path, capsys):
+    path = tmp_path / "s.npz"
+    save_run(path, "--controller", "pd-gravity", "--log-every", "5", "--stream")
+    assert f"ftnn: wrote {path}" in capsys.readouterr().err.splitlines()
+    assert not (tmp_path / "s.npz.partial").exists()
+    res = SimulationResult.load(path)
+    assert res.log_every == 5 and res.status == "ok" and res.provenance["scenario"]
+    assert main(["run", "--robot", "two_link_planar", "--duration", "0.3", "--stream"]) == 2
+    assert capsys.readouterr().err.strip().endswith(
+        "--stream writes the run to its --save file as it goes: give --save FILE.npz")

@@ -178,3 +178,14 @@ def test_an_interrupted_streamed_run_keeps_what_it_computed(two_link, tmp_path, 
     assert back.message == "interrupted: the samples streamed up to t = 0.4900 s were kept"
     np.testing.assert_array_equal(back.q, full.q[:50])
     np.testing.assert_array_equal(back.indices["max_abs_error"], full.indices["max_abs_error"][:50])
+
+
+def test_the_scenario_key_is_checked_and_reaches_the_run():
+    from ftnn.scenario import build, simulate_setup
+    from ftnn.scenario.record import Scenario
+
+    with pytest.raises(ParameterError, match=r"^log_every must be an integer ≥ 1, got 2.5$"):
+        Scenario(log_every=2.5)
+    s = Scenario.from_dict({"robot": "two_link_planar", "duration": 0.1, "log_every": 20})
+    r = simulate_setup(build(s))
+    assert r.log_every == 20 and len(r.t) == 6

@@ -42,12 +42,13 @@ class RunComparison:
         ``controller`` (the label), ``status`` ("ok", or how far a diverged run was saved),
         ``metrics`` (:func:`ftnn.analysis.metrics.summary`; empty unless ok), ``us_per_step``,
         ``wall_s``, and the provenance: ``file``, ``run_controller``, ``plant`` (None if not
-        recorded), ``scenario``, ``duration_s``, ``message``.
+        recorded), ``scenario``, ``duration_s``, ``log_dt_s`` (the logging period: the metrics
+        of a decimated run still see every control instant), ``message``.
         """
         rows = []
         for label, res in self.runs.items():
             ok = res.status == "ok" and res.steps >= 1
-            status = "ok" if ok else f"diverged (saved up to t = {res.duration:.3f} s)"
+            status = "ok" if ok else f"{res.status} (saved up to t = {res.duration:.3f} s)"
             window = metrics.settle_window(res.duration, self.settle)
             rows.append({"controller": label, "status": status,
                          "metrics": metrics.summary(res, settle=window) if ok else {},
@@ -55,7 +56,8 @@ class RunComparison:
                          "wall_s": res.wall_time, "file": self.files[label],
                          "run_controller": res.controller, "plant": res.provenance.get("plant"),
                          "scenario": res.provenance.get("scenario"),
-                         "duration_s": res.duration, "message": res.message})
+                         "duration_s": res.duration, "log_dt_s": res.log_dt,
+                         "message": res.message})
         return rows
 
     def windows(self) -> list[float]:
@@ -80,7 +82,8 @@ class RunComparison:
         legend = ["", "runs:"]
         for r, res in zip(rows, self.runs.values()):
             origin = [r["run_controller"], ", ".join(provenance_parts(res)),
-                      f"{r['duration_s']:g} s"]
+                      f"{r['duration_s']:g} s"
+                      + (f", logged every {res.log_dt:g} s" if res.log_every > 1 else "")]
             legend.append(f"  {r['controller']}: {r['file']} ({'; '.join(p for p in origin if p)})")
         return table + "\n" + "\n".join(legend)
 

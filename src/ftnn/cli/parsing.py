@@ -64,6 +64,9 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
     p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
     p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
+    p.add_argument("--log-every", type=int, metavar="N",
+                   help="log every N-th control instant (default 1); the metrics still see "
+                        "every instant (docs/performance.md)")
     p.add_argument("--bandwidth", type=float, metavar="OMEGA",
                    help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
                         "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
@@ -200,7 +203,7 @@ _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "cont
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
               ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
               ("bandwidth", "bandwidth"), ("plant", "plant"), ("beyond_limits", "beyond_limits"),
-              ("position_limits", "position_limits"))
+              ("position_limits", "position_limits"), ("log_every", "log_every"))
 
 
 def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:

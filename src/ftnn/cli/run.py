@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..controllers import CONTROLLERS
@@ -29,7 +30,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    help=f"one of {', '.join(sorted(CONTROLLERS))} (default: the scenario's, "
                         f"else {Scenario.controller})")
     scenario_flags(p)
-    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
+    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays (streamed "
+                                                      "as the run goes if they would not fit "
+                                                      "in memory)")
+    p.add_argument("--stream", action="store_true",
+                   help="with --save: write the samples to FILE.npz.partial/ as the run goes, "
+                        "so that an interrupted run keeps what it computed (load FILE.npz)")
     p.add_argument("--html", metavar="FILE.html",
                    help="write a standalone meshcat animation of the run (shareable; open it "
                         "as FILE.html#t=SECONDS for one instant)")
@@ -61,6 +67,9 @@ def command(args: argparse.Namespace) -> int:
     from ..scenario import build, simulate_setup
 
     s = scenario(args)
+    if args.stream and not args.save:
+        raise ParameterError("--stream writes the run to its --save file as it goes: give "
+                             "--save FILE.npz")
     if args.network_plot and s.controller != "nnftc":
         raise ParameterError(f"--network-plot needs --controller nnftc (the network's estimate), "
                              f"got {s.controller!r}")
@@ -79,13 +88,14 @@ def command(args: argparse.Namespace) -> int:
     progress = bars(args)
     try:
         with progress:
-            result = simulate_setup(setup, progress=progress.task(s.controller))
+            result = simulate_setup(setup, progress=progress.task(s.controller),
+                                    save=args.save, stream=True if args.stream else None)
     except SimulationDiverged as exc:
         result, diverged = exc.result, exc
         print(f"ftnn: {exc}", file=sys.stderr)
         status = 3
     if args.save and result is not None:
-        print(f"ftnn: wrote {result.save(args.save)}", file=sys.stderr)
+        print(f"ftnn: wrote {Path(args.save)}", file=sys.stderr)
     if (args.html or args.meshcat) and result is not None and result.steps >= 1:
         from ..viz.playback import show
 

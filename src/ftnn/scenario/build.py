@@ -4,8 +4,9 @@ controller, reference, q(0)) and run it.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,7 @@ from ..references.task_metrics import with_task_trace
 from ..references.trajectories import REFERENCES, Trajectory
 from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
-from ..simulation import SimulationResult, simulate
+from ..simulation import SimulationResult, log_fits, simulate
 from ..validation import per_joint, strict_keywords
 from .record import Scenario, spec_type
 
@@ -210,22 +211,47 @@ def saved_urdfs(setup: Setup) -> dict[str, Any]:
 
 
 def simulate_setup(setup: Setup,
-                   progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+                   progress: Callable[[int, int], None] | None = None, *,
+                   save: str | os.PathLike | None = None,
+                   stream: bool | None = None) -> SimulationResult:
     """Simulate an already built :class:`Setup`; the result carries its :func:`provenance`.
 
     ``progress`` is passed to :func:`ftnn.simulation.simulate`. A diverged run's partial result
-    (``SimulationDiverged.result``) carries it too.
+    (``SimulationDiverged.result``) carries it too. ``save``: write the result to this
+    ``.npz`` (a diverged run's too); streamed as the run goes (``simulate``'s ``stream``)
+    when ``stream`` is True, or when it is None (default) and the run's log would not fit in
+    memory (:func:`ftnn.simulation.log_fits`).
     """
     s = setup.scenario
     origin = provenance(setup)
+    sensors = s.sensor_model()
+    if save is not None and stream is None:
+        n = int(round(s.duration / s.control_dt)) + 1
+        stream = not log_fits(n, setup.plant.nq, setup.plant.nv,
+                              sensors is not None and not sensors.exact, s.log_every)
+    to = save if save is not None and stream else None
     try:
         result = simulate(setup.plant, setup.controller, setup.reference, s.duration,
                           control_dt=s.control_dt, physics_dt=s.physics_dt, q0=setup.q0,
-                          v0=setup.v0, robot_name=setup.robot.name, sensors=s.sensor_model(),
-                          progress=progress, beyond_limits=s.beyond_limits)  # effort limits:
-                          # the plant model's URDF ones
+                          v0=setup.v0, robot_name=setup.robot.name, sensors=sensors,
+                          progress=progress, beyond_limits=s.beyond_limits,
+                          log_every=s.log_every, stream=to,
+                          provenance=origin)  # effort limits: the plant model's URDF ones
     except SimulationDiverged as exc:
-        if exc.result is not None:
-            exc.result = replace(exc.result, provenance=origin)
+        if exc.result is not None and save is not None and to is None:
+            exc.result.save(save)
         raise
-    return with_task_trace(replace(result, provenance=origin), setup.reference, setup.robot.model)
+    result = with_task_trace(result, setup.reference, setup.robot.model)
+    if save is not None and (to is None or result.diagnostics.keys() - _saved(to)):
+        result.save(save)  # in memory, or streamed without the task trace added here
+    return result
+
+
+def _saved(path: str | os.PathLike) -> set[str]:
+    """The diagnostics a saved run's file holds."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as zf:
+        return {n[5:-4] for n in zf.namelist() if n.startswith("diag_")}
+
+

@@ -112,6 +112,9 @@ class Scenario:
         position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
             nothing, a warning after the run lists the joints that passed one), ``"stop"``
             (a hard stop: docs/limits.md) or ``"off"``.
+        log_every: Keep every N-th control instant of every logged signal (``--log-every``;
+            the duration must be a whole number of N control periods); the metrics still see
+            every instant (:func:`ftnn.simulation.simulate`). Default 1: every instant.
 
     """
 
@@ -143,6 +146,7 @@ class Scenario:
     repair_inertia: bool = False
     beyond_limits: bool = False
     position_limits: PositionLimits = "warn"
+    log_every: int = 1
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -159,6 +163,7 @@ class Scenario:
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
         object.__setattr__(self, "seed", integer("seed", self.seed, minimum=0))
+        object.__setattr__(self, "log_every", integer("log_every", self.log_every, minimum=1))
         for key in ("robot", "nominal_urdf"):
             value = getattr(self, key)
             if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):

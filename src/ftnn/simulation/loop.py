@@ -179,7 +179,8 @@ def simulate(
             written when the run ends (or diverges), so an interrupted run leaves what it
             computed (:meth:`SimulationResult.load` reads it, ``status == "interrupted"``); the
             result's arrays are then read-only memory maps, and no log is held in memory.
-        provenance: Stored in the result's ``provenance`` (and in a streamed file).
+        provenance: The result's ``provenance`` (and a streamed file's); default the plant's
+            (its name and joint units).
 
     A plant whose ``position_limits`` is ``"warn"`` (the default) gets one
     :class:`ftnn.errors.PositionLimitWarning` listing the joints that passed a position limit.
@@ -218,9 +219,10 @@ def simulate(
     if effort_limit is None:
         effort_limit = model_limits(plant)
     name = getattr(controller, "name", type(controller).__name__)
-    origin = {**_provenance(plant), **(provenance or {})}
+    own = _provenance(plant)
+    origin = own if provenance is None else dict(provenance)
     describe = "exact sensing" if sensors is None else sensors.describe(
-        origin.get("joint_units", ()))
+        own.get("joint_units", ()))
     meta = {"robot": model_name(plant) if robot_name is None else robot_name, "controller": name,
             "joint_names": list(plant.joint_names), "control_dt": control_dt, "physics_dt": h,
             "log_every": log_every, "sensors": describe, "provenance": origin,
@@ -482,7 +484,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     wall = _time.perf_counter() - start
     for i in range(batch):
         recorded[i] = min(recorded[i], last)
-    recorder.reduce(last)
+    recorder.finish(last)
     arrays = recorder.sink.arrays()
     kept = [-(-r // every) for r in recorded]  # the kept instants before each run's fault
     return LoopLog(arrays.pop("t"), arrays, kept, faults, wall)

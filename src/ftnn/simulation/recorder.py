@@ -119,6 +119,7 @@ class Recorder:
         nv = shapes["v"]
         self._carry = {name: np.zeros(nv) for name in INDICES}
         self._last_tau: np.ndarray | None = None
+        self._appended = False
         self._limit = None if limit is None else np.where(
             (np.asarray(limit) > 0) & np.isfinite(limit), np.asarray(limit, float), np.inf)
 
@@ -139,6 +140,22 @@ class Recorder:
                 logged = self._diags[key] = np.zeros((self._chunk // self.every + 1, *np.shape(val)))
             logged[i] = val
         self._kept_diags = i + 1
+
+    def finish(self, end: int) -> None:
+        """:meth:`reduce` the instants left, up to ``end``; a run that kept none (it failed at
+        its first instant) still gets each array, with no rows.
+        """
+        self.reduce(end)
+        if not self._appended:
+            rows = {name: arr[:0] for name, arr in zip(FIELDS, self.rows)}
+            out = {"t": np.zeros(0)}
+            out.update({name: rows[name] for name in FIELDS if name in self._record})
+            lead_nv = rows["v"].shape[1:]
+            out.update({name: np.zeros((0, *lead_nv)) for name in ("error", "error_rate")
+                        if name in self._record})
+            if self._derive is not None:
+                out.update(self._derive(out["t"], rows))
+            self.sink.append(out)
 
     def keeps(self, k: int) -> bool:
         """Whether instant ``k`` is logged."""
@@ -173,6 +190,7 @@ class Recorder:
             out.update(self._reduce_indices(ks, kept, error, rows["tau"], rows["tau_applied"]))
         if len(kept):
             self.sink.append(out)
+            self._appended = True
         self.start, self._kept_diags = end, 0
 
     def _error(self, q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:

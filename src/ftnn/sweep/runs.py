@@ -287,7 +287,7 @@ def _job_rows(job: Job, said: Said) -> list[dict[str, Any]]:
                     setups[0].reference, s0.duration, control_dt=s0.control_dt,
                     physics_dt=s0.physics_dt, q0=np.stack([s.q0 for s in setups]),
                     v0=np.stack([s.v0 for s in setups]), progress=progress.callback(),
-                    beyond_limits=s0.beyond_limits)
+                    beyond_limits=s0.beyond_limits, log_every=s0.log_every)
             progress.finish(steps(job.specs[0]))
             whole = [t for t in traces if t.divergence is None]
             reports = iter(batch_passes(setups[0].plant, whole[0].t, setups[0].reference,
