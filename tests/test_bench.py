@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 from ftnn.bench import bare_loop, bare_scenario, bench_scenario, format_bench, interleaved, run_bench
-from ftnn.bench.suite import ACCELERATIONS, DIAGNOSTICS, PAPER_NET, PINOCCHIO, QUICK, bench_settings
+from ftnn.bench.suite import (
+    ACCELERATIONS,
+    DIAGNOSTICS,
+    NNFTC_LOOP,
+    PAPER_NET,
+    PINOCCHIO,
+    QUICK,
+    REST,
+    bench_settings,
+)
 from ftnn.cli import main
 from ftnn.controllers import CONTROLLERS
 from ftnn.errors import ParameterError
@@ -46,15 +55,23 @@ def test_quick_bench_loops_are_sane(quick):
     assert row.final_error["bare"] == pytest.approx(
         row.final_error["computed-torque, no friction (simulate)"], rel=1e-12, abs=1e-15)
     assert row.final_error["nnftc, friction + disturbance (simulate)"] < 0.1  # it tracks
+    # the run logged every 10th instant is the same run (its last instant is logged)
+    assert row.final_error[f"{NNFTC_LOOP[:-1]}, log every 10)"] == row.final_error[NNFTC_LOOP]
     assert quick.machine["cores"] >= 1 and quick.machine["pinocchio"].startswith("4.")
 
 
 def test_parts_of_a_loop_step(quick):
     names = [r.name for r in quick.parts]
-    assert names[:5] == ["reference.evaluate", "controller.compute", "controller.diagnostics",
-                         ACCELERATIONS, "plant.step (RK4 + implicit friction)"]
-    assert PINOCCHIO in names and all(r.median_us > 0 for r in quick.parts)
+    assert names[:9] == ["reference.evaluate", "controller.compute", "controller.diagnostics",
+                         "recorder.put_diagnostics (a copy)", "recorder.put (one instant)",
+                         "divergence checks (τ; q and v)", ACCELERATIONS,
+                         "plant.step (RK4 + implicit friction)", REST]
     part = {r.name: r.median_us for r in quick.parts}
+    assert PINOCCHIO in names and all(r.median_us > 0 for r in quick.parts if r.name != REST)
+    # the rest is the loop's µs per step (its row in the same run) less what the parts made
+    loop_us = 1e6 * quick.loop("two_link_planar").loops[NNFTC_LOOP] * 1e-3
+    made = sum(part[n] for n in names[:8] if n != "controller.diagnostics")
+    assert part[REST] == pytest.approx(loop_us - made, rel=1e-9, abs=1e-9)
     # a step makes four ABA calls and more: never cheaper than one (medians of the same run)
     assert part["plant.step (RK4 + implicit friction)"] > part["one pin.aba"]
 

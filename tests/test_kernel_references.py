@@ -160,6 +160,11 @@ def _generated(kernel, rng):
         return [(np.array([1.0, -2.0]), 2.0), (np.array([1.0, -2.5]), 2.0),
                 (np.array([np.nan, 0.0]), 2.0), (np.array([0.0, np.inf]), 1e300),
                 (np.zeros(0), 0.0)]
+    if kernel == "state_within":  # each half failing alone, both, NaN, a batch's (B, n)
+        ok, big, nan = np.array([1.0, -2.0]), np.array([1.0, -3.0]), np.array([np.nan, 0.0])
+        return [(q, 2.5, v, 2.5) for q, v in ((ok, ok), (big, ok), (ok, big), (big, big),
+                                               (nan, ok), (ok, nan))] + [
+            (np.ones((3, 2)), 1.0, np.full((3, 2), 0.5), 0.4)]
     return []
 
 

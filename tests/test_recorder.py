@@ -87,7 +87,7 @@ def test_recorder_indices_by_hand(monkeypatch):
                    lambda q_ref, q: q - q_ref, sink, limit=limit)
     zero = np.zeros(2)
     for k in range(n):
-        rec.put(k, (e[k], zero, zero, zero, zero, tau[k], applied[k]))
+        rec.put(k, e[k], zero, zero, zero, zero, tau[k], applied[k])
     rec.reduce(n)
     out = sink.arrays()
     np.testing.assert_array_equal(out["t"], [0.0, 1.5, 3.0, 4.5])

@@ -19,9 +19,11 @@ import pinocchio as pin
 
 from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import EffortLimitWarning
+from ..kernels.checks import state_within, within
 from ..references.trajectories import TrajectoryPoint
 from ..scenario import Setup, build, simulate_setup
-from ..simulation import SimulationResult
+from ..simulation import DivergenceLimits, SimulationResult
+from ..simulation.recorder import FIELDS, MemorySink, Recorder
 from ..validation import check_keywords, integer, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
 
@@ -37,9 +39,17 @@ PINOCCHIO = "pinocchio crba+nle"
 PAPER_NET = "nnftc (paper net)"
 #: NNFTC's diagnostics() after its step (what simulate() logs each step).
 DIAGNOSTICS = "nnftc diagnostics()"
-#: The logged q̈, friction and τd, which simulate() computes over the whole log after the loop:
-#: timed on blocks of ``BLOCK`` samples (fewer in a short run), per sample.
+#: The logged q̈, friction and τd, which simulate() computes for each chunk of kept rows
+#: (:mod:`ftnn.simulation.recorder`): timed on blocks of ``BLOCK`` samples (fewer in a short
+#: run), per sample.
 ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
+#: The NNFTC loops of the bench: every instant logged, and every :data:`LOG_EVERY`-th.
+NNFTC_LOOP = "nnftc, friction + disturbance (simulate)"
+#: The logging period of the decimated NNFTC loop [control periods] (10 if 100 does not divide
+#: the run).
+LOG_EVERY = 100
+#: The parts row of what a loop step costs beyond the calls above it: (loop per step) − (their sum).
+REST = "the rest of the loop (per step − the rows above)"
 
 
 #: ``--quick``: a tiny bench on the two-link arm, enough to check that everything runs.
@@ -182,9 +192,11 @@ def _step_rows(setup: Setup, controllers: dict[str, Controller], calls: int) -> 
             for name, x in zip(names, times)]
 
 
-def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepTiming]:
+def _part_rows(setup: Setup, result: SimulationResult, calls: int,
+               loop_us: float | None = None) -> list[StepTiming]:
     """Where a step of the NNFTC loop goes: each call simulate() makes per control period, on
-    the states of ``result`` (a run of ``setup``), next to single Pinocchio and NumPy calls.
+    the states of ``result`` (a run of ``setup``), then (given ``loop_us``, the loop's median
+    µs per step in the same run) :data:`REST`, then single Pinocchio and NumPy calls.
     """
     plant, c, traj = setup.plant, setup.controller, setup.reference
     model = setup.robot.model
@@ -194,10 +206,24 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepT
     block = min(BLOCK, max(1, result.steps // 2))
     refs = [TrajectoryPoint(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
     c.reset()
+    n = len(t)
+    shapes = {name: (q.shape[1] if name in ("q", "q_ref") else v.shape[1],) for name in FIELDS}
+    recorder = Recorder(n, 1, h, shapes, FIELDS, lambda a, b: b - a, MemorySink(n),
+                        indices=False)
+    limits = DivergenceLimits()
+
+    def checks(k: int) -> object:  # the loop's: τ, then q and v
+        return (within(tau[k], limits.torque)
+                and state_within(q[k], limits.position, v[k], limits.velocity))
+
     parts: dict[str, Callable[[int], object]] = {
         "reference.evaluate": lambda k: traj.evaluate(k * h),
         "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
         "controller.diagnostics": lambda k: c.diagnostics(),
+        "recorder.put_diagnostics (a copy)": lambda k: recorder.put_diagnostics(c.diagnostics()),
+        "recorder.put (one instant)": lambda k: recorder.put(k, q[k], v[k], q[k], v[k], v[k],
+                                                             tau[k], tau[k]),
+        "divergence checks (τ; q and v)": checks,
         ACCELERATIONS: lambda k: plant.accelerations(t[k:k + block], q[k:k + block],
                                                      v[k:k + block], tau[k:k + block]),
         "plant.step (RK4 + implicit friction)": lambda k: plant.step(k * h, q[k], v[k], tau[k], h),
@@ -209,7 +235,15 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int) -> list[StepT
     }
     times = interleaved(list(parts.values()), min(calls, result.steps - block))
     times[list(parts).index(ACCELERATIONS)] /= block
-    return [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
+    rows = [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
+    if loop_us is None:
+        return rows
+    # what the loop makes each step: all but diagnostics() alone (put_diagnostics calls it)
+    made = [r.median_us for r in rows[:8] if r.name != "controller.diagnostics"]
+    rest = loop_us - sum(made)
+    rest_row = StepTiming(robot=setup.robot.name, nv=setup.robot.nv, name=REST, nodes=0,
+                          median_us=rest, p10_us=rest, p90_us=rest)
+    return [*rows[:8], rest_row, *rows[8:]]
 
 
 def _timing(setup: Setup, name: str, nodes: int, seconds: np.ndarray) -> StepTiming:
@@ -225,8 +259,12 @@ def _loop_row(robot: str, duration: float, repeats: int,
     """
     bare = build(bare_scenario(bench_scenario(robot, "computed-torque", duration)))
     nnftc = build(bench_scenario(robot, "nnftc", duration))
-    runs = {"computed-torque, no friction (simulate)": bare,
-            "nnftc, friction + disturbance (simulate)": nnftc}
+    runs = {"computed-torque, no friction (simulate)": bare, NNFTC_LOOP: nnftc}
+    steps = int(round(duration / CONTROL_DT))
+    every = next((n for n in (LOG_EVERY, 10) if steps % n == 0), None)
+    if every is not None:
+        runs[f"{NNFTC_LOOP[:-1]}, log every {every})"] = build(
+            bench_scenario(robot, "nnftc", duration).replace(log_every=every))
     walls: dict[str, list[float]] = {"bare": [], **{name: [] for name in runs}}
     errors: dict[str, float] = {}
     bare_loop(bare)  # warm-up (caches, lazy set-up), not timed
@@ -244,13 +282,15 @@ def _loop_row(robot: str, duration: float, repeats: int,
                 result = simulate_setup(setup)
                 walls[name].append(result.wall_time)
                 errors[name] = float(np.abs(result.error[-1]).max())
+                if name == NNFTC_LOOP:
+                    nnftc_result = result
     base = np.array(walls["bare"])
     return (LoopTiming(
         robot=bare.robot.name, nv=bare.robot.nv, duration=duration, repeats=repeats,
         bare=float(np.median(base)) / duration,
         loops={name: float(np.median(walls[name])) / duration for name in runs},
         ratios={name: float(np.median(np.array(walls[name]) / base)) for name in runs},
-        final_error=errors), nnftc, result)
+        final_error=errors), nnftc, nnftc_result)
 
 
 def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: float = 1.0,
@@ -301,7 +341,8 @@ def run_bench(*, robots: Sequence[str] = ROBOTS, calls: int = 2000, duration: fl
             row, nnftc, result = _loop_row(robot, duration, int(repeats))
             loop_rows.append(row)
             if robot == main_robot:
-                part_rows = _part_rows(nnftc, result, int(calls))
+                part_rows = _part_rows(nnftc, result, int(calls),
+                                       1e6 * row.loops[NNFTC_LOOP] * CONTROL_DT)
     info["bench_wall_s"] = time.perf_counter() - start
     if progress is not None:
         progress(len(robots), len(robots))

@@ -282,6 +282,11 @@ def within(x: np.ndarray, bound: float) -> bool:
     return bool(np.all(np.abs(x) <= bound))
 
 
+def state_within(q: np.ndarray, q_bound: float, v: np.ndarray, v_bound: float) -> bool:
+    """:func:`ftnn.kernels.checks.state_within`: ``within(v, v_bound) and within(q, q_bound)``."""
+    return within(v, v_bound) and within(q, q_bound)
+
+
 #: Each compiled kernel (by module-qualified name) and its reference here.
 REFERENCES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
     f"{module.__name__.rsplit('.', 1)[-1]}.{name}": (getattr(module, name), globals()[name])
@@ -289,6 +294,6 @@ REFERENCES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
                           (_plant, ("rk4_load", "rk4_stage", "rk4_final", "friction_correction",
                                     "friction_rows", "solve_coulomb_box", "sine_values",
                                     "sine_sum_values", "hard_stop", "hard_stop_rows")),
-                          (_checks, ("within",)))
+                          (_checks, ("within", "state_within")))
     for name in names
 }

@@ -28,7 +28,7 @@ from ..controllers import Controller
 from ..errors import LogTooLargeError, ParameterError, SimulationDiverged
 from ..io.files import available_memory
 from ..io.stream_file import StreamWriter
-from ..kernels.checks import within
+from ..kernels.checks import state_within, within
 from ..model.joint_space import JointSpace
 from ..model.units import coordinate_units
 from ..plants import Plant
@@ -439,6 +439,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     configuration, coordinates = space.configuration, space.coordinates
     saturate, step, put = plant.saturate, plant.step, recorder.put
     every = recorder.every
+    point = tuple.__new__  # TrajectoryPoint(qd, vd, ad) without its Python-level __new__
     v_shape = v.shape
     last = n  # instants recorded
     held: np.ndarray | None = None  # (B, 1): the runs still alive, once one has diverged
@@ -447,7 +448,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         t = k * control_dt
         qd_c, vd, ad = reference.evaluate(t)
         qd = configuration(qd_c)
-        tau = compute(t, q, v, TrajectoryPoint(qd, vd, ad))
+        tau = compute(t, q, v, point(TrajectoryPoint, (qd, vd, ad)))
         if not (type(tau) is np.ndarray and tau.shape == v_shape):
             tau = signal(f"the torque {who} returned", tau, nv)
             tau = tau if single else tau.reshape(v_shape)
@@ -462,15 +463,18 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         tau_app = saturate(tau)
         if diagnostics is not None and k % every == 0:  # before put: it may end a chunk
             recorder.put_diagnostics(diagnostics())
-        put(k, (q, v, qd, vd, ad, tau, tau_app))
+        put(k, q, v, qd, vd, ad, tau, tau_app)
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k, n - 1)
         if k == n - 1:  # final sample: nothing more to apply
             break
-        for s in range(substeps):
-            q, v = step(t + s * h, q, v, tau_app, h)
+        if substeps == 1:
+            q, v = step(t, q, v, tau_app, h)
+        else:
+            for s in range(substeps):
+                q, v = step(t + s * h, q, v, tau_app, h)
         t_next = t + control_dt
-        if not (within(v, limits.velocity) and within(q, limits.position)) and (
+        if not state_within(q, limits.position, v, limits.velocity) and (
                 _faults(t_next, v, "v", limits.velocity, names, alive, faults, recorded, k + 1)
                 | _faults(t_next, q, "q", limits.position, names, alive, faults, recorded, k + 1,
                           coordinates)):

@@ -114,6 +114,8 @@ class Recorder:
         self.start = 0  # the instant of the chunk's row 0
         self._chunk = chunk
         self._diags: dict[str, np.ndarray] = {}
+        self._diag_keys: tuple[str, ...] = ()
+        self._diag_logs: list[np.ndarray] | None = None
         self._kept_diags = 0
         self.recorded = [n] * batch
         nv = shapes["v"]
@@ -123,22 +125,38 @@ class Recorder:
         self._limit = None if limit is None else np.where(
             (np.asarray(limit) > 0) & np.isfinite(limit), np.asarray(limit, float), np.inf)
 
-    def put(self, k: int, values: Sequence[np.ndarray]) -> None:
-        """Record instant ``k`` (the next one): ``values`` in :data:`FIELDS`' order."""
+    def put(self, k: int, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
+            a_ref: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray) -> None:
+        """Record instant ``k`` (the next one): the values of :data:`FIELDS`."""
         j = k - self.start
-        for rows, value in zip(self.rows, values):
-            rows[j] = value
+        rows = self.rows  # one statement per field: this runs every control period
+        rows[0][j] = q
+        rows[1][j] = v
+        rows[2][j] = q_ref
+        rows[3][j] = v_ref
+        rows[4][j] = a_ref
+        rows[5][j] = tau
+        rows[6][j] = tau_applied
         if j == self._chunk - 1:
             self.reduce(k + 1)
 
     def put_diagnostics(self, diagnostics: Mapping[str, Any]) -> None:
-        """The diagnostics of the kept instant just :meth:`put` (call only when it is kept)."""
+        """The diagnostics of the kept instant about to be :meth:`put` (call only when it is
+        kept). A controller returns the same keys every call, so after the first the values
+        are copied in the order of its keys, checked against the first call's.
+        """
         i = self._kept_diags
-        for key, val in diagnostics.items():
-            logged = self._diags.get(key)
-            if logged is None:
-                logged = self._diags[key] = np.zeros((self._chunk // self.every + 1, *np.shape(val)))
-            logged[i] = val
+        logs = self._diag_logs
+        if logs is not None and tuple(diagnostics) == self._diag_keys:
+            for logged, val in zip(logs, diagnostics.values()):
+                logged[i] = val
+        else:
+            for key, val in diagnostics.items():
+                if key not in self._diags:
+                    self._diags[key] = np.zeros((self._chunk // self.every + 1, *np.shape(val)))
+                self._diags[key][i] = val
+            self._diag_keys = tuple(diagnostics)
+            self._diag_logs = [self._diags[key] for key in self._diag_keys]
         self._kept_diags = i + 1
 
     def finish(self, end: int) -> None:
