@@ -42,6 +42,9 @@ def main() -> None:
     ap.add_argument("--robot", default="panda")
     ap.add_argument("--repeats", type=int, default=5, help="runs of each loop (1 s each)")
     ap.add_argument("--calls", type=int, default=3000, help="timed control steps of each")
+    ap.add_argument("--log-every", type=int, default=None, metavar="N",
+                    help="also time this checkout's loop logging every N-th instant (a third "
+                         "loop, interleaved with the others)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     tmp = Path(tempfile.mkdtemp(prefix="ftnn_old_"))
@@ -68,31 +71,41 @@ def main() -> None:
     print(f"{args.robot}: NNFTC control step, median of {args.calls} interleaved calls [µs]: "
           f"{args.rev} {step[0]:.1f}, this checkout {step[1]:.1f} (ratio {step[1] / step[0]:.3f})")
     bare = ftnn.scenario.build(new_m.bare_scenario(new_m.bench_scenario(args.robot, "nnftc", 1.0)))
+    loops = [(ftnn_old, old_m, None), (ftnn, new_m, None)]
+    if args.log_every:
+        loops.append((ftnn, new_m, args.log_every))
     rows = []
     for rep in range(args.repeats):
         _, wall_bare = new_m.bare_loop(bare)
         row = [wall_bare]
         results = []
-        for pkg, m in ((ftnn_old, old_m), (ftnn, new_m)):
+        for pkg, m, every in loops:
             s = setup(pkg, m)
+            if every is not None:
+                s = pkg.scenario.build(s.scenario.replace(log_every=every))
             t0 = time.perf_counter()
             r = pkg.scenario.simulate_setup(s)
             row += [r.wall_time, time.perf_counter() - t0]
             results.append(r)
         rows.append(row)
         if rep == 0:
-            old, new = results
+            old, new = results[:2]
             dq = np.max(np.abs(old.q - new.q))
             dtau = np.max(np.abs(old.tau - new.tau)) / np.max(np.abs(old.tau))
             print(f"  the two runs: max |Δq| {dq:.2e} rad, max |Δτ| / max |τ| {dtau:.2e}")
+            if args.log_every:
+                dq = np.max(np.abs(old.q[::args.log_every] - results[2].q))
+                print(f"  logged every {args.log_every}: max |Δq| {dq:.2e} rad at its samples")
     w = np.array(rows)
     print(f"  loops [s per simulated s], medians of {args.repeats}: bare {np.median(w[:, 0]):.4f}, "
           f"{args.rev} {np.median(w[:, 1]):.4f}, this checkout {np.median(w[:, 3]):.4f}")
     for label, old_col, new_col in (("the loop (wall_time)", 1, 3),
                                     ("the whole simulate_setup call", 2, 4)):
+        every = (f", logging every {args.log_every}: {np.median(w[:, new_col + 2] / w[:, 0]):.2f}"
+                 if args.log_every else "")
         print(f"  {label} / bare loop, median of per-run ratios: {args.rev} "
               f"{np.median(w[:, old_col] / w[:, 0]):.2f}, this checkout "
-              f"{np.median(w[:, new_col] / w[:, 0]):.2f}")
+              f"{np.median(w[:, new_col] / w[:, 0]):.2f}{every}")
 
 
 if __name__ == "__main__":

@@ -440,6 +440,8 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     saturate, step, put = plant.saturate, plant.step, recorder.put
     every = recorder.every
     point = tuple.__new__  # TrajectoryPoint(qd, vd, ad) without its Python-level __new__
+    flat = space.flat  # the reference's coordinates are its configuration
+    max_tau, max_q, max_v = limits.torque, limits.position, limits.velocity
     v_shape = v.shape
     last = n  # instants recorded
     held: np.ndarray | None = None  # (B, 1): the runs still alive, once one has diverged
@@ -447,13 +449,13 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     for k in range(n):
         t = k * control_dt
         qd_c, vd, ad = reference.evaluate(t)
-        qd = configuration(qd_c)
+        qd = qd_c if flat else configuration(qd_c)
         tau = compute(t, q, v, point(TrajectoryPoint, (qd, vd, ad)))
         if not (type(tau) is np.ndarray and tau.shape == v_shape):
             tau = signal(f"the torque {who} returned", tau, nv)
             tau = tau if single else tau.reshape(v_shape)
-        if not within(tau, limits.torque) and _faults(
-                t, tau, "tau", limits.torque, names, alive, faults, recorded, k):
+        if not within(tau, max_tau) and _faults(
+                t, tau, "tau", max_tau, names, alive, faults, recorded, k):
             if not alive.any():
                 last = k
                 break
@@ -474,9 +476,9 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
             for s in range(substeps):
                 q, v = step(t + s * h, q, v, tau_app, h)
         t_next = t + control_dt
-        if not state_within(q, limits.position, v, limits.velocity) and (
-                _faults(t_next, v, "v", limits.velocity, names, alive, faults, recorded, k + 1)
-                | _faults(t_next, q, "q", limits.position, names, alive, faults, recorded, k + 1,
+        if not state_within(q, max_q, v, max_v) and (
+                _faults(t_next, v, "v", max_v, names, alive, faults, recorded, k + 1)
+                | _faults(t_next, q, "q", max_q, names, alive, faults, recorded, k + 1,
                           coordinates)):
             if not alive.any():
                 last = k + 1
@@ -485,10 +487,10 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         if held is not None:  # a diverged run is held at its last good state, ignored
             q, v = np.where(held, q, safe_q), np.where(held, v, safe_v)
         safe_q, safe_v = q, v
-    wall = _time.perf_counter() - start
     for i in range(batch):
         recorded[i] = min(recorded[i], last)
     recorder.finish(last)
+    wall = _time.perf_counter() - start  # the loop and its record (every chunk reduced)
     arrays = recorder.sink.arrays()
     kept = [-(-r // every) for r in recorded]  # the kept instants before each run's fault
     return LoopLog(arrays.pop("t"), arrays, kept, faults, wall)
