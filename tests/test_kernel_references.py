@@ -10,6 +10,7 @@ must agree to round-off.
 """
 
 import copy
+import itertools
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ from ftnn.kernels.reference import REFERENCES
 from ftnn.model.friction import Friction
 from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
-from ftnn.plants.disturbances import SinusoidalDisturbance
+from ftnn.plants.disturbances import SinusoidalDisturbance, StepDisturbance
 from ftnn.references.trajectories import Sinusoid
 from ftnn.scenario import Scenario, build
 from ftnn.simulation import simulate, simulate_batch
@@ -99,9 +100,11 @@ def _plant_calls(monkeypatch, robot, kernel):
     nv = robot.nv
     calls = []
     _record(monkeypatch, plant_module, kernel, calls)
-    for friction in (Friction.create(nv, viscous=0.3), Friction.create(nv, viscous=0.2, coulomb=2.0)):
-        plant = PinocchioPlant(robot.model, friction=friction,
-                               disturbance=SinusoidalDisturbance(np.full(nv, 0.5), 10.0))
+    frictions = (Friction.create(nv, viscous=0.3), Friction.create(nv, viscous=0.2, coulomb=2.0))
+    disturbances = (SinusoidalDisturbance(np.full(nv, 0.5), 10.0, np.linspace(0, 1, nv)),
+                    StepDisturbance(np.full(nv, 0.5), t_start=0.01))  # rk4_load_sine, rk4_load
+    for friction, disturbance in itertools.product(frictions, disturbances):
+        plant = PinocchioPlant(robot.model, friction=friction, disturbance=disturbance)
         q, v = robot.configuration(robot.home() + 0.3), np.linspace(-1.0, 1.0, nv)
         for k in range(30):  # joints reverse and stick under the alternating torque
             q, v = plant.step(k * 1e-3, q, v, np.full(nv, 3.0 * (-1) ** (k // 10)), 1e-3)

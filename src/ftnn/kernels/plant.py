@@ -51,6 +51,27 @@ def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np
 
 
 @kernel
+def rk4_load_sine(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                  amplitude: np.ndarray, omega: float, phase: np.ndarray, t: float, h: float,
+                  ) -> None:
+    """:func:`rk4_load` with τd = ``A_j sin(ω t + φ_j)`` (:func:`sine_values`, the same
+    arithmetic) at t, t + h/2 and t + h computed here: one call instead of three.
+    """
+    n = w.shape[1]
+    if not (q.shape[0] == v.shape[0] == tau.shape[0] == amplitude.shape[0] == phase.shape[0]
+            == n):
+        raise DimensionError("ftnn.kernels.plant.rk4_load_sine: q, v, tau and the sine's "
+                             "amplitude and phase must each have the plant's nq = nv joints")
+    w0, wm, w1 = omega * t, omega * (t + 0.5 * h), omega * (t + h)
+    for j in range(n):
+        w[Q, j] = q[j]
+        w[V, j] = v[j]
+        w[U0, j] = (tau[j] - amplitude[j] * np.sin(w0 + phase[j])) - w[FE, j] * v[j]
+        w[UM, j] = tau[j] - amplitude[j] * np.sin(wm + phase[j])
+        w[U1, j] = tau[j] - amplitude[j] * np.sin(w1 + phase[j])
+
+
+@kernel
 def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
     """After the ABA of RK4 stage ``stage`` (1, 2 or 3), whose acceleration is ``a`` (nv,):
     keep it and write the next stage's state and input into ``w`` (ROWS, nv); ``h`` [s].

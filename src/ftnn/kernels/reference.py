@@ -154,6 +154,13 @@ def rk4_load(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray, d: np
     w[Q], w[V], w[U0], w[UM], w[U1] = q, v, (tau - d[0]) - w[FE] * v, tau - d[1], tau - d[2]
 
 
+def rk4_load_sine(w: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                  amplitude: np.ndarray, omega: float, phase: np.ndarray, t: float, h: float,
+                  ) -> None:
+    """:func:`ftnn.kernels.plant.rk4_load_sine`: :func:`rk4_load` of the sine's τd."""
+    rk4_load(w, q, v, tau, sine_values(amplitude, omega, phase, np.array([t, t + 0.5 * h, t + h])))
+
+
 def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
     """:func:`ftnn.kernels.plant.rk4_stage`: keep a_stage, write the next stage's state and
     input (less the explicit viscous friction FE v of that stage).
@@ -291,9 +298,10 @@ def state_within(q: np.ndarray, q_bound: float, v: np.ndarray, v_bound: float) -
 REFERENCES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
     f"{module.__name__.rsplit('.', 1)[-1]}.{name}": (getattr(module, name), globals()[name])
     for module, names in ((_law, ("law", "law_batch", "windup_batch")),
-                          (_plant, ("rk4_load", "rk4_stage", "rk4_final", "friction_correction",
-                                    "friction_rows", "solve_coulomb_box", "sine_values",
-                                    "sine_sum_values", "hard_stop", "hard_stop_rows")),
+                          (_plant, ("rk4_load", "rk4_load_sine", "rk4_stage", "rk4_final",
+                                    "friction_correction", "friction_rows", "solve_coulomb_box",
+                                    "sine_values", "sine_sum_values", "hard_stop",
+                                    "hard_stop_rows")),
                           (_checks, ("within", "state_within")))
     for name in names
 }

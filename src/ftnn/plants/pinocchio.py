@@ -56,7 +56,7 @@ from ..model.friction import Friction
 from ..model.joint_space import JointSpace
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import BatchPlant, Instant, Plant
-from .disturbances import Disturbance, NoDisturbance, stack
+from .disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, stack
 from .limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
 
 __all__ = ["POSITION_LIMITS", "STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
@@ -172,6 +172,10 @@ class PinocchioPlant(Plant):
         self._data = self.dynamics.data
         self._tau_d_at = self.disturbance.at_times  # τd at the step's three instants …
         self._times = np.empty(3)  # … t, t + h/2, t + h (a scratch array)
+        # a sine τd on a vector-space model: computed inside the step's first kernel
+        sine = self.disturbance
+        self._sine = ((sine.amplitude, float(sine.omega), np.asarray(sine.phase, float))
+                      if type(sine) is SinusoidalDisturbance and self._vector_space else None)
         self.position_limits = check_position_limits(position_limits)
         self._stop = _stops(model) if position_limits == "stop" else None
 
@@ -239,7 +243,10 @@ class PinocchioPlant(Plant):
         split = self._split
         if split is None or split.h != h:
             split = self._split_at(h)
-        if self._disturbed:  # τd at the three distinct RK4 times (both midpoint stages share one)
+        sine = self._sine
+        if sine is not None:  # τd inside rk4_load_sine, below
+            d = self._zeros3
+        elif self._disturbed:  # τd at the three distinct RK4 times (both midpoints share one)
             times = self._times
             times[0], times[1], times[2] = t, t + 0.5 * h, t + h
             d = self._tau_d_at(times)
@@ -253,7 +260,10 @@ class PinocchioPlant(Plant):
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
         w, model, data, aba, stage = self._work, self.model, self._data, pin.aba, kernels.rk4_stage
-        kernels.rk4_load(w, q, v, tau, d)
+        if sine is None:
+            kernels.rk4_load(w, q, v, tau, d)
+        else:
+            kernels.rk4_load_sine(w, q, v, tau, sine[0], sine[1], sine[2], t, h)
         stage(w, aba(model, data, q, v, self._u0), 1, h)
         (q2, v2, u2), (q3, v3, u3), (q4, v4, u4) = self._stage_inputs
         stage(w, aba(model, data, q2, v2, u2), 2, h)
