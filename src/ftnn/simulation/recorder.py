@@ -127,16 +127,20 @@ class Recorder:
 
     def put(self, k: int, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
             a_ref: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray) -> None:
-        """Record instant ``k`` (the next one): the values of :data:`FIELDS`."""
+        """Record instant ``k`` (the next one): the values of :data:`FIELDS`. The indices need
+        q, q_ref, τ and the applied τ of every instant; v, v_ref and a_ref are written at the
+        kept instants only.
+        """
         j = k - self.start
         rows = self.rows  # one statement per field: this runs every control period
         rows[0][j] = q
-        rows[1][j] = v
         rows[2][j] = q_ref
-        rows[3][j] = v_ref
-        rows[4][j] = a_ref
         rows[5][j] = tau
         rows[6][j] = tau_applied
+        if self.every == 1 or k % self.every == 0:
+            rows[1][j] = v
+            rows[3][j] = v_ref
+            rows[4][j] = a_ref
         if j == self._chunk - 1:
             self.reduce(k + 1)
 
