@@ -133,6 +133,7 @@ def command(args: argparse.Namespace) -> int:
             "duration": result.duration,
             "control_dt": result.control_dt,
             "physics_dt": result.physics_dt,
+            "log_every": result.log_every,
             "perturb": s.perturb,
             "seed": s.seed,
             "status": result.status,
@@ -155,7 +156,9 @@ def command(args: argparse.Namespace) -> int:
         print(f"{s.controller} on the {setup.plant.describe()}: {result.steps} steps in "
               f"{result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
-              f"{result.status}")
+              f"{result.status}"
+              + (f"; logged every {result.log_every} steps ({len(result.t)} samples, the "
+                 f"metrics from every step)" if result.log_every > 1 else ""))
         if result.sensors != "exact sensing":
             print(f"sensors: {result.sensors}")
         print(run_table(result, m, settle))
