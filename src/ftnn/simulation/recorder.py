@@ -32,11 +32,12 @@ FIELDS = ("q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_applied")
 
 #: The running indices logged with each kept instant k_i (arrays (…, nv)), each over the control
 #: instants since the previous kept one, (k_{i−1}, k_i] (row 0: instant 0 alone): sums
-#: (``sum_*``: |e_j|, t_j |e_j|, e_j², applied τ_j², |τ_j − τ_{j−1}| of the commanded τ, and
-#: the count of held instants whose |commanded τ_j| passed the effort limit) and maxima
-#: (``max_*``: |e_j|, |applied τ_j|, |commanded τ_j| over the held instants, j < N).
-#: :mod:`ftnn.analysis.metrics` reads a decimated run's indices from them: a window starting
-#: on a kept instant sums its rows, without the cancellation of running totals.
+#: (``sum_*``: ``|e_j|``, ``t_j |e_j|``, ``e_j²``, applied ``τ_j²``, ``|τ_j − τ_{j−1}|`` of the
+#: commanded τ, and the count of held instants whose commanded ``|τ_j|`` passed the effort
+#: limit) and maxima (``max_*``: ``|e_j|``, applied ``|τ_j|``, commanded ``|τ_j|`` over the
+#: held instants, j < N). :mod:`ftnn.analysis.metrics` reads a decimated run's indices from
+#: them: a window starting on a kept instant sums its rows, without the cancellation of
+#: running totals.
 INDICES = ("sum_abs_error", "sum_t_abs_error", "sum_error_sq", "sum_tau_applied_sq",
            "sum_tau_variation", "sum_beyond_limit", "max_abs_error", "max_abs_tau_applied",
            "max_abs_tau")
