@@ -249,6 +249,9 @@ def test_runs_logged_at_other_periods_compare_on_every_instant(runs, tmp_path, c
         np.testing.assert_allclose(rows[1]["metrics"][key], rows[0]["metrics"][key], rtol=1e-12)
     assert main(["compare", runs["a"], every]) == 0
     assert "logged every 0.01 s" in capsys.readouterr().out
+    html = tmp_path / "a10.html"  # replayed from its 31 rows, interpolated between them
+    assert main(["replay", every, "--html", str(html)]) == 0
+    assert f"ftnn: wrote {html}" in capsys.readouterr().err and html.stat().st_size > 0
 
 
 def test_stream_writes_the_save_file_and_needs_it(tmp_path, capsys):

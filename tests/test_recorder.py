@@ -189,3 +189,23 @@ def test_the_scenario_key_is_checked_and_reaches_the_run():
     s = Scenario.from_dict({"robot": "two_link_planar", "duration": 0.1, "log_every": 20})
     r = simulate_setup(build(s))
     assert r.log_every == 20 and len(r.t) == 6
+
+
+def test_a_run_too_big_for_memory_streams_to_its_save_file(tmp_path, monkeypatch):
+    from ftnn.errors import LogTooLargeError
+    from ftnn.scenario import build, simulate_setup
+    from ftnn.scenario.record import Scenario
+    from ftnn.simulation import loop
+
+    monkeypatch.setattr(loop, "available_memory", lambda: 10**5)  # 0.1 MB
+    s = Scenario(robot="two_link_planar", controller="pd-gravity", duration=1.0)
+    with pytest.raises(LogTooLargeError, match=r"--log-every N, log_every; now 1\), stream the "
+                                               r"run to its file \(--save FILE\.npz\)"):
+        simulate_setup(build(s))
+    path = tmp_path / "big.npz"
+    r = simulate_setup(build(s), save=path)  # streamed: nothing of the log held in memory
+    assert isinstance(r.q.base, np.memmap) and path.is_file()
+    assert not (tmp_path / "big.npz.partial").exists()
+    back = SimulationResult.load(path)
+    assert len(back.t) == 1001 and back.provenance["scenario"] == r.provenance["scenario"]
+    np.testing.assert_array_equal(back.q, r.q)
