@@ -27,7 +27,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from ..errors import ResultFileError
+from ..errors import ResultFileError, UnknownKeywordError
 from .files import atomic_write
 
 #: The header's format name and version.
@@ -53,6 +53,13 @@ class StreamWriter:
     A folder left by an earlier run to the same path is replaced.
 
     """
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> StreamWriter:  # noqa: D102
+        unknown = sorted(set(kwargs) - {"path", "meta"})
+        if unknown:  # io sits beside ftnn.validation: strict_keywords' message, by hand
+            raise UnknownKeywordError(f"StreamWriter: unknown keyword argument(s) {unknown}; "
+                                      f"valid: ['path', 'meta']")
+        return super().__new__(cls)
 
     def __init__(self, path: str | os.PathLike, meta: Mapping[str, Any]) -> None:
         self.folder = stream_dir(path)

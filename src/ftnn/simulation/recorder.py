@@ -24,6 +24,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..validation import strict_keywords
+
 #: Control instants buffered at full rate before a chunk is reduced and its kept rows logged.
 CHUNK = 2048
 
@@ -53,6 +55,7 @@ class Sink(Protocol):
         """Every array appended so far, by name."""
 
 
+@strict_keywords
 class MemorySink:
     """The kept rows in arrays of ``rows`` rows allocated at their first append."""
 
@@ -76,6 +79,7 @@ class MemorySink:
         return {name: arr[:self._fill] for name, arr in self._arrays.items()}
 
 
+@strict_keywords
 class Recorder:
     """The loop's record of ``n`` control instants at ``control_dt``, every ``every``-th kept.
 
