@@ -15,6 +15,7 @@ from ftnn.bench.suite import (
     QUICK,
     REST,
     bench_settings,
+    decimated_loop,
 )
 from ftnn.cli import main
 from ftnn.controllers import CONTROLLERS
@@ -56,7 +57,7 @@ def test_quick_bench_loops_are_sane(quick):
         row.final_error["computed-torque, no friction (simulate)"], rel=1e-12, abs=1e-15)
     assert row.final_error["nnftc, friction + disturbance (simulate)"] < 0.1  # it tracks
     # the run logged every 10th instant is the same run (its last instant is logged)
-    assert row.final_error[f"{NNFTC_LOOP[:-1]}, log every 10)"] == row.final_error[NNFTC_LOOP]
+    assert row.final_error[decimated_loop(10)] == row.final_error[NNFTC_LOOP]
     assert quick.machine["cores"] >= 1 and quick.machine["pinocchio"].startswith("4.")
 
 

@@ -48,8 +48,14 @@ NNFTC_LOOP = "nnftc, friction + disturbance (simulate)"
 #: The logging period of the decimated NNFTC loop [control periods] (10 if 100 does not divide
 #: the run).
 LOG_EVERY = 100
-#: The parts row of what a loop step costs beyond the calls above it: (loop per step) − (their sum).
-REST = "the rest of the loop (per step − the rows above)"
+#: The parts row of what a loop step costs beyond the calls above it: (loop per step) − (their
+#: sum); about 0 (or below: each call timed alone carries the clock's own cost) on an idle machine.
+REST = "rest of the loop (per step − the above)"
+
+
+def decimated_loop(every: int) -> str:
+    """The name of the NNFTC loop that logs every ``every``-th instant."""
+    return f"nnftc, the same, logged every {every}"
 
 
 #: ``--quick``: a tiny bench on the two-link arm, enough to check that everything runs.
@@ -263,7 +269,7 @@ def _loop_row(robot: str, duration: float, repeats: int,
     steps = int(round(duration / CONTROL_DT))
     every = next((n for n in (LOG_EVERY, 10) if steps % n == 0), None)
     if every is not None:
-        runs[f"{NNFTC_LOOP[:-1]}, log every {every})"] = build(
+        runs[decimated_loop(every)] = build(
             bench_scenario(robot, "nnftc", duration).replace(log_every=every))
     walls: dict[str, list[float]] = {"bare": [], **{name: [] for name in runs}}
     errors: dict[str, float] = {}
