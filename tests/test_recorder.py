@@ -209,3 +209,34 @@ def test_a_run_too_big_for_memory_streams_to_its_save_file(tmp_path, monkeypatch
     back = SimulationResult.load(path)
     assert len(back.t) == 1001 and back.provenance["scenario"] == r.provenance["scenario"]
     np.testing.assert_array_equal(back.q, r.q)
+
+
+def test_a_diverged_streamed_run_is_saved_up_to_its_last_logged_instant(two_link, tmp_path):
+    from ftnn.errors import SimulationDiverged
+    from ftnn.references.trajectories import Sinusoid
+
+    class Exploding:
+        name = "exploding"
+
+        def reset(self):
+            pass
+
+        def compute(self, t, q, v, ref):
+            return np.array([0.0, np.nan if t >= 0.2555 else 0.1])
+
+        def diagnostics(self):
+            return {}
+
+    path = tmp_path / "run.npz"
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(PinocchioPlant(two_link.model), Exploding(), Sinusoid(amplitude=[1.0, 1.0]),
+                 1.0, log_every=10, stream=path)
+    part = info.value.result
+    back = SimulationResult.load(path)
+    assert back.status == part.status == "diverged"
+    assert back.divergence[:3] == part.divergence[:3] == (pytest.approx(0.256), "joint2", "tau")
+    assert np.isnan(back.divergence.value)
+    # τ is NaN from instant 256 on: the kept ones before it are 0, 10, …, 250
+    assert len(back.t) == 26 and back.t[-1] == pytest.approx(0.25)
+    np.testing.assert_array_equal(back.q, part.q)
+    assert not (tmp_path / "run.npz.partial").exists()
