@@ -175,7 +175,7 @@ class PinocchioPlant(Plant):
         # a sine τd on a vector-space model: computed inside the step's first kernel
         sine = self.disturbance
         self._sine = ((sine.amplitude, float(sine.omega), np.asarray(sine.phase, float))
-                      if type(sine) is SinusoidalDisturbance and self._vector_space else None)
+                      if type(sine) is SinusoidalDisturbance else None)
         self.position_limits = check_position_limits(position_limits)
         self._stop = _stops(model) if position_limits == "stop" else None
 
@@ -243,7 +243,7 @@ class PinocchioPlant(Plant):
         split = self._split
         if split is None or split.h != h:
             split = self._split_at(h)
-        sine = self._sine
+        sine = self._sine if self._vector_space else None
         if sine is not None:  # τd inside rk4_load_sine, below
             d = self._zeros3
         elif self._disturbed:  # τd at the three distinct RK4 times (both midpoints share one)
