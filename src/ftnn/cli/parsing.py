@@ -29,7 +29,7 @@ from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean, strict_keywords
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
-from .flag_types import number_type
+from .flag_types import count_type, number_type
 from .references import mark_reference_params, reference_changes, reference_flags
 
 
@@ -70,6 +70,9 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="control period [s] (default 0.001)")
     p.add_argument("--physics-dt", type=number_type("--physics-dt"),
                    help="physics step [s] (default: control period)")
+    p.add_argument("--log-every", type=count_type("--log-every"), metavar="N",
+                   help="log every N-th control instant (default 1); the metrics still see "
+                        "every instant (docs/performance.md)")
     p.add_argument("--bandwidth", type=number_type("--bandwidth"), metavar="OMEGA",
                    help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
                         "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
@@ -218,7 +221,7 @@ _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "cont
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
               ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
               ("bandwidth", "bandwidth"), ("plant", "plant"), ("beyond_limits", "beyond_limits"),
-              ("position_limits", "position_limits"))
+              ("position_limits", "position_limits"), ("log_every", "log_every"))
 
 
 def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..controllers import CONTROLLERS
@@ -32,7 +33,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    help=f"one of {', '.join(sorted(CONTROLLERS))} (default: the scenario's, "
                         f"else {Scenario.controller})")
     scenario_flags(p)
-    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
+    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays (streamed "
+                                                      "as the run goes if they would not fit "
+                                                      "in memory)")
+    p.add_argument("--stream", action="store_true",
+                   help="with --save: write the samples to FILE.npz.partial/ as the run goes, "
+                        "so that an interrupted run keeps what it computed (load FILE.npz)")
     p.add_argument("--html", metavar="FILE.html",
                    help="write a standalone meshcat animation of the run (shareable; open it "
                         "as FILE.html#t=SECONDS for one instant)")
@@ -78,6 +84,9 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
     from ..scenario import build, simulate_setup
 
     s = scenario(args)
+    if args.stream and not args.save:
+        raise ParameterError("--stream writes the run to its --save file as it goes: give "
+                             "--save FILE.npz")
     if args.network_plot and s.controller != "nnftc":
         raise ParameterError(f"--network-plot needs --controller nnftc (the network's estimate), "
                              f"got {s.controller!r}")
@@ -96,7 +105,8 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
     progress = bars(args)
     try:
         with progress, stop.asking():
-            result = simulate_setup(setup, progress=progress.task(s.controller), stop=stop)
+            result = simulate_setup(setup, progress=progress.task(s.controller), stop=stop,
+                                    save=args.save, stream=True if args.stream else None)
     except SimulationDiverged as exc:
         result, diverged = exc.result, exc
         print(f"ftnn: {exc}", file=sys.stderr)
@@ -104,7 +114,7 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
     except SimulationInterrupted as exc:
         result = exc.result
     if stop.signum is not None:  # the steps computed are kept, nothing else is made
-        saved = str(result.save(args.save)) if args.save and result is not None else None
+        saved = str(Path(args.save)) if args.save and result is not None else None  # saved
         if saved:
             print(f"ftnn: wrote {saved} (status {result.status})", file=sys.stderr)
         reached = "" if result is None else (f" at t = {result.duration:g} s of {s.duration:g} s"
@@ -115,7 +125,7 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
             "steps": 0 if result is None else result.steps,
             "duration": 0.0 if result is None else result.duration, "saved": saved})
     if args.save and result is not None:
-        print(f"ftnn: wrote {result.save(args.save)}", file=sys.stderr)
+        print(f"ftnn: wrote {Path(args.save)}", file=sys.stderr)
     if (args.html or args.meshcat) and result is not None and result.steps >= 1:
         from ..viz.playback import show
 
@@ -153,6 +163,7 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
             "duration": result.duration,
             "control_dt": result.control_dt,
             "physics_dt": result.physics_dt,
+            "log_every": result.log_every,
             "perturb": s.perturb,
             "seed": s.seed,
             "status": result.status,
@@ -175,7 +186,9 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
         print(f"{s.controller} on the {setup.plant.describe()}: {result.steps} steps in "
               f"{result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
-              f"{result.status}")
+              f"{result.status}"
+              + (f"; logged every {result.log_every} steps ({len(result.t)} samples, the "
+                 f"metrics from every step)" if result.log_every > 1 else ""))
         if result.sensors != "exact sensing":
             print(f"sensors: {result.sensors}")
         print(run_table(result, m, settle))
