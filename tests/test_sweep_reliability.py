@@ -19,7 +19,7 @@ import psutil
 import pytest
 
 from ftnn.cli import main
-from ftnn.errors import OutputError, ParameterError, SweepTooLargeError, WorkerDiedWarning
+from ftnn.errors import ParameterError, SweepRowWarning, SweepTooLargeError, WorkerDiedWarning
 from ftnn.scenario import Scenario
 from ftnn.sweep import RunStore, check_sweep_fits, plan, run_jobs, summarize, summary_markdown
 from ftnn.sweep.store import ROWS_FILE, encode, read_rows
@@ -196,21 +196,24 @@ def test_rows_file_ignores_a_torn_last_line_and_resume_cuts_it(tmp_path):
     path = tmp_path / ROWS_FILE
     with open(path, "ab") as f:
         f.write(encode([{**rows[1], "index": 2}])[:-7])  # killed mid-write
-    got, good = read_rows(path)
+    with pytest.warns(SweepRowWarning, match=r"1 line ignored.*line 3: torn \(no newline"):
+        got, good = read_rows(path)
     assert sorted(got) == [0, 1] and math.isnan(got[0]["rms_error"])
     assert good == len(encode(rows))
     with pytest.raises(ParameterError, match=r"unfinished sweep \(2 of 3 runs\).*--resume"):
         RunStore(tmp_path, key, resume=False)
     other = plan({"computed-torque": base.replace(duration=0.1)}, seeds=4, levels=[0.0]).key()
     with pytest.raises(ParameterError, match=r"different sweep; differing: runs: 3 there, 4 now; "
-                                             r"scenarios: .*; seeds: 3 there, 4 now"):
+                                             r"scenarios.computed-torque.duration: 0.05 there, "
+                                             r"0.1 now; seeds: 3 there, 4 now$"):
         RunStore(tmp_path, other, resume=True)
-    again = RunStore(tmp_path, key, resume=True)
+    with pytest.warns(SweepRowWarning, match="line 3: torn"):
+        again = RunStore(tmp_path, key, resume=True)
     again.close()
     assert path.read_bytes() == encode(rows) and sorted(again.kept) == [0, 1]
     path.write_bytes(b"not a row\n" + encode(rows))
-    with pytest.raises(OutputError, match="line 1 is not a sweep row"):
-        read_rows(path)
+    with pytest.warns(SweepRowWarning, match="line 1: not JSON"):
+        assert sorted(read_rows(path)[0]) == [0, 1]
 
 
 def test_a_billion_run_plan_is_lazy():

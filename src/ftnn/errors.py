@@ -97,6 +97,12 @@ class OutputError(FtnnError, OSError):
     """An output file or folder that cannot be written (names the path and the reason)."""
 
 
+class SweepStoreError(OutputError):
+    """A sweep folder that cannot be used as it is: a store file that is a symbolic link, a
+    folder or not a sweep's, or a folder another sweep is writing (names the file and why).
+    """
+
+
 class SimulationDiverged(FtnnError, RuntimeError):
     """A closed-loop run whose state or torque became NaN, infinite or unphysically large:
     :func:`ftnn.simulate` raises it with the run's partial result, whose ``status`` is
@@ -170,6 +176,13 @@ class SavedUrdfWarning(FtnnWarning):
 class WorkerDiedWarning(FtnnWarning):
     """A sweep's worker process died (killed, out of memory): the jobs it took with it run
     again (one line: how many).
+    """
+
+
+class SweepRowWarning(FtnnWarning):
+    """Lines of a sweep's ``rows.jsonl`` that are not rows of its plan (foreign, duplicated,
+    torn, of the wrong keys or types) or a missing rows file, ignored: their runs run again (one
+    line naming the file, the lines and why).
     """
 
 

@@ -23,6 +23,9 @@ DEFAULT_LEVELS = "0,0.1,0.2,0.3"
 DEFAULT_SEEDS = 10
 DEFAULT_CONTROLLERS = "nnftc,fidc"
 DEFAULT_MAX_HOURS = 72.0
+#: The exit status of a sweep that ran to its end with failed runs (lost with their worker
+#: twice, or stalled twice): its tables are written, its failed runs are left to --resume.
+FAILED_STATUS = 4
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -97,7 +100,8 @@ def bases(args: argparse.Namespace) -> dict[str, Scenario]:
 
 def command(args: argparse.Namespace) -> int:
     """Run the sweep (rows on disk as they finish), write its tables and figure, print the
-    summary (or JSON). SIGINT and SIGTERM stop it, keeping what finished: exit 128 + signal.
+    summary (or JSON). SIGINT and SIGTERM stop it, keeping what finished: exit 128 + signal;
+    a sweep with failed runs exits :data:`FAILED_STATUS`, saying how many.
     """
     from ..sweep import Interrupted, stop_on_signals
 
@@ -129,19 +133,9 @@ def _metric_units(base: Scenario) -> dict[str, str]:
 
 def _sweep(args: argparse.Namespace) -> int:
     from ..io.files import available_memory, check_writable
-    from ..sweep import (
-        RunStore,
-        check_sweep_fits,
-        plan,
-        robustness_figure,
-        run_sweep,
-        summary_markdown,
-        write_tables,
-    )
+    from ..sweep import RunStore, check_sweep_fits, plan, run_sweep
     from ..sweep.bare import bare_rate
     from ..sweep.engines import default_workers
-    from ..sweep.summary import diverged_note
-    from ..sweep.timing import timing
 
     base = bases(args)
     levels = args.perturb or comma_list("--perturb", DEFAULT_LEVELS, float)
@@ -164,23 +158,36 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.save_runs:
         save_dir = str(out / "runs")
         Path(save_dir).mkdir(parents=True, exist_ok=True)
-    store = RunStore(out, {**specs.key(), "batch": not args.no_batch,
-                           "save_runs": bool(args.save_runs)}, args.resume,
-                     layout={"workers": args.workers or default_workers(),
-                             "max_batch": args.max_batch})
-    try:
+    with RunStore(out, {**specs.key(), "batch": not args.no_batch,
+                        "save_runs": bool(args.save_runs)}, args.resume,
+                  layout={"workers": args.workers or default_workers(),
+                          "max_batch": args.max_batch}, plan=specs) as store:
+        # the folder stays locked until its tables are written
         with bars(args) as progress:
             result = run_sweep(base, args.seeds, levels, args.disturbance_amplitude,
                                engine=engine, workers=args.workers, address=args.dask,
                                batch=not args.no_batch, max_batch=args.max_batch,
                                save_dir=save_dir, progress=progress.task("sweep", unit="step"),
                                store=store)
-    finally:
-        store.close()
+        return _report(args, result, base, levels, out, set(store.kept), before, save_dir)
+
+
+def _report(args: argparse.Namespace, result: Any, base: dict[str, Scenario],
+            levels: list[float], out: Path, kept: set[int], before: Any,
+            save_dir: str | None) -> int:
+    """Write the tables and figure of a sweep's ``result``, print its summary; the exit
+    status (:data:`FAILED_STATUS` if runs failed, 128 + signal if interrupted, else 0).
+    """
+    from ..sweep import robustness_figure, summary_markdown, write_tables
+    from ..sweep.bare import bare_rate
+    from ..sweep.summary import diverged_note
+    from ..sweep.timing import timing
+
+    first = next(iter(base.values()))
     after = None if args.no_bare or result.interrupted else bare_rate(first)
     n = len(result.rows)
     singles = sorted({str(r["single_because"]) for r in result.rows if r.get("single_because")})
-    cpu = sum(r["cpu_s"] or 0.0 for r in result.rows if r["index"] not in store.kept)
+    cpu = sum(r["cpu_s"] or 0.0 for r in result.rows if r["index"] not in kept)
     meta: dict[str, Any] = {
         "robot": first.robot, "controllers": list(base), "levels": levels,
         "amplitudes": args.disturbance_amplitude, "seeds": args.seeds, "runs": n,
@@ -201,12 +208,21 @@ def _sweep(args: argparse.Namespace) -> int:
             title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
                   "band ±1 std, dashed worst")
     note = diverged_note(result.summary)
-    status = 0 if result.interrupted is None else 128 + result.interrupted
+    failed = sum(r["status"] == "failed" for r in result.rows)
+    meta["failed"] = failed
+    status = (128 + result.interrupted if result.interrupted is not None else
+              FAILED_STATUS if failed else 0)
     stopped = "" if result.interrupted is None else (
         f"interrupted by {signal.Signals(result.interrupted).name}: {n} of {result.planned} "
         f"runs finished, {result.missing} missing; continue with the same command and --resume")
+    if failed:
+        stopped = "; ".join(filter(None, [stopped, (
+            f"{failed} of {result.planned} runs failed (their worker process died or made no "
+            "progress, twice; the rows' message says which): run them again with the same "
+            "command and --resume")]))
     if args.json:
-        print(json_text({"status": "ok" if not stopped else "interrupted", **meta,
+        print(json_text({"status": "interrupted" if result.interrupted is not None else
+                         "failed" if failed else "ok", **meta,
                          "summary": result.summary,
                          "files": {k: str(v) for k, v in files.items()}}))
         if stopped:

@@ -11,14 +11,17 @@ sampling noise of the models).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import importlib.metadata
 import json
-from collections.abc import Container, Iterator, Mapping, Sequence
+from collections.abc import Container, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, overload
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import FtnnError, ParameterError
 from ..frozen import thaw
 from ..io.files import json_ready
 from ..scenario import Scenario
@@ -148,12 +151,48 @@ class Plan(Sequence[RunSpec]):
                 yield chunk
 
     def key(self) -> dict[str, Any]:
-        """What defines the sweep's runs, as plain JSON values (a resumed sweep must match)."""
+        """What defines the sweep's runs, as plain JSON values (a resumed sweep must match):
+        the runs, every label's complete scenario, and ``inputs`` (:func:`input_digests`: the
+        SHA-256 of every file the scenarios read, and ftnn's version).
+        """
         return json.loads(json.dumps(json_ready(thaw({
             "runs": len(self), "seeds": self.seeds, "levels": self.levels,
             "amplitudes": self.amplitudes,
             "scenarios": {label: {f.name: getattr(s, f.name) for f in dataclasses.fields(s)}
-                          for label, s in self.bases.items()}}))))
+                          for label, s in self.bases.items()},
+            "inputs": input_digests(self.bases.values())}))))
+
+
+def ftnn_version() -> str:
+    """The installed ftnn's version (``unknown`` when run from a tree that is not installed)."""
+    try:
+        return importlib.metadata.version("ftnn")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - a bare source tree
+        return "unknown"
+
+
+def input_digests(scenarios: Iterable[Scenario]) -> dict[str, Any]:
+    """What a sweep's runs read besides their scenarios: ``ftnn`` (the version) and ``files``,
+    each file as the scenario names it → ``sha256:<hex>`` of its bytes: the robot's URDF (bundled,
+    example-robot-data or a path), the ``nominal_urdf`` and a ``file`` reference's ``path``. A
+    file that cannot be resolved or read is ``missing`` (its run will say why when it builds).
+    """
+    from ..robot.sources import resolve
+
+    files: dict[str, str] = {}
+    for s in scenarios:
+        named: list[tuple[str, bool]] = [(str(s.robot), True)]
+        if s.nominal_urdf is not None:
+            named.append((str(s.nominal_urdf), True))
+        if spec_type("reference", s.reference) == "file" and "path" in s.reference:
+            named.append((str(s.reference["path"]), False))
+        for spec, robot in named:
+            try:
+                path = resolve(spec)[1] if robot else Path(spec).resolve()
+                files[spec] = "sha256:" + hashlib.sha256(path.read_bytes()).hexdigest()
+            except (FtnnError, OSError):
+                files[spec] = "missing"
+    return {"ftnn": ftnn_version(), "files": dict(sorted(files.items()))}
 
 
 def plan(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float],
