@@ -22,6 +22,7 @@ from ftnn.cli import main
 from ftnn.errors import ParameterError, SweepRowWarning, SweepTooLargeError, WorkerDiedWarning
 from ftnn.scenario import Scenario
 from ftnn.sweep import RunStore, check_sweep_fits, plan, run_jobs, summarize, summary_markdown
+from ftnn.sweep.runs import job_rows
 from ftnn.sweep.store import ROWS_FILE, encode, read_rows
 
 #: A small but not tiny sweep of the two-link arm: 80 runs of 0.2 s in jobs of 2 (~5 s on two
@@ -294,3 +295,113 @@ def test_a_sweep_longer_than_max_hours_is_refused_after_the_bare_loop(tmp_path, 
     assert "a sweep of 3 runs (0.15 simulated s) takes at least" in err
     assert "more than --max-hours 1e-09" in err and "--max-hours 0 for no bound" in err
     assert not (tmp_path / "sw" / ROWS_FILE).exists()
+
+
+def _stop_on_three(job):
+    """A job function whose job 3 stops its own worker (SIGSTOP, never continued), every time;
+    each attempt leaves a file."""
+    index, folder = job
+    Path(folder, f"attempt-{index}-{time.monotonic_ns()}").touch()
+    if index == 3:
+        os.kill(os.getpid(), signal.SIGSTOP)
+    return index * 10
+
+
+@pytest.mark.parametrize("engine, stall", [("process", 1.0), ("dask", 3.0)])
+def test_a_job_that_stops_its_worker_is_rerun_once_then_failed(engine, stall, tmp_path):
+    if engine == "dask":
+        cloudpickle = pytest.importorskip("cloudpickle")
+        cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    done, failed = {}, {}
+    me = psutil.Process()
+    t0 = time.monotonic()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WorkerDiedWarning)
+        run_jobs(_stop_on_three, ((i, str(tmp_path)) for i in range(8)), engine, workers=2,
+                 done=lambda job, r: done.__setitem__(job[0], r),
+                 failed=lambda job, why: failed.__setitem__(job[0], why), stall=stall)
+    took = time.monotonic() - t0
+    assert done == {i: 10 * i for i in range(8) if i != 3}
+    assert list(failed) == [3] and f"made no progress for {stall:g} s" in failed[3]
+    assert len(list(tmp_path.glob("attempt-3-*"))) == 2  # once, and once again
+    assert took > 2 * stall and took < 90, took
+    stopped = [p for p in me.children(recursive=True) if p.status() == psutil.STATUS_STOPPED]
+    assert stopped == []  # the stopped workers were killed
+
+
+def test_a_stall_must_be_a_positive_number_of_seconds():
+    for bad in (0, -1.0, math.nan, math.inf):
+        with pytest.raises(ParameterError, match="stall must be a finite number of seconds > 0"):
+            run_jobs(_stop_on_three, [], "process", done=lambda job, r: None, stall=bad)
+
+
+def test_a_sweep_whose_stopped_worker_never_continues_finishes(tmp_path):
+    out = tmp_path / "sw"
+    # 10 s: a fresh worker's first job is silent for ~3 s on a loaded 2-core machine (its
+    # first call of each kernel) before its first progress report
+    proc = start(out, *LONGER, "--stall-timeout", "10")
+    workers = wait_for_rows(proc, out)
+    parent = psutil.Process(proc.pid).cmdline()
+    pool = [p for p in workers if p.cmdline() == parent]
+    t0 = time.monotonic()
+    pool[0].suspend()
+    stdout, stderr = proc.communicate(timeout=120)
+    took = time.monotonic() - t0
+    assert proc.returncode == 0, stderr
+    assert "Traceback" not in stderr
+    assert "made no progress for 10 s (stopped or hung) and was killed" in stderr
+    rows, _ = read_rows(out / ROWS_FILE)
+    assert sorted(rows) == list(range(PLANNED))
+    assert all(r["status"] == "ok" for r in rows.values())
+    assert survivors(workers) == []
+    assert took < 90, took
+
+
+@pytest.mark.parametrize("engine", ["process", "dask"])
+def test_killing_the_parent_kills_its_workers(engine, tmp_path):
+    out = tmp_path / "sw"
+    proc = start(out, "--engine", engine, *LONGER)
+    workers = wait_for_rows(proc, out)
+    assert workers
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    assert survivors(workers, grace=10) == []
+
+
+def _die_on_first(job):
+    """A sweep's job function (``ftnn.sweep.job_rows``) whose job of run 0 kills its worker."""
+    if job.specs[0].index == 0:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return job_rows(job)
+
+
+def test_a_sweep_with_failed_runs_exits_nonzero_saying_how_many(tmp_path, capsys, monkeypatch):
+    import ftnn.sweep
+
+    monkeypatch.setattr(ftnn.sweep, "job_rows", _die_on_first)  # the forked workers see it
+    status = main(["sweep", "--robot", "two_link_planar", "--controllers", "computed-torque",
+                   "--seeds", "3", "--perturb", "0", "--duration", "0.02", "--control-dt",
+                   "0.001", "--workers", "1", "--max-batch", "1", "--no-bare",
+                   "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert status == 4, err
+    assert ("ftnn: 1 of 3 runs failed (their worker process died or made no progress, twice; "
+            "the rows' message says which): run them again with the same command and "
+            "--resume") in err.splitlines()
+    rows, _ = read_rows(tmp_path / ROWS_FILE)
+    assert [rows[i]["status"] for i in range(3)] == ["failed", "ok", "ok"]
+    assert "died twice" in rows[0]["message"]
+    assert json.loads((tmp_path / "sweep.json").read_text())["failed"] == 1
+
+
+def test_a_dask_sweep_prints_only_ftnn_lines_on_stderr_when_a_worker_dies(tmp_path):
+    out = tmp_path / "sw"
+    proc = start(out, "--engine", "dask", *LONGER)
+    workers = wait_for_rows(proc, out)
+    dask_workers = [p for p in workers if "spawn_main" in " ".join(p.cmdline())]
+    assert dask_workers
+    dask_workers[0].kill()
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert lines and all(line.startswith("ftnn: ") for line in lines), stderr

@@ -15,7 +15,7 @@ from typing import Any
 
 from ..errors import ParameterError
 from ..scenario import Scenario
-from ..sweep.engines import ENGINES
+from ..sweep.engines import DEFAULT_STALL, ENGINES
 from .parsing import bars, comma_list, comma_type, controller_names, json_text, scenario, scenario_flags
 
 #: Defaults of the swept values.
@@ -73,6 +73,10 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--max-hours", type=float, default=DEFAULT_MAX_HOURS,
                    help="refuse a sweep estimated (from the bare loop) to take longer [h] "
                         f"(default {DEFAULT_MAX_HOURS:g}; 0: no bound)")
+    p.add_argument("--stall-timeout", type=float, default=DEFAULT_STALL, metavar="S",
+                   help="a job that makes no progress for S seconds (its worker stopped or "
+                        "hung) is lost like a dead worker's: run again once, then failed "
+                        f"(default {DEFAULT_STALL:g}; 0: never)")
     p.add_argument("--no-bare", action="store_true",
                    help="do not time the bare Pinocchio loop the wall time is compared with")
 
@@ -146,6 +150,9 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ParameterError(f"--max-batch must be ≥ 1, got {args.max_batch}")
     if args.max_hours < 0:
         raise ParameterError(f"--max-hours must be ≥ 0, got {args.max_hours:g}")
+    if not 0 <= args.stall_timeout < float("inf"):
+        raise ParameterError(f"--stall-timeout must be a finite number of seconds ≥ 0 (0: "
+                             f"never), got {args.stall_timeout:g}")
     specs = plan(base, args.seeds, levels, args.disturbance_amplitude)
     run_seconds = sum(s.duration for s in base.values()) * specs.per_label
     check_sweep_fits(len(specs), out, run_seconds=run_seconds, free_memory=available_memory())
@@ -168,7 +175,7 @@ def _sweep(args: argparse.Namespace) -> int:
                                engine=engine, workers=args.workers, address=args.dask,
                                batch=not args.no_batch, max_batch=args.max_batch,
                                save_dir=save_dir, progress=progress.task("sweep", unit="step"),
-                               store=store)
+                               store=store, stall=args.stall_timeout or None)
         return _report(args, result, base, levels, out, set(store.kept), before, save_dir)
 
 
@@ -199,6 +206,8 @@ def _report(args: argparse.Namespace, result: Any, base: dict[str, Scenario],
         "workers": result.workers, "modes": result.modes, "single_because": singles,
         "wall_s": result.wall_s, **timing(result.wall_s, cpu, result.simulated_s, before, after),
     }
+    failed = sum(r["status"] == "failed" for r in result.rows)
+    meta["failed"] = failed
     units = _metric_units(first)
     meta["units"] = units
     files = write_tables(result.rows, result.summary, out, meta)
@@ -208,8 +217,6 @@ def _report(args: argparse.Namespace, result: Any, base: dict[str, Scenario],
             title=f"{first.robot}, {n} runs of {first.duration:g} s: dots runs, line mean, "
                   "band ±1 std, dashed worst")
     note = diverged_note(result.summary)
-    failed = sum(r["status"] == "failed" for r in result.rows)
-    meta["failed"] = failed
     status = (128 + result.interrupted if result.interrupted is not None else
               FAILED_STATUS if failed else 0)
     stopped = "" if result.interrupted is None else (

@@ -26,11 +26,13 @@ from .. import kernels
 from ..scenario import Scenario
 from ..validation import strict_keywords
 from .engines import (
+    DEFAULT_STALL,
     ENGINES,
     Engine,
     Interrupted,
     WorkerLostError,
     default_workers,
+    die_with_parent,
     map_jobs,
     run_jobs,
     stop_on_signals,
@@ -82,14 +84,16 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
               workers: int | None = None, address: str | None = None, batch: bool = True,
               max_batch: int = 128, save_dir: str | None = None,
               progress: Callable[[int, int], None] | None = None,
-              store: RunStore | None = None) -> SweepResult:
+              store: RunStore | None = None,
+              stall: float | None = DEFAULT_STALL) -> SweepResult:
     """Plan, run on ``engine`` and summarise a sweep (arguments of :func:`plan`, :func:`map_jobs`
     and :func:`jobs`; ``save_dir`` writes each run's arrays and runs them alone).
 
     The plan is read lazily, a job at a time. With a ``store`` each job's rows are on disk as
     soon as it finishes, the runs the store kept from an earlier session are not run again,
     and the rest are split into jobs as the store's ``layout`` says. A job whose worker dies
-    twice gives ``failed`` rows (see :func:`run_jobs`). The warnings of the runs are said once
+    twice, or makes no progress for ``stall`` seconds twice, gives ``failed`` rows (see
+    :func:`run_jobs`). The warnings of the runs are said once
     for the whole sweep, when it ends (each kind of run outcome in one line per controller,
     counted over all its runs: :class:`Said`), not once per job or per worker. An interrupt
     (Ctrl-C, or SIGTERM inside :func:`stop_on_signals`) stops the workers and returns what
@@ -142,7 +146,7 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
     try:
         run_jobs(job_rows, work, engine, done=done, failed=failed, workers=workers,
                  address=address, progress=tally,
-                 units=lambda job: sum(steps(s) for s in job.specs))
+                 units=lambda job: sum(steps(s) for s in job.specs), stall=stall)
     except KeyboardInterrupt as exc:
         interrupted = getattr(exc, "signum", signal.SIGINT)
     said.warn()
@@ -157,8 +161,9 @@ def run_sweep(bases: Mapping[str, Scenario], seeds: int, levels: Sequence[float]
 
 
 __all__ = [
-    "ENGINES", "METRICS", "Engine", "Interrupted", "Job", "Plan", "RunSpec", "RunStore", "Said",
-    "SweepResult", "WorkerLostError", "check_sweep_fits", "failed_row", "jobs", "map_jobs",
-    "job_rows", "plan", "robustness_figure", "run_job", "run_jobs", "run_sweep", "stop_on_signals",
-    "summarize", "summary_markdown", "with_amplitude", "write_tables",
+    "DEFAULT_STALL", "ENGINES", "METRICS", "Engine", "Interrupted", "Job", "Plan", "RunSpec",
+    "RunStore", "Said", "SweepResult", "WorkerLostError", "check_sweep_fits", "die_with_parent",
+    "failed_row", "jobs", "map_jobs", "job_rows", "plan", "robustness_figure", "run_job",
+    "run_jobs", "run_sweep", "stop_on_signals", "summarize", "summary_markdown",
+    "with_amplitude", "write_tables",
 ]
