@@ -173,7 +173,7 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], engine: str = "process", *
              workers: int | None = None, address: str | None = None,
              progress: Callable[[int], None] | None = None,
              units: Callable[[J], int] | None = None,
-             stall: float | None = DEFAULT_STALL) -> None:
+             stall: float | None = None) -> None:
     """Compute ``fn(job)`` for each job on ``engine``, calling ``done(job, result)`` in this
     process as each finishes (in the order they finish).
 
@@ -186,7 +186,9 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], engine: str = "process", *
     A job that makes no progress for ``stall`` seconds (its worker stopped, SIGSTOP, or hung:
     on the pool, no :func:`report` since the job started or last reported; on a local Dask
     cluster, a worker that missed its heartbeats that long) is lost the same way: its worker
-    is killed, and the job runs again once before ``failed``. None: never.
+    is killed, and the job runs again once before ``failed``. None (default): never; a
+    ``stall`` needs an ``fn`` that reports more often than that (a sweep's jobs do, at least
+    every 256 control steps: :func:`ftnn.sweep.run_sweep` passes :data:`DEFAULT_STALL`).
     An exception raised by ``fn`` itself propagates. On an interrupt (KeyboardInterrupt,
     :class:`Interrupted`) every worker is stopped before it propagates.
 
@@ -216,7 +218,7 @@ def _check(engine: str, workers: int | None, address: str | None) -> None:
 def _run(fn: Callable[[J], R], jobs: Iterable[J], engine: str,
          done: Callable[[int, J, R], None], failed: Callable[[J, str], None] | None, n: int,
          address: str | None, progress: Callable[[int], None] | None,
-         units: Callable[[J], int] | None, stall: float | None = DEFAULT_STALL) -> None:
+         units: Callable[[J], int] | None, stall: float | None) -> None:
     def lost(job: J, reason: str) -> None:
         if failed is None:
             raise WorkerLostError(reason)
@@ -264,7 +266,7 @@ def map_jobs(fn: Callable[[J], R], jobs: Sequence[J], engine: str = "process", *
         return []
     out: dict[int, R] = {}
     _run(fn, jobs, engine, lambda i, _, result: out.__setitem__(i, result), None,
-         min(workers or default_workers(), len(jobs)), address, progress, units)
+         min(workers or default_workers(), len(jobs)), address, progress, units, None)
     return [out[i] for i in range(len(jobs))]
 
 
@@ -391,7 +393,7 @@ class _Pool:
 
 def _pool_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
               progress: Callable[[int], None] | None, done: Callable[[int, J, R], None],
-              lost: Callable[[J, str], None], stall: float | None = DEFAULT_STALL) -> None:
+              lost: Callable[[J, str], None], stall: float | None = None) -> None:
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -538,7 +540,7 @@ def _quiet_plugin(parent: int) -> Any:
 def _dask_run(fn: Callable[[J], R], jobs: Iterator[tuple[int, J]], workers: int,
               address: str | None, done: Callable[[int, J, R], None],
               lost: Callable[[J, str], None], finish: Callable[[J], None] | None,
-              stall: float | None = DEFAULT_STALL) -> None:
+              stall: float | None = None) -> None:
     try:
         import dask
         from dask.distributed import Client, LocalCluster, as_completed
@@ -617,7 +619,7 @@ ENGINES: Registry[Engine] = Registry("sweep engine")
 
 @ENGINES.register("process")
 def _process_engine(ctx: BuildContext, *, workers: int,
-                    stall: float | None = DEFAULT_STALL) -> Engine:
+                    stall: float | None = None) -> Engine:
     """A local process pool (the standard library's), one worker per core by default."""
     def run(fn: Callable[[Any], Any], jobs: Iterator[tuple[int, Any]],
             progress: Callable[[int], None] | None, finished: Callable[[int, Any, Any], None],
@@ -628,7 +630,7 @@ def _process_engine(ctx: BuildContext, *, workers: int,
 
 @ENGINES.register("dask")
 def _dask_engine(ctx: BuildContext, *, workers: int, address: str | None = None,
-                 stall: float | None = DEFAULT_STALL) -> Engine:
+                 stall: float | None = None) -> Engine:
     """dask.distributed: a running scheduler at ``address``, else a LocalCluster."""
     def run(fn: Callable[[Any], Any], jobs: Iterator[tuple[int, Any]],
             progress: Callable[[int], None] | None, finished: Callable[[int, Any, Any], None],
