@@ -576,3 +576,30 @@ def test_inspect_says_which_mesh_the_viewer_refuses(workspace, capsys):
     out = capsys.readouterr().out
     assert ("  mesh 'package://../outside/secret.stl' refused: '..' is not a package name "
             "(package://NAME/PATH)") in out.splitlines()
+
+
+def test_a_sweeps_tables_and_figure_escape_what_came_from_a_file(tmp_path):
+    """A sweep of the hostile robot: its figure (titled with the robot's name, which carries
+    broken mathtext) is drawn, and runs.csv / summary.csv keep one row per line with no cell
+    starting as a formula.
+    """
+    urdf = _hostile_urdf(tmp_path)
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--robot", str(urdf), "--controllers", "pd-gravity", "--seeds", "2",
+                 "--perturb", "0,0.1", "--duration", "0.05", "--workers", "1", "--no-bare",
+                 "--out", str(out)]) == 0
+    assert (out / "robustness.png").stat().st_size > 0
+    for name in ("runs.csv", "summary.csv"):
+        rows = list(csv.reader((out / name).open()))
+        assert len({len(r) for r in rows}) == 1, name
+        assert not any(c.startswith(CSV_FORMULA_STARTS) for r in rows[1:] for c in r
+                       if not c.lstrip("-").replace(".", "", 1).replace("e", "", 1).isdigit()), name
+
+
+def test_a_sweep_table_defuses_a_text_cell_that_starts_as_a_formula():
+    from ftnn.sweep.summary import _csv
+
+    text = _csv([{"controller": "=HYPERLINK(\"x\")", "perturb": -0.5, "status": "ok"}],
+                ["controller", "perturb", "status"])
+    rows = list(csv.reader(text.splitlines()))
+    assert rows[1] == ["'=HYPERLINK(\"x\")", "-0.5", "ok"]  # numbers stay numbers

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.plotting import _plt
+from ..io.escape import mpl_text
 from ..io.files import atomic_write
 from .runs import METRICS
 from .summary import identical, metric_names
@@ -71,19 +72,20 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
                 alike = np.array(same, dtype=bool)
                 lost = {k: sum(r["status"] == k for r in runs) for k in ("diverged", "failed")}
                 said = ", ".join(f"{v} {k}" for k, v in lost.items() if v)
+                shown = mpl_text(name)  # a label may come from a file: io.escape
                 ax.plot(levels, mean, "-o", color=color, ms=4,
-                        label=f"{name} mean" + (f" ({said})" if said else ""))
+                        label=f"{shown} mean" + (f" ({said})" if said else ""))
                 if alike.any():
                     ax.plot(np.array(levels)[alike], mean[alike], "s", color=color, ms=6,
-                            mfc="white", label=f"{name}: identical runs")
+                            mfc="white", label=f"{shown}: identical runs")
                 low = np.maximum(mean - std, 0.5 * mean if log else 0.0)
                 ax.fill_between(levels, low, mean + std, color=color, alpha=0.15)
-                ax.plot(levels, worst, "--", color=color, lw=1, label=f"{name} worst")
+                ax.plot(levels, worst, "--", color=color, lw=1, label=f"{shown} worst")
             out = [r for r in rows if r["amplitude"] == amp and r["status"] != "ok"]
             if out:  # the runs left out of the panel's statistics, said where they would be
                 counts = {name: sum(r["controller"] == name for r in out) for name in controllers}
                 ax.text(0.02, 0.97, ("no run ok" if not values else "left out") + " (diverged "
-                        "or failed): " + ", ".join(f"{name} {k}" for name, k in counts.items()
+                        "or failed): " + ", ".join(f"{mpl_text(name)} {k}" for name, k in counts.items()
                                                    if k),
                     transform=ax.transAxes, va="top", fontsize=8, color="0.3")
             ax.set_xlabel("perturbation level of the nominal inertias")
@@ -96,8 +98,8 @@ def robustness_figure(rows: Sequence[dict[str, Any]], path: str | Path,
                 ax.set_yscale("log")
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8)
-    fig.suptitle(title or f"{len(rows)} runs: dots runs, line mean, band ±1 std, dashed worst",
-                 fontsize=10)
+    fig.suptitle(mpl_text(title) if title else  # the title names the robot: from a file
+                 f"{len(rows)} runs: dots runs, line mean, band ±1 std, dashed worst", fontsize=10)
     fig.tight_layout(rect=(0.0, 0.07 + 0.03 * (len(labels) > 6), 1.0, 1.0))
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110))

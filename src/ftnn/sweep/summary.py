@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..io.escape import csv_cell
 from ..io.files import json_ready, write_text
 from .runs import METRICS, is_metric
 
@@ -119,8 +120,9 @@ def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str],
     writer = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore",
                             lineterminator="\n")
     writer.writerow(dict(zip(columns, csv_headers(columns, units or {}))))
-    for r in rows:
-        writer.writerow({k: "" if r.get(k) is None else r[k] for k in columns})
+    for r in rows:  # text cells (labels, robot, messages) may come from a file: io.escape
+        writer.writerow({k: "" if r.get(k) is None else csv_cell(r[k]) if isinstance(r[k], str)
+                         else r[k] for k in columns})
     return buf.getvalue()
 
 
