@@ -284,3 +284,14 @@ def test_fuzz_numeric_scenario_keys_give_a_scenario_or_one_error():
         assert math.isfinite(s.duration) and s.duration / s.control_dt <= MAX_STEPS, data
         assert not isinstance(s.duration, bool) and not isinstance(s.control_dt, bool), data
     assert refused > 100
+
+
+@pytest.mark.parametrize(("argv", "says"), [
+    (["bench", "--duration", "1e308"], "--duration: must be at most 3600, got 1e+308"),
+    (["bench", "--repeats", "0"], "--repeats: must be an integer ≥ 1, got 0"),
+    (["bench", "--calls", "nan"], "--calls"),
+])
+def test_bench_flags_are_checked_like_the_others(argv, says, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from .flag_types import count_type, number_type
 from .parsing import bars, comma_list, json_flag, json_text
 
 
@@ -21,10 +22,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                                     "panda,baxter); the Panda, whose loop is broken down "
                                     "and whose nodes are swept, is added (with --quick: "
                                     "the first robot is)")
-    p.add_argument("--calls", type=int, help="timed control steps per row (default 2000)")
-    p.add_argument("--duration", type=float, help="simulated seconds per loop run "
-                                                  "(default 1)")
-    p.add_argument("--repeats", type=int, help="runs of each loop (default 5)")
+    p.add_argument("--calls", type=count_type("--calls", maximum=10**7),
+                   help="timed control steps per row (default 2000)")
+    p.add_argument("--duration", type=number_type("--duration", minimum=1e-3, maximum=3600.0),
+                   help="simulated seconds per loop run (default 1)")
+    p.add_argument("--repeats", type=count_type("--repeats", maximum=1000),
+                   help="runs of each loop (default 5)")
     p.add_argument("--nodes", help="NNFTC nodes per axis to sweep, comma-separated "
                                    "(default 3,5,7,9; '' for none)")
     json_flag(p)

@@ -33,7 +33,8 @@ examples:
   ftnn inspect arm.urdf --lock joint7         what loading a robot did: joints, locks, repairs
 
 'ftnn COMMAND --help' shows a command's options. Errors are one line (exit 2); add --traceback
-for the full traceback. A run that diverges exits 3 and still writes what it computed.
+for the full traceback. A run that diverges exits 3 and still writes what it computed; a sweep
+with failed runs exits 4; Ctrl-C exits 130 and SIGTERM 143, keeping the steps computed.
 """
 
 #: The commands in the order of ``ftnn --help``.
