@@ -191,3 +191,10 @@ class PositionLimitWarning(FtnnWarning):
     stop it (``position_limits = "warn"``): one line listing the joints, each with the amount
     beyond and the first time (:func:`ftnn.plants.limits_check.warn_passes`).
     """
+
+
+class SampledLoopWarning(FtnnWarning):
+    """A run whose bandwidth, control period and nominal model are beyond what the tuning rule
+    can make stable (:func:`ftnn.controllers.tuning.sampled_loop_warning`), said before it
+    starts: one line with ``λ ω dt`` and the control period or the bandwidth that fixes it.
+    """

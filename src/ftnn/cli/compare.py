@@ -109,11 +109,13 @@ def _live(args: argparse.Namespace) -> int:
     if args.out:
         check_writable(args.out, folder=not summary_only)
     rows: list[dict[str, Any]] = []
+    notes: dict[str, None] = {}  # the setups' header notes, each once
     results: dict[str, SimulationResult] = {}
     status = 0
     progress = bars(args)
     for name, s in zip(names, scenarios):
         setup = build(s)
+        notes.update(dict.fromkeys(setup.notes))
         fault: dict[str, Any] | None = None
         try:
             with progress:
@@ -137,7 +139,7 @@ def _live(args: argparse.Namespace) -> int:
     if args.json:
         print(json_text({"status": "diverged" if status else "ok", "robot": s.robot,
                          "plant": s.plant, "warnings": list(args.urdf_warnings),
-                         "controllers": rows,
+                         "notes": list(notes), "controllers": rows,
                          "units": JointUnits.of_model(setup.robot.model).metrics(
                              metrics.SUMMARY_UNITS)}))
         return status
@@ -147,6 +149,9 @@ def _live(args: argparse.Namespace) -> int:
         f"robot {s.robot}, {setup.plant.describe()}, {scenario_words(s, units)}, "
         f"{s.sensor_model().describe(units.position)}; " + sums_heading(units),
         rows, window, units)
+    if notes:
+        head, _, rest = text.partition("\n")
+        text = "\n".join([head, *notes, rest])
     if s.plant != DEFAULT_PLANT:
         text += "\n\n" + _plant_note(scenarios, rows, args.settle)
     print(text)

@@ -34,7 +34,7 @@ def reference_flags(p: argparse.ArgumentParser) -> None:
                         "TOML values, bare words are strings)")
     p.add_argument("--blend", type=float, metavar="SECONDS",
                    help="blend the reference from the initial state into its path over SECONDS "
-                        "(default 0.5 for waypoints, file and task space; 0 for the others)")
+                        "(default 0.5; 0: the step response from the initial offset)")
     p.add_argument("--initial-offset", type=float, metavar="OFFSET",
                    help="start every joint OFFSET off the reference [rad; m on a prismatic "
                         "joint] (default 0.1 for the demonstration references, at most a "

@@ -131,6 +131,7 @@ def command(args: argparse.Namespace) -> int:
             "metrics": m,
             "settle_window_s": settle,
             "bandwidth": setup.controller.bandwidth,
+            "notes": list(setup.notes),
             "gains": controller_gains(setup.controller),
             "units": m.unit_lists(),
         }
@@ -142,6 +143,8 @@ def command(args: argparse.Namespace) -> int:
     else:
         print(setup.robot.summary())
         print(f"scenario: {scenario_words(s, m.units)}")
+        for note in setup.notes:
+            print(note)
         print(f"{s.controller} on the {setup.plant.describe()}: {result.steps} steps in "
               f"{result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "

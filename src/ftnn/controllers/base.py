@@ -21,6 +21,7 @@ from ..model.friction import Friction
 from ..model.joint_space import JointSpace
 from ..references.trajectories import TrajectoryPoint
 from ..validation import no_zero_limits, per_joint, positive, strict_keywords
+from . import tuning
 from .tuning import DEFAULT_CONTROL_DT, default_bandwidth
 
 if TYPE_CHECKING:
@@ -88,6 +89,12 @@ class Controller(abc.ABC):
     def gains(self) -> dict[str, np.ndarray | float]:
         """The effective gains by name (what the defaults or the parameters gave); default {}."""
         return {}
+
+    def divergence_hint(self) -> str:
+        """The likely cause of a divergence of this controller and the settings that change it
+        (added to :class:`ftnn.errors.SimulationDiverged`'s message).
+        """
+        return tuning.divergence_hint(self.bandwidth, self.control_dt)
 
     def diagnostics(self) -> dict[str, Any]:
         """Internal signals of the last :meth:`compute` (logged by the simulation), each array.

@@ -157,3 +157,108 @@ ADAPTATION_PER_BANDWIDTH2 = 50.0
 def adaptation_gain(omega: float) -> float:
     """Slotine–Li's default γ = ``ADAPTATION_PER_BANDWIDTH2 / ω²`` [1/J] (rule 5)."""
     return ADAPTATION_PER_BANDWIDTH2 / positive("bandwidth", omega) ** 2
+
+
+# -- what a run's settings let the rule do (checked before a run, said after a divergence) ----
+
+#: ``λ ω dt`` from which a run is said to be beyond the rule before it starts: the sampled double
+#: pole has an eigenvalue at −1 there (:func:`sampled_gain_margin`), so the linear laws diverge
+#: at mid-range already. The paper's estimated two-link arm at 1 kHz is at 0.78 and runs.
+SAMPLED_LOAD_LIMIT = 1.0
+#: ``λ ω dt`` the suggested control period or bandwidth bring a run back to (a factor 2 of room
+#: for M(q) moving away from M(q̄) along the motion).
+SAMPLED_LOAD_TARGET = 0.5
+
+
+def plant_gain(model: pin.Model, nominal: pin.Model) -> float:
+    """``λmax(M(q̄)⁻¹ M0(q̄))``: how much more acceleration a commanded one becomes on the plant.
+
+    ``model`` is the true plant's, ``nominal`` the controller's (same joints), both at the
+    mid-range configuration q̄ (:func:`nominal_configuration`); 1 for an exact model.
+    """
+    q = nominal_configuration(model)
+    m = pin.crba(model, model.createData(), q)
+    m0 = pin.crba(nominal, nominal.createData(), q)
+    m, m0 = 0.5 * (m + m.T), 0.5 * (m0 + m0.T)
+    return float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(m, m0)))))
+
+
+def sampled_loop_warning(omega: float, control_dt: float, gain: float) -> str | None:
+    """A one-line warning if ``gain · ω · dt`` (``gain`` = :func:`plant_gain`) reaches
+    :data:`SAMPLED_LOAD_LIMIT`, naming the control period and the bandwidth that bring it back
+    to :data:`SAMPLED_LOAD_TARGET` (each alone); None when the settings are inside what the
+    rule can make stable.
+    """
+    load = gain * omega * control_dt
+    if load < SAMPLED_LOAD_LIMIT:
+        return None
+    dt_fix = SAMPLED_LOAD_TARGET / (gain * omega)
+    omega_fix = SAMPLED_LOAD_TARGET / (gain * control_dt)
+    return (f"bandwidth {omega:g} rad/s at a control period of {control_dt:g} s with a nominal "
+            f"inertia that turns a commanded acceleration into up to {gain:.3g}× as much "
+            f"(λmax(M⁻¹M0) at mid-range): λ ω dt = {load:.3g} ≥ 1, beyond what the tuning rule "
+            f"can make stable (docs/tuning.md); use --control-dt {round_down(dt_fix):g} or "
+            f"--bandwidth {round_down(omega_fix):g}")
+
+
+def divergence_hint(omega: float, control_dt: float) -> str:
+    """The likely cause of a divergence under the tuning rule, and what changes it."""
+    margin = sampled_gain_margin(omega * control_dt)
+    dt_fix = min(control_dt / 10.0, BANDWIDTH_PER_RATE / omega)
+    omega_fix = min(omega / 2.0, BANDWIDTH_PER_RATE / control_dt)
+    return (f"likely cause: the sampled loop at ω = {omega:g} rad/s and dt = {control_dt:g} s "
+            f"stays stable only while the plant turns a commanded acceleration into less than "
+            f"1/(ω dt) = {margin:.3g}× as much (a nominal inertia that far off, or gains given "
+            f"stiffer than the rule's; docs/tuning.md); try --control-dt {round_down(dt_fix):g} "
+            f"or --bandwidth {round_down(omega_fix):g}")
+
+
+def round_down(x: float) -> float:
+    """``x`` rounded down to two significant digits (a suggested setting that still holds)."""
+    if not x > 0 or not np.isfinite(x):
+        return x
+    scale = 10.0 ** (np.floor(np.log10(x)) - 1)
+    return float(np.floor(x / scale) * scale)
+
+
+def effort_bandwidth(omega: float, feedforward: np.ndarray, inertia: np.ndarray,
+                     e0: np.ndarray, de0: np.ndarray, limit: np.ndarray,
+                     ) -> tuple[float, int | None]:
+    """The largest bandwidth ≤ ``omega`` whose command at the start stays within ``limit``.
+
+    The linear loop's command at t = 0 is the feedforward plus ``M0(q0)(ω² e0 + 2ω ė0)`` (the
+    four linear laws exactly, the finite-time ones less: softer above e_s). Joint i can take it
+    while ``a_i ω² + b_i ω ≤ h_i`` with ``a = |M0 e0|``, ``b = 2|M0 ė0|`` and the headroom
+    ``h_i = limit_i − max_t |τ_ff,i|`` left by the reference's own feedforward; the bandwidth is
+    the smallest positive root over the joints, capped at ``omega``.
+
+    Args:
+        omega: The rule's bandwidth [rad/s].
+        feedforward: ``max_t |τ_ff(t)|`` (nv,) [N·m] along the reference on the nominal model.
+        inertia: ``M0(q0)`` (nv, nv).
+        e0, de0: ``q0 ⊖ q_d(0)`` and ``q̇0 − q̇_d(0)`` (nv,).
+        limit: Effort limits (nv,) [N·m]; inf or 0 = none.
+
+    Returns:
+        ``(ω, joint)``: the bandwidth and the joint that set it (None: ``omega`` itself, or no
+        bandwidth helps because the feedforward alone passes a limit, see
+        :func:`feedforward_excess`).
+
+    """
+    limit = np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
+    a, b = np.abs(inertia @ e0), 2.0 * np.abs(inertia @ de0)
+    head = limit - feedforward
+    best, joint = float(omega), None
+    for i in np.flatnonzero(np.isfinite(limit) & (head > 0) & ((a > 0) | (b > 0))):
+        if a[i] > 0:
+            root = (-b[i] + np.sqrt(b[i] ** 2 + 4.0 * a[i] * head[i])) / (2.0 * a[i])
+        else:
+            root = head[i] / b[i]
+        if root < best:
+            best, joint = float(root), int(i)
+    return best, joint
+
+
+def feedforward_excess(feedforward: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Indices of the joints whose feedforward alone passes its effort limit (no gain helps)."""
+    return np.flatnonzero(np.isfinite(limit) & (limit > 0) & (feedforward > limit))

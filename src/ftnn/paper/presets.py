@@ -116,6 +116,7 @@ def scenario(controller: str, *, experiment: bool = False, **changes: Any) -> Sc
         reference={"type": "sinusoid", "amplitude": 1.0, "omega": np.pi if experiment else
                    2 * np.pi, "offset": [0.0, 0.0]},
         initial_offset=0.2,
+        blend=0.0,  # the paper's step from q(0) = [0.2, 0.2], not the library's blended start
         sensors=EXPERIMENT_SENSORS if experiment else {},
     )
     return base.replace(**changes)

@@ -4,6 +4,7 @@ controller, reference, q(0)) and run it.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -12,8 +13,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..controllers import CONTROLLERS, Controller
-from ..errors import ParameterError, SimulationDiverged
+from ..controllers import CONTROLLERS, Controller, tuning
+from ..controllers.tuning import sampled_loop_warning
+from ..errors import ParameterError, SampledLoopWarning, SimulationDiverged, user_stacklevel
 from ..model.friction import Friction
 from ..model.uncertainty import perturb
 from ..model.units import coordinate_units
@@ -27,6 +29,7 @@ from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
 from ..validation import per_joint, strict_keywords
+from .defaults import deliverable_bandwidth, plant_gain
 from .record import Scenario, spec_type
 
 
@@ -43,6 +46,8 @@ class Setup:
     reference: Trajectory
     q0: np.ndarray
     v0: np.ndarray
+    #: What the header says about the defaults chosen for this robot (a lowered bandwidth).
+    notes: tuple[str, ...] = ()
 
 
 def plant_friction(scenario: Scenario, robot: Robot) -> Friction:
@@ -84,9 +89,6 @@ def build(scenario: Scenario) -> Setup:
     plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
-    ctx = ctx.with_(nominal_model=nominal, nominal_friction=nominal_friction,
-                    bandwidth=s.bandwidth)
-    controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
     if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
@@ -100,7 +102,17 @@ def build(scenario: Scenario) -> Setup:
         v0 = per_joint("initial_velocity", s.initial_velocity, nv).copy()
     if s.blend_time() > 0 and (np.any(offset != 0) or np.any(v0 != vd0)):
         reference = Blend(path=reference, q0=start, v0=v0, duration=s.blend_time())
-    return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
+    bandwidth, notes = s.bandwidth, list[str]()
+    if bandwidth is None:
+        bandwidth, notes = deliverable_bandwidth(s, robot, nominal, reference, start, v0)
+    sampled = sampled_loop_warning(bandwidth or tuning.default_bandwidth(s.control_dt),
+                                   s.control_dt, plant_gain(robot, nominal))
+    if sampled:
+        warnings.warn(sampled, SampledLoopWarning, stacklevel=user_stacklevel())
+    ctx = ctx.with_(nominal_model=nominal, nominal_friction=nominal_friction,
+                    bandwidth=bandwidth)
+    controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
+    return Setup(s, robot, nominal, plant, controller, reference, q0, v0, tuple(notes))
 
 
 #: ftnn's own types whose every list-valued key has one value per joint.

@@ -38,6 +38,9 @@ NominalFriction = Literal["none", "true", "nominal_urdf"]
 FRICTIONS: tuple[str, ...] = get_args(FrictionSource)
 NOMINAL_FRICTIONS: tuple[str, ...] = get_args(NominalFriction)
 
+#: The default ``blend`` [s]: the reference meets the robot where it is (docs/tuning.md).
+DEFAULT_BLEND = 0.5
+
 #: The type a disturbance or reference mapping has when it gives none.
 DEFAULT_TYPE = {"disturbance": "none", "reference": "default"}
 
@@ -93,9 +96,11 @@ class Scenario:
             q(0) stays within a short range, e.g. a prismatic joint's), 0 for the user
             references (a task starts on its path).
         blend: Seconds over which the reference blends from the initial state into its path
-            (no step in position or velocity at t = 0, :class:`ftnn.references.Blend`); 0: none.
-            None (default): 0 for the demonstration references, 0.5 s for the user ones (where
-            the initial state is the path's, nothing is blended).
+            (no step in position or velocity at t = 0, :class:`ftnn.references.Blend`); 0: none,
+            the step response from the initial error. None (default): 0.5 s for every
+            reference (a demonstration's start 0.1 rad off at rest, a task's on its path: then
+            nothing is blended), so that the default run commands what the robot can deliver
+            (docs/tuning.md); the paper's presets give 0 (the paper's step).
         initial_velocity: q̇(0) [rad/s], scalar or per joint, or ``"reference"`` for
             q̇(0) = q̇_d(0). Default 0 (the arm starts at rest).
         saturate: Clip torques at the URDF effort limits (the controller is told them, so that
@@ -219,10 +224,8 @@ class Scenario:
         return 0.0 if self.user_reference() else 0.1
 
     def blend_time(self) -> float:
-        """``blend`` [s], or its default: 0.5 s for a user reference, else 0 (no blend)."""
-        if self.blend is not None:
-            return float(self.blend)
-        return 0.5 if self.user_reference() else 0.0
+        """``blend`` [s], or its default: 0.5 s (:data:`DEFAULT_BLEND`) for every reference."""
+        return DEFAULT_BLEND if self.blend is None else float(self.blend)
 
     def sensor_model(self) -> SensorModel:
         """The :class:`ftnn.plants.sensors.SensorModel` of ``sensors``, seeded by ``seed``."""

@@ -197,8 +197,9 @@ def simulate(
     if not fault:  # a diverged run's passes are its divergence's
         warn_plant_passes(plant, result.t, result.q, result.controller)
     if fault:
+        hint = getattr(controller, "divergence_hint", None)  # a duck-typed controller may have none
         msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
-               f"(exception.result)")
+               f"(exception.result)" + (f"; {hint()}" if callable(hint) else ""))
         raise SimulationDiverged(msg, divergence=fault, result=result)
     return result
 

@@ -1,0 +1,83 @@
+"""The defaults a scenario picks for its robot: the bandwidth its actuators can deliver.
+
+The tuning rule's bandwidth ``ω = 0.1/dt`` (:mod:`ftnn.controllers.tuning`) knows the control
+period, not the actuators. Before the controller is built, :func:`deliverable_bandwidth` checks
+the start against the URDF effort limits: the reference's own feedforward on the nominal model,
+plus the linear loop's answer to the initial error (none after a blended start, which begins at
+the robot's state). Where that passes a limit at the rule's ω the default bandwidth is lowered to
+the largest one the joints can take, and the run's header says so (docs/tuning.md, "Defaults a
+robot can perform"). A bandwidth given explicitly is never changed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers import tuning
+from ..references.trajectories import Trajectory
+from ..robot import Robot
+from .record import Scenario
+
+#: Instants at which the reference's feedforward is evaluated (at most; one per control period).
+FEEDFORWARD_SAMPLES = 2001
+
+
+def feedforward_peak(nominal: pin.Model, robot: Robot, reference: Trajectory,
+                     duration: float, control_dt: float) -> np.ndarray:
+    """``max_t |M0 q̈d + C0 q̇d + G0|`` (nv,) [N·m] along ``reference`` over ``[0, duration]``."""
+    n = int(min(FEEDFORWARD_SAMPLES, max(2, duration / control_dt + 1)))
+    q, v, a = reference.sample(np.linspace(0.0, duration, n))
+    data = nominal.createData()
+    peak = np.zeros(nominal.nv)
+    for qi, vi, ai in zip(q, v, a):
+        tau = pin.rnea(nominal, data, robot.configuration(qi), vi, ai)
+        np.maximum(peak, np.abs(tau), out=peak)
+    return peak
+
+
+def deliverable_bandwidth(scenario: Scenario, robot: Robot, nominal: pin.Model,
+                          reference: Trajectory, start: np.ndarray, v0: np.ndarray,
+                          ) -> tuple[float | None, list[str]]:
+    """The default bandwidth for this robot and start, and the header's notes about it.
+
+    ``(None, [])`` when the rule's ω fits (the controllers then take it from the control
+    period); a lowered ω with one note naming the joint that set it; the rule's ω with a note
+    when the reference's feedforward alone passes a limit (no bandwidth helps: lower the
+    reference, or clip with ``--saturate``).
+    """
+    limit = np.array(robot.effort_limit, dtype=float)
+    if not np.any(np.isfinite(limit) & (limit > 0)):
+        return None, []
+    omega = tuning.default_bandwidth(scenario.control_dt)
+    ff = feedforward_peak(nominal, robot, reference, scenario.duration, scenario.control_dt)
+    names = robot.joint_names
+    over = tuning.feedforward_excess(ff, limit)
+    if over.size:
+        said = ", ".join(f"{names[i]} {ff[i]:.4g} (limit {limit[i]:.4g})" for i in over)
+        return None, [f"note: the reference's own feedforward passes the effort limit at "
+                      f"{said} [N·m or N]: no bandwidth keeps the command within it (a smaller "
+                      "reference, or --saturate to clip)"]
+    qd0, vd0, _ = reference.evaluate(0.0)
+    q0 = robot.configuration(start)
+    m0 = pin.crba(nominal, nominal.createData(), q0)
+    m0 = 0.5 * (m0 + m0.T)
+    e0 = np.asarray(start, dtype=float) - qd0  # joint coordinates, as the start was made
+    lowered, joint = tuning.effort_bandwidth(omega, ff, m0, e0, v0 - vd0, limit)
+    if joint is None:
+        return None, []
+    lowered = tuning.round_down(lowered)
+    return lowered, [f"bandwidth {lowered:g} rad/s, lowered from the rule's {omega:g}: the start "
+                     f"{np.max(np.abs(e0)):.3g} off the reference at rest asks {names[joint]} for "
+                     f"more than its {limit[joint]:.4g} limit at {omega:g} rad/s (--bandwidth "
+                     f"{omega:g} keeps the rule's; docs/tuning.md)"]
+
+
+def plant_gain(robot: Robot, nominal: pin.Model) -> float:
+    """:func:`ftnn.controllers.tuning.plant_gain` of the robot's model and the nominal one (1.0
+    when their joints differ and it cannot be formed).
+    """
+    try:
+        return tuning.plant_gain(robot.model, nominal)
+    except (ValueError, RuntimeError, np.linalg.LinAlgError):
+        return 1.0
