@@ -57,8 +57,9 @@ def test_errors_are_one_line_and_exit_2(capsys, argv, words):
 
 
 def test_run_reports_eq23_bound_next_to_measured_settling(capsys):
+    # the step study (--blend 0): eq. (23) bounds the settling from the initial error
     assert main(["run", "--robot", "two_link_planar", "--controller", "ftc", "--friction", "none",
-                 "--duration", "1", "--json"]) == 0
+                 "--duration", "1", "--blend", "0", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     ft = out["finite_time"]
     assert ft["bound_s"] > 0 and len(ft["settling_e_s"]) == 2

@@ -42,7 +42,8 @@ def test_run_json_on_a_diverged_run(capsys, flags, steps):
 
 def test_compare_json_with_one_diverged_controller(capsys):
     argv = ["compare", *TWO_LINK, "--duration", "0.1", "--controllers",
-            "pd-gravity,computed-torque", "--param", "pd-gravity.kp=1e30", "--json"]
+            "pd-gravity,computed-torque", "--blend", "0",  # a step at t = 0
+            "--param", "pd-gravity.kp=1e30", "--json"]
     assert main(argv) == 3
     out = one_object(capsys.readouterr().out)
     assert out["status"] == "diverged"
@@ -55,7 +56,8 @@ def test_compare_json_with_one_diverged_controller(capsys):
 
 def test_compare_text_with_a_run_diverged_at_t0_is_a_table(capsys):
     argv = ["compare", *TWO_LINK, "--duration", "0.1", "--controllers",
-            "pd-gravity,computed-torque", "--param", "pd-gravity.kp=1e30"]
+            "pd-gravity,computed-torque", "--blend", "0",  # a step at t = 0
+            "--param", "pd-gravity.kp=1e30"]
     assert main(argv) == 3
     out = capsys.readouterr().out
     assert "| pd-gravity | diverged at t = 0.000 s |" in out and "| computed-torque | ok |" in out

@@ -22,6 +22,10 @@ from ftnn.simulation import simulate_batch
 FIXTURES = Path(__file__).parent / "fixtures"
 SCARA = str(FIXTURES / "scara_friction.urdf")  # shoulder, elbow revolute; quill prismatic; wrist
 CARTPOLE = str(FIXTURES / "effort_cartpole.urdf")  # cart prismatic (30 N), pole effort 0
+#: The step study at the rule's bandwidth (the default run blends in and lowers the bandwidth
+#: to what the actuators deliver: docs/tuning.md), whose 0.1 rad step passes the effort limits.
+STEP = {"blend": 0.0, "bandwidth": 100.0}
+STEP_FLAGS = ("--blend", "0", "--bandwidth", "100")
 
 
 def _scara_run(plant_of, **kw):
@@ -118,11 +122,12 @@ def test_a_plant_without_a_model_is_checked_only_against_limits_given():
 
 def test_the_python_path_warns_the_line_the_command_line_prints(capsys):
     args = ["run", "--robot", SCARA, "--controller", "computed-torque", "--perturb", "0",
-            "--duration", "0.2", "--json"]
+            "--duration", "0.2", *STEP_FLAGS, "--json"]
     assert main(args) == 0
     cli = [x.removeprefix("ftnn: warning: ") for x in capsys.readouterr().err.splitlines()
            if "URDF effort limit" in x]
-    setup = build(Scenario(robot=SCARA, controller="computed-torque", perturb=0.0, duration=0.2))
+    setup = build(Scenario(robot=SCARA, controller="computed-torque", perturb=0.0, duration=0.2,
+                           **STEP))
     with pytest.warns(EffortLimitWarning) as caught:
         result = simulate_setup(setup)
     assert [str(w.message) for w in caught] == cli and len(cli) == 1
@@ -130,7 +135,7 @@ def test_the_python_path_warns_the_line_the_command_line_prints(capsys):
 
 
 def test_compare_prints_one_effort_line_per_controller_listing_its_joints(capsys):
-    assert main(["compare", "--robot", SCARA, "--duration", "0.3", "--controllers",
+    assert main(["compare", "--robot", SCARA, "--duration", "0.3", *STEP_FLAGS, "--controllers",
                  "nnftc,computed-torque", "--json"]) == 0
     cap = capsys.readouterr()
     out = json.loads(cap.out)
@@ -143,7 +148,7 @@ def test_compare_prints_one_effort_line_per_controller_listing_its_joints(capsys
 
 def test_simulate_batch_checks_each_run_and_says_so_in_one_line_for_the_batch():
     setups = [build(Scenario(robot=SCARA, controller="computed-torque", perturb=p, seed=1,
-                             duration=0.2)) for p in (0.0, 0.1, 0.2)]
+                             duration=0.2, **STEP)) for p in (0.0, 0.1, 0.2)]
     with pytest.warns(EffortLimitWarning) as caught:
         traces = simulate_batch([s.plant for s in setups], [s.controller for s in setups],
                                 setups[0].reference, 0.2, q0=np.stack([s.q0 for s in setups]),
@@ -168,7 +173,7 @@ def test_simulate_batch_checks_each_run_and_says_so_in_one_line_for_the_batch():
 
 def test_saturate_names_a_joint_without_an_effort_limit_once(capsys):
     assert unclipped(np.array([30.0, 0.0, np.inf]), ["cart", "pole", "x"]) == ["pole", "x"]
-    args = ["compare", "--robot", CARTPOLE, "--duration", "0.2", "--controllers",
+    args = ["compare", "--robot", CARTPOLE, "--duration", "0.2", *STEP_FLAGS, "--controllers",
             "computed-torque,pd-gravity", "--saturate", "--json"]
     assert main(args) == 0
     cap = capsys.readouterr()
@@ -178,7 +183,7 @@ def test_saturate_names_a_joint_without_an_effort_limit_once(capsys):
     assert lines[0].removeprefix("ftnn: warning: ") in json.loads(cap.out)["warnings"]
     # what the line says is what the plant does: the cart clipped at 30 N, the pole not
     with pytest.warns(EffortLimitWarning, match="not clipped: joint 'pole' has") as caught:
-        setup = build(Scenario(robot=CARTPOLE, controller="computed-torque", duration=0.2,
+        setup = build(Scenario(robot=CARTPOLE, controller="computed-torque", duration=0.2, **STEP,
                                saturate=True))  # the same line from Python
     assert len(caught) == 1
     result = simulate_setup(setup)

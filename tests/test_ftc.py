@@ -118,9 +118,9 @@ def test_default_gains_follow_the_bandwidth_by_hand(two_link):
     # fc = [0.81958, 0.002], fv = [0.534684, 0.001]: K3 = max(ω² e_s, fc/m) = [40, 40]
     np.testing.assert_allclose(c.inertia, [0.0394, 0.0026], rtol=1e-12)
     np.testing.assert_allclose(c.k3, [max(40.0, 0.81958 / 0.0394), max(40.0, 0.002 / 0.0026)])
-    # δ = max K3/ω: inside the layer K3/δ ≤ ω, the rule's velocity gain (no credit for the
-    # URDF's damping, which the plant may not have)
-    expected = 40.0 / 200.0
+    # δ = max K3/(ω (1 + fv dt/m)): inside the layer K3/δ ≤ ω (1 + fv dt/m), the rule's velocity
+    # gain raised by what the joint's damping absorbs within a period
+    expected = np.max(c.k3 / (1 + np.array([0.534684, 0.001]) * 5e-4 / c.inertia)) / 200.0
     assert c.delta == pytest.approx(expected, rel=1e-12)
 
 

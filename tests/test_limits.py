@@ -143,16 +143,21 @@ def test_a_reference_within_the_limits_runs_without_a_word(arm):
 
 
 def test_the_default_run_starts_and_stays_within_the_limits(arm):
-    """The default reference and initial offset (0.1, at most a quarter of a range) on the
-    fixture: q(0) within every range, and no limit passed, so not a word."""
+    """The default reference and initial offset (0.1, at most a quarter of a range, and at most
+    what the 0.5 s blend covers at 20 % of the velocity limit: 0.2 · 0.5 m/s · 0.5 s / 1.875 on
+    the slide) on the fixture: q(0) within every range, and no limit passed, so not a word."""
     setup = build(Scenario(robot=str(ARM), duration=1.0))
     b = Bounds.of_model(arm.model)
     start = setup.plant.joint_space.coordinates(setup.q0)
-    np.testing.assert_allclose(start - setup.reference.evaluate(0.0)[0], [0.1, 0.05, 0.1])
+    path0 = setup.reference.path.evaluate(0.0)[0]  # the default start blends into the path
+    vmax = np.array(arm.model.velocityLimit)
+    np.testing.assert_allclose(start - path0,
+                               np.minimum([0.1, 0.05, 0.1], 0.2 * vmax * 0.5 / 1.875))
+    assert start[1] - path0[1] < 0.05  # the slide's 0.5 m/s is what holds it
     assert np.all(start > b.lower) and np.all(start < b.upper)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        warnings.simplefilter("ignore", EffortLimitWarning)  # the 0.1 rad step asks for more
+        warnings.simplefilter("ignore", EffortLimitWarning)  # not a limit's word: test_effort
         assert simulate_setup(setup).status == "ok"
 
 

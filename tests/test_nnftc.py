@@ -70,22 +70,33 @@ def test_paper_network_preset(panda):
 
 
 def test_default_gamma_by_hand(two_link):
-    # ω = 100 rad/s at 1 ms: Γ = ω²/4 on every joint, no credit for the URDF's damping
-    # (fv = [0.534684, 0.001]), which the plant may not have (--friction none)
+    # ω = 100 rad/s at 1 ms; m = [0.0394, 0.0026], fv = [0.534684, 0.001] (URDF <dynamics>)
     c = NNFTC(two_link.model)
+    m, fv = np.array([0.0394, 0.0026]), np.array([0.534684, 0.001])
+    damped = 0.25 * 100.0**2 * (1 + fv / (m * 100.0))
     # ‖φ‖² is largest on the centre node of the 5 x 5 grid (σ = spacing = 0.5):
     # Σ_a exp(−(a·0.5)²/0.25) over a = −2..2, squared
     peak = sum(math.exp(-(a * 0.5) ** 2 / 0.25) for a in range(-2, 3)) ** 2
     assert c.max_feature_norm2() == pytest.approx(peak, rel=1e-12)
-    np.testing.assert_allclose(c.gamma, 0.25 * 100.0**2, rtol=1e-12)  # far from the cap
+    np.testing.assert_allclose(c.gamma, damped, rtol=1e-12)  # fv/(m ω) = 0.136: far from the cap
+    # a joint damped 200 N·m·s/rad: (ω²/4)(1 + 200/(0.0394·100)) passes the cap 1/(4 dt² ‖φ‖²)
     model = two_link.model.copy()
-    model.damping = np.array([200.0, 0.001])  # a heavily damped joint gets no more
-    np.testing.assert_allclose(NNFTC(model).gamma, 0.25 * 100.0**2, rtol=1e-12)
-    # at ω dt = 1 the cap 1/(4 dt² ‖φ‖²) binds: (ω dt)²/4 = 1/4 > 1/(4 ‖φ‖²)
-    c = NNFTC(two_link.model, bandwidth=1000.0)
-    np.testing.assert_allclose(c.gamma, 0.25 / (1e-6 * peak), rtol=1e-12)
-    # δ = max K3/ω: inside the layer the robust term is a velocity gain of at most ω
-    assert c.delta == pytest.approx(float(np.max(c.k3)) / 1000.0, rel=1e-12)
+    model.damping = np.array([200.0, 0.001])
+    c = NNFTC(model)
+    assert c.gamma[0] == pytest.approx(0.25 / (1e-6 * peak), rel=1e-12)
+    assert c.gamma[1] == pytest.approx(damped[1], rel=1e-12)
+    # δ = max_i K3_i/(ω (1 + fv_i dt/m_i)): inside the layer the robust term is a velocity gain
+    # of at most ω (1 + fv_i dt/m_i) on joint i (K3 = max(ω² e_s, fc/m) = [20.8, 10] here)
+    credit = 1 + np.array([200.0, 0.001]) * 1e-3 / m
+    assert c.delta == pytest.approx(float(np.max(c.k3 / credit)) / 100.0, rel=1e-12)
+    # the scenario's friction sets the nominal <dynamics>: none takes no credit (the Allegro
+    # hand's URDF damping on 1e-5 kg·m² links made δ far too thin without the plant's damping)
+    from ftnn.scenario import Scenario, build
+
+    bare = build(Scenario(robot="two_link_planar", controller="nnftc", friction="none",
+                          perturb=0.0, duration=0.1)).controller
+    np.testing.assert_allclose(bare.gamma, 0.25 * 100.0**2, rtol=1e-12)
+    assert bare.delta == pytest.approx(float(np.max(bare.k3)) / 100.0, rel=1e-12)
 
 
 def test_plan_places_the_box_on_the_references_range(two_link):

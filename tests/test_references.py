@@ -133,20 +133,27 @@ def test_scenario_waypoints_and_file_from_toml_start_on_their_path(tmp_path: Pat
         assert np.array_equal(setup.v0, v[0])
 
 
-def test_demonstration_references_keep_the_convergence_offset_and_a_blend_removes_the_step() -> None:
-    from ftnn.scenario import Scenario, build
+def test_demonstration_references_blend_in_from_the_offset_start_and_blend_0_keeps_the_step(
+        ) -> None:
+    """By default the robot starts 0.1 rad off the demonstration path at rest and the reference
+    blends from there into its path (no step: zero error and error rate at t = 0); blend = 0 is
+    the step study from that known error."""
+    from ftnn.references import Blend
+    from ftnn.scenario import Scenario, build, simulate_setup
 
     s = Scenario(robot=TWO_LINK, controller="pd-gravity", duration=1.0)
     setup = build(s)
-    q_ref0 = setup.reference.evaluate(0.0)[0]
-    assert np.allclose(setup.robot.coordinates(setup.q0) - q_ref0, 0.1)  # as before
-    setup = build(s.replace(blend=0.3))  # the same start, the reference now meets it
+    assert isinstance(setup.reference, Blend) and setup.reference.duration == 0.5
+    path0 = setup.reference.path.evaluate(0.0)[0]
+    assert np.allclose(setup.robot.coordinates(setup.q0) - path0, 0.1)  # the known offset
     q, v, _ = setup.reference.evaluate(0.0)
     assert np.allclose(setup.robot.coordinates(setup.q0), q, atol=1e-15)
     assert np.array_equal(v, setup.v0)
-    from ftnn.scenario import simulate_setup
     result = simulate_setup(setup)
     assert np.abs(result.error[0]).max() < 1e-15 and np.abs(result.error_rate[0]).max() == 0
+    step = build(s.replace(blend=0.0))  # the same start, met by the path itself
+    assert not isinstance(step.reference, Blend)
+    assert np.allclose(step.robot.coordinates(step.q0) - step.reference.evaluate(0.0)[0], 0.1)
 
 
 TWO_LINK = str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar.urdf")

@@ -117,7 +117,9 @@ def _cells(line: str) -> list[str]:
 
 
 def test_compare_sums_per_unit_never_across(capsys, tmp_path, axis_labels):
-    argv = ["compare", *SHORT, "--controllers", "pd-gravity,computed-torque"]
+    # the step study at the rule's bandwidth: an error on every joint, so the per-unit sums differ
+    argv = ["compare", *SHORT, "--blend", "0", "--bandwidth", "100", "--controllers",
+            "pd-gravity,computed-torque"]
     assert main([*argv, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["units"]["iae"] == ["m·s", "rad·s", "m·s", "rad·s"]

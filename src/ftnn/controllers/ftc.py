@@ -58,11 +58,14 @@ class FTCParams:
         alpha: α in the open interval (0, 1); paper: 0.8 (Remark 2: 0.7 < α < 0.9).
         delta: δ > 0, boundary-layer thickness [rad/s] of eq. (25) (FTC, per joint) and
             eq. (39) (NNFTC, on ‖z‖); the paper's lost "= 0.01" symbol. Default
-            ``max_i k3_i / ω``: inside the layer the robust term is the linear gain ``K3/δ`` on
-            z, at most ω on every joint (the rule's velocity gain, so ``ω dt = 0.1`` per period
-            however large K3 is on a light link), and it saturates from ``|z| = δ`` on (``ω e_s``
-            where K3 = ω² e_s: the velocity scale at which K2's secant gain is ω too). No credit
-            is taken for the URDF's damping: the plant may not have it (``--friction none``).
+            ``max_i k3_i / (ω (1 + fv_i dt / m_i))``: inside the layer the robust term is the
+            linear gain ``K3/δ`` on z, at most ``ω (1 + fv_i dt/m_i)`` on joint i — the rule's
+            velocity gain ω (``ω dt = 0.1`` per period however large K3 is on a light link),
+            raised by the share of a period's command the joint's viscous damping absorbs (a
+            joint damped far beyond its inertia answers ``1 + fv dt/m`` times less within a
+            period). It saturates from ``|z| = δ`` on: ``ω e_s`` where K3 = ω² e_s, the
+            velocity scale at which K2's secant gain is ω too. The damping is the nominal
+            model's ``<dynamics>`` value, which a scenario's ``friction`` sets with the plant's.
         lam: λ > 0 of eq. (24) [rad]: below ``|x1i| < λ`` the singular factor ``|x1i|^(α−1)`` is
             frozen. Default 1e-4 rad (see ``Delta``).
         Delta: Δ > 0 of eq. (24) [rad], scalar or (nv,). Default ``Delta = lam = 1e-4``: equal
@@ -115,7 +118,7 @@ class FTC(Controller):
         """Validate the gains (ParameterError / DimensionError naming the parameter)."""
         p, nv = self.params, self.nv
         self.alpha = check_alpha(p.alpha)
-        w, es = self.bandwidth, positive("error_scale", p.error_scale)
+        w, dt, es = self.bandwidth, self.control_dt, positive("error_scale", p.error_scale)
         self.inertia, self.viscous, self.coulomb = nominal_joint_scales(self.dynamics.model)
         k1 = w * es ** (1.0 - self.alpha) if p.k1 is None else p.k1
         k2 = w * (w * es) ** (1.0 - self.alpha) if p.k2 is None else p.k2
@@ -124,7 +127,8 @@ class FTC(Controller):
         self.k2 = per_joint("k2", k2, nv, minimum=0.0, strict=True)
         self.k3 = per_joint("k3", k3, nv, minimum=0.0, strict=True)
         if p.delta is None:
-            self.delta = float(np.max(self.k3)) / w
+            credit = 1.0 + self.viscous * dt / self.inertia  # the URDF's damping per period
+            self.delta = float(np.max(self.k3 / credit)) / w
         else:
             self.delta = positive("delta", p.delta)
         self.lam = positive("lam", p.lam)

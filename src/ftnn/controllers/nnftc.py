@@ -92,12 +92,14 @@ class NNFTCParams(FTCParams):
 
     Attributes:
         gamma: Γ > 0 of eq. (47), scalar or (nv,) [1/s² per unit feature]; paper 100. Default
-            ``Γ = min(ω²/4, 1/(4 dt² ‖φ‖²max))`` on every joint: with ``z ≈ (w − ŵ)/ω`` the
-            estimate follows ``ŵ̇ ≈ Γ‖φ‖²(w − ŵ)/ω``, the loop ``s² + ω s + Γ‖φ‖²`` critically
-            damped at ‖φ‖² = 1, and never past the rate at which one control period's z,
-            turned into ŵ the next, would overshoot (``dt² Γ ‖φ‖² = 1``) with a factor 4 of
-            room. In acceleration units, so the same on a finger and on a shoulder; no credit
-            for the URDF's damping (the plant may not have it).
+            per joint ``Γ_i = min((ω²/4)(1 + fv_i/(m_i ω)), 1/(4 dt² ‖φ‖²max))``: with
+            ``z ≈ (w − ŵ)/ω`` the estimate follows ``ŵ̇ ≈ Γ‖φ‖²(w − ŵ)/ω``, about ω/4 per unit
+            ‖φ‖²; a joint whose damping ``fv_i`` dominates its inertia at ω lets through
+            ``1 + fv_i/(m_i ω)`` times less of ``w − ŵ`` into z, so its Γ is raised by that
+            factor — but never past the rate at which one control period's z, turned into ŵ the
+            next, would overshoot (``dt² Γ ‖φ‖² = 1``) with a factor 4 of room. ``fv_i`` is the
+            nominal model's ``<dynamics>`` damping, which a scenario's ``friction`` sets with
+            the plant's (so ``friction = "none"`` takes no credit for a damping that is not there).
         boundary: Boundary layer of eq. (39), see
             :func:`ftnn.controllers.finite_time.unit_vector_term`: ``"linear"`` (default,
             ``z/max(‖z‖, δ)``, continuous), ``"paper"`` (``z/(‖z‖ + δ)`` inside ``‖z‖ < δ``, which
@@ -194,7 +196,8 @@ class NNFTC(FTC):
         self.m = net.m  # nodes per joint (per-joint layout) or in all (one shared network)
         if p.gamma is None:
             w, dt = self.bandwidth, self.control_dt
-            gamma: Any = min(0.25 * w * w, 0.25 / (dt * dt * self.max_feature_norm2()))
+            damped = 0.25 * w * w * (1.0 + self.viscous / (self.inertia * w))
+            gamma: Any = np.minimum(damped, 0.25 / (dt * dt * self.max_feature_norm2()))
         else:
             gamma = p.gamma
         self.gamma = per_joint("gamma", gamma, nv, minimum=0.0, strict=True)

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 from ..errors import DimensionError
 from ..registry import BuildContext, Registry
 from ..validation import per_joint, positive, strict_keywords
+from .demonstration import performable_sinusoid
 
 
 @strict_keywords
@@ -83,6 +84,7 @@ class Sinusoid(Trajectory):
         omega: ω, scalar or (nv,) [rad/s].
         offset: shape (nv,) [rad].
         phase: φ, scalar or (nv,) [rad].
+        note: What the default reference changed for the robot (for the header), or "".
 
     """
 
@@ -90,6 +92,9 @@ class Sinusoid(Trajectory):
     omega: np.ndarray | float = 2 * np.pi
     offset: np.ndarray | float = 0.0
     phase: np.ndarray | float = 0.0
+    #: What a default reference changed to fit the robot's effort limits, said in the run's
+    #: header (:mod:`ftnn.references.demonstration`); "" for any other sinusoid.
+    note: str = field(default="", compare=False)
     _rate: np.ndarray = field(init=False, repr=False, compare=False)  # A ω
     _curvature: np.ndarray = field(init=False, repr=False, compare=False)  # −A ω²
 
@@ -240,9 +245,15 @@ REFERENCES: Registry[Trajectory] = Registry("reference type")
 
 @REFERENCES.register("default")
 def _default(ctx: BuildContext) -> Trajectory:
-    """A sinusoid about home any arm can follow (:func:`default_reference`)."""
-    return default_reference(ctx.home, ctx.joint_range,
-                             None if ctx.robot is None else ctx.robot.model.velocityLimit)
+    """A sinusoid about home any arm can follow (:func:`default_reference`); on a robot, one its
+    actuators can perform too (:func:`ftnn.references.demonstration.performable_sinusoid`).
+    """
+    if ctx.robot is None:
+        return default_reference(ctx.home, ctx.joint_range)
+    base = default_reference(ctx.home, ctx.joint_range, ctx.robot.model.velocityLimit)
+    amplitude, centre, note = performable_sinusoid(ctx.robot, base.amplitude,
+                                                   float(np.max(base.omega)))
+    return Sinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note)
 
 
 @REFERENCES.register("sinusoid")

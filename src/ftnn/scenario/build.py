@@ -29,7 +29,7 @@ from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, simulate
 from ..validation import per_joint, strict_keywords
-from .defaults import deliverable_bandwidth, plant_gain
+from .defaults import blend_offset_limit, deliverable_bandwidth, performable_blend, plant_gain
 from .record import Scenario, spec_type
 
 
@@ -75,6 +75,11 @@ def build(scenario: Scenario) -> Setup:
         if s.perturb:
             nominal = perturb(nominal, s.perturb, s.seed)
     friction = plant_friction(s, robot)
+    if s.nominal_urdf is None and s.friction != "urdf":
+        # friction = none/explicit changes the robot, and so the nominal model made from it: its
+        # <dynamics> values (from which FTC's and NNFTC's default δ and Γ follow) are the
+        # plant's, not a damping the URDF claims and the plant does not have
+        nominal.damping, nominal.friction = friction.viscous.copy(), friction.coulomb.copy()
     limit = robot.effort_limit if s.saturate else None
     if s.saturate:  # a joint the URDF gives no effort limit is not clipped: said once, here
         warn_unclipped(robot.effort_limit, robot.joint_names)
@@ -89,11 +94,15 @@ def build(scenario: Scenario) -> Setup:
     plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
+    said_note = getattr(reference, "note", "")  # what the default reference changed for the robot
+    notes: list[str] = [said_note] if said_note else []
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
     if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
         width = robot.joint_range()
         offset = np.where(width > 0, np.minimum(offset, width / 4.0), offset)
+        if s.blend_time() > 0:  # and a blend covers it within a share of the velocity limit
+            offset = np.minimum(offset, blend_offset_limit(robot, s.blend_time()))
     start = qd0 + offset
     q0 = robot.configuration(start)
     if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
@@ -101,10 +110,15 @@ def build(scenario: Scenario) -> Setup:
     else:
         v0 = per_joint("initial_velocity", s.initial_velocity, nv).copy()
     if s.blend_time() > 0 and (np.any(offset != 0) or np.any(v0 != vd0)):
-        reference = Blend(path=reference, q0=start, v0=v0, duration=s.blend_time())
-    bandwidth, notes = s.bandwidth, list[str]()
+        path = reference
+        reference = Blend(path=path, q0=start, v0=v0, duration=s.blend_time())
+        if s.blend is None:  # the default blend, lengthened where the actuators need it
+            reference, said = performable_blend(robot, reference, s.duration, s.control_dt)
+            notes += said
+    bandwidth = s.bandwidth
     if bandwidth is None:
-        bandwidth, notes = deliverable_bandwidth(s, robot, nominal, reference, start, v0)
+        bandwidth, said = deliverable_bandwidth(s, robot, nominal, reference, start, v0)
+        notes += said
     sampled = sampled_loop_warning(bandwidth or tuning.default_bandwidth(s.control_dt),
                                    s.control_dt, plant_gain(robot, nominal))
     if sampled:

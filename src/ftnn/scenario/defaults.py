@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import tuning
+from ..references.blend import Blend
 from ..references.trajectories import Trajectory
 from ..robot import Robot
 from .record import Scenario
@@ -71,6 +72,56 @@ def deliverable_bandwidth(scenario: Scenario, robot: Robot, nominal: pin.Model,
                      f"{np.max(np.abs(e0)):.3g} off the reference at rest asks {names[joint]} for "
                      f"more than its {limit[joint]:.4g} limit at {omega:g} rad/s (--bandwidth "
                      f"{omega:g} keeps the rule's; docs/tuning.md)"]
+
+
+#: The share of a joint's velocity limit the default start's blend may use (the default
+#: reference's own peak velocity is at most 80 % of it: ftnn.references.trajectories).
+BLEND_VELOCITY_SHARE = 0.2
+#: The blend's largest rate of its weight, ``max |ẇ| T = 15/8`` (ftnn.references.blend).
+BLEND_PEAK_RATE = 1.875
+
+
+def blend_offset_limit(robot: Robot, blend: float) -> np.ndarray:
+    """The largest default start offset (nv,) [rad or m] a blend of ``blend`` s covers at
+    :data:`BLEND_VELOCITY_SHARE` of each joint's URDF velocity limit (inf where none): the
+    TIAGo's torso lift (0.07 m/s) starts 3.7 mm off its path, not 87.5 mm.
+    """
+    vmax = np.array(robot.model.velocityLimit, dtype=float)
+    limited = np.isfinite(vmax) & (vmax > 0) & (vmax < 1e10)
+    return np.where(limited, BLEND_VELOCITY_SHARE * vmax * blend / BLEND_PEAK_RATE, np.inf)
+
+
+#: The share of each URDF effort limit the default blend's feedforward may use, and the
+#: longest default blend [s].
+BLEND_EFFORT_SHARE, LONGEST_BLEND = 0.8, 4.0
+
+
+def performable_blend(robot: Robot, blend: Blend, duration: float, control_dt: float,
+                      ) -> tuple[Blend, list[str]]:
+    """The default blend, doubled (up to :data:`LONGEST_BLEND` s, and half the run) while its
+    feedforward on the robot's model passes :data:`BLEND_EFFORT_SHARE` of an effort limit that
+    its path's own feedforward leaves room for; with a note when it was lengthened.
+    """
+    limit = np.array(robot.effort_limit, dtype=float)
+    has = np.isfinite(limit) & (limit > 0)
+    if not has.any():
+        return blend, []
+    share = BLEND_EFFORT_SHARE * np.where(has, limit, np.inf)
+    path = feedforward_peak(robot.model, robot, blend.path, duration, control_dt)
+    room = path <= share  # a joint its path alone overloads is said by deliverable_bandwidth
+    longest = min(LONGEST_BLEND, 0.5 * duration)
+    out = blend
+    while True:
+        need = feedforward_peak(robot.model, robot, out, min(duration, 1.5 * out.duration),
+                                control_dt)
+        if np.all(need[room] <= share[room]) or 2 * out.duration > longest:
+            break
+        out = Blend(path=blend.path, q0=blend.q0, v0=blend.v0, duration=2 * out.duration)
+    if out.duration == blend.duration:
+        return out, []
+    return out, [f"blend {out.duration:g} s, longer than the default {blend.duration:g} s, so that "
+                 f"the start's own torque stays within {BLEND_EFFORT_SHARE:.0%} of the URDF "
+                 "effort limits (--blend sets it)"]
 
 
 def plant_gain(robot: Robot, nominal: pin.Model) -> float:
