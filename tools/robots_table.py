@@ -84,21 +84,27 @@ def disturbance_amplitude(robot: Any) -> list[float]:
     return [float(x) for x in np.minimum(0.1, 1.0 * m)]
 
 
-def run_one(job: tuple[str, bool, str, float]) -> dict[str, Any]:
-    """One run of ``job`` = (robot, repair_inertia, controller, duration [s])."""
+def run_one(job: tuple[str, bool, str, float, bool]) -> dict[str, Any]:
+    """One run of ``job`` = (robot, repair_inertia, controller, duration [s], bare): the issue's
+    scenario, or with ``bare`` the defaults of ``ftnn run``/``ftnn compare`` as they are.
+    """
     from ftnn.errors import SimulationDiverged
     from ftnn.scenario import Scenario, build, simulate_setup
 
-    name, repair, controller, duration = job
+    name, repair, controller, duration, bare = job
     row: dict[str, Any] = {"robot": name, "controller": controller}
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         robot = _load(name, repair)
-        s = Scenario(robot=name, controller=controller, duration=duration, perturb=0.3, seed=0,
-                     friction="urdf", repair_inertia=repair,
-                     disturbance={"type": "sine", "amplitude": disturbance_amplitude(robot),
-                                  "omega": 1.0})
+        if bare:
+            s = Scenario(robot=name, controller=controller, duration=duration,
+                         repair_inertia=repair)
+        else:
+            s = Scenario(robot=name, controller=controller, duration=duration, perturb=0.3,
+                         seed=0, friction="urdf", repair_inertia=repair,
+                         disturbance={"type": "sine", "amplitude": disturbance_amplitude(robot),
+                                      "omega": 1.0})
         try:
             setup = build(s)
             result = simulate_setup(setup)
@@ -147,21 +153,22 @@ def _counts(rows: list[dict[str, Any]], names: list[str]) -> dict[str, int]:
         r = by.get((name, controller))
         return r is not None and r["status"] == "ok" and r["rms"] is not None and r["rms"] < target
 
-    def within(name: str) -> bool | None:
+    def limited(name: str) -> bool:
+        return any(by.get((name, c), {}).get("effort") is not None for c in CONTROLLERS)
+
+    def within(name: str) -> bool:
         rs = [by.get((name, c)) for c in CONTROLLERS]
         if any(r is None or r["status"] != "ok" for r in rs):
             return False
-        efforts = [r["effort"] for r in rs if r["effort"] is not None]  # type: ignore[index]
-        return None if not efforts else max(efforts) <= 1.0
+        return max(r["effort"] or 0.0 for r in rs) <= 1.0  # type: ignore[index]
 
-    limited = [n for n in names if within(n) is not None]
     return {"robots": len(names),
             "nnftc": sum(good(n, "nnftc", NNFTC_TARGET) for n in names),
             "ftc": sum(good(n, "ftc", FTC_TARGET) for n in names),
             "all_ok": sum(all(by.get((n, c), {}).get("status") == "ok" for c in CONTROLLERS)
                           for n in names),
-            "limited": len(limited),
-            "within": sum(bool(within(n)) for n in limited)}
+            "limited": sum(limited(n) for n in names),
+            "within": sum(limited(n) and within(n) for n in names)}
 
 
 def render(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
@@ -172,8 +179,8 @@ def render(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
         c = _counts(rows, names)
         lines.append(f"- **{label}**: NNFTC below 1e-2 on {c['nnftc']} of {c['robots']} robots, "
                      f"FTC below 5e-2 on {c['ftc']}, all six controllers `ok` on {c['all_ok']}; "
-                     f"the six commands within the URDF effort limits on {c['within']} of the "
-                     f"{c['limited']} robots whose six runs ended ok and whose URDF gives limits")
+                     f"all six ok with their commands within the URDF effort limits on "
+                     f"{c['within']} of the {c['limited']} robots whose URDF gives limits")
     lines.append("")
     lines.append("| robot | joints | " + " | ".join(CONTROLLERS) + " |")
     lines.append("|---|---|" + "---|" * len(CONTROLLERS))
@@ -197,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
     parser.add_argument("--duration", type=float, default=2.0)
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--bare", action="store_true",
+                        help="the defaults of ftnn run/compare instead of the issue's scenario")
     parser.add_argument("--json", type=Path, help="write the rows here")
     parser.add_argument("--render", nargs=2, type=Path, metavar=("BEFORE", "AFTER"),
                         help="print the Markdown table of two --json files")
@@ -209,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.robots:
         wanted = args.robots.split(",")
         found = [r for r in found if r[0] in wanted]
-    jobs = [(name, repair, c, args.duration) for name, repair, _ in found
+    jobs = [(name, repair, c, args.duration, args.bare) for name, repair, _ in found
             for c in args.controllers.split(",")]
     rows = []
     with ProcessPoolExecutor(args.jobs) as pool:

@@ -7,7 +7,9 @@ own model, ``τ_ff = M q̈d + C q̇d + G`` over one period, against :data:`EFFOR
 limit (the rest is left to the model error, friction and feedback). If it passes, the amplitude
 is reduced (down to a tenth), then the centre moved towards the configuration where the
 robot's own weight loads the actuators least (:func:`light_configuration`: an arm held out at
-mid-range may not carry its weight, a humanoid held fixed at the pelvis leans on its waist),
+mid-range may not carry its weight, a humanoid held fixed at the pelvis leans on its waist) as
+long as the inertia there stays within a factor :data:`INERTIA_FACTOR` of the mid-range one
+(where the gains in torque units are made),
 the first sinusoid that fits is taken, and its ``note`` says what was changed.
 When none fits, the one needing the least is taken and the note says so.
 """
@@ -77,6 +79,23 @@ def light_configuration(robot: Robot, iterations: int = 40) -> np.ndarray:
     return x
 
 
+#: How far the inertia at a moved centre may differ from the mid-range one, in any direction:
+#: the torque-unit gains are made at mid-range (ftnn.controllers.tuning.nominal_configuration).
+INERTIA_FACTOR = 2.0
+
+
+def inertia_close(robot: Robot, home: np.ndarray, centre: np.ndarray) -> bool:
+    """Whether every eigenvalue of ``M(centre)⁻¹ M(home)`` lies within
+    ``[1/INERTIA_FACTOR, INERTIA_FACTOR]``.
+    """
+    model, data = robot.model, robot.model.createData()
+    m0 = pin.crba(model, data, robot.configuration(home)).copy()
+    m1 = pin.crba(model, data, robot.configuration(centre)).copy()
+    m0, m1 = 0.5 * (m0 + m0.T), 0.5 * (m1 + m1.T)
+    lam = np.real(np.linalg.eigvals(np.linalg.solve(m1, m0)))
+    return bool(lam.min() >= 1.0 / INERTIA_FACTOR and lam.max() <= INERTIA_FACTOR)
+
+
 def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
                          ) -> tuple[np.ndarray, np.ndarray, str]:
     """``(amplitude, centre, note)`` of the default sinusoid (``amplitude`` (nv,) [rad or m]
@@ -94,6 +113,8 @@ def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
         if step > 0 and light is None:
             light = light_configuration(robot)
         centre = home if light is None else home + step * (light - home)
+        if step > 0 and not inertia_close(robot, home, centre):
+            break  # further on, the gains made at mid-range no longer hold
         room = np.minimum(centre - lo, hi - centre)  # the sinusoid stays inside the range
         for factor in AMPLITUDE_FACTORS:
             amp = np.minimum(factor * amplitude, np.where(np.isfinite(room), 0.8 * room, np.inf))
@@ -121,6 +142,7 @@ def _note(factor: float, step: float, worst: float, fits: bool) -> str:
         return (f"reference: the default sinusoid with {' and '.join(changes)}, so that its own "
                 f"torque stays within {EFFORT_SHARE:.0%} of the URDF effort limits (its peak: "
                 f"{worst:.0%}; docs/tuning.md)")
-    return (f"reference: no default sinusoid keeps its own torque within the URDF effort limits; "
-            f"the one needing the least ({' and '.join(changes) or 'unchanged'}) still needs "
-            f"{worst:.3g}× a limit (a smaller reference of your own, or --saturate to clip)")
+    least = " and ".join(changes) or "the rule's"
+    return (f"reference: no default sinusoid keeps its own torque within {EFFORT_SHARE:.0%} of "
+            f"the URDF effort limits; the one needing the least ({least}) needs {worst:.3g}× a "
+            "limit (a smaller reference of your own, or --saturate to clip)")
