@@ -5,13 +5,15 @@ An 8 s run of the default demonstration (reference, start, gains) with a 30 % er
 nominal inertias (seed 0), the URDF's friction and the sine disturbance of
 ``tools/robots_table.py`` (0.1 N·m, or 1 rad/s² · M_ii on a light joint; ω = 1 rad/s), on the
 Panda, the UR5, the gantry fixture (``tests/fixtures/units_gantry.urdf``: a rail, a revolute
-shoulder, a quill) and the Allegro hand (light links, loaded with ``repair_inertia``). The ratio
+shoulder, a quill) and two light robots: the Allegro hand (links of 1e-5 kg·m², loaded with
+``repair_inertia``) and the light 5-link chain fixture (``tests/fixtures/light_chain5.urdf``). The ratio
 is taken over the last 2 s (:func:`ftnn.analysis.metrics.network_residual`); a joint whose
 RMS(w) is below :data:`FLOOR` × the largest RMS(w) of the joints of its unit is *negligible*
 (printed in brackets): there, ŵ's error is small next to what the other joints learn::
 
     python tools/network_residual.py
     PYTHONPATH=/tmp/before/src python tools/network_residual.py      # before
+    python tools/network_residual.py --robots allegro_right_hand --friction none
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ("panda", "ur5", str(ROOT / "tests" / "fixtures" / "units_gantry.urdf"),
-          "allegro_right_hand")
+          "allegro_right_hand", str(ROOT / "tests" / "fixtures" / "light_chain5.urdf"))
 #: A joint's w is negligible below this fraction of the largest RMS(w) among the joints of its unit.
 FLOOR = 0.02
 
@@ -39,7 +41,7 @@ def _table_module():
     return module
 
 
-def residuals(robot: str, duration: float = 8.0, **params) -> dict:
+def residuals(robot: str, duration: float = 8.0, friction: str = "urdf", **params) -> dict:
     """Per joint: RMS(w) over the last 2 s, the ratio, whether negligible; and ‖θ̂‖ peak."""
     from ftnn.errors import SimulationDiverged
     from ftnn.scenario import Scenario, build, simulate_setup
@@ -50,7 +52,7 @@ def residuals(robot: str, duration: float = 8.0, **params) -> dict:
         warnings.simplefilter("ignore")
         loaded = table._load(robot, repair)
         s = Scenario(robot=robot, controller="nnftc", duration=duration, perturb=0.3, seed=0,
-                     friction="urdf", repair_inertia=repair, controller_params=params,
+                     friction=friction, repair_inertia=repair, controller_params=params,
                      disturbance={"type": "sine", "omega": 1.0,
                                   "amplitude": table.disturbance_amplitude(loaded)})
         try:
@@ -79,9 +81,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", default=",".join(ROBOTS))
     ap.add_argument("--duration", type=float, default=8.0)
+    ap.add_argument("--friction", default="urdf", help="the plant's friction: urdf or none")
     args = ap.parse_args(argv)
     for robot in args.robots.split(","):
-        r = residuals(robot, args.duration)
+        r = residuals(robot, args.duration, args.friction)
         if r["status"] != "ok":
             print(f"{r['robot']}: {r['status']}")
             continue

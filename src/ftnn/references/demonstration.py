@@ -3,15 +3,15 @@
 :func:`ftnn.references.trajectories.default_reference` is a sinusoid about the mid-range
 configuration that respects the joint ranges and velocity limits. Where the URDF gives effort
 limits, :func:`performable_sinusoid` also checks the torque that sinusoid needs on the robot's
-own model, ``τ_ff = M q̈d + C q̇d + G`` over one period, against :data:`EFFORT_SHARE` of each
-limit (the rest is left to the model error, friction and feedback). If it passes, the amplitude
-is reduced (down to a tenth), then the centre moved towards the configuration where the
-robot's own weight loads the actuators least (:func:`light_configuration`: an arm held out at
-mid-range may not carry its weight, a humanoid held fixed at the pelvis leans on its waist) as
-long as the inertia there stays within a factor :data:`INERTIA_FACTOR` of the mid-range one
-(where the gains in torque units are made),
-the first sinusoid that fits is taken, and its ``note`` says what was changed.
-When none fits, the one needing the least is taken and the note says so.
+own model with the plant's friction, ``τ_ff = M q̈d + C q̇d + G + f(q̇d)`` over one period,
+against :data:`EFFORT_SHARE` of each limit (the rest is left to the model error and the
+feedback). If it passes, the amplitude is reduced (down to a tenth), then the centre moved
+towards the configuration where the robot's own weight loads the actuators least
+(:func:`light_configuration`: an arm held out at mid-range may not carry its weight, a humanoid
+held fixed at the pelvis leans on its waist) as long as the inertia there stays within a factor
+:data:`INERTIA_FACTOR` of the mid-range one (where the gains in torque units are made). The
+first sinusoid that fits is taken, and its ``note`` says what was changed; when none fits, the
+one needing the least is taken and the note says so.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 if TYPE_CHECKING:
+    from ..model.friction import Friction
     from ..robot import Robot
 
 #: The share of each URDF effort limit the default reference's own feedforward may use.
@@ -35,9 +36,10 @@ SAMPLES = 64
 
 
 def feedforward_ratio(robot: Robot, amplitude: np.ndarray, omega: float, centre: np.ndarray,
-                      ) -> np.ndarray:
+                      friction: Friction | None = None) -> np.ndarray:
     """``max_t |τ_ff,i| / limit_i`` (nv,) over one period of ``centre + amplitude sin(ω t)`` on
-    the robot's model (0 where the URDF gives no limit).
+    the robot's model, with ``friction``'s torque (the plant's; None: none), 0 where the URDF
+    gives no limit.
     """
     model, data = robot.model, robot.model.createData()
     omega = float(omega) or 1.0
@@ -48,7 +50,10 @@ def feedforward_ratio(robot: Robot, amplitude: np.ndarray, omega: float, centre:
     has = np.isfinite(limit) & (limit > 0)
     peak = np.zeros(robot.nv)
     for qi, vi, ai in zip(q, v, a):
-        np.maximum(peak, np.abs(pin.rnea(model, data, robot.configuration(qi), vi, ai)), out=peak)
+        tau = pin.rnea(model, data, robot.configuration(qi), vi, ai)
+        if friction is not None:
+            tau = tau + friction.torque(vi)
+        np.maximum(peak, np.abs(tau), out=peak)
     return np.where(has, peak / np.where(has, limit, 1.0), 0.0)
 
 
@@ -81,7 +86,7 @@ def light_configuration(robot: Robot, iterations: int = 40) -> np.ndarray:
 
 #: How far the inertia at a moved centre may differ from the mid-range one, in any direction:
 #: the torque-unit gains are made at mid-range (ftnn.controllers.tuning.nominal_configuration).
-INERTIA_FACTOR = 2.0
+INERTIA_FACTOR = 4.0
 
 
 def inertia_close(robot: Robot, home: np.ndarray, centre: np.ndarray) -> bool:
@@ -97,10 +102,12 @@ def inertia_close(robot: Robot, home: np.ndarray, centre: np.ndarray) -> bool:
 
 
 def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
+                         friction: Friction | None = None,
                          ) -> tuple[np.ndarray, np.ndarray, str]:
     """``(amplitude, centre, note)`` of the default sinusoid (``amplitude`` (nv,) [rad or m]
-    about the mid-range configuration at ``omega`` [rad/s]), changed where its feedforward passes
-    :data:`EFFORT_SHARE` of an effort limit (module docstring); ``note`` is ``""`` when unchanged.
+    about the mid-range configuration at ``omega`` [rad/s]), changed where its feedforward with
+    the plant's ``friction`` passes :data:`EFFORT_SHARE` of an effort limit (module docstring);
+    ``note`` is ``""`` when unchanged.
     """
     lo, hi = robot.joint_limits()
     home = robot.home()
@@ -118,7 +125,7 @@ def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
         room = np.minimum(centre - lo, hi - centre)  # the sinusoid stays inside the range
         for factor in AMPLITUDE_FACTORS:
             amp = np.minimum(factor * amplitude, np.where(np.isfinite(room), 0.8 * room, np.inf))
-            worst = float(np.max(feedforward_ratio(robot, amp, omega, centre)))
+            worst = float(np.max(feedforward_ratio(robot, amp, omega, centre, friction)))
             if best is None or worst < best[0]:
                 best = (worst, amp, centre, factor, step)
             if worst <= EFFORT_SHARE:

@@ -252,7 +252,7 @@ def _default(ctx: BuildContext) -> Trajectory:
         return default_reference(ctx.home, ctx.joint_range)
     base = default_reference(ctx.home, ctx.joint_range, ctx.robot.model.velocityLimit)
     amplitude, centre, note = performable_sinusoid(ctx.robot, base.amplitude,
-                                                   float(np.max(base.omega)))
+                                                   float(np.max(base.omega)), ctx.plant_friction)
     return Sinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note)
 
 

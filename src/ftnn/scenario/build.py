@@ -84,7 +84,8 @@ def build(scenario: Scenario) -> Setup:
     if s.saturate:  # a joint the URDF gives no effort limit is not clipped: said once, here
         warn_unclipped(robot.effort_limit, robot.joint_names)
     ctx = BuildContext.of_robot(robot, seed=s.seed, control_dt=s.control_dt,
-                                physics_dt=s.physics_dt, duration=s.duration)
+                                physics_dt=s.physics_dt, duration=s.duration,
+                                plant_friction=friction)  # the default reference carries it
     check_joint_counts(s, robot)
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
     disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
