@@ -157,3 +157,46 @@ def test_demonstration_references_blend_in_from_the_offset_start_and_blend_0_kee
 
 
 TWO_LINK = str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar.urdf")
+
+
+def test_the_default_reference_is_one_the_actuators_can_carry() -> None:
+    """Issue 30: where the default sinusoid's own torque (with the plant's friction) passes 60 %
+    of an effort limit, the amplitude shrinks, then the centre moves towards the gravity-light
+    configuration while the inertia stays within 4× of mid-range's; the note says so."""
+    import re
+    import warnings
+
+    from ftnn.errors import FixedBaseWarning
+    from ftnn.model.friction import Friction
+    from ftnn.references import demonstration as demo
+    from ftnn.references.trajectories import default_reference
+    from ftnn.robot import load_robot
+
+    panda = load_robot("panda")
+    base = default_reference(panda.home(), panda.joint_range(), panda.model.velocityLimit)
+    amp, centre, note = demo.performable_sinusoid(panda, base.amplitude, np.pi)
+    assert note == "" and np.array_equal(amp, base.amplitude) and np.array_equal(centre,
+                                                                                 panda.home())
+    assert demo.feedforward_ratio(panda, amp, np.pi, centre).max() <= demo.EFFORT_SHARE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FixedBaseWarning)  # its wheels
+        tiago = load_robot("tiago")
+    friction = Friction.from_model(tiago.model)
+    base = default_reference(tiago.home(), tiago.joint_range(), tiago.model.velocityLimit)
+    assert demo.feedforward_ratio(tiago, base.amplitude, np.pi, tiago.home(),
+                                  friction).max() > demo.EFFORT_SHARE  # as the rule gives it
+    amp, centre, note = demo.performable_sinusoid(tiago, base.amplitude, np.pi, friction)
+    ratio = demo.feedforward_ratio(tiago, amp, np.pi, centre, friction).max()
+    assert ratio <= demo.EFFORT_SHARE and f"(its peak: {ratio:.0%}" in note
+    assert not np.array_equal(centre, tiago.home()) and demo.inertia_close(tiago, tiago.home(),
+                                                                           centre)
+    lo, hi = tiago.joint_limits()
+    assert np.all(centre - amp >= lo) and np.all(centre + amp <= hi)  # inside every range
+    arm = load_robot("talos_arm")  # holds itself out at mid-range: no sinusoid fits
+    base = default_reference(arm.home(), arm.joint_range(), arm.model.velocityLimit)
+    friction = Friction.from_model(arm.model)
+    amp, centre, note = demo.performable_sinusoid(arm, base.amplitude, np.pi, friction)
+    said = float(re.search(r"needs ([0-9.]+)× a limit", note).group(1))
+    assert said == pytest.approx(demo.feedforward_ratio(arm, amp, np.pi, centre, friction).max(),
+                                 rel=1e-2)
+    assert said > demo.EFFORT_SHARE and np.all(amp <= 0.1 * base.amplitude + 1e-15)

@@ -249,3 +249,92 @@ def test_format_gain():
     assert format_gain(np.array([1.0, 2.5])) == "[1, 2.5]"
     assert format_gain(np.array([[1.0, 0.5], [0.5, 2.0]])) == "M: diag [1, 2]"
     assert format_gain(np.arange(20.0)) == "20 values in [0, 19]"
+
+
+# -- issue 30: what the settings let the rule do; defaults the actuators can deliver ----------
+
+
+def _scaled(model: pin.Model, factor: float) -> pin.Model:
+    """A copy of ``model`` with every link's inertia (mass, first and second moments) × factor:
+    M(q) × factor exactly (M is linear in the inertial parameters)."""
+    out = model.copy()
+    for j in range(1, out.njoints):
+        i = out.inertias[j]
+        out.inertias[j] = pin.Inertia(factor * i.mass, i.lever, factor * i.inertia)
+    return out
+
+
+def test_plant_gain_and_the_warning_before_a_run(two_link):
+    model = two_link.model
+    assert tuning.plant_gain(model, model) == pytest.approx(1.0, rel=1e-12)
+    assert tuning.plant_gain(model, _scaled(model, 3.0)) == pytest.approx(3.0, rel=1e-9)
+    assert tuning.sampled_loop_warning(100.0, 1e-3, 9.9) is None  # λ ω dt = 0.99 < 1
+    said = tuning.sampled_loop_warning(3000.0, 1e-3, 2.0)  # λ ω dt = 6
+    assert said is not None and "λ ω dt = 6 ≥ 1" in said
+    # the suggested period and bandwidth each bring λ ω dt to at most 0.5
+    dt = float(said.split("--control-dt ")[1].split(" ")[0])
+    omega = float(said.split("--bandwidth ")[1])
+    assert 2.0 * 3000.0 * dt <= 0.5 and 2.0 * omega * 1e-3 <= 0.5
+    assert 2.0 * 3000.0 * dt > 0.45 and 2.0 * omega * 1e-3 > 0.45  # rounded down, not far
+
+
+def test_a_scenario_beyond_the_rule_warns_before_it_starts():
+    from ftnn.errors import SampledLoopWarning
+    from ftnn.scenario import Scenario, build
+
+    with pytest.warns(SampledLoopWarning, match=r"bandwidth 2000 rad/s .* use --control-dt"):
+        build(Scenario(robot="two_link_planar", bandwidth=2000.0, perturb=0.0, duration=0.1))
+
+
+def test_a_divergence_names_the_likely_cause():
+    from ftnn.errors import SimulationDiverged
+    from ftnn.scenario import Scenario, run
+
+    with pytest.raises(SimulationDiverged, match=r"likely cause: the sampled loop at ω = 100 "
+                       r"rad/s and dt = 0\.001 s .* try --control-dt 0\.0001 or --bandwidth 50"):
+        run(Scenario(robot="two_link_planar", controller="pd-gravity", duration=0.1,
+                     controller_params={"kp": 1e30}))
+
+
+def test_effort_bandwidth_by_hand():
+    # one joint, M0 = 2, a 0.1 step at rest, 10 N·m of limit of which the feedforward takes 2:
+    # 2·0.1 ω² = 8 → ω = √40
+    inertia = np.array([[2.0]])
+    omega, joint = tuning.effort_bandwidth(100.0, np.array([2.0]), inertia, np.array([0.1]),
+                                           np.array([0.0]), np.array([10.0]))
+    assert omega == pytest.approx(np.sqrt(40.0), rel=1e-12) and joint == 0
+    # with a velocity step too: 0.2 ω² + 2·2·0.5 ω = 8
+    omega, _ = tuning.effort_bandwidth(100.0, np.array([2.0]), inertia, np.array([0.1]),
+                                       np.array([0.5]), np.array([10.0]))
+    assert 0.2 * omega**2 + 2.0 * omega == pytest.approx(8.0, rel=1e-12)
+    # no step (a blended start), no limit, or room enough: the rule's bandwidth
+    for e0, limit in ((0.0, 10.0), (0.1, np.inf), (1e-6, 10.0)):
+        assert tuning.effort_bandwidth(100.0, np.array([2.0]), inertia, np.array([e0]),
+                                       np.array([0.0]), np.array([limit])) == (100.0, None)
+    assert tuning.feedforward_excess(np.array([5.0, 11.0, 3.0]),
+                                     np.array([10.0, 10.0, np.inf])).tolist() == [1]
+
+
+def test_the_default_run_meets_the_effort_limits_and_the_step_lowers_the_bandwidth(panda):
+    """A bare run on the Panda (the issue's 516 N·m on an 87 N·m joint) starts blended; the step
+    study lowers the default bandwidth to what joint 1 can take, by the rule of effort_bandwidth,
+    and says so; an explicit bandwidth is kept."""
+    from ftnn.references import Blend
+    from ftnn.scenario import Scenario, build
+    from ftnn.scenario.defaults import feedforward_peak
+
+    setup = build(Scenario(robot="panda", duration=1.0))
+    assert isinstance(setup.reference, Blend) and setup.controller.bandwidth == 100.0
+    assert setup.notes == ()
+    step = build(Scenario(robot="panda", duration=1.0, blend=0.0))
+    omega = step.controller.bandwidth
+    assert omega < 100.0 and "lowered from the rule's 100" in step.notes[0]
+    ff = feedforward_peak(step.nominal_model, step.robot, step.reference, 1.0, 1e-3)
+    m0 = pin.crba(step.nominal_model, step.nominal_model.createData(), step.q0)
+    qd0, vd0, _ = step.reference.evaluate(0.0)
+    e0, de0 = step.robot.coordinates(step.q0) - qd0, step.v0 - vd0
+    need = ff + np.abs(m0 @ e0) * omega**2 + 2 * np.abs(m0 @ de0) * omega
+    limit = step.robot.effort_limit
+    assert np.all(need <= limit * (1 + 1e-9)) and np.max(need / limit) > 0.98  # the largest
+    kept = build(Scenario(robot="panda", duration=1.0, blend=0.0, bandwidth=100.0))
+    assert kept.controller.bandwidth == 100.0 and kept.notes == ()
