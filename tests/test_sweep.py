@@ -160,6 +160,10 @@ def test_batched_runs_of_per_joint_networks_on_the_error_input():
     _compare([base.replace(perturb=0.2, seed=s) for s in range(3)])
 
 
+# perturb 0.2 of this one-link fixture moves its centre of mass so that M0 = 11-13 M: beyond the
+# tuning rule's sampled margin at 1 kHz, which the scenario says before the run (issue 30); the
+# test is about the batched arrays' shapes over 50 ms
+@pytest.mark.filterwarnings("ignore::ftnn.errors.SampledLoopWarning")
 def test_batched_runs_of_a_one_joint_arm():
     """One joint: Pinocchio's batched ABA hands back 1-D arrays (once broadcast to (B, B))."""
     from pathlib import Path
