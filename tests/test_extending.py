@@ -52,10 +52,11 @@ def test_the_guide_runs_and_its_types_are_registered(guide):
 
 def test_a_registered_reference_is_built_by_a_scenario(guide):
     swing = guide["Swing"]
-    scenario = ftnn.Scenario(robot="two_link_planar", duration=0.2, saturate=True,
+    scenario = ftnn.Scenario(robot="two_link_planar", duration=0.2, saturate=True, blend=0.0,
                              reference={"type": "swing", "amplitude": [0.1, 0.2], "omega": 3.0})
-    setup = ftnn.build(scenario)
+    setup = ftnn.build(scenario)  # blend 0: the path itself from the start (default: blended in)
     assert isinstance(setup.reference, swing)
+    assert isinstance(ftnn.build(scenario.replace(blend=None)).reference.path, swing)
     t = 0.37  # the closed form, about the robot's home
     q, v, a = setup.reference.evaluate(t)
     amp = np.array([0.1, 0.2])
@@ -85,8 +86,8 @@ def test_the_guides_toml_is_a_scenario_of_the_registered_type(guide):
     scenario = ftnn.Scenario.from_dict(tomllib.loads(text))
     assert scenario.reference["type"] == "swing"
     setup = ftnn.build(scenario)
-    assert isinstance(setup.reference, guide["Swing"])
-    np.testing.assert_allclose(setup.reference.amplitude, 0.4)
+    assert isinstance(setup.reference.path, guide["Swing"])  # blended in from the start
+    np.testing.assert_allclose(setup.reference.path.amplitude, 0.4)
 
 
 def test_the_registrations_do_not_outlive_the_guide():

@@ -176,8 +176,9 @@ def test_excess_by_hand():
 
 def test_a_command_beyond_the_urdf_limit_warns_once_listing_the_joints_and_the_json_says_so(
         capsys):
+    # the step study at the rule's bandwidth (the default run blends in, within the limits)
     args = ["run", "--robot", "panda", "--controller", "computed-torque", "--perturb", "0.1",
-            "--duration", "0.1", "--json"]
+            "--duration", "0.1", "--blend", "0", "--bandwidth", "100", "--json"]
     assert main(args) == 0
     cap = capsys.readouterr()
     out = json.loads(cap.out)
@@ -234,8 +235,8 @@ def test_anti_windup_keeps_saturated_nnftc_on_track_where_the_unprotected_law_wi
     """
     rms = {}
     for protect in (True, False):
-        s = Scenario(**PANDA, duration=2.0, saturate=True,
-                     controller_params={"anti_windup": protect})
+        s = Scenario(**PANDA, duration=2.0, saturate=True, blend=0.0, bandwidth=100.0,  # the
+                     controller_params={"anti_windup": protect})  # step, clipped for 50 ms
         try:
             res = run(s)
         except SimulationDiverged as exc:  # losing the arm entirely counts as winding up

@@ -84,7 +84,6 @@ class Sinusoid(Trajectory):
         omega: ω, scalar or (nv,) [rad/s].
         offset: shape (nv,) [rad].
         phase: φ, scalar or (nv,) [rad].
-        note: What the default reference changed for the robot (for the header), or "".
 
     """
 
@@ -92,9 +91,6 @@ class Sinusoid(Trajectory):
     omega: np.ndarray | float = 2 * np.pi
     offset: np.ndarray | float = 0.0
     phase: np.ndarray | float = 0.0
-    #: What a default reference changed to fit the robot's effort limits, said in the run's
-    #: header (:mod:`ftnn.references.demonstration`); "" for any other sinusoid.
-    note: str = field(default="", compare=False)
     _rate: np.ndarray = field(init=False, repr=False, compare=False)  # A ω
     _curvature: np.ndarray = field(init=False, repr=False, compare=False)  # −A ω²
 
@@ -215,6 +211,20 @@ class Quintic(Trajectory):
         return self.start + d * p, d * dp, d * ddp
 
 
+@strict_keywords
+@dataclass(frozen=True)
+class DefaultSinusoid(Sinusoid):
+    """The ``default`` reference on a robot: a :class:`Sinusoid` with what was changed to make it
+    performable (:mod:`ftnn.references.demonstration`).
+
+    Attributes:
+        note: One line for the run's header, or ``""`` (the rule's sinusoid as it is).
+
+    """
+
+    note: str = field(default="", compare=False)
+
+
 def default_reference(home: np.ndarray, joint_range: np.ndarray,
                       velocity_limit: np.ndarray | None = None) -> Sinusoid:
     """A sinusoid about ``home`` any arm can follow: amplitude min(0.5 rad, range/5), 0.5 Hz;
@@ -253,7 +263,7 @@ def _default(ctx: BuildContext) -> Trajectory:
     base = default_reference(ctx.home, ctx.joint_range, ctx.robot.model.velocityLimit)
     amplitude, centre, note = performable_sinusoid(ctx.robot, base.amplitude,
                                                    float(np.max(base.omega)), ctx.plant_friction)
-    return Sinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note)
+    return DefaultSinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note)
 
 
 @REFERENCES.register("sinusoid")
