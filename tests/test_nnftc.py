@@ -86,6 +86,18 @@ def test_default_gamma_by_hand(two_link):
     c = NNFTC(model)
     assert c.gamma[0] == pytest.approx(0.25 / (1e-6 * peak), rel=1e-12)
     assert c.gamma[1] == pytest.approx(damped[1], rel=1e-12)
+    # δ = max_i K3_i/(ω (1 + fv_i dt/m_i)): inside the layer the robust term is a velocity gain
+    # of at most ω (1 + fv_i dt/m_i) on joint i (K3 = max(ω² e_s, fc/m) = [20.8, 10] here)
+    credit = 1 + np.array([200.0, 0.001]) * 1e-3 / m
+    assert c.delta == pytest.approx(float(np.max(c.k3 / credit)) / 100.0, rel=1e-12)
+    # the scenario's friction sets the nominal <dynamics>: none takes no credit (the Allegro
+    # hand's URDF damping on 1e-5 kg·m² links made δ far too thin without the plant's damping)
+    from ftnn.scenario import Scenario, build
+
+    bare = build(Scenario(robot="two_link_planar", controller="nnftc", friction="none",
+                          perturb=0.0, duration=0.1)).controller
+    np.testing.assert_allclose(bare.gamma, 0.25 * 100.0**2, rtol=1e-12)
+    assert bare.delta == pytest.approx(float(np.max(bare.k3)) / 100.0, rel=1e-12)
 
 
 def test_plan_places_the_box_on_the_references_range(two_link):

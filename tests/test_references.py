@@ -133,20 +133,70 @@ def test_scenario_waypoints_and_file_from_toml_start_on_their_path(tmp_path: Pat
         assert np.array_equal(setup.v0, v[0])
 
 
-def test_demonstration_references_keep_the_convergence_offset_and_a_blend_removes_the_step() -> None:
-    from ftnn.scenario import Scenario, build
+def test_demonstration_references_blend_in_from_the_offset_start_and_blend_0_keeps_the_step(
+        ) -> None:
+    """By default the robot starts 0.1 rad off the demonstration path at rest and the reference
+    blends from there into its path (no step: zero error and error rate at t = 0); blend = 0 is
+    the step study from that known error."""
+    from ftnn.references import Blend
+    from ftnn.scenario import Scenario, build, simulate_setup
 
     s = Scenario(robot=TWO_LINK, controller="pd-gravity", duration=1.0)
     setup = build(s)
-    q_ref0 = setup.reference.evaluate(0.0)[0]
-    assert np.allclose(setup.robot.coordinates(setup.q0) - q_ref0, 0.1)  # as before
-    setup = build(s.replace(blend=0.3))  # the same start, the reference now meets it
+    assert isinstance(setup.reference, Blend) and setup.reference.duration == 0.5
+    path0 = setup.reference.path.evaluate(0.0)[0]
+    assert np.allclose(setup.robot.coordinates(setup.q0) - path0, 0.1)  # the known offset
     q, v, _ = setup.reference.evaluate(0.0)
     assert np.allclose(setup.robot.coordinates(setup.q0), q, atol=1e-15)
     assert np.array_equal(v, setup.v0)
-    from ftnn.scenario import simulate_setup
     result = simulate_setup(setup)
     assert np.abs(result.error[0]).max() < 1e-15 and np.abs(result.error_rate[0]).max() == 0
+    step = build(s.replace(blend=0.0))  # the same start, met by the path itself
+    assert not isinstance(step.reference, Blend)
+    assert np.allclose(step.robot.coordinates(step.q0) - step.reference.evaluate(0.0)[0], 0.1)
 
 
 TWO_LINK = str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar.urdf")
+
+
+def test_the_default_reference_is_one_the_actuators_can_carry() -> None:
+    """Issue 30: where the default sinusoid's own torque (with the plant's friction) passes 60 %
+    of an effort limit, the amplitude shrinks, then the centre moves towards the gravity-light
+    configuration while the inertia stays within 4× of mid-range's; the note says so."""
+    import re
+    import warnings
+
+    from ftnn.errors import FixedBaseWarning
+    from ftnn.model.friction import Friction
+    from ftnn.references import demonstration as demo
+    from ftnn.references.trajectories import default_reference
+    from ftnn.robot import load_robot
+
+    panda = load_robot("panda")
+    base = default_reference(panda.home(), panda.joint_range(), panda.model.velocityLimit)
+    amp, centre, note = demo.performable_sinusoid(panda, base.amplitude, np.pi)
+    assert note == "" and np.array_equal(amp, base.amplitude) and np.array_equal(centre,
+                                                                                 panda.home())
+    assert demo.feedforward_ratio(panda, amp, np.pi, centre).max() <= demo.EFFORT_SHARE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FixedBaseWarning)  # its wheels
+        tiago = load_robot("tiago")
+    friction = Friction.from_model(tiago.model)
+    base = default_reference(tiago.home(), tiago.joint_range(), tiago.model.velocityLimit)
+    assert demo.feedforward_ratio(tiago, base.amplitude, np.pi, tiago.home(),
+                                  friction).max() > demo.EFFORT_SHARE  # as the rule gives it
+    amp, centre, note = demo.performable_sinusoid(tiago, base.amplitude, np.pi, friction)
+    ratio = demo.feedforward_ratio(tiago, amp, np.pi, centre, friction).max()
+    assert ratio <= demo.EFFORT_SHARE and f"(its peak: {ratio:.0%}" in note
+    assert not np.array_equal(centre, tiago.home()) and demo.inertia_close(tiago, tiago.home(),
+                                                                           centre)
+    lo, hi = tiago.joint_limits()
+    assert np.all(centre - amp >= lo) and np.all(centre + amp <= hi)  # inside every range
+    arm = load_robot("talos_arm")  # holds itself out at mid-range: no sinusoid fits
+    base = default_reference(arm.home(), arm.joint_range(), arm.model.velocityLimit)
+    friction = Friction.from_model(arm.model)
+    amp, centre, note = demo.performable_sinusoid(arm, base.amplitude, np.pi, friction)
+    said = float(re.search(r"needs ([0-9.]+)× a limit", note).group(1))
+    assert said == pytest.approx(demo.feedforward_ratio(arm, amp, np.pi, centre, friction).max(),
+                                 rel=1e-2)
+    assert said > demo.EFFORT_SHARE and np.all(amp <= 0.1 * base.amplitude + 1e-15)

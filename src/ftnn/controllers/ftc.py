@@ -61,11 +61,14 @@ class FTCParams:
             unit] of eq. (25) (FTC, per joint) and eq. (39) (NNFTC, on ‖z_g‖ per unit group);
             the paper's lost "= 0.01" symbol. Default, per unit (the max over the joints of
             that unit only: k3 of a prismatic joint is in m/s², of a revolute one in rad/s²)
-            ``4 dt max_i k3_i / (1 + fv_i dt / m_i)``: inside the layer the robust term is the
-            linear gain ``K3/δ`` on z, and the sampled loop stays clear of boundary-layer chatter
-            when ``(K3/δ)·dt ≤ 1/4`` per joint, divided by the joint's viscous damping over one
-            period (a heavily damped joint answers a commanded acceleration ``1 + fv dt/m`` times
-            less within a period) — a factor 4 of room for ``M⁻¹M0`` above 1.
+            ``max_i k3_i / (ω (1 + fv_i dt / m_i))``: inside the layer the robust term is the
+            linear gain ``K3/δ`` on z, at most ``ω (1 + fv_i dt/m_i)`` on joint i — the rule's
+            velocity gain ω (``ω dt = 0.1`` per period however large K3 is on a light link),
+            raised by the share of a period's command the joint's viscous damping absorbs (a
+            joint damped far beyond its inertia answers ``1 + fv dt/m`` times less within a
+            period). It saturates from ``|z| = δ`` on: ``ω e_s`` where K3 = ω² e_s, the
+            velocity scale at which K2's secant gain is ω too. The damping is the nominal
+            model's ``<dynamics>`` value, which a scenario's ``friction`` sets with the plant's.
         lam: λ > 0 of eq. (24) [rad]: below ``|x1i| < λ`` the singular factor ``|x1i|^(α−1)`` is
             frozen. Default 1e-4 rad (see ``Delta``).
         Delta: Δ > 0 of eq. (24) [rad], scalar or (nv,). Default ``Delta = lam = 1e-4``: equal
@@ -132,11 +135,11 @@ class FTC(Controller):
         units = coordinate_units(self.dynamics.model)
         self.unit_groups = np.array([list(dict.fromkeys(units)).index(u) for u in units], dtype=int)
         if p.delta is None:  # per unit: the largest of its joints' values, never across units
-            ratio = self.k3 / (1.0 + self.viscous * dt / self.inertia)
+            ratio = self.k3 / (1.0 + self.viscous * dt / self.inertia)  # the damping per period
             self._delta_joint = np.empty(nv)
             for g in np.unique(self.unit_groups):
                 group = self.unit_groups == g
-                self._delta_joint[group] = 4.0 * dt * float(np.max(ratio[group]))
+                self._delta_joint[group] = float(np.max(ratio[group])) / w
         else:
             self._delta_joint = np.full(nv, positive("delta", p.delta))
         #: δ [rad/s or m/s]: a float where the joints share one unit, else per joint (nv,)

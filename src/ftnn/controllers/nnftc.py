@@ -95,11 +95,12 @@ class NNFTCParams(FTCParams):
         gamma: Γ > 0 of eq. (47), scalar or (nv,) [1/s² per unit feature]; paper 100. Default
             per joint ``Γ_i = min((ω²/4)(1 + fv_i/(m_i ω)), 1/(4 dt² ‖φ‖²max))``: with
             ``z ≈ (w − ŵ)/ω`` the estimate follows ``ŵ̇ ≈ Γ‖φ‖²(w − ŵ)/ω``, about ω/4 per unit
-            ‖φ‖²; a joint whose URDF damping ``fv_i`` dominates its inertia at ω lets through
+            ‖φ‖²; a joint whose damping ``fv_i`` dominates its inertia at ω lets through
             ``1 + fv_i/(m_i ω)`` times less of ``w − ŵ`` into z, so its Γ is raised by that
             factor — but never past the rate at which one control period's z, turned into ŵ the
-            next, would overshoot (``dt² Γ ‖φ‖² = 1``) with a factor 4 of room, so that the loop
-            stays stable when the plant has less damping than the URDF says.
+            next, would overshoot (``dt² Γ ‖φ‖² = 1``) with a factor 4 of room. ``fv_i`` is the
+            nominal model's ``<dynamics>`` damping, which a scenario's ``friction`` sets with
+            the plant's (so ``friction = "none"`` takes no credit for a damping that is not there).
         boundary: Boundary layer of eq. (39), see
             :func:`ftnn.controllers.finite_time.unit_vector_term`: ``"linear"`` (default,
             ``z/max(‖z‖, δ)``, continuous), ``"paper"`` (``z/(‖z‖ + δ)`` inside ``‖z‖ < δ``, which

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 from ..errors import DimensionError
 from ..registry import BuildContext, Registry
 from ..validation import per_joint, positive, strict_keywords
+from .demonstration import performable_sinusoid
 
 
 @strict_keywords
@@ -210,6 +211,20 @@ class Quintic(Trajectory):
         return self.start + d * p, d * dp, d * ddp
 
 
+@strict_keywords
+@dataclass(frozen=True)
+class DefaultSinusoid(Sinusoid):
+    """The ``default`` reference on a robot: a :class:`Sinusoid` with what was changed to make it
+    performable (:mod:`ftnn.references.demonstration`).
+
+    Attributes:
+        note: One line for the run's header, or ``""`` (the rule's sinusoid as it is).
+
+    """
+
+    note: str = field(default="", compare=False)
+
+
 def default_reference(home: np.ndarray, joint_range: np.ndarray,
                       velocity_limit: np.ndarray | None = None) -> Sinusoid:
     """A sinusoid about ``home`` any arm can follow: amplitude min(0.5 rad, range/5), 0.5 Hz;
@@ -240,9 +255,15 @@ REFERENCES: Registry[Trajectory] = Registry("reference type")
 
 @REFERENCES.register("default")
 def _default(ctx: BuildContext) -> Trajectory:
-    """A sinusoid about home any arm can follow (:func:`default_reference`)."""
-    return default_reference(ctx.home, ctx.joint_range,
-                             None if ctx.robot is None else ctx.robot.model.velocityLimit)
+    """A sinusoid about home any arm can follow (:func:`default_reference`); on a robot, one its
+    actuators can perform too (:func:`ftnn.references.demonstration.performable_sinusoid`).
+    """
+    if ctx.robot is None:
+        return default_reference(ctx.home, ctx.joint_range)
+    base = default_reference(ctx.home, ctx.joint_range, ctx.robot.model.velocityLimit)
+    amplitude, centre, note = performable_sinusoid(ctx.robot, base.amplitude,
+                                                   float(np.max(base.omega)), ctx.plant_friction)
+    return DefaultSinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note)
 
 
 @REFERENCES.register("sinusoid")

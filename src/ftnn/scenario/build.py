@@ -5,6 +5,7 @@ controller, reference, q(0)) and run it.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,8 +14,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..controllers import CONTROLLERS, Controller
-from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
+from ..controllers import CONTROLLERS, Controller, tuning
+from ..controllers.tuning import sampled_loop_warning
+from ..errors import (
+    ParameterError,
+    SampledLoopWarning,
+    SimulationDiverged,
+    SimulationInterrupted,
+    user_stacklevel,
+)
 from ..model.friction import Friction
 from ..model.uncertainty import perturb
 from ..model.units import coordinate_units
@@ -28,6 +36,7 @@ from ..registry import BuildContext
 from ..robot import Robot, load_nominal_urdf, load_robot
 from ..simulation import SimulationResult, log_fits, simulate
 from ..validation import per_joint, strict_keywords
+from .defaults import blend_offset_limit, deliverable_bandwidth, performable_blend, plant_gain
 from .record import Scenario, spec_type
 
 
@@ -44,6 +53,8 @@ class Setup:
     reference: Trajectory
     q0: np.ndarray
     v0: np.ndarray
+    #: What the header says about the defaults chosen for this robot (a lowered bandwidth).
+    notes: tuple[str, ...] = ()
 
 
 def plant_friction(scenario: Scenario, robot: Robot) -> Friction:
@@ -71,12 +82,18 @@ def build(scenario: Scenario) -> Setup:
         if s.perturb:
             nominal = perturb(nominal, s.perturb, s.seed)
     friction = plant_friction(s, robot)
+    if s.nominal_urdf is None and s.friction != "urdf":
+        # friction = none/explicit changes the robot, and so the nominal model made from it: its
+        # <dynamics> values (from which FTC's and NNFTC's default δ and Γ follow) are the
+        # plant's, not a damping the URDF claims and the plant does not have
+        nominal.damping, nominal.friction = friction.viscous.copy(), friction.coulomb.copy()
     limit = robot.effort_limit if s.saturate else None
     if s.saturate:  # a joint the URDF gives no effort limit is not clipped: said once, here
         warn_unclipped(robot.effort_limit, robot.joint_names)
     ctx = BuildContext.of_robot(robot, seed=s.seed, control_dt=s.control_dt,
                                 physics_dt=s.physics_dt, duration=s.duration,
-                                beyond_limits=s.beyond_limits)
+                                beyond_limits=s.beyond_limits,
+                                plant_friction=friction)  # the default reference carries it
     check_joint_counts(s, robot)
     reference = REFERENCES.make(spec_type("reference", s.reference), ctx, **_keys(s.reference))
     disturbance = DISTURBANCES.make(spec_type("disturbance", s.disturbance), ctx,
@@ -86,14 +103,15 @@ def build(scenario: Scenario) -> Setup:
     plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
-    ctx = ctx.with_(nominal_model=nominal, nominal_friction=nominal_friction,
-                    bandwidth=s.bandwidth)
-    controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
+    said_note = getattr(reference, "note", "")  # what the default reference changed for the robot
+    notes: list[str] = [said_note] if said_note else []
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
     if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
         width = robot.joint_range()
         offset = np.where(width > 0, np.minimum(offset, width / 4.0), offset)
+        if s.blend_time() > 0:  # and a blend covers it within a share of the velocity limit
+            offset = np.minimum(offset, blend_offset_limit(robot, s.blend_time()))
     start = qd0 + offset
     q0 = robot.configuration(start)
     if isinstance(s.initial_velocity, str):  # "reference", checked by Scenario
@@ -101,8 +119,23 @@ def build(scenario: Scenario) -> Setup:
     else:
         v0 = per_joint("initial_velocity", s.initial_velocity, nv).copy()
     if s.blend_time() > 0 and (np.any(offset != 0) or np.any(v0 != vd0)):
-        reference = Blend(path=reference, q0=start, v0=v0, duration=s.blend_time())
-    return Setup(s, robot, nominal, plant, controller, reference, q0, v0)
+        path = reference
+        reference = Blend(path=path, q0=start, v0=v0, duration=s.blend_time())
+        if s.blend is None:  # the default blend, lengthened where the actuators need it
+            reference, said = performable_blend(robot, reference, s.duration, s.control_dt)
+            notes += said
+    bandwidth = s.bandwidth
+    if bandwidth is None:
+        bandwidth, said = deliverable_bandwidth(s, robot, nominal, reference, start, v0)
+        notes += said
+    sampled = sampled_loop_warning(bandwidth or tuning.default_bandwidth(s.control_dt),
+                                   s.control_dt, plant_gain(robot, nominal))
+    if sampled:
+        warnings.warn(sampled, SampledLoopWarning, stacklevel=user_stacklevel())
+    ctx = ctx.with_(nominal_model=nominal, nominal_friction=nominal_friction,
+                    bandwidth=bandwidth)
+    controller = CONTROLLERS.make(s.controller, ctx, **dict(s.controller_params))
+    return Setup(s, robot, nominal, plant, controller, reference, q0, v0, tuple(notes))
 
 
 #: ftnn's own types whose every list-valued key has one value per joint.
