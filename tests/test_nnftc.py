@@ -407,16 +407,16 @@ def test_the_robust_term_norm_is_per_unit_on_a_mixed_robot_by_hand():
 
 
 def test_the_default_boundary_layer_is_per_unit_on_a_mixed_robot():
-    """δ = 4 dt max k3_i/(1 + fv_i dt/m_i) over the joints of one unit: k3 in m/s² is never
+    """δ = max k3_i/(ω (1 + fv_i dt/m_i)) over the joints of one unit: k3 in m/s² is never
     compared with k3 in rad/s²."""
     gantry = load_robot(GANTRY)
     for name in ("nnftc", "ftc"):
         c = make_controller(name, gantry.model, k3=(20.0, 3.0, 50.0, 7.0))
         ratio = c.k3 / (1.0 + c.viscous * c.control_dt / c.inertia)
         for group in (PRISMATIC, REVOLUTE):
-            expected = 4.0 * c.control_dt * ratio[group].max()
+            expected = ratio[group].max() / c.bandwidth
             np.testing.assert_allclose(c.delta[group], expected, rtol=1e-15)
-        np.testing.assert_allclose(c.delta, 4.0 * c.control_dt * np.array([50.0, 7.0, 50.0, 7.0]),
+        np.testing.assert_allclose(c.delta, np.array([50.0, 7.0, 50.0, 7.0]) / c.bandwidth,
                                    rtol=0.02)  # the gantry's URDF damping is small
         assert isinstance(c.gains()["delta"], np.ndarray)
     assert isinstance(make_controller("ftc", load_robot("ur5").model).gains()["delta"], float)

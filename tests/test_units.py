@@ -459,7 +459,8 @@ def test_settling_line_gives_its_bands_in_the_joints_units():
 def test_settling_bands_are_per_unit_on_the_gantry():
     """Each joint settles into its own unit's band: the rail and the quill in m, the shoulder
     and the wrist in rad; a band for one unit only is refused, naming the joints left out."""
-    result = run(Scenario(robot=GANTRY, controller="nnftc", duration=0.4, initial_offset=0.02))
+    result = run(Scenario(robot=GANTRY, controller="nnftc", duration=0.4, initial_offset=0.02,
+                          blend=0.0))  # a step from the offset: something to settle from
     units = JointUnits.of_result(result)
     np.testing.assert_array_equal(metrics.bands({"m": 1e-4, "rad": 1e-2}, units), [1e-4, 1e-2, 1e-4, 1e-2])
     tight_rail = metrics.summary(result, settle=0.2, tol={"m": 1e-6, "rad": 1e-2})["settling_time"]
