@@ -8,7 +8,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .parsing import json_flag, json_text, lock_flags
+from .parsing import json_flag, json_text, load_options, lock_flags
 
 
 def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -40,8 +40,7 @@ def command(args: argparse.Namespace) -> int:
     from ..robot import load_robot
     from ..viz.meshes import package_roots, resolve_mesh, search_hint
 
-    robot = load_robot(args.robot, lock=args.lock, lock_grippers=not args.keep_grippers,
-                       strict=args.strict_urdf, repair_inertia=args.repair_inertia)
+    robot = load_robot(args.robot, **load_options(args), package_dirs=args.package_dir)
     report = robot.report
     roots = package_roots(robot, args.package_dir)
     urdf_dir = Path(robot.urdf_path).resolve().parent

@@ -22,6 +22,8 @@ from ..plants import DEFAULT_PLANT, PLANTS
 from ..plants.disturbances import DISTURBANCES
 from ..plants.limits_check import POSITION_LIMITS
 from ..plants.sensors import VELOCITIES
+from ..robot.geometry_inertia import DEFAULT_DENSITY
+from ..robot.xacro_render import parse_xacro_arg
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..simulation import SimulationResult
 from ..validation import check_name, did_you_mean
@@ -130,6 +132,26 @@ def lock_flags(p: argparse.ArgumentParser) -> None:
                    help="replace any non-physical inertia tensor by the nearest physical one "
                         "(with a warning giving the change), not only those within 1 %% "
                         "(docs/urdf.md)")
+    p.add_argument("--xacro-arg", action="append", default=[], metavar="NAME:=VALUE",
+                   help="an argument of a xacro robot's <xacro:arg> (repeatable; scenario key "
+                        "xacro_args)")
+    p.add_argument("--inertia-from-geometry", nargs="?", type=float, const=DEFAULT_DENSITY,
+                   default=None, metavar="DENSITY",
+                   help="give each link without <inertial> the mass properties of its collision "
+                        f"(else visual) geometry, a uniform solid of DENSITY kg/m³ (default "
+                        f"{DEFAULT_DENSITY:g}; scenario key inertia_from_geometry)")
+
+
+def load_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keywords of :func:`ftnn.robot.load_robot` that :func:`lock_flags` gives."""
+    return {"lock": args.lock, "lock_grippers": not args.keep_grippers,
+            "strict": args.strict_urdf, "repair_inertia": args.repair_inertia,
+            "xacro_args": xacro_args(args), "inertia_from_geometry": args.inertia_from_geometry}
+
+
+def xacro_args(args: argparse.Namespace) -> dict[str, str]:
+    """``--xacro-arg NAME:=VALUE`` flags as ``{name: value}`` (the last of a name wins)."""
+    return dict(parse_xacro_arg(text) for text in getattr(args, "xacro_arg", []))
 
 
 #: The measurement model's flags (:mod:`ftnn.plants.sensors`), one per part, each setting the key of
@@ -250,6 +272,10 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
         changes["strict_urdf"] = True
     if args.repair_inertia:
         changes["repair_inertia"] = True
+    if args.xacro_arg:
+        changes["xacro_args"] = {**base.xacro_args, **xacro_args(args)}
+    if args.inertia_from_geometry is not None:
+        changes["inertia_from_geometry"] = args.inertia_from_geometry
     if args.viscous is not None or args.coulomb is not None:
         # The part not given stays as the file has it if explicit there, else the URDF's (None).
         keep = base.friction == "explicit"

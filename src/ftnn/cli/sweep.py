@@ -123,7 +123,8 @@ def _metric_units(base: Scenario) -> dict[str, str]:
     from ..sweep.runs import metric_units
 
     robot = load_robot(base.robot, lock=base.lock, lock_grippers=base.lock_grippers,
-                       strict=base.strict_urdf)
+                       strict=base.strict_urdf, xacro_args=base.xacro_args,
+                       inertia_from_geometry=base.inertia_from_geometry)
     return metric_units(JointUnits.of_model(robot.model))
 
 

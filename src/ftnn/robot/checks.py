@@ -77,6 +77,8 @@ VALID_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 #: actuator (the robot's root is always fixed to the world, :mod:`ftnn.robot.base`).
 REFUSED_JOINT_TYPES = ("floating", "planar")
 MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
+#: Joint types of URDF extensions (PyBullet's humanoid) with three rotational coordinates.
+_BALL_JOINT_TYPES = ("spherical", "ball")
 #: The attributes of the joint elements whose values ftnn reads (a close miss of a missing one
 #: is a typo: ``uper`` for ``upper``).
 _JOINT_ATTRIBUTES = {
@@ -94,7 +96,8 @@ _LINK_TAGS = ("inertial",)
 #: The child elements of ``<joint>`` in the URDF spec.
 _JOINT_TAGS = ("origin", "parent", "child", "axis", "calibration", "dynamics", "limit", "mimic",
                "safety_controller")
-_XACRO_NS = "{http://www.ros.org/wiki/xacro}"
+#: An element in xacro's namespace, under any of its spellings (``www.`` or not).
+_XACRO_NS = re.compile(r"^\{https?://(?:www\.)?(?:ros\.org/wiki|wiki\.ros\.org)/xacro/?\}")
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
@@ -301,6 +304,13 @@ def _same_text(path: Path, data: bytes) -> None:
     if declared and declared.group(1).decode("ascii", "replace").lower() not in _ENCODINGS:
         raise UrdfError(f"{path}: encoding {declared.group(1).decode('ascii', 'replace')!r} "
                         "declared; the URDF parser reads UTF-8 only: convert the file to UTF-8")
+    nul = data.find(b"\x00")
+    if nul >= 0:  # XML has no NUL character: PyBullet's humanoid.urdf ends with one
+        line = data[:nul].count(b"\n") + 1
+        trailing = not data[nul:].strip(b"\x00 \t\r\n")
+        raise UrdfError(f"{path}: a NUL byte at line {line} (byte {nul}"
+                        f"{', after the last element' if trailing else ''}); XML cannot hold "
+                        "one: remove it (e.g. tr -d '\\000' < in.urdf > out.urdf)")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -326,9 +336,12 @@ def _same_text(path: Path, data: bytes) -> None:
                         "single spaces")
 
 
-def parse_urdf(path: str | Path) -> ET.Element:
+def parse_urdf(path: str | Path, data: bytes | None = None) -> ET.Element:
     """Read a URDF file's XML root, refusing non-files, malformed XML, non-URDF and xacro, and
     any text the URDF parser would read differently (:func:`_same_text`).
+
+    ``data`` is the text to read in place of the file's (a rendered xacro, inertials added:
+    :mod:`ftnn.robot.description`); ``path`` then only names it in messages.
 
     Raises:
         RobotNotFoundError: ``path`` does not exist or is not a file.
@@ -337,14 +350,15 @@ def parse_urdf(path: str | Path) -> ET.Element:
 
     """
     path = Path(path)
-    if not path.exists():
-        raise RobotNotFoundError(f"{path}: URDF file not found")
-    if not path.is_file():
-        raise RobotNotFoundError(f"{path}: is a directory, not a URDF file")
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise UrdfError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    if data is None:
+        if not path.exists():
+            raise RobotNotFoundError(f"{path}: URDF file not found")
+        if not path.is_file():
+            raise RobotNotFoundError(f"{path}: is a directory, not a URDF file")
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise UrdfError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     _same_text(path, data)
     try:
         root = ET.fromstring(data)
@@ -355,15 +369,16 @@ def parse_urdf(path: str | Path) -> ET.Element:
         ) from None
     if root.tag != "robot":
         raise UrdfError(f"{path}: not a URDF: root element is <{root.tag}>, expected <robot>")
-    if any(el.tag.startswith(_XACRO_NS) for el in root.iter()):
-        raise UrdfError(
-            f"{path}: this is an unprocessed xacro file; run `xacro` on it first to get a URDF"
-        )
+    xacro = [el.tag for el in root.iter() if _XACRO_NS.match(el.tag)]
+    if xacro:
+        raise UrdfError(f"{path}: an unprocessed xacro file ({xacro[0].split('}')[1]} in the "
+                        f"xacro namespace {xacro[0].split('}')[0][1:]}): load it with "
+                        "ftnn.load_robot or ftnn run --robot, which render it with xacro")
     return root
 
 
 def inspect_urdf(path: str | Path, *, strict: bool = False,
-                 repair_inertia: bool = False) -> UrdfInfo:
+                 repair_inertia: bool = False, data: bytes | None = None) -> UrdfInfo:
     """Parse and validate a URDF file, returning its :class:`UrdfInfo` (with planned repairs).
 
     Args:
@@ -372,6 +387,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
             inertia violations) instead of planning their repair.
         repair_inertia: Plan the repair of *every* non-physical rotational inertia (nearest
             physical tensor), not only those within :data:`INERTIA_REPAIR_RTOL`.
+        data: The text to check in place of the file's (:func:`parse_urdf`).
 
     Raises:
         RobotNotFoundError: ``path`` does not exist or is not a file.
@@ -382,7 +398,7 @@ def inspect_urdf(path: str | Path, *, strict: bool = False,
 
     """
     path = Path(path)
-    root = parse_urdf(path)
+    root = parse_urdf(path, data)
     defects: list[str] = []
     links: list[str] = []
     masses: list[tuple[str, float]] = []
@@ -466,6 +482,12 @@ def _parse_joint(el: ET.Element, defects: list[str]) -> JointInfo | None:
             "root link is fixed to the world; it has no actuator for a floating or planar "
             f"joint): to control the robot with that joint held still, make {where} type='fixed'"
         )
+    elif jtype in _BALL_JOINT_TYPES:
+        defects.append(
+            f"{where} is {jtype}: a ball joint turns about three axes at once and ftnn "
+            "controls one coordinate per joint: replace it by three revolute joints (axes x, y, "
+            "z) chained through two massless links at the same origin, the child keeping the "
+            f"inertial (the same motion, each axis actuated), or make {where} type='fixed'")
     elif jtype not in VALID_JOINT_TYPES and not (jtype is None and "of <joint>" in said):
         defects.append(
             f"{where}: unknown joint type {jtype!r}; ftnn takes {', '.join(VALID_JOINT_TYPES)} "

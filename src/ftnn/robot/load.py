@@ -16,9 +16,10 @@ import re
 import sys
 import tempfile
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -27,6 +28,7 @@ from ..errors import FixedBaseWarning, ParameterError, UrdfError, UrdfRepairWarn
 from ..validation import strict_keywords
 from .base import base_report
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
+from .description import Description, read_description
 from .limits import joint_limits
 from .lock import plan_locks
 from .mass_matrix import check_mass_matrix
@@ -53,6 +55,9 @@ class Robot:
         full_model: The model before reduction (for visualisation of the whole robot).
         q_full_locked: Full-model configuration used for the locked joints, shape (full nq,).
         report: What loading did: joints kept and locked (and why), repairs, masses, meshes.
+        description: What the file became: its format and the text the model was built from
+            (xacro's output, inertials inferred from geometry added); None only for a robot
+            built by hand.
 
     """
 
@@ -63,6 +68,23 @@ class Robot:
     full_model: pin.Model
     q_full_locked: np.ndarray
     report: LoadReport
+    description: Description | None = None
+
+    @property
+    def urdf_text(self) -> str:
+        """The URDF text the model was built from (xacro rendered, inertials added)."""
+        if self.description is None:
+            return self.urdf_path.read_text(encoding="utf-8")
+        return self.description.text
+
+    @property
+    def saved_text(self) -> str:
+        """The text a saved run keeps to replay the robot: xacro's output for a xacro file,
+        else the file's own text (the load options redo the rest).
+        """
+        if self.description is not None and self.description.rendered:
+            return self.description.rendered
+        return self.urdf_path.read_text(encoding="utf-8")
 
     @property
     def locked_joints(self) -> tuple[tuple[str, float], ...]:
@@ -175,8 +197,10 @@ def _parser_messages() -> Iterator[list[str]]:
 _SOURCE_LINE = re.compile(r"at line \d+ in ")
 
 
-def build_model(info: UrdfInfo) -> pin.Model:
+def build_model(info: UrdfInfo, data: bytes | None = None) -> pin.Model:
     """Pinocchio model of a checked URDF, with ``info.repairs`` applied to the XML first.
+
+    ``data`` is the URDF text when it is not the file's own (a rendered xacro, inertials added).
 
     The repair happens before Pinocchio merges fixed links into their parent body, so a dropped
     or projected tensor never reaches the parent. Without repairs the file is built as is. Any
@@ -185,10 +209,13 @@ def build_model(info: UrdfInfo) -> pin.Model:
     """
     with _parser_messages() as complaints:
         try:
-            if not info.repairs:
-                model = pin.buildModelFromUrdf(str(info.path))
+            if info.repairs:
+                model = pin.buildModelFromXML(repaired_xml(parse_urdf(info.path, data),
+                                                           info.repairs))
+            elif data is not None:
+                model = pin.buildModelFromXML(data.decode("utf-8"))
             else:
-                model = pin.buildModelFromXML(repaired_xml(parse_urdf(info.path), info.repairs))
+                model = pin.buildModelFromUrdf(str(info.path))
         except (RuntimeError, ValueError) as exc:  # inspect_urdf caught the common causes
             model, failure = None, str(exc)
     said = "; ".join(complaints)
@@ -261,12 +288,16 @@ def load_robot(
     locked_positions: dict[str, float] | None = None,
     strict: bool = False,
     repair_inertia: bool = False,
+    xacro_args: Mapping[str, Any] | None = None,
+    inertia_from_geometry: float | None = None,
+    package_dirs: Iterable[str | os.PathLike[str]] | None = None,
 ) -> Robot:
     """Load a manipulator and reduce it to its actuated arm.
 
     Args:
         spec: A bundled robot name (``ftnn robots`` lists them), an example-robot-data name
-            (``"panda"``, ``"ur5"``, ...) or a path to a URDF file.
+            (``"panda"``, ``"ur5"``, ...) or a path to a URDF, xacro (``.xacro``, or a URDF
+            declaring the xacro namespace) or MJCF file (docs/urdf.md).
         lock: Extra joint names to lock.
         lock_grippers: Lock joints whose names match finger/gripper/jaw, and the driver of a
             gripper mimic group (default True).
@@ -275,6 +306,14 @@ def load_robot(
         repair_inertia: Replace *any* non-physical rotational inertia by the nearest physical
             tensor (Frobenius norm), not only those within 1 % (with a warning giving the
             relative change). Contradicts ``strict`` (a ParameterError names both).
+        xacro_args: ``{name: value}`` of a xacro file's ``<xacro:arg>`` (``--xacro-arg
+            NAME:=VALUE``); a name the file does not declare is refused.
+        inertia_from_geometry: Density [kg/m³] (MuJoCo's default is 1000): every link without
+            ``<inertial>`` gets the mass, centre and inertia of its collision geometry (else
+            visual) as a uniform solid (:mod:`ftnn.robot.geometry_inertia`); listed in
+            ``robot.report.inferred``. None (default): such links are massless.
+        package_dirs: Extra folders of ROS packages, searched first for xacro's ``$(find pkg)``
+            and for ``package://`` meshes (:mod:`ftnn.robot.packages`).
 
     Every robot is loaded with its root link fixed to the world (``robot.report.base`` names
     it); a robot that looks mobile or legged is warned about once
@@ -287,7 +326,9 @@ def load_robot(
 
     """
     return _load(spec, lock=lock, lock_grippers=lock_grippers, locked_positions=locked_positions,
-                 strict=strict, repair_inertia=repair_inertia, warn_base=True)
+                 strict=strict, repair_inertia=repair_inertia, warn_base=True,
+                 xacro_args=xacro_args, inertia_from_geometry=inertia_from_geometry,
+                 package_dirs=package_dirs)
 
 
 def _load(
@@ -299,14 +340,21 @@ def _load(
     strict: bool,
     repair_inertia: bool,
     warn_base: bool,
+    xacro_args: Mapping[str, Any] | None = None,
+    inertia_from_geometry: float | None = None,
+    package_dirs: Iterable[str | os.PathLike[str]] | None = None,
 ) -> Robot:
     """:func:`load_robot`; ``warn_base=False`` leaves the base warning out (a nominal model)."""
     if strict and repair_inertia:
         raise ParameterError("strict (--strict-urdf) refuses every repair and repair_inertia "
                              "(--repair-inertia) asks for more of them: give one of the two")
     name, path = resolve(spec)
-    info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia)
-    full = build_model(info)
+    description = read_description(path, xacro_args=xacro_args,
+                                   inertia_from_geometry=inertia_from_geometry,
+                                   package_dirs=package_dirs)
+    data = None if description.is_file_text else description.data
+    info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia, data=data)
+    full = build_model(info, data)
     names = list(full.names)[1:]
     plan = plan_locks(info, names, lock or (), lock_grippers)
     to_lock = list(plan.joints)
@@ -328,7 +376,7 @@ def _load(
         raise _no_joint_left(path, info, dict(zip(plan.joints, plan.reasons, strict=True)),
                              lock_grippers)
     joint_names = tuple(list(model.names)[1:])
-    check_mass_matrix(model, path)
+    check_mass_matrix(model, path, hint=_massless_hint(description, info))
     positions = [float(q_full[full.joints[full.getJointId(n)].idx_q]) for n in to_lock]
     report = LoadReport(
         path=path,
@@ -340,13 +388,16 @@ def _load(
         total_mass=float(sum(m for _, m in info.masses)),
         moving_mass=float(sum(full.inertias[i].mass for i in range(1, full.njoints))),
         meshes=info.meshes,
-        base=base_report(info, parse_urdf(path),
+        base=base_report(info, parse_urdf(path, data),
                          free_flyer=path.resolve() in erd_free_flyer_urdfs()),
         repair_inertia=repair_inertia,
         unchecked=info.unchecked,
         zero_effort=tuple(n for n in joint_names if info.joint(n).effort == 0),
         no_range=tuple(n for n in joint_names if info.joint(n).type in ("revolute", "prismatic")
                        and info.joint(n).lower == info.joint(n).upper),
+        source_format=description.format,
+        inferred=description.inferred,
+        inertia_from_geometry=inertia_from_geometry,
     )
     for line in report.warnings:
         warnings.warn(line, UrdfRepairWarning, stacklevel=3)
@@ -361,7 +412,21 @@ def _load(
         full_model=full,
         q_full_locked=q_full,
         report=report,
+        description=description,
     )
+
+
+def _massless_hint(description: Description, info: UrdfInfo) -> str:
+    """The way forward for a singular M(q) when links lack ``<inertial>`` ('' otherwise)."""
+    if description.inferred or description.format == "mjcf":
+        return ""
+    bare = [lk for lk in info.links if lk not in {name for name, _ in info.masses}]
+    if not bare:
+        return ""
+    shown = ", ".join(bare[:4]) + (f" and {len(bare) - 4} more" if len(bare) > 4 else "")
+    return (f" ({len(bare)} link{'s' * (len(bare) > 1)} without <inertial>: {shown}; "
+            "--inertia-from-geometry [DENSITY], or inertia_from_geometry=1000.0, gives each "
+            "the mass of its collision or visual geometry)")
 
 
 def load_nominal_urdf(
@@ -383,6 +448,7 @@ def load_nominal_urdf(
         strict=robot.report.strict if strict is None else strict,
         repair_inertia=robot.report.repair_inertia if repair_inertia is None else repair_inertia,
         warn_base=False,
+        inertia_from_geometry=robot.report.inertia_from_geometry,
     )
 
     def kinds(r: Robot) -> list[str]:

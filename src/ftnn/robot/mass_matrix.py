@@ -72,6 +72,7 @@ def check_mass_matrix(
     joint_names: Sequence[str] | None = None,
     samples: int = 5,
     seed: int = 0,
+    hint: str = "",
 ) -> None:
     """Raise :class:`UrdfError` unless M(q) is finite, symmetric and positive definite.
 
@@ -80,7 +81,7 @@ def check_mass_matrix(
     the names taken from ``model``. M counts as singular when its smallest eigenvalue is
     ``<= 1e-12`` times its largest; the message names the joints whose column of M is (near) zero
     (a moving joint carrying only massless links) or, failing that, the joints in the null
-    direction.
+    direction. ``hint`` ends the message of a singular M (the way forward the caller knows).
     """
     import pinocchio as pin
 
@@ -115,12 +116,12 @@ def check_mass_matrix(
             js = ", ".join(f"'{n}'" for n in zero_cols)
             raise UrdfError(
                 f"{path}: a moving link without mass: joint {js} moves only massless links (no "
-                f"<inertial>, or mass 0); M(q) is singular at q={qs}"
+                f"<inertial>, or mass 0); M(q) is singular at q={qs}{hint}"
             )
         null = np.abs(vecs[:, 0])
         js = ", ".join(f"'{joint_names[int(i)]}'" for i in np.flatnonzero(null > 0.1 * null.max()))
         raise UrdfError(
             f"{path}: M(q) is singular at q={qs} (min/max eigenvalue {ev[0]:.3g}/{ev[-1]:.3g}); "
             f"joints {js} move together without independent inertia (e.g. coincident axes "
-            "separated only by massless links)"
+            f"separated only by massless links){hint}"
         )

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..validation import strict_keywords
 from .base import BaseReport
+from .geometry_inertia import InferredInertia
 from .lock import MimicGroup
 from .repair import Repair
 
@@ -71,6 +72,9 @@ class LoadReport:
             cart-pole's pole; driven as any joint, not clipped under ``--saturate``).
         no_range: Controlled revolute/prismatic joints whose URDF range has zero width (no
             ``lower``/``upper``, or equal ones): read as no range.
+        source_format: What the file is: ``urdf``, ``xacro`` (rendered) or ``mjcf``.
+        inferred: The links given mass properties from their geometry (``inertia_from_geometry``).
+        inertia_from_geometry: The density asked for [kg/m³], None when not asked.
 
     """
 
@@ -88,6 +92,9 @@ class LoadReport:
     unchecked: tuple[tuple[str, str], ...] = ()
     zero_effort: tuple[str, ...] = ()
     no_range: tuple[str, ...] = ()
+    source_format: str = "urdf"
+    inferred: tuple[InferredInertia, ...] = ()
+    inertia_from_geometry: float | None = None
 
     def describe_base(self) -> str:
         """One sentence for a report or run header: the root link fixed to the world (named),
@@ -142,6 +149,10 @@ class LoadReport:
             "repair_inertia": self.repair_inertia,
             "unchecked": [{"link": lk, "problem": why, "fixed_to_world": True}
                           for lk, why in self.unchecked],
+            "format": self.source_format,
+            "inertia_from_geometry": self.inertia_from_geometry,
+            "inferred": [{"link": i.link, "mass": i.mass, "com": list(i.com),
+                          "source": i.source, "note": i.note} for i in self.inferred],
         }
 
     def format(self, mesh_paths: Mapping[str, Path | None] | None = None,
@@ -150,7 +161,9 @@ class LoadReport:
         ``units``, one per joint, the unit of each column (``lower``, ``effort``, ``velocity``,
         ``damping``, ...), printed as a last column.
         """
-        lines = [f"urdf: {self.path}" + (" (strict)" if self.strict else "")
+        lines = [f"{'urdf' if self.source_format == 'urdf' else self.source_format}: {self.path}"
+                 + (" (rendered by xacro)" if self.source_format == "xacro" else "")
+                 + (" (strict)" if self.strict else "")
                  + (" (--repair-inertia)" if self.repair_inertia else "")]
         lines.append(f"base: {self.describe_base()}")
         lines.append(f"controlled joints: {len(self.joints)}")
@@ -184,6 +197,11 @@ class LoadReport:
         lines += [f"  {r.message}" for r in self.repairs]
         lines += [f"not checked: link '{lk}' is fixed to the world, so its tensor never enters the "
                   f"dynamics ({why}; left as in the file)" for lk, why in self.unchecked]
+        if self.inertia_from_geometry is not None:
+            given = [i for i in self.inferred if i.mass > 0]
+            lines.append(f"inertia from geometry ({self.inertia_from_geometry:g} kg/m³): "
+                         f"{len(given)} link{'s' * (len(given) != 1)}")
+            lines += [f"  {i.line}" for i in self.inferred]
         lines.append(f"total mass: {self.total_mass:.6g} kg ({self.moving_mass:.6g} kg moved by "
                      "the controlled and locked joints)")
         found = sum(1 for _, f in self.meshes if mesh_paths and mesh_paths.get(f) is not None)

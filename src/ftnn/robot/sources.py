@@ -68,13 +68,28 @@ def available_robots() -> dict[str, list[str]]:
     return {"bundled": sorted(bundled_robots()), "example-robot-data": erd}
 
 
+#: The file names taken for a path even when no such file exists (to say it is missing).
+DESCRIPTION_SUFFIXES = (".urdf", ".xacro", ".xml", ".mjcf", ".sdf")
+
+
+def robot_name(path: Path) -> str:
+    """The robot's name from its file: the name without ``.urdf``/``.xacro``/``.xml``
+    (``wx250.urdf.xacro`` is ``wx250``).
+    """
+    name = path.name
+    for suffix in (".xacro", ".urdf", ".xml", ".mjcf", ".sdf"):
+        name = name.removesuffix(suffix)
+    return name or path.stem
+
+
 def resolve(spec: str | os.PathLike[str]) -> tuple[str, Path]:
     """Map a robot spec (bundled name, example-robot-data name or path) to (name, URDF path)."""
     text = os.fspath(spec)
     bundled = bundled_robots()
     if text in bundled:
         return text, bundled[text]
-    looks_like_path = isinstance(spec, os.PathLike) or text.endswith(".urdf") or os.sep in text
+    looks_like_path = (isinstance(spec, os.PathLike) or text.endswith(DESCRIPTION_SUFFIXES)
+                       or os.sep in text)
     if not looks_like_path and text in erd_loaders():
         return text, example_robot_data_urdf(text)
     if looks_like_path or os.path.exists(text):
@@ -83,7 +98,7 @@ def resolve(spec: str | os.PathLike[str]) -> tuple[str, Path]:
             raise RobotNotFoundError(f"URDF file not found: {path}")
         if path.is_dir():
             raise RobotNotFoundError(f"URDF path is a directory, not a file: {path}")
-        return path.stem, path.resolve()
+        return robot_name(path), path.resolve()
     names = available_robots()
     raise UnknownRobotError(
         f"unknown robot {text!r}: not a file, and not one of the bundled robots "

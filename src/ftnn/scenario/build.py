@@ -61,7 +61,8 @@ def build(scenario: Scenario) -> Setup:
     """Load the robot and make the nominal model, plant, controller and reference."""
     s = scenario
     robot = load_robot(s.robot, lock=s.lock, lock_grippers=s.lock_grippers,
-                       strict=s.strict_urdf, repair_inertia=s.repair_inertia)
+                       strict=s.strict_urdf, repair_inertia=s.repair_inertia,
+                       xacro_args=s.xacro_args, inertia_from_geometry=s.inertia_from_geometry)
     nv = robot.nv
     if s.nominal_urdf is None:
         nominal = perturb(robot.model, s.perturb, s.seed)
@@ -164,13 +165,15 @@ def provenance(setup: Setup) -> dict[str, Any]:
     """What a saved run needs to rebuild its robot and scene (JSON values).
 
     ``robot_source`` (the name, or the URDF's absolute path), ``lock``, ``lock_grippers``,
-    ``strict_urdf``, ``repair_inertia`` (as :func:`ftnn.robot.load_robot` takes them),
+    ``strict_urdf``, ``repair_inertia``, ``xacro_args``, ``inertia_from_geometry`` (as
+    :func:`ftnn.robot.load_robot` takes them),
     ``locked_joints``
     (name → position), ``controller``, ``scenario``: a one-line summary for captions, and
     ``joint_units``: each joint coordinate's unit, rad or m (:func:`ftnn.model.units.coordinate_units`).
     """
     s = setup.scenario
-    source = str(Path(s.robot).resolve()) if Path(s.robot).suffix == ".urdf" else s.robot
+    source = str(setup.robot.urdf_path) if setup.robot.urdf_path.name.endswith(
+        (".urdf", ".xacro", ".xml")) and Path(s.robot).exists() else s.robot
     parts = [f"perturb {s.perturb:g}", f"friction {s.friction}",
              f"disturbance {spec_type('disturbance', s.disturbance)}"]
     if spec_type("reference", s.reference) != "default":
@@ -184,21 +187,27 @@ def provenance(setup: Setup) -> dict[str, Any]:
     return {"robot_source": source, "lock": list(s.lock), "lock_grippers": s.lock_grippers,
             "strict_urdf": s.strict_urdf, "locked_joints": dict(setup.robot.locked_joints),
             "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts),
-            "repair_inertia": s.repair_inertia,
+            "repair_inertia": s.repair_inertia, "xacro_args": dict(s.xacro_args),
+            "inertia_from_geometry": s.inertia_from_geometry,
             "joint_units": list(coordinate_units(setup.robot.model)), **saved_urdfs(setup)}
 
 
 def saved_urdfs(setup: Setup) -> dict[str, Any]:
     """The URDF texts a saved run carries, so that it replays after its files moved:
-    ``urdf_text`` (the robot's), ``nominal_urdf_text`` (the second URDF's, when the nominal model
-    came from one), and how the nominal was perturbed (``perturb``, ``seed``). A file that can no
-    longer be read is left out (the run then replays from its ``robot_source``, as before).
+    ``urdf_text`` (the robot's: xacro's output for a xacro file), ``nominal_urdf_text`` (the
+    second URDF's, when the nominal model came from one), and how the nominal was perturbed
+    (``perturb``, ``seed``). A file that can no longer be read is left out (the run then
+    replays from its ``robot_source``, as before).
     """
     from ..robot.sources import resolve
 
     s = setup.scenario
     out: dict[str, Any] = {"perturb": s.perturb, "seed": s.seed}
-    paths = {"urdf_text": setup.robot.urdf_path}
+    paths = {}
+    try:
+        out["urdf_text"] = setup.robot.saved_text
+    except (OSError, UnicodeDecodeError):
+        pass
     if s.nominal_urdf is not None:
         paths["nominal_urdf_text"] = resolve(s.nominal_urdf)[1]
     for key, path in paths.items():

@@ -28,6 +28,7 @@ from ..plants.limits_check import PositionLimits, check_position_limits
 from ..plants.sensors import SENSOR_KEYS, SensorModel
 from ..references.trajectories import REFERENCES
 from ..references.types import USER_TYPES
+from ..robot.xacro_render import check_xacro_args
 from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
@@ -112,6 +113,11 @@ class Scenario:
         position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
             nothing, a warning after the run lists the joints that passed one), ``"stop"``
             (a hard stop: docs/limits.md) or ``"off"``.
+        xacro_args: ``{name = "value"}`` of a xacro robot's ``<xacro:arg>`` (``--xacro-arg
+            NAME:=VALUE``; docs/urdf.md).
+        inertia_from_geometry: Density [kg/m³] giving each link without ``<inertial>`` the mass
+            properties of its geometry (``--inertia-from-geometry [DENSITY]``, default 1000
+            when the flag is bare); None (default): such links stay massless.
 
     """
 
@@ -143,6 +149,8 @@ class Scenario:
     repair_inertia: bool = False
     beyond_limits: bool = False
     position_limits: PositionLimits = "warn"
+    xacro_args: Mapping[str, Any] = field(default_factory=FrozenMap)
+    inertia_from_geometry: float | None = None
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -165,6 +173,12 @@ class Scenario:
                 raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
         perturbation_level(self.perturb)
         check_position_limits(self.position_limits)
+        if not isinstance(self.xacro_args, Mapping):
+            raise ParameterError(f"xacro_args must be a table of name = value, got "
+                                 f"{self.xacro_args!r}")
+        check_xacro_args(self.xacro_args)
+        if self.inertia_from_geometry is not None:
+            positive("inertia_from_geometry", self.inertia_from_geometry)
         for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia", "beyond_limits"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

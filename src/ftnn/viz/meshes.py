@@ -38,17 +38,12 @@ def package_roots(robot: Robot, extra: list[str | os.PathLike] | None = None) ->
     """Candidate directories that contain ROS packages, for ``package://pkg/...`` URIs.
 
     In order: ``extra``, ``ROS_PACKAGE_PATH``, ``AMENT_PREFIX_PATH``/share, the URDF's ancestor
-    directories (which covers example-robot-data's own URDFs). Only existing directories.
+    directories (which covers example-robot-data's own URDFs). Only existing directories. The
+    same path as xacro's ``$(find pkg)`` (:func:`ftnn.robot.packages.package_roots`).
     """
-    candidates: list[Path] = [Path(p).expanduser() for p in extra or ()]
-    for var, suffix in (("ROS_PACKAGE_PATH", ""), ("AMENT_PREFIX_PATH", "share")):
-        candidates += [Path(p) / suffix for p in os.environ.get(var, "").split(os.pathsep) if p]
-    candidates += list(Path(robot.urdf_path).resolve().parents)
-    roots: list[Path] = []
-    for c in candidates:
-        if c.is_dir() and c not in roots:
-            roots.append(c)
-    return roots
+    from ..robot.packages import package_roots as roots_of
+
+    return roots_of(robot.urdf_path, extra)
 
 
 def resolve_mesh(filename: str, urdf_dir: Path, roots: list[Path]) -> Path | None:
@@ -307,8 +302,8 @@ def scene_geometry(
 
     """
     path = Path(robot.urdf_path)
-    try:
-        tree = ET.parse(path)
+    try:  # the text the model was built from (xacro rendered, inertials added)
+        tree: ET.ElementTree[ET.Element] = ET.ElementTree(ET.fromstring(robot.urdf_text))
     except (OSError, ET.ParseError) as exc:
         raise UrdfError(f"{path}: cannot read the URDF for its visual geometry: {exc}") from exc
     roots = package_roots(robot, package_dirs)

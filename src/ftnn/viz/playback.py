@@ -50,11 +50,14 @@ def load_run(path: str | os.PathLike,
     options = {"lock": origin.get("lock", ()),
                "lock_grippers": bool(origin.get("lock_grippers", True)),
                "strict": bool(origin.get("strict_urdf", False)),
-               "repair_inertia": bool(origin.get("repair_inertia", False))}
+               "repair_inertia": bool(origin.get("repair_inertia", False)),
+               "inertia_from_geometry": origin.get("inertia_from_geometry")}
     if robot is not None:
         source, what = robot, f"robot {os.fspath(robot)!r} (--robot)"
     else:
         source, what = _saved_source(path, origin), f"robot {origin['robot_source']!r}"
+    if source == origin.get("robot_source"):  # the file as the run rendered it
+        options["xacro_args"] = origin.get("xacro_args") or {}
     loaded = load_robot(source, **options)
     if tuple(loaded.joint_names) != tuple(result.joint_names):
         raise ResultFileError(f"{path}: {what} loads the joints {list(loaded.joint_names)}, "
@@ -76,7 +79,7 @@ def _saved_source(path: str | os.PathLike, origin: Mapping[str, Any]) -> str | P
         return source
     try:
         name, found = resolve(source)
-        if found.read_text(encoding="utf-8") == text:
+        if _source_text(found, origin) == text:
             return source
         why = f"{found} has changed since the run"
     except (FtnnError, OSError, UnicodeDecodeError) as exc:
@@ -91,6 +94,16 @@ def _saved_source(path: str | os.PathLike, origin: Mapping[str, Any]) -> str | P
     copy.write_text(_absolute_meshes(text, old.parent) if old.is_absolute() else text,
                     encoding="utf-8")
     return copy
+
+
+def _source_text(found: Path, origin: Mapping[str, Any]) -> str:
+    """The text a run saves of ``found`` now: xacro's output with the run's arguments, else
+    the file's own text.
+    """
+    from ..robot.description import read_description
+
+    described = read_description(found, xacro_args=origin.get("xacro_args") or {})
+    return described.rendered or found.read_text(encoding="utf-8")
 
 
 def _absolute_meshes(text: str, folder: Path) -> str:
