@@ -93,14 +93,16 @@ def test_missing_meshes_are_skipped_and_reported(tmp_path, panda):
         drawn = viz.scene_geometry(robot)
     lines = [f"link '{link}': mesh '{name}' not found" for link, name in broken.items()]
     assert sorted(drawn.skipped) == sorted(lines)
-    # one warning per missing mesh, each saying how its kind of path is looked up
-    assert sorted(str(w.message).split(" (")[0] for w in caught) == sorted(
-        f"panda_broken.urdf: {line}" for line in lines)
-    hints = {str(w.message).split(" not found (")[0].split("'")[1]:
-             str(w.message).split(" not found (")[1] for w in caught}
-    assert "--package-dir DIR or ROS_PACKAGE_PATH" in hints["panda_link3"]  # the search path
-    assert hints["panda_leftfinger"] == f"a relative path is taken from the URDF's folder {tmp_path})"
-    assert hints["panda_hand"] == "no such file)"
+    # one warning for the robot: every missing mesh, then each kind of path's lookup once
+    (said,) = [str(w.message) for w in caught]
+    listed, _, hints = said.partition(" (")
+    in_file = [lk.get("name") for lk in ET.parse(robot.urdf_path).getroot().iter("link")
+               if lk.get("name") in broken]
+    assert listed == ("panda_broken.urdf: 3 meshes not found, drawn otherwise: " + "; ".join(
+        f"link '{link}': '{broken[link]}'" for link in in_file))
+    assert hints.count("--package-dir DIR or ROS_PACKAGE_PATH") == 1  # the search path, once
+    assert hints.count(f"a relative path is taken from the URDF's folder {tmp_path}") == 1
+    assert hints.count("no such file") == 1 and hints.endswith(")")
     geom = drawn.model
     names = {o.name for o in geom.geometryObjects}
     meshes = [o for o in geom.geometryObjects if o.meshPath.endswith(".dae")]

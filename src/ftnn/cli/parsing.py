@@ -77,10 +77,10 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="plant friction (default urdf; --viscous or --coulomb make it explicit)")
     p.add_argument("--viscous", type=float,
                    help="viscous friction on every joint [N·m·s/rad; N·s/m on a prismatic joint] "
-                        "(Coulomb stays the URDF's)")
+                        "(Coulomb stays the URDF's; none with --friction none)")
     p.add_argument("--coulomb", type=float,
                    help="Coulomb friction on every joint [N·m; N on a prismatic joint] (viscous "
-                        "stays the URDF's)")
+                        "stays the URDF's; none with --friction none)")
     p.add_argument("--disturbance", choices=list(DISTURBANCES),
                    help="external torque disturbance τd(t) (default none)")
     p.add_argument("--disturbance-amplitude", type=float, default=None,
@@ -277,12 +277,15 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
     if args.inertia_from_geometry is not None:
         changes["inertia_from_geometry"] = args.inertia_from_geometry
     if args.viscous is not None or args.coulomb is not None:
-        # The part not given stays as the file has it if explicit there, else the URDF's (None).
-        keep = base.friction == "explicit"
+        # The part not given stays as the file has it if explicit there, else the URDF's (None);
+        # under --friction none (or the file's friction = "none") it is 0: only what was given.
+        keep = base.friction == "explicit" and args.friction is None
+        nothing = (args.friction or base.friction) == "none"
         changes["friction"] = "explicit"
         for part in ("viscous", "coulomb"):
             given = getattr(args, part)
-            changes[part] = given if given is not None else getattr(base, part) if keep else None
+            changes[part] = (given if given is not None else 0.0 if nothing
+                             else getattr(base, part) if keep else None)
     kind = args.disturbance or spec_type("disturbance", base.disturbance)
     if kind != spec_type("disturbance", base.disturbance):  # the same type keeps the file's keys
         changes["disturbance"] = {"type": kind}

@@ -288,7 +288,7 @@ class NNFTC(FTC):
 
     @property
     def theta(self) -> np.ndarray:
-        """θ̂ (m, nv): a view of the weights the compiled step updates in place."""
+        """The weights θ̂, shape (m, nv), a view of those the compiled step updates in place."""
         return self._work[:self.m]
 
     @theta.setter

@@ -11,7 +11,9 @@ warns once (:class:`~ftnn.errors.FixedBaseWarning`) when the robot looks made to
 * example-robot-data loads the file with a free-flyer base (by name or by path);
 * *wheels*: continuous joints named like ``wheel``/``caster`` (joint or child link), or whose
   child link carries a disc-shaped cylinder (length at most its diameter) coaxial with the
-  joint, or a sphere centred on the joint axis, and moves nothing further;
+  joint, or a sphere centred on the joint axis, and moves nothing further, unless the joint
+  or its child is named like another part (:data:`NOT_WHEEL_PATTERN`: R2D2's ``head_swivel``
+  turns a ball on its axis, and is a head);
 * *legs*: two or more moving joints named like leg joints (:data:`LEG_PATTERN`).
 
 The rules are heuristics on names and shapes; docs/urdf.md lists them.
@@ -31,10 +33,14 @@ import numpy as np
 from ..validation import strict_keywords
 from .checks import UrdfInfo
 
-__all__ = ["LEG_PATTERN", "WHEEL_PATTERN", "BaseReport", "base_report"]
+__all__ = ["LEG_PATTERN", "NOT_WHEEL_PATTERN", "WHEEL_PATTERN", "BaseReport", "base_report"]
 
 #: A continuous joint (or its child link) named like this is a wheel.
 WHEEL_PATTERN = re.compile(r"wheel|caster", re.IGNORECASE)
+#: A continuous joint (or its child link) named like this is not a wheel, whatever its shape.
+NOT_WHEEL_PATTERN = re.compile(r"head|neck|swivel|pan|tilt|turret|waist|torso|shoulder|elbow|"
+                               r"wrist|arm|finger|gripper|eye|camera|sensor|lidar|laser",
+                               re.IGNORECASE)
 #: Moving joints named like this are leg joints (ANYmal/Solo ``HAA``/``HFE``/``KFE``, Unitree
 #: ``hip``/``thigh``/``calf``, humanoid ``leg``/``knee``/``ankle``).
 LEG_PATTERN = re.compile(r"leg|knee|hip|thigh|calf|shin|shank|ankle|foot|haa|hfe|kfe",
@@ -182,6 +188,8 @@ def _wheels(info: UrdfInfo, root: ET.Element) -> tuple[str, ...]:
             continue
         if WHEEL_PATTERN.search(j.name) or WHEEL_PATTERN.search(j.child):
             out.append(j.name)
+            continue
+        if NOT_WHEEL_PATTERN.search(j.name) or NOT_WHEEL_PATTERN.search(j.child):
             continue
         axis = np.asarray(j.axis, dtype=float)
         axis = axis / np.linalg.norm(axis)

@@ -16,7 +16,7 @@ import re
 import sys
 import tempfile
 import warnings
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -247,6 +247,44 @@ def _check_built(model: pin.Model, info: UrdfInfo) -> None:
                             f"where the file's links give {mass:g} kg")
 
 
+def _coordinate(model: pin.Model, q: np.ndarray, joint: str) -> float:
+    """The coordinate [rad or m] of a 1-dof ``joint`` in configuration ``q``: a continuous
+    joint's angle (its q holds cos and sin), else its q.
+    """
+    jm = model.joints[model.getJointId(joint)]
+    if jm.nq == 2:
+        return math.atan2(float(q[jm.idx_q + 1]), float(q[jm.idx_q]))
+    return float(q[jm.idx_q])
+
+
+#: What a link frame named like a locked joint is called while the joint is locked.
+_RENAMED = " (link)"
+
+
+@contextlib.contextmanager
+def _unique_frame_names(model: pin.Model, joints: Iterable[str]
+                        ) -> Iterator[Callable[[pin.Model], None]]:
+    """Rename for the block the frames that share a locked joint's name (so100's link and
+    joint ``gripper``: Pinocchio cannot lock a joint whose name matches several frames); the
+    names are given back in ``model`` after it, and in the models passed to the yielded call.
+    """
+    names = set(joints)
+    renamed = [i for i, f in enumerate(model.frames)
+               if f.name in names and f.type != pin.FrameType.JOINT]
+    for i in renamed:
+        model.frames[i].name += _RENAMED
+
+    def restore(other: pin.Model) -> None:
+        for f in other.frames:
+            if f.name.endswith(_RENAMED) and f.name[:-len(_RENAMED)] in names:
+                f.name = f.name[:-len(_RENAMED)]
+
+    try:
+        yield restore
+    finally:
+        restore(model)
+
+
 def _joint_reports(model: pin.Model, info: UrdfInfo) -> tuple[JointReport, ...]:
     lo, hi = joint_limits(model)
     out = []
@@ -363,13 +401,19 @@ def _load(
         if jname not in to_lock:
             raise UrdfError(f"{path}: locked_positions names {jname!r}, which is not locked")
         joint = full.joints[full.getJointId(jname)]
-        if joint.nq != 1:
-            raise UrdfError(f"{path}: joint {jname!r} has nq={joint.nq}; give a 1-dof joint")
-        q_full[joint.idx_q] = value
+        if joint.nv != 1:
+            raise UrdfError(f"{path}: joint {jname!r} has nv={joint.nv}; give a 1-dof joint")
+        if joint.nq == 2:  # continuous: the angle as (cos, sin)
+            q_full[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            q_full[joint.idx_q] = value
     locked_ids = [full.getJointId(n) for n in to_lock]
     try:
-        model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids else pin.Model(full)
-    except (RuntimeError, ValueError) as exc:  # e.g. a joint and a link of the same name
+        with _unique_frame_names(full, to_lock) as restore:
+            model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids \
+                else pin.Model(full)
+            restore(model)
+    except (RuntimeError, ValueError) as exc:
         raise UrdfError(f"{path}: Pinocchio could not lock {to_lock}: "
                         f"{' '.join(str(exc).split())}") from None
     if model.nv == 0:
@@ -377,7 +421,7 @@ def _load(
                              lock_grippers)
     joint_names = tuple(list(model.names)[1:])
     check_mass_matrix(model, path, hint=_massless_hint(description, info))
-    positions = [float(q_full[full.joints[full.getJointId(n)].idx_q]) for n in to_lock]
+    positions = [_coordinate(full, q_full, n) for n in to_lock]
     report = LoadReport(
         path=path,
         strict=strict,

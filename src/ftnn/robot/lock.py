@@ -116,6 +116,14 @@ def plan_locks(
         )
         drivers = [g.driver for g in free]
         flags = " ".join(f"--lock {d}" for d in drivers)
+        if not lock_grippers and any(g.gripper for g in free):
+            raise UrdfError(
+                f"{path}: {what}; a mimic group cannot be kept free: ftnn does not simulate "
+                "mimic constraints (the followers would move on their own, and Pinocchio's "
+                "forward dynamics has no mimic joints), so --keep-grippers keeps the other "
+                f"gripper joints and the group must stay locked: add {flags} "
+                f"(lock={drivers!r}); to control the fingers one by one, remove the <mimic> "
+                f"of {', '.join(repr(f) for g in free for f in g.followers)} from the file")
         raise UrdfError(
             f"{path}: {what}; ftnn does not simulate mimic constraints: lock "
             f"{', '.join(repr(d) for d in drivers)} too (lock={drivers!r}, or {flags})"

@@ -85,9 +85,11 @@ def _declared_args(files: Iterable[str | os.PathLike[str]]) -> set[str]:
 def _line_of(path: Path, message: str) -> int | None:
     """The first line of ``path`` holding a name the xacro ``message`` quotes, or None."""
     try:
-        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+        text = path.read_text(encoding="utf-8", errors="replace")
     except OSError:
         return None
+    lines = re.sub(r"<!--.*?-->", lambda m: "\n" * m.group().count("\n"), text,
+                   flags=re.DOTALL).splitlines()  # comments out, line numbers kept
     names = re.findall(r"""['"\[]([^'"\[\]\s]{1,80})['"\]]""", message)
     names += re.findall(r"(?:argument|property|macro|name)\s+([A-Za-z_][\w:.-]*)", message)
     for name in names:

@@ -176,7 +176,7 @@ class Scenario:
         if not isinstance(self.xacro_args, Mapping):
             raise ParameterError(f"xacro_args must be a table of name = value, got "
                                  f"{self.xacro_args!r}")
-        check_xacro_args(self.xacro_args)
+        object.__setattr__(self, "xacro_args", freeze(check_xacro_args(self.xacro_args)))
         if self.inertia_from_geometry is not None:
             positive("inertia_from_geometry", self.inertia_from_geometry)
         for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia", "beyond_limits"):

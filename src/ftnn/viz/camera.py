@@ -70,7 +70,8 @@ def plane_normal(robot: Robot, q: np.ndarray) -> np.ndarray | None:
     which is then the normal (world frame; from the joint Jacobians' angular parts).
     """
     model, data = robot.model, robot.model.createData()
-    J = pin.computeJointJacobians(model, data, q)
+    # (6, nv); Pinocchio hands a one-joint robot's back as a flat (6,) array
+    J = np.asarray(pin.computeJointJacobians(model, data, q)).reshape(6, model.nv)
     axes = [J[3:, i] for i in range(model.nv)]
     if not axes or any(np.linalg.norm(J[:3, i]) > 0 and np.linalg.norm(a) < 1e-9
                        for i, a in enumerate(axes)):

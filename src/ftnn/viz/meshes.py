@@ -93,6 +93,17 @@ def search_hint(filename: str, urdf_dir: Path) -> str:
     return f"a relative path is taken from the URDF's folder {urdf_dir}"
 
 
+def missing_meshes_line(name: str, missing: list[tuple[str, str]], urdf_dir: Path) -> str:
+    """The one warning of a robot's missing meshes: each ``(link, filename)``, then how each
+    kind of path is looked up, said once.
+    """
+    hints = list(dict.fromkeys(search_hint(f, urdf_dir) for _, f in missing))
+    n = len(missing)
+    listed = "; ".join(f"link '{link}': '{f}'" for link, f in missing)
+    return (f"{name}: {n} mesh{'es' * (n > 1)} not found, drawn otherwise: {listed} "
+            f"({'; '.join(hints)})")
+
+
 #: Colours (RGBA) of a link drawn from the kinematic tree: its segments, and its joint spheres.
 TREE_COLOR = (0.85, 0.5, 0.15, 1.0)
 JOINT_COLOR = (0.25, 0.27, 0.32, 1.0)
@@ -309,6 +320,7 @@ def scene_geometry(
     roots = package_roots(robot, package_dirs)
     urdf_dir = path.resolve().parent
     skipped: list[str] = []
+    missing: list[tuple[str, str]] = []  # (link, filename): said in one warning
     lost: set[str] = set()
     all_links = list(tree.getroot().iter("link"))
     for link in all_links:
@@ -322,11 +334,13 @@ def scene_geometry(
                 link.remove(visual)
                 line = f"link '{link.get('name')}': mesh '{filename}' not found"
                 skipped.append(line)
+                missing.append((str(link.get("name")), filename))
                 lost.add(str(link.get("name")))
-                warnings.warn(f"{path.name}: {line} ({search_hint(filename, urdf_dir)})",
-                              MissingMeshWarning, stacklevel=3)
             else:
                 mesh.set("filename", str(found))
+    if missing:
+        warnings.warn(missing_meshes_line(path.name, missing, urdf_dir), MissingMeshWarning,
+                      stacklevel=3)
     bare = not any(link.find("visual") is not None for link in all_links)  # what is left
     undrawn = [str(link.get("name")) for link in all_links if link.find("visual") is None
                and (bare or link.get("name") in lost or _inertial(link)[0] > 0)]
