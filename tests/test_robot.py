@@ -350,10 +350,14 @@ def test_mimic_gripper_kept_needs_its_driver_locked():
     path = fixture("mimic_gripper")
     with pytest.raises(UrdfError) as e:
         load_robot(path, lock_grippers=False)
-    assert str(e.value) == (
-        f"{path}: joint 'left_finger_joint' mimics 'drive_joint', which is not locked; ftnn does "
-        "not simulate mimic constraints: lock 'drive_joint' too (lock=['drive_joint'], or --lock "
-        "drive_joint)"
+    assert str(e.value) == (  # --keep-grippers kept the group: the ways out, not the default
+        f"{path}: joint 'left_finger_joint' mimics 'drive_joint', which is not locked; a mimic "
+        "group cannot be kept free: ftnn does not simulate mimic constraints (the followers "
+        "would move on their own, and Pinocchio's forward dynamics has no mimic joints), so "
+        "--keep-grippers keeps the other gripper joints and the group must stay locked: add "
+        "--lock drive_joint (lock=['drive_joint']); to control the fingers one by one, remove "
+        "the <mimic> of 'left_finger_joint', 'right_outer_knuckle_joint', 'right_finger_joint' "
+        "from the file"
     )
     robot = load_robot(path, lock_grippers=False, lock=["drive_joint"])
     assert robot.nv == 3 and {n: why for n, _, why in robot.report.locked}["drive_joint"] == "requested"
