@@ -66,3 +66,6 @@ def test_tutorial_runs_top_to_bottom_and_shows_each_step(tmp_path):
     assert sum(line.startswith(("| nnftc-state |", "| fidc |")) for line in paper) == 4
     ordering = _cell(nb, "ordering_line")
     assert "nnftc-state below fidc on" in ordering["text/plain"] and ordering["image/png"]
+    # the executed notebook stays small: the inline scene's meshes are decimated (viz.notebook)
+    executed = len(nbformat.writes(nb).encode("utf-8"))
+    assert executed < 2_000_000, f"the executed tutorial is {executed / 1e6:.2f} MB"

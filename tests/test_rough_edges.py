@@ -125,6 +125,8 @@ def test_a_one_joint_robot_is_drawn_framed_and_exported(pendulum_run, tmp_path):
     assert export.path.stat().st_size > 0
     shown = viz.show(result, robot, fps=10, height=200)
     assert "ftnn-scene" in shown._repr_html_()
+    url = viz.replay(result, robot, speed=100.0, hold=0)  # the live viewer
+    assert url.startswith("http://127.0.0.1:")
 
 
 def test_a_one_joint_robot_runs_and_replays_from_the_command_line(tmp_path, capsys):

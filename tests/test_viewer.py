@@ -397,8 +397,9 @@ def test_one_warning_per_missing_mesh_naming_the_package_search(tmp_path, capsys
     err = capsys.readouterr().err.splitlines()
     mesh = "package://saved_nowhere_description/meshes/link2.stl"
     (line,) = [e for e in err if mesh in e]  # once, from one place
-    assert line.startswith(f"ftnn: warning: saved_missing_mesh.urdf: link 'link2': mesh '{mesh}' "
-                           "not found (package:// paths are looked up in each --package-dir DIR")
+    assert line.startswith(f"ftnn: warning: saved_missing_mesh.urdf: 1 mesh not found, drawn "
+                           f"otherwise: link 'link2': '{mesh}' (package:// paths are looked up "
+                           "in each --package-dir DIR")
     assert "ROS_PACKAGE_PATH" in line and "example-robot-data" in line
     assert any("drawn from the kinematic tree: 1 of 3 links had no mesh" in e for e in err)
     # a folder given by --package-dir, or by ROS_PACKAGE_PATH, finds it: no warning, no tree
