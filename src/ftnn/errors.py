@@ -147,6 +147,12 @@ class UrdfRepairWarning(FtnnWarning):
     """
 
 
+class DescriptionWarning(FtnnWarning):
+    """A part of a robot description the model leaves out (an MJCF body Pinocchio's parser
+    does not read: :mod:`ftnn.robot.mjcf`), said once per load.
+    """
+
+
 class EffortLimitWarning(FtnnWarning):
     """A run whose commanded torque passed a joint's URDF effort limit without ``saturate``
     (one per run, one line listing each joint, its peak, limit and time spent beyond it); also

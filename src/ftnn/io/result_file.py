@@ -255,7 +255,8 @@ SAVED_URDF_KEYS = ("urdf_text", "nominal_urdf_text")
 
 def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection[str]) -> None:
     """Check that provenance ``key`` of the file at ``path`` is a URDF's text (XML whose root is
-    ``<robot>``) that has a moving joint named as each of ``joint_names``.
+    ``<robot>``; or an MJCF file's, ``<mujoco>``) that has a moving joint named as each of
+    ``joint_names``.
 
     Raises:
         ResultFileError: naming the file, the key and what is wrong.
@@ -270,10 +271,14 @@ def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise _fail(path, f"{where} is not a URDF: not XML ({exc})") from exc
-    if root.tag != "robot":
+    if root.tag not in ("robot", "mujoco"):
         raise _fail(path, f"{where} is not a URDF: its root element is <{root.tag}>, not <robot>")
-    moving = {str(j.get("name")) for j in root.iter("joint")
-              if j.get("type") not in ("fixed", None)}
+    if root.tag == "mujoco":  # MJCF: a joint is a hinge unless it says otherwise
+        moving = {str(j.get("name")) for j in root.iter("joint")
+                  if j.get("type", "hinge") in ("hinge", "slide")}
+    else:
+        moving = {str(j.get("name")) for j in root.iter("joint")
+                  if j.get("type") not in ("fixed", None)}
     absent = [n for n in joint_names if n not in moving]
     if absent:
         raise _fail(path, f"{where} (robot {root.get('name')!r}) has no moving joint "

@@ -33,12 +33,16 @@ def _pinocchio(ctx: BuildContext) -> Plant:
 
 @PLANTS.register("mujoco", target=MujocoPlant)
 def _mujoco(ctx: BuildContext) -> Plant:
-    """MuJoCo (ftnn[mujoco]): a model built from the loaded robot, RK4 at the physics step."""
+    """MuJoCo (ftnn[mujoco]): a model built from the loaded robot, RK4 at the physics step; a
+    robot loaded from MJCF without locked joints is simulated from its original file.
+    """
     robot = ctx.require_robot("the mujoco plant")
+    original = robot.report.source_format == "mjcf" and not robot.locked_joints
     return MujocoPlant(robot.model, friction=ctx.plant_friction, disturbance=ctx.disturbance,
                        effort_limit=ctx.effort_limit, joint_names=robot.joint_names,
                        h=ctx.physics_dt or ctx.control_dt,
-                       position_limits=check_position_limits(ctx.position_limits))
+                       position_limits=check_position_limits(ctx.position_limits),
+                       source=robot.urdf_path if original else None)
 
 
 #: The plant a scenario gets unless it names one.

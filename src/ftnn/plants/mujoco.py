@@ -28,10 +28,18 @@ What the two plants share, and where they differ (docs/external_loop.md lists it
 - Disturbance: ``qfrc_applied = τ − τd(t)`` (eq. 40's sign), τd taken at the step's start and
   held over it (ftnn's plant samples it at RK4's instants t, t + h/2, t + h).
 - Continuous joints: Pinocchio's (cos θ, sin θ) ↔ MuJoCo's hinge angle θ (``qpos``).
+
+A robot loaded from an MJCF file (``source``) is simulated from *the original file* instead
+(:func:`original_model`): its bodies, inertias, armature and gravity as MuJoCo compiles them,
+with the same options set (RK4, the physics step, contacts and actuators off, the limits and
+friction as above). Its joints are matched to ftnn's by name; the joints ftnn does not control
+(a target's slides in a second tree) are held at their ``qpos0``, which is exact only when they
+share no tree with the arm, so a file where they do (or a robot with locked joints) is refused.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import Any, Literal
 from xml.sax.saxutils import quoteattr
@@ -48,7 +56,7 @@ from .base import Instant, Plant
 from .disturbances import Disturbance, NoDisturbance
 from .limits_check import PositionLimits, check_position_limits
 
-__all__ = ["MujocoPlant", "import_mujoco", "mjcf"]
+__all__ = ["MujocoPlant", "import_mujoco", "mjcf", "original_model"]
 
 CoulombSetting = Literal["stiff", "default"]
 
@@ -162,6 +170,47 @@ def mjcf(model: pin.Model, friction: Friction | None = None, h: float = 1e-3, *,
     ])
 
 
+def original_model(mujoco: Any, source: str | os.PathLike[str], joint_names: Sequence[str],
+                   friction: Friction, h: float, *, limits: bool, coulomb: CoulombSetting,
+                   ) -> tuple[Any, np.ndarray, np.ndarray]:
+    """The MuJoCo model of the MJCF file ``source`` set up as :func:`mjcf`'s, and the qpos
+    and dof addresses (nv,) of ``joint_names`` in it.
+
+    Raises:
+        ParameterError: a joint missing from the file, or a joint ftnn does not control in the
+            same kinematic tree as one it does (it cannot be held exactly).
+
+    """
+    m = mujoco.MjModel.from_xml_path(os.fspath(source))
+    names = [m.joint(j).name for j in range(m.njnt)]
+    missing = [n for n in joint_names if n not in names]
+    if missing:
+        raise ParameterError(f"{source}: the MuJoCo model has no joint {missing[0]!r}")
+    ids = [names.index(n) for n in joint_names]
+    qadr = np.array([int(m.jnt_qposadr[j]) for j in ids])
+    dadr = np.array([int(m.jnt_dofadr[j]) for j in ids])
+    trees = {int(m.body_rootid[m.jnt_bodyid[j]]) for j in ids}
+    held = [names[j] for j in range(m.njnt) if j not in ids
+            and int(m.body_rootid[m.jnt_bodyid[j]]) in trees]
+    if held:
+        raise ParameterError(f"{source}: joints {held} move with the controlled ones but are not "
+                             "controlled (locked): the original file cannot be simulated; the "
+                             "mujoco plant builds its model from ftnn's instead without them")
+    fv, fc = np.asarray(friction.viscous, float), np.asarray(friction.coulomb, float)
+    m.opt.timestep, m.opt.integrator = h, int(mujoco.mjtIntegrator.mjINT_RK4)
+    flags = mujoco.mjtDisableBit
+    m.opt.disableflags |= int(flags.mjDSBL_CONTACT) | int(flags.mjDSBL_ACTUATION)
+    if not limits:
+        m.opt.disableflags |= int(flags.mjDSBL_LIMIT)
+    m.dof_damping[dadr], m.dof_frictionloss[dadr] = fv, fc
+    if coulomb == "stiff":
+        m.dof_solref[dadr] = (2 * h, 1.0)
+        m.dof_solimp[dadr, :3] = (0.99, 0.9999, 0.001)
+        if np.any(fc > 0):
+            m.opt.noslip_iterations = 50
+    return m, qadr, dadr
+
+
 @strict_keywords
 class MujocoPlant(Plant):
     """The true plant simulated by MuJoCo (:class:`ftnn.plants.Plant`).
@@ -178,6 +227,8 @@ class MujocoPlant(Plant):
             ``"off"`` (module docstring); given with ``limits``, the two must agree.
         coulomb: ``"stiff"`` or ``"default"`` frictionloss settings (module docstring).
         h: The initial timestep [s] (a step of another length changes it).
+        source: The MJCF file the robot was loaded from: simulated as it is
+            (:func:`original_model`); None (default) builds the model from ``model``.
 
     ``step`` and ``accelerations`` take and give Pinocchio's configurations q (nq,) and
     velocities (nv,), so results land in the same :class:`ftnn.simulation.SimulationResult`.
@@ -191,7 +242,8 @@ class MujocoPlant(Plant):
                  effort_limit: np.ndarray | float | None = None,
                  joint_names: tuple[str, ...] | None = None, *, limits: bool | None = None,
                  coulomb: CoulombSetting = "stiff", h: float = 1e-3,
-                 position_limits: PositionLimits | None = None) -> None:
+                 position_limits: PositionLimits | None = None,
+                 source: str | os.PathLike[str] | None = None) -> None:
         self._mj = mujoco = import_mujoco()
         self.model = model
         self.joint_space = JointSpace(model)
@@ -207,10 +259,20 @@ class MujocoPlant(Plant):
         self.position_limits = _setting(limits, position_limits)
         self.limits, self.coulomb = self.position_limits == "stop", coulomb
         limits = self.limits
-        self.xml = mjcf(model, self.friction, h, limits=limits, coulomb=coulomb)
-        self.mj_model = mujoco.MjModel.from_xml_string(self.xml)
+        self.source = None if source is None else os.fspath(source)
+        if self.source is None:
+            self.xml = mjcf(model, self.friction, h, limits=limits, coulomb=coulomb)
+            self.mj_model = mujoco.MjModel.from_xml_string(self.xml)
+            self._qadr = self._dadr = np.arange(nv)
+        else:
+            with open(self.source, encoding="utf-8") as f:
+                self.xml = f.read()
+            self.mj_model, self._qadr, self._dadr = original_model(
+                mujoco, self.source, self.joint_names, self.friction, h, limits=limits,
+                coulomb=coulomb)
         self.mj_data = mujoco.MjData(self.mj_model)
-        if self.mj_model.nv != nv:
+        self._whole = self.mj_model.nv == nv and self.source is None
+        if self.source is None and self.mj_model.nv != nv:
             raise DimensionError(f"the MuJoCo model has {self.mj_model.nv} dofs, Pinocchio {nv}")
         # per joint: (Pinocchio idx_q, MuJoCo qpos address, continuous)
         self._map = []
@@ -243,15 +305,24 @@ class MujocoPlant(Plant):
 
     def describe(self) -> str:
         """One line for headers and captions: which plant ran, and its settings."""
+        origin = f", the original file {os.path.basename(self.source)}" if self.source else ""
         return (f"mujoco plant (RK4, contacts off, position limits {self.position_limits}, "
-                f"frictionloss {self.coulomb})")
+                f"frictionloss {self.coulomb}{origin})")
 
     def _load(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> None:
         d = self.mj_data
         d.time = t
-        d.qpos[:] = self.to_qpos(q)
-        d.qvel[:] = v
-        d.qfrc_applied[:] = u
+        if self._whole:
+            d.qpos[:] = self.to_qpos(q)
+            d.qvel[:] = v
+            d.qfrc_applied[:] = u
+            return
+        d.qpos[:] = self.mj_model.qpos0  # the joints ftnn does not control: held there
+        d.qvel[:] = 0.0
+        d.qfrc_applied[:] = 0.0
+        d.qpos[self._qadr] = self.to_qpos(q)
+        d.qvel[self._dadr] = v
+        d.qfrc_applied[self._dadr] = u
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float,
              ) -> tuple[np.ndarray, np.ndarray]:
@@ -261,13 +332,15 @@ class MujocoPlant(Plant):
         tau = signal("tau", tau, self.nv)
         if self.mj_model.opt.timestep != h:
             self.mj_model.opt.timestep = h
-            if self.coulomb == "stiff":
-                self.mj_model.dof_solref[:, 0] = 2 * h  # the friction time constant follows h
+            if self.coulomb == "stiff":  # the friction time constant follows h
+                self.mj_model.dof_solref[self._dadr, 0] = 2 * h
         u = tau - self.disturbance(t) if self._disturbed else tau
         self._load(t, q, v, u)
         self._mj.mj_step(self.mj_model, self.mj_data)
         d = self.mj_data
-        return self.from_qpos(d.qpos), np.array(d.qvel)
+        if self._whole:
+            return self.from_qpos(d.qpos), np.array(d.qvel)
+        return self.from_qpos(d.qpos[self._qadr]), np.array(d.qvel[self._dadr])
 
     def accelerations(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       ) -> Instant:
@@ -289,6 +362,6 @@ class MujocoPlant(Plant):
         for i in range(n):
             self._load(float(t[i]), q[i], v[i], tau[i] - dist[i])
             self._mj.mj_forward(self.mj_model, d)
-            a[i] = d.qacc
-            friction[i] = -(d.qfrc_passive + d.qfrc_constraint)
+            a[i] = d.qacc[self._dadr]
+            friction[i] = -(d.qfrc_passive + d.qfrc_constraint)[self._dadr]
         return Instant(a, friction, dist)

@@ -16,6 +16,7 @@ import re
 import sys
 import tempfile
 import warnings
+import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..errors import FixedBaseWarning, ParameterError, UrdfError, UrdfRepairWarning
+from ..errors import (
+    DescriptionWarning,
+    FixedBaseWarning,
+    ParameterError,
+    UrdfError,
+    UrdfRepairWarning,
+)
 from ..validation import strict_keywords
 from .base import base_report
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
@@ -32,6 +39,7 @@ from .description import Description, read_description
 from .limits import joint_limits
 from .lock import plan_locks
 from .mass_matrix import check_mass_matrix
+from .mjcf import build_mjcf, mjcf_left_out
 from .repair import repaired_xml
 from .report import JointReport, LoadReport
 from .sources import erd_free_flyer_urdfs, resolve
@@ -391,8 +399,15 @@ def _load(
                                    inertia_from_geometry=inertia_from_geometry,
                                    package_dirs=package_dirs)
     data = None if description.is_file_text else description.data
-    info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia, data=data)
-    full = build_model(info, data)
+    mjcf = build_mjcf(path) if description.format == "mjcf" else None
+    if mjcf is not None:
+        info, full = mjcf.info, mjcf.model
+        _check_built(full, info)
+        if mjcf.left_out:
+            warnings.warn(mjcf_left_out(path, mjcf), DescriptionWarning, stacklevel=3)
+    else:
+        info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia, data=data)
+        full = build_model(info, data)
     names = list(full.names)[1:]
     plan = plan_locks(info, names, lock or (), lock_grippers)
     to_lock = list(plan.joints)
@@ -432,7 +447,7 @@ def _load(
         total_mass=float(sum(m for _, m in info.masses)),
         moving_mass=float(sum(full.inertias[i].mass for i in range(1, full.njoints))),
         meshes=info.meshes,
-        base=base_report(info, parse_urdf(path, data),
+        base=base_report(info, ET.Element("robot") if mjcf else parse_urdf(path, data),
                          free_flyer=path.resolve() in erd_free_flyer_urdfs()),
         repair_inertia=repair_inertia,
         unchecked=info.unchecked,

@@ -312,6 +312,11 @@ def scene_geometry(
         UrdfError: the URDF is not readable XML, or Pinocchio cannot build the geometry.
 
     """
+    if robot.report.source_format == "mjcf":  # its geoms, by Pinocchio's MJCF reader
+        from .mjcf_geometry import mjcf_geometry
+
+        geom, bodies = mjcf_geometry(robot)
+        return VisualGeometry(model=geom, links=bodies)
     path = Path(robot.urdf_path)
     try:  # the text the model was built from (xacro rendered, inertials added)
         tree: ET.ElementTree[ET.Element] = ET.ElementTree(ET.fromstring(robot.urdf_text))
