@@ -130,8 +130,12 @@ def test_a_massless_robot_names_the_option_and_the_report_lists_what_it_inferred
 def test_links_with_an_inertial_keep_it_and_a_missing_mesh_is_said(tmp_path):
     missing = '<collision><geometry><mesh filename="nowhere.stl"/></geometry></collision>'
     path = _arm(tmp_path, INERTIAL, missing)
-    with pytest.raises(UrdfError, match="joint 'j2' moves only massless links"):
+    with pytest.raises(UrdfError, match="joint 'j2' moves only massless links") as caught:
         load_robot(path, inertia_from_geometry=1000.0)
+    assert str(caught.value).endswith(
+        "(--inertia-from-geometry left 1 link massless: link 'link2': mesh 'nowhere.stl' not "
+        "found; meshes are looked up as the viewer's: add the folder of their package with "
+        "--package-dir DIR or ROS_PACKAGE_PATH)")
     robot = load_robot(_arm(tmp_path, INERTIAL, INERTIAL, "full.urdf"), inertia_from_geometry=1.0)
     assert robot.report.inferred == () and _body(robot).mass == 1.0
     from ftnn.robot.description import read_description
@@ -139,3 +143,20 @@ def test_links_with_an_inertial_keep_it_and_a_missing_mesh_is_said(tmp_path):
     said = read_description(path, inertia_from_geometry=1000.0).inferred
     assert [(i.link, i.mass, i.note) for i in said] == [
         ("link2", 0.0, "left out: mesh 'nowhere.stl' not found")]
+
+
+def test_a_point_mass_keeps_its_mass_and_takes_the_shape_of_its_geometry(tmp_path):
+    point = ('<inertial><mass value="0.5"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" '
+             'izz="0"/></inertial>')  # as the AL5D's links: its last joint turns no inertia
+    shape = '<visual><origin xyz="0 0 0.1"/><geometry><box size="0.1 0.2 0.2"/></geometry></visual>'
+    path = _arm(tmp_path, INERTIAL, point + shape)
+    with pytest.raises(UrdfError, match="singular"):
+        load_robot(path)
+    robot = load_robot(path, inertia_from_geometry=1000.0)
+    body = _body(robot, "j2")
+    assert body.mass == 0.5  # the file's
+    np.testing.assert_allclose(body.lever, [0, 0, 0.1], atol=1e-15)
+    np.testing.assert_allclose(body.inertia, box_inertia((0.1, 0.2, 0.2), 1.0)[1] * 0.5 / 0.004,
+                               rtol=1e-12)
+    (line,) = robot.report.inferred
+    assert line.line == "link 'link2': 0.5 kg from its visual box (the file's mass, a point mass)"

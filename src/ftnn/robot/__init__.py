@@ -1,6 +1,10 @@
-"""The robot stage: a URDF (bundled, example-robot-data or a path) to a checked, reduced arm.
+"""The robot stage: a description (bundled, example-robot-data or a path) to a checked, reduced arm.
 
-One job per module: :mod:`.sources` (where a name's URDF is), :mod:`.checks` (the XML checks,
+One job per module: :mod:`.sources` (where a name's URDF is), :mod:`.description` (a file to the
+text the model is built from: URDF, xacro rendered by :mod:`.xacro_render`, inertials added by
+:mod:`.geometry_inertia`, SDF refused), :mod:`.mjcf` (an MJCF file to a model with what MuJoCo
+compiles), :mod:`.packages` (the ROS package search path of ``$(find pkg)`` and
+``package://``), :mod:`.checks` (the XML checks,
 every refused item at once), :mod:`.repair` (inertial defects: nearest physical tensor),
 :mod:`.base` (the root link fixed to the world; wheels and legs named),
 :mod:`.lock` (the arm reduction: grippers, mimic groups, user locks), :mod:`.mass_matrix` (M(q)

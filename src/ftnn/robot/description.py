@@ -72,8 +72,8 @@ def _sdf_refusal(path: Path) -> UrdfError:
     return UrdfError(
         f"{path}: an SDF file (<sdf>): not read, because this Pinocchio is built without "
         "sdformat and no library installed here reads SDF into a model; convert it to URDF "
-        "(gz sdf -p is the reverse; sdformat_urdf, or export URDF from its source) or to "
-        "MJCF, which ftnn loads")
+        "(ROS's sdformat_urdf, or an export from the tool that wrote it) or to MJCF, both of "
+        "which ftnn loads")
 
 
 def read_description(path: Path, *, xacro_args: Mapping[str, Any] | None = None,

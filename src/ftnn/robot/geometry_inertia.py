@@ -1,10 +1,12 @@
 """Mass properties from geometry, on request (``inertia_from_geometry``, ``--inertia-from-geometry``).
 
 A link without ``<inertial>`` is massless to the URDF reader; many descriptions drawn for
-kinematics only (Robotics Toolbox's Puma 560, iiwa14, IRB140, AL5D) have no ``<inertial>`` at
-all, so M(q) is singular. On request each such link is given the mass, centre of mass and
-rotational inertia of a uniform solid of its ``<collision>`` geometry (else its ``<visual>``)
-at a density [kg/m³] (MuJoCo's default 1000, water). Primitives in closed form (box, cylinder
+kinematics only (Robotics Toolbox's Puma 560, iiwa14, IRB140) have no ``<inertial>`` at all, or
+point masses (the AL5D: a mass, an all-zero tensor), so M(q) is singular. On request each link
+without ``<inertial>`` is given the mass, centre of mass and rotational inertia of a uniform
+solid of its ``<collision>`` geometry (else its ``<visual>``) at a density [kg/m³] (MuJoCo's
+default 1000, water); a point mass keeps the file's mass and takes the solid's centre and
+inertia scaled to it. Primitives in closed form (box, cylinder
 along z, sphere); meshes by trimesh's exact volume integrals (a closed mesh), or those of its
 convex hull (an open mesh: MuJoCo's compiler takes the hull too). The shapes of a link are summed
 with the parallel-axis theorem in the link frame (``pinocchio.Inertia`` addition).
@@ -12,6 +14,7 @@ with the parallel-axis theorem in the link frame (``pinocchio.Inertia`` addition
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import xml.etree.ElementTree as ET
@@ -191,6 +194,22 @@ def _triple(x: Iterable[float]) -> tuple[float, float, float]:
     return (a, b, c)
 
 
+def _point_mass(inertial: ET.Element | None) -> float | None:
+    """The mass [kg] of an ``<inertial>`` that is a point mass (mass > 0, every inertia
+    attribute 0: AL5D's links, whose last joint then turns no inertia), else None.
+    """
+    if inertial is None:
+        return None
+    mass, tensor = inertial.find("mass"), inertial.find("inertia")
+    try:
+        m = float(mass.get("value", "0")) if mass is not None else 0.0
+        zero = tensor is not None and all(float(tensor.get(k, "0")) == 0.0 for k in
+                                          ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+    except ValueError:
+        return None  # the URDF checks say what is wrong
+    return m if m > 0 and math.isfinite(m) and zero else None
+
+
 def infer_inertials(root: ET.Element, description: str | os.PathLike[str], density: float,
                     package_dirs: Iterable[str | os.PathLike[str]] | None = None
                     ) -> tuple[InferredInertia, ...]:
@@ -218,11 +237,21 @@ def infer_inertials(root: ET.Element, description: str | os.PathLike[str], densi
     roots = package_roots(path, package_dirs)
     out: list[InferredInertia] = []
     for link in root.findall("link"):
-        if link.find("inertial") is not None:
+        given = link.find("inertial")
+        point = _point_mass(given)
+        if given is not None and point is None:
             continue
         solid = _link_solid(link, float(density), path.resolve().parent, roots)
         if solid is None:
             continue  # no geometry at all: a frame, left massless
+        if point is not None and solid.mass > 0:  # the file's mass, the shape's distribution
+            scale = point / solid.mass
+            solid = dataclasses.replace(
+                solid, mass=point, source=f"{solid.source} (the file's mass, a point mass)",
+                inertia=tuple(_triple(np.asarray(row) * scale) for row in solid.inertia))
+            link.remove(given)  # type: ignore[arg-type]
+        elif point is not None:
+            continue
         out.append(solid)
         if solid.mass <= 0:
             continue

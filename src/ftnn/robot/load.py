@@ -477,7 +477,16 @@ def _load(
 
 def _massless_hint(description: Description, info: UrdfInfo) -> str:
     """The way forward for a singular M(q) when links lack ``<inertial>`` ('' otherwise)."""
-    if description.inferred or description.format == "mjcf":
+    if description.format == "mjcf":
+        return ""
+    left = [i for i in description.inferred if i.mass <= 0]
+    if left:
+        shown = "; ".join(f"link '{i.link}': {i.note.removeprefix('left out: ')}"
+                          for i in left[:3]) + (f"; {len(left) - 3} more" if len(left) > 3 else "")
+        return (f" (--inertia-from-geometry left {len(left)} link{'s' * (len(left) > 1)} "
+                f"massless: {shown}; meshes are looked up as the viewer's: add the folder of "
+                "their package with --package-dir DIR or ROS_PACKAGE_PATH)")
+    if description.inferred:
         return ""
     bare = [lk for lk in info.links if lk not in {name for name, _ in info.masses}]
     if not bare:
