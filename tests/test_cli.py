@@ -89,7 +89,8 @@ SCENARIO_FILES = (
     '[reference]\ntype = "quintic"\nduration = 0.4\n',
     'robot = "two_link_planar"\nnominal_urdf = "two_link_planar_estimated"\n'
     'nominal_friction = "nominal_urdf"\ninitial_velocity = "reference"\nlock = ["joint2"]\n'
-    'strict_urdf = true\nplant = "mujoco"\ncontroller = "fidc"\n'
+    'strict_urdf = true\nplant = "mujoco"\ncontroller = "fidc"\ninertia_from_geometry = 500.0\n'
+    'package_dirs = ["/opt/ros_packages"]\nxacro_args = {use_gripper = "false"}\n'
     '[sensors]\nencoder_resolution = 1e-4\nvelocity = "filtered"\ndelay_steps = 1\n',
 )
 

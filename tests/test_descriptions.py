@@ -58,6 +58,8 @@ def test_find_goes_through_the_package_search_path_and_package_xml_names(tmp_pat
     assert "$(find acme_description): no package 'acme_description'" in text
     assert "--package-dir DIR" in text and "\n" not in text
     assert load_robot(moved, package_dirs=[PKG.parent]).joint_names == ("joint1", "joint2")
+    assert main(["run", "--robot", str(moved), "--package-dir", str(PKG.parent), "--duration",
+                 "0.02", "--controller", "pd-gravity", "--saturate"]) == 0  # the viewer's flag
     monkeypatch.setenv("ROS_PACKAGE_PATH", str(PKG.parent))  # the mesh path's variable too
     assert load_robot(moved).joint_names == ("joint1", "joint2")
 

@@ -276,6 +276,8 @@ def scenario(args: argparse.Namespace, controller: str | None = None,
         changes["xacro_args"] = {**base.xacro_args, **xacro_args(args)}
     if args.inertia_from_geometry is not None:
         changes["inertia_from_geometry"] = args.inertia_from_geometry
+    if getattr(args, "package_dir", None):  # the viewer's folders: $(find pkg) too
+        changes["package_dirs"] = (*base.package_dirs, *args.package_dir)
     if args.viscous is not None or args.coulomb is not None:
         # The part not given stays as the file has it if explicit there, else the URDF's (None);
         # under --friction none (or the file's friction = "none") it is 0: only what was given.

@@ -62,7 +62,8 @@ def build(scenario: Scenario) -> Setup:
     s = scenario
     robot = load_robot(s.robot, lock=s.lock, lock_grippers=s.lock_grippers,
                        strict=s.strict_urdf, repair_inertia=s.repair_inertia,
-                       xacro_args=s.xacro_args, inertia_from_geometry=s.inertia_from_geometry)
+                       xacro_args=s.xacro_args, inertia_from_geometry=s.inertia_from_geometry,
+                       package_dirs=s.package_dirs)
     nv = robot.nv
     if s.nominal_urdf is None:
         nominal = perturb(robot.model, s.perturb, s.seed)
@@ -189,6 +190,7 @@ def provenance(setup: Setup) -> dict[str, Any]:
             "controller": s.controller, "plant": s.plant, "scenario": ", ".join(parts),
             "repair_inertia": s.repair_inertia, "xacro_args": dict(s.xacro_args),
             "inertia_from_geometry": s.inertia_from_geometry,
+            "package_dirs": list(s.package_dirs),
             "joint_units": list(coordinate_units(setup.robot.model)), **saved_urdfs(setup)}
 
 

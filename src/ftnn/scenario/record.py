@@ -118,6 +118,8 @@ class Scenario:
         inertia_from_geometry: Density [kg/m³] giving each link without ``<inertial>`` the mass
             properties of its geometry (``--inertia-from-geometry [DENSITY]``, default 1000
             when the flag is bare); None (default): such links stay massless.
+        package_dirs: Folders of ROS packages searched first for xacro's ``$(find pkg)`` and
+            the meshes (``--package-dir DIR``; :mod:`ftnn.robot.packages`).
 
     """
 
@@ -151,6 +153,7 @@ class Scenario:
     position_limits: PositionLimits = "warn"
     xacro_args: Mapping[str, Any] = field(default_factory=FrozenMap)
     inertia_from_geometry: float | None = None
+    package_dirs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -177,6 +180,10 @@ class Scenario:
             raise ParameterError(f"xacro_args must be a table of name = value, got "
                                  f"{self.xacro_args!r}")
         object.__setattr__(self, "xacro_args", freeze(check_xacro_args(self.xacro_args)))
+        if isinstance(self.package_dirs, str) or not all(isinstance(d, str)
+                                                         for d in self.package_dirs):
+            raise ParameterError(f"package_dirs must be a list of folders, got "
+                                 f"{self.package_dirs!r}")
         if self.inertia_from_geometry is not None:
             positive("inertia_from_geometry", self.inertia_from_geometry)
         for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia", "beyond_limits"):

@@ -51,7 +51,8 @@ def load_run(path: str | os.PathLike,
                "lock_grippers": bool(origin.get("lock_grippers", True)),
                "strict": bool(origin.get("strict_urdf", False)),
                "repair_inertia": bool(origin.get("repair_inertia", False)),
-               "inertia_from_geometry": origin.get("inertia_from_geometry")}
+               "inertia_from_geometry": origin.get("inertia_from_geometry"),
+               "package_dirs": list(origin.get("package_dirs") or ())}
     if robot is not None:
         source, what = robot, f"robot {os.fspath(robot)!r} (--robot)"
     else:
@@ -102,7 +103,8 @@ def _source_text(found: Path, origin: Mapping[str, Any]) -> str:
     """
     from ..robot.description import read_description
 
-    described = read_description(found, xacro_args=origin.get("xacro_args") or {})
+    described = read_description(found, xacro_args=origin.get("xacro_args") or {},
+                                 package_dirs=origin.get("package_dirs") or ())
     return described.rendered or found.read_text(encoding="utf-8")
 
 
