@@ -150,8 +150,12 @@ def test_a_point_mass_keeps_its_mass_and_takes_the_shape_of_its_geometry(tmp_pat
              'izz="0"/></inertial>')  # as the AL5D's links: its last joint turns no inertia
     shape = '<visual><origin xyz="0 0 0.1"/><geometry><box size="0.1 0.2 0.2"/></geometry></visual>'
     path = _arm(tmp_path, INERTIAL, point + shape)
-    with pytest.raises(UrdfError, match="singular"):
+    with pytest.raises(UrdfError, match="singular") as caught:
         load_robot(path)
+    assert str(caught.value).endswith(
+        "(1 link without <inertial>: base; 1 link with a mass but no rotational inertia: link2; "
+        "--inertia-from-geometry [DENSITY] gives each the mass or inertia of its collision or "
+        "visual geometry (a point mass keeps its mass))")
     robot = load_robot(path, inertia_from_geometry=1000.0)
     body = _body(robot, "j2")
     assert body.mass == 0.5  # the file's

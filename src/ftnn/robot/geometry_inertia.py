@@ -31,7 +31,7 @@ from ..validation import strict_keywords
 from .packages import package_roots, resolve_package_file
 
 __all__ = ["DEFAULT_DENSITY", "InferredInertia", "box_inertia", "cylinder_inertia",
-           "infer_inertials", "sphere_inertia"]
+           "infer_inertials", "point_mass", "sphere_inertia"]
 
 #: Density of the solids [kg/m³] when none is given: MuJoCo's default (water).
 DEFAULT_DENSITY = 1000.0
@@ -194,7 +194,7 @@ def _triple(x: Iterable[float]) -> tuple[float, float, float]:
     return (a, b, c)
 
 
-def _point_mass(inertial: ET.Element | None) -> float | None:
+def point_mass(inertial: ET.Element | None) -> float | None:
     """The mass [kg] of an ``<inertial>`` that is a point mass (mass > 0, every inertia
     attribute 0: AL5D's links, whose last joint then turns no inertia), else None.
     """
@@ -238,7 +238,7 @@ def infer_inertials(root: ET.Element, description: str | os.PathLike[str], densi
     out: list[InferredInertia] = []
     for link in root.findall("link"):
         given = link.find("inertial")
-        point = _point_mass(given)
+        point = point_mass(given)
         if given is not None and point is None:
             continue
         solid = _link_solid(link, float(density), path.resolve().parent, roots)

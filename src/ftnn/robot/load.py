@@ -36,6 +36,7 @@ from ..validation import strict_keywords
 from .base import base_report
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
 from .description import Description, read_description
+from .geometry_inertia import point_mass
 from .limits import joint_limits
 from .lock import plan_locks
 from .mass_matrix import check_mass_matrix
@@ -435,7 +436,8 @@ def _load(
         raise _no_joint_left(path, info, dict(zip(plan.joints, plan.reasons, strict=True)),
                              lock_grippers)
     joint_names = tuple(list(model.names)[1:])
-    check_mass_matrix(model, path, hint=_massless_hint(description, info))
+    check_mass_matrix(model, path, hint=_massless_hint(description, info,
+                                                       None if mjcf else parse_urdf(path, data)))
     positions = [_coordinate(full, q_full, n) for n in to_lock]
     report = LoadReport(
         path=path,
@@ -475,8 +477,10 @@ def _load(
     )
 
 
-def _massless_hint(description: Description, info: UrdfInfo) -> str:
-    """The way forward for a singular M(q) when links lack ``<inertial>`` ('' otherwise)."""
+def _massless_hint(description: Description, info: UrdfInfo, root: ET.Element | None) -> str:
+    """The way forward for a singular M(q) when links lack ``<inertial>`` or are point masses
+    ('' otherwise).
+    """
     if description.format == "mjcf":
         return ""
     left = [i for i in description.inferred if i.mass <= 0]
@@ -489,12 +493,23 @@ def _massless_hint(description: Description, info: UrdfInfo) -> str:
     if description.inferred:
         return ""
     bare = [lk for lk in info.links if lk not in {name for name, _ in info.masses}]
-    if not bare:
+    points = [str(lk.get("name")) for lk in (root.findall("link") if root is not None else ())
+              if point_mass(lk.find("inertial")) is not None]
+    def listed(names: list[str], what: str) -> str:
+        shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
+        return f"{len(names)} link{'s' * (len(names) > 1)} {what}: {shown}"
+
+    if not bare and not points:
         return ""
-    shown = ", ".join(bare[:4]) + (f" and {len(bare) - 4} more" if len(bare) > 4 else "")
-    return (f" ({len(bare)} link{'s' * (len(bare) > 1)} without <inertial>: {shown}; "
-            "--inertia-from-geometry [DENSITY], or inertia_from_geometry=1000.0, gives each "
-            "the mass of its collision or visual geometry)")
+    if not points:
+        return (f" ({listed(bare, 'without <inertial>')}; --inertia-from-geometry [DENSITY], or "
+                "inertia_from_geometry=1000.0, gives each the mass of its collision or visual "
+                "geometry)")
+    clauses = ([listed(bare, "without <inertial>")] if bare else []) + [
+        listed(points, "with a mass but no rotational inertia")]
+    return (f" ({'; '.join(clauses)}; --inertia-from-geometry [DENSITY] gives each the "
+            f"{'mass or ' if bare else ''}inertia of its collision or visual geometry"
+            f"{' (a point mass keeps its mass)' if bare else ', keeping its mass'})")
 
 
 def load_nominal_urdf(
