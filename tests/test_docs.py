@@ -47,3 +47,16 @@ def test_every_top_level_name_has_a_page_and_every_guide_is_built(site):
     for guide in DOCS.glob("*.md"):
         assert (site / f"{guide.stem}.html").is_file(), f"{guide.name} is not in the site"
     assert "joint_limits" in _text(site / "api" / "generated" / "ftnn.Robot.html")
+
+
+def test_the_controllers_page_has_each_class_and_its_parameters_with_units_and_defaults(site):
+    from ftnn import CONTROLLERS
+
+    text = " ".join(_text(site / "api" / "ftnn.controllers.html").split())
+    for name in CONTROLLERS:
+        cls = CONTROLLERS[name]
+        params = cls.Params.__name__
+        assert f"class {cls.__module__}.{cls.__name__}" in text, name
+        assert f"class {cls.Params.__module__}.{params}(" in text, params  # its signature
+    assert "gamma=None" in text and "anti_windup=True" in text  # defaults in the signature
+    assert "of eq. (47)" in text and "[1/s² per unit feature]" in text  # units, equations
