@@ -10,6 +10,8 @@ must agree to round-off.
 """
 
 import copy
+import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,8 +24,9 @@ from ftnn.kernels.reference import REFERENCES
 from ftnn.model.friction import Friction
 from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
-from ftnn.plants.disturbances import SinusoidalDisturbance
-from ftnn.references.trajectories import Sinusoid
+from ftnn.plants.disturbances import SinusoidalDisturbance, StepDisturbance
+from ftnn.references.trajectories import Sinusoid, TrajectoryPoint
+from ftnn.robot import load_robot
 from ftnn.scenario import Scenario, build
 from ftnn.simulation import simulate, simulate_batch
 
@@ -46,6 +49,32 @@ LAW_CASES = [
     ("pendulum_continuous", "nnftc", {}),
     ("pendulum_continuous", "ftc", {}),
 ]
+
+#: The robot mixing units (rail m, shoulder rad, quill m, wrist rad): the robust term's norms
+#: and boundary layers per unit group.
+GANTRY_CASES = [("nnftc", {}), ("nnftc", {"boundary": "paper", "k3": (20.0, 3.0, 50.0, 7.0)}),
+                ("nnftc", {"boundary": "none"}), ("ftc", {"k3": (20.0, 3.0, 50.0, 7.0)})]
+
+
+def _gantry_law_calls(monkeypatch, rng):
+    """law() as the controllers call it on the gantry, at states near a reference (both units'
+    z in and out of their boundary layers)."""
+    gantry = load_robot(str(Path(__file__).parent / "fixtures" / "units_gantry.urdf"))
+    traj = Sinusoid(amplitude=np.array([0.2, 0.5, 0.1, 0.5]), omega=1.0, offset=np.zeros(4))
+    calls = []
+    _record(monkeypatch, law_module, "law", calls)
+    for name, params in GANTRY_CASES:
+        c = make_controller(name, perturb(gantry.model, 0.2, seed=1), **params)
+        if hasattr(c, "plan"):
+            c.plan(traj, 1.0)
+        for k in range(6):
+            t = 1e-3 * k
+            scale = 10.0 ** -(k % 3 * 2)  # errors of 1, 1e-2 and 1e-4 (inside the layers)
+            ref = TrajectoryPoint(*traj.evaluate(t))
+            c.compute(t, ref.q + scale * 0.01 * rng.standard_normal(4),
+                      ref.v + scale * rng.standard_normal(4), ref)
+    monkeypatch.undo()
+    return calls
 
 
 def _same(got, want, what):
@@ -99,9 +128,11 @@ def _plant_calls(monkeypatch, robot, kernel):
     nv = robot.nv
     calls = []
     _record(monkeypatch, plant_module, kernel, calls)
-    for friction in (Friction.create(nv, viscous=0.3), Friction.create(nv, viscous=0.2, coulomb=2.0)):
-        plant = PinocchioPlant(robot.model, friction=friction,
-                               disturbance=SinusoidalDisturbance(np.full(nv, 0.5), 10.0))
+    frictions = (Friction.create(nv, viscous=0.3), Friction.create(nv, viscous=0.2, coulomb=2.0))
+    disturbances = (SinusoidalDisturbance(np.full(nv, 0.5), 10.0, np.linspace(0, 1, nv)),
+                    StepDisturbance(np.full(nv, 0.5), t_start=0.01))  # rk4_load_sine, rk4_load
+    for friction, disturbance in itertools.product(frictions, disturbances):
+        plant = PinocchioPlant(robot.model, friction=friction, disturbance=disturbance)
         q, v = robot.configuration(robot.home() + 0.3), np.linspace(-1.0, 1.0, nv)
         for k in range(30):  # joints reverse and stick under the alternating torque
             q, v = plant.step(k * 1e-3, q, v, np.full(nv, 3.0 * (-1) ** (k // 10)), 1e-3)
@@ -156,17 +187,37 @@ def _generated(kernel, rng):
             case = (q, v) if kernel == "hard_stop_rows" else (q[0].copy(), v[0].copy())
             out.append((*case, np.stack([sub + 1.0, sub * 1.0, lower[sub], upper[sub]])))
         return out
+    if kernel == "stop_impulse":  # joints on limits (some moving in, some out), coupled M⁻¹
+        out = []
+        for n in (1, 2, 3, 7):
+            for _ in range(6):
+                a = rng.standard_normal((n, n))
+                minv = a @ a.T + 0.1 * np.eye(n)
+                minv[np.tril_indices(n, -1)] = np.nan  # only the upper triangle is read
+                lower, upper = -rng.random(n), rng.random(n)
+                q, v = rng.uniform(lower, upper), rng.standard_normal(n)
+                on = rng.random(n) < 0.7
+                q = np.where(on, np.where(rng.random(n) < 0.5, upper, lower), q)
+                index = np.arange(n, dtype=float)
+                out.append((minv, q, v, np.stack([index, index, lower, upper])))
+        return out
     if kernel == "within":
         return [(np.array([1.0, -2.0]), 2.0), (np.array([1.0, -2.5]), 2.0),
                 (np.array([np.nan, 0.0]), 2.0), (np.array([0.0, np.inf]), 1e300),
                 (np.zeros(0), 0.0)]
+    if kernel == "state_within":  # each half failing alone, both, NaN, a batch's (B, n)
+        ok, big, nan = np.array([1.0, -2.0]), np.array([1.0, -3.0]), np.array([np.nan, 0.0])
+        return [(q, 2.5, v, 2.5) for q, v in ((ok, ok), (big, ok), (ok, big), (big, big),
+                                               (nan, ok), (ok, nan))] + [
+            (np.ones((3, 2)), 1.0, np.full((3, 2), 0.5), 0.4)]
     return []
 
 
 def _cases(name, request, monkeypatch, rng):
     kernel = name.split(".", 1)[1]
     if kernel == "law":
-        return [c for case in LAW_CASES for c in _law_calls(request, monkeypatch, *case)]
+        return [c for case in LAW_CASES for c in _law_calls(request, monkeypatch, *case)] + (
+            _gantry_law_calls(monkeypatch, rng))
     if kernel in ("law_batch", "windup_batch"):
         calls = _batch_calls(monkeypatch, [kernel])[kernel]
         return calls + _batch_calls(monkeypatch, [kernel], controller_params={

@@ -118,6 +118,23 @@ class SimulationDiverged(FtnnError, RuntimeError):
         self.result = result
 
 
+class SimulationInterrupted(KeyboardInterrupt):
+    """A run of :func:`ftnn.simulate` ended early on request (its ``stop()`` returned True:
+    ``ftnn run`` asks whether Ctrl-C or SIGTERM came): a ``KeyboardInterrupt``, so that it stops
+    a program as Ctrl-C does, carrying what was computed.
+
+    Attributes:
+        result: The partial :class:`ftnn.simulation.SimulationResult`, status
+            ``"interrupted"``: the samples computed before the request (it saves and loads as
+            any result).
+
+    """
+
+    def __init__(self, message: str, *, result: Any) -> None:
+        super().__init__(message)
+        self.result = result
+
+
 class FtnnWarning(UserWarning):
     """Base class of the warnings ftnn issues."""
 
@@ -167,6 +184,15 @@ class MissingMeshWarning(FtnnWarning):
     """
 
 
+class MeshRefusedWarning(MissingMeshWarning):
+    """A ``<visual>`` mesh the viewer will not read (docs/viewer.md, "Mesh files"): a path out
+    of the robot's folders and the package search path, a ``package://`` name that is not a
+    package's, a file that is not a mesh or that a mesh loader cannot read, a texture likewise,
+    or a file too large to embed. That link is drawn as for a missing mesh; one line each,
+    naming the file and why.
+    """
+
+
 class SavedUrdfWarning(FtnnWarning):
     """A saved run replayed from the URDF text it carries, because its robot's file moved,
     changed or was deleted since the run.
@@ -189,6 +215,13 @@ class FixedBaseWarning(FtnnWarning):
 class BeyondLimitsWarning(FtnnWarning):
     """A reference beyond a joint limit run anyway, as asked (``beyond_limits``): the line the
     refusal would have been (:mod:`ftnn.plants.limits_check`).
+    """
+
+
+class TaskStartWarning(FtnnWarning):
+    """A task reference started from a nearby posture instead of the robot's home, where the
+    home is singular for the task's frame: the line gives the posture used, as the exact
+    ``start = [...]`` to pass (:mod:`ftnn.references.start`).
     """
 
 

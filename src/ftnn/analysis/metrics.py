@@ -10,6 +10,13 @@ Per joint (arrays of shape (nv,)):
 - RMS and max ``|e|`` after a settling window; settling time; chattering index
   (total variation of τ per second of run, N·m/s).
 
+A run logged every N-th control instant (``log_every`` > 1) carries running indices taken
+in the loop from every instant (:mod:`ftnn.simulation.recorder`): there IAE, ITAE, ISV, the
+sample sums, the RMS and max error after a window starting on a logged instant, the peak torque
+and the chattering are computed from them, the same (to round-off) as from every instant
+logged; the settling time and the network residual are taken from the logged rows (resolved to
+the logging period).
+
 Units are given for a revolute joint (rad, N·m); a prismatic joint's indices are in m and N
 instead (m·s, N²s, ...: :mod:`ftnn.model.units`). No function here adds two joints together.
 """
@@ -17,6 +24,7 @@ instead (m·s, N²s, ...: :mod:`ftnn.model.units`). No function here adds two jo
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from numbers import Real
 from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar, overload
 
 import numpy as np
@@ -61,20 +69,47 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     return (0.5 * (y[1:] + y[:-1]) * dt).sum(axis=0)
 
 
+def _indices(result: Trace) -> Mapping[str, np.ndarray] | None:
+    """The running indices of a decimated run (None: every instant is logged, or none kept)."""
+    idx = getattr(result, "indices", None)
+    return idx if getattr(result, "log_every", 1) > 1 and idx and len(result.t) else None
+
+
 def iae(result: Trace) -> np.ndarray:
     """``∫ |e(t)| dt`` per joint [rad·s], eq. (48)."""
+    idx = _indices(result)
+    if idx is not None:  # the trapezoid over every instant: Δt (Σ|e_k| − (|e_0| + |e_N|)/2)
+        ends = 0.5 * (np.abs(result.error[0]) + np.abs(result.error[-1]))
+        return result.control_dt * (idx["sum_abs_error"].sum(axis=0) - ends)
     return _trapz(np.abs(result.error), result.t)
 
 
 def itae(result: Trace) -> np.ndarray:
     """``∫ t |e(t)| dt`` per joint [rad·s²], eq. (49)."""
+    idx = _indices(result)
+    if idx is not None:
+        t, e = result.t, np.abs(result.error)
+        ends = 0.5 * (t[0] * e[0] + t[-1] * e[-1])
+        return result.control_dt * (idx["sum_t_abs_error"].sum(axis=0) - ends)
     return _trapz(result.t[:, None] * np.abs(result.error), result.t)
 
 
 def isv(result: Trace) -> np.ndarray:
     """∫ u(t)² dt per joint [N²m²s], eq. (50), exact for the held torque."""
+    idx = _indices(result)
+    if idx is not None:  # the last instant's torque is not held
+        held = idx["sum_tau_applied_sq"].sum(axis=0) - result.tau_applied[-1] ** 2
+        return held * result.control_dt
     tau = result.tau_applied[:-1]
     return (tau**2).sum(axis=0) * result.control_dt
+
+
+def max_torque(result: Trace) -> np.ndarray:
+    """Max ``|applied τ|`` over the run, per joint [N·m]."""
+    idx = _indices(result)
+    if idx is not None:
+        return np.max(idx["max_abs_tau_applied"], axis=0)
+    return np.max(np.abs(result.tau_applied), axis=0)
 
 
 def sample_sums(result: SimulationResult, sample_dt: float | None = None) -> dict[str, np.ndarray]:
@@ -82,16 +117,25 @@ def sample_sums(result: SimulationResult, sample_dt: float | None = None) -> dic
 
     Args:
         result: The run.
-        sample_dt: Sampling period of the sums [s], a multiple of the control period (the
-            result is decimated); default every control sample.
+        sample_dt: Sampling period of the sums [s], a multiple of the logging period (the
+            result is decimated); default every control instant.
 
     """
     every = 1
+    idx = _indices(result)
+    if idx is not None and (sample_dt is None or abs(sample_dt - result.control_dt)
+                            <= 1e-9 * result.control_dt):
+        return {"iae_sum": idx["sum_abs_error"].sum(axis=0),
+                "itae_sum": idx["sum_t_abs_error"].sum(axis=0),
+                "isv_sum": idx["sum_tau_applied_sq"].sum(axis=0)}
     if sample_dt is not None:
-        every = int(round(sample_dt / result.control_dt))
-        if every < 1 or abs(every * result.control_dt - sample_dt) > 1e-9 * sample_dt:
-            raise ParameterError(f"sample_dt ({sample_dt:g} s) must be a multiple of the control "
-                                 f"period ({result.control_dt:g} s)")
+        log_every = getattr(result, "log_every", 1)
+        period = log_every * result.control_dt
+        every = int(round(sample_dt / period))
+        if every < 1 or abs(every * period - sample_dt) > 1e-9 * sample_dt:
+            raise ParameterError(f"sample_dt ({sample_dt:g} s) must be a multiple of the "
+                                 f"{'logging' if log_every > 1 else 'control'} period "
+                                 f"({period:g} s)")
     e = np.abs(result.error[::every])
     return {
         "iae_sum": e.sum(axis=0),
@@ -109,24 +153,54 @@ def _after(result: Trace, settle: float) -> np.ndarray:
     return mask
 
 
+def _first(result: Trace, settle: float) -> int:
+    """The first logged row at or after ``settle`` s."""
+    return int(np.argmax(_after(result, settle)))
+
+
 def rms_error(result: Trace, settle: float = 1.0) -> np.ndarray:
-    """RMS of e after ``settle`` seconds, per joint [rad]."""
+    """RMS of e after ``settle`` seconds, per joint [rad] (a decimated run: from the first
+    logged instant at or after it, over every control instant).
+    """
+    idx = _indices(result)
+    if idx is not None:
+        i = _first(result, settle)
+        count = (len(result.t) - 1 - i) * getattr(result, "log_every", 1) + 1
+        return np.sqrt((result.error[i] ** 2 + idx["sum_error_sq"][i + 1:].sum(axis=0)) / count)
     e = result.error[_after(result, settle)]
     return np.sqrt(np.mean(e**2, axis=0))
 
 
 def max_error(result: Trace, settle: float = 1.0) -> np.ndarray:
-    """Max ``|e|`` after ``settle`` seconds, per joint [rad]."""
+    """Max ``|e|`` after ``settle`` seconds, per joint [rad] (a decimated run: as
+    :func:`rms_error`).
+    """
+    idx = _indices(result)
+    if idx is not None:
+        i = _first(result, settle)
+        return np.max(np.vstack([np.abs(result.error[i])[None], idx["max_abs_error"][i + 1:]]),
+                      axis=0)
     return np.max(np.abs(result.error[_after(result, settle)]), axis=0)
 
 
-def settling_time(signal: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
+#: The settling band of the tracking error e per position unit (:func:`summary`,
+#: :func:`settling_report`): 1 mrad on a revolute joint, 1 mm on a prismatic one (comparable
+#: at the metre-scale lever of an arm: 1 mrad there is 1 mm at the tool; docs/equations.md,
+#: "Units inside the laws").
+SETTLING_BAND: Mapping[str, float] = {"rad": 1e-3, "m": 1e-3}
+#: ... and of z = ė + K1 Sig(e)^α per unit (rad/s, m/s): z magnifies tiny errors (1e-6 rad
+#: of hold error already gives z ~ 1e-3).
+SETTLING_BAND_Z: Mapping[str, float] = {"rad": 3e-3, "m": 3e-3}
+
+
+def settling_time(signal: np.ndarray, t: np.ndarray, tol: float | np.ndarray) -> np.ndarray:
     """First time after which ``|signal|`` stays ≤ tol, per column; ``inf`` if it never settles.
 
     Args:
         signal: shape (N, nv).
         t: shape (N,) [s].
-        tol: Band half-width (same unit as ``signal``).
+        tol: Band half-width (same unit as ``signal``): a scalar, or per column (nv,) (each
+            joint's band in its own unit, :func:`bands`).
 
     """
     outside = np.abs(signal) > tol
@@ -146,6 +220,9 @@ def chattering(result: Trace) -> np.ndarray:
     """Total variation of the commanded torque per second, per joint [N·m/s]."""
     if result.steps < 1:
         return np.zeros(result.tau.shape[1])
+    idx = _indices(result)
+    if idx is not None:
+        return idx["sum_tau_variation"].sum(axis=0) / result.duration
     return np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / result.duration
 
 
@@ -332,13 +409,45 @@ class Summary(dict[str, Any]):
         return "\n".join(lines)
 
 
-def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) -> Summary:
+def bands(tol: float | Mapping[str, float], units: JointUnits) -> np.ndarray:
+    """A settling band per joint (nv,) in each joint's unit: ``tol`` by position unit
+    (``{"rad": …, "m": …}``, each in that unit: rad or m for e, rad/s or m/s for z), or a
+    number for every unit. A unit of the robot that ``tol`` leaves out is a ParameterError.
+    """
+    by_unit = tol if isinstance(tol, Mapping) else dict.fromkeys(units.position, tol)
+    missing = sorted(set(units.position) - set(by_unit))
+    if missing:
+        raise ParameterError(f"settling band: no value for the {', '.join(KIND[u] for u in missing)} "
+                             f"joints (unit {', '.join(missing)}); got bands for {sorted(by_unit)}")
+    for u in dict.fromkeys(units.position):
+        value = by_unit[u]
+        if not (isinstance(value, Real) and not isinstance(value, bool) and np.isfinite(value)
+                and value >= 0):
+            raise ParameterError(f"settling band of the {KIND[u]} joints must be a number ≥ 0 "
+                                 f"[{u}], got {value!r}")
+    return np.array([float(by_unit[u]) for u in units.position])
+
+
+def _band_entries(name: str, tol: float | Mapping[str, float], units: JointUnits,
+                  ) -> dict[str, Any]:
+    """How a report states a band: ``{name: value}`` on a robot whose joints share one unit,
+    ``{name_by_unit: {unit: value}}`` on one mixing units (never one number for two units).
+    """
+    values = bands(tol, units)
+    if units.uniform:
+        return {name: float(values[0])}
+    return {f"{name}_by_unit": {u: float(values[idx[0]]) for u, idx in units.groups().items()}}
+
+
+def summary(result: SimulationResult, settle: float = 1.0,
+            tol: float | Mapping[str, float] = SETTLING_BAND) -> Summary:
     """Every index of a run, per joint: a :class:`Summary` (also a JSON-ready mapping).
 
     Args:
         result: The run.
         settle: Start of the window of ``rms_error`` and ``max_error`` [s].
-        tol: Band of ``settling_time`` [rad].
+        tol: Band of ``settling_time`` per position unit (default :data:`SETTLING_BAND`:
+            1e-3 rad, 1e-3 m), or one number in each joint's unit (:func:`bands`).
 
     Returns:
         :class:`Summary`: iae, itae, isv (+ sample sums), rms_error, max_error, settling_time,
@@ -360,9 +469,10 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
         **sample_sums(result),
         "rms_error": rms_error(result, settle),
         "max_error": max_error(result, settle),
-        "settling_time": settling_time(result.error, result.t, tol),
+        "settling_time": settling_time(result.error, result.t,
+                                       bands(tol, JointUnits.of_result(result))),
         "chattering": chattering(result),
-        "max_torque": np.max(np.abs(result.tau_applied), axis=0),
+        "max_torque": max_torque(result),
     }
     lists: dict[str, Any] = {k: [float(x) for x in v] for k, v in out.items()}
     residual = network_residual(result)
@@ -382,8 +492,9 @@ def summary(result: SimulationResult, settle: float = 1.0, tol: float = 1e-3) ->
     return Summary(lists, joints=result.joint_names, units=JointUnits.of_result(result))
 
 
-def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, tol_e: float = 1e-3,
-                    tol_z: float = 3e-3) -> dict[str, Any]:
+def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float,
+                    tol_e: float | Mapping[str, float] = SETTLING_BAND,
+                    tol_z: float | Mapping[str, float] = SETTLING_BAND_Z) -> dict[str, Any]:
     """The eq. (23) bound from a run's initial state next to the measured settling times.
 
     The bound applies to the ideal loop (exact nominal model, no disturbance, continuous time);
@@ -392,18 +503,23 @@ def settling_report(result: SimulationResult, k1: Any, k2: Any, alpha: float, to
     Args:
         result: A run of ``ftc`` or ``nnftc`` (its diagnostics carry ``z``).
         k1, k2, alpha: The controller's gains.
-        tol_e: Band for x1 = e [rad]. tol_z: Band for z [rad/s] (z = ė + K1 Sig(e)^α
-            magnifies tiny errors: 1e-6 rad of hold error already gives z ~ 1e-3).
+        tol_e: Band for x1 = e per position unit [rad, m] (default :data:`SETTLING_BAND`), or
+            one number in each joint's unit. tol_z: Band for z per unit [rad/s, m/s] (default
+            :data:`SETTLING_BAND_Z`).
 
     Returns:
-        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands.
+        ``bound_s``, per-joint ``settling_e_s`` and ``settling_z_s`` (inf if never), the bands:
+        ``tol_e`` and ``tol_z`` on a robot whose joints share one unit, else ``tol_e_by_unit``
+        and ``tol_z_by_unit`` (position unit → band).
 
     """
     z = result.diagnostics["z"]
+    units = JointUnits.of_result(result)
     return {
         "bound_s": settling_time_bound(result.error[0], z[0], k1, k2, alpha),
-        "settling_e_s": [float(x) for x in settling_time(result.error, result.t, tol_e)],
-        "settling_z_s": [float(x) for x in settling_time(z, result.t, tol_z)],
-        "tol_e": tol_e,
-        "tol_z": tol_z,
+        "settling_e_s": [float(x) for x in settling_time(result.error, result.t,
+                                                         bands(tol_e, units))],
+        "settling_z_s": [float(x) for x in settling_time(z, result.t, bands(tol_z, units))],
+        **_band_entries("tol_e", tol_e, units),
+        **_band_entries("tol_z", tol_z, units),
     }

@@ -11,18 +11,22 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis.comparison import COMPARE_DEFAULT
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
 from ..plants import DEFAULT_PLANT
 from ..scenario import Scenario
 from ..simulation import SimulationResult
 from .parsing import (
+    Stop,
     bars,
     controller_names,
     failure,
     flag_dests,
+    interrupted,
     json_text,
+    number_type,
     scenario,
     scenario_flags,
+    stop_requests,
     write_network_plot,
     write_report,
 )
@@ -37,7 +41,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                         "of running controllers (with --out, --settle, --json only)")
     p.add_argument("--controllers", default=None,
                    help=f"comma-separated (default {','.join(COMPARE_DEFAULT)})")
-    p.add_argument("--settle", type=float, default=1.0,
+    p.add_argument("--settle", type=number_type("--settle", minimum=0.0), default=1.0,
                    help="RMS error window starts here [s] (default 1; at most half the run)")
     p.add_argument("--out", metavar="DIR",
                    help="write the summary with the effective gains (summary.md), the "
@@ -60,7 +64,13 @@ def command(args: argparse.Namespace) -> int:
     """
     if args.runs:
         return _saved(args)
-    return _live(args)
+    from ..sweep.engines import Interrupted
+
+    with stop_requests() as stop:
+        try:
+            return _live(args, stop)
+        except Interrupted as exc:  # while loading or building: no row to show
+            return interrupted(args, exc.signum, "compare", fields={"controllers": []})
 
 
 def _saved(args: argparse.Namespace) -> int:
@@ -91,15 +101,21 @@ def _saved(args: argparse.Namespace) -> int:
     return 0
 
 
-def _live(args: argparse.Namespace) -> int:
-    """The controllers run on the scenario of the flags."""
+def _live(args: argparse.Namespace, stop: Stop) -> int:
+    """The controllers run on the scenario of the flags; Ctrl-C or SIGTERM (noted on
+    ``stop``) ends the running one, keeping its steps, and skips the others: the rows so far
+    are printed (nothing is written), exit 130 or 143.
+    """
     from ..analysis import metrics
     from ..analysis.tables import compare_table, controller_gains, scenario_words, sums_heading
+    from ..io.escape import markdown_text
     from ..io.files import check_writable, write_text
     from ..model.units import JointUnits
     from ..scenario import build, simulate_setup
 
-    names = controller_names(args.controllers or ",".join(COMPARE_DEFAULT))
+    # '' names no controller (an error), unlike the flag not given
+    names = controller_names(",".join(COMPARE_DEFAULT) if args.controllers is None
+                             else args.controllers)
     scenarios = [scenario(args, controller=name, controllers=names) for name in names]
     if args.network_plot and "nnftc" not in names:
         raise ParameterError(f"--network-plot needs nnftc among --controllers, got {names}")
@@ -116,11 +132,14 @@ def _live(args: argparse.Namespace) -> int:
         setup = build(s)
         fault: dict[str, Any] | None = None
         try:
-            with progress:
-                res, state = simulate_setup(setup, progress=progress.task(name)), "ok"
+            with progress, stop.asking():
+                res = simulate_setup(setup, progress=progress.task(name), stop=stop)
+                state = "ok"
         except SimulationDiverged as exc:
             res, state, status = exc.result, f"diverged at t = {exc.time:.3f} s", 3
             fault = failure(exc)
+        except SimulationInterrupted as exc:
+            res, state = exc.result, f"interrupted at t = {exc.result.duration:.3f} s"
         steps = res.steps if res is not None else 0
         if res is not None:
             results[name] = res
@@ -134,6 +153,18 @@ def _live(args: argparse.Namespace) -> int:
                      "bandwidth": setup.controller.bandwidth,
                      "gains": controller_gains(setup.controller), "metrics": m,
                      **({"failure": fault} if fault else {})})
+        if stop.signum is not None:
+            break
+    if stop.signum is not None:  # the rows so far; the controllers not run are named
+        left = names[len(rows):]
+        detail = f" during {rows[-1]['controller']}" + (f"; not run: {', '.join(left)}"
+                                                         if left else "")
+        if not args.json:
+            units = JointUnits.of_model(setup.robot.model)
+            print(compare_table(f"robot {s.robot} (interrupted); " + sums_heading(units), rows,
+                                metrics.settle_window(s.duration, args.settle), units))
+        return interrupted(args, stop.signum, "compare", detail, fields={
+            "robot": s.robot, "plant": s.plant, "controllers": rows, "not_run": left})
     if args.json:
         print(json_text({"status": "diverged" if status else "ok", "robot": s.robot,
                          "plant": s.plant, "warnings": list(args.urdf_warnings),
@@ -144,7 +175,7 @@ def _live(args: argparse.Namespace) -> int:
     units = JointUnits.of_model(setup.robot.model)
     window = metrics.settle_window(s.duration, args.settle)  # what the rows' RMS e started at
     text = compare_table(
-        f"robot {s.robot}, {setup.plant.describe()}, {scenario_words(s, units)}, "
+        f"robot {markdown_text(s.robot)}, {setup.plant.describe()}, {scenario_words(s, units)}, "
         f"{s.sensor_model().describe(units.position)}; " + sums_heading(units),
         rows, window, units)
     if s.plant != DEFAULT_PLANT:

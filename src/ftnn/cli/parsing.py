@@ -11,7 +11,9 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn, TypeVar
@@ -26,9 +28,10 @@ from ..robot.geometry_inertia import DEFAULT_DENSITY
 from ..robot.xacro_render import parse_xacro_arg
 from ..scenario.record import FRICTIONS, Scenario, spec_type
 from ..simulation import SimulationResult
-from ..validation import check_name, did_you_mean
+from ..validation import check_name, did_you_mean, strict_keywords
 from ..viz.playback import DEFAULT_HOLD
 from ..viz.scene import MAX_FPS
+from .flag_types import count_type, number_type
 from .references import mark_reference_params, reference_changes, reference_flags
 
 
@@ -63,29 +66,36 @@ def scenario_flags(p: argparse.ArgumentParser) -> None:
                    help="bundled or example-robot-data name, or URDF (default panda)")
     lock_flags(p)
     p.add_argument("--scenario", help="TOML scenario file (flags given explicitly override it)")
-    p.add_argument("--duration", type=float, help="simulated time [s] (default 5)")
-    p.add_argument("--control-dt", type=float, help="control period [s] (default 0.001)")
-    p.add_argument("--physics-dt", type=float, help="physics step [s] (default: control period)")
-    p.add_argument("--bandwidth", type=float, metavar="OMEGA",
+    p.add_argument("--duration", type=number_type("--duration"),
+                   help="simulated time [s] (default 5)")
+    p.add_argument("--control-dt", type=number_type("--control-dt"),
+                   help="control period [s] (default 0.001)")
+    p.add_argument("--physics-dt", type=number_type("--physics-dt"),
+                   help="physics step [s] (default: control period)")
+    p.add_argument("--log-every", type=count_type("--log-every"), metavar="N",
+                   help="log every N-th control instant (default 1); the metrics still see "
+                        "every instant (docs/performance.md)")
+    p.add_argument("--bandwidth", type=number_type("--bandwidth"), metavar="OMEGA",
                    help="closed-loop bandwidth ω [rad/s] of every controller's default gains "
                         "(default 0.1/control-dt, 100 at 1 kHz; docs/tuning.md)")
-    p.add_argument("--perturb", type=float,
+    p.add_argument("--perturb", type=number_type("--perturb"),
                    help="relative error of the nominal inertias (default 0.2; 0: the exact model)")
     p.add_argument("--seed", type=int, help="seed of the perturbation and noise")
     p.add_argument("--nominal", help="URDF of the nominal model (instead of --perturb)")
     p.add_argument("--friction", choices=[f for f in FRICTIONS if f != "explicit"],
                    help="plant friction (default urdf; --viscous or --coulomb make it explicit)")
-    p.add_argument("--viscous", type=float,
+    p.add_argument("--viscous", type=number_type("--viscous"),
                    help="viscous friction on every joint [N·m·s/rad; N·s/m on a prismatic joint] "
                         "(Coulomb stays the URDF's; none with --friction none)")
-    p.add_argument("--coulomb", type=float,
+    p.add_argument("--coulomb", type=number_type("--coulomb"),
                    help="Coulomb friction on every joint [N·m; N on a prismatic joint] (viscous "
                         "stays the URDF's; none with --friction none)")
     p.add_argument("--disturbance", choices=list(DISTURBANCES),
                    help="external torque disturbance τd(t) (default none)")
-    p.add_argument("--disturbance-amplitude", type=float, default=None,
-                   help="amplitude (or noise std) of the disturbance [N·m; N on a prismatic joint] "
-                        "(default 0.1)")
+    p.add_argument("--disturbance-amplitude",
+                   type=number_type("--disturbance-amplitude", minimum=0.0), default=None,
+                   help="amplitude (or noise std) of the disturbance, ≥ 0 [N·m; N on a prismatic "
+                        "joint] (default 0.1; a signed one per joint goes in a --scenario file)")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits (a joint whose URDF effort is 0 "
                         "or absent is not clipped, and named in a warning)")
@@ -180,7 +190,8 @@ def sensor_flags(p: argparse.ArgumentParser) -> None:
         if dest == "velocity":
             p.add_argument(flag, dest=dest, choices=list(VELOCITIES), help=text)
         else:
-            p.add_argument(flag, dest=dest, type=kind, metavar=metavar, help=text)
+            p.add_argument(flag, dest=dest, type=number_type(flag) if kind is float else kind,
+                           metavar=metavar, help=text)
 
 
 def sensor_changes(args: argparse.Namespace) -> dict[str, Any]:
@@ -189,16 +200,21 @@ def sensor_changes(args: argparse.Namespace) -> dict[str, Any]:
             if getattr(args, dest, None) is not None}
 
 
+#: Slowest display rate of ``--fps`` [frames/s]: a frame every 10 s (``1e-308`` showed one frame).
+MIN_FPS = 0.1
+
+
 def view_flags(p: argparse.ArgumentParser) -> None:
     """The viewer options (``ftnn replay``; ``ftnn run`` takes them with ``--html``/``--meshcat``)."""
-    p.add_argument("--fps", type=float, default=30.0,
-                   help=f"display rate of the animation [frames/s], at most {MAX_FPS:g} "
+    p.add_argument("--fps", type=number_type("--fps", minimum=MIN_FPS, maximum=MAX_FPS),
+                   default=30.0,
+                   help=f"display rate of the animation [frames/s], from {MIN_FPS:g} to {MAX_FPS:g} "
                         "(default 30)")
-    p.add_argument("--speed", type=float, default=1.0,
+    p.add_argument("--speed", type=number_type("--speed"), default=1.0,
                    help="live replay: playback speed (2 = twice real time; default 1)")
     p.add_argument("--keep-open", action="store_true",
                    help="live replay: keep the viewer up after playing, until Ctrl-C")
-    p.add_argument("--hold", type=float, default=DEFAULT_HOLD, metavar="SECONDS",
+    p.add_argument("--hold", type=number_type("--hold"), default=DEFAULT_HOLD, metavar="SECONDS",
                    help=f"live replay: seconds the viewer stays up after playing (default "
                         f"{DEFAULT_HOLD:g})")
     p.add_argument("--open", action="store_true",
@@ -206,13 +222,18 @@ def view_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--package-dir", action="append", default=[], metavar="DIR",
                    help="viewer: a folder of ROS packages where package:// meshes are looked up "
                         "(repeatable; also ROS_PACKAGE_PATH)")
+    p.add_argument("--allow-mesh-path", action="append", default=[], metavar="DIR",
+                   help="viewer: also read meshes that the URDF names by an absolute path or "
+                        "file:// URI in DIR, outside the robot's folder (repeatable; "
+                        "docs/viewer.md)")
 
 
 def view_options(args: argparse.Namespace) -> dict[str, Any]:
     """The keywords of :func:`ftnn.viz.playback.show` given by :func:`view_flags`."""
     return {"fps": args.fps, "speed": args.speed, "open_browser": args.open,
             "hold": None if args.keep_open else args.hold,
-            "package_dirs": list(getattr(args, "package_dir", []))}
+            "package_dirs": list(getattr(args, "package_dir", [])),
+            "mesh_dirs": list(getattr(args, "allow_mesh_path", []))}
 
 
 # -------------------------------------------------------------------------------- scenario
@@ -222,7 +243,7 @@ _FLAG_KEYS = (("robot", "robot"), ("duration", "duration"), ("control_dt", "cont
               ("physics_dt", "physics_dt"), ("perturb", "perturb"), ("seed", "seed"),
               ("nominal", "nominal_urdf"), ("friction", "friction"), ("saturate", "saturate"),
               ("bandwidth", "bandwidth"), ("plant", "plant"), ("beyond_limits", "beyond_limits"),
-              ("position_limits", "position_limits"))
+              ("position_limits", "position_limits"), ("log_every", "log_every"))
 
 
 def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str, Any]:
@@ -246,6 +267,9 @@ def params(items: list[str], controller: str, names: Sequence[str]) -> dict[str,
             out[key] = json.loads(value)
         except json.JSONDecodeError:
             out[key] = value
+        except RecursionError:
+            raise ParameterError(f"--param {key}: the value is nested too deeply to read "
+                                 f"({len(value):,} characters)") from None
     return out
 
 
@@ -375,6 +399,21 @@ def failure(exc: BaseException) -> dict[str, Any]:
     return {"error": type(exc).__name__, "message": str(exc)}
 
 
+def interrupted(args: argparse.Namespace, signum: int, what: str, detail: str = "",
+                fields: dict[str, Any] | None = None) -> int:
+    """A command stopped by ``signum``: one ``ftnn: <what> interrupted by SIG...<detail>`` line
+    on stderr, with ``--json`` one object ``{"status": "interrupted", "signal": ..., **fields}``
+    on stdout (``fields``: what the command had done); returns the exit status 128 + signum
+    (130 for Ctrl-C, 143 for SIGTERM).
+    """
+    name = signal.Signals(signum).name
+    if getattr(args, "json", False):
+        print(json_text({"status": "interrupted", "signal": name, **(fields or {}),
+                         "warnings": list(getattr(args, "urdf_warnings", []))}))
+    print(f"ftnn: {what} interrupted by {name}{detail}", file=sys.stderr)
+    return 128 + signum
+
+
 def write_report(out: str, results: dict[str, SimulationResult], robot: Any,
                  settle: float) -> None:
     """``--out DIR`` of run and compare: the per-joint tables and figures (titled with the robot,
@@ -425,6 +464,81 @@ def warnings_to_stderr() -> Iterator[list[str]]:
         yield shown
 
 
+@strict_keywords
+class Stop:
+    """The first SIGINT (Ctrl-C) or SIGTERM a command got (:func:`stop_requests`): ``signum``
+    (None: none came). Called, it says whether one came: the ``stop`` of
+    :func:`ftnn.simulate`, which then ends the run keeping its steps.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.soft = False  # inside asking(): the signal only asks the run to stop
+
+    def __call__(self) -> bool:
+        """Whether a signal came."""
+        return self.signum is not None
+
+    @contextlib.contextmanager
+    def asking(self) -> Iterator[None]:
+        """In this block a signal is only noted (the run asks :meth:`__call__` and stops, keeping
+        its steps); outside it, it raises :class:`~ftnn.sweep.engines.Interrupted` at once.
+        """
+        self.soft = True
+        try:
+            yield
+        finally:
+            self.soft = False
+
+    def name(self) -> str:
+        """The signal's name (``SIGINT``, ``SIGTERM``)."""
+        return signal.Signals(self.signum).name if self.signum is not None else ""
+
+
+@contextlib.contextmanager
+def stop_requests() -> Iterator[Stop]:
+    """SIGINT and SIGTERM during a command (``run``, ``compare``), in the main thread: the first
+    is noted on the :class:`Stop` yielded, and raises :class:`~ftnn.sweep.engines.Interrupted`
+    unless a run is asking (:meth:`Stop.asking`); any further one is ignored until the block
+    ends, so that saving what was computed is not interrupted. The handlers are restored after.
+    """
+    from ..sweep.engines import Interrupted
+
+    stop = Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def handle(signum: int, frame: Any) -> None:
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        stop.signum = signum
+        if not stop.soft:
+            raise Interrupted(signum)
+
+    for s in previous:
+        signal.signal(s, handle)
+    try:
+        yield stop
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+#: Longest error line printed [characters]; the rest is cut, saying how long it was (a message
+#: quoting a file's content stays readable, whatever the file holds).
+MAX_ERROR_LINE = 2000
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line (line breaks as spaces), cut to :data:`MAX_ERROR_LINE` characters."""
+    flat = " ".join(message.split()) if "\n" in message or "\r" in message else message
+    if len(flat) <= MAX_ERROR_LINE:
+        return flat
+    return f"{flat[:MAX_ERROR_LINE]}… (cut: the message has {len(flat):,} characters)"
+
+
 def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[], bool]) -> int:
     """Run a command's ``body`` and turn what it raises into the exit status.
 
@@ -439,10 +553,16 @@ def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[
     except (FtnnError, UsageError) as exc:
         if traceback:
             raise
-        print(f"ftnn: error: {exc}", file=sys.stderr)
+        print(f"ftnn: error: {one_line(str(exc))}", file=sys.stderr)
         if json_output():
             print(json_text({"status": "error", "failure": failure(exc)}))
         return 2
+    except KeyboardInterrupt as exc:  # Ctrl-C where a command does not handle it itself
+        if traceback:
+            raise
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"ftnn: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
     except BrokenPipeError:
         # Not an error of ours. Point stdout at devnull so that the interpreter's final flush
         # does not raise a second time.

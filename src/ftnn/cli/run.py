@@ -4,17 +4,21 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..controllers import CONTROLLERS
-from ..errors import ParameterError, SimulationDiverged
+from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
 from ..scenario.record import Scenario
 from .parsing import (
+    Stop,
     bars,
     failure,
+    interrupted,
     json_text,
     scenario,
     scenario_flags,
+    stop_requests,
     view_flags,
     view_options,
     write_network_plot,
@@ -29,7 +33,12 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
                    help=f"one of {', '.join(sorted(CONTROLLERS))} (default: the scenario's, "
                         f"else {Scenario.controller})")
     scenario_flags(p)
-    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays")
+    p.add_argument("--save", metavar="FILE.npz", help="write the result arrays (streamed "
+                                                      "as the run goes if they would not fit "
+                                                      "in memory)")
+    p.add_argument("--stream", action="store_true",
+                   help="with --save: write the samples to FILE.npz.partial/ as the run goes, "
+                        "so that an interrupted run keeps what it computed (load FILE.npz)")
     p.add_argument("--html", metavar="FILE.html",
                    help="write a standalone meshcat animation of the run (shareable; open it "
                         "as FILE.html#t=SECONDS for one instant)")
@@ -46,7 +55,21 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run the scenario; print the table (or JSON); exit 3 if it diverged."""
+    """Run the scenario; print the table (or JSON); exit 3 if it diverged. Ctrl-C or SIGTERM
+    ends the run keeping its steps (saved with ``--save``, status ``interrupted``): exit 130 or
+    143.
+    """
+    from ..sweep.engines import Interrupted
+
+    with stop_requests() as stop:
+        try:
+            return _run(args, stop)
+        except Interrupted as exc:  # before the run (loading) or after it: nothing to keep
+            return interrupted(args, exc.signum, "run", fields={"steps": 0, "saved": None})
+
+
+def _run(args: argparse.Namespace, stop: Stop) -> int:
+    """:func:`command`, with the signals noted on ``stop``."""
     from ..analysis import metrics
     from ..analysis.tables import (
         controller_gains,
@@ -61,6 +84,9 @@ def command(args: argparse.Namespace) -> int:
     from ..scenario import build, simulate_setup
 
     s = scenario(args)
+    if args.stream and not args.save:
+        raise ParameterError("--stream writes the run to its --save file as it goes: give "
+                             "--save FILE.npz")
     if args.network_plot and s.controller != "nnftc":
         raise ParameterError(f"--network-plot needs --controller nnftc (the network's estimate), "
                              f"got {s.controller!r}")
@@ -78,14 +104,28 @@ def command(args: argparse.Namespace) -> int:
     diverged: SimulationDiverged | None = None
     progress = bars(args)
     try:
-        with progress:
-            result = simulate_setup(setup, progress=progress.task(s.controller))
+        with progress, stop.asking():
+            result = simulate_setup(setup, progress=progress.task(s.controller), stop=stop,
+                                    save=args.save, stream=True if args.stream else None)
     except SimulationDiverged as exc:
         result, diverged = exc.result, exc
         print(f"ftnn: {exc}", file=sys.stderr)
         status = 3
+    except SimulationInterrupted as exc:
+        result = exc.result
+    if stop.signum is not None:  # the steps computed are kept, nothing else is made
+        saved = str(Path(args.save)) if args.save and result is not None else None  # saved
+        if saved:
+            print(f"ftnn: wrote {saved} (status {result.status})", file=sys.stderr)
+        reached = "" if result is None else (f" at t = {result.duration:g} s of {s.duration:g} s"
+                                             f" ({result.steps} control steps)")
+        return interrupted(args, stop.signum, "run", reached, fields={
+            "robot": setup.robot.name, "controller": s.controller,
+            "joints": list(setup.robot.joint_names),
+            "steps": 0 if result is None else result.steps,
+            "duration": 0.0 if result is None else result.duration, "saved": saved})
     if args.save and result is not None:
-        print(f"ftnn: wrote {result.save(args.save)}", file=sys.stderr)
+        print(f"ftnn: wrote {Path(args.save)}", file=sys.stderr)
     if (args.html or args.meshcat) and result is not None and result.steps >= 1:
         from ..viz.playback import show
 
@@ -123,6 +163,7 @@ def command(args: argparse.Namespace) -> int:
             "duration": result.duration,
             "control_dt": result.control_dt,
             "physics_dt": result.physics_dt,
+            "log_every": result.log_every,
             "perturb": s.perturb,
             "seed": s.seed,
             "status": result.status,
@@ -145,7 +186,9 @@ def command(args: argparse.Namespace) -> int:
         print(f"{s.controller} on the {setup.plant.describe()}: {result.steps} steps in "
               f"{result.wall_time:.3f} s wall "
               f"({1e6 * result.wall_time / max(result.steps, 1):.1f} µs/step), status "
-              f"{result.status}")
+              f"{result.status}"
+              + (f"; logged every {result.log_every} steps ({len(result.t)} samples, the "
+                 f"metrics from every step)" if result.log_every > 1 else ""))
         if result.sensors != "exact sensing":
             print(f"sensors: {result.sensors}")
         print(run_table(result, m, settle))

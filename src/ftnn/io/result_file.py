@@ -28,7 +28,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ResultFileError
+from ..validation import path_kind, shown
 from .files import available_memory
+from .stream_file import read_stream, stream_dir
 
 #: Largest total of declared (uncompressed) member sizes read from one file [bytes].
 MAX_BYTES = 4 * 2**30
@@ -142,6 +144,11 @@ def _scalar(path: Path, data: Mapping[str, np.ndarray], key: str) -> Any:
     arr = data[f"meta_{key}"]
     if arr.shape != ():
         raise _fail(path, f"metadata {key!r} must be a single value, got shape {arr.shape}")
+    if key == "log_every":  # control periods per logged row
+        if arr.dtype.kind not in "iu" or int(arr.item()) < 1:
+            raise _fail(path, f"metadata 'log_every' must be an integer ≥ 1, got "
+                              f"{arr.item()!r} (dtype {arr.dtype})")
+        return int(arr.item())
     if key in _TEXT_META:
         if arr.dtype.kind != "U":
             raise _fail(path, f"metadata {key!r} must be text, got dtype {arr.dtype}")
@@ -206,7 +213,7 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
         raise _fail(path, f"not a saved result: missing {missing}")
     known = {*arrays, *optional, "joint_names", "meta_provenance",
              *(f"meta_{k}" for k in (*meta, *optional_meta))}
-    unknown = [k for k in data if k not in known and not k.startswith("diag_")]
+    unknown = [k for k in data if k not in known and not k.startswith(("diag_", "index_"))]
     if unknown:
         raise _fail(path, f"not a saved result: unknown arrays {unknown}")
     out: dict[str, Any] = {k: _scalar(path, data, k) for k in (*meta, *optional_meta)
@@ -218,7 +225,8 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
                           f"{out['control_dt']!r} s")
     names = out["joint_names"] = _joint_names(path, data["joint_names"])
     nv = len(names)
-    rows = _time(path, data["t"], out["control_dt"])
+    # t advances by the logging period: log_every control periods (1 in files before it)
+    rows = _time(path, data["t"], out["control_dt"] * out.get("log_every", 1))
     q = data["q"]
     nq = q.shape[1] if q.ndim == 2 else -1
     if not nv <= nq <= 2 * nv:
@@ -242,6 +250,11 @@ def check_result(path: Path, data: Mapping[str, np.ndarray], *, arrays: Collecti
                                   f"got dtype {arr.dtype} shape {arr.shape}")
             diagnostics[key[5:]] = arr
     out["diagnostics"] = diagnostics
+    indices = {}
+    for key, arr in data.items():
+        if key.startswith("index_"):  # the running indices of a decimated run: (rows, nv)
+            indices[key[6:]] = _real(path, key, arr, (rows, nv))
+    out["indices"] = indices
     out["provenance"] = _provenance(path, data.get("meta_provenance"))
     for key in SAVED_URDF_KEYS:
         if key in out["provenance"]:
@@ -267,12 +280,14 @@ def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection
     where = f"provenance {key!r}"
     if not isinstance(text, str):
         raise _fail(path, f"{where} must be a URDF's text, got {type(text).__name__}")
+    _no_dtd(path, where, text)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise _fail(path, f"{where} is not a URDF: not XML ({exc})") from exc
     if root.tag not in ("robot", "mujoco"):
-        raise _fail(path, f"{where} is not a URDF: its root element is <{root.tag}>, not <robot>")
+        raise _fail(path, f"{where} is not a URDF: its root element is <{root.tag[:60]}>, "
+                          "not <robot>")
     if root.tag == "mujoco":  # MJCF: a joint is a hinge unless it says otherwise
         moving = {str(j.get("name")) for j in root.iter("joint")
                   if j.get("type", "hinge") in ("hinge", "slide")}
@@ -281,8 +296,35 @@ def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection
                   if j.get("type") not in ("fixed", None)}
     absent = [n for n in joint_names if n not in moving]
     if absent:
-        raise _fail(path, f"{where} (robot {root.get('name')!r}) has no moving joint "
-                          f"{absent}, which the run has; its moving joints: {sorted(moving)}")
+        raise _fail(path, f"{where} (robot {shown(root.get('name'))}) has no moving joint "
+                          f"{shown(absent)}, which the run has; its moving joints: "
+                          f"{shown(sorted(moving), 200)}")
+
+
+class _Doctype(Exception):
+    pass
+
+
+def _refuse_doctype(*_: object) -> None:
+    raise _Doctype
+
+
+def _no_dtd(path: Path, where: str, text: str) -> None:
+    """Refuse a saved URDF text with a ``<!DOCTYPE>``: ftnn never saves one, and its entities
+    would be expanded (a billion laughs: megabytes from a few lines) before anything is checked.
+    """
+    from xml.parsers.expat import ExpatError, ParserCreate
+
+    expat = ParserCreate()
+    expat.StartDoctypeDeclHandler = _refuse_doctype
+    expat.EntityDeclHandler = _refuse_doctype
+    try:
+        expat.Parse(text, True)
+    except _Doctype:
+        raise _fail(path, f"{where} has a <!DOCTYPE> (DTD): a URDF ftnn saved never has one, "
+                          "and its entities are not expanded") from None
+    except ExpatError:
+        return  # malformed: ET says where
 
 
 def _provenance(path: Path, arr: np.ndarray | None) -> dict[str, Any]:
@@ -311,10 +353,41 @@ def read_result(path: str | os.PathLike, *, arrays: Collection[str], optional: C
 
     """
     path = Path(path)
-    if not path.is_file():
+    kind = path_kind(path)
+    if kind == "missing" and stream_dir(path).is_dir():  # a streamed run that did not end
+        data = streamed_arrays(path)
+    elif kind == "missing":
         raise ResultFileError(f"result file not found: {path}")
-    data = read_arrays(path)
+    elif kind != "a file":  # never opened: a FIFO would block
+        raise ResultFileError(f"{path}: is {kind}, not a saved run (.npz)")
+    else:
+        data = read_arrays(path)
     for arr in data.values():
         arr.setflags(write=False)
     return check_result(path, data, arrays=arrays, optional=optional, meta=meta,
                         optional_meta=optional_meta, status=status)
+
+
+def streamed_arrays(path: Path) -> dict[str, np.ndarray]:
+    """The members a saved run would have, from what a streamed run left in its side folder
+    (:func:`ftnn.io.stream_file.read_stream`): its rows so far, ``status`` ``"interrupted"``.
+    """
+    meta, arrays = read_stream(path)
+    data: dict[str, np.ndarray] = dict(arrays)
+    t = data.get("t")
+    until = f"t = {float(t[-1]):.4f} s" if t is not None and len(t) else "its first sample"
+    meta = {**meta, "status": "interrupted", "wall_time": 0.0,
+            "message": f"interrupted: the samples streamed up to {until} were kept"}
+    for key, value in meta.items():
+        if key == "joint_names":
+            data["joint_names"] = np.array(value, dtype=str)
+        elif key == "provenance":
+            data["meta_provenance"] = np.array(json.dumps(value))
+        elif key == "effort_limit":
+            if value is not None:
+                data["effort_limit"] = np.array(value, dtype=float)
+        elif isinstance(value, (bool, int, float, str)):
+            data[f"meta_{key}"] = np.array(value)
+        else:
+            raise _fail(path, f"the streamed run's metadata {key!r} is not a single value")
+    return data

@@ -56,7 +56,7 @@ from ..model.friction import Friction
 from ..model.joint_space import JointSpace
 from ..validation import no_zero_limits, per_joint, signal, strict_keywords
 from .base import BatchPlant, Instant, Plant
-from .disturbances import Disturbance, NoDisturbance, stack
+from .disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, stack
 from .limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
 
 __all__ = ["POSITION_LIMITS", "STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
@@ -101,16 +101,18 @@ class PinocchioPlant(Plant):
             no warning.
 
     **The hard stop** (``position_limits="stop"``): after each physics step, a bounded joint
-    beyond its range is put back on the limit and its velocity into the limit is set to zero;
-    a velocity away from the limit is kept (an inelastic, i.e. perfectly plastic, stop: no
-    bounce). The joint stays on the limit while the dynamics push it outwards and leaves as
-    soon as its acceleration points back inside (nothing holds it there but the next step's
-    projection). Only the stopped joint's velocity changes, not the others' through the mass
-    matrix (it is a kinematic stop, not a contact impulse): the kinetic energy changes by
-    ``−v_j (M v)_j + ½ M_jj v_j²``, a loss for a joint that is not strongly coupled (always for
-    one joint alone, ½ M_jj v_j²), and the power the actuator puts into a joint held on its
-    limit is absorbed by the stop. The stop's reaction is not in the log's friction or q̈
-    (:meth:`accelerations` gives the free acceleration of a joint held on a limit).
+    beyond its range is put back on the limit; if a joint on a limit moves into it, the joints
+    on their limits receive the impulses of their constraints through the mass matrix,
+    ``Δv = −M(q)⁻¹ Jᵀ λ`` (J selects them, λ ≥ 0 from the small complementarity problem of a
+    perfectly plastic impact, :func:`ftnn.kernels.plant.stop_impulse`): each ends with no
+    velocity into its limit, a velocity away from it is kept (no bounce), and the other joints
+    respond as the stop's reaction makes them. The kinetic energy ``½ vᵀ M v`` changes by
+    ``−½ λᵀ J M⁻¹ Jᵀ λ ≤ 0``: the stop never adds energy. The joint stays on the limit while
+    the dynamics push it outwards and leaves as soon as its acceleration points back inside
+    (nothing holds it there but the next step's impulse), so the power the actuator puts into
+    a joint held on its limit is absorbed by the stop. The stop's reaction is not in the log's
+    friction or q̈ (:meth:`accelerations` gives the free acceleration of a joint held on a
+    limit). M⁻¹ (Pinocchio's ``computeMinverse``) is computed only at a step with an impact.
     Continuous joints are unbounded.
 
     Friction and disturbance are fixed at construction (the step keeps values derived from
@@ -172,6 +174,10 @@ class PinocchioPlant(Plant):
         self._data = self.dynamics.data
         self._tau_d_at = self.disturbance.at_times  # τd at the step's three instants …
         self._times = np.empty(3)  # … t, t + h/2, t + h (a scratch array)
+        # a sine τd on a vector-space model: computed inside the step's first kernel
+        sine = self.disturbance
+        self._sine = ((sine.amplitude, float(sine.omega), np.asarray(sine.phase, float))
+                      if type(sine) is SinusoidalDisturbance else None)
         self.position_limits = check_position_limits(position_limits)
         self._stop = _stops(model) if position_limits == "stop" else None
 
@@ -239,7 +245,10 @@ class PinocchioPlant(Plant):
         split = self._split
         if split is None or split.h != h:
             split = self._split_at(h)
-        if self._disturbed:  # τd at the three distinct RK4 times (both midpoint stages share one)
+        sine = self._sine if self._vector_space else None
+        if sine is not None:  # τd inside rk4_load_sine, below
+            d = self._zeros3
+        elif self._disturbed:  # τd at the three distinct RK4 times (both midpoints share one)
             times = self._times
             times[0], times[1], times[2] = t, t + 0.5 * h, t + h
             d = self._tau_d_at(times)
@@ -248,12 +257,15 @@ class PinocchioPlant(Plant):
         if not self._vector_space:
             q_new, v_new = self._step_manifold(split, q, v, tau - d[0], tau - d[1], tau - d[2])
             if self._stop is not None:
-                kernels.hard_stop(q_new, v_new, self._stop)
+                self._hard_stop(q_new, v_new, self._stop)
             return q_new, v_new
         # The vector-space step: the RK4 combinations and the friction step compiled
         # (ftnn.kernels.plant), the same arithmetic as rk4() and _step_manifold.
         w, model, data, aba, stage = self._work, self.model, self._data, pin.aba, kernels.rk4_stage
-        kernels.rk4_load(w, q, v, tau, d)
+        if sine is None:
+            kernels.rk4_load(w, q, v, tau, d)
+        else:
+            kernels.rk4_load_sine(w, q, v, tau, sine[0], sine[1], sine[2], t, h)
         stage(w, aba(model, data, q, v, self._u0), 1, h)
         (q2, v2, u2), (q3, v3, u3), (q4, v4, u4) = self._stage_inputs
         stage(w, aba(model, data, q2, v2, u2), 2, h)
@@ -266,8 +278,15 @@ class PinocchioPlant(Plant):
             x = kernels.rk4_final(w, a4, w, h, False, False)
         q_new, v_new = x[0], x[1]
         if self._stop is not None:
-            kernels.hard_stop(q_new, v_new, self._stop)
+            self._hard_stop(q_new, v_new, self._stop)
         return q_new, v_new
+
+    def _hard_stop(self, q: np.ndarray, v: np.ndarray, stop: np.ndarray) -> None:
+        """The hard stop on a step's end state, in place: joints back on their limits, then,
+        if one moves into its limit, the impulse through M(q)⁻¹ (class docstring).
+        """
+        if kernels.hard_stop(q, v, stop):
+            kernels.stop_impulse(pin.computeMinverse(self.model, self._data, q), q, v, stop)
 
     def _step_manifold(self, split: _Split, q: np.ndarray, v: np.ndarray, u0: np.ndarray,
                        u_mid: np.ndarray, u1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -363,6 +382,7 @@ class PinocchioBatch(BatchPlant):
         self._units: tuple[np.ndarray, list[np.ndarray]] | None = None  # v = 0, unit torques
         self.position_limits = plants[0].position_limits  # one setting (PinocchioPlant.batch)
         self._stop = plants[0]._stop
+        self._stop_data = model.createData()  # M⁻¹ of a run whose stop's impulse is due
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Each run's torque clipped to its limits (one NumPy call where every run has some)."""
@@ -400,7 +420,10 @@ class PinocchioBatch(BatchPlant):
                                         self._fc, self._has, h, self._coulomb)
             q_new, v_new = q + out[:, 0], out[:, 1]
         if self._stop is not None:  # fresh arrays: stopped in place
-            kernels.hard_stop_rows(q_new, v_new, self._stop)
+            stop = self._stop
+            for r in np.flatnonzero(kernels.hard_stop_rows(q_new, v_new, stop)):
+                minv = pin.computeMinverse(self._model, self._stop_data, q_new[r])
+                kernels.stop_impulse(minv, q_new[r], v_new[r], stop)
         return q_new, v_new
 
     def _k_inv(self, q: np.ndarray, h: float) -> np.ndarray:

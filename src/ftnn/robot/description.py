@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 from ..errors import ParameterError, UrdfError
 from ..validation import strict_keywords
+from .checks import read_description_bytes
 from .geometry_inertia import InferredInertia, infer_inertials
 from .xacro_render import check_xacro_args, is_xacro, render_xacro
 
@@ -93,10 +94,7 @@ def read_description(path: Path, *, xacro_args: Mapping[str, Any] | None = None,
         ParameterError: xacro arguments for a file that is not xacro, or undeclared ones.
 
     """
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise UrdfError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    data = read_description_bytes(path)  # a regular file of at most MAX_URDF_BYTES, or refused
     tag = root_tag(data)
     if tag == "sdf":
         raise _sdf_refusal(path)

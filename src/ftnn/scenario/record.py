@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -29,7 +30,17 @@ from ..plants.sensors import SENSOR_KEYS, SensorModel
 from ..references.trajectories import REFERENCES
 from ..references.types import USER_TYPES
 from ..robot.xacro_render import check_xacro_args
-from ..validation import check_keys, check_steps, did_you_mean, integer, positive, strict_keywords
+from ..validation import (
+    check_keys,
+    check_steps,
+    control_steps,
+    did_you_mean,
+    integer,
+    numeric,
+    positive,
+    real,
+    strict_keywords,
+)
 
 #: Where the plant's friction comes from: the URDF's ``<dynamics>``, none, or ``viscous``/``coulomb``.
 FrictionSource = Literal["urdf", "none", "explicit"]
@@ -113,6 +124,9 @@ class Scenario:
         position_limits: What the plant does at a joint's position limit: ``"warn"`` (default:
             nothing, a warning after the run lists the joints that passed one), ``"stop"``
             (a hard stop: docs/limits.md) or ``"off"``.
+        log_every: Keep every N-th control instant of every logged signal (``--log-every``;
+            the duration must be a whole number of N control periods); the metrics still see
+            every instant (:func:`ftnn.simulation.simulate`). Default 1: every instant.
         xacro_args: ``{name = "value"}`` of a xacro robot's ``<xacro:arg>`` (``--xacro-arg
             NAME:=VALUE``; docs/urdf.md).
         inertia_from_geometry: Density [kg/m³] giving each link without ``<inertial>`` the mass
@@ -151,6 +165,7 @@ class Scenario:
     repair_inertia: bool = False
     beyond_limits: bool = False
     position_limits: PositionLimits = "warn"
+    log_every: int = 1
     xacro_args: Mapping[str, Any] = field(default_factory=FrozenMap)
     inertia_from_geometry: float | None = None
     package_dirs: tuple[str, ...] = ()
@@ -170,6 +185,7 @@ class Scenario:
                                  f"{did_you_mean(unknown[0], params)}")
         positive("duration", self.duration)
         object.__setattr__(self, "seed", integer("seed", self.seed, minimum=0))
+        object.__setattr__(self, "log_every", integer("log_every", self.log_every, minimum=1))
         for key in ("robot", "nominal_urdf"):
             value = getattr(self, key)
             if not isinstance(value, str) and not (value is None and key == "nominal_urdf"):
@@ -196,9 +212,13 @@ class Scenario:
         if isinstance(self.initial_velocity, str) and self.initial_velocity != "reference":
             raise ParameterError(f"initial_velocity must be a number, one per joint, or "
                                  f"'reference', got {self.initial_velocity!r}")
+        check_steps(self.control_dt, self.physics_dt or self.control_dt)
+        steps = control_steps(self.duration, self.control_dt)
         if self.bandwidth is not None:
             positive("bandwidth", self.bandwidth)
-        check_steps(self.control_dt, self.physics_dt or self.control_dt)
+            real("bandwidth", self.bandwidth, maximum=math.pi / self.control_dt,
+                 why=f" rad/s, π/control_dt (the Nyquist rate of the {self.control_dt:g} s "
+                     "control period)")
         if self.friction not in FRICTIONS:
             raise ParameterError(f"friction must be one of {list(FRICTIONS)}, got {self.friction!r}")
         if self.nominal_friction not in NOMINAL_FRICTIONS:
@@ -214,9 +234,15 @@ class Scenario:
         if self.nominal_friction == "nominal_urdf" and self.nominal_urdf is None:
             raise ParameterError("nominal_friction = 'nominal_urdf' needs nominal_urdf")
         check_keys("sensors", self.sensors, SENSOR_KEYS)
-        self.sensor_model()  # validates the values
-        if self.blend is not None and not self.blend >= 0:
-            raise ParameterError(f"blend must be ≥ 0 s, got {self.blend!r}")
+        delay = self.sensor_model().delay_steps  # validates the values
+        if delay >= steps:
+            raise ParameterError(f"sensors: delay_steps ({delay}) must be fewer than the run's "
+                                 f"{steps} control periods (no torque would ever be applied)")
+        if self.blend is not None:
+            if real("blend", self.blend, minimum=0, why=" s") > self.duration:
+                raise ParameterError(f"blend ({self.blend:g} s) must be at most the duration "
+                                     f"({self.duration:g} s): the reference would never reach "
+                                     "its path")
         for name, spec, registry in (("disturbance", self.disturbance, DISTURBANCES),
                                      ("reference", self.reference, REFERENCES)):
             kind = spec_type(name, spec)
@@ -303,6 +329,9 @@ class Scenario:
             raise ScenarioError(f"{path}: cannot be read: {exc.strerror or exc}") from exc
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path}: invalid TOML: {' '.join(str(exc).split())}") from exc
+        except RecursionError:
+            raise ScenarioError(f"{path}: arrays or tables nested too deeply to read (a scenario "
+                                "needs two levels)") from None
         return cls.from_dict(data, source=str(path))
 
 
@@ -321,8 +350,7 @@ def _at(scenario: Scenario, key: str) -> Any:
 def _numbers(value: Any) -> bool:
     """Whether ``value`` is a finite real number or a non-empty 1-D sequence of them (no bools)."""
     try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError):
+        arr = numeric("value", value)  # [1.0, true] is not two numbers
+    except ParameterError:
         return False
-    return (arr.dtype.kind in "iuf" and arr.ndim <= 1 and arr.size > 0
-            and bool(np.all(np.isfinite(arr))))
+    return arr.ndim <= 1 and arr.size > 0 and bool(np.all(np.isfinite(arr)))
