@@ -137,3 +137,11 @@ def test_a_one_joint_robot_runs_and_replays_from_the_command_line(tmp_path, caps
     again = tmp_path / "again.html"
     assert main(["replay", str(saved), "--html", str(again)]) == 0
     assert again.stat().st_size > 0
+
+
+def test_the_inline_viewer_draws_decimated_copies_of_the_meshes(panda):
+    result = run(Scenario(robot="panda", duration=0.1, saturate=True))
+    small = viz.show(result, panda, fps=10)  # a refused or missing copy would warn: an error here
+    full = viz.show(result, panda, fps=10, mesh_faces=None)
+    assert small.export.skipped == () and full.export.skipped == ()
+    assert len(small.page) < len(full.page) / 5  # the Panda's 18 MB of meshes, cut down

@@ -156,7 +156,10 @@ def show(result: SimulationResult, robot: Robot, *, fps: float = 30, show_refere
 
     """
     height = int(positive("height", height))
+    allowed: list[str | os.PathLike] = []
     if mesh_faces is not None:
         robot = decimated(robot, int(positive("mesh_faces", mesh_faces)))
-    page, export = scene_page(result, robot, fps, show_reference, title=title)
+        allowed = [_cache()] if _CACHE else []  # the decimated copies may be read there
+    page, export = scene_page(result, robot, fps, show_reference, title=title,
+                              mesh_dirs=allowed)
     return SceneView(page=page, export=export, height=height)
