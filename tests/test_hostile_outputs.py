@@ -409,6 +409,8 @@ def test_a_mesh_path_out_of_the_policy_is_refused_in_one_line(workspace, filenam
     assert drawn == []  # link2 is drawn from the kinematic tree instead
     said = [str(w.message) for w in caught if issubclass(w.category, MissingMeshWarning)]
     expected = f"arm.urdf: link 'link2': mesh '{filename.format(ws=ws)}' {why.format(ws=ws)}"
+    if why == "not found":  # the robot's one missing-mesh warning lists it
+        expected = f"arm.urdf: 1 mesh not found, drawn otherwise: link 'link2': '{filename}'"
     assert len(said) == 1 and said[0].split(" (package:// paths")[0] == expected
     assert "\n" not in said[0]
 

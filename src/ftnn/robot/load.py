@@ -16,20 +16,31 @@ import re
 import sys
 import tempfile
 import warnings
-from collections.abc import Iterable, Iterator
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import FixedBaseWarning, ParameterError, UrdfError, UrdfRepairWarning
+from ..errors import (
+    DescriptionWarning,
+    FixedBaseWarning,
+    ParameterError,
+    UrdfError,
+    UrdfRepairWarning,
+)
 from ..validation import strict_keywords
 from .base import base_report
 from .checks import UrdfInfo, inspect_urdf, parse_urdf
+from .description import Description, read_description
+from .geometry_inertia import point_mass
 from .limits import joint_limits
 from .lock import plan_locks
 from .mass_matrix import check_mass_matrix
+from .mjcf import build_mjcf, mjcf_left_out
 from .repair import repaired_xml
 from .report import JointReport, LoadReport
 from .sources import erd_free_flyer_urdfs, resolve
@@ -53,6 +64,9 @@ class Robot:
         full_model: The model before reduction (for visualisation of the whole robot).
         q_full_locked: Full-model configuration used for the locked joints, shape (full nq,).
         report: What loading did: joints kept and locked (and why), repairs, masses, meshes.
+        description: What the file became: its format and the text the model was built from
+            (xacro's output, inertials inferred from geometry added); None only for a robot
+            built by hand.
 
     """
 
@@ -63,6 +77,23 @@ class Robot:
     full_model: pin.Model
     q_full_locked: np.ndarray
     report: LoadReport
+    description: Description | None = None
+
+    @property
+    def urdf_text(self) -> str:
+        """The URDF text the model was built from (xacro rendered, inertials added)."""
+        if self.description is None:
+            return self.urdf_path.read_text(encoding="utf-8")
+        return self.description.text
+
+    @property
+    def saved_text(self) -> str:
+        """The text a saved run keeps to replay the robot: xacro's output for a xacro file,
+        else the file's own text (the load options redo the rest).
+        """
+        if self.description is not None and self.description.rendered:
+            return self.description.rendered
+        return self.urdf_path.read_text(encoding="utf-8")
 
     @property
     def locked_joints(self) -> tuple[tuple[str, float], ...]:
@@ -175,8 +206,10 @@ def _parser_messages() -> Iterator[list[str]]:
 _SOURCE_LINE = re.compile(r"at line \d+ in ")
 
 
-def build_model(info: UrdfInfo) -> pin.Model:
+def build_model(info: UrdfInfo, data: bytes | None = None) -> pin.Model:
     """Pinocchio model of a checked URDF, with ``info.repairs`` applied to the XML first.
+
+    ``data`` is the URDF text when it is not the file's own (a rendered xacro, inertials added).
 
     The repair happens before Pinocchio merges fixed links into their parent body, so a dropped
     or projected tensor never reaches the parent. Without repairs the file is built as is. Any
@@ -185,10 +218,13 @@ def build_model(info: UrdfInfo) -> pin.Model:
     """
     with _parser_messages() as complaints:
         try:
-            if not info.repairs:
-                model = pin.buildModelFromUrdf(str(info.path))
+            if info.repairs:
+                model = pin.buildModelFromXML(repaired_xml(parse_urdf(info.path, data),
+                                                           info.repairs))
+            elif data is not None:
+                model = pin.buildModelFromXML(data.decode("utf-8"))
             else:
-                model = pin.buildModelFromXML(repaired_xml(parse_urdf(info.path), info.repairs))
+                model = pin.buildModelFromUrdf(str(info.path))
         except (RuntimeError, ValueError) as exc:  # inspect_urdf caught the common causes
             model, failure = None, str(exc)
     said = "; ".join(complaints)
@@ -218,6 +254,44 @@ def _check_built(model: pin.Model, info: UrdfInfo) -> None:
         if not math.isclose(got, mass, rel_tol=1e-9, abs_tol=1e-12):
             raise UrdfError(f"{info.path}: the model's body of {name!r} has a mass of {got:g} kg "
                             f"where the file's links give {mass:g} kg")
+
+
+def _coordinate(model: pin.Model, q: np.ndarray, joint: str) -> float:
+    """The coordinate [rad or m] of a 1-dof ``joint`` in configuration ``q``: a continuous
+    joint's angle (its q holds cos and sin), else its q.
+    """
+    jm = model.joints[model.getJointId(joint)]
+    if jm.nq == 2:
+        return math.atan2(float(q[jm.idx_q + 1]), float(q[jm.idx_q]))
+    return float(q[jm.idx_q])
+
+
+#: What a link frame named like a locked joint is called while the joint is locked.
+_RENAMED = " (link)"
+
+
+@contextlib.contextmanager
+def _unique_frame_names(model: pin.Model, joints: Iterable[str]
+                        ) -> Iterator[Callable[[pin.Model], None]]:
+    """Rename for the block the frames that share a locked joint's name (so100's link and
+    joint ``gripper``: Pinocchio cannot lock a joint whose name matches several frames); the
+    names are given back in ``model`` after it, and in the models passed to the yielded call.
+    """
+    names = set(joints)
+    renamed = [i for i, f in enumerate(model.frames)
+               if f.name in names and f.type != pin.FrameType.JOINT]
+    for i in renamed:
+        model.frames[i].name += _RENAMED
+
+    def restore(other: pin.Model) -> None:
+        for f in other.frames:
+            if f.name.endswith(_RENAMED) and f.name[:-len(_RENAMED)] in names:
+                f.name = f.name[:-len(_RENAMED)]
+
+    try:
+        yield restore
+    finally:
+        restore(model)
 
 
 def _joint_reports(model: pin.Model, info: UrdfInfo) -> tuple[JointReport, ...]:
@@ -261,12 +335,16 @@ def load_robot(
     locked_positions: dict[str, float] | None = None,
     strict: bool = False,
     repair_inertia: bool = False,
+    xacro_args: Mapping[str, Any] | None = None,
+    inertia_from_geometry: float | None = None,
+    package_dirs: Iterable[str | os.PathLike[str]] | None = None,
 ) -> Robot:
     """Load a manipulator and reduce it to its actuated arm.
 
     Args:
         spec: A bundled robot name (``ftnn robots`` lists them), an example-robot-data name
-            (``"panda"``, ``"ur5"``, ...) or a path to a URDF file.
+            (``"panda"``, ``"ur5"``, ...) or a path to a URDF, xacro (``.xacro``, or a URDF
+            declaring the xacro namespace) or MJCF file (docs/urdf.md).
         lock: Extra joint names to lock.
         lock_grippers: Lock joints whose names match finger/gripper/jaw, and the driver of a
             gripper mimic group (default True).
@@ -275,6 +353,14 @@ def load_robot(
         repair_inertia: Replace *any* non-physical rotational inertia by the nearest physical
             tensor (Frobenius norm), not only those within 1 % (with a warning giving the
             relative change). Contradicts ``strict`` (a ParameterError names both).
+        xacro_args: ``{name: value}`` of a xacro file's ``<xacro:arg>`` (``--xacro-arg
+            NAME:=VALUE``); a name the file does not declare is refused.
+        inertia_from_geometry: Density [kg/m³] (MuJoCo's default is 1000): every link without
+            ``<inertial>`` gets the mass, centre and inertia of its collision geometry (else
+            visual) as a uniform solid (:mod:`ftnn.robot.geometry_inertia`); listed in
+            ``robot.report.inferred``. None (default): such links are massless.
+        package_dirs: Extra folders of ROS packages, searched first for xacro's ``$(find pkg)``
+            and for ``package://`` meshes (:mod:`ftnn.robot.packages`).
 
     Every robot is loaded with its root link fixed to the world (``robot.report.base`` names
     it); a robot that looks mobile or legged is warned about once
@@ -287,7 +373,9 @@ def load_robot(
 
     """
     return _load(spec, lock=lock, lock_grippers=lock_grippers, locked_positions=locked_positions,
-                 strict=strict, repair_inertia=repair_inertia, warn_base=True)
+                 strict=strict, repair_inertia=repair_inertia, warn_base=True,
+                 xacro_args=xacro_args, inertia_from_geometry=inertia_from_geometry,
+                 package_dirs=package_dirs)
 
 
 def _load(
@@ -299,14 +387,28 @@ def _load(
     strict: bool,
     repair_inertia: bool,
     warn_base: bool,
+    xacro_args: Mapping[str, Any] | None = None,
+    inertia_from_geometry: float | None = None,
+    package_dirs: Iterable[str | os.PathLike[str]] | None = None,
 ) -> Robot:
     """:func:`load_robot`; ``warn_base=False`` leaves the base warning out (a nominal model)."""
     if strict and repair_inertia:
         raise ParameterError("strict (--strict-urdf) refuses every repair and repair_inertia "
                              "(--repair-inertia) asks for more of them: give one of the two")
     name, path = resolve(spec)
-    info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia)
-    full = build_model(info)
+    description = read_description(path, xacro_args=xacro_args,
+                                   inertia_from_geometry=inertia_from_geometry,
+                                   package_dirs=package_dirs)
+    data = None if description.is_file_text else description.data
+    mjcf = build_mjcf(path) if description.format == "mjcf" else None
+    if mjcf is not None:
+        info, full = mjcf.info, mjcf.model
+        _check_built(full, info)
+        if mjcf.left_out:
+            warnings.warn(mjcf_left_out(path, mjcf), DescriptionWarning, stacklevel=3)
+    else:
+        info = inspect_urdf(path, strict=strict, repair_inertia=repair_inertia, data=data)
+        full = build_model(info, data)
     names = list(full.names)[1:]
     plan = plan_locks(info, names, lock or (), lock_grippers)
     to_lock = list(plan.joints)
@@ -315,21 +417,28 @@ def _load(
         if jname not in to_lock:
             raise UrdfError(f"{path}: locked_positions names {jname!r}, which is not locked")
         joint = full.joints[full.getJointId(jname)]
-        if joint.nq != 1:
-            raise UrdfError(f"{path}: joint {jname!r} has nq={joint.nq}; give a 1-dof joint")
-        q_full[joint.idx_q] = value
+        if joint.nv != 1:
+            raise UrdfError(f"{path}: joint {jname!r} has nv={joint.nv}; give a 1-dof joint")
+        if joint.nq == 2:  # continuous: the angle as (cos, sin)
+            q_full[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            q_full[joint.idx_q] = value
     locked_ids = [full.getJointId(n) for n in to_lock]
     try:
-        model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids else pin.Model(full)
-    except (RuntimeError, ValueError) as exc:  # e.g. a joint and a link of the same name
+        with _unique_frame_names(full, to_lock) as restore:
+            model = pin.buildReducedModel(full, locked_ids, q_full) if locked_ids \
+                else pin.Model(full)
+            restore(model)
+    except (RuntimeError, ValueError) as exc:
         raise UrdfError(f"{path}: Pinocchio could not lock {to_lock}: "
                         f"{' '.join(str(exc).split())}") from None
     if model.nv == 0:
         raise _no_joint_left(path, info, dict(zip(plan.joints, plan.reasons, strict=True)),
                              lock_grippers)
     joint_names = tuple(list(model.names)[1:])
-    check_mass_matrix(model, path)
-    positions = [float(q_full[full.joints[full.getJointId(n)].idx_q]) for n in to_lock]
+    check_mass_matrix(model, path, hint=_massless_hint(description, info,
+                                                       None if mjcf else parse_urdf(path, data)))
+    positions = [_coordinate(full, q_full, n) for n in to_lock]
     report = LoadReport(
         path=path,
         strict=strict,
@@ -340,13 +449,16 @@ def _load(
         total_mass=float(sum(m for _, m in info.masses)),
         moving_mass=float(sum(full.inertias[i].mass for i in range(1, full.njoints))),
         meshes=info.meshes,
-        base=base_report(info, parse_urdf(path),
+        base=base_report(info, ET.Element("robot") if mjcf else parse_urdf(path, data),
                          free_flyer=path.resolve() in erd_free_flyer_urdfs()),
         repair_inertia=repair_inertia,
         unchecked=info.unchecked,
         zero_effort=tuple(n for n in joint_names if info.joint(n).effort == 0),
         no_range=tuple(n for n in joint_names if info.joint(n).type in ("revolute", "prismatic")
                        and info.joint(n).lower == info.joint(n).upper),
+        source_format=description.format,
+        inferred=description.inferred,
+        inertia_from_geometry=inertia_from_geometry,
     )
     for line in report.warnings:
         warnings.warn(line, UrdfRepairWarning, stacklevel=3)
@@ -361,7 +473,43 @@ def _load(
         full_model=full,
         q_full_locked=q_full,
         report=report,
+        description=description,
     )
+
+
+def _massless_hint(description: Description, info: UrdfInfo, root: ET.Element | None) -> str:
+    """The way forward for a singular M(q) when links lack ``<inertial>`` or are point masses
+    ('' otherwise).
+    """
+    if description.format == "mjcf":
+        return ""
+    left = [i for i in description.inferred if i.mass <= 0]
+    if left:
+        shown = "; ".join(f"link '{i.link}': {i.note.removeprefix('left out: ')}"
+                          for i in left[:3]) + (f"; {len(left) - 3} more" if len(left) > 3 else "")
+        return (f" (--inertia-from-geometry left {len(left)} link{'s' * (len(left) > 1)} "
+                f"massless: {shown}; meshes are looked up as the viewer's: add the folder of "
+                "their package with --package-dir DIR or ROS_PACKAGE_PATH)")
+    if description.inferred:
+        return ""
+    bare = [lk for lk in info.links if lk not in {name for name, _ in info.masses}]
+    points = [str(lk.get("name")) for lk in (root.findall("link") if root is not None else ())
+              if point_mass(lk.find("inertial")) is not None]
+    def listed(names: list[str], what: str) -> str:
+        shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
+        return f"{len(names)} link{'s' * (len(names) > 1)} {what}: {shown}"
+
+    if not bare and not points:
+        return ""
+    if not points:
+        return (f" ({listed(bare, 'without <inertial>')}; --inertia-from-geometry [DENSITY], or "
+                "inertia_from_geometry=1000.0, gives each the mass of its collision or visual "
+                "geometry)")
+    clauses = ([listed(bare, "without <inertial>")] if bare else []) + [
+        listed(points, "with a mass but no rotational inertia")]
+    return (f" ({'; '.join(clauses)}; --inertia-from-geometry [DENSITY] gives each the "
+            f"{'mass or ' if bare else ''}inertia of its collision or visual geometry"
+            f"{' (a point mass keeps its mass)' if bare else ', keeping its mass'})")
 
 
 def load_nominal_urdf(
@@ -383,6 +531,7 @@ def load_nominal_urdf(
         strict=robot.report.strict if strict is None else strict,
         repair_inertia=robot.report.repair_inertia if repair_inertia is None else repair_inertia,
         warn_base=False,
+        inertia_from_geometry=robot.report.inertia_from_geometry,
     )
 
     def kinds(r: Robot) -> list[str]:

@@ -29,6 +29,7 @@ from ..plants.limits_check import PositionLimits, check_position_limits
 from ..plants.sensors import SENSOR_KEYS, SensorModel
 from ..references.trajectories import REFERENCES
 from ..references.types import USER_TYPES
+from ..robot.xacro_render import check_xacro_args
 from ..validation import (
     check_keys,
     check_steps,
@@ -131,6 +132,13 @@ class Scenario:
         log_every: Keep every N-th control instant of every logged signal (``--log-every``;
             the duration must be a whole number of N control periods); the metrics still see
             every instant (:func:`ftnn.simulation.simulate`). Default 1: every instant.
+        xacro_args: ``{name = "value"}`` of a xacro robot's ``<xacro:arg>`` (``--xacro-arg
+            NAME:=VALUE``; docs/urdf.md).
+        inertia_from_geometry: Density [kg/m³] giving each link without ``<inertial>`` the mass
+            properties of its geometry (``--inertia-from-geometry [DENSITY]``, default 1000
+            when the flag is bare); None (default): such links stay massless.
+        package_dirs: Folders of ROS packages searched first for xacro's ``$(find pkg)`` and
+            the meshes (``--package-dir DIR``; :mod:`ftnn.robot.packages`).
 
     """
 
@@ -163,6 +171,9 @@ class Scenario:
     beyond_limits: bool = False
     position_limits: PositionLimits = "warn"
     log_every: int = 1
+    xacro_args: Mapping[str, Any] = field(default_factory=FrozenMap)
+    inertia_from_geometry: float | None = None
+    package_dirs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):  # deeply frozen: mappings and sequences
@@ -186,6 +197,16 @@ class Scenario:
                 raise ParameterError(f"{key} must be a robot name or a URDF path, got {value!r}")
         perturbation_level(self.perturb)
         check_position_limits(self.position_limits)
+        if not isinstance(self.xacro_args, Mapping):
+            raise ParameterError(f"xacro_args must be a table of name = value, got "
+                                 f"{self.xacro_args!r}")
+        object.__setattr__(self, "xacro_args", freeze(check_xacro_args(self.xacro_args)))
+        if isinstance(self.package_dirs, str) or not all(isinstance(d, str)
+                                                         for d in self.package_dirs):
+            raise ParameterError(f"package_dirs must be a list of folders, got "
+                                 f"{self.package_dirs!r}")
+        if self.inertia_from_geometry is not None:
+            positive("inertia_from_geometry", self.inertia_from_geometry)
         for flag in ("lock_grippers", "strict_urdf", "saturate", "repair_inertia", "beyond_limits"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ParameterError(f"{flag} must be true or false, got {getattr(self, flag)!r}")

@@ -346,6 +346,17 @@ def search_hint(filename: str, urdf_dir: Path) -> str:
     return f"a relative path is taken from the URDF's folder {urdf_dir}"
 
 
+def missing_meshes_line(name: str, missing: list[tuple[str, str]], urdf_dir: Path) -> str:
+    """The one warning of a robot's missing meshes: each ``(link, filename)``, then how each
+    kind of path is looked up, said once.
+    """
+    hints = list(dict.fromkeys(search_hint(f, urdf_dir) for _, f in missing))
+    n = len(missing)
+    listed = "; ".join(f"link '{link}': '{f}'" for link, f in missing)
+    return (f"{name}: {n} mesh{'es' * (n > 1)} not found, drawn otherwise: {listed} "
+            f"({'; '.join(hints)})")
+
+
 #: Colours (RGBA) of a link drawn from the kinematic tree: its segments, and its joint spheres.
 TREE_COLOR = (0.85, 0.5, 0.15, 1.0)
 JOINT_COLOR = (0.25, 0.27, 0.32, 1.0)
@@ -540,8 +551,8 @@ def scene_geometry(
     mesh_dirs: list[str | os.PathLike] | None = None,
 ) -> VisualGeometry:
     """What the viewer draws of ``robot.full_model``: the URDF's ``<visual>`` geometry minus the
-    meshes that cannot be found (one :class:`~ftnn.errors.MissingMeshWarning` each, saying how
-    ``package://`` paths are looked up) or that the mesh policy refuses (:func:`find_mesh`; a
+    meshes that cannot be found (one :class:`~ftnn.errors.MissingMeshWarning` listing them,
+    saying once how ``package://`` paths are looked up) or that the mesh policy refuses (:func:`find_mesh`; a
     mesh or texture no loader reads, or past :data:`MAX_SCENE_BYTES`: one
     :class:`~ftnn.errors.MeshRefusedWarning` each, naming the file and why); a link left
     without a visual is drawn by its primitive ``<collision>`` shapes, else from the kinematic
@@ -559,9 +570,14 @@ def scene_geometry(
         UrdfError: the URDF is not readable XML, or Pinocchio cannot build the geometry.
 
     """
+    if robot.report.source_format == "mjcf":  # its geoms, by Pinocchio's MJCF reader
+        from .mjcf_geometry import mjcf_geometry
+
+        geom, bodies = mjcf_geometry(robot)
+        return VisualGeometry(model=geom, links=bodies)
     path = Path(robot.urdf_path)
-    try:
-        tree = ET.parse(path)
+    try:  # the text the model was built from (xacro rendered, inertials added)
+        tree: ET.ElementTree[ET.Element] = ET.ElementTree(ET.fromstring(robot.urdf_text))
     except (OSError, ET.ParseError) as exc:
         raise UrdfError(f"{path}: cannot read the URDF for its visual geometry: {exc}") from exc
     import coal
@@ -569,6 +585,7 @@ def scene_geometry(
     places = mesh_places(robot, package_dirs, mesh_dirs)
     loader = coal.CachedMeshLoader()
     skipped: list[str] = []
+    missing: list[tuple[str, str]] = []  # (link, filename): said in one warning
     lost: set[str] = set()
     read: dict[Path, int] = {}  # bytes of each mesh (with its textures) the page embeds
     all_links = list(tree.getroot().iter("link"))
@@ -594,13 +611,15 @@ def scene_geometry(
                 line = f"link '{link.get('name')}': mesh '{filename}' {why}"
                 skipped.append(line)
                 lost.add(str(link.get("name")))
-                if why == "not found":
-                    warnings.warn(f"{path.name}: {line} ({search_hint(filename, places.urdf_dir)})",
-                                  MissingMeshWarning, stacklevel=3)
+                if why == "not found":  # said together, below
+                    missing.append((str(link.get("name")), filename))
                 else:
                     warnings.warn(f"{path.name}: {line}", MeshRefusedWarning, stacklevel=3)
             else:
                 mesh.set("filename", str(found))
+    if missing:
+        warnings.warn(missing_meshes_line(path.name, missing, places.urdf_dir), MissingMeshWarning,
+                      stacklevel=3)
     bare = not any(link.find("visual") is not None for link in all_links)  # what is left
     undrawn = [str(link.get("name")) for link in all_links if link.find("visual") is None
                and (bare or link.get("name") in lost or _inertial(link)[0] > 0)]

@@ -51,11 +51,15 @@ def load_run(path: str | os.PathLike,
     options = {"lock": origin.get("lock", ()),
                "lock_grippers": bool(origin.get("lock_grippers", True)),
                "strict": bool(origin.get("strict_urdf", False)),
-               "repair_inertia": bool(origin.get("repair_inertia", False))}
+               "repair_inertia": bool(origin.get("repair_inertia", False)),
+               "inertia_from_geometry": origin.get("inertia_from_geometry"),
+               "package_dirs": list(origin.get("package_dirs") or ())}
     if robot is not None:
         source, what = robot, f"robot {os.fspath(robot)!r} (--robot)"
     else:
         source, what = _saved_source(path, origin), f"robot {origin['robot_source']!r}"
+    if source == origin.get("robot_source"):  # the file as the run rendered it
+        options["xacro_args"] = origin.get("xacro_args") or {}
     loaded = load_robot(source, **options)
     if tuple(loaded.joint_names) != tuple(result.joint_names):
         raise ResultFileError(f"{path}: {what} loads the joints {list(loaded.joint_names)}, "
@@ -77,7 +81,7 @@ def _saved_source(path: str | os.PathLike, origin: Mapping[str, Any]) -> str | P
         return source
     try:
         name, found = resolve(source)
-        if found.read_text(encoding="utf-8") == text:
+        if _source_text(found, origin) == text:
             return source
         why = f"{found} has changed since the run"
     except (FtnnError, OSError, UnicodeDecodeError) as exc:
@@ -93,6 +97,17 @@ def _saved_source(path: str | os.PathLike, origin: Mapping[str, Any]) -> str | P
     if old.is_absolute():  # its meshes are looked up, and confined, as beside the old file
         register_copy(copy, old.parent)
     return copy
+
+
+def _source_text(found: Path, origin: Mapping[str, Any]) -> str:
+    """The text a run saves of ``found`` now: xacro's output with the run's arguments, else
+    the file's own text.
+    """
+    from ..robot.description import read_description
+
+    described = read_description(found, xacro_args=origin.get("xacro_args") or {},
+                                 package_dirs=origin.get("package_dirs") or ())
+    return described.rendered or found.read_text(encoding="utf-8")
 
 
 def check_view_options(fps: float, speed: float, hold: float) -> None:
@@ -119,8 +134,8 @@ def show(result: SimulationResult, robot: Robot, *, html: str | None = None, liv
     the viewer stays up after playing, None: until Ctrl-C) are the live replay's;
     ``package_dirs`` are extra folders of ROS packages for the meshes, ``mesh_dirs`` folders
     whose meshes may be read wherever they are (docs/viewer.md, "Mesh files"). Messages (URL, files
-    written, links drawn without a mesh) go to stderr, so stdout stays the caller's; each missing
-    mesh is one :class:`~ftnn.errors.MissingMeshWarning`.
+    written, links drawn without a mesh) go to stderr, so stdout stays the caller's; the missing
+    meshes are one :class:`~ftnn.errors.MissingMeshWarning`.
     """
     if html:
         export = export_html(result, robot, html, fps=fps, show_reference=True,

@@ -408,7 +408,7 @@ def replay(
         package_dirs: Extra ROS package directories for the meshes.
         mesh_dirs: Folders whose meshes may be read wherever they are.
         stream: Where the URL (and the note on links drawn without a mesh) are printed
-            (default stdout); each missing mesh is a :class:`~ftnn.errors.MissingMeshWarning`.
+            (default stdout); the missing meshes are one :class:`~ftnn.errors.MissingMeshWarning`.
         title: The caption's first line.
 
     """
