@@ -83,7 +83,7 @@ LOOPBACK = {"127.0.0.1", "0000:0000:0000:0000:0000:0000:0000:0001"}
 @pytest.fixture(scope="module")
 def two_link_run():
     setup = build(Scenario(robot="two_link_planar", duration=0.4, controller="pd-gravity",
-                           initial_offset=0.3))
+                           initial_offset=0.3, blend=0.0))
     return simulate_setup(setup), setup.robot
 
 
@@ -175,7 +175,8 @@ def panda_exports(tmp_path_factory, panda):
     files = {}
     for duration in (1.0, 10.0):
         res = simulate_setup(build(Scenario(robot="panda", duration=duration, control_dt=0.01,
-                                            controller="pd-gravity", initial_offset=0.4)))
+                                            controller="pd-gravity", initial_offset=0.4,
+                                            blend=0.0)))
         files[duration] = (res, viz.export_html(res, panda, out / f"panda_{duration:g}s.html",
                                                 show_reference=True))
     return files
@@ -247,7 +248,7 @@ def _tree_pixels(img: np.ndarray) -> np.ndarray:
 @pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
 def test_a_mesh_less_robot_is_drawn_in_a_real_browser(tmp_path):
     setup = build(Scenario(robot=str(BARE), duration=0.2, controller="pd-gravity",
-                           initial_offset=0.4))
+                           initial_offset=0.4, blend=0.0))
     result = simulate_setup(setup)
     html = viz.export_html(result, setup.robot, tmp_path / "bare.html").path
     img = ROOT / "docs" / "img" if os.environ.get(UPDATE_IMAGES) else tmp_path
@@ -477,7 +478,7 @@ def test_torque_figure_keeps_the_peaks_the_limits_and_a_clear_legend(tmp_path, m
     figures = []
     monkeypatch.setattr(plt, "close", figures.append)  # keep the figure to look at it
     runs = {name: simulate_setup(build(Scenario(robot="two_link_planar", duration=0.3,
-                                                controller=name, initial_offset=0.3)))
+                                                controller=name, initial_offset=0.3, blend=0.0)))
             for name in ("fidc", "pd-gravity")}
     peak = max(np.abs(r.tau_applied[r.t <= 0.05]).max() for r in runs.values())
     late = max(np.abs(r.tau_applied[r.t >= 0.05, 0]).max() for r in runs.values())
