@@ -7,11 +7,20 @@ import re
 import warnings
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import ftnn
 from ftnn.errors import TaskStartWarning
-from ftnn.references.start import SINGULAR_START, WELL_CONDITIONED, nearby_start, smallest_singular
+from ftnn.references.start import (
+    FEASIBLE_ROUNDS,
+    SINGULAR_START,
+    WELL_CONDITIONED,
+    feasible_start,
+    nearby_start,
+    smallest_singular,
+    start_moves,
+)
 from ftnn.references.task_space import TaskSpaceError, frame_id, task_reference
 
 
@@ -69,3 +78,58 @@ def test_a_planar_arms_stretched_home_is_answered_in_its_plane() -> None:
     start = ref.evaluate(0.0)[0]
     assert smallest_singular(arm.model, fid, 3, arm.home()) < SINGULAR_START
     assert smallest_singular(arm.model, fid, 3, start) > SINGULAR_START  # the elbow bent
+
+
+def test_feasible_start_keeps_the_move_that_gets_furthest_until_one_solves() -> None:
+    model = ftnn.load_robot("panda").model
+    home = ftnn.load_robot("panda").home()
+    calls: list[np.ndarray] = []
+
+    def attempt(c: np.ndarray) -> float:  # "solved" once joint 1 has moved by 0.8 rad
+        calls.append(c)
+        return np.inf if c[0] >= 0.8 - 1e-12 else float(c[0])
+
+    found = feasible_start(model, home, attempt, reached=0.0)
+    assert found is not None
+    assert found[0] == pytest.approx(0.8) and np.array_equal(found[1:], home[1:])  # +0.4 twice
+    assert len(calls) == len(start_moves(model, home)) + 3  # round 2 stops at its first solve
+    calls.clear()
+    assert feasible_start(model, home, attempt, reached=1.0) is None  # no move gets further
+    assert len(calls) == len(start_moves(model, home))
+
+
+def test_an_infeasible_circle_names_a_start_that_solves_it() -> None:
+    robot = ftnn.load_robot("panda")  # the case: 20 cm circle in 4 s, hand held down
+    model, vmax = robot.model, robot.model.velocityLimit
+    keys = dict(radius=0.1, period=4.0, frame="panda_hand_tcp")
+    with pytest.raises(TaskSpaceError) as exc:
+        task_reference("circle", model, robot.home(), 5.0, robot.joint_names, **keys)
+    msg = str(exc.value)
+    assert "\n" not in msg and "panda_joint4" in msg and exc.value.at == pytest.approx(1.34)
+    found = re.search(r"solved from the nearby start=(\[[^\]]*\]) \(the frame starting at "
+                      r"(\[[^\]]*\]) m, its joints at most ([0-9.]+) of their velocity", msg)
+    assert found, msg
+    start = np.asarray(ast.literal_eval(found.group(1)))
+    ref = task_reference("circle", model, robot.home(), 5.0, robot.joint_names, start=start,
+                         **keys)
+    t = ref.joint.times
+    q, v, _ = ref.sample(t)
+    target = ref.target.sample(t)
+    data = model.createData()
+    fid = frame_id(model, "panda_hand_tcp")
+    err = []
+    for k in range(0, t.size, 10):
+        pin.framesForwardKinematics(model, data, robot.configuration(q[k]))
+        err.append(np.abs(data.oMf[fid].translation - target.p[k]).max())
+    assert max(err) < 1e-10  # the whole circle, met to round-off
+    assert np.allclose(target.p[0], ast.literal_eval(found.group(2)), atol=1e-4)
+    assert np.max(np.abs(v) / vmax) == pytest.approx(float(found.group(3)), abs=0.006)
+    assert np.max(np.abs(v) / vmax) < 1.0
+
+
+def test_a_refusal_no_nearby_start_solves_says_so() -> None:
+    robot = ftnn.load_robot("panda")
+    with pytest.raises(TaskSpaceError) as exc:  # 3 m away: out of reach from anywhere
+        task_reference("pose", robot.model, robot.home(), 1.0, position=[3.0, 0.0, 0.5])
+    assert str(exc.value).endswith(f"; no start up to {FEASIBLE_ROUNDS} joint moves of 0.2 or "
+                                   f"0.4 rad from this one solves it")

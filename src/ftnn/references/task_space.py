@@ -41,7 +41,7 @@ from ..validation import check_keys, check_name, did_you_mean, positive, strict_
 from .ik import IKSettings, LimitsInfeasible, QPVelocity
 from .segments import SEGMENT_KEYS, segment_path, sequence_path
 from .spline import PiecewiseQuintic
-from .start import SINGULAR_START, nearby_start, smallest_singular
+from .start import FEASIBLE_ROUNDS, SINGULAR_START, feasible_start, nearby_start, smallest_singular
 from .task_paths import TaskPath, TaskSample
 from .trajectories import Trajectory
 
@@ -52,7 +52,15 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class TaskSpaceError(ParameterError):
-    """A task-space target the robot cannot follow (names the frame, the time and why)."""
+    """A task-space target the robot cannot follow (names the frame, the time and why).
+
+    ``at``: the time on the path [s] the resolution was refused at (None: not a point of the
+    path, as an arm with too few joints).
+    """
+
+    def __init__(self, message: str, at: float | None = None) -> None:
+        super().__init__(message)
+        self.at = at
 
 
 def default_frame(model: pin.Model) -> str:
@@ -174,7 +182,7 @@ def _check_singular(where: str, J: np.ndarray, singular: float, t: float, p: np.
     if sigma < singular:
         raise TaskSpaceError(f"{where} passes through a singularity at t = {t:.3f} s (smallest "
                              f"singular value of its Jacobian {sigma:.2g} < {singular:g}), at "
-                             f"{np.round(p, 4).tolist()} m")
+                             f"{np.round(p, 4).tolist()} m", at=t)
 
 
 def _reach(model: pin.Model, fid: int, q: np.ndarray) -> tuple[np.ndarray, float]:
@@ -253,7 +261,7 @@ def resolve(model: pin.Model, frame: str, target: TaskPath, q_start: np.ndarray,
         if miss > 1e-9 * (1 + float(np.abs(xd[k]).max())):
             raise TaskSpaceError(f"{where} cannot move along the path at t = {t:.3f} s: the "
                                  f"joints miss its velocity by {miss:.3g} (m/s or rad/s); the "
-                                 f"path leaves the directions the frame can move in")
+                                 f"path leaves the directions the frame can move in", at=float(t))
         drift[k], jacobians[k] = xdd[k] - kin.drift(qk, vk), J
         rate = (vk - V[k - 1]) / (t - times[k - 1]) if k else np.zeros(model.nv)
         A[k] = rate + _right_inverse(J, drift[k] - J @ rate)  # predictor: J a + J̇ v = ẍ
@@ -286,7 +294,7 @@ def _check_reach(model: pin.Model, fid: int, q_start: np.ndarray, times: np.ndar
         raise TaskSpaceError(f"{where} cannot reach the target from t = {times[k]:.3f} s on (out "
                              f"of reach): up to {beyond[w]:.3g} m beyond its reach of "
                              f"{reach:.3g} m from the first joint, at t = {times[w]:.3f} s, "
-                             f"target {np.round(p[w], 4).tolist()} m")
+                             f"target {np.round(p[w], 4).tolist()} m", at=float(times[k]))
 
 
 def _project(kin: _Kinematics, guess: np.ndarray, pd: np.ndarray, Rd: np.ndarray | None,
@@ -310,7 +318,7 @@ def _project(kin: _Kinematics, guess: np.ndarray, pd: np.ndarray, Rd: np.ndarray
         _check_singular(where, kin.jacobian(qk), 10 * singular, t, pd)
         raise TaskSpaceError(f"{where} cannot reach the target at t = {t:.3f} s: "
                              f"{np.linalg.norm(e[:3]):.3g} m away (out of reach), target "
-                             f"{np.round(pd, 4).tolist()} m")
+                             f"{np.round(pd, 4).tolist()} m", at=t)
     return qk
 
 
@@ -334,7 +342,7 @@ def _qp_velocity(solvers: list[QPVelocity], q: np.ndarray, J: np.ndarray, xd: np
                        f"[{exc.bound[0]:.{digits}g}, {exc.bound[1]:.{digits}g}] rad/s its "
                        f"velocity limit {model.velocityLimit[j]:.4g} rad/s and its position "
                        f"limits [{lo[j]:.4g}, {hi[j]:.4g}] allow at {at:.4g} rad (smallest "
-                       f"singular value of the frame's Jacobian there {sigma:.2g})")
+                       f"singular value of the frame's Jacobian there {sigma:.2g})", t)
         return solvers[-1](q, J, xd)
 
 
@@ -374,12 +382,14 @@ class _Limited:
         limit = np.asarray(model.velocityLimit)
         self.vmax = np.where(limit > 0, limit, np.inf)
 
-    def refuse(self, why: str) -> None:
-        """Raise :class:`TaskSpaceError` "``where`` ``why``", or warn it (once) with beyond_limits."""
+    def refuse(self, why: str, t: float) -> None:
+        """Raise :class:`TaskSpaceError` "``where`` ``why``" (refused at ``t`` [s]), or warn it
+        (once) with beyond_limits.
+        """
         line = f"{self.where} {why}"
         if not self.beyond:
             raise TaskSpaceError(f"{line} (pass --beyond-limits / beyond_limits=True to run it "
-                                 f"anyway)")
+                                 f"anyway)", at=t)
         if not self.warned:
             self.warned = True
             warnings.warn(f"{line} (run anyway: beyond_limits)", BeyondLimitsWarning,
@@ -394,12 +404,12 @@ class _Limited:
         for j in np.flatnonzero((q < lo - tol) | (q > hi + tol)):
             d = _digits(q[j], lo[j], hi[j])
             self.refuse(f"needs joint {self.names[j]!r} at {q[j]:.{d}g} rad at t = {t:.3f} s, "
-                        f"beyond its limits [{lo[j]:.{d}g}, {hi[j]:.{d}g}]")
+                        f"beyond its limits [{lo[j]:.{d}g}, {hi[j]:.{d}g}]", t)
             return
         for j in np.flatnonzero(np.abs(v) > vmax * (1 + tol)):
             d = _digits(v[j], vmax[j])
             self.refuse(f"needs joint {self.names[j]!r} at {v[j]:.{d}g} rad/s at t = {t:.3f} s, "
-                        f"beyond its velocity limit {vmax[j]:.{d}g} rad/s")
+                        f"beyond its velocity limit {vmax[j]:.{d}g} rad/s", t)
             return
 
 
@@ -448,21 +458,77 @@ def task_reference(kind: str, model: pin.Model, home: np.ndarray, horizon: float
     _check_orientation(model, free, kind, frame)
     start = _conditioned_start(model, fid, frame, kind, 3 if free else 6, start, given)
     step = float(keys.pop("step", 1e-3))
-    q0 = pin.integrate(model, pin.neutral(model), start)
+    if kind == "sequence" and "segments" not in keys:
+        raise ParameterError("task reference 'sequence' needs 'segments'")
+
+    def from_start(coords: np.ndarray, at_step: float, beyond: bool) -> TaskReference:
+        """The task from the joint coordinates ``coords`` (its relative targets from there)."""
+        q0 = pin.integrate(model, pin.neutral(model), coords)
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q0)
+        p0, R0 = data.oMf[fid].translation.copy(), data.oMf[fid].rotation.copy()
+        held = None if free else R0
+        if kind == "sequence":
+            target: TaskPath = sequence_path(keys["segments"], p0, held,
+                                             stop=keys.get("stop", True))
+        else:
+            target = segment_path(kind, p0, held, keys)[0]
+        return resolve(model, frame, target, q0, horizon, kind=kind, step=at_step,
+                       joint_names=joint_names, orientation_free=free, ik=ik,
+                       beyond_limits=beyond)
+
+    try:
+        return from_start(start, step, beyond_limits)
+    except TaskSpaceError as exc:
+        if exc.at is None:
+            raise
+        raise TaskSpaceError(f"{exc}{_feasible_hint(model, fid, start, exc.at, step, from_start)}",
+                             at=exc.at) from None
+
+
+#: The sample period [s] at which :func:`_feasible_hint` screens a start (the start it names
+#: is then checked at the task's own step).
+SCREEN_STEP = 1e-2
+
+
+def _feasible_hint(model: pin.Model, fid: int, start: np.ndarray, at: float, step: float,
+                   from_start: Any) -> str:
+    """The end of a refusal at ``at`` [s] from ``start``: a nearby start from which the task is
+    solved (:func:`ftnn.references.start.feasible_start`; each start screened at
+    :data:`SCREEN_STEP`, the one named resolved at ``step``), with where the frame starts there
+    and the peak joint velocity over its limit; else that none was found.
+    """
+    coarse = max(step, SCREEN_STEP)
+    vmax = np.asarray(model.velocityLimit, dtype=float)
+    vmax = np.where(vmax > 0, vmax, np.inf)
+    peak: dict[bytes, float] = {}
+
+    def attempt(coords: np.ndarray) -> float:
+        try:
+            ref = from_start(coords, coarse, False)
+            if coarse != step:
+                ref = from_start(coords, step, False)
+        except TaskSpaceError as exc:
+            return -np.inf if exc.at is None else float(exc.at)
+        except ParameterError:  # e.g. a sequence's absolute circle no longer on the path
+            return -np.inf
+        peak[coords.tobytes()] = float(np.max(np.abs(ref.joint.velocities) / vmax))
+        return np.inf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BeyondLimitsWarning)
+        found = feasible_start(model, start, attempt, reached=at)
+    if found is None:
+        return (f"; no start up to {FEASIBLE_ROUNDS} joint moves of 0.2 or 0.4 rad from this one "
+                f"solves it")
     data = model.createData()
-    pin.framesForwardKinematics(model, data, q0)
-    p0, R0 = data.oMf[fid].translation.copy(), data.oMf[fid].rotation.copy()
-    held = None if free else R0
-    if kind == "sequence":
-        if "segments" not in keys:
-            raise ParameterError("task reference 'sequence' needs 'segments'")
-        target: TaskPath = sequence_path(keys.pop("segments"), p0, held,
-                                         stop=keys.pop("stop", True))
-    else:
-        target = segment_path(kind, p0, held, keys)[0]
-    return resolve(model, frame, target, q0, horizon, kind=kind, step=step,
-                   joint_names=joint_names, orientation_free=free, ik=ik,
-                   beyond_limits=beyond_limits)
+    pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), found))
+    where = (np.round(data.oMf[fid].translation, 4) + 0.0).tolist()  # no -0.0
+    text = "start=[" + ", ".join(f"{x:g}" for x in found) + "]"
+    rate = peak.get(found.tobytes())
+    speed = "" if rate is None else f", its joints at most {rate:.2f} of their velocity limits"
+    return (f"; it is solved from the nearby {text} (the frame starting at {where} m{speed}): "
+            f"pass that start")
 
 
 def _conditioned_start(model: pin.Model, fid: int, frame: str, kind: str, rows: int,
