@@ -238,6 +238,17 @@ def test_exports_in_a_real_browser(tmp_path, two_link_run, panda_exports):
         assert (_ghost_pixels(full) & ~robot_px).sum() > 0, name
 
 
+@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
+def test_an_instant_shows_the_robot_where_it_is_then(tmp_path, panda_exports):
+    result, export = panda_exports[1.0]  # 0.4 rad per joint off at first, then converging
+    t0, t1 = float(result.t[0]), float(result.t[-1])
+    assert np.abs(result.q[-1] - result.q[0]).max() > 0.2  # the arm moves a lot in between
+    first = _screenshot(export.path, f"t={t0:.3f}&controls=0", tmp_path / "first.png", tmp_path)
+    last = _screenshot(export.path, f"t={t1:.3f}&controls=0", tmp_path / "last.png", tmp_path)
+    moved = np.abs(first - last).sum(axis=2) > 30
+    assert moved.mean() > 0.005, moved.mean()  # not only the caption's clock (~1e-4 of it)
+
+
 def _tree_pixels(img: np.ndarray) -> np.ndarray:
     """Pixels of the kinematic tree's orange (viz.meshes.TREE_COLOR, lit) over meshcat's blue."""
     r, g, b = img[..., 0], img[..., 1], img[..., 2]

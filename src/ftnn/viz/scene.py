@@ -250,7 +250,18 @@ _PAGE_SCRIPT = """
     if (held === null || animator.actions.length === 0) {{ return; }}
     if (animator.playing && hold.done) {{ held = null; return; }}  // the user pressed play
     animator.pause();
-    animator.seek(held);  // meshes that load late are placed too
+    // meshcat's seek (a 0 s mixer update) poses nothing once three.js has cached the pose it
+    // last applied, as when meshes load after it: every #t= showed the first frame. Re-activate
+    // the actions (three.js re-reads the scene's pose) and step the last microsecond to the
+    // instant, every frame, so meshes that load late are placed too (short of the clip's end,
+    // where three.js ends the action instead of posing it)
+    animator.mixer.stopAllAction();
+    animator.actions.forEach(function(a) {{
+      a.play();
+      a.time = Math.max(0, Math.min(a.getClip().duration - 2e-6, held) - 1e-6);
+    }});
+    animator.mixer.update(1e-6);
+    animator.viewer.set_dirty();
     animator.display_progress(held);
     hold.done = true;
   }}
