@@ -117,6 +117,9 @@ def test_a_joint_space_run_has_no_task_rows(capsys: pytest.CaptureFixture[str],
     (["--reference", "circle", "--reference-param", "radius"], ["KEY=VALUE"]),
     (["--reference", "pose", "--reference-param", "position=[3, 0, 0.5]", "--duration", "2.5"],
      ["out of reach"]),
+    (["--reference", "circle", "--reference-param", "radius=0.1", "--reference-param", "period=4",
+      "--duration", "5"],  # the 20 cm circle: beyond the reach, a start that solves it
+     ["panda_joint4", "solved from the nearby start=[0, 0, 0, -1.97, 0, 1.8675, 0]"]),
     (["--reference", "file", "--reference-param", "path=missing.csv"], ["not found: missing.csv"]),
 ])
 def test_bad_task_references_exit_2_with_one_line(capsys: pytest.CaptureFixture[str],
