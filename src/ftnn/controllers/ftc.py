@@ -27,7 +27,7 @@ from ..kernels import law
 from ..model.units import coordinate_units
 from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
-from .base import Controller
+from .base import Controller, DiagnosticLayout
 from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate
 from .tuning import ERROR_SCALE
 
@@ -261,6 +261,17 @@ class FTC(Controller):
         assert out is not None
         return {"z": out[law.Z], "tau0": out[law.TAU0], "tau2": out[law.TAU2],
                 "a_cmd": out[law.A_CMD]}
+
+    def diagnostic_layout(self) -> DiagnosticLayout | None:
+        """One row is the last step's rows of :func:`ftnn.kernels.law.law` ((OUT_ROWS, nv);
+        NNFTC: one more row whose entry 0 is ‖θ̂‖_F); each diagnostic is one of them.
+        """
+        names = {"z": law.Z, "tau0": law.TAU0, "tau2": law.TAU2, "a_cmd": law.A_CMD}
+        return (law.OUT_ROWS, self.nv), {name: (i,) for name, i in names.items()}
+
+    def write_diagnostics(self, row: np.ndarray) -> None:
+        """The last step's rows into ``row`` (see :meth:`diagnostic_layout`)."""
+        row[:law.OUT_ROWS] = self._out
 
     # -- FTC ---------------------------------------------------------------------------------------
 

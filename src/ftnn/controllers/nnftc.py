@@ -55,7 +55,7 @@ from ..errors import DimensionError, ParameterError
 from ..kernels import law
 from ..model.dynamics import joint_limits
 from ..validation import per_joint, positive, strict_keywords
-from .base import AdaptationClock, Controller, InverseDynamicsBatch, stack
+from .base import AdaptationClock, Controller, DiagnosticLayout, InverseDynamicsBatch, stack
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
 from .rbf import JointwiseRBF, RBFNetwork
@@ -361,6 +361,21 @@ class NNFTC(FTC):
         diag["w_hat"], diag["tau1"] = out[law.W_HAT], out[law.TAU1]
         diag["theta_norm"] = self._theta_norm
         return diag
+
+    def diagnostic_layout(self) -> DiagnosticLayout | None:
+        """FTC's rows and one more: ``w_hat`` and ``tau1`` are rows of the step's output,
+        ``theta_norm`` entry 0 of the last row.
+        """
+        layout = super().diagnostic_layout()
+        assert layout is not None
+        index = layout[1]
+        index.update(w_hat=(law.W_HAT,), tau1=(law.TAU1,), theta_norm=(law.OUT_ROWS, 0))
+        return (law.OUT_ROWS + 1, self.nv), index
+
+    def write_diagnostics(self, row: np.ndarray) -> None:
+        """The last step's rows and ‖θ̂‖_F into ``row`` (see :meth:`diagnostic_layout`)."""
+        row[:law.OUT_ROWS] = self._out
+        row[law.OUT_ROWS, 0] = self._theta_norm
 
 
 @strict_keywords
