@@ -8,11 +8,13 @@ import pytest
 from ftnn.bench import bare_loop, bare_scenario, bench_scenario, format_bench, interleaved, run_bench
 from ftnn.bench.suite import (
     ACCELERATIONS,
+    DIAGNOSTIC_ROW,
     DIAGNOSTICS,
     NNFTC_LOOP,
     PAPER_NET,
     PINOCCHIO,
     QUICK,
+    REFERENCE,
     REST,
     bench_settings,
     decimated_loop,
@@ -63,8 +65,8 @@ def test_quick_bench_loops_are_sane(quick):
 
 def test_parts_of_a_loop_step(quick):
     names = [r.name for r in quick.parts]
-    assert names[:9] == ["reference.evaluate", "controller.compute", "controller.diagnostics",
-                         "recorder.put_diagnostics (a copy)", "recorder.put (one instant)",
+    assert names[:9] == [REFERENCE, "controller.compute", "controller.diagnostics",
+                         DIAGNOSTIC_ROW, "recorder.put (one instant)",
                          "divergence checks (τ; q and v)", ACCELERATIONS,
                          "plant.step (RK4 + implicit friction)", REST]
     part = {r.name: r.median_us for r in quick.parts}

@@ -9,12 +9,13 @@ import pytest
 
 from ftnn.analysis import metrics
 from ftnn.controllers import make_controller
+from ftnn.controllers.nnftc import NNFTC
 from ftnn.errors import ParameterError
 from ftnn.model.friction import Friction
 from ftnn.model.uncertainty import perturb
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.disturbances import SinusoidalDisturbance
-from ftnn.references.trajectories import default_reference
+from ftnn.references.trajectories import Trajectory, TrajectoryPoint, default_reference
 from ftnn.simulation import SimulationResult, recorder, simulate, simulate_batch
 from ftnn.simulation.recorder import FIELDS, INDICES, MemorySink, Recorder
 
@@ -85,9 +86,12 @@ def test_recorder_indices_by_hand(monkeypatch):
     sink = MemorySink(4)
     rec = Recorder(n, every, dt, dict.fromkeys(FIELDS, (2,)), ("error",),
                    lambda q_ref, q: q - q_ref, sink, limit=limit)
-    zero = np.zeros(2)
+    ref = rng.standard_normal((n, 2))  # q_ref, given a chunk at a time: e = q − q_ref
     for k in range(n):
-        rec.put(k, e[k], zero, zero, zero, zero, tau[k], applied[k])
+        if k % rec.chunk == 0:
+            block = ref[k:k + rec.chunk]
+            rec.put_reference(block, 0 * block, 0 * block)
+        rec.put(k, e[k] + ref[k], np.zeros(2), tau[k], applied[k])
     rec.reduce(n)
     out = sink.arrays()
     np.testing.assert_array_equal(out["t"], [0.0, 1.5, 3.0, 4.5])
@@ -240,3 +244,97 @@ def test_a_diverged_streamed_run_is_saved_up_to_its_last_logged_instant(two_link
     assert len(back.t) == 26 and back.t[-1] == pytest.approx(0.25)
     np.testing.assert_array_equal(back.q, part.q)
     assert not (tmp_path / "run.npz.partial").exists()
+
+
+class _PerInstant(Trajectory):
+    """The default reference through ``evaluate`` alone (the base ``sample``: one evaluate per
+    instant, as the loop took the reference before it sampled a chunk at a time).
+    """
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    @property
+    def nv(self):
+        return self.inner.nv
+
+    def evaluate(self, t):
+        return self.inner.evaluate(t)
+
+
+class _NoLayout(NNFTC):
+    """NNFTC logged through its diagnostics() mapping (no rows written in place)."""
+
+    def diagnostic_layout(self):
+        return None
+
+
+class _MoreDiagnostics(NNFTC):
+    """A subclass that adds a diagnostic but keeps NNFTC's layout: the mapping must be logged."""
+
+    def diagnostics(self):
+        return {**super().diagnostics(), "extra": np.full(self.nv, 7.0)}
+
+
+def _arrays(result):
+    out = {name: getattr(result, name) for name in ("t", "q", "v", "q_ref", "v_ref", "a_ref",
+                                                    "tau", "tau_applied", "error", "a")}
+    out.update({f"diag_{k}": x for k, x in result.diagnostics.items()})
+    out.update({f"index_{k}": x for k, x in result.indices.items()})
+    return out
+
+
+def _assert_same(a, b):
+    assert list(a) == list(b)
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+@pytest.mark.parametrize("every", [1, 10])
+def test_chunked_reference_and_diagnostic_rows_change_nothing(two_link, monkeypatch, every):
+    """Chunks of 64 instants over a 0.5 s run (several chunks, the last one short): the reference
+    sampled a chunk at a time and NNFTC's diagnostics written into the recorder's rows give the
+    run bit for bit that the reference evaluated per instant and the diagnostics mapping give.
+    """
+    monkeypatch.setattr(recorder, "CHUNK", 64)
+    nv = two_link.nv
+    ref = default_reference(two_link.home(), two_link.joint_range())
+    q0 = two_link.configuration(ref.evaluate(0.0)[0] + 0.1)
+    nominal = perturb(two_link.model, 0.2, seed=0)
+
+    def run(cls, reference):
+        plant = PinocchioPlant(two_link.model, friction=Friction.create(nv, viscous=0.1, coulomb=0.3),
+                               disturbance=SinusoidalDisturbance(amplitude=np.full(nv, 0.5),
+                                                                 omega=10.0))
+        return simulate(plant, cls(nominal), reference, 0.5, q0=q0, log_every=every)
+
+    with monkeypatch.context() as m:  # NNFTC's rows are written in place: no mapping copied
+        m.setattr(Recorder, "put_diagnostics", lambda self, d: pytest.fail("mapping copied"))
+        fast = run(NNFTC, ref)
+    assert NNFTC(nominal).diagnostic_layout() is not None
+    _assert_same(_arrays(fast), _arrays(run(_NoLayout, _PerInstant(ref))))
+    for t, q_ref, v_ref, a_ref in zip(fast.t, fast.q_ref, fast.v_ref, fast.a_ref):
+        for logged, value in zip((q_ref, v_ref, a_ref), ref.evaluate(t)):
+            np.testing.assert_array_equal(logged, value)
+    more = run(_MoreDiagnostics, ref)  # its own diagnostics(): logged as the mapping says
+    np.testing.assert_array_equal(more.diagnostics["extra"], np.full((len(more.t), nv), 7.0))
+    _assert_same({k: x for k, x in _arrays(more).items() if k != "diag_extra"}, _arrays(fast))
+
+
+@pytest.mark.parametrize("name", ["ftc", "nnftc"])
+def test_diagnostic_layout_is_the_diagnostics_mapping(two_link, name):
+    """``row[index]`` of a written row is each value of diagnostics(), in its order."""
+    ctrl = make_controller(name, perturb(two_link.model, 0.2, seed=0))
+    ref = default_reference(two_link.home(), two_link.joint_range())
+    ctrl.plan(ref, 1.0)
+    ctrl.reset()
+    for k in range(3):
+        qd, vd, ad = ref.evaluate(k * 1e-3)
+        ctrl.compute(k * 1e-3, qd + 0.01 * (k + 1), vd - 0.1, TrajectoryPoint(qd, vd, ad))
+    shape, index = ctrl.diagnostic_layout()
+    row = np.full(shape, np.nan)
+    ctrl.write_diagnostics(row)
+    diag = ctrl.diagnostics()
+    assert list(index) == list(diag)
+    for key, value in diag.items():
+        np.testing.assert_array_equal(row[index[key]], value, err_msg=key)

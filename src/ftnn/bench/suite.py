@@ -23,6 +23,7 @@ from ..kernels.checks import state_within, within
 from ..references.trajectories import TrajectoryPoint
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import DivergenceLimits, SimulationResult
+from ..simulation.loop import reference_points
 from ..simulation.recorder import FIELDS, MemorySink, Recorder
 from ..validation import check_keywords, integer, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
@@ -43,6 +44,11 @@ DIAGNOSTICS = "nnftc diagnostics()"
 #: (:mod:`ftnn.simulation.recorder`): timed on blocks of ``BLOCK`` samples (fewer in a short
 #: run), per sample.
 ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
+#: The reference as the loop takes it: one ``sample()`` per recorder chunk (the run's instants
+#: up to :data:`ftnn.simulation.recorder.CHUNK`), per instant.
+REFERENCE = "reference (one sample() per chunk, per instant)"
+#: NNFTC's diagnostics as the loop logs them: written into the recorder's preallocated row.
+DIAGNOSTIC_ROW = "recorder.put_diagnostic_row (write_diagnostics)"
 #: The NNFTC loops of the bench: every instant logged, and every :data:`LOG_EVERY`-th.
 NNFTC_LOOP = "nnftc, friction + disturbance (simulate)"
 #: The logging period of the decimated NNFTC loop [control periods] (10 if 100 does not divide
@@ -209,6 +215,8 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     data = model.createData()
     nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
     t, q, v, tau, h = result.t, result.q, result.v, result.tau_applied, CONTROL_DT
+    space = plant.joint_space
+    configuration = None if space.flat else space.configuration
     block = min(BLOCK, max(1, result.steps // 2))
     refs = [TrajectoryPoint(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
     c.reset()
@@ -216,6 +224,10 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     shapes = {name: (q.shape[1] if name in ("q", "q_ref") else v.shape[1],) for name in FIELDS}
     recorder = Recorder(n, 1, h, shapes, FIELDS, lambda a, b: b - a, MemorySink(n),
                         indices=False)
+    layout = c.diagnostic_layout()
+    assert layout is not None  # NNFTC's
+    recorder.diagnostic_rows(*layout)
+    chunk = recorder.chunk
     limits = DivergenceLimits()
 
     def checks(k: int) -> object:  # the loop's: τ, then q and v
@@ -223,12 +235,11 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
                 and state_within(q[k], limits.position, v[k], limits.velocity))
 
     parts: dict[str, Callable[[int], object]] = {
-        "reference.evaluate": lambda k: traj.evaluate(k * h),
+        REFERENCE: lambda k: reference_points(traj, k, chunk, h, configuration, recorder),
         "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
         "controller.diagnostics": lambda k: c.diagnostics(),
-        "recorder.put_diagnostics (a copy)": lambda k: recorder.put_diagnostics(c.diagnostics()),
-        "recorder.put (one instant)": lambda k: recorder.put(k, q[k], v[k], q[k], v[k], v[k],
-                                                             tau[k], tau[k]),
+        DIAGNOSTIC_ROW: lambda k: recorder.put_diagnostic_row(c.write_diagnostics),
+        "recorder.put (one instant)": lambda k: recorder.put(k, q[k], v[k], tau[k], tau[k]),
         "divergence checks (τ; q and v)": checks,
         ACCELERATIONS: lambda k: plant.accelerations(t[k:k + block], q[k:k + block],
                                                      v[k:k + block], tau[k:k + block]),
@@ -241,6 +252,7 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     }
     times = interleaved(list(parts.values()), min(calls, result.steps - block))
     times[list(parts).index(ACCELERATIONS)] /= block
+    times[list(parts).index(REFERENCE)] /= chunk
     rows = [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
     if loop_us is None:
         return rows

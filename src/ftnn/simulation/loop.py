@@ -4,8 +4,12 @@ The controller and the plant never share state: the controller sees only (t, q, 
 its own nominal model; the plant sees only the applied torque. Samples are taken at the control
 instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1). The last sample
 (t = duration) carries the torque the controller would command there (not applied). The true
-q̈, the friction and τd of every sample are computed from the log once the loop ends
+q̈, the friction and τd of the kept samples are computed a recorder chunk at a time
 (:meth:`ftnn.plants.Plant.accelerations`, one batched ABA): nothing in the loop needs them.
+The reference is sampled a chunk at a time too (one ``sample()`` call), and a controller with a
+:meth:`~ftnn.controllers.Controller.diagnostic_layout` writes its diagnostics straight into
+the recorder's rows: per control instant the loop makes the controller's, the plant's and the
+recorder's calls and little else (docs/performance.md).
 
 One loop, :func:`closed_loop`, runs every simulation over a leading batch axis: a single run
 (:func:`simulate`) is a batch of one, a sweep's group of runs (:func:`simulate_batch`) a batch
@@ -25,6 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..controllers import Controller
+from ..controllers.base import DiagnosticLayout
 from ..errors import LogTooLargeError, ParameterError, SimulationDiverged, SimulationInterrupted
 from ..io.files import available_memory
 from ..io.stream_file import StreamWriter
@@ -243,6 +248,8 @@ def simulate(
     try:
         log = closed_loop(plant, compute, reference, n, control_dt, substeps, h, q, v, limits,
                           space, plant.joint_names, recorder, diagnostics=controller.diagnostics,
+                          layout=getattr(controller, "diagnostic_layout", lambda: None)(),
+                          write=getattr(controller, "write_diagnostics", None),
                           progress=progress, who=name, stop=stop)
         if sensing is not None:
             extra = {"q_measured": sensing.q_measured, "v_measured": sensing.v_measured}
@@ -429,17 +436,23 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
                 q: np.ndarray, v: np.ndarray, limits: DivergenceLimits, space: JointSpace,
                 names: Sequence[str], recorder: Recorder, *,
                 diagnostics: Callable[[], dict[str, Any]] | None = None,
+                layout: DiagnosticLayout | None = None,
+                write: Callable[[np.ndarray], None] | None = None,
                 progress: Callable[[int, int], None] | None = None,
                 who: str = "the controller", stop: Callable[[], bool] | None = None) -> LoopLog:
     """The closed loop of one run (q (nq,), v (nv,)) or of B runs in lockstep (q (B, nq),
     v (B, nv)), ``n`` samples.
 
-    At each control instant ``t_k = k·control_dt`` the reference is evaluated once (shared by
-    every run), ``compute(t, q, v, reference)`` gives τ (the state's shape), the plant saturates
-    it and advances ``substeps`` physics steps of ``h`` holding it (zero-order hold); the last
-    sample only computes τ. Each instant goes to ``recorder`` (:class:`Recorder`: the one place
-    samples are recorded; it keeps every ``recorder.every``-th, and the running indices of
-    all); ``diagnostics()`` is logged with each kept instant. A run whose τ, v or q is not
+    At each control instant ``t_k = k·control_dt`` the reference (shared by every run, sampled
+    a recorder chunk at a time: :func:`reference_points`) goes to ``compute(t, q, v,
+    reference)``, which gives τ (the state's shape); the plant saturates it and advances
+    ``substeps`` physics steps of ``h`` holding it (zero-order hold); the last sample only
+    computes τ. Each instant goes to ``recorder`` (:class:`Recorder`: the one place samples are
+    recorded; it keeps every ``recorder.every``-th, and the running indices of all).
+    ``diagnostics()`` is logged with each kept instant; given the controller's ``layout``
+    (:meth:`ftnn.controllers.Controller.diagnostic_layout`) and ``write`` (its
+    ``write_diagnostics``), ``write`` fills the recorder's preallocated row instead, once the
+    first instant showed that the two agree (``_layout_agrees``). A run whose τ, v or q is not
     finite or leaves ``limits`` is a fault: a single run stops there; in a batch it is held at
     its last good state and ignored, and the loop ends when no run is left. ``who`` names the
     source of τ in messages. ``stop()``, asked every :data:`PROGRESS_EVERY` control steps, ends
@@ -456,8 +469,9 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     configuration, coordinates = space.configuration, space.coordinates
     saturate, step, put = plant.saturate, plant.step, recorder.put
     every = recorder.every
-    point = tuple.__new__  # TrajectoryPoint(qd, vd, ad) without its Python-level __new__
-    flat = space.flat  # the reference's coordinates are its configuration
+    to_configuration = None if space.flat else configuration
+    chunk = recorder.chunk
+    points: list[TrajectoryPoint] = []
     max_tau, max_q, max_v = limits.torque, limits.position, limits.velocity
     v_shape = v.shape
     last = n  # instants recorded
@@ -466,9 +480,11 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     start = _time.perf_counter()
     for k in range(n):
         t = k * control_dt
-        qd_c, vd, ad = reference.evaluate(t)
-        qd = qd_c if flat else configuration(qd_c)
-        tau = compute(t, q, v, point(TrajectoryPoint, (qd, vd, ad)))
+        j = k % chunk
+        if j == 0:  # the reference of the recorder's next chunk, in one sample() call
+            points = reference_points(reference, k, min(chunk, n - k), control_dt,
+                                       to_configuration, recorder)
+        tau = compute(t, q, v, points[j])
         if not (type(tau) is np.ndarray and tau.shape == v_shape):
             tau = signal(f"the torque {who} returned", tau, nv)
             tau = tau if single else tau.reshape(v_shape)
@@ -482,8 +498,16 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
             tau = np.where(held, tau, 0.0)
         tau_app = saturate(tau)
         if diagnostics is not None and k % every == 0:  # before put: it may end a chunk
-            recorder.put_diagnostics(diagnostics())
-        put(k, q, v, qd, vd, ad, tau, tau_app)
+            if k == 0 and write is not None:
+                if layout is not None and _layout_agrees(layout, write, diagnostics()):
+                    recorder.diagnostic_rows(*layout)
+                else:
+                    write = None
+            if write is None:
+                recorder.put_diagnostics(diagnostics())
+            else:
+                recorder.put_diagnostic_row(write)
+        put(k, q, v, tau, tau_app)
         if progress is not None and k % PROGRESS_EVERY == 0:
             progress(k, n - 1)
         if stop is not None and k % PROGRESS_EVERY == 0 and k < n - 1 and stop():
@@ -515,6 +539,39 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     arrays = recorder.sink.arrays()
     kept = [-(-r // every) for r in recorded]  # the kept instants before each run's fault
     return LoopLog(arrays.pop("t"), arrays, kept, faults, wall, stopped)
+
+
+def _layout_agrees(layout: DiagnosticLayout, write: Callable[[np.ndarray], None],
+                   diagnostics: Mapping[str, Any]) -> bool:
+    """Whether a row ``write`` fills holds ``diagnostics`` (the same names, in order, and
+    values) where ``layout`` says: else the loop logs the mapping (a subclass that changed
+    :meth:`~ftnn.controllers.Controller.diagnostics` only).
+    """
+    shape, index = layout
+    if tuple(index) != tuple(diagnostics):
+        return False
+    row = np.full(shape, np.nan)
+    write(row)
+    return all(np.array_equal(row[index[key]], np.asarray(val, dtype=float), equal_nan=True)
+               for key, val in diagnostics.items())
+
+
+def reference_points(reference: Trajectory, start: int, m: int, control_dt: float,
+                      configuration: Callable[[np.ndarray], np.ndarray] | None,
+                      recorder: Recorder) -> list[TrajectoryPoint]:
+    """The reference at the ``m`` control instants from ``start`` on (one
+    :meth:`~ftnn.references.trajectories.Trajectory.sample`, the instants ``k·control_dt`` as
+    the loop forms them), given to ``recorder`` and returned as one point per instant (the
+    rows of the sampled arrays; ``configuration`` maps coordinates to configurations where
+    nq ≠ nv).
+    """
+    times = (start + np.arange(m)) * control_dt
+    qd, vd, ad = (np.ascontiguousarray(x, dtype=float) for x in reference.sample(times))
+    if configuration is not None:
+        qd = np.array([configuration(x) for x in qd])
+    recorder.put_reference(qd, vd, ad)
+    point = tuple.__new__  # TrajectoryPoint(qd, vd, ad) without its Python-level __new__
+    return [point(TrajectoryPoint, x) for x in zip(qd, vd, ad)]
 
 
 def _faults(t: float, x: np.ndarray, quantity: str, bound: float, names: Sequence[str],

@@ -1,7 +1,8 @@
 """Where the closed loop's samples go: the one place a control instant is recorded.
 
 :func:`ftnn.simulation.loop.closed_loop` hands every control instant to a :class:`Recorder`
-(:meth:`Recorder.put`), which buffers :data:`CHUNK` instants at full rate. When the buffer is
+(:meth:`Recorder.put`; the reference a chunk at a time, :meth:`Recorder.put_reference`), which
+buffers :data:`CHUNK` instants at full rate. When the buffer is
 full (and once the loop ends) the chunk is reduced at once:
 
 - the running indices (:data:`INDICES`) are brought up to each kept instant from *every*
@@ -121,6 +122,8 @@ class Recorder:
         self._diags: dict[str, np.ndarray] = {}
         self._diag_keys: tuple[str, ...] = ()
         self._diag_logs: list[np.ndarray] | None = None
+        self._block: np.ndarray | None = None  # diagnostics as rows written in place
+        self._block_index: dict[str, tuple[int, ...]] = {}
         self._kept_diags = 0
         self.recorded = [n] * batch
         nv = shapes["v"]
@@ -130,22 +133,34 @@ class Recorder:
         self._limit = None if limit is None else np.where(
             (np.asarray(limit) > 0) & np.isfinite(limit), np.asarray(limit, float), np.inf)
 
-    def put(self, k: int, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
-            a_ref: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray) -> None:
-        """Record instant ``k`` (the next one): the values of :data:`FIELDS`. The indices need
-        q, q_ref, τ and the applied τ of every instant; v, v_ref and a_ref are written at the
-        kept instants only.
+    @property
+    def chunk(self) -> int:
+        """Instants buffered before a reduction: chunk c holds the instants c·chunk … (c+1)·chunk − 1."""
+        return self._chunk
+
+    def put_reference(self, q_ref: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray) -> None:
+        """The reference of the chunk's instants at once, from its first (:attr:`start`) on:
+        ``q_ref`` (m, nq), ``v_ref`` and ``a_ref`` (m, nv), m ≤ :attr:`chunk` (shared by a
+        batch's runs). Call it when a chunk starts, before that chunk's :meth:`put`.
+        """
+        rows = self.rows
+        for arr, block in ((rows[2], q_ref), (rows[3], v_ref), (rows[4], a_ref)):
+            m = len(block)
+            arr[:m] = block.reshape(m, *(1,) * (arr.ndim - 2), block.shape[-1])
+
+    def put(self, k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+            tau_applied: np.ndarray) -> None:
+        """Record instant ``k`` (the next one): the state and the torques (the reference came
+        with :meth:`put_reference`). The indices need q, τ and the applied τ of every instant;
+        v is written at the kept instants only.
         """
         j = k - self.start
         rows = self.rows  # one statement per field: this runs every control period
         rows[0][j] = q
-        rows[2][j] = q_ref
         rows[5][j] = tau
         rows[6][j] = tau_applied
         if self.every == 1 or k % self.every == 0:
             rows[1][j] = v
-            rows[3][j] = v_ref
-            rows[4][j] = a_ref
         if j == self._chunk - 1:
             self.reduce(k + 1)
 
@@ -166,6 +181,24 @@ class Recorder:
                 self._diags[key][i] = val
             self._diag_keys = tuple(diagnostics)
             self._diag_logs = [self._diags[key] for key in self._diag_keys]
+        self._kept_diags = i + 1
+
+    def diagnostic_rows(self, shape: tuple[int, ...], index: Mapping[str, tuple[int, ...]],
+                        ) -> None:
+        """Log the diagnostics as rows of ``shape`` that the controller writes in place
+        (:meth:`put_diagnostic_row`; ``index``: each diagnostic's name → its index in a row)
+        instead of :meth:`put_diagnostics`' mappings.
+        """
+        self._block = np.zeros((self._chunk // self.every + 1, *shape))
+        self._block_index = dict(index)
+
+    def put_diagnostic_row(self, write: Callable[[np.ndarray], None]) -> None:
+        """:meth:`put_diagnostics` of rows (:meth:`diagnostic_rows`): ``write(row)`` fills the
+        kept instant's preallocated row (one copy, no mapping built or read).
+        """
+        assert self._block is not None
+        i = self._kept_diags
+        write(self._block[i])
         self._kept_diags = i + 1
 
     def finish(self, end: int) -> None:
@@ -209,6 +242,13 @@ class Recorder:
         if "error_rate" in self._record:
             out["error_rate"] = rows["v"][kept] - rows["v_ref"][kept]
         diags = {f"diag_{key}": arr[:len(kept)] for key, arr in self._diags.items()}
+        if self._block is not None:
+            block = self._block[:len(kept)]
+            for key, index in self._block_index.items():
+                column = block
+                for i in index:  # row[index] of every kept row
+                    column = column[:, i]
+                diags[f"diag_{key}"] = column
         out.update(diags)
         if self._derive is not None and len(kept):
             kept_rows = {name: rows[name][kept] for name in FIELDS}
