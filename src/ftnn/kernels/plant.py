@@ -100,9 +100,12 @@ def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
 
 @kernel
 def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, friction: bool,
-              coulomb: bool) -> np.ndarray:
+              coulomb: bool, out: np.ndarray) -> None:
     """The end of a vector-space step from ``w`` (ROWS, nv) and the last stage's acceleration
-    ``a4`` (nv,): a fresh (2, nv) array (q⁺, v⁺).
+    ``a4`` (nv,), written into ``out`` (2, nv): (q⁺, v⁺).
+
+    (An array returned from a kernel costs about 0.7 µs of boxing, the caller's ``np.empty``
+    a fifth of that.)
 
     RK4 gives q_new (row QN) and v* = v + h/6 (a1 + 2 (a2 + a3) + a4); without ``friction``
     that is the result. Else the implicit friction step (coefficients in rows FV: the stiff
@@ -112,13 +115,14 @@ def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, fricti
     joints q⁺ = q + ½ h v. h [s].
     """
     n = a4.shape[0]
-    out = np.empty((2, n))
+    if out.shape[0] != 2 or out.shape[1] != n:
+        raise DimensionError("ftnn.kernels.plant.rk4_final: out must be (2, nv), nv of a4")
     c = h / 6.0
     for j in range(n):
         out[0, j] = w[QN, j]
         out[1, j] = w[V, j] + c * (w[A1, j] + 2.0 * (w[A2, j] + w[A3, j]) + a4[j])
     if not friction:
-        return out
+        return
     v_plus, stuck = np.empty(n), np.empty(n, dtype=np.bool_)
     _implicit_friction(k_inv, out[1], w[FV], w[FC], w[HAS] != 0.0, h, coulomb, v_plus, stuck)
     c = 0.5 * h
@@ -127,7 +131,6 @@ def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, fricti
         dq = c * w[V, j] if stuck[j] else (w[QN, j] - q) + c * (v_plus[j] - out[1, j])
         out[0, j] = q + dq
         out[1, j] = v_plus[j]
-    return out
 
 
 @kernel

@@ -191,15 +191,16 @@ def _implicit_friction(k_inv: np.ndarray, v_star: np.ndarray, fv: np.ndarray, fc
 
 
 def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, friction: bool,
-              coulomb: bool) -> np.ndarray:
-    """:func:`ftnn.kernels.plant.rk4_final`: (q⁺, v⁺) of a vector-space step."""
+              coulomb: bool, out: np.ndarray) -> None:
+    """:func:`ftnn.kernels.plant.rk4_final`: (q⁺, v⁺) of a vector-space step into ``out``."""
     q_new = w[QN].copy()
     v_star = w[V] + (h / 6.0) * (w[A1] + 2.0 * (w[A2] + w[A3]) + a4)
     if not friction:
-        return np.array([q_new, v_star])
+        out[0], out[1] = q_new, v_star
+        return
     dq_v = friction_correction(k_inv, w[V], v_star, q_new - w[Q], w[FV], w[FC], w[HAS] != 0.0,
                                h, coulomb)
-    return np.array([w[Q] + dq_v[0], dq_v[1]])
+    out[0], out[1] = w[Q] + dq_v[0], dq_v[1]
 
 
 def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,

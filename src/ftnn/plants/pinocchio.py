@@ -166,6 +166,7 @@ class PinocchioPlant(Plant):
         self._zeros3 = np.zeros((3, nv))  # τd of an undisturbed step
         self._zeros3.setflags(write=False)
         self._v_shape = (nv,)
+        self._state_shape = (2, nv)  # (q⁺, v⁺) of a vector-space step
         w = self._work
         self._stage_inputs = ((w[kernels.Q2], w[kernels.V2], w[kernels.U2]),
                               (w[kernels.Q3], w[kernels.V3], w[kernels.U3]),
@@ -271,11 +272,12 @@ class PinocchioPlant(Plant):
         stage(w, aba(model, data, q2, v2, u2), 2, h)
         stage(w, aba(model, data, q3, v3, u3), 3, h)  # also q_new (row QN)
         a4 = aba(model, data, q4, v4, u4)
+        x = np.empty(self._state_shape)  # fresh: the caller keeps the rows it is given
         if split.step:
             k_inv = pin.computeMinverse(split.damped, split.data, self._q_new)
-            x = kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb)
+            kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb, x)
         else:
-            x = kernels.rk4_final(w, a4, w, h, False, False)
+            kernels.rk4_final(w, a4, w, h, False, False, x)
         q_new, v_new = x[0], x[1]
         if self._stop is not None:
             self._hard_stop(q_new, v_new, self._stop)

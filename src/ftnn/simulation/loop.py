@@ -477,6 +477,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     last = n  # instants recorded
     held: np.ndarray | None = None  # (B, 1): the runs still alive, once one has diverged
     stopped = False
+    final, tick, asks = n - 1, PROGRESS_EVERY, progress is not None or stop is not None
     start = _time.perf_counter()
     for k in range(n):
         t = k * control_dt
@@ -508,22 +509,22 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
             else:
                 recorder.put_diagnostic_row(write)
         put(k, q, v, tau, tau_app)
-        if progress is not None and k % PROGRESS_EVERY == 0:
-            progress(k, n - 1)
-        if stop is not None and k % PROGRESS_EVERY == 0 and k < n - 1 and stop():
-            last, stopped = k + 1, True  # instant k is complete
-            break
-        if k == n - 1:  # final sample: nothing more to apply
+        if asks and k % tick == 0:
+            if progress is not None:
+                progress(k, final)
+            if stop is not None and k < final and stop():
+                last, stopped = k + 1, True  # instant k is complete
+                break
+        if k == final:  # final sample: nothing more to apply
             break
         if substeps == 1:
             q, v = step(t, q, v, tau_app, h)
         else:
             for s in range(substeps):
                 q, v = step(t + s * h, q, v, tau_app, h)
-        t_next = t + control_dt
         if not state_within(q, max_q, v, max_v) and (
-                _faults(t_next, v, "v", max_v, names, alive, faults, recorded, k + 1)
-                | _faults(t_next, q, "q", max_q, names, alive, faults, recorded, k + 1,
+                _faults(t + control_dt, v, "v", max_v, names, alive, faults, recorded, k + 1)
+                | _faults(t + control_dt, q, "q", max_q, names, alive, faults, recorded, k + 1,
                           coordinates)):
             if not alive.any():
                 last = k + 1

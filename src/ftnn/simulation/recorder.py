@@ -230,17 +230,19 @@ class Recorder:
             return
         ks = self.start + np.arange(m)
         kept = np.flatnonzero(ks % self.every == 0)
+        # the kept rows as a slice (views, not copies: the sink copies what it keeps)
+        sel = slice(int(kept[0]) if len(kept) else m, m, self.every)
         rows = {name: arr[:m] for name, arr in zip(FIELDS, self.rows)}
         need_error = self._indices or "error" in self._record
         error = self._error(rows["q_ref"], rows["q"]) if need_error else None
-        out: dict[str, np.ndarray] = {"t": ks[kept] * self.dt}
+        out: dict[str, np.ndarray] = {"t": ks[sel] * self.dt}
         for name in FIELDS:
             if name in self._record:
-                out[name] = rows[name][kept]
+                out[name] = rows[name][sel]
         if "error" in self._record and error is not None:
-            out["error"] = error[kept]
+            out["error"] = error[sel]
         if "error_rate" in self._record:
-            out["error_rate"] = rows["v"][kept] - rows["v_ref"][kept]
+            out["error_rate"] = rows["v"][sel] - rows["v_ref"][sel]
         diags = {f"diag_{key}": arr[:len(kept)] for key, arr in self._diags.items()}
         if self._block is not None:
             block = self._block[:len(kept)]
@@ -251,7 +253,7 @@ class Recorder:
                 diags[f"diag_{key}"] = column
         out.update(diags)
         if self._derive is not None and len(kept):
-            kept_rows = {name: rows[name][kept] for name in FIELDS}
+            kept_rows = {name: rows[name][sel] for name in FIELDS}
             out.update(self._derive(out["t"], {**kept_rows, **diags}))
         if self._indices and error is not None:
             out.update(self._reduce_indices(ks, kept, error, rows["tau"], rows["tau_applied"]))
