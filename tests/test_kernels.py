@@ -133,7 +133,10 @@ def test_the_law_kernel_refuses_arrays_of_different_lengths(two_link):
     x, bad = np.zeros(2), np.zeros(3)
     with pytest.raises(DimensionError, match="same number of joints"):
         law.law(x, x, x, bad, x, np.eye(2), x, x, x, c._work, c._gains, c._consts, c._net,
-                c._node_factor, 0.0, 1.0)
+                c._node_factor, 0.0, 1.0, np.zeros((law.OUT_ROWS, 2)))
+    with pytest.raises(DimensionError, match="same number of joints"):  # the rows too
+        law.law(x, x, x, x, x, np.eye(2), x, x, x, c._work, c._gains, c._consts, c._net,
+                c._node_factor, 0.0, 1.0, np.zeros((law.OUT_ROWS, 3)))
 
 
 def test_plant_step_and_box_refuse_wrong_shapes(two_link):

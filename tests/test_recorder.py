@@ -338,3 +338,26 @@ def test_diagnostic_layout_is_the_diagnostics_mapping(two_link, name):
     assert list(index) == list(diag)
     for key, value in diag.items():
         np.testing.assert_array_equal(row[index[key]], value, err_msg=key)
+
+
+@pytest.mark.parametrize("name", ["ftc", "nnftc"])
+def test_what_compute_and_diagnostics_return_is_the_callers(two_link, name):
+    """The law writes each step into the controller's rows in place: the τ and the
+    diagnostics a caller got from step k must not change with step k + 1.
+    """
+    ctrl = make_controller(name, perturb(two_link.model, 0.2, seed=0))
+    ref = default_reference(two_link.home(), two_link.joint_range())
+    ctrl.plan(ref, 1.0)
+    ctrl.reset()
+    assert ctrl.diagnostics() == {}
+    kept = []
+    for k in range(3):
+        qd, vd, ad = ref.evaluate(k * 1e-3)
+        tau = ctrl.compute(k * 1e-3, qd + 0.01 * (k + 1), vd - 0.1 * k, TrajectoryPoint(qd, vd, ad))
+        kept.append((tau, tau.copy(), ctrl.diagnostics(),
+                     {key: np.copy(x) for key, x in ctrl.diagnostics().items()}))
+    assert not np.array_equal(kept[0][1], kept[2][1])  # the steps differ
+    for tau, tau_then, diag, diag_then in kept:
+        np.testing.assert_array_equal(tau, tau_then)
+        for key, value in diag_then.items():
+            np.testing.assert_array_equal(diag[key], value, err_msg=key)

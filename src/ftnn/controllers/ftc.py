@@ -153,7 +153,9 @@ class FTC(Controller):
 
     def reset(self) -> None:
         """Forget the last step (FTC itself has no adaptive state)."""
-        self._out: np.ndarray | None = None  # the last step's rows (ftnn.kernels.law)
+        #: The last step's rows (ftnn.kernels.law), written in place by every step
+        self._out = np.zeros((law.OUT_ROWS, self.nv))
+        self._stepped = False
         self._theta_norm = 0.0
 
     # -- shared by FTC and NNFTC -------------------------------------------------------------------
@@ -219,10 +221,11 @@ class FTC(Controller):
             xq = xv = self._zeros
         if source != NO_INPUT and not self._vector_space:
             xq = pin.difference(model, self._neutral, xq)
-        out, self._theta_norm = law.law(qa, qb, v, ref.v, ref.a, M0, h0, xq, xv, work,
-                                        self._gains, self._consts, net, node_factor, dt, keep)
-        self._out = out
-        return out[law.TAU]
+        out = self._out
+        self._theta_norm = law.law(qa, qb, v, ref.v, ref.a, M0, h0, xq, xv, work, self._gains,
+                                   self._consts, net, node_factor, dt, keep, out)
+        self._stepped = True
+        return out[law.TAU].copy()  # the caller's to keep: the rows are the next step's
 
     def finite_time_terms(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint,
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -251,27 +254,27 @@ class FTC(Controller):
         return -self.k3 * sat(z, self._delta_joint)
 
     def _diagnostics(self) -> dict[str, Any]:
-        """z, tau0, tau2 and a_cmd of the last compute() (views of its rows).
+        """z, tau0, tau2 and a_cmd of the last compute() (copies of its rows, which the next
+        step overwrites).
 
         ``a_cmd = M0⁻¹(τ − C0 q̇ − G0)`` exactly (τ − h0 = M0 a_cmd, so no solve): the simulation
         logs the lumped uncertainty of eq. (45) as ``w = q̈ − a_cmd`` from the plant's q̈ (with
         saturation, the clipped part counts as w).
         """
         out = self._out
-        assert out is not None
-        return {"z": out[law.Z], "tau0": out[law.TAU0], "tau2": out[law.TAU2],
-                "a_cmd": out[law.A_CMD]}
+        return {"z": out[law.Z].copy(), "tau0": out[law.TAU0].copy(),
+                "tau2": out[law.TAU2].copy(), "a_cmd": out[law.A_CMD].copy()}
 
     def diagnostic_layout(self) -> DiagnosticLayout | None:
-        """One row is the last step's rows of :func:`ftnn.kernels.law.law` ((OUT_ROWS, nv);
-        NNFTC: one more row whose entry 0 is ‖θ̂‖_F); each diagnostic is one of them.
+        """One row is the last step's rows of :func:`ftnn.kernels.law.law` ((OUT_ROWS, nv));
+        each diagnostic is one of them (NNFTC's ``theta_norm``: entry 0 of row NORM).
         """
         names = {"z": law.Z, "tau0": law.TAU0, "tau2": law.TAU2, "a_cmd": law.A_CMD}
         return (law.OUT_ROWS, self.nv), {name: (i,) for name, i in names.items()}
 
     def write_diagnostics(self, row: np.ndarray) -> None:
         """The last step's rows into ``row`` (see :meth:`diagnostic_layout`)."""
-        row[:law.OUT_ROWS] = self._out
+        row[...] = self._out
 
     # -- FTC ---------------------------------------------------------------------------------------
 
@@ -281,4 +284,4 @@ class FTC(Controller):
 
     def diagnostics(self) -> dict[str, Any]:
         """``z``, ``tau0``, ``tau2`` and ``a_cmd``, each (nv,) (see :meth:`_diagnostics`)."""
-        return {} if self._out is None else self._diagnostics()
+        return self._diagnostics() if self._stepped else {}

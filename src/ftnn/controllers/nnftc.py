@@ -354,28 +354,23 @@ class NNFTC(FTC):
 
     def diagnostics(self) -> dict[str, Any]:
         """FTC's (z, tau0, tau2, a_cmd) plus w_hat (= θ̂ᵀφ), tau1 and theta_norm (‖θ̂‖_F)."""
-        out = self._out
-        if out is None:
+        if not self._stepped:
             return {}
+        out = self._out
         diag = self._diagnostics()
-        diag["w_hat"], diag["tau1"] = out[law.W_HAT], out[law.TAU1]
+        diag["w_hat"], diag["tau1"] = out[law.W_HAT].copy(), out[law.TAU1].copy()
         diag["theta_norm"] = self._theta_norm
         return diag
 
     def diagnostic_layout(self) -> DiagnosticLayout | None:
-        """FTC's rows and one more: ``w_hat`` and ``tau1`` are rows of the step's output,
-        ``theta_norm`` entry 0 of the last row.
+        """FTC's, and ``w_hat``, ``tau1`` and ``theta_norm`` (entry 0 of row NORM) of the
+        same rows.
         """
         layout = super().diagnostic_layout()
         assert layout is not None
-        index = layout[1]
-        index.update(w_hat=(law.W_HAT,), tau1=(law.TAU1,), theta_norm=(law.OUT_ROWS, 0))
-        return (law.OUT_ROWS + 1, self.nv), index
-
-    def write_diagnostics(self, row: np.ndarray) -> None:
-        """The last step's rows and ‖θ̂‖_F into ``row`` (see :meth:`diagnostic_layout`)."""
-        row[:law.OUT_ROWS] = self._out
-        row[law.OUT_ROWS, 0] = self._theta_norm
+        shape, index = layout
+        index.update(w_hat=(law.W_HAT,), tau1=(law.TAU1,), theta_norm=(law.NORM, 0))
+        return shape, index
 
 
 @strict_keywords

@@ -54,17 +54,20 @@ GIVEN, ERROR = 0, 1
 #: read without bounds checks; the controllers pass shapes they have checked).
 SHAPES = ("ftnn.kernels.law: the state, the reference, M0, h0, the network inputs and the packed "
           "arrays must all have the same number of joints (and runs)")
-#: Rows of the output of :func:`law`.
-TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2 = range(9)
-OUT_ROWS = 9
+#: Rows of the output of :func:`law`; every entry of row NORM is ‖θ̂‖_F.
+TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2, NORM = range(10)
+OUT_ROWS = 10
 
 
 @kernel
 def law(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.ndarray,
         M0: np.ndarray, h0: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
         gains: np.ndarray, consts: np.ndarray, net: np.ndarray, node_factor: np.ndarray,
-        dt: float, keep: float) -> tuple[np.ndarray, float]:
-    """One control step: ``(out, ‖θ̂‖_F)``, out (:data:`OUT_ROWS`, n) with the rows named above.
+        dt: float, keep: float, out: np.ndarray) -> float:
+    """One control step into ``out`` (:data:`OUT_ROWS`, n): every row named above; returns ‖θ̂‖_F.
+
+    ``out`` is the caller's array, not a fresh one: an array returned from a kernel costs
+    about 0.7 µs of boxing.
 
     Args:
         qa, qb: ``x1 = e = qa − qb`` (n,): (q, q_d) where nq = nv, else (q ⊖ q_d, 0) [rad].
@@ -75,19 +78,20 @@ def law(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.nd
         work, gains, consts, net, node_factor: see the module docstring (``work`` is updated).
         dt: the adaptation step (0: no adaptation this step) [s].
         keep: ``1 − dt·leakage``, the factor θ̂ keeps before the update.
+        out: the step's rows (:data:`OUT_ROWS`, n), written.
 
     """
     n = qa.shape[0]
     if not (qb.shape[0] == v.shape[0] == vd.shape[0] == ad.shape[0] == h0.shape[0] == n
             and xq.shape[0] == xv.shape[0] == M0.shape[0] == M0.shape[1] == n
-            and work.shape[1] == gains.shape[1] == n):
+            and work.shape[1] == gains.shape[1] == n
+            and out.shape[0] == OUT_ROWS and out.shape[1] == n):
         raise DimensionError(SHAPES)
-    out = np.empty((OUT_ROWS, n))
     norm = _acceleration(qa, qb, v, vd, ad, xq, xv, work, gains, consts, net, node_factor, dt,
                          keep, out)
     _torque(M0, h0, out)
     _windup(work, gains, consts, out[Z], out[TAU])
-    return out, norm
+    return norm
 
 
 @kernel
@@ -98,7 +102,7 @@ def law_batch(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad:
     """The commanded acceleration of B runs: :func:`law` up to ``a_cmd``, without M0 and h0.
 
     Every argument of :func:`law` with a leading batch axis (B runs; ``dt``, ``keep`` (B,));
-    returns out (B, :data:`OUT_ROWS`, n) with the rows Z … W_HAT set (the torque rows are left
+    returns out (B, :data:`OUT_ROWS`, n) with the rows Z … W_HAT and NORM set (the torque rows are left
     to the caller's ``τ = M0 a_cmd + C0 q̇ + G0``, then :func:`windup_batch`).
     """
     batch, n = qa.shape
@@ -126,7 +130,7 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
                   ad: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
                   gains: np.ndarray, consts: np.ndarray, net: np.ndarray,
                   node_factor: np.ndarray, dt: float, keep: float, out: np.ndarray) -> float:
-    """Rows Z, A0, U2, A_CMD and W_HAT of ``out`` (adapting θ̂ first); returns ‖θ̂‖_F."""
+    """Rows Z, A0, U2, A_CMD, W_HAT and NORM of ``out`` (adapting θ̂ first); returns ‖θ̂‖_F."""
     n = qa.shape[0]
     alpha, lam = consts[ALPHA], consts[LAM]
     delta_is_lam = consts[DELTA_IS_LAM] != 0.0
@@ -217,7 +221,9 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
             u2[i] = -gains[K3, i] * (z[i] / den)
     for i in range(n):  # a_cmd = a0 − ŵ + u2
         out[A_CMD, i] = out[A0, i] - w_hat[i] + u2[i]
-    return math.sqrt(theta_norm2)
+    norm = math.sqrt(theta_norm2)
+    out[NORM, :] = norm
+    return norm
 
 
 @kernel

@@ -39,6 +39,7 @@ from .law import (
     NEG_ALPHA_K1,
     NETWORK,
     NO_NETWORK,
+    NORM,
     OUT_ROWS,
     PAPER,
     PER_JOINT,
@@ -102,7 +103,7 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
             den[mask] = {PAPER: nz if nz >= d else nz + d, LINEAR: max(nz, d)}.get(
                 robust, nz if nz > 0.0 else math.inf)
         u2 = -gains[K3] * (z / den)
-    out[Z], out[A0], out[U2], out[W_HAT] = z, a0, u2, w_hat
+    out[Z], out[A0], out[U2], out[W_HAT], out[NORM] = z, a0, u2, w_hat, theta_norm
     out[A_CMD] = a0 - w_hat + u2
     return theta_norm
 
@@ -117,15 +118,16 @@ def _windup(work: np.ndarray, gains: np.ndarray, consts: np.ndarray, z: np.ndarr
 def law(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.ndarray,
         M0: np.ndarray, h0: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
         gains: np.ndarray, consts: np.ndarray, net: np.ndarray, node_factor: np.ndarray,
-        dt: float, keep: float) -> tuple[np.ndarray, float]:
-    """:func:`ftnn.kernels.law.law`: one FTC/NNFTC step, τ = M0 a_cmd + h0 (eq. 46) and parts."""
-    out = np.empty((OUT_ROWS, qa.shape[0]))
+        dt: float, keep: float, out: np.ndarray) -> float:
+    """:func:`ftnn.kernels.law.law`: one FTC/NNFTC step into ``out``, τ = M0 a_cmd + h0
+    (eq. 46) and parts; returns ‖θ̂‖_F.
+    """
     norm = _acceleration(qa, qb, v, vd, ad, xq, xv, work, gains, consts, net, node_factor, dt,
                          keep, out)
     out[TAU], out[TAU0] = M0 @ out[A_CMD] + h0, M0 @ out[A0] + h0
     out[TAU1], out[TAU2] = -(M0 @ out[W_HAT]), M0 @ out[U2]
     _windup(work, gains, consts, out[Z], out[TAU])
-    return out, norm
+    return norm
 
 
 def law_batch(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.ndarray,
