@@ -35,6 +35,26 @@ def old_package(rev: str, into: Path) -> None:
     shutil.move(str(into / "robots"), str(into / "ftnn_old" / "robots"))
 
 
+def _largest_difference(old, new) -> float:  # type: ignore[no-untyped-def]
+    """The largest |Δ| between two results over every logged array, diagnostic and running index (inf
+    where one has a name the other lacks or the shapes differ).
+    """
+    from ftnn.simulation.result import ARRAYS
+
+    pairs = [(getattr(old, name), getattr(new, name)) for name in ARRAYS]
+    for a, b in ((old.diagnostics, new.diagnostics), (old.indices, new.indices)):
+        if list(a) != list(b):
+            return float("inf")
+        pairs += [(a[k], b[k]) for k in a]
+    worst = 0.0
+    for x, y in pairs:
+        if np.shape(x) != np.shape(y):
+            return float("inf")
+        if np.size(x):
+            worst = max(worst, float(np.max(np.abs(np.asarray(x) - np.asarray(y)))))
+    return worst
+
+
 def main() -> None:
     """Parse the arguments, time both packages interleaved, print the comparison."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -93,6 +113,7 @@ def main() -> None:
             dq = np.max(np.abs(old.q - new.q))
             dtau = np.max(np.abs(old.tau - new.tau)) / np.max(np.abs(old.tau))
             print(f"  the two runs: max |Δq| {dq:.2e} rad, max |Δτ| / max |τ| {dtau:.2e}")
+            print(f"  max |Δ| over every array, diagnostic and index: {_largest_difference(old, new):.2e}")
             if args.log_every:
                 dq = np.max(np.abs(old.q[::args.log_every] - results[2].q))
                 print(f"  logged every {args.log_every}: max |Δq| {dq:.2e} rad at its samples")

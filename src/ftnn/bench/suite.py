@@ -46,9 +46,9 @@ DIAGNOSTICS = "nnftc diagnostics()"
 ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
 #: The reference as the loop takes it: one ``sample()`` per recorder chunk (the run's instants
 #: up to :data:`ftnn.simulation.recorder.CHUNK`), per instant.
-REFERENCE = "reference (one sample() per chunk, per instant)"
+REFERENCE = "reference.sample (per instant, by chunk)"
 #: NNFTC's diagnostics as the loop logs them: written into the recorder's preallocated row.
-DIAGNOSTIC_ROW = "recorder.put_diagnostic_row (write_diagnostics)"
+DIAGNOSTIC_ROW = "recorder.put_diagnostic_row (one row)"
 #: The NNFTC loops of the bench: every instant logged, and every :data:`LOG_EVERY`-th.
 NNFTC_LOOP = "nnftc, friction + disturbance (simulate)"
 #: The logging period of the decimated NNFTC loop [control periods] (10 if 100 does not divide
@@ -256,7 +256,7 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     rows = [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
     if loop_us is None:
         return rows
-    # what the loop makes each step: all but diagnostics() alone (put_diagnostics calls it)
+    # what the loop makes each step: all but diagnostics() (put_diagnostic_row writes the rows)
     made = [r.median_us for r in rows[:8] if r.name != "controller.diagnostics"]
     rest = loop_us - sum(made)
     rest_row = StepTiming(robot=setup.robot.name, nv=setup.robot.nv, name=REST, nodes=0,
