@@ -8,11 +8,11 @@ import pytest
 from ftnn.bench import bare_loop, bare_scenario, bench_scenario, format_bench, interleaved, run_bench
 from ftnn.bench.suite import (
     ACCELERATIONS,
-    DIAGNOSTIC_ROW,
     DIAGNOSTICS,
     NNFTC_LOOP,
     PAPER_NET,
     PINOCCHIO,
+    PUT,
     QUICK,
     REFERENCE,
     REST,
@@ -65,15 +65,14 @@ def test_quick_bench_loops_are_sane(quick):
 
 def test_parts_of_a_loop_step(quick):
     names = [r.name for r in quick.parts]
-    assert names[:9] == [REFERENCE, "controller.compute", "controller.diagnostics",
-                         DIAGNOSTIC_ROW, "recorder.put (one instant)",
+    assert names[:8] == [REFERENCE, "controller.compute", "controller.diagnostics", PUT,
                          "divergence checks (τ; q and v)", ACCELERATIONS,
                          "plant.step (RK4 + implicit friction)", REST]
     part = {r.name: r.median_us for r in quick.parts}
     assert PINOCCHIO in names and all(r.median_us > 0 for r in quick.parts if r.name != REST)
     # the rest is the loop's µs per step (its row in the same run) less what the parts made
     loop_us = 1e6 * quick.loop("two_link_planar").loops[NNFTC_LOOP] * 1e-3
-    made = sum(part[n] for n in names[:8] if n != "controller.diagnostics")
+    made = sum(part[n] for n in names[:7] if n != "controller.diagnostics")
     assert part[REST] == pytest.approx(loop_us - made, rel=1e-9, abs=1e-9)
     # a step makes four ABA calls and more: never cheaper than one (medians of the same run)
     assert part["plant.step (RK4 + implicit friction)"] > part["one pin.aba"]

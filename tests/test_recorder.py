@@ -262,15 +262,15 @@ class _PerInstant(Trajectory):
         return self.inner.evaluate(t)
 
 
-class _NoLayout(NNFTC):
-    """NNFTC logged through its diagnostics() mapping (no rows written in place)."""
+class _NoRows(NNFTC):
+    """NNFTC logged through its diagnostics() mapping (its rows not copied)."""
 
-    def diagnostic_layout(self):
+    def diagnostic_rows(self):
         return None
 
 
 class _MoreDiagnostics(NNFTC):
-    """A subclass that adds a diagnostic but keeps NNFTC's layout: the mapping must be logged."""
+    """A subclass that adds a diagnostic but keeps NNFTC's rows: the mapping must be logged."""
 
     def diagnostics(self):
         return {**super().diagnostics(), "extra": np.full(self.nv, 7.0)}
@@ -293,8 +293,8 @@ def _assert_same(a, b):
 @pytest.mark.parametrize("every", [1, 10])
 def test_chunked_reference_and_diagnostic_rows_change_nothing(two_link, monkeypatch, every):
     """Chunks of 64 instants over a 0.5 s run (several chunks, the last one short): the reference
-    sampled a chunk at a time and NNFTC's diagnostics written into the recorder's rows give the
-    run bit for bit that the reference evaluated per instant and the diagnostics mapping give.
+    sampled a chunk at a time and NNFTC's diagnostic rows copied by the recorder give the run
+    bit for bit that the reference evaluated per instant and the diagnostics mapping give.
     """
     monkeypatch.setattr(recorder, "CHUNK", 64)
     nv = two_link.nv
@@ -308,11 +308,11 @@ def test_chunked_reference_and_diagnostic_rows_change_nothing(two_link, monkeypa
                                                                  omega=10.0))
         return simulate(plant, cls(nominal), reference, 0.5, q0=q0, log_every=every)
 
-    with monkeypatch.context() as m:  # NNFTC's rows are written in place: no mapping copied
+    with monkeypatch.context() as m:  # NNFTC's rows are copied: no mapping read
         m.setattr(Recorder, "put_diagnostics", lambda self, d: pytest.fail("mapping copied"))
         fast = run(NNFTC, ref)
-    assert NNFTC(nominal).diagnostic_layout() is not None
-    _assert_same(_arrays(fast), _arrays(run(_NoLayout, _PerInstant(ref))))
+    assert NNFTC(nominal).diagnostic_rows() is not None
+    _assert_same(_arrays(fast), _arrays(run(_NoRows, _PerInstant(ref))))
     for t, q_ref, v_ref, a_ref in zip(fast.t, fast.q_ref, fast.v_ref, fast.a_ref):
         for logged, value in zip((q_ref, v_ref, a_ref), ref.evaluate(t)):
             np.testing.assert_array_equal(logged, value)
@@ -322,22 +322,23 @@ def test_chunked_reference_and_diagnostic_rows_change_nothing(two_link, monkeypa
 
 
 @pytest.mark.parametrize("name", ["ftc", "nnftc"])
-def test_diagnostic_layout_is_the_diagnostics_mapping(two_link, name):
-    """``row[index]`` of a written row is each value of diagnostics(), in its order."""
+def test_diagnostic_rows_are_the_diagnostics_mapping(two_link, name):
+    """After each step ``rows[index]`` is each value of diagnostics(), in its order, and the
+    rows are the same array from step to step (the recorder keeps a reference to them).
+    """
     ctrl = make_controller(name, perturb(two_link.model, 0.2, seed=0))
     ref = default_reference(two_link.home(), two_link.joint_range())
     ctrl.plan(ref, 1.0)
     ctrl.reset()
+    rows, index = ctrl.diagnostic_rows()
     for k in range(3):
         qd, vd, ad = ref.evaluate(k * 1e-3)
         ctrl.compute(k * 1e-3, qd + 0.01 * (k + 1), vd - 0.1, TrajectoryPoint(qd, vd, ad))
-    shape, index = ctrl.diagnostic_layout()
-    row = np.full(shape, np.nan)
-    ctrl.write_diagnostics(row)
-    diag = ctrl.diagnostics()
-    assert list(index) == list(diag)
-    for key, value in diag.items():
-        np.testing.assert_array_equal(row[index[key]], value, err_msg=key)
+        assert ctrl.diagnostic_rows()[0] is rows
+        diag = ctrl.diagnostics()
+        assert list(index) == list(diag)
+        for key, value in diag.items():
+            np.testing.assert_array_equal(rows[index[key]], value, err_msg=key)
 
 
 @pytest.mark.parametrize("name", ["ftc", "nnftc"])

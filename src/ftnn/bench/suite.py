@@ -47,13 +47,16 @@ ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
 #: The reference as the loop takes it: one ``sample()`` per recorder chunk (the run's instants
 #: up to :data:`ftnn.simulation.recorder.CHUNK`), per instant.
 REFERENCE = "reference.sample (per instant, by chunk)"
-#: NNFTC's diagnostics as the loop logs them: written into the recorder's preallocated row.
-DIAGNOSTIC_ROW = "recorder.put_diagnostic_row (one row)"
+#: The recorder's call per instant: the state, the torques and (at a kept instant) one copy of
+#: the controller's diagnostic rows.
+PUT = "recorder.put (+ the diagnostic rows)"
 #: The NNFTC loops of the bench: every instant logged, and every :data:`LOG_EVERY`-th.
 NNFTC_LOOP = "nnftc, friction + disturbance (simulate)"
 #: The logging period of the decimated NNFTC loop [control periods] (10 if 100 does not divide
 #: the run).
 LOG_EVERY = 100
+#: The part rows before :data:`REST` (what the loop calls, and diagnostics() for reference).
+MADE = 7
 #: The parts row of what a loop step costs beyond the calls above it: (loop per step) − (their
 #: sum); about 0 (or below: each call timed alone carries the clock's own cost) on an idle machine.
 REST = "rest of the loop (per step − the above)"
@@ -224,9 +227,9 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     shapes = {name: (q.shape[1] if name in ("q", "q_ref") else v.shape[1],) for name in FIELDS}
     recorder = Recorder(n, 1, h, shapes, FIELDS, lambda a, b: b - a, MemorySink(n),
                         indices=False)
-    layout = c.diagnostic_layout()
-    assert layout is not None  # NNFTC's
-    recorder.diagnostic_rows(*layout)
+    diagnostic_rows = c.diagnostic_rows()
+    assert diagnostic_rows is not None  # NNFTC's
+    recorder.diagnostic_rows(*diagnostic_rows)  # put() copies them, as in the loop
     chunk = recorder.chunk
     limits = DivergenceLimits()
 
@@ -238,8 +241,7 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
         REFERENCE: lambda k: reference_points(traj, k, chunk, h, configuration, recorder),
         "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
         "controller.diagnostics": lambda k: c.diagnostics(),
-        DIAGNOSTIC_ROW: lambda k: recorder.put_diagnostic_row(c.write_diagnostics),
-        "recorder.put (one instant)": lambda k: recorder.put(k, q[k], v[k], tau[k], tau[k]),
+        PUT: lambda k: recorder.put(k, q[k], v[k], tau[k], tau[k]),
         "divergence checks (τ; q and v)": checks,
         ACCELERATIONS: lambda k: plant.accelerations(t[k:k + block], q[k:k + block],
                                                      v[k:k + block], tau[k:k + block]),
@@ -256,12 +258,12 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     rows = [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
     if loop_us is None:
         return rows
-    # what the loop makes each step: all but diagnostics() (put_diagnostic_row writes the rows)
-    made = [r.median_us for r in rows[:8] if r.name != "controller.diagnostics"]
+    # what the loop makes each step: all but diagnostics() (put copies the controller's rows)
+    made = [r.median_us for r in rows[:MADE] if r.name != "controller.diagnostics"]
     rest = loop_us - sum(made)
     rest_row = StepTiming(robot=setup.robot.name, nv=setup.robot.nv, name=REST, nodes=0,
                           median_us=rest, p10_us=rest, p90_us=rest)
-    return [*rows[:8], rest_row, *rows[8:]]
+    return [*rows[:MADE], rest_row, *rows[MADE:]]
 
 
 def _timing(setup: Setup, name: str, nodes: int, seconds: np.ndarray) -> StepTiming:

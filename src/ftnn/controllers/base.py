@@ -27,8 +27,8 @@ if TYPE_CHECKING:
     from ..references.trajectories import Trajectory
 
 
-#: :meth:`Controller.diagnostic_layout`: (the shape of one row, name → index into the row).
-DiagnosticLayout = tuple[tuple[int, ...], dict[str, tuple[int, ...]]]
+#: :meth:`Controller.diagnostic_rows`: (the rows a step writes, name → index into them).
+DiagnosticRows = tuple[np.ndarray, dict[str, tuple[int, ...]]]
 
 
 class Controller(abc.ABC):
@@ -102,20 +102,15 @@ class Controller(abc.ABC):
         """
         return {}
 
-    def diagnostic_layout(self) -> DiagnosticLayout | None:
-        """Optional, for speed: the shape of one row :meth:`write_diagnostics` fills and, for
-        each name of :meth:`diagnostics` (in its order), the index of its value in that row
-        (``row[index]`` equals ``diagnostics()[name]``). The simulation then logs a kept
-        instant with one :meth:`write_diagnostics` into its preallocated rows instead of
-        copying the mapping. Default None: :meth:`diagnostics` is logged.
+    def diagnostic_rows(self) -> DiagnosticRows | None:
+        """Optional, for speed: ``(rows, index)``, ``rows`` the array that every
+        :meth:`compute` overwrites in place with its diagnostics (the same array from one
+        :meth:`reset` to the next), ``index`` each name of :meth:`diagnostics` (in its order)
+        → the index of its value in ``rows`` (``rows[index]`` equals ``diagnostics()[name]``).
+        The simulation then logs a kept instant with one copy of ``rows`` into its log.
+        Default None: :meth:`diagnostics` is logged.
         """
         return None
-
-    def write_diagnostics(self, row: np.ndarray) -> None:
-        """Write the last :meth:`compute`'s diagnostics into ``row`` (the shape of
-        :meth:`diagnostic_layout`); only called where that is not None.
-        """
-        raise NotImplementedError(f"{type(self).__name__} has no diagnostic_layout()")
 
     def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint,
                        ) -> tuple[np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ from ..kernels import law
 from ..model.units import coordinate_units
 from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
-from .base import Controller, DiagnosticLayout
+from .base import Controller, DiagnosticRows
 from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate
 from .tuning import ERROR_SCALE
 
@@ -265,16 +265,12 @@ class FTC(Controller):
         return {"z": out[law.Z].copy(), "tau0": out[law.TAU0].copy(),
                 "tau2": out[law.TAU2].copy(), "a_cmd": out[law.A_CMD].copy()}
 
-    def diagnostic_layout(self) -> DiagnosticLayout | None:
-        """One row is the last step's rows of :func:`ftnn.kernels.law.law` ((OUT_ROWS, nv));
+    def diagnostic_rows(self) -> DiagnosticRows | None:
+        """The step's rows of :func:`ftnn.kernels.law.law` ((OUT_ROWS, nv), written in place);
         each diagnostic is one of them (NNFTC's ``theta_norm``: entry 0 of row NORM).
         """
         names = {"z": law.Z, "tau0": law.TAU0, "tau2": law.TAU2, "a_cmd": law.A_CMD}
-        return (law.OUT_ROWS, self.nv), {name: (i,) for name, i in names.items()}
-
-    def write_diagnostics(self, row: np.ndarray) -> None:
-        """The last step's rows into ``row`` (see :meth:`diagnostic_layout`)."""
-        row[...] = self._out
+        return self._out, {name: (i,) for name, i in names.items()}
 
     # -- FTC ---------------------------------------------------------------------------------------
 

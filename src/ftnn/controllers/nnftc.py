@@ -55,7 +55,7 @@ from ..errors import DimensionError, ParameterError
 from ..kernels import law
 from ..model.dynamics import joint_limits
 from ..validation import per_joint, positive, strict_keywords
-from .base import AdaptationClock, Controller, DiagnosticLayout, InverseDynamicsBatch, stack
+from .base import AdaptationClock, Controller, DiagnosticRows, InverseDynamicsBatch, stack
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
 from .rbf import JointwiseRBF, RBFNetwork
@@ -362,15 +362,15 @@ class NNFTC(FTC):
         diag["theta_norm"] = self._theta_norm
         return diag
 
-    def diagnostic_layout(self) -> DiagnosticLayout | None:
+    def diagnostic_rows(self) -> DiagnosticRows | None:
         """FTC's, and ``w_hat``, ``tau1`` and ``theta_norm`` (entry 0 of row NORM) of the
         same rows.
         """
-        layout = super().diagnostic_layout()
-        assert layout is not None
-        shape, index = layout
+        rows = super().diagnostic_rows()
+        assert rows is not None
+        out, index = rows
         index.update(w_hat=(law.W_HAT,), tau1=(law.TAU1,), theta_norm=(law.NORM, 0))
-        return shape, index
+        return out, index
 
 
 @strict_keywords

@@ -6,9 +6,9 @@ instants ``t_k = k·control_dt``, k = 0..N; ``tau[k]`` is held over [t_k, t_k+1)
 (t = duration) carries the torque the controller would command there (not applied). The true
 q̈, the friction and τd of the kept samples are computed a recorder chunk at a time
 (:meth:`ftnn.plants.Plant.accelerations`, one batched ABA): nothing in the loop needs them.
-The reference is sampled a chunk at a time too (one ``sample()`` call), and a controller with a
-:meth:`~ftnn.controllers.Controller.diagnostic_layout` writes its diagnostics straight into
-the recorder's rows: per control instant the loop makes the controller's, the plant's and the
+The reference is sampled a chunk at a time too (one ``sample()`` call), and the rows a
+controller writes its diagnostics into (:meth:`~ftnn.controllers.Controller.diagnostic_rows`)
+are copied at once: per control instant the loop makes the controller's, the plant's and the
 recorder's calls and little else (docs/performance.md).
 
 One loop, :func:`closed_loop`, runs every simulation over a leading batch axis: a single run
@@ -29,7 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..controllers import Controller
-from ..controllers.base import DiagnosticLayout
+from ..controllers.base import DiagnosticRows
 from ..errors import LogTooLargeError, ParameterError, SimulationDiverged, SimulationInterrupted
 from ..io.files import available_memory
 from ..io.stream_file import StreamWriter
@@ -248,8 +248,7 @@ def simulate(
     try:
         log = closed_loop(plant, compute, reference, n, control_dt, substeps, h, q, v, limits,
                           space, plant.joint_names, recorder, diagnostics=controller.diagnostics,
-                          layout=getattr(controller, "diagnostic_layout", lambda: None)(),
-                          write=getattr(controller, "write_diagnostics", None),
+                          rows=getattr(controller, "diagnostic_rows", lambda: None)(),
                           progress=progress, who=name, stop=stop)
         if sensing is not None:
             extra = {"q_measured": sensing.q_measured, "v_measured": sensing.v_measured}
@@ -436,8 +435,7 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
                 q: np.ndarray, v: np.ndarray, limits: DivergenceLimits, space: JointSpace,
                 names: Sequence[str], recorder: Recorder, *,
                 diagnostics: Callable[[], dict[str, Any]] | None = None,
-                layout: DiagnosticLayout | None = None,
-                write: Callable[[np.ndarray], None] | None = None,
+                rows: DiagnosticRows | None = None,
                 progress: Callable[[int, int], None] | None = None,
                 who: str = "the controller", stop: Callable[[], bool] | None = None) -> LoopLog:
     """The closed loop of one run (q (nq,), v (nv,)) or of B runs in lockstep (q (B, nq),
@@ -449,10 +447,10 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     ``substeps`` physics steps of ``h`` holding it (zero-order hold); the last sample only
     computes τ. Each instant goes to ``recorder`` (:class:`Recorder`: the one place samples are
     recorded; it keeps every ``recorder.every``-th, and the running indices of all).
-    ``diagnostics()`` is logged with each kept instant; given the controller's ``layout``
-    (:meth:`ftnn.controllers.Controller.diagnostic_layout`) and ``write`` (its
-    ``write_diagnostics``), ``write`` fills the recorder's preallocated row instead, once the
-    first instant showed that the two agree (``_layout_agrees``). A run whose τ, v or q is not
+    ``diagnostics()`` is logged with each kept instant; given the controller's ``rows``
+    (:meth:`ftnn.controllers.Controller.diagnostic_rows`), the recorder copies those instead,
+    once the first instant showed that they agree with ``diagnostics()``
+    (``_rows_agree``). A run whose τ, v or q is not
     finite or leaves ``limits`` is a fault: a single run stops there; in a batch it is held at
     its last good state and ignored, and the loop ends when no run is left. ``who`` names the
     source of τ in messages. ``stop()``, asked every :data:`PROGRESS_EVERY` control steps, ends
@@ -498,16 +496,12 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
         if held is not None:  # runs that diverged get no torque
             tau = np.where(held, tau, 0.0)
         tau_app = saturate(tau)
+        if k == 0 and rows is not None and diagnostics is not None:
+            if _rows_agree(rows, diagnostics()):
+                recorder.diagnostic_rows(*rows)  # put() copies them
+                diagnostics = None
         if diagnostics is not None and k % every == 0:  # before put: it may end a chunk
-            if k == 0 and write is not None:
-                if layout is not None and _layout_agrees(layout, write, diagnostics()):
-                    recorder.diagnostic_rows(*layout)
-                else:
-                    write = None
-            if write is None:
-                recorder.put_diagnostics(diagnostics())
-            else:
-                recorder.put_diagnostic_row(write)
+            recorder.put_diagnostics(diagnostics())
         put(k, q, v, tau, tau_app)
         if asks and k % tick == 0:
             if progress is not None:
@@ -542,19 +536,15 @@ def closed_loop(plant: Stepper, compute: Callable[[float, np.ndarray, np.ndarray
     return LoopLog(arrays.pop("t"), arrays, kept, faults, wall, stopped)
 
 
-def _layout_agrees(layout: DiagnosticLayout, write: Callable[[np.ndarray], None],
-                   diagnostics: Mapping[str, Any]) -> bool:
-    """Whether a row ``write`` fills holds ``diagnostics`` (the same names, in order, and
-    values) where ``layout`` says: else the loop logs the mapping (a subclass that changed
-    :meth:`~ftnn.controllers.Controller.diagnostics` only).
+def _rows_agree(rows: DiagnosticRows, diagnostics: Mapping[str, Any]) -> bool:
+    """Whether ``rows`` (a controller's :meth:`~ftnn.controllers.Controller.diagnostic_rows`)
+    hold ``diagnostics`` (the same names, in order, and values) where their index says: else
+    the loop logs the mapping (a subclass that changed ``diagnostics()`` only).
     """
-    shape, index = layout
-    if tuple(index) != tuple(diagnostics):
-        return False
-    row = np.full(shape, np.nan)
-    write(row)
-    return all(np.array_equal(row[index[key]], np.asarray(val, dtype=float), equal_nan=True)
-               for key, val in diagnostics.items())
+    out, index = rows
+    return tuple(index) == tuple(diagnostics) and all(
+        np.array_equal(out[index[key]], np.asarray(val, dtype=float), equal_nan=True)
+        for key, val in diagnostics.items())
 
 
 def reference_points(reference: Trajectory, start: int, m: int, control_dt: float,

@@ -122,7 +122,8 @@ class Recorder:
         self._diags: dict[str, np.ndarray] = {}
         self._diag_keys: tuple[str, ...] = ()
         self._diag_logs: list[np.ndarray] | None = None
-        self._block: np.ndarray | None = None  # diagnostics as rows written in place
+        self._block: np.ndarray | None = None  # the kept instants' copies of _source
+        self._source: np.ndarray | None = None  # the controller's rows (diagnostic_rows)
         self._block_index: dict[str, tuple[int, ...]] = {}
         self._kept_diags = 0
         self.recorded = [n] * batch
@@ -152,7 +153,8 @@ class Recorder:
             tau_applied: np.ndarray) -> None:
         """Record instant ``k`` (the next one): the state and the torques (the reference came
         with :meth:`put_reference`). The indices need q, τ and the applied τ of every instant;
-        v is written at the kept instants only.
+        v (and the controller's rows, :meth:`diagnostic_rows`) are copied at the kept
+        instants only.
         """
         j = k - self.start
         rows = self.rows  # one statement per field: this runs every control period
@@ -161,6 +163,10 @@ class Recorder:
         rows[6][j] = tau_applied
         if self.every == 1 or k % self.every == 0:
             rows[1][j] = v
+            if self._block is not None:
+                i = self._kept_diags
+                self._block[i] = self._source
+                self._kept_diags = i + 1
         if j == self._chunk - 1:
             self.reduce(k + 1)
 
@@ -183,23 +189,15 @@ class Recorder:
             self._diag_logs = [self._diags[key] for key in self._diag_keys]
         self._kept_diags = i + 1
 
-    def diagnostic_rows(self, shape: tuple[int, ...], index: Mapping[str, tuple[int, ...]],
-                        ) -> None:
-        """Log the diagnostics as rows of ``shape`` that the controller writes in place
-        (:meth:`put_diagnostic_row`; ``index``: each diagnostic's name → its index in a row)
-        instead of :meth:`put_diagnostics`' mappings.
+    def diagnostic_rows(self, rows: np.ndarray, index: Mapping[str, tuple[int, ...]]) -> None:
+        """Log the diagnostics from ``rows``, the array the controller overwrites in place each
+        step (:meth:`ftnn.controllers.Controller.diagnostic_rows`; ``index``: each
+        diagnostic's name → its index in ``rows``): :meth:`put` copies it at each kept instant
+        (one assignment), instead of :meth:`put_diagnostics`' mappings.
         """
-        self._block = np.zeros((self._chunk // self.every + 1, *shape))
+        self._block = np.zeros((self._chunk // self.every + 1, *rows.shape))
         self._block_index = dict(index)
-
-    def put_diagnostic_row(self, write: Callable[[np.ndarray], None]) -> None:
-        """:meth:`put_diagnostics` of rows (:meth:`diagnostic_rows`): ``write(row)`` fills the
-        kept instant's preallocated row (one copy, no mapping built or read).
-        """
-        assert self._block is not None
-        i = self._kept_diags
-        write(self._block[i])
-        self._kept_diags = i + 1
+        self._source = rows
 
     def finish(self, end: int) -> None:
         """:meth:`reduce` the instants left, up to ``end``; a run that kept none (it failed at
