@@ -44,8 +44,10 @@ DIAGNOSTICS = "nnftc diagnostics()"
 #: (:mod:`ftnn.simulation.recorder`): timed on blocks of ``BLOCK`` samples (fewer in a short
 #: run), per sample.
 ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
-#: The reference as the loop takes it: one ``sample()`` per recorder chunk (the run's instants
-#: up to :data:`ftnn.simulation.recorder.CHUNK`), per instant.
+#: The reference as the loop takes it, one ``sample()`` per recorder chunk: timed on blocks of
+#: ``BLOCK`` instants (a chunk holds up to :data:`ftnn.simulation.recorder.CHUNK`, so the loop's
+#: cost per instant is a little lower; a whole chunk per call would evict the other rows'
+#: data between their calls), per instant.
 REFERENCE = "reference.sample (per instant, by chunk)"
 #: The recorder's call per instant: the state, the torques and (at a kept instant) one copy of
 #: the controller's diagnostic rows.
@@ -230,7 +232,6 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     diagnostic_rows = c.diagnostic_rows()
     assert diagnostic_rows is not None  # NNFTC's
     recorder.diagnostic_rows(*diagnostic_rows)  # put() copies them, as in the loop
-    chunk = recorder.chunk
     limits = DivergenceLimits()
 
     def checks(k: int) -> object:  # the loop's: τ, then q and v
@@ -238,7 +239,7 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
                 and state_within(q[k], limits.position, v[k], limits.velocity))
 
     parts: dict[str, Callable[[int], object]] = {
-        REFERENCE: lambda k: reference_points(traj, k, chunk, h, configuration, recorder),
+        REFERENCE: lambda k: reference_points(traj, k, block, h, configuration, recorder),
         "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
         "controller.diagnostics": lambda k: c.diagnostics(),
         PUT: lambda k: recorder.put(k, q[k], v[k], tau[k], tau[k]),
@@ -254,7 +255,7 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     }
     times = interleaved(list(parts.values()), min(calls, result.steps - block))
     times[list(parts).index(ACCELERATIONS)] /= block
-    times[list(parts).index(REFERENCE)] /= chunk
+    times[list(parts).index(REFERENCE)] /= block
     rows = [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
     if loop_us is None:
         return rows
