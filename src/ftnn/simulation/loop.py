@@ -557,7 +557,9 @@ def reference_points(reference: Trajectory, start: int, m: int, control_dt: floa
     nq ≠ nv).
     """
     times = (start + np.arange(m)) * control_dt
-    qd, vd, ad = (np.ascontiguousarray(x, dtype=float) for x in reference.sample(times))
+    # C-contiguous writable float rows, as one evaluate() gave (a kernel compiles its own version
+    # for read-only arrays)
+    qd, vd, ad = (np.require(x, float, ("C", "W")) for x in reference.sample(times))
     if configuration is not None:
         qd = np.array([configuration(x) for x in qd])
     recorder.put_reference(qd, vd, ad)
