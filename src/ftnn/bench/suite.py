@@ -23,6 +23,7 @@ from ..kernels.checks import state_within, within
 from ..references.trajectories import TrajectoryPoint
 from ..scenario import Setup, build, simulate_setup
 from ..simulation import DivergenceLimits, SimulationResult
+from ..simulation.loop import reference_points
 from ..simulation.recorder import FIELDS, MemorySink, Recorder
 from ..validation import check_keywords, integer, keyword_names, positive, strict_keywords
 from .measure import CONTROL_DT, bare_loop, bare_scenario, bench_scenario, interleaved, step_inputs
@@ -43,11 +44,21 @@ DIAGNOSTICS = "nnftc diagnostics()"
 #: (:mod:`ftnn.simulation.recorder`): timed on blocks of ``BLOCK`` samples (fewer in a short
 #: run), per sample.
 ACCELERATIONS, BLOCK = "plant.accelerations (per logged sample)", 64
+#: The reference as the loop takes it, one ``sample()`` per recorder chunk: timed on blocks of
+#: ``BLOCK`` instants (a chunk holds up to :data:`ftnn.simulation.recorder.CHUNK`, so the loop's
+#: cost per instant is a little lower; a whole chunk per call would evict the other rows'
+#: data between their calls), per instant.
+REFERENCE = "reference.sample (per instant, by chunk)"
+#: The recorder's call per instant: the state, the torques and (at a kept instant) one copy of
+#: the controller's diagnostic rows.
+PUT = "recorder.put (+ the diagnostic rows)"
 #: The NNFTC loops of the bench: every instant logged, and every :data:`LOG_EVERY`-th.
 NNFTC_LOOP = "nnftc, friction + disturbance (simulate)"
 #: The logging period of the decimated NNFTC loop [control periods] (10 if 100 does not divide
 #: the run).
 LOG_EVERY = 100
+#: The part rows before :data:`REST` (what the loop calls, and diagnostics() for reference).
+MADE = 7
 #: The parts row of what a loop step costs beyond the calls above it: (loop per step) − (their
 #: sum); about 0 (or below: each call timed alone carries the clock's own cost) on an idle machine.
 REST = "rest of the loop (per step − the above)"
@@ -209,6 +220,8 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     data = model.createData()
     nominal, ndata = setup.nominal_model, setup.nominal_model.createData()
     t, q, v, tau, h = result.t, result.q, result.v, result.tau_applied, CONTROL_DT
+    space = plant.joint_space
+    configuration = None if space.flat else space.configuration
     block = min(BLOCK, max(1, result.steps // 2))
     refs = [TrajectoryPoint(*x) for x in zip(result.q_ref, result.v_ref, result.a_ref)]
     c.reset()
@@ -216,6 +229,9 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     shapes = {name: (q.shape[1] if name in ("q", "q_ref") else v.shape[1],) for name in FIELDS}
     recorder = Recorder(n, 1, h, shapes, FIELDS, lambda a, b: b - a, MemorySink(n),
                         indices=False)
+    diagnostic_rows = c.diagnostic_rows()
+    assert diagnostic_rows is not None  # NNFTC's
+    recorder.diagnostic_rows(*diagnostic_rows)  # put() copies them, as in the loop
     limits = DivergenceLimits()
 
     def checks(k: int) -> object:  # the loop's: τ, then q and v
@@ -223,12 +239,10 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
                 and state_within(q[k], limits.position, v[k], limits.velocity))
 
     parts: dict[str, Callable[[int], object]] = {
-        "reference.evaluate": lambda k: traj.evaluate(k * h),
+        REFERENCE: lambda k: reference_points(traj, k, block, h, configuration, recorder),
         "controller.compute": lambda k: c.compute(k * h, q[k], v[k], refs[k]),
         "controller.diagnostics": lambda k: c.diagnostics(),
-        "recorder.put_diagnostics (a copy)": lambda k: recorder.put_diagnostics(c.diagnostics()),
-        "recorder.put (one instant)": lambda k: recorder.put(k, q[k], v[k], q[k], v[k], v[k],
-                                                             tau[k], tau[k]),
+        PUT: lambda k: recorder.put(k, q[k], v[k], tau[k], tau[k]),
         "divergence checks (τ; q and v)": checks,
         ACCELERATIONS: lambda k: plant.accelerations(t[k:k + block], q[k:k + block],
                                                      v[k:k + block], tau[k:k + block]),
@@ -241,15 +255,16 @@ def _part_rows(setup: Setup, result: SimulationResult, calls: int,
     }
     times = interleaved(list(parts.values()), min(calls, result.steps - block))
     times[list(parts).index(ACCELERATIONS)] /= block
+    times[list(parts).index(REFERENCE)] /= block
     rows = [_timing(setup, name, 0, x) for name, x in zip(parts, times)]
     if loop_us is None:
         return rows
-    # what the loop makes each step: all but diagnostics() alone (put_diagnostics calls it)
-    made = [r.median_us for r in rows[:8] if r.name != "controller.diagnostics"]
+    # what the loop makes each step: all but diagnostics() (put copies the controller's rows)
+    made = [r.median_us for r in rows[:MADE] if r.name != "controller.diagnostics"]
     rest = loop_us - sum(made)
     rest_row = StepTiming(robot=setup.robot.name, nv=setup.robot.nv, name=REST, nodes=0,
                           median_us=rest, p10_us=rest, p90_us=rest)
-    return [*rows[:8], rest_row, *rows[8:]]
+    return [*rows[:MADE], rest_row, *rows[MADE:]]
 
 
 def _timing(setup: Setup, name: str, nodes: int, seconds: np.ndarray) -> StepTiming:

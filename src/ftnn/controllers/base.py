@@ -28,6 +28,10 @@ if TYPE_CHECKING:
     from ..references.trajectories import Trajectory
 
 
+#: :meth:`Controller.diagnostic_rows`: (the rows a step writes, name → index into them).
+DiagnosticRows = tuple[np.ndarray, dict[str, tuple[int, ...]]]
+
+
 class Controller(abc.ABC):
     """Base class of every controller.
 
@@ -104,6 +108,16 @@ class Controller(abc.ABC):
         the simulation, which alone knows the plant's q̈.
         """
         return {}
+
+    def diagnostic_rows(self) -> DiagnosticRows | None:
+        """Optional, for speed: ``(rows, index)``, ``rows`` the array that every
+        :meth:`compute` overwrites in place with its diagnostics (the same array from one
+        :meth:`reset` to the next), ``index`` each name of :meth:`diagnostics` (in its order)
+        → the index of its value in ``rows`` (``rows[index]`` equals ``diagnostics()[name]``).
+        The simulation then logs a kept instant with one copy of ``rows`` into its log.
+        Default None: :meth:`diagnostics` is logged.
+        """
+        return None
 
     def tracking_error(self, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint,
                        ) -> tuple[np.ndarray, np.ndarray]:

@@ -55,7 +55,7 @@ from ..errors import DimensionError, ParameterError
 from ..kernels import law
 from ..model.dynamics import joint_limits
 from ..validation import per_joint, positive, strict_keywords
-from .base import AdaptationClock, Controller, InverseDynamicsBatch, stack
+from .base import AdaptationClock, Controller, DiagnosticRows, InverseDynamicsBatch, stack
 from .finite_time import BOUNDARIES, Boundary, unit_vector_term
 from .ftc import FTC, NO_INPUT, REFERENCE, STATE, FTCParams
 from .rbf import JointwiseRBF, RBFNetwork
@@ -355,13 +355,23 @@ class NNFTC(FTC):
 
     def diagnostics(self) -> dict[str, Any]:
         """FTC's (z, tau0, tau2, a_cmd) plus w_hat (= θ̂ᵀφ), tau1 and theta_norm (‖θ̂‖_F)."""
-        out = self._out
-        if out is None:
+        if not self._stepped:
             return {}
+        out = self._out
         diag = self._diagnostics()
-        diag["w_hat"], diag["tau1"] = out[law.W_HAT], out[law.TAU1]
+        diag["w_hat"], diag["tau1"] = out[law.W_HAT].copy(), out[law.TAU1].copy()
         diag["theta_norm"] = self._theta_norm
         return diag
+
+    def diagnostic_rows(self) -> DiagnosticRows | None:
+        """FTC's, and ``w_hat``, ``tau1`` and ``theta_norm`` (entry 0 of row NORM) of the
+        same rows.
+        """
+        rows = super().diagnostic_rows()
+        assert rows is not None
+        out, index = rows
+        index.update(w_hat=(law.W_HAT,), tau1=(law.TAU1,), theta_norm=(law.NORM, 0))
+        return out, index
 
 
 @strict_keywords

@@ -1,7 +1,8 @@
 """Where the closed loop's samples go: the one place a control instant is recorded.
 
 :func:`ftnn.simulation.loop.closed_loop` hands every control instant to a :class:`Recorder`
-(:meth:`Recorder.put`), which buffers :data:`CHUNK` instants at full rate. When the buffer is
+(:meth:`Recorder.put`; the reference a chunk at a time, :meth:`Recorder.put_reference`), which
+buffers :data:`CHUNK` instants at full rate. When the buffer is
 full (and once the loop ends) the chunk is reduced at once:
 
 - the running indices (:data:`INDICES`) are brought up to each kept instant from *every*
@@ -121,6 +122,9 @@ class Recorder:
         self._diags: dict[str, np.ndarray] = {}
         self._diag_keys: tuple[str, ...] = ()
         self._diag_logs: list[np.ndarray] | None = None
+        self._block: np.ndarray | None = None  # the kept instants' copies of _source
+        self._source: np.ndarray | None = None  # the controller's rows (diagnostic_rows)
+        self._block_index: dict[str, tuple[int, ...]] = {}
         self._kept_diags = 0
         self.recorded = [n] * batch
         nv = shapes["v"]
@@ -130,22 +134,39 @@ class Recorder:
         self._limit = None if limit is None else np.where(
             (np.asarray(limit) > 0) & np.isfinite(limit), np.asarray(limit, float), np.inf)
 
-    def put(self, k: int, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
-            a_ref: np.ndarray, tau: np.ndarray, tau_applied: np.ndarray) -> None:
-        """Record instant ``k`` (the next one): the values of :data:`FIELDS`. The indices need
-        q, q_ref, τ and the applied τ of every instant; v, v_ref and a_ref are written at the
-        kept instants only.
+    @property
+    def chunk(self) -> int:
+        """Instants buffered before a reduction: chunk c holds the instants c·chunk … (c+1)·chunk − 1."""
+        return self._chunk
+
+    def put_reference(self, q_ref: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray) -> None:
+        """The reference of the chunk's instants at once, from its first (:attr:`start`) on:
+        ``q_ref`` (m, nq), ``v_ref`` and ``a_ref`` (m, nv), m ≤ :attr:`chunk` (shared by a
+        batch's runs). Call it when a chunk starts, before that chunk's :meth:`put`.
+        """
+        rows = self.rows
+        for arr, block in ((rows[2], q_ref), (rows[3], v_ref), (rows[4], a_ref)):
+            m = len(block)
+            arr[:m] = block.reshape(m, *(1,) * (arr.ndim - 2), block.shape[-1])
+
+    def put(self, k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+            tau_applied: np.ndarray) -> None:
+        """Record instant ``k`` (the next one): the state and the torques (the reference came
+        with :meth:`put_reference`). The indices need q, τ and the applied τ of every instant;
+        v (and the controller's rows, :meth:`diagnostic_rows`) are copied at the kept
+        instants only.
         """
         j = k - self.start
         rows = self.rows  # one statement per field: this runs every control period
         rows[0][j] = q
-        rows[2][j] = q_ref
         rows[5][j] = tau
         rows[6][j] = tau_applied
         if self.every == 1 or k % self.every == 0:
             rows[1][j] = v
-            rows[3][j] = v_ref
-            rows[4][j] = a_ref
+            if self._block is not None:
+                i = self._kept_diags
+                self._block[i] = self._source
+                self._kept_diags = i + 1
         if j == self._chunk - 1:
             self.reduce(k + 1)
 
@@ -167,6 +188,16 @@ class Recorder:
             self._diag_keys = tuple(diagnostics)
             self._diag_logs = [self._diags[key] for key in self._diag_keys]
         self._kept_diags = i + 1
+
+    def diagnostic_rows(self, rows: np.ndarray, index: Mapping[str, tuple[int, ...]]) -> None:
+        """Log the diagnostics from ``rows``, the array the controller overwrites in place each
+        step (:meth:`ftnn.controllers.Controller.diagnostic_rows`; ``index``: each
+        diagnostic's name → its index in ``rows``): :meth:`put` copies it at each kept instant
+        (one assignment), instead of :meth:`put_diagnostics`' mappings.
+        """
+        self._block = np.zeros((self._chunk // self.every + 1, *rows.shape))
+        self._block_index = dict(index)
+        self._source = rows
 
     def finish(self, end: int) -> None:
         """:meth:`reduce` the instants left, up to ``end``; a run that kept none (it failed at
@@ -197,21 +228,30 @@ class Recorder:
             return
         ks = self.start + np.arange(m)
         kept = np.flatnonzero(ks % self.every == 0)
+        # the kept rows as a slice (views, not copies: the sink copies what it keeps)
+        sel = slice(int(kept[0]) if len(kept) else m, m, self.every)
         rows = {name: arr[:m] for name, arr in zip(FIELDS, self.rows)}
         need_error = self._indices or "error" in self._record
         error = self._error(rows["q_ref"], rows["q"]) if need_error else None
-        out: dict[str, np.ndarray] = {"t": ks[kept] * self.dt}
+        out: dict[str, np.ndarray] = {"t": ks[sel] * self.dt}
         for name in FIELDS:
             if name in self._record:
-                out[name] = rows[name][kept]
+                out[name] = rows[name][sel]
         if "error" in self._record and error is not None:
-            out["error"] = error[kept]
+            out["error"] = error[sel]
         if "error_rate" in self._record:
-            out["error_rate"] = rows["v"][kept] - rows["v_ref"][kept]
+            out["error_rate"] = rows["v"][sel] - rows["v_ref"][sel]
         diags = {f"diag_{key}": arr[:len(kept)] for key, arr in self._diags.items()}
+        if self._block is not None:
+            block = self._block[:len(kept)]
+            for key, index in self._block_index.items():
+                column = block
+                for i in index:  # row[index] of every kept row
+                    column = column[:, i]
+                diags[f"diag_{key}"] = column
         out.update(diags)
         if self._derive is not None and len(kept):
-            kept_rows = {name: rows[name][kept] for name in FIELDS}
+            kept_rows = {name: rows[name][sel] for name in FIELDS}
             out.update(self._derive(out["t"], {**kept_rows, **diags}))
         if self._indices and error is not None:
             out.update(self._reduce_indices(ks, kept, error, rows["tau"], rows["tau_applied"]))
