@@ -12,7 +12,7 @@ RMS(w) is below :data:`FLOOR` × the largest RMS(w) of the joints of its unit is
 (printed in brackets): there, ŵ's error is small next to what the other joints learn::
 
     python tools/network_residual.py
-    PYTHONPATH=/tmp/before/src python tools/network_residual.py      # before
+    PYTHONPATH=before/src python tools/network_residual.py      # before
     python tools/network_residual.py --robots allegro_right_hand --friction none
 """
 

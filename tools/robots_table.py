@@ -10,9 +10,10 @@ otherwise be pushed at 1e5 rad/s²). Per run: the status, the worst joint's RMS 
 [rad or m] and the largest ratio of the commanded |τ| to the URDF effort limit (joints the URDF
 gives a limit)::
 
-    python tools/robots_table.py --json /tmp/after.json                 # runs (minutes)
-    PYTHONPATH=/tmp/before/src python tools/robots_table.py --json /tmp/before.json
-    python tools/robots_table.py --render /tmp/before.json /tmp/after.json > docs/robots_table.md
+    python tools/robots_table.py --json after.json                 # runs (minutes)
+    mkdir before && git archive 1cbf618 src robots | tar -x -C before   # main before issue 30
+    PYTHONPATH=before/src python tools/robots_table.py --json before.json
+    python tools/robots_table.py --render before.json after.json > docs/robots_table.md
 
 A robot refused by the default load but loaded with ``repair_inertia`` (the Allegro hands) is
 run with it. Names whose reduced models are identical (``ur3`` loads ``ur5_robot.urdf``) are run
