@@ -412,3 +412,29 @@ def test_integer_names_the_parameter_for_any_bad_value():
     for bad in (0, 2.5, True, "three", None):
         with pytest.raises(errors.ParameterError, match=r"seeds must be an integer ≥ 1, got "):
             integer("seeds", bad)
+
+
+@pytest.mark.parametrize(("argv", "says"), [
+    (["--reference", "waypoints"], "reference type 'waypoints' needs 'times', 'positions'"),
+    (["--reference", "waypoints", "--reference-param", "times=[0,1]"],
+     "reference type 'waypoints' needs 'positions'"),
+    (["--reference", "file"], "reference type 'file' needs 'path'"),
+])
+def test_a_reference_without_its_required_keys_is_one_line(argv, says, capsys):
+    assert main(["run", "--robot", "two_link_planar", "--duration", "0.01", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and says in err, err
+
+
+def test_a_registry_names_the_missing_keys_of_any_entry():
+    from ftnn.registry import BuildContext, Registry
+
+    reg: Registry[int] = Registry("thing")
+
+    @reg.register("x")
+    def _x(ctx: BuildContext, *, a: int, b: int = 2) -> int:
+        return a + b
+
+    with pytest.raises(errors.ParameterError, match=re.escape("thing 'x' needs 'a' (its keys: a, b)")):
+        reg.make("x", BuildContext())
+    assert reg.make("x", BuildContext(), a=1) == 3

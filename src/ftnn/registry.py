@@ -18,6 +18,7 @@ in the module that defines it::
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Generic, TypeVar
@@ -144,6 +145,7 @@ class Registry(Mapping[str, Any], Generic[T]):
         self._targets: dict[str, Any] = {}
         self._summaries: dict[str, str] = {}
         self._self_checked: set[str] = set()
+        self._required: dict[str, tuple[str, ...]] = {}
 
     def register(self, name: str, factory: Callable[..., T] | None = None, *,
                  keys: Sequence[str] | None = None, target: Any = None, summary: str = "",
@@ -159,6 +161,9 @@ class Registry(Mapping[str, Any], Generic[T]):
                 raise ParameterError(f"{self.kind} {name!r} is registered already")
             self._factories[name] = fn
             self._keys[name] = tuple(keys) if keys is not None else keyword_names(fn)
+            self._required[name] = tuple(  # keyword-only parameters without a default
+                n for n, par in inspect.signature(fn).parameters.items()
+                if par.kind is par.KEYWORD_ONLY and par.default is par.empty)
             self._targets[name] = fn if target is None else target
             doc = (getattr(self._targets[name], "__doc__", None) or "").strip()
             self._summaries[name] = summary or (doc.splitlines()[0] if doc else "")
@@ -188,6 +193,10 @@ class Registry(Mapping[str, Any], Generic[T]):
         allowed = self.keys_of(name)
         if name not in self._self_checked:
             check_keys(f"{self.kind} {name!r}", keys, allowed)
+        missing = [k for k in self._required[name] if k not in keys]
+        if missing:
+            raise ParameterError(f"{self.kind} {name!r} needs {', '.join(map(repr, missing))} "
+                                 f"(its keys: {', '.join(allowed)})")
         return self._factories[name](ctx, **keys)
 
     def names(self) -> tuple[str, ...]:
