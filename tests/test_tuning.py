@@ -275,7 +275,8 @@ def test_plant_gain_and_the_warning_before_a_run(two_link):
     dt = float(said.split("--control-dt ")[1].split(" ")[0])
     omega = float(said.split("--bandwidth ")[1])
     assert 2.0 * 3000.0 * dt <= 0.5 and 2.0 * omega * 1e-3 <= 0.5
-    assert 2.0 * 3000.0 * dt > 0.45 and 2.0 * omega * 1e-3 > 0.45  # rounded down, not far
+    assert 2.0 * omega * 1e-3 > 0.45  # the bandwidth rounded down, not far
+    assert 2.0 * 3000.0 * dt > 0.5 / 2.5  # the period down to 1, 2 or 5 × 10^k s
 
 
 def test_a_scenario_beyond_the_rule_warns_before_it_starts():
@@ -338,3 +339,23 @@ def test_the_default_run_meets_the_effort_limits_and_the_step_lowers_the_bandwid
     assert np.all(need <= limit * (1 + 1e-9)) and np.max(need / limit) > 0.98  # the largest
     kept = build(Scenario(robot="panda", duration=1.0, blend=0.0, bandwidth=100.0))
     assert kept.controller.bandwidth == 100.0 and kept.notes == ()
+
+
+@pytest.mark.parametrize(("x", "expected"), [(1.4e-4, 1e-4), (3.3e-5, 2e-5), (1e-3, 1e-3),
+                                             (9.99e-4, 5e-4), (6e-4, 5e-4), (2.5e-5, 2e-5)])
+def test_a_suggested_control_period_is_1_2_or_5_times_a_power_of_ten(x, expected):
+    got = tuning.period_down(x)
+    assert got == pytest.approx(expected, rel=1e-12) and got <= x * (1 + 1e-12)
+    for duration in (0.5, 5.0, 0.37):  # it divides durations written in as many decimals
+        steps = duration / got
+        assert abs(steps - round(steps)) < 1e-6
+
+
+def test_the_sampled_loop_hints_suggest_periods_a_run_accepts():
+    warned = tuning.sampled_loop_warning(3000.0, 1e-3, 2.4)
+    hint = tuning.divergence_hint(3000.0, 1e-3)
+    for text in (warned, hint):
+        assert text is not None
+        dt = float(text.split("--control-dt ")[1].split()[0])
+        assert tuning.period_down(dt) == dt  # already a 1-2-5 period
+        assert abs(0.5 / dt - round(0.5 / dt)) < 1e-6

@@ -197,7 +197,7 @@ def sampled_loop_warning(omega: float, control_dt: float, gain: float) -> str | 
     return (f"bandwidth {omega:g} rad/s at a control period of {control_dt:g} s with a nominal "
             f"inertia that turns a commanded acceleration into up to {gain:.3g}× as much "
             f"(λmax(M⁻¹M0) at mid-range): λ ω dt = {load:.3g} ≥ 1, beyond what the tuning rule "
-            f"can make stable (docs/tuning.md); use --control-dt {round_down(dt_fix):g} or "
+            f"can make stable (docs/tuning.md); use --control-dt {period_down(dt_fix):g} or "
             f"--bandwidth {round_down(omega_fix):g}")
 
 
@@ -209,7 +209,7 @@ def divergence_hint(omega: float, control_dt: float) -> str:
     return (f"likely cause: the sampled loop at ω = {omega:g} rad/s and dt = {control_dt:g} s "
             f"stays stable only while the plant turns a commanded acceleration into less than "
             f"1/(ω dt) = {margin:.3g}× as much (a nominal inertia that far off, or gains given "
-            f"stiffer than the rule's; docs/tuning.md); try --control-dt {round_down(dt_fix):g} "
+            f"stiffer than the rule's; docs/tuning.md); try --control-dt {period_down(dt_fix):g} "
             f"or --bandwidth {round_down(omega_fix):g}")
 
 
@@ -219,6 +219,17 @@ def round_down(x: float) -> float:
         return x
     scale = 10.0 ** (np.floor(np.log10(x)) - 1)
     return float(np.floor(x / scale) * scale)
+
+
+def period_down(x: float) -> float:
+    """A control period ``x`` [s] rounded down to 1, 2 or 5 × 10^k s: a suggested period that
+    still holds and divides every duration written in as many decimals (0.5 s, 5 s, 0.37 s).
+    """
+    if not x > 0 or not np.isfinite(x):
+        return x
+    scale = 10.0 ** np.floor(np.log10(x))
+    step = max(m for m in (1.0, 2.0, 5.0) if m * scale <= x * (1 + 1e-12))
+    return float(f"{step * scale:.1g}")
 
 
 def effort_bandwidth(omega: float, feedforward: np.ndarray, inertia: np.ndarray,
