@@ -154,8 +154,13 @@ def _first_difference(a: str, b: str) -> str:
     """Where two URDF texts first differ: ``line N: 'this' vs 'that'`` (stripped lines)."""
     lines_a, lines_b = a.splitlines(), b.splitlines()
     for n, (x, y) in enumerate(zip(lines_a, lines_b, strict=False), start=1):
-        if x.strip() != y.strip():
-            return f"line {n}: {x.strip()[:60]!r} vs {y.strip()[:60]!r}"
+        x, y = x.strip(), y.strip()
+        if x != y:  # from a little before the first differing character, 60 of each
+            col = next((i for i, (c, d) in enumerate(zip(x, y)) if c != d), min(len(x), len(y)))
+            start = max(0, col - 20)
+            cut = "…" if start else ""
+            return (f"line {n}, column {col + 1}: {cut + x[start:start + 60]!r} vs "
+                    f"{cut + y[start:start + 60]!r}")
     n = min(len(lines_a), len(lines_b)) + 1
     return f"line {n}: one text ends there"
 

@@ -15,7 +15,7 @@ cache, so processes starting together start one) compiles every kernel into the 
 writes cache files under a temporary name and renames them (atomic), so concurrent readers see
 a whole entry or none. ``FTNN_KERNELS=compile`` compiles on first use instead.
 
-May import: errors and validation only (every stage above may call a kernel).
+May import: errors only (every stage above may call a kernel).
 """
 
 from __future__ import annotations
