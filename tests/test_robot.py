@@ -433,3 +433,16 @@ def test_distinct_arms_one_name_per_model():
         assert load_robot(name).nv >= 1
     serial = distinct_arms(serial=True)
     assert set(serial) <= set(arms) and "baxter" in arms and "baxter" not in serial
+
+
+def test_an_example_robot_data_name_without_a_urdf_is_refused_saying_so():
+    from example_robot_data.robots_loader import ROBOTS
+
+    from ftnn.errors import RobotNotFoundError
+    from ftnn.robot.sources import example_robot_data_urdf
+
+    sdf_only = [n for n, loader in ROBOTS.items() if not getattr(loader, "urdf_filename", "")]
+    if not sdf_only:
+        pytest.skip("this example-robot-data has a URDF for every robot")
+    with pytest.raises(RobotNotFoundError, match="ships .* without a URDF"):
+        example_robot_data_urdf(sdf_only[0])

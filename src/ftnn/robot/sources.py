@@ -37,6 +37,12 @@ def example_robot_data_urdf(name: str) -> Path:
     from example_robot_data.utils import getModelPath
 
     loader = erd_loaders()[name]
+    if not getattr(loader, "urdf_filename", ""):  # e.g. cassie: shipped as SDF only
+        sdf = getattr(loader, "sdf_filename", "")
+        raise RobotNotFoundError(
+            f"example-robot-data ships {name!r} without a URDF"
+            + (f" (only {sdf}, an SDF file, which this Pinocchio cannot read: convert it to URDF "
+               "or MJCF)" if sdf else ""))
     sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     try:
         root = getModelPath(sub)
