@@ -285,6 +285,11 @@ def test_all_fixed_robot_told_there_is_nothing_to_control(tmp_path, capsys):
     assert "keep-grippers" not in capsys.readouterr().err
 
 
+def test_a_robot_without_any_joint_is_told_so(tmp_path):
+    assert refusal(tmp_path, robot(link("base"))).startswith(
+        "no movable joint: the file has no joint, so there is nothing to control")
+
+
 def test_keep_grippers_offered_only_when_gripper_locking_took_every_joint(tmp_path):
     fingers = robot(link("base"), link("l1"), joint("finger_joint", "base", "l1"))
     assert "--keep-grippers, to keep finger_joint" in refusal(tmp_path, fingers)

@@ -313,8 +313,9 @@ def _no_joint_left(path: Path, info: UrdfInfo, plan_reasons: dict[str, str],
     """The refusal of a robot with nothing left to control, with the hint that fits the cause."""
     if not info.moving_joints and not info.mimic_joints:
         fixed = sum(1 for j in info.joints if j.type == "fixed")
-        return UrdfError(f"{path}: no movable joint: the file's {fixed} joint"
-                         f"{'s are' if fixed != 1 else ' is'} fixed, so there is nothing to "
+        which = ("the file has no joint" if fixed == 0 else
+                 f"the file's {fixed} joint{'s are' if fixed != 1 else ' is'} fixed")
+        return UrdfError(f"{path}: no movable joint: {which}, so there is nothing to "
                          "control (a controlled joint is revolute, continuous or prismatic)")
     gripper = [n for n, why in plan_reasons.items() if "gripper" in why]
     requested = [n for n, why in plan_reasons.items() if why == "requested"]
