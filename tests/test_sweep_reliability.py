@@ -405,3 +405,20 @@ def test_a_dask_sweep_prints_only_ftnn_lines_on_stderr_when_a_worker_dies(tmp_pa
     assert proc.returncode == 0, stderr
     lines = [line for line in stderr.splitlines() if line.strip()]
     assert lines and all(line.startswith("ftnn: ") for line in lines), stderr
+
+
+def test_quiet_loggers_reach_the_loggers_dask_configures_on_their_own():
+    """distributed.client has its own level (dask's config: warning), which the 'distributed'
+    logger's level does not override: quieting must reach it (a lost key's 'Couldn't gather'
+    warning came through), and restore it after.
+    """
+    import logging
+
+    pytest.importorskip("distributed")
+    from ftnn.sweep.engines import _quiet_loggers
+
+    client = logging.getLogger("distributed.client")
+    before = client.level
+    with _quiet_loggers():
+        assert client.getEffectiveLevel() == logging.CRITICAL
+    assert client.level == before

@@ -504,10 +504,19 @@ def _ignore_sigint(*_: Any) -> None:
 _DASK_LOGGERS = ("distributed", "tornado", "bokeh", "asyncio")
 
 
+def _dask_loggers() -> list[logging.Logger]:
+    """:data:`_DASK_LOGGERS` and every logger below them that exists now: dask's configuration
+    gives some their own level (``distributed.client``: warning), which a parent's level does
+    not override.
+    """
+    below = [n for n in logging.root.manager.loggerDict if n.split(".")[0] in _DASK_LOGGERS]
+    return [logging.getLogger(name) for name in dict.fromkeys((*_DASK_LOGGERS, *below))]
+
+
 @contextmanager
 def _quiet_loggers() -> Iterator[None]:
-    """:data:`_DASK_LOGGERS` at CRITICAL for the block, their levels restored after."""
-    loggers = [logging.getLogger(name) for name in _DASK_LOGGERS]
+    """:func:`_dask_loggers` at CRITICAL for the block, their levels restored after."""
+    loggers = _dask_loggers()
     levels = [lg.level for lg in loggers]
     for lg in loggers:
         lg.setLevel(logging.CRITICAL)
@@ -531,8 +540,8 @@ def _quiet_plugin(parent: int) -> Any:
         def setup(self, worker: Any) -> None:
             die_with_parent(parent)
             _ignore_sigint()
-            for name in _DASK_LOGGERS:
-                logging.getLogger(name).setLevel(logging.CRITICAL)
+            for lg in _dask_loggers():
+                lg.setLevel(logging.CRITICAL)
 
     return SigintIgnored()
 
