@@ -130,3 +130,30 @@ def json_ready(x: Any) -> Any:
     if isinstance(x, (list, tuple)):
         return [json_ready(v) for v in x]
     return x
+
+
+class _Doctype(Exception):
+    pass
+
+
+def _refuse_doctype(*_: object) -> None:
+    raise _Doctype
+
+
+def has_dtd(data: str | bytes) -> bool | None:
+    """Whether an XML text declares a ``<!DOCTYPE>`` or an entity, found by expat before any
+    entity is expanded (a billion laughs is megabytes from a few lines); None for a text expat
+    cannot parse (the caller's XML parser says where it is malformed).
+    """
+    from xml.parsers.expat import ExpatError, ParserCreate
+
+    expat = ParserCreate()
+    expat.StartDoctypeDeclHandler = _refuse_doctype
+    expat.EntityDeclHandler = _refuse_doctype
+    try:
+        expat.Parse(data, True)
+    except _Doctype:
+        return True
+    except ExpatError:
+        return None
+    return False

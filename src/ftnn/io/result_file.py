@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ResultFileError
 from ..validation import path_kind, shown
-from .files import available_memory
+from .files import available_memory, has_dtd
 from .stream_file import read_stream, stream_dir
 
 #: Largest total of declared (uncompressed) member sizes read from one file [bytes].
@@ -301,30 +301,13 @@ def check_saved_urdf(path: Path, key: str, text: object, joint_names: Collection
                           f"{shown(sorted(moving), 200)}")
 
 
-class _Doctype(Exception):
-    pass
-
-
-def _refuse_doctype(*_: object) -> None:
-    raise _Doctype
-
-
 def _no_dtd(path: Path, where: str, text: str) -> None:
     """Refuse a saved URDF text with a ``<!DOCTYPE>``: ftnn never saves one, and its entities
     would be expanded (a billion laughs: megabytes from a few lines) before anything is checked.
     """
-    from xml.parsers.expat import ExpatError, ParserCreate
-
-    expat = ParserCreate()
-    expat.StartDoctypeDeclHandler = _refuse_doctype
-    expat.EntityDeclHandler = _refuse_doctype
-    try:
-        expat.Parse(text, True)
-    except _Doctype:
+    if has_dtd(text):
         raise _fail(path, f"{where} has a <!DOCTYPE> (DTD): a URDF ftnn saved never has one, "
-                          "and its entities are not expanded") from None
-    except ExpatError:
-        return  # malformed: ET says where
+                          "and its entities are not expanded")
 
 
 def _provenance(path: Path, arr: np.ndarray | None) -> dict[str, Any]:

@@ -43,11 +43,12 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import cast
-from xml.parsers.expat import ErrorString, ExpatError, ParserCreate
+from xml.parsers.expat import ErrorString
 
 import numpy as np
 
 from ..errors import RobotNotFoundError, UrdfError
+from ..io.files import has_dtd
 from ..validation import did_you_mean, path_kind, shown, strict_keywords
 from .repair import (
     INERTIA_REPAIR_RTOL,
@@ -285,14 +286,6 @@ _COMMENT = re.compile(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>", re.DOTALL)
 _RAW_SPACE = re.compile(r"""=\s*(?:"[^"<]*[\t\r\n][^"<]*"|'[^'<]*[\t\r\n][^'<]*')""")
 
 
-class _Doctype(Exception):
-    pass
-
-
-def _refuse_doctype(*_: object) -> None:
-    raise _Doctype
-
-
 def _same_text(path: Path, data: bytes) -> None:
     """Refuse what ``xml.etree`` and the URDF parser would read differently: an encoding other
     than UTF-8, a DTD (its entities are expanded by one and not by the other), raw tabs or line
@@ -317,15 +310,11 @@ def _same_text(path: Path, data: bytes) -> None:
         line = data[:exc.start].count(b"\n") + 1
         raise UrdfError(f"{path}: not valid UTF-8 at line {line} (byte {exc.start}); the URDF "
                         "parser reads UTF-8 only") from None
-    expat = ParserCreate()
-    expat.StartDoctypeDeclHandler = _refuse_doctype
-    expat.EntityDeclHandler = _refuse_doctype
-    try:
-        expat.Parse(data, True)
-    except _Doctype:
+    dtd = has_dtd(data)
+    if dtd:
         raise UrdfError(f"{path}: the file has a <!DOCTYPE> (DTD); DTDs and their entities are "
-                        "not supported (the URDF parser does not expand them): remove it") from None
-    except ExpatError:
+                        "not supported (the URDF parser does not expand them): remove it")
+    if dtd is None:
         return  # malformed: ET says where, below
     bare = _COMMENT.sub(lambda m: "\n" * m.group().count("\n"), text)
     raw = _RAW_SPACE.search(bare)
