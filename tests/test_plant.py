@@ -124,6 +124,54 @@ def test_stiff_joints_only_are_implicit():
         plant.viscous_split(1e-3)[1])
 
 
+def test_a_damping_mode_shared_by_joints_is_implicit():
+    """Four joints each at h fv (M⁻¹)_jj = 0.45 (under STIFF) coupled by 0.44: together a mode at
+    0.45 + 3·0.44 = 1.77 > STIFF_MODE, so one joint goes implicit and the other three's mode is
+    0.45 + 2·0.44 = 1.33. The diagonal rule alone kept all four explicit."""
+    from ftnn.plants.pinocchio import STIFF, STIFF_MODE, stiff_joints
+
+    h, fv = 1e-3, np.ones(4)
+    m_inv = (np.full((4, 4), 0.44) + 0.01 * np.eye(4)) / h
+    diagonal = h * fv * np.diagonal(m_inv) > STIFF
+    assert not diagonal.any()
+    stiff = stiff_joints(m_inv, fv, h, diagonal)
+    assert stiff.sum() == 1
+    e = ~stiff
+    assert np.linalg.eigvalsh(h * m_inv[np.ix_(e, e)]).max() <= STIFF_MODE
+    assert not diagonal.any()  # the joints given are not changed in place
+
+
+def test_icub_damping_modes_stay_explicit_only_where_stable():
+    """iCub's URDF gives fv = 1 N·m·s/rad on every joint. No joint is stiff on the diagonal at
+    the neutral configuration, but at the centre of its limits the arms' coupled modes reach
+    h λmax(M⁻¹ Fe) = 6 at 1 ms, past RK4's 2.8: every controller diverged within 13 ms (issue 30).
+    The split now holds h λmax ≤ STIFF_MODE for the explicit joints at every configuration it
+    checks, and a default computed-torque run with the exact model stays bounded."""
+    import warnings
+
+    from ftnn.plants.pinocchio import STIFF_MODE, split_configurations
+    from ftnn.scenario import Scenario, build, simulate_setup
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = load_robot("icub_reduced", repair_inertia=True)
+        plant = PinocchioPlant(r.model, friction=Friction.from_model(r.model))
+        explicit, implicit = plant.viscous_split(1e-3)
+        np.testing.assert_array_equal(explicit + implicit, 1.0)
+        dyn = Dynamics(r.model)
+        e = explicit > 0
+        for q in split_configurations(r.model):
+            m_inv = dyn.mass_matrix_inverse(q)
+            assert 1e-3 * np.linalg.eigvalsh(m_inv[np.ix_(e, e)]).max() <= STIFF_MODE + 1e-12
+        centre = split_configurations(r.model)[1]
+        assert 1e-3 * np.linalg.eigvalsh(dyn.mass_matrix_inverse(centre)).max() > 2.8
+        setup = build(Scenario(robot="icub_reduced", repair_inertia=True,
+                               controller="computed-torque", perturb=0.0, duration=0.1))
+        result = simulate_setup(setup)
+    assert result.status == "ok"
+    assert np.abs(result.error).max() < 0.01
+
+
 def test_stiff_urdf_damping_stays_stable_at_1ms():
     """xarm7's URDF gives its wrist fv = 2 N·m·s/rad on a link of 1.4e-4 kg·m² (fv/M ≈ 1.5e4 /s):
     explicit RK4 at 1 ms would blow up; the implicit friction step decays like the exact motion."""

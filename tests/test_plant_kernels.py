@@ -17,7 +17,7 @@ from ftnn.model.dynamics import Dynamics
 from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.disturbances import SinusoidalDisturbance, make_disturbance
-from ftnn.plants.pinocchio import STIFF, rk4, solve_coulomb_box
+from ftnn.plants.pinocchio import STIFF, rk4, solve_coulomb_box, split_configurations, stiff_joints
 from ftnn.simulation import simulate
 
 # closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
@@ -30,8 +30,11 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.
 
 def reference_split(model, fv, h):
     """The viscous coefficients (explicit, implicit) of the plant's STIFF rule, in NumPy."""
-    m_inv = Dynamics(model).mass_matrix_inverse(pin.neutral(model))
-    stiff = h * fv * np.diagonal(m_inv) > STIFF
+    dyn = Dynamics(model)
+    stiff = h * fv * np.diagonal(dyn.mass_matrix_inverse(pin.neutral(model))) > STIFF
+    if np.any(fv > 0):
+        for q in split_configurations(model):
+            stiff = stiff_joints(dyn.mass_matrix_inverse(q), fv, h, stiff)
     return np.where(stiff, 0.0, fv), np.where(stiff, fv, 0.0)
 
 

@@ -9,8 +9,10 @@ Integration, one physics step of length h (a Lie splitting of the non-stiff and 
    ``sat(τ) − τd(t) − Fe v`` at each stage), configurations propagated by ``pin.integrate``
    (continuous joints, nq ≠ nv), giving ``v*``. A joint's viscous friction is non-stiff, and
    integrated here to RK4's fourth order, where ``h fv_j (M⁻¹)_jj ≤ STIFF`` (0.5) at the
-   model's neutral configuration: RK4 is stable to 2.8 on the negative real axis, so the
-   decision keeps a margin of 5 for the variation of M⁻¹ with q (decided once per step length).
+   model's neutral configuration (a margin of 5 to RK4's 2.8 on the negative real axis), and
+   where the explicit joints together keep ``h λmax(M⁻¹ Fe) ≤ STIFF_MODE`` (1.4) at the neutral
+   configuration, the limits' centre and a few seeded configurations (:func:`stiff_joints`):
+   joints coupled by M share modes, and M⁻¹ varies with q (decided once per step length).
 2. The stiff viscous friction ``Fi`` (the other joints: xarm7's wrist, ``fv/M ≈ 1.5e4 /s``,
    which explicit RK4 at 1 ms cannot integrate) and Coulomb friction, implicitly (backward
    Euler, as in Moreau/Stewart–Trinkle time stepping): ``M (v⁺ − v*) = −h (Fi v⁺ + λ)`` with
@@ -59,17 +61,69 @@ from .base import BatchPlant, Instant, Plant
 from .disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, stack
 from .limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
 
-__all__ = ["POSITION_LIMITS", "STIFF", "PinocchioBatch", "PinocchioPlant", "aba_in_parallel", "rk4",
-           "solve_coulomb_box"]
+__all__ = ["POSITION_LIMITS", "STIFF", "STIFF_MODE", "PinocchioBatch", "PinocchioPlant",
+           "aba_in_parallel", "rk4", "solve_coulomb_box", "split_configurations", "stiff_joints"]
 
 #: A joint's viscous friction is integrated explicitly (in the RK4 stages) where
 #: ``h fv_j (M⁻¹)_jj`` at the neutral configuration is at most this, else implicitly.
 STIFF = 0.5
+#: ... and where the explicit joints' damping modes, ``h λmax(M⁻¹ Fe)``, stay at most this at
+#: every configuration of :func:`split_configurations` (half RK4's 2.8 on the real axis: a
+#: margin of 2 for the configurations between them).
+STIFF_MODE = 1.4
 
 #: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
 #: ~1.4x faster (3.2 against 4.4 µs per Panda state) when one process runs it, but ~1.6x slower
 #: (7.5 against 4.5 µs) when two processes run it at once, as sweep workers do.
 ACCELERATION_THREADS = 1
+
+
+#: Configurations, besides the neutral one and the limits' centre, at which :func:`stiff_joints`
+#: is checked (seeded, so a plant's split is the same on every run).
+SPLIT_SAMPLES, SPLIT_SEED = 8, 0
+
+
+def split_configurations(model: pin.Model) -> list[np.ndarray]:
+    """Where the stiffness split is decided, each (nq,): the neutral configuration, the centre of
+    the joint limits and :data:`SPLIT_SAMPLES` seeded configurations within them (±π where a
+    joint is unbounded). M⁻¹ varies with q: iCub's explicit joints have ``h λmax = 0.31`` at the
+    neutral configuration and 6.3 at the centre of its limits, past RK4's 2.8.
+    """
+    lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    bounded = np.isfinite(lo) & np.isfinite(hi)
+    neutral = pin.neutral(model)
+    centre = np.where(bounded, 0.5 * (lo + hi), neutral)
+    rng = np.random.default_rng(SPLIT_SEED)
+    out = [neutral, centre]
+    for _ in range(SPLIT_SAMPLES):
+        q = pin.integrate(model, neutral, rng.uniform(-np.pi, np.pi, model.nv))
+        out.append(np.where(bounded, np.clip(q, lo, hi), q))
+    return out
+
+
+def stiff_joints(m_inv: np.ndarray, fv: np.ndarray, h: float, stiff: np.ndarray) -> np.ndarray:
+    """``stiff`` (nv,) bool, the joints whose viscous friction the step integrates implicitly,
+    grown until the explicit ones are stable at one configuration.
+
+    ``m_inv``: M⁻¹ (nv, nv) [1/(kg·m²)] there; ``fv`` (nv,) [N·m·s/rad]; ``h`` [s]. The RK4
+    stages see the damping Jacobian ``−M⁻¹ Fe`` (``Fe``: the explicit joints' fv), whose
+    eigenvalues are those of the symmetric ``√Fe M⁻¹ √Fe``. While ``h λmax(√Fe M⁻¹ √Fe)`` exceeds
+    :data:`STIFF_MODE`, the explicit joint with the largest share of that mode becomes implicit.
+    Joints each mild on the diagonal may share one stiff mode when M couples them, and M⁻¹ varies
+    with q: iCub's arms (``fv = 1`` on every joint) have ``h λmax = 0.31`` at the neutral
+    configuration and 6.3 at the centre of their limits, at 1 ms.
+    """
+    stiff = stiff.copy()
+    while True:
+        explicit = np.flatnonzero(~stiff & (fv > 0))
+        if explicit.size == 0:
+            return stiff
+        root = np.sqrt(fv[explicit])
+        values, vectors = np.linalg.eigh(h * root[:, None] * m_inv[np.ix_(explicit, explicit)]
+                                         * root[None, :])
+        if values[-1] <= STIFF_MODE:
+            return stiff
+        stiff[explicit[np.argmax(vectors[:, -1] ** 2)]] = True
 
 
 class _Split(NamedTuple):
@@ -321,8 +375,10 @@ class PinocchioPlant(Plant):
         """The friction treatment at step length ``h`` (kept until the step length changes)."""
         fv = self._fv
         if np.any(fv > 0):
-            m_inv = self.dynamics.mass_matrix_inverse(pin.neutral(self.model))
-            stiff = h * fv * np.diagonal(m_inv) > STIFF
+            dyn = self.dynamics
+            stiff = h * fv * np.diagonal(dyn.mass_matrix_inverse(pin.neutral(self.model))) > STIFF
+            for q in split_configurations(self.model):
+                stiff = stiff_joints(dyn.mass_matrix_inverse(q), fv, h, stiff)
         else:
             stiff = np.zeros(fv.shape, dtype=bool)
         implicit, explicit = np.where(stiff, fv, 0.0), np.where(stiff, 0.0, fv)
