@@ -141,6 +141,27 @@ def test_a_damping_mode_shared_by_joints_is_implicit():
     assert not diagonal.any()  # the joints given are not changed in place
 
 
+def test_split_configurations_are_valid_configurations(pendulum_continuous, two_link):
+    """Continuous joints keep unit (cos, sin) (their ±1.01 'limits' are not a range to centre:
+    PR2's centre was (0, 0), a NaN M⁻¹); bounded joints stay within their limits."""
+    from ftnn.plants.pinocchio import split_configurations
+
+    for robot in (pendulum_continuous, two_link):
+        model = robot.model
+        qs = split_configurations(model)
+        assert len(qs) == 10
+        for q in qs:
+            assert np.isfinite(Dynamics(model).mass_matrix_inverse(q)).all()
+            for joint in model.joints[1:]:
+                x = q[joint.idx_q:joint.idx_q + joint.nq]
+                if joint.nq == 2:
+                    assert np.hypot(*x) == pytest.approx(1.0)
+                else:
+                    lo = model.lowerPositionLimit[joint.idx_q]
+                    hi = model.upperPositionLimit[joint.idx_q]
+                    assert lo <= x[0] <= hi
+
+
 def test_icub_damping_modes_stay_explicit_only_where_stable():
     """iCub's URDF gives fv = 1 N·m·s/rad on every joint. No joint is stiff on the diagonal at
     the neutral configuration, but at the centre of its limits the arms' coupled modes reach

@@ -91,6 +91,9 @@ def split_configurations(model: pin.Model) -> list[np.ndarray]:
     """
     lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
     bounded = np.isfinite(lo) & np.isfinite(hi)
+    for joint in model.joints[1:]:  # a continuous joint's (cos, sin) has ±1.01 "limits"
+        if joint.nq != joint.nv:
+            bounded[joint.idx_q:joint.idx_q + joint.nq] = False
     neutral = pin.neutral(model)
     centre = np.where(bounded, 0.5 * (lo + hi), neutral)
     rng = np.random.default_rng(SPLIT_SEED)
