@@ -151,3 +151,23 @@ def test_missing_mujoco_names_the_extra(panda, monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
     with pytest.raises(PlantUnavailableError, match=r"ftnn\[mujoco\]"):
         MujocoPlant(panda.model)
+
+
+def test_a_body_without_rotational_inertia_is_refused_in_one_line():
+    """A repaired URDF may leave a link with mass and zero rotational inertia (iCub's hip,
+    loaded with repair_inertia): Pinocchio takes it, MuJoCo raised a ValueError traceback from its
+    XML compiler. The MJCF writer now refuses it naming the joint and the moments."""
+    import pinocchio as pin
+
+    from ftnn.errors import UrdfError
+    from ftnn.plants.mujoco import mjcf
+
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "hip")
+    model.appendBodyToJoint(j, pin.Inertia(1.0, np.array([0.0, 0.0, -0.1]), np.zeros((3, 3))),
+                            pin.SE3.Identity())
+    model.lowerPositionLimit[:], model.upperPositionLimit[:] = -1.0, 1.0
+    with pytest.raises(UrdfError, match=r"joint 'hip'.*0, 0, 0 kg·m²"):
+        mjcf(model)
+    model.inertias[1] = pin.Inertia(1.0, np.array([0.0, 0.0, -0.1]), np.eye(3) * 1e-3)
+    mujoco.MjModel.from_xml_string(mjcf(model))  # the same body with an inertia builds

@@ -47,7 +47,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import pinocchio as pin
 
-from ..errors import DimensionError, ParameterError, PlantUnavailableError
+from ..errors import DimensionError, ParameterError, PlantUnavailableError, UrdfError
 from ..model.friction import Friction
 from ..model.joint_space import JointSpace
 from ..robot.limits import joint_limits
@@ -139,6 +139,13 @@ def mjcf(model: pin.Model, friction: Friction | None = None, h: float = 1e-3, *,
         rng = (f' range="{_fmt(np.array([lower[v], upper[v]]))}" limited="true"' if bounded
                else ' limited="false"')
         rot = inertia.inertia
+        moments = np.linalg.eigvalsh(rot)
+        if not moments.min() > 0:
+            raise UrdfError(
+                f"the MuJoCo plant cannot take the body moved by joint '{model.names[i]}': its "
+                f"principal moments of inertia are {', '.join(f'{x:.3g}' for x in moments)} kg·m² "
+                "and MuJoCo needs every moving body's rotational inertia positive definite (the "
+                "Pinocchio plant, the default, accepts it; or give the link a positive inertia)")
         lines = [
             f'{pad}<body name={quoteattr(model.names[i])} pos="{_fmt(placement.translation)}" '
             f'quat="{_fmt(quat[[3, 0, 1, 2]])}">',
