@@ -57,8 +57,9 @@ class FIDCParams:
         alpha1: α1 in (0, 1), exponent on the position error; paper 0.7.
         alpha2: α2 in (0, 1), exponent on the velocity error; None = 2α1/(α1 + 1) (the pairing of
             the finite-time stability proof; 0.8235 for α1 = 0.7).
-        error_scale: e0 > 0 [rad], the error at which the default gains linearise to the
-            bandwidth; None = ``tuning.ERROR_SCALE`` (1e-3 rad).
+        error_scale: e0 > 0 [rad or m: the same number in each joint's unit], the error at
+            which the default gains linearise to the bandwidth; None = ``tuning.ERROR_SCALE``
+            (1e-3 rad or m).
 
     """
 

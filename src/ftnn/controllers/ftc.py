@@ -75,8 +75,8 @@ class FTCParams:
             values make φ̇ continuous at ``|x1i| = λ`` (the guard just clamps ``|x1i|`` from below
             at λ); the largest derivative gain is then ``k1 α λ^(α−1)`` (252 /s for the paper's
             K1 and α, × 1 ms = 0.25 ≪ 2, stable in discrete time).
-        error_scale: e_s > 0 [rad], the error at which the default gains linearise to the
-            bandwidth. Default 1e-3 rad.
+        error_scale: e_s > 0 [rad or m: the same number in each joint's unit], the error at
+            which the default gains linearise to the bandwidth. Default 1e-3 (rad or m).
 
     """
 
