@@ -74,3 +74,15 @@ def test_the_light_hand_of_the_issue_tracks_with_every_controller():
         assert res.status == "ok"
         rms = metrics.rms_error(res, 1.0).max()
         assert rms < (1e-5 if controller in ("nnftc", "ftc") else 1e-3), (controller, rms)
+
+
+@pytest.mark.slow
+def test_the_reduced_icub_holds_with_every_controller():
+    """The reduced iCub (loaded with repair_inertia: its head tensor is not positive definite)
+    diverged within 7 ms under all six controllers before the plant's damping split looked at
+    the modes its joints share (tests/test_plant.py): every run of the table's scenario now ends
+    ok, NNFTC below 1e-2 rad."""
+    rows = {c: TABLE.run_one(("icub_reduced", True, c, 1.5, False)) for c in CONTROLLERS}
+    assert all(r["status"] == "ok" for r in rows.values()), {c: r["status"] for c, r in rows.items()}
+    assert rows["nnftc"]["rms"] < TABLE.NNFTC_TARGET, rows["nnftc"]
+    assert all(r["effort"] <= 1.0 for r in rows.values()), {c: r["effort"] for c, r in rows.items()}
