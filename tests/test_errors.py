@@ -217,6 +217,7 @@ def test_divergence_saves_partial_result_and_exits_3(tmp_path, capsys):
     assert code == 3
     err = capsys.readouterr().err
     assert "simulation diverged at t = " in err and "of joint 'joint" in err
+    assert "is kept;" in err and "exception.result" not in err  # Python's pointer, not the CLI's
     data = np.load(out)
     assert str(data["meta_status"]) == "diverged"
     assert 0 < data["t"][-1] < 2.0 and np.isfinite(data["q"]).all()

@@ -117,11 +117,19 @@ class SimulationDiverged(FtnnError, RuntimeError):
 
     """
 
+    #: Where a Python caller finds the partial result, as the message says it; a command that
+    #: shows the partial result itself (``ftnn run``) prints :meth:`command_message`.
+    KEPT = " (exception.result)"
+
     def __init__(self, message: str, *, divergence: Any, result: Any = None) -> None:
         super().__init__(message)
         self.divergence = divergence
         self.time, self.joint, self.quantity, self.value = divergence
         self.result = result
+
+    def command_message(self) -> str:
+        """The message without the Python pointer to ``exception.result``."""
+        return str(self).replace(self.KEPT, "", 1)
 
 
 class SimulationInterrupted(KeyboardInterrupt):

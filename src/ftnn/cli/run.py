@@ -109,7 +109,7 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
                                     save=args.save, stream=True if args.stream else None)
     except SimulationDiverged as exc:
         result, diverged = exc.result, exc
-        print(f"ftnn: {exc}", file=sys.stderr)
+        print(f"ftnn: {exc.command_message()}", file=sys.stderr)
         status = 3
     except SimulationInterrupted as exc:
         result = exc.result

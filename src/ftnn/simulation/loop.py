@@ -282,8 +282,8 @@ def simulate(
         writer.remove()
     if fault:
         hint = getattr(controller, "divergence_hint", None)  # a duck-typed controller may have none
-        msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept "
-               f"(exception.result)" + (f"; {hint()}" if callable(hint) else ""))
+        msg = (f"{fault.describe()}; the result up to t = {result.duration:.4f} s is kept"
+               + SimulationDiverged.KEPT + (f"; {hint()}" if callable(hint) else ""))
         raise SimulationDiverged(msg, divergence=fault, result=result)
     return result
 
