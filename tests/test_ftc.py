@@ -29,7 +29,9 @@ M0 = np.array([[0.0394, 0.0011], [0.0011, 0.0026]])
 B = 0.0081
 # C0 q̇ of eq. (51): [−2b q̇2 q̇1 − b q̇2², b q̇1²] = [0.01215 − 0.002025, 0.018225]
 H0 = np.array([-2 * B * (-0.5) * 1.5 - B * 0.25, B * 2.25])
-GAINS = dict(k1=(2.0, 4.0), k2=(1.0, 3.0), k3=(0.5, 0.25), alpha=0.5, delta=0.5, lam=1e-3,
+# eq. (20)/(46) as printed: no friction feed-forward (the two-link URDF has <dynamics> values)
+GAINS = dict(friction_feedforward=False, k1=(2.0, 4.0), k2=(1.0, 3.0), k3=(0.5, 0.25), alpha=0.5,
+             delta=0.5, lam=1e-3,
              Delta=1e-3)
 # e = [0.04, 0.09], ė = [0.5, −1.0]; Sig(e)^0.5 = [0.2, 0.3]; z = ė + K1 Sig(e) = [0.9, 0.2]
 Z = np.array([0.9, 0.2])
@@ -179,7 +181,7 @@ def paper_loop(model, controller, duration=2.0):
 
 
 #: The paper's finite-time gains (K1 = K2 = 50) with K3 = 1 and δ = 0.01.
-PAPER = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01)
+PAPER = dict(friction_feedforward=False, k1=50.0, k2=50.0, k3=1.0, delta=0.01)
 
 
 def test_closed_loop_settles_before_eq23_bound(two_link):

@@ -30,22 +30,24 @@ def reference_step(c, q, v, ref, state, dt):
     M0 = np.triu(M0) + np.triu(M0, 1).T
     e, de, z, a0 = c.finite_time_terms(q, v, ref)
     u2 = c.robust_term(z)
+    tau_f = c.friction_term(e, ref.v)
     if c.name == "ftc":
         a_cmd = a0 + u2
-        return M0 @ a_cmd + h0, {"z": z, "tau0": M0 @ a0 + h0, "tau2": M0 @ u2, "a_cmd": a_cmd}
+        return M0 @ a_cmd + h0 + tau_f, {"z": z, "tau0": M0 @ a0 + h0, "tau2": M0 @ u2,
+                                         "a_cmd": a_cmd, "tau_f": tau_f}
     theta, phi_prev, gz_prev = state
     if dt > 0 and phi_prev is not None:
         theta = theta * (1.0 - dt * c.leakage) + phi_prev * (dt * gz_prev)
     phi = c.features(c.network_input(q, v, e, de, ref))
     w_hat = (phi * theta).sum(axis=0) if phi.shape[1] > 1 else phi[:, 0] @ theta
     a_cmd = a0 - w_hat + u2
-    tau = M0 @ a_cmd + h0
+    tau = M0 @ a_cmd + h0 + tau_f
     gz = c.gamma * z
     if c.params.anti_windup and c.effort_limit is not None:
         gz = gz * (np.abs(tau) < c.effort_limit)
     state[:] = [theta, phi, gz]
     return tau, {"z": z, "tau0": M0 @ a0 + h0, "tau2": M0 @ u2, "a_cmd": a_cmd, "w_hat": w_hat,
-                 "tau1": -(M0 @ w_hat), "theta_norm": np.linalg.norm(theta)}
+                 "tau1": -(M0 @ w_hat), "theta_norm": np.linalg.norm(theta), "tau_f": tau_f}
 
 
 CASES = [

@@ -36,7 +36,9 @@ NORM_Z = math.sqrt(0.85)  # ‖z‖ = √(0.81 + 0.04) = 0.92195…
 # distance² 1 + 1 = 2 with σ = 1 -> φ = [1, e^(−1)].
 CENTERS = [[0.04, 0.09, 0.5, -1.0], [1.04, 0.09, 0.5, 0.0]]
 PHI = np.array([1.0, math.exp(-1.0)])
-GAINS = dict(k1=(2.0, 4.0), k2=(1.0, 3.0), k3=(0.5, 0.25), alpha=0.5, delta=0.5, lam=1e-3,
+# eq. (20)/(46) as printed: no friction feed-forward (the two-link URDF has <dynamics> values)
+GAINS = dict(friction_feedforward=False, k1=(2.0, 4.0), k2=(1.0, 3.0), k3=(0.5, 0.25), alpha=0.5,
+             delta=0.5, lam=1e-3,
              Delta=1e-3, gamma=2.0, input="error", span=(1.0, 1.0), centers=CENTERS, widths=1.0)
 
 
@@ -199,7 +201,9 @@ def test_leakage_step_by_hand(two_link):
 
 
 def test_w_sign_convention_eq45(two_link):
-    """ŵ estimates w = q̈ − M0⁻¹(τ − C0q̇ − G0) = −M0⁻¹(ρ + τd), eq. (45)."""
+    """ŵ estimates w = q̈ − M0⁻¹(τ − τ_f − C0q̇ − G0) = −M0⁻¹(ρ + τd − τ_f), eq. (45) with the
+    friction feed-forward τ_f (the nominal URDF's friction on q̇r; this plant has none).
+    """
     nominal = load_nominal_urdf(two_link, "robots/two_link_planar_estimated.urdf")
     tau_d = np.array([0.3, -0.2])
     plant = PinocchioPlant(two_link.model, disturbance=StepDisturbance(amplitude=tau_d, t_start=0.0))
@@ -210,9 +214,11 @@ def test_w_sign_convention_eq45(two_link):
     w = a_true - c.diagnostics()["a_cmd"]  # what the simulation logs as w
     m_nom, m_true = c.dynamics.mass_matrix(Q), plant.dynamics.mass_matrix(Q)
     h_nom, h_true = c.dynamics.nonlinear_effects(Q, V), plant.dynamics.nonlinear_effects(Q, V)
-    np.testing.assert_allclose(w, a_true - np.linalg.solve(m_nom, tau - h_nom), rtol=1e-10)
+    tau_f = c.diagnostics()["tau_f"]
+    assert np.all(np.abs(tau_f) > 0.05)  # the estimated arm's fc = 0.92, 0.045 N·m and damping
+    np.testing.assert_allclose(w, a_true - np.linalg.solve(m_nom, tau - tau_f - h_nom), rtol=1e-10)
     rho = (m_true - m_nom) @ a_true + (h_true - h_nom)  # eq. (43)
-    np.testing.assert_allclose(w, -np.linalg.solve(m_nom, rho + tau_d), rtol=1e-9)
+    np.testing.assert_allclose(w, -np.linalg.solve(m_nom, rho + tau_d - tau_f), rtol=1e-9)
 
 
 @pytest.mark.parametrize(("kw", "err", "words"), [
@@ -266,8 +272,8 @@ TOL_Z = 3e-3  # rad/s (z = ė + K1 Sig(e)^α magnifies the ZOH residual, see tes
 
 #: The paper's gains (K1 = K2 = 50, Γ = 100) with K3 = 1, δ = 0.01, the paper's boundary-layer
 #: reading and 7 Gaussians on the diagonal of the normalised [e; ė] (half-spans 0.5 rad, 5 rad/s).
-PAPER = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0, boundary="paper", input="error",
-             layout="diagonal", nodes=7, span=(0.5, 5.0))
+PAPER = dict(friction_feedforward=False, k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0,
+             boundary="paper", input="error", layout="diagonal", nodes=7, span=(0.5, 5.0))
 
 
 def paper_loop(model, controller, duration=2.0):

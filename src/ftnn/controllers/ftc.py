@@ -51,11 +51,12 @@ class FTCParams:
             ω the linearised loop ``ẋ1 = −ω x1 + z``, ``ż = −x1 − ω z`` has the characteristic
             polynomial ``s² + 2ω s + ω² + 1`` — computed torque's ``(s + ω)²`` but for the 1.
         k3: K3 diagonal, scalar or (nv,), > 0 [rad/s²], the robust gain (not given by the paper;
-            Remark 7 asks K3 > ‖θ̃ᵀφ‖). Default per joint ``max(ω² e_s, fc_i/m_i)``: the
-            acceleration a linear loop at ω leaves as an error e_s, or the joint's nominal
-            Coulomb friction (the discontinuous part no smooth network can learn), whichever is
-            larger — so a light wrist with 1 N·m of friction gets a robust *torque* of the order
-            of its friction, not ``m_i · 1 rad/s²``.
+            Remark 7 asks K3 > ‖θ̃ᵀφ‖). Default per joint ``ω² e_s``, the acceleration a
+            linear loop at ω leaves as an error e_s, when the friction is fed forward
+            (``friction_feedforward``); without the feed-forward ``max(ω² e_s, fc_i/m_i)``: the
+            joint's nominal Coulomb friction (the discontinuous part no smooth network can
+            learn) if larger — so a light wrist with 1 N·m of friction gets a robust *torque*
+            of the order of its friction, not ``m_i · 1 rad/s²``.
         alpha: α in the open interval (0, 1); paper: 0.8 (Remark 2: 0.7 < α < 0.9).
         delta: δ > 0, boundary-layer thickness [rad/s or m/s: the same number in each joint's
             unit] of eq. (25) (FTC, per joint) and eq. (39) (NNFTC, on ‖z_g‖ per unit group);
@@ -77,6 +78,17 @@ class FTCParams:
             K1 and α, × 1 ms = 0.25 ≪ 2, stable in discrete time).
         error_scale: e_s > 0 [rad], the error at which the default gains linearise to the
             bandwidth. Default 1e-3 rad.
+        friction_feedforward: Add the nominal model's ``<dynamics>`` friction evaluated on the
+            *reference* velocity, ``τ_f = F0(q̇r) = fv q̇r + fc sgn(q̇r)`` with
+            ``q̇r = q̇d + φ(x1) = q̇d − K1 Sig(x1)^α`` (so ``q̇ − q̇r = z``), to the torque
+            (default True; docs/tuning.md, "Joints dominated by their friction"). It closes no
+            loop on the measured q̇: on a joint whose damping makes it a velocity source
+            (``fv dt/m ≫ 1``, ``q̇ ≈ (τ − fc sgn q̇)/fv``) it sets ``q̇ ≈ q̇r``, i.e.
+            ``ẋ1 = φ(x1)``, the finite-time virtual loop of eq. (10) itself; what the plant's
+            friction differs by, ``F0(q̇r) − F(q̇) = −fv z + …``, is left to the plant's own
+            damping, the network and K3. With it the Coulomb share leaves K3's default (the
+            friction is fed forward, not dominated). False is the paper's law (friction is
+            part of ρ, eq. 43), which the paper presets use.
 
     """
 
@@ -88,6 +100,7 @@ class FTCParams:
     lam: float = 1e-4
     Delta: float | tuple[float, ...] = 1e-4
     error_scale: float = ERROR_SCALE
+    friction_feedforward: bool = True
 
 
 def nominal_joint_scales(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -125,7 +138,13 @@ class FTC(Controller):
         self.inertia, self.viscous, self.coulomb = nominal_joint_scales(self.dynamics.model)
         k1 = w * es ** (1.0 - self.alpha) if p.k1 is None else p.k1
         k2 = w * (w * es) ** (1.0 - self.alpha) if p.k2 is None else p.k2
-        k3 = np.maximum(w * w * es, self.coulomb / self.inertia) if p.k3 is None else p.k3
+        self.friction_feedforward = bool(p.friction_feedforward)
+        #: the friction fed forward on q̇r, fv and fc (nv,) each (zeros without the feed-forward)
+        on = 1.0 if self.friction_feedforward else 0.0
+        self.ff_viscous: np.ndarray = on * self.viscous
+        self.ff_coulomb: np.ndarray = on * self.coulomb
+        unfed = self.coulomb - self.ff_coulomb  # the Coulomb friction the law does not feed forward
+        k3 = np.maximum(w * w * es, unfed / self.inertia) if p.k3 is None else p.k3
         self.k1 = per_joint("k1", k1, nv, minimum=0.0, strict=True)
         self.k2 = per_joint("k2", k2, nv, minimum=0.0, strict=True)
         self.k3 = per_joint("k3", k3, nv, minimum=0.0, strict=True)
@@ -171,6 +190,7 @@ class FTC(Controller):
         gains[law.DELTA_GUARD], gains[law.K3] = self.Delta, self.k3
         gains[law.GAMMA], gains[law.WINDUP_LIMIT] = 0.0, np.inf
         gains[law.DELTA], gains[law.UNIT] = self._delta_joint, self.unit_groups
+        gains[law.FF_V], gains[law.FF_C] = self.ff_viscous, self.ff_coulomb
         consts = np.zeros(law.N_CONSTS)
         consts[law.ALPHA], consts[law.LAM] = self.alpha, self.lam
         consts[law.DELTA_IS_LAM] = float(self._delta_is_lam)
@@ -245,6 +265,14 @@ class FTC(Controller):
         dphi = virtual_control_rate(e, de, self.k1, self.alpha, self.lam, self.Delta)
         return e, de, z, ref.a - e - self.k2 * sig(z, self.alpha) + dphi
 
+    def friction_term(self, e: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        """The friction feed-forward ``τ_f = fv q̇r + fc sgn(q̇r)`` [N·m] (nv,) on the reference
+        velocity ``q̇r = q̇d + φ(x1)`` (``e = x1``, ``vd = q̇d``; zeros without the feed-forward), in
+        NumPy (what the compiled step adds to τ).
+        """
+        vr = vd + virtual_control(e, self.k1, self.alpha)
+        return self.ff_viscous * vr + self.ff_coulomb * np.sign(vr)
+
     def gains(self) -> dict[str, np.ndarray | float]:
         """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta`` (a
         float, or (nv,) on a robot mixing units: each joint's unit's value).
@@ -266,13 +294,15 @@ class FTC(Controller):
         """
         out = self._out
         return {"z": out[law.Z].copy(), "tau0": out[law.TAU0].copy(),
-                "tau2": out[law.TAU2].copy(), "a_cmd": out[law.A_CMD].copy()}
+                "tau2": out[law.TAU2].copy(), "a_cmd": out[law.A_CMD].copy(),
+                "tau_f": out[law.TAUF].copy()}
 
     def diagnostic_rows(self) -> DiagnosticRows | None:
         """The step's rows of :func:`ftnn.kernels.law.law` ((OUT_ROWS, nv), written in place);
         each diagnostic is one of them (NNFTC's ``theta_norm``: entry 0 of row NORM).
         """
-        names = {"z": law.Z, "tau0": law.TAU0, "tau2": law.TAU2, "a_cmd": law.A_CMD}
+        names = {"z": law.Z, "tau0": law.TAU0, "tau2": law.TAU2, "a_cmd": law.A_CMD,
+                 "tau_f": law.TAUF}
         return self._out, {name: (i,) for name, i in names.items()}
 
     # -- FTC ---------------------------------------------------------------------------------------

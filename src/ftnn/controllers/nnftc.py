@@ -419,7 +419,7 @@ class NNFTCBatch(InverseDynamicsBatch):
         xq, xv = (rqd, rvd) if self._reference_input else (q, v)
         out = law.law_batch(q, rqd, v, rvd, rad, xq, xv, self._work, self._gains, self._consts,
                             self._net, self._node_factor, dt, 1.0 - dt * self._leakage)
-        tau = self.nominal_torque(q, v, np.ascontiguousarray(out[:, law.A_CMD]))
+        tau = self.nominal_torque(q, v, np.ascontiguousarray(out[:, law.A_CMD])) + out[:, law.TAUF]
         law.windup_batch(self._work, self._gains, self._consts, out, tau)
         return tau
 

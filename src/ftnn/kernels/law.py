@@ -11,7 +11,8 @@ the tests compare with).
 Packed arrays (n joints, m nodes per joint or in all):
 
 - ``gains`` (:data:`GAIN_ROWS`, n): k1, k2, −α k1, Δ, k3, Γ, the anti-windup limit (inf: none),
-  the boundary layer δ (the value of the joint's unit) and the joint's unit group (0, 1, …).
+  the boundary layer δ (the value of the joint's unit), the joint's unit group (0, 1, …) and the
+  nominal friction the law feeds forward, viscous ``fv`` and Coulomb ``fc`` (0: none).
 - ``consts`` (:data:`N_CONSTS`,): α, λ, and codes: Δ = λ (1/0), robust term, network, input.
 - ``work`` (2m + 1, n), read and written: θ̂ (rows 0…m−1), φ of the last step (rows m…2m−1;
   column 0 only for one shared network), Γ z of the last step after anti-windup (row 2m).
@@ -38,8 +39,8 @@ from ..errors import DimensionError
 from . import kernel
 
 #: Rows of ``gains``.
-K1, K2, NEG_ALPHA_K1, DELTA_GUARD, K3, GAMMA, WINDUP_LIMIT, DELTA, UNIT = range(9)
-GAIN_ROWS = 9
+K1, K2, NEG_ALPHA_K1, DELTA_GUARD, K3, GAMMA, WINDUP_LIMIT, DELTA, UNIT, FF_V, FF_C = range(11)
+GAIN_ROWS = 11
 #: Entries of ``consts``.
 ALPHA, LAM, DELTA_IS_LAM, ROBUST, NETWORK, INPUT = range(6)
 N_CONSTS = 6
@@ -54,9 +55,10 @@ GIVEN, ERROR = 0, 1
 #: read without bounds checks; the controllers pass shapes they have checked).
 SHAPES = ("ftnn.kernels.law: the state, the reference, M0, h0, the network inputs and the packed "
           "arrays must all have the same number of joints (and runs)")
-#: Rows of the output of :func:`law`; every entry of row NORM is ‖θ̂‖_F.
-TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2, NORM = range(10)
-OUT_ROWS = 10
+#: Rows of the output of :func:`law`; every entry of row NORM is ‖θ̂‖_F. TAUF is the friction
+#: feed-forward ``F0(q̇r) = fv q̇r + fc sgn(q̇r)`` on the reference velocity ``q̇r = q̇d + φ(x1)``.
+TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2, NORM, TAUF = range(11)
+OUT_ROWS = 11
 
 
 @kernel
@@ -102,8 +104,8 @@ def law_batch(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad:
     """The commanded acceleration of B runs: :func:`law` up to ``a_cmd``, without M0 and h0.
 
     Every argument of :func:`law` with a leading batch axis (B runs; ``dt``, ``keep`` (B,));
-    returns out (B, :data:`OUT_ROWS`, n) with the rows Z … W_HAT and NORM set (the torque rows are left
-    to the caller's ``τ = M0 a_cmd + C0 q̇ + G0``, then :func:`windup_batch`).
+    returns out (B, :data:`OUT_ROWS`, n) with the rows Z … W_HAT, NORM and TAUF set (the torque
+    rows are left to the caller's ``τ = M0 a_cmd + C0 q̇ + G0 + τ_f``, then :func:`windup_batch`).
     """
     batch, n = qa.shape
     if not (qb.shape == v.shape == vd.shape == ad.shape == xq.shape == xv.shape == (batch, n)
@@ -130,7 +132,7 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
                   ad: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
                   gains: np.ndarray, consts: np.ndarray, net: np.ndarray,
                   node_factor: np.ndarray, dt: float, keep: float, out: np.ndarray) -> float:
-    """Rows Z, A0, U2, A_CMD, W_HAT and NORM of ``out`` (adapting θ̂ first); returns ‖θ̂‖_F."""
+    """Rows Z, A0, U2, A_CMD, W_HAT, NORM and TAUF of ``out`` (adapting θ̂ first); returns ‖θ̂‖_F."""
     n = qa.shape[0]
     alpha, lam = consts[ALPHA], consts[LAM]
     delta_is_lam = consts[DELTA_IS_LAM] != 0.0
@@ -141,7 +143,12 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
         e[i] = qa[i] - qb[i]
         de[i] = v[i] - vd[i]
         ae = abs(e[i])
-        z[i] = de[i] + gains[K1, i] * math.copysign(ae ** alpha, e[i])
+        sig_e = math.copysign(ae ** alpha, e[i])
+        z[i] = de[i] + gains[K1, i] * sig_e
+        # the nominal friction on the reference velocity q̇r = q̇d + φ(x1) = q̇d − K1 Sig(e)^α
+        vr = vd[i] - gains[K1, i] * sig_e
+        out[TAUF, i] = gains[FF_V, i] * vr + (gains[FF_C, i] * math.copysign(1.0, vr)
+                                              if vr != 0.0 else 0.0)
         if delta_is_lam:
             base = max(ae, lam)
         else:
@@ -228,10 +235,12 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
 
 @kernel
 def _torque(M0: np.ndarray, h0: np.ndarray, out: np.ndarray) -> None:
-    """Rows TAU, TAU0, TAU1, TAU2 of ``out``: τ = M0 a_cmd + h0 (eq. 46) and its three parts."""
+    """Rows TAU, TAU0, TAU1, TAU2 of ``out``: τ = M0 a_cmd + h0 + τ_f (eq. 46 with the friction
+    feed-forward row TAUF) and its three parts of eq. (46).
+    """
     n = h0.shape[0]
     for i in range(n):
-        t0, t1, t2, tau = h0[i], 0.0, 0.0, h0[i]
+        t0, t1, t2, tau = h0[i], 0.0, 0.0, h0[i] + out[TAUF, i]
         for j in range(n):
             mij = M0[i, j]
             t0 += mij * out[A0, j]

@@ -29,6 +29,8 @@ from .law import (
     DELTA_GUARD,
     DELTA_IS_LAM,
     ERROR,
+    FF_C,
+    FF_V,
     GAMMA,
     INPUT,
     K1,
@@ -49,6 +51,7 @@ from .law import (
     TAU0,
     TAU1,
     TAU2,
+    TAUF,
     U2,
     UNIT,
     W_HAT,
@@ -65,12 +68,14 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
                   ad: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
                   gains: np.ndarray, consts: np.ndarray, net: np.ndarray,
                   node_factor: np.ndarray, dt: float, keep: float, out: np.ndarray) -> float:
-    """Rows Z … A_CMD of ``out`` after the adaptation of θ̂ in ``work``; returns ‖θ̂‖_F."""
+    """Rows Z … A_CMD and TAUF of ``out`` after the adaptation of θ̂ in ``work``; returns ‖θ̂‖_F."""
     alpha, lam, delta = consts[ALPHA], consts[LAM], gains[DELTA]
     robust, network = int(consts[ROBUST]), int(consts[NETWORK])
     e, de = qa - qb, v - vd
     # eq. (10): z = ė + K1 Sig(e)^α; eq. (24): φ̇ with the guard Δ below λ; eq. (20)'s a0
     z = de + gains[K1] * np.copysign(np.abs(e) ** alpha, e)
+    vr = vd - gains[K1] * np.copysign(np.abs(e) ** alpha, e)  # q̇r = q̇d + φ(x1)
+    out[TAUF] = gains[FF_V] * vr + gains[FF_C] * np.sign(vr)
     base = (np.maximum(np.abs(e), lam) if consts[DELTA_IS_LAM] != 0.0
             else np.where(np.abs(e) >= lam, np.abs(e), gains[DELTA_GUARD]))
     a0 = ad - e - gains[K2] * np.copysign(np.abs(z) ** alpha, z) + gains[NEG_ALPHA_K1] * base ** (
@@ -119,12 +124,12 @@ def law(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray, ad: np.nd
         M0: np.ndarray, h0: np.ndarray, xq: np.ndarray, xv: np.ndarray, work: np.ndarray,
         gains: np.ndarray, consts: np.ndarray, net: np.ndarray, node_factor: np.ndarray,
         dt: float, keep: float, out: np.ndarray) -> float:
-    """:func:`ftnn.kernels.law.law`: one FTC/NNFTC step into ``out``, τ = M0 a_cmd + h0
-    (eq. 46) and parts; returns ‖θ̂‖_F.
+    """:func:`ftnn.kernels.law.law`: one FTC/NNFTC step into ``out``, τ = M0 a_cmd + h0 + τ_f
+    (eq. 46 and the friction feed-forward) and parts; returns ‖θ̂‖_F.
     """
     norm = _acceleration(qa, qb, v, vd, ad, xq, xv, work, gains, consts, net, node_factor, dt,
                          keep, out)
-    out[TAU], out[TAU0] = M0 @ out[A_CMD] + h0, M0 @ out[A0] + h0
+    out[TAU], out[TAU0] = M0 @ out[A_CMD] + h0 + out[TAUF], M0 @ out[A0] + h0
     out[TAU1], out[TAU2] = -(M0 @ out[W_HAT]), M0 @ out[U2]
     _windup(work, gains, consts, out[Z], out[TAU])
     return norm

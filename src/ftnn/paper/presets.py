@@ -29,6 +29,8 @@ NNFTC_PARAMS: dict[str, Any] = {
     "Delta": 1e-4,
     "boundary": "paper",
     "network": "paper",
+    # the paper's law has no friction term (friction is part of ρ, eq. 43): no feed-forward
+    "friction_feedforward": False,
 }
 
 #: The state-input reading: everything as in :data:`NNFTC_PARAMS` but the network, on
