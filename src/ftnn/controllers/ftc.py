@@ -2,13 +2,20 @@
 
 Applied to the manipulator written as eq. (45) (``g = M0⁻¹``, ``f = M0⁻¹(−C0 q̇ − G0) − q̈d``)::
 
-    τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇(x1) − K3 sat(z/δ)) + C0 q̇ + G0
+    τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇(x1) − K3 sat(z/δ)) + C0 q̇ + G0 + τ_f
 
 with ``x1 = e = q ⊖ q_d``, ``x2 = ė`` (eq. 44), ``φ(x1) = −K1 Sig(x1)^α``, ``z = x2 − φ(x1)``
 (eq. 10), ``φ̇`` guarded as in Remark 1 (eq. 24) and the per-joint boundary layer ``sat`` of
 Remark 3 (eq. 25) in place of ``sgn(z)``. With ``k3i ≥ ‖w‖`` (w of eq. 45) the ideal loop is
 finite-time stable with the settling-time bound of eq. (23)
 (:func:`ftnn.controllers.finite_time.settling_time_bound`).
+
+``τ_f = fv q̇r + fc sgn(q̇r)``, ``q̇r = q̇d + φ(x1)``, is not the paper's: the nominal model's
+``<dynamics>`` friction fed forward on the reference velocity (``friction_feedforward``, default
+on; False is eq. 20 as printed). Since ``q̇ − q̇r = z``, an exact model with this friction leaves
+``w = −M⁻¹(fv z + fc (sgn q̇ − sgn q̇r))``: a damping of z by the plant itself (zero at z = 0),
+not a loop the controller closes through the measured q̇ (docs/tuning.md, "Joints dominated by
+their friction").
 
 :class:`FTC` holds everything :class:`ftnn.controllers.nnftc.NNFTC` shares (validation, the
 finite-time part ``τ0`` of eq. 46, the cache of ``M0`` and ``C0 q̇ + G0``); NNFTC subclasses it.
@@ -308,7 +315,7 @@ class FTC(Controller):
     # -- FTC ---------------------------------------------------------------------------------------
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
-        """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0, shape (nv,)."""
+        """τ = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇ − K3 sat(z/δ)) + C0 q̇ + G0 + τ_f, shape (nv,)."""
         return self._law(q, v, ref, NO_INPUT, self._no_work, self._no_net, self._zeros, 0.0, 1.0)
 
     def diagnostics(self) -> dict[str, Any]:

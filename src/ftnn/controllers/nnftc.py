@@ -1,11 +1,17 @@
 """Adaptive neural-network finite-time control, NNFTC (Liu & Zhang 2013, Theorem 4.1).
 
-On the nominal model (eq. 46), ``τ = τ0 + τ1 + τ2`` with::
+On the nominal model (eq. 46), ``τ = τ0 + τ1 + τ2 + τ_f`` with::
 
     τ0 = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇(x1)) + C0 q̇ + G0      (shared with FTC, eq. 20)
     τ1 = −M0 ŵ,  ŵ = θ̂ᵀ φ(x)                                  (RBF estimate, eqs. 26–27)
     τ2 = −M0 K3 z/‖z‖   with the boundary layer of eq. (39), ‖·‖ per unit (rad, m)
+    τ_f = fv q̇r + fc sgn(q̇r),  q̇r = q̇d + φ(x1)              (shared with FTC; not in the paper)
     θ̂̇ = Γ φ(x) zᵀ                                             (eq. 47, Γ as in eq. 33)
+
+``τ_f`` is the nominal model's ``<dynamics>`` friction on the reference velocity
+(:class:`ftnn.controllers.ftc.FTCParams`, ``friction_feedforward``; docs/tuning.md, "Joints
+dominated by their friction"); ``friction_feedforward=False`` is the paper's law, eq. (46) alone.
+With it, ``w`` below is what the feed-forward leaves: ``a_cmd = M0⁻¹(τ − τ_f − C0 q̇ − G0)``.
 
 Sign convention (checked against eq. 45): substituting eq. (46) into
 ``ẋ2 = M0⁻¹(τ − C0 q̇ − G0) + w − q̈d`` gives ``ż = −x1 − K2 Sig(z)^α + (w − θ̂ᵀφ) − K3 z/‖z‖``,
