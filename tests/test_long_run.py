@@ -18,9 +18,12 @@ from ftnn.scenario import Scenario, run
 # itself is tested in tests/test_sensors.py). Any other ftnn warning fails (pyproject).
 pytestmark = pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 
-#: The paper's gains with 7 Gaussians on the diagonal of [e; ė] normalised by (0.5 rad, 5 rad/s).
+#: The paper's gains with 7 Gaussians on the diagonal of [e; ė] normalised by (0.5 rad, 5 rad/s),
+#: and the paper's law: no friction feed-forward, the friction is part of what the network sees
+#: (with the feed-forward, ‖θ̂‖ grows less: 36 → 38 between the same windows).
 DIAGONAL = dict(k1=50.0, k2=50.0, k3=1.0, delta=0.01, gamma=100.0, boundary="paper",
-                input="error", layout="diagonal", nodes=7, span=(0.5, 5.0))
+                input="error", layout="diagonal", nodes=7, span=(0.5, 5.0),
+                friction_feedforward=False)
 
 
 def long_run(**params):
