@@ -7,8 +7,8 @@ regime of the Allegro hand's fingers. Its links are heavy enough that the plant'
 stays accurate (``h² fc/(2m)`` ≤ 4e-3 rad per step; the same runs at a 10 µs physics step agree).
 
 Measured before the feed-forward (the law of commit 699e537, default gains, the scenario below):
-NNFTC's worst RMS error after 1 s was 1.38e-2 rad (above the issue's 1e-2), FTC's 0.15 rad;
-with it, 5.7e-6 rad and below 1e-5 rad.
+NNFTC's worst RMS error after 1 s was 1.38e-2 rad (above the issue's 1e-2), FTC's 0.116 rad;
+with it, 5.7e-6 and 5.8e-6 rad. ``friction_feedforward=False`` gives the old numbers exactly.
 """
 
 from __future__ import annotations
@@ -54,12 +54,15 @@ def worst_rms(robot: str, controller: str, **params: object) -> float:
 
 @pytest.mark.parametrize("controller", ["nnftc", "ftc"])
 def test_tracks_a_friction_dominated_chain(damped_chain: str, controller: str) -> None:
-    """Default gains track below 1e-2 rad (NNFTC was at 1.38e-2, FTC at 0.15 before)."""
+    """Default gains track below 1e-2 rad (NNFTC was at 1.38e-2, FTC at 0.116 before)."""
     assert worst_rms(damped_chain, controller) < 1e-3
 
 
 def test_without_the_feedforward_the_chain_is_not_tracked(damped_chain: str) -> None:
-    """``friction_feedforward=False`` (the paper's law) is the law before: FTC stays stuck."""
+    """``friction_feedforward=False`` (the paper's law) is the law before: NNFTC misses 1e-2
+    rad (1.38e-2), FTC stays stuck (0.116 rad).
+    """
+    assert worst_rms(damped_chain, "nnftc", friction_feedforward=False) > 1e-2
     assert worst_rms(damped_chain, "ftc", friction_feedforward=False) > 5e-2
 
 
