@@ -58,6 +58,8 @@ def test_tracks_a_friction_dominated_chain(damped_chain: str, controller: str) -
     assert worst_rms(damped_chain, controller) < 1e-3
 
 
+# the old law commands 110 N·m on the 100 N·m joint j1 for 77 ms (the plant applies it unclipped)
+@pytest.mark.filterwarnings("ignore:.*URDF effort limit:ftnn.errors.EffortLimitWarning")
 def test_without_the_feedforward_the_chain_is_not_tracked(damped_chain: str) -> None:
     """``friction_feedforward=False`` (the paper's law) is the law before: NNFTC misses 1e-2
     rad (1.38e-2), FTC stays stuck (0.116 rad).
