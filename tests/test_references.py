@@ -161,8 +161,10 @@ TWO_LINK = str(Path(__file__).resolve().parents[1] / "robots" / "two_link_planar
 
 def test_the_default_reference_is_one_the_actuators_can_carry() -> None:
     """Issue 30: where the default sinusoid's own torque (with the plant's friction) passes 60 %
-    of an effort limit, the amplitude shrinks, then the centre moves towards the gravity-light
-    configuration while the inertia stays within 4× of mid-range's; the note says so."""
+    of an effort limit, the amplitude shrinks, then the centre moves towards the nearest posture
+    where gravity takes at most 40 % of each limit while the inertia stays within 4× of
+    mid-range's; the note says so. The TALOS arm, held out at mid-range (0.97× on its second
+    joint from gravity alone), fits once lowered (0.99× of a limit before this search)."""
     import re
     import warnings
 
@@ -174,8 +176,8 @@ def test_the_default_reference_is_one_the_actuators_can_carry() -> None:
 
     panda = load_robot("panda")
     base = default_reference(panda.home(), panda.joint_range(), panda.model.velocityLimit)
-    amp, centre, note = demo.performable_sinusoid(panda, base.amplitude, np.pi)
-    assert note == "" and np.array_equal(amp, base.amplitude) and np.array_equal(centre,
+    amp, centre, note, weight = demo.performable_sinusoid(panda, base.amplitude, np.pi)
+    assert note == weight == "" and np.array_equal(amp, base.amplitude) and np.array_equal(centre,
                                                                                  panda.home())
     assert demo.feedforward_ratio(panda, amp, np.pi, centre).max() <= demo.EFFORT_SHARE
     with warnings.catch_warnings():
@@ -185,18 +187,21 @@ def test_the_default_reference_is_one_the_actuators_can_carry() -> None:
     base = default_reference(tiago.home(), tiago.joint_range(), tiago.model.velocityLimit)
     assert demo.feedforward_ratio(tiago, base.amplitude, np.pi, tiago.home(),
                                   friction).max() > demo.EFFORT_SHARE  # as the rule gives it
-    amp, centre, note = demo.performable_sinusoid(tiago, base.amplitude, np.pi, friction)
+    amp, centre, note, _ = demo.performable_sinusoid(tiago, base.amplitude, np.pi, friction)
     ratio = demo.feedforward_ratio(tiago, amp, np.pi, centre, friction).max()
     assert ratio <= demo.EFFORT_SHARE and f"(its peak: {ratio:.0%}" in note
     assert not np.array_equal(centre, tiago.home()) and demo.inertia_close(tiago, tiago.home(),
                                                                            centre)
     lo, hi = tiago.joint_limits()
     assert np.all(centre - amp >= lo) and np.all(centre + amp <= hi)  # inside every range
-    arm = load_robot("talos_arm")  # holds itself out at mid-range: no sinusoid fits
+    arm = load_robot("talos_arm")  # holds itself out at mid-range
     base = default_reference(arm.home(), arm.joint_range(), arm.model.velocityLimit)
     friction = Friction.from_model(arm.model)
-    amp, centre, note = demo.performable_sinusoid(arm, base.amplitude, np.pi, friction)
-    said = float(re.search(r"needs ([0-9.]+)× a limit", note).group(1))
+    assert np.abs(demo.gravity_ratio(arm, arm.home())).max() > 0.95
+    amp, centre, note, weight = demo.performable_sinusoid(arm, base.amplitude, np.pi, friction)
+    said = float(re.search(r"\(its peak: ([0-9]+)%", note).group(1)) / 100
     assert said == pytest.approx(demo.feedforward_ratio(arm, amp, np.pi, centre, friction).max(),
-                                 rel=1e-2)
-    assert said > demo.EFFORT_SHARE and np.all(amp <= 0.1 * base.amplitude + 1e-15)
+                                 abs=5e-3)
+    assert said <= demo.EFFORT_SHARE and weight == "" and "arm_left_2_joint -0.69" in note
+    assert np.abs(demo.gravity_ratio(arm, centre)).max() <= demo.GRAVITY_SHARE + 1e-9
+    assert np.all(amp >= 0.25 * base.amplitude - 1e-15)  # still a motion of every joint

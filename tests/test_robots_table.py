@@ -51,9 +51,15 @@ def test_the_table_counts_what_it_says():
              for c in CONTROLLERS]
     rows[6]["status"], rows[6]["rms"] = "diverged at 0.1 s", None  # b's nnftc
     c = TABLE._counts(rows, ["a", "b"])
-    assert c == {"robots": 2, "nnftc": 1, "ftc": 2, "all_ok": 1, "limited": 2, "within": 1}
+    assert c == {"robots": 2, "nnftc": 1, "ftc": 2, "all_ok": 1, "limited": 2, "within": 1,
+                 "unheld": 0}
     text = TABLE.render(rows, rows)
     assert "| b | " in text and "diverged at 0.1 s → diverged at 0.1 s" in text
+    assert "cannot hold" not in text
+    for r in rows[6:]:  # b's header: it cannot hold its own weight, counted as such
+        r["unheld"] = True
+    assert TABLE._counts(rows, ["a", "b"])["unheld"] == 1
+    assert "(1 of which cannot hold their own weight within them" in TABLE.render(rows, rows)
 
 
 def test_the_light_hand_of_the_issue_tracks_with_every_controller():

@@ -117,6 +117,8 @@ def run_one(job: tuple[str, bool, str, float, bool]) -> dict[str, Any]:
                        effort=None, joints=robot.nv, wall=time.perf_counter() - start)
             return row
     row["bandwidth"] = float(getattr(setup.controller, "bandwidth", float("nan")))
+    # the header's line for a robot no posture lets hold its weight within its limits
+    row["unheld"] = any("cannot hold its own weight" in note for note in setup.notes)
     row["joints"] = robot.nv
     row["status"] = status
     row["wall"] = time.perf_counter() - start
@@ -146,7 +148,9 @@ def _cell(row: dict[str, Any]) -> str:
 
 def _counts(rows: list[dict[str, Any]], names: list[str]) -> dict[str, int]:
     """How many robots NNFTC tracks below 1e-2, FTC below 5e-2, all six end ok, all six stay
-    within the effort limits (robots with limits), of ``names``.
+    within the effort limits (robots with limits), and whose header says they cannot hold their
+    own weight within those limits (``unheld``: no default run of theirs can stay within them),
+    of ``names``.
     """
     by = {(r["robot"], r["controller"]): r for r in rows}
 
@@ -169,7 +173,9 @@ def _counts(rows: list[dict[str, Any]], names: list[str]) -> dict[str, int]:
             "all_ok": sum(all(by.get((n, c), {}).get("status") == "ok" for c in CONTROLLERS)
                           for n in names),
             "limited": sum(limited(n) for n in names),
-            "within": sum(limited(n) and within(n) for n in names)}
+            "within": sum(limited(n) and within(n) for n in names),
+            "unheld": sum(any(by.get((n, c), {}).get("unheld", False) for c in CONTROLLERS)
+                          for n in names)}
 
 
 def render(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
@@ -181,7 +187,9 @@ def render(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> str:
         lines.append(f"- **{label}**: NNFTC below 1e-2 on {c['nnftc']} of {c['robots']} robots, "
                      f"FTC below 5e-2 on {c['ftc']}, all six controllers `ok` on {c['all_ok']}; "
                      f"all six ok with their commands within the URDF effort limits on "
-                     f"{c['within']} of the {c['limited']} robots whose URDF gives limits")
+                     f"{c['within']} of the {c['limited']} robots whose URDF gives limits"
+                     + (f" ({c['unheld']} of which cannot hold their own weight within them: "
+                        "the run's header says so)" if c["unheld"] else ""))
     lines.append("")
     lines.append("| robot | joints | " + " | ".join(CONTROLLERS) + " |")
     lines.append("|---|---|" + "---|" * len(CONTROLLERS))

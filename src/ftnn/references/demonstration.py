@@ -16,6 +16,7 @@ one needing the least is taken and the note says so.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -57,10 +58,39 @@ def feedforward_ratio(robot: Robot, amplitude: np.ndarray, omega: float, centre:
     return np.where(has, peak / np.where(has, limit, 1.0), 0.0)
 
 
-def light_configuration(robot: Robot, iterations: int = 40) -> np.ndarray:
-    """Joint coordinates (nv,) near mid-range where gravity loads the actuators least: damped
-    Gauss–Newton on ``Σ_i (G_i(q)/limit_i)²`` from the mid-range configuration, each step at
-    most 0.2 rad, kept inside the joint ranges with a tenth of each range to spare.
+#: The share of each URDF effort limit the centre's gravity alone may take: two thirds of
+#: :data:`EFFORT_SHARE`, the rest of that budget left to the sinusoid's own motion.
+GRAVITY_SHARE = 0.4
+#: Gauss–Newton iterations of :func:`light_configuration`, its largest step per joint [rad or m]
+#: and the halvings of a step that does not lower the excess before the search stops.
+LIGHT_ITERATIONS, LIGHT_STEP, LIGHT_HALVINGS = 60, 0.2, 8
+
+
+def gravity_ratio(robot: Robot, x: np.ndarray) -> np.ndarray:
+    """``G_i(x) / limit_i`` (nv,), signed, at joint coordinates ``x`` (nv,) on the robot's model;
+    0 where the URDF gives no effort limit.
+    """
+    limit = np.array(robot.effort_limit, dtype=float)
+    has = np.isfinite(limit) & (limit > 0)
+    g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), robot.configuration(x))
+    return np.where(has, g / np.where(has, limit, 1.0), 0.0)
+
+
+def light_configuration(robot: Robot, share: float = GRAVITY_SHARE) -> np.ndarray:
+    """Joint coordinates (nv,) near mid-range where the robot's weight takes at most ``share`` of
+    each effort limit, or as little beyond it as the search finds.
+
+    The excess ``r_i = g_i − clip(g_i, −share, share)`` of ``g_i = G_i(q)/limit_i`` is driven to
+    zero by Gauss–Newton steps of least norm from the mid-range configuration,
+    ``Δq = −Jᵀ (J Jᵀ + μ I)⁻¹ r`` over the joints in excess (``J = ∂g/∂q`` of those rows), so that
+    only the joints that lift the overloaded ones move, and no further than needed: an arm held
+    out at mid-range is lowered towards hanging, its elbow and wrist left nearly where they are.
+    Each step is at most :data:`LIGHT_STEP` per joint, kept inside the joint ranges with a tenth
+    of each range to spare, and halved (up to :data:`LIGHT_HALVINGS` times) until it lowers
+    ``Σ r_i²``; the search stops where no step does. A joint whose gravity load does not depend
+    on the posture (one carrying the whole robot on a fixed base) stays in excess. Where no
+    Gauss–Newton step lowers it (a stationary point of the load: an arm held level at the top of
+    its ``cos q``), the best single-joint move of ±:data:`LIGHT_STEP` is taken instead.
     """
     model, data = robot.model, robot.model.createData()
     lo, hi = robot.joint_limits()
@@ -69,19 +99,52 @@ def light_configuration(robot: Robot, iterations: int = 40) -> np.ndarray:
     lo, hi = lo + margin, hi - margin
     limit = np.array(robot.effort_limit, dtype=float)
     scale = np.where(np.isfinite(limit) & (limit > 0), 1.0 / np.where(limit > 0, limit, 1.0), 0.0)
-    x = robot.home()
-    for _ in range(iterations):
-        q = robot.configuration(x)
-        r = scale * pin.computeGeneralizedGravity(model, data, q)
-        jac = scale[:, None] * pin.computeGeneralizedGravityDerivatives(model, data, q)
-        step = np.linalg.solve(jac.T @ jac + 1e-3 * np.eye(robot.nv), -jac.T @ r)
-        norm = float(np.max(np.abs(step)))
-        if norm > 0.2:
-            step *= 0.2 / norm
-        x = np.clip(x + step, lo, hi)
-        if norm < 1e-6:
+
+    def excess(x: np.ndarray) -> np.ndarray:
+        g = scale * pin.computeGeneralizedGravity(model, data, robot.configuration(x))
+        return g - np.clip(g, -share, share)
+
+    x = np.clip(robot.home(), lo, hi)
+    r = excess(x)
+    for _ in range(LIGHT_ITERATIONS):
+        over = r != 0.0
+        if not over.any():
             break
+        jac = scale[:, None] * pin.computeGeneralizedGravityDerivatives(
+            model, data, robot.configuration(x))
+        j = jac[over]
+        step = -j.T @ np.linalg.solve(j @ j.T + 1e-6 * np.eye(j.shape[0]), r[over])
+        norm = float(np.max(np.abs(step)))
+        if norm > LIGHT_STEP:
+            step *= LIGHT_STEP / norm
+        for _ in range(LIGHT_HALVINGS + 1):
+            trial = np.clip(x + step, lo, hi)
+            r_trial = excess(trial)
+            if float(r_trial @ r_trial) < float(r @ r) * (1.0 - 1e-9):
+                break
+            step *= 0.5
+        else:  # at a stationary point of the load (an arm held level: ∂G/∂q = 0), probe
+            trial, r_trial = _probe(x, r, excess, lo, hi)
+            if trial is None:
+                break  # no step lowers the excess: as light as this search gets
+        x, r = trial, r_trial
     return x
+
+
+def _probe(x: np.ndarray, r: np.ndarray, excess: Callable[[np.ndarray], np.ndarray],
+           lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+    """The single-joint move of ±:data:`LIGHT_STEP` from ``x`` that lowers ``Σ r²`` most (the
+    first joint and the + sign on a tie), or ``(None, r)`` when none does.
+    """
+    best, best_r, least = None, r, float(r @ r) * (1.0 - 1e-9)
+    for k in range(x.size):
+        for sign in (1.0, -1.0):
+            trial = x.copy()
+            trial[k] = np.clip(x[k] + sign * LIGHT_STEP, lo[k], hi[k])
+            r_trial = excess(trial)
+            if float(r_trial @ r_trial) < least:
+                best, best_r, least = trial, r_trial, float(r_trial @ r_trial)
+    return best, best_r
 
 
 #: How far the inertia at a moved centre may differ from the mid-range one, in any direction:
@@ -103,17 +166,19 @@ def inertia_close(robot: Robot, home: np.ndarray, centre: np.ndarray) -> bool:
 
 def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
                          friction: Friction | None = None,
-                         ) -> tuple[np.ndarray, np.ndarray, str]:
-    """``(amplitude, centre, note)`` of the default sinusoid (``amplitude`` (nv,) [rad or m]
-    about the mid-range configuration at ``omega`` [rad/s]), changed where its feedforward with
-    the plant's ``friction`` passes :data:`EFFORT_SHARE` of an effort limit (module docstring);
-    ``note`` is ``""`` when unchanged.
+                         ) -> tuple[np.ndarray, np.ndarray, str, str]:
+    """``(amplitude, centre, note, weight)`` of the default sinusoid (``amplitude`` (nv,)
+    [rad or m] about the mid-range configuration at ``omega`` [rad/s]), changed where its
+    feedforward with the plant's ``friction`` passes :data:`EFFORT_SHARE` of an effort limit
+    (module docstring); ``note`` is ``""`` when unchanged, ``weight`` is
+    :func:`unheld_weight`'s line when no sinusoid fits because the robot's weight alone passes a
+    limit at the lightest posture found (``""`` otherwise).
     """
     lo, hi = robot.joint_limits()
     home = robot.home()
     limit = np.array(robot.effort_limit, dtype=float)
     if not np.any(np.isfinite(limit) & (limit > 0)):
-        return amplitude, home, ""
+        return amplitude, home, "", ""
     light: np.ndarray | None = None
     best: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
     for step in CENTRE_STEPS:
@@ -129,20 +194,85 @@ def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
             if best is None or worst < best[0]:
                 best = (worst, amp, centre, factor, step)
             if worst <= EFFORT_SHARE:
-                return amp, centre, _note(factor, step, worst, fits=True)
+                return (amp, centre, _note(robot, factor, step, centre - home, worst, fits=True),
+                        "")
     assert best is not None
     worst, amp, centre, factor, step = best
-    return amp, centre, _note(factor, step, worst, fits=False)
+    amp, worst, halved = halve_overloaded(robot, amp, omega, centre, friction)
+    note = _note(robot, factor, step, centre - home, worst, fits=worst <= EFFORT_SHARE,
+                 halved=halved)
+    weight = "" if light is None else unheld_weight(robot, light)
+    return amp, centre, note, weight
 
 
-def _note(factor: float, step: float, worst: float, fits: bool) -> str:
-    """What was changed, for the run's header ("" for the rule's sinusoid as it is)."""
+#: How many times :func:`halve_overloaded` may halve one joint's amplitude (to 1/64 of it).
+HALVINGS = 6
+
+
+def halve_overloaded(robot: Robot, amplitude: np.ndarray, omega: float, centre: np.ndarray,
+                     friction: Friction | None = None) -> tuple[np.ndarray, float, dict[int, int]]:
+    """``(amplitude, worst, halved)``: ``amplitude`` (nv,) [rad or m] with the amplitude of each
+    joint whose feedforward ratio (:func:`feedforward_ratio`) still passes
+    :data:`EFFORT_SHARE` halved, all such joints at once, until every joint fits or each of them
+    has been halved :data:`HALVINGS` times; ``worst`` the largest ratio left and ``halved`` the
+    halvings per joint index. The last resort when no uniform reduction fits: a joint that
+    carries a heavy body (a humanoid's waist, 20 kg·m² about it) is loaded by its own
+    acceleration ``M_ii q̈d,i`` more than by the others'.
+    """
+    amp = np.array(amplitude, dtype=float)
+    count = np.zeros(amp.size, dtype=int)
+    ratio = feedforward_ratio(robot, amp, omega, centre, friction)
+    while True:
+        over = (ratio > EFFORT_SHARE) & (count < HALVINGS) & (amp > 0)
+        if not over.any():
+            break
+        amp[over] *= 0.5
+        count[over] += 1
+        ratio = feedforward_ratio(robot, amp, omega, centre, friction)
+    return amp, float(np.max(ratio)), {int(i): int(count[i]) for i in np.flatnonzero(count)}
+
+
+def unheld_weight(robot: Robot, light: np.ndarray) -> str:
+    """The header's line when gravity alone passes an effort limit at ``light`` (nv,), the
+    lightest posture :func:`light_configuration` found: the joint, its gravity load ``|G_i|`` and
+    its limit [N·m or N]; ``""`` when every joint holds the weight there.
+    """
+    ratio = np.abs(gravity_ratio(robot, light))
+    i = int(np.argmax(ratio))
+    if ratio[i] <= 1.0:
+        return ""
+    limit = float(robot.effort_limit[i])
+    return (f"note: the robot cannot hold its own weight within its URDF effort limits: gravity "
+            f"alone asks {robot.joint_names[i]} for {ratio[i] * limit:.4g} (limit {limit:.4g}) "
+            "[N·m or N] at the lightest posture found from mid-range, so this run passes that "
+            "limit whatever the controller (docs/tuning.md)")
+
+
+#: Joints named in the note when the centre moved, the largest shifts first.
+NAMED_SHIFTS = 3
+
+
+def _note(robot: Robot, factor: float, step: float, shift: np.ndarray, worst: float,
+          fits: bool, halved: dict[int, int] | None = None) -> str:
+    """What was changed, for the run's header ("" for the rule's sinusoid as it is); ``shift``
+    (nv,) [rad or m] is the centre's move from mid-range, ``halved`` the halvings per joint of
+    :func:`halve_overloaded`.
+    """
     changes = []
     if factor < 1.0:
         changes.append(f"amplitude × {factor:g}")
+    if halved:
+        named = sorted(halved, key=lambda i: (-halved[i], i))[:NAMED_SHIFTS]
+        said = ", ".join(f"{robot.joint_names[i]} × 1/{2 ** halved[i]}" for i in named)
+        more = f" and {len(halved) - len(named)} more" if len(halved) > len(named) else ""
+        changes.append(f"on the joints its torque still overloaded, amplitude halved further "
+                       f"({said}{more})")
     if step > 0.0:
-        changes.append(f"centre {step:.0%} of the way from mid-range to where gravity loads the "
-                       "actuators least")
+        big = [i for i in np.argsort(-np.abs(shift), kind="stable")[:NAMED_SHIFTS]
+               if abs(shift[i]) > 0.0]
+        moved = ", ".join(f"{robot.joint_names[i]} {shift[i]:+.2g}" for i in big)
+        changes.append(f"centre {step:.0%} of the way from mid-range to the nearest posture where "
+                       f"gravity alone takes at most {GRAVITY_SHARE:.0%} of each limit ({moved})")
     if fits and not changes:
         return ""
     if fits:

@@ -219,10 +219,13 @@ class DefaultSinusoid(Sinusoid):
 
     Attributes:
         note: One line for the run's header, or ``""`` (the rule's sinusoid as it is).
+        weight: One line for the header when the robot cannot hold its own weight within its
+            effort limits (:func:`ftnn.references.demonstration.unheld_weight`), or ``""``.
 
     """
 
     note: str = field(default="", compare=False)
+    weight: str = field(default="", compare=False)
 
 
 def default_reference(home: np.ndarray, joint_range: np.ndarray,
@@ -261,9 +264,10 @@ def _default(ctx: BuildContext) -> Trajectory:
     if ctx.robot is None:
         return default_reference(ctx.home, ctx.joint_range)
     base = default_reference(ctx.home, ctx.joint_range, ctx.robot.model.velocityLimit)
-    amplitude, centre, note = performable_sinusoid(ctx.robot, base.amplitude,
-                                                   float(np.max(base.omega)), ctx.plant_friction)
-    return DefaultSinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note)
+    amplitude, centre, note, weight = performable_sinusoid(
+        ctx.robot, base.amplitude, float(np.max(base.omega)), ctx.plant_friction)
+    return DefaultSinusoid(amplitude=amplitude, omega=base.omega, offset=centre, note=note,
+                           weight=weight)
 
 
 @REFERENCES.register("sinusoid")

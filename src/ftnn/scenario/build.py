@@ -105,8 +105,8 @@ def build(scenario: Scenario) -> Setup:
     plant = PLANTS.make(s.plant, ctx)
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
-    said_note = getattr(reference, "note", "")  # what the default reference changed for the robot
-    notes: list[str] = [said_note] if said_note else []
+    # what the default reference changed for the robot, after the weight it cannot hold (if so)
+    notes = [n for n in (getattr(reference, "weight", ""), getattr(reference, "note", "")) if n]
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
     if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
@@ -124,8 +124,11 @@ def build(scenario: Scenario) -> Setup:
         path = reference
         reference = Blend(path=path, q0=start, v0=v0, duration=s.blend_time())
         if s.blend is None:  # the default blend, lengthened where the actuators need it
-            reference, said = performable_blend(robot, reference, s.duration, s.control_dt)
+            reference, said = performable_blend(robot, reference, s.duration, s.control_dt,
+                                                shrink_offset=s.initial_offset is None)
             notes += said
+            start = reference.q0  # where the robot starts (a default offset it may have halved)
+            q0 = robot.configuration(start)
     bandwidth = s.bandwidth
     if bandwidth is None:
         bandwidth, said = deliverable_bandwidth(s, robot, nominal, reference, start, v0)

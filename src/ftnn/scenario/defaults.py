@@ -91,16 +91,21 @@ def blend_offset_limit(robot: Robot, blend: float) -> np.ndarray:
     return np.where(limited, BLEND_VELOCITY_SHARE * vmax * blend / BLEND_PEAK_RATE, np.inf)
 
 
-#: The share of each URDF effort limit the default blend's feedforward may use, and the
-#: longest default blend [s].
-BLEND_EFFORT_SHARE, LONGEST_BLEND = 0.8, 4.0
+#: The share of each URDF effort limit the default blend's feedforward may use, the longest
+#: default blend [s], and how many times the default start offset may be halved after that.
+BLEND_EFFORT_SHARE, LONGEST_BLEND, OFFSET_HALVINGS = 0.8, 4.0, 4
 
 
 def performable_blend(robot: Robot, blend: Blend, duration: float, control_dt: float,
-                      ) -> tuple[Blend, list[str]]:
+                      shrink_offset: bool = True) -> tuple[Blend, list[str]]:
     """The default blend, doubled (up to :data:`LONGEST_BLEND` s, and half the run) while its
     feedforward on the robot's model passes :data:`BLEND_EFFORT_SHARE` of an effort limit that
-    its path's own feedforward leaves room for; with a note when it was lengthened.
+    its path's own feedforward leaves room for; if the longest still passes, its start offset
+    ``q0 − p(0)`` halved (up to :data:`OFFSET_HALVINGS` times): a start off the path on a joint
+    carrying a heavy body asks it for ``M_ii (q0 − p(0))_i · 5.77/T²`` at the blend's peak
+    acceleration, which a longer blend lowers only as ``1/T²`` within the run's half. With a
+    note when either was changed; the caller starts the robot at the returned blend's ``q0``
+    (``shrink_offset`` False: an offset given explicitly, never changed).
     """
     limit = np.array(robot.effort_limit, dtype=float)
     has = np.isfinite(limit) & (limit > 0)
@@ -110,18 +115,32 @@ def performable_blend(robot: Robot, blend: Blend, duration: float, control_dt: f
     path = feedforward_peak(robot.model, robot, blend.path, duration, control_dt)
     room = path <= share  # a joint its path alone overloads is said by deliverable_bandwidth
     longest = min(LONGEST_BLEND, 0.5 * duration)
-    out = blend
-    while True:
-        need = feedforward_peak(robot.model, robot, out, min(duration, 1.5 * out.duration),
+
+    def fits(b: Blend) -> bool:
+        need = feedforward_peak(robot.model, robot, b, min(duration, 1.5 * b.duration),
                                 control_dt)
-        if np.all(need[room] <= share[room]) or 2 * out.duration > longest:
-            break
+        return bool(np.all(need[room] <= share[room]))
+
+    out = blend
+    while not fits(out) and 2 * out.duration <= longest:
         out = Blend(path=blend.path, q0=blend.q0, v0=blend.v0, duration=2 * out.duration)
-    if out.duration == blend.duration:
-        return out, []
-    return out, [f"blend {out.duration:g} s, longer than the default {blend.duration:g} s, so that "
-                 f"the start's own torque stays within {BLEND_EFFORT_SHARE:.0%} of the URDF "
-                 "effort limits (--blend sets it)"]
+    p0 = blend.path.evaluate(0.0)[0]
+    halved = 0
+    while shrink_offset and halved < OFFSET_HALVINGS and not fits(out):
+        halved += 1
+        out = Blend(path=blend.path, q0=p0 + (blend.q0 - p0) / 2**halved, v0=blend.v0,
+                    duration=out.duration)
+    notes = []
+    if out.duration != blend.duration:
+        notes.append(f"blend {out.duration:g} s, longer than the default {blend.duration:g} s, "
+                     f"so that the start's own torque stays within {BLEND_EFFORT_SHARE:.0%} of "
+                     "the URDF effort limits (--blend sets it)")
+    if halved:
+        notes.append(f"start offset × 1/{2**halved} (the largest "
+                     f"{np.max(np.abs(out.q0 - p0)):.3g}), so that the blend's own torque stays "
+                     f"within {BLEND_EFFORT_SHARE:.0%} of the URDF effort limits "
+                     "(--initial-offset sets it)")
+    return out, notes
 
 
 def plant_gain(robot: Robot, nominal: pin.Model) -> float:
