@@ -5,13 +5,20 @@ configuration that respects the joint ranges and velocity limits. Where the URDF
 limits, :func:`performable_sinusoid` also checks the torque that sinusoid needs on the robot's
 own model with the plant's friction, ``τ_ff = M q̈d + C q̇d + G + f(q̇d)`` over one period,
 against :data:`EFFORT_SHARE` of each limit (the rest is left to the model error and the
-feedback). If it passes, the amplitude is reduced (down to a tenth), then the centre moved
-towards the configuration where the robot's own weight loads the actuators least
-(:func:`light_configuration`: an arm held out at mid-range may not carry its weight, a humanoid
-held fixed at the pelvis leans on its waist) as long as the inertia there stays within a factor
+feedback). If it passes, smaller amplitudes are tried (down to a tenth), the largest first, and
+for each the centre at mid-range and then moved along two walks (steps of a quarter): towards the
+nearest posture where gravity alone takes at most :data:`GRAVITY_SHARE` of each limit
+(:func:`light_configuration`, which moves only the joints that relieve an overloaded one: an arm
+held out at mid-range is lowered towards hanging, a humanoid held fixed at the pelvis stops
+leaning on its waist), then towards the posture of least gravity load
+(:func:`least_load_configuration`, which relieves every joint: a head whose Coulomb friction
+takes a third of its limit). A walk stops where the inertia leaves a factor
 :data:`INERTIA_FACTOR` of the mid-range one (where the gains in torque units are made). The
-first sinusoid that fits is taken, and its ``note`` says what was changed; when none fits, the
-one needing the least is taken and the note says so.
+first sinusoid that fits is taken, and its ``note`` says what was changed. When none fits, the
+one needing the least is taken with the amplitude of each joint still overloaded halved
+(:func:`halve_overloaded`), and the note says what it needs; where gravity alone passes a limit
+at the lightest posture found, ``weight`` says so (:func:`unheld_weight`): that robot cannot hold
+itself within its limits, and no default run of it can.
 """
 
 from __future__ import annotations
@@ -61,6 +68,9 @@ def feedforward_ratio(robot: Robot, amplitude: np.ndarray, omega: float, centre:
 #: The share of each URDF effort limit the centre's gravity alone may take: two thirds of
 #: :data:`EFFORT_SHARE`, the rest of that budget left to the sinusoid's own motion.
 GRAVITY_SHARE = 0.4
+#: The gravity shares :func:`performable_sinusoid` walks the centre towards, in turn: the nearest
+#: posture where gravity takes at most :data:`GRAVITY_SHARE`, then the least loaded one found.
+GRAVITY_TARGETS = (GRAVITY_SHARE, 0.0)
 #: Gauss–Newton iterations of :func:`light_configuration`, its largest step per joint [rad or m]
 #: and the halvings of a step that does not lower the excess before the search stops.
 LIGHT_ITERATIONS, LIGHT_STEP, LIGHT_HALVINGS = 60, 0.2, 8
@@ -147,6 +157,35 @@ def _probe(x: np.ndarray, r: np.ndarray, excess: Callable[[np.ndarray], np.ndarr
     return best, best_r
 
 
+def least_load_configuration(robot: Robot, iterations: int = 40) -> np.ndarray:
+    """Joint coordinates (nv,) near mid-range where gravity loads the actuators least: damped
+    Gauss–Newton on ``Σ_i (G_i(q)/limit_i)²`` over every joint from the mid-range configuration,
+    each step at most 0.2 rad, kept inside the joint ranges with a tenth of each range to spare.
+    Unlike :func:`light_configuration` it also moves joints already within a share (a head whose
+    Coulomb friction takes a third of its limit is relieved of its weight too).
+    """
+    model, data = robot.model, robot.model.createData()
+    lo, hi = robot.joint_limits()
+    width = hi - lo
+    margin = np.where(np.isfinite(width), 0.1 * width, 0.0)
+    lo, hi = lo + margin, hi - margin
+    limit = np.array(robot.effort_limit, dtype=float)
+    scale = np.where(np.isfinite(limit) & (limit > 0), 1.0 / np.where(limit > 0, limit, 1.0), 0.0)
+    x = robot.home()
+    for _ in range(iterations):
+        q = robot.configuration(x)
+        r = scale * pin.computeGeneralizedGravity(model, data, q)
+        jac = scale[:, None] * pin.computeGeneralizedGravityDerivatives(model, data, q)
+        step = np.linalg.solve(jac.T @ jac + 1e-3 * np.eye(robot.nv), -jac.T @ r)
+        norm = float(np.max(np.abs(step)))
+        if norm > 0.2:
+            step *= 0.2 / norm
+        x = np.clip(x + step, lo, hi)
+        if norm < 1e-6:
+            break
+    return x
+
+
 #: How far the inertia at a moved centre may differ from the mid-range one, in any direction:
 #: the torque-unit gains are made at mid-range (ftnn.controllers.tuning.nominal_configuration).
 INERTIA_FACTOR = 4.0
@@ -179,29 +218,45 @@ def performable_sinusoid(robot: Robot, amplitude: np.ndarray, omega: float,
     limit = np.array(robot.effort_limit, dtype=float)
     if not np.any(np.isfinite(limit) & (limit > 0)):
         return amplitude, home, "", ""
-    light: np.ndarray | None = None
-    best: tuple[float, np.ndarray, np.ndarray, float, float] | None = None
-    for step in CENTRE_STEPS:
-        if step > 0 and light is None:
-            light = light_configuration(robot)
-        centre = home if light is None else home + step * (light - home)
-        if step > 0 and not inertia_close(robot, home, centre):
-            break  # further on, the gains made at mid-range no longer hold
-        room = np.minimum(centre - lo, hi - centre)  # the sinusoid stays inside the range
-        for factor in AMPLITUDE_FACTORS:
+    walks: dict[float, list[tuple[float, np.ndarray]]] = {}
+    lights: dict[float, np.ndarray] = {}
+
+    def walk(target: float) -> list[tuple[float, np.ndarray]]:
+        """(step, centre) from mid-range towards the posture of ``target``, up to the guard."""
+        if target not in walks:
+            lights[target] = (light_configuration(robot, target) if target > 0
+                              else least_load_configuration(robot))
+            walks[target] = []
+            for step in CENTRE_STEPS[1:]:
+                centre = home + step * (lights[target] - home)
+                if not inertia_close(robot, home, centre):
+                    break  # further on, the gains made at mid-range no longer hold
+                walks[target].append((step, centre))
+        return walks[target]
+
+    best: tuple[float, np.ndarray, np.ndarray, float, float, float] | None = None
+    for factor in AMPLITUDE_FACTORS:  # the largest motion first
+        candidates = [(0.0, home, GRAVITY_TARGETS[0])]
+        for target in GRAVITY_TARGETS:
+            if best is not None:  # mid-range alone fits nothing at this amplitude
+                candidates += [(st, c, target) for st, c in walk(target)]
+        for step, centre, target in candidates:
+            room = np.minimum(centre - lo, hi - centre)  # the sinusoid stays inside the range
             amp = np.minimum(factor * amplitude, np.where(np.isfinite(room), 0.8 * room, np.inf))
             worst = float(np.max(feedforward_ratio(robot, amp, omega, centre, friction)))
             if best is None or worst < best[0]:
-                best = (worst, amp, centre, factor, step)
+                best = (worst, amp, centre, factor, step, target)
             if worst <= EFFORT_SHARE:
-                return (amp, centre, _note(robot, factor, step, centre - home, worst, fits=True),
-                        "")
+                note = _note(robot, factor, step, target, centre - home, worst, fits=True)
+                return amp, centre, note, ""
     assert best is not None
-    worst, amp, centre, factor, step = best
+    worst, amp, centre, factor, step, target = best
     amp, worst, halved = halve_overloaded(robot, amp, omega, centre, friction)
-    note = _note(robot, factor, step, centre - home, worst, fits=worst <= EFFORT_SHARE,
+    note = _note(robot, factor, step, target, centre - home, worst, fits=worst <= EFFORT_SHARE,
                  halved=halved)
-    weight = "" if light is None else unheld_weight(robot, light)
+    lightest = min(lights.values(), key=lambda x: float(np.abs(gravity_ratio(robot, x)).max()),
+                   default=None)
+    weight = "" if lightest is None else unheld_weight(robot, lightest)
     return amp, centre, note, weight
 
 
@@ -252,8 +307,8 @@ def unheld_weight(robot: Robot, light: np.ndarray) -> str:
 NAMED_SHIFTS = 3
 
 
-def _note(robot: Robot, factor: float, step: float, shift: np.ndarray, worst: float,
-          fits: bool, halved: dict[int, int] | None = None) -> str:
+def _note(robot: Robot, factor: float, step: float, target: float, shift: np.ndarray,
+          worst: float, fits: bool, halved: dict[int, int] | None = None) -> str:
     """What was changed, for the run's header ("" for the rule's sinusoid as it is); ``shift``
     (nv,) [rad or m] is the centre's move from mid-range, ``halved`` the halvings per joint of
     :func:`halve_overloaded`.
@@ -271,8 +326,9 @@ def _note(robot: Robot, factor: float, step: float, shift: np.ndarray, worst: fl
         big = [i for i in np.argsort(-np.abs(shift), kind="stable")[:NAMED_SHIFTS]
                if abs(shift[i]) > 0.0]
         moved = ", ".join(f"{robot.joint_names[i]} {shift[i]:+.2g}" for i in big)
-        changes.append(f"centre {step:.0%} of the way from mid-range to the nearest posture where "
-                       f"gravity alone takes at most {GRAVITY_SHARE:.0%} of each limit ({moved})")
+        towards = (f"the nearest posture where gravity alone takes at most {target:.0%} of each "
+                   "limit" if target > 0 else "the posture of least gravity load found")
+        changes.append(f"centre {step:.0%} of the way from mid-range to {towards} ({moved})")
     if fits and not changes:
         return ""
     if fits:
