@@ -103,7 +103,7 @@ def test_a_robot_that_cannot_hold_its_own_weight_says_so_in_the_header(weak_lift
     """
     setup = build(Scenario(robot=str(weak_lift), duration=0.5))
     line = setup.notes[0]
-    found = re.search(r"cannot hold its own weight .* asks lift for ([0-9.]+) \(limit 50\)", line)
+    found = re.search(r"cannot hold its own weight .* asks lift for ([0-9.]+) N \(limit 50 N\)", line)
     assert found and float(found.group(1)) == pytest.approx(11.0 * G, rel=1e-3)
     with pytest.warns(EffortLimitWarning, match="lift"):  # said after the run too
         result = simulate_setup(setup)

@@ -29,6 +29,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..model.units import coordinate_units
+
 if TYPE_CHECKING:
     from ..model.friction import Friction
     from ..robot import Robot
@@ -297,10 +299,11 @@ def unheld_weight(robot: Robot, light: np.ndarray) -> str:
     if ratio[i] <= 1.0:
         return ""
     limit = float(robot.effort_limit[i])
+    unit = "N" if coordinate_units(robot.model)[i] == "m" else "N·m"
     return (f"note: the robot cannot hold its own weight within its URDF effort limits: gravity "
-            f"alone asks {robot.joint_names[i]} for {ratio[i] * limit:.4g} (limit {limit:.4g}) "
-            "[N·m or N] at the lightest posture found from mid-range, so this run passes that "
-            "limit whatever the controller (docs/tuning.md)")
+            f"alone asks {robot.joint_names[i]} for {ratio[i] * limit:.4g} {unit} (limit "
+            f"{limit:.4g} {unit}) at the lightest posture found from mid-range, so this run "
+            "passes that limit whatever the controller (docs/tuning.md)")
 
 
 #: Joints named in the note when the centre moved, the largest shifts first.
