@@ -56,9 +56,10 @@ def deliverable_bandwidth(scenario: Scenario, robot: Robot, nominal: pin.Model,
     over = tuning.feedforward_excess(ff, limit)
     if over.size:
         said = ", ".join(f"{names[i]} {ff[i]:.4g} (limit {limit[i]:.4g})" for i in over)
-        return None, [f"note: the reference's own feedforward passes the effort limit at "
-                      f"{said} [N·m or N]: no bandwidth keeps the command within it (a smaller "
-                      "reference, or --saturate to clip)"]
+        return None, [f"note: the reference's own feedforward on the nominal model (the "
+                      f"controller's) passes the effort limit at {said} [N·m or N]: no bandwidth "
+                      "keeps that part of the command within it (a smaller reference, or "
+                      "--saturate to clip)"]
     qd0, vd0, _ = reference.evaluate(0.0)
     q0 = robot.configuration(start)
     m0 = pin.crba(nominal, nominal.createData(), q0)
