@@ -190,6 +190,7 @@ def test_the_default_reference_is_one_the_actuators_can_carry() -> None:
     amp, centre, note, _ = demo.performable_sinusoid(tiago, base.amplitude, np.pi, friction)
     ratio = demo.feedforward_ratio(tiago, amp, np.pi, centre, friction).max()
     assert ratio <= demo.EFFORT_SHARE and f"(its peak: {ratio:.0%}" in note
+    assert "amplitude × 0.25" in note  # not × 0.1: its head needs the least-load posture
     assert not np.array_equal(centre, tiago.home()) and demo.inertia_close(tiago, tiago.home(),
                                                                            centre)
     lo, hi = tiago.joint_limits()

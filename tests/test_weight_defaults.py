@@ -10,9 +10,10 @@ Two URDFs written here:
 - ``weak_lift``: a vertical prismatic lift carrying 11 kg (108 N) on a 50 N limit, and a wrist
   about z: no posture changes what the lift carries.
 
-Both tests fail before this change: the arm's default run commanded 1.64× the shoulder's limit
-with every controller (no centre was found; "no default sinusoid keeps its own torque within
-60 %"), and the lift's header did not say that the robot cannot hold its own weight.
+The arm, lift and waist tests fail before this change: the arm's default run commanded 1.64× the
+shoulder's limit with every controller (no centre was found: "no default sinusoid keeps its own
+torque within 60 %"), the lift's header did not say that the robot cannot hold its own weight,
+and the simple humanoid's bare run commanded 1.5× its waist's limit.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftnn.errors import EffortLimitWarning
+from ftnn.errors import EffortLimitWarning, FixedBaseWarning
 from ftnn.scenario import Scenario, build, simulate_setup
 
 CONTROLLERS = ("nnftc", "ftc", "fidc", "computed-torque", "pd-gravity", "slotine-li")
@@ -114,3 +115,21 @@ def test_a_robot_that_holds_itself_gets_no_weight_line(held_out_arm: Path) -> No
     """The weight line is only for a joint no posture found relieves."""
     setup = build(Scenario(robot=str(held_out_arm), duration=0.2))
     assert not any("cannot hold its own weight" in n for n in setup.notes)
+
+
+def test_a_waist_carrying_the_upper_body_is_spared_its_own_acceleration() -> None:
+    """The simple humanoid (fixed at the pelvis): its WAIST_R carries 22.8 kg·m², so even a
+    tenth of the default amplitude at 0.5 Hz, and the blend from a 0.1 rad start, ask it for more
+    than 60 % / 80 % of its 30 N·m. The overloaded joints' amplitude is halved further and the
+    start offset halved; the bare default run then stays within the limits (1.5× before).
+    """
+    with pytest.warns(FixedBaseWarning):  # its legs, held at the pelvis
+        setup = build(Scenario(robot="simple_humanoid", controller="computed-torque",
+                               duration=2.0))
+    note, *rest = setup.notes
+    assert "amplitude halved further (WAIST_R × 1/8" in note and "(its peak: 58%" in note
+    assert any(n.startswith("start offset × 1/2 (the largest 0.05)") for n in rest)
+    path = setup.reference.path  # type: ignore[attr-defined]
+    assert np.max(np.abs(setup.reference.q0 - path.evaluate(0.0)[0])) == pytest.approx(0.05)  # type: ignore[attr-defined]
+    result = simulate_setup(setup)
+    assert (np.abs(result.tau) / np.array(setup.robot.effort_limit)).max() <= 1.0
