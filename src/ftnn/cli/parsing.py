@@ -394,7 +394,7 @@ def failure(exc: BaseException) -> dict[str, Any]:
     joint, signal (``quantity``) and value; for any other error its class and message.
     """
     if isinstance(exc, SimulationDiverged):
-        return {"error": type(exc).__name__, "message": str(exc), "time": exc.time,
+        return {"error": type(exc).__name__, "message": exc.command_message(), "time": exc.time,
                 "joint": exc.joint, "quantity": exc.quantity, "value": exc.value}
     return {"error": type(exc).__name__, "message": str(exc)}
 
