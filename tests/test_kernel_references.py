@@ -156,6 +156,19 @@ def _batch_calls(monkeypatch, names, controller="nnftc", **keys):
 
 def _generated(kernel, rng):
     """Cases of the kernels compared on arguments made here."""
+    if kernel == "predict_friction":  # random SPD K⁻¹, half the joints at rest, with/without fc
+        out = []
+        for n in (1, 3, 7):
+            for coulomb in (True, False):
+                for _ in range(4):
+                    a = rng.standard_normal((n, n))
+                    k_inv = a @ a.T + 0.1 * np.eye(n)
+                    k_inv[np.tril_indices(n, -1)] = np.nan  # only the upper triangle is read
+                    v = rng.standard_normal(n) * (rng.random(n) < 0.5)
+                    fc = rng.random(n) * 2.0 * coulomb
+                    out.append((k_inv, v, 1e3 * rng.standard_normal(n), 10.0 * rng.random(n), fc,
+                                fc > 0, 1e-3, coulomb, np.empty(n)))
+        return out
     if kernel == "solve_coulomb_box":
         out = []
         for n in (1, 3, 7):

@@ -7,6 +7,7 @@ from ftnn.model.dynamics import Dynamics
 from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.disturbances import SinusoidalDisturbance, StepDisturbance
+from ftnn.plants.pinocchio import FLIGHT
 from ftnn.robot import load_robot
 from ftnn.validation import check_steps
 
@@ -383,3 +384,59 @@ def test_a_zero_effort_limit_is_no_limit(two_link):
     np.testing.assert_array_equal(plant.saturate(np.array([100.0, -100.0])), [100.0, -5.0])
     c = make_controller("nnftc", two_link.model, effort_limit=[0.0, 5.0])
     np.testing.assert_array_equal(c.unsaturated(np.array([100.0, 6.0])), [True, False])
+
+
+# ----------------------------------------------------------------- Coulomb friction ≫ inertia
+
+_LIGHT_FINGER = """<robot name="finger">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.02 0 0"/><mass value="0.02"/>
+    <inertia ixx="1e-6" iyy="1e-6" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.015 0 0"/><mass value="0.01"/>
+    <inertia ixx="1e-7" iyy="1e-7" izz="1e-7" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="15" velocity="10"/><dynamics damping="5" friction="8"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.04 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="15" velocity="10"/>
+    <dynamics damping="3" friction="5"/></joint>
+</robot>
+"""
+
+
+def test_a_light_finger_with_large_coulomb_friction_moves_as_its_friction_lets_it(tmp_path):
+    """A planar two-joint finger (axes along gravity: no gravity torque) of 1e-5..1e-4 kg·m²
+    with fc = 8 and 5 N·m, pushed 0.3 N·m past each joint's Coulomb level for 20 ms from rest:
+    its friction's time constant M/fv is ~1e-5 s, so it slides at v = 0.3/fv (quasi-static).
+    One 1 ms step of free flight under fc would move the light joint by ½ h² fc (M⁻¹)_jj ≈ 0.1
+    rad (> FLIGHT: the plant predicts its friction); the motion at 1 ms agrees with the
+    quasi-static one and with a 10 µs run to 3 %. Before the prediction the 1 ms run moved the
+    finger by about a radian."""
+    path = tmp_path / "finger.urdf"
+    path.write_text(_LIGHT_FINGER)
+    model = pin.buildModelFromUrdf(str(path))
+    fv, fc = np.array([5.0, 3.0]), np.array([8.0, 5.0])
+    friction = Friction.create(2, viscous=fv, coulomb=fc)
+    tau, duration = fc + 0.3, 0.02
+    expected = 0.3 / fv * duration  # less a transient of ~M/fv ≈ 1e-5 s
+
+    def motion(h):
+        plant = PinocchioPlant(model, friction=friction)
+        q, v = np.zeros(2), np.zeros(2)
+        for k in range(int(round(duration / h))):
+            q, v = plant.step(k * h, q, v, tau, h)
+        return q, plant
+
+    q_ms, plant = motion(1e-3)
+    assert plant.free_flight(1e-3) > FLIGHT
+    q_fine, _ = motion(1e-5)
+    np.testing.assert_allclose(q_fine, expected, rtol=0.03)
+    np.testing.assert_allclose(q_ms, q_fine, rtol=0.03)
+
+
+def test_the_prediction_is_off_below_the_flight_rule(two_link):
+    """The paper's two-link arm (fc 0.82, 0.002) at 1 ms: one step of free flight under its
+    Coulomb torques moves it by ~3e-5 rad < FLIGHT, so its step is the unpredicted one
+    (Table 1 unchanged)."""
+    fc = np.array([0.82, 0.002])
+    plant = PinocchioPlant(two_link.model, friction=Friction.create(2, viscous=0.5, coulomb=fc))
+    assert 0.0 < plant.free_flight(1e-3) < FLIGHT

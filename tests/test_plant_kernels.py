@@ -17,7 +17,7 @@ from ftnn.model.dynamics import Dynamics
 from ftnn.model.friction import Friction
 from ftnn.plants import PinocchioPlant
 from ftnn.plants.disturbances import SinusoidalDisturbance, make_disturbance
-from ftnn.plants.pinocchio import STIFF, rk4, solve_coulomb_box, split_configurations, stiff_joints
+from ftnn.plants.pinocchio import FLIGHT, STIFF, rk4, solve_coulomb_box, split_configurations, stiff_joints
 from ftnn.simulation import simulate
 
 # closed loops from an offset start command beyond the fixtures' URDF effort limits (tested
@@ -59,14 +59,26 @@ class ReferencePlant(PinocchioPlant):
         def aba(q, v, u):
             return pin.aba(model, data, q, v, u - fe * v)
 
-        q_new, v_new = rk4(aba, integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
-                           tau - d(t + h), h)
-        if not (fc > 0).any() and not (fv > 0).any():
-            return q_new, v_new
+        u0, u_mid, u1 = tau - d(t), tau - d(t + 0.5 * h), tau - d(t + h)
+        held, a1 = np.zeros(len(v)), None
         damped = pin.Model(model)
         damped.armature = np.array(model.armature) + h * fv
-        k_inv = Dynamics(damped).mass_matrix_inverse(q_new)
-        b = v_new - h * (k_inv @ (fv * v_new))
+        predict = (fc > 0).any() and self.free_flight(h) > FLIGHT
+        if predict:  # one backward-Euler velocity step from (q, v): the friction held in the stages
+            k_inv = Dynamics(damped).mass_matrix_inverse(q)
+            a1 = aba(q, v, u0)
+            v_star = v + h * a1
+            b = v_star - h * (k_inv @ (fv * v_star))
+            lam, v_pred, _ = reference_box(h * k_inv, b, fc, fc > 0)
+            held = fv * v_pred + lam
+            a1 = (v_pred - v) / h
+            u_mid, u1 = u_mid - held, u1 - held
+        q_new, v_new = rk4(aba, integrate, q, v, u0, u_mid, u1, h, a1)
+        if not (fc > 0).any() and not (fv > 0).any():
+            return q_new, v_new
+        if not predict:
+            k_inv = Dynamics(damped).mass_matrix_inverse(q_new)
+        b = v_new - h * (k_inv @ (fv * v_new - held))
         if (fc > 0).any():
             _, v_plus, stuck = reference_box(h * k_inv, b, fc, fc > 0)
         else:

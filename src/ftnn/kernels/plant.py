@@ -26,9 +26,12 @@ from . import kernel
 #: (the stage's input less its explicit viscous friction FE·v; the first stage's is U0), the
 #: accelerations a1…a3, the step's q_new (known once v4 is); then the constants: the implicit
 #: viscous coefficients fv [N·m·s/rad], fc [N·m], 1.0 where fc > 0 (else 0.0) and the explicit
-#: viscous coefficients FE [N·m·s/rad] (each joint's fv is in FV or in FE, the other is 0).
-Q, V, Q2, V2, Q3, V3, Q4, V4, U0, UM, U1, U2, U3, U4, A1, A2, A3, QN, FV, FC, HAS, FE = range(22)
-ROWS = 22
+#: viscous coefficients FE [N·m·s/rad] (each joint's fv is in FV or in FE, the other is 0); last,
+#: FP, the friction torque [N·m] predicted at the step's start and held in its stages
+#: (:func:`predict_friction`; 0 where the plant does not predict).
+Q, V, Q2, V2, Q3, V3, Q4, V4, U0, UM, U1, U2, U3, U4, A1, A2, A3, QN, FV, FC, HAS, FE, FP = (
+    range(23))
+ROWS = 23
 
 
 @kernel
@@ -112,7 +115,8 @@ def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, fricti
     joints' viscous friction, FC, HAS): ``k_inv`` = (M(q_new) + h Fv)⁻¹ (nv, nv), only its
     upper triangle read; v⁺ from the backward-Euler step and the box problem (if
     ``coulomb``: any fc > 0); sliding joints q⁺ = q + ((q_new − q) + ½ h (v⁺ − v*)), stuck
-    joints q⁺ = q + ½ h v. h [s].
+    joints q⁺ = q + ½ h v. h [s]. Row FP: the friction torque already held in the stages
+    (:func:`predict_friction`), so the box finds the whole friction of the step.
     """
     n = a4.shape[0]
     if out.shape[0] != 2 or out.shape[1] != n:
@@ -124,7 +128,8 @@ def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, fricti
     if not friction:
         return
     v_plus, stuck = np.empty(n), np.empty(n, dtype=np.bool_)
-    _implicit_friction(k_inv, out[1], w[FV], w[FC], w[HAS] != 0.0, h, coulomb, v_plus, stuck)
+    _implicit_friction(k_inv, out[1], w[FV], w[FC], w[HAS] != 0.0, h, coulomb, w[FP], v_plus,
+                       stuck)
     c = 0.5 * h
     for j in range(n):
         q = w[Q, j]
@@ -280,15 +285,18 @@ def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndar
 
 @kernel
 def _implicit_friction(k_inv: np.ndarray, v_star: np.ndarray, fv: np.ndarray, fc: np.ndarray,
-                       has: np.ndarray, h: float, coulomb: bool, v_plus: np.ndarray,
-                       stuck: np.ndarray) -> None:
+                       has: np.ndarray, h: float, coulomb: bool, held: np.ndarray,
+                       v_plus: np.ndarray, stuck: np.ndarray) -> None:
     """The backward-Euler friction step at v* into ``v_plus`` and ``stuck`` (n,): ``b = v* −
-    h K⁻¹ (fv v*)`` (= K⁻¹M v*), then the box problem ``(h K⁻¹, b)`` if ``coulomb``.
-    ``k_inv``: (M + h Fv)⁻¹, (n, n), only its upper triangle is read.
+    h K⁻¹ (fv v* − held)`` (= K⁻¹(M v* + h held)), then the box problem ``(h K⁻¹, b)`` if
+    ``coulomb``. ``k_inv``: (M + h Fv)⁻¹, (n, n), only its upper triangle is read; ``held``
+    (n,) [N·m]: a friction torque that v* already felt over the step (the prediction of
+    :func:`predict_friction`, else 0), taken back so that λ is the step's whole Coulomb torque:
+    ``M (v⁺ − v*) = −h (Fv v⁺ + λ − held)``.
     """
     n = v_star.shape[0]
     k = _symmetric(k_inv, 1.0)
-    x = fv * v_star
+    x = fv * v_star - held
     b = np.empty(n)
     for i in range(n):
         s = 0.0
@@ -307,18 +315,19 @@ def _implicit_friction(k_inv: np.ndarray, v_star: np.ndarray, fv: np.ndarray, fc
 @kernel
 def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,
                         moved: np.ndarray, fv: np.ndarray, fc: np.ndarray, has: np.ndarray,
-                        h: float, coulomb: bool) -> np.ndarray:
+                        h: float, coulomb: bool, held: np.ndarray) -> np.ndarray:
     """The implicit friction of a step on any joints: a fresh (2, nv) array (dq, v⁺), where
     ``dq`` is the velocity-space displacement over the step (``q⁺ = q ⊕ dq``).
 
     ``moved`` = q_new ⊖ q (nv,) of the RK4 step, v and v* (nv,) its start and end velocities;
     ``k_inv`` as in :func:`rk4_final`, fv, fc (nv,) [N·m·s/rad, N·m], ``has`` (fc > 0), h [s],
-    ``coulomb`` (any fc > 0).
+    ``coulomb`` (any fc > 0), ``held`` (nv,) [N·m] the friction held in the RK4 stages
+    (:func:`predict_friction`; zeros if none).
     """
     n = fv.shape[0]
     out = np.empty((2, n))
     stuck = np.empty(n, dtype=np.bool_)
-    _implicit_friction(k_inv, v_star, fv, fc, has, h, coulomb, out[1], stuck)
+    _implicit_friction(k_inv, v_star, fv, fc, has, h, coulomb, held, out[1], stuck)
     c = 0.5 * h
     for j in range(n):
         out[0, j] = c * v[j] if stuck[j] else moved[j] + c * (out[1, j] - v_star[j])
@@ -468,7 +477,7 @@ def sine_sum_values(scale: np.ndarray, omega: np.ndarray, phase: np.ndarray, tim
 @kernel
 def friction_rows(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray, moved: np.ndarray,
                   fv: np.ndarray, fc: np.ndarray, has: np.ndarray, h: float, coulomb: bool,
-                  ) -> np.ndarray:
+                  held: np.ndarray) -> np.ndarray:
     """:func:`friction_correction` of B runs in one call: ``k_inv`` (B, nv, nv), the others
     (B, nv) (``has`` boolean); a fresh (B, 2, nv) array of (dq, v⁺) per run.
     """
@@ -476,5 +485,54 @@ def friction_rows(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray, moved: n
     out = np.empty((b, 2, n))
     for i in range(b):
         out[i] = friction_correction(k_inv[i], v[i], v_star[i], moved[i], fv[i], fc[i], has[i],
-                                     h, coulomb)
+                                     h, coulomb, held[i])
     return out
+
+
+@kernel
+def predict_friction(k_inv: np.ndarray, v: np.ndarray, a1: np.ndarray, fv: np.ndarray,
+                     fc: np.ndarray, has: np.ndarray, h: float, coulomb: bool,
+                     held: np.ndarray) -> None:
+    """The friction of a step predicted at its start (one Moreau/Stewart–Trinkle velocity step),
+    in place: ``held`` (nv,) ← its torque [N·m], ``a1`` (nv,) ← the first RK4 stage's
+    acceleration with it.
+
+    ``a1`` on entry: the free acceleration at the step's start, ``M⁻¹(u − C v − G − Fe v)``
+    [rad/s²] (the applied torque, the bias forces at the current velocity v and the explicit
+    viscous friction); ``k_inv`` = (M(q) + h Fv)⁻¹ at the start (upper triangle read), fv the
+    implicit viscous coefficients, fc, has, h [s], coulomb as in :func:`friction_correction`.
+    The backward-Euler step ``M (v⁺ − v) = h (M a1 − Fv v⁺ − λ)``, λ in the Coulomb box, is
+    :func:`friction_correction`'s at ``v* = v + h a1``; the prediction is ``f = Fv v⁺ + λ``, and
+    since ``M⁻¹ f = a1 − (v⁺ − v)/h`` the first stage's acceleration with it is ``(v⁺ − v)/h``
+    (a stuck joint's: ``−v/h``), with no further ABA.
+    """
+    n = v.shape[0]
+    k = _symmetric(k_inv, 1.0)
+    b, lam, v_plus = np.empty(n), np.zeros(n), np.empty(n)
+    stuck = np.empty(n, dtype=np.bool_)
+    for i in range(n):  # b = K⁻¹ M v* = v* − h K⁻¹ (fv v*), v* = v + h a1
+        s = 0.0
+        for j in range(n):
+            s += k[i, j] * (fv[j] * (v[j] + h * a1[j]))
+        b[i] = (v[i] + h * a1[i]) - h * s
+    if coulomb:
+        _box(_symmetric(k_inv, h), b, fc, has, lam, v_plus, stuck)
+    else:
+        v_plus[:] = b
+    for j in range(n):
+        held[j] = fv[j] * v_plus[j] + lam[j]
+        a1[j] = (v_plus[j] - v[j]) / h
+
+
+@kernel
+def rk4_predict(w: np.ndarray, a1: np.ndarray, k_inv: np.ndarray, h: float, coulomb: bool,
+                ) -> None:
+    """:func:`predict_friction` of a vector-space step from ``w`` (ROWS, nv), after
+    :func:`rk4_load` and the first stage's ABA (``a1``, changed in place): the prediction into
+    row FP, and taken from the later stages' inputs UM and U1 (so that every RK4 stage feels it).
+    """
+    n = a1.shape[0]
+    predict_friction(k_inv, w[V], a1, w[FV], w[FC], w[HAS] != 0.0, h, coulomb, w[FP])
+    for j in range(n):
+        w[UM, j] -= w[FP, j]
+        w[U1, j] -= w[FP, j]

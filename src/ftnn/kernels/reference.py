@@ -58,7 +58,7 @@ from .law import (
     WINDUP_LIMIT,
     Z,
 )
-from .plant import A1, A2, A3, FC, FE, FV, HAS, Q2, QN, U0, U1, UM, V2, V3, V4, Q, V
+from .plant import A1, A2, A3, FC, FE, FP, FV, HAS, Q2, QN, U0, U1, UM, V2, V3, V4, Q, V
 from .plant import U2 as STAGE2_INPUT
 
 # ----------------------------------------------------------------- the laws (eqs. 10, 20–27, 39, 46–47)
@@ -186,11 +186,13 @@ def rk4_stage(w: np.ndarray, a: np.ndarray, stage: int, h: float) -> None:
 
 
 def _implicit_friction(k_inv: np.ndarray, v_star: np.ndarray, fv: np.ndarray, fc: np.ndarray,
-                       has: np.ndarray, h: float, coulomb: bool,
+                       has: np.ndarray, h: float, coulomb: bool, held: np.ndarray,
                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Backward Euler of the friction at v*: (v⁺, stuck); K⁻¹ read from its upper triangle."""
+    """Backward Euler of the friction at v*, less the friction ``held`` in the stages: (v⁺,
+    stuck); K⁻¹ read from its upper triangle.
+    """
     k = np.triu(k_inv) + np.triu(k_inv, 1).T
-    b = v_star - h * (k @ (fv * v_star))  # = K⁻¹ M v*
+    b = v_star - h * (k @ (fv * v_star - held))  # = K⁻¹ (M v* + h held)
     if not coulomb:
         return b, np.zeros(b.shape, dtype=bool)
     _, v_plus, stuck = solve_coulomb_box(h * k, b, fc, has)
@@ -206,26 +208,52 @@ def rk4_final(w: np.ndarray, a4: np.ndarray, k_inv: np.ndarray, h: float, fricti
         out[0], out[1] = q_new, v_star
         return
     dq_v = friction_correction(k_inv, w[V], v_star, q_new - w[Q], w[FV], w[FC], w[HAS] != 0.0,
-                               h, coulomb)
+                               h, coulomb, w[FP])
     out[0], out[1] = w[Q] + dq_v[0], dq_v[1]
 
 
 def friction_correction(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray,
                         moved: np.ndarray, fv: np.ndarray, fc: np.ndarray, has: np.ndarray,
-                        h: float, coulomb: bool) -> np.ndarray:
+                        h: float, coulomb: bool, held: np.ndarray) -> np.ndarray:
     """:func:`ftnn.kernels.plant.friction_correction`: (dq, v⁺); a sliding joint moves by the
     RK4 displacement + ½ h Δv, a stuck one by ½ h v.
     """
-    v_plus, stuck = _implicit_friction(k_inv, v_star, fv, fc, has, h, coulomb)
+    v_plus, stuck = _implicit_friction(k_inv, v_star, fv, fc, has, h, coulomb, held)
     return np.array([np.where(stuck, 0.5 * h * v, moved + 0.5 * h * (v_plus - v_star)), v_plus])
 
 
 def friction_rows(k_inv: np.ndarray, v: np.ndarray, v_star: np.ndarray, moved: np.ndarray,
                   fv: np.ndarray, fc: np.ndarray, has: np.ndarray, h: float, coulomb: bool,
-                  ) -> np.ndarray:
+                  held: np.ndarray) -> np.ndarray:
     """:func:`ftnn.kernels.plant.friction_rows`: :func:`friction_correction` of B runs."""
     return np.array([friction_correction(k_inv[i], v[i], v_star[i], moved[i], fv[i], fc[i],
-                                         has[i], h, coulomb) for i in range(v.shape[0])])
+                                         has[i], h, coulomb, held[i]) for i in range(v.shape[0])])
+
+
+def predict_friction(k_inv: np.ndarray, v: np.ndarray, a1: np.ndarray, fv: np.ndarray,
+                     fc: np.ndarray, has: np.ndarray, h: float, coulomb: bool,
+                     held: np.ndarray) -> None:
+    """:func:`ftnn.kernels.plant.predict_friction`: one backward-Euler velocity step from v with
+    the free acceleration a1; ``held`` ← ``Fv v⁺ + λ``, ``a1`` ← ``(v⁺ − v)/h``.
+    """
+    k = np.triu(k_inv) + np.triu(k_inv, 1).T
+    v_star = v + h * a1
+    b = v_star - h * (k @ (fv * v_star))
+    lam, v_plus = np.zeros(v.shape), b
+    if coulomb:
+        lam, v_plus, _ = solve_coulomb_box(h * k, b, fc, has)
+    held[:] = fv * v_plus + lam
+    a1[:] = (v_plus - v) / h
+
+
+def rk4_predict(w: np.ndarray, a1: np.ndarray, k_inv: np.ndarray, h: float, coulomb: bool,
+                ) -> None:
+    """:func:`ftnn.kernels.plant.rk4_predict`: the prediction into row FP, less in UM and U1."""
+    held = np.empty(a1.shape)
+    predict_friction(k_inv, w[V], a1, w[FV], w[FC], w[HAS] != 0.0, h, coulomb, held)
+    w[FP] = held
+    w[UM] -= held
+    w[U1] -= held
 
 
 def solve_coulomb_box(a: np.ndarray, b: np.ndarray, fc: np.ndarray, has: np.ndarray,
@@ -344,7 +372,8 @@ REFERENCES: dict[str, tuple[Callable[..., Any], Callable[..., Any]]] = {
                           (_plant, ("rk4_load", "rk4_load_sine", "rk4_stage", "rk4_final",
                                     "friction_correction", "friction_rows", "solve_coulomb_box",
                                     "sine_values", "sine_sum_values", "hard_stop",
-                                    "hard_stop_rows", "stop_impulse")),
+                                    "hard_stop_rows", "stop_impulse", "predict_friction",
+                                    "rk4_predict")),
                           (_checks, ("within", "state_within")))
     for name in names
 }

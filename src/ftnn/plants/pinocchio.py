@@ -61,7 +61,7 @@ from .base import BatchPlant, Instant, Plant
 from .disturbances import Disturbance, NoDisturbance, SinusoidalDisturbance, stack
 from .limits_check import POSITION_LIMITS, Bounds, PositionLimits, check_position_limits
 
-__all__ = ["POSITION_LIMITS", "STIFF", "STIFF_MODE", "PinocchioBatch", "PinocchioPlant",
+__all__ = ["FLIGHT", "POSITION_LIMITS", "STIFF", "STIFF_MODE", "PinocchioBatch", "PinocchioPlant",
            "aba_in_parallel", "rk4", "solve_coulomb_box", "split_configurations", "stiff_joints"]
 
 #: A joint's viscous friction is integrated explicitly (in the RK4 stages) where
@@ -71,6 +71,13 @@ STIFF = 0.5
 #: every configuration of :func:`split_configurations` (half RK4's 2.8 on the real axis: a
 #: margin of 2 for the configurations between them).
 STIFF_MODE = 1.4
+
+#: A plant predicts its friction at each step's start and holds it in the RK4 stages
+#: (:func:`ftnn.kernels.plant.predict_friction`) where one step of free flight under a joint's
+#: Coulomb torque, ``½ h² fc_j (M⁻¹)_jj``, exceeds this [rad or m] at some configuration of
+#: :func:`split_configurations`: a hundredth of the 1e-2 rad a controller's tracking is judged
+#: at (module docstring).
+FLIGHT = 1e-4
 
 #: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
 #: ~1.4x faster (3.2 against 4.4 µs per Panda state) when one process runs it, but ~1.6x slower
@@ -138,6 +145,7 @@ class _Split(NamedTuple):
     damped: pin.Model  # K = M + h Fi: the armature raised by h · implicit
     data: pin.Data
     step: bool  # an implicit step is taken (stiff joints or Coulomb friction)
+    predict: bool  # the friction is predicted at the step's start and held in the stages
     forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]  # RK4's q̈(q, v, u)
 
 
@@ -211,6 +219,8 @@ class PinocchioPlant(Plant):
         self._fc = np.array(self.friction.coulomb)
         self._coulomb = self.friction.has_coulomb
         self._has_coulomb = self._fc > 0
+        self._held = np.zeros(nv)  # no friction held in the stages (read only)
+        self._held.setflags(write=False)
         self._split: _Split | None = None  # the friction treatment at the last step length
         self._pool: tuple[int, pin.ModelPool] | None = None  # accelerations(): threads, pool
         self._disturbed = not isinstance(self.disturbance, NoDisturbance)
@@ -324,14 +334,19 @@ class PinocchioPlant(Plant):
             kernels.rk4_load(w, q, v, tau, d)
         else:
             kernels.rk4_load_sine(w, q, v, tau, sine[0], sine[1], sine[2], t, h)
-        stage(w, aba(model, data, q, v, self._u0), 1, h)
+        a1 = aba(model, data, q, v, self._u0)
+        if split.predict:  # the step's friction predicted and held in the stages
+            k_inv = pin.computeMinverse(split.damped, split.data, q)
+            kernels.rk4_predict(w, a1, k_inv, h, self._coulomb)
+        stage(w, a1, 1, h)
         (q2, v2, u2), (q3, v3, u3), (q4, v4, u4) = self._stage_inputs
         stage(w, aba(model, data, q2, v2, u2), 2, h)
         stage(w, aba(model, data, q3, v3, u3), 3, h)  # also q_new (row QN)
         a4 = aba(model, data, q4, v4, u4)
         x = np.empty(self._state_shape)  # fresh: the caller keeps the rows it is given
         if split.step:
-            k_inv = pin.computeMinverse(split.damped, split.data, self._q_new)
+            if not split.predict:
+                k_inv = pin.computeMinverse(split.damped, split.data, self._q_new)
             kernels.rk4_final(w, a4, k_inv, h, True, self._coulomb, x)
         else:
             kernels.rk4_final(w, a4, w, h, False, False, x)
@@ -354,15 +369,23 @@ class PinocchioPlant(Plant):
         """
         model, h = self.model, split.h
         integrate = partial(pin.integrate, model)
-        q_new, v_new = rk4(split.forward, integrate, q, v, u0, u_mid, u1, h)
+        held, a1 = self._held, None
+        if split.predict:  # the step's friction predicted and held in the stages
+            k_inv = pin.computeMinverse(split.damped, split.data, q)
+            a1, held = split.forward(q, v, u0), np.empty(self.nv)
+            kernels.predict_friction(k_inv, v, a1, split.implicit, self._fc, self._has_coulomb,
+                                     h, self._coulomb, held)
+            u_mid, u1 = u_mid - held, u1 - held
+        q_new, v_new = rk4(split.forward, integrate, q, v, u0, u_mid, u1, h, a1)
         if not split.step:
             return q_new, v_new
+        if not split.predict:
+            k_inv = pin.computeMinverse(split.damped, split.data, q_new)
         # Sliding joints: RK4 displacement + ½ h Δv. Stuck joints: velocity ramps from v to 0
         # over the step, so they move by exactly ½ h v (zero for a joint already at rest).
         dq, v_plus = kernels.friction_correction(
-            pin.computeMinverse(split.damped, split.data, q_new), v, v_new,
-            pin.difference(model, q, q_new), split.implicit, self._fc, self._has_coulomb, h,
-            self._coulomb)
+            k_inv, v, v_new, pin.difference(model, q, q_new), split.implicit, self._fc,
+            self._has_coulomb, h, self._coulomb, held)
         return integrate(q, dq), v_plus
 
     def viscous_split(self, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -373,6 +396,19 @@ class PinocchioPlant(Plant):
         """
         split = self._split if self._split is not None and self._split.h == h else self._split_at(h)
         return split.explicit.copy(), split.implicit.copy()
+
+    def free_flight(self, h: float) -> float:
+        """The largest displacement [rad or m] one step of length ``h`` [s] of free flight under
+        a joint's Coulomb torque makes, ``max_j ½ h² fc_j (M⁻¹)_jj`` over the configurations
+        of :func:`split_configurations` (0 without Coulomb friction). Above :data:`FLIGHT` the
+        plant predicts its friction (module docstring).
+        """
+        if not self._coulomb:
+            return 0.0
+        dyn = self.dynamics
+        diag = np.max([np.diagonal(dyn.mass_matrix_inverse(q))
+                       for q in split_configurations(self.model)], axis=0)
+        return float(np.max(0.5 * h * h * self._fc * diag))
 
     def _split_at(self, h: float) -> _Split:
         """The friction treatment at step length ``h`` (kept until the step length changes)."""
@@ -395,8 +431,10 @@ class PinocchioPlant(Plant):
 
         forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = (
             damped_aba if np.any(explicit > 0) else aba)
+        predict = self._coulomb and self.free_flight(h) > FLIGHT
+        self._work[kernels.FP] = 0.0
         self._split = _Split(h, explicit, implicit, damped, damped.createData(),
-                             self._coulomb or bool(stiff.any()), forward)
+                             self._coulomb or bool(stiff.any()), predict, forward)
         return self._split
 
     @classmethod
@@ -435,6 +473,7 @@ class PinocchioBatch(BatchPlant):
         self._h: float | None = None  # the step length of the split below
         self._fe = self._fv = np.zeros((len(plants), model.nv))  # explicit, implicit viscous
         self._friction = False  # an implicit step is taken (stiff joints or Coulomb friction)
+        self._predict = np.zeros(len(plants), dtype=bool)  # runs that predict their friction
         self._damped: tuple[float, pin.ModelPool] | None = None  # h, the pool of K
         limits = [p.effort_limit for p in plants]
         self._limit = None if any(x is None for x in limits) else np.stack(limits)  # type: ignore
@@ -462,6 +501,7 @@ class PinocchioBatch(BatchPlant):
         self._fe = np.stack([x.explicit for x in splits])
         self._fv = np.stack([x.implicit for x in splits])
         self._friction = any(x.step for x in splits)
+        self._predict = np.array([x.predict for x in splits])
         self._h = h
 
     @staticmethod
@@ -474,11 +514,25 @@ class PinocchioBatch(BatchPlant):
         if self._h != h:
             self._split_at(h)
         d = self._disturbance
-        q_new, v_new = rk4(self._aba, self._integrate, q, v, tau - d(t), tau - d(t + 0.5 * h),
-                           tau - d(t + h), h)
+        u0, u_mid, u1 = tau - d(t), tau - d(t + 0.5 * h), tau - d(t + h)
+        held, a1, k_start = np.zeros(q.shape), None, None
+        if self._predict.any():  # those runs' friction predicted and held in their stages
+            k_start = self._k_inv(q, h)
+            a1 = self._aba(q, v, u0)
+            for r in np.flatnonzero(self._predict):
+                kernels.predict_friction(k_start[r], v[r], a1[r], self._fv[r], self._fc[r],
+                                         self._has[r], h, self._coulomb, held[r])
+            u_mid, u1 = u_mid - held, u1 - held
+        q_new, v_new = rk4(self._aba, self._integrate, q, v, u0, u_mid, u1, h, a1)
         if self._friction:
-            out = kernels.friction_rows(self._k_inv(q_new, h), v, v_new, q_new - q, self._fv,
-                                        self._fc, self._has, h, self._coulomb)
+            if k_start is not None and self._predict.all():
+                k_inv = k_start
+            else:
+                k_inv = self._k_inv(q_new, h)
+                if k_start is not None:
+                    k_inv[self._predict] = k_start[self._predict]
+            out = kernels.friction_rows(k_inv, v, v_new, q_new - q, self._fv, self._fc,
+                                        self._has, h, self._coulomb, held)
             q_new, v_new = q + out[:, 0], out[:, 1]
         if self._stop is not None:  # fresh arrays: stopped in place
             stop = self._stop
@@ -539,15 +593,17 @@ def aba_in_parallel(threads: int, pool: pin.ModelPool, q: np.ndarray, v: np.ndar
 def rk4(forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
         integrate: Callable[[np.ndarray, np.ndarray], np.ndarray], q: np.ndarray, v: np.ndarray,
         u0: np.ndarray, u_mid: np.ndarray, u1: np.ndarray, h: float,
-        ) -> tuple[np.ndarray, np.ndarray]:
+        a1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """One classic RK4 step of length ``h`` [s] of ``q̈ = forward(q, v, u)``.
 
     ``u0``, ``u_mid``, ``u1``: the input at t, t + h/2 (both midpoint stages) and t + h;
     ``integrate(q, dq)`` moves a configuration by a velocity-space step. Elementwise in the
     velocity arrays, so the same step advances (nq,)/(nv,) states or a batch (B, nv) with a
-    batched ``forward`` (``ftnn.sweep``). Returns (q, v) after the step.
+    batched ``forward`` (``ftnn.sweep``). ``a1``: the first stage's acceleration if known (then
+    ``u0`` is not read; the friction prediction's). Returns (q, v) after the step.
     """
-    a1 = forward(q, v, u0)
+    if a1 is None:
+        a1 = forward(q, v, u0)
     v2 = v + 0.5 * h * a1
     a2 = forward(integrate(q, 0.5 * h * v), v2, u_mid)
     v3 = v + 0.5 * h * a2
