@@ -440,3 +440,32 @@ def test_the_prediction_is_off_below_the_flight_rule(two_link):
     fc = np.array([0.82, 0.002])
     plant = PinocchioPlant(two_link.model, friction=Friction.create(2, viscous=0.5, coulomb=fc))
     assert 0.0 < plant.free_flight(1e-3) < FLIGHT
+
+
+def test_the_batch_plant_predicts_as_the_single_plant(tmp_path):
+    """PinocchioBatch of the light finger (one run predicting its friction, one with friction
+    too weak for the FLIGHT rule, so not predicting) agrees with each run's own step to
+    round-off, joints sticking and sliding under an alternating torque."""
+    path = tmp_path / "finger.urdf"
+    path.write_text(_LIGHT_FINGER)
+    model = pin.buildModelFromUrdf(str(path))
+    fv = np.array([5.0, 3.0])
+    plants = [PinocchioPlant(model, friction=Friction.create(2, viscous=fv, coulomb=fc))
+              for fc in (np.array([8.0, 5.0]), np.array([1e-5, 1e-5]))]
+    predicts = [p.free_flight(1e-3) > FLIGHT for p in plants]
+    assert predicts == [True, False]
+    batch = PinocchioPlant.batch(plants)
+    assert type(batch).__name__ == "PinocchioBatch"
+    q, v = np.zeros((2, 2)), np.zeros((2, 2))
+    singles = [(np.zeros(2), np.zeros(2)) for _ in plants]
+    for k in range(60):
+        tau = np.array([[8.3, -5.3], [0.01, 0.005]]) * (-1) ** (k // 20)
+        q, v = batch.step(k * 1e-3, q, v, tau, 1e-3)
+        singles = [p.step(k * 1e-3, *s, tau[i], 1e-3) for i, (p, s) in enumerate(zip(plants, singles))]
+        for i, (qs, vs) in enumerate(singles):
+            # K⁻¹'s round-off (ABA's columns against computeMinverse) is amplified by the
+            # stiffness: v⁺ ~ 0.1 rad/s is what the box leaves of b ~ h fc/m ~ 1e3 rad/s
+            # (~3e-13 rad/s apart), and that error held in the stages moves q by
+            # ~h² (M⁻¹)_jj fv δv ~ 1e-12 rad; neither grows from step to step
+            np.testing.assert_allclose(q[i], qs, rtol=1e-10, atol=1e-11)
+            np.testing.assert_allclose(v[i], vs, rtol=1e-10, atol=1e-11)
