@@ -427,7 +427,9 @@ def test_a_light_finger_with_large_coulomb_friction_moves_as_its_friction_lets_i
         return q, plant
 
     q_ms, plant = motion(1e-3)
-    assert plant.free_flight(1e-3) > FLIGHT
+    assert plant.free_flight(1e-3) > FLIGHT and plant.predicts_friction(1e-3)
+    # at 1 µs the flight is under FLIGHT, and the stiff viscous friction keeps the prediction
+    assert plant.free_flight(1e-6) < FLIGHT and plant.predicts_friction(1e-6)
     q_fine, _ = motion(1e-5)
     np.testing.assert_allclose(q_fine, expected, rtol=0.03)
     np.testing.assert_allclose(q_ms, q_fine, rtol=0.03)
@@ -440,6 +442,7 @@ def test_the_prediction_is_off_below_the_flight_rule(two_link):
     fc = np.array([0.82, 0.002])
     plant = PinocchioPlant(two_link.model, friction=Friction.create(2, viscous=0.5, coulomb=fc))
     assert 0.0 < plant.free_flight(1e-3) < FLIGHT
+    assert not plant.predicts_friction(1e-3)
 
 
 def test_the_batch_plant_predicts_as_the_single_plant(tmp_path):

@@ -63,7 +63,8 @@ class ReferencePlant(PinocchioPlant):
         held, a1 = np.zeros(len(v)), None
         damped = pin.Model(model)
         damped.armature = np.array(model.armature) + h * fv
-        predict = (fc > 0).any() and self.free_flight(h) > FLIGHT
+        predict = (fc > 0).any() and (((fv > 0) & (fc > 0)).any()
+                                      or self.free_flight(h) > FLIGHT)
         if predict:  # one backward-Euler velocity step from (q, v): the friction held in the stages
             k_inv = Dynamics(damped).mass_matrix_inverse(q)
             a1 = aba(q, v, u0)

@@ -26,6 +26,32 @@ Integration, one physics step of length h (a Lie splitting of the non-stiff and 
    constant over the step); a stuck joint moves by ``½ h v`` (its velocity ramps to 0), so at
    rest it stays put. Without stiff joints and Coulomb friction there is no step 2.
 
+3. *Friction acting within a step* (the friction prediction). Where a joint with Coulomb
+   friction has friction faster than the step — one step of free flight under its Coulomb
+   torque, ``½ h² fc_j (M⁻¹)_jj``, exceeds :data:`FLIGHT` (1e-4 rad or m, a hundredth of the
+   1e-2 rad a controller is judged at) at some configuration of :func:`split_configurations`
+   (:meth:`PinocchioPlant.free_flight`), or its viscous friction is stiff (step 2's rule) —
+   decided once per step length (:meth:`PinocchioPlant.predicts_friction`), the stages of step 1
+   are not free. At the start of the step one backward-Euler velocity step of the applied
+   torque, the bias forces at the current velocity and the friction (step 2's box problem at
+   ``v* = v + h a1``, ``a1`` the free acceleration at (q, v): a Moreau/Stewart–Trinkle step)
+   predicts the step's friction torque ``f = Fi v⁺ + λ``, which every RK4 stage then feels as a
+   constant input (the first stage's acceleration with it is ``(v⁺ − v)/h``: no further ABA).
+   Step 2 then solves for the whole friction of the step with the prediction taken back, ``M (v⁺
+   − v*) = −h (Fi v⁺ + λ − f)``, with the K⁻¹ of the step's start (still one ``computeMinverse``
+   per step). Without the prediction the stages of an Allegro finger (``fc`` 5..12 N·m on
+   1e-5..1e-3 kg·m²: ``½ h² fc/m`` ≈ 1 rad at 1 ms) reach velocities ``h fc/m`` ≈ 1e3 rad/s,
+   where the coupled finger's Coriolis terms and M(q) are far from the step's, and step 2's
+   linear correction cannot undo that. Pushed 0.3 N·m past each joint's Coulomb level for 20 ms
+   from rest (its friction's time constant M/fv is ~1e-5 s, so it slides at ``v = 0.3/fv``), the
+   finger's largest error against that quasi-static motion was 0.61 rad at 1 ms, 7e-3 at 0.1 ms
+   and 3.4e-3 at 5 µs; with the prediction it is 9e-5 rad at 1 ms and 4e-5 rad from 0.1 ms down,
+   and closed-loop NNFTC and FTC, which diverged at 0.07 s, track. The stiff-viscous half of the
+   rule keeps the prediction on below ~10 µs, where the Allegro's flight falls under FLIGHT (at
+   0.1 µs, under both halves, the unpredicted step still misses by 6e-4 rad). The prediction is
+   first order, like step 2; outside the rule (the paper's two-link arm: a flight of 3e-5 rad at
+   1 ms, no stiff joint) the step is steps 1 and 2 above, bit for bit.
+
 Measured (1 ms against a 1e-5 s reference, fv = 0.5, closed-loop NNFTC over 2 s): the largest
 joint error fell from 2.8e-4 rad (two-link arm) and 2.0e-4 rad (Panda) with every joint's
 viscous friction in step 2 to 5.7e-8 and 4.0e-9 rad with it in the RK4 stages (README,
@@ -37,8 +63,9 @@ and a stuck joint creeps under load) and of explicit stiff damping (blow-up).
 
 Where every joint is revolute or prismatic (``Plant.vector_space``) the arithmetic between
 Pinocchio's calls (four ``aba``, one ``computeMinverse`` of the damped model) is compiled
-(:mod:`ftnn.kernels.plant`); other models step with :func:`rk4` and ``pin.integrate`` and the same
-compiled friction step. :func:`solve_coulomb_box` is the compiled box solver.
+(:mod:`ftnn.kernels.plant`; the prediction: :func:`ftnn.kernels.plant.rk4_predict`); other
+models step with :func:`rk4` and ``pin.integrate`` and the same compiled friction step.
+:func:`solve_coulomb_box` is the compiled box solver.
 """
 
 from __future__ import annotations
@@ -75,8 +102,8 @@ STIFF_MODE = 1.4
 #: A plant predicts its friction at each step's start and holds it in the RK4 stages
 #: (:func:`ftnn.kernels.plant.predict_friction`) where one step of free flight under a joint's
 #: Coulomb torque, ``½ h² fc_j (M⁻¹)_jj``, exceeds this [rad or m] at some configuration of
-#: :func:`split_configurations`: a hundredth of the 1e-2 rad a controller's tracking is judged
-#: at (module docstring).
+#: :func:`split_configurations` (a hundredth of the 1e-2 rad a controller's tracking is judged
+#: at), or where a joint with Coulomb friction has stiff viscous friction (module docstring).
 FLIGHT = 1e-4
 
 #: Threads of :meth:`Plant.accelerations`' ``abaInParallel``: one. On the 2-core machine two are
@@ -397,6 +424,13 @@ class PinocchioPlant(Plant):
         split = self._split if self._split is not None and self._split.h == h else self._split_at(h)
         return split.explicit.copy(), split.implicit.copy()
 
+    def predicts_friction(self, h: float) -> bool:
+        """Whether a step of length ``h`` [s] predicts its friction and holds it in the RK4
+        stages (module docstring, step 3).
+        """
+        split = self._split if self._split is not None and self._split.h == h else self._split_at(h)
+        return split.predict
+
     def free_flight(self, h: float) -> float:
         """The largest displacement [rad or m] one step of length ``h`` [s] of free flight under
         a joint's Coulomb torque makes, ``max_j ½ h² fc_j (M⁻¹)_jj`` over the configurations
@@ -431,7 +465,10 @@ class PinocchioPlant(Plant):
 
         forward: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] = (
             damped_aba if np.any(explicit > 0) else aba)
-        predict = self._coulomb and self.free_flight(h) > FLIGHT
+        # a joint with Coulomb friction whose friction acts within a step: its viscous friction
+        # is stiff, or its free flight under fc over one step passes FLIGHT
+        predict = self._coulomb and (bool((stiff & self._has_coulomb).any())
+                                     or self.free_flight(h) > FLIGHT)
         self._work[kernels.FP] = 0.0
         self._split = _Split(h, explicit, implicit, damped, damped.createData(),
                              self._coulomb or bool(stiff.any()), predict, forward)
