@@ -44,8 +44,8 @@ Integration, one physics step of length h (a Lie splitting of the non-stiff and 
    where the coupled finger's Coriolis terms and M(q) are far from the step's, and step 2's
    linear correction cannot undo that. Pushed 0.3 N·m past each joint's Coulomb level for 20 ms
    from rest (its friction's time constant M/fv is ~1e-5 s, so it slides at ``v = 0.3/fv``), the
-   finger's largest error against that quasi-static motion was 0.61 rad at 1 ms, 7e-3 at 0.1 ms
-   and 3.4e-3 at 5 µs; with the prediction it is 9e-5 rad at 1 ms and 4e-5 rad from 0.1 ms down,
+   finger's largest error against that quasi-static motion was 0.61 rad at 1 ms and 2e-3 to 7e-3
+   from 0.1 ms to 5 µs; with the prediction it is 9e-5 rad at 1 ms and 4e-5 rad from 0.1 ms down,
    and closed-loop NNFTC and FTC, which diverged at 0.07 s, track. The stiff-viscous half of the
    rule keeps the prediction on below ~10 µs, where the Allegro's flight falls under FLIGHT (at
    0.1 µs, under both halves, the unpredicted step still misses by 6e-4 rad). The prediction is
