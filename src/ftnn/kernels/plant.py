@@ -1,6 +1,7 @@
 """Compiled arithmetic of :class:`ftnn.plants.PinocchioPlant`: the RK4 stage combinations (with
 the non-stiff viscous friction in each stage), the implicit friction step (backward Euler of the
-stiff viscous friction and the Coulomb box problem) and the position correction.
+stiff viscous friction and the Coulomb box problem), the position correction, and the friction
+prediction held in the stages where friction acts within a step (:func:`predict_friction`).
 
 The algorithm is the one of :mod:`ftnn.plants.pinocchio` (its module docstring); these kernels only do its
 NumPy arithmetic in a few compiled calls between Pinocchio's ``aba`` and ``computeMinverse``.
