@@ -57,7 +57,8 @@ def test_torque_by_hand_square_root_exponents(arm):
     # a_cmd = [1 - 200 - 150, -2 + 100 + 150] = [-349, 248]
     # M a = [0.0394·(-349) + 0.0011·248, 0.0011·(-349) + 0.0026·248] = [-13.4778, 0.2609]
     # C q̇ = [-2·0.0081·(-0.2)·0.5 - 0.0081·0.04, 0.0081·0.25] = [0.001296, 0.002025]
-    ctrl = make_controller("fidc", arm.model, alpha1=0.5, alpha2=0.5, **PAPER)
+    ctrl = make_controller("fidc", arm.model, alpha1=0.5, alpha2=0.5, **PAPER,
+                           friction_feedforward=False)  # eq. (52) as printed
     q, v, ref = hand_state()
     tau = ctrl.compute(0.0, q, v, ref)
     np.testing.assert_allclose(tau, [-13.476504, 0.262925], rtol=0, atol=1e-12)
@@ -76,7 +77,7 @@ def test_torque_by_hand_with_paper_friction(arm):
 
 def test_torque_by_hand_paper_exponents(arm):
     # Default α1 = 0.7, α2 = 2·0.7/1.7 = 0.8235...; Sig(x)^α = |x|^α sgn(x), sgn(0) = 0.
-    ctrl = make_controller("fidc", arm.model, **PAPER)
+    ctrl = make_controller("fidc", arm.model, **PAPER, friction_feedforward=False)
     assert ctrl.alpha1 == 0.7
     assert ctrl.alpha2 == pytest.approx(1.4 / 1.7)
     a2 = 1.4 / 1.7
@@ -86,11 +87,18 @@ def test_torque_by_hand_paper_exponents(arm):
 
 
 def test_zero_error_gives_feedforward(arm):
-    # e = ė = 0: Sig(0) = 0, τ = M0 q̈d + C0 q̇ (+ G0 = 0 on the horizontal arm).
+    # e = ė = 0: Sig(0) = 0, τ = M0 q̈d + C0 q̇ (+ G0 = 0 on the horizontal arm), plus the
+    # URDF's friction fed forward on q̇d (fv q̇d + fc sgn q̇d; none with friction_feedforward off).
     ctrl = make_controller("fidc", arm.model)
     q, v = np.array([0.3, 0.0]), np.array([0.5, -0.2])
-    tau = ctrl.compute(0.0, q, v, TrajectoryPoint(q.copy(), v.copy(), np.array([1.0, -2.0])))
-    np.testing.assert_allclose(tau, hand_torque([0, 0], [0, 0]), atol=1e-12)
+    ref = TrajectoryPoint(q.copy(), v.copy(), np.array([1.0, -2.0]))
+    fv, fc = np.array(arm.model.damping), np.array(arm.model.friction)
+    assert np.any(fv > 0) and np.any(fc > 0)
+    np.testing.assert_allclose(ctrl.compute(0.0, q, v, ref),
+                               hand_torque([0, 0], [0, 0]) + fv * v + fc * np.sign(v), atol=1e-12)
+    off = make_controller("fidc", arm.model, friction_feedforward=False)
+    np.testing.assert_allclose(off.compute(0.0, q, v, ref), hand_torque([0, 0], [0, 0]),
+                               atol=1e-12)
 
 
 def test_gravity_included_on_panda():

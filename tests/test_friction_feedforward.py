@@ -69,7 +69,7 @@ def test_without_the_feedforward_the_chain_is_not_tracked(damped_chain: str) -> 
 
 
 def test_feedforward_is_the_nominal_friction_on_the_reference_velocity(damped_chain: str) -> None:
-    """τ_f = fv q̇r + fc sgn(q̇r), q̇r = q̇d − K1 Sig(e)^α; K3 drops the fed-forward Coulomb share."""
+    """τ_f = fv q̇r + fc sgn(q̇d), q̇r = q̇d − K1 Sig(e)^α; K3 drops the fed-forward Coulomb share."""
     from ftnn.references.trajectories import TrajectoryPoint
 
     s = Scenario(robot=damped_chain, controller="ftc", duration=0.1, friction="urdf")
@@ -82,6 +82,35 @@ def test_feedforward_is_the_nominal_friction_on_the_reference_velocity(damped_ch
     c.compute(0.0, q, np.zeros(2), ref)
     e = q - ref.q
     vr = ref.v - c.k1 * np.sign(e) * np.abs(e) ** c.alpha
-    assert np.allclose(c.diagnostics()["tau_f"], 300.0 * vr + 8.0 * np.sign(vr))
+    assert np.allclose(c.diagnostics()["tau_f"], 300.0 * vr + 8.0 * np.sign(ref.v))
     off = build(s.replace(controller_params={"friction_feedforward": False})).controller
     assert np.allclose(off.ff_viscous, 0.0) and np.allclose(off.k3, 8.0 / off.inertia)
+
+
+@pytest.mark.parametrize("controller", ["computed-torque", "fidc", "slotine-li"])
+def test_the_baselines_feed_the_same_nominal_friction_forward(damped_chain: str,
+                                                              controller: str) -> None:
+    """Every law that has a model term knows the same nominal friction: computed torque and FIDC
+    add ``fv q̇d + fc sgn(q̇d)``, Slotine–Li ``fv q̇r + fc sgn(q̇d)`` (q̇r = q̇d − Λ e), to the
+    torque they command without it; a friction model F0 given to the controller
+    (``nominal_friction``) is compensated on the measured q̇ instead, never both."""
+    from ftnn.references.trajectories import TrajectoryPoint
+
+    q, v = np.array([0.1, -0.2]), np.array([0.05, 0.2])
+    ref = TrajectoryPoint(np.array([0.1 + 2e-3, -0.2 - 5e-4]), np.array([0.3, -1e-3]),
+                          np.array([1.0, -2.0]))
+
+    def torque(**keys: object) -> tuple[np.ndarray, object]:
+        s = Scenario(robot=damped_chain, controller=controller, duration=0.1, friction="urdf",
+                     **keys)  # type: ignore[arg-type]
+        c = build(s).controller
+        c.reset()
+        return c.compute(0.0, q, v, ref), c
+
+    on, c = torque()
+    off, _ = torque(controller_params={"friction_feedforward": False})
+    vr = ref.v - c.lam * (q - ref.q) if controller == "slotine-li" else ref.v
+    np.testing.assert_allclose(on - off, 300.0 * vr + 8.0 * np.sign(ref.v), rtol=1e-12)
+    given, g = torque(nominal_friction="true")
+    assert g.feedforward is None
+    np.testing.assert_allclose(given - off, 300.0 * v + 8.0 * np.sign(v), rtol=1e-12)

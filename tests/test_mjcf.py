@@ -108,7 +108,10 @@ def test_the_viewer_draws_the_geoms(arm):
 
 
 def test_the_mujoco_plant_simulates_the_original_file_as_ftnns_plant(tmp_path):
-    base = Scenario(robot=str(ARM), duration=1.0, saturate=True)
+    # the comparison is of the plants: without the friction feed-forward, whose damping term
+    # fv K1 Sig(e)^α is steep at e = 0 and turns the plants' 1e-4 rad difference into 1 % of τ
+    base = Scenario(robot=str(ARM), duration=1.0, saturate=True,
+                    controller_params={"friction_feedforward": False})
     ours = run(base)
     theirs = run(base.replace(plant="mujoco"))
     from ftnn.scenario import build

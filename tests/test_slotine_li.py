@@ -198,7 +198,7 @@ def test_default_gains_follow_the_bandwidth(panda):
 
 def test_default_damping_is_the_inertia_at_q(panda):
     """τ = Y π̂ − ω M0(q) s: the damping follows the configuration (e = ė = 0 → s = 0)."""
-    ctrl = make_controller("slotine-li", panda.model)
+    ctrl = make_controller("slotine-li", panda.model, friction_feedforward=False)
     rng = np.random.default_rng(2)
     coords = panda.home() + rng.uniform(-1, 1, 7)
     q, v = panda.configuration(coords), rng.normal(size=7)

@@ -28,6 +28,15 @@ if TYPE_CHECKING:
     from ..references.trajectories import Trajectory
 
 
+def model_friction(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """The model's ``<dynamics>`` damping fv [N·m·s/rad] and friction fc [N·m], each (nv,), zero
+    where the URDF gives none (or a non-finite or negative value).
+    """
+    fv = np.nan_to_num(np.asarray(model.damping, dtype=float), nan=0.0, posinf=0.0)
+    fc = np.nan_to_num(np.asarray(model.friction, dtype=float), nan=0.0, posinf=0.0)
+    return np.maximum(fv, 0.0), np.maximum(fc, 0.0)
+
+
 #: :meth:`Controller.diagnostic_rows`: (the rows a step writes, name → index into them).
 DiagnosticRows = tuple[np.ndarray, dict[str, tuple[int, ...]]]
 
@@ -70,6 +79,15 @@ class Controller(abc.ABC):
         self.effort_limit = (None if effort_limit is None else no_zero_limits(
             per_joint("effort_limit", effort_limit, model.nv, minimum=0.0)))
         self.params = make_params(self.Params, params, overrides, self.name)
+        #: The nominal model's ``<dynamics>`` friction a law feeds forward on its *reference*
+        #: velocity (:meth:`reference_friction`), or None: none where the controller was given a
+        #: friction model F0 (compensated on the measured q̇ instead, never twice), where its
+        #: ``friction_feedforward`` parameter is False, or where the model has no friction.
+        self.feedforward: Friction | None = None
+        if friction is None and getattr(self.params, "friction_feedforward", False):
+            fv, fc = model_friction(model)
+            if np.any(fv > 0) or np.any(fc > 0):
+                self.feedforward = Friction(viscous=fv, coulomb=fc)
         self.setup()
         self.reset()
 
@@ -138,6 +156,18 @@ class Controller(abc.ABC):
         """F0(v) (nv,), zero if the controller was given no friction model."""
         return np.zeros(self.nv) if self.friction is None else self.friction.torque(v)
 
+    def reference_friction(self, vr: np.ndarray, vd: np.ndarray) -> np.ndarray:
+        """``fv vr + fc sgn(vd)`` (nv,) [N·m] of :attr:`feedforward`, zero without one: the
+        damping on the law's reference velocity ``vr`` (q̇d, or Slotine–Li's q̇r), the Coulomb
+        part on the sign of the reference's own velocity ``vd`` = q̇d (an error's sign flips at
+        rest: ``fc sgn(q̇r)`` chattered ±fc while holding still). On the reference, not the
+        measured q̇, it closes no loop through the friction: a joint whose damping makes it a
+        velocity source (``fv dt/m ≫ 1``) is driven at ``vr`` instead of being fought at the
+        sample rate (docs/tuning.md, "Joints dominated by their friction").
+        """
+        ff = self.feedforward
+        return np.zeros(self.nv) if ff is None else ff.viscous * vr + ff.coulomb * np.sign(vd)
+
     @classmethod
     def batch(cls, controllers: Sequence[Controller]) -> BatchController:
         """These controllers (one per run, planned and reset) over a leading batch axis, for
@@ -196,15 +226,17 @@ class InverseDynamicsBatch(BatchController):
     def __init__(self, controllers: Sequence[Controller], friction: bool = True) -> None:
         super().__init__(controllers)
         self._nominal = [(c.dynamics.model, c.dynamics.model.createData()) for c in controllers]
-        fr = [c.friction for c in controllers] if friction else [None]
-        self._friction = None if fr[0] is None else Friction(
-            viscous=stack([f.viscous for f in fr]),  # type: ignore[union-attr]
-            coulomb=stack([f.coulomb for f in fr]))  # type: ignore[union-attr]
+        self._friction, self._feedforward = (
+            stacked([c.friction for c in controllers]) if friction else None,
+            stacked([c.feedforward for c in controllers]) if friction else None)
 
     @classmethod
     def applies(cls, controllers: Sequence[Controller]) -> bool:
-        """The runs compensate friction all or none (their F0 is stacked)."""
-        return len({c.friction is None for c in controllers}) == 1
+        """The runs compensate friction all or none, and feed it forward all or none (their F0
+        and feed-forward are stacked).
+        """
+        return (len({c.friction is None for c in controllers}) == 1
+                and len({c.feedforward is None for c in controllers}) == 1)
 
     def nominal_torque(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``M0 a + C0 q̇ + G0`` of every run's own nominal model (one RNEA each), (B, nv)."""
@@ -216,14 +248,26 @@ class InverseDynamicsBatch(BatchController):
         raise NotImplementedError
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
-        """``M0 a + C0 q̇ + G0 + F0(q̇)`` of every run (B, nv)."""
+        """``M0 a + C0 q̇ + G0 + F0(q̇)`` (or the feed-forward ``F0(q̇d)``) of every run (B, nv)."""
         tau = self.nominal_torque(q, v, self.acceleration(t, q, v, ref))
-        return tau if self._friction is None else tau + self._friction.torque(v)
+        if self._friction is not None:
+            tau += self._friction.torque(v)
+        if self._feedforward is not None:  # Controller.reference_friction(q̇d, q̇d)
+            tau += self._feedforward.torque(ref.v)
+        return tau
 
 
 def stack(values: Sequence[Any]) -> np.ndarray:
     """Per-run values (each a scalar or (nv,)) as one float array with a leading batch axis."""
     return np.stack([np.asarray(x, dtype=float) for x in values])
+
+
+def stacked(frictions: Sequence[Friction | None]) -> Friction | None:
+    """Per-run frictions as one with (B, nv) coefficients; None if the first run has none."""
+    if frictions[0] is None:
+        return None
+    return Friction(viscous=stack([f.viscous for f in frictions]),  # type: ignore[union-attr]
+                    coulomb=stack([f.coulomb for f in frictions]))  # type: ignore[union-attr]
 
 
 @strict_keywords

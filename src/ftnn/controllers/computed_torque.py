@@ -29,11 +29,16 @@ class ComputedTorqueParams:
     Attributes:
         kp: Kp, scalar or (nv,) [1/s²] (> 0); None = ω² (ω the controller's bandwidth).
         kd: Kd, scalar or (nv,) [1/s] (> 0); None = 2ω.
+        friction_feedforward: With no friction model F0 given (``nominal_friction``), feed the
+            nominal model's ``<dynamics>`` friction forward on the reference velocity, ``F0(q̇d)``
+            (default True, as FTC and NNFTC: every law knows the same nominal friction;
+            docs/tuning.md, "Joints dominated by their friction"). False: no friction term.
 
     """
 
     kp: float | tuple[float, ...] | None = None
     kd: float | tuple[float, ...] | None = None
+    friction_feedforward: bool = True
 
 
 def commanded_acceleration(a_ref: np.ndarray, e: np.ndarray, de: np.ndarray, kp: np.ndarray,
@@ -60,11 +65,12 @@ class ComputedTorque(Controller):
         return {"kp": self.kp, "kd": self.kd}
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
-        """τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇), shape (nv,)."""
+        """τ = M0 (q̈d − Kp e − Kd ė) + C0 q̇ + G0 + F0(q̇) (or ``+ F0(q̇d)``), shape (nv,)."""
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
         a_cmd = commanded_acceleration(ref.a, e, de, self.kp, self.kd)
-        return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)
+        return (dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v)
+                + self.nominal_friction(v) + self.reference_friction(ref.v, ref.v))
 
 
 @strict_keywords

@@ -60,6 +60,10 @@ class FIDCParams:
         error_scale: e0 > 0 [rad or m: the same number in each joint's unit], the error at
             which the default gains linearise to the bandwidth; None = ``tuning.ERROR_SCALE``
             (1e-3 rad or m).
+        friction_feedforward: With no friction model F0 given (``nominal_friction``), feed the
+            nominal model's ``<dynamics>`` friction forward on the reference velocity, ``F0(q̇d)``
+            (default True, as FTC and NNFTC: every law knows the same nominal friction;
+            docs/tuning.md, "Joints dominated by their friction"). False: no friction term.
 
     """
 
@@ -68,6 +72,7 @@ class FIDCParams:
     alpha1: float = 0.7
     alpha2: float | None = None
     error_scale: float | None = None
+    friction_feedforward: bool = True
 
 
 def commanded_acceleration(a_ref: np.ndarray, e: np.ndarray, de: np.ndarray, kp: np.ndarray,
@@ -107,7 +112,8 @@ class FIDC(Controller):
         e, de = self.tracking_error(q, v, ref)
         dyn = self.dynamics
         a_cmd = commanded_acceleration(ref.a, e, de, self.kp, self.kd, self.alpha1, self.alpha2)
-        return dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v) + self.nominal_friction(v)
+        return (dyn.mass_matrix(q) @ a_cmd + dyn.nonlinear_effects(q, v)
+                + self.nominal_friction(v) + self.reference_friction(ref.v, ref.v))
 
 
 @strict_keywords

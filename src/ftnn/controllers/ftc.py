@@ -10,12 +10,14 @@ Remark 3 (eq. 25) in place of ``sgn(z)``. With ``k3i ≥ ‖w‖`` (w of eq. 45)
 finite-time stable with the settling-time bound of eq. (23)
 (:func:`ftnn.controllers.finite_time.settling_time_bound`).
 
-``τ_f = fv q̇r + fc sgn(q̇r)``, ``q̇r = q̇d + φ(x1)``, is not the paper's: the nominal model's
+``τ_f = fv q̇r + fc sgn(q̇d)``, ``q̇r = q̇d + φ(x1)``, is not the paper's: the nominal model's
 ``<dynamics>`` friction fed forward on the reference velocity (``friction_feedforward``, default
 on; False is eq. 20 as printed). Since ``q̇ − q̇r = z``, an exact model with this friction leaves
-``w = −M⁻¹(fv z + fc (sgn q̇ − sgn q̇r))``: a damping of z by the plant itself (zero at z = 0),
+``w = −M⁻¹(fv z + fc (sgn q̇ − sgn q̇d))``: a damping of z by the plant itself (zero at z = 0),
 not a loop the controller closes through the measured q̇ (docs/tuning.md, "Joints dominated by
-their friction").
+their friction"). The Coulomb part takes the sign of q̇d, the reference's, not of q̇r: q̇r's sign
+follows the error's while the reference holds still, and ``fc sgn(q̇r)`` chattered ±fc there
+(4.6e3 N·m/s on the CENTAURO's sensor mount holding a pose).
 
 :class:`FTC` holds everything :class:`ftnn.controllers.nnftc.NNFTC` shares (validation, the
 finite-time part ``τ0`` of eq. 46, the cache of ``M0`` and ``C0 q̇ + G0``); NNFTC subclasses it.
@@ -34,7 +36,7 @@ from ..kernels import law
 from ..model.units import coordinate_units
 from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
-from .base import Controller, DiagnosticRows
+from .base import Controller, DiagnosticRows, model_friction
 from .finite_time import check_alpha, sat, sig, virtual_control, virtual_control_rate
 from .tuning import ERROR_SCALE
 
@@ -86,7 +88,7 @@ class FTCParams:
         error_scale: e_s > 0 [rad or m: the same number in each joint's unit], the error at
             which the default gains linearise to the bandwidth. Default 1e-3 (rad or m).
         friction_feedforward: Add the nominal model's ``<dynamics>`` friction evaluated on the
-            *reference* velocity, ``τ_f = F0(q̇r) = fv q̇r + fc sgn(q̇r)`` with
+            *reference* velocity, ``τ_f = fv q̇r + fc sgn(q̇d)`` with
             ``q̇r = q̇d + φ(x1) = q̇d − K1 Sig(x1)^α`` (so ``q̇ − q̇r = z``), to the torque
             (default True; docs/tuning.md, "Joints dominated by their friction"). It closes no
             loop on the measured q̇: on a joint whose damping makes it a velocity source
@@ -116,9 +118,7 @@ def nominal_joint_scales(model: pin.Model) -> tuple[np.ndarray, np.ndarray, np.n
     """
     data = model.createData()
     inertia = np.diag(pin.crba(model, data, pin.neutral(model))).copy()
-    fv = np.nan_to_num(np.asarray(model.damping, dtype=float), nan=0.0, posinf=0.0)
-    fc = np.nan_to_num(np.asarray(model.friction, dtype=float), nan=0.0, posinf=0.0)
-    return inertia, np.maximum(fv, 0.0), np.maximum(fc, 0.0)
+    return (inertia, *model_friction(model))
 
 
 #: The network input coordinates the compiled step reads (see :meth:`FTC._law`).
@@ -273,12 +273,12 @@ class FTC(Controller):
         return e, de, z, ref.a - e - self.k2 * sig(z, self.alpha) + dphi
 
     def friction_term(self, e: np.ndarray, vd: np.ndarray) -> np.ndarray:
-        """The friction feed-forward ``τ_f = fv q̇r + fc sgn(q̇r)`` [N·m] (nv,) on the reference
+        """The friction feed-forward ``τ_f = fv q̇r + fc sgn(q̇d)`` [N·m] (nv,) on the reference
         velocity ``q̇r = q̇d + φ(x1)`` (``e = x1``, ``vd = q̇d``; zeros without the feed-forward), in
         NumPy (what the compiled step adds to τ).
         """
         vr = vd + virtual_control(e, self.k1, self.alpha)
-        return self.ff_viscous * vr + self.ff_coulomb * np.sign(vr)
+        return self.ff_viscous * vr + self.ff_coulomb * np.sign(vd)
 
     def gains(self) -> dict[str, np.ndarray | float]:
         """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta`` (a

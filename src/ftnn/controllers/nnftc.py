@@ -5,7 +5,7 @@ On the nominal model (eq. 46), ``τ = τ0 + τ1 + τ2 + τ_f`` with::
     τ0 = M0 (q̈d − x1 − K2 Sig(z)^α + φ̇(x1)) + C0 q̇ + G0      (shared with FTC, eq. 20)
     τ1 = −M0 ŵ,  ŵ = θ̂ᵀ φ(x)                                  (RBF estimate, eqs. 26–27)
     τ2 = −M0 K3 z/‖z‖   with the boundary layer of eq. (39), ‖·‖ per unit (rad, m)
-    τ_f = fv q̇r + fc sgn(q̇r),  q̇r = q̇d + φ(x1)              (shared with FTC; not in the paper)
+    τ_f = fv q̇r + fc sgn(q̇d),  q̇r = q̇d + φ(x1)              (shared with FTC; not in the paper)
     θ̂̇ = Γ φ(x) zᵀ                                             (eq. 47, Γ as in eq. 33)
 
 ``τ_f`` is the nominal model's ``<dynamics>`` friction on the reference velocity

@@ -87,6 +87,11 @@ class SlotineLiParams:
             adaptation (π̂̇ = 0) at every step where some joint's command is at its limit: π̂
             couples all joints, so any clipped joint voids the cancellation of ``sᵀ Y π̃``
             (default True; False adapts on regardless; docs/sensors.md).
+        friction_feedforward: With no friction model F0 given (``nominal_friction``), feed the
+            nominal model's ``<dynamics>`` friction forward on the reference velocity,
+            ``fv q̇r + fc sgn(q̇d)``, ``q̇r = q̇d − Λ e``
+            (default True, as FTC and NNFTC: every law knows the same nominal friction;
+            docs/tuning.md, "Joints dominated by their friction"). False: no friction term.
 
     """
 
@@ -96,6 +101,7 @@ class SlotineLiParams:
     scaling: str = "body"
     min_mass_ratio: float | None = 0.1
     anti_windup: bool = True
+    friction_feedforward: bool = True
 
 
 def parameter_scales(pi0: np.ndarray) -> np.ndarray:
@@ -195,7 +201,9 @@ class SlotineLi(Controller):
         return pi
 
     def compute(self, t: float, q: np.ndarray, v: np.ndarray, ref: TrajectoryPoint) -> np.ndarray:
-        """τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇), shape (nv,); advances π̂ from the last call."""
+        """τ = Y(q, q̇, q̇r, q̈r) π̂ − KD s + F0(q̇) (or ``+ fv q̇r + fc sgn(q̇d)``), shape (nv,); advances π̂
+        from the last call.
+        """
         dt = self._clock.step(t)
         if dt > 0:
             self.pi_hat = self._project(self.pi_hat + dt * self._pi_dot)
@@ -208,7 +216,7 @@ class SlotineLi(Controller):
             damping = self.kd @ s
         else:
             damping = self.dynamics.mass_matrix(q) @ (self.damping_rate * s)
-        tau = y @ self.pi_hat - damping + self.nominal_friction(v)
+        tau = y @ self.pi_hat - damping + self.nominal_friction(v) + self.reference_friction(vr, ref.v)
         self._pi_dot = -self.adaptation_gain * (y.T @ s)
         free = self.unsaturated(tau) if self.params.anti_windup else None
         if free is not None and not free.all():  # pause while a joint is clipped

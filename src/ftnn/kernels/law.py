@@ -56,7 +56,7 @@ GIVEN, ERROR = 0, 1
 SHAPES = ("ftnn.kernels.law: the state, the reference, M0, h0, the network inputs and the packed "
           "arrays must all have the same number of joints (and runs)")
 #: Rows of the output of :func:`law`; every entry of row NORM is ‖θ̂‖_F. TAUF is the friction
-#: feed-forward ``F0(q̇r) = fv q̇r + fc sgn(q̇r)`` on the reference velocity ``q̇r = q̇d + φ(x1)``.
+#: feed-forward ``fv q̇r + fc sgn(q̇d)`` on the reference velocity ``q̇r = q̇d + φ(x1)``.
 TAU, Z, A0, U2, A_CMD, W_HAT, TAU0, TAU1, TAU2, NORM, TAUF = range(11)
 OUT_ROWS = 11
 
@@ -147,8 +147,9 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
         z[i] = de[i] + gains[K1, i] * sig_e
         # the nominal friction on the reference velocity q̇r = q̇d + φ(x1) = q̇d − K1 Sig(e)^α
         vr = vd[i] - gains[K1, i] * sig_e
-        out[TAUF, i] = gains[FF_V, i] * vr + (gains[FF_C, i] * math.copysign(1.0, vr)
-                                              if vr != 0.0 else 0.0)
+        # Coulomb on the sign of q̇d: a reference's, not an error's (which flips at rest)
+        out[TAUF, i] = gains[FF_V, i] * vr + (gains[FF_C, i] * math.copysign(1.0, vd[i])
+                                              if vd[i] != 0.0 else 0.0)
         if delta_is_lam:
             base = max(ae, lam)
         else:

@@ -75,7 +75,7 @@ def _acceleration(qa: np.ndarray, qb: np.ndarray, v: np.ndarray, vd: np.ndarray,
     # eq. (10): z = ė + K1 Sig(e)^α; eq. (24): φ̇ with the guard Δ below λ; eq. (20)'s a0
     z = de + gains[K1] * np.copysign(np.abs(e) ** alpha, e)
     vr = vd - gains[K1] * np.copysign(np.abs(e) ** alpha, e)  # q̇r = q̇d + φ(x1)
-    out[TAUF] = gains[FF_V] * vr + gains[FF_C] * np.sign(vr)
+    out[TAUF] = gains[FF_V] * vr + gains[FF_C] * np.sign(vd)
     base = (np.maximum(np.abs(e), lam) if consts[DELTA_IS_LAM] != 0.0
             else np.where(np.abs(e) >= lam, np.abs(e), gains[DELTA_GUARD]))
     a0 = ad - e - gains[K2] * np.copysign(np.abs(z) ** alpha, z) + gains[NEG_ALPHA_K1] * base ** (
