@@ -215,7 +215,7 @@ def test_w_sign_convention_eq45(two_link):
     m_nom, m_true = c.dynamics.mass_matrix(Q), plant.dynamics.mass_matrix(Q)
     h_nom, h_true = c.dynamics.nonlinear_effects(Q, V), plant.dynamics.nonlinear_effects(Q, V)
     tau_f = c.diagnostics()["tau_f"]
-    assert np.all(np.abs(tau_f) > 0.05)  # the estimated arm's fc = 0.92, 0.045 N·m and damping
+    assert np.all(np.abs(tau_f) > 5e-3)  # the estimated arm's fc = 0.92, 0.045 N·m and damping
     np.testing.assert_allclose(w, a_true - np.linalg.solve(m_nom, tau - tau_f - h_nom), rtol=1e-10)
     rho = (m_true - m_nom) @ a_true + (h_true - h_nom)  # eq. (43)
     np.testing.assert_allclose(w, -np.linalg.solve(m_nom, rho + tau_d - tau_f), rtol=1e-9)

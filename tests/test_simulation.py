@@ -65,8 +65,8 @@ def test_zero_order_hold_between_control_instants(two_link):
 def test_exact_model_computed_torque_error_is_the_hold_error(two_link):
     """With the exact model, computed torque leaves only the zero-order-hold error, which is
     first order in the control period: 10x shorter period, ~10x smaller steady error."""
-    plant = PinocchioPlant(two_link.model)
-    ctrl = make_controller("computed-torque", two_link.model)
+    plant = PinocchioPlant(two_link.model)  # no friction: nor does the controller feed any forward
+    ctrl = make_controller("computed-torque", two_link.model, friction_feedforward=False)
 
     def steady_error(dt):
         r = simulate(plant, ctrl, Sinusoid(amplitude=[1.0, 1.0]), 2.0, control_dt=dt,
