@@ -96,7 +96,8 @@ CLI_CASES = {
     "near-miss robot": (["--robot", "pandaa"], "; did you mean 'panda'?"),
     "near-miss parameter": (["--controller", "computed-torque", "--param", "kpp=1"],
                             "unknown parameter(s) ['kpp'] for controller "
-                            "'computed-torque'; valid: ['kp', 'kd', 'friction_feedforward']; did you mean 'kp'?"),
+                            "'computed-torque'; valid: ['kp', 'kd', 'friction_feedforward']; "
+                            "did you mean 'kp'?"),
     "near-miss option": (["--contoller", "nnftc"],
                          "unrecognized argument(s) ['--contoller', 'nnftc']; valid options of "
                          "'ftnn run': --allow-mesh-path --bandwidth --beyond-limits --blend "
