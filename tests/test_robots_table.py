@@ -92,3 +92,19 @@ def test_the_reduced_icub_holds_with_every_controller():
     assert all(r["status"] == "ok" for r in rows.values()), {c: r["status"] for c, r in rows.items()}
     assert rows["nnftc"]["rms"] < TABLE.NNFTC_TARGET, rows["nnftc"]
     assert all(r["effort"] <= 1.0 for r in rows.values()), {c: r["effort"] for c, r in rows.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bare", [False, True], ids=["issue scenario", "bare defaults"])
+def test_the_allegro_hand_with_its_urdf_friction_holds_within_its_limits(bare):
+    """The Allegro hand's URDF gives 5–12 N·m of Coulomb friction and 3–10 N·m·s/rad of damping
+    on fingers of 1e-5–1e-3 kg·m², against 15 N·m limits. Before issue 30's last changes NNFTC
+    diverged there (the plant's 1 ms step was inaccurate: tests/test_plant.py), the other laws
+    stayed stuck 0.12 rad off (no friction fed forward), and once the laws fed it forward the
+    default blend asked 1.05× a limit (its budget left out the friction). Every law now ends ok,
+    NNFTC below 1e-2 rad, and the commands within the limits."""
+    rows = {c: TABLE.run_one(("allegro_right_hand", True, c, 1.5, bare)) for c in CONTROLLERS}
+    assert all(r["status"] == "ok" for r in rows.values()), {c: r["status"] for c, r in rows.items()}
+    assert rows["nnftc"]["rms"] < TABLE.NNFTC_TARGET, rows["nnftc"]
+    assert rows["ftc"]["rms"] < TABLE.FTC_TARGET, rows["ftc"]
+    assert all(r["effort"] <= 1.0 for r in rows.values()), {c: r["effort"] for c, r in rows.items()}

@@ -125,7 +125,8 @@ def build(scenario: Scenario) -> Setup:
         reference = Blend(path=path, q0=start, v0=v0, duration=s.blend_time())
         if s.blend is None:  # the default blend, lengthened where the actuators need it
             reference, said = performable_blend(robot, reference, s.duration, s.control_dt,
-                                                shrink_offset=s.initial_offset is None)
+                                                shrink_offset=s.initial_offset is None,
+                                                friction=friction)
             notes += said
             start = reference.q0  # where the robot starts (a default offset it may have halved)
             q0 = robot.configuration(start)

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import tuning
+from ..model.friction import Friction
 from ..references.blend import Blend
 from ..references.trajectories import Trajectory
 from ..robot import Robot
@@ -25,14 +26,20 @@ FEEDFORWARD_SAMPLES = 2001
 
 
 def feedforward_peak(nominal: pin.Model, robot: Robot, reference: Trajectory,
-                     duration: float, control_dt: float) -> np.ndarray:
-    """``max_t |M0 q̈d + C0 q̇d + G0|`` (nv,) [N·m] along ``reference`` over ``[0, duration]``."""
+                     duration: float, control_dt: float,
+                     friction: Friction | None = None) -> np.ndarray:
+    """``max_t |M0 q̈d + C0 q̇d + G0 + F(q̇d)|`` (nv,) [N·m] along ``reference`` over
+    ``[0, duration]``; ``F``: the friction the laws feed forward (``fv q̇d + fc sgn q̇d``; None:
+    rigid body only).
+    """
     n = int(min(FEEDFORWARD_SAMPLES, max(2, duration / control_dt + 1)))
     q, v, a = reference.sample(np.linspace(0.0, duration, n))
     data = nominal.createData()
     peak = np.zeros(nominal.nv)
     for qi, vi, ai in zip(q, v, a):
         tau = pin.rnea(nominal, data, robot.configuration(qi), vi, ai)
+        if friction is not None:
+            tau = tau + friction.torque(vi)
         np.maximum(peak, np.abs(tau), out=peak)
     return peak
 
@@ -51,7 +58,8 @@ def deliverable_bandwidth(scenario: Scenario, robot: Robot, nominal: pin.Model,
     if not np.any(np.isfinite(limit) & (limit > 0)):
         return None, []
     omega = tuning.default_bandwidth(scenario.control_dt)
-    ff = feedforward_peak(nominal, robot, reference, scenario.duration, scenario.control_dt)
+    ff = feedforward_peak(nominal, robot, reference, scenario.duration, scenario.control_dt,
+                          Friction.from_model(nominal))  # what the laws feed forward
     names = robot.joint_names
     over = tuning.feedforward_excess(ff, limit)
     if over.size:
@@ -98,7 +106,8 @@ BLEND_EFFORT_SHARE, LONGEST_BLEND, OFFSET_HALVINGS = 0.8, 4.0, 4
 
 
 def performable_blend(robot: Robot, blend: Blend, duration: float, control_dt: float,
-                      shrink_offset: bool = True) -> tuple[Blend, list[str]]:
+                      shrink_offset: bool = True,
+                      friction: Friction | None = None) -> tuple[Blend, list[str]]:
     """The default blend, doubled (up to :data:`LONGEST_BLEND` s, and half the run) while its
     feedforward on the robot's model passes :data:`BLEND_EFFORT_SHARE` of an effort limit that
     its path's own feedforward leaves room for; if the longest still passes, its start offset
@@ -106,21 +115,25 @@ def performable_blend(robot: Robot, blend: Blend, duration: float, control_dt: f
     carrying a heavy body asks it for ``M_ii (q0 − p(0))_i · 5.77/T²`` at the blend's peak
     acceleration, which a longer blend lowers only as ``1/T²`` within the run's half. With a
     note when either was changed; the caller starts the robot at the returned blend's ``q0``
-    (``shrink_offset`` False: an offset given explicitly, never changed).
+    (``shrink_offset`` False: an offset given explicitly, never changed). ``friction``: the
+    plant's, which the laws feed forward on q̇d. A joint whose path alone passes the share (the
+    Allegro's fingers, whose Coulomb friction alone takes 80 % of their limit) may not be asked
+    more by the blend than by its path.
     """
     limit = np.array(robot.effort_limit, dtype=float)
     has = np.isfinite(limit) & (limit > 0)
     if not has.any():
         return blend, []
     share = BLEND_EFFORT_SHARE * np.where(has, limit, np.inf)
-    path = feedforward_peak(robot.model, robot, blend.path, duration, control_dt)
-    room = path <= share  # a joint its path alone overloads is said by deliverable_bandwidth
+    path = feedforward_peak(robot.model, robot, blend.path, duration, control_dt, friction)
+    # a joint its path alone overloads is said by deliverable_bandwidth; the blend adds nothing
+    cap = np.where(path <= share, share, path * (1.0 + 1e-9))
     longest = min(LONGEST_BLEND, 0.5 * duration)
 
     def fits(b: Blend) -> bool:
         need = feedforward_peak(robot.model, robot, b, min(duration, 1.5 * b.duration),
-                                control_dt)
-        return bool(np.all(need[room] <= share[room]))
+                                control_dt, friction)
+        return bool(np.all(need[has] <= cap[has]))
 
     out = blend
     while not fits(out) and 2 * out.duration <= longest:
@@ -135,12 +148,13 @@ def performable_blend(robot: Robot, blend: Blend, duration: float, control_dt: f
     if out.duration != blend.duration:
         notes.append(f"blend {out.duration:g} s, longer than the default {blend.duration:g} s, "
                      f"so that the start's own torque stays within {BLEND_EFFORT_SHARE:.0%} of "
-                     "the URDF effort limits (--blend sets it)")
+                     "the URDF effort limits, or what the path itself asks where that is more "
+                     "(--blend sets it)")
     if halved:
         notes.append(f"start offset × 1/{2**halved} (the largest "
                      f"{np.max(np.abs(out.q0 - p0)):.3g}), so that the blend's own torque stays "
-                     f"within {BLEND_EFFORT_SHARE:.0%} of the URDF effort limits "
-                     "(--initial-offset sets it)")
+                     f"within {BLEND_EFFORT_SHARE:.0%} of the URDF effort limits, or what the path "
+                     "itself asks where that is more (--initial-offset sets it)")
     return out, notes
 
 
