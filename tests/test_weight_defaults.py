@@ -102,7 +102,8 @@ def test_a_robot_that_cannot_hold_its_own_weight_says_so_in_the_header(weak_lift
     """One line before the others names the joint, the gravity load and its limit; the run is
     not hidden as within the limits (its command does pass the lift's limit).
     """
-    setup = build(Scenario(robot=str(weak_lift), duration=0.5))
+    with pytest.warns(EffortLimitWarning, match="cannot hold its own weight"):  # before the run
+        setup = build(Scenario(robot=str(weak_lift), duration=0.5))
     line = setup.notes[0]
     found = re.search(r"cannot hold its own weight .* asks lift for ([0-9.]+) N \(limit 50 N\)", line)
     assert found and float(found.group(1)) == pytest.approx(11.0 * G, rel=1e-3)

@@ -17,6 +17,7 @@ import pinocchio as pin
 from ..controllers import CONTROLLERS, Controller, tuning
 from ..controllers.tuning import sampled_loop_warning
 from ..errors import (
+    EffortLimitWarning,
     ParameterError,
     SampledLoopWarning,
     SimulationDiverged,
@@ -106,7 +107,11 @@ def build(scenario: Scenario) -> Setup:
     nominal_friction = {"none": None, "true": friction,
                         "nominal_urdf": Friction.from_model(nominal)}[s.nominal_friction]
     # what the default reference changed for the robot, after the weight it cannot hold (if so)
-    notes = [n for n in (getattr(reference, "weight", ""), getattr(reference, "note", "")) if n]
+    weight = getattr(reference, "weight", "")
+    notes = [n for n in (weight, getattr(reference, "note", "")) if n]
+    if weight:  # said before the run starts, not only in the header printed after it
+        warnings.warn(f"{robot.name}: {weight.removeprefix('note: ')}", EffortLimitWarning,
+                      stacklevel=user_stacklevel())
     qd0, vd0, _ = reference.evaluate(0.0)
     offset = per_joint("initial_offset", s.start_offset(), nv)
     if s.initial_offset is None:  # the default stays inside a short range (q(0) within limits)
