@@ -94,8 +94,11 @@ class Scenario:
         viscous, coulomb: Friction for ``friction = "explicit"``: scalar or per joint; None
             keeps the URDF's value of that part. Giving either with another ``friction`` is an
             error (it would be ignored).
-        nominal_friction: Give the controller a friction model F0: ``"none"``, ``"true"`` (the
-            plant's) or ``"nominal_urdf"`` (the nominal URDF's ``<dynamics>`` values).
+        nominal_friction: Give the controller a friction model F0, compensated on the measured
+            velocity: ``"none"``, ``"true"`` (the plant's) or ``"nominal_urdf"`` (the nominal
+            URDF's ``<dynamics>`` values). With ``"none"`` the laws feed the nominal model's
+            friction forward on their reference velocity instead (their ``friction_feedforward``
+            parameter; docs/tuning.md).
         disturbance: ``{"type": name, ...}`` with a name of ``ftnn.plants.disturbances.DISTURBANCES``
             (amplitude [N·m], omega [rad/s], t_start [s], std [N·m], cutoff_hz [Hz]).
         reference: ``{"type": name, ...}`` with a name of ``ftnn.references.trajectories.REFERENCES``: the
