@@ -129,7 +129,8 @@ def split_configurations(model: pin.Model) -> list[np.ndarray]:
         if joint.nq != joint.nv:
             bounded[joint.idx_q:joint.idx_q + joint.nq] = False
     neutral = pin.neutral(model)
-    centre = np.where(bounded, 0.5 * (lo + hi), neutral)
+    centre = np.where(bounded, 0.5 * (np.where(bounded, lo, 0.0) + np.where(bounded, hi, 0.0)),
+                      neutral)  # (no −inf + inf where a joint is unbounded)
     rng = np.random.default_rng(SPLIT_SEED)
     out = [neutral, centre]
     for _ in range(SPLIT_SAMPLES):
