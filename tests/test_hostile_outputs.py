@@ -605,3 +605,29 @@ def test_a_sweep_table_defuses_a_text_cell_that_starts_as_a_formula():
                 ["controller", "perturb", "status"])
     rows = list(csv.reader(text.splitlines()))
     assert rows[1] == ["'=HYPERLINK(\"x\")", "-0.5", "ok"]  # numbers stay numbers
+
+
+#: What a terminal acts on: ESC sequences (retitle the window, clear the screen, colour), the C1
+#: CSI (U+009B), a bell, a carriage return that overwrites the line.
+ANSI = "\x1b]0;pwned\x07\x1b[2J\x9b31m\rX"
+
+
+def test_the_terminal_gets_a_saved_runs_escape_sequences_as_text(hostile_run, capsys):
+    """``ftnn compare`` prints a saved run's controller and scenario in its tables (stdout) and
+    its warnings and errors on stderr: every control character but the line break and the tab
+    is printed as its ``\\xNN`` escape, so nothing reaches the terminal as a sequence."""
+    npz = hostile_run / "run.npz"
+    a = _tamper(npz, hostile_run / "ansi_a.npz", controller=f"nnftc{ANSI}",
+                scenario=f"perturb 0.1, {ANSI}")
+    b = _tamper(npz, hostile_run / "ansi_b.npz", controller=f"ftc{ANSI}",
+                scenario=f"perturb 0.2, {ANSI}")
+    assert main(["compare", str(a), str(b)]) == 0
+    out, err = capsys.readouterr()
+    assert "nnftc" in out  # its tables write control characters as spaces (markdown_text)
+    for stream in (out, err):
+        assert not any(c in stream for c in "\x1b\x9b\x07\r")
+    missing = hostile_run / f"missing{ANSI}.urdf"  # the error names the path as given
+    assert main(["run", "--robot", str(missing), "--duration", "0.1"]) == 2
+    out, err = capsys.readouterr()
+    assert "ftnn: error:" in err and "missing\\x1b]0;pwned\\x07" in err
+    assert not any(c in out + err for c in "\x1b\x9b\x07\r")

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from .. import __version__
 from ..validation import did_you_mean
 from . import bench, compare, controllers, inspect, paper, replay, robots, run, sweep
-from .parsing import UsageError, guarded, make_parser, warnings_to_stderr
+from .parsing import UsageError, guarded, make_parser, terminal_stdout, warnings_to_stderr
 
 DESCRIPTION = """\
 Control any URDF manipulator with Liu & Zhang's adaptive neural-network finite-time controller
@@ -86,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args, extra = p.parse_known_args(argv)
         if extra:
             raise UsageError(_unknown_options(p, getattr(args, "command", None), extra))
-        with warnings_to_stderr() as args.urdf_warnings:
+        with warnings_to_stderr() as args.urdf_warnings, terminal_stdout():
             return int(COMMANDS[args.command].command(args))
 
     return guarded(body, traceback="--traceback" in words,

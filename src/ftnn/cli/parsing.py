@@ -20,6 +20,7 @@ from typing import Any, NoReturn, TypeVar
 
 from ..controllers import CONTROLLERS
 from ..errors import FtnnError, FtnnWarning, ParameterError, SimulationDiverged
+from ..io.escape import terminal_text
 from ..plants import DEFAULT_PLANT, PLANTS
 from ..plants.disturbances import DISTURBANCES
 from ..plants.limits_check import POSITION_LIMITS
@@ -458,10 +459,40 @@ def warnings_to_stderr() -> Iterator[list[str]]:
                 default(message, category, filename, lineno, file, line)
             elif str(message) not in shown:
                 shown.append(str(message))
-                print(f"ftnn: warning: {message}", file=sys.stderr)
+                print(f"ftnn: warning: {terminal_text(message)}", file=sys.stderr)
 
         warnings.showwarning = show
         yield shown
+
+
+@strict_keywords
+class TerminalOut:
+    """A text stream that writes through :func:`ftnn.io.escape.terminal_text`: the ``ftnn``
+    command's stdout (its tables and header name what a file named), so that an escape sequence
+    in a robot's or a joint's name is printed, not acted on. The rest is the wrapped stream's.
+    """
+
+    def __init__(self, stream: Any) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        """Write ``text`` with its control characters escaped; returns ``len(text)``."""
+        self.stream.write(terminal_text(text))
+        return len(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+@contextlib.contextmanager
+def terminal_stdout() -> Iterator[None]:
+    """``sys.stdout`` as a :class:`TerminalOut` for the block (restored after it)."""
+    original = sys.stdout
+    sys.stdout = TerminalOut(original)  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        sys.stdout = original
 
 
 @strict_keywords
@@ -553,7 +584,7 @@ def guarded(body: Callable[[], int], *, traceback: bool, json_output: Callable[[
     except (FtnnError, UsageError) as exc:
         if traceback:
             raise
-        print(f"ftnn: error: {one_line(str(exc))}", file=sys.stderr)
+        print(f"ftnn: error: {terminal_text(one_line(str(exc)))}", file=sys.stderr)
         if json_output():
             print(json_text({"status": "error", "failure": failure(exc)}))
         return 2

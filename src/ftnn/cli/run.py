@@ -9,6 +9,7 @@ from typing import Any
 
 from ..controllers import CONTROLLERS
 from ..errors import ParameterError, SimulationDiverged, SimulationInterrupted
+from ..io.escape import terminal_text
 from ..scenario.record import Scenario
 from .parsing import (
     Stop,
@@ -109,7 +110,7 @@ def _run(args: argparse.Namespace, stop: Stop) -> int:
                                     save=args.save, stream=True if args.stream else None)
     except SimulationDiverged as exc:
         result, diverged = exc.result, exc
-        print(f"ftnn: {exc.command_message()}", file=sys.stderr)
+        print(f"ftnn: {terminal_text(exc.command_message())}", file=sys.stderr)
         status = 3
     except SimulationInterrupted as exc:
         result = exc.result

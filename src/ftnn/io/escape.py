@@ -9,6 +9,8 @@ through the function of its format, and only such text (the output's own markup 
   ``summary.md``, the tables ``ftnn compare`` prints).
 - :func:`csv_cell`: a CSV text cell (``table.csv``, ``task.csv``): formula injection defused.
 - :func:`mpl_text`: a matplotlib title, label or legend entry (``$`` is not mathtext).
+- :func:`terminal_text`: what the ``ftnn`` command prints (its tables, header, warnings and
+  errors): no escape sequence reaches the terminal.
 
 Each keeps the text readable: a name ``<b>a|b</b>`` reads the same in the rendered page, table
 or figure; only its markup is inert. Control characters (a newline written ``&#10;`` in an XML
@@ -20,10 +22,14 @@ from __future__ import annotations
 import html
 import re
 
-__all__ = ["CSV_FORMULA_STARTS", "csv_cell", "html_text", "markdown_text", "mpl_text"]
+__all__ = ["CSV_FORMULA_STARTS", "csv_cell", "html_text", "markdown_text", "mpl_text",
+           "terminal_text"]
 
 #: C0 and C1 control characters and DEL (a name written with ``&#10;`` holds a newline).
 _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+#: The control characters a terminal acts on, all but the line break and the tab.
+_TERMINAL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
 
 #: Characters Markdown (CommonMark and GitHub's tables) reads as markup, each written with a
 #: backslash: HTML tags and entities, links and images, code, emphasis, strikethrough, math,
@@ -75,3 +81,12 @@ def mpl_text(text: object) -> str:
     text is drawn as written; control characters as spaces.
     """
     return _plain(text).replace("$", r"\$")
+
+
+def terminal_text(text: object) -> str:
+    r"""``text`` for a terminal: each control character but ``\n`` and ``\t`` written as its
+    ``\xNN`` escape (ESC, the C1 CSI, a carriage return, a backspace, a bell), so that a name
+    holding an escape sequence is printed as text instead of moving the cursor, clearing the
+    screen or retitling the window.
+    """
+    return _TERMINAL.sub(lambda m: f"\\x{ord(m.group()):02x}", str(text))
