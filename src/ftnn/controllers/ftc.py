@@ -33,6 +33,7 @@ import pinocchio as pin
 from numba.core.errors import NumbaError
 
 from ..kernels import law
+from ..model.friction import Friction
 from ..model.units import coordinate_units
 from ..references.trajectories import TrajectoryPoint
 from ..validation import per_joint, positive, signal, strict_keywords
@@ -150,6 +151,10 @@ class FTC(Controller):
         on = 1.0 if self.friction_feedforward else 0.0
         self.ff_viscous: np.ndarray = on * self.viscous
         self.ff_coulomb: np.ndarray = on * self.coulomb
+        #: what this law feeds forward (:meth:`Controller.reference_friction`): the nominal
+        #: ``<dynamics>`` with the switch on, a given F0 or not (the law never uses F0)
+        self.feedforward = (Friction(viscous=self.ff_viscous, coulomb=self.ff_coulomb)
+                            if np.any(self.ff_viscous > 0) or np.any(self.ff_coulomb > 0) else None)
         unfed = self.coulomb - self.ff_coulomb  # the Coulomb friction the law does not feed forward
         k3 = np.maximum(w * w * es, unfed / self.inertia) if p.k3 is None else p.k3
         self.k1 = per_joint("k1", k1, nv, minimum=0.0, strict=True)
@@ -277,8 +282,7 @@ class FTC(Controller):
         velocity ``q̇r = q̇d + φ(x1)`` (``e = x1``, ``vd = q̇d``; zeros without the feed-forward), in
         NumPy (what the compiled step adds to τ).
         """
-        vr = vd + virtual_control(e, self.k1, self.alpha)
-        return self.ff_viscous * vr + self.ff_coulomb * np.sign(vd)
+        return self.reference_friction(vd + virtual_control(e, self.k1, self.alpha), vd)
 
     def gains(self) -> dict[str, np.ndarray | float]:
         """The effective gains: ``k1``, ``k2``, ``k3`` (each (nv,)), ``alpha``, ``delta`` (a

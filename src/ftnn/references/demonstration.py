@@ -51,20 +51,42 @@ def feedforward_ratio(robot: Robot, amplitude: np.ndarray, omega: float, centre:
     the robot's model, with ``friction``'s torque (the plant's; None: none), 0 where the URDF
     gives no limit.
     """
-    model, data = robot.model, robot.model.createData()
     omega = float(omega) or 1.0
     t = np.linspace(0.0, 2 * np.pi / omega, SAMPLES, endpoint=False)[:, None]
     s, c = np.sin(omega * t), np.cos(omega * t)
     q, v, a = centre + amplitude * s, amplitude * omega * c, -amplitude * omega**2 * s
     limit = np.array(robot.effort_limit, dtype=float)
     has = np.isfinite(limit) & (limit > 0)
-    peak = np.zeros(robot.nv)
+    peak = peak_torque(robot.model, robot, q, v, a, friction)
+    return np.where(has, peak / np.where(has, limit, 1.0), 0.0)
+
+
+def peak_torque(model: pin.Model, robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                friction: Friction | None = None) -> np.ndarray:
+    """``max_k |M q̈_k + C q̇_k + G + F(q̇_k)|`` (nv,) [N·m] of ``model`` over the samples
+    ``q, v, a`` (K, nv) in the robot's joint coordinates; ``F``: ``friction``'s torque (None:
+    rigid body only).
+    """
+    data = model.createData()
+    peak = np.zeros(model.nv)
     for qi, vi, ai in zip(q, v, a):
         tau = pin.rnea(model, data, robot.configuration(qi), vi, ai)
         if friction is not None:
             tau = tau + friction.torque(vi)
         np.maximum(peak, np.abs(tau), out=peak)
-    return np.where(has, peak / np.where(has, limit, 1.0), 0.0)
+    return peak
+
+
+def _search_box(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(lo, hi, scale)`` of the posture searches, each (nv,): the joint ranges with a tenth of
+    each to spare, and ``1/limit`` per joint (0 where the URDF gives no effort limit).
+    """
+    lo, hi = robot.joint_limits()
+    width = hi - lo
+    margin = np.where(np.isfinite(width), 0.1 * width, 0.0)
+    limit = np.array(robot.effort_limit, dtype=float)
+    scale = np.where(np.isfinite(limit) & (limit > 0), 1.0 / np.where(limit > 0, limit, 1.0), 0.0)
+    return lo + margin, hi - margin, scale
 
 
 #: The share of each URDF effort limit the centre's gravity alone may take: two thirds of
@@ -105,12 +127,7 @@ def light_configuration(robot: Robot, share: float = GRAVITY_SHARE) -> np.ndarra
     its ``cos q``), the best single-joint move of ±:data:`LIGHT_STEP` is taken instead.
     """
     model, data = robot.model, robot.model.createData()
-    lo, hi = robot.joint_limits()
-    width = hi - lo
-    margin = np.where(np.isfinite(width), 0.1 * width, 0.0)
-    lo, hi = lo + margin, hi - margin
-    limit = np.array(robot.effort_limit, dtype=float)
-    scale = np.where(np.isfinite(limit) & (limit > 0), 1.0 / np.where(limit > 0, limit, 1.0), 0.0)
+    lo, hi, scale = _search_box(robot)
 
     def excess(x: np.ndarray) -> np.ndarray:
         g = scale * pin.computeGeneralizedGravity(model, data, robot.configuration(x))
@@ -167,12 +184,7 @@ def least_load_configuration(robot: Robot, iterations: int = 40) -> np.ndarray:
     Coulomb friction takes a third of its limit is relieved of its weight too).
     """
     model, data = robot.model, robot.model.createData()
-    lo, hi = robot.joint_limits()
-    width = hi - lo
-    margin = np.where(np.isfinite(width), 0.1 * width, 0.0)
-    lo, hi = lo + margin, hi - margin
-    limit = np.array(robot.effort_limit, dtype=float)
-    scale = np.where(np.isfinite(limit) & (limit > 0), 1.0 / np.where(limit > 0, limit, 1.0), 0.0)
+    lo, hi, scale = _search_box(robot)
     x = robot.home()
     for _ in range(iterations):
         q = robot.configuration(x)

@@ -17,6 +17,7 @@ import pinocchio as pin
 from ..controllers import tuning
 from ..model.friction import Friction
 from ..references.blend import Blend
+from ..references.demonstration import peak_torque
 from ..references.trajectories import Trajectory
 from ..robot import Robot
 from .record import Scenario
@@ -33,15 +34,7 @@ def feedforward_peak(nominal: pin.Model, robot: Robot, reference: Trajectory,
     rigid body only).
     """
     n = int(min(FEEDFORWARD_SAMPLES, max(2, duration / control_dt + 1)))
-    q, v, a = reference.sample(np.linspace(0.0, duration, n))
-    data = nominal.createData()
-    peak = np.zeros(nominal.nv)
-    for qi, vi, ai in zip(q, v, a):
-        tau = pin.rnea(nominal, data, robot.configuration(qi), vi, ai)
-        if friction is not None:
-            tau = tau + friction.torque(vi)
-        np.maximum(peak, np.abs(tau), out=peak)
-    return peak
+    return peak_torque(nominal, robot, *reference.sample(np.linspace(0.0, duration, n)), friction)
 
 
 def deliverable_bandwidth(scenario: Scenario, robot: Robot, nominal: pin.Model,
