@@ -250,6 +250,7 @@ class PinocchioPlant(Plant):
         self._held = np.zeros(nv)  # no friction held in the stages (read only)
         self._held.setflags(write=False)
         self._split: _Split | None = None  # the friction treatment at the last step length
+        self._m_inv_samples: list[np.ndarray] | None = None  # M⁻¹ at split_configurations
         self._pool: tuple[int, pin.ModelPool] | None = None  # accelerations(): threads, pool
         self._disturbed = not isinstance(self.disturbance, NoDisturbance)
         # RK4's forward dynamics (pin.aba returns a fresh array)
@@ -440,19 +441,27 @@ class PinocchioPlant(Plant):
         """
         if not self._coulomb:
             return 0.0
-        dyn = self.dynamics
-        diag = np.max([np.diagonal(dyn.mass_matrix_inverse(q))
-                       for q in split_configurations(self.model)], axis=0)
+        diag = np.max([np.diagonal(m_inv) for m_inv in self._sampled_m_inv()], axis=0)
         return float(np.max(0.5 * h * h * self._fc * diag))
+
+    def _sampled_m_inv(self) -> list[np.ndarray]:
+        """M⁻¹ (nv, nv) at each configuration of :func:`split_configurations` (computed once:
+        the stiffness split and the free flight read the same ones).
+        """
+        if self._m_inv_samples is None:
+            dyn = self.dynamics
+            self._m_inv_samples = [dyn.mass_matrix_inverse(q)
+                                   for q in split_configurations(self.model)]
+        return self._m_inv_samples
 
     def _split_at(self, h: float) -> _Split:
         """The friction treatment at step length ``h`` (kept until the step length changes)."""
         fv = self._fv
         if np.any(fv > 0):
-            dyn = self.dynamics
-            stiff = h * fv * np.diagonal(dyn.mass_matrix_inverse(pin.neutral(self.model))) > STIFF
-            for q in split_configurations(self.model):
-                stiff = stiff_joints(dyn.mass_matrix_inverse(q), fv, h, stiff)
+            samples = self._sampled_m_inv()  # samples[0]: the neutral configuration
+            stiff = h * fv * np.diagonal(samples[0]) > STIFF
+            for m_inv in samples:
+                stiff = stiff_joints(m_inv, fv, h, stiff)
         else:
             stiff = np.zeros(fv.shape, dtype=bool)
         implicit, explicit = np.where(stiff, fv, 0.0), np.where(stiff, 0.0, fv)
