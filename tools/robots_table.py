@@ -118,7 +118,8 @@ def run_one(job: tuple[str, bool, str, float, bool]) -> dict[str, Any]:
             return row
     row["bandwidth"] = float(getattr(setup.controller, "bandwidth", float("nan")))
     # the header's line for a robot no posture lets hold its weight within its limits
-    row["unheld"] = any("cannot hold its own weight" in note for note in setup.notes)
+    row["unheld"] = any("cannot hold its own weight" in note  # (older sources have no notes)
+                        for note in getattr(setup, "notes", ()))
     row["joints"] = robot.nv
     row["status"] = status
     row["wall"] = time.perf_counter() - start
